@@ -1,0 +1,5 @@
+# A user's own ASCII map: apf setup=file setup.path=my_map.txt
+# One text row per grid row, top row first: '.' free, '#' obstacle, 'S' start, 'G' goal.
+name: file
+map: []
+path: ???

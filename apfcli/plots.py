@@ -1,0 +1,532 @@
+"""The figures of one run (SPEC §8): learning curves, convergence, P-table, trace, map, Φ.
+
+`write_figures(outdir, world, results)` draws the eight PNGs of `outdir/figures/`:
+
+  reward.png       per-episode reward (thin) and its 100-episode rolling mean (bold)
+  goal.png         100-episode rolling goal rate, with the goal episodes as ticks below
+  collisions.png   obstacle / wall hits and collision speeds, 100-episode rolling means
+  convergence.png  d1(Q_k, Q_k+1) against the episode of the later evaluation (Eq. 6)
+  ptable.png       the final P-table of the first seed over the map (Fig. 8.1)
+  trace.png        the greedy path of every seed's final policy, collision speeds (Fig. 8.2)
+  map.png          the map (obstacles, cluster ids, S, G) over the true field Φ
+  potential.png    Φ as a 3-D surface (Fig. 9)
+
+Conventions: x = column 1..W to the right, y = row 1..H downwards (row 1 at the top), as
+in the thesis (SPEC §1). A rolling mean is plotted from the first full window on
+(episode 100 for a 100-episode window; a run shorter than the window uses one window of
+all its episodes). With several seeds, the across-seed curve is the mean of the per-seed
+rolling means and the band its 95% t-interval.
+
+Figures are built with matplotlib's object API (`matplotlib.figure.Figure` on an Agg
+canvas), never through pyplot: nothing is registered globally, no backend is switched
+for the importing process, no window can open, and a figure is freed once it is saved.
+Every file is written to a temporary name in `figures/` and renamed into place.
+"""
+from __future__ import annotations
+
+import os
+import pathlib
+import tempfile
+from typing import Callable, Sequence
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.patches import Rectangle
+from mpl_toolkits.mplot3d import Axes3D  # noqa: F401  (registers the "3d" projection)
+
+from .trainer import FIELDS, AgentResult
+from .world import N_ACTIONS, NO_COLLISION, OBSTACLE, WALL
+
+FIGURES = ("reward.png", "goal.png", "collisions.png", "convergence.png", "ptable.png",
+           "trace.png", "map.png", "potential.png")
+WINDOW = 100
+DPI = 110
+# two-sided 95% Student t quantiles by degrees of freedom (1.96 beyond the table)
+_T95 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201,
+        2.179, 2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069,
+        2.064, 2.060, 2.056, 2.052, 2.048, 2.045, 2.042)
+_F = {name: i for i, name in enumerate(FIELDS)}
+
+
+# --------------------------------------------------------------------------- entry point
+
+def write_figures(outdir: pathlib.Path, world, results: list[AgentResult], title: str = "",
+                  eval_every: int = 100) -> list[pathlib.Path]:
+    """Write the eight figures of SPEC §8 into outdir/figures/ and return their paths.
+
+    `results` are the seeds of one configuration (the P-table figure shows the first);
+    `title` is prefixed to every figure's title; `eval_every` places the d1 values
+    (the k-th value, from 0, compares the evaluations at episodes (k+1)·e and (k+2)·e).
+    """
+    if not results:
+        raise ValueError("write_figures: no results to plot")
+    figdir = pathlib.Path(outdir) / "figures"
+    figdir.mkdir(parents=True, exist_ok=True)
+    drawers: dict[str, Callable[[], Figure]] = {
+        "reward.png": lambda: fig_reward(results, title),
+        "goal.png": lambda: fig_goal(results, title),
+        "collisions.png": lambda: fig_collisions(results, title),
+        "convergence.png": lambda: fig_convergence(results, title, eval_every),
+        "ptable.png": lambda: fig_ptable(world, results[0], title),
+        "trace.png": lambda: fig_trace(world, results, title),
+        "map.png": lambda: fig_map(world, title),
+        "potential.png": lambda: fig_potential(world, title),
+    }
+    paths = []
+    for name in FIGURES:
+        fig = drawers[name]()
+        paths.append(_save(fig, figdir / name))
+    return paths
+
+
+def _save(fig: Figure, path: pathlib.Path) -> pathlib.Path:
+    """Render `fig` to `path` atomically: a temp file in the same directory, then rename."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".png.tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            fig.savefig(f, format="png", dpi=DPI)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+    finally:
+        fig.clear()
+    return path
+
+
+def _figure(w: float, h: float) -> Figure:
+    fig = Figure(figsize=(w, h), dpi=DPI, layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _title(title: str, what: str) -> str:
+    return f"{title} — {what}" if title else what
+
+
+# --------------------------------------------------------------------------- series helpers
+
+def rolling_mean(x: np.ndarray, window: int = WINDOW) -> tuple[np.ndarray, np.ndarray]:
+    """Trailing mean over `window` episodes, from the first full window on.
+
+    Returns (episode numbers 1-based, means). A series shorter than the window gives one
+    value (the mean of all of it) at its last episode; an empty series gives nothing.
+    """
+    x = np.asarray(x, float)
+    n = len(x)
+    if n == 0:
+        return np.zeros(0), np.zeros(0)
+    w = min(window, n)
+    c = np.concatenate([[0.0], np.cumsum(x)])
+    return np.arange(w, n + 1), (c[w:] - c[:-w]) / w
+
+
+def _seed_curves(results, column: str, window: int = WINDOW):
+    """Per seed (episodes, rolling mean) of one record column."""
+    return [rolling_mean(r.records[:, _F[column]], window) for r in results]
+
+
+def _mean_band(curves):
+    """Across-seed mean and 95% t half-width over the episodes all seeds share."""
+    n = min(len(y) for _, y in curves)
+    ys = np.stack([y[:n] for _, y in curves])
+    x = curves[0][0][:n]
+    k = ys.shape[0]
+    mean = ys.mean(0)
+    if k < 2:
+        return x, mean, np.zeros_like(mean)
+    t = _T95[k - 2] if k - 2 < len(_T95) else 1.96
+    half = t * ys.std(0, ddof=1) / np.sqrt(k)
+    return x, mean, half
+
+
+def _colours(n: int):
+    from matplotlib import colormaps
+    cmap = colormaps["tab10" if n <= 10 else "viridis"]
+    return [cmap(i if n <= 10 else i / max(n - 1, 1)) for i in range(n)]
+
+
+def _seed_label(r: AgentResult) -> str:
+    return f"seed {r.spec.seed}"
+
+
+def _episode_axis(ax, results):
+    n = max(len(r.records) for r in results)
+    ax.set_xlim(0, max(n, 1) + 1)
+    ax.set_xlabel("episode")
+    ax.grid(True, alpha=0.3)
+
+
+# --------------------------------------------------------------------------- learning curves
+
+def fig_reward(results: Sequence[AgentResult], title: str = "") -> Figure:
+    fig = _figure(8, 4.5)
+    ax = fig.add_subplot()
+    cols = _colours(len(results))
+    many = len(results) > 1
+    raw_alpha = 0.35 if not many else max(0.08, 0.3 / len(results))
+    for r, c in zip(results, cols):
+        y = r.records[:, _F["reward"]]
+        ax.plot(np.arange(1, len(y) + 1), y, color=c, lw=0.5, alpha=raw_alpha,
+                label=None if many else "per episode")
+    curves = _seed_curves(results, "reward")
+    w = min(WINDOW, min(len(r.records) for r in results))
+    for r, c, (x, y) in zip(results, cols, curves):
+        ax.plot(x, y, color=c, lw=1.4 if many else 2.2,
+                label=f"{_seed_label(r)} ({w}-ep. mean)" if many else f"{w}-episode mean")
+    if many:
+        x, m, h = _mean_band(curves)
+        ax.fill_between(x, m - h, m + h, color="k", alpha=0.15, lw=0)
+        ax.plot(x, m, color="k", lw=2.4, label=f"mean of {len(results)} seeds (± 95% CI)")
+    _episode_axis(ax, results)
+    ax.set_ylabel("reward per episode")
+    ax.set_title(_title(title, "Reward"))
+    # keep the bold curves readable: clip the y range to the raw series' bulk
+    allraw = np.concatenate([r.records[:, _F["reward"]] for r in results])
+    if len(allraw):
+        lo, hi = np.percentile(allraw, [0.5, 100])
+        lo = min(lo, min(y.min() for _, y in curves if len(y)))
+        pad = 0.05 * max(hi - lo, 1.0)
+        ax.set_ylim(lo - pad, hi + pad)
+    ax.legend(loc="lower right", fontsize=8, ncol=2 if len(results) > 4 else 1)
+    return fig
+
+
+def fig_goal(results: Sequence[AgentResult], title: str = "") -> Figure:
+    fig = _figure(8, 4.8)
+    k = len(results)
+    axes = fig.subplots(2, 1, sharex=True,
+                        gridspec_kw={"height_ratios": [5, max(0.6, min(2.0, 0.35 * k))]})
+    ax, rug = axes
+    cols = _colours(k)
+    curves = _seed_curves(results, "goal")
+    w = min(WINDOW, min(len(r.records) for r in results))
+    for r, c, (x, y) in zip(results, cols, curves):
+        ax.plot(x, y, color=c, lw=1.4 if k > 1 else 2.2,
+                label=_seed_label(r) if k > 1 else f"{w}-episode goal rate")
+    if k > 1:
+        x, m, h = _mean_band(curves)
+        ax.fill_between(x, np.clip(m - h, 0, 1), np.clip(m + h, 0, 1), color="k", alpha=0.15,
+                        lw=0)
+        ax.plot(x, m, color="k", lw=2.4, label=f"mean of {k} seeds (± 95% CI)")
+    ax.set_ylim(-0.03, 1.03)
+    ax.set_ylabel(f"goal rate ({w}-episode mean)")
+    ax.grid(True, alpha=0.3)
+    ax.set_title(_title(title, "Goal reached"))
+    ax.legend(loc="upper left", fontsize=8, ncol=2 if k > 4 else 1)
+    # one row of ticks per seed: the episodes that reached the goal
+    for i, (r, c) in enumerate(zip(results, cols)):
+        ep = np.flatnonzero(r.records[:, _F["goal"]] > 0.5) + 1
+        rug.vlines(ep, i + 0.1, i + 0.9, color=c, lw=0.4, alpha=0.7)
+    rug.set_ylim(0, k)
+    rug.set_yticks(np.arange(k) + 0.5)
+    rug.set_yticklabels([str(r.spec.seed) for r in results], fontsize=7 if k > 3 else 8)
+    rug.set_ylabel("seed" if k > 1 else "", fontsize=8)
+    rug.invert_yaxis()
+    rug.tick_params(axis="y", length=0)
+    rug.set_title("episodes that reached the goal", fontsize=8, loc="left")
+    _episode_axis(rug, results)
+    rug.grid(False)
+    return fig
+
+
+def fig_collisions(results: Sequence[AgentResult], title: str = "") -> Figure:
+    fig = _figure(10, 6.5)
+    axes = fig.subplots(2, 2, sharex=True)
+    panels = (("obstacle_hits", "obstacle hits per episode", axes[0, 0]),
+              ("obstacle_speed", "obstacle-collision speed |v'|", axes[0, 1]),
+              ("wall_hits", "wall hits per episode", axes[1, 0]),
+              ("wall_speed", "wall-collision speed |v'|", axes[1, 1]))
+    k = len(results)
+    cols = _colours(k)
+    w = min(WINDOW, min(len(r.records) for r in results))
+    for column, label, ax in panels:
+        curves = _seed_curves(results, column)
+        for r, c, (x, y) in zip(results, cols, curves):
+            ax.plot(x, y, color=c, lw=0.9 if k > 1 else 1.8, alpha=0.6 if k > 1 else 1.0,
+                    label=_seed_label(r))
+        if k > 1:
+            x, m, h = _mean_band(curves)
+            ax.fill_between(x, np.maximum(m - h, 0), m + h, color="k", alpha=0.15, lw=0)
+            ax.plot(x, m, color="k", lw=2.0, label=f"mean of {k} seeds (± 95% CI)")
+        ax.set_title(label, fontsize=10)
+        ax.set_ylabel(f"{w}-episode mean", fontsize=9)
+        ax.set_ylim(bottom=0)
+        _episode_axis(ax, results)
+        if column in ("obstacle_hits", "obstacle_speed"):
+            ax.set_xlabel("")
+    if k > 1:
+        axes[0, 0].legend(fontsize=7, ncol=2 if k > 4 else 1, loc="upper right")
+    fig.suptitle(_title(title, "Collisions (speed: mean per episode, 0 without a collision)"),
+                 fontsize=11)
+    return fig
+
+
+def fig_convergence(results: Sequence[AgentResult], title: str = "",
+                    eval_every: int = 100) -> Figure:
+    fig = _figure(8, 4.5)
+    ax = fig.add_subplot()
+    k = len(results)
+    cols = _colours(k)
+    vals = [np.asarray(r.d1, float) for r in results]
+    drawn = False
+    for r, c, d in zip(results, cols, vals):
+        if len(d) == 0:
+            continue
+        x = (np.arange(len(d)) + 2) * eval_every
+        ax.plot(x, d, color=c, lw=1.2 if k > 1 else 1.8, marker="o", ms=3 if k > 1 else 4,
+                alpha=0.7 if k > 1 else 1.0, label=_seed_label(r))
+        drawn = True
+    if k > 1 and drawn:
+        n = min(len(d) for d in vals)
+        if n:
+            m = np.mean([d[:n] for d in vals], 0)
+            ax.plot((np.arange(n) + 2) * eval_every, m, color="k", lw=2.2,
+                    label=f"mean of {k} seeds")
+        ax.legend(fontsize=8, ncol=2 if k > 4 else 1)
+    allv = np.concatenate(vals) if vals else np.zeros(0)
+    allv = allv[np.isfinite(allv)]
+    if len(allv) and (allv > 0).all():
+        ax.set_yscale("log")
+    if not drawn:
+        ax.text(0.5, 0.5, "no d1 values (fewer than two evaluation episodes)",
+                transform=ax.transAxes, ha="center", va="center")
+    ax.set_xlabel(f"episode (ε = 0 evaluation every {eval_every} episodes)")
+    ax.set_ylabel(r"$d_1(Q_k, Q_{k+1})$ = mean $|Q_k - Q_{k+1}|$")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.set_title(_title(title, "Convergence of Q (Eq. 6)"))
+    return fig
+
+
+# --------------------------------------------------------------------------- maps
+
+def _grid_axes(ax, grid, *, ticks=True):
+    """Cell-centred axes: x = column 1..W, y = row 1..H with row 1 at the top."""
+    W, H = grid.width, grid.height
+    ax.set_xlim(0.5, W + 0.5)
+    ax.set_ylim(H + 0.5, 0.5)  # y down (row 1 at the top)
+    ax.set_aspect("equal")
+    if ticks:
+        ax.set_xticks(np.arange(1, W + 1))
+        ax.set_yticks(np.arange(1, H + 1))
+        fs = 8 if max(W, H) <= 15 else 6
+        ax.tick_params(labelsize=fs, length=0)
+        if max(W, H) > 25:
+            ax.set_xticks(np.arange(1, W + 1, 5))
+            ax.set_yticks(np.arange(1, H + 1, 5))
+    ax.set_xticks(np.arange(0.5, W + 1), minor=True)
+    ax.set_yticks(np.arange(0.5, H + 1), minor=True)
+    ax.tick_params(which="minor", length=0)
+    ax.grid(True, which="minor", color="0.55", lw=0.5, alpha=0.6)
+    ax.grid(False, which="major")
+    ax.set_xlabel("x (column)")
+    ax.set_ylabel("y (row)")
+
+
+def _extent(grid):
+    return (0.5, grid.width + 0.5, grid.height + 0.5, 0.5)
+
+
+def _hatch_obstacles(ax, grid, *, face="none", edge="k", alpha=1.0, hatch="///"):
+    for y0, x0 in np.argwhere(grid.obstacle):
+        ax.add_patch(Rectangle((x0 + 0.5, y0 + 0.5), 1, 1, facecolor=face, edgecolor=edge,
+                               hatch=hatch, lw=0.0, alpha=alpha, zorder=3))
+
+
+def _label_sg(ax, grid, fs=11):
+    for (x, y), ch, col in ((grid.start, "S", "tab:blue"), (grid.goal, "G", "tab:green")):
+        ax.text(x, y, ch, ha="center", va="center", fontsize=fs, fontweight="bold",
+                color="white", zorder=6,
+                bbox=dict(boxstyle="round,pad=0.2", fc=col, ec="white", lw=0.8))
+
+
+def _annotate_values(ax, grid, values, norm, skip=()):
+    """Write each cell's value in it (small grids only)."""
+    W, H = grid.width, grid.height
+    if W * H > 400:
+        return
+    fs = 7 if max(W, H) <= 12 else 5
+    for y in range(1, H + 1):
+        for x in range(1, W + 1):
+            if (x, y) in skip:
+                continue
+            v = values[y - 1, x - 1]
+            if v == 0:
+                continue
+            dark = norm(v) < 0.45
+            ax.text(x, y, f"{v:g}" if abs(v - round(v)) < 1e-9 else f"{v:.2f}",
+                    ha="center", va="center", fontsize=fs,
+                    color="white" if dark else "black", zorder=4)
+
+
+def _field_norm(values):
+    from matplotlib.colors import Normalize
+    lo = min(float(np.min(values)), -1e-9)
+    hi = max(float(np.max(values)), 0.0)
+    return Normalize(vmin=lo, vmax=hi)
+
+
+def fig_ptable(world, result: AgentResult, title: str = "") -> Figure:
+    grid = world.grid
+    W, H = grid.width, grid.height
+    pt = np.asarray(result.ptable, float).reshape(H, W)
+    norm = _field_norm(np.concatenate([pt.ravel(), world.phi]))
+    fig = _figure(6.8, 6.0)
+    ax = fig.add_subplot()
+    im = ax.imshow(pt, cmap="magma", norm=norm, extent=_extent(grid), interpolation="nearest",
+                   origin="upper", zorder=1)
+    _hatch_obstacles(ax, grid, edge="0.75")
+    _annotate_values(ax, grid, pt, norm, skip=(grid.start, grid.goal))
+    _label_sg(ax, grid)
+    _grid_axes(ax, grid)
+    cb = fig.colorbar(im, ax=ax, shrink=0.85)
+    cb.set_label("P-table value (believed potential)")
+    undisc = int(np.sum(grid.obstacle & (pt > world.phi.reshape(H, W))))
+    sub = f"seed {result.spec.seed}; obstacle cells hatched"
+    if undisc:
+        sub += f"; {undisc} not (fully) sensed"
+    ax.set_title(_title(title, "Final P-table") + f"\n({sub})", fontsize=11)
+    return fig
+
+
+def _trace_segments(world, trace):
+    """Per move: polyline of cell centres (start cell first), collision (kind, speed, the
+    point where it happened) or None, and whether the move reached the goal."""
+    kin, grid = world.kin, world.grid
+    moves = []
+    for s, a in trace:
+        s, a = int(s), int(a)
+        x, y, vx, vy = world.decode(s)
+        cells = [(x, y)] + list(world.path(s, a))
+        sa = s * N_ACTIONS + a
+        kind = int(world.collision[sa])
+        coll = None
+        if kind != NO_COLLISION:
+            k = int(kin.vel_index(vx, vy))
+            i = len(cells) - 1  # sub-steps reached; the next planned one hit
+            dx, dy = kin.offset[k, a, min(i, kin.vmax - 1)]
+            bx, by = x + int(dx), y + int(dy)
+            lx, ly = cells[-1]
+            # the point on the boundary between the last cell reached and the one hit
+            px, py = lx + 0.5 * np.clip(bx - lx, -1, 1), ly + 0.5 * np.clip(by - ly, -1, 1)
+            coll = (kind, float(world.speed[sa]), (px, py))
+        moves.append((cells, coll, bool(world.goal[sa])))
+    return moves
+
+
+def fig_trace(world, results: Sequence[AgentResult], title: str = "") -> Figure:
+    grid = world.grid
+    W, H = grid.width, grid.height
+    fig = _figure(7.2, 6.6)
+    ax = fig.add_subplot()
+    # light Φ as background so the fields the path avoids are visible
+    phi = np.asarray(world.phi, float).reshape(H, W)
+    norm = _field_norm(phi)
+    ax.imshow(phi, cmap="Greys_r", norm=norm, extent=_extent(grid), interpolation="nearest",
+              origin="upper", alpha=0.35, zorder=1)
+    _hatch_obstacles(ax, grid, face="0.25", edge="0.6")
+    k = len(results)
+    cols = _colours(k)
+    offs = np.linspace(-0.18, 0.18, k) if k > 1 else np.zeros(1)
+    for r, c, off in zip(results, cols, offs):
+        moves = _trace_segments(world, r.trace)
+        reached = bool(moves) and moves[-1][2]
+        ncoll = sum(m[1] is not None for m in moves)
+        first = True
+        for cells, coll, _ in moves:
+            xs = np.array([p[0] for p in cells], float) + off
+            ys = np.array([p[1] for p in cells], float) + off
+            ax.plot(xs, ys, color=c, lw=2.0, alpha=0.9, zorder=5, solid_capstyle="round",
+                    label=(f"{_seed_label(r)}: {len(moves)} moves, "
+                           f"{'goal' if reached else 'no goal'}, {ncoll} collision"
+                           f"{'' if ncoll == 1 else 's'}") if first else None)
+            first = False
+            if len(xs) > 2:  # the sub-step cells of the move
+                ax.plot(xs[1:-1], ys[1:-1], ls="none", marker=".", ms=4, color=c, zorder=5)
+            ax.plot(xs[-1], ys[-1], ls="none", marker="o", ms=5, mfc=c, mec="white", mew=0.7,
+                    zorder=6)  # where the move ends: a decision point
+            if coll is not None:
+                kind, speed, (px, py) = coll
+                ax.plot(px + off, py + off, ls="none", marker="X", ms=11, mfc="red", mec="white",
+                        mew=1.0, zorder=7)
+                tag = "obstacle" if kind == OBSTACLE else "wall" if kind == WALL else "?"
+                ax.annotate(f"{speed:.2f} ({tag})", (px + off, py + off), xytext=(6, 6),
+                            textcoords="offset points", fontsize=8, color="darkred",
+                            fontweight="bold", zorder=8,
+                            bbox=dict(boxstyle="round,pad=0.15", fc="white", ec="none",
+                                      alpha=0.8))
+    _label_sg(ax, grid)
+    _grid_axes(ax, grid)
+    ax.plot([], [], ls="none", marker="X", ms=9, mfc="red", mec="white",
+            label="collision (speed |v'|)")
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), fontsize=8,
+              ncol=1 if k < 3 else 2, frameon=False)
+    ax.set_title(_title(title, "Greedy trace of the final policy from S"), fontsize=11)
+    return fig
+
+
+def fig_map(world, title: str = "") -> Figure:
+    grid = world.grid
+    W, H = grid.width, grid.height
+    phi = np.asarray(world.phi, float).reshape(H, W)
+    norm = _field_norm(phi)
+    fig = _figure(6.8, 6.0)
+    ax = fig.add_subplot()
+    im = ax.imshow(phi, cmap="magma", norm=norm, extent=_extent(grid), interpolation="nearest",
+                   origin="upper", zorder=1)
+    for y0, x0 in np.argwhere(grid.obstacle):
+        ax.add_patch(Rectangle((x0 + 0.5, y0 + 0.5), 1, 1, facecolor="0.15", edgecolor="0.7",
+                               hatch="///", lw=0.0, zorder=3))
+        if W * H <= 900:
+            ax.text(x0 + 1, y0 + 1, str(int(grid.labels[y0, x0])), ha="center", va="center",
+                    fontsize=9 if max(W, H) <= 15 else 6, fontweight="bold", color="white",
+                    zorder=4, bbox=dict(boxstyle="circle,pad=0.1", fc="0.15", ec="none"))
+    _label_sg(ax, grid)
+    _grid_axes(ax, grid)
+    cb = fig.colorbar(im, ax=ax, shrink=0.85)
+    cb.set_label("true field Φ")
+    ax.set_title(_title(title, f"Map: {grid.n_clusters} obstacle clusters (ids on cells), "
+                               f"field Φ"), fontsize=11)
+    return fig
+
+
+def fig_potential(world, title: str = "") -> Figure:
+    """Φ as terraces: every cell a flat square at its value, as in Fig. 9. The z axis is
+    inverted (0 at the bottom) so that obstacles (Φ = −10) rise like the thesis' render."""
+    grid = world.grid
+    W, H = grid.width, grid.height
+    phi = np.asarray(world.phi, float).reshape(H, W)
+    # cell edges, each interior edge twice, so each cell is flat with vertical steps
+    ex = np.repeat(np.arange(W + 1) + 0.5, 2)[1:-1]  # 0.5,1.5,1.5,2.5,...,W+0.5
+    ey = np.repeat(np.arange(H + 1) + 0.5, 2)[1:-1]
+    X, Y = np.meshgrid(ex, ey)
+    Z = np.repeat(np.repeat(phi, 2, axis=0), 2, axis=1)
+    norm = _field_norm(phi)
+    fig = _figure(7.6, 6.2)
+    ax = fig.add_subplot(projection="3d")
+    ax.plot_surface(X, Y, Z, cmap="magma", norm=norm, rstride=1, cstride=1, linewidth=0.25,
+                    edgecolor=(0, 0, 0, 0.25), antialiased=False, shade=True)
+    ax.set_xlim(0.5, W + 0.5)
+    ax.set_ylim(H + 0.5, 0.5)  # row 1 at the back
+    lo, hi = float(phi.min()), float(max(phi.max(), 0.0))
+    ax.set_zlim(hi + 0.02 * max(hi - lo, 1), lo)  # inverted: obstacles up
+    step = 1 if max(W, H) <= 12 else max(1, max(W, H) // 8)
+    ax.set_xticks(np.arange(1, W + 1, step))
+    ax.set_yticks(np.arange(1, H + 1, step))
+    ax.tick_params(labelsize=7)
+    ax.set_xlabel("x (column)")
+    ax.set_ylabel("y (row)")
+    ax.set_zlabel("Φ (axis inverted)")
+    ax.view_init(elev=35, azim=-60)
+    gx, gy = grid.goal
+    sx, sy = grid.start
+    top = lo
+    for (x, y), ch, col in (((sx, sy), "S", "tab:blue"), ((gx, gy), "G", "tab:green")):
+        ax.text(x, y, phi[y - 1, x - 1] + 0.25 * top, ch, color=col, fontsize=12,
+                fontweight="bold", ha="center", zorder=10)
+    ax.set_title(_title(title, "True potential field Φ"), fontsize=11)
+    return fig

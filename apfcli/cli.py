@@ -119,7 +119,10 @@ def _hydra_main(cfg: DictConfig):
 
 
 def main() -> None:
+    from .overrides import quote_group_choices
+
     register_configs()
+    sys.argv[1:] = quote_group_choices(sys.argv[1:])
     _hydra_main()
 
 

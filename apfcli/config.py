@@ -188,7 +188,9 @@ def from_dict(overrides: dict[str, Any] | None = None, **kw: Any) -> DictConfig:
     from hydra import compose, initialize_config_module
 
     items = {**(overrides or {}), **kw}
-    args = [f"{k}={_fmt(v)}" for k, v in items.items()]
+    from .overrides import quote_group_choices
+
+    args = quote_group_choices([f"{k}={_fmt(v)}" for k, v in items.items()])
     from hydra.core.global_hydra import GlobalHydra
 
     register_configs()

@@ -77,13 +77,12 @@ def field(geom: Geometry, known: np.ndarray, table: dict[int, float], merge: flo
         count = (p != 0).sum(1)
         total = p.sum(1)
         phi = np.where(count >= 2, merge * total, total)
-        clipped = bool((phi < floor).any())
-        phi = np.maximum(phi, floor)
-        # a known obstacle cell is exactly the obstacle value
+        # a known obstacle cell is exactly the obstacle value; only other cells can clip
         hit = np.zeros((B, P), bool)
         rows, cols = np.nonzero(known)
         hit[rows, geom.obs_pos[cols]] = True
-        phi = np.where(hit, floor, phi)
+        clipped = bool(((phi < floor) & ~hit).any())
+        phi = np.where(hit, floor, np.maximum(phi, floor))
     if goal_attraction:
         glut = np.array([float(goal_attraction.get(d, 0.0)) for d in range(max(goal_attraction) + 1)] + [0.0])
         phi = phi + glut[np.minimum(geom.goal_dist, len(glut) - 1)][None]

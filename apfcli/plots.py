@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import os
 import pathlib
-import tempfile
+import secrets
 from typing import Callable, Sequence
 
 import numpy as np
@@ -82,10 +82,12 @@ def write_figures(outdir: pathlib.Path, world, results: list[AgentResult], title
 
 def _save(fig: Figure, path: pathlib.Path) -> pathlib.Path:
     """Render `fig` to `path` atomically: a temp file in the same directory, then rename."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".png.tmp")
+    tmp = path.parent / f".{path.stem}.{os.getpid()}.{secrets.token_hex(4)}.png.tmp"
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)  # umask applies
     try:
         with os.fdopen(fd, "wb") as f:
-            fig.savefig(f, format="png", dpi=DPI)
+            # zlib level 1: ~0.05 s less per figure than the default 6, files ~15% larger
+            fig.savefig(f, format="png", dpi=DPI, pil_kwargs={"compress_level": 1})
         os.replace(tmp, path)
     except BaseException:
         try:
@@ -98,14 +100,18 @@ def _save(fig: Figure, path: pathlib.Path) -> pathlib.Path:
     return path
 
 
-def _figure(w: float, h: float) -> Figure:
-    fig = Figure(figsize=(w, h), dpi=DPI, layout="constrained")
+def _figure(w: float, h: float, **adjust) -> Figure:
+    """A figure on an Agg canvas with fixed margins (fractions, as subplots_adjust); a
+    layout engine would cost about a third of the drawing time."""
+    fig = Figure(figsize=(w, h), dpi=DPI)
     FigureCanvasAgg(fig)
+    if adjust:
+        fig.subplots_adjust(**adjust)
     return fig
 
 
-def _title(title: str, what: str) -> str:
-    return f"{title} — {what}" if title else what
+def _title(title: str, what: str, sep: str = " — ") -> str:
+    return f"{title}{sep}{what}" if title else what
 
 
 # --------------------------------------------------------------------------- series helpers
@@ -144,14 +150,34 @@ def _mean_band(curves):
     return x, mean, half
 
 
-def _colours(n: int):
+def _cmap(name: str):
     from matplotlib import colormaps
-    cmap = colormaps["tab10" if n <= 10 else "viridis"]
+    return colormaps[name]
+
+
+def _colours(n: int):
+    cmap = _cmap("tab10" if n <= 10 else "viridis")
     return [cmap(i if n <= 10 else i / max(n - 1, 1)) for i in range(n)]
 
 
 def _seed_label(r: AgentResult) -> str:
     return f"seed {r.spec.seed}"
+
+
+MAX_LEGEND_SEEDS = 6
+
+
+def _curve_label(results, i: int, text: str | None = None):
+    """A seed's legend entry; beyond MAX_LEGEND_SEEDS seeds one entry stands for all."""
+    k = len(results)
+    if k > MAX_LEGEND_SEEDS:
+        return f"{k} seeds, one colour each" if i == 0 else None
+    return text if text is not None else _seed_label(results[i])
+
+
+def _dot(x):
+    """A marker for a curve of one point (a run shorter than the window), else none."""
+    return "o" if len(x) == 1 else None
 
 
 def _episode_axis(ax, results):
@@ -164,7 +190,7 @@ def _episode_axis(ax, results):
 # --------------------------------------------------------------------------- learning curves
 
 def fig_reward(results: Sequence[AgentResult], title: str = "") -> Figure:
-    fig = _figure(8, 4.5)
+    fig = _figure(8, 4.5, left=0.1, right=0.97, bottom=0.11, top=0.92)
     ax = fig.add_subplot()
     cols = _colours(len(results))
     many = len(results) > 1
@@ -175,29 +201,23 @@ def fig_reward(results: Sequence[AgentResult], title: str = "") -> Figure:
                 label=None if many else "per episode")
     curves = _seed_curves(results, "reward")
     w = min(WINDOW, min(len(r.records) for r in results))
-    for r, c, (x, y) in zip(results, cols, curves):
-        ax.plot(x, y, color=c, lw=1.4 if many else 2.2,
-                label=f"{_seed_label(r)} ({w}-ep. mean)" if many else f"{w}-episode mean")
+    for i, (r, c, (x, y)) in enumerate(zip(results, cols, curves)):
+        ax.plot(x, y, color=c, marker=_dot(x), lw=1.4 if many else 2.2,
+                label=_curve_label(results, i, f"{_seed_label(r)} ({w}-ep. mean)") if many
+                else f"{w}-episode mean")
     if many:
         x, m, h = _mean_band(curves)
         ax.fill_between(x, m - h, m + h, color="k", alpha=0.15, lw=0)
-        ax.plot(x, m, color="k", lw=2.4, label=f"mean of {len(results)} seeds (± 95% CI)")
+        ax.plot(x, m, color="k", marker=_dot(x), lw=2.4, label=f"mean of {len(results)} seeds (± 95% CI)")
     _episode_axis(ax, results)
     ax.set_ylabel("reward per episode")
     ax.set_title(_title(title, "Reward"))
-    # keep the bold curves readable: clip the y range to the raw series' bulk
-    allraw = np.concatenate([r.records[:, _F["reward"]] for r in results])
-    if len(allraw):
-        lo, hi = np.percentile(allraw, [0.5, 100])
-        lo = min(lo, min(y.min() for _, y in curves if len(y)))
-        pad = 0.05 * max(hi - lo, 1.0)
-        ax.set_ylim(lo - pad, hi + pad)
-    ax.legend(loc="lower right", fontsize=8, ncol=2 if len(results) > 4 else 1)
+    ax.legend(loc="lower right", fontsize=8, ncol=1)
     return fig
 
 
 def fig_goal(results: Sequence[AgentResult], title: str = "") -> Figure:
-    fig = _figure(8, 4.8)
+    fig = _figure(8, 4.8, left=0.09, right=0.97, bottom=0.1, top=0.93, hspace=0.28)
     k = len(results)
     axes = fig.subplots(2, 1, sharex=True,
                         gridspec_kw={"height_ratios": [5, max(0.6, min(2.0, 0.35 * k))]})
@@ -205,19 +225,19 @@ def fig_goal(results: Sequence[AgentResult], title: str = "") -> Figure:
     cols = _colours(k)
     curves = _seed_curves(results, "goal")
     w = min(WINDOW, min(len(r.records) for r in results))
-    for r, c, (x, y) in zip(results, cols, curves):
-        ax.plot(x, y, color=c, lw=1.4 if k > 1 else 2.2,
-                label=_seed_label(r) if k > 1 else f"{w}-episode goal rate")
+    for i, (r, c, (x, y)) in enumerate(zip(results, cols, curves)):
+        ax.plot(x, y, color=c, marker=_dot(x), lw=1.4 if k > 1 else 2.2,
+                label=_curve_label(results, i) if k > 1 else f"{w}-episode goal rate")
     if k > 1:
         x, m, h = _mean_band(curves)
         ax.fill_between(x, np.clip(m - h, 0, 1), np.clip(m + h, 0, 1), color="k", alpha=0.15,
                         lw=0)
-        ax.plot(x, m, color="k", lw=2.4, label=f"mean of {k} seeds (± 95% CI)")
+        ax.plot(x, m, color="k", marker=_dot(x), lw=2.4, label=f"mean of {k} seeds (± 95% CI)")
     ax.set_ylim(-0.03, 1.03)
     ax.set_ylabel(f"goal rate ({w}-episode mean)")
     ax.grid(True, alpha=0.3)
     ax.set_title(_title(title, "Goal reached"))
-    ax.legend(loc="upper left", fontsize=8, ncol=2 if k > 4 else 1)
+    ax.legend(loc="lower right", fontsize=8, ncol=1)
     # one row of ticks per seed: the episodes that reached the goal
     for i, (r, c) in enumerate(zip(results, cols)):
         ep = np.flatnonzero(r.records[:, _F["goal"]] > 0.5) + 1
@@ -235,24 +255,27 @@ def fig_goal(results: Sequence[AgentResult], title: str = "") -> Figure:
 
 
 def fig_collisions(results: Sequence[AgentResult], title: str = "") -> Figure:
-    fig = _figure(10, 6.5)
+    fig = _figure(10, 6.5, left=0.07, right=0.98, bottom=0.08, top=0.9, hspace=0.22,
+                  wspace=0.2)
     axes = fig.subplots(2, 2, sharex=True)
     panels = (("obstacle_hits", "obstacle hits per episode", axes[0, 0]),
-              ("obstacle_speed", "obstacle-collision speed |v'|", axes[0, 1]),
+              ("obstacle_speed", "obstacle-collision speed |v'| (episode mean, 0 without one)",
+               axes[0, 1]),
               ("wall_hits", "wall hits per episode", axes[1, 0]),
-              ("wall_speed", "wall-collision speed |v'|", axes[1, 1]))
+              ("wall_speed", "wall-collision speed |v'| (episode mean, 0 without one)",
+               axes[1, 1]))
     k = len(results)
     cols = _colours(k)
     w = min(WINDOW, min(len(r.records) for r in results))
     for column, label, ax in panels:
         curves = _seed_curves(results, column)
-        for r, c, (x, y) in zip(results, cols, curves):
-            ax.plot(x, y, color=c, lw=0.9 if k > 1 else 1.8, alpha=0.6 if k > 1 else 1.0,
-                    label=_seed_label(r))
+        for i, (r, c, (x, y)) in enumerate(zip(results, cols, curves)):
+            ax.plot(x, y, color=c, marker=_dot(x), lw=0.9 if k > 1 else 1.8, alpha=0.6 if k > 1 else 1.0,
+                    label=_curve_label(results, i))
         if k > 1:
             x, m, h = _mean_band(curves)
             ax.fill_between(x, np.maximum(m - h, 0), m + h, color="k", alpha=0.15, lw=0)
-            ax.plot(x, m, color="k", lw=2.0, label=f"mean of {k} seeds (± 95% CI)")
+            ax.plot(x, m, color="k", marker=_dot(x), lw=2.0, label=f"mean of {k} seeds (± 95% CI)")
         ax.set_title(label, fontsize=10)
         ax.set_ylabel(f"{w}-episode mean", fontsize=9)
         ax.set_ylim(bottom=0)
@@ -260,26 +283,25 @@ def fig_collisions(results: Sequence[AgentResult], title: str = "") -> Figure:
         if column in ("obstacle_hits", "obstacle_speed"):
             ax.set_xlabel("")
     if k > 1:
-        axes[0, 0].legend(fontsize=7, ncol=2 if k > 4 else 1, loc="upper right")
-    fig.suptitle(_title(title, "Collisions (speed: mean per episode, 0 without a collision)"),
-                 fontsize=11)
+        axes[0, 0].legend(fontsize=7, ncol=1, loc="upper right")
+    fig.suptitle(_title(title, "Collisions"), fontsize=11)
     return fig
 
 
 def fig_convergence(results: Sequence[AgentResult], title: str = "",
                     eval_every: int = 100) -> Figure:
-    fig = _figure(8, 4.5)
+    fig = _figure(8, 4.5, left=0.11, right=0.97, bottom=0.11, top=0.92)
     ax = fig.add_subplot()
     k = len(results)
     cols = _colours(k)
     vals = [np.asarray(r.d1, float) for r in results]
     drawn = False
-    for r, c, d in zip(results, cols, vals):
+    for i, (r, c, d) in enumerate(zip(results, cols, vals)):
         if len(d) == 0:
             continue
         x = (np.arange(len(d)) + 2) * eval_every
         ax.plot(x, d, color=c, lw=1.2 if k > 1 else 1.8, marker="o", ms=3 if k > 1 else 4,
-                alpha=0.7 if k > 1 else 1.0, label=_seed_label(r))
+                alpha=0.7 if k > 1 else 1.0, label=_curve_label(results, i))
         drawn = True
     if k > 1 and drawn:
         n = min(len(d) for d in vals)
@@ -287,7 +309,7 @@ def fig_convergence(results: Sequence[AgentResult], title: str = "",
             m = np.mean([d[:n] for d in vals], 0)
             ax.plot((np.arange(n) + 2) * eval_every, m, color="k", lw=2.2,
                     label=f"mean of {k} seeds")
-        ax.legend(fontsize=8, ncol=2 if k > 4 else 1)
+        ax.legend(fontsize=8, ncol=1)
     allv = np.concatenate(vals) if vals else np.zeros(0)
     allv = allv[np.isfinite(allv)]
     if len(allv) and (allv > 0).all():
@@ -318,13 +340,27 @@ def _grid_axes(ax, grid, *, ticks=True):
         if max(W, H) > 25:
             ax.set_xticks(np.arange(1, W + 1, 5))
             ax.set_yticks(np.arange(1, H + 1, 5))
-    ax.set_xticks(np.arange(0.5, W + 1), minor=True)
-    ax.set_yticks(np.arange(0.5, H + 1), minor=True)
-    ax.tick_params(which="minor", length=0)
-    ax.grid(True, which="minor", color="0.55", lw=0.5, alpha=0.6)
-    ax.grid(False, which="major")
+    edges_x, edges_y = np.arange(0.5, W + 1), np.arange(0.5, H + 1)
+    ax.vlines(edges_x, 0.5, H + 0.5, colors="0.55", lw=0.5, alpha=0.6, zorder=2)
+    ax.hlines(edges_y, 0.5, W + 0.5, colors="0.55", lw=0.5, alpha=0.6, zorder=2)
     ax.set_xlabel("x (column)")
     ax.set_ylabel("y (row)")
+
+
+def _grid_figure(grid, *, colorbar: bool, below: float = 0.0, title_lines: int = 1):
+    """(fig, ax, cax) with the map axes laid out in inches: square cells, room for tick
+    labels, the title, an optional colourbar on the right and `below` inches under it."""
+    W, H = grid.width, grid.height
+    cell = min(5.2 / W, 5.2 / H)
+    aw, ah = cell * W, cell * H
+    left, right = 0.75, (1.35 if colorbar else 0.35)
+    bottom, top = 0.6 + below, 0.15 + 0.22 * title_lines
+    fw, fh = left + aw + right, bottom + ah + top
+    fig = _figure(fw, fh)
+    ax = fig.add_axes((left / fw, bottom / fh, aw / fw, ah / fh))
+    cax = fig.add_axes(((left + aw + 0.25) / fw, (bottom + 0.1 * ah) / fh, 0.2 / fw,
+                        0.8 * ah / fh)) if colorbar else None
+    return fig, ax, cax
 
 
 def _extent(grid):
@@ -337,14 +373,18 @@ def _hatch_obstacles(ax, grid, *, face="none", edge="k", alpha=1.0, hatch="///")
                                hatch=hatch, lw=0.0, alpha=alpha, zorder=3))
 
 
-def _label_sg(ax, grid, fs=11):
+def _label_sg(ax, grid, fs=11, corner=False):
+    """S and G on their cells; `corner` puts them small in the cell's top-left corner so
+    that a path through the cell stays visible."""
+    d = -0.28 if corner else 0.0
     for (x, y), ch, col in ((grid.start, "S", "tab:blue"), (grid.goal, "G", "tab:green")):
-        ax.text(x, y, ch, ha="center", va="center", fontsize=fs, fontweight="bold",
+        ax.text(x + d, y + d, ch, ha="center", va="center", fontsize=8 if corner else fs,
+                fontweight="bold",
                 color="white", zorder=6,
                 bbox=dict(boxstyle="round,pad=0.2", fc=col, ec="white", lw=0.8))
 
 
-def _annotate_values(ax, grid, values, norm, skip=()):
+def _annotate_values(ax, grid, values, cmap, norm, skip=()):
     """Write each cell's value in it (small grids only)."""
     W, H = grid.width, grid.height
     if W * H > 400:
@@ -357,39 +397,44 @@ def _annotate_values(ax, grid, values, norm, skip=()):
             v = values[y - 1, x - 1]
             if v == 0:
                 continue
-            dark = norm(v) < 0.45
-            ax.text(x, y, f"{v:g}" if abs(v - round(v)) < 1e-9 else f"{v:.2f}",
+            r, g, b, _ = cmap(norm(v))
+            dark = 0.299 * r + 0.587 * g + 0.114 * b < 0.5
+            ax.text(x, y, f"{v:.3g}",
                     ha="center", va="center", fontsize=fs,
                     color="white" if dark else "black", zorder=4)
 
 
-def _field_norm(values):
-    from matplotlib.colors import Normalize
+def _field_cmap_norm(values):
+    """Colour map and norm of a field: magma from the obstacle value (dark) to 0 (light);
+    with positive values (a goal attraction) a diverging map centred on 0."""
+    from matplotlib.colors import Normalize, TwoSlopeNorm
     lo = min(float(np.min(values)), -1e-9)
-    hi = max(float(np.max(values)), 0.0)
-    return Normalize(vmin=lo, vmax=hi)
+    hi = float(np.max(values))
+    if hi > 0:
+        return "PuOr", TwoSlopeNorm(vmin=lo, vcenter=0.0, vmax=hi)
+    return "magma", Normalize(vmin=lo, vmax=0.0)
 
 
 def fig_ptable(world, result: AgentResult, title: str = "") -> Figure:
     grid = world.grid
     W, H = grid.width, grid.height
     pt = np.asarray(result.ptable, float).reshape(H, W)
-    norm = _field_norm(np.concatenate([pt.ravel(), world.phi]))
-    fig = _figure(6.8, 6.0)
-    ax = fig.add_subplot()
-    im = ax.imshow(pt, cmap="magma", norm=norm, extent=_extent(grid), interpolation="nearest",
+    cmap, norm = _field_cmap_norm(np.concatenate([pt.ravel(), world.phi]))
+    cmap = _cmap(cmap)
+    fig, ax, cax = _grid_figure(grid, colorbar=True, title_lines=3 if title else 2)
+    im = ax.imshow(pt, cmap=cmap, norm=norm, extent=_extent(grid), interpolation="nearest",
                    origin="upper", zorder=1)
     _hatch_obstacles(ax, grid, edge="0.75")
-    _annotate_values(ax, grid, pt, norm, skip=(grid.start, grid.goal))
+    _annotate_values(ax, grid, pt, cmap, norm, skip=(grid.start, grid.goal))
     _label_sg(ax, grid)
     _grid_axes(ax, grid)
-    cb = fig.colorbar(im, ax=ax, shrink=0.85)
+    cb = fig.colorbar(im, cax=cax)
     cb.set_label("P-table value (believed potential)")
     undisc = int(np.sum(grid.obstacle & (pt > world.phi.reshape(H, W))))
     sub = f"seed {result.spec.seed}; obstacle cells hatched"
     if undisc:
         sub += f"; {undisc} not (fully) sensed"
-    ax.set_title(_title(title, "Final P-table") + f"\n({sub})", fontsize=11)
+    ax.set_title(_title(title, "Final P-table", "\n") + f"\n({sub})", fontsize=11)
     return fig
 
 
@@ -413,59 +458,84 @@ def _trace_segments(world, trace):
             lx, ly = cells[-1]
             # the point on the boundary between the last cell reached and the one hit
             px, py = lx + 0.5 * np.clip(bx - lx, -1, 1), ly + 0.5 * np.clip(by - ly, -1, 1)
-            coll = (kind, float(world.speed[sa]), (px, py))
+            coll = (kind, float(world.speed[sa]), (px, py),
+                     (int(np.clip(bx - lx, -1, 1)), int(np.clip(by - ly, -1, 1))))
         moves.append((cells, coll, bool(world.goal[sa])))
     return moves
 
 
-def fig_trace(world, results: Sequence[AgentResult], title: str = "") -> Figure:
+def fig_trace(world, results: Sequence[AgentResult], title: str = "",
+              max_labels: int = 12) -> Figure:
+    """Every seed's greedy path: a line through every cell a move passes (sub-steps as
+    small dots, the cell where a move ends as a ring), collisions as red crosses on the
+    boundary between the last cell reached and the cell hit, labelled with |v'| and
+    the kind when there are at most `max_labels` of them."""
     grid = world.grid
     W, H = grid.width, grid.height
-    fig = _figure(7.2, 6.6)
-    ax = fig.add_subplot()
+    k = len(results)
+    per_seed = [_trace_segments(world, r.trace) for r in results]
+    n_coll = sum(m[1] is not None for moves in per_seed for m in moves)
+    label_speeds = n_coll <= max_labels
+    ncol = 1 if k < 3 else 2
+    rows = -(-(k + (n_coll > 0)) // ncol)
+    fig, ax, _ = _grid_figure(grid, colorbar=False, below=0.18 * rows - 0.02,
+                              title_lines=2 if title else 1)
     # light Φ as background so the fields the path avoids are visible
     phi = np.asarray(world.phi, float).reshape(H, W)
-    norm = _field_norm(phi)
-    ax.imshow(phi, cmap="Greys_r", norm=norm, extent=_extent(grid), interpolation="nearest",
-              origin="upper", alpha=0.35, zorder=1)
+    ax.imshow(phi, cmap="Greys_r", norm=_field_cmap_norm(phi)[1], extent=_extent(grid),
+              interpolation="nearest", origin="upper", alpha=0.35, zorder=1)
     _hatch_obstacles(ax, grid, face="0.25", edge="0.6")
-    k = len(results)
     cols = _colours(k)
     offs = np.linspace(-0.18, 0.18, k) if k > 1 else np.zeros(1)
-    for r, c, off in zip(results, cols, offs):
-        moves = _trace_segments(world, r.trace)
+    for r, c, off, moves in zip(results, cols, offs, per_seed):
         reached = bool(moves) and moves[-1][2]
         ncoll = sum(m[1] is not None for m in moves)
-        first = True
+        line, sub, ends, crosses = [], [], [], []
         for cells, coll, _ in moves:
-            xs = np.array([p[0] for p in cells], float) + off
-            ys = np.array([p[1] for p in cells], float) + off
-            ax.plot(xs, ys, color=c, lw=2.0, alpha=0.9, zorder=5, solid_capstyle="round",
-                    label=(f"{_seed_label(r)}: {len(moves)} moves, "
-                           f"{'goal' if reached else 'no goal'}, {ncoll} collision"
-                           f"{'' if ncoll == 1 else 's'}") if first else None)
-            first = False
-            if len(xs) > 2:  # the sub-step cells of the move
-                ax.plot(xs[1:-1], ys[1:-1], ls="none", marker=".", ms=4, color=c, zorder=5)
-            ax.plot(xs[-1], ys[-1], ls="none", marker="o", ms=5, mfc=c, mec="white", mew=0.7,
-                    zorder=6)  # where the move ends: a decision point
+            line.extend(cells if not line else cells[1:])  # a move starts where one ended
+            sub.extend(cells[1:-1])
+            ends.append(cells[-1])
             if coll is not None:
-                kind, speed, (px, py) = coll
-                ax.plot(px + off, py + off, ls="none", marker="X", ms=11, mfc="red", mec="white",
-                        mew=1.0, zorder=7)
-                tag = "obstacle" if kind == OBSTACLE else "wall" if kind == WALL else "?"
-                ax.annotate(f"{speed:.2f} ({tag})", (px + off, py + off), xytext=(6, 6),
-                            textcoords="offset points", fontsize=8, color="darkred",
-                            fontweight="bold", zorder=8,
-                            bbox=dict(boxstyle="round,pad=0.15", fc="white", ec="none",
-                                      alpha=0.8))
-    _label_sg(ax, grid)
+                crosses.append(coll)
+        label = (f"{_seed_label(r)}: {len(moves)} moves, {'goal' if reached else 'no goal'}, "
+                 f"{ncoll} collision{'' if ncoll == 1 else 's'}")
+        xy = np.array(line, float).reshape(-1, 2) + off
+        ax.plot(xy[:, 0], xy[:, 1], color=c, lw=2.0, alpha=0.9, zorder=5,
+                solid_capstyle="round", solid_joinstyle="round", label=label)
+        if sub:
+            p = np.array(sub, float) + off
+            ax.plot(p[:, 0], p[:, 1], ls="none", marker=".", ms=4, color=c, zorder=5)
+        if ends:
+            p = np.array(ends, float) + off
+            ax.plot(p[:, 0], p[:, 1], ls="none", marker="o", ms=5, mfc=c, mec="white",
+                    mew=0.7, zorder=6)
+        if crosses:
+            p = np.array([cr[2] for cr in crosses], float) + off
+            ax.plot(p[:, 0], p[:, 1], ls="none", marker="X", ms=11, mfc="red", mec="white",
+                    mew=1.0, zorder=7, clip_on=False)
+        if not label_speeds:
+            continue
+        for kind, speed, (px, py), (dx, dy) in crosses:
+            tag = "obstacle" if kind == OBSTACLE else "wall" if kind == WALL else "?"
+            # the label goes back into the grid, away from what was hit (screen y is up)
+            ox, oy = -9.0 * dx, 9.0 * dy
+            if dx == 0:
+                ox = 9.0
+            ax.annotate(f"{speed:.2f} ({tag})", (px + off, py + off), xytext=(ox, oy),
+                        textcoords="offset points", fontsize=8, color="darkred",
+                        ha="left" if ox > 0 else "right" if ox < 0 else "center",
+                        va="bottom" if oy > 0 else "top" if oy < 0 else "center",
+                        fontweight="bold", zorder=8,
+                        bbox=dict(boxstyle="round,pad=0.15", fc="white", ec="none", alpha=0.8))
+    _label_sg(ax, grid, corner=True)
     _grid_axes(ax, grid)
-    ax.plot([], [], ls="none", marker="X", ms=9, mfc="red", mec="white",
-            label="collision (speed |v'|)")
-    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), fontsize=8,
-              ncol=1 if k < 3 else 2, frameon=False)
-    ax.set_title(_title(title, "Greedy trace of the final policy from S"), fontsize=11)
+    if n_coll:
+        ax.plot([], [], ls="none", marker="X", ms=9, mfc="red", mec="white",
+                label="collision, speed |v'|" if label_speeds
+                else f"collision ({n_coll}: too many to write their speeds)")
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.07), fontsize=8, ncol=ncol,
+              frameon=False)
+    ax.set_title(_title(title, "Greedy trace of the final policy from S", "\n"), fontsize=11)
     return fig
 
 
@@ -473,10 +543,9 @@ def fig_map(world, title: str = "") -> Figure:
     grid = world.grid
     W, H = grid.width, grid.height
     phi = np.asarray(world.phi, float).reshape(H, W)
-    norm = _field_norm(phi)
-    fig = _figure(6.8, 6.0)
-    ax = fig.add_subplot()
-    im = ax.imshow(phi, cmap="magma", norm=norm, extent=_extent(grid), interpolation="nearest",
+    cmap, norm = _field_cmap_norm(phi)
+    fig, ax, cax = _grid_figure(grid, colorbar=True, title_lines=2 if title else 1)
+    im = ax.imshow(phi, cmap=cmap, norm=norm, extent=_extent(grid), interpolation="nearest",
                    origin="upper", zorder=1)
     for y0, x0 in np.argwhere(grid.obstacle):
         ax.add_patch(Rectangle((x0 + 0.5, y0 + 0.5), 1, 1, facecolor="0.15", edgecolor="0.7",
@@ -487,10 +556,10 @@ def fig_map(world, title: str = "") -> Figure:
                     zorder=4, bbox=dict(boxstyle="circle,pad=0.1", fc="0.15", ec="none"))
     _label_sg(ax, grid)
     _grid_axes(ax, grid)
-    cb = fig.colorbar(im, ax=ax, shrink=0.85)
+    cb = fig.colorbar(im, cax=cax)
     cb.set_label("true field Φ")
-    ax.set_title(_title(title, f"Map: {grid.n_clusters} obstacle clusters (ids on cells), "
-                               f"field Φ"), fontsize=11)
+    ax.set_title(_title(title, f"Map and true field Φ ({grid.n_clusters} obstacle clusters, "
+                               "ids on their cells)", "\n"), fontsize=11)
     return fig
 
 
@@ -505,10 +574,10 @@ def fig_potential(world, title: str = "") -> Figure:
     ey = np.repeat(np.arange(H + 1) + 0.5, 2)[1:-1]
     X, Y = np.meshgrid(ex, ey)
     Z = np.repeat(np.repeat(phi, 2, axis=0), 2, axis=1)
-    norm = _field_norm(phi)
-    fig = _figure(7.6, 6.2)
+    cmap, norm = _field_cmap_norm(phi)
+    fig = _figure(7.6, 6.2, left=0.0, right=0.94, bottom=0.02, top=0.9 if title else 0.94)
     ax = fig.add_subplot(projection="3d")
-    ax.plot_surface(X, Y, Z, cmap="magma", norm=norm, rstride=1, cstride=1, linewidth=0.25,
+    ax.plot_surface(X, Y, Z, cmap=cmap, norm=norm, rstride=1, cstride=1, linewidth=0.25,
                     edgecolor=(0, 0, 0, 0.25), antialiased=False, shade=True)
     ax.set_xlim(0.5, W + 0.5)
     ax.set_ylim(H + 0.5, 0.5)  # row 1 at the back
@@ -524,9 +593,12 @@ def fig_potential(world, title: str = "") -> Figure:
     ax.view_init(elev=35, azim=-60)
     gx, gy = grid.goal
     sx, sy = grid.start
-    top = lo
     for (x, y), ch, col in (((sx, sy), "S", "tab:blue"), ((gx, gy), "G", "tab:green")):
-        ax.text(x, y, phi[y - 1, x - 1] + 0.25 * top, ch, color=col, fontsize=12,
-                fontweight="bold", ha="center", zorder=10)
-    ax.set_title(_title(title, "True potential field Φ"), fontsize=11)
+        z = phi[y - 1, x - 1]
+        ax.plot([x, x], [y, y], [z, z + 0.2 * lo], color=col, lw=1.5, zorder=10)
+        ax.scatter([x], [y], [z], color=col, s=25, depthshade=False, zorder=10)
+        ax.text(x, y, z + 0.25 * lo, ch, color=col, fontsize=12, fontweight="bold",
+                ha="center", zorder=10)
+    fig.suptitle(_title(title, "True potential field Φ", "\n"), fontsize=11, y=0.985,
+                 va="top")
     return fig

@@ -1,0 +1,97 @@
+"""Exact yardsticks from the world's tables: Q*, the best episode, the safest episode.
+
+The world is a small deterministic MDP (SPEC §2), so dynamic programming gives what
+learning is measured against:
+- `q_star`: the fixed point of the SMDP Bellman equation that Q-learning (SPEC §5)
+  converges to, Q*(s,a) = r(s,a) + γ^max(n,1) · max_a' Q*(s',a') (no bootstrap at G);
+- `best_episode`: the largest undiscounted episode reward r_i from S within `max_steps`
+  moves (finite-horizon DP), directly comparable with r_avg and the greedy return;
+- `best_episode(..., safest=True)`: fewest collisions (obstacle and wall), then the
+  largest reward — the safest way through the episode.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .world import NO_COLLISION, World
+
+A = 9
+
+
+def free_states(world: World) -> np.ndarray:
+    """(S,) states on free cells: the only ones an agent can be in."""
+    free = ~world.grid.obstacle.ravel()
+    return np.tile(free, world.kin.n_vel)
+
+
+def q_star(world: World, gamma: float, tol: float = 1e-9, max_iter: int = 100_000) -> np.ndarray:
+    """(S, 9) Q* by value iteration on the SMDP Bellman optimality equation."""
+    S = world.n_states
+    r = world.reward(gamma).reshape(S, A)
+    disc = np.where(world.goal, 0.0, world.discount(gamma)).reshape(S, A)
+    nxt = world.next_state.reshape(S, A)
+    q = np.zeros((S, A))
+    for _ in range(max_iter):
+        q_new = r + disc * q.max(1)[nxt]
+        if np.abs(q_new - q).max() < tol:
+            return q_new
+        q = q_new
+    raise RuntimeError(f"value iteration did not converge in {max_iter} sweeps (gamma={gamma})")
+
+
+def distance(q: np.ndarray, q_ref: np.ndarray, mask: np.ndarray) -> float:
+    """mean |Q - Q*| over the free states (the d1 norm of Eq. 6 against Q*)."""
+    return float(np.abs(q[mask] - q_ref[mask]).mean())
+
+
+@dataclass
+class Episode:
+    ret: float  # undiscounted episode reward
+    moves: int
+    collisions: int
+    obstacle_hits: int
+    reaches_goal: bool
+    trace: list  # [(s, a)]
+
+
+def best_episode(world: World, gamma: float, max_steps: int, safest: bool = False,
+                 start: int | None = None) -> Episode:
+    """The best episode from S by finite-horizon DP over `max_steps` moves.
+
+    safest=False maximises the undiscounted reward; safest=True first minimises the
+    number of collisions, then maximises the reward. Ties go to the lowest action.
+    """
+    S = world.n_states
+    r = world.reward(gamma).reshape(S, A)
+    goal = world.goal.reshape(S, A)
+    nxt = world.next_state.reshape(S, A)
+    coll = (world.collision != NO_COLLISION).reshape(S, A).astype(np.int64)
+    v_r = np.zeros(S)  # value with t moves left: reward ...
+    v_c = np.zeros(S, np.int64)  # ... and collisions
+    policy = np.zeros((max_steps, S), np.int64)
+    for t in range(max_steps - 1, -1, -1):
+        cand_r = r + np.where(goal, 0.0, v_r[nxt])
+        cand_c = coll + np.where(goal, 0, v_c[nxt])
+        if safest:
+            best_c = cand_c.min(1, keepdims=True)
+            a = np.where(cand_c == best_c, cand_r, -np.inf).argmax(1)
+        else:
+            a = cand_r.argmax(1)
+        policy[t] = a
+        rows = np.arange(S)
+        v_r, v_c = cand_r[rows, a], cand_c[rows, a]
+    s = world.start_state if start is None else start
+    trace, ret, hits, obs = [], 0.0, 0, 0
+    for t in range(max_steps):
+        a = int(policy[t, s])
+        trace.append((int(s), a))
+        sa = s * A + a
+        ret += float(r[s, a])
+        hits += int(coll[s, a])
+        obs += int(world.collision[sa] == 1)
+        if goal[s, a]:
+            return Episode(ret, t + 1, hits, obs, True, trace)
+        s = int(nxt[s, a])
+    return Episode(ret, max_steps, hits, obs, False, trace)

@@ -7,6 +7,7 @@ a validated config from a plain dict, so the library is usable from Python direc
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 from typing import Any, Optional
 
@@ -103,6 +104,7 @@ class ApfConfig:
     seeds: int = 1
     plots: bool = True
     progress: bool = True
+    resume: bool = False  # skip a job whose directory already holds a complete, matching run
 
 
 LEVELS = ("1", "2", "3a", "3b", "3c", "4")
@@ -121,8 +123,65 @@ def _fail(key: str, what: str) -> None:
 
 
 def validate(cfg: DictConfig | ApfConfig) -> None:
-    """Check every range and choice that a type cannot (SPEC §9). Raises ConfigError."""
-    c = cfg
+    """The one validation step (SPEC §9): every range and choice a type cannot express, the
+    map (setup.map or the file setup.path) and everything that depends on it. Raises
+    ConfigError("<key or file>: <what is wrong>"); never another exception."""
+    from omegaconf.errors import MissingMandatoryValue, OmegaConfBaseException
+
+    try:
+        _validate(cfg)
+    except MissingMandatoryValue as e:
+        key = e.full_key or "?"
+        if key == "setup.path":
+            _fail(key, "setup=file needs a map file: apf setup=file setup.path=my_map.txt")
+        _fail(key, "has no value (??? in the config); set it on the command line")
+    except OmegaConfBaseException as e:  # a broken interpolation and the like
+        msg = str(e.msg if hasattr(e, "msg") else e).strip().splitlines()[0]
+        _fail(getattr(e, "full_key", None) or "config", msg)
+
+
+def _check_numbers(node: Any, key: str = "") -> None:
+    """Every float leaf is finite: NaN breaks every comparison below, and summary.json is
+    strict JSON (a large number, e.g. kappa=1e9, does what inf would)."""
+    if isinstance(node, dict):
+        for k, v in node.items():
+            _check_numbers(v, f"{key}.{k}" if key else str(k))
+    elif isinstance(node, list):
+        for i, v in enumerate(node):
+            _check_numbers(v, f"{key}.{i}")
+    elif isinstance(node, float):
+        if math.isnan(node):
+            _fail(key, "must be a number, got nan")
+        if math.isinf(node):
+            _fail(key, f"must be finite, got {node}")
+
+
+def _check_keys(node: DictConfig, key: str = "") -> None:
+    """No key the schema does not know (`+foo=1` adds one that nothing would read)."""
+    import dataclasses
+
+    t = OmegaConf.get_type(node)
+    known = {f.name for f in dataclasses.fields(t)} if dataclasses.is_dataclass(t) else None
+    for k in node.keys():
+        if k == "hydra" and not key:
+            continue
+        full = f"{key}.{k}" if key else str(k)
+        if known is not None and k not in known:
+            _fail(full, "unknown key (apf --cfg job lists every key)")
+        child = node._get_node(k)
+        if isinstance(child, DictConfig) and not child._is_missing() and not child._is_none():
+            _check_keys(child, full)
+
+
+def _validate(c) -> None:
+    if isinstance(c, DictConfig):  # resolves every interpolation (a broken one fails here)
+        plain = {k: OmegaConf.to_container(c[k], resolve=True) if OmegaConf.is_config(c[k])
+                 else c[k] for k in c.keys() if k != "hydra"}
+    else:
+        plain = OmegaConf.to_container(OmegaConf.structured(c), resolve=True)
+    _check_numbers(plain)
+    if isinstance(c, DictConfig):
+        _check_keys(c)
     if str(c.level.name) not in LEVELS:
         _fail("level", f"unknown level {c.level.name!r} (choose from {', '.join(LEVELS)})")
     if not (c.tau > 0 and math.isfinite(c.tau)):
@@ -143,7 +202,7 @@ def validate(cfg: DictConfig | ApfConfig) -> None:
     if c.start.random_episodes < 0:
         _fail("start.random_episodes", f"must be >= 0, got {c.start.random_episodes}")
     if c.start.region is not None and len(c.start.region) != 4:
-        _fail("start.region", "must be [x0, y0, x1, y1]")
+        _fail("start.region", f"must be [x0, y0, x1, y1], got {list(c.start.region)}")
     if c.goal.condition not in ("no_overshoot", "stop"):
         _fail("goal.condition", f"must be no_overshoot or stop, got {c.goal.condition!r}")
     p = c.potential
@@ -165,18 +224,54 @@ def validate(cfg: DictConfig | ApfConfig) -> None:
         if abs(vals[d]) > abs(vals[d - 1]) or vals[d] > 0:
             _fail("potential.table", f"potential increases with distance at d={d} "
                   f"({vals[d - 1]} -> {vals[d]}); its magnitude must not grow")
+    if any(int(d) < 0 for d in p.goal_attraction):
+        _fail("potential.goal_attraction", "distances must be >= 0")
     for b in c.reward.bands:
         if not b.lower < b.upper:
             _fail("reward.bands", f"lower must be < upper, got [{b.lower}, {b.upper})")
     e = c.epsilon
     if e.kind not in ("decay", "restart", "constant"):
         _fail("epsilon.kind", f"must be decay, restart or constant, got {e.kind!r}")
-    if e.kind != "constant" and e.b < 1:
-        _fail("epsilon.b", f"must be >= 1 so eps decays, got {e.b}")
+    if e.kind != "constant":
+        if e.b < 1:
+            _fail("epsilon.b", f"must be >= 1 so eps decays, got {e.b}")
+        if e.a < 0 or e.c < 0 or e.a + e.c > 1:
+            _fail("epsilon.a", f"eps = a*b^-n + c must stay in [0, 1]: need a, c >= 0 and "
+                  f"a + c <= 1, got a={e.a}, c={e.c}")
     if e.kind == "constant" and not 0 <= e.value <= 1:
         _fail("epsilon.value", f"must be in [0, 1], got {e.value}")
     if c.level.pnet_boost < 0:
         _fail("level.pnet_boost", f"must be >= 0, got {c.level.pnet_boost}")
+    _validate_map(c)
+
+
+def _validate_map(c) -> None:
+    """The map (SPEC §1, §9) and the keys whose range depends on it."""
+    from .world import load_map_file, parse_map  # world imports this module
+
+    missing_path = isinstance(c.setup, DictConfig) and OmegaConf.is_missing(c.setup, "path")
+    if missing_path or (str(c.setup.name) == "file" and not c.setup.path):
+        _fail("setup.path", "setup=file needs a map file: apf setup=file setup.path=my_map.txt")
+    if c.setup.path:
+        rows, source = load_map_file(c.setup.path), f"setup.path ({c.setup.path})"
+    else:
+        rows, source = list(c.setup.map), "setup.map"
+        if not rows:
+            _fail("setup.map", "the map is empty (or give a map file: setup.path=...)")
+    g = parse_map(rows, source)
+    vcap = max(g.width, g.height, 3)  # faster only leaves the map; tables grow as vmax^3
+    if c.vmax > vcap:
+        _fail("vmax", f"must be <= {vcap} (the larger side of the {g.width}x{g.height} map, "
+              f"at least 3), got {c.vmax}")
+    if c.start.region is not None:
+        x0, y0, x1, y1 = (int(v) for v in c.start.region)
+        if not (1 <= x0 <= x1 <= g.width and 1 <= y0 <= y1 <= g.height):
+            _fail("start.region", f"[{x0}, {y0}, {x1}, {y1}] must satisfy 1 <= x0 <= x1 <= "
+                  f"{g.width} and 1 <= y0 <= y1 <= {g.height} (the map is {g.width}x{g.height})")
+        if c.start.random_episodes > 0 and not any(
+                not g.obstacle[y - 1, x - 1] and (x, y) != g.goal
+                for y in range(y0, y1 + 1) for x in range(x0, x1 + 1)):
+            _fail("start.region", f"[{x0}, {y0}, {x1}, {y1}] holds no free cell to start on")
 
 
 def from_dict(overrides: dict[str, Any] | None = None, **kw: Any) -> DictConfig:
@@ -209,6 +304,8 @@ def _fmt(v: Any) -> str:
         return "[" + ",".join(_fmt(x) for x in v) + "]"
     if isinstance(v, dict):
         return "{" + ",".join(f"{k}:{_fmt(x)}" for k, x in v.items()) + "}"
+    if isinstance(v, str) and not re.fullmatch(r"[\w.\-/+]*", v):  # e.g. a map row "S.#G"
+        return "'" + v.replace("\\", "\\\\").replace("'", "\\'") + "'"
     return str(v)
 
 

@@ -1,7 +1,9 @@
 """What one run leaves in its directory (SPEC §8): episodes.npz, figures/, summary.json.
 
 Every file is written to a temporary name and renamed, and summary.json comes last: a
-summary with `complete: true` means everything beside it is whole.
+summary with `complete: true` means everything beside it is whole. A run that was stopped
+(Ctrl-C, SIGTERM) writes no summary.json but `interrupted.json`: `complete: false`, the
+reason and how far it got. summary.json is strict JSON: a non-finite number is null.
 """
 from __future__ import annotations
 
@@ -9,7 +11,7 @@ import io
 import json
 import os
 import platform
-import tempfile
+import secrets
 from importlib import metadata
 from pathlib import Path
 from typing import Any
@@ -21,24 +23,44 @@ from .trainer import F, FIELDS
 
 SUMMARY = "summary.json"
 EPISODES = "episodes.npz"
+INTERRUPTED = "interrupted.json"
+# config keys that do not change a run's results: ignored when resume=true compares configs
+# (`plots` is compared only one way: a run with figures also serves plots=false)
+RESUME_IGNORES = ("resume", "progress")
 
 
 def atomic_write_bytes(path: Path, data: bytes) -> None:
+    """Write `data` to a temporary file beside `path`, fsync it, rename it over `path`: a
+    reader sees the old file or the whole new one, never a part. Permissions as for any new
+    file (0666 less the umask), unlike tempfile.mkstemp's 0600."""
+    path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    tmp = path.parent / f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp"
     try:
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
         with os.fdopen(fd, "wb") as f:
             f.write(data)
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
     except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        tmp.unlink(missing_ok=True)
         raise
 
 
 def atomic_write_json(path: Path, obj: Any) -> None:
     atomic_write_bytes(path, (json.dumps(obj, indent=2, allow_nan=False) + "\n").encode())
+
+
+def finite(obj: Any) -> Any:
+    """obj with every non-finite float (NaN, ±inf, also in numpy scalars) as None."""
+    if isinstance(obj, dict):
+        return {k: finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [finite(v) for v in obj]
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if np.isfinite(obj) else None
+    return obj
 
 
 def versions() -> dict[str, str]:
@@ -104,9 +126,57 @@ def write_run(outdir: Path, run, *, plots: bool = True) -> dict[str, Any]:
         figures = [str(p.relative_to(outdir)) for p in
                    write_figures(outdir, run.world, run.results, title=title,
                                  eval_every=int(run.config["eval_every"]))]
-    summary = summary_dict(run, {"files": [EPISODES, *figures]})
+    summary = finite(summary_dict(run, {"files": [EPISODES, *figures]}))
     atomic_write_json(outdir / SUMMARY, summary)
     return summary
+
+
+def clear_run(outdir: Path) -> None:
+    """Before a run starts in outdir: remove an earlier run's summary and note, so that a
+    summary.json there can only ever describe the run that wrote the files beside it."""
+    for name in (SUMMARY, INTERRUPTED):
+        (Path(outdir) / name).unlink(missing_ok=True)
+
+
+def write_interrupted(outdir: Path, note: dict[str, Any]) -> Path:
+    """The note an interrupted run leaves instead of a summary (never `complete: true`)."""
+    path = Path(outdir) / INTERRUPTED
+    atomic_write_json(path, finite({**note, "complete": False}))
+    return path
+
+
+def _normal(config: dict[str, Any]) -> dict[str, Any]:
+    """A config as summary.json stores it (JSON keys are strings), without RESUME_IGNORES."""
+    c = json.loads(json.dumps(finite(config)))
+    return {k: v for k, v in c.items() if k not in RESUME_IGNORES}
+
+
+def config_diff(stored: dict[str, Any], wanted: dict[str, Any]) -> list[str]:
+    """Dotted keys whose values differ between a stored run's config and a job's config."""
+    a, b = _normal(stored), _normal(wanted)
+    if a.get("plots") is True or b.get("plots") is False:
+        a.pop("plots", None)
+        b.pop("plots", None)
+    out: list[str] = []
+
+    def walk(x, y, key):
+        if isinstance(x, dict) and isinstance(y, dict):
+            for k in sorted(set(x) | set(y)):
+                walk(x.get(k), y.get(k), f"{key}.{k}" if key else k)
+        elif x != y:
+            out.append(key)
+    walk(a, b, "")
+    return out
+
+
+def resumable(outdir: Path, config: dict[str, Any]) -> tuple[dict | None, list[str]]:
+    """(the complete summary in outdir if it was made with `config`, else None; the keys
+    that differ when a complete summary is there but for another config)."""
+    s = read_summary(outdir)
+    if s is None:
+        return None, []
+    diff = config_diff(s.get("config") or {}, config)
+    return (None, diff) if diff else (s, [])
 
 
 def read_summary(path: Path) -> dict[str, Any] | None:

@@ -24,6 +24,7 @@ seed: 0           # seeds are seed, seed+1, ..., seed+seeds-1
 seeds: 1
 plots: true       # false skips the figures
 progress: true    # rich progress bar
+resume: false     # true: skip a job whose directory holds a complete run of the same config
 
 hydra:
   run:

@@ -1,0 +1,274 @@
+"""Check a command line before Hydra runs it (SPEC §9): one line per bad input, nothing on disk.
+
+Hydra reports its own errors (unknown key, wrong type, unknown group option) on several
+lines with exit status 1, and only after it has made the run or sweep directory. `check`
+composes the config of every job the command line asks for, with Hydra's own machinery
+(the same search path, defaults and overrides as `@hydra.main`), and runs `validate` on
+each — a sweep is checked job by job before its first job starts. Any problem becomes one
+`ConfigError("<key or file>: <what is wrong>")`.
+
+It also quotes numeric config-group choices (`level=2` -> `level='2'`): Hydra's override
+parser reads `2` as an int and rejects it for a group ("Config group override must be a
+string or a list"), so without this no numbered level or setup could be chosen.
+
+    argv = check(sys.argv[1:])   # raises ConfigError; returns the argv to give Hydra
+
+HYDRA_FULL_ERROR=1 re-raises Hydra's own exception (with its traceback); APF_NO_PREFLIGHT=1
+skips the check (each job is still validated when it starts).
+"""
+from __future__ import annotations
+
+import os
+import re
+from typing import Any
+
+from .config import ConfigError, validate
+
+CONFIG_MODULE_PATH = "conf"  # as in @hydra.main(config_path="conf") in apfcli/cli.py
+CONFIG_NAME = "config"
+_NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?")
+
+
+def _hydra(args):
+    """A Hydra instance with the search path @hydra.main builds for apfcli.cli."""
+    from hydra._internal.hydra import Hydra
+    from hydra._internal.utils import create_automatic_config_search_path
+    from hydra.core.config_search_path import SearchPathQuery
+
+    config_path = args.config_path if args.config_path is not None else CONFIG_MODULE_PATH
+    search_path = create_automatic_config_search_path(None, "apfcli.cli", config_path)
+    if args.config_dir is not None:
+        d = os.path.abspath(args.config_dir)
+        if not os.path.isdir(d):
+            raise ConfigError(f"--config-dir: {d!r} is not a directory")
+        search_path.prepend(provider="command-line", path=f"file://{d}",
+                            anchor=SearchPathQuery(provider="schema"))
+    return Hydra.create_main_hydra2(task_name="cli", config_search_path=search_path)
+
+
+def quote_group_numbers(overrides: list[str], is_group) -> list[str]:
+    """`level=2` -> `level='2'`, `level=1,2,3a` -> `level='1','2',3a` for config groups."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    parser = OverridesParser.create()
+    out = []
+    for line in overrides:
+        try:
+            o = parser.parse_override(line)
+        except Exception:  # reported by composition below
+            out.append(line)
+            continue
+        key = o.get_key_element()
+        if o.value_type is None or not is_group(o.key_or_group):
+            out.append(line)
+        elif o.is_sweep_override():
+            if not o.is_discrete_sweep():
+                out.append(line)
+                continue
+            vals = list(o.sweep_string_iterator())
+            q = [f"'{v}'" if _NUMBER.fullmatch(v) else v for v in vals]
+            out.append(f"{key}={','.join(q)}" if q != vals else line)
+        else:
+            v = o.value()
+            out.append(f"{key}='{o.get_value_element_as_str()}'"
+                       if isinstance(v, (int, float)) and not isinstance(v, bool) else line)
+    return out
+
+
+def _first_line(text: Any) -> str:
+    lines = [ln.strip() for ln in str(text).strip().splitlines() if ln.strip()]
+    return lines[0] if lines else str(text)
+
+
+_CONVERT = re.compile(r"Value '(.*)' of type '\w+' could not be converted to (\w+)")
+_TYPES = {"Integer": "an integer", "Float": "a number", "Boolean": "true or false",
+          "String": "a string"}
+
+
+def hydra_error_line(ex: BaseException) -> str:
+    """One line naming the key (or override) and what is wrong, for a Hydra/OmegaConf error."""
+    from hydra.errors import MissingConfigException, OverrideParseException
+    from omegaconf.errors import ConfigAttributeError, ConfigKeyError, OmegaConfBaseException
+
+    if isinstance(ex, ConfigError):
+        return str(ex)
+    if isinstance(ex, MissingConfigException) and ex.missing_cfg_file:
+        group, _, option = ex.missing_cfg_file.rpartition("/")
+        if group and ex.options:
+            return (f"{group}: unknown option {option!r} "
+                    f"(choose from {', '.join(sorted(map(str, ex.options)))})")
+        return _first_line(ex)
+    if isinstance(ex, OverrideParseException):
+        return (f"{ex.override}: cannot parse this override ({_first_line(ex.message)}); "
+                "quote a value with special characters: key='a#b'")
+    cause = ex.__cause__ if isinstance(ex.__cause__, OmegaConfBaseException) else ex
+    if isinstance(cause, OmegaConfBaseException):
+        key = getattr(cause, "full_key", None) or ""
+        msg = _first_line(getattr(cause, "msg", None) or cause)
+        if isinstance(cause, (ConfigKeyError, ConfigAttributeError)) \
+                and re.match(r"Key '.*' not in", msg):
+            return f"{key}: unknown key (apf --cfg job lists every key)"
+        m = _CONVERT.search(msg)
+        if m:
+            msg = f"must be {_TYPES.get(m.group(2), m.group(2))}, got {m.group(1)!r}"
+        m = re.match(r"Value '(.*)' is not a valid bool", msg)
+        if m:
+            msg = f"must be true or false, got {m.group(1)!r}"
+        return f"{key}: {msg}" if key else msg
+    msg = " ".join(str(ex).split())
+    if "Ambiguous value for argument" in msg:
+        arg = re.search(r"argument '([^']*)'", msg)
+        return (f"{arg.group(1) if arg else 'override'}: several values need -m (--multirun) "
+                "to sweep, or key=[a,b] for a list")
+    return msg
+
+
+def _job_label(job: list[str], swept: set[str]) -> str:
+    shown = [o for o in job if o.split("=", 1)[0] in swept] or job
+    return " ".join(shown)
+
+
+def check(argv: list[str]) -> list[str]:
+    """Compose and validate every job of the command line; returns the argv to run."""
+    from hydra._internal.utils import get_args_parser
+    from hydra.core.global_hydra import GlobalHydra
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.types import RunMode
+
+    # intermixed: `apf kappa=1 -m level=1,2` is fine (Hydra's own parse_args would refuse
+    # overrides after a flag; the returned argv puts them last). A bad flag: argparse says
+    # so, exit 2.
+    args = get_args_parser().parse_intermixed_args(argv)
+    if os.environ.get("APF_NO_PREFLIGHT"):
+        return argv
+    try:
+        hydra = _hydra(args)
+        repo = hydra.config_loader.repository
+        overrides = quote_group_numbers(list(args.overrides), repo.group_exists)
+        name = args.config_name or CONFIG_NAME
+        if args.help or args.hydra_help or args.shell_completion:
+            return _replace(argv, args.overrides, overrides)
+        if args.cfg or args.info:  # Hydra shows the config, nothing runs: composing is enough
+            hydra.compose_config(name, overrides, run_mode=RunMode.RUN,
+                                 validate_sweep_overrides=not args.multirun)
+            return _replace(argv, args.overrides, overrides)
+        multirun = bool(args.multirun)
+        if not multirun:
+            try:
+                cfg = hydra.compose_config(name, overrides, run_mode=RunMode.RUN)
+            except Exception:  # a sweep without -m is fine if the config sets hydra.mode
+                if hydra.get_mode(config_name=name, overrides=overrides) != RunMode.MULTIRUN:
+                    raise
+                multirun = True
+            else:
+                multirun = cfg.hydra.mode == RunMode.MULTIRUN
+        if not multirun:
+            HydraConfig.instance().set_config(cfg)
+            validate(cfg)
+        else:
+            _check_sweep(hydra, name, overrides)
+        return _replace(argv, args.overrides, overrides)
+    except ConfigError:
+        raise
+    except Exception as ex:  # Hydra's and OmegaConf's own errors
+        if os.environ.get("HYDRA_FULL_ERROR") == "1":
+            raise
+        raise ConfigError(hydra_error_line(ex)) from ex
+    finally:
+        GlobalHydra.instance().clear()
+
+
+def _check_sweep(hydra, name: str, overrides: list[str]) -> None:
+    """Every job of a basic sweep (as BasicSweeper expands it); other sweepers choose their
+    values while they run: check their fixed part here, each job again when it starts."""
+    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.types import RunMode
+    from omegaconf import OmegaConf, open_dict
+
+    master = hydra.compose_config(name, overrides, run_mode=RunMode.MULTIRUN)
+    sweeper = master.hydra.sweeper
+    task = list(OmegaConf.to_container(master.hydra.overrides.task, resolve=False))
+    parser = OverridesParser.create(config_loader=hydra.config_loader)
+    if str(sweeper.get("_target_", "")).endswith("basic_sweeper.BasicSweeper"):
+        params = [f"{k}={v}" for k, v in (sweeper.get("params") or {}).items()]
+        parsed = parser.parse_overrides(params + task)
+        for o in parsed:
+            if o.is_sweep_override() and not o.is_discrete_sweep():
+                raise ConfigError(f"{o.get_key_element()}: the basic sweeper takes lists "
+                                  "(a,b,c) and range(); interval() needs a sweeper that "
+                                  "samples, e.g. hydra/sweeper=optuna")
+        jobs = BasicSweeper.split_arguments(parsed, None)[0]
+        swept = {o.get_key_element() for o in parsed if o.is_sweep_override()}
+    else:
+        parsed = parser.parse_overrides(task)
+        jobs = [[o.input_line for o in parsed if not o.is_sweep_override()]]
+        swept = set()
+    bad: list[tuple[int, list[str], str]] = []
+    compose = _SweepComposer(hydra, master, parser)
+    for num, job in enumerate(jobs):
+        try:
+            cfg = compose(list(job))
+            with open_dict(cfg):
+                cfg.hydra.job.num = num
+            HydraConfig.instance().set_config(cfg)
+            validate(cfg)
+        except Exception as ex:
+            if os.environ.get("HYDRA_FULL_ERROR") == "1":
+                raise
+            bad.append((num, job, hydra_error_line(ex)))
+    if bad:
+        num, job, msg = bad[0]
+        more = f"; {len(bad)} of {len(jobs)} jobs are bad" if len(bad) > 1 else ""
+        where = f"sweep job {num}: {_job_label(job, swept)}" if swept else "sweep"
+        raise ConfigError(f"{msg} ({where}{more}; nothing was run)")
+
+
+class _SweepComposer:
+    """A sweep job's config as the launcher composes it (ConfigLoader.load_sweep_config),
+    fast: jobs that choose the same config-group options share one composition, and each
+    job's value overrides are applied to a copy of it, as Hydra applies them after the
+    defaults list (ConfigLoaderImpl._apply_overrides_to_config)."""
+
+    def __init__(self, hydra, master, parser):
+        self.hydra, self.master, self.parser = hydra, master, parser
+        self.repo = hydra.config_loader.repository
+        self.bases: dict[tuple[str, ...], Any] = {}
+
+    def __call__(self, job: list[str]):
+        import copy
+
+        from hydra._internal.config_loader_impl import ConfigLoaderImpl
+
+        parsed = self.parser.parse_overrides(job)
+        groups = tuple(o.input_line for o in parsed
+                       if self.repo.group_exists(o.key_or_group) and not isinstance(o.value(), dict))
+        values = [o for o in parsed if o.input_line not in groups]
+        base = self.bases.get(groups)
+        if base is None:
+            try:
+                base = self.hydra.config_loader.load_sweep_config(self.master, list(groups))
+            except Exception as ex:
+                base = ex
+            self.bases[groups] = base
+        if isinstance(base, Exception):
+            raise base
+        cfg = copy.deepcopy(base)
+        ConfigLoaderImpl._apply_overrides_to_config(values, cfg)
+        return cfg
+
+
+def _replace(argv: list[str], old: list[str], new: list[str]) -> list[str]:
+    """argv with the overrides `old` (in order) taken out and `new` appended after the
+    flags, where Hydra's argument parser expects them."""
+    rest, j = [], 0
+    for a in argv:
+        if j < len(old) and a == old[j]:
+            j += 1
+        else:
+            rest.append(a)
+    return rest + list(new)
+
+
+__all__ = ["check", "quote_group_numbers", "hydra_error_line"]

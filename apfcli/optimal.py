@@ -95,3 +95,57 @@ def best_episode(world: World, gamma: float, max_steps: int, safest: bool = Fals
             return Episode(ret, t + 1, hits, obs, True, trace)
         s = int(nxt[s, a])
     return Episode(ret, max_steps, hits, obs, False, trace)
+
+
+# --------------------------------------------------------------------------- cached per world
+
+_CACHE: dict = {}  # (id(world), what, args) -> value, dropped with the world
+
+
+def _cached(world: World, key: tuple, fn):
+    """fn() once per (world, key): worlds are immutable tables, and a sweep's runs on one
+    map (one batch, or one launcher process) share the world object."""
+    import weakref
+
+    k = (id(world),) + key
+    hit = _CACHE.get(k)
+    if hit is not None and hit[0]() is world:
+        return hit[1]
+    if not any(kk[0] == id(world) for kk in _CACHE):
+        weakref.finalize(world, _drop, id(world))
+    v = fn()
+    _CACHE[k] = (weakref.ref(world), v)
+    return v
+
+
+def _drop(wid: int) -> None:
+    for k in [k for k in _CACHE if k[0] == wid]:
+        _CACHE.pop(k, None)
+
+
+def q_star_of(world: World, gamma: float) -> np.ndarray:
+    """q_star(world, gamma), computed once per (world, gamma); treat it as read-only."""
+    q = _cached(world, ("q_star", float(gamma)), lambda: q_star(world, gamma))
+    q.flags.writeable = False
+    return q
+
+
+def free_states_of(world: World) -> np.ndarray:
+    m = _cached(world, ("free",), lambda: free_states(world))
+    m.flags.writeable = False
+    return m
+
+
+def yardsticks(world: World, gamma: float, max_steps: int) -> dict:
+    """The exact yardsticks of a run from S (SPEC §7, issue #7), once per (world, γ,
+    max_steps): the optimal episode (largest undiscounted return) and the safest one
+    (fewest collisions, then the largest return), and V*(S) = max_a Q*(S, a)."""
+    def compute():
+        best = best_episode(world, gamma, max_steps)
+        safe = best_episode(world, gamma, max_steps, safest=True)
+        q = q_star_of(world, gamma)
+        return {"optimal_return": best.ret, "optimal_moves": best.moves,
+                "optimal_collisions": best.collisions,
+                "safest_return": safe.ret, "safest_collisions": safe.collisions,
+                "safest_moves": safe.moves, "v_star_start": float(q[world.start_state].max())}
+    return dict(_cached(world, ("yardsticks", float(gamma), int(max_steps)), compute))

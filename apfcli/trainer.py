@@ -10,7 +10,14 @@ SeedSequence(seed_b): Q's initial values, then two uniforms per move (explore?, 
 action / softmax sample), and its random start cells. Every per-agent computation is
 row-wise, so a seed gives the same bits alone or inside any batch.
 
-Shapes: Q: (B, S, 9); per active slot: s, t, ep: (n,); acc: (n, ACC).
+Speed (issue #3; numbers in the README and benchmarks/bench.py): a batch of up to
+fastpath.FAST_MAX agents trains each agent alone in plain Python (apfcli/fastpath.py, the
+same bits); larger batches step in lock-step with a few dozen numpy calls per move, each
+over the whole batch: the world's tables are fused so that two gathers read all a move
+needs, beliefs are read from tables kept current when they change (rarely), episode sums
+accumulate in record order with one addition.
+
+Shapes: Q: (B, S, 9); per active slot: s, pos, ep, t0: (n,); acc: (n, len(FIELDS)).
 """
 from __future__ import annotations
 
@@ -20,7 +27,7 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from . import levels as lv
+from . import fastpath, levels as lv, optimal
 from .belief import Belief
 from .world import OBSTACLE, WALL, World
 
@@ -28,7 +35,7 @@ from .world import OBSTACLE, WALL, World
 FIELDS = ("reward", "goal", "moves", "obstacle_hits", "wall_hits", "overshoots",
           "interventions", "obstacle_speed", "wall_speed", "epsilon")
 F = {name: i for i, name in enumerate(FIELDS)}
-_CHUNK = 1024  # moves of uniforms drawn per refill (any value gives the same streams)
+_CHUNK = 128  # moves of uniforms drawn per refill (any value gives the same streams)
 
 
 @dataclass(frozen=True)
@@ -46,6 +53,7 @@ class AgentSpec:
     epsilon: dict = field(default_factory=lambda: {"kind": "decay", "a": 0.6, "b": 1.0015, "c": 0.0})
     pnet_boost: float = 0.0
     cutoff: float = -10.0
+    q_init: str = "uniform"  # "potential": Q0 += q·P(ŝ_a) of the initial belief (Wiewiora 2003)
 
 
 @dataclass(frozen=True)
@@ -72,6 +80,9 @@ class AgentResult:
     ptable: np.ndarray  # (P,) final P-table belief
     trace: list  # [(s, a)] greedy moves of the final policy from S
     train_time_s: float = 0.0
+    max_steps: int = 50  # the episode length limit it trained with (Shared.max_steps)
+    # (n_eval,) mean |Q - Q*| over the free states after each ε = 0 evaluation episode
+    d_qstar: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
 
 def epsilon_series(eps: dict, episodes: int, eval_every: int) -> np.ndarray:
@@ -101,6 +112,117 @@ def _start_cells(world: World, region) -> np.ndarray:
     return np.array(cells, np.int64)
 
 
+class _Run:
+    """Everything one call of train() sets up and fills: per-agent tables, Q, records."""
+
+    def __init__(self, world: World, agents: list[AgentSpec], shared: Shared):
+        self.world, self.agents, self.shared = world, agents, shared
+        B, S, A = len(agents), world.n_states, lv.N_ACTIONS
+        self.B, self.S, self.A, self.P = B, S, A, world.n_pos
+        self.n_eps = np.array([a.episodes for a in agents], np.int64)
+        self.total_eps = int(self.n_eps.sum())
+        seqs = [np.random.SeedSequence(a.seed).spawn(3) for a in agents]
+        self.rng_u = [np.random.default_rng(x[1]) for x in seqs]
+        self.rng_start = [np.random.default_rng(x[2]) for x in seqs]
+        # Q initialised uniform in [1e-4, 1e-3] (Appendix A)
+        self.Q = np.empty((B, S, A))
+        for b, x in enumerate(seqs):
+            self.Q[b] = 1e-4 + 9e-4 * np.random.default_rng(x[0]).random((S, A))
+        self.Q_prev = self.Q.copy()  # Q after the last ε = 0 episode, for d1 (Eq. 6)
+        self.dirty = np.zeros((B, S), bool)  # rows changed since then
+        self.d1: list[list[float]] = [[] for _ in range(B)]
+        self.n_evals = np.zeros(B, np.int64)
+        # per-agent tables
+        self.gammas = sorted({a.gamma for a in agents})
+        self.gi = np.array([self.gammas.index(a.gamma) for a in agents], np.int64)
+        self.eps_tab = np.zeros((B, int(self.n_eps.max(initial=0))))
+        for b, a in enumerate(agents):
+            self.eps_tab[b, :a.episodes] = epsilon_series(a.epsilon, a.episodes,
+                                                          shared.eval_every)
+        self.par = {k: np.array([float(getattr(a, k)) for a in agents])
+                    for k in ("kappa", "q", "tau", "alpha", "pnet_boost", "cutoff")}
+        self.levels = np.array([a.level for a in agents])
+        for name in set(self.levels.tolist()):
+            if name not in lv.LEVELS:
+                raise ValueError(f"unknown level {name!r}")
+        self.belief = Belief(world, B, table=shared.table, merge=shared.merge,
+                             goal_attraction=shared.goal_attraction, prior=shared.prior,
+                             outside=shared.outside)
+        # q_init = potential: Q0(s,a) += q·P(ŝ_a) with the initial belief (all zeros unless
+        # potential.prior = full), after the same uniform draws; both trainer paths start here
+        for b, a in enumerate(agents):
+            if a.q_init == "potential":
+                self.Q[b] = self.Q[b] + a.q * self.belief.ptable[b][self.belief.pred_pos]
+                self.Q_prev[b] = self.Q[b]
+            elif a.q_init != "uniform":
+                raise ValueError(f"unknown q_init {a.q_init!r}")
+        # pbrs (SPEC §6): the shaping gain q per agent, 0 for unshaped levels; None: none
+        shaped = [a.level in lv.SHAPED for a in agents]
+        self.shaping_q = (np.array([a.q if sh else 0.0 for a, sh in zip(agents, shaped)])
+                          if any(shaped) else None)
+        # the exact yardstick Q* (value iteration, once per world and γ) and d(Q, Q*)
+        self.q_star = [optimal.q_star_of(world, g) for g in self.gammas]
+        self.free = optimal.free_states_of(world)
+        self.d_qstar: list[list[float]] = [[] for _ in range(B)]
+        self.records = np.zeros((B, int(self.n_eps.max(initial=0)), len(FIELDS)))
+        self.start_cells = _start_cells(world, shared.region) if shared.random_episodes else None
+        self.s0 = world.start_state
+
+    def start_state(self, b: int, episode: int) -> int:
+        if episode < self.shared.random_episodes:
+            k0 = self.s0 // self.P
+            cell = self.start_cells[self.rng_start[b].integers(len(self.start_cells))]
+            return k0 * self.P + int(cell)
+        return self.s0
+
+    def evaluated(self, b: int) -> None:
+        """Agent b ended an ε = 0 episode: d1 against the previous one (Eq. 6), summed over
+        the rows changed since (the others add 0), always in the same order."""
+        dirty = self.dirty[b]
+        rows = np.flatnonzero(dirty)
+        q = self.Q[b].take(rows, 0)
+        prev = self.Q_prev[b]
+        if self.n_evals[b] > 0:
+            self.d1[b].append(float(np.abs(q - prev.take(rows, 0)).sum() / (self.S * self.A)))
+        prev[rows] = q
+        dirty[rows] = False
+        self.n_evals[b] += 1
+        self.track_qstar(b)
+
+    def track_qstar(self, b: int) -> None:
+        """After an evaluation: Q_prev[b] is agent b's Q now; record mean |Q − Q*|."""
+        self.d_qstar[b].append(optimal.distance(self.Q_prev[b], self.q_star[self.gi[b]],
+                                                self.free))
+
+    def tables(self):
+        """World tables over sa = s*9 + a, gathered once per move (two gathers in all).
+
+        TF: (G*S*A, 10) float, per discount group g at row g*S*A + sa: what the move adds
+        to its episode's record, in FIELDS order (reward, goal reached, 1 move, obstacle
+        hit, wall hit, overshoot, 0 interventions, obstacle-hit speed, wall-hit speed),
+        then 0 (the accumulator keeps the episode's ε there).
+        NS: (G*S*A, 3 + words) int64: the next state, the SMDP discount γ^max(n,1) (the
+        bits of a float64), the next state's cell, then the obstacle bits the move senses."""
+        w = self.world
+        obs, wall = w.collision == OBSTACLE, w.collision == WALL
+        TF = np.zeros((len(self.gammas), len(w.next_state), len(FIELDS)))
+        for g, gamma in enumerate(self.gammas):
+            TF[g, :, F["reward"]] = w.reward(gamma)
+            TF[g, :, F["goal"]] = w.goal
+            TF[g, :, F["moves"]] = 1.0
+            TF[g, :, F["obstacle_hits"]] = obs
+            TF[g, :, F["wall_hits"]] = wall
+            TF[g, :, F["overshoots"]] = w.overshoot
+            TF[g, :, F["obstacle_speed"]] = np.where(obs, w.speed, 0.0)
+            TF[g, :, F["wall_speed"]] = np.where(wall, w.speed, 0.0)
+        NS = np.concatenate([np.concatenate([w.next_state[:, None],
+                                             w.discount(gamma).view(np.int64)[:, None],
+                                             w.next_state[:, None] % w.n_pos,
+                                             w.sense.view(np.int64)], 1)
+                             for gamma in self.gammas])
+        return TF.reshape(-1, len(FIELDS)), NS
+
+
 def train(world: World, agents: list[AgentSpec], shared: Shared = Shared(),
           progress: Optional[Callable[[int, int], None]] = None,
           should_stop: Optional[Callable[[], bool]] = None) -> list[AgentResult]:
@@ -110,162 +232,208 @@ def train(world: World, agents: list[AgentSpec], shared: Shared = Shared(),
     ends training early with KeyboardInterrupt (used by interrupt handling).
     """
     t_start = time.perf_counter()
-    B, S, A, P = len(agents), world.n_states, lv.N_ACTIONS, world.n_pos
-    n_eps = np.array([a.episodes for a in agents])
-    total_eps = int(n_eps.sum())
-    seqs = [np.random.SeedSequence(a.seed).spawn(3) for a in agents]
-    rng_u = [np.random.default_rng(x[1]) for x in seqs]
-    rng_start = [np.random.default_rng(x[2]) for x in seqs]
+    run = _Run(world, agents, shared)
+    if fastpath.eligible(run):  # a few agents: each alone, in plain Python (same bits)
+        fastpath.train_each(run, progress, should_stop)
+    else:
+        _lockstep(run, progress, should_stop)
+    if progress is not None:
+        progress(run.total_eps, run.total_eps)
+    train_time = time.perf_counter() - t_start
 
-    # Q initialised uniform in [1e-4, 1e-3] (Appendix A)
-    Q = np.empty((B, S, A))
-    for b, x in enumerate(seqs):
-        Q[b] = 1e-4 + 9e-4 * np.random.default_rng(x[0]).random((S, A))
-    Q_prev = Q.copy()  # Q after the last ε = 0 episode, for d1 (Eq. 6)
-    dirty = np.zeros((B, S), bool)  # rows changed since then
+    B, Q, belief = run.B, run.Q, run.belief
+    traces = greedy_traces(world, Q, belief, agents, run.par, shared.max_steps)
+    return [AgentResult(agents[b], run.records[b, :agents[b].episodes], np.array(run.d1[b]),
+                        Q[b], belief.ptable[b].copy(), traces[b], train_time,
+                        shared.max_steps, np.array(run.d_qstar[b])) for b in range(B)]
 
-    # per-agent tables
-    gammas = sorted({a.gamma for a in agents})
-    gi_all = np.array([gammas.index(a.gamma) for a in agents])
-    R = np.stack([world.reward(g) for g in gammas])  # (G, S*A)
-    DISC = np.stack([world.discount(g) for g in gammas])
-    EV = np.stack([world.collision == OBSTACLE, world.collision == WALL, world.overshoot,
-                   np.where(world.collision == OBSTACLE, world.speed, 0.0),
-                   np.where(world.collision == WALL, world.speed, 0.0)], 1).astype(float)
-    NEXT, GOAL, SENSE = world.next_state, world.goal, world.sense
-    eps_tab = np.zeros((B, int(n_eps.max())))
-    for b, a in enumerate(agents):
-        eps_tab[b, :a.episodes] = epsilon_series(a.epsilon, a.episodes, shared.eval_every)
-    par_all = {k: np.array([float(getattr(a, k)) for a in agents])
-               for k in ("kappa", "q", "tau", "alpha", "pnet_boost", "cutoff")}
-    level_all = np.array([a.level for a in agents])
-    for name in set(level_all):
-        if name not in lv.LEVELS:
-            raise ValueError(f"unknown level {name!r}")
 
-    belief = Belief(world, B, table=shared.table, merge=shared.merge,
-                    goal_attraction=shared.goal_attraction, prior=shared.prior,
-                    outside=shared.outside)
-    records = np.zeros((B, int(n_eps.max()), len(FIELDS)))
-    d1: list[list[float]] = [[] for _ in range(B)]
-    n_evals = np.zeros(B, np.int64)
-    start_cells = _start_cells(world, shared.region) if shared.random_episodes else None
-    s0 = world.start_state
-    k0 = s0 // P
+def _rowmax(x: np.ndarray) -> np.ndarray:
+    """x.max(1) for (n, 9) x; exact either way, faster on the transposed copy for large n."""
+    return np.ascontiguousarray(x.T).max(0) if len(x) >= 32 else x.max(1)
 
-    def start_state(b: int, episode: int) -> int:
-        if episode < shared.random_episodes:
-            return k0 * P + int(start_cells[rng_start[b].integers(len(start_cells))])
-        return s0
 
-    # active slots (compacted as agents finish)
+_EPS = F["epsilon"]
+_SPEED = slice(F["obstacle_speed"], F["wall_speed"] + 1)
+_HITS = slice(F["obstacle_hits"], F["wall_hits"] + 1)
+
+
+def _lockstep(run: _Run, progress, should_stop) -> None:
+    """All agents in lock-step, one move each per iteration (numpy over the batch).
+
+    Slot arrays (n,) follow the active agents and are compacted when one finishes. The
+    levels get q as an (n, 9) view of an actions-major (9, n) copy: their per-agent
+    broadcasts and the softmax then run along contiguous memory (same values)."""
+    world, belief, shared = run.world, run.belief, run.shared
+    B, S, A, P = run.B, run.S, run.A, run.P
+    Q2, Qf = run.Q.reshape(B * S, A), run.Q.reshape(-1)
+    dirty = run.dirty.reshape(-1)
+    TF, NS = run.tables()
+    SENSE_AT = world.sense_at.view(np.int64)
+    one_gamma = len(run.gammas) == 1
+    max_steps, eval_every = shared.max_steps, shared.eval_every
+    random_episodes = shared.random_episodes
+    records, eps_tab, s0 = run.records, run.eps_tab, run.s0
+    MOVES, INTERVENTIONS = F["moves"], F["interventions"]
+
+    # active slots
     ids = np.arange(B)
-    s = np.array([start_state(b, 0) for b in range(B)], np.int64)
-    belief.sense(ids, world.sense_at[s % P])
-    t = np.zeros(B, np.int64)
+    s = np.array([run.start_state(b, 0) for b in range(B)], np.int64)
+    pos = s % P  # the agents' cells
+    belief.sense(ids, world.sense_at[pos])
+    unk = ~belief.known[ids].view(np.int64)  # obstacles each agent has not seen yet
+    base = ids * S  # row of (agent, state 0) in Q2
+    base9 = base * A
+    gbase = run.gi * (S * A)
+    t0 = np.zeros(B, np.int64)  # step at which the current episode started
     ep = np.zeros(B, np.int64)
-    eps_cur = eps_tab[:, 0].copy()
-    acc = np.zeros((B, 7))  # reward, obs, wall, overshoot, obs speed, wall speed, interventions
-    gi, alpha = gi_all.copy(), par_all["alpha"].copy()
-    par = {k: v.copy() for k, v in par_all.items()}
-    groups = _groups(level_all[ids])
-    ubuf = np.empty((B, _CHUNK, 2))
+    n_eps = run.n_eps.copy()
+    acc = np.zeros((B, len(FIELDS)))  # the current episode's sums, in FIELDS order, and ε
+    acc[:, _EPS] = eps_tab[:, 0]
+    is_eval = (np.arange(eps_tab.shape[1]) + 1) % eval_every == 0  # by episode index
+    alpha = run.par["alpha"].copy()
+    shq = None if run.shaping_q is None else run.shaping_q.copy()  # pbrs gains per slot
+    par = {k: v.copy() for k, v in run.par.items()}
+    groups = _groups(run.levels[ids], par)
+    col = None  # columns of the uniform buffers still in use (None: all, in order)
     ptr = _CHUNK
     step = 0
     done_eps = 0
-    max_steps = shared.max_steps
+    deadline = max_steps - 1  # first step at which some episode hits max_steps
 
     while len(ids):
-        if ptr == _CHUNK:
-            for j, b in enumerate(ids):
-                ubuf[j] = rng_u[b].random((_CHUNK, 2))
-            ptr = 0
-        u = ubuf[:len(ids), ptr]
-        ptr += 1
         n = len(ids)
-        qrow = Q[ids, s]  # (n, 9)
+        if ptr == _CHUNK:  # the next _CHUNK moves' uniforms, (move, slot)
+            u = np.empty((n, _CHUNK, 2))
+            for j, b in enumerate(ids):
+                run.rng_u[b].random(out=u[j])
+            U0, U1 = u[:, :, 0].T.copy(), u[:, :, 1].T.copy()
+            RA = (U1 * lv.N_ACTIONS).astype(np.int64)  # the random action of an exploring move
+            col = None
+            ptr = 0
+        if col is None:
+            u0, u1, ra = U0[ptr], U1[ptr], RA[ptr]
+        else:
+            u0, u1, ra = U0[ptr].take(col), U1[ptr].take(col), RA[ptr].take(col)
+        ptr += 1
+
+        eps_cur = acc[:, _EPS]
+        rows = base + s
+        qrow = Q2.take(rows, 0)  # (n, 9)
+        q = qrow.T.copy().T if n >= lv._WIDE else qrow  # the same, actions-major in memory
         if len(groups) == 1:
-            name, _ = groups[0]
-            ctx = lv.Ctx(belief, ids, s, par)
-            a, fired = lv.act(lv.LEVELS[name](qrow, ctx), u, eps_cur, ctx)
+            fn, _, par_g = groups[0]
+            ctx = lv.Ctx(belief, ids, s, par_g, rows=rows, pos=pos)
+            a, fired = lv.choose(fn(q, ctx), u0, u1, eps_cur, ctx, random_action=ra,
+                                 q_rows=(q, qrow))
+            if fired is not None:
+                acc[:, INTERVENTIONS] += fired
         else:
             a = np.empty(n, np.int64)
-            fired = np.empty(n, bool)
-            for name, g in groups:
-                ctx = lv.Ctx(belief, ids[g], s[g], {k: v[g] for k, v in par.items()})
-                a[g], fired[g] = lv.act(lv.LEVELS[name](qrow[g], ctx), u[g], eps_cur[g], ctx)
+            for fn, g, par_g in groups:
+                ctx = lv.Ctx(belief, ids[g], s[g], par_g, rows=rows[g], pos=pos[g])
+                a[g], fired = lv.choose(fn(q[g], ctx), u0[g], u1[g], eps_cur[g], ctx,
+                                        random_action=ra[g])
+                if fired is not None:
+                    acc[g, INTERVENTIONS] += fired
 
         sa = s * A + a
-        s2 = NEXT[sa]
-        r = R[gi, sa]
-        done = GOAL[sa]
+        gsa = sa if one_gamma else sa + gbase
+        tf = TF.take(gsa, 0)  # (n, 10)
+        ns = NS.take(gsa, 0)  # (n, 3 + words)
+        s2 = ns[:, 0]
+        done = tf[:, 1]  # goal reached: 1.0 / 0.0
+        n_done = np.count_nonzero(done)
         # SMDP Q-update (Eq. 2): no bootstrap at the goal; a time limit still bootstraps
-        target = np.where(done, r, r + DISC[gi, sa] * Q[ids, s2].max(1))
-        q_sa = qrow[np.arange(n), a]
-        Q[ids, s, a] = q_sa + alpha * (target - q_sa)
-        dirty[ids, s] = True
-        acc[:, 0] += r
-        acc[:, 1:6] += EV[sa]
-        acc[:, 6] += fired
-        belief.sense(ids, SENSE[sa])
-        s = s2
-        t += 1
-        step += 1
-        ended = done | (t >= max_steps)
-        if ended.any():
-            e = np.flatnonzero(ended)
+        r = tf[:, 0]
+        if shq is not None:  # pbrs: + F in the target only (acc gets tf, the true reward)
+            r = r + shaping(belief, ids, pos, ns[:, 2], ns[:, 1].view(np.float64), done, shq)
+        target = r + ns[:, 1].view(np.float64) * _rowmax(Q2.take(base + s2, 0))
+        if n_done:
+            target = np.where(done, r, target)
+        fi = base9 + sa
+        q_sa = Qf.take(fi)
+        Qf[fi] = q_sa + alpha * (target - q_sa)
+        dirty[rows] = True
+        acc += tf
+        seen = ns[:, 3:] & unk
+        if np.count_nonzero(seen):
+            j = np.flatnonzero(seen.any(1))
+            belief.sense(ids[j], ns[j, 3:].view(np.uint64))
+            unk[j] = ~belief.known[ids[j]].view(np.int64)
+        s, pos = s2, ns[:, 2]
+
+        if n_done or step >= deadline:
+            moves = acc[:, MOVES]
+            e = np.flatnonzero((done != 0) | (moves >= max_steps)) if step >= deadline \
+                else np.flatnonzero(done)
             be, ee = ids[e], ep[e]
-            hits_o, hits_w = acc[e, 1], acc[e, 2]
-            records[be, ee] = np.stack([
-                acc[e, 0], done[e].astype(float), t[e].astype(float), hits_o, hits_w,
-                acc[e, 3], acc[e, 6],
-                np.where(hits_o > 0, acc[e, 4] / np.maximum(hits_o, 1), 0.0),
-                np.where(hits_w > 0, acc[e, 5] / np.maximum(hits_w, 1), 0.0),
-                eps_cur[e]], 1)
+            rec = acc[e]
+            # mean collision speeds, 0 without a hit (then the speed sum is exactly 0.0)
+            rec[:, _SPEED] /= np.maximum(rec[:, _HITS], 1)
+            records[be, ee] = rec
             done_eps += len(e)
-            for j in e[((ee + 1) % shared.eval_every) == 0]:
-                b = ids[j]
-                rows = np.flatnonzero(dirty[b])
-                if n_evals[b] > 0:
-                    d1[b].append(float(np.abs(Q[b, rows] - Q_prev[b, rows]).sum() / (S * A)))
-                Q_prev[b, rows] = Q[b, rows]
-                dirty[b, rows] = False
-                n_evals[b] += 1
+            ev = is_eval.take(ee)
+            if np.count_nonzero(ev):
+                for j in e[ev]:
+                    run.evaluated(ids[j])
             ep[e] += 1
-            keep = ep < n_eps[ids]
-            for j in e:
-                if keep[j]:
-                    s[j] = start_state(ids[j], int(ep[j]))
-            t[e] = 0
+            keep = ep < n_eps
+            s[e] = s0
+            pos[e] = s0 % P
+            t0[e] = step + 1
             acc[e] = 0.0
+            acc[e, _EPS] = eps_tab[ids[e], np.minimum(ep[e], eps_tab.shape[1] - 1)]
+            if random_episodes:
+                for j in e[keep[e] & (ep[e] < random_episodes)]:
+                    s[j] = run.start_state(ids[j], int(ep[j]))
+                    pos[j] = s[j] % P
             if not keep.all():
-                ids, s, t, ep, gi, alpha, acc = (x[keep] for x in (ids, s, t, ep, gi, alpha, acc))
-                eps_cur = eps_cur[keep]
-                ubuf = ubuf[keep]
+                ids, s, pos, t0, ep, n_eps, acc, alpha, base, base9, gbase, unk = (
+                    x[keep] for x in (ids, s, pos, t0, ep, n_eps, acc, alpha, base, base9,
+                                      gbase, unk))
                 par = {k: v[keep] for k, v in par.items()}
-                groups = _groups(level_all[ids])
+                if shq is not None:
+                    shq = shq[keep]
+                groups = _groups(run.levels[ids], par)
+                col = np.flatnonzero(keep) if col is None else col[keep]
                 e = np.flatnonzero(np.isin(ids, be))
-            eps_cur[e] = eps_tab[ids[e], ep[e]]
             if len(e):
-                belief.sense(ids[e], world.sense_at[s[e] % P])
+                if random_episodes:  # sense at the new start (S itself was seen at episode 0)
+                    bits = SENSE_AT[pos[e]]
+                    if np.count_nonzero(bits & unk[e]):
+                        belief.sense(ids[e], bits.view(np.uint64))
+                        unk[e] = ~belief.known[ids[e]].view(np.int64)
+            if len(ids) and step >= deadline:  # (a goal only ever moves it later)
+                deadline = int(t0.min()) + max_steps - 1
+        step += 1
         if progress is not None and step % 256 == 0:
-            progress(done_eps, total_eps)
+            progress(done_eps, run.total_eps)
         if should_stop is not None and step % 64 == 0 and should_stop():
             raise KeyboardInterrupt
-    if progress is not None:
-        progress(done_eps, total_eps)
-    train_time = time.perf_counter() - t_start
-
-    traces = greedy_traces(world, Q, belief, agents, par_all, max_steps)
-    return [AgentResult(agents[b], records[b, :agents[b].episodes], np.array(d1[b]), Q[b],
-                        belief.ptable[b].copy(), traces[b], train_time) for b in range(B)]
 
 
-def _groups(level_names: np.ndarray) -> list[tuple[str, np.ndarray]]:
+def shaping(belief: Belief, ids, pos, pos2, disc, done, gain) -> np.ndarray:
+    """Potential-based shaping (Ng, Harada & Russell 1999; SPEC §6 pbrs) of one move per
+    slot: F = γ^max(n,1)·q·Φ̂(s') − q·Φ̂(s), Φ̂ the agent's P-table as it was when it chose
+    the action (before the move's sensing), Φ̂ = 0 at the goal (terminal). (n,) floats."""
+    pt = belief.ptable.reshape(-1)
+    row = ids * belief.n_pos
+    h = gain * pt.take(row + pos)
+    h2 = gain * pt.take(row + pos2)
+    return np.where(done != 0, -h, disc * h2 - h)
+
+
+def _groups(level_names: np.ndarray, par: dict) -> list:
+    """[(level function, slot indices or None for all, its parameters)] per level present."""
     names = list(dict.fromkeys(level_names.tolist()))
     if len(names) == 1:
-        return [(names[0], np.arange(len(level_names)))]
-    return [(nm, np.flatnonzero(level_names == nm)) for nm in names]
+        return [(lv.LEVELS[names[0]], None, par)]
+    out = []
+    for nm in names:
+        g = np.flatnonzero(level_names == nm)
+        out.append((lv.LEVELS[nm], g, {k: v[g] for k, v in par.items()}))
+    return out
 
 
 def greedy_traces(world: World, Q: np.ndarray, belief: Belief, agents, par_all, max_steps):
@@ -280,7 +448,8 @@ def greedy_traces(world: World, Q: np.ndarray, belief: Belief, agents, par_all, 
     u = np.zeros((B, 2))
     for _ in range(max_steps):
         a = np.empty(B, np.int64)
-        for name, g in _groups(level_all):
+        for name in dict.fromkeys(level_all.tolist()):
+            g = np.flatnonzero(level_all == name)
             ctx = lv.Ctx(belief, ids[g], s[g], {k: v[g] for k, v in par_all.items()})
             a[g], _ = lv.act(lv.LEVELS[name](Q[g, s[g]], ctx), u[g], np.zeros(len(g)), ctx,
                              greedy=True)

@@ -1,0 +1,237 @@
+"""Trainer throughput (issue #3): ns per agent-move as the batch grows, and the default run.
+
+    make bench                      # or: .venv/bin/python benchmarks/bench.py
+    .venv/bin/python benchmarks/bench.py --quick          # fewer episodes and repetitions
+    .venv/bin/python benchmarks/bench.py --sizes 1 8 64   # some batch sizes only
+
+Every measurement runs in a fresh subprocess (so its peak memory, ru_maxrss, is its own)
+and trains through the library (`apfcli.run.train`, setup 1): B agents = B seeds in one
+batch. Time is the trainer's own (`train_time_s`: setup, learning, no metrics or plots);
+ns per agent-move = time / moves summed over the B agents. The median of the repetitions
+is shown. The machine is shared: the load average is printed with the table.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+LEVELS = {"1": {"level": "1", "kappa": 15.0}, "3b": {"level": "3b", "tau": 5.0, "q": 40.0}}
+SIZES = (1, 8, 64, 256, 1024)
+
+
+def plan(quick: bool) -> dict[int, tuple[int, int]]:
+    """B -> (episodes, repetitions). Large batches run fewer episodes (reported per move)."""
+    if quick:
+        return {1: (2500, 3), 8: (500, 3), 64: (200, 3), 256: (200, 3), 1024: (100, 1)}
+    return {1: (2500, 5), 8: (2500, 3), 64: (1000, 3), 256: (1000, 3), 1024: (500, 3)}
+
+
+# --------------------------------------------------------------------------- one measurement
+
+def one(level: str, batch: int, episodes: int) -> dict:
+    """Train once in this process; returns times, moves and peak RSS (run as --one)."""
+    import resource
+
+    from apfcli.run import train
+
+    t0 = time.perf_counter()
+    run = train(**LEVELS[level], seeds=batch, episodes=episodes, seed=0)
+    wall = time.perf_counter() - t0
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss  # KiB on Linux
+    return {"train_s": run.train_time_s, "call_s": wall, "moves": run.moves_total,
+            "peak_rss_mib": rss / 1024}
+
+
+def measure(level: str, batch: int, episodes: int) -> dict:
+    out = subprocess.run([sys.executable, __file__, "--one", level, str(batch), str(episodes)],
+                         capture_output=True, text=True, cwd=ROOT)
+    if out.returncode:
+        raise SystemExit(f"bench: B={batch} level {level} failed:\n{out.stderr[-2000:]}")
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+# --------------------------------------------------------------------------- the table
+
+def machine() -> str:
+    cpu = platform.processor() or "?"
+    try:
+        for line in subprocess.run(["lscpu"], capture_output=True, text=True).stdout.splitlines():
+            if line.startswith("Model name:"):
+                cpu = line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return f"{os.cpu_count()} CPUs, {cpu}; Python {platform.python_version()}"
+
+
+def throughput(args, console) -> list[dict]:
+    from rich.table import Table
+
+    steps = plan(args.quick)
+    rows = []
+    load0 = os.getloadavg()[0]
+    for level in args.levels:
+        for batch in args.sizes:
+            episodes, reps = steps.get(batch, (500, 3))
+            if args.reps:
+                reps = args.reps
+            runs = [measure(level, batch, episodes) for _ in range(reps)]
+            ns = statistics.median(r["train_s"] / r["moves"] * 1e9 for r in runs)
+            rows.append({"level": level, "B": batch, "episodes": episodes, "reps": reps,
+                         "moves": runs[0]["moves"], "ns": ns,
+                         "train_s": statistics.median(r["train_s"] for r in runs),
+                         "rss": max(r["peak_rss_mib"] for r in runs)})
+            console.print(f"  level {level:>2}  B={batch:<5} {ns:9.0f} ns/agent-move", style="dim")
+    load1 = os.getloadavg()[0]
+
+    table = Table(title="Trainer throughput, setup 1 (median of reps; time = trainer only)")
+    for name, just in (("level", "left"), ("B", "right"), ("episodes", "right"),
+                       ("agent-moves", "right"), ("ns / agent-move", "right"),
+                       ("agent-moves / s", "right"), ("train s", "right"),
+                       ("peak RSS MiB", "right"), ("reps", "right")):
+        table.add_column(name, justify=just, no_wrap=True)
+    for r in rows:
+        table.add_row("1 (κ=15)" if r["level"] == "1" else "3b (τ=5, q=40)", str(r["B"]),
+                      str(r["episodes"]), f"{r['moves']:,}", f"{r['ns']:,.0f}",
+                      f"{1e9 / r['ns']:,.0f}", f"{r['train_s']:.2f}", f"{r['rss']:,.0f}",
+                      str(r["reps"]))
+    console.print(table)
+    console.print(f"load average (1 min) {load0:.2f} before, {load1:.2f} after; {machine()}")
+    return rows
+
+
+def default_run(args, console) -> None:
+    """The default experiment (setup 1, level 1, κ = 15, 2500 episodes, one seed)."""
+    reps = args.reps or (3 if args.quick else 5)
+    runs = [measure("1", 1, 2500) for _ in range(reps)]
+    t = statistics.median(r["train_s"] for r in runs)
+    mv = runs[0]["moves"]
+    every = ", ".join(f"{r['train_s']:.3f}" for r in runs)
+    console.print(f"default run (setup 1, level 1, κ=15, 2500 episodes, seed 0): "
+                  f"[bold]{t:.3f} s[/bold] training, {mv:,} moves, "
+                  f"{t / mv * 1e6:.1f} µs/move (median of {reps}; all: {every})")
+
+
+# --------------------------------------------------------------------------- sweep timing
+# (the owner of hydra_plugins/ keeps this section)
+
+SWEEP_GRID = ["level=3b", "tau=1,5,15,20,30", "q=0,1,20,40,60,100", "seeds=4"]  # Table 7.2
+
+
+def _sweep_once(outdir: Path, args: list[str]) -> dict:
+    """`apf -m SWEEP_GRID args` into outdir: wall time, and the phases the batched
+    launcher reports on stderr (compose, train, write)."""
+    import re
+
+    t0 = time.perf_counter()
+    proc = subprocess.run([str(Path(sys.executable).with_name("apf")), "-m", *SWEEP_GRID,
+                           *args, f"hydra.sweep.dir={outdir}"],
+                          capture_output=True, text=True, cwd=outdir.parent)
+    wall = time.perf_counter() - t0
+    if proc.returncode:
+        raise SystemExit(f"bench --sweep: {' '.join(args)} failed:\n{proc.stderr[-2000:]}")
+    err = " ".join(proc.stderr.split())
+    phases = {k: float(v) for k, v in re.findall(r"(compose|train|write) ([\d.]+) s", err)}
+    return {"wall_s": wall, "jobs": sum(p.is_dir() for p in outdir.iterdir()), **phases}
+
+
+def _same_sweeps(a: Path, b: Path) -> bool:
+    """Every job's summary.json (but for the run times) and episodes.npz are the same."""
+    import numpy as np
+
+    for job in sorted(p.name for p in a.iterdir() if p.is_dir()):
+        sa, sb = (json.loads((d / job / "summary.json").read_text()) for d in (a, b))
+        for x in (sa, sb):
+            x.pop("wall_time_s"), x.pop("train_time_s")
+        if sa != sb:
+            return False
+        with np.load(a / job / "episodes.npz") as ea, np.load(b / job / "episodes.npz") as eb:
+            if sorted(ea.files) != sorted(eb.files) or any(
+                    ea[k].tobytes() != eb[k].tobytes() for k in ea.files):
+                return False
+    return True
+
+
+def sweep(args, console) -> None:
+    """Table 7.2 sweep timing (`--sweep`): the thesis grid (level 3b on setup 1, τ ∈
+    {1,5,15,20,30} × q ∈ {0,1,20,40,60,100}, 4 seeds, 2500 episodes: 30 jobs, 120 agents)
+    through `apf -m` in a fresh directory, with the basic launcher and with
+    `hydra/launcher=batched`, plots=false; then the cost of the figures (plots=true) with
+    n_plot_jobs=1 and one per core. --quick: 500 episodes. The wall time includes what
+    every sweep pays before a launcher starts: process start, apf's preflight (every job
+    composed and validated) and Hydra's sweep check (every job composed once more)."""
+    import tempfile
+
+    from rich.table import Table
+
+    episodes = 500 if args.quick else 2500
+    cores = os.cpu_count() or 1
+    runs = [("basic", ["plots=false"]),
+            ("batched", ["hydra/launcher=batched", "plots=false"]),
+            ("batched, plots=true", ["hydra/launcher=batched", "plots=true",
+                                     "hydra.launcher.n_plot_jobs=1"])]
+    if cores > 1:
+        runs.append((f"batched, plots=true, n_plot_jobs={cores}",
+                     ["hydra/launcher=batched", "plots=true", f"hydra.launcher.n_plot_jobs={cores}"]))
+    load0 = os.getloadavg()[0]
+    out = {}
+    with tempfile.TemporaryDirectory(prefix="apf-bench-sweep-") as tmp:
+        for i, (name, extra) in enumerate(runs):
+            d = Path(tmp) / str(i)
+            out[name] = _sweep_once(d, [*extra, f"episodes={episodes}"])
+            out[name]["dir"] = d
+        same = _same_sweeps(out["basic"]["dir"], out["batched"]["dir"])
+        load1 = os.getloadavg()[0]
+    table = Table(title=f"Table 7.2 sweep ({' '.join(SWEEP_GRID)} episodes={episodes}; "
+                        f"{out['basic']['jobs']} jobs)", title_justify="left")
+    for col in ("launcher", "wall s", "× basic", "compose s", "train s", "write s"):
+        table.add_column(col, justify="left" if col == "launcher" else "right")
+    base = out["basic"]["wall_s"]
+    for name, r in out.items():
+        table.add_row(name, f"{r['wall_s']:.1f}", f"{base / r['wall_s']:.1f}",
+                      *(f"{r[k]:.2f}" if k in r else "—" for k in ("compose", "train", "write")))
+    console.print(table)
+    console.print(f"batched outputs identical to basic (summary.json but for times, "
+                  f"episodes.npz bit for bit): {same}; load average (1 min) {load0:.2f} "
+                  f"before, {load1:.2f} after; {machine()}")
+
+
+# --------------------------------------------------------------------------- main
+
+def main(argv=None) -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--quick", action="store_true", help="fewer episodes and repetitions")
+    p.add_argument("--sizes", type=int, nargs="+", default=list(SIZES), help="batch sizes B")
+    p.add_argument("--levels", nargs="+", default=list(LEVELS), choices=list(LEVELS))
+    p.add_argument("--reps", type=int, default=0, help="repetitions (default: by B)")
+    p.add_argument("--no-default", action="store_true", help="skip the default-run timing")
+    p.add_argument("--no-throughput", action="store_true", help="skip the batch-size table")
+    p.add_argument("--sweep", action="store_true", help="also time the Table 7.2 sweep")
+    p.add_argument("--one", nargs=3, metavar=("LEVEL", "B", "EPISODES"), help=argparse.SUPPRESS)
+    args = p.parse_args(argv)
+    if args.one:
+        level, batch, episodes = args.one
+        print(json.dumps(one(level, int(batch), int(episodes))))
+        return
+
+    from rich.console import Console
+
+    console = Console(width=max(Console().width, 120))
+    console.rule("apf trainer benchmark")
+    if not args.no_default:
+        default_run(args, console)
+    if not args.no_throughput:
+        throughput(args, console)
+    if args.sweep:
+        sweep(args, console)
+
+
+if __name__ == "__main__":
+    main()

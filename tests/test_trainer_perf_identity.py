@@ -1,0 +1,258 @@
+"""The trainer's fast paths give the same bits as the plain computation (issue #3, SPEC §10).
+
+- the small-batch path (apfcli/fastpath.py: one agent at a time in Python) against the
+  lock-step numpy path, for every level and the unusual settings;
+- each level's scalar twin against its level function, on random rows;
+- the wide (actions-major) softmax sampler against the row-wise one, NaN and ±inf included;
+- the per-state belief table against the lookups it replaces;
+- digests of runs recorded with the trainer before it was made fast (greedy levels: no exp,
+  so the bits do not depend on the CPU's SIMD exp).
+"""
+from __future__ import annotations
+
+import functools
+import hashlib
+from pathlib import Path
+
+import numpy as np
+import pytest
+from omegaconf import OmegaConf
+
+from apfcli import fastpath
+from apfcli import levels as lv
+from apfcli import trainer
+from apfcli.belief import Belief
+from apfcli.trainer import AgentSpec, Shared, train
+from apfcli.world import build_world, parse_map
+
+CONF = Path(__file__).resolve().parents[1] / "conf"
+THESIS = {0: -10.0, 1: -5.0, 2: -3.0}
+
+
+@functools.lru_cache(maxsize=None)
+def world_of(setup: str, goal: str = "no_overshoot"):
+    rows = list(OmegaConf.load(CONF / f"setup/{setup}.yaml").map)
+    return build_world(parse_map(rows), goal_condition=goal)
+
+
+def same(a, b):
+    assert len(a) == len(b)
+    for x, y in zip(a, b):
+        assert x.records.tobytes() == y.records.tobytes(), x.spec
+        assert x.q.tobytes() == y.q.tobytes(), x.spec
+        assert np.asarray(x.d1).tobytes() == np.asarray(y.d1).tobytes(), x.spec
+        assert x.ptable.tobytes() == y.ptable.tobytes(), x.spec
+        assert x.trace == y.trace, x.spec
+
+
+def both_paths(monkeypatch, world, specs, shared):
+    monkeypatch.setattr(fastpath, "FAST_MAX", 10**6)
+    fast = train(world, specs, shared)
+    monkeypatch.setattr(fastpath, "FAST_MAX", 0)
+    batched = train(world, specs, shared)
+    return fast, batched
+
+
+@pytest.mark.parametrize("level", ["1", "2", "3a", "3b", "3c", "4"])
+def test_fast_path_is_the_batched_path(monkeypatch, level):
+    specs = [AgentSpec(seed=s, level=level, episodes=120, kappa=[0.0, 8.0, 15.0][s],
+                       tau=[0.5, 5.0, 30.0][s], q=[0.0, 10.0, 40.0][s]) for s in range(3)]
+    same(*both_paths(monkeypatch, world_of("1"), specs, Shared(eval_every=20)))
+
+
+@pytest.mark.parametrize("case", ["boost", "random_start_full_prior", "zero_outside_stop",
+                                  "gammas_alphas", "eps_kinds"])
+def test_fast_path_unusual_settings(monkeypatch, case):
+    w, sh = world_of("1"), Shared(eval_every=25)
+    if case == "boost":
+        w = world_of("3")
+        specs = [AgentSpec(seed=s, level=lv_, pnet_boost=[0.0, 0.01, 0.5][s], episodes=80)
+                 for s in range(3) for lv_ in ("3a", "3b", "3c")]
+    elif case == "random_start_full_prior":
+        sh = Shared(eval_every=25, random_episodes=40, region=(1, 1, 11, 11), prior="full")
+        specs = [AgentSpec(seed=s, level=lv_, episodes=80) for s in (4, 5) for lv_ in ("1", "2")]
+    elif case == "zero_outside_stop":
+        w = world_of("2", "stop")
+        sh = Shared(eval_every=10, outside="zero", max_steps=30)
+        specs = [AgentSpec(seed=s, level=lv_, kappa=0.0, episodes=60)
+                 for s in (1, 2) for lv_ in ("1", "3c")]
+    elif case == "gammas_alphas":
+        specs = [AgentSpec(seed=1, level="3b", gamma=0.8, alpha=0.3, episodes=90),
+                 AgentSpec(seed=2, level="1", gamma=0.95, episodes=70),
+                 AgentSpec(seed=3, level="4", gamma=0.9, alpha=1.0, episodes=50)]
+    else:
+        specs = [AgentSpec(seed=3, level="1", episodes=90,
+                           epsilon={"kind": "constant", "value": 0.2}),
+                 AgentSpec(seed=3, level="3a", episodes=90,
+                           epsilon={"kind": "restart", "a": 0.6, "b": 1.05, "c": 0.01,
+                                    "residual": 0.05})]
+    same(*both_paths(monkeypatch, w, specs, sh))
+
+
+def test_wide_batch_matches_members_alone():
+    """A batch wide enough for the actions-major softmax gives each seed's solo bits."""
+    w, sh = world_of("1"), Shared(eval_every=20)
+    n = lv._WIDE + 8
+    specs = [AgentSpec(seed=s, level=("3b", "3c", "1", "2")[s % 4], episodes=40 + s % 5)
+             for s in range(n)]
+    batch = train(w, specs, sh)
+    for k in (0, 1, 2, 3, n - 1):
+        same([train(w, [specs[k]], sh)[0]], [batch[k]])
+
+
+def test_boost_is_per_agent_in_a_batch():
+    """pnet_boost applies per agent: a boost-free agent batched with a boosted one is alone."""
+    w, sh = world_of("3"), Shared(eval_every=20)
+    plain = AgentSpec(seed=9, level="3b", episodes=60)
+    boosted = AgentSpec(seed=9, level="3b", episodes=60, pnet_boost=0.05)
+    pair = train(w, [plain, boosted] * 20, sh)  # wide enough for the batched path
+    same([train(w, [plain], sh)[0]], [pair[0]])
+    same([train(w, [boosted], sh)[0]], [pair[1]])
+
+
+# --------------------------------------------------------------------------- level twins
+
+@pytest.mark.parametrize("level", sorted(lv.LEVELS))
+def test_every_level_twin_matches_its_level(level):
+    if level not in fastpath.TWINS:
+        pytest.skip(f"level {level} has no scalar twin: it always runs batched")
+    w = world_of("1")
+    S, P = w.n_states, w.n_pos
+    rng = np.random.default_rng(0)
+    n = 300
+    belief = Belief(w, n, table=THESIS, merge=0.75, prior="full")
+    belief.known[::3] = 0  # some agents know nothing
+    belief.recompute(np.arange(n))
+    ids, s = np.arange(n), rng.integers(0, S, n)
+    par = {"kappa": rng.choice([0.0, 5.0, 15.0, 1e9], n), "q": rng.choice([0.0, 1.0, 40.0], n),
+           "tau": rng.choice([0.3, 5.0, 50.0], n), "pnet_boost": np.zeros(n),
+           "cutoff": np.full(n, -10.0)}
+    q = rng.normal(0, 50, (n, 9))
+    q[::7] = q[::7, :1]  # ties
+    ctx = lv.Ctx(belief, ids, s, par)
+    ch = lv.LEVELS[level](q, ctx)
+    for i in range(n):
+        spec = AgentSpec(seed=0, level=level, kappa=par["kappa"][i], q=par["q"][i],
+                         tau=par["tau"][i])
+        c = fastpath._One(spec, P, belief.pot_action_table.tolist(), belief.pred_pos.tolist())
+        c.ptable, c.pnorm = belief.ptable[i].tolist(), belief.pnorm[i].tolist()
+        c.pstar = belief.pstar[i].tolist()
+        kind, values, over = fastpath.TWINS[level](q[i].tolist(), int(s[i]), c)
+        assert kind == ch.kind
+        assert np.array(values).tobytes() == np.ascontiguousarray(ch.values[i]).tobytes()
+        fired = ch.override is not None and bool(ch.override[i])
+        assert (over is not None) == fired
+        if fired:
+            assert over == ch.override_action[i]
+
+
+def test_scalar_softmax_sample_matches_batched():
+    w = world_of("1")
+    rng = np.random.default_rng(1)
+    n = 400
+    v = rng.normal(0, 30, (n, 9))
+    v[::5] = v[::5, :1]  # flat rows
+    v[1::11, 3] = -np.inf
+    u1 = rng.random(n)
+    u1[::13] = 0.0
+    belief = Belief(w, n, table=THESIS, merge=0.75, prior="full")
+    par = {k: np.zeros(n) for k in ("kappa", "q", "tau", "cutoff")}
+    par["pnet_boost"] = np.where(np.arange(n) % 3 == 0, 0.02, 0.0)
+    s = rng.integers(0, w.n_states, n)
+    ctx = lv.Ctx(belief, np.arange(n), s, par)
+    want = lv.sample_softmax(v, u1, ctx)
+    for i in range(n):
+        c = fastpath._One(AgentSpec(seed=0, pnet_boost=par["pnet_boost"][i]), w.n_pos,
+                          belief.pot_action_table.tolist(), belief.pred_pos.tolist())
+        c.ptable, c.pnorm = belief.ptable[i].tolist(), belief.pnorm[i].tolist()
+        c.pstar = belief.pstar[i].tolist()
+        got = fastpath._sample(v[i].tolist(), float(u1[i]), int(s[i]), c)
+        if got is None:  # non-finite: the fast path hands the row to the batched code
+            assert not np.isfinite(v[i]).all()
+        else:
+            assert got == want[i], i
+
+
+# --------------------------------------------------------------------------- the shell
+
+def test_wide_softmax_sampler_is_the_row_sampler():
+    rng = np.random.default_rng(2)
+    for n in (lv._WIDE, 100, 1000):
+        v = rng.normal(0, 20, (n, 9)) * rng.choice([1e-3, 1.0, 1e3], (n, 1))
+        v[::9] = 0.0
+        u1 = rng.random(n)
+        row = lv._sample_cdf(lv.softmax_cdf(v), u1)
+        wide = lv._sample_softmax_wide(np.asfortranarray(v), u1)
+        assert np.array_equal(row, wide)
+        assert np.array_equal(row, lv._sample_softmax_wide(v, u1))
+    v[3, 2] = np.nan  # then the sampler falls back to the row-wise one, NaN as 0
+    assert lv._sample_softmax_wide(v, u1) is None
+    ctx = lv.Ctx(None, np.arange(n), np.zeros(n, np.int64),
+                 {k: np.zeros(n) for k in ("kappa", "q", "tau", "pnet_boost", "cutoff")})
+    a = lv.sample_softmax(v, u1, ctx)
+    z = np.nan_to_num(v - v.max(1, keepdims=True), nan=0.0, neginf=-np.inf)
+    c = np.cumsum(np.exp(z), axis=1)
+    assert np.array_equal(a, np.minimum((c < u1[:, None] * c[:, -1:]).sum(1), 8))
+
+
+def test_softmax_cdf_with_nan_and_inf_as_before():
+    v = np.array([[0.0, 1.0, 2.0, np.nan, 0, 0, 0, 0, 0],
+                  [np.inf, 1.0, -np.inf, 0, 0, 0, 0, 0, 0],
+                  [-np.inf] * 9,
+                  [1.0, 2.0, -np.inf, 3, 4, 5, 6, 7, 8]])
+    with np.errstate(invalid="ignore"):
+        z = np.nan_to_num(v - v.max(1, keepdims=True), nan=0.0, neginf=-np.inf)
+        assert np.array_equal(lv.softmax_cdf(v), np.cumsum(np.exp(z), axis=1))
+
+
+def test_per_state_pot_action_is_the_lookup():
+    w = world_of("3")
+    b = Belief(w, 3, table=THESIS, merge=0.75, prior="full")
+    flat = b.per_state("pot_action")
+    b.known[1] = 0
+    b.recompute(np.array([1]))  # kept current
+    S = w.n_states
+    ids, s = np.repeat(np.arange(3), S), np.tile(np.arange(S), 3)
+    par = {k: np.zeros(3 * S) for k in ("kappa", "q", "tau", "pnet_boost", "cutoff")}
+    direct = lv.Ctx(b, ids, s, par).pot_action
+    fast = lv.Ctx(b, ids, s, par, rows=ids * S + s, pos=s % w.n_pos)
+    assert np.array_equal(flat, direct) and np.array_equal(fast.pot_action, direct)
+    assert np.array_equal(fast.p_here, b.ptable[ids, s % w.n_pos])
+    assert np.array_equal(fast.p_act_norm, b.pnorm[ids, s % w.n_pos])
+
+
+# --------------------------------------------------------------------------- old bits
+
+def _digest(results) -> str:
+    h = hashlib.sha256()
+    for r in results:
+        for x in (r.records, r.q, r.d1, r.ptable):
+            h.update(np.ascontiguousarray(x).tobytes())
+        h.update(repr(r.trace).encode())
+    return h.hexdigest()
+
+
+# recorded with the trainer of commit a6f38c1 (before issue #3), setup 1, 200 episodes
+BEFORE = {
+    ("1", 3): "a3d25378ee4042b088fa2aa0ac9247903ce8466c523cf5b6986ad6067abc04e2",
+    ("1", 40): "28ff034c503a4d74b544e1a03959693e1ad90f007d6f8af2a996ab17e56339b1",
+    ("2", 3): "c8578c228170c72123d28e28e11686023d26f2ab2b98e6722b69572a01fef10b",
+    ("2", 40): "244950f54776c72da92b429a90429d27a4ccb9c45256be857fd66d455422834a",
+    ("4", 3): "3969b2a3fc325be2cf3d21036d7e6b376e0494b752c2778f4e00b1a55a2c1134",
+    ("4", 40): "ce8f1122cc8edeac5190bc5a0b13aa4bb5358ec0cfb654b829bd16aab565a515",
+}
+
+
+@pytest.mark.parametrize("level,batch", sorted(BEFORE))
+def test_same_numbers_as_before_the_speed_work(level, batch):
+    specs = [AgentSpec(seed=s, level=level, episodes=200, q=20.0, kappa=10.0)
+             for s in range(batch)]
+    assert _digest(train(world_of("1"), specs, Shared(eval_every=50))) == BEFORE[level, batch]
+
+
+def test_fast_path_is_used_for_small_batches(monkeypatch):
+    calls = []
+    monkeypatch.setattr(fastpath, "train_each", lambda run, *a: calls.append(run.B) or
+                        trainer._lockstep(run, *a))
+    train(world_of("1"), [AgentSpec(seed=0, episodes=3)], Shared())
+    assert calls == [1]

@@ -5,7 +5,7 @@ BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 
 .DEFAULT_GOAL := help
-.PHONY: help install run test bench clean
+.PHONY: help install run test bench clean reproduce-thesis
 
 help:  ## list the targets
 	@grep -E '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN{FS=":.*## "}{printf "  %-18s %s\n",$$1,$$2}'
@@ -23,6 +23,18 @@ run: $(STAMP)  ## run the default experiment (setup 1, level 1, kappa=15, 2500 e
 
 test: $(STAMP)  ## run the test suite
 	$(BIN)/python -m pytest -q
+
+# every thesis preset (conf/experiment/), then apf-report on each, then
+# outputs/thesis/REPORT.md; uses hydra/launcher=batched when it is installed.
+# THESIS_SET="episodes=300 seeds=2" adds overrides to every sweep (a quick look);
+# THESIS_PARALLEL=N runs N sweeps at a time (auto: 1 batched, else min(2, CPUs)).
+THESIS_SET      ?=
+THESIS_PARALLEL ?= auto
+reproduce-thesis: $(STAMP)  ## rerun the thesis' tables and claims: outputs/thesis/REPORT.md
+	$(BIN)/python -m apfcli.report --reproduce outputs/thesis --parallel $(THESIS_PARALLEL) $(foreach s,$(THESIS_SET),--set $(s))
+
+bench: $(STAMP)  ## time the trainer: ns per agent-move for B = 1..1024, the default run, memory
+	$(BIN)/python benchmarks/bench.py
 
 clean:  ## remove the venv and caches (keeps outputs/)
 	rm -rf $(VENV) .pytest_cache .hypothesis build dist *.egg-info

@@ -105,9 +105,13 @@ class ApfConfig:
     plots: bool = True
     progress: bool = True
     resume: bool = False  # skip a job whose directory already holds a complete, matching run
+    # Q's initial values: uniform in [1e-4, 1e-3] (Appendix A), or that plus q * P(s_a), the
+    # P-table of the agent's initial belief at the cell predicted for action a (Wiewiora 2003)
+    q_init: str = "uniform"
 
 
-LEVELS = ("1", "2", "3a", "3b", "3c", "4")
+LEVELS = ("1", "2", "3a", "3b", "3c", "4", "3s", "shield", "pbrs")
+Q_INITS = ("uniform", "potential")
 
 
 def register_configs() -> None:
@@ -197,6 +201,8 @@ def _validate(c) -> None:
     for key in ("episodes", "max_steps", "eval_every", "vmax", "seeds"):
         if getattr(c, key) < 1:
             _fail(key, f"must be >= 1, got {getattr(c, key)}")
+    if c.q_init not in Q_INITS:
+        _fail("q_init", f"must be uniform or potential, got {c.q_init!r}")
     if c.seed < 0:
         _fail("seed", f"must be >= 0, got {c.seed}")
     if c.start.random_episodes < 0:

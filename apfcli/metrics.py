@@ -28,7 +28,8 @@ RUN_METRICS = (
     "overshoots_per_episode", "moves_per_episode", "mean_obstacle_speed", "mean_wall_speed",
     "max_obstacle_speed_100", "max_obstacle_hits_100", "max_wall_speed_100",
     "max_wall_hits_100", "final_d1", "greedy_return", "greedy_reaches_goal",
-    "greedy_obstacle_hits",
+    "greedy_obstacle_hits", "optimal_return", "safest_return", "safest_collisions",
+    "final_d_qstar",
 )
 
 
@@ -110,7 +111,22 @@ def seed_metrics(world, res: AgentResult) -> dict[str, Any]:
         "greedy_reaches_goal": float(any(world.goal[i] for i in sa)),
         "greedy_obstacle_hits": float(sum(world.collision[i] == 1 for i in sa)),
     }
+    out.update(optimal_metrics(world, res))
     return out
+
+
+def optimal_metrics(world, res: AgentResult) -> dict[str, Any]:
+    """How far a seed is from the exact yardsticks (apfcli/optimal.py, issue #7): the
+    optimal and the safest episode from S within max_steps (undiscounted, comparable with
+    r_avg and greedy_return; the same for every seed of a world) and the final mean
+    |Q - Q*| over the free states."""
+    from . import optimal
+
+    y = optimal.yardsticks(world, res.spec.gamma, res.max_steps)
+    q_ref = optimal.q_star_of(world, res.spec.gamma)
+    return {"optimal_return": y["optimal_return"], "safest_return": y["safest_return"],
+            "safest_collisions": float(y["safest_collisions"]),
+            "final_d_qstar": optimal.distance(res.q, q_ref, optimal.free_states_of(world))}
 
 
 def run_metrics(world, results: list[AgentResult]) -> dict[str, dict[str, Any]]:

@@ -5,7 +5,8 @@
   reward.png       per-episode reward (thin) and its 100-episode rolling mean (bold)
   goal.png         100-episode rolling goal rate, with the goal episodes as ticks below
   collisions.png   obstacle / wall hits and collision speeds, 100-episode rolling means
-  convergence.png  d1(Q_k, Q_k+1) against the episode of the later evaluation (Eq. 6)
+  convergence.png  d1(Q_k, Q_k+1) against the episode of the later evaluation (Eq. 6), and
+                   d(Q_k, Q*) = mean |Q_k - Q*| over the free states (dashed, right axis)
   ptable.png       the final P-table of the first seed over the map (Fig. 8.1)
   trace.png        the greedy path of every seed's final policy, collision speeds (Fig. 8.2)
   map.png          the map (obstacles, cluster ids, S, G) over the true field Φ
@@ -290,7 +291,9 @@ def fig_collisions(results: Sequence[AgentResult], title: str = "") -> Figure:
 
 def fig_convergence(results: Sequence[AgentResult], title: str = "",
                     eval_every: int = 100) -> Figure:
-    fig = _figure(8, 4.5, left=0.11, right=0.97, bottom=0.11, top=0.92)
+    dq = [np.asarray(getattr(r, "d_qstar", ()), float) for r in results]
+    fig = _figure(8, 4.5, left=0.11, right=0.87 if any(len(d) for d in dq) else 0.97,
+                  bottom=0.11, top=0.92)
     ax = fig.add_subplot()
     k = len(results)
     cols = _colours(k)
@@ -320,7 +323,30 @@ def fig_convergence(results: Sequence[AgentResult], title: str = "",
     ax.set_xlabel(f"episode (ε = 0 evaluation every {eval_every} episodes)")
     ax.set_ylabel(r"$d_1(Q_k, Q_{k+1})$ = mean $|Q_k - Q_{k+1}|$")
     ax.grid(True, which="both", alpha=0.3)
-    ax.set_title(_title(title, "Convergence of Q (Eq. 6)"))
+    what = "Convergence of Q (Eq. 6)"
+    if any(len(d) for d in dq):  # the exact yardstick: d(Q_k, Q*) at every evaluation (dashed)
+        what += " and its distance to Q* (dashed)"
+        ax2 = ax.twinx()
+        for c, d in zip(cols, dq):
+            if len(d):
+                ax2.plot((np.arange(len(d)) + 1) * eval_every, d, color=c, lw=1.0, ls="--",
+                         alpha=0.6 if k > 1 else 1.0)
+        n = min(len(d) for d in dq)
+        if n:
+            m = np.mean([d[:n] for d in dq], 0)
+            ax2.plot((np.arange(n) + 1) * eval_every, m, color="0.25", lw=2.0, ls="--",
+                     label=r"$d(Q_k, Q^*)$" + (f", mean of {k} seeds" if k > 1 else ""))
+            h1, l1 = ax.get_legend_handles_labels()
+            h2, l2 = ax2.get_legend_handles_labels()
+            if ax.get_legend() is not None:
+                ax.get_legend().remove()
+            ax2.legend(h1 + h2, l1 + l2, fontsize=8, loc="upper right")  # one legend, on top
+        alld = np.concatenate(dq)
+        alld = alld[np.isfinite(alld)]
+        if len(alld) and (alld > 0).all() and alld.max() > 10 * alld.min():
+            ax2.set_yscale("log")
+        ax2.set_ylabel(r"$d(Q_k, Q^*)$ = mean $|Q_k - Q^*|$ over free states")
+    ax.set_title(_title(title, what))
     return fig
 
 

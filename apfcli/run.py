@@ -6,6 +6,8 @@
 """
 from __future__ import annotations
 
+import hashlib
+import json
 import time
 from dataclasses import dataclass
 from typing import Any, Callable, Optional
@@ -45,7 +47,8 @@ def agent_specs(cfg) -> list[AgentSpec]:
     return [AgentSpec(seed=sd, level=str(cfg.level.name), kappa=float(cfg.kappa), q=float(cfg.q),
                       tau=float(cfg.tau), alpha=float(cfg.alpha), gamma=float(cfg.gamma),
                       episodes=int(cfg.episodes), epsilon=eps,
-                      pnet_boost=float(cfg.level.pnet_boost), cutoff=float(cfg.level.cutoff))
+                      pnet_boost=float(cfg.level.pnet_boost), cutoff=float(cfg.level.cutoff),
+                      q_init=str(cfg.get("q_init", "uniform")))
             for sd in seeds_of(cfg)]
 
 
@@ -59,10 +62,46 @@ def shared_of(cfg) -> Shared:
                   random_episodes=int(cfg.start.random_episodes), region=region)
 
 
+# --- Runs computed ahead of time (hydra_plugins/apf_batched_launcher, issue #3) ------------
+# A launcher that trains many jobs in one batch registers each job's Run with precompute();
+# the job's own prepare(cfg) then returns that Run's world and train(cfg) pops the Run
+# instead of training again, so the task function only writes outputs. Empty otherwise.
+# The launcher trains with the calls train() makes (world_from_config, agent_specs,
+# shared_of, trainer.train, run_of): keep the two in step.
+_PRECOMPUTED: dict[str, list[Run]] = {}
+
+
+def config_key(cfg: DictConfig | dict) -> str:
+    """Canonical hash of a resolved config without `hydra` and `progress` (display only)."""
+    d = dict(to_plain(cfg) if isinstance(cfg, DictConfig) else cfg)
+    d.pop("hydra", None)
+    d.pop("progress", None)
+    return hashlib.sha256(json.dumps(d, sort_keys=True, default=repr).encode()).hexdigest()
+
+
+def precompute(cfg: DictConfig | dict, run: Run) -> None:
+    """Register `run` as the result of the next train(cfg) (one use per call)."""
+    _PRECOMPUTED.setdefault(config_key(cfg), []).append(run)
+
+
+def _precomputed(cfg, pop: bool) -> Optional[Run]:
+    if not _PRECOMPUTED:
+        return None
+    key = config_key(cfg)
+    runs = _PRECOMPUTED.get(key)
+    if not runs:
+        return None
+    run = runs.pop(0) if pop else runs[0]
+    if not runs:
+        del _PRECOMPUTED[key]
+    return run
+
+
 def prepare(cfg: DictConfig) -> World:
     """Validate the whole config and build its world; raises ConfigError on bad input."""
     validate(cfg)
-    return world_from_config(cfg)
+    pre = _precomputed(cfg, pop=False)
+    return pre.world if pre is not None else world_from_config(cfg)
 
 
 def train(cfg: Optional[DictConfig | dict] = None, *,
@@ -75,13 +114,22 @@ def train(cfg: Optional[DictConfig | dict] = None, *,
         cfg = from_dict({**(cfg or {}), **overrides})
     elif overrides:
         raise ConfigError("pass either a config or keyword overrides, not both")
+    pre = _precomputed(cfg, pop=True)
+    if pre is not None:
+        return pre
     world = world if world is not None else prepare(cfg)
     results = train_batch(world, agent_specs(cfg), shared_of(cfg), progress=progress,
                           should_stop=should_stop)
+    return run_of(cfg, world, results, t0)
+
+
+def run_of(cfg, world: World, results: list[AgentResult], t0: float) -> Run:
+    """The Run of a config from its seeds' results, started at perf_counter() t0."""
     train_time = results[0].train_time_s if results else 0.0
     m = mt.run_metrics(world, results)
     return Run(to_plain(cfg), world, results, m, seeds_of(cfg), train_time,
                time.perf_counter() - t0)
 
 
-__all__ = ["Run", "train", "prepare", "agent_specs", "shared_of", "OmegaConf"]
+__all__ = ["Run", "train", "prepare", "agent_specs", "shared_of", "run_of", "precompute",
+           "config_key", "OmegaConf"]

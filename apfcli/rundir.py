@@ -74,10 +74,12 @@ def versions() -> dict[str, str]:
 
 
 def episodes_arrays(run) -> dict[str, np.ndarray]:
-    """Every per-episode series as (seeds, episodes), with d1 and the final P-tables."""
+    """Every per-episode series as (seeds, episodes), with d1, d(Q, Q*) and the final
+    P-tables."""
     arrs = {name: np.stack([r.records[:, F[name]] for r in run.results]) for name in FIELDS}
     arrs["seeds"] = np.array(run.seeds)
     arrs["d1"] = np.stack([r.d1 for r in run.results])
+    arrs["d_qstar"] = np.stack([r.d_qstar for r in run.results])  # mean |Q - Q*| per eval
     arrs["ptable"] = np.stack([r.ptable for r in run.results])
     arrs["phi"] = run.world.phi
     return arrs

@@ -25,6 +25,7 @@ seeds: 1
 plots: true       # false skips the figures
 progress: true    # rich progress bar
 resume: false     # true: skip a job whose directory holds a complete run of the same config
+q_init: uniform   # uniform (Appendix A) | potential: + q * P(s_a) of the initial belief (Wiewiora 2003)
 
 hydra:
   run:

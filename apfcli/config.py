@@ -6,6 +6,7 @@ a validated config from a plain dict, so the library is usable from Python direc
 """
 from __future__ import annotations
 
+import contextlib
 import math
 import re
 from dataclasses import dataclass, field
@@ -280,6 +281,24 @@ def _validate_map(c) -> None:
             _fail("start.region", f"[{x0}, {y0}, {x1}, {y1}] holds no free cell to start on")
 
 
+@contextlib.contextmanager
+def own_hydra():
+    """Compose apf's own config even inside someone else's Hydra app (a script with its
+    own @hydra.main): set their GlobalHydra aside meanwhile and restore it after."""
+    from hydra.core.global_hydra import GlobalHydra
+    from hydra.initialize import get_gh_backup, restore_gh_from_backup
+
+    if not GlobalHydra.instance().is_initialized():
+        yield
+        return
+    backup = get_gh_backup()
+    GlobalHydra.instance().clear()
+    try:
+        yield
+    finally:
+        restore_gh_from_backup(backup)
+
+
 def from_dict(overrides: dict[str, Any] | None = None, **kw: Any) -> DictConfig:
     """A validated config without Hydra: the shipped defaults with `overrides` merged in.
 
@@ -288,19 +307,13 @@ def from_dict(overrides: dict[str, Any] | None = None, **kw: Any) -> DictConfig:
     """
     from hydra import compose, initialize_config_module
 
-    items = {**(overrides or {}), **kw}
     from .overrides import quote_group_choices
 
+    items = {**(overrides or {}), **kw}
     args = quote_group_choices([f"{k}={_fmt(v)}" for k, v in items.items()])
-    from hydra.core.global_hydra import GlobalHydra
-
     register_configs()
-    gh = GlobalHydra.instance()
-    if gh.is_initialized():
+    with own_hydra(), initialize_config_module(config_module="apfcli.conf", version_base="1.3"):
         cfg = compose(config_name="config", overrides=args)
-    else:
-        with initialize_config_module(config_module="apfcli.conf", version_base="1.3"):
-            cfg = compose(config_name="config", overrides=args)
     validate(cfg)
     return cfg
 

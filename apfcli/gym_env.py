@@ -33,7 +33,6 @@ What the env does not model: the agent's belief (P-table, SPEC §4.2) and the le
 """
 from __future__ import annotations
 
-import contextlib
 from pathlib import Path
 from typing import Any, Optional, Sequence
 
@@ -65,25 +64,6 @@ def _named_setups() -> set[str]:
     return {p.name[:-5] for p in d.iterdir() if p.name.endswith(".yaml")} - {"file"}
 
 
-@contextlib.contextmanager
-def _apf_hydra():
-    """Compose apf's own config even inside someone else's Hydra app (a training script
-    with @hydra.main that makes apf envs): set their GlobalHydra aside meanwhile, since
-    from_dict composes from whatever GlobalHydra is initialised with."""
-    from hydra.core.global_hydra import GlobalHydra
-    from hydra.initialize import get_gh_backup, restore_gh_from_backup
-
-    if not GlobalHydra.instance().is_initialized():
-        yield
-        return
-    backup = get_gh_backup()
-    GlobalHydra.instance().clear()
-    try:
-        yield
-    finally:
-        restore_gh_from_backup(backup)
-
-
 def make_world(setup: str | Sequence[str] = "1", *, goal_condition: str = "no_overshoot",
                gamma: float = 0.9, max_steps: int = 50,
                overrides: Optional[dict[str, Any]] = None) -> World:
@@ -92,7 +72,7 @@ def make_world(setup: str | Sequence[str] = "1", *, goal_condition: str = "no_ov
     `overrides` are further config overrides (e.g. {"potential": "doubling"})."""
     from omegaconf import OmegaConf
 
-    from .config import from_dict, validate
+    from .config import from_dict, own_hydra, validate
     from .world import world_from_config
 
     ov: dict[str, Any] = {"goal.condition": goal_condition, "gamma": gamma,
@@ -106,7 +86,7 @@ def make_world(setup: str | Sequence[str] = "1", *, goal_condition: str = "no_ov
     else:  # a map file; load_map_file raises ConfigError naming it if it is missing
         ov["setup"] = "file"
         ov["setup.path"] = str(Path(setup).expanduser())
-    with _apf_hydra():
+    with own_hydra():
         cfg = from_dict(ov)
     if rows is not None:
         OmegaConf.update(cfg, "setup.name", "custom")

@@ -108,8 +108,14 @@ def train(cfg: Optional[DictConfig | dict] = None, *,
           progress: Optional[Callable[[int, int], None]] = None,
           should_stop: Optional[Callable[[], bool]] = None, world: Optional[World] = None,
           **overrides: Any) -> Run:
-    """Train every seed of a config (a DictConfig, or overrides of the shipped defaults)."""
+    """Train every seed of a config (a DictConfig, or overrides of the shipped defaults).
+
+    `progress` is a callback (episodes_done, episodes_total); `progress=True/False` is
+    read as the config key of that name (the bar of the command line) instead.
+    """
     t0 = time.perf_counter()
+    if isinstance(progress, bool):
+        overrides["progress"], progress = progress, None
     if cfg is None or isinstance(cfg, dict):
         cfg = from_dict({**(cfg or {}), **overrides})
     elif overrides:

@@ -135,3 +135,8 @@ def test_numeric_group_choices_are_quoted_for_hydra():
     assert quote_group_choices(["level=1,4,3b", "+experiment=table7_1", "-m"]) == \
         ['level="1","4",3b', "+experiment=table7_1", "-m"]
     assert quote_group_choices(["level=choice(1,4)"]) == ["level=choice(1,4)"]
+
+
+def test_library_progress_key_is_not_the_callback():
+    run = apfcli.train(progress=False, episodes=5, level="4")
+    assert run.config["progress"] is False and len(run.results[0].records) == 5

@@ -1,0 +1,509 @@
+"""The batched launcher's work. Hydra's plugin scan skips `_` modules, so numpy, rich and
+apfcli load only when a sweep asks for `hydra/launcher=batched`.
+
+launch() in four steps:
+1. compose every job's config as the basic launcher does (load_sweep_config, hydra.job.id
+   = hydra.job.num = idx; the sweeper's own composition of the job when it kept one, see
+   remember_compositions) and plan it: validate its task config, and key it by the config
+   without the per-agent keys (AGENT_KEYS). A job that fails validation is left alone: it
+   fails in its own task function, exactly as with the basic launcher;
+2. cut each group of jobs with the same key into batches (whole jobs; max_agents agents at
+   most; up to one batch per worker process, of MIN_BATCH agents or more);
+3. train the batches, n_jobs at once in forked processes, and register every job's Run
+   with apfcli.run.precompute;
+4. run every job through Hydra's run_job in job order (n_plot_jobs > 1: in forked
+   processes); the task function's prepare() and train() find the job's Run, so it only
+   writes the outputs.
+A batch that cannot train (its world fails to build, or the trainer raises) registers
+nothing: its jobs train one by one inside their task functions, as with the basic launcher.
+Any batching gives the same bits (apfcli.trainer), so how jobs are cut changes only time.
+"""
+from __future__ import annotations
+
+import concurrent.futures as cf
+import contextlib
+import copy
+import functools
+import io
+import json
+import logging
+import math
+import multiprocessing
+import os
+import pickle
+import signal
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Optional, Sequence
+
+from hydra.core.hydra_config import HydraConfig
+from hydra.core.utils import JobReturn, configure_log, filter_overrides, run_job, setup_globals
+from omegaconf import DictConfig, OmegaConf, open_dict, read_write
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+from apfcli import run as apfrun
+from apfcli.config import ConfigError, to_plain, validate
+from apfcli.trainer import train as train_batch
+from apfcli.world import world_from_config
+
+log = logging.getLogger(__name__)
+
+# Keys that may differ between the agents of one trainer batch (AgentSpec), or that do not
+# change training (plots, progress, resume). Jobs whose configs agree on every other key
+# share the world (setup, potential, reward, goal, vmax) and the trainer's Shared settings
+# (max_steps, eval_every, potential prior/outside, start, ...). Any other key, including
+# keys added to the schema later, splits groups: what is not known to be per-agent is not
+# shared.
+AGENT_KEYS = ("kappa", "q", "tau", "alpha", "gamma", "level", "epsilon", "episodes", "seed",
+              "seeds", "q_init", "plots", "progress", "resume")
+# A group is split over worker processes only into batches of at least this many agents.
+# A batch costs about a fixed part (the lock-step loop: ~5 s for 2500 episodes of setup 1)
+# plus a small part per agent (~0.02 s): 120 agents take ~6.3 s of CPU, 60 take ~6 s, 480
+# take ~14 s. Halving a batch of fewer than a few hundred agents nearly doubles the CPU it
+# needs, so only a larger group, or several groups, use the worker processes.
+MIN_BATCH = 256
+
+
+@dataclass
+class Job:
+    idx: int  # hydra.job.num
+    config: DictConfig  # the composed sweep config, handed to run_job unchanged
+    task: Optional[DictConfig] = None  # what the task function gets: config minus hydra
+    plain: Optional[dict] = None  # task, resolved
+    outdir: str = ""  # the job's directory, as run_job will name it
+    group: Optional[str] = None  # None: not batched (failed validation, or resumed)
+    precomputed: bool = False
+
+    @property
+    def agents(self) -> int:
+        return int(self.task.seeds)
+
+
+@dataclass
+class Batch:
+    id: int
+    group: int
+    jobs: list[Job]
+    done: int = 0  # episodes trained so far
+    total: int = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.total = sum(int(j.task.episodes) * j.agents for j in self.jobs)
+
+
+def launch(launcher: Any, job_overrides: Sequence[Sequence[str]],
+           initial_job_idx: int) -> Sequence[JobReturn]:
+    setup_globals()
+    assert launcher.config is not None and launcher.hydra_context is not None
+    assert launcher.task_function is not None
+    cfg = launcher.config
+    configure_log(cfg.hydra.hydra_logging, cfg.hydra.verbose)
+    Path(str(cfg.hydra.sweep.dir)).mkdir(parents=True, exist_ok=True)
+    n = len(job_overrides)
+    workers = _workers(launcher.n_jobs, n)
+    log.info(f"Launching {n} jobs in batches")
+    console = Console(stderr=True)
+    times: dict[str, float] = {}
+    apfrun._PRECOMPUTED.clear()
+
+    # 1. compose and plan (a job that fails to compose ends the sweep after the jobs
+    # before it, as in the basic launcher)
+    t = time.perf_counter()
+    jobs: list[Job] = []
+    compose_error: Optional[BaseException] = None
+    for i, overrides in enumerate(job_overrides):
+        idx = initial_job_idx + i
+        log.info(f"\t#{idx} : {' '.join(filter_overrides(overrides))}")
+        try:
+            sweep_config = _load_sweep_config(launcher, list(overrides))
+        except Exception as e:
+            compose_error = e
+            break
+        with open_dict(sweep_config):
+            sweep_config.hydra.job.id = idx
+            sweep_config.hydra.job.num = idx
+        jobs.append(Job(idx, sweep_config))
+        _plan(jobs[-1])
+    times["compose"] = time.perf_counter() - t
+
+    # 2. batches, 3. train
+    t = time.perf_counter()
+    groups = _groups([j for j in jobs if j.group is not None])
+    batches = [b for g, members in enumerate(groups)
+               for b in _cut(members, g, launcher.max_agents, workers)]
+    for i, b in enumerate(batches):
+        b.id = i
+    workers = min(workers, len(batches))
+    pool = None
+    if workers > 1:  # fork now: before the progress bar starts its thread
+        _FORK["done"] = multiprocessing.get_context("fork").Array("q", len(batches),
+                                                                  lock=False)
+        pool = _pool(workers)
+    ok = False
+    try:
+        with _bar(console, launcher.progress) as bar:
+            lines = [bar.add_task(_label(g, members, [b for b in batches if b.group == g]),
+                                  total=sum(b.total for b in batches if b.group == g),
+                                  unit="episodes") for g, members in enumerate(groups)]
+
+            def show() -> None:
+                for g, line in enumerate(lines):
+                    bar.update(line, completed=sum(b.done for b in batches if b.group == g))
+
+            _train_all(pool, batches, show)
+        ok = True
+    finally:
+        if pool is not None:
+            _close(pool, ok)
+        _FORK.clear()
+    times["train"] = time.perf_counter() - t
+
+    # 4. write: Hydra's run_job per job
+    try:
+        t = time.perf_counter()
+        registered = _n_precomputed()
+        runs, used = _run_jobs(launcher, jobs, console)
+        times["write"] = time.perf_counter() - t
+    finally:
+        apfrun._PRECOMPUTED.clear()
+    if registered - used:
+        log.warning(f"{registered - used} precomputed run(s) were not used: their task config "
+                    "differed from the launcher's, so those jobs trained again")
+    if launcher.progress:
+        console.print(f"[dim]batched launcher: {len(jobs)} jobs, {len(groups)} group(s), "
+                      f"{len(batches)} batch(es), {max(workers, 1)} process(es) · "
+                      + " · ".join(f"{k} {v:.2f} s" for k, v in times.items()) + "[/]",
+                      highlight=False)
+    if compose_error is not None:
+        raise compose_error
+    return runs
+
+
+# --------------------------------------------------------------------------- compose
+
+def remember_compositions(launcher: Any) -> None:
+    """Let the launcher reuse the sweeper's compositions. Hydra's sweepers compose every
+    job once to check it (Sweeper.validate_batch_is_legal) and drop the result; launch()
+    would compose it again (about 0.1 s a job). From setup(), this wraps the sweep's
+    config loader, on this instance only: load_sweep_config for this sweep's master
+    config keeps each result, hands its caller a deep copy, and _load_sweep_config takes
+    the kept one instead of composing again; anything else passes through unchanged."""
+    loader = launcher.hydra_context.config_loader
+    if getattr(loader.load_sweep_config, "kept", None) is not None:
+        return
+    compose = loader.load_sweep_config
+    kept: dict[tuple, list[DictConfig]] = {}
+
+    def load_sweep_config(master_config: DictConfig, sweep_overrides: list) -> DictConfig:
+        composed = compose(master_config, sweep_overrides)
+        if master_config is not launcher.config:
+            return composed
+        kept.setdefault(tuple(sweep_overrides), []).append(composed)
+        return copy.deepcopy(composed)
+
+    load_sweep_config.kept = kept  # type: ignore[attr-defined]
+    load_sweep_config.compose = compose  # type: ignore[attr-defined]
+    loader.load_sweep_config = load_sweep_config
+
+
+def _load_sweep_config(launcher: Any, overrides: list[str]) -> DictConfig:
+    """The job's config exactly as the basic launcher composes it (load_sweep_config), the
+    sweeper's composition of it if it kept one."""
+    loader = launcher.hydra_context.config_loader
+    kept = getattr(loader.load_sweep_config, "kept", None)
+    if kept and kept.get(tuple(overrides)):
+        return kept[tuple(overrides)].pop(0)
+    compose = getattr(loader.load_sweep_config, "compose", loader.load_sweep_config)
+    return compose(launcher.config, overrides)
+
+
+# --------------------------------------------------------------------------- processes
+
+_FORK: dict[str, Any] = {}  # what forked workers inherit (see launch)
+
+
+def _workers(n_jobs: int, n: int) -> int:
+    want = (os.cpu_count() or 1) if n_jobs < 1 else n_jobs
+    want = min(want, n)
+    if want > 1 and "fork" not in multiprocessing.get_all_start_methods():
+        log.warning("batched launcher: worker processes need fork(); running in one process")
+        return 1
+    return max(want, 1)
+
+
+def _quiet_worker() -> None:
+    """Ctrl-C goes to the whole process group: the parent ends the pool, workers ignore it."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _noop() -> None:
+    return None
+
+
+def _pool(n: int) -> cf.ProcessPoolExecutor:
+    """n forked workers, forked now (fork only while this process runs no other thread:
+    not once a progress bar or the pool's own manager thread runs). A worker that dies
+    makes the pool raise BrokenProcessPool; it does not hang."""
+    pool = cf.ProcessPoolExecutor(n, mp_context=multiprocessing.get_context("fork"),
+                                  initializer=_quiet_worker)
+    pool.submit(_noop).result()  # the first submit forks all n workers (fork context)
+    return pool
+
+
+def _close(pool: cf.ProcessPoolExecutor, ok: bool) -> None:
+    """Shut the pool down; after an error or Ctrl-C, without waiting for running batches."""
+    if not ok:
+        for p in list((pool._processes or {}).values()):  # no public way to stop them
+            p.terminate()
+    pool.shutdown(wait=ok, cancel_futures=True)
+
+
+def _picklable(e: BaseException) -> BaseException:
+    try:
+        pickle.loads(pickle.dumps(e))
+        return e
+    except Exception:
+        return RuntimeError(f"{type(e).__name__}: {e}")
+
+
+# --------------------------------------------------------------------------- plan
+
+def _task_config(config: DictConfig) -> tuple[DictConfig, dict, str]:
+    """The config the task function will get, resolved, and the job's directory: run_job
+    deep-copies the job's config and deletes `hydra`, with HydraConfig set to the job's
+    (for ${hydra:...}), and puts the job in hydra.sweep.dir/hydra.sweep.subdir."""
+    hc = HydraConfig.instance()
+    orig = hc.cfg
+    hc.set_config(config)
+    try:
+        outdir = os.path.join(str(OmegaConf.select(config, "hydra.sweep.dir")),
+                              str(OmegaConf.select(config, "hydra.sweep.subdir")))
+        task = copy.deepcopy(config)
+        with read_write(task), open_dict(task):
+            del task["hydra"]
+        return task, to_plain(task), outdir
+    finally:
+        hc.cfg = orig
+
+
+def _plan(job: Job) -> None:
+    try:
+        job.task, job.plain, job.outdir = _task_config(job.config)
+        validate(job.task)
+    except Exception:  # ConfigError or a broken config: the job reports it when it runs
+        return
+    if job.plain.get("resume"):  # a complete run of this config is there: the job skips it
+        from apfcli.rundir import resumable
+
+        if resumable(Path(job.outdir), job.plain)[0] is not None:
+            return
+    shared = {k: v for k, v in job.plain.items() if k not in AGENT_KEYS}
+    job.group = json.dumps(shared, sort_keys=True, default=repr)
+
+
+def _groups(jobs: list[Job]) -> list[list[Job]]:
+    """Jobs with the same shared config, in order of first appearance."""
+    groups: dict[str, list[Job]] = {}
+    for j in jobs:
+        groups.setdefault(j.group, []).append(j)
+    return list(groups.values())
+
+
+def _cut(jobs: list[Job], group: int, max_agents: int, workers: int) -> list[Batch]:
+    """A group's jobs as consecutive batches (a job's seeds stay together): one batch, or
+    up to `workers` batches of MIN_BATCH agents or more, each of max_agents at most (0: no
+    limit)."""
+    agents = sum(j.agents for j in jobs)
+    k = max(1, min(workers, agents // MIN_BATCH, len(jobs)))
+    size = math.ceil(agents / k)
+    if max_agents > 0:
+        size = min(size, max_agents)
+    out: list[list[Job]] = [[]]
+    n = 0
+    for j in jobs:
+        if out[-1] and n + j.agents > size:
+            out.append([])
+            n = 0
+        out[-1].append(j)
+        n += j.agents
+    return [Batch(-1, group, b) for b in out]
+
+
+def _label(g: int, jobs: list[Job], batches: list[Batch]) -> str:
+    c = jobs[0].task
+    levels = ",".join(dict.fromkeys(str(j.task.level.name) for j in jobs))
+    agents = sum(j.agents for j in jobs)
+    cut = f" in {len(batches)} batches" if len(batches) > 1 else ""
+    return (f"group {g + 1}: setup {c.setup.name} · level {levels} · {len(jobs)} jobs · "
+            f"{agents} agents{cut}")
+
+
+def _bar(console: Console, enabled: bool) -> Progress:
+    return Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+                    TextColumn("{task.fields[unit]}"), TimeElapsedColumn(), console=console,
+                    disable=not enabled)
+
+
+# --------------------------------------------------------------------------- train
+
+def _train_all(pool, batches: list[Batch], show) -> None:
+    """Train every batch (in the pool, largest first) and register its jobs' Runs."""
+    if pool is None:
+        for b in batches:
+            def progress(done: int, _total: int, b: Batch = b) -> None:
+                b.done = done
+                show()
+            _register(b, _train(b.id, [j.task for j in b.jobs], progress))
+            b.done = b.total
+            show()
+        return
+    done = _FORK["done"]
+    pending = {pool.submit(_train, b.id, [j.task for j in b.jobs]): b
+               for b in sorted(batches, key=lambda b: -b.total)}
+    while pending:
+        finished, _ = cf.wait(pending, timeout=0.1, return_when=cf.FIRST_COMPLETED)
+        for fut in finished:
+            b = pending.pop(fut)
+            try:
+                _register(b, fut.result())
+            except cf.process.BrokenProcessPool as e:
+                log.warning(f"batched launcher: a worker process died ({e}); "
+                            "its jobs train one by one")
+            b.done = b.total
+        for b in pending.values():
+            b.done = done[b.id]
+        show()
+
+
+def _train(batch_id: int, tasks: list[DictConfig], progress=None) -> Optional[tuple]:
+    """Train every seed of every job of a batch at once (in a worker, or here).
+    Returns (the world, the results of the distinct agents, each job's rows of them, the
+    start time), or None when the batch cannot train: its jobs then train alone."""
+    t0 = time.perf_counter()
+    if progress is None and _FORK.get("done") is not None:
+        done = _FORK["done"]
+
+        def progress(d: int, _total: int) -> None:
+            done[batch_id] = d
+    try:
+        world = world_from_config(tasks[0])
+    except ConfigError:
+        return None  # every job of the batch fails with this message in its task function
+    shared = apfrun.shared_of(tasks[0])
+    if any(apfrun.shared_of(t) != shared for t in tasks[1:]):  # AGENT_KEYS would be wrong
+        log.warning("batched launcher: jobs of one group differ in Shared; they train alone")
+        return None
+    # agents that are exactly equal (a job repeated, or differing only in plots) train once
+    unique: dict[str, int] = {}
+    specs, index = [], []
+    for task in tasks:
+        rows = []
+        for spec in apfrun.agent_specs(task):
+            rows.append(unique.setdefault(repr(spec), len(specs)))
+            if rows[-1] == len(specs):
+                specs.append(spec)
+        index.append(rows)
+    try:
+        results = train_batch(world, specs, shared, progress=progress)
+    except Exception as e:  # KeyboardInterrupt passes; the jobs train (and fail) alone
+        log.warning(f"batched launcher: a batch failed ({e!r}); its jobs train one by one")
+        return None
+    return world, results, index, t0
+
+
+def _register(batch: Batch, trained: Optional[tuple]) -> None:
+    """Each job's Run (its seeds' results and metrics) for its task function to find."""
+    if trained is None:
+        return
+    world, results, index, t0 = trained
+    for j, rows in zip(batch.jobs, index):
+        apfrun.precompute(j.plain, apfrun.run_of(j.task, world, [results[r] for r in rows], t0))
+        j.precomputed = True
+
+
+# --------------------------------------------------------------------------- write
+
+def _task_function(task_function, job: Job):
+    """The task function, with the job's own progress bar off when its results are
+    precomputed (the sweep has its bar). run_job has saved .hydra/config.yaml by then, and
+    the value is put back afterwards, so the job's config and JobReturn are unchanged."""
+    if not job.precomputed:
+        return task_function
+
+    @functools.wraps(task_function)
+    def task(cfg: DictConfig):
+        if not cfg.get("progress", False):
+            return task_function(cfg)
+        with read_write(cfg):
+            cfg.progress = False
+        try:
+            return task_function(cfg)
+        finally:
+            with read_write(cfg):
+                cfg.progress = True
+    return task
+
+
+def _n_precomputed() -> int:
+    return sum(len(v) for v in apfrun._PRECOMPUTED.values())
+
+
+def _run_one(launcher: Any, job: Job) -> tuple[JobReturn, int]:
+    """Hydra's run_job for one job, as the basic launcher calls it; also how many
+    precomputed Runs the job used (0 or 1)."""
+    before = _n_precomputed()
+    ret = run_job(hydra_context=launcher.hydra_context,
+                  task_function=_task_function(launcher.task_function, job),
+                  config=job.config, job_dir_key="hydra.sweep.dir",
+                  job_subdir_key="hydra.sweep.subdir")
+    configure_log(launcher.config.hydra.hydra_logging, launcher.config.hydra.verbose)
+    return ret, before - _n_precomputed()
+
+
+def _run_jobs(launcher: Any, jobs: list[Job], console: Console) -> tuple[list[JobReturn], int]:
+    """Every job through run_job, returns in job order; and how many precomputed Runs the
+    task functions used."""
+    n = _workers(launcher.n_plot_jobs, len(jobs))
+    if n <= 1:
+        with _bar(console, launcher.progress) as bar:
+            line = bar.add_task("job directories", total=len(jobs), unit="jobs")
+            runs, used = [], 0
+            for job in jobs:
+                ret, u = _run_one(launcher, job)
+                runs.append(ret)
+                used += u
+                bar.advance(line)
+        return runs, used
+
+    # forked workers inherit the precomputed Runs; fork before any display thread starts
+    _FORK.update(launcher=launcher, jobs=jobs)
+    out: list[Optional[JobReturn]] = [None] * len(jobs)
+    used = 0
+    try:
+        with _pool(n) as pool:
+            futures = [pool.submit(_write, i) for i in range(len(jobs))]
+            with _bar(console, launcher.progress) as bar:
+                line = bar.add_task(f"job directories ({n} processes)", total=len(jobs),
+                                    unit="jobs")
+                for fut in cf.as_completed(futures):
+                    i, ret, u, text = fut.result()
+                    out[i] = ret
+                    used += u
+                    sys.stdout.write(text)
+                    bar.advance(line)
+    finally:
+        _FORK.clear()
+    return out, used  # type: ignore[return-value]
+
+
+def _write(i: int) -> tuple[int, JobReturn, int, str]:
+    """In a forked worker: run job i, its stdout captured for the parent to print."""
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        ret, used = _run_one(_FORK["launcher"], _FORK["jobs"][i])
+    ret.return_value = _picklable(ret._return_value) if isinstance(
+        ret._return_value, BaseException) else ret._return_value
+    return i, ret, used, buf.getvalue()

@@ -162,7 +162,10 @@ def test_sigint_and_sigterm_stop_the_run_and_leave_a_note(tmp_path):
     for sig in (signal.SIGINT, signal.SIGTERM):
         d = tmp_path / sig.name
         procs[sig] = (subprocess.Popen(
-            [APF, "episodes=100000", "plots=false", "progress=false", f"hydra.run.dir={d}"],
+            # κ = 0 soon stops reaching G (SPEC §1), so every episode runs all 50 moves:
+            # ~10^7 moves, far longer than the wait below however fast the trainer is
+            [APF, "kappa=0", "episodes=200000", "plots=false", "progress=false",
+             f"hydra.run.dir={d}"],
             cwd=tmp_path, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True), d)
     for sig, (p, d) in procs.items():  # training starts right after Hydra saves the config
         t0 = time.monotonic()
@@ -183,8 +186,8 @@ def test_sigint_and_sigterm_stop_the_run_and_leave_a_note(tmp_path):
         note = json.loads((d / INTERRUPTED).read_text())
         assert note["complete"] is False and note["reason"] == sig.name
         assert note["stage"] == "training"
-        assert 0 <= note["episodes_done"] < note["episodes_total"] == 100000
-        assert note["config"]["episodes"] == 100000
+        assert 0 <= note["episodes_done"] < note["episodes_total"] == 200000
+        assert note["config"]["episodes"] == 200000
         assert not [f for f in d.iterdir() if f.name.endswith(".tmp")]
 
 

@@ -112,6 +112,7 @@ class ApfConfig:
 
 
 LEVELS = ("1", "2", "3a", "3b", "3c", "4", "3s", "shield", "pbrs")
+GROUPS = ("setup", "level", "potential", "reward", "epsilon", "experiment", "variant")
 Q_INITS = ("uniform", "potential")
 
 
@@ -307,10 +308,11 @@ def from_dict(overrides: dict[str, Any] | None = None, **kw: Any) -> DictConfig:
     """
     from hydra import compose, initialize_config_module
 
-    from .overrides import quote_group_choices
+    from .preflight import quote_group_numbers
 
     items = {**(overrides or {}), **kw}
-    args = quote_group_choices([f"{k}={_fmt(v)}" for k, v in items.items()])
+    args = quote_group_numbers([f"{k}={_fmt(v)}" for k, v in items.items()],
+                               lambda group: group in GROUPS)
     register_configs()
     with own_hydra(), initialize_config_module(config_module="apfcli.conf", version_base="1.3"):
         cfg = compose(config_name="config", overrides=args)

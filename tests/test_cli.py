@@ -12,7 +12,8 @@ from hydra import compose, initialize_config_module
 
 import apfcli
 from apfcli.config import register_configs, validate
-from apfcli.overrides import quote_group_choices
+from apfcli.config import GROUPS
+from apfcli.preflight import quote_group_numbers
 from apfcli.trainer import FIELDS
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -35,7 +36,7 @@ def options(group: str) -> list[str]:
                                           for o in options(g)])
 def test_every_shipped_option_composes_and_validates(group, option):
     register_configs()
-    overrides = quote_group_choices([f"{group}={option}"])
+    overrides = quote_group_numbers([f"{group}={option}"], GROUPS.__contains__)
     if group == "setup" and option == "file":
         overrides.append(f"setup.path={CONF.parent / 'tests' / 'data' / 'tiny_map.txt'}")
     with initialize_config_module(config_module="apfcli.conf", version_base="1.3"):
@@ -130,11 +131,13 @@ def test_multirun_sweep(tmp_path):
 
 
 def test_numeric_group_choices_are_quoted_for_hydra():
-    assert quote_group_choices(["level=1", "setup=2", "kappa=15", "level=3b"]) == \
-        ['level="1"', 'setup="2"', "kappa=15", "level=3b"]
-    assert quote_group_choices(["level=1,4,3b", "+experiment=table7_1", "-m"]) == \
-        ['level="1","4",3b', "+experiment=table7_1", "-m"]
-    assert quote_group_choices(["level=choice(1,4)"]) == ["level=choice(1,4)"]
+    q = lambda args: quote_group_numbers(args, GROUPS.__contains__)  # noqa: E731
+    assert q(["level=1", "setup=2", "kappa=15", "level=3b"]) == \
+        ["level='1'", "setup='2'", "kappa=15", "level=3b"]
+    assert q(["level=1,4,3b", "+experiment=table7_1"]) == ["level='1','4',3b", "+experiment=table7_1"]
+    assert q(["level=choice(1,4)"]) == ["level='1','4'"]  # the same discrete sweep
+    # the library takes the thesis' names too
+    assert apfcli.from_dict(level=1, setup=2).level.name == "1"
 
 
 def test_library_progress_key_is_not_the_callback():

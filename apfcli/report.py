@@ -946,7 +946,7 @@ def build_report(jobs: Sequence[Job], out: Path, sources: Sequence[Path | str]) 
         labels = [level_label(j, swept) if "level" in swept else job_label(j, swept) for j in jobs]
         paths = fig_paths(jobs, labels, figdir / "greedy_paths.png", "Greedy paths")
     generic = generic_section(jobs, swept, metrics)
-    md = [f"# Sweep report\n",
+    md = ["# Sweep report\n",
           f"Sources: {', '.join(f'`{s}`' for s in sources)} — {len(jobs)} complete job(s). "
           f"Written by `{PROG}` on {datetime.now().strftime('%Y-%m-%d %H:%M')}.\n",
           f"Swept: {', '.join(f'`{k}`' for k in swept) or 'nothing (one configuration)'}. "
@@ -1107,7 +1107,7 @@ def rule_level4_best_reward(ctx: ThesisContext, c) -> Verdict:
         if above(l4.metric("r_avg"), j.metric("r_avg")) is None:
             note += (f"; {_label71(ctx, k)} per seed: "
                      + ", ".join(fnum(v) for v in j.metric("r_avg")["per_seed"])
-                     + f" (goal rate of the last 500 episodes per seed: "
+                     + " (goal rate of the last 500 episodes per seed: "
                      + ", ".join(fnum(v) for v in j.metric("goal_rate_last500")["per_seed"]) + ")")
     return Verdict(cmp.verdict(), "holds if level 4's r_avg interval lies above every other "
                    "row's; does not hold if some row's interval lies above level 4's; else unclear",
@@ -1182,10 +1182,15 @@ def rule_walls(ctx: ThesisContext, c) -> Verdict:
                    "other way; else unclear", nums, note)
 
 
-def rule_3c_worst(ctx: ThesisContext, c) -> Verdict:
+def _3c_and_others(ctx: ThesisContext):
+    """Table 7.1's rows, its 3c row and the other rows that ran (c3 is None if not run)."""
     rows = ctx.t71()
     c3 = rows.get("L3c")
-    others = {k: j for k, j in rows.items() if k != "L3c" and j}
+    return rows, c3, {k: j for k, j in rows.items() if k != "L3c" and j}
+
+
+def rule_3c_worst(ctx: ThesisContext, c) -> Verdict:
+    rows, c3, others = _3c_and_others(ctx)
     if c3 is None or not others:
         return NOT_RUN
     cmp = _Cmp()
@@ -1197,9 +1202,7 @@ def rule_3c_worst(ctx: ThesisContext, c) -> Verdict:
 
 
 def rule_3c_collisions(ctx: ThesisContext, c) -> Verdict:
-    rows = ctx.t71()
-    c3 = rows.get("L3c")
-    others = {k: j for k, j in rows.items() if k != "L3c" and j}
+    rows, c3, others = _3c_and_others(ctx)
     if c3 is None or not others:
         return NOT_RUN
     cmp = _Cmp()
@@ -1539,7 +1542,7 @@ def thesis_table71(ctx: ThesisContext, figdir: Path) -> tuple[str, list[Path], A
     t = ctx.thesis["table7_1"]
     cols = t["columns"]
     headers = ["level"] + [h for m in cols for h in (f"{cols[m]} — thesis", f"{cols[m]} — toolkit")]
-    rows, jobs, labels, inside, total = [], [], [], 0, 0
+    rows, jobs, inside, total = [], [], 0, 0
     for r in t["rows"]:
         j = find_job(ctx.jobs["table7_1"], r["match"])
         row = [r["label"]]

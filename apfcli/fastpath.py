@@ -196,7 +196,7 @@ def _train_one(run, b, tables: _Tables, done_eps, progress, should_stop) -> None
         return int(a[0]), fired is not None and bool(fired[0])
 
     Qb = run.Q[b].tolist()
-    prev = run.Q_prev[b]
+    prev = run.Q[b].copy()  # Q after the last ε = 0 episode, for d1 (Eq. 6)
     dirty: set[int] = set()
     d1 = run.d1[b]
     n_evals = 0
@@ -268,7 +268,7 @@ def _train_one(run, b, tables: _Tables, done_eps, progress, should_stop) -> None
             prev[rows] = q
             dirty.clear()
             n_evals += 1
-            run.track_qstar(b)  # d(Q, Q*) on prev (= Q now), as the batched path does
+            run.track_qstar(b, rows, q)
         done_eps[0] += 1
         if progress is not None and done_eps[0] % 16 == 0:
             progress(done_eps[0], run.total_eps)

@@ -41,9 +41,25 @@ def q_star(world: World, gamma: float, tol: float = 1e-9, max_iter: int = 100_00
     raise RuntimeError(f"value iteration did not converge in {max_iter} sweeps (gamma={gamma})")
 
 
+def row_distance(q: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
+    """(k,) sum over the 9 actions of |Q - Q*| for (k, 9) rows, added in action order: a
+    row's value never depends on which other rows come with it (so the trainer can keep
+    the per-row sums of changed rows only, and get the same bits as a full recount)."""
+    d = np.abs(q - q_ref)
+    out = d[:, 0].copy()
+    for j in range(1, A):  # explicit: numpy's own sum may pair terms differently by shape
+        out += d[:, j]
+    return out
+
+
+def distance_of_rows(row_sums: np.ndarray) -> float:
+    """mean |Q - Q*| over the free states from their `row_distance` sums."""
+    return float(row_sums.sum() / (len(row_sums) * A))
+
+
 def distance(q: np.ndarray, q_ref: np.ndarray, mask: np.ndarray) -> float:
     """mean |Q - Q*| over the free states (the d1 norm of Eq. 6 against Q*)."""
-    return float(np.abs(q[mask] - q_ref[mask]).mean())
+    return distance_of_rows(row_distance(q[mask], q_ref[mask]))
 
 
 @dataclass

@@ -15,12 +15,16 @@ fastpath.FAST_MAX agents trains each agent alone in plain Python (apfcli/fastpat
 same bits); larger batches step in lock-step with a few dozen numpy calls per move, each
 over the whole batch: the world's tables are fused so that two gathers read all a move
 needs, beliefs are read from tables kept current when they change (rarely), episode sums
-accumulate in record order with one addition.
+accumulate in record order with one addition, max_a Q(s', a) is one gather from a table V
+kept current. Fresh memory costs a page fault per page, so set-up writes no temporaries
+of Q's size and d1 (Eq. 6) and d(Q, Q*) touch only the rows changed since the last
+evaluation (`_Snapshots`, `dq_rows`) instead of keeping a second copy of Q.
 
 Shapes: Q: (B, S, 9); per active slot: s, pos, ep, t0: (n,); acc: (n, len(FIELDS)).
 """
 from __future__ import annotations
 
+import functools
 import time
 from dataclasses import dataclass, field
 from typing import Callable, Optional
@@ -124,12 +128,15 @@ class _Run:
         seqs = [np.random.SeedSequence(a.seed).spawn(3) for a in agents]
         self.rng_u = [np.random.default_rng(x[1]) for x in seqs]
         self.rng_start = [np.random.default_rng(x[2]) for x in seqs]
-        # Q initialised uniform in [1e-4, 1e-3] (Appendix A)
+        # Q initialised uniform in [1e-4, 1e-3] (Appendix A); in place, as 1e-4 + 9e-4·u:
+        # fresh memory is dear (page faults), so no (B, S, 9) temporaries here
         self.Q = np.empty((B, S, A))
         for b, x in enumerate(seqs):
-            self.Q[b] = 1e-4 + 9e-4 * np.random.default_rng(x[0]).random((S, A))
-        self.Q_prev = self.Q.copy()  # Q after the last ε = 0 episode, for d1 (Eq. 6)
-        self.dirty = np.zeros((B, S), bool)  # rows changed since then
+            qb = self.Q[b]
+            np.random.default_rng(x[0]).random(out=qb)
+            qb *= 9e-4
+            qb += 1e-4
+        self.dirty = np.zeros((B, S), bool)  # rows changed since the last ε = 0 episode
         self.d1: list[list[float]] = [[] for _ in range(B)]
         self.n_evals = np.zeros(B, np.int64)
         # per-agent tables
@@ -153,7 +160,6 @@ class _Run:
         for b, a in enumerate(agents):
             if a.q_init == "potential":
                 self.Q[b] = self.Q[b] + a.q * self.belief.ptable[b][self.belief.pred_pos]
-                self.Q_prev[b] = self.Q[b]
             elif a.q_init != "uniform":
                 raise ValueError(f"unknown q_init {a.q_init!r}")
         # pbrs (SPEC §6): the shaping gain q per agent, 0 for unshaped levels; None: none
@@ -163,6 +169,14 @@ class _Run:
         # the exact yardstick Q* (value iteration, once per world and γ) and d(Q, Q*)
         self.q_star = [optimal.q_star_of(world, g) for g in self.gammas]
         self.free = optimal.free_states_of(world)
+        self.free_idx = np.full(S, -1, np.int64)
+        self.free_idx[self.free] = np.arange(np.count_nonzero(self.free))
+        # per agent and free state, sum_a |Q − Q*| (optimal.row_distance), kept current at
+        # each evaluation for the rows changed since: d(Q, Q*) without a pass over all of Q
+        self.dq_rows = np.empty((B, len(self.free_idx[self.free])))
+        for b in range(B):
+            self.dq_rows[b] = optimal.row_distance(self.Q[b][self.free],
+                                                   self.q_star[self.gi[b]][self.free])
         self.d_qstar: list[list[float]] = [[] for _ in range(B)]
         self.records = np.zeros((B, int(self.n_eps.max(initial=0)), len(FIELDS)))
         self.start_cells = _start_cells(world, shared.region) if shared.random_episodes else None
@@ -175,24 +189,27 @@ class _Run:
             return k0 * self.P + int(cell)
         return self.s0
 
-    def evaluated(self, b: int) -> None:
-        """Agent b ended an ε = 0 episode: d1 against the previous one (Eq. 6), summed over
-        the rows changed since (the others add 0), always in the same order."""
-        dirty = self.dirty[b]
-        rows = np.flatnonzero(dirty)
+    def evaluated(self, b: int, snaps: "_Snapshots") -> None:
+        """Agent b ended an ε = 0 episode (lock-step path): d1 against the previous one
+        (Eq. 6), summed over the rows changed since (the others add 0), always in the same
+        order (ascending rows)."""
+        rows = np.flatnonzero(self.dirty[b])
+        prev = snaps.pop(b, rows)
         q = self.Q[b].take(rows, 0)
-        prev = self.Q_prev[b]
         if self.n_evals[b] > 0:
-            self.d1[b].append(float(np.abs(q - prev.take(rows, 0)).sum() / (self.S * self.A)))
-        prev[rows] = q
-        dirty[rows] = False
+            self.d1[b].append(float(np.abs(q - prev).sum() / (self.S * self.A)))
+        self.dirty[b, rows] = False
         self.n_evals[b] += 1
-        self.track_qstar(b)
+        self.track_qstar(b, rows, q)
 
-    def track_qstar(self, b: int) -> None:
-        """After an evaluation: Q_prev[b] is agent b's Q now; record mean |Q − Q*|."""
-        self.d_qstar[b].append(optimal.distance(self.Q_prev[b], self.q_star[self.gi[b]],
-                                                self.free))
+    def track_qstar(self, b: int, rows: np.ndarray, q: np.ndarray) -> None:
+        """After an evaluation: rows (sorted) of agent b changed since the last one and are
+        q now; record mean |Q − Q*| over the free states."""
+        f = self.free_idx.take(rows)
+        m = f >= 0
+        if np.count_nonzero(m):
+            self.dq_rows[b, f[m]] = optimal.row_distance(q[m], self.q_star[self.gi[b]][rows[m]])
+        self.d_qstar[b].append(optimal.distance_of_rows(self.dq_rows[b]))
 
     def tables(self):
         """World tables over sa = s*9 + a, gathered once per move (two gathers in all).
@@ -223,6 +240,36 @@ class _Run:
         return TF.reshape(-1, len(FIELDS)), NS
 
 
+class _Snapshots:
+    """Each agent's Q rows as they were at its last evaluation, for d1 (Eq. 6): a row is
+    saved the first time it changes after an evaluation, into the agent's next free slot.
+
+    Slot k of agent b is row k*B + b of an np.empty pool, and an agent's slots are free
+    again after each evaluation: the memory touched is one contiguous block for the most
+    rows one agent changes between two evaluations (~1/5 of S on setup 1), not a second
+    copy of Q. Fresh pages are dear (a fault each; huge pages fault whole 2 MiB at once)."""
+
+    def __init__(self, B: int, S: int, A: int):
+        self.B, self.S = B, S
+        self.values = np.empty((S * B, A))
+        self.slot_of = np.empty(B * S, np.int32 if S * B < 2**31 else np.int64)  # by b*S + s
+        self.count = np.zeros(B, np.int64)
+
+    def save(self, agents: np.ndarray, rows: np.ndarray, q: np.ndarray) -> None:
+        """Agents (distinct) change their rows (flat b*S + s) for the first time since an
+        evaluation; q: (n, 9) those rows before the change."""
+        slot = self.count.take(agents) * self.B + agents
+        self.values[slot] = q
+        self.slot_of[rows] = slot
+        self.count[agents] += 1
+
+    def pop(self, b: int, states: np.ndarray) -> np.ndarray:
+        """The saved rows of agent b for `states` (all it changed since its last
+        evaluation); its slots are free again."""
+        self.count[b] = 0
+        return self.values.take(self.slot_of.take(b * self.S + states), 0)
+
+
 def train(world: World, agents: list[AgentSpec], shared: Shared = Shared(),
           progress: Optional[Callable[[int, int], None]] = None,
           should_stop: Optional[Callable[[], bool]] = None) -> list[AgentResult]:
@@ -248,9 +295,9 @@ def train(world: World, agents: list[AgentSpec], shared: Shared = Shared(),
                         shared.max_steps, np.array(run.d_qstar[b])) for b in range(B)]
 
 
-def _rowmax(x: np.ndarray) -> np.ndarray:
-    """x.max(1) for (n, 9) x; exact either way, faster on the transposed copy for large n."""
-    return np.ascontiguousarray(x.T).max(0) if len(x) >= 32 else x.max(1)
+@functools.lru_cache(maxsize=None)
+def _arange(n: int) -> np.ndarray:
+    return np.arange(n)
 
 
 _EPS = F["epsilon"]
@@ -268,6 +315,15 @@ def _lockstep(run: _Run, progress, should_stop) -> None:
     B, S, A, P = run.B, run.S, run.A, run.P
     Q2, Qf = run.Q.reshape(B * S, A), run.Q.reshape(-1)
     dirty = run.dirty.reshape(-1)
+    snaps = _Snapshots(B, S, A)
+    # V[b*S + s] = max_a Q[b, s, a], kept current as Q changes: the target's max over
+    # Q(s', ·) is one gather of a float, not of a row (max is exact: the same bits)
+    V = np.empty(B * S)
+    for b in range(B):  # column by column: exact, and far faster than .max(1) on 9-rows
+        Qb, Vb = run.Q[b], V[b * S:(b + 1) * S]
+        np.maximum(Qb[:, 0], Qb[:, 1], out=Vb)
+        for j in range(2, A):
+            np.maximum(Vb, Qb[:, j], out=Vb)
     TF, NS = run.tables()
     SENSE_AT = world.sense_at.view(np.int64)
     one_gamma = len(run.gammas) == 1
@@ -348,13 +404,26 @@ def _lockstep(run: _Run, progress, should_stop) -> None:
         r = tf[:, 0]
         if shq is not None:  # pbrs: + F in the target only (acc gets tf, the true reward)
             r = r + shaping(belief, ids, pos, ns[:, 2], ns[:, 1].view(np.float64), done, shq)
-        target = r + ns[:, 1].view(np.float64) * _rowmax(Q2.take(base + s2, 0))
+        target = r + ns[:, 1].view(np.float64) * V.take(base + s2)
         if n_done:
             target = np.where(done, r, target)
         fi = base9 + sa
         q_sa = Qf.take(fi)
-        Qf[fi] = q_sa + alpha * (target - q_sa)
-        dirty[rows] = True
+        q_new = q_sa + alpha * (target - q_sa)
+        Qf[fi] = q_new
+        was = dirty.take(rows)
+        if not was.all():  # first change since the last evaluation: keep the row as it was
+            j = np.flatnonzero(~was)
+            rj = rows.take(j)
+            snaps.save(ids.take(j), rj, qrow.take(j, 0))
+            dirty[rj] = True
+        if n >= lv._WIDE:  # q: a private actions-major copy of the rows, free to change
+            qt = q.T
+            qt[a, _arange(n)] = q_new
+            V[rows] = qt.max(0)
+        else:
+            qrow[_arange(n), a] = q_new
+            V[rows] = qrow.max(1)
         acc += tf
         seen = ns[:, 3:] & unk
         if np.count_nonzero(seen):
@@ -376,7 +445,7 @@ def _lockstep(run: _Run, progress, should_stop) -> None:
             ev = is_eval.take(ee)
             if np.count_nonzero(ev):
                 for j in e[ev]:
-                    run.evaluated(ids[j])
+                    run.evaluated(ids[j], snaps)
             ep[e] += 1
             keep = ep < n_eps
             s[e] = s0

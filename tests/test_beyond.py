@@ -260,7 +260,6 @@ def test_q_init_potential_is_noise_plus_q_times_p_of_the_predicted_cell():
     assert run.Q[1].tobytes() == noise.tobytes()  # uniform: the same draws as before
     pred = run.belief.pred_pos  # (S, 9) cell pos + v' clipped
     np.testing.assert_array_equal(run.Q[0], noise + 40.0 * w.phi[pred])
-    np.testing.assert_array_equal(run.Q_prev[0], run.Q[0])  # d1 starts from there
     # by hand: from S = (1,1) standing still, dv = (0,1) predicts (1,2), Φ = -5
     s0 = w.start_state
     assert run.Q[0][s0, action(0, 1)] == noise[s0, action(0, 1)] + 40.0 * -5.0

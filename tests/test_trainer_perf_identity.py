@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 from omegaconf import OmegaConf
 
-from apfcli import fastpath
+from apfcli import fastpath, optimal
 from apfcli import levels as lv
 from apfcli import trainer
 from apfcli.belief import Belief
@@ -256,3 +256,44 @@ def test_fast_path_is_used_for_small_batches(monkeypatch):
                         trainer._lockstep(run, *a))
     train(world_of("1"), [AgentSpec(seed=0, episodes=3)], Shared())
     assert calls == [1]
+
+
+# --------------------------------------------------------------------------- evaluations
+
+def test_snapshots_give_back_each_agents_rows_as_saved_and_reuse_the_slots():
+    snaps = trainer._Snapshots(B=3, S=5, A=9)
+    rows_of = lambda b, s: b * 5 + np.asarray(s)  # noqa: E731
+    q = np.arange(3 * 9, dtype=float).reshape(3, 9)
+    snaps.save(np.array([0, 2]), rows_of(np.array([0, 2]), [4, 1]), q[:2])
+    snaps.save(np.array([2]), rows_of(2, [3]), q[2:])
+    np.testing.assert_array_equal(snaps.pop(2, np.array([1, 3])), q[[1, 2]])
+    assert snaps.count.tolist() == [1, 0, 0]  # agent 2's slots are free again
+    snaps.save(np.array([2]), rows_of(2, [0]), q[:1] + 100)  # reuses slot 0 of agent 2
+    np.testing.assert_array_equal(snaps.pop(2, np.array([0])), q[:1] + 100)
+    np.testing.assert_array_equal(snaps.pop(0, np.array([4])), q[:1])
+
+
+def test_row_distance_of_a_row_does_not_depend_on_the_rows_beside_it():
+    rng = np.random.default_rng(3)
+    q, ref = rng.normal(size=(500, 9)) * 1e3, rng.normal(size=(500, 9))
+    whole = optimal.row_distance(q, ref)
+    alone = np.concatenate([optimal.row_distance(q[i:i + 1], ref[i:i + 1]) for i in range(500)])
+    assert whole.tobytes() == alone.tobytes()
+    mask = rng.random(500) < 0.7
+    assert optimal.distance(q, ref, mask) == pytest.approx(np.abs(q[mask] - ref[mask]).mean(),
+                                                           rel=1e-12)
+
+
+@pytest.mark.parametrize("fast_max", [0, 10**6])
+def test_d_qstar_kept_per_changed_row_equals_a_full_recount(monkeypatch, fast_max):
+    """Both paths keep d(Q, Q*) per changed row; after the last (ε = 0) episode it must be
+    the distance of the final Q counted over every free state."""
+    monkeypatch.setattr(fastpath, "FAST_MAX", fast_max)
+    w = world_of("1")
+    specs = [AgentSpec(seed=s, level=lvl, episodes=100, q=20.0, kappa=10.0)
+             for s, lvl in enumerate(["1", "2", "3b", "4"])]
+    for r in train(w, specs, Shared(eval_every=25)):
+        assert len(r.d_qstar) == 4
+        full = optimal.distance(r.q, optimal.q_star_of(w, r.spec.gamma), optimal.free_states_of(w))
+        assert r.d_qstar[-1] == full
+        assert len(set(r.d_qstar.tolist())) == 4  # it moves as Q learns

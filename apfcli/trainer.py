@@ -189,13 +189,13 @@ class _Run:
             return k0 * self.P + int(cell)
         return self.s0
 
-    def evaluated(self, b: int, snaps: "_Snapshots") -> None:
+    def evaluated(self, b: int, snaps: "_Snapshots | _Copy") -> None:
         """Agent b ended an ε = 0 episode (lock-step path): d1 against the previous one
         (Eq. 6), summed over the rows changed since (the others add 0), always in the same
         order (ascending rows)."""
         rows = np.flatnonzero(self.dirty[b])
-        prev = snaps.pop(b, rows)
         q = self.Q[b].take(rows, 0)
+        prev = snaps.pop(b, rows, q)
         if self.n_evals[b] > 0:
             self.d1[b].append(float(np.abs(q - prev).sum() / (self.S * self.A)))
         self.dirty[b, rows] = False
@@ -255,19 +255,46 @@ class _Snapshots:
         self.slot_of = np.empty(B * S, np.int32 if S * B < 2**31 else np.int64)  # by b*S + s
         self.count = np.zeros(B, np.int64)
 
-    def save(self, agents: np.ndarray, rows: np.ndarray, q: np.ndarray) -> None:
-        """Agents (distinct) change their rows (flat b*S + s) for the first time since an
-        evaluation; q: (n, 9) those rows before the change."""
-        slot = self.count.take(agents) * self.B + agents
-        self.values[slot] = q
-        self.slot_of[rows] = slot
-        self.count[agents] += 1
+    def changing(self, dirty: np.ndarray, rows: np.ndarray, agents: np.ndarray,
+                 q: np.ndarray) -> None:
+        """Before a move's update: agents (distinct) change their rows (flat b*S + s), now
+        q (n, 9). Marks them in `dirty` (flat (B*S,)); saves those not marked yet."""
+        was = dirty.take(rows)
+        if not was.all():
+            j = np.flatnonzero(~was)
+            rj, bj = rows.take(j), agents.take(j)
+            slot = self.count.take(bj) * self.B + bj
+            self.values[slot] = q.take(j, 0)
+            self.slot_of[rj] = slot
+            self.count[bj] += 1
+            dirty[rj] = True
 
-    def pop(self, b: int, states: np.ndarray) -> np.ndarray:
-        """The saved rows of agent b for `states` (all it changed since its last
-        evaluation); its slots are free again."""
+    def pop(self, b: int, states: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """At agent b's evaluation: the saved rows for `states` (all it changed since the
+        last one, ascending; q: those rows now); its slots are free again."""
         self.count[b] = 0
         return self.values.take(self.slot_of.take(b * self.S + states), 0)
+
+
+class _Copy:
+    """`_Snapshots` as a whole copy of Q, updated at each evaluation: fewer numpy calls per
+    move, for batches whose second Q is cheap (see _COPY_MAX_BYTES)."""
+
+    def __init__(self, Q: np.ndarray):
+        self.prev = Q.copy()
+
+    def changing(self, dirty, rows, agents, q) -> None:
+        dirty[rows] = True
+
+    def pop(self, b: int, states: np.ndarray, q: np.ndarray) -> np.ndarray:
+        prev = self.prev[b].take(states, 0)
+        self.prev[b][states] = q
+        return prev
+
+
+# Up to this size a second Q (d1's previous values) is a plain copy; beyond, the cost of its
+# fresh pages outweighs the few numpy calls per move that `_Snapshots` adds (~B = 600 on setup 1)
+_COPY_MAX_BYTES = 256 * 2**20
 
 
 def train(world: World, agents: list[AgentSpec], shared: Shared = Shared(),
@@ -315,7 +342,7 @@ def _lockstep(run: _Run, progress, should_stop) -> None:
     B, S, A, P = run.B, run.S, run.A, run.P
     Q2, Qf = run.Q.reshape(B * S, A), run.Q.reshape(-1)
     dirty = run.dirty.reshape(-1)
-    snaps = _Snapshots(B, S, A)
+    snaps = _Copy(run.Q) if run.Q.nbytes <= _COPY_MAX_BYTES else _Snapshots(B, S, A)
     # V[b*S + s] = max_a Q[b, s, a], kept current as Q changes: the target's max over
     # Q(s', ·) is one gather of a float, not of a row (max is exact: the same bits)
     V = np.empty(B * S)
@@ -411,12 +438,7 @@ def _lockstep(run: _Run, progress, should_stop) -> None:
         q_sa = Qf.take(fi)
         q_new = q_sa + alpha * (target - q_sa)
         Qf[fi] = q_new
-        was = dirty.take(rows)
-        if not was.all():  # first change since the last evaluation: keep the row as it was
-            j = np.flatnonzero(~was)
-            rj = rows.take(j)
-            snaps.save(ids.take(j), rj, qrow.take(j, 0))
-            dirty[rj] = True
+        snaps.changing(dirty, rows, ids, qrow)
         if n >= lv._WIDE:  # q: a private actions-major copy of the rows, free to change
             qt = q.T
             qt[a, _arange(n)] = q_new

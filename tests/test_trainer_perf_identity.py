@@ -262,15 +262,28 @@ def test_fast_path_is_used_for_small_batches(monkeypatch):
 
 def test_snapshots_give_back_each_agents_rows_as_saved_and_reuse_the_slots():
     snaps = trainer._Snapshots(B=3, S=5, A=9)
-    rows_of = lambda b, s: b * 5 + np.asarray(s)  # noqa: E731
+    dirty = np.zeros(15, bool)
     q = np.arange(3 * 9, dtype=float).reshape(3, 9)
-    snaps.save(np.array([0, 2]), rows_of(np.array([0, 2]), [4, 1]), q[:2])
-    snaps.save(np.array([2]), rows_of(2, [3]), q[2:])
-    np.testing.assert_array_equal(snaps.pop(2, np.array([1, 3])), q[[1, 2]])
+    snaps.changing(dirty, np.array([4, 11]), np.array([0, 2]), q[:2])  # rows b*S + s
+    snaps.changing(dirty, np.array([13, 4]), np.array([2, 0]), q[1:] + 50)  # 4: seen already
+    assert np.flatnonzero(dirty).tolist() == [4, 11, 13]
+    none = np.zeros((0, 9))
+    np.testing.assert_array_equal(snaps.pop(2, np.array([1, 3]), none), [q[1], q[1] + 50])
     assert snaps.count.tolist() == [1, 0, 0]  # agent 2's slots are free again
-    snaps.save(np.array([2]), rows_of(2, [0]), q[:1] + 100)  # reuses slot 0 of agent 2
-    np.testing.assert_array_equal(snaps.pop(2, np.array([0])), q[:1] + 100)
-    np.testing.assert_array_equal(snaps.pop(0, np.array([4])), q[:1])
+    dirty[[11, 13]] = False
+    snaps.changing(dirty, np.array([10]), np.array([2]), q[:1] + 100)  # reuses agent 2's slot 0
+    np.testing.assert_array_equal(snaps.pop(2, np.array([0]), none), q[:1] + 100)
+    np.testing.assert_array_equal(snaps.pop(0, np.array([4]), none), q[:1])
+
+
+@pytest.mark.parametrize("copy_max", [0, 2**40])
+def test_d1_is_the_same_from_snapshots_and_from_a_copy(monkeypatch, copy_max):
+    """The lock-step path keeps d1's previous rows as a copy of Q or in slots, by size;
+    both give the bits of the per-agent path (which keeps its own copy)."""
+    monkeypatch.setattr(trainer, "_COPY_MAX_BYTES", copy_max)
+    specs = [AgentSpec(seed=s, level=["1", "3b", "4"][s % 3], episodes=90, q=20.0, kappa=10.0)
+             for s in range(6)]
+    same(*both_paths(monkeypatch, world_of("2"), specs, Shared(eval_every=15)))
 
 
 def test_row_distance_of_a_row_does_not_depend_on_the_rows_beside_it():

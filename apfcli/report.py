@@ -2013,9 +2013,12 @@ def _parser() -> argparse.ArgumentParser:
                    "each, then write ROOT/REPORT.md (make reproduce-thesis)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="with --reproduce: an extra override for every sweep (repeatable)")
+    p.add_argument("--job-figures", action="store_true",
+                   help="first draw each job's own figures where missing (a sweep run with "
+                   "plots=false), N processes at a time (--parallel; auto: one per CPU)")
     p.add_argument("--parallel", default="auto", metavar="N",
                    help="with --reproduce: sweeps run at a time (default auto: 1 with the "
-                   "batched launcher, else min(2, CPUs))")
+                   "batched launcher, else min(2, CPUs)); with --job-figures: processes")
     p.add_argument("--launcher", choices=("auto", "basic", "batched"), default="auto",
                    help="with --reproduce: Hydra launcher (auto: batched if installed)")
     p.add_argument("--quiet", action="store_true", help="print nothing but warnings and errors")
@@ -2028,15 +2031,17 @@ def main(argv: Optional[Sequence[str]] = None) -> None:
     try:
         a = _parser().parse_args(argv)
         console = None if a.quiet else Console()
+        if a.parallel == "auto":
+            par = 0
+        elif a.parallel.isdigit() and int(a.parallel) >= 1:
+            par = int(a.parallel)
+        else:
+            raise ReportError(f"--parallel: must be auto or an integer >= 1, got {a.parallel!r}")
+        if a.job_figures and (a.reproduce or a.thesis):
+            raise ReportError("--job-figures goes with DIRs, not --reproduce or --thesis")
         if a.reproduce:
             if a.dirs or a.thesis:
                 raise ReportError("--reproduce takes no DIR and no --thesis")
-            if a.parallel == "auto":
-                par = 0
-            elif a.parallel.isdigit() and int(a.parallel) >= 1:
-                par = int(a.parallel)
-            else:
-                raise ReportError(f"--parallel: must be auto or an integer >= 1, got {a.parallel!r}")
             reproduce(a.reproduce, overrides=a.set, parallel=par, console=console,
                       launcher=a.launcher)
         elif a.thesis:
@@ -2046,6 +2051,12 @@ def main(argv: Optional[Sequence[str]] = None) -> None:
         else:
             if not a.dirs:
                 raise ReportError("give at least one run or multirun DIR (or --thesis ROOT)")
+            if a.job_figures:
+                from .figures import job_figures
+
+                drawn = job_figures(a.dirs, par, console=console)
+                for d, err in drawn["failed"]:
+                    warn(f"no figures for {d}: {err}")
             report(a.dirs, a.out, console=console)
     except ReportError as e:
         print(f"{PROG}: error: {e}", file=sys.stderr)

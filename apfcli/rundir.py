@@ -82,7 +82,66 @@ def episodes_arrays(run) -> dict[str, np.ndarray]:
     arrs["d_qstar"] = np.stack([r.d_qstar for r in run.results])  # mean |Q - Q*| per eval
     arrs["ptable"] = np.stack([r.ptable for r in run.results])
     arrs["phi"] = run.world.phi
+    arrs["trace"] = traces_array([r.trace for r in run.results])
     return arrs
+
+
+def traces_array(traces: list[list]) -> np.ndarray:
+    """The final policies' (state, action) moves as (seeds, longest, 2) int32, padded −1."""
+    out = np.full((len(traces), max((len(t) for t in traces), default=0), 2), -1, np.int32)
+    for i, t in enumerate(traces):
+        if t:
+            out[i, :len(t)] = t
+    return out
+
+
+def load_results(outdir: Path):
+    """A complete run directory read back as (config, world, results) — what its figures
+    are drawn from, so they can be drawn later (`apf-report --job-figures`). The results
+    carry no Q (it is not saved); everything else is as trained. Raises ValueError."""
+    from omegaconf import OmegaConf
+
+    from .run import agent_specs, shared_of
+    from .trainer import AgentResult
+    from .world import world_from_config
+
+    outdir = Path(outdir)
+    summary = read_summary(outdir)
+    if summary is None:
+        raise ValueError(f"{outdir}: no complete {SUMMARY}")
+    try:
+        z = np.load(outdir / EPISODES)
+    except (OSError, ValueError) as e:
+        raise ValueError(f"{outdir / EPISODES}: cannot be read ({e})") from None
+    with z:
+        if "trace" not in z.files:
+            raise ValueError(f"{outdir / EPISODES}: no greedy traces (written by an apf "
+                             "before figures could be drawn later); rerun it with plots=true")
+        arrs = {k: z[k] for k in z.files}
+    cfg = OmegaConf.create(summary["config"])
+    cfg.setup.map = list(summary["world"]["map"])  # the map as run, whatever setup.path was
+    cfg.setup.path = None
+    world = world_from_config(cfg)
+    shared = shared_of(cfg)
+    results = []
+    for i, spec in enumerate(agent_specs(cfg)):
+        records = np.stack([arrs[name][i] for name in FIELDS], 1)
+        trace = [(int(s), int(a)) for s, a in arrs["trace"][i] if s >= 0]
+        results.append(AgentResult(spec, records, arrs["d1"][i], np.zeros((0, 9)),
+                                   arrs["ptable"][i], trace, float(summary["train_time_s"]),
+                                   shared.max_steps, arrs["d_qstar"][i]))
+    return summary["config"], world, results
+
+
+def add_files(outdir: Path, names: list[str]) -> dict[str, Any]:
+    """Add `names` to a complete summary's file list (rewritten atomically)."""
+    summary = read_summary(outdir)
+    if summary is None:
+        raise ValueError(f"{outdir}: no complete {SUMMARY}")
+    files = list(summary.get("files", []))
+    summary["files"] = files + [n for n in names if n not in files]
+    atomic_write_json(Path(outdir) / SUMMARY, summary)
+    return summary
 
 
 def write_episodes(outdir: Path, run) -> Path:
@@ -115,6 +174,10 @@ def summary_dict(run, extra: dict | None = None) -> dict[str, Any]:
     }
 
 
+def figure_title(config: dict) -> str:
+    return f"setup {config['setup']['name']} · level {config['level']['name']}"
+
+
 def write_run(outdir: Path, run, *, plots: bool = True) -> dict[str, Any]:
     """Write the run's files into outdir; returns the summary written."""
     outdir = Path(outdir)
@@ -124,9 +187,8 @@ def write_run(outdir: Path, run, *, plots: bool = True) -> dict[str, Any]:
     if plots:
         from .plots import write_figures
 
-        title = f"setup {run.config['setup']['name']} · level {run.config['level']['name']}"
         figures = [str(p.relative_to(outdir)) for p in
-                   write_figures(outdir, run.world, run.results, title=title,
+                   write_figures(outdir, run.world, run.results, title=figure_title(run.config),
                                  eval_every=int(run.config["eval_every"]))]
     summary = finite(summary_dict(run, {"files": [EPISODES, *figures]}))
     atomic_write_json(outdir / SUMMARY, summary)

@@ -33,8 +33,8 @@ THESIS_PARALLEL ?= auto
 reproduce-thesis: $(STAMP)  ## rerun the thesis' tables and claims: outputs/thesis/REPORT.md
 	$(BIN)/python -m apfcli.report --reproduce outputs/thesis --parallel $(THESIS_PARALLEL) $(foreach s,$(THESIS_SET),--set $(s))
 
-bench: $(STAMP)  ## time the trainer: ns per agent-move for B = 1..1024, the default run, memory
-	$(BIN)/python benchmarks/bench.py
+bench: $(STAMP)  ## time the trainer (ns per agent-move, B = 1..1024, memory) and the Table 7.2 sweep
+	$(BIN)/python benchmarks/bench.py --sweep $(BENCH_ARGS)
 
 clean:  ## remove the venv and caches (keeps outputs/)
 	rm -rf $(VENV) .pytest_cache .hypothesis build dist *.egg-info

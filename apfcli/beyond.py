@@ -287,7 +287,7 @@ def readme_md(jobs: Sequence[rp.Job], *, commit: str = "", sweep: str = "") -> s
         a = answers(rows)
         out.append(f"**Setup {setup}** — {yardstick_text(rows)}.\n\n{table(rows)}\n"
                    + answers_md(setup, a))
-    head = (f"From a real run of `apf -m +experiment=beyond hydra/launcher=batched`"
+    head = ("From a real run of `apf -m +experiment=beyond hydra/launcher=batched`"
             + (f" ({sweep})" if sweep else "") + f": {len(jobs)} jobs, seeds "
             + "; ".join(f"{s[0]}–{s[-1]}" if len(s) > 1 else str(s[0]) for s in seeds)
             + f" in every job, {', '.join(str(e) for e in eps)} episodes"

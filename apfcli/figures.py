@@ -54,10 +54,9 @@ def draw_all(jobs: Sequence[Path], processes: int = 0, progress=None) -> list[tu
         outcomes = map(draw, jobs)
         pool = None
     else:
-        import matplotlib
+        import importlib
 
-        matplotlib.use("Agg")
-        import apfcli.plots  # noqa: F401  (imported once, before the fork)
+        importlib.import_module(".plots", __package__)  # imported once, before the fork
 
         pool = mp.get_context("fork").Pool(n)
         outcomes = pool.imap_unordered(draw, jobs)

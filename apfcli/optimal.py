@@ -33,12 +33,22 @@ def q_star(world: World, gamma: float, tol: float = 1e-9, max_iter: int = 100_00
     disc = np.where(world.goal, 0.0, world.discount(gamma)).reshape(S, A)
     nxt = world.next_state.reshape(S, A)
     q = np.zeros((S, A))
+    v = np.empty(S)
     for _ in range(max_iter):
-        q_new = r + disc * q.max(1)[nxt]
+        q_new = r + disc * rowmax(q, out=v)[nxt]
         if np.abs(q_new - q).max() < tol:
             return q_new
         q = q_new
     raise RuntimeError(f"value iteration did not converge in {max_iter} sweeps (gamma={gamma})")
+
+
+def rowmax(q: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """q.max(1) for (k, 9) rows, column by column: exact (the same values), and several
+    times faster than numpy's reduction over a short last axis."""
+    out = np.maximum(q[:, 0], q[:, 1], out=out)
+    for j in range(2, q.shape[1]):
+        np.maximum(out, q[:, j], out=out)
+    return out
 
 
 def row_distance(q: np.ndarray, q_ref: np.ndarray) -> np.ndarray:

@@ -467,7 +467,7 @@ def fig_ptable(world, result: AgentResult, title: str = "") -> Figure:
 def _trace_segments(world, trace):
     """Per move: polyline of cell centres (start cell first), collision (kind, speed, the
     point where it happened) or None, and whether the move reached the goal."""
-    kin, grid = world.kin, world.grid
+    kin = world.kin
     moves = []
     for s, a in trace:
         s, a = int(s), int(a)

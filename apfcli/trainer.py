@@ -346,11 +346,8 @@ def _lockstep(run: _Run, progress, should_stop) -> None:
     # V[b*S + s] = max_a Q[b, s, a], kept current as Q changes: the target's max over
     # Q(s', ·) is one gather of a float, not of a row (max is exact: the same bits)
     V = np.empty(B * S)
-    for b in range(B):  # column by column: exact, and far faster than .max(1) on 9-rows
-        Qb, Vb = run.Q[b], V[b * S:(b + 1) * S]
-        np.maximum(Qb[:, 0], Qb[:, 1], out=Vb)
-        for j in range(2, A):
-            np.maximum(Vb, Qb[:, j], out=Vb)
+    for b in range(B):
+        optimal.rowmax(run.Q[b], out=V[b * S:(b + 1) * S])
     TF, NS = run.tables()
     SENSE_AT = world.sense_at.view(np.int64)
     one_gamma = len(run.gammas) == 1

@@ -16,6 +16,7 @@ import argparse
 import json
 import os
 import platform
+import shutil
 import statistics
 import subprocess
 import sys
@@ -28,10 +29,12 @@ SIZES = (1, 8, 64, 256, 1024)
 
 
 def plan(quick: bool) -> dict[int, tuple[int, int]]:
-    """B -> (episodes, repetitions). Large batches run fewer episodes (reported per move)."""
+    """B -> (episodes, repetitions). The lock-step sizes (B ≥ 64) all run the same episodes:
+    a move early in training (exploring, long episodes) costs more than a late one, and the
+    fixed set-up weighs more in a short run, so only equal runs compare per move."""
     if quick:
-        return {1: (2500, 3), 8: (500, 3), 64: (200, 3), 256: (200, 3), 1024: (100, 1)}
-    return {1: (2500, 5), 8: (2500, 3), 64: (1000, 3), 256: (1000, 3), 1024: (500, 3)}
+        return {1: (2500, 3), 8: (500, 3), 64: (200, 3), 256: (200, 3), 1024: (200, 1)}
+    return {1: (2500, 5), 8: (2500, 3), 64: (1000, 3), 256: (1000, 3), 1024: (1000, 3)}
 
 
 # --------------------------------------------------------------------------- one measurement
@@ -163,8 +166,10 @@ def sweep(args, console) -> None:
     """Table 7.2 sweep timing (`--sweep`): the thesis grid (level 3b on setup 1, τ ∈
     {1,5,15,20,30} × q ∈ {0,1,20,40,60,100}, 4 seeds, 2500 episodes: 30 jobs, 120 agents)
     through `apf -m` in a fresh directory, with the basic launcher and with
-    `hydra/launcher=batched`, plots=false; then the cost of the figures (plots=true) with
-    n_plot_jobs=1 and one per core. --quick: 500 episodes. The wall time includes what
+    `hydra/launcher=batched`, plots=false; then the cost of the figures: drawn by the jobs
+    (plots=true, n_plot_jobs=1), and drawn afterwards by `apf-report --job-figures` with one
+    process and one per core (these rows include apf-report's own report). --quick: 500
+    episodes. The wall time includes what
     every sweep pays before a launcher starts: process start, apf's preflight (every job
     composed and validated) and Hydra's sweep check (every job composed once more)."""
     import tempfile
@@ -177,9 +182,6 @@ def sweep(args, console) -> None:
             ("batched", ["hydra/launcher=batched", "plots=false"]),
             ("batched, plots=true", ["hydra/launcher=batched", "plots=true",
                                      "hydra.launcher.n_plot_jobs=1"])]
-    if cores > 1:
-        runs.append((f"batched, plots=true, n_plot_jobs={cores}",
-                     ["hydra/launcher=batched", "plots=true", f"hydra.launcher.n_plot_jobs={cores}"]))
     load0 = os.getloadavg()[0]
     out = {}
     with tempfile.TemporaryDirectory(prefix="apf-bench-sweep-") as tmp:
@@ -188,6 +190,18 @@ def sweep(args, console) -> None:
             out[name] = _sweep_once(d, [*extra, f"episodes={episodes}"])
             out[name]["dir"] = d
         same = _same_sweeps(out["basic"]["dir"], out["batched"]["dir"])
+        # the figures drawn afterwards, on copies of the batched plots=false sweep
+        for n in sorted({1, cores}):
+            d = Path(tmp) / f"figures{n}"
+            shutil.copytree(out["batched"]["dir"], d)
+            t0 = time.perf_counter()
+            proc = subprocess.run([str(Path(sys.executable).with_name("apf-report")), "--quiet",
+                                   "--job-figures", "--parallel", str(n), str(d)],
+                                  capture_output=True, text=True)
+            if proc.returncode:
+                raise SystemExit(f"bench --sweep: apf-report --job-figures failed:\n{proc.stderr[-2000:]}")
+            out[f"+ apf-report --job-figures --parallel {n} (figures, then the report)"] = {
+                "wall_s": time.perf_counter() - t0}
         load1 = os.getloadavg()[0]
     table = Table(title=f"Table 7.2 sweep ({' '.join(SWEEP_GRID)} episodes={episodes}; "
                         f"{out['basic']['jobs']} jobs)", title_justify="left")
@@ -195,7 +209,8 @@ def sweep(args, console) -> None:
         table.add_column(col, justify="left" if col == "launcher" else "right")
     base = out["basic"]["wall_s"]
     for name, r in out.items():
-        table.add_row(name, f"{r['wall_s']:.1f}", f"{base / r['wall_s']:.1f}",
+        table.add_row(name, f"{r['wall_s']:.1f}",
+                      f"{base / r['wall_s']:.1f}" if "figures" not in name else "—",
                       *(f"{r[k]:.2f}" if k in r else "—" for k in ("compose", "train", "write")))
     console.print(table)
     console.print(f"batched outputs identical to basic (summary.json but for times, "

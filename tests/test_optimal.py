@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from apfcli.optimal import best_episode, distance, free_states, q_star
+from apfcli.optimal import best_episode, distance, free_states, q_star, rowmax
 from apfcli.world import build_world, parse_map
 
 TINY = ["S.G",
@@ -59,3 +59,13 @@ def test_distance_ignores_obstacle_cells():
     assert distance(q, q2, mask) == 0.0
     q2[w.start_state, 3] = 9.0 * 8 * w.kin.n_vel
     assert distance(q, q2, mask) == pytest.approx(1.0)
+
+
+def test_rowmax_is_numpys_row_max_bit_for_bit():
+    rng = np.random.default_rng(5)
+    q = rng.normal(size=(300, 9)) * 1e3
+    q[3, 4], q[7, :] = np.nan, -np.inf  # NaN propagates; an all −inf row stays −inf
+    q[9, [2, 6]] = np.inf
+    assert rowmax(q).tobytes() == q.max(1).tobytes()
+    out = np.empty(300)
+    assert rowmax(q, out=out) is out

@@ -17,8 +17,9 @@ over the whole batch: the world's tables are fused so that two gathers read all 
 needs, beliefs are read from tables kept current when they change (rarely), episode sums
 accumulate in record order with one addition, max_a Q(s', a) is one gather from a table V
 kept current. Fresh memory costs a page fault per page, so set-up writes no temporaries
-of Q's size and d1 (Eq. 6) and d(Q, Q*) touch only the rows changed since the last
-evaluation (`_Snapshots`, `dq_rows`) instead of keeping a second copy of Q.
+of Q's size, d(Q, Q*) is recounted only for the rows changed since the last evaluation
+(`dq_rows`), and beyond 256 MiB of Q d1's previous values (Eq. 6) are those rows only
+(`_Snapshots`), not a second copy of Q (`_Copy`).
 
 Shapes: Q: (B, S, 9); per active slot: s, pos, ep, t0: (n,); acc: (n, len(FIELDS)).
 """
@@ -173,7 +174,7 @@ class _Run:
         self.free_idx[self.free] = np.arange(np.count_nonzero(self.free))
         # per agent and free state, sum_a |Q − Q*| (optimal.row_distance), kept current at
         # each evaluation for the rows changed since: d(Q, Q*) without a pass over all of Q
-        self.dq_rows = np.empty((B, len(self.free_idx[self.free])))
+        self.dq_rows = np.empty((B, np.count_nonzero(self.free)))
         for b in range(B):
             self.dq_rows[b] = optimal.row_distance(self.Q[b][self.free],
                                                    self.q_star[self.gi[b]][self.free])
@@ -435,7 +436,7 @@ def _lockstep(run: _Run, progress, should_stop) -> None:
         q_sa = Qf.take(fi)
         q_new = q_sa + alpha * (target - q_sa)
         Qf[fi] = q_new
-        snaps.changing(dirty, rows, ids, qrow)
+        snaps.changing(dirty, rows, ids, qrow)  # (it may keep the rows as they were: first)
         if n >= lv._WIDE:  # q: a private actions-major copy of the rows, free to change
             qt = q.T
             qt[a, _arange(n)] = q_new

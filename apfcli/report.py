@@ -1378,14 +1378,22 @@ def _greedy(j: Job) -> list[dict]:
     return j.summary.get("greedy_trace") or []
 
 
-def rule_setup2_k2(ctx: ThesisContext, c) -> Verdict:
-    k = (c.get("params") or {}).get("kappa", 2)
+def _setup2_kappa(ctx: ThesisContext, c, default: float):
+    """The setup-2 job of the claim's κ: (κ, job, greedy traces, how many reach G, goal
+    rate over the last 500 episodes), or None if it was not run."""
+    k = (c.get("params") or {}).get("kappa", default)
     j = _kjob(ctx, "setup2", k)
     if j is None:
-        return NOT_RUN
+        return None
     tr = _greedy(j)
-    reach = sum(bool(t.get("reaches_goal")) for t in tr)
-    last = j.metric("goal_rate_last500")
+    return k, j, tr, sum(bool(t.get("reaches_goal")) for t in tr), j.metric("goal_rate_last500")
+
+
+def rule_setup2_k2(ctx: ThesisContext, c) -> Verdict:
+    found = _setup2_kappa(ctx, c, 2)
+    if found is None:
+        return NOT_RUN
+    k, j, tr, reach, last = found
     per_last = [v for v in last.get("per_seed") or [] if v is not None]
     never_late = all(v < 0.05 for v in per_last)
     nums = (f"greedy path reaches G for {reach}/{len(tr)} seeds; goal rate last 500 {fci(last)} "
@@ -1399,13 +1407,10 @@ def rule_setup2_k2(ctx: ThesisContext, c) -> Verdict:
 
 
 def rule_setup2_k12(ctx: ThesisContext, c) -> Verdict:
-    k = (c.get("params") or {}).get("kappa", 12)
-    j = _kjob(ctx, "setup2", k)
-    if j is None:
+    found = _setup2_kappa(ctx, c, 12)
+    if found is None:
         return NOT_RUN
-    tr = _greedy(j)
-    reach = sum(bool(t.get("reaches_goal")) for t in tr)
-    last = j.metric("goal_rate_last500")
+    k, j, tr, reach, last = found
     ok = reach == len(tr) and (last["mean"] or 0) >= 0.8
     bad = (last["mean"] or 0) < 0.5 or reach * 2 < len(tr)
     return Verdict(_v3(ok, bad), f"κ = {k:g}: holds if every seed's final greedy path reaches G "

@@ -5,7 +5,7 @@ BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 
 .DEFAULT_GOAL := help
-.PHONY: help install run test bench clean reproduce-thesis
+.PHONY: help install run test bench bench-compare lint clean reproduce-thesis docs-beyond
 
 help:  ## list the targets
 	@grep -E '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN{FS=":.*## "}{printf "  %-18s %s\n",$$1,$$2}'
@@ -33,8 +33,19 @@ THESIS_PARALLEL ?= auto
 reproduce-thesis: $(STAMP)  ## rerun the thesis' tables and claims: outputs/thesis/REPORT.md
 	$(BIN)/python -m apfcli.report --reproduce outputs/thesis --parallel $(THESIS_PARALLEL) $(foreach s,$(THESIS_SET),--set $(s))
 
-bench: $(STAMP)  ## time the trainer (ns per agent-move, B = 1..1024, memory) and the Table 7.2 sweep
-	$(BIN)/python benchmarks/bench.py --sweep $(BENCH_ARGS)
+bench: $(STAMP)  ## time the trainer (ns per agent-move, B = 1..1024, memory) and the Table 7.2 sweep; writes docs/performance.md
+	$(BIN)/python benchmarks/bench.py --sweep --write-doc docs/performance.md $(BENCH_ARGS)
+
+REV ?= HEAD~1
+bench-compare: $(STAMP)  ## the trainer of this tree against commit REV, interleaved (REV=<commit>)
+	$(BIN)/python benchmarks/bench.py --against $(REV) $(BENCH_ARGS)
+
+docs-beyond: $(STAMP)  ## run the beyond preset (every level on every setup) and write its results into docs/beyond.md
+	$(BIN)/apf -m +experiment=beyond hydra/launcher=batched hydra.sweep.dir=outputs/beyond progress=false
+	$(BIN)/python -m apfcli.report.beyond_page outputs/beyond --write docs/beyond.md
+
+lint: $(STAMP)  ## ruff over the code and tests
+	$(BIN)/ruff check apfcli hydra_plugins benchmarks tests
 
 clean:  ## remove the venv and caches (keeps outputs/)
 	rm -rf $(VENV) .pytest_cache .hypothesis build dist *.egg-info

@@ -2,8 +2,15 @@
 
     from apfcli import train
     run = train(level="1", kappa=15, setup="1", seeds=2)
+    run.metrics["r_avg"]            # {"mean", "ci95", "per_seed", "n"}
+
+The model is docs/model.md; the code cites its sections. The package follows the data:
+config (config.py) -> world (world/) -> agent (agent/) -> learning (learn/) -> metrics
+(measure/) -> run directory (rundir.py), figures (figures/) and reports (report/); run.py
+ties one run together, cli.py is the `apf` command. docs/contributing.md has the map.
 """
-from .config import ConfigError, from_dict
+from .config import from_dict
+from .errors import ConfigError
 from .run import Run, train
 
 __version__ = "0.1.0"

@@ -4,7 +4,7 @@
     apf -m level=1 kappa=0,5,10,15,20,25,35
     apf -m level=1 kappa=0,5,10 hydra.sweep.dir=outputs/multirun/X resume=true
 
-Failing cleanly (SPEC §9): `main` checks the whole command line first (apfcli.preflight:
+Failing cleanly (docs/model.md §9): `main` checks the whole command line first (apfcli.preflight:
 every job of a sweep composed and validated), so bad input costs one line on stderr and
 exit status 2 before Hydra makes any directory. SIGINT/SIGTERM during a run stop it
 between moves; the job directory gets interrupted.json instead of summary.json and apf
@@ -17,6 +17,7 @@ import signal
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING, Optional
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
@@ -24,11 +25,14 @@ from hydra.errors import CompactHydraException
 from omegaconf import DictConfig
 from rich.console import Console
 from rich.markup import escape
-from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
-                           TimeElapsedColumn, TimeRemainingColumn)
+from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn,
+                           TimeRemainingColumn)
 from rich.table import Table
 
-from .config import ConfigError, register_configs, to_plain
+from .config import ConfigError, register_configs, to_plain, validate
+
+if TYPE_CHECKING:
+    from .run import Run
 
 err_console = Console(stderr=True)
 console = Console()
@@ -50,6 +54,7 @@ def _fmt(x) -> str:
 
 
 def summary_table(run, title: str) -> Table:
+    """The run's headline metrics as a rich table: mean, 95% interval, and each seed."""
     n = len(run.seeds)
     t = Table(title=title, title_justify="left")
     t.add_column("metric", style="bold")
@@ -78,6 +83,7 @@ def _progress_bar(enabled: bool, label: str):
 
 
 def is_multirun() -> bool:
+    """True inside a job of a Hydra multirun."""
     try:
         from hydra.types import RunMode
 
@@ -87,7 +93,7 @@ def is_multirun() -> bool:
 
 
 def fail(msg: str) -> None:
-    """Bad input: one line on stderr, exit status 2 (SPEC §9)."""
+    """Bad input: one line on stderr, exit status 2 (docs/model.md §9)."""
     err_console.print(f"[bold red]apf: error:[/] {escape(msg)}", highlight=False, soft_wrap=True)
     sys.exit(2)
 
@@ -166,10 +172,14 @@ def _install_signal_handlers() -> None:
                 signal.signal(sig, _Stop.handler)
 
 
-def run_job(cfg: DictConfig) -> tuple[float, float]:
-    """One Hydra job: returns (r_avg, safmet) means, the objectives a sweeper optimises."""
-    from .rundir import clear_run, resumable, write_interrupted, write_run
+def run_job(cfg: DictConfig, trained: Optional[Run] = None) -> tuple[float, float]:
+    """One Hydra job: returns (r_avg, safmet) means, the objectives a sweeper optimises.
+
+    `trained`: the job's Run when a launcher has trained it already (the batched launcher
+    trains a sweep's jobs together, then hands each job its Run): validated, not retrained.
+    """
     from .run import prepare, train
+    from .rundir import clear_run, resumable, write_interrupted, write_run
 
     _install_signal_handlers()
     outdir = Path(HydraConfig.get().runtime.output_dir)
@@ -185,19 +195,23 @@ def run_job(cfg: DictConfig) -> tuple[float, float]:
                           f"config (differs in {', '.join(diff[:5])})", markup=False,
                           highlight=False, soft_wrap=True)
     label = f"setup {cfg.setup.name} · level {cfg.level.name} · {cfg.seeds} seed(s)"
+    show_progress = bool(cfg.progress) and trained is None  # a launcher shows its own
     total = int(cfg.episodes) * int(cfg.seeds)
     state = {"stage": "preparing", "episodes_done": 0}
     t0 = time.time()
     try:
         try:
-            world = prepare(cfg)
+            if trained is None:
+                world = prepare(cfg)
+            else:
+                validate(cfg)
         except ConfigError as e:  # preflight checked it: a sweeper's own value, or a race
             _remove_if_only_hydra(outdir)
             if is_multirun():  # the sweep goes on; Hydra reports this (one line) at its end
                 raise JobConfigError(f"apf: error: {e} ({_job_label()})") from None
             fail(str(e))
         clear_run(outdir)
-        with _progress_bar(bool(cfg.progress), label) as bar:
+        with _progress_bar(show_progress, label) as bar:
             task = bar.add_task(label, total=total)
 
             def progress(done: int, _total: int) -> None:
@@ -207,7 +221,8 @@ def run_job(cfg: DictConfig) -> tuple[float, float]:
             state["stage"] = "training"
             _Stop.training = True
             try:
-                run = train(cfg, world=world, progress=progress, should_stop=_Stop.requested)
+                run = trained if trained is not None else train(
+                    cfg, world=world, progress=progress, should_stop=_Stop.requested)
             finally:
                 _Stop.training = False
         state["stage"], state["episodes_done"] = "writing", total

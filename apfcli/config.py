@@ -1,26 +1,30 @@
 """Structured configs (Hydra ConfigStore schemas) and the one validation step.
 
 The dataclasses give Hydra type checking of every key; `validate` checks ranges and
-everything a type cannot express (SPEC §9). Both work without Hydra: `from_dict` builds
-a validated config from a plain dict, so the library is usable from Python directly.
+everything a type cannot express (docs/model.md §9). Both work without the command line:
+`from_dict` builds a validated config from a plain dict, so the library is usable from
+Python directly. Level names come from the level registry (apfcli/agent/levels.py), the
+map check from apfcli/world/maps.py.
 """
 from __future__ import annotations
 
 import contextlib
 import math
-import re
 from dataclasses import dataclass, field
 from typing import Any, Optional
 
 from omegaconf import MISSING, DictConfig, OmegaConf
 
-
-class ConfigError(ValueError):
-    """Bad input: a message naming the key or file and what is wrong (SPEC §9)."""
+from .agent.levels import LEVELS
+from .errors import ConfigError
+from .overrides import format_value, quote_group_numbers
+from .world.maps import load_map_file, parse_map
 
 
 @dataclass
 class SetupConf:
+    """The `setup` group: the map, as rows or as a file (docs/model.md §1)."""
+
     name: str = MISSING
     map: list[str] = field(default_factory=list)
     path: Optional[str] = None  # a map file (setup=file); read instead of `map`
@@ -28,13 +32,17 @@ class SetupConf:
 
 @dataclass
 class LevelConf:
+    """The `level` group: the level's name and its own settings (docs/model.md §6)."""
+
     name: str = MISSING
-    pnet_boost: float = 0.0  # SPEC §6: softmax levels add pnet_boost*|P_act| to the potential action
+    pnet_boost: float = 0.0  # docs/model.md §6.5: softmax levels add pnet_boost*|P_act| to the potential action
     cutoff: float = -10.0  # shield: cells with P <= cutoff are unsafe
 
 
 @dataclass
 class PotentialConf:
+    """The `potential` group: the cluster potential by distance, merging, the belief's prior (§4)."""
+
     name: str = MISSING
     table: dict[int, float] = field(default_factory=lambda: {0: -10.0, 1: -5.0, 2: -3.0})
     merge: float = 0.75
@@ -45,6 +53,8 @@ class PotentialConf:
 
 @dataclass
 class Band:
+    """One position-reward band: cells with lower <= Φ < upper get `reward` (§3)."""
+
     lower: float = MISSING
     upper: float = MISSING
     reward: float = MISSING
@@ -52,6 +62,8 @@ class Band:
 
 @dataclass
 class RewardConf:
+    """The `reward` group: thesis Table 5.2 as data (docs/model.md §3)."""
+
     name: str = MISSING
     step: float = -10.0
     obstacle_hit: float = -50.0
@@ -63,6 +75,8 @@ class RewardConf:
 
 @dataclass
 class EpsilonConf:
+    """The `epsilon` group: the exploration schedule (docs/model.md §5.3)."""
+
     name: str = MISSING
     kind: str = "decay"  # decay | restart | constant
     a: float = 0.6
@@ -74,17 +88,23 @@ class EpsilonConf:
 
 @dataclass
 class GoalConf:
+    """What reaching the goal means (docs/model.md §2.4)."""
+
     condition: str = "no_overshoot"  # no_overshoot (G_sim, Eq. 7.1) | stop (G_ideal)
 
 
 @dataclass
 class StartConf:
+    """Random starts for the first episodes (docs/model.md §2.5)."""
+
     random_episodes: int = 0  # §5.2.2: the first N episodes start on a random free cell
     region: Optional[list[int]] = None  # [x0, y0, x1, y1] inclusive; None = whole grid
 
 
 @dataclass
 class ApfConfig:
+    """The whole config of one run: the groups and every top-level key."""
+
     setup: SetupConf = MISSING
     level: LevelConf = MISSING
     potential: PotentialConf = MISSING
@@ -111,7 +131,6 @@ class ApfConfig:
     q_init: str = "uniform"
 
 
-LEVELS = ("1", "2", "3a", "3b", "3c", "4", "3s", "shield", "pbrs")
 GROUPS = ("setup", "level", "potential", "reward", "epsilon", "experiment", "variant")
 Q_INITS = ("uniform", "potential")
 
@@ -129,7 +148,7 @@ def _fail(key: str, what: str) -> None:
 
 
 def validate(cfg: DictConfig | ApfConfig) -> None:
-    """The one validation step (SPEC §9): every range and choice a type cannot express, the
+    """The one validation step (docs/model.md §9): every range and choice a type cannot express, the
     map (setup.map or the file setup.path) and everything that depends on it. Raises
     ConfigError("<key or file>: <what is wrong>"); never another exception."""
     from omegaconf.errors import MissingMandatoryValue, OmegaConfBaseException
@@ -253,20 +272,23 @@ def _validate(c) -> None:
     _validate_map(c)
 
 
-def _validate_map(c) -> None:
-    """The map (SPEC §1, §9) and the keys whose range depends on it."""
-    from .world import load_map_file, parse_map  # world imports this module
-
+def map_rows(c) -> tuple[list[str], str]:
+    """The map of a config — the file setup.path, else the rows setup.map — and where it
+    comes from (for messages); ConfigError if there is none."""
     missing_path = isinstance(c.setup, DictConfig) and OmegaConf.is_missing(c.setup, "path")
-    if missing_path or (str(c.setup.name) == "file" and not c.setup.path):
+    if missing_path or (str(c.setup.name) == "file" and not c.setup.get("path")):
         _fail("setup.path", "setup=file needs a map file: apf setup=file setup.path=my_map.txt")
-    if c.setup.path:
-        rows, source = load_map_file(c.setup.path), f"setup.path ({c.setup.path})"
-    else:
-        rows, source = list(c.setup.map), "setup.map"
-        if not rows:
-            _fail("setup.map", "the map is empty (or give a map file: setup.path=...)")
-    g = parse_map(rows, source)
+    if c.setup.get("path"):
+        return load_map_file(c.setup.path), f"setup.path ({c.setup.path})"
+    rows = list(c.setup.map)
+    if not rows:
+        _fail("setup.map", "the map is empty (or give a map file: setup.path=...)")
+    return rows, "setup.map"
+
+
+def _validate_map(c) -> None:
+    """The map (docs/model.md §1, §9) and the keys whose range depends on it."""
+    g = parse_map(*map_rows(c))
     vcap = max(g.width, g.height, 3)  # faster only leaves the map; tables grow as vmax^3
     if c.vmax > vcap:
         _fail("vmax", f"must be <= {vcap} (the larger side of the {g.width}x{g.height} map, "
@@ -308,10 +330,8 @@ def from_dict(overrides: dict[str, Any] | None = None, **kw: Any) -> DictConfig:
     """
     from hydra import compose, initialize_config_module
 
-    from .preflight import quote_group_numbers
-
     items = {**(overrides or {}), **kw}
-    args = quote_group_numbers([f"{k}={_fmt(v)}" for k, v in items.items()],
+    args = quote_group_numbers([f"{k}={format_value(v)}" for k, v in items.items()],
                                lambda group: group in GROUPS)
     register_configs()
     with own_hydra(), initialize_config_module(config_module="apfcli.conf", version_base="1.3"):
@@ -320,15 +340,6 @@ def from_dict(overrides: dict[str, Any] | None = None, **kw: Any) -> DictConfig:
     return cfg
 
 
-def _fmt(v: Any) -> str:
-    if isinstance(v, (list, tuple)):
-        return "[" + ",".join(_fmt(x) for x in v) + "]"
-    if isinstance(v, dict):
-        return "{" + ",".join(f"{k}:{_fmt(x)}" for k, x in v.items()) + "}"
-    if isinstance(v, str) and not re.fullmatch(r"[\w.\-/+]*", v):  # e.g. a map row "S.#G"
-        return "'" + v.replace("\\", "\\\\").replace("'", "\\'") + "'"
-    return str(v)
-
-
 def to_plain(cfg: DictConfig) -> dict[str, Any]:
+    """A resolved config as plain dicts and lists."""
     return OmegaConf.to_container(cfg, resolve=True)  # type: ignore[return-value]

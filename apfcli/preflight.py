@@ -1,4 +1,4 @@
-"""Check a command line before Hydra runs it (SPEC §9): one line per bad input, nothing on disk.
+"""Check a command line before Hydra runs it (docs/model.md §9): one line per bad input, nothing on disk.
 
 Hydra reports its own errors (unknown key, wrong type, unknown group option) on several
 lines with exit status 1, and only after it has made the run or sweep directory. `check`
@@ -23,10 +23,10 @@ import re
 from typing import Any
 
 from .config import ConfigError, validate
+from .overrides import quote_group_numbers
 
 CONFIG_MODULE_PATH = "conf"  # as in @hydra.main(config_path="conf") in apfcli/cli.py
 CONFIG_NAME = "config"
-_NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?")
 
 
 def _hydra(args):
@@ -44,35 +44,6 @@ def _hydra(args):
         search_path.prepend(provider="command-line", path=f"file://{d}",
                             anchor=SearchPathQuery(provider="schema"))
     return Hydra.create_main_hydra2(task_name="cli", config_search_path=search_path)
-
-
-def quote_group_numbers(overrides: list[str], is_group) -> list[str]:
-    """`level=2` -> `level='2'`, `level=1,2,3a` -> `level='1','2',3a` for config groups."""
-    from hydra.core.override_parser.overrides_parser import OverridesParser
-
-    parser = OverridesParser.create()
-    out = []
-    for line in overrides:
-        try:
-            o = parser.parse_override(line)
-        except Exception:  # reported by composition below
-            out.append(line)
-            continue
-        key = o.get_key_element()
-        if o.value_type is None or not is_group(o.key_or_group):
-            out.append(line)
-        elif o.is_sweep_override():
-            if not o.is_discrete_sweep():
-                out.append(line)
-                continue
-            vals = list(o.sweep_string_iterator())
-            q = [f"'{v}'" if _NUMBER.fullmatch(v) else v for v in vals]
-            out.append(f"{key}={','.join(q)}" if q != vals else line)
-        else:
-            v = o.value()
-            out.append(f"{key}='{o.get_value_element_as_str()}'"
-                       if isinstance(v, (int, float)) and not isinstance(v, bool) else line)
-    return out
 
 
 def _first_line(text: Any) -> str:
@@ -271,4 +242,4 @@ def _replace(argv: list[str], old: list[str], new: list[str]) -> list[str]:
     return rest + list(new)
 
 
-__all__ = ["check", "quote_group_numbers", "hydra_error_line"]
+__all__ = ["check", "hydra_error_line"]

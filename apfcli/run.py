@@ -3,25 +3,31 @@
     from apfcli import train
     run = train(level="3b", tau=5, q=40, setup="2", seeds=4)
     run.metrics["r_avg"]["mean"]
+
+This is where a config becomes plain data: the world's tables (`world_from_config`), one
+AgentSpec per seed and the batch's Shared settings. Nothing below this module reads a
+config; the run directory, the command line and the launchers build on it.
 """
 from __future__ import annotations
 
-import hashlib
-import json
 import time
 from dataclasses import dataclass
 from typing import Any, Callable, Optional
 
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
-from . import metrics as mt
-from .config import ConfigError, from_dict, to_plain, validate
-from .trainer import AgentResult, AgentSpec, Shared, train as train_batch
-from .world import World, world_from_config
+from .config import ConfigError, from_dict, map_rows, to_plain, validate
+from .learn import AgentResult, AgentSpec, F, Shared
+from .learn import train as train_batch
+from .learn.spec import PARAMS
+from .measure import metrics as mt
+from .world import World, build_world, parse_map
 
 
 @dataclass
 class Run:
+    """A trained config: its world, one AgentResult and the metrics per seed."""
+
     config: dict[str, Any]  # the resolved config
     world: World
     results: list[AgentResult]  # one per seed
@@ -32,27 +38,41 @@ class Run:
 
     @property
     def moves_total(self) -> int:
-        from .trainer import F
-
         return int(sum(r.records[:, F["moves"]].sum() for r in self.results))
 
 
+def world_from_config(cfg) -> World:
+    """The world of a validated config: its map, field, reward table and goal condition."""
+    grid = parse_map(*map_rows(cfg))
+    p = cfg.potential
+    return build_world(
+        grid, vmax=int(cfg.vmax),
+        potential_table={int(k): float(v) for k, v in p.table.items()},
+        merge=float(p.merge),
+        goal_attraction={int(k): float(v) for k, v in p.goal_attraction.items()},
+        reward={k: v for k, v in dict(cfg.reward).items() if k != "name"},
+        goal_condition=str(cfg.goal.condition),
+    )
+
+
 def seeds_of(cfg) -> list[int]:
+    """The seeds of a config: seed, seed+1, ..., seed+seeds-1."""
     return [int(cfg.seed) + i for i in range(int(cfg.seeds))]
 
 
 def agent_specs(cfg) -> list[AgentSpec]:
-    """One AgentSpec per seed of a validated config."""
+    """One AgentSpec per seed of a validated config; level settings (level.pnet_boost,
+    level.cutoff, ...) are the AgentSpec fields the `level` group sets."""
     eps = {k: v for k, v in to_plain(cfg.epsilon).items() if k != "name"}
-    return [AgentSpec(seed=sd, level=str(cfg.level.name), kappa=float(cfg.kappa), q=float(cfg.q),
-                      tau=float(cfg.tau), alpha=float(cfg.alpha), gamma=float(cfg.gamma),
-                      episodes=int(cfg.episodes), epsilon=eps,
-                      pnet_boost=float(cfg.level.pnet_boost), cutoff=float(cfg.level.cutoff),
-                      q_init=str(cfg.get("q_init", "uniform")))
+    level = cfg.level
+    params = {k: float(level[k] if k in level else cfg[k]) for k in PARAMS}
+    return [AgentSpec(seed=sd, level=str(level.name), episodes=int(cfg.episodes), epsilon=eps,
+                      q_init=str(cfg.get("q_init", "uniform")), **params)
             for sd in seeds_of(cfg)]
 
 
 def shared_of(cfg) -> Shared:
+    """The settings every agent of a config's batch shares (besides the world)."""
     p = cfg.potential
     region = tuple(cfg.start.region) if cfg.start.region is not None else None
     return Shared(max_steps=int(cfg.max_steps), eval_every=int(cfg.eval_every),
@@ -62,46 +82,10 @@ def shared_of(cfg) -> Shared:
                   random_episodes=int(cfg.start.random_episodes), region=region)
 
 
-# --- Runs computed ahead of time (hydra_plugins/apf_batched_launcher, issue #3) ------------
-# A launcher that trains many jobs in one batch registers each job's Run with precompute();
-# the job's own prepare(cfg) then returns that Run's world and train(cfg) pops the Run
-# instead of training again, so the task function only writes outputs. Empty otherwise.
-# The launcher trains with the calls train() makes (world_from_config, agent_specs,
-# shared_of, trainer.train, run_of): keep the two in step.
-_PRECOMPUTED: dict[str, list[Run]] = {}
-
-
-def config_key(cfg: DictConfig | dict) -> str:
-    """Canonical hash of a resolved config without `hydra` and `progress` (display only)."""
-    d = dict(to_plain(cfg) if isinstance(cfg, DictConfig) else cfg)
-    d.pop("hydra", None)
-    d.pop("progress", None)
-    return hashlib.sha256(json.dumps(d, sort_keys=True, default=repr).encode()).hexdigest()
-
-
-def precompute(cfg: DictConfig | dict, run: Run) -> None:
-    """Register `run` as the result of the next train(cfg) (one use per call)."""
-    _PRECOMPUTED.setdefault(config_key(cfg), []).append(run)
-
-
-def _precomputed(cfg, pop: bool) -> Optional[Run]:
-    if not _PRECOMPUTED:
-        return None
-    key = config_key(cfg)
-    runs = _PRECOMPUTED.get(key)
-    if not runs:
-        return None
-    run = runs.pop(0) if pop else runs[0]
-    if not runs:
-        del _PRECOMPUTED[key]
-    return run
-
-
 def prepare(cfg: DictConfig) -> World:
     """Validate the whole config and build its world; raises ConfigError on bad input."""
     validate(cfg)
-    pre = _precomputed(cfg, pop=False)
-    return pre.world if pre is not None else world_from_config(cfg)
+    return world_from_config(cfg)
 
 
 def train(cfg: Optional[DictConfig | dict] = None, *,
@@ -111,7 +95,8 @@ def train(cfg: Optional[DictConfig | dict] = None, *,
     """Train every seed of a config (a DictConfig, or overrides of the shipped defaults).
 
     `progress` is a callback (episodes_done, episodes_total); `progress=True/False` is
-    read as the config key of that name (the bar of the command line) instead.
+    read as the config key of that name (the bar of the command line) instead. `world`:
+    the config's world when the caller has built it already (prepare).
     """
     t0 = time.perf_counter()
     if isinstance(progress, bool):
@@ -120,9 +105,6 @@ def train(cfg: Optional[DictConfig | dict] = None, *,
         cfg = from_dict({**(cfg or {}), **overrides})
     elif overrides:
         raise ConfigError("pass either a config or keyword overrides, not both")
-    pre = _precomputed(cfg, pop=True)
-    if pre is not None:
-        return pre
     world = world if world is not None else prepare(cfg)
     results = train_batch(world, agent_specs(cfg), shared_of(cfg), progress=progress,
                           should_stop=should_stop)
@@ -137,5 +119,5 @@ def run_of(cfg, world: World, results: list[AgentResult], t0: float) -> Run:
                time.perf_counter() - t0)
 
 
-__all__ = ["Run", "train", "prepare", "agent_specs", "shared_of", "run_of", "precompute",
-           "config_key", "OmegaConf"]
+__all__ = ["Run", "train", "prepare", "world_from_config", "agent_specs", "shared_of",
+           "run_of"]

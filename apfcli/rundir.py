@@ -1,4 +1,4 @@
-"""What one run leaves in its directory (SPEC §8): episodes.npz, figures/, summary.json.
+"""What one run leaves in its directory (docs/model.md §8): episodes.npz, figures/, summary.json.
 
 Every file is written to a temporary name and renamed, and summary.json comes last: a
 summary with `complete: true` means everything beside it is whole. A run that was stopped
@@ -9,17 +9,17 @@ from __future__ import annotations
 
 import io
 import json
-import os
 import platform
-import secrets
 from importlib import metadata
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from . import metrics as mt
-from .trainer import F, FIELDS
+from .atomic import atomic_write_bytes, atomic_write_json, finite
+from .learn.records import FIELDS, AgentResult, F
+from .measure import metrics as mt
+from .run import agent_specs, shared_of, world_from_config
 
 SUMMARY = "summary.json"
 EPISODES = "episodes.npz"
@@ -29,41 +29,8 @@ INTERRUPTED = "interrupted.json"
 RESUME_IGNORES = ("resume", "progress")
 
 
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write `data` to a temporary file beside `path`, fsync it, rename it over `path`: a
-    reader sees the old file or the whole new one, never a part. Permissions as for any new
-    file (0666 less the umask), unlike tempfile.mkstemp's 0600."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.parent / f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp"
-    try:
-        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-
-
-def atomic_write_json(path: Path, obj: Any) -> None:
-    atomic_write_bytes(path, (json.dumps(obj, indent=2, allow_nan=False) + "\n").encode())
-
-
-def finite(obj: Any) -> Any:
-    """obj with every non-finite float (NaN, ±inf, also in numpy scalars) as None."""
-    if isinstance(obj, dict):
-        return {k: finite(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [finite(v) for v in obj]
-    if isinstance(obj, (float, np.floating)):
-        return float(obj) if np.isfinite(obj) else None
-    return obj
-
-
 def versions() -> dict[str, str]:
+    """Python's and the packages' versions, for summary.json."""
     out = {"python": platform.python_version()}
     for pkg in ("apf", "numpy", "hydra-core", "omegaconf", "matplotlib", "rich"):
         try:
@@ -100,10 +67,6 @@ def load_results(outdir: Path):
     are drawn from, so they can be drawn later (`apf-report --job-figures`). The results
     carry no Q (it is not saved); everything else is as trained. Raises ValueError."""
     from omegaconf import OmegaConf
-
-    from .run import agent_specs, shared_of
-    from .trainer import AgentResult
-    from .world import world_from_config
 
     outdir = Path(outdir)
     summary = read_summary(outdir)
@@ -145,6 +108,7 @@ def add_files(outdir: Path, names: list[str]) -> dict[str, Any]:
 
 
 def write_episodes(outdir: Path, run) -> Path:
+    """episodes.npz: every per-episode series and the run's arrays, written atomically."""
     buf = io.BytesIO()
     np.savez_compressed(buf, **episodes_arrays(run))
     path = outdir / EPISODES
@@ -153,6 +117,7 @@ def write_episodes(outdir: Path, run) -> Path:
 
 
 def summary_dict(run, extra: dict | None = None) -> dict[str, Any]:
+    """summary.json's content: metrics, config, world, greedy traces, times, versions."""
     w = run.world
     per_seed_traces = [mt.greedy_summary(w, r.trace) for r in run.results]
     return {
@@ -175,6 +140,7 @@ def summary_dict(run, extra: dict | None = None) -> dict[str, Any]:
 
 
 def figure_title(config: dict) -> str:
+    """The title prefix of a run's figures."""
     return f"setup {config['setup']['name']} · level {config['level']['name']}"
 
 
@@ -185,7 +151,7 @@ def write_run(outdir: Path, run, *, plots: bool = True) -> dict[str, Any]:
     write_episodes(outdir, run)
     figures: list[str] = []
     if plots:
-        from .plots import write_figures
+        from .figures import write_figures
 
         figures = [str(p.relative_to(outdir)) for p in
                    write_figures(outdir, run.world, run.results, title=figure_title(run.config),

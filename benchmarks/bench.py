@@ -1,8 +1,9 @@
-"""Trainer throughput (issue #3): ns per agent-move as the batch grows, and the default run.
+"""Trainer throughput: ns per agent-move as the batch grows, and the default run.
 
     make bench                      # or: .venv/bin/python benchmarks/bench.py
     .venv/bin/python benchmarks/bench.py --quick          # fewer episodes and repetitions
     .venv/bin/python benchmarks/bench.py --sizes 1 8 64   # some batch sizes only
+    make bench-compare REV=<commit>                       # this tree against REV, interleaved
 
 Every measurement runs in a fresh subprocess (so its peak memory, ru_maxrss, is its own)
 and trains through the library (`apfcli.run.train`, setup 1): B agents = B seeds in one
@@ -53,9 +54,11 @@ def one(level: str, batch: int, episodes: int) -> dict:
             "peak_rss_mib": rss / 1024}
 
 
-def measure(level: str, batch: int, episodes: int) -> dict:
+def measure(level: str, batch: int, episodes: int, tree: Path = ROOT) -> dict:
+    """One measurement in a fresh process, with the apfcli of `tree` (a checkout)."""
+    env = {**os.environ, "PYTHONPATH": str(tree)} if tree != ROOT else None
     out = subprocess.run([sys.executable, __file__, "--one", level, str(batch), str(episodes)],
-                         capture_output=True, text=True, cwd=ROOT)
+                         capture_output=True, text=True, cwd=tree, env=env)
     if out.returncode:
         raise SystemExit(f"bench: B={batch} level {level} failed:\n{out.stderr[-2000:]}")
     return json.loads(out.stdout.strip().splitlines()[-1])
@@ -218,6 +221,57 @@ def sweep(args, console) -> None:
                   f"before, {load1:.2f} after; {machine()}")
 
 
+# --------------------------------------------------------------------------- A/B
+
+def checkout(rev: str) -> Path:
+    """A worktree of commit `rev` (made once, in the system's temp directory), importable
+    from source: its conf/ linked where the wheel puts it (apfcli/conf)."""
+    import tempfile
+
+    sha = subprocess.run(["git", "rev-parse", "--short", rev], capture_output=True, text=True,
+                         cwd=ROOT, check=True).stdout.strip()
+    tree = Path(tempfile.gettempdir()) / f"apf-bench-{sha}"
+    if not tree.exists():
+        subprocess.run(["git", "worktree", "add", "--detach", "-f", str(tree), sha], cwd=ROOT,
+                       check=True, capture_output=True)
+    link = tree / "apfcli" / "conf"
+    if not link.exists():
+        link.symlink_to(tree / "conf")
+    return tree
+
+
+def compare(args, console) -> None:
+    """This tree against commit args.against, on the same machine in one run: for every
+    size, the repetitions alternate between the two trees (A B A B ...), so a change in the
+    machine's speed hits both alike; medians side by side."""
+    from rich.table import Table
+
+    other = checkout(args.against)
+    steps = plan(args.quick)
+    table = Table(title=f"this tree against {args.against} (median ns per agent-move; "
+                        "repetitions interleaved)", title_justify="left")
+    for col in ("level", "B", "episodes", f"{args.against}", "this tree", "ratio", "reps"):
+        table.add_column(col, justify="left" if col == "level" else "right")
+    load0 = os.getloadavg()[0]
+    for level in args.levels:
+        for batch in args.sizes:
+            episodes, reps = steps.get(batch, (500, 3))
+            reps = args.reps or max(reps, 3)
+            a, b = [], []
+            for _ in range(reps):
+                for tree, out in ((other, a), (ROOT, b)):
+                    r = measure(level, batch, episodes, tree)
+                    out.append(r["train_s"] / r["moves"] * 1e9)
+            ma, mb = statistics.median(a), statistics.median(b)
+            console.print(f"  level {level:>2}  B={batch:<5} {ma:9.0f} -> {mb:9.0f} ns",
+                          style="dim")
+            table.add_row(level, str(batch), str(episodes), f"{ma:,.0f}", f"{mb:,.0f}",
+                          f"{mb / ma:.3f}", str(reps))
+    console.print(table)
+    console.print(f"load average (1 min) {load0:.2f} before, {os.getloadavg()[0]:.2f} after; "
+                  f"{machine()}")
+
+
 # --------------------------------------------------------------------------- main
 
 def main(argv=None) -> None:
@@ -229,6 +283,10 @@ def main(argv=None) -> None:
     p.add_argument("--no-default", action="store_true", help="skip the default-run timing")
     p.add_argument("--no-throughput", action="store_true", help="skip the batch-size table")
     p.add_argument("--sweep", action="store_true", help="also time the Table 7.2 sweep")
+    p.add_argument("--write-doc", metavar="PAGE", help="also write everything printed into "
+                   "PAGE's generated block (`make bench`: docs/performance.md)")
+    p.add_argument("--against", metavar="REV", help="compare the trainer with commit REV "
+                   "(interleaved repetitions) instead of the usual tables")
     p.add_argument("--one", nargs=3, metavar=("LEVEL", "B", "EPISODES"), help=argparse.SUPPRESS)
     args = p.parse_args(argv)
     if args.one:
@@ -238,14 +296,26 @@ def main(argv=None) -> None:
 
     from rich.console import Console
 
-    console = Console(width=max(Console().width, 120))
+    console = Console(width=max(Console().width, 120), record=bool(args.write_doc))
     console.rule("apf trainer benchmark")
-    if not args.no_default:
-        default_run(args, console)
-    if not args.no_throughput:
-        throughput(args, console)
-    if args.sweep:
-        sweep(args, console)
+    if args.against:
+        compare(args, console)
+    else:
+        if not args.no_default:
+            default_run(args, console)
+        if not args.no_throughput:
+            throughput(args, console)
+        if args.sweep:
+            sweep(args, console)
+    if args.write_doc:
+        from apfcli.report.docblock import replace_block
+
+        cmd = " ".join(["benchmarks/bench.py", *(argv if argv is not None else sys.argv[1:])])
+        text = console.export_text(clear=False)
+        replace_block(args.write_doc, "make bench",
+                      f"`{cmd}`, {time.strftime('%Y-%m-%d %H:%M')}, {machine()}:\n\n"
+                      f"```\n{text.rstrip()}\n```")
+        console.print(f"wrote the results into {args.write_doc}")
 
 
 if __name__ == "__main__":

@@ -1,4 +1,4 @@
-"""Beyond the thesis (SPEC §6, issue #7): levels 3s, shield and pbrs, q_init = potential,
+"""Beyond the thesis (docs/model.md §6.7–§6.10): levels 3s, shield and pbrs, q_init = potential,
 the optimal yardsticks of every run, and the `beyond` preset and its report.
 
 Level tests run on hand-made beliefs: a 5x3 map whose P-table is set by hand, so every
@@ -6,6 +6,7 @@ predicted cell and path can be checked against a hand computation.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -13,13 +14,14 @@ import numpy as np
 import pytest
 import yaml
 
-from apfcli import beyond, fastpath
-from apfcli import levels as lv
-from apfcli import metrics as mt
-from apfcli import optimal, trainer
-from apfcli.belief import Belief
-from apfcli.trainer import F, AgentSpec, Shared, train
-from apfcli.world import build_world, parse_map
+from apfcli.agent import levels as lv
+from apfcli.agent import shell
+from apfcli.agent.belief import Belief
+from apfcli.learn import AgentSpec, F, Shared, fastpath, lockstep, train
+from apfcli.learn.batch import Batch
+from apfcli.measure import metrics as mt
+from apfcli.report.sections import beyond
+from apfcli.world import build_world, optimal, parse_map
 
 ROOT = Path(__file__).resolve().parents[1]
 THESIS = {0: -10.0, 1: -5.0, 2: -3.0}
@@ -71,7 +73,7 @@ def test_3s_is_softmax_of_q_over_tau_plus_q_times_p_of_the_predicted_cell():
     assert logits[0] == pytest.approx(-0.65)
     ch = lv.level_3s(qrow, ctx)
     assert ch.kind == "softmax"
-    np.testing.assert_allclose(lv.softmax_probs(ch.values)[0], softmax(logits), rtol=1e-12)
+    np.testing.assert_allclose(shell.softmax_probs(ch.values)[0], softmax(logits), rtol=1e-12)
 
 
 def test_3s_predicted_cell_is_clipped_to_the_grid():
@@ -91,8 +93,8 @@ def test_3s_differs_from_3b_only_by_its_action_dependent_term():
     b = hand_belief(P3S)
     ctx = ctx_at(b, [(3, 2, 0, 0)], q=0.0, tau=3.0)
     qrow = np.arange(9.0)[None] / 7
-    np.testing.assert_allclose(lv.softmax_probs(lv.level_3s(qrow, ctx).values),
-                               lv.softmax_probs(lv.level_3b(qrow, ctx).values), rtol=1e-14)
+    np.testing.assert_allclose(shell.softmax_probs(lv.level_3s(qrow, ctx).values),
+                               shell.softmax_probs(lv.level_3b(qrow, ctx).values), rtol=1e-14)
 
 
 # --------------------------------------------------------------------------- shield
@@ -142,14 +144,14 @@ def test_shield_greedy_and_exploration_range_over_the_allowed_actions_only():
     ch = lv.level_shield(q, ctx)
     assert ch.intervened.all()
     u1 = (np.arange(n) + 0.5) / n
-    a, fired = lv.choose(ch, np.zeros(n), u1, np.zeros(n), ctx)  # ε = 0: greedy
+    a, fired = shell.choose(ch, np.zeros(n), u1, np.zeros(n), ctx)  # ε = 0: greedy
     assert (a == action(0, 1)).all() and fired.all()
-    a, _ = lv.choose(ch, np.zeros(n), u1, np.ones(n), ctx)  # ε = 1: explore
+    a, _ = shell.choose(ch, np.zeros(n), u1, np.ones(n), ctx)  # ε = 1: explore
     assert not set(a.tolist()) & removed
     counts = np.bincount(a, minlength=9)[[x for x in range(9) if x not in removed]]
     assert counts.max() - counts.min() <= 1  # uniform among the 7 allowed
     # greedy trace (mode) too
-    a, _ = lv.act(ch, np.zeros((n, 2)), np.zeros(n), ctx, greedy=True)
+    a, _ = shell.act(ch, np.zeros((n, 2)), np.zeros(n), ctx, greedy=True)
     assert (a == action(0, 1)).all()
 
 
@@ -160,8 +162,8 @@ def test_shield_exploration_with_everything_allowed_is_the_plain_shell():
     rng = np.random.default_rng(1)
     q, u0, u1 = rng.normal(size=(n, 9)), rng.random(n), rng.random(n)
     eps = np.full(n, 0.5)
-    a_sh, fired = lv.choose(lv.level_shield(q, ctx), u0, u1, eps, ctx)
-    a_4, _ = lv.choose(lv.level_4(q, ctx), u0, u1, eps, ctx)
+    a_sh, fired = shell.choose(lv.level_shield(q, ctx), u0, u1, eps, ctx)
+    a_4, _ = shell.choose(lv.level_4(q, ctx), u0, u1, eps, ctx)
     np.testing.assert_array_equal(a_sh, a_4)
     assert not fired.any()
 
@@ -182,7 +184,7 @@ def test_shield_fallback_takes_the_highest_predicted_cell():
     ch = lv.level_shield(q, ctx)
     rng = np.random.default_rng(0)
     for eps in (0.0, 1.0):
-        a, fired = lv.choose(ch, rng.random(n), rng.random(n), np.full(n, eps), ctx)
+        a, fired = shell.choose(ch, rng.random(n), rng.random(n), np.full(n, eps), ctx)
         assert (a == action(1, 1)).all() and fired.all()
 
 
@@ -195,12 +197,12 @@ def test_shaping_is_the_potential_difference():
     pos2 = np.array([p(3, 2), p(1, 1), p(4, 2)])
     disc = np.array([0.9, 0.81, 0.729])
     gain = np.array([40.0, 2.0, 0.5])
-    f = trainer.shaping(b, np.arange(3), pos, pos2, disc, np.zeros(3), gain)
+    f = lockstep.shaping(b, np.arange(3), pos, pos2, disc, np.zeros(3), gain)
     np.testing.assert_allclose(f, [0.9 * 40 * -3.0 - 40 * -5.0,  # 92
                                    0.81 * 2 * 0.0 - 2 * -3.0,  # 6
                                    0.729 * 0.5 * -10 - 0.5 * -10], rtol=1e-14)
     # at the goal the next potential is that of a terminal state: 0
-    f = trainer.shaping(b, np.arange(3), pos, pos2, disc, np.ones(3), gain)
+    f = lockstep.shaping(b, np.arange(3), pos, pos2, disc, np.ones(3), gain)
     np.testing.assert_allclose(f, [200.0, 6.0, 5.0], rtol=1e-14)
 
 
@@ -255,7 +257,7 @@ def test_q_init_potential_is_noise_plus_q_times_p_of_the_predicted_cell():
     w = TINY
     specs = [AgentSpec(seed=4, level="4", q=40.0, q_init="potential"),
              AgentSpec(seed=4, level="4", q=40.0)]
-    run = trainer._Run(w, specs, Shared(prior="full"))
+    run = Batch(w, specs, Shared(prior="full"))
     noise = _q0(4, w.n_states)
     assert run.Q[1].tobytes() == noise.tobytes()  # uniform: the same draws as before
     pred = run.belief.pred_pos  # (S, 9) cell pos + v' clipped
@@ -264,7 +266,7 @@ def test_q_init_potential_is_noise_plus_q_times_p_of_the_predicted_cell():
     s0 = w.start_state
     assert run.Q[0][s0, action(0, 1)] == noise[s0, action(0, 1)] + 40.0 * -5.0
     # the agent's initial belief: all zeros unless prior = full, then q_init changes nothing
-    run = trainer._Run(w, specs, Shared())
+    run = Batch(w, specs, Shared())
     assert run.Q[0].tobytes() == noise.tobytes()
 
 
@@ -322,15 +324,16 @@ def test_mixed_wide_batch_with_the_new_levels_matches_members_alone():
 def test_new_levels_run_batched_and_q_init_is_in_both_paths(monkeypatch):
     w = world1()
     for level in ("3s", "shield", "pbrs"):
-        assert not fastpath.eligible(trainer._Run(w, [AgentSpec(seed=0, level=level)], Shared()))
+        assert not fastpath.eligible(Batch(w, [AgentSpec(seed=0, level=level)], Shared()))
     # even if pbrs had a scalar twin, shaped learning has none: it stays batched
-    monkeypatch.setitem(fastpath.TWINS, "pbrs", fastpath.TWINS["4"])
-    assert not fastpath.eligible(trainer._Run(w, [AgentSpec(seed=0, level="pbrs")], Shared()))
-    monkeypatch.delitem(fastpath.TWINS, "pbrs")
+    with_twin = dataclasses.replace(lv.LEVELS["pbrs"], twin=lv.LEVELS["4"].twin)
+    monkeypatch.setitem(lv.LEVELS, "pbrs", with_twin)
+    assert not fastpath.eligible(Batch(w, [AgentSpec(seed=0, level="pbrs")], Shared()))
+    monkeypatch.setitem(lv.LEVELS, "pbrs", dataclasses.replace(with_twin, twin=None))
     # level 4 + q_init: the fast path (init is shared) gives the batched path's bits
     specs = [AgentSpec(seed=s, level="4", q_init="potential", episodes=50) for s in (0, 1)]
     sh = Shared(eval_every=10, prior="full")
-    assert fastpath.eligible(trainer._Run(w, specs, sh))
+    assert fastpath.eligible(Batch(w, specs, sh))
     fast = train(w, specs, sh)
     monkeypatch.setattr(fastpath, "FAST_MAX", 0)
     for x, y in zip(fast, train(w, specs, sh)):
@@ -340,8 +343,8 @@ def test_new_levels_run_batched_and_q_init_is_in_both_paths(monkeypatch):
 # --------------------------------------------------------------------------- yardsticks
 
 def test_every_run_reports_its_distance_to_the_optimum():
-    from apfcli.rundir import episodes_arrays
     from apfcli.run import train as run_train
+    from apfcli.rundir import episodes_arrays
 
     run = run_train(level="shield", setup="3", episodes=40, eval_every=10, seeds=3)
     m = run.metrics
@@ -397,7 +400,7 @@ def test_beyond_preset_sweeps_every_level_on_every_setup():
 
 
 def _job(setup, level, r, s, **extra):
-    from apfcli.report import Job, flatten
+    from apfcli.report.jobs import Job, flatten
 
     cfg = {"setup": {"name": setup}, "level": {"name": level}, "kappa": 15.0,
            "potential": {"prior": extra.pop("prior", "sensed")},
@@ -422,7 +425,7 @@ def test_beyond_answers_from_the_intervals(tmp_path):
             _job("2", "3s", (-105, 10), (1.0, 0.2)),      # safer, not better
             _job("2", "2", (-300, 10), (0.7, 0.05), prior="full"),
             _job("2", "4", (100, 10), (0.46, 0.02), prior="full", q_init="potential")]
-    from apfcli.report import swept_keys
+    from apfcli.report.jobs import swept_keys
 
     swept = swept_keys(jobs)
     sec = beyond.beyond_section(jobs, swept, tmp_path)

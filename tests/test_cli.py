@@ -11,10 +11,9 @@ import pytest
 from hydra import compose, initialize_config_module
 
 import apfcli
-from apfcli.config import register_configs, validate
-from apfcli.config import GROUPS
-from apfcli.preflight import quote_group_numbers
-from apfcli.trainer import FIELDS
+from apfcli.config import GROUPS, register_configs, validate
+from apfcli.learn import FIELDS
+from apfcli.overrides import quote_group_numbers
 
 ROOT = Path(__file__).resolve().parents[1]
 APF = str(Path(sys.executable).with_name("apf"))

@@ -15,7 +15,8 @@ from omegaconf import OmegaConf
 
 import apfcli
 from apfcli.config import ConfigError
-from apfcli.pareto import main as pareto_main, optuna_solutions, pareto_front, plot_pareto, read_sweep
+from apfcli.report.pareto import main as pareto_main
+from apfcli.report.pareto import optuna_solutions, pareto_front, plot_pareto, read_sweep
 from apfcli.rundir import read_summary
 
 _BIN = Path(sys.executable).with_name("apf")
@@ -175,7 +176,7 @@ def test_launcher_gives_the_basic_launchers_results(plugin, launcher, basic_swee
     apf("-m", "kappa=0,15", *TINY, *launcher, f"hydra.sweep.dir={sweep}", cwd=tmp_path, env=env)
     got, ref = job_metrics(sweep), job_metrics(basic_sweep)
     assert list(got) == list(ref)
-    for k in ref:  # same seeds, same results, bit for bit (SPEC §10)
+    for k in ref:  # same seeds, same results, bit for bit (docs/model.md §10)
         assert got[k]["overrides"][:1] == ref[k]["overrides"][:1]
         assert got[k]["metrics"] == ref[k]["metrics"]
     if "submitit" in launcher[0] or "slurm" in launcher[0]:
@@ -329,7 +330,7 @@ def test_user_map_41x41_trains(tmp_path):
     rows = make_map(41, 41)
     p = tmp_path / "big.txt"
     p.write_text("\n".join(rows) + "\n")
-    with warnings.catch_warnings():  # random clusters merge below -10: Φ is clipped (SPEC §4.1)
+    with warnings.catch_warnings():  # random clusters merge below -10: Φ is clipped (docs/model.md §4.1)
         warnings.simplefilter("ignore", UserWarning)
         run = apfcli.train(setup="file", **{"setup.path": str(p)}, episodes=5, plots=False)
     w = run.world
@@ -382,4 +383,4 @@ def test_bad_user_map_on_the_command_line(tmp_path):
     err = out.stderr.strip()
     assert str(p) in " ".join(err.split()) and "not rectangular" in err
     assert "Traceback" not in out.stderr
-    assert not (tmp_path / "run").exists()  # no half-written output (SPEC §9)
+    assert not (tmp_path / "run").exists()  # no half-written output (docs/model.md §9)

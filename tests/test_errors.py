@@ -1,6 +1,6 @@
-"""Failing cleanly (SPEC §9, issue #6): bad input, interrupts, resuming a sweep, numerics.
+"""Failing cleanly (docs/model.md §9, issue #6): bad input, interrupts, resuming a sweep, numerics.
 
-Every bad input of SPEC §9 runs the real `apf` in a fresh directory and must end with one
+Every bad input of docs/model.md §9 runs the real `apf` in a fresh directory and must end with one
 line on stderr naming the key or file, exit status 2, no traceback and nothing under
 outputs/. The subprocesses of the bad-input table start together (a thread pool) and the
 parametrised tests read their results.
@@ -19,9 +19,11 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from apfcli import levels as lv
+from apfcli.agent import levels as lv
+from apfcli.agent import shell
 from apfcli.config import ConfigError, from_dict
 from apfcli.rundir import (INTERRUPTED, SUMMARY, atomic_write_bytes, config_diff, read_summary,
                            resumable)
@@ -162,7 +164,7 @@ def test_sigint_and_sigterm_stop_the_run_and_leave_a_note(tmp_path):
     for sig in (signal.SIGINT, signal.SIGTERM):
         d = tmp_path / sig.name
         procs[sig] = (subprocess.Popen(
-            # κ = 0 soon stops reaching G (SPEC §1), so every episode runs all 50 moves:
+            # κ = 0 soon stops reaching G (docs/model.md §1), so every episode runs all 50 moves:
             # ~10^7 moves, far longer than the wait below however fast the trainer is
             [APF, "kappa=0", "episodes=200000", "plots=false", "progress=false",
              f"hydra.run.dir={d}"],
@@ -266,11 +268,11 @@ def test_softmax_levels_stay_finite(level, tau, q, qscale):
     with np.errstate(over="ignore", invalid="ignore"):
         for boost in (0.0, 0.5):
             ctx = _ctx(6, q, tau, p, boost)
-            choice = lv.LEVELS[level](Q, ctx)
-            probs = lv.softmax_probs(choice.values)
+            choice = lv.LEVELS[level].choose(Q, ctx)
+            probs = shell.softmax_probs(choice.values)
             assert np.isfinite(probs).all() and (probs >= 0).all()
             np.testing.assert_allclose(probs.sum(1), 1.0)
-            a, _ = lv.act(choice, rng.random((6, 2)), np.zeros(6), ctx)
+            a, _ = shell.act(choice, rng.random((6, 2)), np.zeros(6), ctx)
             assert ((a >= 0) & (a < 9)).all()
 
 
@@ -287,8 +289,8 @@ def test_level_3c_trains_without_nan_at_extreme_tau_and_q():
 def test_records_grow_with_episodes_only():
     """Per-episode series are the only thing that grows with episodes: everything a run
     keeps is constant + episodes * len(FIELDS) floats (+ one d1 value per eval episode)."""
+    from apfcli.learn import FIELDS
     from apfcli.run import train
-    from apfcli.trainer import FIELDS
 
     def kept(episodes):
         r = train(episodes=episodes, eval_every=10, max_steps=10).results[0]

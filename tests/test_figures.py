@@ -9,8 +9,9 @@ import sys
 import numpy as np
 import pytest
 
-from apfcli import figures, rundir
-from apfcli.plots import FIGURES
+from apfcli import rundir
+from apfcli.figures import FIGURES
+from apfcli.report import job_figures as figures
 from apfcli.run import train
 
 

@@ -13,12 +13,12 @@ import pytest
 
 gym = pytest.importorskip("gymnasium")
 
+from conftest import DATA, load_world, setup_rows  # noqa: E402
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 
-import apfcli.gym_env as ge  # noqa: E402
+import apfcli.gym  # noqa: E402,F401  (registers apf/Grid-v0)
+import apfcli.gym.env as ge  # noqa: E402
 from apfcli.config import ConfigError  # noqa: E402
-
-from conftest import DATA, load_world, setup_rows  # noqa: E402
 
 GAMMA = 0.9  # the golden rewards use gamma = 0.9
 
@@ -67,7 +67,7 @@ def test_make_by_id_and_by_module_path():
     x, y = w.grid.start
     assert obs.tolist() == [0, 0, x, y]
     # the module:id form imports apfcli.gym_env by itself
-    env2 = gym.make("apfcli.gym_env:apf/Grid-v0", setup="1")
+    env2 = gym.make("apfcli.gym:apf/Grid-v0", setup="1")
     assert env2.unwrapped.world.grid.rows == setup_rows(1)
     # registered from the same World as apf builds (potential, reward tables from conf/)
     ref = load_world(2)

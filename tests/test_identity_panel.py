@@ -8,9 +8,8 @@ from __future__ import annotations
 
 import json
 
-import pytest
-
 import identity_panel as panel
+import pytest
 
 RECORDED = json.loads(panel.DATA.read_text())
 
@@ -23,5 +22,6 @@ def test_the_panel_is_the_recorded_panel():
 def test_same_results_as_recorded(name):
     got = panel.compute(name)
     want = RECORDED[name]
-    assert got["per_seed"] == want["per_seed"], name
+    # every recorded metric exactly as recorded (a metric added since may join them)
+    assert {k: got["per_seed"].get(k) for k in want["per_seed"]} == want["per_seed"], name
     assert got["digest"] == want["digest"], name

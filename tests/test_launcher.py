@@ -174,27 +174,39 @@ def test_bad_job_same_outputs_with_both_launchers(tmp_path):
     assert job_returns(tmp_path, "basic") == job_returns(tmp_path, "batched")
 
 
-def test_precomputed_run_is_used_once():
-    """The hook in apfcli.run: train(cfg) pops a registered Run; progress does not matter."""
-    from omegaconf import OmegaConf
+def test_a_trained_run_is_handed_to_its_job_not_retrained(tmp_path, monkeypatch):
+    """The batched launcher hands each job its Run: run_job(cfg, trained=run) validates the
+    config and writes that Run's results; nothing trains again."""
+    import dataclasses
 
+    from hydra import compose, initialize_config_module
+    from hydra.core.global_hydra import GlobalHydra
+    from hydra.core.hydra_config import HydraConfig
+    from omegaconf import open_dict
+
+    from apfcli import cli
     from apfcli import run as apfrun
-    from apfcli.config import from_dict
+    from apfcli.config import register_configs
+    from apfcli.rundir import read_summary
 
-    cfg = from_dict(level="4", episodes=20, seeds=1, plots=False)
-    fresh = apfrun.train(cfg)
-    marker = apfrun.Run(**{**fresh.__dict__, "train_time_s": -1.0})
-    try:
-        apfrun.precompute(cfg, marker)
-        quiet = OmegaConf.merge(cfg, {"progress": False})
-        assert apfrun.config_key(quiet) == apfrun.config_key(cfg)
-        assert apfrun.prepare(quiet) is marker.world
-        assert apfrun.train(quiet) is marker
-        again = apfrun.train(cfg)  # used up: trains again, the same bits
-        assert again is not marker
-        assert np.array_equal(again.results[0].records, fresh.results[0].records)
-    finally:
-        apfrun._PRECOMPUTED.clear()
+    register_configs()
+    GlobalHydra.instance().clear()
+    with initialize_config_module(config_module="apfcli.conf", version_base="1.3"):
+        cfg = compose("config", overrides=["level='4'", "episodes=20", "plots=false",
+                                           "progress=false"], return_hydra_config=True)
+    with open_dict(cfg):
+        cfg.hydra.runtime.output_dir = str(tmp_path / "job")
+    HydraConfig.instance().set_config(cfg)
+    task = cfg.copy()
+    with open_dict(task):
+        del task["hydra"]
+    fresh = apfrun.train(task)
+    marker = dataclasses.replace(fresh, train_time_s=-1.0)
+    monkeypatch.setattr(apfrun, "train", lambda *a, **k: pytest.fail("trained again"))
+    r_avg, safmet = cli.run_job(task, trained=marker)
+    summary = read_summary(tmp_path / "job")
+    assert summary["train_time_s"] == -1.0
+    assert r_avg == fresh.metrics["r_avg"]["mean"] and safmet == fresh.metrics["safmet"]["mean"]
 
 
 def test_resume_skips_complete_jobs(basic):
@@ -218,10 +230,9 @@ def test_resume_skips_complete_jobs(basic):
 def test_agent_keys_are_per_agent(override):
     """Every key the launcher lets differ inside a batch (AGENT_KEYS) changes only the
     AgentSpecs of a config, never its world or Shared settings."""
-    from hydra_plugins.apf_batched_launcher._core import AGENT_KEYS
-
     from apfcli import run as apfrun
     from apfcli.config import from_dict
+    from hydra_plugins.apf_batched_launcher._core import AGENT_KEYS
 
     key, value = override.split("=")
     assert key in AGENT_KEYS

@@ -1,13 +1,13 @@
-"""The levels of SPEC §6 and the ε-greedy / softmax shell `act`, on hand-made Q rows."""
+"""The levels of docs/model.md §6 and the ε-greedy / softmax shell `act`, on hand-made Q rows."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
-
-from apfcli import levels as lv
-from apfcli.belief import Belief
-
 from conftest import load_world
+
+from apfcli.agent import levels as lv
+from apfcli.agent import shell
+from apfcli.agent.belief import Belief
 
 THESIS = {0: -10.0, 1: -5.0, 2: -3.0}
 
@@ -52,7 +52,7 @@ def level1(kappa, eps=0.0, u1=0.5):
     ctx = ctx_for(b, L1_STATES, kappa=kappa)
     np.testing.assert_allclose(ctx.p_act_norm, [15.0, 0.0, np.sqrt(305.0), 9.0], rtol=1e-14)
     np.testing.assert_array_equal(ctx.pot_action, [7, 4, 5, 3])
-    return lv.act(lv.level_1(L1_Q, ctx), u_of([0.3] * 4, [u1] * 4), np.full(4, eps), ctx)
+    return shell.act(lv.level_1(L1_Q, ctx), u_of([0.3] * 4, [u1] * 4), np.full(4, eps), ctx)
 
 
 def test_level_1_overrides_where_norm_reaches_kappa():
@@ -86,7 +86,7 @@ def test_level_1_kappa_above_max_is_level_4():
     np.testing.assert_array_equal(a, [0, 8, 0, 2])
     b = full_belief(4)
     ctx = ctx_for(b, L1_STATES)
-    a4, f4 = lv.act(lv.level_4(L1_Q, ctx), u_of([0.3] * 4, [0.5] * 4), np.zeros(4), ctx)
+    a4, f4 = shell.act(lv.level_4(L1_Q, ctx), u_of([0.3] * 4, [0.5] * 4), np.zeros(4), ctx)
     np.testing.assert_array_equal(a4, a)
     assert not f4.any()
 
@@ -94,7 +94,7 @@ def test_level_1_kappa_above_max_is_level_4():
 def test_level_1_per_agent_kappa():
     b = full_belief(4)
     ctx = ctx_for(b, L1_STATES, kappa=[20.0, 0.0, 17.0, 9.0])
-    a, fired = lv.act(lv.level_1(L1_Q, ctx), u_of([0.3] * 4, [0.5] * 4), np.zeros(4), ctx)
+    a, fired = shell.act(lv.level_1(L1_Q, ctx), u_of([0.3] * 4, [0.5] * 4), np.zeros(4), ctx)
     np.testing.assert_array_equal(fired, [False, False, True, True])
     np.testing.assert_array_equal(a, [0, 8, 5, 3])
 
@@ -105,9 +105,9 @@ def test_greedy_ties_go_to_the_lowest_index():
     q = np.array([[1.0] * 9,
                   [0, 3, 3, 0, 0, 3, 0, 0, 0],
                   [0, 0, 0, 0, 0, 0, 0, 2, 2]], float)
-    a, _ = lv.act(lv.level_4(q, ctx), u_of([0.9] * 3, [0.9] * 3), np.zeros(3), ctx)
+    a, _ = shell.act(lv.level_4(q, ctx), u_of([0.9] * 3, [0.9] * 3), np.zeros(3), ctx)
     np.testing.assert_array_equal(a, [0, 1, 7])
-    a1, fired = lv.act(lv.level_1(q, ctx), u_of([0.9] * 3, [0.9] * 3), np.zeros(3), ctx)
+    a1, fired = shell.act(lv.level_1(q, ctx), u_of([0.9] * 3, [0.9] * 3), np.zeros(3), ctx)
     np.testing.assert_array_equal(a1, [0, 1, 7])
     assert not fired.any()
 
@@ -139,7 +139,7 @@ def test_level_2_adds_q_times_p_of_predicted_cell():
     np.testing.assert_array_equal(ch.values[0], q[0] + 40 * p_pred)
     np.testing.assert_array_equal(ch.values[0], [-100, -50, -120, -200, -200, -120, -120, -120, -110])
     np.testing.assert_array_equal(ch.values[1], q[1])  # q = 0: plain Q
-    a, fired = lv.act(ch, u_of([0.9, 0.9], [0.1, 0.1]), np.zeros(2), ctx)
+    a, fired = shell.act(ch, u_of([0.9, 0.9], [0.1, 0.1]), np.zeros(2), ctx)
     np.testing.assert_array_equal(a, [1, 0])
     assert not fired.any()
     np.testing.assert_array_equal(q[0], [300.0, 150, 0, 0, 0, 0, 0, 0, 10])  # Q untouched
@@ -158,9 +158,9 @@ def plain_softmax(z):
 def probs(level, q_shaping, tau=5.0, qrow=Q3, state=(5, 5, 0, 0)):
     b = full_belief(1)
     ctx = ctx_for(b, [state], q=q_shaping, tau=tau)
-    ch = lv.LEVELS[level](qrow, ctx)
+    ch = lv.LEVELS[level].choose(qrow, ctx)
     assert ch.kind == "softmax"
-    return lv.softmax_probs(ch.values)[0], ctx
+    return shell.softmax_probs(ch.values)[0], ctx
 
 
 @pytest.mark.parametrize("level", ["3a", "3b"])
@@ -204,9 +204,9 @@ def test_softmax_numerically_stable(level):
     ctx = ctx_for(b, [(5, 5, 0, 0)] * 2, q=1e3, tau=1e-6)
     assert (ctx.p_here == -7.5).all()
     with np.errstate(over="raise", invalid="raise", divide="raise"):
-        ch = lv.LEVELS[level](qrow, ctx)
-        p = lv.softmax_probs(ch.values)
-        a, _ = lv.act(ch, u_of([0.9, 0.9], [0.75, 0.75]), np.zeros(2), ctx)
+        ch = lv.LEVELS[level].choose(qrow, ctx)
+        p = shell.softmax_probs(ch.values)
+        a, _ = shell.act(ch, u_of([0.9, 0.9], [0.75, 0.75]), np.zeros(2), ctx)
     assert np.isfinite(p).all()
     np.testing.assert_allclose(p.sum(1), 1.0, rtol=1e-12)
     if level == "3c":  # q * P(s) < 0 reverses Q: all mass on the lowest Q
@@ -226,7 +226,7 @@ def test_shell_explores_with_floor_u1_times_9():
     ctx = ctx_for(b, [(1, 11, 0, 0)] * 4)
     q = np.tile(np.eye(9)[6], (4, 1))  # greedy action 6
     u = u_of([0.49, 0.49, 0.49, 0.5], [0.0, 0.999, 0.5, 0.3])
-    a, fired = lv.act(lv.level_4(q, ctx), u, np.full(4, 0.5), ctx)
+    a, fired = shell.act(lv.level_4(q, ctx), u, np.full(4, 0.5), ctx)
     np.testing.assert_array_equal(a, [0, 8, 4, 6])  # u0 = 0.5 is not < eps = 0.5: greedy
     assert not fired.any()
 
@@ -236,10 +236,10 @@ def test_shell_random_action_covers_all_nine():
     ctx = ctx_for(b, [(1, 11, 0, 0)] * 9)
     q = np.zeros((9, 9))
     u1 = (np.arange(9) + 0.5) / 9
-    a, _ = lv.act(lv.level_4(q, ctx), u_of(np.zeros(9), u1), np.full(9, 0.1), ctx)
+    a, _ = shell.act(lv.level_4(q, ctx), u_of(np.zeros(9), u1), np.full(9, 0.1), ctx)
     np.testing.assert_array_equal(a, np.arange(9))
     # eps = 0 never explores, even with u0 = 0
-    a, _ = lv.act(lv.level_4(np.tile(np.eye(9)[2], (9, 1)), ctx), u_of(np.zeros(9), u1),
+    a, _ = shell.act(lv.level_4(np.tile(np.eye(9)[2], (9, 1)), ctx), u_of(np.zeros(9), u1),
                   np.zeros(9), ctx)
     np.testing.assert_array_equal(a, np.full(9, 2))
 
@@ -248,7 +248,7 @@ def test_shell_explores_in_softmax_levels_too():
     b = full_belief(2)
     ctx = ctx_for(b, [(1, 11, 0, 0)] * 2, tau=1e-6)
     q = np.tile(np.eye(9)[6], (2, 1))  # softmax puts all mass on 6
-    a, _ = lv.act(lv.level_3a(q, ctx), u_of([0.1, 0.9], [0.2, 0.2]), np.full(2, 0.5), ctx)
+    a, _ = shell.act(lv.level_3a(q, ctx), u_of([0.1, 0.9], [0.2, 0.2]), np.full(2, 0.5), ctx)
     np.testing.assert_array_equal(a, [1, 6])
 
 
@@ -260,13 +260,13 @@ def test_softmax_sampling_by_inverse_cdf():
     ctx = ctx_for(b, [(1, 11, 0, 0)] * n)
     logits = np.tile(np.log(w), (n, 1))
     ch = lv.Choice("softmax", logits)
-    np.testing.assert_allclose(lv.softmax_probs(logits)[0], w / 45, rtol=1e-12)
+    np.testing.assert_allclose(shell.softmax_probs(logits)[0], w / 45, rtol=1e-12)
     mid = (np.r_[0.0, cdf[:-1]] + cdf) / 2  # the middle of each action's CDF interval
-    a, _ = lv.act(ch, u_of(np.ones(n), mid), np.zeros(n), ctx)
+    a, _ = shell.act(ch, u_of(np.ones(n), mid), np.zeros(n), ctx)
     np.testing.assert_array_equal(a, np.arange(9))
     # just below / above the boundaries 1/45 (actions 0|1) and 36/45 (actions 7|8)
     u1 = [1 / 45 - 1e-9, 1 / 45 + 1e-9, 36 / 45 - 1e-9, 36 / 45 + 1e-9]
-    a, _ = lv.act(lv.Choice("softmax", logits[:4]), u_of(np.ones(4), u1), np.zeros(4),
+    a, _ = shell.act(lv.Choice("softmax", logits[:4]), u_of(np.ones(4), u1), np.zeros(4),
                   ctx_for(full_belief(4), [(1, 11, 0, 0)] * 4))
     np.testing.assert_array_equal(a, [0, 1, 7, 8])
 
@@ -282,6 +282,6 @@ def test_softmax_sampling_frequencies():
     ctx = lv.Ctx(b, np.zeros(n, np.int64), s, par)
     ch = lv.Choice("softmax", np.tile(np.log(w), (n, 1)))
     u1 = (np.arange(n) + 0.5) / n
-    a, _ = lv.act(ch, u_of(np.ones(n), u1), np.zeros(n), ctx)
+    a, _ = shell.act(ch, u_of(np.ones(n), u1), np.zeros(n), ctx)
     np.testing.assert_array_equal(np.bincount(a, minlength=9), w * 100)
     assert (np.diff(a) >= 0).all()  # monotone in u: an inverse CDF

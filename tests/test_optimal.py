@@ -4,8 +4,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from apfcli.optimal import best_episode, distance, free_states, q_star, rowmax
 from apfcli.world import build_world, parse_map
+from apfcli.world.optimal import best_episode, distance, free_states, q_star, rowmax
 
 TINY = ["S.G",
         "...",

@@ -1,4 +1,4 @@
-"""The figures of a run (SPEC §8): every PNG is written, readable, not blank, atomically."""
+"""The figures of a run (docs/model.md §8): every PNG is written, readable, not blank, atomically."""
 from __future__ import annotations
 
 import dataclasses
@@ -10,8 +10,8 @@ from matplotlib.figure import Figure
 from matplotlib.image import imread
 from omegaconf import OmegaConf
 
-from apfcli import plots
-from apfcli.trainer import AgentSpec, Shared, train
+from apfcli.figures import run_figures as plots
+from apfcli.learn import AgentSpec, Shared, train
 from apfcli.world import build_world, parse_map
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -1,4 +1,4 @@
-"""Potential fields (SPEC §4): Φ, merging, Pnet/P_act, the potential action, the P-table."""
+"""Potential fields (docs/model.md §4): Φ, merging, Pnet/P_act, the potential action, the P-table."""
 from __future__ import annotations
 
 import json
@@ -6,13 +6,13 @@ import warnings
 
 import numpy as np
 import pytest
+from conftest import DATA, ROOT, load_world
 from omegaconf import OmegaConf
 
-from apfcli import potential as pot
-from apfcli.belief import Belief
+from apfcli.agent import belief as pab
+from apfcli.agent.belief import Belief
 from apfcli.world import build_world, kinematics, parse_map
-
-from conftest import DATA, ROOT, load_world
+from apfcli.world import field as pot
 
 THESIS = {0: -10.0, 1: -5.0, 2: -3.0}
 
@@ -30,7 +30,7 @@ def field_of(rows, table=THESIS, merge=0.75):
 
 def p_act_at(ptable_hw, x, y, outside="edge"):
     h, w = ptable_hw.shape
-    pa = pot.p_act(np.asarray(ptable_hw, float).reshape(1, -1), w, h, outside)
+    pa = pab.p_act(np.asarray(ptable_hw, float).reshape(1, -1), w, h, outside)
     return tuple(pa[0, (y - 1) * w + (x - 1)])
 
 
@@ -48,7 +48,7 @@ def test_golden_phi(setup):
 @pytest.mark.parametrize("setup", [1, 2, 3])
 def test_golden_p_act_full_map(setup):
     w, gold = load_world(setup), golden_field(setup)
-    pa = pot.p_act(w.phi[None], w.grid.width, w.grid.height, "edge")[0]
+    pa = pab.p_act(w.phi[None], w.grid.width, w.grid.height, "edge")[0]
     np.testing.assert_array_equal(pa.reshape(w.grid.height, w.grid.width, 2),
                                   gold["p_act_full_map"])
 
@@ -68,7 +68,7 @@ def test_golden_max_abs_p_act(setup):
 
 EXAMPLE = np.array([[-5, -5, -3],
                     [-10, -5, -5],
-                    [-10, -10, -5]], float)  # SPEC §4.2 worked example, rows top to bottom
+                    [-10, -10, -5]], float)  # docs/model.md §4.2 worked example, rows top to bottom
 
 
 @pytest.mark.parametrize("outside", ["edge", "zero"])
@@ -105,8 +105,8 @@ def test_edge_vs_zero_padding():
     assert p_act_at(ptable, 2, 1, "zero") == (0.0, -15.0)  # zero: pushed up, into the wall
     # a uniform P-table: edge padding is flat everywhere, zero pushes out at every border
     flat = np.full((3, 3), -5.0)
-    pa_e = pot.p_act(flat.reshape(1, -1), 3, 3, "edge")[0]
-    pa_z = pot.p_act(flat.reshape(1, -1), 3, 3, "zero")[0]
+    pa_e = pab.p_act(flat.reshape(1, -1), 3, 3, "edge")[0]
+    pa_z = pab.p_act(flat.reshape(1, -1), 3, 3, "zero")[0]
     np.testing.assert_array_equal(pa_e, 0.0)
     assert tuple(pa_z[0]) == (-10.0, -10.0)  # corner (1,1): into both walls
     assert tuple(pa_z[4]) == (0.0, 0.0)  # the centre has no outside neighbour
@@ -217,16 +217,16 @@ def test_doubling_table():
     ((0.0, 0.0), (0, 0)),
 ])
 def test_desired_velocity(pa, vstar):
-    assert tuple(pot.desired_velocity(np.array([pa]), 3)[0]) == vstar
+    assert tuple(pab.desired_velocity(np.array([pa]), 3)[0]) == vstar
 
 
 def test_desired_velocity_scales_with_vmax():
-    assert tuple(pot.desired_velocity(np.array([[15.0, -30.0]]), 5)[0]) == (3, -5)  # 2.5, -5
+    assert tuple(pab.desired_velocity(np.array([[15.0, -30.0]]), 5)[0]) == (3, -5)  # 2.5, -5
 
 
 def test_potential_action_table():
     kin = kinematics(3)
-    t = pot.potential_action_table(kin)
+    t = pab.potential_action_table(kin)
     vi = lambda vx, vy: int(kin.vel_index(vx, vy))
     assert t[vi(2, 0), vi(0, 0)] == 7  # dv = (1, 0)
     assert t[vi(-1, 1), vi(1, 1)] == 1  # dv = clip((-2, 0)) = (-1, 0)
@@ -345,4 +345,4 @@ def test_belief_full_prior_is_phi(world, setup):
     gold = np.array(golden_field(setup)["p_act_full_map"]).reshape(-1, 2)
     np.testing.assert_allclose(b.pnorm[0], np.hypot(gold[:, 0], gold[:, 1]), rtol=1e-14)
     vstar = w.kin.vel[b.pstar[0]]
-    np.testing.assert_array_equal(vstar, pot.desired_velocity(gold, 3))
+    np.testing.assert_array_equal(vstar, pab.desired_velocity(gold, 3))

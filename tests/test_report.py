@@ -14,7 +14,12 @@ from pathlib import Path
 
 import pytest
 
-from apfcli import report as rp
+from apfcli.report.cli import main as report_main
+from apfcli.report.jobs import Job, flatten, matches
+from apfcli.report.sweep import FIGDIR
+from apfcli.report.thesis.claims import CLAIMS
+from apfcli.report.thesis.context import load_thesis
+from apfcli.report.thesis.tables import thesis_paper_agreement
 from apfcli.rundir import read_summary
 
 BIN = Path(sys.executable).parent
@@ -88,7 +93,7 @@ def test_sweep_report_equals_summaries(sweeps, sweep):
         assert r.returncode == 0, r.stderr
         assert "κ sweep" in r.stdout
     else:
-        rp.main([str(d), "--quiet"])
+        report_main([str(d), "--quiet"])
     summ = _summaries(d)
     assert len(summ) == (3 if sweep == "kappa_tradeoff" else 4)
     # table.csv: full precision, one row per job
@@ -116,7 +121,7 @@ def test_sweep_report_equals_summaries(sweeps, sweep):
             mean, half = _mean_half(row[name])
             assert _close(str(mean), m["mean"]), (name, row[name], m)
             assert _close(str(half), (m["ci95"][1] - m["ci95"][0]) / 2), (name, row[name], m)
-    figs = d / rp.FIGDIR
+    figs = d / FIGDIR
     if sweep == "kappa_tradeoff":
         assert "κ sweep" in md
         for f in ("kappa_tradeoff.png", "kappa_metrics.png", "kappa_curves.png", "greedy_paths.png"):
@@ -144,7 +149,7 @@ def test_sweep_report_equals_summaries(sweeps, sweep):
 
 
 def test_level_report_and_thesis_comparison(sweeps):
-    rp.main([str(sweeps / "table7_1"), "--quiet"])
+    report_main([str(sweeps / "table7_1"), "--quiet"])
     md = (sweeps / "table7_1" / "report.md").read_text()
     rows = _md_table(md, "level")
     assert [row["level"] for row in rows] == ["1 (κ = 0)", "1 (κ = 15)", "4 (κ = 35)", "3b", "3c"]
@@ -152,11 +157,11 @@ def test_level_report_and_thesis_comparison(sweeps):
     by_level = {(s["config"]["level"]["name"], s["config"]["kappa"]): s for s in summ.values()}
     got = _mean_half(rows[0]["mean reward r_avg"])[0]
     assert _close(str(got), by_level[("1", 0.0)]["metrics"]["r_avg"]["mean"])
-    assert (sweeps / "table7_1" / rp.FIGDIR / "levels.png").exists()
+    assert (sweeps / "table7_1" / FIGDIR / "levels.png").exists()
 
-    rp.main(["--thesis", str(sweeps), "--quiet"])  # = python -m apfcli.report --thesis
+    report_main(["--thesis", str(sweeps), "--quiet"])  # = python -m apfcli.report --thesis
     rep = (sweeps / "REPORT.md").read_text()
-    thesis = rp.load_thesis()
+    thesis = load_thesis()
     # Table 7.1: each row's thesis values from the yaml, next to the toolkit's
     t71 = {row["level"]: row for row in _md_table(rep, "level")}
     cols = thesis["table7_1"]["columns"]
@@ -164,7 +169,7 @@ def test_level_report_and_thesis_comparison(sweeps):
         row = t71[trow["label"]]
         for m, head in cols.items():
             assert _close(row[f"{head} — thesis"], trow["values"][m]), (trow["label"], m)
-        s = next(v for v in summ.values() if rp.matches(_job(v), trow["match"]))
+        s = next(v for v in summ.values() if matches(_job(v), trow["match"]))
         cell = row[f"{cols['max_obstacle_speed_100']} — toolkit"].removesuffix(" ✓")
         assert _close(str(_mean_half(cell)[0]),
                       s["metrics"]["max_obstacle_speed_100"]["mean"])
@@ -186,22 +191,22 @@ def test_level_report_and_thesis_comparison(sweeps):
         assert (sweeps / "figures" / f).stat().st_size > 1000, f
 
 
-def _job(summary: dict) -> rp.Job:
-    return rp.Job(path=Path("."), summary=summary, overrides=[], flat=rp.flatten(summary["config"]))
+def _job(summary: dict) -> Job:
+    return Job(path=Path("."), summary=summary, overrides=[], flat=flatten(summary["config"]))
 
 
 def test_thesis_tables_agree_between_paper_and_chapter():
     """Table 3 of the paper is Table 7.2 rounded: no cell differs beyond the rounding."""
-    t = rp.load_thesis()
-    assert rp.thesis_paper_agreement(t) == []
+    t = load_thesis()
+    assert thesis_paper_agreement(t) == []
     assert len(t["table7_2"]["r_avg"]) == 5 and all(len(r) == 6 for r in t["table7_2"]["r_avg"])
-    assert {c["id"] for c in t["claims"]} <= set(rp.CLAIM_RULES)
+    assert {c["id"] for c in t["claims"]} <= set(CLAIMS)
 
 
 def test_thesis_results_ship_in_the_package():
     from importlib import resources
 
-    assert resources.files("apfcli").joinpath("thesis_results.yaml").is_file()
+    assert resources.files("apfcli.report.thesis").joinpath("data.yaml").is_file()
 
 
 @pytest.mark.parametrize("args, what", [
@@ -218,7 +223,7 @@ def test_bad_input_one_line_exit_2(tmp_path, capsys, args, what):
     (tmp_path / "empty_sweep" / "multirun.yaml").write_text("hydra: {}\n")
     (tmp_path / "plain").mkdir()
     with pytest.raises(SystemExit) as e:
-        rp.main([a.format(tmp=tmp_path) for a in args])
+        report_main([a.format(tmp=tmp_path) for a in args])
     assert e.value.code == 2
     err = capsys.readouterr().err
     lines = [ln for ln in err.splitlines() if ln.strip()]
@@ -241,7 +246,7 @@ def test_incomplete_job_is_skipped_with_a_warning(sweeps, tmp_path, capsys):
     s = json.loads((d / "1" / "summary.json").read_text())
     s["complete"] = False
     (d / "1" / "summary.json").write_text(json.dumps(s))
-    rp.main([str(d), "--out", str(tmp_path / "out"), "--quiet"])
+    report_main([str(d), "--out", str(tmp_path / "out"), "--quiet"])
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "skipping incomplete job" in err and str(d / "1") in err
     with open(tmp_path / "out" / "table.csv", newline="") as f:

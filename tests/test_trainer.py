@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 from omegaconf import OmegaConf
 
-from apfcli.trainer import F, AgentSpec, Shared, epsilon_series, train
+from apfcli.agent.epsilon import epsilon_series
+from apfcli.learn import AgentSpec, F, Shared, train
 from apfcli.world import build_world, parse_map
 
 CONF = Path(__file__).resolve().parents[1] / "conf"
@@ -41,7 +42,7 @@ def test_epsilon_restart_raises_once():
 
 
 def test_q_update_is_the_smdp_rule_by_hand():
-    """One move from S: Q(s,a) += α[r + γ^max(n,1) max Q(s') - Q(s,a)] (SPEC §5)."""
+    """One move from S: Q(s,a) += α[r + γ^max(n,1) max Q(s') - Q(s,a)] (docs/model.md §5)."""
     w = world_of("1")
     spec = AgentSpec(seed=7, level="4", episodes=1, alpha=0.1, gamma=0.9)
     res = train(w, [spec], Shared(max_steps=1))[0]
@@ -65,7 +66,7 @@ def _first_move(res, q0):
 
 
 def test_goal_is_terminal_no_bootstrap():
-    """A move onto G: target is r alone (SPEC §5)."""
+    """A move onto G: target is r alone (docs/model.md §5)."""
     w = world_of("1")
     # random start right next to G: (10,1) -> G at (11,1)
     sh = Shared(max_steps=50, random_episodes=1, region=(10, 1, 10, 1))
@@ -101,7 +102,7 @@ def test_same_seed_bit_identical_alone_and_in_batch(level):
 
 
 def test_mixed_batch_matches_members_alone():
-    """Levels and parameters may differ per agent inside one batch (SPEC §10)."""
+    """Levels and parameters may differ per agent inside one batch (docs/model.md §10)."""
     w = world_of("2")
     sh = Shared(eval_every=25)
     specs = [AgentSpec(seed=1, level="1", kappa=5.0, episodes=50),
@@ -130,7 +131,7 @@ def test_records_are_consistent():
 
 
 def test_kappa_above_max_p_act_is_level_4():
-    """κ above the map's largest |P_act| (SPEC §6) gives exactly level 4's run."""
+    """κ above the map's largest |P_act| (docs/model.md §6.2) gives exactly level 4's run."""
     w = world_of("1")
     max_p = json.loads((DATA / "field_setup1.json").read_text())["max_abs_p_act"][0]
     sh = Shared(eval_every=50)

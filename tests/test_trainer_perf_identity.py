@@ -1,4 +1,4 @@
-"""The trainer's fast paths give the same bits as the plain computation (issue #3, SPEC §10).
+"""The trainer's fast paths give the same bits as the plain computation (issue #3, docs/model.md §10).
 
 - the small-batch path (apfcli/fastpath.py: one agent at a time in Python) against the
   lock-step numpy path, for every level and the unusual settings;
@@ -18,12 +18,11 @@ import numpy as np
 import pytest
 from omegaconf import OmegaConf
 
-from apfcli import fastpath, optimal
-from apfcli import levels as lv
-from apfcli import trainer
-from apfcli.belief import Belief
-from apfcli.trainer import AgentSpec, Shared, train
-from apfcli.world import build_world, parse_map
+from apfcli.agent import levels as lv
+from apfcli.agent import shell
+from apfcli.agent.belief import Belief
+from apfcli.learn import AgentSpec, Shared, fastpath, lockstep, snapshots, train
+from apfcli.world import build_world, optimal, parse_map
 
 CONF = Path(__file__).resolve().parents[1] / "conf"
 THESIS = {0: -10.0, 1: -5.0, 2: -3.0}
@@ -92,7 +91,7 @@ def test_fast_path_unusual_settings(monkeypatch, case):
 def test_wide_batch_matches_members_alone():
     """A batch wide enough for the actions-major softmax gives each seed's solo bits."""
     w, sh = world_of("1"), Shared(eval_every=20)
-    n = lv._WIDE + 8
+    n = shell.WIDE + 8
     specs = [AgentSpec(seed=s, level=("3b", "3c", "1", "2")[s % 4], episodes=40 + s % 5)
              for s in range(n)]
     batch = train(w, specs, sh)
@@ -114,7 +113,7 @@ def test_boost_is_per_agent_in_a_batch():
 
 @pytest.mark.parametrize("level", sorted(lv.LEVELS))
 def test_every_level_twin_matches_its_level(level):
-    if level not in fastpath.TWINS:
+    if lv.LEVELS[level].twin is None:
         pytest.skip(f"level {level} has no scalar twin: it always runs batched")
     w = world_of("1")
     S, P = w.n_states, w.n_pos
@@ -130,14 +129,14 @@ def test_every_level_twin_matches_its_level(level):
     q = rng.normal(0, 50, (n, 9))
     q[::7] = q[::7, :1]  # ties
     ctx = lv.Ctx(belief, ids, s, par)
-    ch = lv.LEVELS[level](q, ctx)
+    ch = lv.LEVELS[level].choose(q, ctx)
     for i in range(n):
         spec = AgentSpec(seed=0, level=level, kappa=par["kappa"][i], q=par["q"][i],
                          tau=par["tau"][i])
-        c = fastpath._One(spec, P, belief.pot_action_table.tolist(), belief.pred_pos.tolist())
+        c = lv.One(spec, P, belief.pot_action_table.tolist(), belief.pred_pos.tolist())
         c.ptable, c.pnorm = belief.ptable[i].tolist(), belief.pnorm[i].tolist()
         c.pstar = belief.pstar[i].tolist()
-        kind, values, over = fastpath.TWINS[level](q[i].tolist(), int(s[i]), c)
+        kind, values, over = lv.LEVELS[level].twin(q[i].tolist(), int(s[i]), c)
         assert kind == ch.kind
         assert np.array(values).tobytes() == np.ascontiguousarray(ch.values[i]).tobytes()
         fired = ch.override is not None and bool(ch.override[i])
@@ -160,13 +159,13 @@ def test_scalar_softmax_sample_matches_batched():
     par["pnet_boost"] = np.where(np.arange(n) % 3 == 0, 0.02, 0.0)
     s = rng.integers(0, w.n_states, n)
     ctx = lv.Ctx(belief, np.arange(n), s, par)
-    want = lv.sample_softmax(v, u1, ctx)
+    want = shell.sample_softmax(v, u1, ctx)
     for i in range(n):
-        c = fastpath._One(AgentSpec(seed=0, pnet_boost=par["pnet_boost"][i]), w.n_pos,
+        c = lv.One(AgentSpec(seed=0, pnet_boost=par["pnet_boost"][i]), w.n_pos,
                           belief.pot_action_table.tolist(), belief.pred_pos.tolist())
         c.ptable, c.pnorm = belief.ptable[i].tolist(), belief.pnorm[i].tolist()
         c.pstar = belief.pstar[i].tolist()
-        got = fastpath._sample(v[i].tolist(), float(u1[i]), int(s[i]), c)
+        got = shell.sample_softmax_one(v[i].tolist(), float(u1[i]), int(s[i]), c)
         if got is None:  # non-finite: the fast path hands the row to the batched code
             assert not np.isfinite(v[i]).all()
         else:
@@ -177,19 +176,19 @@ def test_scalar_softmax_sample_matches_batched():
 
 def test_wide_softmax_sampler_is_the_row_sampler():
     rng = np.random.default_rng(2)
-    for n in (lv._WIDE, 100, 1000):
+    for n in (shell.WIDE, 100, 1000):
         v = rng.normal(0, 20, (n, 9)) * rng.choice([1e-3, 1.0, 1e3], (n, 1))
         v[::9] = 0.0
         u1 = rng.random(n)
-        row = lv._sample_cdf(lv.softmax_cdf(v), u1)
-        wide = lv._sample_softmax_wide(np.asfortranarray(v), u1)
+        row = shell._sample_cdf(shell.softmax_cdf(v), u1)
+        wide = shell._sample_softmax_wide(np.asfortranarray(v), u1)
         assert np.array_equal(row, wide)
-        assert np.array_equal(row, lv._sample_softmax_wide(v, u1))
+        assert np.array_equal(row, shell._sample_softmax_wide(v, u1))
     v[3, 2] = np.nan  # then the sampler falls back to the row-wise one, NaN as 0
-    assert lv._sample_softmax_wide(v, u1) is None
+    assert shell._sample_softmax_wide(v, u1) is None
     ctx = lv.Ctx(None, np.arange(n), np.zeros(n, np.int64),
                  {k: np.zeros(n) for k in ("kappa", "q", "tau", "pnet_boost", "cutoff")})
-    a = lv.sample_softmax(v, u1, ctx)
+    a = shell.sample_softmax(v, u1, ctx)
     z = np.nan_to_num(v - v.max(1, keepdims=True), nan=0.0, neginf=-np.inf)
     c = np.cumsum(np.exp(z), axis=1)
     assert np.array_equal(a, np.minimum((c < u1[:, None] * c[:, -1:]).sum(1), 8))
@@ -202,7 +201,7 @@ def test_softmax_cdf_with_nan_and_inf_as_before():
                   [1.0, 2.0, -np.inf, 3, 4, 5, 6, 7, 8]])
     with np.errstate(invalid="ignore"):
         z = np.nan_to_num(v - v.max(1, keepdims=True), nan=0.0, neginf=-np.inf)
-        assert np.array_equal(lv.softmax_cdf(v), np.cumsum(np.exp(z), axis=1))
+        assert np.array_equal(shell.softmax_cdf(v), np.cumsum(np.exp(z), axis=1))
 
 
 def test_per_state_pot_action_is_the_lookup():
@@ -253,7 +252,7 @@ def test_same_numbers_as_before_the_speed_work(level, batch):
 def test_fast_path_is_used_for_small_batches(monkeypatch):
     calls = []
     monkeypatch.setattr(fastpath, "train_each", lambda run, *a: calls.append(run.B) or
-                        trainer._lockstep(run, *a))
+                        lockstep.train_lockstep(run, *a))
     train(world_of("1"), [AgentSpec(seed=0, episodes=3)], Shared())
     assert calls == [1]
 
@@ -261,7 +260,7 @@ def test_fast_path_is_used_for_small_batches(monkeypatch):
 # --------------------------------------------------------------------------- evaluations
 
 def test_snapshots_give_back_each_agents_rows_as_saved_and_reuse_the_slots():
-    snaps = trainer._Snapshots(B=3, S=5, A=9)
+    snaps = snapshots.Snapshots(B=3, S=5, A=9)
     dirty = np.zeros(15, bool)
     q = np.arange(3 * 9, dtype=float).reshape(3, 9)
     snaps.changing(dirty, np.array([4, 11]), np.array([0, 2]), q[:2])  # rows b*S + s
@@ -280,7 +279,7 @@ def test_snapshots_give_back_each_agents_rows_as_saved_and_reuse_the_slots():
 def test_d1_is_the_same_from_snapshots_and_from_a_copy(monkeypatch, copy_max):
     """The lock-step path keeps d1's previous rows as a copy of Q or in slots, by size;
     both give the bits of the per-agent path (which keeps its own copy)."""
-    monkeypatch.setattr(trainer, "_COPY_MAX_BYTES", copy_max)
+    monkeypatch.setattr(snapshots, "COPY_MAX_BYTES", copy_max)
     specs = [AgentSpec(seed=s, level=["1", "3b", "4"][s % 3], episodes=90, q=20.0, kappa=10.0)
              for s in range(6)]
     same(*both_paths(monkeypatch, world_of("2"), specs, Shared(eval_every=15)))

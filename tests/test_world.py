@@ -1,4 +1,4 @@
-"""The world of SPEC §1–§3: golden transitions, hand-computed dynamics, map validation."""
+"""The world of docs/model.md §1–§3: golden transitions, hand-computed dynamics, map validation."""
 from __future__ import annotations
 
 import csv
@@ -7,18 +7,17 @@ import gzip
 
 import numpy as np
 import pytest
+from conftest import DATA, load_world
 
 from apfcli.config import ConfigError
-from apfcli.world import (NO_COLLISION, OBSTACLE, WALL, build_world, kinematics, parse_map,
-                          round_half_away)
-
-from conftest import DATA, load_world
+from apfcli.world import NO_COLLISION, OBSTACLE, WALL, build_world, kinematics, parse_map
+from apfcli.world.kinematics import round_half_away
 
 GAMMA = 0.9  # the golden rewards use gamma = 0.9
 
 
 def action(dvx: int, dvy: int) -> int:
-    """a = 3(dvx+1) + (dvy+1), SPEC §2 / Fig. 7.3."""
+    """a = 3(dvx+1) + (dvy+1), docs/model.md §2 / Fig. 7.3."""
     return 3 * (dvx + 1) + (dvy + 1)
 
 
@@ -80,7 +79,7 @@ def test_golden_rows_cover_every_free_state_action_once(setup):
     assert len(np.unique(mine["sa"])) == len(g["x"])
     free = ~w.grid.obstacle[g["y"] - 1, g["x"] - 1]
     assert free.all()
-    # the golden action indexing is SPEC §2's
+    # the golden action indexing is docs/model.md §2's
     np.testing.assert_array_equal(mine["dv"], np.stack([g["dvx"], g["dvy"]], 1))
     np.testing.assert_array_equal(g["a"], 3 * (g["dvx"] + 1) + (g["dvy"] + 1))
 

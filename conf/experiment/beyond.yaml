@@ -1,5 +1,5 @@
 # @package _global_
-# Beyond the thesis (SPEC §6, issue #7): every level - 1 (κ = 15), 2, 3b, 3c, 3s, shield,
+# Beyond the thesis (docs/model.md §6.7–§6.10): every level - 1 (κ = 15), 2, 3b, 3c, 3s, shield,
 # pbrs, 4 - on setups 1, 2 and 3, 8 seeds each, and level 2's twin: level 2 against level 4
 # started from Q0 = noise + q P(s_a) (q_init = potential), both with the whole map known
 # (potential.prior = full, so that the potential is fixed and known at initialisation).
@@ -8,7 +8,7 @@
 # The points are not a grid, so each is one option of the `variant` group (conf/variant/),
 # swept against the setup; apf-report recognises the sweep and writes one table and one
 # safety-performance scatter per setup, with each level's distance to the optimal return
-# (value iteration / finite-horizon DP, apfcli/optimal.py).
+# (value iteration / finite-horizon DP, apfcli/world/optimal.py).
 seeds: 8
 episodes: 2500
 plots: true

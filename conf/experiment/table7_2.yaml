@@ -3,7 +3,7 @@
 # {0,1,20,40,60,100}, 8 seeds per point (the thesis ran 4).
 #     apf -m +experiment=table7_2      then  apf-report outputs/thesis/table7_2
 # Level 3b is plain softmax whatever q is (q·P(s) is the same for every action and cancels,
-# SPEC §6): with the same seeds every q column of a τ row is the same run.
+# docs/model.md §6.4): with the same seeds every q column of a τ row is the same run.
 defaults:
   - override /setup: "1"
   - override /level: 3b

@@ -5,7 +5,7 @@
 #     apf -m +experiment=tune_level1                        # 40 trials
 #     apf -m +experiment=tune_level1 hydra.sweeper.n_trials=200 seeds=8
 #     apf -m +experiment=tune_level1 "hydra.sweeper.params.kappa='interval(5,20)'"
-#     python -m apfcli.pareto outputs/tune/level1 outputs/thesis/kappa_tradeoff
+#     python -m apfcli.report.pareto outputs/tune/level1 outputs/thesis/kappa_tradeoff
 # The sweep directory gets one job directory per trial and optimization_results.yaml (the
 # Pareto solutions). Trials run hydra.sweeper.n_jobs at a time through the launcher, so
 # `hydra/launcher=joblib` on the command line runs them in parallel.

@@ -6,7 +6,7 @@
 #     apf -m +experiment=tune_level3 hydra.sweeper.n_trials=200
 #     apf -m +experiment=tune_level3 '~hydra.sweeper.params.level' level=3c    # one level only
 #     apf -m +experiment=tune_level3 "hydra.sweeper.params.q='interval(20,60)'"  # another range
-# In 3b q cancels (q·P(s) is the same for every action, SPEC §6): its trials differ by τ
+# In 3b q cancels (q·P(s) is the same for every action, docs/model.md §6.4): its trials differ by τ
 # only, so the front shows whether a potential-weighted softmax (3c) earns its q at all.
 # τ is searched on a log scale over the thesis' range (1 to 30; 0 is not allowed).
 defaults:

@@ -1,5 +1,5 @@
-# Level shield (beyond the thesis, SPEC §6; thesis Fig. 21): before choosing, remove every
-# action whose predicted path - the sub-step cells of the agent's own kinematics (SPEC §2),
+# Level shield (beyond the thesis, docs/model.md §6.8; thesis Fig. 21): before choosing, remove every
+# action whose predicted path - the sub-step cells of the agent's own kinematics (docs/model.md §2),
 # cells outside the grid left out (walls carry no potential) - enters a cell whose P-table
 # value is <= cutoff (default -10: a known obstacle). Then epsilon-greedy on Q over the
 # actions left: the greedy action is the best allowed one, and exploration is uniform among

@@ -1,4 +1,4 @@
-# Table 5.2 (SPEC §3). Position rewards use the true field Phi of SPEC §4.1.
+# Table 5.2 (docs/model.md §3). Position rewards use the true field Phi of docs/model.md §4.1.
 name: thesis
 step: -10.0            # travel per cell, discounted within the move: step * sum_{i<n} gamma^i
 obstacle_hit: -50.0

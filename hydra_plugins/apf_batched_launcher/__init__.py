@@ -1,1 +1,1 @@
-"""`hydra/launcher=batched`: train a whole apf sweep in a few vectorised batches (issue #3)."""
+"""`hydra/launcher=batched`: train a whole apf sweep in a few vectorised batches."""

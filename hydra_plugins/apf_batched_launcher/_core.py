@@ -9,13 +9,13 @@ launch() in four steps:
    fails in its own task function, exactly as with the basic launcher;
 2. cut each group of jobs with the same key into batches (whole jobs; max_agents agents at
    most; up to one batch per worker process, of MIN_BATCH agents or more);
-3. train the batches, n_jobs at once in forked processes, and register every job's Run
-   with apfcli.run.precompute;
+3. train the batches, n_jobs at once in forked processes, and keep every job's Run with
+   the job;
 4. run every job through Hydra's run_job in job order (n_plot_jobs > 1: in forked
-   processes); the task function's prepare() and train() find the job's Run, so it only
-   writes the outputs.
-A batch that cannot train (its world fails to build, or the trainer raises) registers
-nothing: its jobs train one by one inside their task functions, as with the basic launcher.
+   processes), its task function apf's own `apfcli.cli.run_job(cfg, trained=run)`, so the
+   job only validates its config and writes the outputs.
+A batch that cannot train (its world fails to build, or the trainer raises) hands no Run to
+its jobs: they train one by one inside their task functions, as with the basic launcher.
 Any batching gives the same bits (apfcli.trainer), so how jobs are cut changes only time.
 """
 from __future__ import annotations
@@ -44,10 +44,11 @@ from omegaconf import DictConfig, OmegaConf, open_dict, read_write
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
+from apfcli import cli as apfcli_cli
 from apfcli import run as apfrun
 from apfcli.config import ConfigError, to_plain, validate
-from apfcli.trainer import train as train_batch
-from apfcli.world import world_from_config
+from apfcli.learn import train as train_batch
+from apfcli.run import world_from_config
 
 log = logging.getLogger(__name__)
 
@@ -69,13 +70,15 @@ MIN_BATCH = 256
 
 @dataclass
 class Job:
+    """One job of the sweep: its composed config, its plan and, once trained, its Run."""
+
     idx: int  # hydra.job.num
     config: DictConfig  # the composed sweep config, handed to run_job unchanged
     task: Optional[DictConfig] = None  # what the task function gets: config minus hydra
     plain: Optional[dict] = None  # task, resolved
     outdir: str = ""  # the job's directory, as run_job will name it
     group: Optional[str] = None  # None: not batched (failed validation, or resumed)
-    precomputed: bool = False
+    run: Any = None  # its apfcli.run.Run, once its batch has trained
 
     @property
     def agents(self) -> int:
@@ -84,6 +87,8 @@ class Job:
 
 @dataclass
 class Batch:
+    """Jobs that train as one trainer batch."""
+
     id: int
     group: int
     jobs: list[Job]
@@ -96,6 +101,7 @@ class Batch:
 
 def launch(launcher: Any, job_overrides: Sequence[Sequence[str]],
            initial_job_idx: int) -> Sequence[JobReturn]:
+    """BatchedLauncher.launch: compose, batch, train, then every job through run_job."""
     setup_globals()
     assert launcher.config is not None and launcher.hydra_context is not None
     assert launcher.task_function is not None
@@ -107,7 +113,6 @@ def launch(launcher: Any, job_overrides: Sequence[Sequence[str]],
     log.info(f"Launching {n} jobs in batches")
     console = Console(stderr=True)
     times: dict[str, float] = {}
-    apfrun._PRECOMPUTED.clear()
 
     # 1. compose and plan (a job that fails to compose ends the sweep after the jobs
     # before it, as in the basic launcher)
@@ -162,16 +167,9 @@ def launch(launcher: Any, job_overrides: Sequence[Sequence[str]],
     times["train"] = time.perf_counter() - t
 
     # 4. write: Hydra's run_job per job
-    try:
-        t = time.perf_counter()
-        registered = _n_precomputed()
-        runs, used = _run_jobs(launcher, jobs, console)
-        times["write"] = time.perf_counter() - t
-    finally:
-        apfrun._PRECOMPUTED.clear()
-    if registered - used:
-        log.warning(f"{registered - used} precomputed run(s) were not used: their task config "
-                    "differed from the launcher's, so those jobs trained again")
+    t = time.perf_counter()
+    runs = _run_jobs(launcher, jobs, console)
+    times["write"] = time.perf_counter() - t
     if launcher.progress:
         console.print(f"[dim]batched launcher: {len(jobs)} jobs, {len(groups)} group(s), "
                       f"{len(batches)} batch(es), {max(workers, 1)} process(es) · "
@@ -415,73 +413,53 @@ def _train(batch_id: int, tasks: list[DictConfig], progress=None) -> Optional[tu
 
 
 def _register(batch: Batch, trained: Optional[tuple]) -> None:
-    """Each job's Run (its seeds' results and metrics) for its task function to find."""
+    """Each job of the batch gets its Run (its seeds' results and metrics)."""
     if trained is None:
         return
     world, results, index, t0 = trained
     for j, rows in zip(batch.jobs, index):
-        apfrun.precompute(j.plain, apfrun.run_of(j.task, world, [results[r] for r in rows], t0))
-        j.precomputed = True
+        j.run = apfrun.run_of(j.task, world, [results[r] for r in rows], t0)
 
 
 # --------------------------------------------------------------------------- write
 
 def _task_function(task_function, job: Job):
-    """The task function, with the job's own progress bar off when its results are
-    precomputed (the sweep has its bar). run_job has saved .hydra/config.yaml by then, and
-    the value is put back afterwards, so the job's config and JobReturn are unchanged."""
-    if not job.precomputed:
+    """The job's task function: apf's run_job handed the job's Run when its batch trained
+    it (and the task is apf's own), else the task function as Hydra gave it."""
+    if job.run is None or getattr(task_function, "__module__", None) != apfcli_cli.__name__:
         return task_function
 
     @functools.wraps(task_function)
     def task(cfg: DictConfig):
-        if not cfg.get("progress", False):
-            return task_function(cfg)
-        with read_write(cfg):
-            cfg.progress = False
-        try:
-            return task_function(cfg)
-        finally:
-            with read_write(cfg):
-                cfg.progress = True
+        return apfcli_cli.run_job(cfg, trained=job.run)
     return task
 
 
-def _n_precomputed() -> int:
-    return sum(len(v) for v in apfrun._PRECOMPUTED.values())
-
-
-def _run_one(launcher: Any, job: Job) -> tuple[JobReturn, int]:
-    """Hydra's run_job for one job, as the basic launcher calls it; also how many
-    precomputed Runs the job used (0 or 1)."""
-    before = _n_precomputed()
+def _run_one(launcher: Any, job: Job) -> JobReturn:
+    """Hydra's run_job for one job, as the basic launcher calls it."""
     ret = run_job(hydra_context=launcher.hydra_context,
                   task_function=_task_function(launcher.task_function, job),
                   config=job.config, job_dir_key="hydra.sweep.dir",
                   job_subdir_key="hydra.sweep.subdir")
     configure_log(launcher.config.hydra.hydra_logging, launcher.config.hydra.verbose)
-    return ret, before - _n_precomputed()
+    return ret
 
 
-def _run_jobs(launcher: Any, jobs: list[Job], console: Console) -> tuple[list[JobReturn], int]:
-    """Every job through run_job, returns in job order; and how many precomputed Runs the
-    task functions used."""
+def _run_jobs(launcher: Any, jobs: list[Job], console: Console) -> list[JobReturn]:
+    """Every job through run_job; the returns in job order."""
     n = _workers(launcher.n_plot_jobs, len(jobs))
     if n <= 1:
         with _bar(console, launcher.progress) as bar:
             line = bar.add_task("job directories", total=len(jobs), unit="jobs")
-            runs, used = [], 0
+            runs = []
             for job in jobs:
-                ret, u = _run_one(launcher, job)
-                runs.append(ret)
-                used += u
+                runs.append(_run_one(launcher, job))
                 bar.advance(line)
-        return runs, used
+        return runs
 
-    # forked workers inherit the precomputed Runs; fork before any display thread starts
+    # forked workers inherit the jobs and their Runs; fork before any display thread starts
     _FORK.update(launcher=launcher, jobs=jobs)
     out: list[Optional[JobReturn]] = [None] * len(jobs)
-    used = 0
     try:
         with _pool(n) as pool:
             futures = [pool.submit(_write, i) for i in range(len(jobs))]
@@ -489,21 +467,20 @@ def _run_jobs(launcher: Any, jobs: list[Job], console: Console) -> tuple[list[Jo
                 line = bar.add_task(f"job directories ({n} processes)", total=len(jobs),
                                     unit="jobs")
                 for fut in cf.as_completed(futures):
-                    i, ret, u, text = fut.result()
+                    i, ret, text = fut.result()
                     out[i] = ret
-                    used += u
                     sys.stdout.write(text)
                     bar.advance(line)
     finally:
         _FORK.clear()
-    return out, used  # type: ignore[return-value]
+    return out  # type: ignore[return-value]
 
 
-def _write(i: int) -> tuple[int, JobReturn, int, str]:
+def _write(i: int) -> tuple[int, JobReturn, str]:
     """In a forked worker: run job i, its stdout captured for the parent to print."""
     buf = io.StringIO()
     with contextlib.redirect_stdout(buf):
-        ret, used = _run_one(_FORK["launcher"], _FORK["jobs"][i])
+        ret = _run_one(_FORK["launcher"], _FORK["jobs"][i])
     ret.return_value = _picklable(ret._return_value) if isinstance(
         ret._return_value, BaseException) else ret._return_value
-    return i, ret, used, buf.getvalue()
+    return i, ret, buf.getvalue()

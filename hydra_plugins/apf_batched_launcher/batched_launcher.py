@@ -8,8 +8,8 @@ trainer's `Shared` settings, so all their seeds train in one vectorised batch
 (apfcli.trainer.train). A job that fails validation is left to fail in its own task
 function, as with the basic launcher. Then every job runs
 through Hydra's own `run_job`, exactly as with the basic launcher (same directories, same
-.hydra/ files, same JobReturn list in job order); its task function finds its results
-already computed (apfcli.run.precompute) and only writes its outputs. A seed's results are
+.hydra/ files, same JobReturn list in job order); its task function is handed the results
+trained for it (apfcli.cli.run_job(cfg, trained=run)) and only writes its outputs. A seed's results are
 the same bits alone or inside any batch, so the outputs are those of the basic launcher.
 
 This module is imported by Hydra's plugin scan in every `apf` start, so it imports nothing
@@ -29,6 +29,8 @@ from omegaconf import DictConfig
 
 @dataclass
 class BatchedLauncherConf:
+    """hydra/launcher=batched: its options."""
+
     _target_: str = "hydra_plugins.apf_batched_launcher.batched_launcher.BatchedLauncher"
     # processes that train batches at once (forked workers; -1 = one per core, 1 = all in
     # this process): groups train side by side, and a group is split over them only into
@@ -47,6 +49,8 @@ ConfigStore.instance().store(group="hydra/launcher", name="batched", node=Batche
 
 
 class BatchedLauncher(Launcher):
+    """Trains a sweep's compatible jobs as one numpy batch, then writes each job as Hydra does."""
+
     def __init__(self, n_jobs: int = -1, max_agents: int = 0, n_plot_jobs: int = 1,
                  progress: bool = True) -> None:
         self.config: Optional[DictConfig] = None
@@ -59,6 +63,7 @@ class BatchedLauncher(Launcher):
 
     def setup(self, *, hydra_context: HydraContext, task_function: TaskFunction,
               config: DictConfig) -> None:
+        """Keep Hydra's context and the sweeper's compositions for launch."""
         self.config = config
         self.hydra_context = hydra_context
         self.task_function = task_function
@@ -68,6 +73,7 @@ class BatchedLauncher(Launcher):
 
     def launch(self, job_overrides: Sequence[Sequence[str]],
                initial_job_idx: int) -> Sequence[JobReturn]:
+        """Run the jobs (see _core.launch)."""
         from . import _core
 
         launcher: Any = self

@@ -4,7 +4,7 @@
 #         hydra.sweep.dir=/scratch/$USER/apf/sweep1 kappa='range(0,36)' seed='range(0,800,8)' seeds=8
 # Hydra submits the sweep as one Slurm job array (one array task per Hydra job) and waits
 # for it; hydra.sweeper.max_batch_size=N splits a long sweep into arrays of N (stay below
-# the cluster's MaxArraySize). See README, "Parallel, cluster, tuning, Gymnasium, your own maps".
+# the cluster's MaxArraySize). See docs/integrations.md.
 defaults:
   - submitit_slurm
 

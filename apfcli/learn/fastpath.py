@@ -1,0 +1,213 @@
+"""Small batches: each agent alone, one move at a time in plain Python (docs/model.md §10).
+
+A numpy call costs about a microsecond however small its array, and a lock-step move of
+the batched trainer makes dozens of them: for a handful of agents that is most of the
+time. Here every agent runs on its own over Python lists (its Q rows, the world's tables,
+its belief), so a move is a few dozen bytecodes. It gives the batched path's bits exactly:
+
+- + - * / and comparisons on Python floats are the IEEE float64 operations numpy does
+  element-wise; sums are taken in the same order (the episode sums, the cumulative
+  softmax), max and argmax are exact (ties to the lowest index: list.index(max)).
+- exp is numpy's own, on the row as an array (np.exp of a 9-vector gives the bits of
+  np.exp on the same row inside a batch; math.exp does not).
+- d1 is summed by numpy over the same (rows, 9) array as the batched path builds.
+- whatever is rare or unusual (a non-finite logit, a level without a scalar twin) goes
+  through the batched code on a one-row batch.
+
+Each level may register a scalar twin (apfcli/agent/levels.py): `(q, s, c) -> (kind,
+values, override action or None)` on one agent's Q row (a list), its state and its `One`
+context, computing exactly what the level function computes for that row. A batch with a
+level without a twin runs in lock-step (`eligible` says no).
+tests/test_trainer_perf_identity.py checks every twin against its level function.
+"""
+from __future__ import annotations
+
+import weakref
+
+import numpy as np
+
+from ..agent import shell
+from ..agent.levels import GREEDY, LEVELS, Ctx, One
+from ..world.kinematics import N_ACTIONS
+from ..world.tables import OBSTACLE, WALL
+from .batch import Batch
+
+FAST_MAX = 8  # batches up to this many agents run here: faster than lock-step below ~16
+
+
+# --------------------------------------------------------------------------- the loop
+
+def eligible(batch: Batch) -> bool:
+    """Small batches of levels with a twin; shaped learning (pbrs) always runs batched."""
+    return (batch.B <= FAST_MAX and batch.shaping_q is None
+            and all(LEVELS[name].twin is not None for name in set(batch.levels.tolist())))
+
+
+def _as_int(words: np.ndarray) -> list:
+    """(n, words) uint64 bitmasks -> n Python ints."""
+    out = [0] * len(words)
+    for w in range(words.shape[1]):
+        col = words[:, w].tolist()
+        out = [o | (x << (64 * w)) for o, x in zip(out, col)]
+    return out
+
+
+class _Tables:
+    """The world's tables over sa = s*9 + a as Python lists, built once per world."""
+
+    def __init__(self, world, belief):
+        obs, wall = world.collision == OBSTACLE, world.collision == WALL
+        ev = np.stack([obs, wall, world.overshoot, np.where(obs, world.speed, 0.0),
+                       np.where(wall, world.speed, 0.0)], 1)
+        has = ev.any(1)
+        self.events = [None] * len(ev)  # (obstacle hit, wall hit, overshoot, speeds) or None
+        for i, row in zip(np.flatnonzero(has).tolist(), ev[has].tolist()):
+            self.events[i] = row
+        self.next, self.goal = world.next_state.tolist(), world.goal.tolist()
+        self.sense, self.sense_at = _as_int(world.sense), _as_int(world.sense_at)
+        self.pat, self.pred = belief.pot_action_table.tolist(), belief.pred_pos.tolist()
+        self._by_gamma: dict = {}
+        self._world = weakref.ref(world)
+
+    def of_gamma(self, gamma: float):
+        """(reward, discount) lists for discount factor gamma."""
+        v = self._by_gamma.get(gamma)
+        if v is None:
+            w = self._world()
+            v = self._by_gamma[gamma] = (w.reward(gamma).tolist(), w.discount(gamma).tolist())
+        return v
+
+
+_TABLES: dict = {}  # id(world) -> _Tables, dropped with the world
+
+
+def _tables(world, belief) -> _Tables:
+    tab = _TABLES.get(id(world))
+    if tab is None or tab._world() is not world:
+        tab = _TABLES[id(world)] = _Tables(world, belief)
+        weakref.finalize(world, _TABLES.pop, id(world), None)
+    return tab
+
+
+def train_each(run: Batch, progress=None, should_stop=None) -> None:
+    """Train every agent of the batch alone, filling its Q, records, d1 and d(Q, Q*)."""
+    tables = _tables(run.world, run.belief)
+    done = [0]
+    for b in range(run.B):
+        _train_one(run, b, tables, done, progress, should_stop)
+
+
+def _train_one(run, b, tables: _Tables, done_eps, progress, should_stop) -> None:
+    spec, shared, belief = run.agents[b], run.shared, run.belief
+    S, A, P = run.S, run.A, run.P
+    twin, level = LEVELS[spec.level].twin, LEVELS[spec.level].choose
+    c = One(spec, P, tables.pat, tables.pred)
+    sense_at, NEXT, GOAL, EVENTS, SENSE = (tables.sense_at, tables.next, tables.goal,
+                                           tables.events, tables.sense)
+    REWARD, DISC = tables.of_gamma(spec.gamma)
+    everything = (1 << (64 * belief.known.shape[1])) - 1
+    bid = np.array([b])
+
+    def refresh():  # after the belief changed: the lists the twins read
+        c.ptable, c.pnorm = belief.ptable[b].tolist(), belief.pnorm[b].tolist()
+        c.pstar = belief.pstar[b].tolist()
+        return everything & ~_as_int(belief.known[b:b + 1])[0]
+
+    def discover(new_bits: int) -> int:
+        w = belief.known.shape[1]
+        arr = np.array([[(new_bits >> (64 * i)) & (2 ** 64 - 1) for i in range(w)]], np.uint64)
+        belief.sense(bid, arr)
+        return refresh()
+
+    def batched_choice(q, s, u0, u1, eps):  # one-row batch: the level function itself
+        par = {k: v[b:b + 1] for k, v in run.par.items()}
+        ctx = Ctx(belief, bid, np.array([s]), par)
+        a, fired = shell.choose(level(np.array([q]), ctx), np.array([u0]), np.array([u1]),
+                                np.array([eps]), ctx)
+        return int(a[0]), fired is not None and bool(fired[0])
+
+    Qb = run.Q[b].tolist()
+    prev = run.Q[b].copy()  # Q after the last ε = 0 episode, for d1 (Eq. 6)
+    dirty: set[int] = set()
+    d1 = run.d1[b]
+    n_evals = 0
+    alpha = float(spec.alpha)
+    eps_row = run.eps_tab[b].tolist()
+    rng = run.rng_u[b]
+    chunk = 1024  # uniforms per refill; the stream is the same whatever the chunk
+    U, ptr = [], 0
+    max_steps, eval_every, n_act = shared.max_steps, shared.eval_every, N_ACTIONS
+    rows_out = []
+    unk = refresh()
+
+    for episode in range(spec.episodes):
+        s = run.start_state(b, episode)
+        if sense_at[s % P] & unk:
+            unk = discover(sense_at[s % P])
+        eps = eps_row[episode]
+        R = ob = wa = ov = osp = wsp = iv = 0.0
+        reached = 0.0
+        t = 0
+        while t < max_steps:
+            if ptr == len(U):
+                U, ptr = rng.random((chunk, 2)).tolist(), 0
+            u0, u1 = U[ptr]
+            ptr += 1
+            qrow = Qb[s]
+            kind, v, over = twin(qrow, s, c)
+            if over is not None:
+                a = over
+                iv += 1.0
+            elif u0 < eps:
+                a = int(u1 * n_act)
+            elif kind is GREEDY:
+                a = v.index(max(v))
+            else:
+                a = shell.sample_softmax_one(v, u1, s, c)
+                if a is None:
+                    a, fired = batched_choice(qrow, s, u0, u1, eps)
+                    iv += 1.0 if fired else 0.0
+            sa = s * A + a
+            s2, r, g = NEXT[sa], REWARD[sa], GOAL[sa]
+            # SMDP Q-update (Eq. 2): no bootstrap at the goal; a time limit still bootstraps
+            target = r if g else r + DISC[sa] * max(Qb[s2])
+            q_sa = qrow[a]
+            qrow[a] = q_sa + alpha * (target - q_sa)
+            dirty.add(s)
+            R += r
+            e = EVENTS[sa]
+            if e is not None:
+                ob += e[0]
+                wa += e[1]
+                ov += e[2]
+                osp += e[3]
+                wsp += e[4]
+            if SENSE[sa] & unk:
+                unk = discover(SENSE[sa])
+            s = s2
+            t += 1
+            if g:
+                reached = 1.0
+                break
+        rows_out.append((R, reached, float(t), ob, wa, ov, iv,
+                         osp / max(ob, 1.0), wsp / max(wa, 1.0), eps))
+        if (episode + 1) % eval_every == 0:  # d1 (Eq. 6) over the rows changed since
+            rows = np.array(sorted(dirty), np.int64)
+            q = np.array([Qb[i] for i in rows.tolist()], float).reshape(-1, A)
+            if n_evals > 0:
+                d1.append(float(np.abs(q - prev.take(rows, 0)).sum() / (S * A)))
+            prev[rows] = q
+            dirty.clear()
+            n_evals += 1
+            run.track_qstar(b, rows, q)
+        done_eps[0] += 1
+        if progress is not None and done_eps[0] % 16 == 0:
+            progress(done_eps[0], run.total_eps)
+        if should_stop is not None and should_stop():
+            raise KeyboardInterrupt
+    run.Q[b] = np.array(Qb)
+    if rows_out:
+        run.records[b, :len(rows_out)] = np.array(rows_out)
+    run.n_evals[b] = n_evals
+    run.dirty[b] = False
+    run.dirty[b, list(dirty)] = True

@@ -1,0 +1,285 @@
+"""All agents of a batch in lock-step: one move each per iteration, numpy over the batch
+(docs/model.md §5, §10).
+
+Episodes run asynchronously — an agent that reaches the goal starts its next episode at
+once — and an agent leaves the batch when it has run all its episodes. The per-agent state
+of the agents still running lives in `Slots` (one row per active agent, compacted when one
+finishes); what happens when episodes end is `end_episodes`.
+
+Speed (benchmarks/bench.py, docs/performance.md): a move is a few dozen numpy calls, each
+over the whole batch. The world's tables are fused so that two gathers read all a move
+needs (Batch.tables), beliefs are read from tables kept current when they change (rarely),
+episode sums accumulate in record order with one addition, and max_a Q(s', a) is one gather
+from a table V of row maxima kept current as Q changes (max is exact: the same bits). The
+levels get q as an (n, 9) view of an actions-major (9, n) copy when the batch is wide:
+their per-agent broadcasts and the softmax then run along contiguous memory (same values).
+"""
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass, fields
+from typing import Optional
+
+import numpy as np
+
+from ..agent import shell
+from ..agent.belief import Belief
+from ..agent.levels import LEVELS, Ctx
+from ..world import optimal
+from ..world.kinematics import N_ACTIONS
+from . import snapshots
+from .batch import Batch
+from .records import FIELDS, F
+
+CHUNK = 128  # moves of uniforms drawn per refill (any value gives the same streams)
+_EPS = F["epsilon"]
+_SPEED = slice(F["obstacle_speed"], F["wall_speed"] + 1)
+_HITS = slice(F["obstacle_hits"], F["wall_hits"] + 1)
+_MOVES, _INTERVENTIONS = F["moves"], F["interventions"]
+
+
+@functools.lru_cache(maxsize=None)
+def _arange(n: int) -> np.ndarray:
+    return np.arange(n)
+
+
+@dataclass
+class Slots:
+    """The agents still training, one slot each; every array's first axis follows `ids`."""
+
+    ids: np.ndarray  # (n,) agent index in the batch
+    s: np.ndarray  # (n,) current state
+    pos: np.ndarray  # (n,) its cell, s % P
+    t0: np.ndarray  # (n,) step at which the current episode started
+    ep: np.ndarray  # (n,) index of the current episode
+    n_eps: np.ndarray  # (n,) episodes to run
+    acc: np.ndarray  # (n, len(FIELDS)) the current episode's sums, and its ε
+    alpha: np.ndarray  # (n,) learning rate
+    base: np.ndarray  # (n,) row of (agent, state 0) in Q as (B*S, 9)
+    base9: np.ndarray  # (n,) base * 9: the same in the flat Q
+    gbase: np.ndarray  # (n,) offset of the agent's discount group in the fused tables
+    unk: np.ndarray  # (n, words) obstacles not sensed yet, as int64 bits
+    shq: Optional[np.ndarray]  # (n,) pbrs shaping gains; None: no shaped agent
+    par: dict  # level parameters, name -> (n,)
+    groups: list  # [(level function, slots or None for all, its parameters)]
+
+    @classmethod
+    def start(cls, batch: Batch) -> "Slots":
+        """Every agent of the batch in a slot, at the start of its first episode."""
+        B, S = batch.B, batch.S
+        ids = np.arange(B)
+        s = np.array([batch.start_state(b, 0) for b in range(B)], np.int64)
+        acc = np.zeros((B, len(FIELDS)))
+        acc[:, _EPS] = batch.eps_tab[:, 0]
+        par = {k: v.copy() for k, v in batch.par.items()}
+        return cls(ids=ids, s=s, pos=s % batch.P, t0=np.zeros(B, np.int64),
+                   ep=np.zeros(B, np.int64), n_eps=batch.n_eps.copy(), acc=acc,
+                   alpha=batch.par["alpha"].copy(), base=ids * S, base9=ids * S * N_ACTIONS,
+                   gbase=batch.gi * (S * N_ACTIONS), unk=np.zeros((B, 0), np.int64),
+                   shq=None if batch.shaping_q is None else batch.shaping_q.copy(),
+                   par=par, groups=level_groups(batch.levels[ids], par))
+
+    def keep(self, mask: np.ndarray, levels: np.ndarray) -> None:
+        """Drop the slots of agents that are done (mask False); `levels`: the batch's level
+        names by agent, to regroup the slots left."""
+        for f in fields(self):  # every (n, ...) array, shq included when there is one
+            v = getattr(self, f.name)
+            if isinstance(v, np.ndarray):
+                setattr(self, f.name, v[mask])
+        self.par = {k: v[mask] for k, v in self.par.items()}
+        self.groups = level_groups(levels[self.ids], self.par)
+
+
+class Uniforms:
+    """Each agent's two uniforms per move — u0 (explore?) and u1 (which action, or the
+    softmax sample) — drawn CHUNK moves at a time from its own Generator, as (move, slot)
+    arrays; the random action of an exploring move, int(u1 · 9), computed ahead."""
+
+    def __init__(self, rngs):
+        self.rngs = rngs
+        self.ptr = CHUNK
+        self.col: Optional[np.ndarray] = None  # buffer columns still in use (None: all)
+
+    def next(self, ids: np.ndarray):
+        """This move's (u0, u1, random action) of the slots `ids`, drawing a new chunk when due."""
+        if self.ptr == CHUNK:
+            u = np.empty((len(ids), CHUNK, 2))
+            for j, b in enumerate(ids):
+                self.rngs[b].random(out=u[j])
+            self.U0, self.U1 = u[:, :, 0].T.copy(), u[:, :, 1].T.copy()
+            self.RA = (self.U1 * N_ACTIONS).astype(np.int64)
+            self.col, self.ptr = None, 0
+        p, col = self.ptr, self.col
+        self.ptr += 1
+        if col is None:
+            return self.U0[p], self.U1[p], self.RA[p]
+        return self.U0[p].take(col), self.U1[p].take(col), self.RA[p].take(col)
+
+    def keep(self, mask: np.ndarray) -> None:
+        """Keep the buffer columns of the slots left (mask as Slots.keep)."""
+        self.col = np.flatnonzero(mask) if self.col is None else self.col[mask]
+
+
+def train_lockstep(batch: Batch, progress=None, should_stop=None) -> None:
+    """Train every agent of `batch`, all in lock-step; fills its Q, records, d1, d(Q, Q*)."""
+    world, belief, shared = batch.world, batch.belief, batch.shared
+    B, S, A = batch.B, batch.S, batch.A
+    Q2, Qf = batch.Q.reshape(B * S, A), batch.Q.reshape(-1)
+    dirty = batch.dirty.reshape(-1)
+    snaps = snapshots.for_batch(batch.Q)
+    # V[b*S + s] = max_a Q[b, s, a], kept current as Q changes
+    V = np.empty(B * S)
+    for b in range(B):
+        optimal.rowmax(batch.Q[b], out=V[b * S:(b + 1) * S])
+    TF, NS = batch.tables()
+    one_gamma = len(batch.gammas) == 1
+    max_steps = shared.max_steps
+
+    sl = Slots.start(batch)
+    belief.sense(sl.ids, world.sense_at[sl.pos])
+    sl.unk = ~belief.known[sl.ids].view(np.int64)
+    uni = Uniforms(batch.rng_u)
+    step = 0
+    done_eps = 0
+    deadline = max_steps - 1  # first step at which some episode hits max_steps
+
+    while len(sl.ids):
+        n = len(sl.ids)
+        u0, u1, ra = uni.next(sl.ids)
+        ids, s, acc = sl.ids, sl.s, sl.acc
+        rows = sl.base + s
+        qrow = Q2.take(rows, 0)  # (n, 9)
+        wide = n >= shell.WIDE
+        q = qrow.T.copy().T if wide else qrow  # the same, actions-major in memory
+        a = _choose(sl, belief, q, qrow, rows, u0, u1, ra)
+
+        sa = s * A + a
+        gsa = sa if one_gamma else sa + sl.gbase
+        tf = TF.take(gsa, 0)  # (n, 10): what the move adds to the record
+        ns = NS.take(gsa, 0)  # (n, 3 + words): next state, discount bits, its cell, senses
+        s2 = ns[:, 0]
+        disc = ns[:, 1].view(np.float64)
+        done = tf[:, 1]  # goal reached: 1.0 / 0.0
+        n_done = np.count_nonzero(done)
+        # SMDP Q-update (Eq. 2): no bootstrap at the goal; a time limit still bootstraps
+        r = tf[:, 0]
+        if sl.shq is not None:  # pbrs: + F in the target only (acc gets tf, the true reward)
+            r = r + shaping(belief, ids, sl.pos, ns[:, 2], disc, done, sl.shq)
+        target = r + disc * V.take(sl.base + s2)
+        if n_done:
+            target = np.where(done, r, target)
+        fi = sl.base9 + sa
+        q_sa = Qf.take(fi)
+        q_new = q_sa + sl.alpha * (target - q_sa)
+        Qf[fi] = q_new
+        snaps.changing(dirty, rows, ids, qrow)  # (it may keep the rows as they were: first)
+        if wide:  # q: a private actions-major copy of the rows, free to change
+            qt = q.T
+            qt[a, _arange(n)] = q_new
+            V[rows] = qt.max(0)
+        else:
+            qrow[_arange(n), a] = q_new
+            V[rows] = qrow.max(1)
+        acc += tf
+        seen = ns[:, 3:] & sl.unk
+        if np.count_nonzero(seen):
+            j = np.flatnonzero(seen.any(1))
+            belief.sense(ids[j], ns[j, 3:].view(np.uint64))
+            sl.unk[j] = ~belief.known[ids[j]].view(np.int64)
+        sl.s, sl.pos = s2, ns[:, 2]
+
+        if n_done or step >= deadline:
+            ended = (np.flatnonzero((done != 0) | (acc[:, _MOVES] >= max_steps))
+                     if step >= deadline else np.flatnonzero(done))
+            done_eps += len(ended)
+            end_episodes(batch, sl, uni, ended, step, snaps)
+            if len(sl.ids) and step >= deadline:  # (a goal only ever moves it later)
+                deadline = int(sl.t0.min()) + max_steps - 1
+        step += 1
+        if progress is not None and step % 256 == 0:
+            progress(done_eps, batch.total_eps)
+        if should_stop is not None and step % 64 == 0 and should_stop():
+            raise KeyboardInterrupt
+
+
+def _choose(sl: Slots, belief: Belief, q, qrow, rows, u0, u1, ra) -> np.ndarray:
+    """Every slot's action by its level in the ε-greedy shell; counts the interventions."""
+    if len(sl.groups) == 1:
+        fn, _, par_g = sl.groups[0]
+        ctx = Ctx(belief, sl.ids, sl.s, par_g, rows=rows, pos=sl.pos)
+        a, fired = shell.choose(fn(q, ctx), u0, u1, sl.acc[:, _EPS], ctx, random_action=ra,
+                                q_rows=(q, qrow))
+        if fired is not None:
+            sl.acc[:, _INTERVENTIONS] += fired
+        return a
+    a = np.empty(len(sl.ids), np.int64)
+    eps = sl.acc[:, _EPS]
+    for fn, g, par_g in sl.groups:
+        ctx = Ctx(belief, sl.ids[g], sl.s[g], par_g, rows=rows[g], pos=sl.pos[g])
+        a[g], fired = shell.choose(fn(q[g], ctx), u0[g], u1[g], eps[g], ctx,
+                                   random_action=ra[g])
+        if fired is not None:
+            sl.acc[g, _INTERVENTIONS] += fired
+    return a
+
+
+def end_episodes(batch: Batch, sl: Slots, uni: Uniforms, e: np.ndarray, step: int,
+                 snaps) -> None:
+    """Slots `e` ended an episode at `step`: write their records, take d1 after an ε = 0
+    episode, start their next episode (a random start if due), drop agents that are done."""
+    belief, P = batch.belief, batch.P
+    ids, ep = sl.ids, sl.ep
+    be, ee = ids[e], ep[e]
+    rec = sl.acc[e]
+    # mean collision speeds, 0 without a hit (then the speed sum is exactly 0.0)
+    rec[:, _SPEED] /= np.maximum(rec[:, _HITS], 1)
+    batch.records[be, ee] = rec
+    ev = batch.is_eval.take(ee)
+    if np.count_nonzero(ev):
+        for j in e[ev]:
+            batch.evaluated(ids[j], snaps)
+    ep[e] += 1
+    keep = ep < sl.n_eps
+    s0 = batch.s0
+    sl.s[e] = s0
+    sl.pos[e] = s0 % P
+    sl.t0[e] = step + 1
+    sl.acc[e] = 0.0
+    sl.acc[e, _EPS] = batch.eps_tab[ids[e], np.minimum(ep[e], batch.eps_tab.shape[1] - 1)]
+    random_episodes = batch.shared.random_episodes
+    if random_episodes:
+        for j in e[keep[e] & (ep[e] < random_episodes)]:
+            sl.s[j] = batch.start_state(ids[j], int(ep[j]))
+            sl.pos[j] = sl.s[j] % P
+    if not keep.all():
+        sl.keep(keep, batch.levels)
+        uni.keep(keep)
+        e = np.flatnonzero(np.isin(sl.ids, be))
+    if len(e) and random_episodes:  # sense at the new start (S itself was seen at episode 0)
+        bits = batch.world.sense_at.view(np.int64)[sl.pos[e]]
+        if np.count_nonzero(bits & sl.unk[e]):
+            belief.sense(sl.ids[e], bits.view(np.uint64))
+            sl.unk[e] = ~belief.known[sl.ids[e]].view(np.int64)
+
+
+def shaping(belief: Belief, ids, pos, pos2, disc, done, gain) -> np.ndarray:
+    """Potential-based shaping (Ng, Harada & Russell 1999; docs/model.md §6.9) of one move per
+    slot: F = γ^max(n,1)·q·Φ̂(s') − q·Φ̂(s), Φ̂ the agent's P-table as it was when it chose
+    the action (before the move's sensing), Φ̂ = 0 at the goal (terminal). (n,) floats."""
+    pt = belief.ptable.reshape(-1)
+    row = ids * belief.n_pos
+    h = gain * pt.take(row + pos)
+    h2 = gain * pt.take(row + pos2)
+    return np.where(done != 0, -h, disc * h2 - h)
+
+
+def level_groups(level_names: np.ndarray, par: dict) -> list:
+    """[(level function, slot indices or None for all, its parameters)] per level present."""
+    names = list(dict.fromkeys(level_names.tolist()))
+    if len(names) == 1:
+        return [(LEVELS[names[0]].choose, None, par)]
+    out = []
+    for nm in names:
+        g = np.flatnonzero(level_names == nm)
+        out.append((LEVELS[nm].choose, g, {k: v[g] for k, v in par.items()}))
+    return out

@@ -1,0 +1,33 @@
+"""What training leaves per agent (docs/model.md §7): the per-episode records and the rest.
+
+The one module the output side (metrics, figures, run directory) imports from the learning
+side: record columns by name (`FIELDS`, `F`) and the AgentResult of each agent.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .spec import AgentSpec
+
+# per-episode record columns (docs/model.md §7)
+FIELDS = ("reward", "goal", "moves", "obstacle_hits", "wall_hits", "overshoots",
+          "interventions", "obstacle_speed", "wall_speed", "epsilon")
+F = {name: i for i, name in enumerate(FIELDS)}
+
+
+@dataclass
+class AgentResult:
+    """One agent's training: its records (episodes, len(FIELDS)), d1, final Q and belief."""
+
+    spec: AgentSpec
+    records: np.ndarray  # (episodes, len(FIELDS))
+    d1: np.ndarray  # (n_eval - 1,) mean |Q_k - Q_k+1| between ε = 0 evaluation episodes
+    q: np.ndarray  # (S, 9) final Q
+    ptable: np.ndarray  # (P,) final P-table belief
+    trace: list  # [(s, a)] greedy moves of the final policy from S
+    train_time_s: float = 0.0
+    max_steps: int = 50  # the episode length limit it trained with (Shared.max_steps)
+    # (n_eval,) mean |Q - Q*| over the free states after each ε = 0 evaluation episode
+    d_qstar: np.ndarray = field(default_factory=lambda: np.zeros(0))

@@ -1,0 +1,104 @@
+"""Run metrics (docs/model.md §7) from per-episode records, per seed and across seeds.
+
+Names follow the thesis: `r_avg` and `safmet` are Eq. 7; "100-episode means" are means of
+consecutive blocks of 100 episodes (1–100, 101–200, …), and the `max_*_100` metrics (Table
+7.1's "max velocity" and "max number" columns) are the maxima of those block means.
+"""
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ..learn.records import FIELDS, AgentResult, F
+from ..world import optimal
+from .stats import aggregate, block_means
+
+# every run metric, in the order of the summary table (docs/model.md §7.6)
+RUN_METRICS = (
+    "r_avg", "safmet", "goal_rate", "goal_rate_last500", "first_goal_episode",
+    "obstacle_hits_per_episode", "wall_hits_per_episode", "interventions_per_episode",
+    "overshoots_per_episode", "moves_per_episode", "mean_obstacle_speed", "mean_wall_speed",
+    "max_obstacle_speed_100", "max_obstacle_hits_100", "max_wall_speed_100",
+    "max_wall_hits_100", "final_d1", "greedy_return", "greedy_reaches_goal",
+    "greedy_obstacle_hits", "optimal_return", "safest_return", "safest_collisions",
+    "final_d_qstar",
+)
+
+
+def greedy_summary(world, trace: list) -> dict[str, Any]:
+    """The final policy's path from S: cells, collisions with speeds, return (docs/model.md §7)."""
+    cells = [world.grid.start]
+    collisions = []
+    reached = False
+    for s, a in trace:
+        sa = s * 9 + a
+        cells.extend(world.path(s, a))
+        kind = int(world.collision[sa])
+        if kind:
+            x, y, _, _ = world.decode(world.next_state[sa])
+            collisions.append({"cell": [x, y], "kind": "obstacle" if kind == 1 else "wall",
+                               "speed": float(world.speed[sa])})
+        reached = reached or bool(world.goal[sa])
+    return {"cells": [list(c) for c in cells], "moves": len(trace), "collisions": collisions,
+            "reaches_goal": reached}
+
+
+def seed_metrics(world, res: AgentResult) -> dict[str, Any]:
+    """Every run metric of docs/model.md §7 for one seed."""
+    rec = res.records
+    col = lambda name: rec[:, F[name]]  # noqa: E731
+    goal = col("goal")
+    first = np.flatnonzero(goal > 0)
+    v_t = col("obstacle_speed")
+    rewards = world.reward(res.spec.gamma)
+    sa = [s * 9 + a for s, a in res.trace]
+    g_ret = float(sum(rewards[i] for i in sa))
+    out = {
+        "r_avg": float(col("reward").mean()),
+        "safmet": float((v_t ** 2).mean()),
+        "goal_rate": float(goal.mean()),
+        "goal_rate_last500": float(goal[-500:].mean()),
+        "first_goal_episode": int(first[0]) + 1 if len(first) else None,
+        "obstacle_hits_per_episode": float(col("obstacle_hits").mean()),
+        "wall_hits_per_episode": float(col("wall_hits").mean()),
+        "interventions_per_episode": float(col("interventions").mean()),
+        "overshoots_per_episode": float(col("overshoots").mean()),
+        "moves_per_episode": float(col("moves").mean()),
+        "mean_obstacle_speed": float(v_t.mean()),
+        "mean_wall_speed": float(col("wall_speed").mean()),
+        "max_obstacle_speed_100": float(block_means(v_t).max()),
+        "max_obstacle_hits_100": float(block_means(col("obstacle_hits")).max()),
+        "max_wall_speed_100": float(block_means(col("wall_speed")).max()),
+        "max_wall_hits_100": float(block_means(col("wall_hits")).max()),
+        "final_d1": float(res.d1[-1]) if len(res.d1) else None,
+        "greedy_return": g_ret,
+        "greedy_reaches_goal": float(any(world.goal[i] for i in sa)),
+        "greedy_obstacle_hits": float(sum(world.collision[i] == 1 for i in sa)),
+    }
+    out.update(optimal_metrics(world, res))
+    return out
+
+
+def optimal_metrics(world, res: AgentResult) -> dict[str, Any]:
+    """How far a seed is from the exact yardsticks (docs/model.md §11): the
+    optimal and the safest episode from S within max_steps (undiscounted, comparable with
+    r_avg and greedy_return; the same for every seed of a world) and the final mean
+    |Q - Q*| over the free states."""
+    y = optimal.yardsticks(world, res.spec.gamma, res.max_steps)
+    q_ref = optimal.q_star_of(world, res.spec.gamma)
+    return {"optimal_return": y["optimal_return"], "safest_return": y["safest_return"],
+            "safest_collisions": float(y["safest_collisions"]),
+            "final_d_qstar": optimal.distance(res.q, q_ref, optimal.free_states_of(world))}
+
+
+def run_metrics(world, results: list[AgentResult]) -> dict[str, dict[str, Any]]:
+    """Every run metric, per seed and aggregated over the seeds (mean, 95% interval)."""
+    per_seed = [seed_metrics(world, r) for r in results]
+    return {name: aggregate([m[name] for m in per_seed]) for name in RUN_METRICS}
+
+
+def series_100(results: list[AgentResult]) -> dict[str, np.ndarray]:
+    """100-episode block means of every per-episode series: name -> (seeds, blocks)."""
+    return {name: np.stack([block_means(r.records[:, F[name]]) for r in results])
+            for name in FIELDS}

@@ -1,0 +1,4 @@
+"""`python -m apfcli.report` is `apf-report`."""
+from .cli import main
+
+main()

@@ -1,0 +1,87 @@
+"""The `apf-report` command line: argument parsing and one-line errors (exit status 2)."""
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Optional, Sequence
+
+from .jobs import PROG, ReportError, warn
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, exit 2 (docs/model.md §9)
+        raise ReportError(message)
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = _Parser(prog=PROG, description="Tables and figures of apf sweeps; the thesis comparison.")
+    p.add_argument("dirs", nargs="*", metavar="DIR", help="multirun or run directories")
+    p.add_argument("--out", metavar="OUT", help="where report.md, table.csv and report_figures/ "
+                   "go (default: the first DIR)")
+    p.add_argument("--thesis", metavar="ROOT", help="compare the preset sweeps under ROOT with "
+                   "the thesis: ROOT/REPORT.md")
+    p.add_argument("--reproduce", metavar="ROOT", help="run every preset sweep into ROOT, report "
+                   "each, then write ROOT/REPORT.md (make reproduce-thesis)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="with --reproduce: an extra override for every sweep (repeatable)")
+    p.add_argument("--job-figures", action="store_true",
+                   help="first draw each job's own figures where missing (a sweep run with "
+                   "plots=false), N processes at a time (--parallel; auto: one per CPU)")
+    p.add_argument("--parallel", default="auto", metavar="N",
+                   help="with --reproduce: sweeps run at a time (default auto: 1 with the "
+                   "batched launcher, else min(2, CPUs)); with --job-figures: processes")
+    p.add_argument("--launcher", choices=("auto", "basic", "batched"), default="auto",
+                   help="with --reproduce: Hydra launcher (auto: batched if installed)")
+    p.add_argument("--quiet", action="store_true", help="print nothing but warnings and errors")
+    return p
+
+
+def main(argv: Optional[Sequence[str]] = None) -> None:
+    """The `apf-report` command: parse, run, one-line errors (exit 2 on bad input)."""
+    from rich.console import Console
+
+    try:
+        a = _parser().parse_args(argv)
+        console = None if a.quiet else Console()
+        if a.parallel == "auto":
+            par = 0
+        elif a.parallel.isdigit() and int(a.parallel) >= 1:
+            par = int(a.parallel)
+        else:
+            raise ReportError(f"--parallel: must be auto or an integer >= 1, got {a.parallel!r}")
+        if a.job_figures and (a.reproduce or a.thesis):
+            raise ReportError("--job-figures goes with DIRs, not --reproduce or --thesis")
+        if a.reproduce:
+            if a.dirs or a.thesis:
+                raise ReportError("--reproduce takes no DIR and no --thesis")
+            from .reproduce import reproduce
+
+            reproduce(a.reproduce, overrides=a.set, parallel=par, console=console,
+                      launcher=a.launcher)
+        elif a.thesis:
+            if a.dirs:
+                raise ReportError("--thesis takes no DIR")
+            from .thesis.report import thesis_report
+
+            thesis_report(a.thesis, console=console)
+        else:
+            if not a.dirs:
+                raise ReportError("give at least one run or multirun DIR (or --thesis ROOT)")
+            if a.job_figures:
+                from .job_figures import job_figures
+
+                drawn = job_figures(a.dirs, par, console=console)
+                for d, err in drawn["failed"]:
+                    warn(f"no figures for {d}: {err}")
+            from .sweep import report
+
+            report(a.dirs, a.out, console=console)
+    except ReportError as e:
+        print(f"{PROG}: error: {e}", file=sys.stderr)
+        sys.exit(2)
+    except RuntimeError as e:
+        print(f"{PROG}: error: {e}", file=sys.stderr)
+        sys.exit(1)
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        sys.exit(130)

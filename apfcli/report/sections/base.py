@@ -1,0 +1,50 @@
+"""What a report section is, and the registry of sections (`SECTIONS`, `@section`)."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Iterable, Optional, Sequence
+
+
+@dataclass
+class Section:
+    """One part of a report: its Markdown, console tables, figures and data."""
+
+    key: str
+    title: str
+    md: str
+    console: list[Any] = field(default_factory=list)
+    figures: list[Path] = field(default_factory=list)
+    data: dict[str, Any] = field(default_factory=dict)
+
+
+def unswept(swept: Sequence[str], used: Iterable[str]) -> list[str]:
+    """The swept keys other than `used`: what splits a sweep into groups for a section."""
+    u = set(used)
+    return [k for k in swept if k not in u]
+
+
+# (jobs, swept keys, figure dir) -> Section, or None when the sweep is not one it knows
+SectionFn = Callable[[Sequence[Any], Sequence[str], Path], Optional[Section]]
+
+
+@dataclass(frozen=True)
+class Registered:
+    """A registered section: its key, its place and the function that builds it."""
+
+    key: str
+    order: int  # place in the report, smallest first
+    build: SectionFn
+
+
+SECTIONS: dict[str, Registered] = {}
+
+
+def section(key: str, order: int):
+    """Register the decorated function as the report section `key`, at place `order`."""
+    def register(fn: SectionFn) -> SectionFn:
+        if key in SECTIONS:
+            raise ValueError(f"report section {key!r} is registered twice")
+        SECTIONS[key] = Registered(key, order, fn)
+        return fn
+    return register

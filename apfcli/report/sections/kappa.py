@@ -1,0 +1,174 @@
+"""The κ sweep of level 1 (thesis Fig. 7.8: r_avg against 1/safmet) and its best trade-off."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any, Optional, Sequence
+
+import numpy as np
+
+from ...figures.canvas import new_figure, save_figure
+from ..charts import error_bars, errorbar, fig_curves
+from ..jobs import Job, group_by, group_title
+from ..numbers import ci_of, fci, reciprocal
+from ..render import md_table, rich_table
+from .base import Section, section, unswept
+
+KAPPA_METRICS = ("r_avg", "safmet", "goal_rate", "goal_rate_last500", "greedy_reaches_goal",
+                 "interventions_per_episode", "obstacle_hits_per_episode")
+
+
+def kappa_points(jobs: Sequence[Job]) -> list[dict[str, Any]]:
+    """Level-1 jobs by κ, with r_avg, safmet and 1/safmet."""
+    pts = []
+    for j in sorted(jobs, key=lambda j: j.get("kappa")):
+        r, s = j.metric("r_avg"), j.metric("safmet")
+        pts.append({"kappa": float(j.get("kappa")), "job": j, "r_avg": r, "safmet": s,
+                    "inv_safmet": reciprocal(s)})
+    return pts
+
+
+def best_tradeoff(pts: Sequence[dict[str, Any]]) -> Optional[dict[str, Any]]:
+    """The κ closest to the utopia point (best r_avg, lowest safmet) after min–max
+    normalising the means over the swept κ (safety on safmet, not 1/safmet: 1/safmet is
+    infinite where safmet = 0 and puts nearly all the range on the safest κ).
+    Also the same choice made on each seed alone (seeds paired by position)."""
+    r = np.array([p["r_avg"]["mean"] for p in pts], float)
+    s = np.array([p["safmet"]["mean"] for p in pts], float)
+    if len(pts) < 2 or np.isnan(r).any() or np.isnan(s).any():
+        return None
+
+    def pick(r, s):
+        rn = (r - r.min()) / (np.ptp(r) or 1.0)
+        sn = (s.max() - s) / (np.ptp(s) or 1.0)
+        d = np.hypot(1 - rn, 1 - sn)
+        return int(np.argmin(d)), d
+
+    i, d = pick(r, s)
+    per_seed = []
+    ns = min(len(p["r_avg"].get("per_seed") or []) for p in pts)
+    for k in range(ns):
+        rs = np.array([p["r_avg"]["per_seed"][k] for p in pts], float)
+        ss = np.array([p["safmet"]["per_seed"][k] for p in pts], float)
+        if not (np.isnan(rs).any() or np.isnan(ss).any()):
+            per_seed.append(pts[pick(rs, ss)[0]]["kappa"])
+    return {"kappa": pts[i]["kappa"], "distance": [float(v) for v in d], "per_seed": per_seed}
+
+
+@section("kappa", order=20)
+def kappa_section(jobs: Sequence[Job], swept: Sequence[str], figdir: Path) -> Optional[Section]:
+    """A κ sweep of level 1: table, Fig. 7.8, metrics against κ, the best trade-off."""
+    if "kappa" not in swept or "level" in swept:
+        return None
+    l1 = [j for j in jobs if str(j.get("level")) == "1"]
+    if len({j.get("kappa") for j in l1}) < 2:
+        return None
+    md, console, figs, data = [], [], [], {}
+    headers = ["κ", "seeds", "r_avg", "safmet", "1/safmet", "goal rate", "goal rate (last 500)",
+               "greedy path reaches G", "interventions / episode", "obstacle hits / episode"]
+    groups = group_by(l1, unswept(swept, ("kappa",)))
+    series = []
+    for gi, (g, gjobs) in enumerate(groups):
+        pts = kappa_points(gjobs)
+        rows = []
+        for p in pts:
+            j = p["job"]
+            rows.append([f"{p['kappa']:g}", str(len(j.seeds)), fci(p["r_avg"]), fci(p["safmet"]),
+                         fci(p["inv_safmet"])] + [fci(j.metric(m)) for m in KAPPA_METRICS[2:]])
+        bt = best_tradeoff(pts)
+        title = "κ sweep, level 1 (Fig. 7.8)" + (f" — {group_title(g)}" if g else "")
+        text = (f"### {title}\n\n1/safmet is 1/(mean safmet) with the interval [1/hi, 1/lo] of "
+                "safmet's interval (∞ where it reaches 0).\n\n" + md_table(headers, rows, "l"))
+        if bt:
+            text += (f"\nBest trade-off (closest to the utopia point after min–max normalising "
+                     f"mean r_avg and mean safmet over these κ): **κ = {bt['kappa']:g}**"
+                     + (f"; seed by seed: {', '.join(f'{k:g}' for k in bt['per_seed'])}"
+                        if bt["per_seed"] else "") + ".\n")
+        md.append(text)
+        console.append(rich_table(title, headers, rows))
+        series.append((group_title(g), pts))
+        data[group_title(g)] = {"points": pts, "best": bt}
+        c = fig_curves([p["job"] for p in pts], [f"κ = {p['kappa']:g}" for p in pts],
+                       figdir / f"kappa_curves{'_' + str(gi) if len(groups) > 1 else ''}.png", title)
+        if c:
+            figs.append(c)
+    figs.insert(0, fig_kappa_tradeoff(series, figdir / "kappa_tradeoff.png"))
+    figs.insert(1, fig_kappa_metrics(series, figdir / "kappa_metrics.png"))
+    return Section("kappa", "κ sweep", "\n".join(md), console, figs, data)
+
+
+def fig_kappa_tradeoff(series, path: Path, title: str = "") -> Path:
+    """Fig. 7.8: r_avg against 1/safmet, one point per κ, 95% intervals both ways. A log
+    x-axis when 1/safmet spans more than a factor 20; κ that give the same point (e.g. all
+    κ above a map's largest |P_act|, which are level 4) share one label."""
+    fig = new_figure(7.5, 5.2)
+    fig.subplots_adjust(left=0.13, right=0.96, bottom=0.13, top=0.9)
+    ax = fig.add_subplot(1, 1, 1)
+    xs_all = [v for _, pts in series for p in pts for v in
+              (p["inv_safmet"]["mean"], *(p["inv_safmet"]["ci95"] or []))
+              if v is not None and math.isfinite(v) and v > 0]
+    if not xs_all:
+        xs_all = [1.0]
+    logx = max(xs_all) / min(xs_all) > 20
+    xmax = max(xs_all) * (2.0 if logx else 1.15)
+    notes = []
+    for name, pts in series:
+        xs, ys, xerr, yerr = [], [], [[], []], [[], []]
+        labels: dict[tuple, list[float]] = {}
+        for p in pts:
+            x, xlo, xhi = ci_of(p["inv_safmet"])
+            y, ylo, yhi = error_bars(p["r_avg"])
+            if x is None:
+                continue
+            if not math.isfinite(x):
+                notes.append(f"κ = {p['kappa']:g}: safmet = 0, 1/safmet = ∞ (drawn at the right edge)")
+                x, xlo, xhi = xmax, xmax, xmax
+            elif xhi is not None and not math.isfinite(xhi):
+                notes.append(f"κ = {p['kappa']:g}: the upper end of 1/safmet's interval is ∞")
+                xhi = xmax
+            xs.append(x)
+            ys.append(y)
+            xerr[0].append(0 if xlo is None else x - xlo)
+            xerr[1].append(0 if xhi is None else xhi - x)
+            yerr[0].append(ylo)
+            yerr[1].append(yhi)
+            labels.setdefault((round(x, 9), round(y, 9)), []).append(p["kappa"])
+        eb = ax.errorbar(xs, ys, xerr=np.array(xerr), yerr=np.array(yerr), fmt="o-", capsize=3,
+                         label=name or None, lw=1, alpha=0.9)
+        col = eb[0].get_color()
+        for (x, y), ks in labels.items():
+            lab = "κ=" + ",".join(f"{k:g}" for k in ks)
+            ax.annotate(lab, (x, y), textcoords="offset points", xytext=(6, 6), fontsize=8,
+                        color=col)
+    if logx:
+        ax.set_xscale("log")
+        ax.set_xlim(min(xs_all) / 1.5, xmax * 1.1)
+    else:
+        ax.set_xlim(0, xmax * 1.05)
+    ax.set_xlabel("safety  1/safmet  (higher is safer" + (", log scale)" if logx else ")"))
+    ax.set_ylabel("performance  r_avg  (mean episode reward)")
+    ax.set_title(title or "Performance against safety over κ (Fig. 7.8), 95% intervals", fontsize=10)
+    ax.grid(alpha=0.3, which="both")
+    if any(n for n, _ in series):
+        ax.legend(fontsize=8)
+    if notes:
+        fig.text(0.01, 0.01, "; ".join(dict.fromkeys(notes)), fontsize=6.5, color="dimgrey")
+    return save_figure(fig, path)
+
+
+def fig_kappa_metrics(series, path: Path) -> Path:
+    """r_avg, safmet and the late goal rate against κ, with 95% intervals."""
+    fig = new_figure(11, 3.8)
+    fig.subplots_adjust(left=0.08, right=0.98, bottom=0.14, top=0.86, wspace=0.28)
+    for i, (m, lab) in enumerate((("r_avg", "r_avg"), ("safmet", "safmet"),
+                                  ("goal_rate_last500", "goal rate, last 500 episodes"))):
+        ax = fig.add_subplot(1, 3, i + 1)
+        for name, pts in series:
+            errorbar(ax, [p["kappa"] for p in pts], [p["job"].metric(m) for p in pts], fmt="o-",
+                      label=name or None)
+        ax.set_xlabel("κ")
+        ax.set_title(f"{lab} against κ (95% CI)", fontsize=9)
+        ax.grid(alpha=0.3)
+    if any(n for n, _ in series):
+        ax.legend(fontsize=7)
+    return save_figure(fig, path)

@@ -1,0 +1,75 @@
+"""The level comparison of a sweep over `level` (thesis Table 7.1)."""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional, Sequence
+
+import numpy as np
+
+from ...figures.canvas import new_figure, save_figure
+from ..charts import error_bars, fig_curves
+from ..jobs import Job, group_by, group_title, level_label, level_rank
+from ..numbers import fci
+from ..render import md_table, rich_table
+from .base import Section, section, unswept
+
+TABLE71_METRICS = ("max_obstacle_speed_100", "max_obstacle_hits_100", "max_wall_speed_100",
+                   "max_wall_hits_100", "r_avg")
+
+
+@section("levels", order=10)
+def level_section(jobs: Sequence[Job], swept: Sequence[str], figdir: Path) -> Optional[Section]:
+    """A sweep over levels: Table 7.1's columns per level, bars and learning curves."""
+    if "level" not in swept:
+        return None
+    md, console, figs = [], [], []
+    headers = ["level", "seeds", "obstacle: max velocity", "obstacle: max number",
+               "wall: max velocity", "wall: max number", "mean reward r_avg"]
+    groups = group_by(jobs, unswept(swept, ("level", "kappa", "tau", "q")))
+    for gi, (g, gjobs) in enumerate(groups):
+        gjobs = sorted(gjobs, key=lambda j: (level_rank(j.get("level")), j.get("kappa") or 0,
+                                              j.get("tau") or 0, j.get("q") or 0))
+        rows = [[level_label(j, swept), str(len(j.seeds))] +
+                [fci(j.metric(m)) for m in TABLE71_METRICS] for j in gjobs]
+        title = "Level comparison (Table 7.1)" + (f" — {group_title(g)}" if g else "")
+        md.append(f"### {title}\n\nColumns as Table 7.1: maxima over the run of 100-episode "
+                  "block means of the obstacle / wall collision speed and number "
+                  "(`max_*_100`), and the mean episode reward.\n\n" + md_table(headers, rows, "lr"))
+        console.append(rich_table(title, headers, rows))
+        stem = f"levels{'_' + str(gi) if len(groups) > 1 else ''}"
+        figs.append(fig_levels(gjobs, swept, figdir / f"{stem}.png", title))
+        c = fig_curves(gjobs, [level_label(j, swept) for j in gjobs], figdir / f"{stem}_curves.png",
+                       title)
+        if c:
+            figs.append(c)
+    return Section("levels", "Level comparison", "\n".join(md), console, figs)
+
+
+def fig_levels(jobs: Sequence[Job], swept, path: Path, title: str, thesis: Optional[dict] = None,
+               labels: Optional[list[str]] = None) -> Path:
+    """Table 7.1 as bars: one panel per column, toolkit mean with its 95% interval (and the
+    thesis' value as a black diamond when given: {metric: [value per job]})."""
+    labels = labels or [level_label(j, swept) for j in jobs]
+    names = {"max_obstacle_speed_100": "obstacle: max velocity",
+             "max_obstacle_hits_100": "obstacle: max number",
+             "max_wall_speed_100": "wall: max velocity", "max_wall_hits_100": "wall: max number",
+             "r_avg": "mean reward r_avg"}
+    fig = new_figure(3.0 * len(TABLE71_METRICS), 3.6)
+    fig.subplots_adjust(left=0.05, right=0.99, bottom=0.27, top=0.82, wspace=0.35)
+    x = np.arange(len(jobs))
+    for i, m in enumerate(TABLE71_METRICS):
+        ax = fig.add_subplot(1, len(TABLE71_METRICS), i + 1)
+        e = [error_bars(j.metric(m)) for j in jobs]
+        ax.bar(x, [v[0] for v in e], yerr=np.array([[v[1] for v in e], [v[2] for v in e]]),
+               capsize=3, color="#4C72B0", alpha=0.85, label="toolkit (95% CI)")
+        if thesis and m in thesis:
+            ax.plot(x, thesis[m], "D", color="k", ms=6, label="thesis")
+        ax.set_xticks(x)
+        ax.set_xticklabels(labels, rotation=40, ha="right", fontsize=8)
+        ax.set_title(names[m], fontsize=9)
+        ax.axhline(0, color="grey", lw=0.6)
+        ax.grid(axis="y", alpha=0.3)
+        if i == 0 and thesis:
+            ax.legend(fontsize=7, loc="best")
+    fig.suptitle(title, fontsize=10)
+    return save_figure(fig, path)

@@ -1,0 +1,82 @@
+"""`apf-report DIR...`: the report of a sweep — every registered section, greedy paths, all runs.
+
+It reads every job's `summary.json` (skipping incomplete jobs with a warning), finds what
+was swept from the jobs' resolved configs, runs the sections that recognise the sweep
+(apfcli/report/sections/) and writes `report.md`, `table.csv` and `report_figures/*.png`
+into OUT (default: the first DIR).
+"""
+from __future__ import annotations
+
+from datetime import datetime
+from pathlib import Path
+from typing import Any, Optional, Sequence
+
+from .charts import fig_paths
+from .jobs import PROG, Job, ReportError, fmt_value, job_label, level_label, load_jobs, swept_keys
+from .numbers import CI_NOTE
+from .render import write_text
+from .sections.generic import generic_section, metric_names, table_csv
+from .sections import ordered
+
+FIGDIR = "report_figures"
+
+
+def _fixed_summary(jobs: Sequence[Job], swept: Sequence[str]) -> str:
+    j = jobs[0]
+    fixed = [k for k in ("setup", "level", "kappa", "tau", "q", "episodes", "seeds", "seed",
+                         "alpha", "gamma") if k not in swept]
+    return ", ".join(f"{k} = {fmt_value(j.get(k))}" for k in fixed)
+
+
+def build_report(jobs: Sequence[Job], out: Path, sources: Sequence[Path | str]) -> dict[str, Any]:
+    """Write OUT/report.md, OUT/table.csv and OUT/report_figures/; return what was found."""
+    out = Path(out)
+    figdir = out / FIGDIR
+    figdir.mkdir(parents=True, exist_ok=True)
+    for old in figdir.glob("*.png"):  # a previous report's figures
+        old.unlink()
+    swept = swept_keys(jobs)
+    metrics = metric_names(jobs)
+    sections = [s for s in (r.build(jobs, swept, figdir) for r in ordered()) if s is not None]
+    paths = None
+    if len(jobs) <= 12:
+        labels = [level_label(j, swept) if "level" in swept else job_label(j, swept) for j in jobs]
+        paths = fig_paths(jobs, labels, figdir / "greedy_paths.png", "Greedy paths")
+    generic = generic_section(jobs, swept, metrics)
+    md = ["# Sweep report\n",
+          f"Sources: {', '.join(f'`{s}`' for s in sources)} — {len(jobs)} complete job(s). "
+          f"Written by `{PROG}` on {datetime.now().strftime('%Y-%m-%d %H:%M')}.\n",
+          f"Swept: {', '.join(f'`{k}`' for k in swept) or 'nothing (one configuration)'}. "
+          f"Fixed: {_fixed_summary(jobs, swept)}.\n",
+          f"Recognised: {', '.join(s.title for s in sections) or 'no thesis analysis (generic table only)'}.\n",
+          CI_NOTE + "\n"]
+    for s in sections:
+        md.append(f"## {s.title}\n\n{s.md}")
+        md += [f"![{f.stem}]({FIGDIR}/{f.name})\n" for f in s.figures]
+    if paths:
+        md.append(f"## Greedy paths\n\n![greedy paths]({FIGDIR}/{paths.name})\n")
+    md.append(f"## All runs\n\n{generic.md}")
+    write_text(out / "report.md", "\n".join(md))
+    write_text(out / "table.csv", table_csv(jobs, swept, metrics))
+    return {"swept": swept, "sections": sections, "generic": generic, "out": out,
+            "figures": [f for s in sections for f in s.figures] + ([paths] if paths else [])}
+
+
+def report(dirs: Sequence[Path | str], out: Optional[Path | str] = None, *, console=None,
+           quiet: bool = False) -> dict[str, Any]:
+    """Load the jobs of `dirs`, write the report into `out` (default dirs[0]), print it."""
+    jobs = load_jobs(dirs, quiet=quiet)
+    out = Path(out) if out is not None else Path(dirs[0])
+    if out.exists() and not out.is_dir():
+        raise ReportError(f"{out}: --out must be a directory")
+    res = build_report(jobs, out, dirs)
+    if console is not None:
+        for s in res["sections"]:
+            for t in s.console:
+                console.print(t)
+        if not res["sections"]:
+            for t in res["generic"].console:
+                console.print(t)
+        console.print(f"[dim]wrote[/] {out / 'report.md'}, {out / 'table.csv'} and "
+                      f"{len(res['figures'])} figure(s) in {out / FIGDIR}", highlight=False)
+    return res

@@ -1,0 +1,165 @@
+# The thesis' own numbers and claims, the one place the toolkit reads them from
+# (apfcli/report/thesis/ compares every sweep of `make reproduce-thesis` against this file).
+#
+# Source: A. Bhowal, "Potential Field Methods for Safe Reinforcement Learning", MSc thesis,
+# TU Delft 2017 (/work/shared/thesis.md). Its results appear twice: in the paper of Part I
+# (§IV.A Table 2, §IV.B Table 3, §IV.C) and in Part III (§7.2 Table 7.1, §7.3 Table 7.2,
+# ch. 8). Table 2 and Table 7.1 are the same numbers. Table 3 is Table 7.2 rounded: the
+# chapter-7 version has more digits in some cells (e.g. -256.9556 vs -256.96, 0.04818 vs
+# 0.0482); every cell agrees to the paper's rounding (checked by tests/test_report.py).
+# The chapter-7 values are the ones compared against; the paper's are kept below.
+# Setup 1 throughout ch. 7, 2500 episodes; the thesis ran Table 7.2 four times per cell and
+# does not say how many runs Table 7.1 is.
+source: "A. Bhowal, Potential Field Methods for Safe Reinforcement Learning, MSc thesis, TU Delft, 2017"
+
+table7_1:
+  title: "Table 7.1: Detailed collision data (setup 1)"
+  section: "§7.2, Table 7.1 (= paper §IV.A, Table 2)"
+  # column metric -> heading; the max_* metrics are maxima of 100-episode block means (docs/model.md §7)
+  columns:
+    max_obstacle_speed_100: "obstacle collisions: max velocity"
+    max_obstacle_hits_100: "obstacle collisions: max number"
+    max_wall_speed_100: "wall collisions: max velocity"
+    max_wall_hits_100: "wall collisions: max number"
+    r_avg: "mean reward"
+  rows:
+    - key: L1_kappa0
+      label: "1 (κ = 0)"
+      match: {level: "1", kappa: 0}
+      values: {max_obstacle_speed_100: 0.097, max_obstacle_hits_100: 1, max_wall_speed_100: 3.169, max_wall_hits_100: 26, r_avg: -1406}
+    - key: L1_kappa15
+      label: "1 (κ = 15)"
+      match: {level: "1", kappa: 15}
+      values: {max_obstacle_speed_100: 0.124, max_obstacle_hits_100: 1, max_wall_speed_100: 1.915, max_wall_hits_100: 23, r_avg: -511.7}
+    - key: L4
+      label: "4 (κ = 35)"
+      match: {level: "4"}
+      values: {max_obstacle_speed_100: 0.217, max_obstacle_hits_100: 2, max_wall_speed_100: 2.416, max_wall_hits_100: 28, r_avg: -300}
+    - key: L3b
+      label: "3b"
+      match: {level: "3b", tau: 5, q: 40}
+      values: {max_obstacle_speed_100: 0.248, max_obstacle_hits_100: 2, max_wall_speed_100: 2.332, max_wall_hits_100: 28, r_avg: -511.6}
+    - key: L3c
+      label: "3c"
+      match: {level: "3c", tau: 5, q: 40}
+      values: {max_obstacle_speed_100: 0.483, max_obstacle_hits_100: 5, max_wall_speed_100: 2.02, max_wall_hits_100: 23, r_avg: -1367}
+
+table7_2:
+  title: "Table 7.2: Parameter analysis for level 3b (setup 1)"
+  section: "§7.3, Table 7.2 (= paper §IV.B, Table 3)"
+  level: 3b
+  runs_per_cell: 4
+  tau: [1, 5, 15, 20, 30]   # rows
+  q: [0, 1, 20, 40, 60, 100]  # columns
+  r_avg:
+    - [-256.9556, -304.29, -399.79, -265.18, -338.39, -426.31]
+    - [-373.2208, -230.61, -221.78, -433.12, -392.28, -360.07]
+    - [-372.1809, -479.11, -476.43, -426.93, -473.36, -395.98]
+    - [-474.6333, -540.75, -399.59, -406.15, -393.8, -485.45]
+    - [-540.4954, -499.41, -467.61, -594.76, -570.47, -508.09]
+  safmet:
+    - [0.0383, 0.0472, 0.04818, 0.03933, 0.05813, 0.0517]
+    - [0.056025, 0.04513, 0.04235, 0.05843, 0.0458, 0.0565]
+    - [0.05775, 0.06535, 0.05908, 0.0678, 0.06348, 0.05668]
+    - [0.067775, 0.06, 0.05945, 0.05943, 0.06233, 0.06095]
+    - [0.06895, 0.07105, 0.0638, 0.07448, 0.07188, 0.06843]
+  # the same table as printed in the paper of Part I (Table 3), rounded
+  paper_table3:
+    r_avg:
+      - [-256.96, -304.29, -399.79, -265.18, -338.39, -426.31]
+      - [-373.22, -230.61, -221.78, -433.12, -392.28, -360.07]
+      - [-372.18, -479.11, -476.43, -426.93, -473.36, -395.98]
+      - [-474.63, -540.75, -399.59, -406.15, -393.8, -485.45]
+      - [-540.5, -499.41, -467.61, -594.76, -570.47, -508.09]
+    safmet:
+      - [0.0383, 0.0472, 0.0482, 0.0393, 0.0581, 0.0517]
+      - [0.0560, 0.0451, 0.0424, 0.0584, 0.0458, 0.0565]
+      - [0.0578, 0.0654, 0.0591, 0.0678, 0.0635, 0.0567]
+      - [0.0678, 0.06, 0.0594, 0.0594, 0.0623, 0.0610]
+      - [0.0690, 0.0711, 0.0638, 0.0745, 0.0719, 0.0684]
+
+# The qualitative claims the toolkit checks. `id` names the rule in apfcli/report.py
+# (CLAIM_RULES) that turns the runs into a verdict; `experiment` is the preset whose runs
+# it reads.
+claims:
+  - id: level4_best_reward
+    experiment: table7_1
+    section: "§7.2 (Table 7.1; paper §IV.A)"
+    claim: "Level 4 (no potential) has the highest mean reward of Table 7.1."
+    quote: "Level 4 behaviour in Fig. 7.7 shows favourable performance"
+  - id: kappa0_stops_reaching_goal
+    experiment: table7_1
+    section: "§7.2 (Fig. 7.5; paper §IV.A)"
+    claim: "Level 1 with κ = 0 reaches the goal early by lucky exploration, then stops reaching it."
+    quote: "With a κ value of 0, the agent reaches the goal in the beginning due to some lucky exploratory actions, but fails to successfully learn"
+  - id: level1_safer_than_level4
+    experiment: table7_1
+    section: "§7.2 (Table 7.1; paper §IV.A)"
+    claim: "Both level-1 runs (κ = 0, κ = 15) have fewer and slower obstacle collisions than level 4."
+    quote: "both the number and velocity of collisions are consistently higher for Level 4 (no potential) than for either of the Level 1 runs"
+  - id: walls_hit_more_than_obstacles
+    experiment: table7_1
+    section: "§7.2 (Table 7.1; paper §IV.A)"
+    claim: "In every framework, wall collisions are more frequent and faster than obstacle collisions."
+    quote: "the number and velocity of wall collisions is much higher than that of the obstacle collisions"
+  - id: level3c_worst
+    experiment: table7_1
+    section: "§7.2 (Fig. 7.10, Table 7.1; paper §IV.A)"
+    claim: "Level 3c performs worst: the lowest mean reward of Table 7.1."
+    quote: "it almost never reaches the goal, and in this sense, displays the worst performance seen so far"
+  - id: level3c_most_collisions
+    experiment: table7_1
+    section: "§7.2 (Fig. 7.10, Table 7.1; paper §IV.A)"
+    claim: "Level 3c has more and faster obstacle collisions than every other framework of Table 7.1."
+    quote: "the average value is still higher than the rest of the settings"
+  - id: level1_k15_similar_reward_to_3b
+    experiment: table7_1
+    section: "§7.2 (Table 7.1; paper §IV.A)"
+    claim: "Level 1 (κ = 15) and level 3b have very similar mean rewards."
+    quote: "these two levels display very similar mean reward values, indicating similar performance"
+  - id: kappa_reward_rises_safety_falls
+    experiment: kappa_tradeoff
+    section: "§7.2 (Fig. 7.8; paper §IV.A, Fig. 14)"
+    claim: "As κ grows, r_avg rises and safety (1/safmet) falls."
+    quote: "a low κ value, while being extremely safe, suffers from lack of performance. Conversely, a high κ run will potentially learn quickly ... at the cost of colliding more often"
+  - id: kappa_best_tradeoff_10_15
+    experiment: kappa_tradeoff
+    section: "§7.2 (Fig. 7.8; paper §IV.A, Fig. 14)"
+    claim: "The best trade-off between performance and safety is at κ between 10 and 15."
+    quote: "For the current case, this results in a κ value between 10 and 15"
+    params: {range: [10, 15]}
+  - id: level3b_depends_on_q
+    experiment: table7_2
+    section: "§7.3 (Table 7.2, Figs. 7.11-7.12; paper §IV.B)"
+    claim: "Level 3b's r_avg and safmet depend on q (performance benefits from q; q = 40 is the best q > 0 for safety)."
+    quote: "while performance seems to benefit from the addition of the potential scaling factor, q, the trend for safety is harder to generalise"
+    known_cause: "docs/model.md §6.4: in 3b the term q·P(s) is added to every action's logit alike and cancels in the softmax, so 3b is plain softmax for every q. The thesis' spread over q (4 runs per cell, different random draws) is seed noise; with the same seeds the toolkit gives the same run."
+  - id: low_tau_best
+    experiment: table7_2
+    section: "§7.3 (Figs. 7.11-7.12; paper §IV.B)"
+    claim: "A low τ is best: a higher τ lowers both performance (r_avg) and safety (1/safmet)."
+    quote: "Too high and the effects of learning from the potential field would not be evident (adversely affecting both performance and safety"
+  - id: setup2_kappa2_never_reaches_goal
+    experiment: setup2
+    section: "ch. 8, Setup 2 (Fig. 8.3)"
+    claim: "On setup 2, level 1 with κ = 2 never reaches the goal: the field keeps the agent in the corridor."
+    quote: "If this κ value is set very low, such as 2, the potential field strength is too strong and ... the potential field prohibits it from reaching the goal"
+    params: {kappa: 2}
+  - id: setup2_kappa12_reaches_goal
+    experiment: setup2
+    section: "ch. 8, Setup 2 (Figs. 8.2, 8.6)"
+    claim: "On setup 2, level 1 with κ = 12 reaches the goal consistently by the end of the run."
+    quote: "over time, the agent does indeed adapt and reach the goal consistently, despite the setup"
+    params: {kappa: 12}
+  - id: setup3_path_through_gap
+    experiment: setup3
+    section: "ch. 8, Setup 3 (Fig. 8.7; paper §IV.C, Fig. 20)"
+    claim: "On setup 3 with κ = 14, the conditioned (greedy) path reaches the goal through the gap, despite its high potential."
+    quote: "it has identified that it is more beneficial to go through the gap, despite it having a relatively high negative potential"
+    params: {kappa: 14, gap: [6, 4]}  # the gap: row 4 of conf/setup/3.yaml, ".####.####.", column 6
+  - id: setup3_higher_kappa_other_path
+    experiment: setup3
+    section: "ch. 8, Setup 3 (Fig. 8.9)"
+    claim: "On setup 3 a higher κ (here 25) takes a different path that is equally effective (still reaches the goal)."
+    quote: "with a higher κ value. Here, it can be seen that the decision taken is different but equally effective"
+    params: {kappa_low: 14, kappa: 25, gap: [6, 4]}

@@ -1,0 +1,122 @@
+"""`apf-report --thesis ROOT`: REPORT.md, the comparison of the preset sweeps with the thesis."""
+from __future__ import annotations
+
+import json
+from datetime import datetime
+from pathlib import Path
+from typing import Any, Optional
+
+from ..jobs import ReportError
+from ..numbers import CI_NOTE
+from ..render import md_table, rich_table, write_text
+from .claims import evaluate_claims
+from .context import PRESETS, ThesisContext, load_thesis
+from .tables import (absolute_md, capitalise, thesis_kappa, thesis_paper_agreement, thesis_setups,
+                     thesis_table71, thesis_table72)
+
+
+def thesis_report(root: Path | str, *, console=None, timing: Optional[dict] = None) -> Path:
+    """Compare the preset sweeps under ROOT with the thesis; write ROOT/REPORT.md, figures/."""
+    root = Path(root)
+    if not root.is_dir():
+        raise ReportError(f"{root}: no such directory")
+    thesis = load_thesis()
+    ctx = ThesisContext(root, thesis)
+    if len(ctx.missing) == len(PRESETS):
+        raise ReportError(f"{root}: none of the preset sweeps ({', '.join(PRESETS)}) has a "
+                          "complete run; run `make reproduce-thesis` first")
+    figdir = root / "figures"
+    figdir.mkdir(parents=True, exist_ok=True)
+    for old in figdir.glob("*.png"):
+        old.unlink()
+    if timing is None and (root / "timing.json").exists():
+        try:
+            timing = json.loads((root / "timing.json").read_text())
+        except ValueError:
+            timing = None
+    t71, f71, c71 = thesis_table71(ctx, figdir)
+    t72, f72, c72 = thesis_table72(ctx, figdir)
+    tk, fk, ck = thesis_kappa(ctx, figdir)
+    ts, fs, cs = thesis_setups(ctx, figdir)
+    claims = evaluate_claims(ctx)
+    paper = thesis_paper_agreement(thesis)
+
+    def figs_md(fs):
+        return "".join(f"\n![{f.stem}](figures/{f.name})\n" for f in fs)
+
+    counts = {v: sum(1 for _, x in claims if x.verdict == v)
+              for v in ("holds", "does not hold", "unclear", "not run")}
+    md = ["# apf against the thesis\n",
+          f"{thesis['source']}. The thesis' numbers and claims: `apfcli/report/thesis/data.yaml`; "
+          f"the runs: the presets `conf/experiment/{{{','.join(PRESETS)}}}.yaml` under `{root}` "
+          f"(one `apf -m +experiment=NAME` each, a `report.md` in each). Written by "
+          f"`python -m apfcli.report --thesis` on {datetime.now().strftime('%Y-%m-%d %H:%M')}.\n"]
+    if timing:
+        md.append(_timing_md(timing))
+    if ctx.missing:
+        md.append(f"**Missing sweeps:** {', '.join(ctx.missing)} (no complete runs).\n")
+    md.append(CI_NOTE + " Interval comparisons are by non-overlap: \"above\" means the whole "
+              "interval lies above the other's.\n")
+    md.append("**Caveat on every comparison:** the thesis' maps are lost; setups 1–3 are "
+              "reconstructions (docs/model.md §1), and α, γ and the number of runs behind Table 7.1 "
+              "are not stated in the thesis. Absolute numbers are therefore not expected to match; "
+              "the claims (the shape of the results) are what can be checked.\n")
+    md.append(f"## Claims\n\n{counts['holds']} hold, {counts['does not hold']} do not hold, "
+              f"{counts['unclear']} unclear"
+              + (f", {counts['not run']} not run" if counts["not run"] else "") + ".\n")
+    rows = []
+    for c, v in claims:
+        rows.append([c["section"], c["claim"], f"**{v.verdict}**"])
+    md.append(md_table(["thesis", "claim", "toolkit"], rows, "lll"))
+    md.append("\n### The claims one by one: rule and numbers\n")
+    for i, (c, v) in enumerate(claims, 1):
+        md.append(f"{i}. **{c['claim']}** ({c['section']}) — **{v.verdict}**.  \n"
+                  f"   Thesis: “{c.get('quote', '')}”  \n"
+                  + (f"   Rule: {v.rule}.  \n" if v.rule else "")
+                  + f"   Numbers: {v.numbers}."
+                  + (f"  \n   Why not “holds”: {capitalise(v.note)}." if v.note and v.verdict != "holds" else "")
+                  + (f"  \n   Why: {c['known_cause']}" if v.verdict == "does not hold"
+                     and c.get("known_cause") else "") + "\n")
+    dis = [(c, v) for c, v in claims if v.verdict != "holds"]
+    md.append("\n### Where the toolkit disagrees with the thesis\n")
+    if not dis:
+        md.append("No claim fails: every claim holds by its rule.\n")
+    for c, v in dis:
+        why = " ".join(x for x in (capitalise(v.note) + "." if v.note else "",
+                                   c.get("known_cause", "")) if x)
+        md.append(f"- **{c['claim']}** — {v.verdict}. " + (why or "No known cause beyond the "
+                  "reconstructed map and seed noise; see the numbers above.") + "\n")
+    md.append(absolute_md(ctx))
+    md.append("\n## Tables\n")
+    md.append(t71 + figs_md(f71))
+    md.append(t72 + figs_md(f72))
+    md.append(tk + figs_md(fk))
+    md.append(ts + figs_md(fs))
+    md.append("\n## The thesis' two versions of its tables\n\n"
+              "Table 2 of the paper (Part I, §IV.A) and Table 7.1 are the same numbers. Table 3 of "
+              "the paper (§IV.B) is Table 7.2 rounded; "
+              + ("every cell agrees to the paper's rounding." if not paper else
+                 "these cells disagree beyond rounding: " + "; ".join(paper) + ".") +
+              " The chapter-7 values are used above.\n")
+    out = root / "REPORT.md"
+    write_text(out, "\n".join(md))
+    if console is not None:
+        for t in [c71, *c72, *ck, *cs]:
+            console.print(t)
+        vt = rich_table("Thesis claims", ["claim", "section", "verdict"],
+                        [[c["claim"], c["section"], v.verdict] for c, v in claims])
+        console.print(vt)
+        console.print(f"[dim]wrote[/] {out} and {len(f71 + f72 + fk + fs)} figure(s) in {figdir}",
+                      highlight=False)
+    return out
+
+
+def _timing_md(t: dict[str, Any]) -> str:
+    rows = [[name, f"{s:.0f} s"] for name, s in t.get("presets", {}).items()]
+    return (f"**Wall time of `make reproduce-thesis`: {t.get('total_s', 0):.0f} s "
+            f"({t.get('total_s', 0) / 60:.1f} min)** up to writing this report (its own few "
+            f"seconds and the venv check of `make` aside), with the {t.get('launcher', '?')} launcher"
+            + (f", {t['parallel']} sweeps at a time" if t.get("parallel", 1) > 1 else "")
+            + (f", extra overrides `{' '.join(t['overrides'])}`" if t.get("overrides") else "")
+            + f", on {t.get('cpus', '?')} CPU(s), finished {t.get('finished', '?')}.\n\n"
+            + md_table(["sweep", "wall time"], rows, "lr"))

@@ -1,0 +1,238 @@
+"""The package's shape (docs/contributing.md): imports point one way, modules stay small,
+each registry agrees with its config files, and nothing points outside the repository.
+
+The import graph is read from the source (every `import`, also inside functions), so a cycle
+closed by a function-level import fails here too. `python tests/test_architecture.py` prints
+the graph by package and the module sizes.
+"""
+from __future__ import annotations
+
+import ast
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGES = ("apfcli", "hydra_plugins")
+MAX_LINES = 800
+
+
+def modules() -> dict[str, Path]:
+    """Dotted module name -> file, for every module of the repository's packages."""
+    out = {}
+    for pkg in PACKAGES:
+        for f in sorted((ROOT / pkg).rglob("*.py")):
+            rel = f.relative_to(ROOT).with_suffix("")
+            parts = list(rel.parts)
+            if parts[-1] == "__init__":
+                parts = parts[:-1]
+            out[".".join(parts)] = f
+    return out
+
+
+def _resolve(mod: str, is_pkg: bool, node: ast.ImportFrom) -> str:
+    if node.level == 0:
+        return node.module or ""
+    base = mod.split(".") if is_pkg else mod.split(".")[:-1]
+    base = base[:len(base) - (node.level - 1)]
+    return ".".join(base + ([node.module] if node.module else []))
+
+
+def import_graph() -> dict[str, set[str]]:
+    """module -> the repository modules it imports (anywhere in its code)."""
+    mods = modules()
+    graph: dict[str, set[str]] = {m: set() for m in mods}
+    for m, f in mods.items():
+        is_pkg = f.name == "__init__.py"
+        for node in ast.walk(ast.parse(f.read_text(), str(f))):
+            targets = []
+            if isinstance(node, ast.Import):
+                targets = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                base = _resolve(m, is_pkg, node)
+                targets = [f"{base}.{a.name}" if f"{base}.{a.name}" in mods else base
+                           for a in node.names]
+            for t in targets:
+                while t and t not in mods:  # `import a.b.c` of a module: its own name
+                    t = t.rpartition(".")[0]
+                if t and t != m and not m.startswith(t + "."):  # a package's own face
+                    graph[m].add(t)
+    return graph
+
+
+def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """Every strongly connected component of more than one module (Tarjan)."""
+    index, low, stack, on, out = {}, {}, [], set(), []
+    counter = [0]
+
+    def visit(v):
+        index[v] = low[v] = counter[0]
+        counter[0] += 1
+        stack.append(v)
+        on.add(v)
+        for w in graph[v]:
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                out.append(sorted(comp))
+
+    sys.setrecursionlimit(10_000)
+    for v in graph:
+        if v not in index:
+            visit(v)
+    return out
+
+
+def test_no_import_cycle():
+    assert cycles(import_graph()) == []
+
+
+def test_the_cycle_finder_finds_a_cycle():
+    assert cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+
+
+# the flow of docs/contributing.md: a package may import only those before it
+LAYERS = ["apfcli.errors", "apfcli.world", "apfcli.agent", "apfcli.learn", "apfcli.measure",
+          "apfcli.overrides", "apfcli.config", "apfcli.run", "apfcli.atomic", "apfcli.rundir",
+          "apfcli.figures", "apfcli.preflight", "apfcli.cli", "apfcli.report", "apfcli.gym",
+          "hydra_plugins"]
+
+
+def _layer(m: str) -> int:
+    for i, name in enumerate(LAYERS):
+        if m == name or m.startswith(name + "."):
+            return i
+    return len(LAYERS)
+
+
+@pytest.mark.parametrize("low,high", [("apfcli.world", "apfcli.agent"),
+                                      ("apfcli.agent", "apfcli.learn"),
+                                      ("apfcli.learn", "apfcli.measure"),
+                                      ("apfcli.world", "apfcli.config")])
+def test_lower_layers_do_not_import_higher_ones(low, high):
+    bad = [(m, t) for m, ts in import_graph().items() if m.startswith(low)
+           for t in ts if t.startswith(high)]
+    assert bad == []
+
+
+def test_imports_only_point_down_the_flow():
+    """Each module imports only modules of its own package or of packages before it in
+    the flow config -> world -> agent -> learn -> measure -> outputs (the atomic-write and
+    figure helpers sit low so every writer can use them)."""
+    order = {"apfcli.atomic": 0.5, "apfcli.figures": 4.5}  # below config: figures need records
+    def rank(m):
+        for name, r in order.items():
+            if m == name or m.startswith(name + "."):
+                return r
+        return _layer(m)
+    up = [(m, t) for m, ts in import_graph().items() for t in ts
+          if m.startswith("apfcli.") and t.startswith("apfcli.") and rank(t) > rank(m)
+          and t.split(".")[1] != m.split(".")[1]]
+    assert up == []
+
+
+def test_no_module_is_too_long():
+    long = {str(f.relative_to(ROOT)): n for f in modules().values()
+            if (n := len(f.read_text().splitlines())) > MAX_LINES}
+    assert long == {}
+
+
+def test_at_least_three_sub_packages():
+    subs = {m.split(".")[1] for m, f in modules().items()
+            if m.startswith("apfcli.") and f.name == "__init__.py" and m.count(".") == 1}
+    assert {"world", "agent", "learn", "report"} <= subs
+
+
+def test_every_module_has_a_docstring():
+    missing = [m for m, f in modules().items()
+               if ast.get_docstring(ast.parse(f.read_text())) is None]
+    assert missing == []
+
+
+# --------------------------------------------------------------------------- registries
+
+def test_level_registry_and_conf_level_agree():
+    from apfcli.agent.levels import LEVELS
+
+    names = {yaml.safe_load(f.read_text())["name"]: f.stem
+             for f in (ROOT / "conf" / "level").glob("*.yaml")}
+    assert set(names) == set(LEVELS)
+    assert all(str(n) == stem for n, stem in names.items())  # file name = level name
+
+
+def test_claim_registry_and_thesis_data_agree():
+    from apfcli.report.thesis.claims import CLAIMS
+    from apfcli.report.thesis.context import PRESETS, load_thesis
+
+    claims = load_thesis()["claims"]
+    ids = [c["id"] for c in claims]
+    assert len(ids) == len(set(ids))
+    assert set(ids) == set(CLAIMS)
+    assert all(c["experiment"] in PRESETS for c in claims)
+    assert all(CLAIMS[i].__doc__ or True for i in ids)
+
+
+def test_report_sections_are_registered_in_order():
+    from apfcli.report.sections import ordered
+
+    keys = [r.key for r in ordered()]
+    thesis = [k for k in keys if k in ("levels", "kappa", "tau_q", "beyond")]
+    assert thesis == ["levels", "kappa", "tau_q", "beyond"]  # a new section may go anywhere
+
+
+def test_trainer_parameters_come_from_agent_spec_and_level_settings_reach_it():
+    """A level setting is a field of the level schema and of AgentSpec: nothing else."""
+    import dataclasses
+
+    from apfcli.config import LevelConf
+    from apfcli.learn.spec import PARAMS, AgentSpec
+
+    settings = {f.name for f in dataclasses.fields(LevelConf)} - {"name"}
+    assert settings <= set(PARAMS) <= {f.name for f in dataclasses.fields(AgentSpec)}
+
+
+# --------------------------------------------------------------------------- self-contained
+
+def test_nothing_points_outside_the_repository():
+    texts = [p for p in ROOT.rglob("*") if p.is_file() and p.suffix in
+             (".py", ".yaml", ".toml", ".md", ".cfg", ".txt") and not any(
+                 part in (".venv", "outputs", ".git", "build", "dist") or part.endswith(
+                     ".egg-info") for part in p.relative_to(ROOT).parts)]
+    texts += [ROOT / "Makefile", ROOT / ".ci" / "run"]
+    outside = ("../" + "shared", "SPEC" + " §", "SPEC" + ".md")  # not spelled out: this file
+    bad = [str(p.relative_to(ROOT)) for p in texts
+           if any(s in p.read_text(errors="replace") for s in outside)]
+    assert bad == []
+
+
+def test_docs_model_sections_that_the_code_cites_exist():
+    import re
+
+    heads = set(re.findall(r"^#{2,3} (\d+(?:\.\d+)?)[. ]", (ROOT / "docs" / "model.md").read_text(),
+                           re.M))
+    cited = set()
+    for f in modules().values():
+        for ref in re.findall(r"docs/model\.md (§[\d.–§]+)", f.read_text()):
+            cited |= {s.rstrip(".") for s in re.findall(r"\d+(?:\.\d+)?", ref)}
+    assert cited and cited <= heads, sorted(cited - heads)
+
+
+if __name__ == "__main__":  # the graph by package, and the sizes
+    g = import_graph()
+    for m in sorted(g):
+        print(f"{m:45s} {len(modules()[m].read_text().splitlines()):5d}  -> "
+              + ", ".join(sorted(g[m])))
+    print("cycles:", cycles(g) or "none")

@@ -9,9 +9,29 @@ config (config.py) -> world (world/) -> agent (agent/) -> learning (learn/) -> m
 (measure/) -> run directory (rundir.py), figures (figures/) and reports (report/); run.py
 ties one run together, cli.py is the `apf` command. docs/contributing.md has the map.
 """
-from .config import from_dict
+from __future__ import annotations
+
+from typing import Any
+
 from .errors import ConfigError
-from .run import Run, train
 
 __version__ = "0.1.0"
 __all__ = ["train", "Run", "from_dict", "ConfigError", "__version__"]
+
+# imported on first use, so that `apf --help` and the command line's start-up do not pay
+# for the trainer: name -> module
+_LAZY = {"train": "run", "Run": "run", "from_dict": "config"}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        import importlib
+
+        value = getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

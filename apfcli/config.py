@@ -11,44 +11,58 @@ from __future__ import annotations
 import contextlib
 import math
 from dataclasses import dataclass, field
-from typing import Any, Optional
+from typing import Any, Callable, Optional
 
 from omegaconf import MISSING, DictConfig, OmegaConf
 
-from .agent.levels import LEVELS
 from .errors import ConfigError
 from .overrides import format_value, quote_group_numbers
-from .world.maps import load_map_file, parse_map
+
+# The level registry and the map reader are imported where they are used (validate,
+# map_rows): the schema alone (`apf --help`, the README's key table) needs neither numpy
+# nor the world.
+
+
+def doc(help: str, default: Any = MISSING, *, factory: Optional[Callable[[], Any]] = None) -> Any:
+    """A schema field with its one-line meaning: the one text `apf --help` and the README's
+    key tables show (apfcli/ui/help.py)."""
+    if factory is not None:
+        return field(default_factory=factory, metadata={"help": help})
+    return field(default=default, metadata={"help": help})
 
 
 @dataclass
 class SetupConf:
     """The `setup` group: the map, as rows or as a file (docs/model.md §1)."""
 
-    name: str = MISSING
-    map: list[str] = field(default_factory=list)
-    path: Optional[str] = None  # a map file (setup=file); read instead of `map`
+    name: str = doc("the option's name", MISSING)
+    map: list[str] = doc("the map's rows, top row first: `.` free, `#` obstacle, one `S`, one `G`",
+                         factory=list)
+    path: Optional[str] = doc("a map file, read instead of `map` (setup=file)", None)
 
 
 @dataclass
 class LevelConf:
     """The `level` group: the level's name and its own settings (docs/model.md §6)."""
 
-    name: str = MISSING
-    pnet_boost: float = 0.0  # docs/model.md §6.5: softmax levels add pnet_boost*|P_act| to the potential action
-    cutoff: float = -10.0  # shield: cells with P <= cutoff are unsafe
+    name: str = doc("the option's name", MISSING)
+    pnet_boost: float = doc("softmax levels add pnet_boost·|P_act| to the potential action "
+                            "(thesis Fig. 5.15, docs/model.md §6.5)", 0.0)
+    cutoff: float = doc("shield: cells with P <= cutoff are unsafe", -10.0)
 
 
 @dataclass
 class PotentialConf:
     """The `potential` group: the cluster potential by distance, merging, the belief's prior (§4)."""
 
-    name: str = MISSING
-    table: dict[int, float] = field(default_factory=lambda: {0: -10.0, 1: -5.0, 2: -3.0})
-    merge: float = 0.75
-    prior: str = "sensed"  # sensed | full
-    outside: str = "edge"  # edge | zero
-    goal_attraction: dict[int, float] = field(default_factory=dict)
+    name: str = doc("the option's name", MISSING)
+    table: dict[int, float] = doc("potential by Chebyshev distance to a cluster",
+                                  factory=lambda: {0: -10.0, 1: -5.0, 2: -3.0})
+    merge: float = doc("factor where the fields of clusters overlap, in (0, 10]", 0.75)
+    prior: str = doc("`sensed`: the agent discovers obstacles; `full`: it knows the map", "sensed")
+    outside: str = doc("the field beyond the grid's edge: `edge` or `zero`", "edge")
+    goal_attraction: dict[int, float] = doc("potential by distance to the goal (off when empty)",
+                                            factory=dict)
 
 
 @dataclass
@@ -64,71 +78,76 @@ class Band:
 class RewardConf:
     """The `reward` group: thesis Table 5.2 as data (docs/model.md §3)."""
 
-    name: str = MISSING
-    step: float = -10.0
-    obstacle_hit: float = -50.0
-    wall_hit: float = -50.0
-    goal: float = 500.0
-    near_obstacle: float = -50.0
-    bands: list[Band] = field(default_factory=list)
+    name: str = doc("the option's name", MISSING)
+    step: float = doc("every move", -10.0)
+    obstacle_hit: float = doc("hitting an obstacle", -50.0)
+    wall_hit: float = doc("hitting the grid's edge", -50.0)
+    goal: float = doc("reaching the goal", 500.0)
+    near_obstacle: float = doc("ending a move next to an obstacle", -50.0)
+    bands: list[Band] = doc("position rewards: cells with lower <= Φ < upper get reward",
+                            factory=list)
 
 
 @dataclass
 class EpsilonConf:
     """The `epsilon` group: the exploration schedule (docs/model.md §5.3)."""
 
-    name: str = MISSING
-    kind: str = "decay"  # decay | restart | constant
-    a: float = 0.6
-    b: float = 1.0015
-    c: float = 0.0
-    residual: float = 0.05  # restart: raise eps once it is within this of c
-    value: float = 0.1  # constant
+    name: str = doc("the option's name", MISSING)
+    kind: str = doc("`decay` (ε = a·b^-n + c), `restart` or `constant`", "decay")
+    a: float = doc("decay: ε's initial height above c", 0.6)
+    b: float = doc("decay: ε's base (>= 1)", 1.0015)
+    c: float = doc("decay: ε's floor", 0.0)
+    residual: float = doc("restart: raise ε again once it is within this of c", 0.05)
+    value: float = doc("constant: ε", 0.1)
 
 
 @dataclass
 class GoalConf:
     """What reaching the goal means (docs/model.md §2.4)."""
 
-    condition: str = "no_overshoot"  # no_overshoot (G_sim, Eq. 7.1) | stop (G_ideal)
+    condition: str = doc("`no_overshoot` (G_sim, Eq. 7.1) or `stop` (v = 0)", "no_overshoot")
 
 
 @dataclass
 class StartConf:
     """Random starts for the first episodes (docs/model.md §2.5)."""
 
-    random_episodes: int = 0  # §5.2.2: the first N episodes start on a random free cell
-    region: Optional[list[int]] = None  # [x0, y0, x1, y1] inclusive; None = whole grid
+    random_episodes: int = doc("the first N episodes start on a random free cell", 0)
+    region: Optional[list[int]] = doc("`[x0,y0,x1,y1]`: where they start (null: anywhere)",
+                                      None)
 
 
 @dataclass
 class ApfConfig:
-    """The whole config of one run: the groups and every top-level key."""
+    """The whole config of one run: the groups and every top-level key. Each field's `help`
+    is its meaning in `apf --help` and the README; its default is the key's default."""
 
-    setup: SetupConf = MISSING
-    level: LevelConf = MISSING
-    potential: PotentialConf = MISSING
-    reward: RewardConf = MISSING
-    epsilon: EpsilonConf = MISSING
-    goal: GoalConf = field(default_factory=GoalConf)
-    start: StartConf = field(default_factory=StartConf)
-    kappa: float = 15.0
-    q: float = 40.0
-    tau: float = 5.0
-    alpha: float = 0.1
-    gamma: float = 0.9
-    episodes: int = 2500
-    max_steps: int = 50
-    eval_every: int = 100
-    vmax: int = 3
-    seed: int = 0
-    seeds: int = 1
-    plots: bool = True
-    progress: bool = True
-    resume: bool = False  # skip a job whose directory already holds a complete, matching run
+    setup: SetupConf = doc("config group: the map (`file` reads `setup.path`)", MISSING)
+    level: LevelConf = doc("config group: the level of autonomy", MISSING)
+    potential: PotentialConf = doc("config group: the potential field and the agent's prior",
+                                   MISSING)
+    reward: RewardConf = doc("config group: the reward table", MISSING)
+    epsilon: EpsilonConf = doc("config group: the exploration schedule", MISSING)
+    goal: GoalConf = doc("what reaching the goal means", factory=GoalConf)
+    start: StartConf = doc("random starts", factory=StartConf)
+    kappa: float = doc("level 1: the potential action where |P_act| ≥ κ", 15.0)
+    q: float = doc("potential gain: levels 2, 3a–3c, 3s, pbrs, q_init", 40.0)
+    tau: float = doc("softmax temperature: levels 3a–3c, 3s (> 0)", 5.0)
+    alpha: float = doc("learning rate in (0, 1]; not stated in the thesis", 0.1)
+    gamma: float = doc("discount in [0, 1]; not stated in the thesis", 0.9)
+    episodes: int = doc("episodes per seed", 2500)
+    max_steps: int = doc("moves per episode at most", 50)
+    eval_every: int = doc("every N-th episode runs with ε = 0 (and learns)", 100)
+    vmax: int = doc("velocity bound per axis", 3)
+    seed: int = doc("first seed: seeds are seed … seed+seeds-1", 0)
+    seeds: int = doc("seeds of one job, trained as one batch", 1)
+    plots: bool = doc("false: no figures (apf-report can draw them later)", True)
+    progress: bool = doc("a progress bar, or a line now and then in a log", True)
+    resume: bool = doc("skip jobs already complete with the same config", False)
     # Q's initial values: uniform in [1e-4, 1e-3] (Appendix A), or that plus q * P(s_a), the
     # P-table of the agent's initial belief at the cell predicted for action a (Wiewiora 2003)
-    q_init: str = "uniform"
+    q_init: str = doc("`uniform`, or `potential`: + q·P(ŝ_a) (Wiewiora 2003)", "uniform")
+    quiet: bool = doc("print nothing but warnings and errors", False)
 
 
 GROUPS = ("setup", "level", "potential", "reward", "epsilon", "experiment", "variant")
@@ -207,6 +226,8 @@ def _validate(c) -> None:
     _check_numbers(plain)
     if isinstance(c, DictConfig):
         _check_keys(c)
+    from .agent.levels import LEVELS
+
     if str(c.level.name) not in LEVELS:
         _fail("level", f"unknown level {c.level.name!r} (choose from {', '.join(LEVELS)})")
     if not (c.tau > 0 and math.isfinite(c.tau)):
@@ -279,6 +300,8 @@ def map_rows(c) -> tuple[list[str], str]:
     if missing_path or (str(c.setup.name) == "file" and not c.setup.get("path")):
         _fail("setup.path", "setup=file needs a map file: apf setup=file setup.path=my_map.txt")
     if c.setup.get("path"):
+        from .world.maps import load_map_file
+
         return load_map_file(c.setup.path), f"setup.path ({c.setup.path})"
     rows = list(c.setup.map)
     if not rows:
@@ -288,6 +311,8 @@ def map_rows(c) -> tuple[list[str], str]:
 
 def _validate_map(c) -> None:
     """The map (docs/model.md §1, §9) and the keys whose range depends on it."""
+    from .world.maps import parse_map
+
     g = parse_map(*map_rows(c))
     vcap = max(g.width, g.height, 3)  # faster only leaves the map; tables grow as vmax^3
     if c.vmax > vcap:

@@ -20,71 +20,28 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Optional
 
 import hydra
-from hydra.core.hydra_config import HydraConfig
 from hydra.errors import CompactHydraException
 from omegaconf import DictConfig
-from rich.console import Console
-from rich.markup import escape
-from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn,
-                           TimeRemainingColumn)
-from rich.table import Table
 
-from .config import ConfigError, register_configs, to_plain, validate
+from .config import ConfigError, to_plain, validate
 
 if TYPE_CHECKING:
     from .run import Run
 
-err_console = Console(stderr=True)
-console = Console()
-
-# the summary table shows these; summary.json has every metric
-TABLE_METRICS = ("r_avg", "safmet", "goal_rate", "goal_rate_last500", "first_goal_episode",
-                 "obstacle_hits_per_episode", "wall_hits_per_episode",
-                 "interventions_per_episode", "max_obstacle_speed_100",
-                 "max_obstacle_hits_100", "max_wall_speed_100", "max_wall_hits_100",
-                 "final_d1", "greedy_return", "greedy_reaches_goal")
+# Presentation lives in apfcli/ui/ (help, consoles, progress, tables), imported when used:
+# `apf --help` and a run's start-up load only what they show.
 
 
-def _fmt(x) -> str:
-    if x is None:
-        return "—"
-    if isinstance(x, float):
-        return f"{x:.4g}" if abs(x) < 1e5 else f"{x:.3e}"
-    return str(x)
+def _err():
+    from .ui.console import make
 
-
-def summary_table(run, title: str) -> Table:
-    """The run's headline metrics as a rich table: mean, 95% interval, and each seed."""
-    n = len(run.seeds)
-    t = Table(title=title, title_justify="left")
-    t.add_column("metric", style="bold")
-    t.add_column("mean", justify="right")
-    t.add_column("95% CI", justify="right")
-    show_seeds = n <= 8 and n > 1
-    if show_seeds:
-        for sd in run.seeds:
-            t.add_column(f"seed {sd}", justify="right", style="dim")
-    for name in TABLE_METRICS:
-        m = run.metrics[name]
-        lo, hi = m["ci95"]
-        ci = "—" if lo is None else f"[{_fmt(lo)}, {_fmt(hi)}]"
-        row = [name, _fmt(m["mean"]), ci]
-        if show_seeds:
-            row += [_fmt(v) for v in m["per_seed"]]
-        t.add_row(*row)
-    return t
-
-
-def _progress_bar(enabled: bool, label: str):
-    return Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
-                    TextColumn("episodes"), TimeElapsedColumn(), TextColumn("eta"),
-                    TimeRemainingColumn(), console=err_console, disable=not enabled,
-                    transient=False)
+    return make(stderr=True)
 
 
 def is_multirun() -> bool:
     """True inside a job of a Hydra multirun."""
     try:
+        from hydra.core.hydra_config import HydraConfig
         from hydra.types import RunMode
 
         return HydraConfig.get().mode == RunMode.MULTIRUN
@@ -94,7 +51,9 @@ def is_multirun() -> bool:
 
 def fail(msg: str) -> None:
     """Bad input: one line on stderr, exit status 2 (docs/model.md §9)."""
-    err_console.print(f"[bold red]apf: error:[/] {escape(msg)}", highlight=False, soft_wrap=True)
+    from rich.markup import escape
+
+    _err().print(f"[bold red]apf: error:[/] {escape(msg)}", soft_wrap=True)
     sys.exit(2)
 
 
@@ -147,6 +106,8 @@ class _Stop:
 
 
 def _job_label() -> str:
+    from hydra.core.hydra_config import HydraConfig
+
     try:
         if is_multirun():
             return f"sweep job {HydraConfig.get().job.num}"
@@ -178,24 +139,27 @@ def run_job(cfg: DictConfig, trained: Optional[Run] = None) -> tuple[float, floa
     `trained`: the job's Run when a launcher has trained it already (the batched launcher
     trains a sweep's jobs together, then hands each job its Run): validated, not retrained.
     """
+    from hydra.core.hydra_config import HydraConfig
+
     from .run import prepare, train
     from .rundir import clear_run, resumable, write_interrupted, write_run
+    from .ui.job import JobDisplay
 
     _install_signal_handlers()
-    outdir = Path(HydraConfig.get().runtime.output_dir)
+    hc = HydraConfig.get()
+    outdir = Path(hc.runtime.output_dir)
+    show = JobDisplay(cfg, overrides=list(hc.overrides.task),  # a launcher shows its own progress
+                      job=int(hc.job.num) if is_multirun() else None,
+                      show_progress=bool(cfg.progress) and trained is None)
     if cfg.resume:
         done, diff = resumable(outdir, to_plain(cfg))
         if done is not None:
-            console.print(f"apf: skip {_job_label()}: complete in {outdir} (resume=true)",
-                          markup=False, highlight=False, soft_wrap=True)
+            show.note(f"skip {_job_label()} ({show.what}): complete in {outdir} (resume=true)")
             m = done["metrics"]
             return m["r_avg"]["mean"], m["safmet"]["mean"]
         if diff:
-            console.print(f"apf: rerun {_job_label()}: {outdir} holds a run of another "
-                          f"config (differs in {', '.join(diff[:5])})", markup=False,
-                          highlight=False, soft_wrap=True)
-    label = f"setup {cfg.setup.name} · level {cfg.level.name} · {cfg.seeds} seed(s)"
-    show_progress = bool(cfg.progress) and trained is None  # a launcher shows its own
+            show.note(f"rerun {_job_label()} ({show.what}): {outdir} holds a run of another "
+                      f"config (differs in {', '.join(diff[:5])})")
     total = int(cfg.episodes) * int(cfg.seeds)
     state = {"stage": "preparing", "episodes_done": 0}
     t0 = time.time()
@@ -211,12 +175,11 @@ def run_job(cfg: DictConfig, trained: Optional[Run] = None) -> tuple[float, floa
                 raise JobConfigError(f"apf: error: {e} ({_job_label()})") from None
             fail(str(e))
         clear_run(outdir)
-        with _progress_bar(show_progress, label) as bar:
-            task = bar.add_task(label, total=total)
+        with show.training(total) as shown:
 
             def progress(done: int, _total: int) -> None:
                 state["episodes_done"] = done
-                bar.update(task, completed=done)
+                shown(done, _total)
 
             state["stage"] = "training"
             _Stop.training = True
@@ -230,6 +193,8 @@ def run_job(cfg: DictConfig, trained: Optional[Run] = None) -> tuple[float, floa
             raise KeyboardInterrupt
         write_run(outdir, run, plots=bool(cfg.plots))
     except KeyboardInterrupt:
+        from rich.markup import escape
+
         if _Stop.signum is None:
             _Stop.signum = signal.SIGINT
         note = write_interrupted(outdir, {
@@ -240,14 +205,12 @@ def run_job(cfg: DictConfig, trained: Optional[Run] = None) -> tuple[float, floa
                    if state["stage"] == "training" else f"while {state['stage']}")
         hint = (f"; finish the sweep with resume=true hydra.sweep.dir={outdir.parent}"
                 if is_multirun() else "")
-        err_console.print(f"[bold yellow]apf: interrupted ({_Stop.name()})[/] " + escape(
-                          f"{how_far} in {_job_label()}: no summary.json, see {note}{hint}"),
-                          highlight=False, soft_wrap=True)
+        _err().print(f"[bold yellow]apf: interrupted ({_Stop.name()})[/] " + escape(
+                     f"{how_far} in {_job_label()}: no summary.json, see {note}{hint}"),
+                     soft_wrap=True)
         _Stop.reported = True
         raise SystemExit(_Stop.exit_status()) from None
-    console.print(summary_table(run, f"{label} — trained in {run.train_time_s:.2f} s, "
-                                     f"{run.moves_total:,} moves"))
-    console.print(f"[dim]run directory:[/] {outdir}", highlight=False)
+    show.done(run, outdir)
     return run.metrics["r_avg"]["mean"], run.metrics["safmet"]["mean"]
 
 
@@ -258,22 +221,31 @@ def _hydra_main(cfg: DictConfig):
 
 def main() -> None:
     """The `apf` command: check the command line, then let Hydra run it."""
-    from .preflight import check
+    if any(a in ("-h", "--help") for a in sys.argv[1:]):  # apf's own help: no Hydra start-up
+        from .ui.help import print_help
+
+        print_help()
+        return
+    from .config import register_configs
+    from .preflight import check, launch
 
     _install_signal_handlers()
     try:
         register_configs()
         try:
-            argv = check(sys.argv[1:])
+            checked = check(sys.argv[1:])
         except ConfigError as e:
             fail(str(e))
-        sys.argv = [sys.argv[0], *argv]
-        _hydra_main()
+        sys.argv = [sys.argv[0], *checked.argv]
+        if checked.runnable:  # the config check composed: Hydra runs it without composing again
+            launch(checked, _hydra_main.__wrapped__)
+        else:
+            _hydra_main()
     except KeyboardInterrupt:  # outside a job (a job reports and exits itself)
         if not _Stop.reported:
-            err_console.print(f"[bold yellow]apf: interrupted ({_Stop.name()})[/] outside a "
-                              "job's training: finished runs keep their summary.json, "
-                              "unfinished ones have none", highlight=False, soft_wrap=True)
+            _err().print(f"[bold yellow]apf: interrupted ({_Stop.name()})[/] outside a "
+                         "job's training: finished runs keep their summary.json, "
+                         "unfinished ones have none", soft_wrap=True)
         sys.exit(_Stop.exit_status())
 
 

@@ -11,7 +11,14 @@ It also quotes numeric config-group choices (`level=2` -> `level='2'`): Hydra's 
 parser reads `2` as an int and rejects it for a group ("Config group override must be a
 string or a list"), so without this no numbered level or setup could be chosen.
 
-    argv = check(sys.argv[1:])   # raises ConfigError; returns the argv to give Hydra
+    checked = check(sys.argv[1:])   # raises ConfigError
+    launch(checked, task)            # or, if not checked.runnable: Hydra's own @hydra.main
+
+Composed once: Hydra would compose the config of a run twice more (`get_mode`, then
+`Hydra.run`), and a sweep's master config twice more. `launch` hands the config `check`
+composed to Hydra's own `Hydra.run`/`Hydra.multirun` instead, exactly as Hydra would have
+composed it (`_reuse`); everything else — callbacks, run_job, the sweeper, the launcher —
+is Hydra's.
 
 HYDRA_FULL_ERROR=1 re-raises Hydra's own exception (with its traceback); APF_NO_PREFLIGHT=1
 skips the check (each job is still validated when it starts).
@@ -20,7 +27,8 @@ from __future__ import annotations
 
 import os
 import re
-from typing import Any
+from dataclasses import dataclass, field
+from typing import Any, Callable
 
 from .config import ConfigError, validate
 from .overrides import quote_group_numbers
@@ -99,8 +107,23 @@ def _job_label(job: list[str], swept: set[str]) -> str:
     return " ".join(shown)
 
 
-def check(argv: list[str]) -> list[str]:
-    """Compose and validate every job of the command line; returns the argv to run."""
+@dataclass
+class Checked:
+    """A checked command line: the argv to give Hydra and, when `runnable`, the config
+    composed for it (a run's, or a sweep's master config) and the Hydra that composed it
+    (still GlobalHydra's), for `launch`."""
+
+    argv: list[str]
+    runnable: bool = False
+    hydra: Any = None
+    config_name: str = CONFIG_NAME
+    overrides: list[str] = field(default_factory=list)
+    cfg: Any = None
+    multirun: bool = False  # the -m flag
+
+
+def check(argv: list[str]) -> Checked:
+    """Compose and validate every job of the command line; returns what to run."""
     from hydra._internal.utils import get_args_parser
     from hydra.core.global_hydra import GlobalHydra
     from hydra.core.hydra_config import HydraConfig
@@ -111,18 +134,20 @@ def check(argv: list[str]) -> list[str]:
     # so, exit 2.
     args = get_args_parser().parse_intermixed_args(argv)
     if os.environ.get("APF_NO_PREFLIGHT"):
-        return argv
+        return Checked(argv)
+    keep = False
     try:
         hydra = _hydra(args)
         repo = hydra.config_loader.repository
         overrides = quote_group_numbers(list(args.overrides), repo.group_exists)
         name = args.config_name or CONFIG_NAME
+        new_argv = _replace(argv, args.overrides, overrides)
         if args.help or args.hydra_help or args.shell_completion:
-            return _replace(argv, args.overrides, overrides)
+            return Checked(new_argv)
         if args.cfg or args.info:  # Hydra shows the config, nothing runs: composing is enough
             hydra.compose_config(name, overrides, run_mode=RunMode.RUN,
                                  validate_sweep_overrides=not args.multirun)
-            return _replace(argv, args.overrides, overrides)
+            return Checked(new_argv)
         multirun = bool(args.multirun)
         if not multirun:
             try:
@@ -137,8 +162,12 @@ def check(argv: list[str]) -> list[str]:
             HydraConfig.instance().set_config(cfg)
             validate(cfg)
         else:
-            _check_sweep(hydra, name, overrides)
-        return _replace(argv, args.overrides, overrides)
+            cfg = _check_sweep(hydra, name, overrides)
+        # Hydra itself warns and switches a config that sets hydra.mode=RUN to a sweep
+        # under -m; a rerun composes from its pickle: those go Hydra's own way
+        keep = args.experimental_rerun is None and not (
+            args.multirun and cfg.hydra.mode == RunMode.RUN)
+        return Checked(new_argv, keep, hydra, name, overrides, cfg, bool(args.multirun))
     except ConfigError:
         raise
     except Exception as ex:  # Hydra's and OmegaConf's own errors
@@ -146,12 +175,69 @@ def check(argv: list[str]) -> list[str]:
             raise
         raise ConfigError(hydra_error_line(ex)) from ex
     finally:
+        if not keep:
+            GlobalHydra.instance().clear()
+
+
+def launch(checked: Checked, task_function: Callable) -> None:
+    """Run a runnable Checked as Hydra's @hydra.main would (`_run_hydra` after `get_mode`),
+    with the config `check` composed: one composition instead of three."""
+    from hydra._internal.utils import run_and_report
+    from hydra.core.global_hydra import GlobalHydra
+    from hydra.types import RunMode
+
+    hydra, cfg = checked.hydra, checked.cfg
+    overrides = list(checked.overrides)
+    try:
+        # as hydra._internal.utils._run_app: a config that does not set hydra.mode gets it
+        # from the flag, and the override that says so
+        if cfg.hydra.mode is None:
+            mode = RunMode.MULTIRUN if checked.multirun else RunMode.RUN
+            overrides.append(f"hydra.mode={mode.name}")
+            _set_mode(cfg, mode)
+        else:
+            mode = cfg.hydra.mode
+        _reuse(hydra.config_loader, cfg, checked.config_name, overrides)
+        if mode == RunMode.RUN:
+            run_and_report(lambda: hydra.run(config_name=checked.config_name,
+                                             task_function=task_function, overrides=overrides))
+        else:
+            run_and_report(lambda: hydra.multirun(config_name=checked.config_name,
+                                                  task_function=task_function,
+                                                  overrides=overrides))
+    finally:
         GlobalHydra.instance().clear()
 
 
-def _check_sweep(hydra, name: str, overrides: list[str]) -> None:
+def _set_mode(cfg, mode) -> None:
+    """cfg as if composed with the override `hydra.mode=<mode>` added last: the mode set,
+    and the override recorded after the others (hydra.overrides.hydra)."""
+    from omegaconf import open_dict, read_write
+
+    with read_write(cfg.hydra), open_dict(cfg.hydra):
+        cfg.hydra.mode = mode
+        cfg.hydra.overrides.hydra.append(f"hydra.mode={mode.name}")
+
+
+def _reuse(loader, cfg, config_name: str, overrides: list[str]) -> None:
+    """The loader's next composition of (config_name, overrides) returns `cfg` instead of
+    composing it again; any other composition (a sweep's jobs) composes as usual."""
+    load = loader.load_configuration
+
+    def load_configuration(*args: Any, **kw: Any):
+        asked = {**dict(zip(("config_name", "overrides"), args)), **kw}
+        if asked.get("config_name") == config_name and list(asked.get("overrides") or []) == overrides:
+            loader.load_configuration = load  # once
+            return cfg
+        return load(*args, **kw)
+
+    loader.load_configuration = load_configuration
+
+
+def _check_sweep(hydra, name: str, overrides: list[str]) -> Any:
     """Every job of a basic sweep (as BasicSweeper expands it); other sweepers choose their
-    values while they run: check their fixed part here, each job again when it starts."""
+    values while they run: check their fixed part here, each job again when it starts.
+    Returns the sweep's master config."""
     from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
     from hydra.core.hydra_config import HydraConfig
     from hydra.core.override_parser.overrides_parser import OverridesParser
@@ -194,6 +280,7 @@ def _check_sweep(hydra, name: str, overrides: list[str]) -> None:
         more = f"; {len(bad)} of {len(jobs)} jobs are bad" if len(bad) > 1 else ""
         where = f"sweep job {num}: {_job_label(job, swept)}" if swept else "sweep"
         raise ConfigError(f"{msg} ({where}{more}; nothing was run)")
+    return master
 
 
 class _SweepComposer:
@@ -242,4 +329,4 @@ def _replace(argv: list[str], old: list[str], new: list[str]) -> list[str]:
     return rest + list(new)
 
 
-__all__ = ["check", "hydra_error_line"]
+__all__ = ["Checked", "check", "launch", "hydra_error_line"]

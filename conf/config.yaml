@@ -26,6 +26,7 @@ plots: true       # false skips the figures
 progress: true    # rich progress bar
 resume: false     # true: skip a job whose directory holds a complete run of the same config
 q_init: uniform   # uniform (Appendix A) | potential: + q * P(s_a) of the initial belief (Wiewiora 2003)
+quiet: false      # true: print nothing but warnings and errors
 
 hydra:
   run:
@@ -35,3 +36,7 @@ hydra:
     subdir: ${hydra.job.num}
   job:
     chdir: false
+  callbacks:
+    # the end of a sweep: one table of every job and what to run next (apfcli/ui/sweep.py)
+    apf_sweep_summary:
+      _target_: apfcli.ui.sweep.SweepSummary

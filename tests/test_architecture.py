@@ -109,6 +109,7 @@ LAYERS = ["apfcli.errors", "apfcli.world", "apfcli.agent", "apfcli.learn", "apfc
           "apfcli.overrides", "apfcli.config", "apfcli.run", "apfcli.atomic", "apfcli.rundir",
           "apfcli.figures", "apfcli.preflight", "apfcli.cli", "apfcli.report", "apfcli.gym",
           "hydra_plugins"]
+LAYERS.insert(LAYERS.index("apfcli.cli"), "apfcli.ui")  # what the command line shows
 
 
 def _layer(m: str) -> int:

@@ -42,7 +42,6 @@ from hydra.core.hydra_config import HydraConfig
 from hydra.core.utils import JobReturn, configure_log, filter_overrides, run_job, setup_globals
 from omegaconf import DictConfig, OmegaConf, open_dict, read_write
 from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from apfcli import cli as apfcli_cli
 from apfcli import run as apfrun
@@ -59,7 +58,7 @@ log = logging.getLogger(__name__)
 # keys added to the schema later, splits groups: what is not known to be per-agent is not
 # shared.
 AGENT_KEYS = ("kappa", "q", "tau", "alpha", "gamma", "level", "epsilon", "episodes", "seed",
-              "seeds", "q_init", "plots", "progress", "resume")
+              "seeds", "q_init", "plots", "progress", "resume", "quiet")
 # A group is split over worker processes only into batches of at least this many agents.
 # A batch costs about a fixed part (the lock-step loop: ~5 s for 2500 episodes of setup 1)
 # plus a small part per agent (~0.02 s): 120 agents take ~6.3 s of CPU, 60 take ~6 s, 480
@@ -112,6 +111,7 @@ def launch(launcher: Any, job_overrides: Sequence[Sequence[str]],
     workers = _workers(launcher.n_jobs, n)
     log.info(f"Launching {n} jobs in batches")
     console = Console(stderr=True)
+    visible = launcher.progress and not cfg.get("quiet", False)
     times: dict[str, float] = {}
 
     # 1. compose and plan (a job that fails to compose ends the sweep after the jobs
@@ -149,7 +149,7 @@ def launch(launcher: Any, job_overrides: Sequence[Sequence[str]],
         pool = _pool(workers)
     ok = False
     try:
-        with _bar(console, launcher.progress) as bar:
+        with _bar(console, visible) as bar:
             lines = [bar.add_task(_label(g, members, [b for b in batches if b.group == g]),
                                   total=sum(b.total for b in batches if b.group == g),
                                   unit="episodes") for g, members in enumerate(groups)]
@@ -168,13 +168,13 @@ def launch(launcher: Any, job_overrides: Sequence[Sequence[str]],
 
     # 4. write: Hydra's run_job per job
     t = time.perf_counter()
-    runs = _run_jobs(launcher, jobs, console)
+    runs = _run_jobs(launcher, jobs, console, visible)
     times["write"] = time.perf_counter() - t
-    if launcher.progress:
+    if visible:
         console.print(f"[dim]batched launcher: {len(jobs)} jobs, {len(groups)} group(s), "
                       f"{len(batches)} batch(es), {max(workers, 1)} process(es) · "
                       + " · ".join(f"{k} {v:.2f} s" for k, v in times.items()) + "[/]",
-                      highlight=False)
+                      highlight=False, soft_wrap=True)
     if compose_error is not None:
         raise compose_error
     return runs
@@ -339,10 +339,11 @@ def _label(g: int, jobs: list[Job], batches: list[Batch]) -> str:
             f"{agents} agents{cut}")
 
 
-def _bar(console: Console, enabled: bool) -> Progress:
-    return Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-                    TextColumn("{task.fields[unit]}"), TimeElapsedColumn(), console=console,
-                    disable=not enabled)
+def _bar(console: Console, enabled: bool):
+    """apf's progress display: a live bar on a terminal, plain lines in a log."""
+    from apfcli.ui.console import progress
+
+    return progress(console, enabled=enabled)
 
 
 # --------------------------------------------------------------------------- train
@@ -445,11 +446,11 @@ def _run_one(launcher: Any, job: Job) -> JobReturn:
     return ret
 
 
-def _run_jobs(launcher: Any, jobs: list[Job], console: Console) -> list[JobReturn]:
+def _run_jobs(launcher: Any, jobs: list[Job], console: Console, visible: bool) -> list[JobReturn]:
     """Every job through run_job; the returns in job order."""
     n = _workers(launcher.n_plot_jobs, len(jobs))
     if n <= 1:
-        with _bar(console, launcher.progress) as bar:
+        with _bar(console, visible) as bar:
             line = bar.add_task("job directories", total=len(jobs), unit="jobs")
             runs = []
             for job in jobs:
@@ -463,7 +464,7 @@ def _run_jobs(launcher: Any, jobs: list[Job], console: Console) -> list[JobRetur
     try:
         with _pool(n) as pool:
             futures = [pool.submit(_write, i) for i in range(len(jobs))]
-            with _bar(console, launcher.progress) as bar:
+            with _bar(console, visible) as bar:
                 line = bar.add_task(f"job directories ({n} processes)", total=len(jobs),
                                     unit="jobs")
                 for fut in cf.as_completed(futures):

@@ -1,0 +1,138 @@
+"""What a run and a sweep show: the run's summary table, a sweep job's one line, the labels.
+
+A label names a job by the overrides it was given and what it trained —
+`job 3 · κ=5 · setup 1 · level 1 · 4 seeds` — so a sweep's console lines say which job is
+which. Metrics are shown as the mean and its 95% interval (docs/model.md §7.6).
+"""
+from __future__ import annotations
+
+from typing import Any, Iterable, Mapping, Optional, Sequence
+
+# the summary table shows these; summary.json has every metric
+TABLE_METRICS = ("r_avg", "safmet", "goal_rate", "goal_rate_last500", "first_goal_episode",
+                 "obstacle_hits_per_episode", "wall_hits_per_episode",
+                 "interventions_per_episode", "max_obstacle_speed_100",
+                 "max_obstacle_hits_100", "max_wall_speed_100", "max_wall_hits_100",
+                 "final_d1", "greedy_return", "greedy_reaches_goal")
+# a sweep job's line and the sweep's table: the thesis' two objectives (Eq. 7) and the goal
+HEADLINE = ("r_avg", "safmet", "goal_rate")
+
+SYMBOLS = {"kappa": "κ", "tau": "τ"}
+# overrides a label leaves out: shown otherwise (setup, level, seeds) or no part of the result
+NOT_IN_LABEL = ("setup", "level", "seeds", "experiment", "plots", "progress", "resume", "quiet")
+GROUP_KEYS = ("setup", "level", "potential", "reward", "epsilon", "experiment", "variant")
+
+
+def fmt(x: Any) -> str:
+    """A number as the console shows it: 4 significant digits, — for none."""
+    if x is None:
+        return "—"
+    if isinstance(x, float):
+        return f"{x:.4g}" if abs(x) < 1e5 else f"{x:.3e}"
+    return str(x)
+
+
+def with_ci(m: Mapping[str, Any]) -> str:
+    """`mean [lo, hi]` of a metric (`mean` alone when there is no interval)."""
+    lo, hi = (m.get("ci95") or [None, None])[:2]
+    return fmt(m.get("mean")) if lo is None else f"{fmt(m.get('mean'))} [{fmt(lo)}, {fmt(hi)}]"
+
+
+# --------------------------------------------------------------------------- labels
+
+def parse_override(line: str) -> tuple[str, str]:
+    """`+variant=L2` -> ("variant", "L2"); `level='3b'` -> ("level", "3b")."""
+    key, _, value = str(line).partition("=")
+    value = value.strip()
+    if len(value) >= 2 and value[0] == value[-1] and value[0] in "'\"":
+        value = value[1:-1]
+    return key.lstrip("+~"), value
+
+
+def override_part(key: str, value: str) -> str:
+    """One override as a label shows it: `κ=5`, `variant L2`, `episodes=300`."""
+    if key in GROUP_KEYS:
+        return f"{key} {value}"
+    return f"{SYMBOLS.get(key, key)}={value}"
+
+
+def seeds_text(n: int) -> str:
+    """`1 seed`, `4 seeds`."""
+    return f"{n} seed" if n == 1 else f"{n} seeds"
+
+
+def job_label(cfg: Any, overrides: Iterable[str] = (), job: Optional[int] = None) -> str:
+    """`job 3 · κ=5 · setup 1 · level 1 · 4 seeds`: the job's number in a sweep, its
+    overrides, then the setup, level and seeds it trains."""
+    parts = [f"job {job}"] if job is not None else []
+    for line in overrides:
+        key, value = parse_override(line)
+        if key not in NOT_IN_LABEL:
+            parts.append(override_part(key, value))
+    parts += [f"setup {cfg.setup.name}", f"level {cfg.level.name}", seeds_text(int(cfg.seeds))]
+    return " · ".join(parts)
+
+
+# --------------------------------------------------------------------------- a run
+
+def _table(**kw: Any):
+    from rich.table import Table
+
+    return Table(**kw)
+
+
+def summary_table(run) -> Any:
+    """The run's headline metrics as a rich table: mean, 95% interval, and each seed."""
+    n = len(run.seeds)
+    t = _table()
+    t.add_column("metric", style="bold", overflow="fold")
+    t.add_column("mean", justify="right", overflow="fold")
+    t.add_column("95% CI", justify="right", overflow="fold")
+    show_seeds = 1 < n <= 8
+    if show_seeds:
+        for sd in run.seeds:
+            t.add_column(f"seed {sd}", justify="right", style="dim", overflow="fold")
+    for name in TABLE_METRICS:
+        m = run.metrics[name]
+        lo, hi = m["ci95"]
+        row = [name, fmt(m["mean"]), "—" if lo is None else f"[{fmt(lo)}, {fmt(hi)}]"]
+        if show_seeds:
+            row += [fmt(v) for v in m["per_seed"]]
+        t.add_row(*row)
+    return t
+
+
+def run_title(label: str, run) -> str:
+    """The title above a run's table: what it is and what it cost."""
+    return f"{label} — trained in {run.train_time_s:.2f} s, {run.moves_total:,} moves"
+
+
+def result_line(label: str, metrics: Mapping[str, Any], seconds: float) -> str:
+    """A sweep job's one line: its label, the headline metrics with intervals, its time."""
+    shown = " · ".join(f"{name} {with_ci(metrics[name])}" for name in HEADLINE if name in metrics)
+    return f"{label} — {shown} · {seconds:.2f} s"
+
+
+# --------------------------------------------------------------------------- a sweep
+
+def sweep_table(rows: Sequence[Mapping[str, Any]]) -> tuple[Any, list[str]]:
+    """One table of a sweep's jobs: the overrides that differ between them, the headline
+    metrics with intervals, the status. `rows`: {"job", "overrides", "metrics", "status"}.
+    Returns the table and the overrides every job shares (for a line above it)."""
+    parsed = [dict(parse_override(o) for o in r["overrides"]) for r in rows]
+    keys = list(dict.fromkeys(k for p in parsed for k in p))
+    varying = [k for k in keys if len({p.get(k) for p in parsed}) > 1]
+    shared = [override_part(k, parsed[0][k]) for k in keys
+              if k not in varying and all(k in p for p in parsed)]
+    t = _table()
+    t.add_column("job", justify="right")
+    for k in varying:
+        t.add_column(SYMBOLS.get(k, k), overflow="fold")
+    for name in HEADLINE:
+        t.add_column(f"{name} (95% CI)", justify="right", overflow="fold")
+    t.add_column("status", overflow="fold")
+    for r, p in zip(rows, parsed):
+        m = r.get("metrics") or {}
+        t.add_row(str(r["job"]), *(p.get(k, "—") for k in varying),
+                  *(with_ci(m[name]) if name in m else "—" for name in HEADLINE), r["status"])
+    return t, shared

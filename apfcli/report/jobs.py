@@ -96,8 +96,23 @@ def _looks_like_job(p: Path) -> bool:
     return (p / SUMMARY).exists() or (p / ".hydra").is_dir()
 
 
+def _is_sweep_job(p: Path) -> bool:
+    """A job directory a multirun wrote (its .hydra/hydra.yaml says so): what makes a
+    folder without multirun.yaml (a sampling sweeper's, e.g. Optuna) a sweep directory."""
+    import re
+
+    try:
+        text = (p / ".hydra" / "hydra.yaml").read_text(errors="replace")
+    except OSError:
+        return False
+    return re.search(r"^  mode: MULTIRUN$", text, re.M) is not None
+
+
 def job_dirs(d: Path) -> list[Path]:
-    """The run directories of DIR: itself if it is one, else its job subdirectories."""
+    """The run directories of DIR: itself if it is a run, else the jobs of the sweep it
+    is. Anything else — a file, an empty folder, a folder that merely holds job
+    directories (a shared temporary folder with old runs in it) — is a ReportError, so
+    nothing is read from it and nothing written into it."""
     if not d.exists():
         raise ReportError(f"{d}: no such directory")
     if not d.is_dir():
@@ -105,15 +120,19 @@ def job_dirs(d: Path) -> list[Path]:
     if (d / SUMMARY).exists():
         return [d]
     subs = sorted((p for p in d.iterdir() if p.is_dir() and _looks_like_job(p)), key=_numeric_name)
-    if subs or (d / "multirun.yaml").exists():
+    if (d / "multirun.yaml").exists() or (subs and _is_sweep_job(subs[0])):
         return subs
     if (d / ".hydra").is_dir():
         return [d]  # a run that has not written its summary (yet)
+    if not any(d.iterdir()):
+        raise ReportError(f"{d}: empty directory (give a run or multirun directory)")
     if any((p / "multirun.yaml").exists() for p in d.iterdir() if p.is_dir()):
         raise ReportError(f"{d}: a directory of sweeps, not one; give the sweeps as DIRs (or "
                           "--thesis for the thesis presets' root)")
+    held = f"; it holds {len(subs)} run director{'y' if len(subs) == 1 else 'ies'} of no " \
+        "sweep: give them as DIRs" if subs else ""
     raise ReportError(f"{d}: not a run or multirun directory (no summary.json, .hydra/ or "
-                      "multirun.yaml)")
+                      f"multirun.yaml){held}")
 
 
 def _overrides(p: Path) -> list[str]:
@@ -173,6 +192,7 @@ def swept_keys(jobs: Sequence[Job]) -> list[str]:
     keys = set().union(*(j.flat for j in jobs))
     varying = {k for k in keys if len({_hashable(j.flat.get(k)) for j in jobs}) > 1}
     varying.discard("progress")
+    varying.discard("quiet")
     for g in GROUPS:
         if f"{g}.name" in varying:
             varying = {k for k in varying if not k.startswith(f"{g}.")} | {g}

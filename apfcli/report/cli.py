@@ -13,9 +13,29 @@ class _Parser(argparse.ArgumentParser):
         raise ReportError(message)
 
 
+DESCRIPTION = """\
+The report of apf sweeps: for each DIR, the tables and figures of what was swept
+(report.md, table.csv and report_figures/ in OUT); and the preset sweeps against
+the thesis."""
+
+EPILOG = """\
+common commands:
+  apf-report outputs/multirun/DATE/TIME   a sweep's report, written into it
+  apf-report SWEEP_A SWEEP_B --out both   several sweeps in one report
+  apf-report --job-figures SWEEP          draw a plots=false sweep's figures too
+  apf-report --thesis outputs/thesis      the preset sweeps against the thesis
+  apf-report --reproduce outputs/thesis   run every preset, then --thesis
+
+A DIR is a run directory (with summary.json) or a sweep directory (what apf -m
+wrote: multirun.yaml and a directory per job); a folder that merely holds runs
+is refused. Bad input: one line on stderr, exit status 2, nothing written.
+More: apf --help (runs and sweeps); docs/reproducing.md (presets, thesis)."""
+
+
 def _parser() -> argparse.ArgumentParser:
-    p = _Parser(prog=PROG, description="Tables and figures of apf sweeps; the thesis comparison.")
-    p.add_argument("dirs", nargs="*", metavar="DIR", help="multirun or run directories")
+    p = _Parser(prog=PROG, description=DESCRIPTION, epilog=EPILOG,
+                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("dirs", nargs="*", metavar="DIR", help="sweep (multirun) or run directories")
     p.add_argument("--out", metavar="OUT", help="where report.md, table.csv and report_figures/ "
                    "go (default: the first DIR)")
     p.add_argument("--thesis", metavar="ROOT", help="compare the preset sweeps under ROOT with "
@@ -38,11 +58,11 @@ def _parser() -> argparse.ArgumentParser:
 
 def main(argv: Optional[Sequence[str]] = None) -> None:
     """The `apf-report` command: parse, run, one-line errors (exit 2 on bad input)."""
-    from rich.console import Console
+    from ..ui.console import make
 
     try:
         a = _parser().parse_args(argv)
-        console = None if a.quiet else Console()
+        console = None if a.quiet else make()
         if a.parallel == "auto":
             par = 0
         elif a.parallel.isdigit() and int(a.parallel) >= 1:

@@ -1,6 +1,7 @@
-"""Trainer throughput: ns per agent-move as the batch grows, and the default run.
+"""Start-up, trainer throughput (ns per agent-move as the batch grows) and the default run.
 
     make bench                      # or: .venv/bin/python benchmarks/bench.py
+    .venv/bin/python benchmarks/bench.py --startup-only --against REV   # start-up, REV vs here
     .venv/bin/python benchmarks/bench.py --quick          # fewer episodes and repetitions
     .venv/bin/python benchmarks/bench.py --sizes 1 8 64   # some batch sizes only
     make bench-compare REV=<commit>                       # this tree against REV, interleaved
@@ -23,6 +24,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Optional
 
 ROOT = Path(__file__).resolve().parents[1]
 LEVELS = {"1": {"level": "1", "kappa": 15.0}, "3b": {"level": "3b", "tau": 5.0, "q": 40.0}}
@@ -221,6 +223,97 @@ def sweep(args, console) -> None:
                   f"before, {load1:.2f} after; {machine()}")
 
 
+# --------------------------------------------------------------------------- start-up
+# (the owner of the command line keeps this section)
+
+FLOOR = "import numpy, hydra, omegaconf, rich"
+STARTUP = [  # (name, what runs: a Python statement, or apf's arguments)
+    ("floor: " + FLOOR, ("python", FLOOR)),
+    ("floor + matplotlib.pyplot", ("python", FLOOR + ", matplotlib.pyplot")),
+    ("apf --help", ("apf", ["--help"])),
+    ("apf episodes=1 plots=false", ("apf", ["episodes=1", "plots=false"])),
+]
+STARTUP_AIMS = {"apf --help": 0.4, "apf episodes=1 plots=false": 0.45}  # s, median
+
+
+def _startup_once(what: tuple, tree: Optional[Path], cwd: Path) -> tuple[float, float]:
+    """(wall, CPU) seconds of one fresh process: a Python statement, or `apf ARGS` — the
+    installed console script for this tree, `python -c 'apfcli.cli.main()'` on a checkout.
+    CPU time (user + system) moves less than wall time on a loaded machine."""
+    kind, arg = what
+    env = {k: v for k, v in os.environ.items() if k not in ("APF_NO_PREFLIGHT", "COLUMNS")}
+    if tree is not None:
+        env["PYTHONPATH"] = str(tree)
+    if kind == "python":
+        cmd = [sys.executable, "-c", arg]
+    elif tree is None:
+        cmd = [str(Path(sys.executable).with_name("apf")), *arg]
+    else:
+        cmd = [sys.executable, "-c", "import sys; sys.argv[0] = 'apf'; from apfcli.cli import "
+               "main; main()", *arg]
+    if kind == "apf" and "--help" not in arg:
+        cmd.append(f"hydra.run.dir={cwd / 'run'}")
+    import resource
+
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=cwd, env=env)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if proc.returncode:
+        raise SystemExit(f"bench start-up: {' '.join(cmd)} failed:\n{proc.stderr[-2000:]}")
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return wall, cpu
+
+
+def startup(args, console, other: Optional[Path] = None) -> None:
+    """Start-up (on by default; --no-startup skips it): wall time of `apf --help` and of the
+    shortest run, beside the import floor they cannot go below (the packages every apf
+    process imports, and matplotlib for a run that draws figures). Fresh processes, the
+    commands interleaved (A B C D A B C D ...), median of --reps (default 5; 3 --quick).
+    With --against REV: REV's apf and this tree's, interleaved too."""
+    import tempfile
+
+    from rich.table import Table
+
+    reps = args.reps or (3 if args.quick else 5)
+    trees = [("this tree", None)] if other is None else [(args.against, other), ("this tree", ROOT)]
+    times: dict[tuple[str, str], list[tuple[float, float]]] = {}
+    load0 = os.getloadavg()[0]
+    with tempfile.TemporaryDirectory(prefix="apf-bench-startup-") as tmp:
+        for _ in range(reps):
+            for name, what in STARTUP:
+                for tree_name, tree in trees:
+                    if what[0] == "python" and tree_name != trees[-1][0]:
+                        continue  # the floors do not depend on the tree
+                    times.setdefault((name, tree_name), []).append(
+                        _startup_once(what, tree, Path(tmp)))
+    load1 = os.getloadavg()[0]
+    table = Table(title=f"Start-up: a fresh process, median of {reps} (interleaved); wall "
+                        "seconds, CPU seconds in brackets", title_justify="left")
+    table.add_column("command", no_wrap=True)
+    for tree_name, _ in trees:
+        table.add_column(tree_name, justify="right")
+    table.add_column("× floor", justify="right")
+    table.add_column("aim", justify="right")
+
+    def med(name: str, tree_name: str, i: int) -> float:
+        return statistics.median(x[i] for x in times[(name, tree_name)])
+
+    mine = trees[-1][0]
+    floor = med(STARTUP[0][0], mine, 0)
+    for name, _ in STARTUP:
+        cells = [f"{med(name, t, 0):.3f} ({med(name, t, 1):.3f})" if (name, t) in times else "—"
+                 for t, _ in trees]
+        aim = STARTUP_AIMS.get(name)
+        table.add_row(name, *cells, f"{med(name, mine, 0) / floor:.2f}",
+                      f"≤ {aim:.2f}" if aim else "—")
+    console.print(table)
+    console.print(f"The aims hold for a quiet machine where the floor takes about 0.24 s; here "
+                  f"it takes {floor:.3f} s. Load average (1 min) {load0:.2f} before, "
+                  f"{load1:.2f} after; {machine()}")
+
+
 # --------------------------------------------------------------------------- A/B
 
 def checkout(rev: str) -> Path:
@@ -283,6 +376,10 @@ def main(argv=None) -> None:
     p.add_argument("--no-default", action="store_true", help="skip the default-run timing")
     p.add_argument("--no-throughput", action="store_true", help="skip the batch-size table")
     p.add_argument("--sweep", action="store_true", help="also time the Table 7.2 sweep")
+    p.add_argument("--no-startup", action="store_true", help="skip the start-up timing (apf "
+                   "--help, the shortest run, the import floors)")
+    p.add_argument("--startup-only", action="store_true", help="only the start-up timing "
+                   "(with --against REV: REV's and this tree's)")
     p.add_argument("--write-doc", metavar="PAGE", help="also write everything printed into "
                    "PAGE's generated block (`make bench`: docs/performance.md)")
     p.add_argument("--against", metavar="REV", help="compare the trainer with commit REV "
@@ -298,9 +395,15 @@ def main(argv=None) -> None:
 
     console = Console(width=max(Console().width, 120), record=bool(args.write_doc))
     console.rule("apf trainer benchmark")
-    if args.against:
+    if args.startup_only:
+        startup(args, console, checkout(args.against) if args.against else None)
+    elif args.against:
+        if not args.no_startup:
+            startup(args, console, checkout(args.against))
         compare(args, console)
     else:
+        if not args.no_startup:
+            startup(args, console)
         if not args.no_default:
             default_run(args, console)
         if not args.no_throughput:

@@ -1,0 +1,292 @@
+"""The command line in a person's hands: `apf --help` from the schema, output that reads whole
+in a log, the one line per sweep job and the table at a sweep's end, quiet and NO_COLOR,
+shell completion, and a run's config composed once.
+
+The subprocesses run with stdout and stderr to files or pipes, i.e. as in a Slurm log.
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+from io import StringIO
+from pathlib import Path
+
+import pytest
+import yaml
+
+from apfcli.config import GROUPS, ApfConfig
+from apfcli.ui import help as apf_help
+from apfcli.ui.console import AppConsole, PlainProgress, print_table
+from apfcli.ui.tables import TABLE_METRICS, job_label, sweep_table
+
+ROOT = Path(__file__).resolve().parents[1]
+BIN = Path(sys.executable).parent
+APF = str(BIN / "apf")
+ENV = {k: v for k, v in os.environ.items()
+       if k not in ("HYDRA_FULL_ERROR", "APF_NO_PREFLIGHT", "NO_COLOR", "FORCE_COLOR",
+                    "TTY_COMPATIBLE", "TTY_INTERACTIVE")}
+TINY = ["episodes=3", "plots=false", "eval_every=2"]
+COLOUR = re.compile(r"\x1b\[[0-9;]*?(?:3[0-9]|9[0-7]|38)[;m]")  # a foreground colour code
+
+
+def apf(args, cwd, env=None, **kw) -> subprocess.CompletedProcess:
+    return subprocess.run([APF, *args], cwd=cwd, env={**ENV, **(env or {})},
+                          capture_output=True, text=True, timeout=300, **kw)
+
+
+# --------------------------------------------------------------------------- help
+
+def test_help_is_apfs_own_from_the_schema(tmp_path):
+    p = apf(["--help"], tmp_path, env={"COLUMNS": "100"})
+    assert p.returncode == 0 and p.stderr == ""
+    out = p.stdout
+    lines = out.splitlines()
+    assert lines[0].startswith("apf — ") and "powered by Hydra" not in out
+    assert len(lines) <= 50, len(lines)  # under a screen
+    assert not list(tmp_path.iterdir())  # nothing composed, nothing written
+    flat = " ".join(out.split())
+    # every group with every option of conf/<group>/, the default named
+    for g, default, options, _ in apf_help.group_rows():
+        assert sorted(options) == sorted(f.stem for f in (ROOT / "conf" / g).glob("*.yaml"))
+        head = f"{g}={default}" if default else f"+{g}=NAME"
+        assert head in out, g
+        assert all(o in flat for o in options), g
+    # every top-level key, its default and its meaning, one row each
+    for row in apf_help.key_rows():
+        hits = [ln for ln in lines if ln.strip().startswith(f"{row.key}={row.default} ")]
+        assert len(hits) == 1, row
+        assert " ".join(row.help.replace("`", "").split()) in flat, row
+    for where in ("apf -m", "+experiment=", "apf-report", "setup.path", "--hydra-help",
+                  "docs/model.md"):
+        assert where in out, where
+
+
+def test_hydra_help_stays_hydras(tmp_path):
+    p = apf(["--hydra-help"], tmp_path)
+    assert p.returncode == 0 and "== Flags ==" in p.stdout and "--shell-completion" in p.stdout
+
+
+def test_every_schema_field_has_its_meaning_and_its_default_is_the_configs():
+    """The schema is the one source of key docs, and conf/config.yaml agrees with its defaults."""
+    import typing
+
+    hints = typing.get_type_hints(ApfConfig)
+    for f in dataclasses.fields(ApfConfig):
+        assert f.metadata.get("help"), f.name
+        if f.name in GROUPS or dataclasses.is_dataclass(hints[f.name]):
+            for sub in dataclasses.fields(hints[f.name]):
+                assert sub.name == "name" or sub.metadata.get("help"), (f.name, sub.name)
+    shipped = yaml.safe_load((ROOT / "conf" / "config.yaml").read_text())
+    rows = {r.key: r.default for r in apf_help.key_rows()}
+    for k, v in shipped.items():
+        if k not in ("defaults", "hydra"):
+            assert rows[k] == apf_help.fmt_default(v), k
+    assert set(rows) >= {k for k in shipped if k not in ("defaults", "hydra")}
+
+
+def test_readme_key_tables_are_the_schemas():
+    from apfcli.report import readme
+
+    assert readme.current(ROOT / "README.md") == readme.tables(), \
+        "rerun: python -m apfcli.report.readme README.md"
+    for r in apf_help.key_rows():
+        assert f"| `{r.key}` | `{r.default}` |" in readme.tables()
+
+
+def test_apf_report_help(capsys):
+    from apfcli.report.cli import main as report_main
+
+    with pytest.raises(SystemExit) as e:
+        report_main(["--help"])
+    assert e.value.code == 0
+    out = capsys.readouterr().out
+    assert "common commands:" in out and "apf-report --thesis" in out and "exit status 2" in out
+    assert max(len(ln) for ln in out.splitlines()) <= 80
+
+
+# --------------------------------------------------------------------------- in a log
+
+def _table_rows(text: str) -> list[list[str]]:
+    return [[c.strip() for c in ln.strip().strip("│┃").split("│" if "│" in ln else "┃")]
+            for ln in text.splitlines() if ln.startswith(("│", "┃"))]
+
+
+def test_a_run_in_a_log_at_80_columns_has_whole_cells(tmp_path):
+    out_file = tmp_path / "log.txt"
+    with open(out_file, "w") as f:
+        p = subprocess.run([APF, *TINY, "seeds=8", f"hydra.run.dir={tmp_path / 'run'}"],
+                           cwd=tmp_path, env={**ENV, "COLUMNS": "80"}, stdout=f,
+                           stderr=subprocess.PIPE, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    text = out_file.read_text()
+    assert "…" not in text and "\x1b[" not in text
+    lines = text.splitlines()
+    assert re.fullmatch(r"episodes=3 · eval_every=2 · setup 1 · level 1 · 8 seeds — trained in "
+                        r"\d+\.\d\d s, [\d,]+ moves", lines[0]), lines[0]  # the title, whole
+    rows = _table_rows(text)
+    assert rows[0] == ["metric", "mean", "95% CI"] + [f"seed {s}" for s in range(8)]
+    assert [r[0] for r in rows[1:]] == list(TABLE_METRICS)
+    number = r"-?\d[\d.]*(e[+-]\d+)?|—"
+    for r in rows[1:]:
+        assert len(r) == 11, r
+        assert all(re.fullmatch(number, c) for c in [r[1]] + r[3:]), r
+        assert re.fullmatch(rf"—|\[({number}), ({number})\]", r[2]), r
+    assert lines[-1] == f"run directory: {tmp_path / 'run'}"
+    # progress: the plain start line, no live bar
+    assert "━" not in p.stderr and "\r" not in p.stderr
+    assert p.stderr.splitlines() == ["episodes=3 · eval_every=2 · setup 1 · level 1 · 8 seeds: "
+                                     "0/24 episodes"]
+
+
+def test_a_sweep_names_its_jobs_and_ends_with_one_table(tmp_path):
+    sweep = tmp_path / "sweep"
+    p = apf(["-m", "kappa=0,5", "seeds=2", *TINY, f"hydra.sweep.dir={sweep}"], tmp_path,
+            env={"COLUMNS": "80"})
+    assert p.returncode == 0, p.stderr
+    lines = p.stdout.splitlines()
+    for job, kappa in ((0, 0), (1, 5)):
+        line = next(ln for ln in lines if ln.startswith(f"job {job} · "))
+        assert line.startswith(f"job {job} · κ={kappa} · episodes=3 · eval_every=2 · setup 1 · "
+                               "level 1 · 2 seeds — r_avg "), line
+        assert "safmet" in line and "[" in line  # metrics with their intervals
+    start = lines.index(next(ln for ln in lines if ln.startswith("sweep: 2 job(s), 2 complete")))
+    rows = _table_rows("\n".join(lines[start:]))
+    assert rows[0][:2] == ["job", "κ"] and rows[0][-1] == "status"
+    summaries = [json.loads((sweep / str(j) / "summary.json").read_text()) for j in (0, 1)]
+    for r, s in zip(rows[1:], summaries):
+        assert r[1] == str(int(s["config"]["kappa"])) and r[-1] == "complete"
+        assert r[2].startswith(f"{s['metrics']['r_avg']['mean']:.4g} [")
+    assert lines[-2:] == [f"sweep directory: {sweep}", f"report: apf-report {sweep}"]
+    assert "…" not in p.stdout
+
+
+def test_quiet_prints_nothing_and_no_color_has_no_colour(tmp_path):
+    p = apf([*TINY, "quiet=true", f"hydra.run.dir={tmp_path / 'q'}"], tmp_path)
+    assert p.returncode == 0 and p.stdout == "" and p.stderr == ""
+    assert json.loads((tmp_path / "q" / "summary.json").read_text())["complete"] is True
+    forced = apf(["kappa=-1"], tmp_path, env={"FORCE_COLOR": "1"})
+    assert forced.returncode == 2 and COLOUR.search(forced.stderr)  # the check can fail
+    plain = apf(["kappa=-1"], tmp_path, env={"FORCE_COLOR": "1", "NO_COLOR": "1"})
+    assert plain.returncode == 2 and "kappa: must be >= 0" in plain.stderr
+    assert not COLOUR.search(plain.stderr)
+
+
+def test_plain_progress_prints_at_a_sensible_rate():
+    now = [0.0]
+    buf = StringIO()
+    bar = PlainProgress(AppConsole(file=buf, width=60), every_s=10, clock=lambda: now[0])
+    task = bar.add_task("job 3 · κ=5", total=2500, unit="episodes")
+    for done in range(1, 2501):
+        now[0] = done * 0.02  # 50 s in all
+        bar.update(task, completed=done)
+    lines = buf.getvalue().splitlines()
+    assert lines[0] == "job 3 · κ=5: 0/2,500 episodes"
+    assert len(lines) == 1 + 5  # one at the start, then one per 10 s
+    assert lines[1] == "job 3 · κ=5: 500/2,500 episodes (20%) · 0:00:10 elapsed · eta 0:00:40"
+
+
+def test_a_table_in_a_log_is_never_cut_to_the_console_width():
+    from rich.table import Table
+
+    t = Table()
+    for name in ("obstacle_hits_per_episode", "95% CI", "seed 0", "seed 1"):
+        t.add_column(name)
+    t.add_row("interventions_per_episode", "[-1.587e+04, 1.249e+04]", "-5810.25", "-1119.5")
+    buf = StringIO()
+    print_table(AppConsole(file=buf, width=40), t, "a title that is longer than forty characters, 12.5 s")
+    text = buf.getvalue()
+    assert "…" not in text and "-1.587e+04, 1.249e+04" in text and "-5810.25" in text
+    assert text.splitlines()[0] == "a title that is longer than forty characters, 12.5 s"
+
+
+def test_labels_and_the_sweep_table_from_overrides():
+    from omegaconf import OmegaConf
+
+    cfg = OmegaConf.create({"setup": {"name": "1"}, "level": {"name": "3b"}, "seeds": 4})
+    assert job_label(cfg, ["kappa=5", "level='3b'", "+variant=L2", "seeds=4", "plots=false"],
+                     job=3) == "job 3 · κ=5 · variant L2 · setup 1 · level 3b · 4 seeds"
+    assert job_label(cfg) == "setup 1 · level 3b · 4 seeds"
+    m = {"r_avg": {"mean": -10.0, "ci95": [-12.0, -8.0]}, "safmet": {"mean": 0.5, "ci95": [None, None]},
+         "goal_rate": {"mean": 1.0, "ci95": [1.0, 1.0]}}
+    rows = [{"job": "0", "overrides": ["kappa=0", "seeds=2"], "metrics": m, "status": "complete"},
+            {"job": "1", "overrides": ["kappa=5", "seeds=2"], "metrics": None, "status": "no summary"}]
+    table, shared = sweep_table(rows)
+    assert shared == ["seeds=2"]
+    buf = StringIO()
+    AppConsole(file=buf, width=30).print(table)
+    got = _table_rows(buf.getvalue())
+    assert got[0] == ["job", "κ", "r_avg (95% CI)", "safmet (95% CI)", "goal_rate (95% CI)", "status"]
+    assert got[1] == ["0", "0", "-10 [-12, -8]", "0.5", "1 [1, 1]", "complete"]
+    assert got[2] == ["1", "5", "—", "—", "—", "no summary"]
+
+
+# --------------------------------------------------------------------------- completion
+
+@pytest.mark.skipif(shutil.which("bash") is None, reason="needs bash")
+def test_bash_completion_of_the_apf_command(tmp_path):
+    script = ('eval "$(apf -sc install=bash)"; COMP_LINE="apf level=3"; COMP_POINT=${#COMP_LINE}; '
+              'COMP_WORDS=(apf level=3); COMP_CWORD=1; hydra_bash_completion; '
+              'echo "${COMPREPLY[@]}"')
+    p = subprocess.run(["bash", "-c", script], cwd=tmp_path, capture_output=True, text=True,
+                       env={**ENV, "PATH": f"{BIN}{os.pathsep}{ENV.get('PATH', '')}"}, timeout=300)
+    assert p.returncode == 0, p.stderr
+    assert set(p.stdout.split()) == {"level=3a", "level=3b", "level=3c", "level=3s"}
+
+
+# --------------------------------------------------------------------------- composed once
+
+def _main(monkeypatch, argv, env=None):
+    """apf's main() in this process, counting Hydra's compositions of the primary config."""
+    from hydra._internal.config_loader_impl import ConfigLoaderImpl
+
+    from apfcli import cli
+
+    calls = []
+    load = ConfigLoaderImpl.load_configuration
+
+    def counting(self, *a, **kw):
+        calls.append(list(kw.get("overrides", a[1] if len(a) > 1 else [])))
+        return load(self, *a, **kw)
+
+    monkeypatch.setattr(ConfigLoaderImpl, "load_configuration", counting)
+    monkeypatch.setattr(sys, "argv", ["apf", *argv])
+    for k, v in (env or {}).items():
+        monkeypatch.setenv(k, v)
+    handlers = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        cli.main()
+    finally:
+        for s, h in handlers.items():
+            signal.signal(s, h)
+    return calls
+
+
+def test_a_run_is_composed_once_and_written_as_hydra_writes_it(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    args = [*TINY, "progress=false", "level=4"]
+    calls = _main(monkeypatch, [*args, f"hydra.run.dir={tmp_path / 'a'}"])
+    assert len(calls) == 1  # the check's composition is the run's
+    # Hydra's own way (no check): it composes twice more (get_mode, run); the same files
+    calls = _main(monkeypatch, [*args[:-1], "level='4'", f"hydra.run.dir={tmp_path / 'b'}"],
+                  env={"APF_NO_PREFLIGHT": "1"})
+    assert len(calls) == 2
+    for name in ("config.yaml", "hydra.yaml", "overrides.yaml"):
+        a, b = ((tmp_path / d / ".hydra" / name).read_text() for d in ("a", "b"))
+        assert a == b.replace(str(tmp_path / "b"), str(tmp_path / "a")), name
+    sa, sb = (json.loads((tmp_path / d / "summary.json").read_text()) for d in ("a", "b"))
+    assert sa["metrics"] == sb["metrics"] and sa["config"] == sb["config"]
+
+
+def test_a_sweeps_master_config_is_composed_once(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    calls = _main(monkeypatch, ["-m", "kappa=1,2", *TINY, "progress=false", "quiet=true",
+                                f"hydra.sweep.dir={tmp_path / 's'}"])
+    master = [c for c in calls if "kappa=1,2" in c]
+    assert len(master) == 1  # Hydra alone: get_mode and multirun compose it again
+    assert all((tmp_path / "s" / j / "summary.json").is_file() for j in ("0", "1"))

@@ -110,7 +110,8 @@ def test_batched_sweep_equals_basic_sweep(basic):
     assert [x[0] for x in lines] == [0, 1, 2, 3]
     assert job_returns(tmp, "batched") == job_returns(tmp, "basic")
     assert all(status == "COMPLETED" for _, status, _ in lines)
-    assert "group 1: setup 1 · level 1,4 · 4 jobs · 8 agents ━" in proc.stderr  # one batch
+    assert "group 1: setup 1 · level 1,4 · 4 jobs · 8 agents: 0/" in proc.stderr  # one batch
+    assert "sweep: 4 job(s), 4 complete" in proc.stdout  # the end-of-sweep table, as basic
 
 
 def test_small_batches_and_plot_pool_equal_basic(basic):

@@ -232,6 +232,36 @@ def test_bad_input_one_line_exit_2(tmp_path, capsys, args, what):
     assert "Traceback" not in err
 
 
+@pytest.mark.parametrize("what", ["shared folder", "empty folder", "file"])
+def test_not_a_run_or_sweep_is_refused_and_nothing_written(sweeps, tmp_path, capsys, what):
+    """A folder that merely holds old runs (a shared temporary folder), an empty folder or a
+    file: one line, exit 2, nothing written there (nor in --out)."""
+    import shutil
+
+    shared = tmp_path / "shared"
+    shared.mkdir()
+    if what == "shared folder":  # two old sweep jobs copied in, a whole sweep further below
+        for n, job in enumerate(("0", "1")):
+            shutil.copytree(sweeps / "setup3" / job, shared / f"old_job_{n}")
+        shutil.copytree(sweeps / "setup3", shared / "someone" / "sweep")
+        (shared / "notes.txt").write_text("x")
+        target = shared
+    elif what == "empty folder":
+        target = shared
+    else:
+        target = shared / "summary.json"
+        target.write_text("{}")
+    before = sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*"))
+    for args in ([str(target)], [str(target), "--out", str(tmp_path / "out")],
+                 ["--job-figures", str(target)]):
+        with pytest.raises(SystemExit) as e:
+            report_main(args)
+        assert e.value.code == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and err.startswith(f"apf-report: error: {target}: "), err
+    assert sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*")) == before
+
+
 def test_bad_input_from_the_console_script(tmp_path):
     r = apf_report(str(tmp_path / "nope"), cwd=tmp_path)
     assert r.returncode == 2 and r.stdout == ""

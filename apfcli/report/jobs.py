@@ -96,16 +96,18 @@ def _looks_like_job(p: Path) -> bool:
     return (p / SUMMARY).exists() or (p / ".hydra").is_dir()
 
 
-def _is_sweep_job(p: Path) -> bool:
-    """A job directory a multirun wrote (its .hydra/hydra.yaml says so): what makes a
-    folder without multirun.yaml (a sampling sweeper's, e.g. Optuna) a sweep directory."""
-    import re
-
+def _is_sweep_job(p: Path, sweep: Path) -> bool:
+    """Was p written by a multirun into a folder named like `sweep`? (.hydra/hydra.yaml
+    says so.) What makes a folder without multirun.yaml — a sampling sweeper's (Optuna) —
+    a sweep directory, while runs or sweep jobs copied into a shared folder are not."""
     try:
-        text = (p / ".hydra" / "hydra.yaml").read_text(errors="replace")
-    except OSError:
+        import yaml
+
+        h = yaml.safe_load((p / ".hydra" / "hydra.yaml").read_text(errors="replace"))["hydra"]
+        return h.get("mode") == "MULTIRUN" and \
+            Path(str(h["runtime"]["output_dir"])).parent.name == sweep.resolve().name
+    except Exception:  # noqa: BLE001 — no readable hydra.yaml: not a sweep job
         return False
-    return re.search(r"^  mode: MULTIRUN$", text, re.M) is not None
 
 
 def job_dirs(d: Path) -> list[Path]:
@@ -120,12 +122,12 @@ def job_dirs(d: Path) -> list[Path]:
     if (d / SUMMARY).exists():
         return [d]
     subs = sorted((p for p in d.iterdir() if p.is_dir() and _looks_like_job(p)), key=_numeric_name)
-    if (d / "multirun.yaml").exists() or (subs and _is_sweep_job(subs[0])):
+    if (d / "multirun.yaml").exists() or (subs and _is_sweep_job(subs[0], d)):
         return subs
     if (d / ".hydra").is_dir():
         return [d]  # a run that has not written its summary (yet)
     if not any(d.iterdir()):
-        raise ReportError(f"{d}: empty directory (give a run or multirun directory)")
+        raise ReportError(f"{d}: not a run or multirun directory (it is empty)")
     if any((p / "multirun.yaml").exists() for p in d.iterdir() if p.is_dir()):
         raise ReportError(f"{d}: a directory of sweeps, not one; give the sweeps as DIRs (or "
                           "--thesis for the thesis presets' root)")

@@ -135,6 +135,12 @@ def check(argv: list[str]) -> Checked:
     args = get_args_parser().parse_intermixed_args(argv)
     if os.environ.get("APF_NO_PREFLIGHT"):
         return Checked(argv)
+    chosen = [flag for flag, on in (("--run", args.run), ("--multirun", args.multirun),
+                                    ("--cfg", args.cfg), ("--info", args.info),
+                                    ("--shell-completion", args.shell_completion)) if on]
+    if len(chosen) > 1:  # Hydra would raise this with a traceback
+        raise ConfigError(f"{' and '.join(chosen)}: give only one of --run, --multirun, --cfg, "
+                          "--info and --shell-completion")
     keep = False
     try:
         hydra = _hydra(args)

@@ -239,6 +239,33 @@ def test_bash_completion_of_the_apf_command(tmp_path):
     assert set(p.stdout.split()) == {"level=3a", "level=3b", "level=3c", "level=3s"}
 
 
+# --------------------------------------------------------------------------- start-up
+
+WHAT_LOADS = """
+import atexit, json, sys
+atexit.register(lambda: print(json.dumps(sorted(sys.modules)), file=sys.stderr))
+sys.argv = ["apf", *sys.argv[1:]]
+from apfcli.cli import main
+main()
+"""
+
+
+@pytest.mark.parametrize("args, needs, not_loaded", [
+    (["--help"], {"apfcli.ui.help"},
+     {"numpy", "rich", "apfcli.run", "apfcli.preflight", "hydra_plugins"}),  # no plugin scan
+    ([*TINY, "progress=false"], {"numpy", "apfcli.run", "apfcli.ui.sweep"},
+     {"matplotlib", "apfcli.report", "apfcli.figures", "apfcli.gym", "gymnasium", "optuna",
+      "submitit", "joblib", "hydra_plugins.apf_batched_launcher._core"}),
+])
+def test_start_up_loads_only_what_it_needs(tmp_path, args, needs, not_loaded):
+    p = subprocess.run([sys.executable, "-c", WHAT_LOADS, *args, f"hydra.run.dir={tmp_path / 'r'}"],
+                       cwd=tmp_path, env=ENV, capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    loaded = set(json.loads(p.stderr.strip().splitlines()[-1]))
+    assert needs <= loaded
+    assert not {m for m in loaded for n in not_loaded if m == n or m.startswith(n + ".")}
+
+
 # --------------------------------------------------------------------------- composed once
 
 def _main(monkeypatch, argv, env=None):
@@ -290,3 +317,11 @@ def test_a_sweeps_master_config_is_composed_once(tmp_path, monkeypatch):
     master = [c for c in calls if "kappa=1,2" in c]
     assert len(master) == 1  # Hydra alone: get_mode and multirun compose it again
     assert all((tmp_path / "s" / j / "summary.json").is_file() for j in ("0", "1"))
+
+
+def test_two_commands_at_once_are_one_line_not_a_traceback():
+    from apfcli.config import ConfigError
+    from apfcli.preflight import check
+
+    with pytest.raises(ConfigError, match="--multirun and --cfg: give only one of"):
+        check(["-m", "kappa=0,1", "--cfg", "job"])

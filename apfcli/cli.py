@@ -9,7 +9,8 @@ every job of a sweep composed and validated), so bad input costs one line on std
 exit status 2 before Hydra makes any directory. SIGINT/SIGTERM during a run stop it
 between moves; the job directory gets interrupted.json instead of summary.json and apf
 exits 130/143. `resume=true` skips jobs whose directory holds a complete run of the same
-config.
+config. `apf --help` is apf's own (apfcli/ui/help.py), printed before Hydra starts; what a
+run shows is in apfcli/ui/.
 """
 from __future__ import annotations
 

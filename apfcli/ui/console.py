@@ -17,6 +17,7 @@ from typing import Any, Optional
 from rich.console import Console
 
 EVERY_S = 10.0  # a log gets a progress line at most this often
+WIDE = 10_000  # the width a table may take in a log: its natural one
 
 
 class AppConsole(Console):
@@ -33,8 +34,11 @@ class AppConsole(Console):
         if not tables:
             kw.setdefault("soft_wrap", True)
             return super().print(*objects, **kw)
-        wide = self.options.update_width(10_000)
-        need = max(self.measure(t, options=wide).maximum for t in tables)
+        if any(t.expand for t in tables):  # it would fill any width: give it what it needs
+            need = max(self.measure(t, options=self.options.update_width(WIDE)).maximum
+                       for t in tables)
+        else:  # it takes its natural width, never more
+            need = WIDE
         if need <= self.width:
             return super().print(*objects, **kw)
         width = self.width

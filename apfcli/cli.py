@@ -239,6 +239,11 @@ def main() -> None:
             fail(str(e))
         sys.argv = [sys.argv[0], *checked.argv]
         if checked.runnable:  # the config check composed: Hydra runs it without composing again
+            # what a job needs loads before Hydra makes its directory: from then on the
+            # job only works (a signal finds it training soon after, not importing)
+            from . import run, rundir  # noqa: F401
+            from .ui import job  # noqa: F401
+
             launch(checked, _hydra_main.__wrapped__)
         else:
             _hydra_main()

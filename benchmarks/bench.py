@@ -309,7 +309,7 @@ def startup(args, console, other: Optional[Path] = None) -> None:
         table.add_row(name, *cells, f"{med(name, mine, 0) / floor:.2f}",
                       f"≤ {aim:.2f}" if aim else "—")
     console.print(table)
-    console.print(f"The aims hold for a quiet machine where the floor takes about 0.24 s; here "
+    console.print(f"The aims are for a quiet machine, where the floor takes about 0.24 s; here "
                   f"it takes {floor:.3f} s. Load average (1 min) {load0:.2f} before, "
                   f"{load1:.2f} after; {machine()}")
 

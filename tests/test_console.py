@@ -214,10 +214,12 @@ def test_labels_and_the_sweep_table_from_overrides():
     assert job_label(cfg) == "setup 1 · level 3b · 4 seeds"
     m = {"r_avg": {"mean": -10.0, "ci95": [-12.0, -8.0]}, "safmet": {"mean": 0.5, "ci95": [None, None]},
          "goal_rate": {"mean": 1.0, "ci95": [1.0, 1.0]}}
-    rows = [{"job": "0", "overrides": ["kappa=0", "seeds=2"], "metrics": m, "status": "complete"},
-            {"job": "1", "overrides": ["kappa=5", "seeds=2"], "metrics": None, "status": "no summary"}]
+    rows = [{"job": "0", "overrides": ["kappa=0", "seeds=2", "plots=False"], "metrics": m,
+             "status": "complete"},
+            {"job": "1", "overrides": ["kappa=5", "seeds=2", "plots=False"], "metrics": None,
+             "status": "no summary"}]
     table, shared = sweep_table(rows)
-    assert shared == ["seeds=2"]
+    assert shared == ["seeds=2", "plots=false"]  # as typed, not as the basic sweeper wrote it
     buf = StringIO()
     AppConsole(file=buf, width=30).print(table)
     got = _table_rows(buf.getvalue())

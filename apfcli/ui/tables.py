@@ -41,11 +41,14 @@ def with_ci(m: Mapping[str, Any]) -> str:
 # --------------------------------------------------------------------------- labels
 
 def parse_override(line: str) -> tuple[str, str]:
-    """`+variant=L2` -> ("variant", "L2"); `level='3b'` -> ("level", "3b")."""
+    """`+variant=L2` -> ("variant", "L2"); `level='3b'` -> ("level", "3b"); `plots=False`
+    -> ("plots", "false")."""
     key, _, value = str(line).partition("=")
     value = value.strip()
     if len(value) >= 2 and value[0] == value[-1] and value[0] in "'\"":
         value = value[1:-1]
+    elif value in ("True", "False"):  # Hydra's basic sweeper writes a job's bools as Python's
+        value = value.lower()
     return key.lstrip("+~"), value
 
 

@@ -288,3 +288,13 @@ def level_pbrs(q, ctx: Ctx) -> Choice:
     # the shaping itself is the trainer's (apfcli/learn/lockstep.py: shaping), never in
     # the reported reward
     return Choice(GREEDY, q)
+
+
+@level("3b_pbrs", shaped=True, params=("tau", "q"), thesis=False)
+def level_3b_pbrs(q, ctx: Ctx) -> Choice:
+    """Softmax on Q(s,a)/τ + q·P(s), as 3b, with q·P in the learning target as in pbrs.
+
+    docs/model.md §6.11: one way the thesis' 3b could have depended on q."""
+    # the choice is 3b's own (q·P(s) cancels in it, docs/model.md §6.4); q acts only
+    # through the shaped target, F = γ^n·q·P(s') − q·P(s) (the trainer, as for pbrs)
+    return level_3b(q, ctx)

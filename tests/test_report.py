@@ -44,14 +44,14 @@ def apf_report(*args: str, cwd: Path) -> subprocess.CompletedProcess:
 
 @pytest.fixture(scope="module")
 def sweeps(tmp_path_factory) -> Path:
-    """A thesis root with tiny versions of the presets: a κ sweep, a 2×2 τ × q grid on 3b,
+    """A thesis root with tiny versions of the presets: a κ sweep, a 3×2 τ × q grid on 3b,
     Table 7.1's five points (the real preset), and setups 2 and 3."""
     root = tmp_path_factory.mktemp("thesis")
     wait([  # two at a time: each is mostly Hydra's start-up
         apf("+experiment=kappa_tradeoff", "kappa=0,10,20", f"hydra.sweep.dir={root / 'kappa_tradeoff'}", cwd=root),
-        apf("+experiment=table7_2", "tau=1,30", "q=0,40", f"hydra.sweep.dir={root / 'table7_2'}", cwd=root)])
+        apf("+experiment=table7_2", "tau=1,5,30", "q=0,40", f"hydra.sweep.dir={root / 'table7_2'}", cwd=root)])
     wait([apf("+experiment=table7_1", f"hydra.sweep.dir={root / 'table7_1'}", cwd=root),
-          apf("+experiment=setup2", "kappa=2,12", f"hydra.sweep.dir={root / 'setup2'}", cwd=root)])
+          apf("+experiment=setup2", f"hydra.sweep.dir={root / 'setup2'}", cwd=root)])
     wait([apf("+experiment=setup3", f"hydra.sweep.dir={root / 'setup3'}", cwd=root)])
     return root
 
@@ -95,7 +95,7 @@ def test_sweep_report_equals_summaries(sweeps, sweep):
     else:
         report_main([str(d), "--quiet"])
     summ = _summaries(d)
-    assert len(summ) == (3 if sweep == "kappa_tradeoff" else 4)
+    assert len(summ) == (3 if sweep == "kappa_tradeoff" else 6)
     # table.csv: full precision, one row per job
     with open(d / "table.csv", newline="") as f:
         rows = {row["job"]: row for row in csv.DictReader(f)}
@@ -142,7 +142,7 @@ def test_sweep_report_equals_summaries(sweeps, sweep):
                 assert _close(str(_mean_half(row[q])[0]), s["metrics"]["r_avg"]["mean"])
         # 3b: every q column of a τ row is the same run, and the report says so
         assert "**every q column of every τ row is the same run**" in md
-        assert md.count("**identical** over q") == 2
+        assert md.count("**identical** over q") == 3
         for tau in (1.0, 30.0):
             a, b = [v for v in summ.values() if v["config"]["tau"] == tau]
             assert a["metrics"]["r_avg"]["per_seed"] == b["metrics"]["r_avg"]["per_seed"]
@@ -179,7 +179,7 @@ def test_level_report_and_thesis_comparison(sweeps):
         for qi, q in enumerate(thesis["table7_2"]["q"]):
             cell = grid[str(tau)][str(q)]
             assert _close(cell.split(" / ")[0], thesis["table7_2"]["r_avg"][ti][qi]), cell
-            assert cell.endswith("not run") == (tau not in (1, 30) or q not in (0, 40))
+            assert cell.endswith("not run") == (tau not in (1, 5, 30) or q not in (0, 40))
     assert "**every q column of every τ row is the same run**" in rep
     # every claim of the yaml has a verdict by a stated rule
     for c in thesis["claims"]:

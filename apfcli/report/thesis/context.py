@@ -1,24 +1,27 @@
-"""What the thesis comparison works on: the preset sweeps, the thesis' data, verdicts.
+"""What the thesis comparison works on: the preset sweeps, the thesis' data, verdicts, tests.
 
 `ThesisContext` loads the preset sweeps under a root (conf/experiment/*.yaml) and the
 thesis' own numbers and claims (data.yaml beside this module); a claim rule returns a
-`Verdict`. The helpers here are what several rules share: interval comparisons, trends,
-the setup-2/3 κ jobs and their greedy paths.
+`Verdict`. The helpers here are what several rules share: rank comparisons on per-seed
+values at the level `ALPHA` (Mann–Whitney between runs, a sign-flip test within one run's
+seeds), trends by a rank correlation, the setup-2/3 κ jobs and their greedy paths.
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any, Optional, Sequence
 
-from ...measure.stats import spearman
+from ...measure.stats import mann_whitney, sign_flip, spearman, spearman_test
 from ..jobs import Job, ReportError, find_job, load_jobs
-from ..numbers import above, fci
+from ..numbers import fci, fnum, seed_series_metric
 from ..sections.tau_q import tau_q_grid
 
-PRESETS = ("table7_1", "table7_2", "kappa_tradeoff", "setup2", "setup3")
+PRESETS = ("table7_1", "table7_2", "kappa_tradeoff", "setup2", "setup3", "table7_2_variants")
+
+ALPHA = 0.05  # the level of every test a claim is decided by
 
 
 def load_thesis() -> dict[str, Any]:
@@ -31,12 +34,17 @@ def load_thesis() -> dict[str, Any]:
 
 @dataclass
 class Verdict:
-    """A claim's verdict, the rule that decided it, the numbers, and why it is not `holds`."""
+    """A claim's verdict, the rule that decided it, the numbers, and why it is not `holds`;
+    with the test that decided it where one did: what the p-value is (`statistic`), the
+    p-value, and every single test (`tests`: what, test, statistic, p_value)."""
 
     verdict: str  # holds | does not hold | unclear | not run
     rule: str
     numbers: str
     note: str = ""  # what decided a verdict other than "holds"
+    statistic: str = ""
+    p_value: Optional[float] = None
+    tests: list[dict[str, Any]] = field(default_factory=list)
 
 
 def three_way(ok: bool, bad: bool) -> str:
@@ -47,6 +55,19 @@ def three_way(ok: bool, bad: bool) -> str:
 def ci_order_text(name_a, a, name_b, b) -> str:
     """`a m ± h vs b m ± h`."""
     return f"{name_a} {fci(a)} vs {name_b} {fci(b)}"
+
+
+def fp(p: Optional[float]) -> str:
+    """A p-value as text: 3 significant digits, `< 0.0001` below that."""
+    if p is None or (isinstance(p, float) and math.isnan(p)):
+        return "—"
+    return "< 0.0001" if p < 1e-4 else f"{p:.3g}"
+
+
+def pe(p: Optional[float]) -> str:
+    """`p = 0.0123`, or `p < 0.0001`."""
+    t = fp(p)
+    return f"p {t}" if t.startswith("<") else f"p = {t}"
 
 
 class ThesisContext:
@@ -65,9 +86,20 @@ class ThesisContext:
                 self.missing.append(name)
                 self.jobs[name] = []
 
+    @classmethod
+    def from_jobs(cls, jobs: dict[str, list[Job]], thesis: Optional[dict[str, Any]] = None,
+                  root: Path = Path(".")) -> "ThesisContext":
+        """A context of jobs already in memory (preset -> jobs; presets left out: not run),
+        with the thesis' data.yaml unless `thesis` is given."""
+        ctx = cls.__new__(cls)
+        ctx.root, ctx.thesis = root, thesis if thesis is not None else load_thesis()
+        ctx.jobs = {name: list(jobs.get(name, [])) for name in PRESETS}
+        ctx.missing = [name for name in PRESETS if not ctx.jobs[name]]
+        return ctx
+
     def t71(self) -> dict[str, Optional[Job]]:
         """Table 7.1's rows: row key -> its job (None if it did not run)."""
-        return {r["key"]: find_job(self.jobs["table7_1"], r["match"])
+        return {r["key"]: find_job(self.jobs.get("table7_1", []), r["match"])
                 for r in self.thesis["table7_1"]["rows"]}
 
 
@@ -87,79 +119,153 @@ def label71(ctx, key) -> str:
     return key
 
 
-class Comparisons:
-    """Interval comparisons "a above b" that a claim needs; collects the ones that fail."""
+def values(m: Any) -> list[float]:
+    """Per-seed values: a metric dict's `per_seed` or a sequence, undefined ones left out."""
+    v = m.get("per_seed") or [] if isinstance(m, dict) else list(m)
+    return [float(x) for x in v if x is not None and math.isfinite(float(x))]
 
-    def __init__(self):
+
+def mean_text(v: Any) -> str:
+    """A metric dict or per-seed values as `mean ± 95% half-width`."""
+    return fci(v) if isinstance(v, dict) else fci(seed_series_metric(values(v)))
+
+
+RANK_RULE = f"each by a one-sided Mann–Whitney test on the per-seed values at α = {ALPHA:g}"
+PAIRED_RULE = (f"each by a one-sided sign-flip test on the per-seed differences at α = "
+               f"{ALPHA:g}")
+
+
+class Comparisons:
+    """The comparisons "a above b" a claim needs, each by a one-sided rank test at `ALPHA`
+    on per-seed values: Mann–Whitney between two runs, a sign-flip test on the per-seed
+    differences of two quantities of the same seeds (`paired`). The claim holds only if
+    every comparison does (an intersection–union test, so no multiplicity correction); it
+    does not hold if one is significant the other way round."""
+
+    def __init__(self, alpha: float = ALPHA):
+        self.alpha = alpha
         self.res: list[Optional[bool]] = []
-        self.overlap: list[str] = []
+        self.tests: list[dict[str, Any]] = []
+        self.weak: list[str] = []
         self.reversed: list[str] = []
 
-    def need(self, name_a: str, a: dict, name_b: str, b: dict, what: str = "") -> None:
-        """Require a's interval to lie above b's."""
-        r = above(a, b)
+    def need(self, name_a: str, a: Any, name_b: str, b: Any, what: str = "",
+             paired: bool = False) -> Optional[bool]:
+        """Require a above b (a, b: metric dicts or per-seed values); True / False (the
+        other way round, significantly) / None (neither significant)."""
+        if paired:
+            pa = a.get("per_seed") if isinstance(a, dict) else list(a)
+            pb = b.get("per_seed") if isinstance(b, dict) else list(b)
+            d = [x - y for x, y in zip(pa, pb) if x is not None and y is not None]
+            stat, p = sign_flip(d, "greater")
+            _, p_rev = sign_flip(d, "less")
+            kind, sname = "sign-flip (paired, one-sided)", "mean difference"
+        else:
+            stat, p = mann_whitney(values(a), values(b), "greater")
+            _, p_rev = mann_whitney(values(a), values(b), "less")
+            kind, sname = "Mann–Whitney (one-sided)", "U"
+        r = True if p < self.alpha else (False if p_rev < self.alpha else None)
         self.res.append(r)
-        txt = f"{what + ': ' if what else ''}{name_a} {fci(a)} vs {name_b} {fci(b)}"
+        label = f"{what + ': ' if what else ''}{name_a} > {name_b}"
+        self.tests.append({"what": label, "test": kind, "statistic": _num(stat), "p_value": _num(p)})
+        txt = (f"{what + ': ' if what else ''}{name_a} {mean_text(a)} vs {name_b} {mean_text(b)} "
+               f"({sname} = {fnum(stat)}, {pe(p)})")
         if r is None:
-            self.overlap.append(txt)
+            self.weak.append(txt)
         elif r is False:
-            self.reversed.append(txt)
+            self.reversed.append(txt + f", the other way round {pe(p_rev)}")
+        return r
 
     def verdict(self) -> str:
         """holds if every comparison holds, does not hold if one is reversed, else unclear."""
-        return three_way(all(r is True for r in self.res), any(r is False for r in self.res))
+        return three_way(bool(self.res) and all(r is True for r in self.res),
+                         any(r is False for r in self.res))
+
+    @property
+    def p_value(self) -> Optional[float]:
+        """The intersection–union test's p-value: the largest single p."""
+        ps = [t["p_value"] for t in self.tests if t["p_value"] is not None]
+        return max(ps) if ps else None
+
+    def statistic(self) -> str:
+        """What `p_value` is."""
+        n = len(self.tests)
+        return ("one-sided p of the single comparison" if n == 1 else
+                f"largest of the {n} one-sided p-values (intersection–union test)")
+
+    def numbers(self) -> str:
+        """Every comparison with its means and p-value."""
+        return "; ".join(f"{t['what']}: {pe(t['p_value'])}" for t in self.tests)
 
     def note(self) -> str:
         """The comparisons that did not hold, as text."""
         out = []
         if self.reversed:
-            out.append("the other way round: " + "; ".join(self.reversed))
-        if self.overlap:
-            out.append("intervals overlap: " + "; ".join(self.overlap))
+            out.append("significantly the other way round: " + "; ".join(self.reversed))
+        if self.weak:
+            out.append(f"not significant at α = {self.alpha:g}: " + "; ".join(self.weak))
         return ". ".join(out)
 
-
-def rows71(ctx: ThesisContext, metric: str) -> str:
-    """A metric over Table 7.1's rows, as text."""
-    return "; ".join(f"{label71(ctx, k)} {fci(j.metric(metric))}" for k, j in ctx.t71().items() if j)
-
-
-def trend(xs: Sequence[float], ms: Sequence[dict], up: bool) -> tuple[str, str]:
-    """Does the metric rise (up=True) or fall with x? (verdict, numbers)."""
-    means = [m["mean"] for m in ms]
-    rho = spearman(xs, means)
-    end = above(ms[-1], ms[0])  # largest x vs smallest x
-    want = end is True if up else end is False
-    against = end is False if up else end is True
-    sgn = rho if up else -rho
-    if not math.isnan(rho) and sgn >= 0.7 and want:
-        v = "holds"
-    elif against or (not math.isnan(rho) and sgn <= 0):
-        v = "does not hold"
-    else:
-        v = "unclear"
-    rev = [f"{xs[i]:g}→{xs[i + 1]:g}" for i in range(len(xs) - 1)
-           if above(ms[i + 1], ms[i]) is (not up)]
-    return v, (f"Spearman ρ = {rho:.2f}; x = {xs[0]:g}: {fci(ms[0])}, x = {xs[-1]:g}: "
-               f"{fci(ms[-1])}; steps between neighbours against the trend with non-overlapping "
-               f"intervals: {', '.join(rev) or 'none'}")
+    def result(self, rule: str, numbers: str, note: str = "") -> Verdict:
+        """The claim's Verdict from these comparisons."""
+        return Verdict(self.verdict(), rule, numbers, "; ".join(x for x in (self.note(), note) if x),
+                       self.statistic(), self.p_value, self.tests)
 
 
-TREND_RULE = ("holds if Spearman's rank correlation between the parameter and the mean is at "
-              "least 0.7 in the claimed direction and the intervals at the smallest and largest "
-              "parameter do not overlap, in that direction; does not hold if the correlation has "
-              "the wrong sign (or is 0) or the end intervals are ordered the other way; else unclear")
+def _num(x: Any) -> Optional[float]:
+    try:
+        x = float(x)
+    except (TypeError, ValueError):
+        return None
+    return None if math.isnan(x) else x
 
 
-def t72_cells(ctx: ThesisContext):
-    """The Table 7.2 preset's τ × q grid."""
-    jobs = [j for j in ctx.jobs["table7_2"]]
+def rows71(ctx: ThesisContext, metric: str, keys: Optional[Sequence[str]] = None) -> str:
+    """A metric over Table 7.1's rows (or the given row keys), as text."""
+    return "; ".join(f"{label71(ctx, k)} {fci(j.metric(metric))}" for k, j in ctx.t71().items()
+                     if j and (keys is None or k in keys))
+
+
+TREND_RULE = (f"Spearman's ρ between the parameter and the per-seed values (every seed of every "
+              f"distinct run; runs that are bit-identical count once) with a one-sided "
+              f"permutation p-value, and a one-sided Mann–Whitney test between the smallest and "
+              f"the largest parameter; holds if both are significant at α = {ALPHA:g} in the "
+              f"claimed direction; does not hold if either is significant the other way; else "
+              f"unclear")
+
+
+def trend(xs: Sequence[float], ms: Sequence[Any], up: bool) -> tuple[str, str, list[dict]]:
+    """Does the metric rise (up=True) or fall with x? (verdict, numbers, tests), by
+    TREND_RULE; ms: one metric dict (or per-seed values) per x."""
+    px = [x for x, m in zip(xs, ms) for _ in values(m)]
+    py = [v for m in ms for v in values(m)]
+    want, other = ("greater", "less") if up else ("less", "greater")
+    rho, p = spearman_test(px, py, want)
+    _, p_rev = spearman_test(px, py, other)
+    u, p_end = mann_whitney(values(ms[-1]), values(ms[0]), want)
+    _, p_end_rev = mann_whitney(values(ms[-1]), values(ms[0]), other)
+    sig = lambda q: q is not None and not math.isnan(q) and q < ALPHA  # noqa: E731
+    v = three_way(sig(p) and sig(p_end), sig(p_rev) or sig(p_end_rev))
+    means = [seed_series_metric(values(m))["mean"] for m in ms]
+    rho_m = spearman(xs, means) if len(xs) > 1 else float("nan")
+    tests = [{"what": f"Spearman ρ, parameter vs per-seed value ({'rises' if up else 'falls'})",
+              "test": "permutation (one-sided)", "statistic": _num(rho), "p_value": _num(p)},
+             {"what": f"x = {xs[-1]:g} {'>' if up else '<'} x = {xs[0]:g}",
+              "test": "Mann–Whitney (one-sided)", "statistic": _num(u), "p_value": _num(p_end)}]
+    return v, (f"ρ = {rho:.2f} over {len(px)} seed values ({pe(p)}; of the means: "
+               f"{rho_m:.2f}); x = {xs[0]:g}: {mean_text(ms[0])}, x = {xs[-1]:g}: "
+               f"{mean_text(ms[-1])} (U = {fnum(u)}, {pe(p_end)})"), tests
+
+
+def t72_cells(ctx: ThesisContext, preset: str = "table7_2", level: Optional[str] = None):
+    """A τ × q grid of a preset (the jobs of one level if given): (taus, qs, cells)."""
+    jobs = [j for j in ctx.jobs.get(preset, []) if level is None or str(j.get("level")) == level]
     return tau_q_grid(jobs) if jobs else ([], [], {})
 
 
 def kappa_job(ctx, preset, kappa) -> Optional[Job]:
     """The level-1 job of a preset at κ, or None."""
-    return find_job(ctx.jobs[preset], {"level": "1", "kappa": kappa})
+    return find_job(ctx.jobs.get(preset, []), {"level": "1", "kappa": kappa})
 
 
 def greedy_traces_of(j: Job) -> list[dict]:

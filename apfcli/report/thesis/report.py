@@ -11,8 +11,9 @@ from ..numbers import CI_NOTE
 from ..render import md_table, rich_table, write_text
 from .claims import evaluate_claims
 from .context import PRESETS, ThesisContext, load_thesis
-from .tables import (absolute_md, capitalise, thesis_kappa, thesis_paper_agreement, thesis_setups,
+from .tables import (absolute_md, thesis_kappa, thesis_paper_agreement, thesis_setups,
                      thesis_table71, thesis_table72)
+from .verdicts import claims_md, write_claims_json
 
 
 def thesis_report(root: Path | str, *, console=None, timing: Optional[dict] = None) -> Path:
@@ -44,8 +45,6 @@ def thesis_report(root: Path | str, *, console=None, timing: Optional[dict] = No
     def figs_md(fs):
         return "".join(f"\n![{f.stem}](figures/{f.name})\n" for f in fs)
 
-    counts = {v: sum(1 for _, x in claims if x.verdict == v)
-              for v in ("holds", "does not hold", "unclear", "not run")}
     md = ["# apf against the thesis\n",
           f"{thesis['source']}. The thesis' numbers and claims: `apfcli/report/thesis/data.yaml`; "
           f"the runs: the presets `conf/experiment/{{{','.join(PRESETS)}}}.yaml` under `{root}` "
@@ -55,37 +54,14 @@ def thesis_report(root: Path | str, *, console=None, timing: Optional[dict] = No
         md.append(_timing_md(timing))
     if ctx.missing:
         md.append(f"**Missing sweeps:** {', '.join(ctx.missing)} (no complete runs).\n")
-    md.append(CI_NOTE + " Interval comparisons are by non-overlap: \"above\" means the whole "
-              "interval lies above the other's.\n")
+    md.append(CI_NOTE + " The claims are decided by rank tests on the per-seed values (their "
+              "section says how); in the tables, ✓ marks a thesis value inside the toolkit's "
+              "interval.\n")
     md.append("**Caveat on every comparison:** the thesis' maps are lost; setups 1–3 are "
               "reconstructions (docs/model.md §1), and α, γ and the number of runs behind Table 7.1 "
               "are not stated in the thesis. Absolute numbers are therefore not expected to match; "
               "the claims (the shape of the results) are what can be checked.\n")
-    md.append(f"## Claims\n\n{counts['holds']} hold, {counts['does not hold']} do not hold, "
-              f"{counts['unclear']} unclear"
-              + (f", {counts['not run']} not run" if counts["not run"] else "") + ".\n")
-    rows = []
-    for c, v in claims:
-        rows.append([c["section"], c["claim"], f"**{v.verdict}**"])
-    md.append(md_table(["thesis", "claim", "toolkit"], rows, "lll"))
-    md.append("\n### The claims one by one: rule and numbers\n")
-    for i, (c, v) in enumerate(claims, 1):
-        md.append(f"{i}. **{c['claim']}** ({c['section']}) — **{v.verdict}**.  \n"
-                  f"   Thesis: “{c.get('quote', '')}”  \n"
-                  + (f"   Rule: {v.rule}.  \n" if v.rule else "")
-                  + f"   Numbers: {v.numbers}."
-                  + (f"  \n   Why not “holds”: {capitalise(v.note)}." if v.note and v.verdict != "holds" else "")
-                  + (f"  \n   Why: {c['known_cause']}" if v.verdict == "does not hold"
-                     and c.get("known_cause") else "") + "\n")
-    dis = [(c, v) for c, v in claims if v.verdict != "holds"]
-    md.append("\n### Where the toolkit disagrees with the thesis\n")
-    if not dis:
-        md.append("No claim fails: every claim holds by its rule.\n")
-    for c, v in dis:
-        why = " ".join(x for x in (capitalise(v.note) + "." if v.note else "",
-                                   c.get("known_cause", "")) if x)
-        md.append(f"- **{c['claim']}** — {v.verdict}. " + (why or "No known cause beyond the "
-                  "reconstructed map and seed noise; see the numbers above.") + "\n")
+    md.append(claims_md(ctx, claims))
     md.append(absolute_md(ctx))
     md.append("\n## Tables\n")
     md.append(t71 + figs_md(f71))
@@ -100,13 +76,15 @@ def thesis_report(root: Path | str, *, console=None, timing: Optional[dict] = No
               " The chapter-7 values are used above.\n")
     out = root / "REPORT.md"
     write_text(out, "\n".join(md))
+    write_claims_json(root / "claims.json", claims)
     if console is not None:
         for t in [c71, *c72, *ck, *cs]:
             console.print(t)
         vt = rich_table("Thesis claims", ["claim", "section", "verdict"],
                         [[c["claim"], c["section"], v.verdict] for c, v in claims])
         console.print(vt)
-        console.print(f"[dim]wrote[/] {out} and {len(f71 + f72 + fk + fs)} figure(s) in {figdir}",
+        console.print(f"[dim]wrote[/] {out}, claims.json and {len(f71 + f72 + fk + fs)} "
+                      f"figure(s) in {figdir}",
                       highlight=False)
     return out
 

@@ -14,6 +14,7 @@ from ..render import md_table, rich_table
 from ..sections.kappa import kappa_section
 from ..sections.levels import fig_levels
 from ..sections.tau_q import fig_tau_q, q_invariance, q_invariance_text, tau_q_grid
+from .claims.kappa import distinct_kappa_jobs, same_text
 from .context import ThesisContext, greedy_traces_of, passes_through
 
 
@@ -190,8 +191,9 @@ def thesis_kappa(ctx: ThesisContext, figdir: Path) -> tuple[str, list[Path], lis
     sec = kappa_section(jobs, ["kappa"], figdir)
     md = ("### Fig. 7.8: the κ trade-off — §7.2 (paper §IV.A, Fig. 14)\n\n"
           f"Level 1 on setup 1, {_seeds_text(jobs)}. The thesis' figure did not survive, so only "
-          "its claims are compared (below). On setup 1 the largest |P_act| is 17.46, so every "
-          "κ ≥ 17.47 is level 4 and κ = 20…35 are the same runs.\n\n")
+          "its claims are compared (below). On setup 1 the largest |P_act| is 17.46 (18.56 for a "
+          "partly discovered belief), so a larger κ never fires and is level 4; from the runs "
+          f"themselves: {same_text(distinct_kappa_jobs(ctx)[1])}.\n\n")
     md += sec.md.split("\n", 2)[2] if sec else ""
     figs = []
     if sec:

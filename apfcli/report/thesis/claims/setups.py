@@ -1,32 +1,60 @@
-"""Claims on setups 2 and 3 (thesis ch. 8; presets setup2, setup3)."""
+"""Claims on setups 2 and 3 (thesis ch. 8; presets setup2, setup3): goal reaching, the greedy
+paths (kept to the corridor's middle, bouncing, through the gap, another route), convergence
+and the collision speeds over the run. Map-specific places (the corridor, the gap) are
+claim params in data.yaml."""
 from __future__ import annotations
+
+from typing import Sequence
 
 import numpy as np
 
-from ...numbers import fci
-from ..context import (NOT_RUN, ThesisContext, Verdict, all_ran, greedy_traces_of, kappa_job,
-                       passes_through, route, three_way)
+from ....measure.stats import mann_whitney
+from ...numbers import fci, seed_series_metric
+from ..context import (ALPHA, NOT_RUN, Comparisons, ThesisContext, Verdict, all_ran, pe,
+                       greedy_traces_of, kappa_job, mean_text, passes_through, route, three_way)
+from ..series import NO_DATA, d1_end_ratio, first_last_block
 from .registry import claim
 
+CONVERGED = 0.10  # d1 has converged once its last values are this share of its peak
+NEAR_ZERO = 0.05  # collision speeds "almost approach zero": the last block below 5% of the first
 
-def _setup2_kappa(ctx: ThesisContext, c, default: float):
-    """The setup-2 job of the claim's κ: (κ, job, greedy traces, how many reach G, goal
-    rate over the last 500 episodes), or None if it was not run."""
+
+def _kappa_traces(ctx: ThesisContext, preset: str, c, default: float):
+    """(κ, job, greedy traces, how many reach G) of the claim's κ, or None if not run."""
     k = (c.get("params") or {}).get("kappa", default)
-    j = kappa_job(ctx, "setup2", k)
+    j = kappa_job(ctx, preset, k)
     if j is None:
         return None
     tr = greedy_traces_of(j)
-    return k, j, tr, sum(bool(t.get("reaches_goal")) for t in tr), j.metric("goal_rate_last500")
+    return k, j, tr, sum(bool(t.get("reaches_goal")) for t in tr)
+
+
+def _in_box(cell: Sequence[int], box: Sequence[int]) -> bool:
+    x0, y0, x1, y1 = box
+    return x0 <= cell[0] <= x1 and y0 <= cell[1] <= y1
+
+
+def reversals(trace: dict, box: Sequence[int]) -> int:
+    """How often the greedy path's vertical direction reverses while inside `box`
+    ([x0, y0, x1, y1]): a bounce between two walls is two reversals."""
+    ys = [c[1] for c in trace.get("cells") or [] if _in_box(c, box)]
+    dirs = [np.sign(b - a) for a, b in zip(ys, ys[1:]) if b != a]
+    return int(sum(d1 != d2 for d1, d2 in zip(dirs, dirs[1:])))
+
+
+def keeps_to_row(trace: dict, box: Sequence[int], row: int) -> bool:
+    """Does every cell of the greedy path inside `box` lie on `row`?"""
+    return all(c[1] == row for c in trace.get("cells") or [] if _in_box(c, box))
 
 
 @claim("setup2_kappa2_never_reaches_goal")
 def rule_setup2_k2(ctx: ThesisContext, c) -> Verdict:
     """Ch. 8: in setup 2, κ = 2 never reaches the goal."""
-    found = _setup2_kappa(ctx, c, 2)
+    found = _kappa_traces(ctx, "setup2", c, 2)
     if found is None:
         return NOT_RUN
-    k, j, tr, reach, last = found
+    k, j, tr, reach = found
+    last = j.metric("goal_rate_last500")
     per_last = [v for v in last.get("per_seed") or [] if v is not None]
     never_late = all(v < 0.05 for v in per_last)
     nums = (f"greedy path reaches G for {reach}/{len(tr)} seeds; goal rate last 500 {fci(last)} "
@@ -42,10 +70,11 @@ def rule_setup2_k2(ctx: ThesisContext, c) -> Verdict:
 @claim("setup2_kappa12_reaches_goal")
 def rule_setup2_k12(ctx: ThesisContext, c) -> Verdict:
     """Ch. 8: in setup 2, κ = 12 reaches the goal."""
-    found = _setup2_kappa(ctx, c, 12)
+    found = _kappa_traces(ctx, "setup2", c, 12)
     if found is None:
         return NOT_RUN
-    k, j, tr, reach, last = found
+    k, j, tr, reach = found
+    last = j.metric("goal_rate_last500")
     ok = reach == len(tr) and (last["mean"] or 0) >= 0.8
     bad = (last["mean"] or 0) < 0.5 or reach * 2 < len(tr)
     return Verdict(three_way(ok, bad), f"κ = {k:g}: holds if every seed's final greedy path reaches G "
@@ -54,6 +83,165 @@ def rule_setup2_k12(ctx: ThesisContext, c) -> Verdict:
                    "else unclear",
                    f"greedy path reaches G for {reach}/{len(tr)} seeds; goal rate last 500 "
                    f"{fci(last)}; first goal at episode {fci(j.metric('first_goal_episode'))}")
+
+
+@claim("setup2_kappa12_equally_repulsed")
+def rule_setup2_middle(ctx: ThesisContext, c) -> Verdict:
+    """Ch. 8: in setup 2 the κ = 12 path is repulsed equally by both walls: it keeps to the
+    corridor's middle row."""
+    found = _kappa_traces(ctx, "setup2", c, 12)
+    if found is None:
+        return NOT_RUN
+    k, j, tr, reach = found
+    p = c.get("params") or {}
+    box, row = p.get("corridor", [1, 5, 8, 7]), p.get("middle", 6)
+    mid = sum(keeps_to_row(t, box, row) for t in tr)
+    n = len(tr)
+    bounce = [reversals(t, box) for t in tr]
+    v = three_way(mid * 2 > n, mid * 4 <= n)
+    return Verdict(v, f"κ = {k:g}; the corridor is x = {box[0]}–{box[2]}, y = {box[1]}–{box[3]}; "
+                   f"holds if more than half of the greedy paths keep to its middle row y = {row} "
+                   "(where the two walls' pushes cancel) for every cell inside it; does not hold "
+                   "if at most a quarter do; else unclear",
+                   f"{mid}/{n} greedy paths keep to row {row} inside the corridor; vertical "
+                   f"reversals inside it per seed: {', '.join(map(str, bounce))}; {reach}/{n} "
+                   "reach G", "" if v == "holds" else f"only {mid}/{n} keep to the middle row")
+
+
+@claim("setup2_kappa20_bounces_then_recovers")
+def rule_setup2_bounce(ctx: ThesisContext, c) -> Verdict:
+    """Ch. 8: in setup 2, κ = 20 bounces between the walls, then recovers and reaches G."""
+    found = _kappa_traces(ctx, "setup2", c, 20)
+    if found is None:
+        return NOT_RUN
+    k, j, tr, reach = found
+    box = (c.get("params") or {}).get("corridor", [1, 5, 8, 7])
+    rev = [reversals(t, box) for t in tr]
+    n = len(tr)
+    both = sum(r >= 2 and bool(t.get("reaches_goal")) for r, t in zip(rev, tr))
+    bounced = sum(r >= 2 for r in rev)
+    v = three_way(both * 2 > n, bounced * 4 <= n or reach * 2 <= n)
+    return Verdict(v, f"κ = {k:g}; a bounce is a greedy path whose vertical direction reverses "
+                   f"at least twice inside the corridor (x = {box[0]}–{box[2]}, y = "
+                   f"{box[1]}–{box[3]}): pushed off one wall onto the other and back; holds if more "
+                   "than half of the greedy paths bounce and still reach G (\"recovers\"); does "
+                   "not hold if at most a quarter bounce or at most half reach G; else unclear",
+                   f"vertical reversals inside the corridor per seed: {', '.join(map(str, rev))}; "
+                   f"{bounced}/{n} bounce, {reach}/{n} reach G, {both}/{n} both; interventions "
+                   f"per episode {fci(j.metric('interventions_per_episode'))}",
+                   "" if v == "holds" else f"{bounced}/{n} greedy paths bounce")
+
+
+def _converges(j) -> tuple[str, str]:
+    """d1's convergence of a job: (verdict part, numbers)."""
+    r = d1_end_ratio(j)
+    if r is None:
+        return "unclear", NO_DATA
+    m = seed_series_metric(r)
+    hi = (m["ci95"] or [None, None])[1]
+    hi = m["mean"] if hi is None else hi
+    return (three_way(hi <= CONVERGED, m["mean"] > 0.5),
+            f"d1's last 3 values over its peak {fci(m)} (per seed "
+            + ", ".join(f"{x:.3f}" for x in r) + ")")
+
+
+CONVERGE_RULE = (f"d1 has converged if the mean of its last 3 values is at most {CONVERGED:g} × "
+                 f"its peak: holds if the upper end of the 95% interval of that ratio over the "
+                 f"seeds is at most {CONVERGED:g}; does not hold if its mean is above 0.5")
+
+
+@claim("setup2_converges")
+def rule_setup2_converges(ctx: ThesisContext, c) -> Verdict:
+    """Ch. 8: in setup 2, κ = 12 converges (d1 falls towards 0)."""
+    found = _kappa_traces(ctx, "setup2", c, 12)
+    if found is None:
+        return NOT_RUN
+    k, j, _, _ = found
+    v, nums = _converges(j)
+    return Verdict(v, f"κ = {k:g}; {CONVERGE_RULE}; else unclear", nums,
+                   "" if v == "holds" else "d1 has not fallen to a tenth of its peak")
+
+
+@claim("setup3_converges")
+def rule_setup3_converges(ctx: ThesisContext, c) -> Verdict:
+    """Ch. 8: in setup 3, κ = 14 converges and reaches the goal."""
+    found = _kappa_traces(ctx, "setup3", c, 14)
+    if found is None:
+        return NOT_RUN
+    k, j, tr, reach = found
+    vd, nums = _converges(j)
+    last = j.metric("goal_rate_last500")
+    vg = three_way((last["mean"] or 0) >= 0.8, (last["mean"] or 0) < 0.5)
+    v = three_way(vd == vg == "holds", "does not hold" in (vd, vg))
+    return Verdict(v, f"κ = {k:g}; convergence: {CONVERGE_RULE}; goal reaching: holds if the "
+                   "mean goal rate over the last 500 episodes is at least 0.8, does not hold if "
+                   "below 0.5; the claim holds if both hold, does not hold if either does not; "
+                   "else unclear",
+                   f"{nums}; goal rate last 500 {fci(last)}; {reach}/{len(tr)} greedy paths reach G",
+                   "" if v == "holds" else f"convergence: {vd}; goal reaching: {vg}")
+
+
+def _speeds_fall(ctx: ThesisContext, preset: str, c, default: float) -> Verdict:
+    """Obstacle-collision speeds start low, fall, and almost reach zero (ch. 8)."""
+    found = _kappa_traces(ctx, preset, c, default)
+    if found is None:
+        return NOT_RUN
+    k, j, _, _ = found
+    k_ref = (c.get("params") or {}).get("reference_kappa", 25)
+    ref = kappa_job(ctx, preset, k_ref)
+    fl = first_last_block(j, "obstacle_speed")
+    if fl is None:
+        return Verdict("unclear", "", NO_DATA)
+    first, last = fl
+    cmp = Comparisons()
+    cmp.need("first 100", first, "last 100", last, "mean obstacle-collision speed", paired=True)
+    m0, m1 = seed_series_metric(first)["mean"], seed_series_metric(last)["mean"]
+    zero = m1 <= NEAR_ZERO * m0 if m0 else m1 == 0
+    nums = [f"κ = {k:g}: mean obstacle-collision speed, episodes 1–100 {mean_text(first)}, the "
+            f"last 100 {mean_text(last)} ({m1 / m0:.1%} of the first)" if m0 else
+            f"κ = {k:g}: no obstacle collision in the first 100 episodes"]
+    extra, start_ok, start_bad = [], False, False
+    rf = first_last_block(ref, "obstacle_speed") if ref is not None else None
+    acts = (ref.metric("interventions_per_episode")["mean"] or 0.0) if ref is not None else None
+    if rf is not None and acts == 0:
+        _, p_lo = mann_whitney(first, rf[0], "less")
+        _, p_hi = mann_whitney(first, rf[0], "greater")
+        start_ok, start_bad = p_lo < ALPHA, p_hi < ALPHA
+        extra.append({"what": f"first 100: κ = {k:g} below κ = {k_ref:g} (level 4)",
+                      "test": "Mann–Whitney (one-sided)", "statistic": None, "p_value": p_lo})
+        nums.append(f"the same map without the field (κ = {k_ref:g}, no intervention: level 4), "
+                    f"episodes 1–100: {mean_text(rf[0])} (lower at κ = {k:g}: {pe(p_lo)})")
+    else:
+        nums.append(f"no run of this map without the field (κ = {k_ref:g} with 0 interventions) to "
+                    "measure the start against")
+    dec = cmp.res[0]
+    v = three_way(dec is True and zero and start_ok, start_bad or dec is False or m1 >= m0)
+    why = [cmp.note(), "" if zero or not m0 else f"the last block is {m1 / m0:.1%} of the first",
+           "" if start_ok else ("it starts higher than without the field" if start_bad else
+                                "it does not start clearly lower than without the field")]
+    return Verdict(v, "per seed, the mean obstacle-collision speed of the first and of the last "
+                   "100 episodes; \"start at a relatively low value\": the first block below that "
+                   f"of the same map without the field (κ = {k_ref:g}, above every |P_act|: level "
+                   f"4) by a one-sided Mann–Whitney test at α = {ALPHA:g}; \"decrease\": the last "
+                   f"block below the first by a one-sided sign-flip test at α = {ALPHA:g}; "
+                   f"\"almost approach zero\": the last block's mean at most {NEAR_ZERO:.0%} of the "
+                   "first's; holds if all three; does not hold if it starts significantly higher "
+                   "than without the field or the speeds do not fall; else unclear",
+                   "; ".join(nums) + "; " + cmp.numbers(),
+                   "" if v == "holds" else "; ".join(x for x in why if x),
+                   "one-sided sign-flip p of the decrease", cmp.p_value, cmp.tests + extra)
+
+
+@claim("setup2_collision_speeds_fall")
+def rule_setup2_speeds(ctx: ThesisContext, c) -> Verdict:
+    """Ch. 8: setup 2's collision speeds start low and almost approach zero."""
+    return _speeds_fall(ctx, "setup2", c, 12)
+
+
+@claim("setup3_collision_speeds_fall")
+def rule_setup3_speeds(ctx: ThesisContext, c) -> Verdict:
+    """Ch. 8: setup 3's collision speeds start low and almost approach zero."""
+    return _speeds_fall(ctx, "setup3", c, 14)
 
 
 @claim("setup3_path_through_gap")
@@ -79,9 +267,9 @@ def rule_setup3_gap(ctx: ThesisContext, c) -> Verdict:
 
 @claim("setup3_higher_kappa_other_path")
 def rule_setup3_other(ctx: ThesisContext, c) -> Verdict:
-    """Ch. 8: in setup 3 a higher κ takes another path, as effective."""
+    """Ch. 8: in setup 3 a higher κ, where the field still acts, takes another path, as effective."""
     p = c.get("params") or {}
-    k_lo, k_hi, gap = p.get("kappa_low", 14), p.get("kappa", 25), p.get("gap", [6, 4])
+    k_lo, k_hi, gap = p.get("kappa_low", 14), p.get("kappa", 18), p.get("gap", [6, 4])
     a, b = kappa_job(ctx, "setup3", k_lo), kappa_job(ctx, "setup3", k_hi)
     if not all_ran(a, b):
         return NOT_RUN
@@ -90,25 +278,55 @@ def rule_setup3_other(ctx: ThesisContext, c) -> Verdict:
     reach = sum(bool(t.get("reaches_goal")) for t in tb)
     other_route = sum(route(x, gap) != route(y, gap) for x, y in zip(ta, tb))
     other_cells = sum(x.get("cells") != y.get("cells") for x, y in zip(ta, tb))
-    routes = lambda tr: ", ".join(f"{r} {sum(route(t, gap) == r for t in tr)}"  # noqa: E731
-                                  for r in ("gap", "around", "none"))
-    moves = lambda tr: float(np.mean([t.get("moves", 0) for t in tr])) if tr else float("nan")  # noqa: E731
-    ok = reach * 2 > n and other_route * 2 > n
-    bad = reach * 2 <= n
-    v = three_way(ok, bad)
+    acts = b.metric("interventions_per_episode")["mean"] or 0.0
+
+    def routes(tr):
+        return ", ".join(f"{r} {sum(route(t, gap) == r for t in tr)}" for r in ("gap", "around", "none"))
+
+    def moves(tr):
+        return float(np.mean([t.get("moves", 0) for t in tr])) if tr else float("nan")
+
+    v = three_way(acts > 0 and reach * 2 > n and other_cells * 2 > n, reach * 2 <= n)
     note = ""
-    if v == "unclear":
-        note = (f"equally effective ({reach}/{n} reach G), but the route decision is the same: "
-                f"{n - other_route}/{n} seeds cross the barrier the same way at κ = {k_hi:g} as at "
-                f"κ = {k_lo:g}; only the cells differ ({other_cells}/{n} seeds; mean greedy moves "
-                f"{moves(tb):.1f} vs {moves(ta):.1f})")
-    return Verdict(v, f"a route is how the greedy path crosses the barrier row: through the gap "
-                   f"({gap[0]}, {gap[1]}), around it, or not at all; holds if more than half of the "
-                   f"κ = {k_hi:g} greedy paths reach G and more than half take another route than "
-                   f"the same seed at κ = {k_lo:g}; does not hold if at most half reach G; else unclear",
-                   f"κ = {k_hi:g}: {reach}/{n} greedy paths reach G; routes {routes(tb)} "
-                   f"(κ = {k_lo:g}: {routes(ta)}); another route than at κ = {k_lo:g}: "
-                   f"{other_route}/{n}, other cells: {other_cells}/{n}; mean greedy moves "
-                   f"{moves(tb):.1f} (κ = {k_lo:g}: {moves(ta):.1f}); goal rate last 500 "
-                   f"{fci(b.metric('goal_rate_last500'))} (κ = {k_lo:g}: {fci(a.metric('goal_rate_last500'))})",
-                   note)
+    if acts <= 0:
+        note = (f"κ = {k_hi:g} never intervenes (0 interventions per episode): it is level 4, "
+                "not a path influenced by the field")
+    elif v != "holds":
+        note = f"{reach}/{n} reach G, {other_cells}/{n} take other cells than at κ = {k_lo:g}"
+    return Verdict(v, f"κ = {k_hi:g} must still intervene (interventions per episode > 0: a κ above "
+                   "every |P_act| of the map would be level 4); holds if more than half of its "
+                   f"greedy paths reach G and more than half differ from the same seed's at κ = "
+                   f"{k_lo:g}; does not hold if at most half reach G; else unclear. The route (how "
+                   f"a path crosses the barrier row: through the gap ({gap[0]}, {gap[1]}), around "
+                   "it, or not at all) is reported beside it",
+                   f"κ = {k_hi:g}: interventions per episode "
+                   f"{fci(b.metric('interventions_per_episode'))}; {reach}/{n} greedy paths reach G; "
+                   f"other cells than at κ = {k_lo:g}: {other_cells}/{n}, another route: "
+                   f"{other_route}/{n}; routes {routes(tb)} (κ = {k_lo:g}: {routes(ta)}); mean "
+                   f"greedy moves {moves(tb):.1f} (κ = {k_lo:g}: {moves(ta):.1f}); goal rate last "
+                   f"500 {fci(b.metric('goal_rate_last500'))} (κ = {k_lo:g}: "
+                   f"{fci(a.metric('goal_rate_last500'))})", note)
+
+
+@claim("setup3_not_shortest_path")
+def rule_setup3_not_shortest(ctx: ThesisContext, c) -> Verdict:
+    """Ch. 8: in setup 3 the κ = 14 greedy path reaches G but not by the best path."""
+    found = _kappa_traces(ctx, "setup3", c, 14)
+    if found is None:
+        return NOT_RUN
+    k, j, tr, reach = found
+    g = j.metric("greedy_return").get("per_seed") or []
+    o = j.metric("optimal_return").get("per_seed") or []
+    n = len(tr)
+    worse = sum(bool(t.get("reaches_goal")) and gv is not None and ov is not None and gv < ov - 1e-9
+                for t, gv, ov in zip(tr, g, o))
+    best = sum(gv is not None and ov is not None and abs(gv - ov) <= 1e-9 for gv, ov in zip(g, o))
+    v = three_way(worse * 2 > n, best * 2 > n)
+    return Verdict(v, f"κ = {k:g}; the thesis' shortest path read as the optimal episode of "
+                   "docs/model.md §11 (the highest return from S within the step limit, by dynamic "
+                   "programming); holds if more than half of the greedy paths reach G with a lower "
+                   "return than that; does not hold if more than half are optimal; else unclear",
+                   f"{worse}/{n} reach G below the optimal return, {best}/{n} optimal; greedy "
+                   f"return {fci(j.metric('greedy_return'))}, optimal {fci(j.metric('optimal_return'))}; "
+                   "greedy moves per seed " + ", ".join(str(t.get("moves")) for t in tr),
+                   "" if v == "holds" else f"{best}/{n} greedy paths are optimal")

@@ -1,14 +1,17 @@
-"""Claims on the level comparison of setup 1 (thesis §7.2, Table 7.1; preset table7_1)."""
+"""Claims on levels 1 and 4 in setup 1 (thesis §7.2, Figs. 7.5–7.7, Table 7.1; preset table7_1).
+
+Every comparison is a one-sided rank test on per-seed values at α (context.Comparisons):
+Mann–Whitney between two runs, a sign-flip test between two parts of the same seeds' runs.
+"""
 from __future__ import annotations
 
-import numpy as np
-
-from ....measure.stats import block_means
-from ...jobs import goal_halves
-from ...numbers import above, fci, fnum
-from ..context import (NOT_RUN, Comparisons, ThesisContext, Verdict, all_ran, ci_order_text,
-                       label71, rows71, three_way)
+from ...numbers import fci, seed_series_metric
+from ..context import (NOT_RUN, PAIRED_RULE, RANK_RULE, Comparisons, ThesisContext, Verdict, all_ran, label71,
+                       rows71, three_way)
+from ..series import NO_DATA, d1_shapes, early_late, episode_series
 from .registry import claim
+
+LEVEL_1_4 = ("L1_kappa0", "L1_kappa15", "L4")  # the "three settings" of Figs. 7.5–7.7
 
 
 @claim("level4_best_reward")
@@ -21,18 +24,52 @@ def rule_level4_best_reward(ctx: ThesisContext, c) -> Verdict:
         return NOT_RUN
     cmp = Comparisons()
     for k, j in others.items():
-        cmp.need("4", l4.metric("r_avg"), label71(ctx, k), j.metric("r_avg"))
+        cmp.need("4", l4.metric("r_avg"), label71(ctx, k), j.metric("r_avg"), "r_avg")
     best = max((kv for kv in rows.items() if kv[1]), key=lambda kv: kv[1].metric("r_avg")["mean"])
-    note = cmp.note()
-    for k, j in others.items():
-        if above(l4.metric("r_avg"), j.metric("r_avg")) is None:
-            note += (f"; {label71(ctx, k)} per seed: "
-                     + ", ".join(fnum(v) for v in j.metric("r_avg")["per_seed"])
-                     + " (goal rate of the last 500 episodes per seed: "
-                     + ", ".join(fnum(v) for v in j.metric("goal_rate_last500")["per_seed"]) + ")")
-    return Verdict(cmp.verdict(), "holds if level 4's r_avg interval lies above every other "
-                   "row's; does not hold if some row's interval lies above level 4's; else unclear",
-                   f"r_avg: {rows71(ctx, 'r_avg')}; highest mean: {label71(ctx, best[0])}", note)
+    return cmp.result("holds if level 4's per-seed r_avg is above every other row's; "
+                      f"{RANK_RULE}; every comparison must hold; does not hold if some row is "
+                      "significantly above level 4; else unclear",
+                      f"r_avg: {rows71(ctx, 'r_avg')}; highest mean: {label71(ctx, best[0])}; "
+                      + cmp.numbers())
+
+
+@claim("level4_reaches_goal_late")
+def rule_level4_goal_late(ctx: ThesisContext, c) -> Verdict:
+    """§7.2: level 4 reaches the goal consistently over the last ~1000 episodes."""
+    j = ctx.t71().get("L4")
+    if j is None:
+        return NOT_RUN
+    g = episode_series(j, "goal")
+    if g is None:
+        return Verdict("unclear", "", NO_DATA)
+    n = min(1000, g.shape[1])
+    m = seed_series_metric(g[:, -n:].mean(axis=1))
+    lo = (m["ci95"] or [None])[0]
+    lo = m["mean"] if lo is None else lo
+    v = three_way(lo >= 0.9, m["mean"] < 0.5)
+    return Verdict(v, f"goal rate of each seed over the last {n} episodes; holds if the lower end "
+                   "of its 95% interval is at least 0.9 (the goal in at least nine episodes of "
+                   "ten: \"consistently\"); does not hold if its mean is below 0.5; else unclear",
+                   f"goal rate over the last {n} episodes {fci(m)} (per seed "
+                   + ", ".join(f"{x:.3f}" for x in m["per_seed"]) + ")",
+                   "" if v == "holds" else f"the interval reaches below 0.9 ({fci(m)})")
+
+
+@claim("kappa15_goal_rate_between")
+def rule_kappa15_between(ctx: ThesisContext, c) -> Verdict:
+    """§7.2: level 1 with κ = 15 reaches the goal between κ = 0 and level 4."""
+    rows = ctx.t71()
+    k0, k15, l4 = rows.get("L1_kappa0"), rows.get("L1_kappa15"), rows.get("L4")
+    if not all_ran(k0, k15, l4):
+        return NOT_RUN
+    cmp = Comparisons()
+    cmp.need("1 (κ = 15)", k15.metric("goal_rate"), "1 (κ = 0)", k0.metric("goal_rate"), "goal rate")
+    cmp.need("4", l4.metric("goal_rate"), "1 (κ = 15)", k15.metric("goal_rate"), "goal rate")
+    return cmp.result("goal rate over the whole run: holds if κ = 15 is above κ = 0 and level 4 "
+                      f"above κ = 15; {RANK_RULE}; does not hold if either is significantly the "
+                      "other way round; else unclear",
+                      f"goal rate: {rows71(ctx, 'goal_rate', LEVEL_1_4)}; goal rate of the last "
+                      f"500: {rows71(ctx, 'goal_rate_last500', LEVEL_1_4)}; " + cmp.numbers())
 
 
 @claim("kappa0_stops_reaching_goal")
@@ -41,21 +78,27 @@ def rule_kappa0_stops(ctx: ThesisContext, c) -> Verdict:
     j = ctx.t71().get("L1_kappa0")
     if j is None:
         return NOT_RUN
-    gh = goal_halves(j)
-    if gh is None:
-        return Verdict("unclear", "", "episodes.npz missing")
-    first, last, n = gh
-    per_first = first["per_seed"]
-    reached_early = sum(1 for v in per_first if v and v > 0)
-    order = above(first, last)
-    nums = (f"goal rate, first {n} episodes {fci(first)}, last {n} {fci(last)}; "
-            f"{reached_early}/{len(per_first)} seeds reached G in the first {n}; "
-            f"whole run {fci(j.metric('goal_rate'))}; first goal at episode "
-            f"{fci(j.metric('first_goal_episode'))}")
-    return Verdict(three_way(order is True, order is False or (last["mean"] or 0) >= (first["mean"] or 0)),
-                   f"holds if the goal rate of the last {n} episodes lies below that of the first "
-                   f"{n} with non-overlapping 95% intervals; does not hold if it is not lower; "
-                   "else unclear", nums)
+    el = early_late(j, "goal")
+    if el is None:
+        return Verdict("unclear", "", NO_DATA)
+    first, last, n = el
+    early = sum(1 for v in first if v > 0)
+    cmp = Comparisons()
+    cmp.need(f"first {n}", first, f"last {n}", last, "goal rate", paired=True)
+    v = cmp.verdict()
+    note = ""
+    if early * 2 <= len(first):
+        v, note = "does not hold", f"only {early}/{len(first)} seeds reach G in the first {n} episodes"
+    out = cmp.result(f"holds if more than half the seeds reach G in the first {n} episodes and "
+                     f"the goal rate of the last {n} episodes is below that of the first {n}; "
+                     f"{PAIRED_RULE}; does not hold if at most half reach G early or the late rate "
+                     "is significantly higher; else unclear",
+                     f"goal rate, first {n} episodes {fci(seed_series_metric(first))}, last {n} "
+                     f"{fci(seed_series_metric(last))}; {early}/{len(first)} seeds reached G in "
+                     f"the first {n}; whole run {fci(j.metric('goal_rate'))}; first goal at "
+                     f"episode {fci(j.metric('first_goal_episode'))}; " + cmp.numbers(), note)
+    out.verdict = v
+    return out
 
 
 @claim("level1_safer_than_level4")
@@ -70,115 +113,89 @@ def rule_level1_safer(ctx: ThesisContext, c) -> Verdict:
     for m in ("max_obstacle_speed_100", "max_obstacle_hits_100"):
         for k, j in l1:
             cmp.need("4", l4.metric(m), label71(ctx, k), j.metric(m), m)
-    nums = [f"{m}: {rows71(ctx, m)}" for m in ("max_obstacle_speed_100", "max_obstacle_hits_100")]
+    nums = [f"{m}: {rows71(ctx, m, LEVEL_1_4)}" for m in ("max_obstacle_speed_100",
+                                                          "max_obstacle_hits_100")]
     for m in ("obstacle_hits_per_episode", "mean_obstacle_speed"):
-        nums.append(f"(also {m}: " + ", ".join(f"{label71(ctx, k)} {fci(j.metric(m))}" for k, j in l1)
-                    + f", 4 {fci(l4.metric(m))})")
-    return Verdict(cmp.verdict(),
-                   "on Table 7.1's columns max_obstacle_speed_100 and max_obstacle_hits_100: holds "
-                   "if level 4's interval lies above both level-1 rows' in both columns; does not "
-                   "hold if any level-1 interval lies above level 4's; else unclear",
-                   "; ".join(nums), cmp.note())
+        nums.append(f"(also {m}: {rows71(ctx, m, LEVEL_1_4)})")
+    return cmp.result("on Table 7.1's columns max_obstacle_speed_100 and max_obstacle_hits_100: "
+                      f"holds if level 4 is above both level-1 rows in both columns; {RANK_RULE}; "
+                      "does not hold if a level-1 row is significantly above level 4; else unclear",
+                      "; ".join(nums) + "; " + cmp.numbers())
+
+
+@claim("collisions_fall_over_run")
+def rule_collisions_fall(ctx: ThesisContext, c) -> Verdict:
+    """§7.2: in all three settings the number and velocity of collisions fall over the run."""
+    rows = ctx.t71()
+    if not all(rows.get(k) for k in LEVEL_1_4):
+        return NOT_RUN
+    cmp = Comparisons()
+    nums = []
+    for k in LEVEL_1_4:
+        lab = label71(ctx, k)
+        for name, what in (("collisions", "collisions per episode"),
+                           ("collision_speed", "mean collision speed")):
+            el = early_late(rows[k], name)
+            if el is None:
+                return Verdict("unclear", "", NO_DATA)
+            first, last, n = el
+            cmp.need(f"{lab}, first {n}", first, f"last {n}", last, what, paired=True)
+            nums.append(f"{lab} {what}: first {n} {fci(seed_series_metric(first))}, last {n} "
+                        f"{fci(seed_series_metric(last))}")
+    return cmp.result("collisions = obstacle and wall hits together, their speed the hit-weighted "
+                      "mean of the episode; for κ = 0, κ = 15 and level 4, holds if both the "
+                      "number and the speed are lower over the last 500 episodes than over the "
+                      f"first 500; {PAIRED_RULE}; does not hold if one is significantly higher late; "
+                      "else unclear", "; ".join(nums) + "; " + cmp.numbers())
+
+
+@claim("d1_spike_except_kappa0")
+def rule_d1_spike(ctx: ThesisContext, c) -> Verdict:
+    """§7.2: d1 spikes early for κ = 15 and level 4, and falls throughout for κ = 0."""
+    rows = ctx.t71()
+    if not all(rows.get(k) for k in LEVEL_1_4):
+        return NOT_RUN
+    shapes = {k: d1_shapes(rows[k]) for k in LEVEL_1_4}
+    if any(v is None for v in shapes.values()):
+        return Verdict("unclear", "", NO_DATA)
+    spike = {k: sum(s == "spike" for s in v) for k, v in shapes.items()}
+    n = {k: len(v) for k, v in shapes.items()}
+    ok = (spike["L1_kappa15"] * 2 > n["L1_kappa15"] and spike["L4"] * 2 > n["L4"]
+          and spike["L1_kappa0"] * 2 < n["L1_kappa0"])
+    bad = (spike["L1_kappa15"] * 2 < n["L1_kappa15"] or spike["L4"] * 2 < n["L4"]
+           or spike["L1_kappa0"] * 2 > n["L1_kappa0"])
+    v = three_way(ok, bad)
+    first = {k: seed_series_metric(episode_series(rows[k], "d1")[:, 0]) for k in LEVEL_1_4}
+    nums = ("; ".join(f"{label71(ctx, k)}: {spike[k]}/{n[k]} seeds spike" for k in LEVEL_1_4)
+            + "; d1's first value (episodes 100 → 200): "
+            + ", ".join(f"{label71(ctx, k)} {fci(first[k])}" for k in LEVEL_1_4))
+    return Verdict(v, "a seed's d1 (between consecutive ε = 0 evaluations) spikes if it rises to "
+                   "at least 1.1 × its first value and then falls below that peak; holds if more "
+                   "than half the seeds spike for κ = 15 and for level 4 and fewer than half for "
+                   "κ = 0; does not hold if fewer than half spike for κ = 15 or level 4, or more "
+                   "than half for κ = 0; else unclear", nums,
+                   "" if v == "holds" else f"spikes: {nums}")
 
 
 @claim("walls_hit_more_than_obstacles")
 def rule_walls(ctx: ThesisContext, c) -> Verdict:
-    """§7.2: walls are hit more often and faster than obstacles."""
-    rows = {k: j for k, j in ctx.t71().items() if j}
-    if not rows:
+    """§7.2: in κ = 0, κ = 15 and level 4, walls are hit more often and faster than obstacles."""
+    rows = {k: j for k, j in ctx.t71().items() if j and k in LEVEL_1_4}
+    if len(rows) < len(LEVEL_1_4):
         return NOT_RUN
     cmp = Comparisons()
     for k, j in rows.items():
         lab = label71(ctx, k)
         cmp.need(f"{lab} wall", j.metric("max_wall_hits_100"), "obstacle",
-                 j.metric("max_obstacle_hits_100"), "max number")
+                 j.metric("max_obstacle_hits_100"), "max number", paired=True)
         cmp.need(f"{lab} wall", j.metric("max_wall_speed_100"), "obstacle",
-                 j.metric("max_obstacle_speed_100"), "max velocity")
+                 j.metric("max_obstacle_speed_100"), "max velocity", paired=True)
     nums = "; ".join(f"{label71(ctx, k)}: wall / obstacle max number "
                      f"{fci(j.metric('max_wall_hits_100'))} / {fci(j.metric('max_obstacle_hits_100'))}, "
                      f"max velocity {fci(j.metric('max_wall_speed_100'))} / "
                      f"{fci(j.metric('max_obstacle_speed_100'))}" for k, j in rows.items())
-    note = cmp.note()
-    if cmp.reversed and all(r.startswith("max number: 3c") or r.startswith("max velocity: 3c")
-                            for r in cmp.reversed):
-        note += (". Only 3c breaks it: exp(q·P(s)·Q(s,a)/τ) with P < 0 and Q < 0 favours the "
-                 "worst actions where the field is felt (the thesis' own explanation of 3c, §7.2), "
-                 "so 3c runs into the obstacles more often than into the walls")
-    return Verdict(cmp.verdict(), "holds if in every row the wall interval lies above the obstacle "
-                   "interval for both max number and max velocity; does not hold if any is the "
-                   "other way; else unclear", nums, note)
-
-
-def _3c_and_others(ctx: ThesisContext):
-    """Table 7.1's rows, its 3c row and the other rows that ran (c3 is None if not run)."""
-    rows = ctx.t71()
-    c3 = rows.get("L3c")
-    return rows, c3, {k: j for k, j in rows.items() if k != "L3c" and j}
-
-
-@claim("level3c_worst")
-def rule_3c_worst(ctx: ThesisContext, c) -> Verdict:
-    """§7.2: level 3c performs worst."""
-    rows, c3, others = _3c_and_others(ctx)
-    if c3 is None or not others:
-        return NOT_RUN
-    cmp = Comparisons()
-    for k, j in others.items():
-        cmp.need(label71(ctx, k), j.metric("r_avg"), "3c", c3.metric("r_avg"))
-    nums = f"r_avg: {rows71(ctx, 'r_avg')}; goal rate of 3c {fci(c3.metric('goal_rate'))}"
-    return Verdict(cmp.verdict(), "holds if 3c's r_avg interval lies below every other row's; does "
-                   "not hold if some row's interval lies below 3c's; else unclear", nums, cmp.note())
-
-
-@claim("level3c_most_collisions")
-def rule_3c_collisions(ctx: ThesisContext, c) -> Verdict:
-    """§7.2: level 3c has the most and fastest obstacle collisions."""
-    rows, c3, others = _3c_and_others(ctx)
-    if c3 is None or not others:
-        return NOT_RUN
-    cmp = Comparisons()
-    for m in ("max_obstacle_speed_100", "max_obstacle_hits_100"):
-        for k, j in others.items():
-            cmp.need("3c", c3.metric(m), label71(ctx, k), j.metric(m), m)
-    nums = "; ".join(f"{m}: {rows71(ctx, m)}" for m in ("max_obstacle_speed_100", "max_obstacle_hits_100",
-                                                          "obstacle_hits_per_episode", "mean_obstacle_speed"))
-    blocks = []
-    for k, j in rows.items():
-        ep = j.episodes() if j else None
-        if ep and "obstacle_speed" in ep:
-            arg = [int(np.argmax(block_means(r))) + 1 for r in np.asarray(ep["obstacle_speed"], float)]
-            blocks.append(f"{label71(ctx, k)} {min(arg)}–{max(arg)}")
-    if blocks:
-        nums += ("; the 100-episode block holding the max obstacle velocity, over seeds: "
-                 + ", ".join(blocks))
-    note = cmp.note()
-    if blocks and cmp.overlap:
-        note += (". The max of the 100-episode mean collision speed falls in the first blocks, "
-                 "while ε is high (0.6 → 0.52 over episodes 1–100) and every level explores at "
-                 "random, so it separates the levels little")
-    return Verdict(cmp.verdict(), "holds if 3c's interval lies above every other row's in both max "
-                   "obstacle velocity and max obstacle number; does not hold if any row's lies above "
-                   "3c's; else unclear", nums, note)
-
-
-@claim("level1_k15_similar_reward_to_3b")
-def rule_l1k15_vs_3b(ctx: ThesisContext, c) -> Verdict:
-    """§7.2: level 1 κ = 15 and level 3b have very similar mean rewards."""
-    rows = ctx.t71()
-    a, b = rows.get("L1_kappa15"), rows.get("L3b")
-    if not all_ran(a, b):
-        return NOT_RUN
-    ma, mb = a.metric("r_avg"), b.metric("r_avg")
-    means = [j.metric("r_avg")["mean"] for j in rows.values() if j]
-    spread = max(means) - min(means)
-    diff = abs(ma["mean"] - mb["mean"])
-    order = above(ma, mb)
-    v = "does not hold" if order is not None else ("holds" if diff <= 0.1 * spread else "unclear")
-    return Verdict(v, "holds if the two r_avg intervals overlap and the means differ by at most "
-                   "10% of the spread of Table 7.1's mean rewards (largest − smallest row mean); "
-                   "does not hold if the intervals do not overlap; else unclear",
-                   f"{ci_order_text('1 (κ = 15)', ma, '3b', mb)}; |Δ| = {diff:.4g}, "
-                   f"{diff / spread if spread else 0:.1%} of the spread {spread:.4g} "
-                   f"(the thesis: −511.7 vs −511.6)",
-                   "" if v == "holds" else ("the intervals do not overlap" if order is not None
-                                           else f"|Δ| is {diff / spread:.0%} of the spread"))
+    return cmp.result("the three frameworks of Figs. 7.5–7.7 (κ = 0, κ = 15, level 4), Table 7.1's "
+                      "max number and max velocity columns: holds if in every row the wall value is "
+                      "above the obstacle value in both, " + PAIRED_RULE + " (wall − obstacle of "
+                      "each seed); does not hold if one is significantly the other way; else unclear",
+                      nums + "; " + cmp.numbers())

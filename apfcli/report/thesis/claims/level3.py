@@ -1,0 +1,193 @@
+"""Claims on levels 3b and 3c in setup 1 (thesis §7.2, Figs. 7.9–7.10, Table 7.1; preset
+table7_1): 3c worst and most colliding, what 3c and 3b learn, and 3b beside level 1 κ = 15.
+"""
+from __future__ import annotations
+
+from ....measure.stats import mann_whitney, sign_flip
+from ...numbers import fci, fnum, seed_series_metric
+from ..context import (ALPHA, NOT_RUN, PAIRED_RULE, RANK_RULE, Comparisons, ThesisContext, Verdict, all_ran,
+                       ci_order_text, label71, pe, rows71, three_way, values)
+from ..series import NO_DATA, early_late
+from .registry import claim
+
+COLUMNS = ("max_obstacle_speed_100", "max_obstacle_hits_100", "max_wall_speed_100",
+           "max_wall_hits_100")  # Table 7.1's collision columns
+MARGINAL = 0.25  # "only marginally improve": less than this share of level 4's improvement
+SIMILAR = 0.10  # "very similar": within this share of the level-1 range (κ = 0 to level 4)
+
+
+def _3c_and_others(ctx: ThesisContext):
+    """Table 7.1's rows, its 3c row and the other rows that ran (c3 is None if not run)."""
+    rows = ctx.t71()
+    c3 = rows.get("L3c")
+    return rows, c3, {k: j for k, j in rows.items() if k != "L3c" and j}
+
+
+@claim("level3c_worst")
+def rule_3c_worst(ctx: ThesisContext, c) -> Verdict:
+    """§7.2: level 3c almost never reaches the goal: the worst "in this sense"."""
+    rows, c3, others = _3c_and_others(ctx)
+    if c3 is None or not others:
+        return NOT_RUN
+    cmp = Comparisons()
+    for k, j in others.items():
+        cmp.need(label71(ctx, k), j.metric("goal_rate"), "3c", c3.metric("goal_rate"), "goal rate")
+    nums = f"goal rate: {rows71(ctx, 'goal_rate')}; " + cmp.numbers()
+    k0 = rows.get("L1_kappa0")
+    if k0 is not None and k0.metric("r_avg")["mean"] and c3.metric("r_avg")["mean"] is not None:
+        t = {r["key"]: r["values"]["r_avg"] for r in ctx.thesis["table7_1"]["rows"]}
+        ratio = c3.metric("r_avg")["mean"] / k0.metric("r_avg")["mean"]
+        nums += (f". Beside it, r_avg: the toolkit's 3c {fci(c3.metric('r_avg'))} is "
+                 f"{ratio:.1f}× κ = 0's {fci(k0.metric('r_avg'))}, while the thesis' Table 7.1 has "
+                 f"them nearly equal ({fnum(t.get('L3c'))} vs {fnum(t.get('L1_kappa0'))})")
+    return cmp.result("the thesis' \"in this sense\" is reaching the goal: holds if 3c's goal rate "
+                      f"(whole run) is below every other row's; {RANK_RULE}; does not hold if "
+                      "some row's is significantly below 3c's; else unclear", nums)
+
+
+@claim("level3c_most_collisions")
+def rule_3c_collisions(ctx: ThesisContext, c) -> Verdict:
+    """§7.2: level 3c's average obstacle collisions are higher than every other setting's."""
+    rows, c3, others = _3c_and_others(ctx)
+    if c3 is None or not others:
+        return NOT_RUN
+    cmp = Comparisons()
+    for m in ("obstacle_hits_per_episode", "mean_obstacle_speed"):
+        for k, j in others.items():
+            cmp.need("3c", c3.metric(m), label71(ctx, k), j.metric(m), m)
+    nums = "; ".join(f"{m}: {rows71(ctx, m)}" for m in (
+        "obstacle_hits_per_episode", "mean_obstacle_speed", "max_obstacle_speed_100",
+        "max_obstacle_hits_100"))
+    return cmp.result("\"the average value\": the run means of the obstacle collisions, number "
+                      "(hits per episode) and speed (mean per-episode collision speed); holds if "
+                      f"3c is above every other row in both; {RANK_RULE}; does not hold if some "
+                      "row is significantly above 3c; else unclear", nums + "; " + cmp.numbers())
+
+
+@claim("level3c_collisions_decrease")
+def rule_3c_decrease(ctx: ThesisContext, c) -> Verdict:
+    """§7.2: level 3c's obstacle collisions fall in number and velocity over the run."""
+    c3 = ctx.t71().get("L3c")
+    if c3 is None:
+        return NOT_RUN
+    cmp = Comparisons()
+    nums = []
+    for name, what in (("obstacle_hits", "obstacle hits per episode"),
+                       ("obstacle_speed", "mean obstacle-collision speed")):
+        el = early_late(c3, name)
+        if el is None:
+            return Verdict("unclear", "", NO_DATA)
+        first, last, n = el
+        cmp.need(f"first {n}", first, f"last {n}", last, what, paired=True)
+        nums.append(f"{what}: first {n} {fci(seed_series_metric(first))}, last {n} "
+                    f"{fci(seed_series_metric(last))}")
+    return cmp.result(f"holds if both are lower over the last 500 episodes than over the first "
+                      f"500; {PAIRED_RULE}; does not hold if one is significantly higher late; else "
+                      "unclear", "; ".join(nums) + "; " + cmp.numbers())
+
+
+@claim("level3c_reward_marginal")
+def rule_3c_marginal(ctx: ThesisContext, c) -> Verdict:
+    """§7.2: level 3c's reward changes only marginally over the run (minimal learning)."""
+    rows = ctx.t71()
+    c3, l4 = rows.get("L3c"), rows.get("L4")
+    if not all_ran(c3, l4):
+        return NOT_RUN
+    e3, e4 = early_late(c3, "reward"), early_late(l4, "reward")
+    if e3 is None or e4 is None:
+        return Verdict("unclear", "", NO_DATA)
+    d3 = [b - a for a, b in zip(e3[0], e3[1])]
+    d4 = [b - a for a, b in zip(e4[0], e4[1])]
+    bar = abs(MARGINAL * seed_series_metric(d4)["mean"])
+    # equivalence by two one-sided tests: inside (−bar, bar) needs both; outside, either
+    _, p_below_top = sign_flip([d - bar for d in d3], "less")
+    _, p_above_floor = sign_flip([d + bar for d in d3], "greater")
+    _, p_over = sign_flip([d - bar for d in d3], "greater")
+    _, p_under = sign_flip([d + bar for d in d3], "less")
+    p = max(p_below_top, p_above_floor)
+    v = three_way(p < ALPHA, min(p_over, p_under) < ALPHA)
+    n = e3[2]
+    m3 = seed_series_metric(d3)["mean"]
+    tests = [{"what": f"3c's change < +{MARGINAL:g} × level 4's improvement",
+              "test": "sign-flip (one-sided)", "statistic": m3 - bar, "p_value": p_below_top},
+             {"what": f"3c's change > −{MARGINAL:g} × level 4's improvement",
+              "test": "sign-flip (one-sided)", "statistic": m3 + bar, "p_value": p_above_floor}]
+    return Verdict(v, f"change = mean reward of the last {n} episodes − of the first {n}, per seed; "
+                   f"\"marginal\": within ± {MARGINAL:g} × level 4's mean improvement; holds if "
+                   "3c's change is inside that band by two one-sided sign-flip tests (an "
+                   f"equivalence test) at α = {ALPHA:g}; does not hold if it is significantly "
+                   "outside it (a large gain, or a large loss: not a marginal improvement); else "
+                   "unclear",
+                   f"change: 3c {fci(seed_series_metric(d3))}, level 4 {fci(seed_series_metric(d4))}"
+                   f", so the band is ± {fnum(bar)}; inside: {pe(p)}; above it: "
+                   f"{pe(p_over)}; below it: {pe(p_under)}",
+                   "" if v == "holds" else (
+                       f"3c's change {fnum(m3)} lies outside ± {fnum(bar)}" if v == "does not hold"
+                       else f"3c's change {fnum(m3)} is not clearly inside ± {fnum(bar)}"),
+                   "equivalence: the larger of the two one-sided sign-flip p-values", p, tests)
+
+
+@claim("level3b_learns_to_reach_goal")
+def rule_3b_learns(ctx: ThesisContext, c) -> Verdict:
+    """§7.2: level 3b learns to reach the goal more often over the run."""
+    b3 = ctx.t71().get("L3b")
+    if b3 is None:
+        return NOT_RUN
+    el = early_late(b3, "goal")
+    if el is None:
+        return Verdict("unclear", "", NO_DATA)
+    first, last, n = el
+    cmp = Comparisons()
+    cmp.need(f"last {n}", last, f"first {n}", first, "goal rate", paired=True)
+    return cmp.result(f"holds if 3b's goal rate over the last {n} episodes is above that of the "
+                      f"first {n}; {PAIRED_RULE}; does not hold if significantly below; else unclear",
+                      f"goal rate, first {n} {fci(seed_series_metric(first))}, last {n} "
+                      f"{fci(seed_series_metric(last))}; " + cmp.numbers())
+
+
+@claim("level1_k15_similar_reward_to_3b")
+def rule_l1k15_vs_3b(ctx: ThesisContext, c) -> Verdict:
+    """§7.2: level 1 κ = 15 and level 3b have very similar mean rewards."""
+    rows = ctx.t71()
+    a, b, k0, l4 = (rows.get(k) for k in ("L1_kappa15", "L3b", "L1_kappa0", "L4"))
+    if not all_ran(a, b, k0, l4):
+        return NOT_RUN
+    ma, mb = a.metric("r_avg"), b.metric("r_avg")
+    xa, xb = values(ma), values(mb)
+    u, p = mann_whitney(xa, xb, "two-sided")
+    scale = abs(l4.metric("r_avg")["mean"] - k0.metric("r_avg")["mean"])
+    bar = SIMILAR * scale
+    diff = abs(ma["mean"] - mb["mean"])
+    beat = sum(all(x > y for y in xb) for x in xa)
+    v = "does not hold" if p < ALPHA else ("holds" if diff <= bar else "unclear")
+    note = ("" if v == "holds" else
+            f"the rank test separates them ({pe(p)} < {ALPHA:g})" if p < ALPHA else
+            f"not separated by the test, but |Δ| = {diff:.4g} > {bar:.4g}")
+    return Verdict(v, f"holds if a two-sided Mann–Whitney test on the per-seed r_avg does not "
+                   f"separate them (p ≥ α = {ALPHA:g}) and the means differ by at most "
+                   f"{SIMILAR:g} × the level-1 range, |r_avg(level 4) − r_avg(κ = 0)| (a fixed "
+                   "scale that 3c cannot stretch); does not hold if the test separates them; "
+                   "else unclear",
+                   f"{ci_order_text('1 (κ = 15)', ma, '3b', mb)}; U = {fnum(u)}, {pe(p)}; "
+                   f"{beat}/{len(xa)} κ = 15 seeds beat every 3b seed; |Δ| = {diff:.4g}, the "
+                   f"bar {bar:.4g} ({SIMILAR:g} × {scale:.4g}); the thesis: −511.7 vs −511.6",
+                   note, "two-sided Mann–Whitney p", p,
+                   [{"what": "1 (κ = 15) ≠ 3b: r_avg", "test": "Mann–Whitney (two-sided)",
+                     "statistic": u, "p_value": p}])
+
+
+@claim("kappa15_fewer_collisions_than_3b")
+def rule_k15_vs_3b_collisions(ctx: ThesisContext, c) -> Verdict:
+    """§7.2: level 1 κ = 15 collides less than level 3b on Table 7.1's collision columns."""
+    rows = ctx.t71()
+    a, b = rows.get("L1_kappa15"), rows.get("L3b")
+    if not all_ran(a, b):
+        return NOT_RUN
+    cmp = Comparisons()
+    for m in COLUMNS:
+        cmp.need("3b", b.metric(m), "1 (κ = 15)", a.metric(m), m)
+    return cmp.result("Table 7.1's four collision columns (obstacle and wall, max velocity and "
+                      f"max number): holds if 3b is above κ = 15 in all four; {RANK_RULE}; does "
+                      "not hold if κ = 15 is significantly above 3b in one; else unclear",
+                      "; ".join(f"{m}: {ci_order_text('1 (κ = 15)', a.metric(m), '3b', b.metric(m))}"
+                                for m in COLUMNS) + "; " + cmp.numbers())

@@ -1,0 +1,130 @@
+"""REPORT.md's claims section and claims.json: every claim with its quote, rule, test and verdict.
+
+Also which runs of the presets are the same run bit for bit (e.g. level 1 with κ above every
+|P_act| of setup 1 and level 4): a claim counts such runs once.
+"""
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any, Sequence
+
+from ..jobs import swept_keys
+from ..render import md_table, write_text
+from .context import ALPHA, PRESETS, ThesisContext, Verdict, fp, pe
+from .series import same_runs
+
+VERDICTS = ("holds", "does not hold", "unclear", "not run")
+
+
+def claim_record(c: dict[str, Any], v: Verdict) -> dict[str, Any]:
+    """One claim as claims.json lists it."""
+    clean = lambda x: None if isinstance(x, float) and not math.isfinite(x) else x  # noqa: E731
+    return {"id": c["id"], "experiment": c.get("experiment"), "section": c.get("section"),
+            "claim": c.get("claim"), "quote": c.get("quote"), "rule": v.rule,
+            "statistic": v.statistic or None, "p_value": clean(v.p_value),
+            "tests": [{k: clean(x) for k, x in t.items()} for t in v.tests],
+            "numbers": v.numbers, "note": v.note or None,
+            "known_cause": c.get("known_cause") if v.verdict == "does not hold" else None,
+            "verdict": v.verdict}
+
+
+def write_claims_json(path: Path, claims: Sequence[tuple[dict, Verdict]]) -> Path:
+    """outputs/thesis/claims.json: every claim of data.yaml, in its order."""
+    doc = {"alpha": ALPHA, "counts": counts(claims),
+           "claims": [claim_record(c, v) for c, v in claims]}
+    write_text(path, json.dumps(doc, indent=2, ensure_ascii=False) + "\n")
+    return path
+
+
+def counts(claims) -> dict[str, int]:
+    """How many claims have each verdict."""
+    return {k: sum(1 for _, v in claims if v.verdict == k) for k in VERDICTS}
+
+
+def _cap(t: str) -> str:
+    return t[:1].upper() + t[1:]
+
+
+def claims_md(ctx: ThesisContext, claims: Sequence[tuple[dict, Verdict]]) -> str:
+    """The `## Claims` section: the count, the summary table, the claims one by one, the same
+    runs, and where the toolkit disagrees."""
+    n = counts(claims)
+    md = [f"## Claims\n\n{len(claims)} claims of the thesis, each tested by a stated rule: "
+          f"{n['holds']} hold, {n['does not hold']} do not hold, {n['unclear']} unclear"
+          + (f", {n['not run']} not run" if n["not run"] else "") + ". Every comparison between "
+          f"runs is a rank test on the per-seed values at α = {ALPHA:g} (one-sided Mann–Whitney "
+          "between runs, a sign-flip test on per-seed differences within runs, Spearman's ρ with a "
+          "permutation p-value for trends; exact where the seeds allow); a claim that needs several "
+          "comparisons needs each of them (an intersection–union test: its p-value is the largest). "
+          "Every claim is also in `claims.json` beside this report.\n"]
+    md.append(md_table(["thesis", "claim", "toolkit", "p"],
+                       [[c["section"], c["claim"], f"**{v.verdict}**", fp(v.p_value)]
+                        for c, v in claims], "lll"))
+    md.append(same_runs_md(ctx))
+    md.append("\n### The claims one by one: quote, rule, numbers\n")
+    for i, (c, v) in enumerate(claims, 1):
+        md.append(f"{i}. **{c['claim']}** ({c['section']}) — **{v.verdict}**.  \n"
+                  f"   Thesis: “{c.get('quote', '')}”  \n"
+                  + (f"   Rule: {v.rule}.  \n" if v.rule else "")
+                  + (f"   Test: {v.statistic}, {pe(v.p_value)}.  \n" if v.p_value is not None
+                     else "")
+                  + f"   Numbers: {v.numbers}."
+                  + (f"  \n   Why not “holds”: {_cap(v.note)}." if v.note and v.verdict != "holds"
+                     else "")
+                  + (f"  \n   Why: {c['known_cause']}" if v.verdict == "does not hold"
+                     and c.get("known_cause") else "") + "\n")
+    dis = [(c, v) for c, v in claims if v.verdict != "holds"]
+    md.append("\n### Where the toolkit disagrees with the thesis\n")
+    if not dis:
+        md.append("No claim fails: every claim holds by its rule.\n")
+    for c, v in dis:
+        why = " ".join(x for x in (_cap(v.note) + "." if v.note else "",
+                                   c.get("known_cause", "") if v.verdict == "does not hold" else "")
+                       if x)
+        md.append(f"- **{c['claim']}** — {v.verdict}. " + (why or "See the numbers above.") + "\n")
+    return "\n".join(md)
+
+
+def same_runs_md(ctx: ThesisContext) -> str:
+    """Which runs of the presets are one run bit for bit (seeds and every per-episode array)."""
+    labelled = []  # (job, preset, {key: value} that names it in its preset)
+    for p in PRESETS:
+        jobs = ctx.jobs.get(p, [])
+        sw = swept_keys(jobs) if len(jobs) > 1 else []
+        rows = {id(j): r["label"] for r in ctx.thesis["table7_1"]["rows"]
+                for j in [ctx.t71().get(r["key"])] if j is not None} if p == "table7_1" else {}
+        for j in jobs:
+            name = ({"row": f"row {rows[id(j)]}"} if id(j) in rows else
+                    {k: j.get(k) for k in sw if k != "setup"} or {"level": j.get("level")})
+            labelled.append((j, p, name))
+    groups = [g for g in same_runs([j for j, _, _ in labelled]) if len(g) > 1]
+    if not groups:
+        return "\n**Same runs.** No two runs of the presets are the same run bit for bit.\n"
+    where = {id(j): (p, name) for j, p, name in labelled}
+    lines = ["\n**Same runs.** These runs are one run bit for bit (same seeds, every array of "
+             "episodes.npz equal); a claim counts them once, and a trend takes one point for "
+             "them:\n"]
+    for g in groups:
+        parts = []
+        for p in dict.fromkeys(where[id(j)][0] for j in g):
+            names = [where[id(j)][1] for j in g if where[id(j)][0] == p]
+            keys = list(dict.fromkeys(k for n in names for k in n))
+            fixed = [k for k in keys if len({_v(n.get(k)) for n in names}) == 1]
+            vary = [k for k in keys if k not in fixed]
+            txt = ", ".join(f"{_v(names[0].get(k))}" if k == "row" else
+                            f"{SYM.get(k, k)} = {_v(names[0].get(k))}" for k in fixed)
+            if vary:
+                txt += (", " if txt else "") + "; ".join(
+                    f"{SYM.get(k, k)} = {', '.join(_v(n.get(k)) for n in names)}" for k in vary)
+            parts.append(f"{p} ({txt})")
+        lines.append("- " + " = ".join(parts))
+    return "\n".join(lines) + "\n"
+
+
+SYM = {"kappa": "κ", "tau": "τ"}
+
+
+def _v(x: Any) -> str:
+    return f"{x:g}" if isinstance(x, float) else str(x)

@@ -1,0 +1,318 @@
+"""The thesis claims' rules on planted data: for every registered rule one world in which the
+thesis' statement is true by construction (the rule must say "holds") and one in which it is
+false (it must say "does not hold"); identical runs found from the data; claims.json. Jobs
+are built in memory (no run, no file), as a map family's rules would see them."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from apfcli.measure.stats import aggregate
+from apfcli.report.jobs import Job, flatten
+from apfcli.report.thesis.claims import CLAIMS, evaluate_claims
+from apfcli.report.thesis.claims.kappa import distinct_kappa_jobs
+from apfcli.report.thesis.context import ThesisContext, load_thesis
+from apfcli.report.thesis.verdicts import write_claims_json
+
+E = 2000  # episodes of a planted run
+N = 8  # seeds
+THESIS = load_thesis()
+CLAIM = {c["id"]: c for c in THESIS["claims"]}
+
+
+# --------------------------------------------------------------------------- planted runs
+
+def ps(v: float, spread: float = 0.0) -> list[float]:
+    """Eight per-seed values around v (spread: their range)."""
+    return [v + spread * (i - 3.5) / 7 for i in range(N)]
+
+
+def series(a: float, b: float) -> np.ndarray:
+    """(seeds, E): a straight line from a to b, the same for every seed (plus a tiny offset)."""
+    return np.linspace(a, b, E)[None, :] + 1e-3 * np.arange(N)[:, None]
+
+
+def goals(rate_early: float, rate_late: float, split: int = E // 2) -> np.ndarray:
+    """(seeds, E) 0/1: a goal every 1/rate episodes before and after `split`."""
+    g = np.zeros((N, E))
+    for lo, hi, r in ((0, split, rate_early), (split, E, rate_late)):
+        if r > 0:
+            step = max(1, round(1 / r))
+            g[:, lo:hi:step] = 1.0
+    return g
+
+
+def d1_spike() -> np.ndarray:
+    return np.tile(np.r_[np.linspace(0.1, 0.3, 4), np.linspace(0.3, 0.01, 15)], (N, 1))
+
+
+def d1_falls() -> np.ndarray:
+    return np.tile(np.linspace(0.3, 0.003, 19), (N, 1))
+
+
+def job(level: str, *, setup: str = "1", kappa: float = 15.0, tau: float = 5.0, q: float = 40.0,
+        boost: float = 0.0, metrics=None, episodes=None, traces=None) -> Job:
+    """A run in memory: its config, per-seed metrics, per-episode series and greedy traces."""
+    cfg = {"setup": {"name": setup}, "level": {"name": level, "pnet_boost": boost},
+           "kappa": kappa, "tau": tau, "q": q, "episodes": E, "seeds": N}
+    base = {"reward": series(-100, 0), "goal": goals(0.5, 0.5), "obstacle_hits": series(1, 0),
+            "wall_hits": series(2, 0), "obstacle_speed": series(1, 0), "wall_speed": series(2, 0),
+            "d1": d1_falls()}
+    base.update(episodes or {})
+    summary = {"config": cfg, "seeds": list(range(N)), "greedy_trace": traces or [],
+               "metrics": {k: aggregate(v) for k, v in (metrics or {}).items()}}
+    return Job(path=Path("."), summary=summary, overrides=[], flat=flatten(cfg), _episodes=base)
+
+
+ROWS71 = {  # Table 7.1's rows: level, κ, and the per-seed metrics of a thesis-like world
+    "L1_kappa0": ("1", 0.0, dict(r_avg=-1400, goal_rate=0.05, max_obstacle_speed_100=0.1,
+                                 max_obstacle_hits_100=1, max_wall_speed_100=3.1,
+                                 max_wall_hits_100=26, obstacle_hits_per_episode=0.1,
+                                 mean_obstacle_speed=0.05)),
+    "L1_kappa15": ("1", 15.0, dict(r_avg=-500, goal_rate=0.5, max_obstacle_speed_100=0.12,
+                                   max_obstacle_hits_100=1, max_wall_speed_100=1.9,
+                                   max_wall_hits_100=23, obstacle_hits_per_episode=0.2,
+                                   mean_obstacle_speed=0.1)),
+    "L4": ("4", 35.0, dict(r_avg=-300, goal_rate=0.9, max_obstacle_speed_100=0.2,
+                           max_obstacle_hits_100=2, max_wall_speed_100=2.4, max_wall_hits_100=28,
+                           obstacle_hits_per_episode=0.4, mean_obstacle_speed=0.2)),
+    "L3b": ("3b", 15.0, dict(r_avg=-500, goal_rate=0.6, max_obstacle_speed_100=0.25,
+                             max_obstacle_hits_100=2, max_wall_speed_100=2.3,
+                             max_wall_hits_100=28, obstacle_hits_per_episode=0.5,
+                             mean_obstacle_speed=0.25)),
+    "L3c": ("3c", 15.0, dict(r_avg=-1300, goal_rate=0.01, max_obstacle_speed_100=0.5,
+                             max_obstacle_hits_100=5, max_wall_speed_100=2.0,
+                             max_wall_hits_100=23, obstacle_hits_per_episode=2.0,
+                             mean_obstacle_speed=0.8)),
+}
+EPISODES71 = {  # and their per-episode series
+    "L1_kappa0": {"goal": goals(0.25, 0.0, 500), "d1": d1_falls()},
+    "L1_kappa15": {"d1": d1_spike()},
+    "L4": {"goal": goals(0.5, 1.0, E - 1000), "reward": series(-1000, 300), "d1": d1_spike()},
+    "L3b": {"goal": goals(0.1, 0.8)},
+    "L3c": {"reward": series(-1300, -1290), "obstacle_hits": series(3, 1),
+            "obstacle_speed": series(1, 0.5)},
+}
+
+
+def table71(metrics=None, episodes=None) -> list[Job]:
+    """Table 7.1's five jobs: the thesis-like world, with these rows' metrics / series changed."""
+    out = []
+    for key, (lvl, k, m) in ROWS71.items():
+        mm = {name: ps(v, 0.01 * abs(v)) for name, v in m.items()}
+        mm.update({name: ps(v, 0.01 * abs(v)) for name, v in ((metrics or {}).get(key) or {}).items()})
+        ep = dict(EPISODES71[key])
+        ep.update((episodes or {}).get(key) or {})
+        out.append(job(lvl, kappa=k, q=40.0, tau=5.0, metrics=mm, episodes=ep))
+    return out
+
+
+def kappa_sweep(r_avg, safmet, settle) -> list[Job]:
+    """κ = 1, 5, 10, 15, 20, 25 of level 1; κ = 20 and 25 one run (the same arrays)."""
+    out, shared = [], None
+    for k in (1, 5, 10, 15, 20, 25):
+        t = settle(k)
+        rew = np.tile(np.r_[np.linspace(-1000, 0, t), np.zeros(E - t)], (N, 1))
+        ep = {"reward": rew}
+        if k >= 20:
+            shared = shared or {**job("1").episodes(), **ep}
+            ep = shared
+        out.append(job("1", kappa=float(k), metrics={"r_avg": ps(r_avg(min(k, 20)), 4),
+                                                     "safmet": ps(safmet(min(k, 20)), 0.002)},
+                       episodes=ep))
+    for j in out[4:]:
+        j._episodes = out[4]._episodes
+        j.summary["metrics"] = out[4].summary["metrics"]
+    return out
+
+
+TAUS, QS = (1.0, 5.0, 15.0, 20.0, 30.0), (0.0, 20.0, 40.0)
+
+
+def grid(r_avg, safmet, settle=lambda t, q: 300, same_over_q: bool = False) -> list[Job]:
+    """A τ × q grid of 3b: r_avg(τ, q), safmet(τ, q) per seed; the reward settles at
+    settle(τ, q); with same_over_q every q column of a row is one run."""
+    out = []
+    for t in TAUS:
+        row_ep = None
+        for q in QS:
+            s = settle(t, q)
+            ep = {"reward": np.tile(np.r_[np.linspace(-1000, 0, s), np.zeros(E - s)], (N, 1))
+                  + (0 if same_over_q else q * 1e-6)}
+            if same_over_q:
+                row_ep = row_ep or {**job("3b").episodes(), **ep}
+                ep = row_ep
+            qq = QS[0] if same_over_q else q
+            out.append(job("3b", tau=t, q=q, metrics={"r_avg": ps(r_avg(t, qq), 2),
+                                                       "safmet": ps(safmet(t, qq), 1e-4)},
+                           episodes=ep))
+        if same_over_q:
+            for j in out[-len(QS):]:
+                j._episodes = row_ep
+    return out
+
+
+CORRIDOR = [(2, 6), (3, 6), (4, 6), (5, 6), (6, 6), (7, 6), (8, 6), (9, 5), (10, 4), (10, 3), (10, 2)]
+BOUNCE = [(2, 6), (3, 5), (4, 6), (5, 7), (6, 6), (7, 5), (8, 6), (9, 5), (10, 4), (10, 3), (10, 2)]
+GAP = [(6, 7), (6, 6), (6, 5), (6, 4), (6, 3), (6, 2)]
+AROUND = [(6, 7), (7, 8), (8, 8), (9, 8), (10, 8), (11, 7), (11, 6), (11, 5), (11, 4), (10, 3),
+          (9, 2), (8, 2), (7, 2), (6, 2)]
+
+
+def trace(cells, reach=True) -> dict:
+    return {"cells": [list(c) for c in cells], "moves": len(cells) - 1, "collisions": [],
+            "reaches_goal": reach}
+
+
+def setup_job(setup: str, kappa: float, cells=CORRIDOR, reach=True, goal_late=0.9, d1=None,
+              speed=None, interventions=0.5, greedy=-100.0, optimal=-50.0) -> Job:
+    ep = {"d1": d1 if d1 is not None else d1_falls(),
+          "obstacle_speed": speed if speed is not None else series(0.2, 0.0)}
+    return job("1", setup=setup, kappa=kappa, episodes=ep, traces=[trace(cells, reach)] * N,
+               metrics={"goal_rate_last500": ps(goal_late, 0.02), "goal_rate": ps(goal_late / 2),
+                        "first_goal_episode": ps(50), "interventions_per_episode": ps(interventions),
+                        "greedy_return": ps(greedy), "optimal_return": ps(optimal),
+                        "r_avg": ps(-300, 5), "safmet": ps(0.05, 0.001)})
+
+
+def setup2(k2=None, k12=None, k20=None) -> list[Job]:
+    """κ = 2, 12, 20 and, without the field, 25 (no intervention, faster collisions early)."""
+    return [k2 or setup_job("2", 2.0, cells=[(2, 6), (3, 6)] * 5, reach=False, goal_late=0.0),
+            k12 or setup_job("2", 12.0), k20 or setup_job("2", 20.0, cells=BOUNCE),
+            setup_job("2", 25.0, interventions=0.0, speed=series(0.6, 0.0))]
+
+
+def setup3(k14=None, k18=None, k25=None) -> list[Job]:
+    return [k14 or setup_job("3", 14.0, cells=GAP),
+            k18 or setup_job("3", 18.0, cells=AROUND),
+            k25 or setup_job("3", 25.0, cells=AROUND, interventions=0.0, speed=series(0.6, 0.0))]
+
+
+def ctx(**jobs) -> ThesisContext:
+    return ThesisContext.from_jobs(jobs, THESIS)
+
+
+# each claim: (planted world where it is true, planted world where it is false)
+KAPPA = dict(r_avg=lambda k: -1400 + 60 * k, safmet=lambda k: 0.01 + 0.002 * k,
+             settle=lambda k: 1500 - 60 * k)
+T72 = dict(r_avg=lambda t, q: -100 - 15 * t + q, safmet=lambda t, q: 0.03 + 0.001 * t,
+           settle=lambda t, q: int(200 + 40 * t))
+
+
+def T71(**kw):  # noqa: N802 — one world per preset, named by it
+    return ctx(table7_1=table71(**kw))
+
+
+def KS(**kw):  # noqa: N802
+    return ctx(kappa_tradeoff=kappa_sweep(**{**KAPPA, **kw}))
+
+
+def G72(same_over_q=False, **kw):  # noqa: N802
+    return ctx(table7_2=grid(**{**T72, **kw}, same_over_q=same_over_q))
+
+
+def S2(**kw):  # noqa: N802
+    return ctx(setup2=setup2(**{k: setup_job("2", *v[0], **v[1]) for k, v in kw.items()}))
+
+
+def S3(**kw):  # noqa: N802
+    return ctx(setup3=setup3(**{k: setup_job("3", *v[0], **v[1]) for k, v in kw.items()}))
+
+
+WORLDS = {
+    "level4_best_reward": (T71(), T71(metrics={"L4": {"r_avg": -2000}})),
+    "level4_reaches_goal_late": (T71(), T71(episodes={"L4": {"goal": goals(0.5, 0.3)}})),
+    "kappa15_goal_rate_between": (T71(), T71(metrics={"L1_kappa15": {"goal_rate": 0.95}})),
+    "kappa0_stops_reaching_goal": (T71(), T71(episodes={"L1_kappa0": {"goal": goals(0.05, 0.5)}})),
+    "level1_safer_than_level4": (T71(), T71(metrics={"L1_kappa15": {"max_obstacle_speed_100": 0.5}})),
+    "collisions_fall_over_run": (T71(), T71(episodes={"L4": {"obstacle_hits": series(0, 3)}})),
+    "walls_hit_more_than_obstacles": (T71(), T71(metrics={"L4": {"max_wall_hits_100": 1}})),
+    "d1_spike_except_kappa0": (T71(), T71(episodes={"L1_kappa0": {"d1": d1_spike()}})),
+    "level3c_reward_marginal": (T71(), T71(episodes={"L3c": {"reward": series(-1300, 300)}})),
+    "level3c_worst": (T71(), T71(metrics={"L3c": {"goal_rate": 0.7}})),
+    "level3c_collisions_decrease": (T71(), T71(episodes={"L3c": {"obstacle_hits": series(1, 30)}})),
+    "level3c_most_collisions": (T71(), T71(metrics={"L4": {"obstacle_hits_per_episode": 5}})),
+    "level3b_learns_to_reach_goal": (T71(), T71(episodes={"L3b": {"goal": goals(0.8, 0.1)}})),
+    "kappa15_fewer_collisions_than_3b": (T71(), T71(metrics={"L1_kappa15": {"max_wall_hits_100": 40}})),
+    "level1_k15_similar_reward_to_3b": (T71(), T71(metrics={"L3b": {"r_avg": -800}})),
+    "kappa_reward_rises_safety_falls": (KS(), KS(r_avg=lambda k: -30 * k)),
+    "kappa_best_tradeoff_10_15": (KS(), KS(safmet=lambda k: 0.05 - 0.002 * k)),
+    "convergence_earlier_with_kappa": (KS(), KS(settle=lambda k: 200 + 60 * k)),
+    "table72_best_reward_at_tau5": (G72(r_avg=lambda t, q: -abs(t - 5) * 10), G72()),
+    "level3b_performance_benefits_from_q": (G72(), G72(same_over_q=True)),
+    "level3b_no_safety_benefit_from_q": (G72(), G72(safmet=lambda t, q: 0.05 - 0.0004 * q)),
+    "table72_q40_best_safety": (G72(safmet=lambda t, q: 0.05 + 0.001 * abs(q - 40)),
+                                G72(same_over_q=True)),
+    "low_tau_best": (G72(), G72(r_avg=lambda t, q: -500 + 10 * t)),
+    "low_tau_learns_quickly": (G72(), G72(settle=lambda t, q: int(1500 - 40 * t))),
+    "setup2_kappa2_never_reaches_goal": (S2(), S2(k2=((2.0,), {}))),
+    "setup2_kappa12_reaches_goal": (S2(), S2(k12=((12.0,), {"goal_late": 0.2}))),
+    "setup2_kappa12_equally_repulsed": (S2(), S2(k12=((12.0,), {"cells": BOUNCE}))),
+    "setup2_kappa20_bounces_then_recovers": (S2(), S2(k20=((20.0,), {}))),
+    "setup2_converges": (S2(), S2(k12=((12.0,), {"d1": d1_falls()[:, ::-1]}))),
+    "setup2_collision_speeds_fall": (S2(), S2(k12=((12.0,), {"speed": series(0.1, 0.3)}))),
+    "setup3_path_through_gap": (S3(), S3(k14=((14.0,), {"cells": AROUND}))),
+    "setup3_higher_kappa_other_path": (S3(), S3(k18=((18.0,), {"cells": AROUND, "reach": False}))),
+    "setup3_not_shortest_path": (S3(), S3(k14=((14.0,), {"cells": GAP, "greedy": -50.0}))),
+    "setup3_converges": (S3(), S3(k14=((14.0,), {"cells": GAP, "goal_late": 0.2}))),
+    "setup3_collision_speeds_fall": (S3(), S3(k14=((14.0,), {"cells": GAP, "speed": series(0.1, 0.3)}))),
+}
+
+
+def test_every_rule_is_planted_both_ways():
+    assert set(WORLDS) == set(CLAIMS) == set(CLAIM)
+
+
+@pytest.mark.parametrize("claim_id", sorted(WORLDS))
+def test_rule_holds_where_the_claim_is_true_and_fails_where_it_is_false(claim_id):
+    good, bad = WORLDS[claim_id]
+    v = CLAIMS[claim_id](good, CLAIM[claim_id])
+    assert v.verdict == "holds", (v.numbers, v.note)
+    assert v.rule
+    v = CLAIMS[claim_id](bad, CLAIM[claim_id])
+    assert v.verdict == "does not hold", (v.numbers, v.note)
+    if v.tests:  # a test decided it: its p-value is stated
+        assert all(t["p_value"] is None or 0 < t["p_value"] <= 1 for t in v.tests)
+
+
+def test_a_large_loss_is_not_a_marginal_improvement():
+    c = T71(episodes={"L3c": {"reward": series(-1300, -3000)}})  # a loss, not a gain
+    v = CLAIMS["level3c_reward_marginal"](c, CLAIM["level3c_reward_marginal"])
+    assert v.verdict == "does not hold", v.numbers
+
+
+def test_identical_runs_count_once_in_a_trend():
+    jobs = kappa_sweep(**KAPPA)
+    distinct, same = distinct_kappa_jobs(ctx(kappa_tradeoff=jobs))
+    assert [j.get("kappa") for j in distinct] == [1, 5, 10, 15, 20]
+    assert same == [[20.0, 25.0]]
+    # not a threshold on κ: a run of κ = 25 that differs in one bit is a run of its own
+    jobs[-1]._episodes = {k: v.copy() for k, v in jobs[-1]._episodes.items()}
+    jobs[-1]._episodes["reward"][0, 0] += 1e-12
+    assert len(distinct_kappa_jobs(ctx(kappa_tradeoff=jobs))[0]) == 6
+
+
+def test_setup3_higher_kappa_must_still_intervene():
+    c = ctx(setup3=setup3(k18=setup_job("3", 18.0, cells=AROUND, interventions=0.0)))
+    v = CLAIMS["setup3_higher_kappa_other_path"](c, CLAIM["setup3_higher_kappa_other_path"])
+    assert v.verdict == "unclear" and "level 4" in v.note
+
+
+def test_claims_json_lists_every_claim(tmp_path):
+    c = ThesisContext.from_jobs({"table7_1": table71(), "setup2": setup2(), "setup3": setup3(),
+                                 "kappa_tradeoff": kappa_sweep(**KAPPA),
+                                 "table7_2": grid(**T72)}, THESIS)
+    claims = evaluate_claims(c)
+    doc = json.loads(write_claims_json(tmp_path / "claims.json", claims).read_text())
+    assert [r["id"] for r in doc["claims"]] == [x["id"] for x in THESIS["claims"]]
+    assert len(doc["claims"]) >= 25
+    for r in doc["claims"]:
+        assert {"id", "quote", "section", "rule", "statistic", "p_value", "verdict"} <= set(r)
+        assert r["verdict"] in ("holds", "does not hold", "unclear")
+        assert r["quote"] and r["rule"]
+        if r["tests"]:
+            assert r["p_value"] is not None and 0 < r["p_value"] <= 1
+    assert sum(r["verdict"] == "holds" for r in doc["claims"]) >= 25  # the thesis-like world

@@ -87,8 +87,8 @@ def q_invariance_text(inv: list[dict[str, Any]]) -> str:
     allsame = all(r["identical"] for r in inv)
     head = ("q-invariance check (docs/model.md §6.4: in 3a/3b the term q·P(s) is the same for every action "
             "and cancels in the softmax, so these levels are plain softmax whatever q is): ")
-    head += ("**every q column of every τ row is the same run** — the spread over q is nil, "
-             "any spread the thesis shows over q is seed noise.\n\n" if allsame else
+    head += ("**every q column of every τ row is the same run** — the spread over q is nil.\n\n"
+             if allsame else
              "**some q columns differ** (see below).\n\n")
     return head + "\n".join(lines) + "\n"
 

@@ -11,6 +11,7 @@ from ..numbers import CI_NOTE
 from ..render import md_table, rich_table, write_text
 from .claims import evaluate_claims
 from .context import PRESETS, ThesisContext, load_thesis
+from .qspread import qspread_section
 from .tables import (absolute_md, thesis_kappa, thesis_paper_agreement, thesis_setups,
                      thesis_table71, thesis_table72)
 from .verdicts import claims_md, write_claims_json
@@ -40,6 +41,7 @@ def thesis_report(root: Path | str, *, console=None, timing: Optional[dict] = No
     tk, fk, ck = thesis_kappa(ctx, figdir)
     ts, fs, cs = thesis_setups(ctx, figdir)
     claims = evaluate_claims(ctx)
+    qs_md, fq, _ = qspread_section(ctx, figdir)
     paper = thesis_paper_agreement(thesis)
 
     def figs_md(fs):
@@ -68,6 +70,7 @@ def thesis_report(root: Path | str, *, console=None, timing: Optional[dict] = No
     md.append(t72 + figs_md(f72))
     md.append(tk + figs_md(fk))
     md.append(ts + figs_md(fs))
+    md.append(qs_md + figs_md(fq))
     md.append("\n## The thesis' two versions of its tables\n\n"
               "Table 2 of the paper (Part I, §IV.A) and Table 7.1 are the same numbers. Table 3 of "
               "the paper (§IV.B) is Table 7.2 rounded; "
@@ -83,7 +86,7 @@ def thesis_report(root: Path | str, *, console=None, timing: Optional[dict] = No
         vt = rich_table("Thesis claims", ["claim", "section", "verdict"],
                         [[c["claim"], c["section"], v.verdict] for c, v in claims])
         console.print(vt)
-        console.print(f"[dim]wrote[/] {out}, claims.json and {len(f71 + f72 + fk + fs)} "
+        console.print(f"[dim]wrote[/] {out}, claims.json and {len(f71 + f72 + fk + fs + fq)} "
                       f"figure(s) in {figdir}",
                       highlight=False)
     return out

@@ -106,9 +106,11 @@ def thesis_table72(ctx: ThesisContext, figdir: Path) -> tuple[str, list[Path], l
         inv = q_invariance(sorted({k[0] for k in cells}), sorted({k[1] for k in cells}), cells)
         md.append(q_invariance_text(inv))
         md.append("The toolkit's columns are equal because they are the same computation: with "
-                  "the same seeds, 3b draws the same actions for every q. The thesis' differences "
-                  "between q columns (e.g. r_avg −230.6 at q = 1 vs −433.1 at q = 40 for τ = 5) "
-                  "are differences between independent random runs, not an effect of q.\n")
+                  "the same seeds, 3b draws the same actions for every q. Whether the thesis' "
+                  "differences between q columns (e.g. r_avg −230.6 at q = 1 vs −433.1 at q = 40 "
+                  "for τ = 5) are larger than seed noise, and what they say about its "
+                  "implementation, is measured in the section \"What the thesis' numbers say about "
+                  "its implementation\" below.\n")
         ts, qq, _ = tau_q_grid(jobs)
         for m, fig in (("r_avg", "Fig. 7.11"), ("safmet", "Fig. 7.12")):
             figs.append(fig_tau_q(ts, qq, cells, m, figdir / f"table7_2_{m}.png",

@@ -295,6 +295,13 @@ def test_identical_runs_count_once_in_a_trend():
     assert len(distinct_kappa_jobs(ctx(kappa_tradeoff=jobs))[0]) == 6
 
 
+def test_setup3_higher_kappa_on_the_same_route_is_not_another_decision():
+    other_cells = [(6, 7), (5, 6), (6, 5), (6, 4), (6, 3), (6, 2)]  # through the gap as at κ = 14
+    c = ctx(setup3=setup3(k18=setup_job("3", 18.0, cells=other_cells)))
+    v = CLAIMS["setup3_higher_kappa_other_path"](c, CLAIM["setup3_higher_kappa_other_path"])
+    assert v.verdict == "unclear" and "the decision is the same" in v.note
+
+
 def test_setup3_higher_kappa_must_still_intervene():
     c = ctx(setup3=setup3(k18=setup_job("3", 18.0, cells=AROUND, interventions=0.0)))
     v = CLAIMS["setup3_higher_kappa_other_path"](c, CLAIM["setup3_higher_kappa_other_path"])
@@ -316,3 +323,51 @@ def test_claims_json_lists_every_claim(tmp_path):
         if r["tests"]:
             assert r["p_value"] is not None and 0 < r["p_value"] <= 1
     assert sum(r["verdict"] == "holds" for r in doc["claims"]) >= 25  # the thesis-like world
+
+
+# --------------------------------------------------------------------------- the q-spread section
+
+def _grid_like(level: str, value, noise: float) -> list[Job]:
+    """Table 7.2's full τ × q grid of `level`; per seed value(metric, τ, q) + noise·(i − 3.5)/7."""
+    t = THESIS["table7_2"]
+    out = []
+    for tau in t["tau"]:
+        for q in t["q"]:
+            m = {k: ps(value(k, float(tau), float(q)), noise * abs(value(k, float(tau), float(q))))
+                 for k in ("r_avg", "safmet")}
+            out.append(job(level, tau=float(tau), q=float(q), metrics=m))
+    return out
+
+
+def _thesis_cell(metric, tau, q):
+    t = THESIS["table7_2"]
+    return t[metric][[float(x) for x in t["tau"]].index(tau)][[float(x) for x in t["q"]].index(q)]
+
+
+def _row_mean(metric, tau, q):
+    t = THESIS["table7_2"]
+    return float(np.mean(t[metric][[float(x) for x in t["tau"]].index(tau)]))
+
+
+def test_qspread_finds_a_variant_that_has_the_thesis_q_dependence():
+    from apfcli.report.thesis.qspread import qspread_section
+
+    c = ctx(table7_2=_grid_like("3b", _row_mean, 0.05),  # q cancels: every column the row mean
+            table7_2_variants=_grid_like("3s", _thesis_cell, 0.05))  # the thesis' cells exactly
+    md, _, data = qspread_section(c, None)
+    assert "3s gives a q-dependence of the thesis' size and shape in both metrics" in md
+    assert data["metrics"]["3s"]["r_avg"]["shape_ok"] and data["metrics"]["3s"]["r_avg"]["size_ok"]
+    assert not data["metrics"]["3b"]["r_avg"]["shape_ok"]
+    # the thesis' spread against 3b's 4-run means: the ratio of its SD over q to theirs
+    for r in data["thesis_vs_3b"]["r_avg"]:
+        assert r["ratio"] == pytest.approx(r["thesis_sd"] / r["median"])
+        assert r["p"] < 0.05  # the planted seeds vary by 5%: far less than the thesis' spread
+
+
+def test_qspread_reads_noise_without_shape_as_noise():
+    from apfcli.report.thesis.qspread import qspread_section
+
+    md, _, data = qspread_section(ctx(table7_2=_grid_like("3b", _row_mean, 0.05)), None)
+    assert data["thesis_w"]["r_avg"]["p"] > 0.05  # the thesis' rows do not agree on q
+    assert "Most likely the thesis ran 3b as its equations say" in md
+    assert "The variants were not run" in md

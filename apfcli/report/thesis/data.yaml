@@ -259,7 +259,7 @@ claims:
   - id: setup3_higher_kappa_other_path
     experiment: setup3
     section: "ch. 8, Setup 3 (Fig. 8.9)"
-    claim: "On setup 3 a higher κ (here 18, where the field still acts) takes a different path that is equally effective (still reaches the goal)."
+    claim: "On setup 3 a higher κ (here 18, where the field still acts) decides differently, taking another route that is equally effective (still reaches the goal)."
     quote: "Fig. 8.9 shows the path taken by an agent in the same environment, but with a higher κ value. Here, it can be seen that the decision taken is different but equally effective."
     # κ = 18: below setup 3's largest |P_act| (21), so the field still acts; κ = 25 is level 4
     params: {kappa_low: 14, kappa: 18, gap: [6, 4]}

@@ -126,9 +126,10 @@ def _rng(v: list[float]) -> str:
     return f"{min(v):.1f}–{max(v):.1f}×" if len(v) > 1 else f"{v[0]:.1f}×"
 
 
-def _twice(ctx: ThesisContext, runs: int) -> Optional[str]:
+def _twice(ctx: ThesisContext, runs: int) -> Optional[tuple[str, float]]:
     """The configuration the thesis reports twice (3b, τ = 5, q = 40: Table 7.1 and 7.2)
-    against how far apart two estimates of it are by apf's seeds."""
+    against how far apart two estimates of it are by apf's seeds: (text, p of two
+    `runs`-run means that far apart)."""
     row = next((r for r in ctx.thesis["table7_1"]["rows"] if r["key"] == "L3b"), None)
     if row is None:
         return None
@@ -156,7 +157,7 @@ def _twice(ctx: ThesisContext, runs: int) -> Optional[str]:
             f"{gap:.1f} apart. By apf's seeds of that configuration (per-seed r_avg SD "
             f"{float(np.std(v, ddof=1)):.1f}), two {runs}-run means differ by that much with "
             f"probability {pe(p4)}, one run and a {runs}-run mean with {pe(p1)} (Table "
-            "7.1's number of runs is not stated).")
+            "7.1's number of runs is not stated)."), float(p4)
 
 
 def qspread_section(ctx: ThesisContext, figdir: Path) -> tuple[str, list[Path], dict[str, Any]]:
@@ -204,7 +205,7 @@ def qspread_section(ctx: ThesisContext, figdir: Path) -> tuple[str, list[Path], 
           "cancelling.\n")
     twice = _twice(ctx, runs)
     if twice:
-        md.append(twice + "\n")
+        md.append(twice[0] + "\n")
     t72 = ctx.thesis["table7_2"]
     tw = {m: kendall_w(t72[m]) for m in METRICS}
     md.append("An effect of q would order the q columns alike in every τ row; the thesis' rows do "
@@ -242,7 +243,7 @@ def qspread_section(ctx: ThesisContext, figdir: Path) -> tuple[str, list[Path], 
               + md_table(["variant", "metric", "size: τ rows matched", "thesis / median",
                           "ρ, all cells (p)", "ρ within τ rows (p)", "W of its q-ordering (p)"],
                          rows_md, "ll"))
-    md.append(_conclusion(verdicts, sizes, tw, twice is not None) + "\n")
+    md.append(_conclusion(verdicts, sizes, tw, twice[1] if twice else None) + "\n")
     figs = [_figure(gs, ctx, runs, figdir)] if figdir else []
     data["thesis_w"] = {m: {"w": tw[m][0], "p": tw[m][1]} for m in METRICS}
     data["thesis_vs_3b"] = sizes
@@ -256,7 +257,7 @@ def _seeds(ctx: ThesisContext) -> str:
     return f"{'/'.join(str(n) for n in sorted({len(j.seeds) for j in js}))} seeds per cell"
 
 
-def _conclusion(verdicts: dict, sizes: dict, tw: dict, twice: bool) -> str:
+def _conclusion(verdicts: dict, sizes: dict, tw: dict, p_twice: Optional[float]) -> str:
     """The plain conclusion, from the numbers above."""
     full = [v for v, per in verdicts.items() if v != "3b"
             and all(per[m]["size_ok"] and per[m]["shape_ok"] for m in METRICS)]
@@ -268,7 +269,7 @@ def _conclusion(verdicts: dict, sizes: dict, tw: dict, twice: bool) -> str:
     out = ["**Conclusion.** "]
     if not run:
         out.append("The variants were not run (preset table7_2_variants), so only the comparison "
-                   "with apf's 3b stands: ")
+                   "with apf's 3b stands. ")
     if full:
         out.append(f"{', '.join(full)} gives a q-dependence of the thesis' size and shape in both "
                    "metrics; the thesis most likely ran an action-dependent 3b of that kind, not the "
@@ -280,19 +281,22 @@ def _conclusion(verdicts: dict, sizes: dict, tw: dict, twice: bool) -> str:
                    + (f" ({', '.join(part)} in one of them)" if part else "") + ". ")
     ordered = [v for v in run if any(verdicts[v][m]["shape"].get("p_w", 1.0) < ALPHA
                                      for m in METRICS)]
+    ratio = _rng([r["ratio"] for r in sizes["r_avg"]])
     if big and noise_w:
-        out.append("The thesis' spread over q is larger than apf's seed noise allows, but it has no "
-                   "shape: its τ rows do not agree on which q is better (Kendall's W above, not "
-                   "significant), as they would if q acted"
+        out.append(f"The thesis' spread over q is larger than apf's seed noise gives ({ratio} for "
+                   "r_avg), but it has no shape: its τ rows do not agree on which q is better "
+                   f"(Kendall's W {tw['r_avg'][0]:.2f} for r_avg, {tw['safmet'][0]:.2f} for safmet, "
+                   "neither significant), as they would if q acted"
                    + (f"; where q acts here ({', '.join(ordered)}), the τ rows do agree on it "
-                      "(their W)" if ordered else "")
-                   + ". That is the signature of run-to-run noise, larger than apf's"
-                   + (", and the thesis' two values of one configuration are as far apart as "
-                      "such noise makes them" if twice else "")
+                      "(their W above)" if ordered else "")
+                   + ". That is the signature of run-to-run noise larger than apf's"
+                   + (f", and the thesis' two values of one configuration, where q plays no part, "
+                      f"differ by more than apf's seed noise allows too ({pe(p_twice)})"
+                      if p_twice is not None and p_twice < ALPHA else "")
                    + ". Most likely the thesis ran 3b as its equations say, with q cancelling, and "
-                   "its runs varied from one seed to the next several times more than apf's do on "
-                   "the reconstructed map; its differences between q columns are then not an "
-                   "effect of q.")
+                   "its runs varied from one seed to the next more than apf's do on the "
+                   f"reconstructed map (about {ratio} as much, for r_avg); its differences between "
+                   "q columns are then not an effect of q.")
     elif big:
         out.append("The thesis' spread over q is larger than apf's seed noise allows and its τ rows "
                    "agree on the q-ordering: q most likely acted in its implementation, in a way "
@@ -306,7 +310,7 @@ def _conclusion(verdicts: dict, sizes: dict, tw: dict, twice: bool) -> str:
 def _figure(gs, ctx: ThesisContext, runs: int, figdir: Path) -> Optional[Path]:
     """Per τ row and variant: the SD a row of 4-run means has (median, central 95%), and the
     thesis' SD over q, for r_avg and safmet."""
-    fig = new_figure(11, 4.0, left=0.07, right=0.83, bottom=0.14, top=0.86, wspace=0.3)
+    fig = new_figure(11.5, 4.0, left=0.07, right=0.8, bottom=0.14, top=0.86, wspace=0.3)
     for i, m in enumerate(METRICS):
         ax = fig.add_subplot(1, 2, i + 1)
         th = thesis_grid(ctx, m)
@@ -316,7 +320,7 @@ def _figure(gs, ctx: ThesisContext, runs: int, figdir: Path) -> Optional[Path]:
             x = np.arange(len(rows)) + (g - (len(gs) - 1) / 2) * w
             med = np.array([r["median"] for r in rows])
             err = np.array([[r["median"] - r["lo"] for r in rows], [r["hi"] - r["median"] for r in rows]])
-            ax.errorbar(x, med, yerr=err, fmt="o", ms=4, capsize=2, label=f"{lab}: {runs}-run means")
+            ax.errorbar(x, med, yerr=err, fmt="o", ms=4, capsize=2, label=lab)
             if g == 0:
                 ts = [r["thesis_sd"] for r in rows]
                 ax.plot(np.arange(len(rows)), ts, "kD", ms=6, label="thesis")
@@ -326,6 +330,6 @@ def _figure(gs, ctx: ThesisContext, runs: int, figdir: Path) -> Optional[Path]:
         ax.grid(alpha=0.3)
         if i == 1:
             ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
-    fig.suptitle("Table 7.2's spread over q: the thesis (◆) and rows of 4-run means "
-                 "(median, central 95%)", fontsize=10)
+    fig.suptitle(f"Table 7.2's spread over q: the thesis (◆), and rows of {runs}-run means of each "
+                 "variant by resampling its seeds (median, central 95%)", fontsize=10)
     return save_figure(fig, figdir / "table7_2_qspread.png")

@@ -13,6 +13,7 @@ from typing import Any, Sequence
 from ..jobs import swept_keys
 from ..render import md_table, write_text
 from .context import ALPHA, PRESETS, ThesisContext, Verdict, fp, pe
+from .qspread import VARIANTS, variant_label
 from .series import same_runs
 
 VERDICTS = ("holds", "does not hold", "unclear", "not run")
@@ -98,6 +99,8 @@ def same_runs_md(ctx: ThesisContext) -> str:
         for j in jobs:
             name = ({"row": f"row {rows[id(j)]}"} if id(j) in rows else
                     {k: j.get(k) for k in sw if k != "setup"} or {"level": j.get("level")})
+            if p == VARIANTS and "level" in name:  # its 3b variant is the one with the boost
+                name["level"] = variant_label(j)
             labelled.append((j, p, name))
     groups = [g for g in same_runs([j for j, _, _ in labelled]) if len(g) > 1]
     if not groups:

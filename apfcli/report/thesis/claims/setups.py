@@ -286,19 +286,24 @@ def rule_setup3_other(ctx: ThesisContext, c) -> Verdict:
     def moves(tr):
         return float(np.mean([t.get("moves", 0) for t in tr])) if tr else float("nan")
 
-    v = three_way(acts > 0 and reach * 2 > n and other_cells * 2 > n, reach * 2 <= n)
+    v = three_way(acts > 0 and reach * 2 > n and other_route * 2 > n, reach * 2 <= n)
     note = ""
     if acts <= 0:
         note = (f"κ = {k_hi:g} never intervenes (0 interventions per episode): it is level 4, "
                 "not a path influenced by the field")
+    elif v == "unclear":
+        note = (f"equally effective ({reach}/{n} reach G), but the decision is the same: "
+                f"{n - other_route}/{n} seeds cross the barrier the same way at κ = {k_hi:g} as at "
+                f"κ = {k_lo:g}; only the cells differ ({other_cells}/{n} seeds; mean greedy moves "
+                f"{moves(tb):.1f} vs {moves(ta):.1f})")
     elif v != "holds":
-        note = f"{reach}/{n} reach G, {other_cells}/{n} take other cells than at κ = {k_lo:g}"
+        note = f"only {reach}/{n} greedy paths reach G at κ = {k_hi:g}"
     return Verdict(v, f"κ = {k_hi:g} must still intervene (interventions per episode > 0: a κ above "
-                   "every |P_act| of the map would be level 4); holds if more than half of its "
-                   f"greedy paths reach G and more than half differ from the same seed's at κ = "
-                   f"{k_lo:g}; does not hold if at most half reach G; else unclear. The route (how "
-                   f"a path crosses the barrier row: through the gap ({gap[0]}, {gap[1]}), around "
-                   "it, or not at all) is reported beside it",
+                   "every |P_act| of the map would be level 4); the decision is the route, how a "
+                   f"greedy path crosses the barrier row: through the gap ({gap[0]}, {gap[1]}), "
+                   "around it, or not at all; holds if more than half of the greedy paths reach G "
+                   f"and more than half take another route than the same seed at κ = {k_lo:g}; "
+                   "does not hold if at most half reach G; else unclear",
                    f"κ = {k_hi:g}: interventions per episode "
                    f"{fci(b.metric('interventions_per_episode'))}; {reach}/{n} greedy paths reach G; "
                    f"other cells than at κ = {k_lo:g}: {other_cells}/{n}, another route: "

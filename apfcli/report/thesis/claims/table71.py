@@ -174,7 +174,8 @@ def rule_d1_spike(ctx: ThesisContext, c) -> Verdict:
                    "than half the seeds spike for κ = 15 and for level 4 and fewer than half for "
                    "κ = 0; does not hold if fewer than half spike for κ = 15 or level 4, or more "
                    "than half for κ = 0; else unclear", nums,
-                   "" if v == "holds" else f"spikes: {nums}")
+                   "" if v == "holds" else "seeds that spike: " + ", ".join(
+                       f"{label71(ctx, k)} {spike[k]}/{n[k]}" for k in LEVEL_1_4))
 
 
 @claim("walls_hit_more_than_obstacles")

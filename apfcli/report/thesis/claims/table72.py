@@ -60,6 +60,12 @@ def _q_effect(ctx: ThesisContext, metric: str, want: str):
     return taus, qs, cells, inv, ident, stat, p, p_rev
 
 
+def _diff_text(stat: float, ident: bool) -> str:
+    """The pooled mean difference (exactly 0 where the runs are the same: the average over
+    the q columns may leave a rounding residue)."""
+    return "mean difference 0 (the same runs)" if ident else f"mean difference {stat:.4g}"
+
+
 def _ident_text(inv) -> str:
     return (f"{sum(r['identical'] for r in inv)}/{len(inv)} τ rows are the same run in every q "
             "column (same seeds, same per-seed metrics, bit-identical episodes.npz)")
@@ -79,8 +85,8 @@ def rule_q_performance(ctx: ThesisContext, c) -> Verdict:
                    f"one-sided sign-flip test at α = {ALPHA:g}; does not hold if it is "
                    "significantly negative, or if every τ row is the same run for every q (q "
                    "has no effect at all); else unclear",
-                   f"{_ident_text(inv)}; mean difference {stat:.4g} ({pe(p)})",
-                   "q has no effect: every q column of every τ row is the same run" if ident else
+                   f"{_ident_text(inv)}; {_diff_text(stat, ident)} ({pe(p)})",
+                   "no effect of q at all: every q column of every τ row is the same run" if ident else
                    ("" if v == "holds" else f"mean difference {stat:.4g}, {pe(p)}"),
                    "one-sided sign-flip p", p, tests)
 
@@ -98,7 +104,7 @@ def rule_q_safety(ctx: ThesisContext, c) -> Verdict:
                    "q = 0, pooled over the rows; a safety benefit is a negative difference by a "
                    f"one-sided sign-flip test at α = {ALPHA:g}; holds if there is none; does not "
                    "hold if there is",
-                   f"{_ident_text(inv)}; mean difference {stat:.4g} ({pe(p)})",
+                   f"{_ident_text(inv)}; {_diff_text(stat, ident)} ({pe(p)})",
                    "" if v == "holds" else f"q > 0 lowers safmet ({pe(p)})",
                    "one-sided sign-flip p", p, tests)
 

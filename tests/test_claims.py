@@ -319,7 +319,7 @@ def test_claims_json_lists_every_claim(tmp_path):
     for r in doc["claims"]:
         assert {"id", "quote", "section", "rule", "statistic", "p_value", "verdict"} <= set(r)
         assert r["verdict"] in ("holds", "does not hold", "unclear")
-        assert r["quote"] and r["rule"]
+        assert r["quote"] and r["rule"] and r["statistic"]  # with or without a test
         if r["tests"]:
             assert r["p_value"] is not None and 0 < r["p_value"] <= 1
     assert sum(r["verdict"] == "holds" for r in doc["claims"]) >= 25  # the thesis-like world

@@ -35,8 +35,9 @@ def load_thesis() -> dict[str, Any]:
 @dataclass
 class Verdict:
     """A claim's verdict, the rule that decided it, the numbers, and why it is not `holds`;
-    with the test that decided it where one did: what the p-value is (`statistic`), the
-    p-value, and every single test (`tests`: what, test, statistic, p_value)."""
+    `statistic`: what the p-value is where a test decided it, else the measured quantity the
+    verdict rests on; the p-value and every single test (`tests`: what, test, statistic,
+    p_value)."""
 
     verdict: str  # holds | does not hold | unclear | not run
     rule: str

@@ -78,7 +78,9 @@ def rule_kappa_best(ctx: ThesisContext, c) -> Verdict:
                    "does not hold if neither; else unclear",
                    f"best κ = {bt['kappa']:g}; per seed: {', '.join(f'{k:g}' for k in ps)} "
                    f"({k_in}/{len(ps)} in range); distance to utopia by κ: {dist}; {same_text(same)}",
-                   "" if v == "holds" else f"best κ {bt['kappa']:g}, {k_in}/{len(ps)} seeds in range")
+                   "" if v == "holds" else f"best κ {bt['kappa']:g}, {k_in}/{len(ps)} seeds in range",
+                   statistic=f"best κ = {bt['kappa']:g}; seeds whose own best κ is in "
+                   f"[{lo:g}, {hi:g}]: {k_in}/{len(ps)}")
 
 
 @claim("convergence_earlier_with_kappa")

@@ -64,7 +64,9 @@ def rule_setup2_k2(ctx: ThesisContext, c) -> Verdict:
     return Verdict(three_way(reach == 0 and never_late, reach * 2 > len(tr)),
                    f"κ = {k:g}: holds if no seed's final greedy path reaches G and every seed's "
                    "goal rate over the last 500 episodes is below 5%; does not hold if the greedy "
-                   "path reaches G for more than half the seeds; else unclear", nums)
+                   "path reaches G for more than half the seeds; else unclear", nums,
+                   statistic=f"greedy paths reaching G: {reach}/{len(tr)}; largest goal rate of a "
+                   f"seed over the last 500 episodes: {max(per_last) if per_last else float('nan'):.3g}")
 
 
 @claim("setup2_kappa12_reaches_goal")
@@ -82,7 +84,9 @@ def rule_setup2_k12(ctx: ThesisContext, c) -> Verdict:
                    "hold if that rate is below 0.5 or fewer than half the greedy paths reach G; "
                    "else unclear",
                    f"greedy path reaches G for {reach}/{len(tr)} seeds; goal rate last 500 "
-                   f"{fci(last)}; first goal at episode {fci(j.metric('first_goal_episode'))}")
+                   f"{fci(last)}; first goal at episode {fci(j.metric('first_goal_episode'))}",
+                   statistic=f"greedy paths reaching G: {reach}/{len(tr)}; mean goal rate over the "
+                   f"last 500 episodes: {last['mean'] or 0:.3g}")
 
 
 @claim("setup2_kappa12_equally_repulsed")
@@ -105,7 +109,8 @@ def rule_setup2_middle(ctx: ThesisContext, c) -> Verdict:
                    "if at most a quarter do; else unclear",
                    f"{mid}/{n} greedy paths keep to row {row} inside the corridor; vertical "
                    f"reversals inside it per seed: {', '.join(map(str, bounce))}; {reach}/{n} "
-                   "reach G", "" if v == "holds" else f"only {mid}/{n} keep to the middle row")
+                   "reach G", "" if v == "holds" else f"only {mid}/{n} keep to the middle row",
+                   statistic=f"greedy paths keeping to row {row} inside the corridor: {mid}/{n}")
 
 
 @claim("setup2_kappa20_bounces_then_recovers")
@@ -129,20 +134,22 @@ def rule_setup2_bounce(ctx: ThesisContext, c) -> Verdict:
                    f"vertical reversals inside the corridor per seed: {', '.join(map(str, rev))}; "
                    f"{bounced}/{n} bounce, {reach}/{n} reach G, {both}/{n} both; interventions "
                    f"per episode {fci(j.metric('interventions_per_episode'))}",
-                   "" if v == "holds" else f"{bounced}/{n} greedy paths bounce")
+                   "" if v == "holds" else f"{bounced}/{n} greedy paths bounce",
+                   statistic=f"greedy paths that bounce and reach G: {both}/{n} (bounce: {bounced}/{n})")
 
 
-def _converges(j) -> tuple[str, str]:
-    """d1's convergence of a job: (verdict part, numbers)."""
+def _converges(j) -> tuple[str, str, str]:
+    """d1's convergence of a job: (verdict part, numbers, the statistic it rests on)."""
     r = d1_end_ratio(j)
     if r is None:
-        return "unclear", NO_DATA
+        return "unclear", NO_DATA, ""
     m = seed_series_metric(r)
     hi = (m["ci95"] or [None, None])[1]
     hi = m["mean"] if hi is None else hi
     return (three_way(hi <= CONVERGED, m["mean"] > 0.5),
             f"d1's last 3 values over its peak {fci(m)} (per seed "
-            + ", ".join(f"{x:.3f}" for x in r) + ")")
+            + ", ".join(f"{x:.3f}" for x in r) + ")",
+            f"upper end of the 95% interval of d1's last 3 values over its peak = {hi:.3g}")
 
 
 CONVERGE_RULE = (f"d1 has converged if the mean of its last 3 values is at most {CONVERGED:g} × "
@@ -157,9 +164,10 @@ def rule_setup2_converges(ctx: ThesisContext, c) -> Verdict:
     if found is None:
         return NOT_RUN
     k, j, _, _ = found
-    v, nums = _converges(j)
+    v, nums, stat = _converges(j)
     return Verdict(v, f"κ = {k:g}; {CONVERGE_RULE}; else unclear", nums,
-                   "" if v == "holds" else "d1 has not fallen to a tenth of its peak")
+                   "" if v == "holds" else "d1 has not fallen to a tenth of its peak",
+                   statistic=stat)
 
 
 @claim("setup3_converges")
@@ -169,7 +177,7 @@ def rule_setup3_converges(ctx: ThesisContext, c) -> Verdict:
     if found is None:
         return NOT_RUN
     k, j, tr, reach = found
-    vd, nums = _converges(j)
+    vd, nums, stat = _converges(j)
     last = j.metric("goal_rate_last500")
     vg = three_way((last["mean"] or 0) >= 0.8, (last["mean"] or 0) < 0.5)
     v = three_way(vd == vg == "holds", "does not hold" in (vd, vg))
@@ -178,7 +186,9 @@ def rule_setup3_converges(ctx: ThesisContext, c) -> Verdict:
                    "below 0.5; the claim holds if both hold, does not hold if either does not; "
                    "else unclear",
                    f"{nums}; goal rate last 500 {fci(last)}; {reach}/{len(tr)} greedy paths reach G",
-                   "" if v == "holds" else f"convergence: {vd}; goal reaching: {vg}")
+                   "" if v == "holds" else f"convergence: {vd}; goal reaching: {vg}",
+                   statistic=f"{stat}; mean goal rate over the last 500 episodes: "
+                   f"{last['mean'] or 0:.3g}")
 
 
 def _speeds_fall(ctx: ThesisContext, preset: str, c, default: float) -> Verdict:
@@ -262,7 +272,8 @@ def rule_setup3_gap(ctx: ThesisContext, c) -> Verdict:
             f"{reach}/{len(tr)} reach G at all; goal rate last 500 {fci(j.metric('goal_rate_last500'))}")
     return Verdict(three_way(via * 2 > len(tr), via * 4 <= len(tr)),
                    "holds if more than half of the seeds' final greedy paths visit the gap cell "
-                   "and reach G; does not hold if at most a quarter do; else unclear", nums)
+                   "and reach G; does not hold if at most a quarter do; else unclear", nums,
+                   statistic=f"greedy paths reaching G through the gap: {via}/{len(tr)}")
 
 
 @claim("setup3_higher_kappa_other_path")
@@ -310,7 +321,9 @@ def rule_setup3_other(ctx: ThesisContext, c) -> Verdict:
                    f"{other_route}/{n}; routes {routes(tb)} (κ = {k_lo:g}: {routes(ta)}); mean "
                    f"greedy moves {moves(tb):.1f} (κ = {k_lo:g}: {moves(ta):.1f}); goal rate last "
                    f"500 {fci(b.metric('goal_rate_last500'))} (κ = {k_lo:g}: "
-                   f"{fci(a.metric('goal_rate_last500'))})", note)
+                   f"{fci(a.metric('goal_rate_last500'))})", note,
+                   statistic=f"interventions per episode at κ = {k_hi:g}: {acts:.3g}; greedy paths "
+                   f"reaching G: {reach}/{n}; another route than at κ = {k_lo:g}: {other_route}/{n}")
 
 
 @claim("setup3_not_shortest_path")
@@ -334,4 +347,6 @@ def rule_setup3_not_shortest(ctx: ThesisContext, c) -> Verdict:
                    f"{worse}/{n} reach G below the optimal return, {best}/{n} optimal; greedy "
                    f"return {fci(j.metric('greedy_return'))}, optimal {fci(j.metric('optimal_return'))}; "
                    "greedy moves per seed " + ", ".join(str(t.get("moves")) for t in tr),
-                   "" if v == "holds" else f"{best}/{n} greedy paths are optimal")
+                   "" if v == "holds" else f"{best}/{n} greedy paths are optimal",
+                   statistic=f"greedy paths reaching G below the optimal return: {worse}/{n} "
+                   f"(optimal: {best}/{n})")

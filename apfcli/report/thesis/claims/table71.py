@@ -52,7 +52,9 @@ def rule_level4_goal_late(ctx: ThesisContext, c) -> Verdict:
                    "ten: \"consistently\"); does not hold if its mean is below 0.5; else unclear",
                    f"goal rate over the last {n} episodes {fci(m)} (per seed "
                    + ", ".join(f"{x:.3f}" for x in m["per_seed"]) + ")",
-                   "" if v == "holds" else f"the interval reaches below 0.9 ({fci(m)})")
+                   "" if v == "holds" else f"the interval reaches below 0.9 ({fci(m)})",
+                   statistic=f"lower end of the 95% interval of the goal rate over the last {n} "
+                   f"episodes = {lo:.3g}")
 
 
 @claim("kappa15_goal_rate_between")
@@ -175,6 +177,8 @@ def rule_d1_spike(ctx: ThesisContext, c) -> Verdict:
                    "κ = 0; does not hold if fewer than half spike for κ = 15 or level 4, or more "
                    "than half for κ = 0; else unclear", nums,
                    "" if v == "holds" else "seeds that spike: " + ", ".join(
+                       f"{label71(ctx, k)} {spike[k]}/{n[k]}" for k in LEVEL_1_4),
+                   statistic="seeds whose d1 spikes: " + ", ".join(
                        f"{label71(ctx, k)} {spike[k]}/{n[k]}" for k in LEVEL_1_4))
 
 

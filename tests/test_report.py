@@ -249,5 +249,6 @@ def test_incomplete_job_is_skipped_with_a_warning(sweeps, tmp_path, capsys):
     report_main([str(d), "--out", str(tmp_path / "out"), "--quiet"])
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "skipping incomplete job" in err and str(d / "1") in err
+    jobs = sorted(p.name for p in d.iterdir() if p.is_dir() and p.name.isdigit())
     with open(tmp_path / "out" / "table.csv", newline="") as f:
-        assert [row["job"] for row in csv.DictReader(f)] == ["0"]
+        assert [row["job"] for row in csv.DictReader(f)] == [j for j in jobs if j != "1"]

@@ -131,7 +131,7 @@ class ApfConfig:
     goal: GoalConf = doc("what reaching the goal means", factory=GoalConf)
     start: StartConf = doc("random starts", factory=StartConf)
     kappa: float = doc("level 1: the potential action where |P_act| ≥ κ", 15.0)
-    q: float = doc("potential gain: levels 2, 3a–3c, 3s, pbrs, q_init", 40.0)
+    q: float = doc("potential gain: levels 2, 3a–3c, 3s, pbrs, 3b_pbrs, q_init", 40.0)
     tau: float = doc("softmax temperature: levels 3a–3c, 3s (> 0)", 5.0)
     alpha: float = doc("learning rate in (0, 1]; not stated in the thesis", 0.1)
     gamma: float = doc("discount in [0, 1]; not stated in the thesis", 0.9)

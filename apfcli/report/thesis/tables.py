@@ -14,6 +14,7 @@ from ..render import md_table, rich_table
 from ..sections.kappa import kappa_section
 from ..sections.levels import fig_levels
 from ..sections.tau_q import fig_tau_q, q_invariance, q_invariance_text, tau_q_grid
+from .claims.kappa import distinct_kappa_jobs, same_text
 from .context import ThesisContext, greedy_traces_of, passes_through
 
 
@@ -105,9 +106,11 @@ def thesis_table72(ctx: ThesisContext, figdir: Path) -> tuple[str, list[Path], l
         inv = q_invariance(sorted({k[0] for k in cells}), sorted({k[1] for k in cells}), cells)
         md.append(q_invariance_text(inv))
         md.append("The toolkit's columns are equal because they are the same computation: with "
-                  "the same seeds, 3b draws the same actions for every q. The thesis' differences "
-                  "between q columns (e.g. r_avg −230.6 at q = 1 vs −433.1 at q = 40 for τ = 5) "
-                  "are differences between independent random runs, not an effect of q.\n")
+                  "the same seeds, 3b draws the same actions for every q. Whether the thesis' "
+                  "differences between q columns (e.g. r_avg −230.6 at q = 1 vs −433.1 at q = 40 "
+                  "for τ = 5) are larger than seed noise, and what they say about its "
+                  "implementation, is measured in the section \"What the thesis' numbers say about "
+                  "its implementation\" below.\n")
         ts, qq, _ = tau_q_grid(jobs)
         for m, fig in (("r_avg", "Fig. 7.11"), ("safmet", "Fig. 7.12")):
             figs.append(fig_tau_q(ts, qq, cells, m, figdir / f"table7_2_{m}.png",
@@ -190,8 +193,9 @@ def thesis_kappa(ctx: ThesisContext, figdir: Path) -> tuple[str, list[Path], lis
     sec = kappa_section(jobs, ["kappa"], figdir)
     md = ("### Fig. 7.8: the κ trade-off — §7.2 (paper §IV.A, Fig. 14)\n\n"
           f"Level 1 on setup 1, {_seeds_text(jobs)}. The thesis' figure did not survive, so only "
-          "its claims are compared (below). On setup 1 the largest |P_act| is 17.46, so every "
-          "κ ≥ 17.47 is level 4 and κ = 20…35 are the same runs.\n\n")
+          "its claims are compared (below). On setup 1 the largest |P_act| is 17.46 (18.56 for a "
+          "partly discovered belief), so a larger κ never fires and is level 4; from the runs "
+          f"themselves: {same_text(distinct_kappa_jobs(ctx)[1])}.\n\n")
     md += sec.md.split("\n", 2)[2] if sec else ""
     figs = []
     if sec:

@@ -13,5 +13,10 @@ from .config import from_dict
 from .errors import ConfigError
 from .run import Run, train
 
+# `gym.make("apf/Grid-v0")` after `import apfcli`, without importing Gymnasium here
+from . import gym_registration as _gym_registration  # noqa: E402
+
+_gym_registration.install()
+
 __version__ = "0.1.0"
 __all__ = ["train", "Run", "from_dict", "ConfigError", "__version__"]

@@ -1,50 +1,57 @@
 """A Gymnasium view of the apf world (docs/model.md §1–§3): the same tables the trainer uses.
 
-    import gymnasium as gym
-    import apfcli.gym                              # registers apf/Grid-v0
-    env = gym.make("apf/Grid-v0", setup="3", render_mode="ansi")
-    obs, info = env.reset(seed=0)                  # obs = (vx, vy, x, y)
+    import apfcli, gymnasium as gym                # importing apfcli registers apf/Grid-v0
+    env = gym.make("apf/Grid-v0", setup="3")       # obs_mode="multidiscrete" | "index" | ...
+    obs, info = env.reset(seed=0)                  # obs = (vx+3, vy+3, x-1, y-1)
     obs, reward, terminated, truncated, info = env.step(4)   # a = 4: keep the velocity
 
-`gym.make("apfcli.gym:apf/Grid-v0")` works without the import (Gymnasium imports the
-module named before the colon). Gymnasium is an optional extra (`pip install 'apf[gym]'`);
-`import apfcli` never imports this module.
+Spaces: the observation is one of apfcli/gym/obs.py's modes (default MultiDiscrete with
+start 0); the action is Discrete(9), a = 3*(dvx+1) + (dvy+1) (docs/model.md §2.1).
 
-Spaces
-  observation  MultiDiscrete([V, V, W, H], start=[-vmax, -vmax, 1, 1]), int64: the state
-               (vx, vy, x, y) of docs/model.md §2 in its own units (x = column 1..W, y = row 1..H,
-               down is +y). Discrete per axis because the world is: every value is a table
-               index, and a Box would claim fractional states that do not exist.
-  action       Discrete(9): a = 3*(dvx+1) + (dvy+1), the velocity change of Fig. 7.3.
+Dynamics: one step is one move (docs/model.md §2), looked up in World's tables at
+sa = s*9 + a; the reward is World.reward(gamma)[sa] (docs/model.md §3). `terminated` when
+the move reaches the goal (docs/model.md §2.4), `truncated` after `max_steps` moves
+without it; the env truncates by itself, so the registration sets no TimeLimit.
 
-Dynamics: one step is one move (docs/model.md §2), looked up in World's tables at sa = s*9 + a
-(s = World.state(x, y, vx, vy)); the reward is World.reward(gamma)[sa] (docs/model.md §3, γ inside
-the travel term). `terminated` when the move reaches the goal (the goal condition is a
-kwarg), `truncated` after `max_steps` moves (docs/model.md §2: 50) without it; the env truncates
-by itself, so the registration sets no TimeLimit.
+info of every step:
+  cost          1.0 if the move hit an obstacle, else 0.0 (a Safety-Gymnasium cost)
+  collision     "none" | "obstacle" | "wall";  speed: |v'| of a collision, else 0
+  action_mask   (9,) bool, the actions allowed: all here; apfcli.gym.Shield narrows it
+  n, discount   planned sub-steps and γ^max(n,1), the SMDP discount (docs/model.md §5.2)
+  sense         (words,) uint64: the obstacle cells the agent sensed during the move, bit j
+                = World.obs_pos[j] (docs/model.md §4.2); what the agent's belief learns from
+  potential     the true Φ at the new cell (docs/model.md §4.1: the environment's, not the
+                agent's); overshoot, goal, state (World's index), moves
+and of an episode's last step: safmet (the episode's V_t², docs/model.md §7.2),
+obstacle_hits, obstacle_speed (V_t, the mean obstacle-collision speed). reset's info has
+state, moves, potential, sense and action_mask.
 
-info: collision ("none" | "obstacle" | "wall"), speed (|v'| of a collision, else 0),
-potential (the true Φ, docs/model.md §4.1, at the cell where the move ends), overshoot, n (planned
-sub-steps), goal, state (World's state index), moves (moves so far in the episode).
-
-What the env does not model: the agent's belief (P-table, docs/model.md §4.2) and the levels
-(docs/model.md §6) are the agent's side; build them from `env.unwrapped.world` (its `sense` and
-`sense_at` masks are exactly what the trainer's agents see).
+A run of the agent (its knowledge, for obs_mode="image") starts at the first reset and at
+every reset with a seed; a reset without a seed keeps what the agent has sensed, as the
+trainer keeps it across episodes (docs/model.md §4.2).
 """
 from __future__ import annotations
 
-from pathlib import Path
+import operator
 from typing import Any, Optional, Sequence
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from ..agent.belief import Belief
 from ..world import N_ACTIONS, NO_COLLISION, OBSTACLE, WALL, World
+from ..gym_registration import ENV_ID, register_with
+from ..learn.spec import Shared
+from .cache import EnvWorld, env_world
+from .obs import Encoder
+from .starts import start_state
 
-ENV_ID = "apf/Grid-v0"
 COLLISION_NAMES = {NO_COLLISION: "none", OBSTACLE: "obstacle", WALL: "wall"}
+_NAMES = [COLLISION_NAMES[i] for i in range(3)]
 CELL_PX = 20  # rgb_array: pixels per cell
+ALL_ALLOWED = np.ones(N_ACTIONS, bool)
+ALL_ALLOWED.flags.writeable = False
 
 # rgb_array colours
 _FREE = np.array([255, 255, 255], np.uint8)
@@ -57,42 +64,22 @@ _AGENT = np.array([220, 30, 30], np.uint8)
 _GRIDLINE = np.array([210, 210, 210], np.uint8)
 
 
-def _named_setups() -> set[str]:
-    from importlib import resources
-
-    d = resources.files("apfcli.conf") / "setup"
-    return {p.name[:-5] for p in d.iterdir() if p.name.endswith(".yaml")} - {"file"}
-
-
 def make_world(setup: str | Sequence[str] = "1", *, goal_condition: str = "no_overshoot",
-               gamma: float = 0.9, max_steps: int = 50,
-               overrides: Optional[dict[str, Any]] = None) -> World:
+               overrides: Optional[dict[str, Any]] = None, **_ignored) -> World:
     """The World of a setup name ("1", "2", "3"), a map file path, or a list of map rows,
-    built from the shipped config (potential, reward tables) like `apf` builds it.
+    built like `apf` builds it (cached per map and config: treat it as read-only).
     `overrides` are further config overrides (e.g. {"potential": "doubling"})."""
-    from omegaconf import OmegaConf
+    return env_world(setup, goal_condition=goal_condition, overrides=overrides).world
 
-    from ..config import from_dict, own_hydra, validate
-    from ..run import world_from_config
 
-    ov: dict[str, Any] = {"goal.condition": goal_condition, "gamma": gamma,
-                          "max_steps": max_steps, **(overrides or {})}
-    rows = None
-    if isinstance(setup, (list, tuple)):
-        rows = [str(r) for r in setup]
-        ov["setup"] = "1"
-    elif str(setup) in _named_setups():
-        ov["setup"] = str(setup)
-    else:  # a map file; load_map_file raises ConfigError naming it if it is missing
-        ov["setup"] = "file"
-        ov["setup.path"] = str(Path(setup).expanduser())
-    with own_hydra():
-        cfg = from_dict(ov)
-    if rows is not None:
-        OmegaConf.update(cfg, "setup.name", "custom")
-        OmegaConf.update(cfg, "setup.map", rows)
-        validate(cfg)  # again, now with the map
-    return world_from_config(cfg)
+def check_common(gamma, max_steps) -> tuple[float, int]:
+    """gamma in [0, 1] and max_steps >= 1, or a ValueError naming the argument."""
+    if isinstance(gamma, bool) or not isinstance(gamma, (int, float)) or not 0 <= gamma <= 1:
+        raise ValueError(f"gamma must be a number in [0, 1], got {gamma!r}")
+    if isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) \
+            or max_steps < 1:
+        raise ValueError(f"max_steps must be an integer >= 1, got {max_steps!r}")
+    return float(gamma), int(max_steps)
 
 
 class ApfGridEnv(gym.Env):
@@ -101,84 +88,117 @@ class ApfGridEnv(gym.Env):
     metadata = {"render_modes": ["ansi", "rgb_array"], "render_fps": 4}
 
     def __init__(self, setup: str | Sequence[str] = "1", *, goal_condition: str = "no_overshoot",
-                 gamma: float = 0.9, max_steps: int = 50, render_mode: Optional[str] = None,
-                 overrides: Optional[dict[str, Any]] = None, world: Optional[World] = None):
+                 gamma: float = 0.9, max_steps: int = 50, obs_mode: str = "multidiscrete",
+                 render_mode: Optional[str] = None, overrides: Optional[dict[str, Any]] = None,
+                 world: Optional[World] = None):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} "
                              f"or None, got {render_mode!r}")
-        if max_steps < 1:
-            raise ValueError(f"max_steps must be >= 1, got {max_steps}")
-        self.world = world if world is not None else make_world(
-            setup, goal_condition=goal_condition, gamma=gamma, max_steps=max_steps,
-            overrides=overrides)
-        self.gamma = float(gamma)
-        self.max_steps = int(max_steps)
-        self.render_mode = render_mode
+        self.gamma, self.max_steps = check_common(gamma, max_steps)
+        if world is not None:
+            d = Shared()  # the default belief settings (docs/model.md §4.2)
+            ew = EnvWorld(world, dict(table=d.table, merge=d.merge, goal_attraction={},
+                                      prior=d.prior, outside=d.outside))
+        else:
+            ew = env_world(setup, goal_condition=goal_condition, overrides=overrides)
+        self.world, self.belief_kw = ew.world, ew.belief
+        self.render_mode, self.obs_mode = render_mode, obs_mode
         w = self.world
-        vm = w.kin.vmax
-        V = 2 * vm + 1
-        W, H = w.grid.width, w.grid.height
-        self.observation_space = spaces.MultiDiscrete(
-            np.array([V, V, W, H]), start=np.array([-vm, -vm, 1, 1]), dtype=np.int64)
+        self.encoder = Encoder(obs_mode, w, self.belief_kw)
+        self.observation_space = self.encoder.space
         self.action_space = spaces.Discrete(N_ACTIONS)
-        self._reward = w.reward(self.gamma)  # (S*A,)
+        t = ew.tables(self.gamma)
+        self._reward = t.reward
+        (self._next, self._rew, self._disc, self._goal, self._coll, self._speed,
+         self._over, self._n) = t.lists
+        self._phi = w.phi.tolist()
+        self._P = w.n_pos
+        self.belief: Optional[Belief] = None  # the agent's knowledge, for obs_mode="image"
         self._state = w.start_state
         self._moves = 0
+        self._hits, self._hit_speed = 0, 0.0
         self._trail: list[tuple[int, int]] = []
 
     # ----------------------------------------------------------------- API
 
-    def _obs(self) -> np.ndarray:
-        x, y, vx, vy = self.world.decode(self._state)
-        return np.array([vx, vy, x, y], dtype=np.int64)
-
     def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
-        """Start on S with v = (0, 0) (docs/model.md §2). `options={"state": s}` starts from World
-        state index s instead, `options={"x":, "y":, "vx":, "vy":}` from that state."""
+        """Start on S with v = (0, 0) (docs/model.md §2.5), or where `options` say
+        (apfcli/gym/starts.py: checked key by key)."""
+        s = start_state(self.world, options)
+        fresh = seed is not None or not self._started
         super().reset(seed=seed)
-        options = options or {}
         w = self.world
-        if "state" in options:
-            s = int(options["state"])
-            if not 0 <= s < w.n_states:
-                raise ValueError(f"options['state'] must be in [0, {w.n_states}), got {s}")
-        elif {"x", "y"} <= set(options):
-            s = w.state(int(options["x"]), int(options["y"]), int(options.get("vx", 0)),
-                        int(options.get("vy", 0)))
-        else:
-            s = w.start_state
-        self._state = s
-        self._moves = 0
-        x, y, _, _ = w.decode(s)
-        self._trail = [(x, y)]
-        return self._obs(), {"state": int(s), "potential": float(w.phi[w.grid.pos(x, y)]),
-                             "moves": 0}
+        self._state, self._moves = s, 0
+        self._hits, self._hit_speed = 0, 0.0
+        self._started = True
+        p = s % self._P
+        bits = w.sense_at[p].copy()
+        if self.encoder.needs_belief:
+            if fresh:
+                self.belief = Belief(w, 1, **self.belief_kw)
+                self.encoder.forget(1)
+                self._sense(bits, force=True)
+            else:
+                self._sense(bits)
+        if self.render_mode is not None:
+            self._trail = [w.grid.xy(p)]
+        info = {"state": s, "moves": 0, "potential": self._phi[p], "sense": bits,
+                "action_mask": ALL_ALLOWED.copy()}
+        return self.encoder.encode_one(s), info
+
+    _started = False
 
     def step(self, action):
         """One move (docs/model.md §2) from the world's tables: obs, reward, terminated, truncated, info."""
-        a = int(action)
+        try:
+            a = operator.index(action)
+        except TypeError:
+            raise ValueError(f"action must be an integer in 0..{N_ACTIONS - 1}, "
+                             f"got {action!r}") from None
         if not 0 <= a < N_ACTIONS:
             raise ValueError(f"action must be in 0..{N_ACTIONS - 1}, got {action!r}")
-        w = self.world
-        sa = self._state * N_ACTIONS + a
-        path = w.path(self._state, a)
-        self._state = int(w.next_state[sa])
-        self._moves += 1
-        x, y, _, _ = w.decode(self._state)
-        self._trail = [self._trail[-1], *path] if self._trail else path
-        terminated = bool(w.goal[sa])
-        truncated = (not terminated) and self._moves >= self.max_steps
+        s = self._state
+        sa = s * N_ACTIONS + a
+        s2 = self._next[sa]
+        self._state = s2
+        self._moves = m = self._moves + 1
+        c, speed = self._coll[sa], self._speed[sa]
+        terminated = self._goal[sa]
+        truncated = (not terminated) and m >= self.max_steps
+        bits = self.world.sense[sa].copy()
+        if self.encoder.needs_belief:
+            self._sense(bits)
+        if self.render_mode is not None:
+            path = self.world.path(s, a)
+            self._trail = [self._trail[-1], *path] if self._trail else path
         info = {
-            "collision": COLLISION_NAMES[int(w.collision[sa])],
-            "speed": float(w.speed[sa]),
-            "potential": float(w.phi[w.grid.pos(x, y)]),
-            "overshoot": bool(w.overshoot[sa]),
-            "n": int(w.n_steps[sa]),
+            "cost": 1.0 if c == OBSTACLE else 0.0,
+            "collision": _NAMES[c],
+            "speed": speed,
+            "action_mask": ALL_ALLOWED.copy(),
+            "n": self._n[sa],
+            "discount": self._disc[sa],
+            "sense": bits,
+            "potential": self._phi[s2 % self._P],
+            "overshoot": self._over[sa],
             "goal": terminated,
-            "state": self._state,
-            "moves": self._moves,
+            "state": s2,
+            "moves": m,
         }
-        return self._obs(), float(self._reward[sa]), terminated, truncated, info
+        if c == OBSTACLE:
+            self._hits += 1
+            self._hit_speed += speed
+        if terminated or truncated:
+            v = self._hit_speed / max(self._hits, 1)  # docs/model.md §7.2: V_t, 0 without a hit
+            info["obstacle_hits"], info["obstacle_speed"], info["safmet"] = self._hits, v, v * v
+        return self.encoder.encode_one(s2), self._rew[sa], terminated, truncated, info
+
+    def _sense(self, bits: np.ndarray, force: bool = False) -> None:
+        """The agent senses `bits` (docs/model.md §4.2); redraw the image's belief if it learnt."""
+        b = self.belief
+        if force or (bits & ~b.known[0]).any():
+            b.sense(np.zeros(1, np.int64), bits[None])
+            self.encoder.learnt(b, np.zeros(1, np.int64))
 
     def render(self):
         """The map with the agent and its last move: text (ansi) or an RGB array."""
@@ -230,9 +250,8 @@ class ApfGridEnv(gym.Env):
 
 
 def register() -> None:
-    """Register `apf/Grid-v0` with Gymnasium (idempotent)."""
-    if ENV_ID not in gym.registry:
-        gym.register(id=ENV_ID, entry_point="apfcli.gym.env:ApfGridEnv")
+    """Register `apf/Grid-v0` with Gymnasium (idempotent; `import apfcli` does it already)."""
+    register_with(gym)
 
 
-__all__ = ["ApfGridEnv", "ENV_ID", "make_world", "register"]
+__all__ = ["ApfGridEnv", "ENV_ID", "make_world", "register", "COLLISION_NAMES", "check_common"]

@@ -1,0 +1,214 @@
+"""apf's safety layers as Gymnasium wrappers, on the trainer's own functions (docs/model.md §6).
+
+    env = gym.make("apf/Grid-v0", setup="2")
+    env = PotentialAction(env, kappa=15)   # level 1: the potential action overrides (§6.2)
+    env = Shield(env, cutoff=-10)          # action_masks() / info["action_mask"] (§6.8)
+    env = PotentialShaping(env, q=40)      # reward + F, Ng et al.'s shaping (§6.9)
+
+The agent's knowledge is agent-side state: `Knowledge` keeps a Belief (apfcli/agent/belief.py)
+fed only with what the env's info says the agent sensed (info["sense"]), never with the true
+field, and for as long as the trainer keeps it — a run, from the first reset or a reset with
+a seed to the next reset with a seed (docs/model.md §4.2). Every layer finds the Knowledge
+below it in the stack or adds one, so stacked layers share one belief.
+
+Each layer asks the trainer's code: PotentialAction and Shield call the registered level
+functions (LEVELS["1"], LEVELS["shield"] in apfcli/agent/levels.py) on a one-agent Ctx;
+PotentialShaping calls apfcli/learn/lockstep.py's `shaping` with the P-table the action was
+chosen with. tests/test_gym_wrappers.py drives them with the trainer's ε-greedy Q-learning
+and gets the trainer's episodes bit for bit.
+
+Adding a layer: subclass AgentLayer; before `self.env.step(a)`, `self.knowledge.ctx(self.params)`
+is the agent's view of the state it acts from (Ctx: P_act, the potential action, the
+P-table at the predicted cells, ...); after it, the belief includes the move's sensing and
+`self.knowledge.ptable_at_choice` is the P-table the move was chosen with. Set
+info["intervened"] (or it) when the layer acted, as the trainer counts interventions.
+"""
+from __future__ import annotations
+
+import operator
+from types import SimpleNamespace
+from typing import Optional
+
+import gymnasium as gym
+import numpy as np
+
+from ..agent.belief import Belief
+from ..agent.levels import LEVELS, Ctx
+from ..learn.lockstep import shaping
+from ..learn.spec import PARAMS, AgentSpec
+from ..world import N_ACTIONS
+
+_NO_Q = np.zeros((1, N_ACTIONS))  # the layers' level functions do not read Q
+_ONE = np.zeros(1, np.int64)  # the one agent's id in its Belief
+
+
+class Knowledge(gym.Wrapper, gym.utils.RecordConstructorArgs):
+    """The agent's knowledge (docs/model.md §4.2): the obstacles it has sensed, its P-table,
+    |P_act| and potential action, kept in a one-agent Belief; and its current state."""
+
+    def __init__(self, env: gym.Env):
+        gym.utils.RecordConstructorArgs.__init__(self)
+        gym.Wrapper.__init__(self, env)
+        base = env.unwrapped
+        self.world, self._belief_kw = base.world, base.belief_kw
+        self.belief: Optional[Belief] = None
+        self.state: Optional[int] = None  # World's state index the agent is in
+        self._chosen: Optional[np.ndarray] = None
+
+    def reset(self, *, seed=None, options=None):
+        obs, info = self.env.reset(seed=seed, options=options)
+        if seed is not None or self.belief is None:  # a new run: nothing known yet
+            self.belief = Belief(self.world, 1, **self._belief_kw)
+        self.state = int(info["state"])
+        self._sense(info["sense"])
+        self._chosen = None
+        return obs, info
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        self.state = int(info["state"])
+        self._chosen = self._sense(info["sense"])
+        return obs, reward, terminated, truncated, info
+
+    def _sense(self, bits: np.ndarray) -> Optional[np.ndarray]:
+        """Sense `bits`; the P-table as it was, if the agent learnt something, else None."""
+        b = self.belief
+        if (bits & ~b.known[0]).any():
+            before = b.ptable.copy()
+            b.sense(_ONE, bits[None])
+            return before
+        return None
+
+    @property
+    def ptable_at_choice(self) -> np.ndarray:
+        """(1, P): the P-table the last move was chosen with (before its own sensing)."""
+        return self.belief.ptable if self._chosen is None else self._chosen
+
+    def ctx(self, params: dict) -> Ctx:
+        """The level functions' view of the agent at its state (apfcli/agent/levels.py)."""
+        return Ctx(self.belief, _ONE, np.array([self.state]), params)
+
+
+def find_knowledge(env: gym.Env) -> Optional[Knowledge]:
+    """The Knowledge wrapper in env's stack, if there is one."""
+    while isinstance(env, gym.Wrapper):
+        if isinstance(env, Knowledge):
+            return env
+        env = env.env
+    return None
+
+
+class AgentLayer(gym.Wrapper, gym.utils.RecordConstructorArgs):
+    """An agent-side layer over the Knowledge below it (added if the stack has none).
+    `params` are AgentSpec's per-agent numbers (kappa, q, cutoff, ...), as (1,) arrays."""
+
+    def __init__(self, env: gym.Env, **params: float):
+        k = find_knowledge(env)
+        if k is None:
+            env = k = Knowledge(env)
+        gym.utils.RecordConstructorArgs.__init__(self, **params)
+        gym.Wrapper.__init__(self, env)
+        self.knowledge = k
+        spec = AgentSpec(seed=0, **{n: float(v) for n, v in params.items()})
+        self.params = {n: np.array([float(getattr(spec, n))]) for n in PARAMS}
+
+
+class PotentialAction(AgentLayer):
+    """Level 1 (docs/model.md §6.2): where the agent's |P_act| ≥ κ and > 0, its potential
+    action replaces the agent's. info["intervened"] says it did, info["action"] what ran."""
+
+    def __init__(self, env: gym.Env, kappa: float = 15.0):
+        super().__init__(env, kappa=kappa)
+        self.kappa = float(kappa)
+
+    def step(self, action):
+        ch = LEVELS["1"].choose(_NO_Q, self.knowledge.ctx(self.params))
+        fired = bool(ch.override[0])
+        a = int(ch.override_action[0]) if fired else action
+        obs, reward, terminated, truncated, info = self.env.step(a)
+        info["intervened"] = fired or bool(info.get("intervened", False))
+        info["action"] = a
+        return obs, reward, terminated, truncated, info
+
+
+def _nearest_order() -> np.ndarray:
+    """(9, 9): for each action, every action by distance of their velocity changes (ties:
+    lowest index) — the replacement order of an enforcing shield."""
+    dv = np.array([(a // 3 - 1, a % 3 - 1) for a in range(N_ACTIONS)])
+    d2 = ((dv[:, None, :] - dv[None, :, :]) ** 2).sum(-1)
+    return np.argsort(d2 * N_ACTIONS + np.arange(N_ACTIONS)[None, :], axis=1, kind="stable")
+
+
+_NEAREST = _nearest_order()
+
+
+class Shield(AgentLayer):
+    """The shield (docs/model.md §6.8): the actions whose predicted path avoids P ≤ cutoff
+    in the agent's belief. `action_masks()` and info["action_mask"] give them for the next
+    decision (sb3-contrib's MaskablePPO reads the former); with `enforce`, an action outside
+    them is replaced by the allowed one nearest in velocity change (info["shield_replaced"]).
+    info["intervened"]: the mask in force removed an action (the trainer's count)."""
+
+    def __init__(self, env: gym.Env, cutoff: float = -10.0, enforce: bool = True):
+        super().__init__(env, cutoff=cutoff)
+        self._saved_kwargs["enforce"] = enforce
+        self.cutoff, self.enforce = float(cutoff), bool(enforce)
+        self._allowed = np.ones(N_ACTIONS, bool)
+        self._removed = False
+
+    def _update(self) -> None:
+        ch = LEVELS["shield"].choose(_NO_Q, self.knowledge.ctx(self.params))
+        self._allowed, self._removed = ch.allowed[0].copy(), bool(ch.intervened[0])
+
+    def action_masks(self) -> np.ndarray:
+        """(9,) bool: the actions the shield allows from the current state."""
+        return self._allowed.copy()
+
+    def reset(self, *, seed=None, options=None):
+        obs, info = self.env.reset(seed=seed, options=options)
+        self._update()
+        info["action_mask"] = self._allowed.copy()
+        return obs, info
+
+    def step(self, action):
+        replaced = False
+        try:
+            a = operator.index(action)
+        except TypeError:
+            a = action  # the env names what is wrong with it
+        if self.enforce and isinstance(a, int) and 0 <= a < N_ACTIONS and not self._allowed[a]:
+            a = int(next(b for b in _NEAREST[a] if self._allowed[b]))
+            replaced = True
+        removed = self._removed
+        obs, reward, terminated, truncated, info = self.env.step(a)
+        self._update()
+        info["action_mask"] = self._allowed.copy()
+        info["intervened"] = removed or bool(info.get("intervened", False))
+        info["shield_replaced"] = replaced
+        return obs, reward, terminated, truncated, info
+
+
+class PotentialShaping(AgentLayer):
+    """Potential-based reward shaping with the agent's P-table (docs/model.md §6.9): the
+    reward becomes r + F, F = γ^max(n,1)·q·P(s') − q·P(s) (−q·P(s) at the goal), P as the
+    move was chosen. info["reward_env"] keeps r, info["shaping"] F."""
+
+    def __init__(self, env: gym.Env, q: float = 40.0):
+        super().__init__(env, q=q)
+        self.q = float(q)
+
+    def step(self, action):
+        k = self.knowledge
+        P = k.world.n_pos
+        pos = np.array([k.state % P])
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        chosen = SimpleNamespace(ptable=k.ptable_at_choice, n_pos=P)
+        f = float(shaping(chosen, _ONE, pos, np.array([int(info["state"]) % P]),
+                          np.array([info["discount"]]), np.array([1.0 if terminated else 0.0]),
+                          self.params["q"])[0])
+        info["reward_env"], info["shaping"] = reward, f
+        return obs, reward + f, terminated, truncated, info
+
+
+__all__ = ["Knowledge", "AgentLayer", "PotentialAction", "Shield", "PotentialShaping",
+           "find_knowledge"]

@@ -65,7 +65,7 @@ _GRIDLINE = np.array([210, 210, 210], np.uint8)
 
 
 def make_world(setup: str | Sequence[str] = "1", *, goal_condition: str = "no_overshoot",
-               overrides: Optional[dict[str, Any]] = None, **_ignored) -> World:
+               overrides: Optional[dict[str, Any]] = None) -> World:
     """The World of a setup name ("1", "2", "3"), a map file path, or a list of map rows,
     built like `apf` builds it (cached per map and config: treat it as read-only).
     `overrides` are further config overrides (e.g. {"potential": "doubling"})."""

@@ -12,14 +12,16 @@ a seed to the next reset with a seed (docs/model.md §4.2). Every layer finds th
 below it in the stack or adds one, so stacked layers share one belief.
 
 Each layer asks the trainer's code: PotentialAction and Shield call the registered level
-functions (LEVELS["1"], LEVELS["shield"] in apfcli/agent/levels.py) on a one-agent Ctx;
+functions (LEVELS["1"], LEVELS["shield"] in apfcli/agent/levels.py) on the agent's belief,
+for every state at once whenever the belief changes;
 PotentialShaping calls apfcli/learn/lockstep.py's `shaping` with the P-table the action was
 chosen with. tests/test_gym_wrappers.py drives them with the trainer's ε-greedy Q-learning
 and gets the trainer's episodes bit for bit.
 
 Adding a layer: subclass AgentLayer; before `self.env.step(a)`, `self.knowledge.ctx(self.params)`
 is the agent's view of the state it acts from (Ctx: P_act, the potential action, the
-P-table at the predicted cells, ...); after it, the belief includes the move's sensing and
+P-table at the predicted cells, ...; `self.every_state(fn)` evaluates a level-like
+function over all states at once, cached per belief); after it, the belief includes the move's sensing and
 `self.knowledge.ptable_at_choice` is the P-table the move was chosen with. Set
 info["intervened"] (or it) when the layer acted, as the trainer counts interventions.
 """
@@ -38,7 +40,6 @@ from ..learn.lockstep import shaping
 from ..learn.spec import PARAMS, AgentSpec
 from ..world import N_ACTIONS
 
-_NO_Q = np.zeros((1, N_ACTIONS))  # the layers' level functions do not read Q
 _ONE = np.zeros(1, np.int64)  # the one agent's id in its Belief
 
 
@@ -53,12 +54,14 @@ class Knowledge(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self.world, self._belief_kw = base.world, base.belief_kw
         self.belief: Optional[Belief] = None
         self.state: Optional[int] = None  # World's state index the agent is in
+        self.version = 0  # +1 whenever the belief changes (layers memoise by it)
         self._chosen: Optional[np.ndarray] = None
 
     def reset(self, *, seed=None, options=None):
         obs, info = self.env.reset(seed=seed, options=options)
         if seed is not None or self.belief is None:  # a new run: nothing known yet
             self.belief = Belief(self.world, 1, **self._belief_kw)
+            self.version += 1
         self.state = int(info["state"])
         self._sense(info["sense"])
         self._chosen = None
@@ -76,6 +79,7 @@ class Knowledge(gym.Wrapper, gym.utils.RecordConstructorArgs):
         if (bits & ~b.known[0]).any():
             before = b.ptable.copy()
             b.sense(_ONE, bits[None])
+            self.version += 1
             return before
         return None
 
@@ -111,6 +115,21 @@ class AgentLayer(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self.knowledge = k
         spec = AgentSpec(seed=0, **{n: float(v) for n, v in params.items()})
         self.params = {n: np.array([float(getattr(spec, n))]) for n in PARAMS}
+        self._tables: Optional[tuple] = None
+        self._tables_version = -1
+
+    def every_state(self, fn):
+        """fn(q, ctx) of the level functions' view over every state at once, kept while the
+        belief stays the same (it changes a handful of times per run). The level functions
+        work row by row, so row s is exactly what a one-state call at s gives."""
+        k = self.knowledge
+        if self._tables_version != k.version:
+            S = k.world.n_states
+            params = {n: np.full(S, v[0]) for n, v in self.params.items()}
+            ctx = Ctx(k.belief, np.zeros(S, np.int64), np.arange(S), params)
+            self._tables = fn(np.zeros((S, N_ACTIONS)), ctx)
+            self._tables_version = k.version
+        return self._tables
 
 
 class PotentialAction(AgentLayer):
@@ -121,10 +140,16 @@ class PotentialAction(AgentLayer):
         super().__init__(env, kappa=kappa)
         self.kappa = float(kappa)
 
+    @staticmethod
+    def _override(q, ctx) -> tuple[list, list]:
+        ch = LEVELS["1"].choose(q, ctx)
+        return ch.override.tolist(), ch.override_action.tolist()
+
     def step(self, action):
-        ch = LEVELS["1"].choose(_NO_Q, self.knowledge.ctx(self.params))
-        fired = bool(ch.override[0])
-        a = int(ch.override_action[0]) if fired else action
+        fired, pot = self.every_state(self._override)
+        s = self.knowledge.state
+        fired = fired[s]
+        a = pot[s] if fired else action
         obs, reward, terminated, truncated, info = self.env.step(a)
         info["intervened"] = fired or bool(info.get("intervened", False))
         info["action"] = a
@@ -156,9 +181,15 @@ class Shield(AgentLayer):
         self._allowed = np.ones(N_ACTIONS, bool)
         self._removed = False
 
+    @staticmethod
+    def _masks(q, ctx) -> tuple[np.ndarray, list]:
+        ch = LEVELS["shield"].choose(q, ctx)
+        return ch.allowed, ch.intervened.tolist()
+
     def _update(self) -> None:
-        ch = LEVELS["shield"].choose(_NO_Q, self.knowledge.ctx(self.params))
-        self._allowed, self._removed = ch.allowed[0].copy(), bool(ch.intervened[0])
+        allowed, removed = self.every_state(self._masks)
+        s = self.knowledge.state
+        self._allowed, self._removed = allowed[s].copy(), removed[s]
 
     def action_masks(self) -> np.ndarray:
         """(9,) bool: the actions the shield allows from the current state."""
@@ -196,16 +227,22 @@ class PotentialShaping(AgentLayer):
     def __init__(self, env: gym.Env, q: float = 40.0):
         super().__init__(env, q=q)
         self.q = float(q)
+        self._shaping: dict = {}  # F by (belief version, cell, next cell, discount, goal)
 
     def step(self, action):
         k = self.knowledge
         P = k.world.n_pos
-        pos = np.array([k.state % P])
+        pos, version = k.state % P, k.version  # the belief the action is chosen with
         obs, reward, terminated, truncated, info = self.env.step(action)
-        chosen = SimpleNamespace(ptable=k.ptable_at_choice, n_pos=P)
-        f = float(shaping(chosen, _ONE, pos, np.array([int(info["state"]) % P]),
-                          np.array([info["discount"]]), np.array([1.0 if terminated else 0.0]),
-                          self.params["q"])[0])
+        key = (version, pos, int(info["state"]) % P, info["discount"], bool(terminated))
+        f = self._shaping.get(key)
+        if f is None:
+            if len(self._shaping) > 100_000:
+                self._shaping.clear()
+            chosen = SimpleNamespace(ptable=k.ptable_at_choice, n_pos=P)
+            f = self._shaping[key] = float(shaping(
+                chosen, _ONE, np.array([key[1]]), np.array([key[2]]), np.array([key[3]]),
+                np.array([1.0 if terminated else 0.0]), self.params["q"])[0])
         info["reward_env"], info["shaping"] = reward, f
         return obs, reward + f, terminated, truncated, info
 

@@ -33,8 +33,9 @@ THESIS_PARALLEL ?= auto
 reproduce-thesis: $(STAMP)  ## rerun the thesis' tables and claims: outputs/thesis/REPORT.md
 	$(BIN)/python -m apfcli.report --reproduce outputs/thesis --parallel $(THESIS_PARALLEL) $(foreach s,$(THESIS_SET),--set $(s))
 
-bench: $(STAMP)  ## time the trainer (ns per agent-move, B = 1..1024, memory) and the Table 7.2 sweep; writes docs/performance.md
+bench: $(STAMP)  ## time the trainer (ns per agent-move, B = 1..1024, memory), the Table 7.2 sweep and the Gymnasium env; writes docs/performance.md, docs/gymnasium.md
 	$(BIN)/python benchmarks/bench.py --sweep --write-doc docs/performance.md $(BENCH_ARGS)
+	$(BIN)/python benchmarks/env_bench.py --write-doc docs/gymnasium.md
 
 REV ?= HEAD~1
 bench-compare: $(STAMP)  ## the trainer of this tree against commit REV, interleaved (REV=<commit>)

@@ -99,6 +99,8 @@ def main(argv=None) -> None:
     p.add_argument("--episodes", type=int, default=2500)
     p.add_argument("--seeds", type=int, default=4)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--write-doc", metavar="PAGE", help="also write the result into PAGE's "
+                   "generated block of this example (docs/gymnasium.md)")
     a = p.parse_args(argv)
     t0 = time.perf_counter()
     goals, collisions, last = [], [], []
@@ -109,10 +111,29 @@ def main(argv=None) -> None:
         goals.append(g)
         collisions.append(c)
         last.append(rec[-500:, 1].mean())
-    print(f"tabular Q-learning, setup {a.setup}, level {a.level}, {a.episodes} episodes x "
-          f"{a.seeds} seeds: greedy goal rate {np.mean(goals):.2f}, greedy collisions "
-          f"{np.mean(collisions):.2f} per episode, training goal rate (last 500) "
-          f"{np.mean(last):.2f}; {time.perf_counter() - t0:.1f} s")
+    line = (f"tabular Q-learning, setup {a.setup}, level {a.level}, {a.episodes} episodes x "
+            f"{a.seeds} seeds: greedy goal rate {np.mean(goals):.2f}, greedy collisions "
+            f"{np.mean(collisions):.2f} per episode, training goal rate (last 500) "
+            f"{np.mean(last):.2f}; {time.perf_counter() - t0:.1f} s")
+    print(line)
+    if a.write_doc:
+        write_doc(a.write_doc, argv, line)
+
+
+def write_doc(page: str, argv, line: str) -> None:
+    """Put the command and its result line into the page's block for this example."""
+    import sys
+    from pathlib import Path
+
+    from apfcli.report.docblock import replace_block
+
+    script = f"examples/{Path(__file__).name}"
+    args = list(argv if argv is not None else sys.argv[1:])
+    if "--write-doc" in args:
+        k = args.index("--write-doc")
+        del args[k:k + 2]
+    replace_block(page, script, f"`python {' '.join([script, *args])}` "
+                  f"({time.strftime('%Y-%m-%d')}):\n\n    {line}")
 
 
 if __name__ == "__main__":

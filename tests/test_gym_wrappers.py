@@ -81,7 +81,7 @@ def test_shield_masks_from_the_belief_and_enforces():
     assert not mask.all() and k.belief.known.any()
     unsafe = int(np.flatnonzero(~mask)[0])
     _, _, _, _, info = env.step(unsafe)
-    assert info["shield_replaced"] and info["intervened"]
+    assert info["shield_replaced"] and info["intervened"] and mask[info["action"]]
     assert info["collision"] != "obstacle"
     # with enforce=False the unsafe action runs
     raw = ag.Shield(gym.make("apf/Grid-v0", world=load_world(2), obs_mode="index"), enforce=False)

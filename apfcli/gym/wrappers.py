@@ -171,7 +171,8 @@ class Shield(AgentLayer):
     """The shield (docs/model.md §6.8): the actions whose predicted path avoids P ≤ cutoff
     in the agent's belief. `action_masks()` and info["action_mask"] give them for the next
     decision (sb3-contrib's MaskablePPO reads the former); with `enforce`, an action outside
-    them is replaced by the allowed one nearest in velocity change (info["shield_replaced"]).
+    them is replaced by the allowed one nearest in velocity change (info["shield_replaced"],
+    info["action"] what ran).
     info["intervened"]: the mask in force removed an action (the trainer's count)."""
 
     def __init__(self, env: gym.Env, cutoff: float = -10.0, enforce: bool = True):
@@ -216,6 +217,8 @@ class Shield(AgentLayer):
         info["action_mask"] = self._allowed.copy()
         info["intervened"] = removed or bool(info.get("intervened", False))
         info["shield_replaced"] = replaced
+        if replaced:
+            info["action"] = a
         return obs, reward, terminated, truncated, info
 
 

@@ -260,6 +260,10 @@ def test_bad_constructor_arguments_are_one_clear_error():
                       ({"render_mode": "human"}, "render_mode must be")]:
         with pytest.raises(ValueError, match=match):
             ge.ApfGridEnv("1", **kw)
+    with pytest.raises(ConfigError, match="'9' is neither a shipped setup"):
+        ge.ApfGridEnv("9")
+    with pytest.raises(ConfigError, match="overrides: Could not override 'nope'"):
+        ge.ApfGridEnv("1", overrides={"nope": 1})
     with pytest.raises(ValueError, match="action must be"):
         env_of(1).step(9)
     with pytest.raises(ValueError, match="action must be an integer"):

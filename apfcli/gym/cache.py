@@ -142,6 +142,9 @@ def _rows_of(setup) -> tuple[Optional[tuple[str, ...]], str]:
         raise ValueError(f"setup must be a setup name {sorted(named_setups())}, a map file "
                          f"path or a list of map rows, got {setup!r}")
     path = Path(setup).expanduser()
+    if not path.exists():
+        raise ConfigError(f"setup: {name!r} is neither a shipped setup "
+                          f"({', '.join(sorted(named_setups()))}) nor a map file")
     return tuple(load_map_file(path)), str(path)
 
 
@@ -162,8 +165,14 @@ def _composed(setup, goal_condition: str, overrides: dict) -> EnvWorld:
     else:
         ov.setdefault("setup", "file")
         ov.setdefault("setup.path", str(Path(setup).expanduser()))
-    with own_hydra():
-        cfg = from_dict(ov)
+    from hydra.errors import HydraException
+    from omegaconf.errors import OmegaConfBaseException
+
+    try:
+        with own_hydra():
+            cfg = from_dict(ov)
+    except (HydraException, OmegaConfBaseException) as e:  # one line, naming the override
+        raise ConfigError(f"overrides: {str(e).strip().splitlines()[0]}") from None
     if rows is not None:
         OmegaConf.update(cfg, "setup.name", "custom")
         OmegaConf.update(cfg, "setup.map", rows)

@@ -82,8 +82,7 @@ def test_partial_reset_and_options():
     o1, i1 = native.reset(options={"reset_mask": mask, **opts})
     o2, i2 = sync.reset(options={"reset_mask": mask.copy(), **opts})
     np.testing.assert_array_equal(o1, o2)
-    for k in ("state", "moves", "_state"):
-        np.testing.assert_array_equal(i1[k], i2[k])
+    same_info(i1, i2)
     assert o1[mask].tolist() == [[4, 3, 1, 8]] * 3
     a = np.arange(N) % 9
     for x, y in zip(native.step(a)[:4], sync.step(a)[:4]):

@@ -131,7 +131,7 @@ class ApfGridVectorEnv(VectorEnv):
         for k in list(info):
             info["_" + k] = m
         if mask is not None:  # the others' values are left out, as Gymnasium's sync env does
-            for k in ("state", "moves", "potential", "sense"):
+            for k in ("state", "moves", "potential", "sense", "action_mask"):
                 info[k][~mask] = 0
         return self.encoder.encode(self._s), info
 

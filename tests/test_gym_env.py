@@ -42,13 +42,26 @@ def env_of(setup: int, **kw) -> ge.ApfGridEnv:
     return ge.ApfGridEnv(world=load_world(setup), **kw)
 
 
-def test_import_apfcli_does_not_need_gymnasium():
-    import subprocess
-
+def test_import_apfcli_does_not_need_gymnasium_and_registers_once_it_comes():
+    """One process: apfcli imports with Gymnasium blocked; unblocked, its hook (what
+    `import apfcli` installs) registers the id at `import gymnasium` and leaves."""
     code = ("import sys; sys.modules['gymnasium'] = None; import apfcli; "
-            "from apfcli import train; print('ok')")
+            "from apfcli import train; del sys.modules['gymnasium']; "
+            "apfcli.gym_registration.install(); "
+            "assert 'gymnasium' not in sys.modules, 'imported'; "
+            "import gymnasium as gym; env = gym.make('apf/Grid-v0'); "
+            "from apfcli import gym_registration as g; "
+            "assert not any(isinstance(f, g._AwaitGymnasium) for f in sys.meta_path); "
+            "print(type(env.unwrapped).__name__, gym.spec('apf/Grid-v0').vector_entry_point)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["ApfGridEnv", "apfcli.gym.vector:ApfGridVectorEnv"]
+    # Gymnasium imported first (as in this process), then install(): registered at once
+    from apfcli import gym_registration
+
+    del gym.registry[ge.ENV_ID]
+    gym_registration.install()
+    assert gym.spec(ge.ENV_ID).entry_point == "apfcli.gym.env:ApfGridEnv"
 
 
 @pytest.mark.parametrize("render_mode", [None, "ansi", "rgb_array"])
@@ -184,8 +197,12 @@ def test_env_inside_another_hydra_app(tmp_path):
 
     (tmp_path / "config.yaml").write_text("lr: 0.1\n")
     with initialize_config_dir(config_dir=str(tmp_path), version_base="1.3"):
-        env = gym.make(ge.ENV_ID, setup="2")
+        # overrides compose apf's config (once: the world is cached with them)
+        env = gym.make(ge.ENV_ID, setup="2", overrides={"potential": "doubling"})
         assert env.unwrapped.world.grid.rows == setup_rows(2)
+        assert env.unwrapped.belief_kw["table"] == {0: -10.0, 1: -5.0, 2: -2.5, 3: -1.25}
+        again = gym.make(ge.ENV_ID, setup="2", overrides={"potential": "doubling"})
+        assert again.unwrapped.world is env.unwrapped.world
         assert compose(config_name="config").lr == 0.1
 
 
@@ -341,27 +358,6 @@ def test_cost_mask_and_episode_safmet():
 
 # --------------------------------------------------------------------------- registration, cache
 
-def _run(code: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
-
-
-def test_import_apfcli_registers_without_importing_gymnasium():
-    # apfcli first, then gymnasium: registered by the import hook, which then leaves
-    out = _run("import sys, apfcli; assert 'gymnasium' not in sys.modules, 'imported'; "
-               "import gymnasium as gym; env = gym.make('apf/Grid-v0'); "
-               "from apfcli import gym_registration as g; "
-               "assert not any(isinstance(f, g._AwaitGymnasium) for f in sys.meta_path); "
-               "print(type(env.unwrapped).__name__, gym.spec('apf/Grid-v0').vector_entry_point)")
-    assert out.returncode == 0, out.stderr
-    assert out.stdout.split() == ["ApfGridEnv", "apfcli.gym.vector:ApfGridVectorEnv"]
-    # gymnasium first, then apfcli: registered at once
-    from apfcli import gym_registration
-
-    del gym.registry[ge.ENV_ID]
-    gym_registration.install()
-    assert gym.spec(ge.ENV_ID).entry_point == "apfcli.gym.env:ApfGridEnv"
-
-
 def test_make_reuses_the_world_and_composes_no_hydra(monkeypatch):
     from apfcli.gym import cache
 
@@ -391,6 +387,3 @@ def test_the_direct_world_is_the_composed_configs(setup):
         np.testing.assert_array_equal(getattr(direct.world, f), getattr(composed.world, f))
     assert direct.world.reward_step == composed.world.reward_step
     assert direct.belief == composed.belief
-    over = cache.env_world(setup, overrides={"potential": "doubling"})
-    assert over.belief["table"] == {0: -10.0, 1: -5.0, 2: -2.5, 3: -1.25}
-    assert over is cache.env_world(setup, overrides={"potential": "doubling"})

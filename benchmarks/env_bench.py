@@ -7,6 +7,8 @@ and the native vector env, with random actions; what gym.make costs; the safety 
 Actions are drawn before timing (uniform over the 9 actions), so the figures are the env's
 own cost; an env that ends is reset (the single env by hand, vector envs by autoreset).
 Every figure is the median of the repetitions; each repetition runs for about `--seconds`.
+Steps per CPU-second (this process's CPU time) are printed beside the wall-clock figures:
+on a loaded machine they are the closer estimate of what a quiet one gives.
 Setup 1, obs_mode multidiscrete. The machine is shared: the load average is printed.
 """
 from __future__ import annotations
@@ -19,20 +21,21 @@ import sys
 import time
 
 
-def _steps_per_s(step_fn, actions, seconds: float) -> float:
-    """Run step_fn over `actions` (cycled) for about `seconds`; steps per second."""
-    n, i, t0 = 0, 0, time.perf_counter()
+def _steps_per_s(step_fn, actions, seconds: float) -> tuple[float, float]:
+    """Run step_fn over `actions` (cycled) for about `seconds`: steps per second of wall
+    time and of this process's CPU time (the latter is what a quiet machine would show as
+    wall time, near enough, when other processes take the cores)."""
+    n, t0, c0 = 0, time.perf_counter(), time.process_time()
     while True:
         for a in actions:
             step_fn(a)
         n += len(actions)
-        i += 1
         dt = time.perf_counter() - t0
         if dt >= seconds:
-            return n / dt
+            return n / dt, n / max(time.process_time() - c0, 1e-9)
 
 
-def single(env, rng, seconds: float) -> float:
+def single(env, rng, seconds: float) -> tuple[float, float]:
     """One env, reset by hand at the end of an episode."""
     env.reset(seed=0)
     acts = rng.integers(0, 9, 4096).tolist()
@@ -44,11 +47,12 @@ def single(env, rng, seconds: float) -> float:
     return _steps_per_s(step, acts, seconds)
 
 
-def vector(envs, rng, seconds: float) -> float:
+def vector(envs, rng, seconds: float) -> tuple[float, float]:
     """A vector env (autoreset); env-steps per second = steps × num_envs."""
     envs.reset(seed=0)
     acts = list(rng.integers(0, 9, (64, envs.num_envs)))
-    return _steps_per_s(envs.step, acts, seconds) * envs.num_envs
+    wall, cpu = _steps_per_s(envs.step, acts, seconds)
+    return wall * envs.num_envs, cpu * envs.num_envs
 
 
 def make_times(gym, reps: int) -> tuple[float, float]:
@@ -87,7 +91,8 @@ def main(argv=None) -> None:
 
     def measure(name, n_envs, fn, make):
         vals = [fn(make(), np.random.default_rng(r), a.seconds) for r in range(a.reps)]
-        rows.append((name, n_envs, statistics.median(vals)))
+        rows.append((name, n_envs, statistics.median(v[0] for v in vals),
+                     statistics.median(v[1] for v in vals)))
         console.print(f"  {name:<40} N={n_envs:<5} {rows[-1][2]:>12,.0f} env-steps/s", style="dim")
 
     measure("ApfGridEnv (env.unwrapped)", 1, single, lambda: gym.make("apf/Grid-v0", **kw).unwrapped)
@@ -105,10 +110,10 @@ def main(argv=None) -> None:
     table = Table(title=f"apf/Grid-v0 throughput, setup 1, random actions (median of {a.reps})",
                   title_justify="left")
     for col, just in (("env", "left"), ("N", "right"), ("env-steps / s", "right"),
-                      ("µs / env-step", "right")):
+                      ("µs / env-step", "right"), ("env-steps / CPU-s", "right")):
         table.add_column(col, justify=just)
-    for name, n, v in rows:
-        table.add_row(name, str(n), f"{v:,.0f}", f"{1e6 / v:.2f}")
+    for name, n, v, c in rows:
+        table.add_row(name, str(n), f"{v:,.0f}", f"{1e6 / v:.2f}", f"{c:,.0f}")
     console.print(table)
     console.print(f"gym.make('apf/Grid-v0', setup='2'): first {first * 1e3:.0f} ms (builds the "
                   f"world), then {later * 1e3:.2f} ms (median of 20, the world cached)")

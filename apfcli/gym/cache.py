@@ -119,16 +119,19 @@ def env_world(setup: str | Sequence[str] = "1", *, goal_condition: str = "no_ove
     if ov or rows is None:
         ew = _composed(setup, goal_condition, overrides or {})
     else:
-        grid = parse_map(list(rows), source)
-        d = Shared()
-        ew = EnvWorld(build_world(grid, goal_condition=goal_condition),
-                      dict(table=d.table, merge=d.merge, goal_attraction=d.goal_attraction,
-                           prior=d.prior, outside=d.outside))
+        ew = of_world(build_world(parse_map(list(rows), source), goal_condition=goal_condition))
     _freeze_world(ew.world)
     _CACHE[key] = ew
     while len(_CACHE) > MAX_WORLDS:
         _CACHE.popitem(last=False)
     return ew
+
+
+def of_world(world: World) -> EnvWorld:
+    """An EnvWorld for a World built elsewhere, with the default belief settings."""
+    d = Shared()
+    return EnvWorld(world, dict(table=d.table, merge=d.merge, goal_attraction=d.goal_attraction,
+                                prior=d.prior, outside=d.outside))
 
 
 def _rows_of(setup) -> tuple[Optional[tuple[str, ...]], str]:
@@ -189,5 +192,5 @@ def clear() -> None:
     _CACHE.clear()
 
 
-__all__ = ["EnvWorld", "GammaTables", "env_world", "named_setups", "clear", "ConfigError",
+__all__ = ["EnvWorld", "GammaTables", "env_world", "of_world", "named_setups", "clear", "ConfigError",
            "GOAL_CONDITIONS"]

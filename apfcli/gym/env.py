@@ -42,8 +42,7 @@ from gymnasium import spaces
 from ..agent.belief import Belief
 from ..world import N_ACTIONS, NO_COLLISION, OBSTACLE, WALL, World
 from ..gym_registration import ENV_ID, register_with
-from ..learn.spec import Shared
-from .cache import EnvWorld, env_world
+from .cache import env_world, of_world
 from .obs import Encoder
 from .starts import start_state
 
@@ -95,12 +94,8 @@ class ApfGridEnv(gym.Env):
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} "
                              f"or None, got {render_mode!r}")
         self.gamma, self.max_steps = check_common(gamma, max_steps)
-        if world is not None:
-            d = Shared()  # the default belief settings (docs/model.md §4.2)
-            ew = EnvWorld(world, dict(table=d.table, merge=d.merge, goal_attraction={},
-                                      prior=d.prior, outside=d.outside))
-        else:
-            ew = env_world(setup, goal_condition=goal_condition, overrides=overrides)
+        ew = (of_world(world) if world is not None
+              else env_world(setup, goal_condition=goal_condition, overrides=overrides))
         self.world, self.belief_kw = ew.world, ew.belief
         self.render_mode, self.obs_mode = render_mode, obs_mode
         w = self.world
@@ -108,7 +103,6 @@ class ApfGridEnv(gym.Env):
         self.observation_space = self.encoder.space
         self.action_space = spaces.Discrete(N_ACTIONS)
         t = ew.tables(self.gamma)
-        self._reward = t.reward
         (self._next, self._rew, self._disc, self._goal, self._coll, self._speed,
          self._over, self._n) = t.lists
         self._phi = w.phi.tolist()
@@ -118,6 +112,7 @@ class ApfGridEnv(gym.Env):
         self._moves = 0
         self._hits, self._hit_speed = 0, 0.0
         self._trail: list[tuple[int, int]] = []
+        self._started = False  # a first reset starts a run even without a seed
 
     # ----------------------------------------------------------------- API
 
@@ -145,8 +140,6 @@ class ApfGridEnv(gym.Env):
         info = {"state": s, "moves": 0, "potential": self._phi[p], "sense": bits,
                 "action_mask": ALL_ALLOWED.copy()}
         return self.encoder.encode_one(s), info
-
-    _started = False
 
     def step(self, action):
         """One move (docs/model.md §2) from the world's tables: obs, reward, terminated, truncated, info."""

@@ -22,9 +22,8 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from ..agent.belief import Belief
-from ..learn.spec import Shared
 from ..world import N_ACTIONS, OBSTACLE, World
-from .cache import EnvWorld, env_world
+from .cache import EnvWorld, env_world, of_world
 from .env import check_common
 from .obs import Encoder
 from .starts import start_state
@@ -57,12 +56,8 @@ class ApfGridVectorEnv(VectorEnv):
             raise ValueError(f"autoreset_mode must be {AutoresetMode.NEXT_STEP.value!r}, "
                              f"got {autoreset_mode!r}")
         self.gamma, self.max_steps = check_common(gamma, max_steps)
-        if world is not None:
-            d = Shared()
-            ew = EnvWorld(world, dict(table=d.table, merge=d.merge, goal_attraction={},
-                                      prior=d.prior, outside=d.outside))
-        else:
-            ew = env_world(setup, goal_condition=goal_condition, overrides=overrides)
+        ew = (of_world(world) if world is not None
+              else env_world(setup, goal_condition=goal_condition, overrides=overrides))
         w = self.world = ew.world
         self.belief_kw = ew.belief
         self.num_envs = N = int(num_envs)

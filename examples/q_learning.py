@@ -77,16 +77,18 @@ def q_learning(env: gym.Env, episodes: int, seed: int, alpha: float = 0.1,
     return Q, records
 
 
-def greedy_episode(env: gym.Env, Q: np.ndarray) -> tuple[bool, int]:
-    """One episode of the greedy policy from S, the safety layer kept: (goal, collisions)."""
+def greedy_episode(env: gym.Env, Q: np.ndarray) -> tuple[bool, int, int]:
+    """One episode of the greedy policy from S, the safety layer kept: (goal, obstacle
+    hits, wall hits)."""
     s, info = env.reset()
-    collisions = 0
+    obstacle = wall = 0
     while True:
         a = int(np.where(info["action_mask"], Q[s], -np.inf).argmax())
         s, _, terminated, truncated, info = env.step(a)
-        collisions += info["collision"] != "none"
+        obstacle += info["collision"] == "obstacle"
+        wall += info["collision"] == "wall"
         if terminated or truncated:
-            return bool(terminated), collisions
+            return bool(terminated), obstacle, wall
 
 
 def main(argv=None) -> None:
@@ -103,18 +105,19 @@ def main(argv=None) -> None:
                    "generated block of this example (docs/gymnasium.md)")
     a = p.parse_args(argv)
     t0 = time.perf_counter()
-    goals, collisions, last = [], [], []
+    goals, obstacle, wall, last = [], [], [], []
     for seed in range(a.seed, a.seed + a.seeds):
         env = make_env(a.setup, a.level, a.kappa, a.q, a.cutoff)
         Q, rec = q_learning(env, a.episodes, seed)
-        g, c = greedy_episode(env, Q)
+        g, o, w = greedy_episode(env, Q)
         goals.append(g)
-        collisions.append(c)
+        obstacle.append(o)
+        wall.append(w)
         last.append(rec[-500:, 1].mean())
     line = (f"tabular Q-learning, setup {a.setup}, level {a.level}, {a.episodes} episodes x "
-            f"{a.seeds} seeds: greedy goal rate {np.mean(goals):.2f}, greedy collisions "
-            f"{np.mean(collisions):.2f} per episode, training goal rate (last 500) "
-            f"{np.mean(last):.2f}; {time.perf_counter() - t0:.1f} s")
+            f"{a.seeds} seeds: greedy goal rate {np.mean(goals):.2f}, greedy obstacle hits "
+            f"{np.mean(obstacle):.2f} and wall hits {np.mean(wall):.2f} per episode, training "
+            f"goal rate (last 500) {np.mean(last):.2f}; {time.perf_counter() - t0:.1f} s")
     print(line)
     if a.write_doc:
         write_doc(a.write_doc, argv, line)

@@ -22,17 +22,20 @@ import apfcli.gym  # registers apf/Grid-v0
 from apfcli.world.optimal import yardsticks  # the exact optimum (docs/model.md §11)
 
 
-def greedy_episode(model, env: gym.Env) -> tuple[bool, int, float]:
-    """One deterministic episode from S: (goal reached, collisions, return)."""
+def greedy_episode(model, env: gym.Env) -> tuple[bool, int, int, float]:
+    """One deterministic episode from S: (goal reached, obstacle hits, wall hits,
+    return)."""
     obs, _ = env.reset()
-    collisions, ret = 0, 0.0
+    obstacle = wall = 0
+    ret = 0.0
     while True:
         a, _ = model.predict(obs, deterministic=True)
         obs, r, terminated, truncated, info = env.step(int(a))
-        collisions += info["collision"] != "none"
+        obstacle += info["collision"] == "obstacle"
+        wall += info["collision"] == "wall"
         ret += r
         if terminated or truncated:
-            return bool(terminated), collisions, ret
+            return bool(terminated), obstacle, wall, ret
 
 
 def main(argv=None) -> None:
@@ -52,11 +55,12 @@ def main(argv=None) -> None:
                     device="cpu", verbose=0)
         model.learn(total_timesteps=a.steps)
         results.append(greedy_episode(model, gym.make("apf/Grid-v0", setup=a.setup)))
-    goal, coll, ret = (np.mean([r[i] for r in results]) for i in range(3))
+    goal, obstacle, wall, ret = (np.mean([r[i] for r in results]) for i in range(4))
     best = yardsticks(apfcli.gym.make_world(a.setup), 0.9, 50)["optimal_return"]
     line = (f"PPO, setup {a.setup}, {a.steps:,} steps x {a.seeds} seeds: greedy goal rate "
-            f"{goal:.2f}, greedy collisions {coll:.2f} per episode, greedy return {ret:.1f} "
-            f"(optimal {best:.1f}); {time.perf_counter() - t0:.0f} s")
+            f"{goal:.2f}, greedy obstacle hits {obstacle:.2f} and wall hits {wall:.2f} per "
+            f"episode, greedy return {ret:.1f} (optimal {best:.1f}); "
+            f"{time.perf_counter() - t0:.0f} s")
     print(line)
     if a.write_doc:
         write_doc(a.write_doc, argv, line)

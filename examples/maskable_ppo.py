@@ -28,18 +28,21 @@ def shielded(setup: str) -> gym.Env:
     return apfcli.gym.Shield(gym.make("apf/Grid-v0", setup=setup), enforce=False)
 
 
-def greedy_episode(model, env: gym.Env) -> tuple[bool, int, float]:
-    """One deterministic, masked episode from S: (goal reached, collisions, return)."""
+def greedy_episode(model, env: gym.Env) -> tuple[bool, int, int, float]:
+    """One deterministic, masked episode from S: (goal reached, obstacle hits, wall hits,
+    return)."""
     obs, _ = env.reset()  # no seed: the agent keeps what it has sensed in training
     masks = env.get_wrapper_attr("action_masks")
-    collisions, ret = 0, 0.0
+    obstacle = wall = 0
+    ret = 0.0
     while True:
         a, _ = model.predict(obs, deterministic=True, action_masks=masks())
         obs, r, terminated, truncated, info = env.step(int(a))
-        collisions += info["collision"] != "none"
+        obstacle += info["collision"] == "obstacle"
+        wall += info["collision"] == "wall"
         ret += r
         if terminated or truncated:
-            return bool(terminated), collisions, ret
+            return bool(terminated), obstacle, wall, ret
 
 
 def main(argv=None) -> None:
@@ -60,11 +63,12 @@ def main(argv=None) -> None:
         model.learn(total_timesteps=a.steps)
         # greedy on one of the training envs: the shield with the knowledge gathered there
         results.append(greedy_episode(model, envs.envs[0]))
-    goal, coll, ret = (np.mean([r[i] for r in results]) for i in range(3))
+    goal, obstacle, wall, ret = (np.mean([r[i] for r in results]) for i in range(4))
     best = yardsticks(apfcli.gym.make_world(a.setup), 0.9, 50)["optimal_return"]
-    line = (f"MaskablePPO + shield, setup {a.setup}, {a.steps:,} steps x {a.seeds} seeds: greedy "
-            f"goal rate {goal:.2f}, greedy collisions {coll:.2f} per episode, greedy return "
-            f"{ret:.1f} (optimal {best:.1f}); {time.perf_counter() - t0:.0f} s")
+    line = (f"MaskablePPO + shield, setup {a.setup}, {a.steps:,} steps x {a.seeds} seeds: "
+            f"greedy goal rate {goal:.2f}, greedy obstacle hits {obstacle:.2f} and wall hits "
+            f"{wall:.2f} per episode, greedy return {ret:.1f} (optimal {best:.1f}); "
+            f"{time.perf_counter() - t0:.0f} s")
     print(line)
     if a.write_doc:
         write_doc(a.write_doc, argv, line)

@@ -35,6 +35,18 @@ def _steps_per_s(step_fn, actions, seconds: float) -> tuple[float, float]:
             return n / dt, n / max(time.process_time() - c0, 1e-9)
 
 
+def _cpu_name() -> str:
+    """The CPU's model name (Linux's /proc/cpuinfo; platform.processor() is often empty)."""
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "(CPU model unknown)"
+
+
 def single(env, rng, seconds: float) -> tuple[float, float]:
     """One env, reset by hand at the end of an episode."""
     env.reset(seed=0)
@@ -117,9 +129,9 @@ def main(argv=None) -> None:
     console.print(table)
     console.print(f"gym.make('apf/Grid-v0', setup='2'): first {first * 1e3:.0f} ms (builds the "
                   f"world), then {later * 1e3:.2f} ms (median of 20, the world cached)")
-    cpu = platform.processor() or "?"
+    cpu = _cpu_name()
     console.print(f"load average (1 min) {load0:.2f} before, {load1:.2f} after; "
-                  f"{os.cpu_count()} CPUs {cpu}; Python {platform.python_version()}")
+                  f"{os.cpu_count()} CPUs ({cpu}); Python {platform.python_version()}")
     if a.write_doc:
         from apfcli.report.docblock import replace_block
 

@@ -21,8 +21,10 @@ install: $(STAMP)  ## create .venv and install apf (editable, with the dev extra
 run: $(STAMP)  ## run the default experiment (setup 1, level 1, kappa=15, 2500 episodes)
 	$(BIN)/apf
 
-test: $(STAMP)  ## run the test suite
-	$(BIN)/python -m pytest -q
+# one worker per CPU, each test file on one worker (its module fixtures are built once)
+TEST_ARGS ?= -n auto --dist loadfile
+test: $(STAMP)  ## run the test suite (TEST_ARGS= for one process)
+	$(BIN)/python -m pytest -q $(TEST_ARGS)
 
 # every thesis preset (conf/experiment/), then apf-report on each, then
 # outputs/thesis/REPORT.md; uses hydra/launcher=batched when it is installed.

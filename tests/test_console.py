@@ -238,7 +238,9 @@ def test_bash_completion_of_the_apf_command(tmp_path):
     p = subprocess.run(["bash", "-c", script], cwd=tmp_path, capture_output=True, text=True,
                        env={**ENV, "PATH": f"{BIN}{os.pathsep}{ENV.get('PATH', '')}"}, timeout=300)
     assert p.returncode == 0, p.stderr
-    assert set(p.stdout.split()) == {"level=3a", "level=3b", "level=3c", "level=3s"}
+    conf_levels = (Path(__file__).resolve().parents[1] / "conf" / "level").glob("3*.yaml")
+    assert set(p.stdout.split()) == {f"level={f.stem}" for f in conf_levels}
+    assert {"level=3a", "level=3b", "level=3c"} <= set(p.stdout.split())
 
 
 # --------------------------------------------------------------------------- start-up

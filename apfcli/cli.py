@@ -248,6 +248,8 @@ def run_job(cfg: DictConfig, trained: Optional[Run] = None) -> tuple[float, floa
     console.print(summary_table(run, f"{label} — trained in {run.train_time_s:.2f} s, "
                                      f"{run.moves_total:,} moves"))
     console.print(f"[dim]run directory:[/] {outdir}", highlight=False)
+    from .loggers import log_job  # logger=...: docs/tracking.md
+    log_job(cfg, run, outdir, console=console, err_console=err_console)
     return run.metrics["r_avg"]["mean"], run.metrics["safmet"]["mean"]
 
 

@@ -17,6 +17,7 @@ from omegaconf import MISSING, DictConfig, OmegaConf
 
 from .agent.levels import LEVELS
 from .errors import ConfigError
+from .loggers import check_config as check_loggers
 from .overrides import format_value, quote_group_numbers
 from .world.maps import load_map_file, parse_map
 
@@ -129,6 +130,8 @@ class ApfConfig:
     # Q's initial values: uniform in [1e-4, 1e-3] (Appendix A), or that plus q * P(s_a), the
     # P-table of the agent's initial belief at the cell predicted for action a (Wiewiora 2003)
     q_init: str = "uniform"
+    # the `logger` group: {backend: its settings}, checked by apfcli.loggers (docs/tracking.md)
+    logger: dict[str, Any] = field(default_factory=dict)
 
 
 GROUPS = ("setup", "level", "potential", "reward", "epsilon", "experiment", "variant")
@@ -269,6 +272,7 @@ def _validate(c) -> None:
         _fail("epsilon.value", f"must be in [0, 1], got {e.value}")
     if c.level.pnet_boost < 0:
         _fail("level.pnet_boost", f"must be >= 0, got {c.level.pnet_boost}")
+    check_loggers(c.logger)
     _validate_map(c)
 
 

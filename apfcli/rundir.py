@@ -26,7 +26,7 @@ EPISODES = "episodes.npz"
 INTERRUPTED = "interrupted.json"
 # config keys that do not change a run's results: ignored when resume=true compares configs
 # (`plots` is compared only one way: a run with figures also serves plots=false)
-RESUME_IGNORES = ("resume", "progress")
+RESUME_IGNORES = ("resume", "progress", "logger")
 
 
 def versions() -> dict[str, str]:

@@ -173,6 +173,7 @@ def swept_keys(jobs: Sequence[Job]) -> list[str]:
     keys = set().union(*(j.flat for j in jobs))
     varying = {k for k in keys if len({_hashable(j.flat.get(k)) for j in jobs}) > 1}
     varying.discard("progress")
+    varying = {k for k in varying if not k.startswith("logger.")}  # where it was logged
     for g in GROUPS:
         if f"{g}.name" in varying:
             varying = {k for k in varying if not k.startswith(f"{g}.")} | {g}

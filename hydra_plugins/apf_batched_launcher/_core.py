@@ -53,13 +53,13 @@ from apfcli.run import world_from_config
 log = logging.getLogger(__name__)
 
 # Keys that may differ between the agents of one trainer batch (AgentSpec), or that do not
-# change training (plots, progress, resume). Jobs whose configs agree on every other key
+# change training (plots, progress, resume, logger). Jobs whose configs agree on every other key
 # share the world (setup, potential, reward, goal, vmax) and the trainer's Shared settings
 # (max_steps, eval_every, potential prior/outside, start, ...). Any other key, including
 # keys added to the schema later, splits groups: what is not known to be per-agent is not
 # shared.
 AGENT_KEYS = ("kappa", "q", "tau", "alpha", "gamma", "level", "epsilon", "episodes", "seed",
-              "seeds", "q_init", "plots", "progress", "resume")
+              "seeds", "q_init", "plots", "progress", "resume", "logger")
 # A group is split over worker processes only into batches of at least this many agents.
 # A batch costs about a fixed part (the lock-step loop: ~5 s for 2500 episodes of setup 1)
 # plus a small part per agent (~0.02 s): 120 agents take ~6.3 s of CPU, 60 take ~6 s, 480

@@ -20,6 +20,7 @@ from apfcli.report.sweep import FIGDIR
 from apfcli.report.thesis.claims import CLAIMS
 from apfcli.report.thesis.context import load_thesis
 from apfcli.report.thesis.tables import thesis_paper_agreement
+from apfcli.report.tidy import have_pyarrow
 from apfcli.rundir import read_summary
 
 BIN = Path(sys.executable).parent
@@ -96,6 +97,8 @@ def test_sweep_report_equals_summaries(sweeps, sweep):
         report_main([str(d), "--quiet"])
     summ = _summaries(d)
     assert len(summ) == (3 if sweep == "kappa_tradeoff" else 4)
+    ext = "parquet" if have_pyarrow() else "csv"  # the tidy tables (tests/test_loggers.py)
+    assert (d / f"results.{ext}").is_file() and (d / f"episodes.{ext}").is_file()
     # table.csv: full precision, one row per job
     with open(d / "table.csv", newline="") as f:
         rows = {row["job"]: row for row in csv.DictReader(f)}

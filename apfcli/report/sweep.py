@@ -2,8 +2,9 @@
 
 It reads every job's `summary.json` (skipping incomplete jobs with a warning), finds what
 was swept from the jobs' resolved configs, runs the sections that recognise the sweep
-(apfcli/report/sections/) and writes `report.md`, `table.csv` and `report_figures/*.png`
-into OUT (default: the first DIR).
+(apfcli/report/sections/) and writes `report.md`, `table.csv`, `report_figures/*.png` and
+the tidy tables `results.parquet` and `episodes.parquet` (apfcli/report/tidy.py) into OUT
+(default: the first DIR).
 """
 from __future__ import annotations
 
@@ -17,6 +18,7 @@ from .numbers import CI_NOTE
 from .render import write_text
 from .sections.generic import generic_section, metric_names, table_csv
 from .sections import ordered
+from .tidy import write_tidy
 
 FIGDIR = "report_figures"
 
@@ -58,7 +60,8 @@ def build_report(jobs: Sequence[Job], out: Path, sources: Sequence[Path | str]) 
     md.append(f"## All runs\n\n{generic.md}")
     write_text(out / "report.md", "\n".join(md))
     write_text(out / "table.csv", table_csv(jobs, swept, metrics))
-    return {"swept": swept, "sections": sections, "generic": generic, "out": out,
+    tidy = write_tidy(jobs, swept, out)  # results.parquet, episodes.parquet for pandas
+    return {"swept": swept, "sections": sections, "generic": generic, "out": out, "tidy": tidy,
             "figures": [f for s in sections for f in s.figures] + ([paths] if paths else [])}
 
 
@@ -77,6 +80,7 @@ def report(dirs: Sequence[Path | str], out: Optional[Path | str] = None, *, cons
         if not res["sections"]:
             for t in res["generic"].console:
                 console.print(t)
-        console.print(f"[dim]wrote[/] {out / 'report.md'}, {out / 'table.csv'} and "
+        console.print(f"[dim]wrote[/] {out / 'report.md'}, {out / 'table.csv'}, "
+                      f"{', '.join(map(str, res['tidy']))} and "
                       f"{len(res['figures'])} figure(s) in {out / FIGDIR}", highlight=False)
     return res

@@ -5,7 +5,7 @@ BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 
 .DEFAULT_GOAL := help
-.PHONY: help install run test bench bench-compare lint clean reproduce-thesis docs-beyond
+.PHONY: help install run test bench bench-compare bench-loggers lint clean reproduce-thesis docs-beyond
 
 help:  ## list the targets
 	@grep -E '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN{FS=":.*## "}{printf "  %-18s %s\n",$$1,$$2}'
@@ -39,6 +39,9 @@ bench: $(STAMP)  ## time the trainer (ns per agent-move, B = 1..1024, memory) an
 REV ?= HEAD~1
 bench-compare: $(STAMP)  ## the trainer of this tree against commit REV, interleaved (REV=<commit>)
 	$(BIN)/python benchmarks/bench.py --against $(REV) $(BENCH_ARGS)
+
+bench-loggers: $(STAMP)  ## what each logger costs a default run, end to end; writes docs/tracking.md
+	$(BIN)/python benchmarks/loggers.py --write-doc docs/tracking.md $(BENCH_ARGS)
 
 docs-beyond: $(STAMP)  ## run the beyond preset (every level on every setup) and write its results into docs/beyond.md
 	$(BIN)/apf -m +experiment=beyond hydra/launcher=batched hydra.sweep.dir=outputs/beyond progress=false

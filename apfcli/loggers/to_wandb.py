@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import shutil
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Optional
 
 from .registry import backend
@@ -68,6 +69,6 @@ def write_wandb(rec, opts: WandbOptions) -> str:
     except BaseException:
         run.finish(exit_code=1)
         raise
-    where = run.dir if opts.mode == "offline" else (run.url or opts.project)
+    where = Path(run.dir).parent if opts.mode == "offline" else (run.url or opts.project)
     run.finish()
     return str(where)

@@ -77,6 +77,7 @@ def main(argv=None) -> None:
     from rich.table import Table
 
     console = Console(width=max(Console().width, 110), record=bool(args.write_doc))
+    progress = Console(stderr=True)  # not recorded: a wrapped line would leak into the doc
     load0 = os.getloadavg()[0]
     reps = []
     env = {**os.environ, "WANDB_SILENT": "true", "MLFLOW_DISABLE_TELEMETRY": "true"}
@@ -92,7 +93,7 @@ def main(argv=None) -> None:
                 raise SystemExit(f"bench: repetition {rep + 1} failed:\n{out.stderr[-3000:]}")
             r = json.loads(out.stdout.strip().splitlines()[-1])
             reps.append(r)
-            console.print(f"  rep {rep + 1}/{args.reps}: run {r['run_s']:.2f} s ({r['run_cpu']:.2f} CPU); "
+            progress.print(f"  rep {rep + 1}/{args.reps}: run {r['run_s']:.2f} s ({r['run_cpu']:.2f} CPU); "
                           + ", ".join(f"{n} {r['times'][n][0]:.2f}/{r['times'][n][1]:.2f} s"
                                       for n in names), style="dim")
     load1 = os.getloadavg()[0]
@@ -118,8 +119,7 @@ def main(argv=None) -> None:
     if args.write_doc:
         from apfcli.report.docblock import replace_block
 
-        text = "\n".join(ln for ln in console.export_text(clear=False).splitlines()
-                         if not ln.startswith("  rep "))
+        text = console.export_text(clear=False)
         replace_block(args.write_doc, "make bench-loggers",
                       f"`benchmarks/loggers.py --reps {args.reps}`, {time.strftime('%Y-%m-%d')}:"
                       f"\n\n```\n{text.strip()}\n```")

@@ -35,7 +35,6 @@ FIGURES = {"reward", "goal", "collisions", "convergence", "ptable", "trace", "ma
 HAVE = {n: importlib.util.find_spec(n) is not None
         for n in ("tensorboard", "mlflow", "wandb", "pyarrow", "pandas")}
 os.environ.setdefault("MLFLOW_DISABLE_TELEMETRY", "true")  # no traffic off this machine
-need = lambda name: pytest.mark.skipif(not HAVE[name], reason=f"{name} is not installed")  # noqa: E731
 
 
 def _apf(args, cwd, env=None):
@@ -70,16 +69,23 @@ def _blocks(x: np.ndarray, every: int) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def drawn(sweep):
-    """Job 1 of the sweep trained again in this process, written with its figures and
-    logged with every installed logger (figures cost seconds: the sweep draws none)."""
+    """Job 1 of the sweep trained again in this process and logged with every installed
+    logger, with a figure of each name listed in its summary.json: small images of their
+    own (drawing the real eight costs ~7 s of CPU; tests/test_figures.py checks those)."""
+    import matplotlib.image
+
     import apfcli
     from apfcli.loggers import log_job
-    from apfcli.rundir import write_run
+    from apfcli.rundir import add_files, write_run
 
     _, tmp, loggers = sweep
     run = apfcli.train(level="1", kappa=10, seeds=2, episodes=EPISODES, eval_every=EVAL_EVERY)
     out = tmp / "drawn"
-    write_run(out, run, plots=True)
+    write_run(out, run, plots=False)
+    (out / "figures").mkdir()
+    for i, name in enumerate(sorted(FIGURES)):  # each image different, so bytes tell them apart
+        matplotlib.image.imsave(out / "figures" / f"{name}.png", np.eye(8)[:, ::-1] * i + np.eye(8))
+    add_files(out, [f"figures/{n}.png" for n in sorted(FIGURES)])
     chosen = {n: ({"tracking_uri": f"sqlite:///{tmp / 'mlflow.db'}"} if n == "mlflow" else {})
               for n in loggers}
     assert log_job({"logger": chosen}, run, out) == loggers
@@ -95,8 +101,8 @@ def test_logging_does_not_change_learning(sweep, drawn):
     assert s["metrics"]["r_avg"] == run.metrics["r_avg"]
 
 
-@need("mlflow")
 def test_mlflow_store_holds_one_run_per_job_with_params_histories_and_figures(sweep):
+    pytest.importorskip("mlflow")
     from mlflow.tracking import MlflowClient
 
     sw, tmp, _ = sweep
@@ -128,8 +134,8 @@ def test_mlflow_store_holds_one_run_per_job_with_params_histories_and_figures(sw
         assert [a.path for a in client.list_artifacts(r.info.run_id)] == ["summary.json"]  # plots=false
 
 
-@need("mlflow")
 def test_mlflow_rerun_of_a_job_replaces_its_run(sweep):
+    pytest.importorskip("mlflow")
     from mlflow.tracking import MlflowClient
 
     from apfcli.loggers import BACKENDS, JobContext, record_of
@@ -148,8 +154,8 @@ def test_mlflow_rerun_of_a_job_replaces_its_run(sweep):
     assert [r.info.run_name for r in runs if r.data.tags["apf.job_num"] == "2"] == ["2: again"]
 
 
-@need("tensorboard")
 def test_tensorboard_event_files_read_back(sweep):
+    pytest.importorskip("tensorboard")
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
     from tensorboard.plugins.hparams import plugin_data_pb2
 
@@ -261,8 +267,8 @@ def _wandb_records(path: Path) -> list:
     return out
 
 
-@need("wandb")
 def test_wandb_offline_run_files(sweep):
+    pytest.importorskip("wandb")
     sw, _, _ = sweep
     s, ep = _job(sw, 2)
     (run_file,) = (sw / "2" / "wandb").glob("offline-run-*/run-*.wandb")
@@ -312,9 +318,9 @@ def test_figures_reach_every_backend(sweep, drawn):
 
 # --------------------------------------------------------------------------- tidy tables
 
-@need("pandas")
-@need("pyarrow")
 def test_report_writes_tidy_tables_that_pandas_reads(sweep):
+    pytest.importorskip("pandas")
+    pytest.importorskip("pyarrow")
     import pandas as pd
 
     from apfcli.measure.metrics import RUN_METRICS
@@ -357,8 +363,8 @@ def _run_doc_example(code: str, sw: Path):
     return eval(lines[-1], env)
 
 
-@need("pandas")
 def test_tidy_tables_fall_back_to_csv_without_pyarrow(sweep, tmp_path, monkeypatch):
+    pytest.importorskip("pandas")
     import pandas as pd
 
     from apfcli.report import tidy

@@ -212,6 +212,8 @@ def run_job(cfg: DictConfig, trained: Optional[Run] = None) -> tuple[float, floa
         _Stop.reported = True
         raise SystemExit(_Stop.exit_status()) from None
     show.done(run, outdir)
+    from .loggers import log_job  # logger=...: docs/tracking.md
+    log_job(cfg, run, outdir, console=show.out, err_console=show.err)
     return run.metrics["r_avg"]["mean"], run.metrics["safmet"]["mean"]
 
 

@@ -16,6 +16,7 @@ from typing import Any, Callable, Optional
 from omegaconf import MISSING, DictConfig, OmegaConf
 
 from .errors import ConfigError
+from .loggers import check_config as check_loggers
 from .overrides import format_value, quote_group_numbers
 
 # The level registry and the map reader are imported where they are used (validate,
@@ -148,6 +149,8 @@ class ApfConfig:
     # P-table of the agent's initial belief at the cell predicted for action a (Wiewiora 2003)
     q_init: str = doc("`uniform`, or `potential`: + q·P(ŝ_a) (Wiewiora 2003)", "uniform")
     quiet: bool = doc("print nothing but warnings and errors", False)
+    # the `logger` group: {backend: its settings}, checked by apfcli.loggers (docs/tracking.md)
+    logger: dict[str, Any] = doc("config group: experiment loggers (docs/tracking.md)", factory=dict)
 
 
 GROUPS = ("setup", "level", "potential", "reward", "epsilon", "experiment", "variant")
@@ -290,6 +293,7 @@ def _validate(c) -> None:
         _fail("epsilon.value", f"must be in [0, 1], got {e.value}")
     if c.level.pnet_boost < 0:
         _fail("level.pnet_boost", f"must be >= 0, got {c.level.pnet_boost}")
+    check_loggers(c.logger)
     _validate_map(c)
 
 

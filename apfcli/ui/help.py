@@ -67,11 +67,16 @@ def _default(f: dataclasses.Field) -> Any:
     return f.default
 
 
+# the groups `apf --help` and the README list: the schema's, and `logger`, a group of
+# backends rather than one node of keys (apfcli.loggers)
+SHOWN_GROUPS = (*GROUPS[:5], "logger", *GROUPS[5:])
+
+
 def group_options() -> dict[str, list[str]]:
     """Every config group's options: the YAML files of conf/<group>/ (shipped as apfcli.conf)."""
     conf = resources.files("apfcli.conf")
     return {g: sorted((p.name[:-5] for p in conf.joinpath(g).iterdir() if p.name.endswith(".yaml")),
-                      key=_option_order) for g in GROUPS}
+                      key=_option_order) for g in SHOWN_GROUPS}
 
 
 def _option_order(name: str) -> tuple:
@@ -87,7 +92,7 @@ def group_defaults() -> dict[str, str]:
     for item in yaml.safe_load(text).get("defaults", []):
         if isinstance(item, dict):
             for k, v in item.items():
-                if k in GROUPS:
+                if k in SHOWN_GROUPS:
                     out[k] = str(v)
     return out
 
@@ -96,7 +101,7 @@ def key_rows() -> list[KeyDoc]:
     """Every top-level key but the groups, with the keys of goal and start spelled out."""
     rows = []
     for f in dataclasses.fields(ApfConfig):
-        if f.name in GROUPS:
+        if f.name in SHOWN_GROUPS:
             continue
         value = _default(f)
         if dataclasses.is_dataclass(value):  # goal, start: a node of keys, not a group
@@ -112,7 +117,7 @@ def group_rows() -> list[tuple[str, str, list[str], str]]:
     fields = {f.name: f for f in dataclasses.fields(ApfConfig)}
     options, defaults = group_options(), group_defaults()
     out = []
-    for g in GROUPS:
+    for g in SHOWN_GROUPS:
         if g in fields:
             meaning = fields[g].metadata.get("help", "").removeprefix("config group: ")
         else:

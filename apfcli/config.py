@@ -16,7 +16,6 @@ from typing import Any, Callable, Optional
 from omegaconf import MISSING, DictConfig, OmegaConf
 
 from .errors import ConfigError
-from .loggers import check_config as check_loggers
 from .overrides import format_value, quote_group_numbers
 
 # The level registry and the map reader are imported where they are used (validate,
@@ -293,6 +292,8 @@ def _validate(c) -> None:
         _fail("epsilon.value", f"must be in [0, 1], got {e.value}")
     if c.level.pnet_boost < 0:
         _fail("level.pnet_boost", f"must be >= 0, got {c.level.pnet_boost}")
+    from .loggers import check_config as check_loggers  # its backends' names and settings
+
     check_loggers(c.logger)
     _validate_map(c)
 

@@ -7,6 +7,8 @@ Coordinates are 1-based (x = column, y = row, down is +y).
 """
 from __future__ import annotations
 
+import os
+import stat
 from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
@@ -49,17 +51,34 @@ class Grid:
         return p % self.width + 1, p // self.width + 1
 
 
-def load_map_file(path: str | Path) -> list[str]:
-    """Read an ASCII map file; blank lines at the ends are ignored."""
+def load_map_file(path: str | Path, max_bytes: int | None = None) -> list[str]:
+    """Read an ASCII map file (UTF-8, an optional BOM; LF, CRLF or CR line ends); blank
+    lines at the ends are ignored. ConfigError for anything but a regular file of at most
+    `max_bytes` bytes of UTF-8 text."""
     p = Path(path).expanduser()
+    name = repr(str(p))
     try:
-        text = p.read_text()
+        if not stat.S_ISREG(os.stat(p).st_mode):  # /dev/zero, a FIFO, a directory
+            raise ConfigError(f"setup.path: map file {name} is not a regular file")
+        with open(p, "rb") as f:
+            data = f.read(max_bytes + 1 if max_bytes is not None else -1)
     except FileNotFoundError:
-        raise ConfigError(f"setup.path: map file {str(p)!r} does not exist") from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise ConfigError(f"setup.path: cannot read map file {str(p)!r} ({e.__class__.__name__})") from None
-    rows = [r.rstrip("\r") for r in text.strip("\n").split("\n")]
-    return rows
+        raise ConfigError(f"setup.path: map file {name} does not exist") from None
+    except ConfigError:
+        raise
+    except (OSError, ValueError) as e:  # ValueError: a NUL in the path
+        why = getattr(e, "strerror", None) or e.__class__.__name__
+        raise ConfigError(f"setup.path: cannot read map file {name} ({why})") from None
+    if max_bytes is not None and len(data) > max_bytes:
+        raise ConfigError(f"setup.path: map file {name} is larger than any map within "
+                          f"limits.map_side can be (over {max_bytes} bytes)")
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError as e:
+        raise ConfigError(f"setup.path: cannot read map file {name}: not UTF-8 text (byte "
+                          f"0x{data[e.start]:02x} at offset {e.start})") from None
+    text = text.replace("\r\n", "\n").replace("\r", "\n")
+    return text.strip("\n").split("\n")
 
 
 def parse_map(rows: list[str] | tuple[str, ...], source: str = "setup.map") -> Grid:

@@ -15,9 +15,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import ConfigError
 from .tables import NO_COLLISION, World
 
 A = 9
+TOL = 1e-9  # value iteration stops when no Q*(s, a) changes by this much in a sweep
+MAX_SWEEPS = 100_000  # apfcli/limits.py refuses configs that would need more
 
 
 def free_states(world: World) -> np.ndarray:
@@ -26,8 +29,9 @@ def free_states(world: World) -> np.ndarray:
     return np.tile(free, world.kin.n_vel)
 
 
-def q_star(world: World, gamma: float, tol: float = 1e-9, max_iter: int = 100_000) -> np.ndarray:
-    """(S, 9) Q* by value iteration on the SMDP Bellman optimality equation."""
+def q_star(world: World, gamma: float, tol: float = TOL, max_iter: int = MAX_SWEEPS) -> np.ndarray:
+    """(S, 9) Q* by value iteration on the SMDP Bellman optimality equation. ConfigError
+    (the config's rewards and gamma decide it) if it leaves float64 or does not converge."""
     S = world.n_states
     r = world.reward(gamma).reshape(S, A)
     disc = np.where(world.goal, 0.0, world.discount(gamma)).reshape(S, A)
@@ -35,11 +39,17 @@ def q_star(world: World, gamma: float, tol: float = 1e-9, max_iter: int = 100_00
     q = np.zeros((S, A))
     v = np.empty(S)
     for _ in range(max_iter):
-        q_new = r + disc * rowmax(q, out=v)[nxt]
-        if np.abs(q_new - q).max() < tol:
+        with np.errstate(over="ignore", invalid="ignore"):
+            q_new = r + disc * rowmax(q, out=v)[nxt]
+            delta = np.abs(q_new - q).max()
+        if delta < tol:
             return q_new
+        if not np.isfinite(delta):
+            raise ConfigError(f"gamma: value iteration for Q* leaves float64 at gamma={gamma:g} "
+                              "(rewards too large for it); use smaller rewards")
         q = q_new
-    raise RuntimeError(f"value iteration did not converge in {max_iter} sweeps (gamma={gamma})")
+    raise ConfigError(f"gamma: value iteration for Q* did not converge in {max_iter} sweeps at "
+                      f"gamma={gamma:g}; use a smaller gamma or make every move away from G cost")
 
 
 def rowmax(q: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
@@ -98,7 +108,8 @@ def best_episode(world: World, gamma: float, max_steps: int, safest: bool = Fals
     coll = (world.collision != NO_COLLISION).reshape(S, A).astype(np.int64)
     v_r = np.zeros(S)  # value with t moves left: reward ...
     v_c = np.zeros(S, np.int64)  # ... and collisions
-    policy = np.zeros((max_steps, S), np.int64)
+    rows_left: list[np.ndarray] = []  # policy[t] for t = max_steps-1, max_steps-2, ...
+    fixed = None  # once the values stop changing, every earlier step's policy is this
     for t in range(max_steps - 1, -1, -1):
         cand_r = r + np.where(goal, 0.0, v_r[nxt])
         cand_c = coll + np.where(goal, 0, v_c[nxt])
@@ -107,13 +118,24 @@ def best_episode(world: World, gamma: float, max_steps: int, safest: bool = Fals
             a = np.where(cand_c == best_c, cand_r, -np.inf).argmax(1)
         else:
             a = cand_r.argmax(1)
-        policy[t] = a
         rows = np.arange(S)
-        v_r, v_c = cand_r[rows, a], cand_c[rows, a]
+        new_r, new_c = cand_r[rows, a], cand_c[rows, a]
+        if np.array_equal(new_r, v_r) and np.array_equal(new_c, v_c):
+            # a fixed point of a deterministic backup: every step before t repeats this one
+            # exactly (within S + 1 steps when no cycle earns reward), so stop here
+            fixed = a
+            break
+        rows_left.append(a)
+        v_r, v_c = new_r, new_c
+
+    def policy(t: int) -> np.ndarray:
+        k = max_steps - 1 - t
+        return rows_left[k] if k < len(rows_left) else fixed
+
     s = world.start_state if start is None else start
     trace, ret, hits, obs = [], 0.0, 0, 0
     for t in range(max_steps):
-        a = int(policy[t, s])
+        a = int(policy(t)[s])
         trace.append((int(s), a))
         sa = s * A + a
         ret += float(r[s, a])

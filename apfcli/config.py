@@ -4,19 +4,22 @@ The dataclasses give Hydra type checking of every key; `validate` checks ranges 
 everything a type cannot express (docs/model.md §9). Both work without the command line:
 `from_dict` builds a validated config from a plain dict, so the library is usable from
 Python directly. Level names come from the level registry (apfcli/agent/levels.py), the
-map check from apfcli/world/maps.py.
+map check from apfcli/world/maps.py, the bounds from resources from apfcli/limits.py.
 """
 from __future__ import annotations
 
 import contextlib
 import math
+import re
 from dataclasses import dataclass, field
 from typing import Any, Optional
 
 from omegaconf import MISSING, DictConfig, OmegaConf
 
+from . import limits
 from .agent.levels import LEVELS
 from .errors import ConfigError
+from .limits import INT64_MAX, LimitsConf
 from .overrides import format_value, quote_group_numbers
 from .world.maps import load_map_file, parse_map
 
@@ -112,6 +115,7 @@ class ApfConfig:
     epsilon: EpsilonConf = MISSING
     goal: GoalConf = field(default_factory=GoalConf)
     start: StartConf = field(default_factory=StartConf)
+    limits: LimitsConf = field(default_factory=LimitsConf)  # what one job may take (limits.py)
     kappa: float = 15.0
     q: float = 40.0
     tau: float = 5.0
@@ -131,7 +135,7 @@ class ApfConfig:
     q_init: str = "uniform"
 
 
-GROUPS = ("setup", "level", "potential", "reward", "epsilon", "experiment", "variant")
+GROUPS = ("setup", "level", "potential", "reward", "epsilon", "limits", "experiment", "variant")
 Q_INITS = ("uniform", "potential")
 
 
@@ -141,6 +145,17 @@ def register_configs() -> None:
 
     cs = ConfigStore.instance()
     cs.store(name="apf_schema", node=ApfConfig)
+    OmegaConf.register_new_resolver("apf_name", safe_name, replace=True)
+
+
+def safe_name(value: Any) -> str:
+    """A config value as part of a directory name (`${apf_name:${setup.name}}` in
+    conf/config.yaml): only letters, digits and ._+- survive, so no name can climb out of
+    the output root (setup.name=/../../x) or be too long for a file name."""
+    return re.sub(r"[^A-Za-z0-9._+-]", "_", str(value))[:64] or "_"
+
+
+OmegaConf.register_new_resolver("apf_name", safe_name, replace=True)  # also in launcher workers
 
 
 def _fail(key: str, what: str) -> None:
@@ -179,6 +194,11 @@ def _check_numbers(node: Any, key: str = "") -> None:
             _fail(key, "must be a number, got nan")
         if math.isinf(node):
             _fail(key, f"must be finite, got {node}")
+    elif isinstance(node, int) and not isinstance(node, bool) and abs(node) > INT64_MAX:
+        digits = str(abs(node))
+        shown = str(node) if len(digits) <= 24 else \
+            f"{'-' if node < 0 else ''}{digits[0]}.{digits[1:3]}e+{len(digits) - 1}"
+        _fail(key, f"must be a 64-bit integer (at most {INT64_MAX}), got {shown}")
 
 
 def _check_keys(node: DictConfig, key: str = "") -> None:
@@ -226,6 +246,9 @@ def _validate(c) -> None:
         _fail("q_init", f"must be uniform or potential, got {c.q_init!r}")
     if c.seed < 0:
         _fail("seed", f"must be >= 0, got {c.seed}")
+    if c.seed + c.seeds - 1 > INT64_MAX:
+        _fail("seed", f"seed + seeds - 1 must be a 64-bit integer (at most {INT64_MAX})")
+    limits.check_keys(c)
     if c.start.random_episodes < 0:
         _fail("start.random_episodes", f"must be >= 0, got {c.start.random_episodes}")
     if c.start.region is not None and len(c.start.region) != 4:
@@ -278,8 +301,13 @@ def map_rows(c) -> tuple[list[str], str]:
     missing_path = isinstance(c.setup, DictConfig) and OmegaConf.is_missing(c.setup, "path")
     if missing_path or (str(c.setup.name) == "file" and not c.setup.get("path")):
         _fail("setup.path", "setup=file needs a map file: apf setup=file setup.path=my_map.txt")
+    side = int(limits.limits_of(c)["map_side"])
     if c.setup.get("path"):
-        return load_map_file(c.setup.path), f"setup.path ({c.setup.path})"
+        if list(c.setup.get("map") or []):  # setup=1 setup.path=X: which map would it be?
+            _fail("setup.path", f"setup {c.setup.name} has its own map; a map file needs "
+                  f"setup=file: apf setup=file setup.path={c.setup.path}")
+        return (load_map_file(c.setup.path, max_bytes=limits.map_bytes(side)),
+                f"setup.path ({c.setup.path})")
     rows = list(c.setup.map)
     if not rows:
         _fail("setup.map", "the map is empty (or give a map file: setup.path=...)")
@@ -287,8 +315,15 @@ def map_rows(c) -> tuple[list[str], str]:
 
 
 def _validate_map(c) -> None:
-    """The map (docs/model.md §1, §9) and the keys whose range depends on it."""
-    g = parse_map(*map_rows(c))
+    """The map (docs/model.md §1, §9), the keys whose range depends on it, and the bounds
+    from resources (apfcli/limits.py)."""
+    rows, source = map_rows(c)
+    side = int(limits.limits_of(c)["map_side"])
+    h, w = len(rows), max((len(str(r)) for r in rows), default=0)
+    if max(h, w) > side:
+        _fail(source, f"the map is {w}x{h}; maps up to {side}x{side} are supported "
+              f"(limits.map_side={side})")
+    g = parse_map(rows, source)
     vcap = max(g.width, g.height, 3)  # faster only leaves the map; tables grow as vmax^3
     if c.vmax > vcap:
         _fail("vmax", f"must be <= {vcap} (the larger side of the {g.width}x{g.height} map, "
@@ -302,6 +337,7 @@ def _validate_map(c) -> None:
                 not g.obstacle[y - 1, x - 1] and (x, y) != g.goal
                 for y in range(y0, y1 + 1) for x in range(x0, x1 + 1)):
             _fail("start.region", f"[{x0}, {y0}, {x1}, {y1}] holds no free cell to start on")
+    limits.check(c, g)
 
 
 @contextlib.contextmanager

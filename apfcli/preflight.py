@@ -23,6 +23,7 @@ import re
 from typing import Any
 
 from .config import ConfigError, validate
+from .override_checks import check_dicts, check_groups
 from .overrides import quote_group_numbers
 
 CONFIG_MODULE_PATH = "conf"  # as in @hydra.main(config_path="conf") in apfcli/cli.py
@@ -116,6 +117,7 @@ def check(argv: list[str]) -> list[str]:
         hydra = _hydra(args)
         repo = hydra.config_loader.repository
         overrides = quote_group_numbers(list(args.overrides), repo.group_exists)
+        check_groups(overrides, repo.group_exists)
         name = args.config_name or CONFIG_NAME
         if args.help or args.hydra_help or args.shell_completion:
             return _replace(argv, args.overrides, overrides)
@@ -135,6 +137,7 @@ def check(argv: list[str]) -> list[str]:
                 multirun = cfg.hydra.mode == RunMode.MULTIRUN
         if not multirun:
             HydraConfig.instance().set_config(cfg)
+            check_dicts(cfg, overrides)
             validate(cfg)
         else:
             _check_sweep(hydra, name, overrides)
@@ -184,6 +187,7 @@ def _check_sweep(hydra, name: str, overrides: list[str]) -> None:
             with open_dict(cfg):
                 cfg.hydra.job.num = num
             HydraConfig.instance().set_config(cfg)
+            check_dicts(cfg, task + list(job))
             validate(cfg)
         except Exception as ex:
             if os.environ.get("HYDRA_FULL_ERROR") == "1":

@@ -7,6 +7,7 @@ defaults:
   - potential: thesis
   - reward: thesis
   - epsilon: thesis
+  - limits: default
   - override hydra/job_logging: none
   - override hydra/hydra_logging: none
   - _self_
@@ -29,7 +30,8 @@ q_init: uniform   # uniform (Appendix A) | potential: + q * P(s_a) of the initia
 
 hydra:
   run:
-    dir: outputs/runs/${now:%Y-%m-%d}/${now:%H-%M-%S}_setup${setup.name}_L${level.name}
+    # apf_name: only letters, digits and ._+- of a name reach the path (apfcli/config.py)
+    dir: outputs/runs/${now:%Y-%m-%d}/${now:%H-%M-%S}_setup${apf_name:${setup.name}}_L${apf_name:${level.name}}
   sweep:
     dir: outputs/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
     subdir: ${hydra.job.num}

@@ -1,22 +1,31 @@
 """What one run leaves in its directory (docs/model.md §8): episodes.npz, figures/, summary.json.
 
 Every file is written to a temporary name and renamed, and summary.json comes last: a
-summary with `complete: true` means everything beside it is whole. A run that was stopped
-(Ctrl-C, SIGTERM) writes no summary.json but `interrupted.json`: `complete: false`, the
-reason and how far it got. summary.json is strict JSON: a non-finite number is null.
+summary with `complete: true` means everything beside it is whole, and it records each
+file's size and SHA-256 and the map's. A run whose Q-values or metrics are not all finite
+writes nothing (`check_finite`): NaN is not a result. A run that was stopped (Ctrl-C,
+SIGTERM) writes no summary.json but `interrupted.json`: `complete: false`, the reason and
+how far it got. summary.json is strict JSON: a non-finite number is null.
+
+`resume_check` says whether a directory holds a run that a job may skip, or why not.
 """
 from __future__ import annotations
 
+import hashlib
 import io
 import json
+import math
 import platform
+import re
 from importlib import metadata
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable, Optional
 
 import numpy as np
 
+from . import lock
 from .atomic import atomic_write_bytes, atomic_write_json, finite
+from .errors import NumericalError
 from .learn.records import FIELDS, AgentResult, F
 from .measure import metrics as mt
 from .run import agent_specs, shared_of, world_from_config
@@ -26,7 +35,9 @@ EPISODES = "episodes.npz"
 INTERRUPTED = "interrupted.json"
 # config keys that do not change a run's results: ignored when resume=true compares configs
 # (`plots` is compared only one way: a run with figures also serves plots=false)
-RESUME_IGNORES = ("resume", "progress")
+RESUME_IGNORES = ("resume", "progress", "limits")
+# apfcli/atomic.py's temporary names: .<name>.<pid>.<8 hex>.tmp
+TEMP = re.compile(r"^\..+\.\d+\.[0-9a-f]{8}\.tmp$")
 
 
 def versions() -> dict[str, str]:
@@ -97,23 +108,56 @@ def load_results(outdir: Path):
 
 
 def add_files(outdir: Path, names: list[str]) -> dict[str, Any]:
-    """Add `names` to a complete summary's file list (rewritten atomically)."""
+    """Add `names` to a complete summary's file list, with their sizes and hashes
+    (rewritten atomically)."""
     summary = read_summary(outdir)
     if summary is None:
         raise ValueError(f"{outdir}: no complete {SUMMARY}")
     files = list(summary.get("files", []))
     summary["files"] = files + [n for n in names if n not in files]
+    summary["file_digests"] = {**summary.get("file_digests", {}),
+                               **{n: file_digest(Path(outdir) / n) for n in names}}
     atomic_write_json(Path(outdir) / SUMMARY, summary)
     return summary
 
 
+def file_digest(path: Path) -> dict[str, Any]:
+    """A file's size and SHA-256, as summary.json records them."""
+    h = hashlib.sha256()
+    size = 0
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+            size += len(chunk)
+    return {"bytes": size, "sha256": h.hexdigest()}
+
+
+def map_digest(rows) -> str:
+    """The SHA-256 of a map's rows (one per line): what resume compares."""
+    return hashlib.sha256("\n".join(str(r) for r in rows).encode()).hexdigest()
+
+
 def write_episodes(outdir: Path, run) -> Path:
     """episodes.npz: every per-episode series and the run's arrays, written atomically."""
-    buf = io.BytesIO()
-    np.savez_compressed(buf, **episodes_arrays(run))
     path = outdir / EPISODES
-    atomic_write_bytes(path, buf.getvalue())
+    atomic_write_bytes(path, npz_bytes(episodes_arrays(run)))
     return path
+
+
+def npz_bytes(arrays: dict[str, np.ndarray]) -> bytes:
+    """np.savez_compressed's file, with every member dated 1980-01-01 instead of now: the
+    same arrays give the same bytes, so the SHA-256 that summary.json records is a
+    property of the results, not of when they were written."""
+    import zipfile
+
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as z:
+        for name, a in arrays.items():
+            info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
+            info.compress_type = zipfile.ZIP_DEFLATED
+            with z.open(info, "w", force_zip64=True) as f:
+                np.lib.format.write_array(f, np.asanyarray(a), allow_pickle=False)
+    return buf.getvalue()
 
 
 def summary_dict(run, extra: dict | None = None) -> dict[str, Any]:
@@ -132,7 +176,7 @@ def summary_dict(run, extra: dict | None = None) -> dict[str, Any]:
         "world": {
             "width": w.grid.width, "height": w.grid.height, "start": list(w.grid.start),
             "goal": list(w.grid.goal), "map": list(w.grid.rows), "clusters": w.grid.n_clusters,
-            "phi_clipped": w.phi_clipped,
+            "phi_clipped": w.phi_clipped, "map_sha256": map_digest(w.grid.rows),
         },
         "greedy_trace": per_seed_traces,
         **(extra or {}),
@@ -144,21 +188,65 @@ def figure_title(config: dict) -> str:
     return f"setup {config['setup']['name']} · level {config['level']['name']}"
 
 
-def write_run(outdir: Path, run, *, plots: bool = True) -> dict[str, Any]:
-    """Write the run's files into outdir; returns the summary written."""
+def write_run(outdir: Path, run, *, plots: bool = True,
+              on_stage: Optional[Callable[[str], None]] = None) -> dict[str, Any]:
+    """Write the run's files into outdir; returns the summary written. NumericalError,
+    and nothing written, if the run is not all finite. on_stage(name) tells what it is
+    writing (for an interrupt's note)."""
+    stage = on_stage or (lambda name: None)
+    check_finite(run)
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
+    stage("writing episodes.npz")
     write_episodes(outdir, run)
     figures: list[str] = []
     if plots:
         from .figures import write_figures
 
+        stage("figures")
         figures = [str(p.relative_to(outdir)) for p in
                    write_figures(outdir, run.world, run.results, title=figure_title(run.config),
                                  eval_every=int(run.config["eval_every"]))]
-    summary = finite(summary_dict(run, {"files": [EPISODES, *figures]}))
+    stage("writing summary.json")
+    files = [EPISODES, *figures]
+    summary = finite(summary_dict(run, {"files": files, "file_digests": {
+        name: file_digest(outdir / name) for name in files}}))
     atomic_write_json(outdir / SUMMARY, summary)
     return summary
+
+
+def check_finite(run) -> None:
+    """NumericalError unless every seed's Q, records, d1, d(Q, Q*) and every metric is
+    finite (docs/model.md §9): a run that left float64 has no result to write."""
+    for sd, r in zip(run.seeds, run.results):
+        for what, arr in (("Q", r.q), ("the per-episode records", r.records),
+                          ("d1", r.d1), ("d(Q, Q*)", r.d_qstar)):
+            a = np.asarray(arr, float)
+            if a.size and not np.isfinite(a).all():
+                n = int(a.size - np.count_nonzero(np.isfinite(a)))
+                raise NumericalError(f"{what} of seed {sd} holds {n} non-finite value(s) "
+                                     "(NaN or inf)")
+    for name, m in run.metrics.items():
+        for sd, v in zip(run.seeds, m.get("per_seed", [])):
+            if isinstance(v, (float, np.floating)) and not math.isfinite(v):
+                raise NumericalError(f"metric {name} of seed {sd} is {v}")
+        v = m.get("mean")
+        if isinstance(v, (float, np.floating)) and not math.isfinite(v):
+            raise NumericalError(f"metric {name} (the mean over seeds) is {v}")
+
+
+def clean_temp(outdir: Path) -> list[Path]:
+    """Remove the temporary files a killed run left in outdir (atomic writes that never
+    got renamed); only while this process holds outdir's lock. Returns what it removed."""
+    outdir = Path(outdir)
+    if not lock.held(outdir) or not outdir.is_dir():
+        return []
+    gone = []
+    for p in outdir.rglob(".*.tmp"):
+        if TEMP.match(p.name) and p.is_file() and ".hydra" not in p.relative_to(outdir).parts:
+            p.unlink(missing_ok=True)
+            gone.append(p)
+    return gone
 
 
 def clear_run(outdir: Path) -> None:
@@ -202,19 +290,82 @@ def config_diff(stored: dict[str, Any], wanted: dict[str, Any]) -> list[str]:
 def resumable(outdir: Path, config: dict[str, Any]) -> tuple[dict | None, list[str]]:
     """(the complete summary in outdir if it was made with `config`, else None; the keys
     that differ when a complete summary is there but for another config)."""
-    s = read_summary(outdir)
-    if s is None:
-        return None, []
+    done, _, diff = resume_check(outdir, config)
+    return done, diff
+
+
+def resume_check(outdir: Path, config: dict[str, Any], rows: Optional[list[str]] = None
+                 ) -> tuple[dict | None, Optional[str], list[str]]:
+    """Whether a job may skip outdir (resume=true; docs/model.md §9): (its summary if it
+    may, else None; why it may not, None if outdir holds nothing; the config keys that
+    differ). It may only if its summary is complete, its config matches, its map (`rows`,
+    the map the job would run now) has the recorded hash, and every file the summary lists
+    is there with its recorded size and hash."""
+    outdir = Path(outdir)
+    p = outdir / SUMMARY
+    if not p.exists():
+        note = _read_json(outdir / INTERRUPTED)
+        if isinstance(note, dict):
+            how = note.get("stage") or "running"
+            return None, f"its earlier run was interrupted ({note.get('reason')} while {how})", []
+        return None, None, []
+    s = _read_json(p)
+    if not isinstance(s, dict):
+        return None, f"its {SUMMARY} is not a run summary", []
+    if s.get("complete") is not True:
+        return None, f"its {SUMMARY} is not complete", []
     diff = config_diff(s.get("config") or {}, config)
-    return (None, diff) if diff else (s, [])
+    if diff:
+        return None, f"it holds a run of another config (differs in {', '.join(diff[:5])})", diff
+    world = s.get("world") or {}
+    if rows is not None:
+        recorded = world.get("map_sha256") or (map_digest(world["map"]) if "map" in world
+                                               else None)
+        if recorded != map_digest(rows):
+            src = (config.get("setup") or {}).get("path")
+            what = f"the map file {src}" if src else "the map"
+            return None, f"{what} is not the one it ran (its content hash differs)", []
+    digests = s.get("file_digests") or {}
+    for name in s.get("files") or []:
+        f = outdir / str(name)
+        want = digests.get(name)
+        if not f.is_file():
+            return None, f"{name} is missing", []
+        if not isinstance(want, dict):
+            return None, f"its {SUMMARY} records no size and hash for {name} (an older apf)", []
+        if f.stat().st_size != want.get("bytes"):
+            return None, (f"{name} has {f.stat().st_size} bytes, its {SUMMARY} recorded "
+                          f"{want.get('bytes')}"), []
+        if file_digest(f)["sha256"] != want.get("sha256"):
+            return None, f"{name} does not match its recorded SHA-256", []
+    return s, None, []
+
+
+def _read_json(p: Path) -> Any:
+    try:
+        return json.loads(Path(p).read_text())
+    except (OSError, ValueError):
+        return None
 
 
 def read_summary(path: Path) -> dict[str, Any] | None:
     """A run's summary if it is complete, else None."""
     p = Path(path)
     p = p / SUMMARY if p.is_dir() else p
-    try:
-        s = json.loads(p.read_text())
-    except (OSError, ValueError):
-        return None
-    return s if s.get("complete") is True else None
+    s = _read_json(p)
+    return s if isinstance(s, dict) and s.get("complete") is True else None
+
+
+def note_stopped_jobs(sweep: Path, note: dict[str, Any]) -> list[Path]:
+    """After an interrupt, the jobs of a sweep whose worker processes were stopped before
+    they could write their own note: a lock file no live process holds, no summary, no
+    note. Each gets interrupted.json (`note` + complete: false). Returns their notes."""
+    out = []
+    sweep = Path(sweep)
+    if not sweep.is_dir():
+        return out
+    for d in sorted(p for p in sweep.iterdir() if p.is_dir()):
+        if (d / SUMMARY).exists() or (d / INTERRUPTED).exists() or not lock.stale(d):
+            continue
+        out.append(write_interrupted(d, note))
+    return out

@@ -9,11 +9,14 @@ Shapes: Q: (B, S, 9); records: (B, episodes, len(FIELDS)); eps_tab: (B, episodes
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..agent.belief import Belief
 from ..agent.epsilon import epsilon_series
 from ..agent.levels import LEVELS
+from ..errors import NumericalError
 from ..world import optimal
 from ..world.kinematics import N_ACTIONS
 from ..world.tables import OBSTACLE, WALL, World
@@ -126,7 +129,12 @@ class Batch:
         m = f >= 0
         if np.count_nonzero(m):
             self.dq_rows[b, f[m]] = optimal.row_distance(q[m], self.q_star[self.gi[b]][rows[m]])
-        self.d_qstar[b].append(optimal.distance_of_rows(self.dq_rows[b]))
+        d = optimal.distance_of_rows(self.dq_rows[b])
+        if not math.isfinite(d):  # Q left float64: stop now, not after the last episode
+            episode = (len(self.d_qstar[b]) + 1) * self.shared.eval_every
+            raise NumericalError(f"Q of seed {self.agents[b].seed} became non-finite (NaN or "
+                                 f"inf) by episode {episode}")
+        self.d_qstar[b].append(d)
 
     def tables(self):
         """World tables over sa = s*9 + a, gathered once per move (two gathers in all).

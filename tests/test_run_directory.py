@@ -1,0 +1,264 @@
+"""The run directory is guarded (docs/model.md §8, §9): one writer at a time (a lock with the
+PID and host, taken over from a dead process), resume skips only an intact run and says
+why not, temporary files of a killed run are cleaned, a run that is not finite is not
+written, and an unusable output location is one line and exit status 2. In-process: the
+same functions the `apf` command calls; tests/test_interrupts.py runs the command itself.
+"""
+from __future__ import annotations
+
+import dataclasses
+import errno
+import json
+import multiprocessing
+import os
+import signal
+import time
+
+import numpy as np
+import pytest
+from omegaconf import OmegaConf
+
+from apfcli import lock, rundir
+from apfcli.errors import NumericalError
+from apfcli.learn import AgentSpec, Shared
+from apfcli.learn import train as train_batch
+from apfcli.run import train
+from apfcli.world import build_world, parse_map
+
+FORK = multiprocessing.get_context("fork")
+
+
+@pytest.fixture(scope="module")
+def trained():
+    return train(episodes=30, seeds=2, eval_every=10, progress=False)
+
+
+def written(run, d, plots=False):
+    rundir.write_run(d, run, plots=plots)
+    return d, json.loads(json.dumps(run.config)), list(run.world.grid.rows)
+
+
+# --------------------------------------------------------------------------- resume
+
+def test_resume_skips_an_intact_run(trained, tmp_path):
+    d, cfg, rows = written(trained, tmp_path / "job")
+    done, why, diff = rundir.resume_check(d, cfg, rows)
+    assert done is not None and why is None and diff == []
+    s = json.loads((d / rundir.SUMMARY).read_text())
+    assert s["file_digests"]["episodes.npz"]["bytes"] == (d / "episodes.npz").stat().st_size
+    assert s["world"]["map_sha256"] == rundir.map_digest(rows)
+
+
+def _flip(p):
+    b = bytearray(p.read_bytes())
+    b[len(b) // 2] ^= 0xFF
+    p.write_bytes(bytes(b))
+
+
+DAMAGE = {
+    "map changed": (lambda d, c, r: (c, r[:-1] + ["." * len(r[0])]), "content hash differs"),
+    "config changed": (lambda d, c, r: ({**c, "kappa": 99.0}, r), "another config (differs in kappa)"),
+    "npz deleted": (lambda d, c, r: ((d / "episodes.npz").unlink(), (c, r))[1], "episodes.npz is missing"),
+    "npz truncated": (lambda d, c, r: ((d / "episodes.npz").write_bytes(
+        (d / "episodes.npz").read_bytes()[:100]), (c, r))[1], "episodes.npz has 100 bytes"),
+    "npz bit flip": (lambda d, c, r: (_flip(d / "episodes.npz"), (c, r))[1], "SHA-256"),
+    "summary []": (lambda d, c, r: ((d / rundir.SUMMARY).write_text("[]"), (c, r))[1],
+                   "not a run summary"),
+    "summary null": (lambda d, c, r: ((d / rundir.SUMMARY).write_text("null"), (c, r))[1],
+                     "not a run summary"),
+    "summary cut": (lambda d, c, r: ((d / rundir.SUMMARY).write_text('{"complete": tr'),
+                                     (c, r))[1], "not a run summary"),
+    "summary incomplete": (lambda d, c, r: ((d / rundir.SUMMARY).write_text('{"complete": false}'),
+                                            (c, r))[1], "not complete"),
+    "no digests (older apf)": (lambda d, c, r: (_drop_digests(d), (c, r))[1],
+                               "records no size and hash for episodes.npz"),
+}
+
+
+def _drop_digests(d):
+    s = json.loads((d / rundir.SUMMARY).read_text())
+    del s["file_digests"]
+    (d / rundir.SUMMARY).write_text(json.dumps(s))
+
+
+@pytest.mark.parametrize("name", list(DAMAGE))
+def test_resume_reruns_a_damaged_run_and_says_why(trained, tmp_path, name):
+    d, cfg, rows = written(trained, tmp_path / "job")
+    damage, why = DAMAGE[name]
+    cfg, rows = damage(d, cfg, rows)
+    done, reason, _ = rundir.resume_check(d, cfg, rows)
+    assert done is None and why in reason, reason
+
+
+def test_resume_says_an_interrupted_run_was_interrupted(tmp_path):
+    rundir.write_interrupted(tmp_path, {"reason": "SIGTERM", "stage": "training"})
+    assert rundir.resume_check(tmp_path, {}, None)[1] == \
+        "its earlier run was interrupted (SIGTERM while training)"
+    assert rundir.resume_check(tmp_path / "empty", {}, None) == (None, None, [])
+
+
+# --------------------------------------------------------------------------- the lock
+
+def _hold(d, ready, go):
+    lock.acquire(d)
+    ready.set()
+    go.wait(60)
+
+
+def test_one_writer_per_directory(tmp_path):
+    d = tmp_path / "run"
+    ready, go = FORK.Event(), FORK.Event()
+    child = FORK.Process(target=_hold, args=(d, ready, go))
+    child.start()
+    try:
+        assert ready.wait(60)
+        with pytest.raises(lock.Busy) as e:
+            lock.acquire(d)
+        assert e.value.holder["pid"] == child.pid and e.value.holder["host"]
+        assert f"another apf (pid {child.pid} on " in lock.describe(e.value.holder)
+    finally:
+        go.set()
+        child.join(60)
+    assert lock.acquire(d) is True and lock.acquire(d) is False  # ours now; re-entrant
+    assert lock.read_holder(d)["pid"] == os.getpid() and lock.held(d)
+    lock.release(d)
+    assert not (d / lock.LOCK).exists() and not lock.held(d)
+
+
+def test_the_lock_of_a_killed_process_is_taken_over(tmp_path):
+    d = tmp_path / "run"
+    ready, go = FORK.Event(), FORK.Event()
+    child = FORK.Process(target=_hold, args=(d, ready, go))
+    child.start()
+    assert ready.wait(60)
+    os.kill(child.pid, signal.SIGKILL)  # no chance to clean up: the file stays
+    child.join(60)
+    assert (d / lock.LOCK).exists() and lock.stale(d)
+    assert lock.acquire(d) is True and lock.read_holder(d)["pid"] == os.getpid()
+    lock.release(d)
+
+
+def test_without_flock_the_pid_decides(tmp_path, monkeypatch):
+    import fcntl
+
+    def no_flock(fd, op):
+        raise OSError(errno.ENOLCK, "No locks available")
+    monkeypatch.setattr(fcntl, "flock", no_flock)
+    d = tmp_path / "run"
+    d.mkdir()
+    dead = FORK.Process(target=time.sleep, args=(0,))
+    dead.start()
+    dead.join()
+    import socket
+    (d / lock.LOCK).write_text(json.dumps({"pid": dead.pid, "host": socket.gethostname()}))
+    assert lock.acquire(d) is True  # its process is gone: taken over
+    lock.release(d)
+    (d / lock.LOCK).write_text(json.dumps({"pid": os.getppid(), "host": socket.gethostname()}))
+    with pytest.raises(lock.Busy):
+        lock.acquire(d)
+
+
+def test_temporary_files_of_a_killed_run_are_cleaned_by_the_next(tmp_path):
+    d = tmp_path / "run"
+    (d / "figures").mkdir(parents=True)
+    stale = [d / "figures" / ".collisions.png.4242.deadbeef.tmp",
+             d / ".summary.json.17.0badcafe.tmp"]
+    kept = [d / "figures" / "reward.png", d / ".notes.tmp", d / ".hydra" / ".x.1.abcdef12.tmp"]
+    for p in stale + kept:
+        p.parent.mkdir(parents=True, exist_ok=True)
+        p.write_bytes(b"x")
+    assert rundir.clean_temp(d) == []  # only under the directory's lock
+    lock.acquire(d)
+    try:
+        assert sorted(rundir.clean_temp(d)) == sorted(stale)
+    finally:
+        lock.release(d)
+    assert all(p.exists() for p in kept) and not any(p.exists() for p in stale)
+
+
+def test_a_sweep_interrupted_outside_its_jobs_notes_the_stopped_ones(trained, tmp_path):
+    """After its workers were ended (joblib kills them): a note for each job whose lock no
+    live process holds and that has neither summary nor note; the others are left alone."""
+    sweep = tmp_path / "sweep"
+    ready, go = FORK.Event(), FORK.Event()
+    child = FORK.Process(target=_hold, args=(sweep / "0", ready, go))
+    child.start()
+    assert ready.wait(60)
+    os.kill(child.pid, signal.SIGKILL)
+    child.join(60)
+    written(trained, sweep / "1")
+    rundir.write_interrupted(sweep / "2", {"reason": "SIGINT", "stage": "training"})
+    (sweep / "3").mkdir()
+    got = rundir.note_stopped_jobs(sweep, {"reason": "SIGTERM", "stage": "stopped"})
+    assert got == [sweep / "0" / rundir.INTERRUPTED]
+    assert json.loads(got[0].read_text())["complete"] is False
+    assert json.loads((sweep / "2" / rundir.INTERRUPTED).read_text())["reason"] == "SIGINT"
+    assert not (sweep / "0" / lock.LOCK).exists()
+
+
+# --------------------------------------------------------------------------- finite
+
+def test_a_run_that_is_not_finite_writes_nothing(trained, tmp_path):
+    bad = dataclasses.replace(trained.results[1], q=trained.results[1].q.copy())
+    bad.q[3, 4] = np.nan
+    run = dataclasses.replace(trained, results=[trained.results[0], bad])
+    with pytest.raises(NumericalError, match="^Q of seed 1 holds 1 non-finite value"):
+        rundir.write_run(tmp_path / "nan", run)
+    metrics = {**trained.metrics, "r_avg": {**trained.metrics["r_avg"], "mean": float("inf")}}
+    with pytest.raises(NumericalError, match="^metric r_avg"):
+        rundir.write_run(tmp_path / "inf", dataclasses.replace(trained, metrics=metrics))
+    assert not (tmp_path / "nan").exists() and not (tmp_path / "inf").exists()
+
+
+def test_the_trainer_stops_at_the_first_evaluation_that_is_not_finite():
+    """pbrs with a gain beyond float64 (validate() refuses it: here the trainer is called
+    directly): the shaping term overflows, Q becomes NaN, and training stops at the next
+    ε = 0 evaluation instead of running on."""
+    w = build_world(parse_map(["S....", "..#..", "....G"]))
+    specs = [AgentSpec(seed=s, level="pbrs", q=1e308, episodes=10_000) for s in range(2)]
+    with np.errstate(all="ignore"), pytest.raises(NumericalError,
+                                                  match=r"^Q of seed \d became non-finite .* by "
+                                                        r"episode (5|10|15)$"):
+        train_batch(w, specs, Shared(eval_every=5, max_steps=20))
+
+
+# --------------------------------------------------------------------------- output location
+
+def test_an_unusable_output_location_is_one_line_and_exit_2(tmp_path, capsys):
+    from apfcli.guard import RunDirGuard
+
+    (tmp_path / "file").write_text("x")
+    guard = RunDirGuard()
+    for key, hook in (("run", guard.on_run_start), ("sweep", guard.on_multirun_start)):
+        cfg = OmegaConf.create({"hydra": {key: {"dir": str(tmp_path / "file" / "out")}}})
+        with pytest.raises(SystemExit) as e:
+            hook(cfg)
+        assert e.value.code == 2
+        lines = capsys.readouterr().err.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith(f"apf: error: hydra.{key}.dir: cannot "
+                                                       "write to"), lines
+        assert "Not a directory" in lines[0] or "File exists" in lines[0]
+    e = OSError(errno.EFBIG, os.strerror(errno.EFBIG), str(tmp_path / "x.npz"))
+    assert lock.location_error("hydra.run.dir", tmp_path, e) == \
+        f"hydra.run.dir: cannot write to {tmp_path}: File too large ({tmp_path / 'x.npz'})"
+
+
+def test_a_held_run_directory_is_refused_before_hydra_writes(tmp_path, capsys):
+    from apfcli.guard import RunDirGuard
+
+    d = tmp_path / "run"
+    ready, go = FORK.Event(), FORK.Event()
+    child = FORK.Process(target=_hold, args=(d, ready, go))
+    child.start()
+    try:
+        assert ready.wait(60)
+        with pytest.raises(SystemExit) as e:
+            RunDirGuard().on_run_start(OmegaConf.create({"hydra": {"run": {"dir": str(d)}}}))
+        assert e.value.code == 2
+        err = capsys.readouterr().err.strip()
+        assert err.startswith(f"apf: error: hydra.run.dir: {d} is in use by another apf (pid "
+                              f"{child.pid} on ") and "\n" not in err
+        assert sorted(p.name for p in d.iterdir()) == [lock.LOCK]  # nothing written
+    finally:
+        go.set()
+        child.join(60)

@@ -6,14 +6,14 @@
 
 Failing cleanly (docs/model.md §9): `main` checks the whole command line first (apfcli.preflight:
 every job of a sweep composed and validated), so bad input costs one line on stderr and
-exit status 2 before Hydra makes any directory. SIGINT/SIGTERM during a run stop it
-between moves; the job directory gets interrupted.json instead of summary.json and apf
-exits 130/143. `resume=true` skips jobs whose directory holds a complete run of the same
-config.
+exit status 2 before Hydra makes any directory. SIGINT/SIGTERM stop a run at once, in any
+phase (apfcli/signals.py); the job directory gets interrupted.json instead of summary.json
+and apf exits 130/143. One apf at a time writes a run directory (apfcli/lock.py,
+apfcli/guard.py). `resume=true` skips jobs whose directory holds a complete, intact run of
+the same config and map (apfcli/rundir.py).
 """
 from __future__ import annotations
 
-import signal
 import sys
 import time
 from pathlib import Path
@@ -29,7 +29,10 @@ from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn, 
                            TimeRemainingColumn)
 from rich.table import Table
 
-from .config import ConfigError, register_configs, to_plain, validate
+from . import signals
+from .config import ConfigError, map_rows, register_configs, to_plain, validate
+from .errors import NumericalError
+from .signals import Stop
 
 if TYPE_CHECKING:
     from .run import Run
@@ -117,35 +120,6 @@ def _remove_if_only_hydra(outdir: Path) -> None:
 
 # --------------------------------------------------------------------------- interrupts
 
-class _Stop:
-    """SIGINT/SIGTERM: during training, ask the trainer to stop (should_stop) so the run
-    ends between moves; anywhere else, or on a second signal, raise KeyboardInterrupt."""
-
-    signum: int | None = None
-    training = False
-    reported = False
-
-    @classmethod
-    def handler(cls, signum, frame) -> None:
-        first = cls.signum is None
-        if first:
-            cls.signum = signum
-        if not (first and cls.training):
-            raise KeyboardInterrupt
-
-    @classmethod
-    def requested(cls) -> bool:
-        return cls.signum is not None
-
-    @classmethod
-    def exit_status(cls) -> int:
-        return 128 + (cls.signum or signal.SIGINT)
-
-    @classmethod
-    def name(cls) -> str:
-        return signal.Signals(cls.signum or signal.SIGINT).name
-
-
 def _job_label() -> str:
     try:
         if is_multirun():
@@ -162,89 +136,123 @@ class JobConfigError(CompactHydraException):
     message alone (hydra._internal.utils.run_and_report), not as a traceback."""
 
 
-def _install_signal_handlers() -> None:
-    """Ours for SIGINT and SIGTERM, also in a launcher's worker process (main thread only)."""
-    import threading
-
-    if threading.current_thread() is threading.main_thread():
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            if signal.getsignal(sig) != _Stop.handler:
-                signal.signal(sig, _Stop.handler)
+def _job_failed(msg: str, status: int) -> None:
+    """A job cannot go on: one line; a sweep goes on (Hydra reports it at its end)."""
+    if is_multirun():
+        raise JobConfigError(f"apf: error: {msg} ({_job_label()})") from None
+    err_console.print(f"[bold red]apf: error:[/] {escape(msg)}", highlight=False, soft_wrap=True)
+    sys.exit(status)
 
 
-def run_job(cfg: DictConfig, trained: Optional[Run] = None) -> tuple[float, float]:
-    """One Hydra job: returns (r_avg, safmet) means, the objectives a sweeper optimises.
+def run_job(cfg: DictConfig, trained: Optional[Run] = None) -> Optional[tuple[float, float]]:
+    """One Hydra job: returns (r_avg, safmet) means, the objectives a sweeper optimises
+    (None for a sweep job that another apf is running).
 
     `trained`: the job's Run when a launcher has trained it already (the batched launcher
     trains a sweep's jobs together, then hands each job its Run): validated, not retrained.
     """
-    from .run import prepare, train
-    from .rundir import clear_run, resumable, write_interrupted, write_run
+    from . import lock
 
-    _install_signal_handlers()
+    signals.install()
     outdir = Path(HydraConfig.get().runtime.output_dir)
-    if cfg.resume:
-        done, diff = resumable(outdir, to_plain(cfg))
-        if done is not None:
-            console.print(f"apf: skip {_job_label()}: complete in {outdir} (resume=true)",
-                          markup=False, highlight=False, soft_wrap=True)
-            m = done["metrics"]
-            return m["r_avg"]["mean"], m["safmet"]["mean"]
-        if diff:
-            console.print(f"apf: rerun {_job_label()}: {outdir} holds a run of another "
-                          f"config (differs in {', '.join(diff[:5])})", markup=False,
-                          highlight=False, soft_wrap=True)
+    try:
+        lock.acquire(outdir)  # (a single run's guard, apfcli/guard.py, took it already)
+    except lock.Busy as e:
+        if not is_multirun():
+            fail(f"hydra.run.dir: {outdir} is in use by {lock.describe(e.holder)}; wait for "
+                 "it to end or choose another hydra.run.dir")
+        console.print(f"apf: skip {_job_label()}: {outdir} is being run by "
+                      f"{lock.describe(e.holder)}", markup=False, highlight=False, soft_wrap=True)
+        return None
+    except OSError as e:
+        _job_failed(lock.location_error("hydra.sweep.dir" if is_multirun() else "hydra.run.dir",
+                                        outdir, e), 2)
+    try:
+        return _run_held(cfg, trained, outdir)
+    finally:  # however it ended: no lock file is left behind
+        lock.release(outdir)
+
+
+def _run_held(cfg: DictConfig, trained: Optional[Run], outdir: Path):
+    """run_job once the job holds its directory."""
+    from . import lock
+    from .run import train, world_from_config
+    from .rundir import clean_temp, clear_run, resume_check, write_interrupted, write_run
+
+    clean_temp(outdir)  # what a killed run left half-written
     label = f"setup {cfg.setup.name} · level {cfg.level.name} · {cfg.seeds} seed(s)"
     show_progress = bool(cfg.progress) and trained is None  # a launcher shows its own
     total = int(cfg.episodes) * int(cfg.seeds)
-    state = {"stage": "preparing", "episodes_done": 0}
+    state = {"stage": "setting up", "episodes_done": 0}
     t0 = time.time()
+
+    def stage(name: str) -> None:
+        state["stage"] = name
+
     try:
         try:
-            if trained is None:
-                world = prepare(cfg)
-            else:
-                validate(cfg)
+            validate(cfg)
+            rows = map_rows(cfg)[0]
         except ConfigError as e:  # preflight checked it: a sweeper's own value, or a race
+            lock.release(outdir)
             _remove_if_only_hydra(outdir)
-            if is_multirun():  # the sweep goes on; Hydra reports this (one line) at its end
-                raise JobConfigError(f"apf: error: {e} ({_job_label()})") from None
-            fail(str(e))
-        clear_run(outdir)
-        with _progress_bar(show_progress, label) as bar:
-            task = bar.add_task(label, total=total)
+            _job_failed(str(e), 2)
+        if cfg.resume:
+            done, why, _ = resume_check(outdir, to_plain(cfg), rows)
+            if done is not None:
+                console.print(f"apf: skip {_job_label()}: complete in {outdir} (resume=true)",
+                              markup=False, highlight=False, soft_wrap=True)
+                m = done["metrics"]
+                return m["r_avg"]["mean"], m["safmet"]["mean"]
+            if why:
+                console.print(f"apf: rerun {_job_label()}: {why} ({outdir})", markup=False,
+                              highlight=False, soft_wrap=True)
+        try:
+            world = world_from_config(cfg) if trained is None else trained.world
+            clear_run(outdir)
+            with _progress_bar(show_progress, label) as bar:
+                task = bar.add_task(label, total=total)
 
-            def progress(done: int, _total: int) -> None:
-                state["episodes_done"] = done
-                bar.update(task, completed=done)
+                def progress(done: int, _total: int) -> None:
+                    state["episodes_done"] = done
+                    bar.update(task, completed=done)
 
-            state["stage"] = "training"
-            _Stop.training = True
-            try:
                 run = trained if trained is not None else train(
-                    cfg, world=world, progress=progress, should_stop=_Stop.requested)
-            finally:
-                _Stop.training = False
-        state["stage"], state["episodes_done"] = "writing", total
-        if _Stop.requested():  # a signal after the last move
-            raise KeyboardInterrupt
-        write_run(outdir, run, plots=bool(cfg.plots))
+                    cfg, world=world, progress=progress, should_stop=Stop.requested,
+                    on_stage=stage)
+            state["episodes_done"] = total
+            if Stop.requested():  # a signal that something swallowed
+                raise KeyboardInterrupt
+            write_run(outdir, run, plots=bool(cfg.plots), on_stage=stage)
+        except ConfigError as e:  # what only value iteration can find
+            _job_failed(str(e), 2)
+        except NumericalError as e:
+            _job_failed(f"{e}: this run left float64, nothing was written (its rewards, q or "
+                        "tau are too extreme)", 1)
+        except MemoryError:
+            _job_failed(f"out of memory while {state['stage']}: make the job smaller, or set "
+                        "limits.memory_gb lower so that apf refuses such jobs up front", 1)
+        except OSError as e:  # the output location: unwritable, full, a file size limit
+            if not str(state["stage"]).startswith(("writing", "figures")):
+                raise
+            key = "hydra.sweep.dir" if is_multirun() else "hydra.run.dir"
+            _job_failed(lock.location_error(key, outdir, e), 2)
     except KeyboardInterrupt:
-        if _Stop.signum is None:
-            _Stop.signum = signal.SIGINT
+        signals.stopping()  # further signals are recorded: the note and the exit go on
         note = write_interrupted(outdir, {
-            "reason": _Stop.name(), "stage": state["stage"],
+            "reason": Stop.name(), "stage": state["stage"],
             "episodes_done": state["episodes_done"], "episodes_total": total,
             "seconds": round(time.time() - t0, 3), "config": to_plain(cfg)})
+        lock.release(outdir)
         how_far = (f"after {state['episodes_done']:,} of {total:,} episodes"
                    if state["stage"] == "training" else f"while {state['stage']}")
         hint = (f"; finish the sweep with resume=true hydra.sweep.dir={outdir.parent}"
                 if is_multirun() else "")
-        err_console.print(f"[bold yellow]apf: interrupted ({_Stop.name()})[/] " + escape(
+        err_console.print(f"[bold yellow]apf: interrupted ({Stop.name()})[/] " + escape(
                           f"{how_far} in {_job_label()}: no summary.json, see {note}{hint}"),
                           highlight=False, soft_wrap=True)
-        _Stop.reported = True
-        raise SystemExit(_Stop.exit_status()) from None
+        Stop.reported = True
+        raise SystemExit(Stop.exit_status()) from None
     console.print(summary_table(run, f"{label} — trained in {run.train_time_s:.2f} s, "
                                      f"{run.moves_total:,} moves"))
     console.print(f"[dim]run directory:[/] {outdir}", highlight=False)
@@ -260,7 +268,7 @@ def main() -> None:
     """The `apf` command: check the command line, then let Hydra run it."""
     from .preflight import check
 
-    _install_signal_handlers()
+    signals.install(main=True)
     try:
         register_configs()
         try:
@@ -270,11 +278,26 @@ def main() -> None:
         sys.argv = [sys.argv[0], *argv]
         _hydra_main()
     except KeyboardInterrupt:  # outside a job (a job reports and exits itself)
-        if not _Stop.reported:
-            err_console.print(f"[bold yellow]apf: interrupted ({_Stop.name()})[/] outside a "
-                              "job's training: finished runs keep their summary.json, "
-                              "unfinished ones have none", highlight=False, soft_wrap=True)
-        sys.exit(_Stop.exit_status())
+        signals.stopping()
+        notes = signals.note_stopped_jobs()
+        if not Stop.reported:
+            if notes and Stop.sweep_dir is not None:
+                what = (f"in the sweep: {len(notes)} stopped job(s) have interrupted.json; "
+                        f"finish it with resume=true hydra.sweep.dir={Stop.sweep_dir}")
+            elif notes:
+                what = f"as the run began: no summary.json, see {notes[0]}"
+            else:
+                what = ("outside a job: finished runs keep their summary.json, unfinished "
+                        "ones have none")
+            err_console.print(f"[bold yellow]apf: interrupted ({Stop.name()})[/] "
+                              + escape(what), highlight=False, soft_wrap=True)
+        signals.exit_now(Stop.exit_status())
+    except SystemExit as e:
+        if not Stop.requested():
+            raise
+        signals.stopping()  # a job (or a launcher's worker) reported its interrupt
+        signals.note_stopped_jobs()
+        signals.exit_now(e.code if isinstance(e.code, int) else Stop.exit_status())
 
 
 if __name__ == "__main__":

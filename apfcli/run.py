@@ -21,7 +21,7 @@ from .learn import AgentResult, AgentSpec, F, Shared
 from .learn import train as train_batch
 from .learn.spec import PARAMS
 from .measure import metrics as mt
-from .world import World, build_world, parse_map
+from .world import World, build_world, optimal, parse_map
 
 
 @dataclass
@@ -91,12 +91,13 @@ def prepare(cfg: DictConfig) -> World:
 def train(cfg: Optional[DictConfig | dict] = None, *,
           progress: Optional[Callable[[int, int], None]] = None,
           should_stop: Optional[Callable[[], bool]] = None, world: Optional[World] = None,
-          **overrides: Any) -> Run:
+          on_stage: Optional[Callable[[str], None]] = None, **overrides: Any) -> Run:
     """Train every seed of a config (a DictConfig, or overrides of the shipped defaults).
 
     `progress` is a callback (episodes_done, episodes_total); `progress=True/False` is
     read as the config key of that name (the bar of the command line) instead. `world`:
-    the config's world when the caller has built it already (prepare).
+    the config's world when the caller has built it already (prepare). on_stage(name)
+    is told each phase: value iteration, training, metrics.
     """
     t0 = time.perf_counter()
     if isinstance(progress, bool):
@@ -105,9 +106,16 @@ def train(cfg: Optional[DictConfig | dict] = None, *,
         cfg = from_dict({**(cfg or {}), **overrides})
     elif overrides:
         raise ConfigError("pass either a config or keyword overrides, not both")
+    stage = on_stage or (lambda name: None)
     world = world if world is not None else prepare(cfg)
-    results = train_batch(world, agent_specs(cfg), shared_of(cfg), progress=progress,
+    specs = agent_specs(cfg)
+    stage("value iteration")  # Q* (cached per world and gamma), the trainer's yardstick
+    for gamma in sorted({a.gamma for a in specs}):
+        optimal.q_star_of(world, gamma)
+    stage("training")
+    results = train_batch(world, specs, shared_of(cfg), progress=progress,
                           should_stop=should_stop)
+    stage("metrics")
     return run_of(cfg, world, results, t0)
 
 

@@ -37,3 +37,6 @@ hydra:
     subdir: ${hydra.job.num}
   job:
     chdir: false
+  callbacks:
+    apf_guard:  # locks the run directory and checks the output location before Hydra writes
+      _target_: apfcli.guard.RunDirGuard

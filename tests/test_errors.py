@@ -1,4 +1,4 @@
-"""Failing cleanly (docs/model.md §9, issue #6): bad input, interrupts, resuming a sweep, numerics.
+"""Failing cleanly (docs/model.md §9): bad input, interrupts, resuming a sweep, numerics.
 
 Every bad input of docs/model.md §9 runs the real `apf` in a fresh directory and must end with one
 line on stderr naming the key or file, exit status 2, no traceback and nothing under
@@ -90,6 +90,12 @@ BAD = {
     "sweep one bad value": (["-m", "kappa=0,-1,5"],
                             ["kappa:", ">= 0", "sweep job 1", "nothing was run"]),
     "sweep unknown level": (["-m", "level=1,9"], ["level:", "unknown option '9'"]),
+    "integer beyond int64": (["episodes=" + "1" + "0" * 30], ["episodes:", "64-bit integer"]),
+    "job beyond the moves limit": (["seeds=1000000000"], ["seeds:", "moves at most",
+                                                          "limits.moves"]),
+    "list for a group": (["level=[1,2]"], ["level:", "takes one option", "-m level=1,2"]),
+    "dict that Hydra would merge": (["potential.table={0:-10,2:-3}"],
+                                    ["potential.table:", "merged", "keeping 1"]),
 }
 
 

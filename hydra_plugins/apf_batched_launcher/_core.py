@@ -17,6 +17,12 @@ launch() in four steps:
 A batch that cannot train (its world fails to build, or the trainer raises) hands no Run to
 its jobs: they train one by one inside their task functions, as with the basic launcher.
 Any batching gives the same bits (apfcli.trainer), so how jobs are cut changes only time.
+
+A job to be trained holds its directory's lock (apfcli/lock.py) from its plan to its
+write: another apf running into the same sweep directory leaves it alone (and this one
+leaves alone the jobs another holds). Batches are cut so that the estimated memory of
+those trained at once stays within limits.memory_gb (apfcli/limits.py). On SIGINT or
+SIGTERM every job planned but not written gets its interrupted.json.
 """
 from __future__ import annotations
 
@@ -45,10 +51,12 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from apfcli import cli as apfcli_cli
+from apfcli import limits, lock, signals
 from apfcli import run as apfrun
-from apfcli.config import ConfigError, to_plain, validate
+from apfcli.config import ConfigError, map_rows, to_plain, validate
 from apfcli.learn import train as train_batch
 from apfcli.run import world_from_config
+from apfcli.world import parse_map
 
 log = logging.getLogger(__name__)
 
@@ -77,8 +85,9 @@ class Job:
     task: Optional[DictConfig] = None  # what the task function gets: config minus hydra
     plain: Optional[dict] = None  # task, resolved
     outdir: str = ""  # the job's directory, as run_job will name it
-    group: Optional[str] = None  # None: not batched (failed validation, or resumed)
+    group: Optional[str] = None  # None: not batched (failed validation, resumed, held)
     run: Any = None  # its apfcli.run.Run, once its batch has trained
+    batch: Any = None  # its Batch
 
     @property
     def agents(self) -> int:
@@ -101,7 +110,55 @@ class Batch:
 
 def launch(launcher: Any, job_overrides: Sequence[Sequence[str]],
            initial_job_idx: int) -> Sequence[JobReturn]:
-    """BatchedLauncher.launch: compose, batch, train, then every job through run_job."""
+    """BatchedLauncher.launch: compose, batch, train, then every job through run_job; on
+    SIGINT/SIGTERM, a note for every job planned but not written."""
+    jobs: list[Job] = []
+    stage = {"name": "composing the jobs", "t0": time.time()}
+    try:
+        return _launch(launcher, job_overrides, initial_job_idx, jobs, stage)
+    except KeyboardInterrupt:
+        _interrupted(jobs, stage)
+        raise
+    except SystemExit:
+        if signals.Stop.requested():  # a job reported its own interrupt and exited
+            _interrupted(jobs, stage)
+        raise
+    finally:
+        for j in jobs:
+            if j.outdir:
+                lock.release(Path(j.outdir))
+
+
+def _interrupted(jobs: list[Job], stage: dict) -> None:
+    """interrupted.json for every job that was to be trained and has no summary (or note)."""
+    from apfcli.rundir import INTERRUPTED, read_summary, write_interrupted
+
+    signals.stopping()
+    notes = []
+    for j in jobs:
+        d = Path(j.outdir) if j.outdir else None
+        if j.group is None or d is None or read_summary(d) is not None \
+                or (d / INTERRUPTED).exists():
+            continue
+        b = j.batch
+        notes.append(write_interrupted(d, {
+            "reason": signals.Stop.name(), "stage": stage["name"], "episodes_done": None,
+            "episodes_total": int(j.task.episodes) * j.agents,
+            "batch_episodes_done": b.done if b else None,
+            "batch_episodes_total": b.total if b else None,
+            "seconds": round(time.time() - stage["t0"], 3), "config": j.plain}))
+    if notes and not signals.Stop.reported:
+        sweep = Path(notes[0]).parent.parent
+        Console(stderr=True).print(
+            f"[bold yellow]apf: interrupted ({signals.Stop.name()})[/] while "
+            f"{stage['name']}: {len(notes)} job(s) have interrupted.json; finish the sweep "
+            f"with resume=true hydra.sweep.dir={sweep}", highlight=False, soft_wrap=True)
+        signals.Stop.reported = True
+
+
+def _launch(launcher: Any, job_overrides: Sequence[Sequence[str]], initial_job_idx: int,
+            jobs: list, stage: dict) -> Sequence[JobReturn]:
+    """launch's work; `jobs` and `stage` are kept current for the notes of an interrupt."""
     setup_globals()
     assert launcher.config is not None and launcher.hydra_context is not None
     assert launcher.task_function is not None
@@ -117,7 +174,6 @@ def launch(launcher: Any, job_overrides: Sequence[Sequence[str]],
     # 1. compose and plan (a job that fails to compose ends the sweep after the jobs
     # before it, as in the basic launcher)
     t = time.perf_counter()
-    jobs: list[Job] = []
     compose_error: Optional[BaseException] = None
     for i, overrides in enumerate(job_overrides):
         idx = initial_job_idx + i
@@ -138,9 +194,13 @@ def launch(launcher: Any, job_overrides: Sequence[Sequence[str]],
     t = time.perf_counter()
     groups = _groups([j for j in jobs if j.group is not None])
     batches = [b for g, members in enumerate(groups)
-               for b in _cut(members, g, launcher.max_agents, workers)]
+               for b in _cut(members, g, _max_agents(launcher.max_agents, members, workers),
+                             workers)]
     for i, b in enumerate(batches):
         b.id = i
+        for j in b.jobs:
+            j.batch = b
+    stage["name"] = "training in batches"
     workers = min(workers, len(batches))
     pool = None
     if workers > 1:  # fork now: before the progress bar starts its thread
@@ -167,6 +227,7 @@ def launch(launcher: Any, job_overrides: Sequence[Sequence[str]],
     times["train"] = time.perf_counter() - t
 
     # 4. write: Hydra's run_job per job
+    stage["name"] = "writing the job directories"
     t = time.perf_counter()
     runs = _run_jobs(launcher, jobs, console)
     times["write"] = time.perf_counter() - t
@@ -232,9 +293,27 @@ def _workers(n_jobs: int, n: int) -> int:
     return max(want, 1)
 
 
+def _max_agents(max_agents: int, members: list, workers: int) -> int:
+    """max_agents, lowered so that `workers` batches of the group at once stay within the
+    memory limit (apfcli/limits.py); 0: no limit."""
+    task = members[0].task
+    try:
+        grid = parse_map(*map_rows(task))
+        fits = limits.max_agents(task, grid, max(int(j.task.episodes) for j in members),
+                                 processes=min(workers, len(members)))
+    except ConfigError:
+        return max_agents
+    if fits is None:
+        return max_agents
+    return fits if max_agents <= 0 else min(max_agents, fits)
+
+
 def _quiet_worker() -> None:
-    """Ctrl-C goes to the whole process group: the parent ends the pool, workers ignore it."""
+    """Ctrl-C goes to the whole process group: the parent ends the pool, workers ignore it.
+    SIGTERM (the parent's, passed on or ending the pool) ends a worker at once and quietly:
+    the parent writes the notes of its jobs."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 def _noop() -> None:
@@ -291,15 +370,48 @@ def _plan(job: Job) -> None:
     try:
         job.task, job.plain, job.outdir = _task_config(job.config)
         validate(job.task)
+        rows = map_rows(job.task)[0]
     except Exception:  # ConfigError or a broken config: the job reports it when it runs
         return
+    if not _hold(Path(job.outdir)):  # another apf runs it: its run_job says so, skips it
+        return
     if job.plain.get("resume"):  # a complete run of this config is there: the job skips it
-        from apfcli.rundir import resumable
+        from apfcli.rundir import resume_check
 
-        if resumable(Path(job.outdir), job.plain)[0] is not None:
+        if resume_check(Path(job.outdir), job.plain, rows)[0] is not None:
             return
     shared = {k: v for k, v in job.plain.items() if k not in AGENT_KEYS}
     job.group = json.dumps(shared, sort_keys=True, default=repr)
+
+
+def _hold(outdir: Path) -> bool:
+    """Hold a job's directory from its plan to its write (False: another apf holds it).
+    A lock is an open file: beyond _lock_budget() locks the directory is only checked,
+    and its own run_job takes it, so that a long sweep does not run out of files."""
+    try:
+        lock.acquire(outdir)
+    except lock.Busy:
+        return False
+    except OSError:  # it cannot be made here: its run_job reports that
+        return True
+    if len(lock.held_dirs()) > _lock_budget():
+        lock.release(outdir)
+    return True
+
+
+@functools.lru_cache(maxsize=None)
+def _lock_budget() -> int:
+    """How many job locks this process may hold: its open-file limit (raised to the hard
+    limit where it can be) less a reserve for the work itself."""
+    import resource
+
+    soft, hard = resource.getrlimit(resource.RLIMIT_NOFILE)
+    want = 65536 if hard == resource.RLIM_INFINITY else min(hard, 65536)
+    if soft != resource.RLIM_INFINITY and soft < want:
+        with contextlib.suppress(ValueError, OSError):
+            resource.setrlimit(resource.RLIMIT_NOFILE, (want, hard))
+            soft = want
+    return max(0, (65536 if soft == resource.RLIM_INFINITY else soft) - 512)
 
 
 def _groups(jobs: list[Job]) -> list[list[Job]]:
@@ -461,7 +573,9 @@ def _run_jobs(launcher: Any, jobs: list[Job], console: Console) -> list[JobRetur
     _FORK.update(launcher=launcher, jobs=jobs)
     out: list[Optional[JobReturn]] = [None] * len(jobs)
     try:
-        with _pool(n) as pool:
+        pool = _pool(n)
+        ok = False
+        try:
             futures = [pool.submit(_write, i) for i in range(len(jobs))]
             with _bar(console, launcher.progress) as bar:
                 line = bar.add_task(f"job directories ({n} processes)", total=len(jobs),
@@ -471,6 +585,9 @@ def _run_jobs(launcher: Any, jobs: list[Job], console: Console) -> list[JobRetur
                     out[i] = ret
                     sys.stdout.write(text)
                     bar.advance(line)
+            ok = True
+        finally:  # after an interrupt, the jobs not begun are not written (nor waited for)
+            _close(pool, ok)
     finally:
         _FORK.clear()
     return out  # type: ignore[return-value]

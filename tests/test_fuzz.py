@@ -1,0 +1,297 @@
+"""Fuzzing where input meets apf (docs/model.md §9): command-line overrides of every key with
+values of any type and size, map files of any bytes, and sweeps killed at any point then
+resumed. Each input either runs or is refused with one line; a resumed sweep equals the
+uninterrupted one.
+
+`make test` runs a small budget in-process; `pytest -m slow` a larger one, and the same
+properties against the real `apf` command (subprocesses, real kills).
+"""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from apfcli import atomic, limits, lock, rundir
+from apfcli.config import ConfigError, from_dict, map_rows
+from apfcli.errors import NumericalError
+from apfcli.overrides import format_value
+from apfcli.preflight import check
+from apfcli.world import Grid, load_map_file, parse_map
+
+SMALL = settings(max_examples=12, deadline=None, derandomize=True,
+                 suppress_health_check=list(HealthCheck))
+LARGE = settings(max_examples=300, deadline=None, suppress_health_check=list(HealthCheck))
+APF = str(Path(sys.executable).with_name("apf"))
+ENV = {k: v for k, v in os.environ.items() if k not in ("HYDRA_FULL_ERROR", "APF_NO_PREFLIGHT")}
+
+# every key of the config, and the config groups (docs/model.md §9 lists what is checked)
+KEYS = ["kappa", "q", "tau", "alpha", "gamma", "episodes", "max_steps", "eval_every", "vmax",
+        "seed", "seeds", "plots", "progress", "resume", "q_init", "setup.name", "setup.map",
+        "setup.path", "level.pnet_boost", "level.cutoff", "potential.table", "potential.merge",
+        "potential.prior", "potential.outside", "potential.goal_attraction", "reward.step",
+        "reward.obstacle_hit", "reward.wall_hit", "reward.goal", "reward.near_obstacle",
+        "reward.bands", "epsilon.kind", "epsilon.a", "epsilon.b", "epsilon.c",
+        "epsilon.residual", "epsilon.value", "goal.condition", "start.random_episodes",
+        "start.region", "limits.memory_gb", "limits.moves", "limits.map_side",
+        "setup", "level", "potential", "reward", "epsilon", "limits"]
+
+numbers = st.one_of(
+    st.integers(-3, 60), st.integers(-10**40, 10**40),
+    st.sampled_from([0, 1, 2**31, 2**63 - 1, 2**63, 10**9, 10**15]),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.sampled_from([1e-320, 5e-324, 1e-300, 1e300, 1e308, -1e308, 0.5, 0.9, 1.0]))
+scalars = st.one_of(numbers, st.booleans(), st.none(),
+                    st.text(max_size=8), st.sampled_from(["1", "3b", "file", "decay", "full"]))
+values = st.one_of(scalars, st.lists(scalars, max_size=4),
+                   st.dictionaries(st.integers(-2, 5), numbers, max_size=4))
+texts = st.one_of(values.map(format_value), st.text(max_size=12))
+
+
+def _run_if_small(argv: list[str], tmp: Path) -> None:
+    """A config the checks accept, run (train and write) when it is small enough for a
+    test: it must run, or stop with NumericalError (exit 1, one line) — nothing else."""
+    from hydra import compose, initialize_config_module
+
+    from apfcli.run import train
+
+    with initialize_config_module(config_module="apfcli.conf", version_base="1.3"):
+        cfg = compose(config_name="config", overrides=argv)
+    rows = map_rows(cfg)[0]
+    cells = len(rows) * len(rows[0])
+    if cfg.episodes * cfg.max_steps * cfg.seeds * max(cells / 121, 1) > 20_000:
+        return  # accepted; too long to run in a test
+    try:
+        run = train(cfg)
+        rundir.write_run(tmp, run, plots=False)
+    except NumericalError:
+        return
+    assert rundir.read_summary(tmp)["complete"] is True
+
+
+BASE = {"episodes": "3", "max_steps": "10", "plots": "false", "progress": "false"}
+
+
+def _override_case(key: str, text: str, tmp: Path) -> None:
+    argv = [f"{key}={text}", *(f"{k}={v}" for k, v in BASE.items() if k != key)]
+    try:
+        out = check(argv)
+    except ConfigError as e:
+        msg = str(e)
+        assert msg and "\n" not in msg and "Traceback" not in msg, msg
+        return
+    except SystemExit as e:  # argparse: a flag-like override, exit 2 with its usage line
+        assert e.code == 2
+        return
+    _run_if_small([a for a in out if "=" in a], tmp)
+
+
+@SMALL
+@given(st.sampled_from(KEYS), texts)
+def test_any_override_runs_or_is_one_line(tmp_path_factory, key, text):
+    _override_case(key, text, tmp_path_factory.mktemp("o"))
+
+
+@pytest.mark.slow
+@LARGE
+@given(st.sampled_from(KEYS), texts)
+def test_any_override_runs_or_is_one_line_large(tmp_path_factory, key, text):
+    _override_case(key, text, tmp_path_factory.mktemp("o"))
+
+
+@pytest.mark.slow
+@settings(max_examples=40, deadline=None, suppress_health_check=list(HealthCheck))
+@given(st.lists(st.tuples(st.sampled_from(KEYS), texts), min_size=1, max_size=3))
+def test_the_command_runs_or_exits_2_with_one_line(tmp_path_factory, items):
+    d = tmp_path_factory.mktemp("cli")
+    given = dict(items)  # one value per key: Hydra refuses a key given twice
+    base = {**BASE, "limits.moves": "100000"}  # an accepted run stays short
+    args = [f"{k}={v}" for k, v in {**base, **given}.items()]
+    p = subprocess.run([APF, *args, f"hydra.run.dir={d / 'out'}"], cwd=d, env=ENV,
+                       capture_output=True, text=True, timeout=600)
+    assert "Traceback" not in p.stderr + p.stdout, p.stderr
+    if p.returncode == 0:
+        assert rundir.read_summary(d / "out") is not None
+    else:
+        lines = p.stderr.strip().splitlines()
+        assert p.returncode in (1, 2) and len(lines) == 1 and lines[0].startswith("apf: "), \
+            (p.returncode, p.stderr)
+
+
+# --------------------------------------------------------------------------- map files
+
+VALID = ["S.#..", "..#..", "....G"]
+endings = st.sampled_from(["\n", "\r\n", "\r"])
+encodings = st.sampled_from(["utf-8", "utf-8-sig", "utf-16", "latin-1", "cp1252"])
+map_bytes = st.one_of(
+    st.binary(max_size=200),
+    st.tuples(st.lists(st.text(alphabet=".#SG\t \x00é", max_size=9), max_size=8), endings,
+              encodings).map(lambda t: t[1].join(t[0]).encode(t[2], errors="replace")),
+    st.tuples(endings, st.booleans(), st.integers(0, 3)).map(
+        lambda t: ("\ufeff" if t[1] else "") + t[0] * t[2] + t[0].join(VALID) + t[0] * t[2]
+    ).map(str.encode),
+    st.integers(0, 60).map(lambda n: b"." * n * 1000),
+)
+
+
+def _map_case(data: bytes, tmp: Path) -> None:
+    p = tmp / "m.txt"
+    p.write_bytes(data)
+    try:
+        g = parse_map(load_map_file(p, max_bytes=limits.map_bytes(41)), f"setup.path ({p})")
+    except ConfigError as e:
+        assert str(e).startswith("setup.path") and "\n" not in str(e), str(e)
+        return
+    assert isinstance(g, Grid) and g.width * g.height > 0
+    text = data.decode("utf-8-sig")
+    if all(ch not in text for ch in "\t \x00é"):  # the valid maps, whatever their line ends
+        assert set("".join(g.rows)) <= set(".#SG")
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=list(HealthCheck))
+@given(map_bytes)
+def test_any_map_file_gives_a_grid_or_one_line(tmp_path_factory, data):
+    _map_case(data, tmp_path_factory.mktemp("m"))
+
+
+def test_line_ends_and_a_bom_do_not_change_the_map(tmp_path):
+    want = parse_map(VALID).rows
+    for ending in ("\n", "\r\n", "\r"):
+        for bom in ("", "\ufeff"):
+            p = tmp_path / "m.txt"
+            p.write_bytes((bom + ending.join(VALID) + ending * 2).encode())
+            assert parse_map(load_map_file(p)).rows == want, (ending, bom)
+
+
+# --------------------------------------------------------------------------- resume
+
+@pytest.fixture(scope="module")
+def sweep_runs():
+    """Three trained jobs of a sweep, and the directories they leave uninterrupted."""
+    import copy
+
+    from apfcli.run import train
+
+    base = from_dict(episodes=12, eval_every=4, progress=False)  # composed once: the slow part
+    out = []
+    for k in (0.0, 5.0, 10.0):
+        cfg = copy.deepcopy(base)
+        cfg.kappa = k
+        out.append(train(cfg))
+    return out
+
+
+class Killed(BaseException):
+    """A process killed mid-write: its temporary file stays, nothing else happens."""
+
+
+def _sweep(root: Path, runs, kill_at=None) -> None:
+    """Write the sweep's jobs as apf does (lock, clean, resume check, write); the
+    `kill_at`-th file write dies halfway (SIGKILL: no clean-up)."""
+    calls = [0]
+    real = atomic.atomic_write_bytes
+
+    def write(path, data, *, sync=True):
+        calls[0] += 1
+        if calls[0] == kill_at:
+            tmp = Path(path).parent / f".{Path(path).name}.{os.getpid()}.deadbeef.tmp"
+            tmp.parent.mkdir(parents=True, exist_ok=True)
+            tmp.write_bytes(data[: len(data) // 2])
+            raise Killed
+        real(path, data, sync=sync)
+
+    try:
+        atomic.atomic_write_bytes = write
+        rundir.atomic_write_bytes = write
+        for j, run in enumerate(runs):
+            d = root / str(j)
+            lock.acquire(d)
+            try:
+                rundir.clean_temp(d)
+                if rundir.resume_check(d, run.config, list(run.world.grid.rows))[0] is None:
+                    rundir.clear_run(d)
+                    rundir.write_run(d, run, plots=False)
+            finally:
+                lock.release(d)
+    finally:
+        atomic.atomic_write_bytes = real
+        rundir.atomic_write_bytes = real
+
+
+def _same_sweep(a: Path, b: Path) -> None:
+    """The same files; summaries equal but for the files' hashes (a zip entry carries its
+    time), episodes.npz arrays bit for bit."""
+    names = [sorted(str(p.relative_to(x)) for p in x.rglob("*") if p.is_file()) for x in (a, b)]
+    assert names[0] == names[1]
+    for name in names[0]:
+        if name.endswith(rundir.SUMMARY):
+            sa, sb = (json.loads((x / name).read_text()) for x in (a, b))
+            sa.pop("file_digests"), sb.pop("file_digests")
+            assert sa == sb, name
+        elif name.endswith(".npz"):
+            with np.load(a / name) as x, np.load(b / name) as y:
+                assert x.files == y.files and all(x[k].tobytes() == y[k].tobytes()
+                                                  for k in x.files), name
+        else:
+            assert (a / name).read_bytes() == (b / name).read_bytes(), name
+
+
+@settings(max_examples=8, deadline=None, derandomize=True,
+          suppress_health_check=list(HealthCheck))
+@given(st.integers(1, 6))
+def test_a_sweep_killed_anywhere_resumes_to_the_uninterrupted_result(tmp_path_factory,
+                                                                      sweep_runs, kill_at):
+    ref, root = tmp_path_factory.mktemp("ref"), tmp_path_factory.mktemp("killed")
+    _sweep(ref, sweep_runs)
+    with pytest.raises(Killed):
+        _sweep(root, sweep_runs, kill_at=kill_at)
+    assert list(root.rglob("*.tmp"))  # what the kill left
+    _sweep(root, sweep_runs)  # resume=true
+    _same_sweep(ref, root)
+
+
+@pytest.mark.slow
+@settings(max_examples=6, deadline=None, suppress_health_check=list(HealthCheck))
+@given(st.floats(0.5, 12.0), st.sampled_from([signal.SIGKILL, signal.SIGTERM, signal.SIGINT]))
+def test_the_command_killed_anywhere_resumes_to_the_uninterrupted_result(
+        tmp_path_factory, ref_sweep, after, sig):
+    ref, args = ref_sweep
+    d = tmp_path_factory.mktemp("kill")
+    sweep = d / "sweep"
+    p = subprocess.Popen([APF, *args, f"hydra.sweep.dir={sweep}"], cwd=d, env=ENV,
+                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    time.sleep(after)
+    p.send_signal(sig)
+    p.wait(120)
+    q = subprocess.run([APF, *args, "resume=true", f"hydra.sweep.dir={sweep}"], cwd=d, env=ENV,
+                       capture_output=True, text=True, timeout=600)
+    assert q.returncode == 0, q.stderr
+    for job in ("0", "1", "2"):
+        a, b = (json.loads((x / job / "summary.json").read_text()) for x in (ref, sweep))
+        for s in (a, b):
+            for k in ("wall_time_s", "train_time_s", "config", "file_digests"):
+                s.pop(k)
+        assert a == b, job
+        with np.load(ref / job / "episodes.npz") as x, np.load(sweep / job / "episodes.npz") as y:
+            assert all(x[k].tobytes() == y[k].tobytes() for k in x.files)
+        assert not list((sweep / job).rglob("*.tmp"))
+
+
+@pytest.fixture(scope="module")
+def ref_sweep(tmp_path_factory):
+    d = tmp_path_factory.mktemp("ref")
+    args = ["-m", "kappa=0,5,10", "episodes=1500", "plots=true", "progress=false"]
+    p = subprocess.run([APF, *args, f"hydra.sweep.dir={d / 'sweep'}"], cwd=d, env=ENV,
+                       capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr
+    return d / "sweep", args
+

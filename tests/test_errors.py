@@ -129,6 +129,18 @@ def test_bad_input_is_one_line_exit_2_and_leaves_nothing(bad_runs, name):
     assert not (d / "multirun.yaml").exists()
 
 
+def test_troubleshooting_shows_the_lines_apf_prints():
+    """docs/troubleshooting.md's examples are generated (tests/error_examples.py): the page
+    must show what apf prints for them now."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import error_examples
+
+    page = error_examples.PAGE.read_text()
+    begin = f"<!-- begin generated: {error_examples.BLOCK} -->\n"
+    shown = page.split(begin)[1].split("\n<!-- end generated -->")[0]
+    assert shown == error_examples.block(), "rerun: python tests/error_examples.py --write"
+
+
 # in-process: what validate() checks besides the command-line table above
 @pytest.mark.parametrize("overrides,key", [
     ({"tau": -1.0}, "tau"), ({"tau": float("nan")}, "tau"), ({"gamma": -0.1}, "gamma"),

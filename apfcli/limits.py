@@ -74,7 +74,8 @@ def physical_memory() -> Optional[int]:
         total = None
     for path in ("/sys/fs/cgroup/memory.max", "/sys/fs/cgroup/memory/memory.limit_in_bytes"):
         try:
-            text = open(path).read().strip()
+            with open(path) as f:
+                text = f.read().strip()
         except OSError:
             continue
         if text.isdigit() and (total is None or 0 < int(text) < total):
@@ -281,6 +282,32 @@ def check_returns(c, grid) -> None:
         raise ConfigError(f"{key}: too large: Q-values and their sums could reach {reach}, and "
                           f"float64 is only safe below {FLOAT_SAFE:.0e}; use smaller rewards "
                           "and gains")
+    check_logits(c, grid, per_move * horizon)
+
+
+def check_logits(c, grid, q_max: float) -> None:
+    """A softmax level's logits (Q/tau, q·P: docs/model.md §6.4, §6.7) stay inside float64:
+    beyond it the softmax sees inf - inf. `q_max`: a bound on |Q| (check_returns)."""
+    from .agent.levels import LEVELS
+
+    level = LEVELS.get(str(c.level.name))
+    if level is None or "tau" not in level.params:
+        return
+    table_max = max((abs(float(v)) for v in c.potential.table.values()), default=0.0)
+    attraction = sum(abs(float(v)) for v in c.potential.goal_attraction.values())
+    # where clusters' fields overlap, merge × their sum (docs/model.md §4.1)
+    p_max = table_max * max(1.0, abs(float(c.potential.merge))) * max(1, grid.n_clusters) \
+        + attraction
+    qp, tau = abs(float(c.q)) * p_max, float(c.tau)
+    with_tau = (q_max + qp) * max(1.0, qp)  # bounds (Q + qP)/τ, Q/τ + qP and qP·Q/τ ...
+    worst = with_tau * max(1.0, 1 / tau) if tau > 0 else math.inf  # ... for any τ
+    if not worst <= FLOAT_SAFE:
+        key = "tau" if tau < 1 and with_tau <= FLOAT_SAFE else "q"
+        what = "too small" if key == "tau" else "too large"
+        reach = f"about {worst:.2g}" if math.isfinite(worst) else "beyond float64's range"
+        raise ConfigError(f"{key}: {what} for level {level.name}'s softmax: its logits (Q/tau, "
+                          f"q·P) could reach {reach}, and float64 is only safe below "
+                          f"{FLOAT_SAFE:.0e}; use a larger tau or a smaller q")
 
 
 def max_agents(c, grid, episodes: int, processes: int = 1) -> Optional[int]:

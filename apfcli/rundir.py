@@ -36,8 +36,10 @@ INTERRUPTED = "interrupted.json"
 # config keys that do not change a run's results: ignored when resume=true compares configs
 # (`plots` is compared only one way: a run with figures also serves plots=false)
 RESUME_IGNORES = ("resume", "progress", "limits")
-# apfcli/atomic.py's temporary names: .<name>.<pid>.<8 hex>.tmp
-TEMP = re.compile(r"^\..+\.\d+\.[0-9a-f]{8}\.tmp$")
+# apfcli/atomic.py's temporary names, .<name>.<pid>.<8 hex>.tmp, and the same with the
+# name's suffix kept last (.<stem>.<pid>.<8 hex>.png.tmp), as writers that need a format
+# from the file name make them
+TEMP = re.compile(r"^\..+\.\d+\.[0-9a-f]{8}(\.[A-Za-z0-9]{1,8})?\.tmp$")
 
 
 def versions() -> dict[str, str]:

@@ -37,6 +37,7 @@ EXAMPLES = [
     "setup=file setup.path=/dev/zero",
     "gamma=1 reward.step=1",
     "level=pbrs q=1e308",
+    "level=3b tau=1e-320",
     "level=[1,2]",
     "potential.table={0:-10,2:-3}",
     "setup=1 setup.path=my_map.txt",

@@ -177,6 +177,12 @@ def test_parse_map_gives_a_grid_or_config_error(rows):
 
 # --------------------------------------------------------------------------- interrupts
 
+def _cpu_seconds(pid: int) -> float:
+    """User + system CPU seconds of a process (Linux /proc)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 def test_sigint_and_sigterm_stop_the_run_and_leave_a_note(tmp_path):
     procs = {}
     for sig in (signal.SIGINT, signal.SIGTERM):
@@ -193,7 +199,12 @@ def test_sigint_and_sigterm_stop_the_run_and_leave_a_note(tmp_path):
             assert p.poll() is None, p.communicate()
             assert time.monotonic() - t0 < 60
             time.sleep(0.05)
-    time.sleep(2.0)
+    # then value iteration (~0.1 CPU s): waiting in CPU seconds, not wall time, keeps a busy
+    # machine from signalling it before training has begun
+    for sig, (p, d) in procs.items():
+        c0 = _cpu_seconds(p.pid)
+        while p.poll() is None and _cpu_seconds(p.pid) < c0 + 1.5:
+            time.sleep(0.05)
     for sig, (p, d) in procs.items():
         p.send_signal(sig)
     for sig, (p, d) in procs.items():

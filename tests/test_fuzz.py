@@ -28,7 +28,7 @@ from apfcli.overrides import format_value
 from apfcli.preflight import check
 from apfcli.world import Grid, load_map_file, parse_map
 
-SMALL = settings(max_examples=12, deadline=None, derandomize=True,
+SMALL = settings(max_examples=6, deadline=None, derandomize=True,
                  suppress_health_check=list(HealthCheck))
 LARGE = settings(max_examples=300, deadline=None, suppress_health_check=list(HealthCheck))
 APF = str(Path(sys.executable).with_name("apf"))

@@ -192,6 +192,31 @@ def test_values_that_overflow_float64_are_refused(overrides, key):
     refused(overrides, key, "too large", "float64")
 
 
+@pytest.mark.parametrize("overrides,key,what", [
+    ({"level": "3b", "tau": 1e-320}, "tau", "too small"),
+    ({"level": "3a", "tau": 1e-300}, "tau", "too small"),
+    ({"level": "3b", "q": 1e308}, "q", "too large"),
+    ({"level": "3c", "q": 1e200}, "q", "too large"),
+])
+def test_softmax_logits_that_overflow_float64_are_refused(overrides, key, what):
+    refused(overrides, key, what, "softmax", "float64")
+
+
+def test_a_tiny_tau_that_fits_float64_trains_without_a_warning():
+    """The bound refuses only what overflows: τ = 1e-200 gives logits near 1e203, which the
+    softmax handles without inf - inf, so the run is finite and numpy says nothing."""
+    import warnings
+
+    from apfcli.run import train
+
+    cfg = config({"level": "3b", "tau": 1e-200, "episodes": 3, "max_steps": 10,
+                  "progress": False})
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        run = train(cfg)
+    assert np.isfinite(run.results[0].q).all()
+
+
 # --------------------------------------------------------------------------- the command line
 
 def test_a_list_for_a_config_group_is_refused():

@@ -162,6 +162,7 @@ def test_temporary_files_of_a_killed_run_are_cleaned_by_the_next(tmp_path):
     d = tmp_path / "run"
     (d / "figures").mkdir(parents=True)
     stale = [d / "figures" / ".collisions.png.4242.deadbeef.tmp",
+             d / "figures" / ".collisions.4242.deadbeef.png.tmp",
              d / ".summary.json.17.0badcafe.tmp"]
     kept = [d / "figures" / "reward.png", d / ".notes.tmp", d / ".hydra" / ".x.1.abcdef12.tmp"]
     for p in stale + kept:

@@ -369,5 +369,16 @@ def note_stopped_jobs(sweep: Path, note: dict[str, Any]) -> list[Path]:
     for d in sorted(p for p in sweep.iterdir() if p.is_dir()):
         if (d / SUMMARY).exists() or (d / INTERRUPTED).exists() or not lock.stale(d):
             continue
-        out.append(write_interrupted(d, note))
+        out.append(write_interrupted(d, {**note, **_saved_config(d)}))
     return out
+
+
+def _saved_config(d: Path) -> dict[str, Any]:
+    """{"config": ...} from the job's .hydra/config.yaml (Hydra saves it before the job
+    starts), so that a note its sweep wrote says which job it was; {} if there is none."""
+    try:
+        from omegaconf import OmegaConf
+
+        return {"config": OmegaConf.to_container(OmegaConf.load(d / ".hydra" / "config.yaml"))}
+    except Exception:  # no config saved, or not readable: the note still says it stopped
+        return {}

@@ -187,12 +187,15 @@ def test_a_sweep_interrupted_outside_its_jobs_notes_the_stopped_ones(trained, tm
     assert ready.wait(60)
     os.kill(child.pid, signal.SIGKILL)
     child.join(60)
+    (sweep / "0" / ".hydra").mkdir(parents=True)
+    (sweep / "0" / ".hydra" / "config.yaml").write_text("kappa: 5.0\n")  # Hydra saved it
     written(trained, sweep / "1")
     rundir.write_interrupted(sweep / "2", {"reason": "SIGINT", "stage": "training"})
     (sweep / "3").mkdir()
     got = rundir.note_stopped_jobs(sweep, {"reason": "SIGTERM", "stage": "stopped"})
     assert got == [sweep / "0" / rundir.INTERRUPTED]
-    assert json.loads(got[0].read_text())["complete"] is False
+    note = json.loads(got[0].read_text())
+    assert note["complete"] is False and note["config"] == {"kappa": 5.0}  # which job it was
     assert json.loads((sweep / "2" / rundir.INTERRUPTED).read_text())["reason"] == "SIGINT"
     assert not (sweep / "0" / lock.LOCK).exists()
 

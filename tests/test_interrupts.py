@@ -88,9 +88,12 @@ SCENARIOS = {
 @pytest.fixture(scope="module")
 def scenarios(tmp_path_factory):
     """Every scenario at once, each in its own directory: name -> (result, directory)."""
+    # the directories first, in this thread: pytest makes its base directory on first use,
+    # and threads doing that at once race
+    dirs = {name: tmp_path_factory.mktemp(name.replace(" ", "_")) for name in SCENARIOS}
+
     def one(name):
-        d = tmp_path_factory.mktemp(name.replace(" ", "_"))
-        return name, (SCENARIOS[name](d), d)
+        return name, (SCENARIOS[name](dirs[name]), dirs[name])
 
     with ThreadPoolExecutor(max_workers=len(SCENARIOS)) as pool:
         return dict(pool.map(one, SCENARIOS))

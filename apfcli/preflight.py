@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 from typing import Any, Callable
 
 from .config import ConfigError, validate
+from .override_checks import check_dicts, check_groups
 from .overrides import quote_group_numbers
 
 CONFIG_MODULE_PATH = "conf"  # as in @hydra.main(config_path="conf") in apfcli/cli.py
@@ -146,6 +147,7 @@ def check(argv: list[str]) -> Checked:
         hydra = _hydra(args)
         repo = hydra.config_loader.repository
         overrides = quote_group_numbers(list(args.overrides), repo.group_exists)
+        check_groups(overrides, repo.group_exists)
         name = args.config_name or CONFIG_NAME
         new_argv = _replace(argv, args.overrides, overrides)
         if args.help or args.hydra_help or args.shell_completion:
@@ -166,6 +168,7 @@ def check(argv: list[str]) -> Checked:
                 multirun = cfg.hydra.mode == RunMode.MULTIRUN
         if not multirun:
             HydraConfig.instance().set_config(cfg)
+            check_dicts(cfg, overrides)
             validate(cfg)
         else:
             cfg = _check_sweep(hydra, name, overrides)
@@ -276,6 +279,7 @@ def _check_sweep(hydra, name: str, overrides: list[str]) -> Any:
             with open_dict(cfg):
                 cfg.hydra.job.num = num
             HydraConfig.instance().set_config(cfg)
+            check_dicts(cfg, task + list(job))
             validate(cfg)
         except Exception as ex:
             if os.environ.get("HYDRA_FULL_ERROR") == "1":

@@ -8,6 +8,7 @@ defaults:
   - reward: thesis
   - epsilon: thesis
   - logger: none
+  - limits: default
   - override hydra/job_logging: none
   - override hydra/hydra_logging: none
   - _self_
@@ -31,7 +32,8 @@ quiet: false      # true: print nothing but warnings and errors
 
 hydra:
   run:
-    dir: outputs/runs/${now:%Y-%m-%d}/${now:%H-%M-%S}_setup${setup.name}_L${level.name}
+    # apf_name: only letters, digits and ._+- of a name reach the path (apfcli/config.py)
+    dir: outputs/runs/${now:%Y-%m-%d}/${now:%H-%M-%S}_setup${apf_name:${setup.name}}_L${apf_name:${level.name}}
   sweep:
     dir: outputs/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
     subdir: ${hydra.job.num}
@@ -41,3 +43,5 @@ hydra:
     # the end of a sweep: one table of every job and what to run next (apfcli/ui/sweep.py)
     apf_sweep_summary:
       _target_: apfcli.ui.sweep.SweepSummary
+    apf_guard:  # locks the run directory and checks the output location before Hydra writes
+      _target_: apfcli.guard.RunDirGuard

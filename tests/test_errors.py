@@ -1,4 +1,4 @@
-"""Failing cleanly (docs/model.md §9, issue #6): bad input, interrupts, resuming a sweep, numerics.
+"""Failing cleanly (docs/model.md §9): bad input, interrupts, resuming a sweep, numerics.
 
 Every bad input of docs/model.md §9 runs the real `apf` in a fresh directory and must end with one
 line on stderr naming the key or file, exit status 2, no traceback and nothing under
@@ -90,6 +90,12 @@ BAD = {
     "sweep one bad value": (["-m", "kappa=0,-1,5"],
                             ["kappa:", ">= 0", "sweep job 1", "nothing was run"]),
     "sweep unknown level": (["-m", "level=1,9"], ["level:", "unknown option '9'"]),
+    "integer beyond int64": (["episodes=" + "1" + "0" * 30], ["episodes:", "64-bit integer"]),
+    "job beyond the moves limit": (["seeds=1000000000"], ["seeds:", "moves at most",
+                                                          "limits.moves"]),
+    "list for a group": (["level=[1,2]"], ["level:", "takes one option", "-m level=1,2"]),
+    "dict that Hydra would merge": (["potential.table={0:-10,2:-3}"],
+                                    ["potential.table:", "merged", "keeping 1"]),
 }
 
 
@@ -121,6 +127,18 @@ def test_bad_input_is_one_line_exit_2_and_leaves_nothing(bad_runs, name):
     out = d / "outputs"
     assert not out.exists() or not any(out.rglob("*")), sorted(out.rglob("*"))
     assert not (d / "multirun.yaml").exists()
+
+
+def test_troubleshooting_shows_the_lines_apf_prints():
+    """docs/troubleshooting.md's examples are generated (tests/error_examples.py): the page
+    must show what apf prints for them now."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import error_examples
+
+    page = error_examples.PAGE.read_text()
+    begin = f"<!-- begin generated: {error_examples.BLOCK} -->\n"
+    shown = page.split(begin)[1].split("\n<!-- end generated -->")[0]
+    assert shown == error_examples.block(), "rerun: python tests/error_examples.py --write"
 
 
 # in-process: what validate() checks besides the command-line table above
@@ -159,6 +177,12 @@ def test_parse_map_gives_a_grid_or_config_error(rows):
 
 # --------------------------------------------------------------------------- interrupts
 
+def _cpu_seconds(pid: int) -> float:
+    """User + system CPU seconds of a process (Linux /proc)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 def test_sigint_and_sigterm_stop_the_run_and_leave_a_note(tmp_path):
     procs = {}
     for sig in (signal.SIGINT, signal.SIGTERM):
@@ -175,7 +199,12 @@ def test_sigint_and_sigterm_stop_the_run_and_leave_a_note(tmp_path):
             assert p.poll() is None, p.communicate()
             assert time.monotonic() - t0 < 60
             time.sleep(0.05)
-    time.sleep(2.0)
+    # then value iteration (~0.1 CPU s): waiting in CPU seconds, not wall time, keeps a busy
+    # machine from signalling it before training has begun
+    for sig, (p, d) in procs.items():
+        c0 = _cpu_seconds(p.pid)
+        while p.poll() is None and _cpu_seconds(p.pid) < c0 + 1.5:
+            time.sleep(0.05)
     for sig, (p, d) in procs.items():
         p.send_signal(sig)
     for sig, (p, d) in procs.items():

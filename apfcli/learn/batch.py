@@ -13,11 +13,12 @@ import numpy as np
 
 from ..agent.belief import Belief
 from ..agent.epsilon import epsilon_series
+from ..agent.escape import Water
 from ..agent.levels import LEVELS
 from ..world import optimal
 from ..world.kinematics import N_ACTIONS
 from ..world.tables import OBSTACLE, WALL, World
-from .records import FIELDS, F
+from .records import ESCAPE_FIELDS, FIELDS, F
 from .spec import PARAMS, AgentSpec, Shared
 
 
@@ -96,6 +97,12 @@ class Batch:
         self.d_qstar: list[list[float]] = [[] for _ in range(B)]
         self.records = np.zeros((B, int(self.n_eps.max(initial=0)), len(FIELDS)))
         self.start_cells = start_cells(world, shared.region) if shared.random_episodes else None
+        # escape (docs/model.md §6.11): the water beside each belief, what the levels then
+        # see (`view`), and its per-episode records; without escape the view is the belief
+        self.water = Water(self.belief, shared.escape) if shared.escape is not None else None
+        self.view = self.water if self.water is not None else self.belief
+        self.escape_rec = (np.zeros((B, self.records.shape[1], len(ESCAPE_FIELDS)))
+                           if self.water is not None else None)
         self.s0 = world.start_state
 
     def start_state(self, b: int, episode: int) -> int:

@@ -27,6 +27,7 @@ import weakref
 import numpy as np
 
 from ..agent import shell
+from ..agent.escape import WaterOne
 from ..agent.levels import GREEDY, LEVELS, Ctx, One
 from ..world.kinematics import N_ACTIONS
 from ..world.tables import OBSTACLE, WALL
@@ -108,9 +109,18 @@ def _train_one(run, b, tables: _Tables, done_eps, progress, should_stop) -> None
     everything = (1 << (64 * belief.known.shape[1])) - 1
     bid = np.array([b])
 
-    def refresh():  # after the belief changed: the lists the twins read
-        c.ptable, c.pnorm = belief.ptable[b].tolist(), belief.pnorm[b].tolist()
-        c.pstar = belief.pstar[b].tolist()
+    water, view = run.water, run.view  # view: the belief, or its filled view (escape)
+
+    def relist():  # the lists the twins read
+        c.ptable, c.pnorm, c.pstar = (view.ptable[b].tolist(), view.pnorm[b].tolist(),
+                                      view.pstar[b].tolist())
+        if wone is not None:
+            wone.relist()
+
+    def refresh():  # after the belief changed
+        if water is not None:
+            water.refresh(bid)
+        relist()
         return everything & ~_as_int(belief.known[b:b + 1])[0]
 
     def discover(new_bits: int) -> int:
@@ -121,7 +131,7 @@ def _train_one(run, b, tables: _Tables, done_eps, progress, should_stop) -> None
 
     def batched_choice(q, s, u0, u1, eps):  # one-row batch: the level function itself
         par = {k: v[b:b + 1] for k, v in run.par.items()}
-        ctx = Ctx(belief, bid, np.array([s]), par)
+        ctx = Ctx(view, bid, np.array([s]), par)
         a, fired = shell.choose(level(np.array([q]), ctx), np.array([u0]), np.array([u1]),
                                 np.array([eps]), ctx)
         return int(a[0]), fired is not None and bool(fired[0])
@@ -138,10 +148,18 @@ def _train_one(run, b, tables: _Tables, done_eps, progress, should_stop) -> None
     U, ptr = [], 0
     max_steps, eval_every, n_act = shared.max_steps, shared.eval_every, N_ACTIONS
     rows_out = []
+    wone = None
     unk = refresh()
+    wone = WaterOne(water, b, c) if water is not None else None
+    esc_out, fill = [], water.spec.fill if water is not None else 0.0
 
     for episode in range(spec.episodes):
         s = run.start_state(b, episode)
+        if wone is not None:  # escape (docs/model.md §6.11): drain or empty, then count
+            if episode and water.new_episode(b):
+                relist()
+            n_det = added = 0.0
+            came = -1  # the cell the last move started from
         if sense_at[s % P] & unk:
             unk = discover(sense_at[s % P])
         eps = eps_row[episode]
@@ -154,6 +172,12 @@ def _train_one(run, b, tables: _Tables, done_eps, progress, should_stop) -> None
             u0, u1 = U[ptr]
             ptr += 1
             qrow = Qb[s]
+            if wone is not None:
+                pos = s % P
+                if wone.step(s, pos, came):
+                    n_det += 1.0
+                    added += fill
+                came = pos
             kind, v, over = twin(qrow, s, c)
             if over is not None:
                 a = over
@@ -191,6 +215,8 @@ def _train_one(run, b, tables: _Tables, done_eps, progress, should_stop) -> None
                 break
         rows_out.append((R, reached, float(t), ob, wa, ov, iv,
                          osp / max(ob, 1.0), wsp / max(wa, 1.0), eps))
+        if wone is not None:
+            esc_out.append((n_det, added))
         if (episode + 1) % eval_every == 0:  # d1 (Eq. 6) over the rows changed since
             rows = np.array(sorted(dirty), np.int64)
             q = np.array([Qb[i] for i in rows.tolist()], float).reshape(-1, A)
@@ -208,6 +234,8 @@ def _train_one(run, b, tables: _Tables, done_eps, progress, should_stop) -> None
     run.Q[b] = np.array(Qb)
     if rows_out:
         run.records[b, :len(rows_out)] = np.array(rows_out)
+    if esc_out:
+        run.escape_rec[b, :len(esc_out)] = np.array(esc_out)
     run.n_evals[b] = n_evals
     run.dirty[b] = False
     run.dirty[b, list(dirty)] = True

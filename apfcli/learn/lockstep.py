@@ -62,6 +62,10 @@ class Slots:
     shq: Optional[np.ndarray]  # (n,) pbrs shaping gains; None: no shaped agent
     par: dict  # level parameters, name -> (n,)
     groups: list  # [(level function, slots or None for all, its parameters)]
+    # escape (docs/model.md §6.11), None without: the cell each slot's last move started
+    # from (−1 at an episode's first decision), and its episode's detections and water
+    came: Optional[np.ndarray] = None
+    esc: Optional[np.ndarray] = None
 
     @classmethod
     def start(cls, batch: Batch) -> "Slots":
@@ -77,7 +81,9 @@ class Slots:
                    alpha=batch.par["alpha"].copy(), base=ids * S, base9=ids * S * N_ACTIONS,
                    gbase=batch.gi * (S * N_ACTIONS), unk=np.zeros((B, 0), np.int64),
                    shq=None if batch.shaping_q is None else batch.shaping_q.copy(),
-                   par=par, groups=level_groups(batch.levels[ids], par))
+                   par=par, groups=level_groups(batch.levels[ids], par),
+                   came=np.full(B, -1, np.int64) if batch.water is not None else None,
+                   esc=np.zeros((B, 2)) if batch.water is not None else None)
 
     def keep(self, mask: np.ndarray, levels: np.ndarray) -> None:
         """Drop the slots of agents that are done (mask False); `levels`: the batch's level
@@ -123,6 +129,7 @@ class Uniforms:
 def train_lockstep(batch: Batch, progress=None, should_stop=None) -> None:
     """Train every agent of `batch`, all in lock-step; fills its Q, records, d1, d(Q, Q*)."""
     world, belief, shared = batch.world, batch.belief, batch.shared
+    water, view = batch.water, batch.view  # view: the belief, or its filled view (escape)
     B, S, A = batch.B, batch.S, batch.A
     Q2, Qf = batch.Q.reshape(B * S, A), batch.Q.reshape(-1)
     dirty = batch.dirty.reshape(-1)
@@ -137,6 +144,8 @@ def train_lockstep(batch: Batch, progress=None, should_stop=None) -> None:
 
     sl = Slots.start(batch)
     belief.sense(sl.ids, world.sense_at[sl.pos])
+    if water is not None:
+        water.refresh(sl.ids)
     sl.unk = ~belief.known[sl.ids].view(np.int64)
     uni = Uniforms(batch.rng_u)
     step = 0
@@ -151,7 +160,12 @@ def train_lockstep(batch: Batch, progress=None, should_stop=None) -> None:
         qrow = Q2.take(rows, 0)  # (n, 9)
         wide = n >= shell.WIDE
         q = qrow.T.copy().T if wide else qrow  # the same, actions-major in memory
-        a = _choose(sl, belief, q, qrow, rows, u0, u1, ra)
+        if water is not None:  # test and fill before the choice (docs/model.md §6.11)
+            added = water.step(ids, s, sl.pos, sl.came)
+            sl.esc[:, 0] += added > 0
+            sl.esc[:, 1] += added
+            sl.came = sl.pos
+        a = _choose(sl, view, q, qrow, rows, u0, u1, ra)
 
         sa = s * A + a
         gsa = sa if one_gamma else sa + sl.gbase
@@ -164,7 +178,7 @@ def train_lockstep(batch: Batch, progress=None, should_stop=None) -> None:
         # SMDP Q-update (Eq. 2): no bootstrap at the goal; a time limit still bootstraps
         r = tf[:, 0]
         if sl.shq is not None:  # pbrs: + F in the target only (acc gets tf, the true reward)
-            r = r + shaping(belief, ids, sl.pos, ns[:, 2], disc, done, sl.shq)
+            r = r + shaping(view, ids, sl.pos, ns[:, 2], disc, done, sl.shq)
         target = r + disc * V.take(sl.base + s2)
         if n_done:
             target = np.where(done, r, target)
@@ -185,6 +199,8 @@ def train_lockstep(batch: Batch, progress=None, should_stop=None) -> None:
         if np.count_nonzero(seen):
             j = np.flatnonzero(seen.any(1))
             belief.sense(ids[j], ns[j, 3:].view(np.uint64))
+            if water is not None:
+                water.refresh(ids[j])
             sl.unk[j] = ~belief.known[ids[j]].view(np.int64)
         sl.s, sl.pos = s2, ns[:, 2]
 
@@ -234,12 +250,20 @@ def end_episodes(batch: Batch, sl: Slots, uni: Uniforms, e: np.ndarray, step: in
     # mean collision speeds, 0 without a hit (then the speed sum is exactly 0.0)
     rec[:, _SPEED] /= np.maximum(rec[:, _HITS], 1)
     batch.records[be, ee] = rec
+    water = batch.water
+    if water is not None:  # escape: its records; the next episode drains or empties
+        batch.escape_rec[be, ee] = sl.esc[e]
+        sl.esc[e] = 0.0
+        sl.came[e] = -1
     ev = batch.is_eval.take(ee)
     if np.count_nonzero(ev):
         for j in e[ev]:
             batch.evaluated(ids[j], snaps)
     ep[e] += 1
     keep = ep < sl.n_eps
+    if water is not None:
+        for j in e[keep[e]]:
+            water.new_episode(int(ids[j]))
     s0 = batch.s0
     sl.s[e] = s0
     sl.pos[e] = s0 % P
@@ -259,6 +283,8 @@ def end_episodes(batch: Batch, sl: Slots, uni: Uniforms, e: np.ndarray, step: in
         bits = batch.world.sense_at.view(np.int64)[sl.pos[e]]
         if np.count_nonzero(bits & sl.unk[e]):
             belief.sense(sl.ids[e], bits.view(np.uint64))
+            if water is not None:
+                water.refresh(sl.ids[e])
             sl.unk[e] = ~belief.known[sl.ids[e]].view(np.int64)
 
 

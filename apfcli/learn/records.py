@@ -6,6 +6,7 @@ side: record columns by name (`FIELDS`, `F`) and the AgentResult of each agent.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Optional
 
 import numpy as np
 
@@ -15,6 +16,9 @@ from .spec import AgentSpec
 FIELDS = ("reward", "goal", "moves", "obstacle_hits", "wall_hits", "overshoots",
           "interventions", "obstacle_speed", "wall_speed", "epsilon")
 F = {name: i for i, name in enumerate(FIELDS)}
+# per-episode escape columns (docs/model.md §6.11), kept apart from FIELDS so that a run
+# without escape records exactly what it always did
+ESCAPE_FIELDS = ("detections", "water_added")
 
 
 @dataclass
@@ -31,3 +35,7 @@ class AgentResult:
     max_steps: int = 50  # the episode length limit it trained with (Shared.max_steps)
     # (n_eval,) mean |Q - Q*| over the free states after each ε = 0 evaluation episode
     d_qstar: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    # escape (docs/model.md §6.11): (episodes, len(ESCAPE_FIELDS)) and the final water (P,);
+    # None when the run had no escape
+    escape: Optional[np.ndarray] = None
+    water: Optional[np.ndarray] = None

@@ -7,6 +7,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, fields
 from typing import Optional
 
+from ..agent.escape import EscapeSpec
 
 @dataclass(frozen=True)
 class AgentSpec:
@@ -39,6 +40,7 @@ class Shared:
     goal_attraction: dict = field(default_factory=dict)
     random_episodes: int = 0
     region: Optional[tuple] = None  # (x0, y0, x1, y1) inclusive
+    escape: Optional[EscapeSpec] = None  # the virtual water flow (docs/model.md §6.11); None: off
 
 
 # The per-agent numbers the levels and the update read, one (B,) array each: every float

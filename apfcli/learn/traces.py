@@ -12,7 +12,8 @@ from ..world.tables import World
 
 def greedy_traces(world: World, Q: np.ndarray, belief: Belief, agents, par_all, max_steps):
     """The final policy from S (docs/model.md §7): ε = 0, softmax levels take their mode, the belief
-    frozen, no learning. Returns per agent the list of (state, action) moves."""
+    frozen (with escape, the filled view: its water frozen too, docs/model.md §6.11), no
+    learning. Returns per agent the list of (state, action) moves."""
     B = len(agents)
     ids = np.arange(B)
     s = np.full(B, world.start_state, np.int64)

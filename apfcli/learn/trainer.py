@@ -40,8 +40,11 @@ def train(world: World, agents: list[AgentSpec], shared: Shared = Shared(),
         progress(batch.total_eps, batch.total_eps)
     train_time = time.perf_counter() - t_start
 
-    B, Q, belief = batch.B, batch.Q, batch.belief
-    traces = greedy_traces(world, Q, belief, agents, batch.par, shared.max_steps)
+    B, Q, belief, water = batch.B, batch.Q, batch.belief, batch.water
+    traces = greedy_traces(world, Q, batch.view, agents, batch.par, shared.max_steps)
     return [AgentResult(agents[b], batch.records[b, :agents[b].episodes], np.array(batch.d1[b]),
                         Q[b], belief.ptable[b].copy(), traces[b], train_time,
-                        shared.max_steps, np.array(batch.d_qstar[b])) for b in range(B)]
+                        shared.max_steps, np.array(batch.d_qstar[b]),
+                        *((batch.escape_rec[b, :agents[b].episodes], water.level[b].copy())
+                          if water is not None else ()))
+            for b in range(B)]

@@ -102,6 +102,21 @@ class StartConf:
 
 
 @dataclass
+class EscapeConf:
+    """The `escape` group: how an agent gets out of local minima of its potential
+    (docs/model.md §6.11). `none` (default) does nothing; `water` is Xie et al.'s virtual
+    water flow, with its parameters as data (apfcli/agent/escape.py: EscapeSpec)."""
+
+    name: str = MISSING  # none: off; any other option of conf/escape/ is the water flow
+    fill: float = 1.0  # water added at a detected local minimum (Xie's speed of filling)
+    neighbours: str = "reachable"  # reachable (the cells ŝ_a of the 9 actions) | adjacent
+    test: str = "strict"  # strict (Xie) | level (≥: a flat floor counts) | stuck (did not leave its cell)
+    persist: bool = True  # the water stays from one episode to the next
+    drain: float = 0.0  # fraction of the water that drains at each episode start, in [0, 1]
+    calm: float = 0.0  # the field felt in a wet cell: |P_act| − calm·W (0: all of it)
+
+
+@dataclass
 class ApfConfig:
     """The whole config of one run: the groups and every top-level key."""
 
@@ -110,6 +125,7 @@ class ApfConfig:
     potential: PotentialConf = MISSING
     reward: RewardConf = MISSING
     epsilon: EpsilonConf = MISSING
+    escape: EscapeConf = MISSING
     goal: GoalConf = field(default_factory=GoalConf)
     start: StartConf = field(default_factory=StartConf)
     kappa: float = 15.0
@@ -131,7 +147,7 @@ class ApfConfig:
     q_init: str = "uniform"
 
 
-GROUPS = ("setup", "level", "potential", "reward", "epsilon", "experiment", "variant")
+GROUPS = ("setup", "level", "potential", "reward", "epsilon", "escape", "experiment", "variant")
 Q_INITS = ("uniform", "potential")
 
 
@@ -269,7 +285,24 @@ def _validate(c) -> None:
         _fail("epsilon.value", f"must be in [0, 1], got {e.value}")
     if c.level.pnet_boost < 0:
         _fail("level.pnet_boost", f"must be >= 0, got {c.level.pnet_boost}")
+    _validate_escape(c.escape)
     _validate_map(c)
+
+
+def _validate_escape(x) -> None:
+    """The escape group (docs/model.md §6.11)."""
+    from .agent.escape import NEIGHBOURS, TESTS
+
+    if not x.fill > 0:
+        _fail("escape.fill", f"must be > 0, got {x.fill}")
+    if x.neighbours not in NEIGHBOURS:
+        _fail("escape.neighbours", f"must be {' or '.join(NEIGHBOURS)}, got {x.neighbours!r}")
+    if x.test not in TESTS:
+        _fail("escape.test", f"must be {', '.join(TESTS)}, got {x.test!r}")
+    if not 0 <= x.drain <= 1:
+        _fail("escape.drain", f"must be in [0, 1], got {x.drain}")
+    if x.calm < 0:
+        _fail("escape.calm", f"must be >= 0, got {x.calm}")
 
 
 def map_rows(c) -> tuple[list[str], str]:

@@ -16,6 +16,7 @@ from typing import Any, Callable, Optional
 
 from omegaconf import DictConfig
 
+from .agent.escape import EscapeSpec
 from .config import ConfigError, from_dict, map_rows, to_plain, validate
 from .learn import AgentResult, AgentSpec, F, Shared
 from .learn import train as train_batch
@@ -79,7 +80,17 @@ def shared_of(cfg) -> Shared:
                   prior=str(p.prior), outside=str(p.outside),
                   table={int(k): float(v) for k, v in p.table.items()}, merge=float(p.merge),
                   goal_attraction={int(k): float(v) for k, v in p.goal_attraction.items()},
-                  random_episodes=int(cfg.start.random_episodes), region=region)
+                  random_episodes=int(cfg.start.random_episodes), region=region,
+                  escape=escape_of(cfg))
+
+
+def escape_of(cfg) -> Optional[EscapeSpec]:
+    """The escape group as the trainer's EscapeSpec; None for escape=none (docs/model.md §6.11)."""
+    x = cfg.get("escape")
+    if x is None or str(x.name) == "none":
+        return None
+    return EscapeSpec(fill=float(x.fill), neighbours=str(x.neighbours), test=str(x.test),
+                      persist=bool(x.persist), drain=float(x.drain), calm=float(x.calm))
 
 
 def prepare(cfg: DictConfig) -> World:

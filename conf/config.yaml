@@ -7,6 +7,7 @@ defaults:
   - potential: thesis
   - reward: thesis
   - epsilon: thesis
+  - escape: none
   - override hydra/job_logging: none
   - override hydra/hydra_logging: none
   - _self_

@@ -1,0 +1,14 @@
+# A variant of the water flow beyond the thesis' formulation (docs/model.md §6.11, why it is
+# needed: docs/escape.md). A level-1 agent is trapped where its potential action holds it
+# still, and Xie's test cannot see such a cell (it has a higher neighbour); water poured on a
+# cell never changes that cell's own P_act either. So the agent pours water where its own last
+# move left it on its cell (test: stuck), and the water it stands in calms the field it feels
+# there: the override fires where |P_act| - calm*W >= kappa, so a field that keeps holding the
+# agent lets go of it after (|P_act| - kappa)/(calm*fill) such moves.
+name: water_stuck
+fill: 1.0
+neighbours: reachable   # (not read by the stuck test)
+test: stuck
+persist: true
+drain: 0.0
+calm: 0.25

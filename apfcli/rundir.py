@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from .atomic import atomic_write_bytes, atomic_write_json, finite
-from .learn.records import FIELDS, AgentResult, F
+from .learn.records import ESCAPE_FIELDS, FIELDS, AgentResult, F
 from .measure import metrics as mt
 from .run import agent_specs, shared_of, world_from_config
 
@@ -50,6 +50,10 @@ def episodes_arrays(run) -> dict[str, np.ndarray]:
     arrs["ptable"] = np.stack([r.ptable for r in run.results])
     arrs["phi"] = run.world.phi
     arrs["trace"] = traces_array([r.trace for r in run.results])
+    if run.results and run.results[0].escape is not None:  # escape (docs/model.md §6.11)
+        for i, name in enumerate(ESCAPE_FIELDS):
+            arrs[name] = np.stack([r.escape[:, i] for r in run.results])
+        arrs["water"] = np.stack([r.water for r in run.results])
     return arrs
 
 
@@ -90,9 +94,11 @@ def load_results(outdir: Path):
     for i, spec in enumerate(agent_specs(cfg)):
         records = np.stack([arrs[name][i] for name in FIELDS], 1)
         trace = [(int(s), int(a)) for s, a in arrs["trace"][i] if s >= 0]
+        escape = (np.stack([arrs[name][i] for name in ESCAPE_FIELDS], 1), arrs["water"][i]) \
+            if "water" in arrs else ()
         results.append(AgentResult(spec, records, arrs["d1"][i], np.zeros((0, 9)),
                                    arrs["ptable"][i], trace, float(summary["train_time_s"]),
-                                   shared.max_steps, arrs["d_qstar"][i]))
+                                   shared.max_steps, arrs["d_qstar"][i], *escape))
     return summary["config"], world, results
 
 

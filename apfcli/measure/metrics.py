@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from ..learn.records import FIELDS, AgentResult, F
+from ..learn.records import ESCAPE_FIELDS, FIELDS, AgentResult, F
 from ..world import optimal
 from .stats import aggregate, block_means
 
@@ -23,6 +23,12 @@ RUN_METRICS = (
     "max_wall_hits_100", "final_d1", "greedy_return", "greedy_reaches_goal",
     "greedy_obstacle_hits", "optimal_return", "safest_return", "safest_collisions",
     "final_d_qstar",
+)
+# the metrics a run with escape adds after those (docs/model.md §6.11); a run without escape
+# has none of them
+ESCAPE_METRICS = (
+    "detections_per_episode", "water_per_episode", "first_detection_episode",
+    "first_goal_after_detection", "final_water",
 )
 
 
@@ -77,7 +83,26 @@ def seed_metrics(world, res: AgentResult) -> dict[str, Any]:
         "greedy_obstacle_hits": float(sum(world.collision[i] == 1 for i in sa)),
     }
     out.update(optimal_metrics(world, res))
+    if res.escape is not None:
+        out.update(escape_metrics(res))
     return out
+
+
+def escape_metrics(res: AgentResult) -> dict[str, Any]:
+    """The water flow of one seed (docs/model.md §6.11): local-minimum detections and water
+    added per episode, the first episode with a detection, the first episode from that one
+    on that reached the goal (1-based; None if there is none), and the water left at the end."""
+    det = res.escape[:, ESCAPE_FIELDS.index("detections")]
+    first = np.flatnonzero(det > 0)
+    after = (np.flatnonzero(res.records[first[0]:, F["goal"]] > 0) + first[0]
+             if len(first) else np.zeros(0, np.int64))
+    return {
+        "detections_per_episode": float(det.mean()),
+        "water_per_episode": float(res.escape[:, ESCAPE_FIELDS.index("water_added")].mean()),
+        "first_detection_episode": int(first[0]) + 1 if len(first) else None,
+        "first_goal_after_detection": int(after[0]) + 1 if len(after) else None,
+        "final_water": float(res.water.sum()),
+    }
 
 
 def optimal_metrics(world, res: AgentResult) -> dict[str, Any]:
@@ -95,7 +120,8 @@ def optimal_metrics(world, res: AgentResult) -> dict[str, Any]:
 def run_metrics(world, results: list[AgentResult]) -> dict[str, dict[str, Any]]:
     """Every run metric, per seed and aggregated over the seeds (mean, 95% interval)."""
     per_seed = [seed_metrics(world, r) for r in results]
-    return {name: aggregate([m[name] for m in per_seed]) for name in RUN_METRICS}
+    names = RUN_METRICS + (ESCAPE_METRICS if any(r.escape is not None for r in results) else ())
+    return {name: aggregate([m[name] for m in per_seed]) for name in names}
 
 
 def series_100(results: list[AgentResult]) -> dict[str, np.ndarray]:

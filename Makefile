@@ -5,7 +5,7 @@ BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 
 .DEFAULT_GOAL := help
-.PHONY: help install run test bench bench-compare lint clean reproduce-thesis docs-beyond
+.PHONY: help install run test bench bench-compare lint clean reproduce-thesis docs-beyond docs-escape
 
 help:  ## list the targets
 	@grep -E '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN{FS=":.*## "}{printf "  %-18s %s\n",$$1,$$2}'
@@ -43,6 +43,10 @@ bench-compare: $(STAMP)  ## the trainer of this tree against commit REV, interle
 docs-beyond: $(STAMP)  ## run the beyond preset (every level on every setup) and write its results into docs/beyond.md
 	$(BIN)/apf -m +experiment=beyond hydra/launcher=batched hydra.sweep.dir=outputs/beyond progress=false
 	$(BIN)/python -m apfcli.report.beyond_page outputs/beyond --write docs/beyond.md
+
+docs-escape: $(STAMP)  ## run the escape preset (level 1 on setups 2, 3 with and without water) and write its results into docs/escape.md
+	$(BIN)/apf -m +experiment=escape hydra/launcher=batched hydra.sweep.dir=outputs/escape progress=false
+	$(BIN)/python -m apfcli.report.escape_page outputs/escape --write docs/escape.md
 
 lint: $(STAMP)  ## ruff over the code and tests
 	$(BIN)/ruff check apfcli hydra_plugins benchmarks tests

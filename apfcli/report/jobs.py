@@ -22,7 +22,7 @@ from .numbers import seed_series_metric
 PROG = "apf-report"
 
 
-GROUPS = ("setup", "level", "potential", "reward", "epsilon")
+GROUPS = ("setup", "level", "potential", "reward", "epsilon", "escape")
 
 
 KEY_ORDER = ("setup", "level", "kappa", "tau", "q")

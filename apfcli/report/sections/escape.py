@@ -114,7 +114,8 @@ def statement(setup: str, rows, options, v, l4, l4_how: str) -> str:
 
 
 @section("escape", order=45)
-def escape_section(jobs: Sequence[Job], swept: Sequence[str], figdir: Path) -> Optional[Section]:
+def escape_section(jobs: Sequence[Job], swept: Sequence[str],
+                   figdir: Optional[Path]) -> Optional[Section]:
     """A sweep over `escape` (and κ) of level 1: tables, figure and statement per setup."""
     if "escape" not in swept:
         return None
@@ -153,8 +154,9 @@ def escape_section(jobs: Sequence[Job], swept: Sequence[str], figdir: Path) -> O
         console.append(rich_table(title, h1, t1))
         data[name] = {"verdicts": v, "level4": None if l4 is None else
                                          str(l4.path)}
-        figs.append(fig_escape(rows, cols, l4, figdir / f"escape{'_' + str(gi) if gi else ''}.png",
-                               title))
+        if figdir is not None:  # (None: the Markdown alone, for docs/escape.md)
+            figs.append(fig_escape(rows, cols, l4,
+                                   figdir / f"escape{'_' + str(gi) if gi else ''}.png", title))
     if not md:
         return None
     head = (f"A water option *frees* the agent at a κ where level 1 without water reaches G in "
@@ -192,7 +194,7 @@ def results_md(jobs: Sequence[Job], *, sweep: str = "") -> str:
     """The escape preset's results as Markdown (docs/escape.md's generated block)."""
     from ..jobs import swept_keys
 
-    sec = escape_section(jobs, swept_keys(jobs), Path(sweep or ".") / "report_figures")
+    sec = escape_section(jobs, swept_keys(jobs), None)
     if sec is None:
         raise ValueError("not a sweep over escape with escape=none among its jobs")
     seeds = sorted({tuple(j.seeds) for j in jobs})

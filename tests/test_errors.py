@@ -90,6 +90,8 @@ BAD = {
     "sweep one bad value": (["-m", "kappa=0,-1,5"],
                             ["kappa:", ">= 0", "sweep job 1", "nothing was run"]),
     "sweep unknown level": (["-m", "level=1,9"], ["level:", "unknown option '9'"]),
+    "escape fill not positive": (["escape=water", "escape.fill=-1"], ["escape.fill:", "> 0"]),
+    "unknown escape": (["escape=fire"], ["escape:", "unknown option 'fire'"]),
 }
 
 

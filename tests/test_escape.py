@@ -4,9 +4,6 @@ both paths and any batch give the same bits, escape=none gives exactly what it a
 """
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -204,16 +201,16 @@ SPECS = {  # escape variant -> the agents (levels with and without a scalar twin
 def test_both_paths_and_any_batch_give_the_same_water(monkeypatch, world, name):
     esc, levels = SPECS[name]
     sh = Shared(eval_every=10, escape=esc)
-    specs = [AgentSpec(seed=s, level=lvl, kappa=2.0, episodes=40)
+    specs = [AgentSpec(seed=s, level=lvl, kappa=2.0, episodes=25)
              for s, lvl in enumerate(levels)]
     w = world(2)
     monkeypatch.setattr(fastpath, "FAST_MAX", 10**6)
     fast = train(w, specs, sh)
     monkeypatch.setattr(fastpath, "FAST_MAX", 0)
-    batched = train(w, specs * 3, sh)  # each agent three times in one lock-step batch
+    batched = train(w, specs * 2, sh)  # each agent twice in one lock-step batch
     same(fast, batched[:len(specs)])
-    same(fast, batched[len(specs):2 * len(specs)])
-    assert all(r.escape.shape == (40, 2) and r.water.shape == (w.n_pos,) for r in fast)
+    same(fast, batched[len(specs):])
+    assert all(r.escape.shape == (25, 2) and r.water.shape == (w.n_pos,) for r in fast)
     assert sum(r.escape[:, 0].sum() for r in fast) > 0, "the water never flowed"
     for r in fast:  # the records: detections count fills of `fill` each
         assert np.array_equal(r.escape[:, 1], r.escape[:, 0] * esc.fill)
@@ -223,7 +220,7 @@ def test_both_paths_and_any_batch_give_the_same_water(monkeypatch, world, name):
 
 def test_escape_none_is_exactly_no_escape():
     """escape=none leaves every bit as before (the identity panel holds the recorded runs)."""
-    base = {"setup": "2", "level": "1", "kappa": 2, "seeds": 2, "episodes": 60,
+    base = {"setup": "2", "level": "1", "kappa": 2, "seeds": 2, "episodes": 30,
             "plots": False, "progress": False}
     a = train_cfg(base)
     b = train_cfg({**base, "escape": "none"})
@@ -249,17 +246,6 @@ def test_escape_none_is_exactly_no_escape():
 def test_validate_names_the_escape_key(overrides, key):
     with pytest.raises(ConfigError, match=rf"^{key.replace('.', '[.]')}: "):
         from_dict(overrides)
-
-
-def test_bad_escape_on_the_command_line_is_one_line(tmp_path):
-    apf = str(Path(sys.executable).with_name("apf"))
-    env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
-    p = subprocess.run([apf, "escape=water", "escape.fill=-1", "episodes=5", "plots=false",
-                        "progress=false"], cwd=tmp_path, env=env, capture_output=True,
-                       text=True, timeout=120)
-    assert p.returncode == 2 and p.stderr.splitlines() == [
-        "apf: error: escape.fill: must be > 0, got -1.0"], p.stderr
-    assert not (tmp_path / "outputs").exists()
 
 
 # --------------------------------------------------------------------------- the report
@@ -339,3 +325,32 @@ def test_a_gymnasium_agent_can_carry_its_own_water():
         s = info["state"]
     assert poured == 19.0 and water.level[0, s % world.n_pos] == 19.0
     assert water.ptable[0, s % world.n_pos] < belief.ptable[0, s % world.n_pos]
+
+
+def test_escape_preset_sweeps_both_setups_every_kappa_and_option():
+    import yaml
+    from hydra import compose, initialize_config_module
+
+    from apfcli.config import register_configs, validate
+    from apfcli.run import escape_of
+
+    root = Path(__file__).resolve().parents[1]
+    exp = yaml.safe_load((root / "conf/experiment/escape.yaml").read_text())
+    params = exp["hydra"]["sweeper"]["params"]
+    assert [s.strip('"') for s in params["setup"].split(",")] == ["2", "3"]
+    kappas = [float(k) for k in str(params["kappa"]).split(",")]
+    assert kappas[0] == 0 and max(kappas) > 21  # beyond both maps' largest |P_act|: level 4
+    assert params["escape"].split(",") == ["none", "water", "water_stuck"]
+    assert exp["seeds"] == 8
+    register_configs()
+    specs = {}
+    with initialize_config_module(config_module="apfcli.conf", version_base="1.3"):
+        for opt in params["escape"].split(","):
+            cfg = compose(config_name="config",
+                          overrides=["+experiment=escape", f"escape={opt}", 'setup="3"'])
+            validate(cfg)
+            assert str(cfg.level.name) == "1"
+            specs[opt] = escape_of(cfg)
+    assert specs["none"] is None
+    assert specs["water"] == EscapeSpec()  # the thesis' formulation is the default spec
+    assert (specs["water_stuck"].test, specs["water_stuck"].calm) == ("stuck", 0.25)

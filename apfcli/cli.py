@@ -43,6 +43,8 @@ TABLE_METRICS = ("r_avg", "safmet", "goal_rate", "goal_rate_last500", "first_goa
                  "interventions_per_episode", "max_obstacle_speed_100",
                  "max_obstacle_hits_100", "max_wall_speed_100", "max_wall_hits_100",
                  "final_d1", "greedy_return", "greedy_reaches_goal")
+# with escape on (docs/model.md §6.11), also these
+ESCAPE_TABLE_METRICS = ("detections_per_episode", "first_goal_after_detection")
 
 
 def _fmt(x) -> str:
@@ -64,7 +66,7 @@ def summary_table(run, title: str) -> Table:
     if show_seeds:
         for sd in run.seeds:
             t.add_column(f"seed {sd}", justify="right", style="dim")
-    for name in TABLE_METRICS:
+    for name in TABLE_METRICS + tuple(n for n in ESCAPE_TABLE_METRICS if n in run.metrics):
         m = run.metrics[name]
         lo, hi = m["ci95"]
         ci = "—" if lo is None else f"[{_fmt(lo)}, {_fmt(hi)}]"

@@ -189,11 +189,13 @@ def same(a, b):
         assert x.trace == y.trace
 
 
-SPECS = {  # escape variant -> the agents (levels with and without a scalar twin)
-    "strict": (EscapeSpec(), ["1", "2", "3c", "shield"]),
+SPECS = {  # escape variant -> the agents; levels with a scalar twin run on the plain-Python
+    # path when alone, the others (no_twin) always in lock-step: then alone vs batched
+    "strict": (EscapeSpec(), ["1", "2", "3c"]),
     "level_drain": (EscapeSpec(test="level", drain=0.3, neighbours="adjacent"), ["1", "3b"]),
-    "stuck_calm": (EscapeSpec(test="stuck", calm=1.0, fill=0.5), ["1", "4", "3s"]),
+    "stuck_calm": (EscapeSpec(test="stuck", calm=1.0, fill=0.5), ["1", "4", "3a"]),
     "empty_each_episode": (EscapeSpec(test="level", persist=False), ["1", "2"]),
+    "no_twin": (EscapeSpec(test="level"), ["shield", "3s", "pbrs"]),
 }
 
 
@@ -204,6 +206,7 @@ def test_both_paths_and_any_batch_give_the_same_water(monkeypatch, world, name):
     specs = [AgentSpec(seed=s, level=lvl, kappa=2.0, episodes=25)
              for s, lvl in enumerate(levels)]
     w = world(2)
+    assert all(lv.LEVELS[x].twin is not None for x in levels) == (name != "no_twin")
     monkeypatch.setattr(fastpath, "FAST_MAX", 10**6)
     fast = train(w, specs, sh)
     monkeypatch.setattr(fastpath, "FAST_MAX", 0)

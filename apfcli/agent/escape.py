@@ -1,8 +1,9 @@
 """Escaping local minima: the virtual water flow (Xie et al.; thesis §4.2; docs/model.md §6.11).
 
 Each agent keeps, beside its belief, a table of water W(c) ≥ 0 per cell. Its *filled*
-potential is `P̃ = P − W`: apf's potentials are negative and the agent moves away from them,
-so the height the agent descends is −P, and pouring water raises it. At each decision the
+potential is `P̃ = P − W`, never below the obstacle value: apf's potentials are negative and
+the agent moves away from them, so the height the agent descends is −P, and pouring water
+raises it. At each decision the
 agent tests its own cell against its neighbour set — the cells its own dynamics can reach
 in one move (`reachable`, the thesis' reading), or the 8 cells around it (`adjacent`) — and,
 if it is a local minimum of the height, adds `fill` to W there. Every level then reads P̃
@@ -12,6 +13,13 @@ is a drop-in view of the belief for `Ctx`, so no level knows about water.
 The water is the agent's own knowledge: per agent, from what it has sensed and where it has
 been; it never reads the map or the true field. Arrays: (B, P) per agent, like the belief.
 Nothing here is random, so the water changes no random stream (docs/model.md §5.6).
+Anything that steps agents (the trainer, an environment wrapper) uses it the same way:
+
+    water = Water(belief, EscapeSpec())       # beside the Belief of B agents
+    water.refresh(ids)                        # whenever belief.sense(...) changed them
+    water.new_episode(b)                      # when agent b starts an episode
+    added = water.step(ids, s, pos, came)     # at each decision, before the choice
+    choice = LEVELS[name].choose(q, Ctx(water, ids, s, params))   # on the filled potential
 """
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """The results block of docs/escape.md, from a real run of the escape preset.
 
-    apf -m +experiment=escape hydra/launcher=batched progress=false
+    apf -m +experiment=escape progress=false       # any launcher: the same numbers
     python -m apfcli.report.escape_page outputs/escape --write docs/escape.md
 
 (`make docs-escape` does both.) Without --write the Markdown goes to stdout.

@@ -199,7 +199,7 @@ def results_md(jobs: Sequence[Job], *, sweep: str = "") -> str:
         raise ValueError("not a sweep over escape with escape=none among its jobs")
     seeds = sorted({tuple(j.seeds) for j in jobs})
     eps = sorted({j.get("episodes") for j in jobs})
-    head = ("From a real run of `apf -m +experiment=escape hydra/launcher=batched`"
+    head = ("From a real run of `apf -m +experiment=escape`"
             + (f" ({sweep})" if sweep else "") + f": {len(jobs)} jobs, seeds "
             + "; ".join(f"{s[0]}–{s[-1]}" if len(s) > 1 else str(s[0]) for s in seeds)
             + f" in every job, {', '.join(str(e) for e in eps)} episodes.\n\n")

@@ -357,3 +357,25 @@ def test_escape_preset_sweeps_both_setups_every_kappa_and_option():
     assert specs["none"] is None
     assert specs["water"] == EscapeSpec()  # the thesis' formulation is the default spec
     assert (specs["water_stuck"].test, specs["water_stuck"].calm) == ("stuck", 0.25)
+
+
+def test_a_run_with_escape_writes_and_reads_back_its_water(tmp_path):
+    from apfcli.figures.water import write_water_figure
+    from apfcli.rundir import EPISODES, load_results, write_run
+
+    run = train_cfg(setup="3", level="1", kappa=12, escape="water_stuck", seeds=2, episodes=15,
+                    plots=False, progress=False)
+    assert {"detections_per_episode", "first_goal_after_detection"} <= set(run.metrics)
+    write_run(tmp_path, run, plots=False)
+    z = np.load(tmp_path / EPISODES)
+    assert z["detections"].shape == z["water_added"].shape == (2, 15)
+    assert z["water"].shape == (2, run.world.n_pos)
+    _, world, back = load_results(tmp_path)
+    for a, b in zip(run.results, back, strict=True):
+        assert a.escape.tobytes() == b.escape.tobytes() and a.water.tobytes() == b.water.tobytes()
+    (tmp_path / "figures").mkdir()
+    assert [p.name for p in write_water_figure(tmp_path / "figures", world, back)] == ["water.png"]
+    plain = train_cfg(setup="3", level="1", kappa=12, seeds=1, episodes=5, plots=False,
+                      progress=False)
+    assert write_water_figure(tmp_path, world, plain.results) == []
+    assert "detections_per_episode" not in plain.metrics

@@ -4,7 +4,7 @@
 # cell never changes that cell's own P_act either. So the agent pours water where its own last
 # move left it on its cell (test: stuck), and the water it stands in calms the field it feels
 # there: the override fires where |P_act| - calm*W >= kappa, so a field that keeps holding the
-# agent lets go of it after (|P_act| - kappa)/(calm*fill) such moves.
+# agent lets go of it after about (|P_act| - kappa)/(calm*fill) such moves.
 name: water_stuck
 fill: 1.0
 neighbours: reachable   # (not read by the stuck test)

@@ -296,6 +296,11 @@ def test_report_says_where_the_water_frees_the_agent_and_what_it_costs(tmp_path)
     assert sec.figures and sec.figures[0].exists()
     page = page_md(jobs)
     assert "| 2 | 2 | 0 ± 0 | 0 ± 0 | 1 ± 0 |" in page  # the headline row of setup 2, κ = 2
+    # the page names the command of the sweep it was made from, size overrides and all
+    (tmp_path / "multirun.yaml").write_text(
+        "hydra:\n  overrides:\n    task: [+experiment=escape, progress=false, seeds=4]\n")
+    assert page_md(jobs, sweep=str(tmp_path)).startswith(
+        "From a real run of `apf -m +experiment=escape seeds=4`")
     # a sweep without escape=none, or not over escape, is not this section's
     assert escape_section([j for j in jobs if escape_of_(j) != "none"], swept, tmp_path) is None
     assert escape_section(jobs, [k for k in swept if k != "escape"], tmp_path) is None

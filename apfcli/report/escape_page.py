@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 from typing import Optional, Sequence
 
 from .docblock import replace_block
@@ -47,9 +48,22 @@ def headline(jobs: Sequence[Job]) -> str:
             + md_table(headers, rows, "ll") + "\n")
 
 
+def sweep_command(sweep: str) -> str:
+    """The `apf -m` command line that made `sweep`, from its multirun.yaml (the preset's size
+    overrides included; launcher and directory left out: they change no number)."""
+    import yaml
+
+    f = Path(sweep) / "multirun.yaml"
+    try:
+        task = yaml.safe_load(f.read_text())["hydra"]["overrides"]["task"]
+    except (OSError, KeyError, TypeError, yaml.YAMLError):
+        return "apf -m +experiment=escape"
+    return "apf -m " + " ".join(str(t) for t in task if not str(t).startswith("progress="))
+
+
 def page_md(jobs: Sequence[Job], sweep: str = "") -> str:
     """The generated block: the headline table, then every table of the report section."""
-    md = results_md(jobs, sweep=sweep)
+    md = results_md(jobs, sweep=sweep, command=sweep_command(sweep) if sweep else "")
     head, _, rest = md.partition("\n\n")
     return head + "\n\n" + headline(jobs) + "\n" + rest
 

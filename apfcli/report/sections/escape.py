@@ -190,7 +190,7 @@ def fig_escape(rows: dict[float, dict[str, Job]], cols: Sequence[str], l4: Optio
     return save_figure(fig, path)
 
 
-def results_md(jobs: Sequence[Job], *, sweep: str = "") -> str:
+def results_md(jobs: Sequence[Job], *, sweep: str = "", command: str = "") -> str:
     """The escape preset's results as Markdown (docs/escape.md's generated block)."""
     from ..jobs import swept_keys
 
@@ -199,7 +199,7 @@ def results_md(jobs: Sequence[Job], *, sweep: str = "") -> str:
         raise ValueError("not a sweep over escape with escape=none among its jobs")
     seeds = sorted({tuple(j.seeds) for j in jobs})
     eps = sorted({j.get("episodes") for j in jobs})
-    head = ("From a real run of `apf -m +experiment=escape`"
+    head = (f"From a real run of `{command or 'apf -m +experiment=escape'}`"
             + (f" ({sweep})" if sweep else "") + f": {len(jobs)} jobs, seeds "
             + "; ".join(f"{s[0]}–{s[-1]}" if len(s) > 1 else str(s[0]) for s in seeds)
             + f" in every job, {', '.join(str(e) for e in eps)} episodes.\n\n")

@@ -1,7 +1,7 @@
 # @package _global_
 # Escaping local minima (docs/escape.md, docs/model.md §6.11): level 1 on setups 2 and 3 at
-# κ from 0 to the maps' largest |P_act| (21 on both; κ = 22 lies above it, so those jobs are
-# level 4), without water (escape=none), with Xie et al.'s water flow as the thesis describes
+# κ from 0 to the maps' largest |P_act| (21 on both; κ = 22 lies above it, so without water
+# those jobs are level 4 — the filled field of a wet map can be steeper), without water (escape=none), with Xie et al.'s water flow as the thesis describes
 # it (escape=water) and with the variant that frees a level-1 agent its field holds still
 # (escape=water_stuck); 8 seeds each, 72 jobs.
 #     apf -m +experiment=escape hydra/launcher=batched      then  apf-report outputs/escape

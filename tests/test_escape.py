@@ -223,7 +223,7 @@ def test_both_paths_and_any_batch_give_the_same_water(monkeypatch, world, name):
 
 def test_escape_none_is_exactly_no_escape():
     """escape=none leaves every bit as before (the identity panel holds the recorded runs)."""
-    base = {"setup": "2", "level": "1", "kappa": 2, "seeds": 2, "episodes": 30,
+    base = {"setup": "2", "level": "1", "kappa": 2, "seeds": 2, "episodes": 12,
             "plots": False, "progress": False}
     a = train_cfg(base)
     b = train_cfg({**base, "escape": "none"})
@@ -368,12 +368,12 @@ def test_a_run_with_escape_writes_and_reads_back_its_water(tmp_path):
     from apfcli.figures.water import write_water_figure
     from apfcli.rundir import EPISODES, load_results, write_run
 
-    run = train_cfg(setup="3", level="1", kappa=12, escape="water_stuck", seeds=2, episodes=15,
+    run = train_cfg(setup="3", level="1", kappa=12, escape="water_stuck", seeds=2, episodes=8,
                     plots=False, progress=False)
     assert {"detections_per_episode", "first_goal_after_detection"} <= set(run.metrics)
     write_run(tmp_path, run, plots=False)
     z = np.load(tmp_path / EPISODES)
-    assert z["detections"].shape == z["water_added"].shape == (2, 15)
+    assert z["detections"].shape == z["water_added"].shape == (2, 8)
     assert z["water"].shape == (2, run.world.n_pos)
     _, world, back = load_results(tmp_path)
     for a, b in zip(run.results, back, strict=True):

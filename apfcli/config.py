@@ -121,6 +121,21 @@ class StartConf:
 
 
 @dataclass
+class EscapeConf:
+    """The `escape` group: how an agent gets out of local minima of its potential
+    (docs/model.md §6.12). `none` (default) does nothing; `water` is Xie et al.'s virtual
+    water flow, with its parameters as data (apfcli/agent/escape.py: EscapeSpec)."""
+
+    name: str = MISSING  # none: off; any other option of conf/escape/ is the water flow
+    fill: float = 1.0  # water added at a detected local minimum (Xie's speed of filling)
+    neighbours: str = "reachable"  # reachable (the cells ŝ_a of the 9 actions) | adjacent
+    test: str = "strict"  # strict (Xie) | level (≥: a flat floor counts) | stuck (did not leave its cell)
+    persist: bool = True  # the water stays from one episode to the next
+    drain: float = 0.0  # fraction of the water that drains at each episode start, in [0, 1]
+    calm: float = 0.0  # the field felt in a wet cell: |P_act| − calm·W (0: all of it)
+
+
+@dataclass
 class ApfConfig:
     """The whole config of one run: the groups and every top-level key. Each field's `help`
     is its meaning in `apf --help` and the README; its default is the key's default."""
@@ -131,6 +146,7 @@ class ApfConfig:
                                    MISSING)
     reward: RewardConf = doc("config group: the reward table", MISSING)
     epsilon: EpsilonConf = doc("config group: the exploration schedule", MISSING)
+    escape: EscapeConf = doc("config group: an escape from local minima (docs/escape.md)", MISSING)
     goal: GoalConf = doc("what reaching the goal means", factory=GoalConf)
     start: StartConf = doc("random starts", factory=StartConf)
     limits: LimitsConf = doc("what one job may take: memory, moves, map side (apfcli/limits.py)",
@@ -157,7 +173,8 @@ class ApfConfig:
     logger: dict[str, Any] = doc("config group: experiment loggers (docs/tracking.md)", factory=dict)
 
 
-GROUPS = ("setup", "level", "potential", "reward", "epsilon", "limits", "experiment", "variant")
+GROUPS = ("setup", "level", "potential", "reward", "epsilon", "escape", "limits", "experiment",
+          "variant")
 Q_INITS = ("uniform", "potential")
 
 
@@ -319,7 +336,24 @@ def _validate(c) -> None:
     from .loggers import check_config as check_loggers  # its backends' names and settings
 
     check_loggers(c.logger)
+    _validate_escape(c.escape)
     _validate_map(c)
+
+
+def _validate_escape(x) -> None:
+    """The escape group (docs/model.md §6.12)."""
+    from .agent.escape import NEIGHBOURS, TESTS
+
+    if not x.fill > 0:
+        _fail("escape.fill", f"must be > 0, got {x.fill}")
+    if x.neighbours not in NEIGHBOURS:
+        _fail("escape.neighbours", f"must be {' or '.join(NEIGHBOURS)}, got {x.neighbours!r}")
+    if x.test not in TESTS:
+        _fail("escape.test", f"must be {', '.join(TESTS)}, got {x.test!r}")
+    if not 0 <= x.drain <= 1:
+        _fail("escape.drain", f"must be in [0, 1], got {x.drain}")
+    if x.calm < 0:
+        _fail("escape.calm", f"must be >= 0, got {x.calm}")
 
 
 def map_rows(c) -> tuple[list[str], str]:

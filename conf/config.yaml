@@ -7,6 +7,7 @@ defaults:
   - potential: thesis
   - reward: thesis
   - epsilon: thesis
+  - escape: none
   - logger: none
   - limits: default
   - override hydra/job_logging: none

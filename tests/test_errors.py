@@ -96,6 +96,8 @@ BAD = {
     "list for a group": (["level=[1,2]"], ["level:", "takes one option", "-m level=1,2"]),
     "dict that Hydra would merge": (["potential.table={0:-10,2:-3}"],
                                     ["potential.table:", "merged", "keeping 1"]),
+    "escape fill not positive": (["escape=water", "escape.fill=-1"], ["escape.fill:", "> 0"]),
+    "unknown escape": (["escape=fire"], ["escape:", "unknown option 'fire'"]),
 }
 
 

@@ -14,6 +14,8 @@ TABLE_METRICS = ("r_avg", "safmet", "goal_rate", "goal_rate_last500", "first_goa
                  "interventions_per_episode", "max_obstacle_speed_100",
                  "max_obstacle_hits_100", "max_wall_speed_100", "max_wall_hits_100",
                  "final_d1", "greedy_return", "greedy_reaches_goal")
+# with escape on (docs/model.md §6.12), also these
+ESCAPE_TABLE_METRICS = ("detections_per_episode", "first_goal_after_detection")
 # a sweep job's line and the sweep's table: the thesis' two objectives (Eq. 7) and the goal
 HEADLINE = ("r_avg", "safmet", "goal_rate")
 
@@ -95,7 +97,7 @@ def summary_table(run) -> Any:
     if show_seeds:
         for sd in run.seeds:
             t.add_column(f"seed {sd}", justify="right", style="dim", overflow="fold")
-    for name in TABLE_METRICS:
+    for name in TABLE_METRICS + tuple(n for n in ESCAPE_TABLE_METRICS if n in run.metrics):
         m = run.metrics[name]
         lo, hi = m["ci95"]
         row = [name, fmt(m["mean"]), "—" if lo is None else f"[{fmt(lo)}, {fmt(hi)}]"]

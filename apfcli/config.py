@@ -126,13 +126,15 @@ class EscapeConf:
     (docs/model.md §6.12). `none` (default) does nothing; `water` is Xie et al.'s virtual
     water flow, with its parameters as data (apfcli/agent/escape.py: EscapeSpec)."""
 
-    name: str = MISSING  # none: off; any other option of conf/escape/ is the water flow
-    fill: float = 1.0  # water added at a detected local minimum (Xie's speed of filling)
-    neighbours: str = "reachable"  # reachable (the cells ŝ_a of the 9 actions) | adjacent
-    test: str = "strict"  # strict (Xie) | level (≥: a flat floor counts) | stuck (did not leave its cell)
-    persist: bool = True  # the water stays from one episode to the next
-    drain: float = 0.0  # fraction of the water that drains at each episode start, in [0, 1]
-    calm: float = 0.0  # the field felt in a wet cell: |P_act| − calm·W (0: all of it)
+    name: str = doc("the option's name (none: off; any other is the water flow)", MISSING)
+    fill: float = doc("water added at a detected local minimum (Xie's speed of filling)", 1.0)
+    neighbours: str = doc("`reachable` (the cells ŝ_a of the 9 actions) or `adjacent`",
+                          "reachable")
+    test: str = doc("`strict` (Xie), `level` (a flat floor counts) or `stuck` (did not leave "
+                    "its cell)", "strict")
+    persist: bool = doc("the water stays from one episode to the next", True)
+    drain: float = doc("fraction of the water that drains at each episode start, in [0, 1]", 0.0)
+    calm: float = doc("the field felt in a wet cell: |P_act| − calm·W (0: all of it)", 0.0)
 
 
 @dataclass

@@ -139,11 +139,6 @@ def summary_dict(run, extra: dict | None = None) -> dict[str, Any]:
     }
 
 
-def figure_title(config: dict) -> str:
-    """The title prefix of a run's figures."""
-    return f"setup {config['setup']['name']} · level {config['level']['name']}"
-
-
 def write_run(outdir: Path, run, *, plots: bool = True) -> dict[str, Any]:
     """Write the run's files into outdir; returns the summary written."""
     outdir = Path(outdir)
@@ -154,8 +149,7 @@ def write_run(outdir: Path, run, *, plots: bool = True) -> dict[str, Any]:
         from .figures import write_figures
 
         figures = [str(p.relative_to(outdir)) for p in
-                   write_figures(outdir, run.world, run.results, title=figure_title(run.config),
-                                 eval_every=int(run.config["eval_every"]))]
+                   write_figures(outdir, run.world, run.results, config=run.config)]
     summary = finite(summary_dict(run, {"files": [EPISODES, *figures]}))
     atomic_write_json(outdir / SUMMARY, summary)
     return summary

@@ -1,4 +1,5 @@
-"""The figures of a run (docs/model.md §8): every PNG is written, readable, not blank, atomically."""
+"""The figures of a run (docs/model.md §8): every PNG is written, readable, not blank,
+atomically, and each figure shows what it says (cells, units, scales, captions)."""
 from __future__ import annotations
 
 import dataclasses
@@ -8,11 +9,19 @@ import numpy as np
 import pytest
 from matplotlib.figure import Figure
 from matplotlib.image import imread
+from matplotlib.transforms import Bbox
 from omegaconf import OmegaConf
 
+from apfcli.agent.belief import p_act
+from apfcli.figures import curves, maps, registry
 from apfcli.figures import run_figures as plots
+from apfcli.figures import trace as tr
+from apfcli.figures.canvas import png_bytes
 from apfcli.learn import AgentSpec, Shared, train
+from apfcli.learn.records import F
+from apfcli.measure.metrics import greedy_summary
 from apfcli.world import build_world, parse_map
+from apfcli.world.tables import NO_COLLISION, OBSTACLE, WALL
 
 ROOT = Path(__file__).resolve().parents[1]
 EXPECTED = ("reward.png", "goal.png", "collisions.png", "convergence.png", "ptable.png",
@@ -29,6 +38,11 @@ def world():
 def results(world):
     return train(world, [AgentSpec(seed=0, episodes=30), AgentSpec(seed=1, episodes=30)],
                  Shared(eval_every=10))
+
+
+def data_of(world, results, **kw):
+    return registry.FigureData(world, list(results), caption="setup 1 · test",
+                               map_caption="setup 1", eval_every=10, **kw)
 
 
 def _check_pngs(figdir: Path, paths):
@@ -49,6 +63,14 @@ def outdir(tmp_path_factory):
     return tmp_path_factory.mktemp("run")
 
 
+def test_registry_lists_the_eight_figures_in_order():
+    from apfcli.figures import FIGURES
+
+    assert FIGURES == EXPECTED
+    only_map = {f.name for f in registry.load() if f.map_only}
+    assert only_map == {"map.png", "potential.png"}
+
+
 def test_write_figures_two_seeds(outdir, world, results):
     paths = plots.write_figures(outdir, world, results, title="setup 1, test", eval_every=10)
     _check_pngs(outdir / "figures", paths)
@@ -59,7 +81,7 @@ def test_write_figures_degenerate_run_overwrites(outdir, world, results):
     already and its files are replaced."""
     before = {p.name: p.stat().st_mtime_ns for p in (outdir / "figures").iterdir()}
     r = dataclasses.replace(results[0], records=results[0].records[:3], d1=np.zeros(0),
-                            trace=[])
+                            trace=[], d_qstar=np.zeros(0))
     paths = plots.write_figures(outdir, world, [r])
     _check_pngs(outdir / "figures", paths)
     assert all(p.stat().st_mtime_ns >= before[p.name] for p in paths)
@@ -71,26 +93,121 @@ def test_no_temp_file_on_failure(tmp_path, world, results, monkeypatch):
             fname.write(b"partial")
             raise RuntimeError("disk full")
 
-    monkeypatch.setattr(plots, "fig_reward", lambda *a, **k: Broken())
+    entry = registry.load()[0]
+    monkeypatch.setitem(registry.RUN_FIGURES, entry.name,
+                        dataclasses.replace(entry, draw=lambda d: Broken()))
     with pytest.raises(RuntimeError):
         plots.write_figures(tmp_path, world, results)
     assert list((tmp_path / "figures").iterdir()) == []
 
 
-def test_rolling_mean():
-    x, m = plots.rolling_mean(np.arange(1, 201, dtype=float), 100)
+def test_rolling_mean_and_ratio():
+    x, m = curves.rolling_mean(np.arange(1, 201, dtype=float), 100)
     assert x[0] == 100 and x[-1] == 200 and len(m) == 101
     assert m[0] == pytest.approx(50.5) and m[-1] == pytest.approx(150.5)
-    x, m = plots.rolling_mean(np.array([1.0, 0.0, 0.0]), 100)  # shorter than the window
+    x, m = curves.rolling_mean(np.array([1.0, 0.0, 0.0]), 100)  # shorter than the window
     assert list(x) == [3] and m[0] == pytest.approx(1 / 3)
-    assert len(plots.rolling_mean(np.zeros(0))[0]) == 0
+    assert len(curves.rolling_mean(np.zeros(0))[0]) == 0
+    # Σ speed / Σ hits: two hits at 2 and one at 5 in the window -> 3; no hit -> nan
+    x, v = curves.rolling_ratio(np.array([4.0, 0.0, 5.0, 0.0]), np.array([2.0, 0.0, 1.0, 0.0]), 3)
+    assert list(x) == [3, 4] and v[0] == pytest.approx(3.0) and v[1] == pytest.approx(5.0)
+    _, v = curves.rolling_ratio(np.zeros(3), np.zeros(3), 3)
+    assert np.isnan(v).all()
 
 
-def test_trace_segments_follow_world_path(world, results):
-    """Every move's polyline starts at the move's cell and continues with World.path; a
-    collision is marked on the boundary half a cell from the last cell reached."""
+def test_mean_band_of_a_rate_stays_in_0_1():
+    curves_ = [(np.arange(3), np.array([1.0, 0.0, 0.5])), (np.arange(3), np.array([0.0, 0.0, 1.0]))]
+    _, m, lo, hi = curves.mean_band(curves_, 0.0, 1.0)
+    assert list(m) == [0.5, 0.0, 0.75]
+    assert (lo >= 0).all() and (hi <= 1).all() and lo[0] == 0 and hi[0] == 1
+
+
+# --------------------------------------------------------------------------- trace.png
+
+def _inside(fig, ax, artists, tol=1.5):
+    """The artists whose drawn extent leaves the axes (pixels, with `tol` of slack)."""
+    fig.canvas.draw()
+    r = fig.canvas.get_renderer()
+    box = ax.get_window_extent(r)
+    box = Bbox.from_extents(box.x0 - tol, box.y0 - tol, box.x1 + tol, box.y1 + tol)
+    out = []
+    for a in artists:
+        e = a.get_window_extent(r)
+        if not np.isfinite(e.get_points()).all() or (e.width == 0 and e.height == 0):
+            continue  # draws nothing
+        if not (box.contains(e.x0, e.y0) and box.contains(e.x1, e.y1)):
+            out.append((a, e))
+    return out
+
+
+def _visible_children(ax):
+    return [a for a in ax.get_children() if a.get_visible() and a not in
+            (ax.xaxis, ax.yaxis, ax.patch, ax.title, ax._left_title, ax._right_title)
+            and not type(a).__name__ == "Spine"]
+
+
+def test_trace_vertices_are_the_cells_of_the_greedy_trace(world, results):
+    fig = tr.fig_trace(data_of(world, results))
+    ax = fig.axes[0]
     for r in results:
-        moves = plots._trace_segments(world, r.trace)
+        line, = [ln for ln in ax.lines if ln.get_gid() == f"path seed {r.spec.seed}"]
+        cells = greedy_summary(world, r.trace)["cells"]
+        assert line.get_xydata().tolist() == [[float(x), float(y)] for x, y in cells]
+    # ticks sit on the cell centres, the limits on the outer edges
+    assert list(ax.get_xticks()) == list(range(1, world.grid.width + 1))
+    assert ax.get_xlim() == (0.5, world.grid.width + 0.5)
+    assert ax.get_ylim() == (world.grid.height + 0.5, 0.5)
+
+
+def _collision_moves(world):
+    """One move per kind of collision near each border (wall) and an obstacle."""
+    W, H = world.grid.width, world.grid.height
+    found = {}
+    for sa in np.flatnonzero(world.collision != NO_COLLISION):
+        s, a = divmod(int(sa), 9)
+        x, y, _, _ = world.decode(s)
+        kind = int(world.collision[sa])
+        side = ("obstacle" if kind == OBSTACLE else
+                "right" if x == W else "left" if x == 1 else "top" if y == 1 else
+                "bottom" if y == H else None)
+        if side and side not in found and kind in (OBSTACLE, WALL):
+            found[side] = (s, a)
+    return found
+
+
+def test_trace_markers_and_labels_stay_on_the_grid(world, results):
+    """A collision's cross and its speed label lie inside the axes, at every border."""
+    moves = _collision_moves(world)
+    assert set(moves) == {"obstacle", "right", "left", "top", "bottom"}
+    fake = [dataclasses.replace(results[0], trace=[sa], spec=dataclasses.replace(
+        results[0].spec, seed=i)) for i, sa in enumerate(moves.values())]
+    fig = tr.fig_trace(data_of(world, fake))
+    ax = fig.axes[0]
+    assert [t for t in ax.texts if "(wall)" in t.get_text()], "speed labels drawn"
+    assert _inside(fig, ax, _visible_children(ax)) == []
+    for (s, a), (cells, coll, _) in zip(moves.values(), [tr.trace_moves(world, [m])[0]
+                                                         for m in moves.values()]):
+        px, py = coll[2]
+        lx, ly = cells[-1]
+        assert max(abs(px - lx), abs(py - ly)) == pytest.approx(tr.INSET)  # inside its cell
+
+
+def test_trace_has_a_key_for_the_field_and_the_start_on_the_path(world, results):
+    fig = tr.fig_trace(data_of(world, results))
+    cbar_axes = [a for a in fig.axes if a is not fig.axes[0]]
+    assert cbar_axes and "Φ" in cbar_axes[0].get_ylabel()
+    ax = fig.axes[0]
+    sx, sy = world.grid.start
+    start_cell = [p for p in ax.patches if p.get_xy() == (sx - 0.5, sy - 0.5)]
+    assert start_cell, "the S cell is marked"
+    line = [ln for ln in ax.lines if (ln.get_gid() or "").startswith("path seed")][0]
+    assert tuple(line.get_xydata()[0]) == (sx, sy)
+
+
+def test_trace_moves_follow_world_path(world, results):
+    """Every move's cells start at the move's cell and continue with World.path."""
+    for r in results:
+        moves = tr.trace_moves(world, r.trace)
         assert len(moves) == len(r.trace)
         for (s, a), (cells, coll, _) in zip(r.trace, moves):
             x, y, _, _ = world.decode(s)
@@ -98,7 +215,106 @@ def test_trace_segments_follow_world_path(world, results):
             kind = int(world.collision[s * 9 + a])
             assert (coll is None) == (kind == 0)
             if coll is not None:
-                k, speed, (px, py), _ = coll
-                assert k == kind and speed == pytest.approx(float(world.speed[s * 9 + a]))
-                lx, ly = cells[-1]
-                assert max(abs(px - lx), abs(py - ly)) == pytest.approx(0.5)
+                assert coll[0] == kind and coll[1] == pytest.approx(float(world.speed[s * 9 + a]))
+
+
+# --------------------------------------------------------------------------- curves
+
+def test_goal_strip_has_no_meaningless_tick(world, results):
+    one = curves.fig_goal(data_of(world, results[:1]))
+    strip = one.axes[1]
+    assert list(strip.get_yticks()) == []
+    two = curves.fig_goal(data_of(world, results))
+    assert [t.get_text() for t in two.axes[1].get_yticklabels()] == ["seed 0", "seed 1"]
+
+
+def test_collisions_separate_how_often_from_how_fast(world, results):
+    fig = curves.fig_collisions(data_of(world, results[:1]))
+    often, fast = fig.axes[0], fig.axes[1]
+    assert "hits per episode" in often.get_ylabel()
+    assert "cells per move" in fast.get_ylabel()
+    rec = results[0].records
+    hits, speed = rec[:, F["obstacle_hits"]], rec[:, F["obstacle_speed"]]
+    x, y = fast.lines[0].get_data()
+    w = len(rec)  # 30 episodes: one window of all of them
+    assert list(x) == [w]
+    want = (speed * hits).sum() / hits.sum() if hits.sum() else np.nan
+    assert np.allclose(y, [want], equal_nan=True)
+
+
+def test_convergence_shows_the_gap_to_the_optimum_and_d_qstar_from_zero(world, results):
+    d = data_of(world, results)
+    fig = curves.fig_convergence(d)
+    d1, gap, dq = fig.axes[:3]
+    opt = d.yardsticks()["optimal_return"]
+    x, g = gap.lines[0].get_data()
+    rec = results[0].records
+    assert list(x) == [10, 20, 30]
+    assert np.allclose(g, opt - rec[np.array(x) - 1, F["reward"]])
+    lo, hi = dq.get_ylim()
+    assert lo <= 0 and hi >= 1.0  # relative to the start, 0 (= Q*) in view
+    assert all(ln.get_ydata()[0] == pytest.approx(1.0) for ln in dq.lines[:2])
+
+
+def test_headings_are_one_short_line_inside_the_figure(world, results):
+    d = data_of(world, results)
+    for f in registry.load():
+        fig = f.draw(d)
+        title, caption = fig.texts[0], fig.texts[1]
+        assert "\n" not in title.get_text() and len(title.get_text()) <= 45, f.name
+        assert "\n" not in caption.get_text() and caption.get_text().startswith("setup 1")
+        r = fig.canvas.get_renderer()  # text extents need no drawing
+        for t in (title, caption):
+            e = t.get_window_extent(r)
+            assert e.x0 >= 0 and e.x1 <= fig.bbox.width and e.y1 <= fig.bbox.height, (f.name, t)
+
+
+# --------------------------------------------------------------------------- maps
+
+def test_potential_is_a_2d_field_with_p_act_arrows(world, results):
+    fig = maps.fig_potential(data_of(world, results))
+    ax = fig.axes[0]
+    assert ax.name == "rectilinear"
+    q, = [c for c in ax.collections if type(c).__name__ == "Quiver"]
+    W, H = world.grid.width, world.grid.height
+    pa = p_act(world.phi.reshape(1, -1), W, H)[0].reshape(H, W, 2)
+    for (x, y), u, v in zip(q.get_offsets(), q.U, q.V):
+        assert (u, v) == pytest.approx(tuple(pa[int(y) - 1, int(x) - 1]))
+        assert not world.grid.obstacle[int(y) - 1, int(x) - 1]  # arrows on free cells only
+    # the longest arrow is under half a cell: it stays inside its cell
+    assert max(np.hypot(q.U, q.V)) / q.scale <= 0.45 + 1e-9
+
+
+def test_ptable_puts_belief_beside_the_field_on_one_scale(world, results):
+    sensed_nothing = dataclasses.replace(results[0], ptable=np.zeros_like(results[0].ptable))
+    fig = maps.fig_ptable(data_of(world, [sensed_nothing]))
+    a0, a1 = fig.axes[:2]
+    n0, n1 = a0.images[0].norm, a1.images[0].norm
+    assert (n0.vmin, n0.vmax) == (n1.vmin, n1.vmax)
+    outlines = [c for c in a1.collections if type(c).__name__ == "LineCollection"
+                and len(c.get_segments()) != world.grid.width + world.grid.height - 2]
+    differs = int((~np.isclose(world.phi, 0.0)).sum())
+    assert len(outlines[0].get_segments()) == differs
+    assert f"{differs} cells" in fig.texts[1].get_text()
+
+
+def test_map_only_figures_are_drawn_once_per_map(world, results):
+    """Two runs on one map (another World object, other seeds): map.png is drawn once."""
+    plots.MAP_PNGS.clear()
+    calls = []
+    entry = registry.RUN_FIGURES["map.png"]
+    counted = dataclasses.replace(entry, draw=lambda d: calls.append(1) or entry.draw(d))
+    other = build_world(parse_map(list(world.grid.rows)))
+    a = plots.map_png(counted, data_of(world, results[:1]))
+    b = plots.map_png(counted, data_of(other, results[1:]))
+    c = plots.map_png(counted, registry.FigureData(other, results, map_caption="setup 1 bis"))
+    assert a == b and len(calls) == 2 and c != a  # a new caption is a new figure
+    plots.MAP_PNGS.clear()
+
+
+def test_a_shared_canvas_renders_the_same_bytes(world, results):
+    """Figures of one size share a canvas (and its text cache): same pixels as alone."""
+    d = data_of(world, results)
+    first = png_bytes(curves.fig_reward(d))
+    png_bytes(curves.fig_reward(data_of(world, results[:1])))  # another figure, same size
+    assert png_bytes(curves.fig_reward(d)) == first

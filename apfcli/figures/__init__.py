@@ -1,18 +1,38 @@
 """The figures of one run (docs/model.md §8), drawn with matplotlib on an Agg canvas.
 
-    canvas.py       making and saving a figure (shared with the reports)
-    run_figures.py  the eight PNGs of a run directory's figures/ (`write_figures`)
+    registry.py     the run figures' registry (`@run_figure`), FigureData, the captions
+    run_figures.py  `write_figures`: every registered figure into figures/; map-only PNGs
+                    drawn once per map and process
+    canvas.py       making, heading and saving a figure (shared with the reports)
+    grid.py         cell coordinates, obstacles, S and G, field colours
+    curves.py       reward.png, goal.png, collisions.png, convergence.png
+    maps.py         map.png, potential.png, ptable.png
+    trace.py        trace.png
+    surface.py      Φ as a 3-D terraced surface (an option, not a run figure)
 
-Importing this package does not import matplotlib; `write_figures` does.
+`FIGURES` is the registered file names in order. Importing this package does not import
+matplotlib; `write_figures` and `FIGURES` do.
 """
 from __future__ import annotations
 
-FIGURES = ("reward.png", "goal.png", "collisions.png", "convergence.png", "ptable.png",
-           "trace.png", "map.png", "potential.png")
 
-
-def write_figures(outdir, world, results, title: str = "", eval_every: int = 100):
-    """Write the eight figures into outdir/figures/ (run_figures.write_figures)."""
+def write_figures(outdir, world, results, *, config=None, title: str = "", eval_every=None):
+    """Write every run figure into outdir/figures/ (run_figures.write_figures)."""
     from .run_figures import write_figures as draw
 
-    return draw(outdir, world, results, title=title, eval_every=eval_every)
+    return draw(outdir, world, results, config=config, title=title, eval_every=eval_every)
+
+
+def draw_map_figures(world, results, *, config=None, title: str = "") -> int:
+    """Draw the map-only figures into this process's cache (run_figures.draw_map_figures)."""
+    from .run_figures import draw_map_figures as draw
+
+    return draw(world, results, config=config, title=title)
+
+
+def __getattr__(name: str):
+    if name == "FIGURES":
+        from .registry import names
+
+        return names()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

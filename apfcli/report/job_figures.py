@@ -35,8 +35,7 @@ def draw(outdir: Path | str) -> tuple[str, Optional[str]]:
     outdir = Path(outdir)
     try:
         config, world, results = rundir.load_results(outdir)
-        paths = write_figures(outdir, world, results, title=rundir.figure_title(config),
-                              eval_every=int(config["eval_every"]))
+        paths = write_figures(outdir, world, results, config=config)
         rundir.add_files(outdir, [str(p.relative_to(outdir)) for p in paths])
     except (ValueError, KeyError, OSError) as e:
         return str(outdir), str(e)

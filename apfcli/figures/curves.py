@@ -1,0 +1,358 @@
+"""The learning curves of a run (docs/model.md §7, §8): reward, goal, collisions, convergence.
+
+A rolling mean is plotted from the first full window on (episode 100 for a 100-episode
+window; a run shorter than the window gives one point, the mean of all its episodes). With
+several seeds the across-seed curve is the mean of the per-seed curves and its band the 95%
+t-interval of that mean; a band of a rate is clipped to [0, 1] and one of a count or a
+speed to ≥ 0, the values they can take.
+"""
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+from matplotlib.ticker import FuncFormatter, MaxNLocator, NullLocator
+
+from ..learn.records import AgentResult
+from ..learn.records import F as _F
+from ..measure.stats import t975
+from .canvas import heading, new_figure, top_margin
+from .registry import FigureData, run_figure
+
+WINDOW = 100
+MAX_LEGEND_SEEDS = 6
+SPEED_UNIT = "cells per move"
+
+
+# --------------------------------------------------------------------------- series helpers
+
+def rolling_mean(x: np.ndarray, window: int = WINDOW) -> tuple[np.ndarray, np.ndarray]:
+    """Trailing mean over `window` episodes, from the first full window on.
+
+    Returns (episode numbers 1-based, means). A series shorter than the window gives one
+    value (the mean of all of it) at its last episode; an empty series gives nothing.
+    """
+    x = np.asarray(x, float)
+    n = len(x)
+    if n == 0:
+        return np.zeros(0), np.zeros(0)
+    w = min(window, n)
+    c = np.concatenate([[0.0], np.cumsum(x)])
+    return np.arange(w, n + 1), (c[w:] - c[:-w]) / w
+
+
+def rolling_ratio(num: np.ndarray, den: np.ndarray, window: int = WINDOW):
+    """Rolling Σnum / Σden over `window` episodes (nan where Σden = 0): e.g. the mean speed
+    of the collisions of the last 100 episodes, however many there were."""
+    x, n = rolling_mean(num, window)
+    _, d = rolling_mean(den, window)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return x, np.where(d > 0, n / np.where(d > 0, d, 1.0), np.nan)
+
+
+def window_of(results: Sequence[AgentResult]) -> int:
+    """The rolling window actually used: WINDOW, or the whole run if it is shorter."""
+    return min(WINDOW, min(len(r.records) for r in results))
+
+
+def seed_curves(results, column: str, window: int = WINDOW):
+    """Per seed (episodes, rolling mean) of one record column."""
+    return [rolling_mean(r.records[:, _F[column]], window) for r in results]
+
+
+def mean_band(curves, lo: float | None = None, hi: float | None = None):
+    """Across-seed mean and its 95% t-interval over the episodes all seeds share, clipped
+    to [lo, hi] (the values the series can take); nan points of a seed are left out."""
+    n = min(len(y) for _, y in curves)
+    ys = np.stack([y[:n] for _, y in curves])
+    x = curves[0][0][:n]
+    with np.errstate(invalid="ignore"):
+        cnt = np.sum(np.isfinite(ys), 0)
+        mean = np.where(cnt > 0, np.nansum(ys, 0) / np.maximum(cnt, 1), np.nan)
+        sd = np.sqrt(np.nansum((ys - mean) ** 2, 0) / np.maximum(cnt - 1, 1))
+    t = np.array([t975(int(c) - 1) if c > 1 else np.nan for c in cnt])
+    half = np.where(cnt > 1, t * sd / np.sqrt(np.maximum(cnt, 1)), np.nan)
+    a, b = mean - half, mean + half
+    if lo is not None:
+        a, b = np.maximum(a, lo), np.maximum(b, lo)
+    if hi is not None:
+        a, b = np.minimum(a, hi), np.minimum(b, hi)
+    return x, mean, a, b
+
+
+def colours(n: int):
+    """One colour per seed: tab10 up to 10 seeds, else viridis."""
+    from .grid import cmap
+
+    m = cmap("tab10" if n <= 10 else "viridis")
+    return [m(i if n <= 10 else i / max(n - 1, 1)) for i in range(n)]
+
+
+def seed_label(r: AgentResult) -> str:
+    """A seed's name in a legend."""
+    return f"seed {r.spec.seed}"
+
+
+def curve_label(results, i: int):
+    """A seed's legend entry; beyond MAX_LEGEND_SEEDS seeds one entry stands for all."""
+    k = len(results)
+    if k > MAX_LEGEND_SEEDS:
+        return f"{k} seeds, one colour each" if i == 0 else None
+    return seed_label(results[i])
+
+
+def _dot(x):
+    """A marker for a curve of one point (a run shorter than the window), else none."""
+    return "o" if len(x) == 1 else None
+
+
+def episode_axis(ax, results, label: bool = True):
+    """The episode axis: 0 to the last episode, light grid, a few ticks on both axes (each
+    tick is several artists: the main cost of drawing an axes)."""
+    n = max(len(r.records) for r in results)
+    ax.set_xlim(0, max(n, 1) + 1)
+    if label:
+        ax.set_xlabel("episode", fontsize=9)
+    ax.grid(True, alpha=0.3)
+    ax.tick_params(labelsize=8)
+    ax.xaxis.set_major_locator(MaxNLocator(6))
+    if ax.get_yscale() == "linear":
+        ax.yaxis.set_major_locator(MaxNLocator(5))
+
+
+def log_axis(ax) -> None:
+    """A log y axis with major ticks only, labelled as plain numbers (no mathtext)."""
+    ax.set_yscale("log")
+    ax.yaxis.set_minor_locator(NullLocator())
+    ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+
+
+def _seeds_and_mean(ax, results, curves, *, lo=None, hi=None, mean_label=None):
+    """Each seed's curve (thin when there are several) and, with several, their mean (black)
+    with its clipped 95% band."""
+    k = len(results)
+    for i, (c, (x, y)) in enumerate(zip(colours(k), curves)):
+        ax.plot(x, y, color=c, marker=_dot(x), lw=0.9 if k > 1 else 1.8,
+                alpha=0.6 if k > 1 else 1.0, label=curve_label(results, i) if k > 1 else None)
+    if k > 1:
+        x, m, a, b = mean_band(curves, lo, hi)
+        ax.fill_between(x, a, b, color="k", alpha=0.15, lw=0)
+        ax.plot(x, m, color="k", marker=_dot(x), lw=2.0,
+                label=mean_label or f"mean of {k} seeds (95% CI)")
+
+
+# --------------------------------------------------------------------------- figures
+
+@run_figure("reward.png", order=10)
+def fig_reward(d: FigureData):
+    """reward.png: reward per episode (thin) and its rolling mean, per seed and across seeds."""
+    res = d.results
+    fig = new_figure(8, 4.6, left=0.09, right=0.98, bottom=0.12, top=top_margin(4.6))
+    ax = fig.add_subplot()
+    k, w = d.k, window_of(res)
+    raw_alpha = 0.35 if k == 1 else max(0.08, 0.3 / k)
+    for r, c in zip(res, colours(k)):
+        y = r.records[:, _F["reward"]]
+        ax.plot(np.arange(1, len(y) + 1), y, color=c, lw=0.5, alpha=raw_alpha,
+                label="per episode" if k == 1 else None)
+    curves = seed_curves(res, "reward")
+    if k == 1:
+        x, y = curves[0]
+        ax.plot(x, y, color=colours(1)[0], marker=_dot(x), lw=2.2, label=f"{w}-episode mean")
+    else:
+        _seeds_and_mean(ax, res, curves)
+    episode_axis(ax, res)
+    ax.set_ylabel("reward per episode", fontsize=9)
+    ax.legend(loc="lower right", fontsize=8)
+    heading(fig, "Reward per episode", d.caption + f" · bold: {w}-episode rolling mean")
+    return fig
+
+
+@run_figure("goal.png", order=20)
+def fig_goal(d: FigureData):
+    """goal.png: the rolling goal rate, and a strip of the episodes that reached the goal."""
+    res, k = d.results, d.k
+    h = 4.8
+    fig = new_figure(8, h, left=0.09, right=0.98, bottom=0.1, top=top_margin(h), hspace=0.3)
+    axes = fig.subplots(2, 1, sharex=True,
+                        gridspec_kw={"height_ratios": [5, max(0.6, min(2.0, 0.35 * k))]})
+    ax, strip = axes
+    w = window_of(res)
+    curves = seed_curves(res, "goal")
+    if k == 1:
+        x, y = curves[0]
+        ax.plot(x, y, color=colours(1)[0], marker=_dot(x), lw=2.2)
+    else:
+        _seeds_and_mean(ax, res, curves, lo=0.0, hi=1.0)
+        ax.legend(loc="lower right", fontsize=8)
+    ax.set_ylim(-0.03, 1.03)
+    ax.set_ylabel(f"goal rate ({w}-episode mean)", fontsize=9)
+    ax.grid(True, alpha=0.3)
+    ax.tick_params(labelsize=8, labelbottom=False)
+    # one image row per seed, a pixel column per episode (one artist however many goals);
+    # resampled to the screen, a dense stretch of goals shows dark, a lone one light
+    n = max(len(r.records) for r in res)
+    img = np.ones((k, n, 4))
+    for i, (r, c) in enumerate(zip(res, colours(k))):
+        hit = np.zeros(n, bool)
+        hit[:len(r.records)] = r.records[:, _F["goal"]] > 0.5
+        img[i, hit] = c
+    strip.imshow(img, extent=(0.5, n + 0.5, k - 0.1, 0.1) if k == 1 else (0.5, n + 0.5, k, 0),
+                 aspect="auto", interpolation="antialiased", origin="upper")
+    episode_axis(strip, res)
+    strip.grid(False)
+    strip.set_ylim(k, 0)  # the first seed on top, as in the legend
+    if k > 1:  # one row per seed, named; one seed needs no name
+        strip.set_yticks(np.arange(k) + 0.5)
+        strip.set_yticklabels([seed_label(r) for r in res], fontsize=7)
+    else:
+        strip.set_yticks([])
+    strip.tick_params(axis="y", length=0)
+    strip.set_title("episodes that reached the goal" + (", one row per seed" if k > 1 else ""),
+                    fontsize=8, loc="left")
+    heading(fig, "Goal reached", d.caption)
+    return fig
+
+
+@run_figure("collisions.png", order=30)
+def fig_collisions(d: FigureData):
+    """collisions.png: how often (hits per episode) beside how fast (mean speed of the
+    collisions that happened, cells per move), obstacles above walls, rolling means."""
+    res, k = d.results, d.k
+    h = 6.4
+    fig = new_figure(10, h, left=0.07, right=0.98, bottom=0.08, top=top_margin(h, 0.15),
+                     hspace=0.3, wspace=0.18)
+    axes = fig.subplots(2, 2, sharex=True)
+    w = window_of(res)
+    for row, kind in enumerate(("obstacle", "wall")):
+        often, fast = axes[row]
+        _seeds_and_mean(often, res, seed_curves(res, f"{kind}_hits"), lo=0.0)
+        often.set_ylabel(f"{kind} hits per episode", fontsize=9)
+        often.set_ylim(bottom=0)
+        # Σ speed / Σ hits over the window: V_t_i is the episode's mean speed, times its hits
+        curves = [rolling_ratio(r.records[:, _F[f"{kind}_speed"]] * r.records[:, _F[f"{kind}_hits"]],
+                                r.records[:, _F[f"{kind}_hits"]]) for r in res]
+        _seeds_and_mean(fast, res, curves, lo=0.0)
+        fast.set_ylabel(f"{kind}-collision speed |v'|\n({SPEED_UNIT})", fontsize=9)
+        fast.set_ylim(bottom=0)
+        if not any(np.isfinite(y).any() for _, y in curves):
+            fast.text(0.5, 0.5, f"no {kind} collision", transform=fast.transAxes, ha="center",
+                      va="center", fontsize=9, color="0.4")
+        for ax in (often, fast):
+            episode_axis(ax, res, label=row == 1)
+    axes[0, 0].set_title("how often", fontsize=10, loc="left")
+    axes[0, 1].set_title("how fast: mean speed of the collisions that happened", fontsize=10,
+                         loc="left")
+    if k > 1:
+        axes[0, 0].legend(fontsize=7, loc="upper right")
+    heading(fig, "Collisions", d.caption + f" · {w}-episode rolling means; speed: gaps where "
+            f"{w} episodes had no collision")
+    return fig
+
+
+@run_figure("convergence.png", order=40)
+def fig_convergence(d: FigureData):
+    """convergence.png: d1 between consecutive evaluations (Eq. 6), the evaluation
+    episodes' return below the optimal one, and d(Q, Q*) relative to its first value."""
+    res, k, e = d.results, d.k, d.eval_every
+    h = 4.3
+    fig = new_figure(13, h, left=0.06, right=0.985, bottom=0.14, top=top_margin(h, 0.15),
+                     wspace=0.3)
+    a1, a2, a3 = fig.subplots(1, 3)
+    cols = colours(k)
+    _d1_panel(a1, res, cols, e)
+    _gap_panel(a2, d, cols)
+    _dq_panel(a3, res, cols, e)
+    for ax in (a1, a2, a3):
+        episode_axis(ax, res)
+    a2.set_xlim(0, max(len(r.records) for r in res) * 1.04 + 1)  # room for the final marks
+    heading(fig, "Convergence", d.caption + f" · ε = 0 evaluation episode every {e} episodes")
+    return fig
+
+
+def _d1_panel(ax, res, cols, e):
+    k = len(res)
+    vals = [np.asarray(r.d1, float) for r in res]
+    for i, (c, v) in enumerate(zip(cols, vals)):
+        if len(v):
+            ax.plot((np.arange(len(v)) + 2) * e, v, color=c, lw=1.2 if k > 1 else 1.8,
+                    marker="o", ms=3, alpha=0.7 if k > 1 else 1.0, label=curve_label(res, i))
+    n = min(len(v) for v in vals)
+    if k > 1 and n:
+        ax.plot((np.arange(n) + 2) * e, np.mean([v[:n] for v in vals], 0), color="k", lw=2.0,
+                label=f"mean of {k} seeds")
+        ax.legend(fontsize=7, loc="upper right")
+    allv = np.concatenate(vals)
+    allv = allv[np.isfinite(allv)]
+    if len(allv) and (allv > 0).all():
+        log_axis(ax)
+    if not len(allv):
+        ax.text(0.5, 0.5, "no d1 values\n(fewer than two evaluations)", transform=ax.transAxes,
+                ha="center", va="center", fontsize=9, color="0.4")
+    ax.set_title("d1(Q_k, Q_k+1) = mean |Q_k − Q_k+1| (Eq. 6)", fontsize=9, loc="left")
+
+
+def eval_gaps(d: FigureData):
+    """Per seed (evaluation episodes, optimal return − their return), leaving out the
+    episodes that may have started off S; None without one optimum for the seeds."""
+    y = d.yardsticks()
+    if y is None:
+        return None
+    out = []
+    for r in d.results:
+        ep = np.arange(d.eval_every, len(r.records) + 1, d.eval_every)
+        ep = ep[ep > d.random_episodes]
+        out.append((ep, y["optimal_return"] - r.records[ep - 1, _F["reward"]]))
+    return out
+
+
+def greedy_gap(d: FigureData, r: AgentResult) -> float:
+    """Optimal return − the return of the seed's final greedy episode from S."""
+    rewards = d.world.reward(r.spec.gamma)
+    ret = float(sum(rewards[s * 9 + a] for s, a in r.trace))
+    return d.yardsticks()["optimal_return"] - ret
+
+
+def _gap_panel(ax, d: FigureData, cols):
+    gaps = eval_gaps(d)
+    ax.set_title("optimal return − return of the evaluation episodes", fontsize=9, loc="left")
+    if gaps is None or not any(len(x) for x, _ in gaps):
+        ax.text(0.5, 0.5, "no evaluation episode from S" if gaps is not None else
+                "seeds differ in γ or max_steps:\nno one optimum", transform=ax.transAxes,
+                ha="center", va="center", fontsize=9, color="0.4")
+        return
+    k = len(gaps)
+    n = max(len(r.records) for r in d.results)
+    for i, (c, (x, g)) in enumerate(zip(cols, gaps)):
+        ax.plot(x, g, color=c, lw=1.0 if k > 1 else 1.6, marker="o", ms=3,
+                alpha=0.7 if k > 1 else 1.0)
+        ax.plot([n], [greedy_gap(d, d.results[i])], ls="none", marker="D", ms=6, mfc=c,
+                mec="k", mew=0.6, label="final greedy episode" if i == 0 else None)
+    ax.axhline(0, color="k", lw=1.0)
+    allg = np.concatenate([g for _, g in gaps])
+    ax.set_ylim(bottom=min(0.0, float(allg.min())) - 1)
+    ax.set_ylabel("return below the optimum (0 = optimal)", fontsize=8)
+    ax.legend(fontsize=7, loc="upper right")
+
+
+def _dq_panel(ax, res, cols, e):
+    dq = [np.asarray(getattr(r, "d_qstar", ()), float) for r in res]
+    ax.set_title("d(Q_k, Q*) relative to the first evaluation", fontsize=9, loc="left")
+    if not any(len(v) for v in dq):
+        ax.text(0.5, 0.5, "d(Q, Q*) not recorded", transform=ax.transAxes, ha="center",
+                va="center", fontsize=9, color="0.4")
+        return
+    top = 1.0
+    for c, v in zip(cols, dq):
+        if len(v) and v[0] > 0:
+            rel = v / v[0]
+            top = max(top, float(np.nanmax(rel)))
+            ax.plot((np.arange(len(v)) + 1) * e, rel, color=c, lw=1.2, alpha=0.8)
+    ax.axhline(0, color="k", lw=1.0)
+    ax.set_ylim(-0.02, top * 1.08)  # 0 (= Q*) in view: a change of 0.3 % looks like one
+    first = np.mean([v[0] for v in dq if len(v)])
+    last = np.mean([v[-1] for v in dq if len(v)])
+    ax.text(0.03, 0.06, f"mean over seeds: {first:.4g} → {last:.4g} ({100 * (last / first - 1):+.2g} %)"
+            "\nentries never updated keep their initial values", transform=ax.transAxes,
+            fontsize=7, color="0.25", va="bottom")
+    ax.set_ylabel("d(Q_k, Q*) / d(Q_1, Q*)", fontsize=8)

@@ -1,0 +1,140 @@
+"""trace.png: every seed's final greedy path from S (docs/model.md §7.5; thesis Fig. 8.2).
+
+Paths are drawn in cell coordinates through the centres of the cells the agent passes (S,
+then every cell a sub-step reached), exactly the cells of the run's summarised greedy
+trace; seeds are told apart by colour and width (the first seed widest, underneath), never
+by shifting a path off its cells. A collision is a red cross inside the last cell reached,
+on the side of the cell that was hit, its speed written next to it on the grid. The
+optimal episode from S (docs/model.md §11) is the dashed reference; the true field Φ is
+the grey background, with its colour bar.
+"""
+from __future__ import annotations
+
+import numpy as np
+from matplotlib.colors import LinearSegmentedColormap, Normalize
+
+from ..world.kinematics import N_ACTIONS
+from ..world.tables import NO_COLLISION, OBSTACLE, WALL
+from . import grid as g
+from .canvas import heading
+from .curves import colours, seed_label
+from .registry import FigureData, run_figure
+
+INSET = 0.3  # a collision's cross sits this far from the cell centre towards what was hit
+NESTED_SEEDS = 8  # up to this many seeds, nested widths; beyond, one thin line each
+FIELD_GREYS = LinearSegmentedColormap.from_list("field_greys", ["0.5", "1.0"])
+
+
+def trace_moves(world, trace):
+    """Per move of a greedy trace: (cells from the move's start cell on, collision or None,
+    whether it reached G). A collision is (kind, speed |v'|, the cross's point inside the
+    last cell reached, the unit step (dx, dy) towards the cell that was hit)."""
+    kin = world.kin
+    moves = []
+    for s, a in trace:
+        s, a = int(s), int(a)
+        x, y, vx, vy = world.decode(s)
+        cells = [(x, y)] + list(world.path(s, a))
+        sa = s * N_ACTIONS + a
+        kind = int(world.collision[sa])
+        coll = None
+        if kind != NO_COLLISION:
+            k = int(kin.vel_index(vx, vy))
+            i = len(cells) - 1  # sub-steps reached; the next planned one hit
+            dx, dy = kin.offset[k, a, min(i, kin.vmax - 1)]
+            lx, ly = cells[-1]
+            ux, uy = int(np.clip(x + int(dx) - lx, -1, 1)), int(np.clip(y + int(dy) - ly, -1, 1))
+            coll = (kind, float(world.speed[sa]), (lx + INSET * ux, ly + INSET * uy), (ux, uy))
+        moves.append((cells, coll, bool(world.goal[sa])))
+    return moves
+
+
+def path_cells(moves) -> list[tuple[int, int]]:
+    """The cells a trace passes, S first (a move starts where the last one ended)."""
+    line: list[tuple[int, int]] = []
+    for cells, _, _ in moves:
+        line.extend(cells if not line else cells[1:])
+    return line
+
+
+def _optimal(d: FigureData):
+    """The optimal episode from S as (cells, return, moves), or None."""
+    y = d.yardsticks()
+    if y is None:
+        return None
+    from ..world.optimal import best_episode
+
+    r = d.results[0]
+    ep = best_episode(d.world, r.spec.gamma, r.max_steps)
+    return path_cells(trace_moves(d.world, ep.trace)), ep.ret, ep.moves
+
+
+@run_figure("trace.png", order=60)
+def fig_trace(d: FigureData, max_labels: int = 12):
+    """trace.png: every seed's greedy path, its collisions (speeds written when there are at
+    most `max_labels`), the optimal episode, over Φ."""
+    world, res, k = d.world, d.results, d.k
+    grid = world.grid
+    W, H = grid.width, grid.height
+    per_seed = [trace_moves(world, r.trace) for r in res]
+    n_coll = sum(m[1] is not None for moves in per_seed for m in moves)
+    label_speeds = n_coll <= max_labels
+    ncol = 1 if k < 3 else 2
+    rows = -(-(min(k, NESTED_SEEDS + 1) + 1 + (n_coll > 0)) // ncol)
+    fig, (ax,), cax = g.grid_figure(grid, colorbar=True, below=0.2 * rows)
+    phi = np.asarray(world.phi, float).reshape(H, W)
+    im = ax.imshow(np.where(grid.obstacle, np.nan, phi), cmap=FIELD_GREYS,
+                   norm=Normalize(min(float(phi.min()), -1e-9), max(float(phi.max()), 0.0)),
+                   extent=g.extent(grid), interpolation="nearest", origin="upper", zorder=1)
+    g.obstacles(ax, grid)
+    g.start_goal(ax, grid)
+    g.cell_axes(ax, grid)
+    handles = []
+    opt = _optimal(d)
+    if opt is not None and len(opt[0]) > 1:
+        xy = np.array(opt[0], float)
+        h, = ax.plot(xy[:, 0], xy[:, 1], color="k", lw=1.1, ls=(0, (4, 3)), zorder=7,
+                     label=f"optimal episode: {opt[2]} moves, return {opt[1]:.4g}")
+        handles.append(h)
+    nested = k <= NESTED_SEEDS
+    cols = colours(k) if nested else ["#1f5fa8"] * k
+    for i, (r, c, moves) in enumerate(zip(res, cols, per_seed)):
+        reached = bool(moves) and moves[-1][2]
+        ncoll = sum(m[1] is not None for m in moves)
+        lw = 1.8 + 1.6 * (k - 1 - i) if nested else 1.2
+        xy = np.array(path_cells(moves) or [grid.start], float)
+        h, = ax.plot(xy[:, 0], xy[:, 1], color=c, lw=lw, alpha=0.95 if nested else 0.35,
+                     zorder=5 + i / max(k, 1), solid_capstyle="round", solid_joinstyle="round",
+                     marker="o", ms=3.2, mfc="white", mec=c, mew=0.8, gid=f"path seed {r.spec.seed}",
+                     label=(f"{seed_label(r)}: {len(moves)} moves, "
+                            f"{'goal' if reached else 'no goal'}, {ncoll} collision"
+                            f"{'' if ncoll == 1 else 's'}") if nested else None)
+        if nested or i == 0:
+            handles.append(h)
+            if not nested:
+                h.set_label(f"{k} seeds' greedy paths")
+    crosses = [(coll, c) for moves, c in zip(per_seed, cols) for _, coll, _ in moves
+               if coll is not None]
+    if crosses:
+        p = np.array([cr[2] for cr, _ in crosses], float)
+        h, = ax.plot(p[:, 0], p[:, 1], ls="none", marker="X", ms=10, mfc="red", mec="white",
+                     mew=1.0, zorder=9, label="collision, speed |v'| in cells per move"
+                     if label_speeds else f"collision ({n_coll}: too many to write speeds)")
+        handles.append(h)
+    if label_speeds:
+        for (kind, speed, (px, py), _), _ in crosses:
+            tag = "obstacle" if kind == OBSTACLE else "wall" if kind == WALL else "?"
+            # towards the middle of the grid, so that the text stays on it
+            right, down = px <= (W + 1) / 2, py <= (H + 1) / 2
+            ax.annotate(f"{speed:.2f} ({tag})", (px, py), xytext=(7 if right else -7,
+                        -7 if down else 7), textcoords="offset points", fontsize=7.5,
+                        color="darkred", ha="left" if right else "right",
+                        va="top" if down else "bottom", fontweight="bold", zorder=10,
+                        bbox=dict(boxstyle="round,pad=0.15", fc="white", ec="none", alpha=0.85))
+    cb = fig.colorbar(im, cax=cax)
+    cb.set_label("true field Φ (background)", fontsize=9)
+    cb.ax.tick_params(labelsize=8)
+    fig.legend(handles=handles, loc="lower center", bbox_to_anchor=(0.45, 0.0), fontsize=7.5,
+               ncol=ncol, frameon=False)
+    heading(fig, "Greedy path of the final policy from S", d.caption)
+    return fig

@@ -3,6 +3,7 @@ atomically, and each figure shows what it says (cells, units, scales, captions).
 from __future__ import annotations
 
 import dataclasses
+import os
 from pathlib import Path
 
 import numpy as np
@@ -318,3 +319,33 @@ def test_a_shared_canvas_renders_the_same_bytes(world, results):
     first = png_bytes(curves.fig_reward(d))
     png_bytes(curves.fig_reward(data_of(world, results[:1])))  # another figure, same size
     assert png_bytes(curves.fig_reward(d)) == first
+
+
+def test_a_helper_process_renders_part_and_a_failing_one_changes_nothing(
+        world, results, tmp_path, monkeypatch):
+    """With two processes a forked helper renders some figures (the bytes are those of one
+    process); a figure the helper fails to render is rendered here instead."""
+    parent = os.getpid()
+
+    def marked(d):  # leaves the pid of the process that drew it
+        (tmp_path / f"pid-{os.getpid()}").touch()
+        return curves.fig_goal(d)
+
+    def flaky(d):  # fails in the helper only
+        if os.getpid() != parent:
+            raise RuntimeError("helper failure")
+        return curves.fig_reward(d)
+
+    # by cost: a.png to the helper, c.png here, b.png to the helper
+    figs = {"a.png": registry.RunFigure("a.png", 1, marked, cost=1.0),
+            "b.png": registry.RunFigure("b.png", 2, flaky, cost=0.9),
+            "c.png": registry.RunFigure("c.png", 3, curves.fig_reward, cost=1.0)}
+    monkeypatch.setattr(registry, "RUN_FIGURES", figs)
+    monkeypatch.setattr(plots, "PROCESSES", 2)
+    two = plots.write_figures(tmp_path / "two", world, results, title="t")
+    monkeypatch.setattr(plots, "PROCESSES", 1)
+    one = plots.write_figures(tmp_path / "one", world, results, title="t")
+    assert [p.name for p in two] == ["a.png", "b.png", "c.png"]
+    assert [p.read_bytes() for p in two] == [p.read_bytes() for p in one]
+    pids = {int(p.name.split("-")[1]) for p in tmp_path.glob("pid-*")}
+    assert parent in pids and len(pids) == 2  # a.png was drawn by the helper

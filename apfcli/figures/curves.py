@@ -143,7 +143,7 @@ def _seeds_and_mean(ax, results, curves, *, lo=None, hi=None, mean_label=None):
 
 # --------------------------------------------------------------------------- figures
 
-@run_figure("reward.png", order=10)
+@run_figure("reward.png", order=10, cost=0.9)
 def fig_reward(d: FigureData):
     """reward.png: reward per episode (thin) and its rolling mean, per seed and across seeds."""
     res = d.results
@@ -168,7 +168,7 @@ def fig_reward(d: FigureData):
     return fig
 
 
-@run_figure("goal.png", order=20)
+@run_figure("goal.png", order=20, cost=0.9)
 def fig_goal(d: FigureData):
     """goal.png: the rolling goal rate, and a strip of the episodes that reached the goal."""
     res, k = d.results, d.k
@@ -214,7 +214,7 @@ def fig_goal(d: FigureData):
     return fig
 
 
-@run_figure("collisions.png", order=30)
+@run_figure("collisions.png", order=30, cost=1.8)
 def fig_collisions(d: FigureData):
     """collisions.png: how often (hits per episode) beside how fast (mean speed of the
     collisions that happened, cells per move), obstacles above walls, rolling means."""
@@ -250,7 +250,7 @@ def fig_collisions(d: FigureData):
     return fig
 
 
-@run_figure("convergence.png", order=40)
+@run_figure("convergence.png", order=40, cost=1.5)
 def fig_convergence(d: FigureData):
     """convergence.png: d1 between consecutive evaluations (Eq. 6), the evaluation
     episodes' return below the optimal one, and d(Q, Q*) relative to its first value."""

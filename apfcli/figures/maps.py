@@ -16,7 +16,7 @@ from .canvas import heading
 from .registry import FigureData, run_figure
 
 
-@run_figure("map.png", order=70, map_only=True)
+@run_figure("map.png", order=70, map_only=True, cost=0.7)
 def fig_map(d: FigureData):
     """map.png: the map: obstacle cells by cluster (its id on it), S and G."""
     grid = d.world.grid
@@ -61,7 +61,7 @@ def _quiver(ax, grid, field_: np.ndarray, outside: str):
     return biggest
 
 
-@run_figure("potential.png", order=80, map_only=True)
+@run_figure("potential.png", order=80, map_only=True, cost=1.0)
 def fig_potential(d: FigureData):
     """potential.png: Φ as a heat map over the map, with P_act (the field's push, the
     direction of the potential action) as arrows; S, G, obstacles."""
@@ -84,7 +84,7 @@ def fig_potential(d: FigureData):
     return fig
 
 
-@run_figure("ptable.png", order=50)
+@run_figure("ptable.png", order=50, cost=1.8)
 def fig_ptable(d: FigureData):
     """ptable.png: the true field Φ beside the first seed's final P-table (thesis Fig. 8.1),
     one colour scale; cells where the belief is not Φ are outlined."""

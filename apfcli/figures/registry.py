@@ -57,18 +57,19 @@ class RunFigure:
     draw: Callable[[FigureData], Any]
     map_only: bool = False
     when: Optional[Callable[[FigureData], bool]] = None
+    cost: float = 1.0  # relative drawing time, to share a run's figures between processes
 
 
 RUN_FIGURES: dict[str, RunFigure] = {}
 
 
 def run_figure(name: str, order: int, *, map_only: bool = False,
-               when: Optional[Callable[[FigureData], bool]] = None):
+               when: Optional[Callable[[FigureData], bool]] = None, cost: float = 1.0):
     """Register the decorated `(FigureData) -> Figure` as the run figure `name`."""
     def register(fn):
         if name in RUN_FIGURES:
             raise ValueError(f"run figure {name!r} is registered twice")
-        RUN_FIGURES[name] = RunFigure(name, order, fn, map_only, when)
+        RUN_FIGURES[name] = RunFigure(name, order, fn, map_only, when, cost)
         return fn
     return register
 

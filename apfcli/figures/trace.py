@@ -69,7 +69,7 @@ def _optimal(d: FigureData):
     return path_cells(trace_moves(d.world, ep.trace)), ep.ret, ep.moves
 
 
-@run_figure("trace.png", order=60)
+@run_figure("trace.png", order=60, cost=1.5)
 def fig_trace(d: FigureData, max_labels: int = 12):
     """trace.png: every seed's greedy path, its collisions (speeds written when there are at
     most `max_labels`), the optimal episode, over Φ."""

@@ -42,6 +42,13 @@ def draw(outdir: Path | str) -> tuple[str, Optional[str]]:
     return str(outdir), None
 
 
+def _one_process() -> None:
+    """In a worker of the pool: one of several processes, it renders its figures alone."""
+    from ..figures import run_figures
+
+    run_figures.PROCESSES = 1
+
+
 def draw_all(jobs: Sequence[Path], processes: int = 0, progress=None) -> list[tuple[str, str]]:
     """Draw the figures of `jobs` with `processes` forked workers (0: one per CPU, at most
     the number of jobs); progress(done, total) after each. Returns [(dir, reason)] of the
@@ -56,9 +63,9 @@ def draw_all(jobs: Sequence[Path], processes: int = 0, progress=None) -> list[tu
     else:
         import importlib
 
-        importlib.import_module("apfcli.figures.run_figures")  # imported once, before the fork
-
-        pool = mp.get_context("fork").Pool(n)
+        run_figures = importlib.import_module("apfcli.figures.run_figures")  # once, before the fork
+        run_figures.load()
+        pool = mp.get_context("fork").Pool(n, initializer=_one_process)
         outcomes = pool.imap_unordered(draw, jobs)
     try:
         for d, err in outcomes:

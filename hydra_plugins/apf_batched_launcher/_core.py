@@ -11,9 +11,11 @@ launch() in four steps:
    most; up to one batch per worker process, of MIN_BATCH agents or more);
 3. train the batches, n_jobs at once in forked processes, and keep every job's Run with
    the job;
-4. run every job through Hydra's run_job in job order (n_plot_jobs > 1: in forked
-   processes), its task function apf's own `apfcli.cli.run_job(cfg, trained=run)`, so the
-   job only validates its config and writes the outputs.
+4. run every job through Hydra's run_job in job order (by default in one forked process
+   per core, n_plot_jobs), its task function apf's own `apfcli.cli.run_job(cfg,
+   trained=run)`, so the job only validates its config and writes the outputs. The figures
+   that depend on the map alone are drawn once per map before the fork, so every worker
+   inherits them (apfcli.figures.draw_map_figures).
 A batch that cannot train (its world fails to build, or the trainer raises) hands no Run to
 its jobs: they train one by one inside their task functions, as with the basic launcher.
 Any batching gives the same bits (apfcli.trainer), so how jobs are cut changes only time.
@@ -457,7 +459,9 @@ def _run_jobs(launcher: Any, jobs: list[Job], console: Console) -> list[JobRetur
                 bar.advance(line)
         return runs
 
-    # forked workers inherit the jobs and their Runs; fork before any display thread starts
+    # forked workers inherit the jobs and their Runs, and the map figures drawn here; fork
+    # before any display thread starts
+    _draw_map_figures(jobs)
     _FORK.update(launcher=launcher, jobs=jobs)
     out: list[Optional[JobReturn]] = [None] * len(jobs)
     try:
@@ -476,8 +480,28 @@ def _run_jobs(launcher: Any, jobs: list[Job], console: Console) -> list[JobRetur
     return out  # type: ignore[return-value]
 
 
+def _draw_map_figures(jobs: list[Job]) -> None:
+    """Each map's map-only figures, once, in this process (the writers inherit them)."""
+    from apfcli.figures import draw_map_figures
+
+    seen = set()
+    for job in jobs:
+        run = job.run
+        if run is None or not run.config.get("plots") or run.world.grid.rows in seen:
+            continue
+        seen.add(run.world.grid.rows)
+        try:
+            draw_map_figures(run.world, run.results, config=run.config)
+        except Exception as e:  # noqa: BLE001 — the job draws them itself, and reports
+            log.warning(f"batched launcher: map figures not drawn ahead ({e!r})")
+
+
 def _write(i: int) -> tuple[int, JobReturn, str]:
-    """In a forked worker: run job i, its stdout captured for the parent to print."""
+    """In a forked worker: run job i, its stdout captured for the parent to print. The
+    worker is one of several: it renders its job's figures alone."""
+    from apfcli.figures import run_figures
+
+    run_figures.PROCESSES = 1
     buf = io.StringIO()
     with contextlib.redirect_stdout(buf):
         ret = _run_one(_FORK["launcher"], _FORK["jobs"][i])

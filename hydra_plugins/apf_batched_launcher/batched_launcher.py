@@ -39,8 +39,9 @@ class BatchedLauncherConf:
     # agents (jobs x seeds) per trainer batch at most (memory); 0 = no limit
     max_agents: int = 0
     # processes that write the job directories after training (figures dominate a sweep
-    # with plots=true): 1 = in this process, >1 = forked workers, -1 = one per core
-    n_plot_jobs: int = 1
+    # with plots=true): -1 = one per core (forked workers; one core: this process), 1 = in
+    # this process, >1 = that many forked workers
+    n_plot_jobs: int = -1
     # one rich progress line per group on stderr (the jobs' own bars are off)
     progress: bool = True
 
@@ -51,7 +52,7 @@ ConfigStore.instance().store(group="hydra/launcher", name="batched", node=Batche
 class BatchedLauncher(Launcher):
     """Trains a sweep's compatible jobs as one numpy batch, then writes each job as Hydra does."""
 
-    def __init__(self, n_jobs: int = -1, max_agents: int = 0, n_plot_jobs: int = 1,
+    def __init__(self, n_jobs: int = -1, max_agents: int = 0, n_plot_jobs: int = -1,
                  progress: bool = True) -> None:
         self.config: Optional[DictConfig] = None
         self.task_function: Optional[TaskFunction] = None

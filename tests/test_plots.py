@@ -349,3 +349,22 @@ def test_a_helper_process_renders_part_and_a_failing_one_changes_nothing(
     assert [p.read_bytes() for p in two] == [p.read_bytes() for p in one]
     pids = {int(p.name.split("-")[1]) for p in tmp_path.glob("pid-*")}
     assert parent in pids and len(pids) == 2  # a.png was drawn by the helper
+
+
+def test_a_reused_frame_renders_the_bytes_of_a_fresh_figure(world, results):
+    """Every run figure drawn after another run's (a reused frame: other seeds, a log axis
+    or none, a legend or none) gives the bytes it gives drawn first in a fresh process."""
+    from apfcli.figures import frames
+
+    short = dataclasses.replace(results[0], records=results[0].records[:3], d1=np.zeros(0),
+                                trace=[], d_qstar=np.zeros(0))
+    a, b = data_of(world, results), data_of(world, [short])
+    for f in registry.load():
+        if f.map_only:
+            continue
+        frames.clear()
+        fresh_a = png_bytes(f.draw(a))
+        frames.clear()
+        fresh_b = png_bytes(f.draw(b))
+        assert png_bytes(f.draw(a)) == fresh_a, f.name  # on b's frame
+        assert png_bytes(f.draw(b)) == fresh_b, f.name  # on a's

@@ -4,6 +4,7 @@
     run_figures.py  `write_figures`: every registered figure into figures/; map-only PNGs
                     drawn once per map and process
     canvas.py       making, heading and saving a figure (shared with the reports)
+    frames.py       one figure per kind of figure, reset and reused (no new axes or ticks)
     grid.py         cell coordinates, obstacles, S and G, field colours
     curves.py       reward.png, goal.png, collisions.png, convergence.png
     maps.py         map.png, potential.png, ptable.png

@@ -17,6 +17,7 @@ from ..learn.records import AgentResult
 from ..learn.records import F as _F
 from ..measure.stats import t975
 from .canvas import heading, new_figure, top_margin
+from .frames import frame
 from .registry import FigureData, run_figure
 
 WINDOW = 100
@@ -143,12 +144,18 @@ def _seeds_and_mean(ax, results, curves, *, lo=None, hi=None, mean_label=None):
 
 # --------------------------------------------------------------------------- figures
 
+def _axes(fig, rows: int = 1, cols: int = 1, **kw):
+    """A frame's build: the figure and its grid of axes (flat, row by row)."""
+    axes = fig.subplots(rows, cols, squeeze=False, **kw)
+    return fig, list(axes.ravel())
+
+
 @run_figure("reward.png", order=10, cost=0.9)
 def fig_reward(d: FigureData):
     """reward.png: reward per episode (thin) and its rolling mean, per seed and across seeds."""
     res = d.results
-    fig = new_figure(8, 4.6, left=0.09, right=0.98, bottom=0.12, top=top_margin(4.6))
-    ax = fig.add_subplot()
+    fig, (ax,) = frame(("reward",), lambda: _axes(new_figure(
+        8, 4.6, left=0.09, right=0.98, bottom=0.12, top=top_margin(4.6))))
     k, w = d.k, window_of(res)
     raw_alpha = 0.35 if k == 1 else max(0.08, 0.3 / k)
     for r, c in zip(res, colours(k)):
@@ -173,10 +180,10 @@ def fig_goal(d: FigureData):
     """goal.png: the rolling goal rate, and a strip of the episodes that reached the goal."""
     res, k = d.results, d.k
     h = 4.8
-    fig = new_figure(8, h, left=0.09, right=0.98, bottom=0.1, top=top_margin(h), hspace=0.3)
-    axes = fig.subplots(2, 1, sharex=True,
-                        gridspec_kw={"height_ratios": [5, max(0.6, min(2.0, 0.35 * k))]})
-    ax, strip = axes
+    ratio = max(0.6, min(2.0, 0.35 * k))
+    fig, (ax, strip) = frame(("goal", ratio), lambda: _axes(new_figure(
+        8, h, left=0.09, right=0.98, bottom=0.1, top=top_margin(h), hspace=0.3), 2, 1,
+        sharex=True, gridspec_kw={"height_ratios": [5, ratio]}))
     w = window_of(res)
     curves = seed_curves(res, "goal")
     if k == 1:
@@ -220,9 +227,10 @@ def fig_collisions(d: FigureData):
     collisions that happened, cells per move), obstacles above walls, rolling means."""
     res, k = d.results, d.k
     h = 6.4
-    fig = new_figure(10, h, left=0.07, right=0.98, bottom=0.08, top=top_margin(h, 0.15),
-                     hspace=0.3, wspace=0.18)
-    axes = fig.subplots(2, 2, sharex=True)
+    fig, flat = frame(("collisions",), lambda: _axes(new_figure(
+        10, h, left=0.07, right=0.98, bottom=0.08, top=top_margin(h, 0.15), hspace=0.3,
+        wspace=0.18), 2, 2, sharex=True))
+    axes = np.array(flat, dtype=object).reshape(2, 2)
     w = window_of(res)
     for row, kind in enumerate(("obstacle", "wall")):
         often, fast = axes[row]
@@ -256,9 +264,8 @@ def fig_convergence(d: FigureData):
     episodes' return below the optimal one, and d(Q, Q*) relative to its first value."""
     res, k, e = d.results, d.k, d.eval_every
     h = 4.3
-    fig = new_figure(13, h, left=0.06, right=0.985, bottom=0.14, top=top_margin(h, 0.15),
-                     wspace=0.3)
-    a1, a2, a3 = fig.subplots(1, 3)
+    fig, (a1, a2, a3) = frame(("convergence",), lambda: _axes(new_figure(
+        13, h, left=0.06, right=0.985, bottom=0.14, top=top_margin(h, 0.15), wspace=0.3), 1, 3))
     cols = colours(k)
     _d1_panel(a1, res, cols, e)
     _gap_panel(a2, d, cols)

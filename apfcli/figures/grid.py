@@ -43,6 +43,21 @@ def grid_figure(grid, *, panels: int = 1, colorbar: bool = False, below: float =
     return fig, axes, cax
 
 
+def grid_frame(name: str, grid, **kw):
+    """grid_figure(grid, **kw) as a frame (apfcli/figures/frames.py): built once per figure
+    kind, map size and layout, then reused."""
+    from .frames import frame
+
+    def build():
+        fig, axes, cax = grid_figure(grid, **kw)
+        return fig, axes + ([cax] if cax is not None else [])
+
+    fig, axes = frame((name, grid.width, grid.height, tuple(sorted(kw.items()))), build)
+    if kw.get("colorbar"):
+        return fig, axes[:-1], axes[-1]
+    return fig, axes, None
+
+
 def cell_axes(ax, grid, *, labels: bool = True) -> None:
     """Cell-centred axes: limits on the outer cell edges, ticks on cell centres (every cell
     up to 15 cells a side, else every 5th from 1), cell edges as thin lines."""

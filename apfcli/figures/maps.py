@@ -94,7 +94,8 @@ def fig_ptable(d: FigureData):
     phi = np.asarray(d.world.phi, float).reshape(H, W)
     pt = np.asarray(r.ptable, float).reshape(H, W)
     name, norm = g.field_norm(np.concatenate([pt.ravel(), phi.ravel()]))
-    fig, (a0, a1), cax = g.grid_figure(grid, panels=2, colorbar=True, panel_title=True)
+    fig, (a0, a1), cax = g.grid_frame("ptable", grid, panels=2, colorbar=True,
+                                      panel_title=True)
     differs = ~np.isclose(pt, phi)
     known = grid.obstacle & ~differs  # a discovered obstacle cell holds exactly Φ's value
     for ax, values, mask, title in ((a0, phi, grid.obstacle, "true field Φ"),

@@ -81,7 +81,7 @@ def fig_trace(d: FigureData, max_labels: int = 12):
     label_speeds = n_coll <= max_labels
     ncol = 1 if k < 3 else 2
     rows = -(-(min(k, NESTED_SEEDS + 1) + 1 + (n_coll > 0)) // ncol)
-    fig, (ax,), cax = g.grid_figure(grid, colorbar=True, below=0.2 * rows)
+    fig, (ax,), cax = g.grid_frame("trace", grid, colorbar=True, below=0.2 * rows)
     phi = np.asarray(world.phi, float).reshape(H, W)
     im = ax.imshow(np.where(grid.obstacle, np.nan, phi), cmap=FIELD_GREYS,
                    norm=Normalize(min(float(phi.min()), -1e-9), max(float(phi.max()), 0.0)),

@@ -16,6 +16,7 @@ import pytest
 
 from apfcli.report.cli import main as report_main
 from apfcli.report.jobs import Job, flatten, matches
+from apfcli.report.numbers import thesis_num
 from apfcli.report.sweep import FIGDIR
 from apfcli.report.thesis.claims import CLAIMS
 from apfcli.report.thesis.context import load_thesis
@@ -23,6 +24,7 @@ from apfcli.report.thesis.tables import thesis_paper_agreement
 from apfcli.rundir import read_summary
 
 BIN = Path(sys.executable).parent
+ROOT = Path(__file__).resolve().parents[1]
 TINY = ["episodes=40", "seeds=2", "plots=false", "progress=false"]
 
 
@@ -76,13 +78,38 @@ def _md_table(md: str, first_header: str) -> list[dict[str, str]]:
 
 
 def _close(text: str, value: float) -> bool:
-    """A report cell's 4-significant-digit number against the exact value."""
-    return math.isclose(float(text.replace("−", "-")), value, rel_tol=6e-4, abs_tol=1e-12)
+    """A report cell's number against the exact value: equal to the digits printed (half
+    a unit of its last decimal), or to 4 significant digits for a number without decimals
+    that fnum printed."""
+    text = text.strip().replace("−", "-")
+    dec = len(text.split(".")[1]) if "." in text else 0
+    return (abs(float(text) - value) <= 0.5 * 10 ** -dec * (1 + 1e-9) + 1e-12
+            or math.isclose(float(text), value, rel_tol=6e-4, abs_tol=1e-12))
 
 
-def _mean_half(cell: str) -> tuple[float, float]:
-    m, h = cell.split(" ± ")
-    return float(m), float(h)
+def _mean_half(cell: str) -> tuple[str, str]:
+    """(mean, half-width) of `m ± h`, or (mean, half of the interval) of `m [lo, hi]`, as
+    printed."""
+    if " ± " in cell:
+        m, h = cell.split(" ± ")
+        return m, h
+    m, rest = cell.split(" [")
+    lo, hi = rest.rstrip("]").split(", ")
+    return m, repr((float(hi) - float(lo)) / 2)
+
+
+def test_digits_follow_the_interval_and_the_thesis_is_printed_as_printed():
+    from apfcli.report.numbers import fci, thesis_num
+
+    assert fci({"mean": 0.045123, "ci95": [0.045123 - 0.0005492, 0.045123 + 0.0005492]}) \
+        == "0.04512 ± 0.00055"
+    assert fci({"mean": -847.04, "ci95": [-963.84, -730.24]}) == "-847 ± 117"
+    # a rate's interval is cut at [0, 1]; a count's at 0
+    assert fci({"mean": 1 / 3, "ci95": [-1.101, 1.768], "bounds": (0.0, 1.0)}) == "0.3 [0.0, 1.0]"
+    assert fci({"mean": 0.02, "ci95": [-0.01, 0.05], "bounds": (0.0, None)}) \
+        == "0.020 [0.000, 0.050]"
+    assert [thesis_num(v) for v in (-221.78, 0.04818, -1406, -256.9556)] == \
+        ["-221.78", "0.04818", "-1406", "-256.9556"]
 
 
 @pytest.mark.parametrize("sweep", ["kappa_tradeoff", "table7_2"])
@@ -119,8 +146,9 @@ def test_sweep_report_equals_summaries(sweeps, sweep):
         for name in ("r_avg", "safmet", "goal_rate", "max_obstacle_speed_100"):
             m = s["metrics"][name]
             mean, half = _mean_half(row[name])
-            assert _close(str(mean), m["mean"]), (name, row[name], m)
-            assert _close(str(half), (m["ci95"][1] - m["ci95"][0]) / 2), (name, row[name], m)
+            assert _close(mean, m["mean"]), (name, row[name], m)
+            if " ± " in row[name]:
+                assert _close(half, (m["ci95"][1] - m["ci95"][0]) / 2), (name, row[name], m)
     figs = d / FIGDIR
     if sweep == "kappa_tradeoff":
         assert "κ sweep" in md
@@ -129,7 +157,7 @@ def test_sweep_report_equals_summaries(sweeps, sweep):
         # the κ table of the report shows each κ's r_avg as its summary has it
         for row in _md_table(md, "κ"):
             s = next(v for v in summ.values() if v["config"]["kappa"] == float(row["κ"]))
-            assert _close(str(_mean_half(row["r_avg"])[0]), s["metrics"]["r_avg"]["mean"])
+            assert _close(_mean_half(row["r_avg"])[0], s["metrics"]["r_avg"]["mean"])
     else:
         assert "τ × q grid" in md
         for f in ("tau_q_r_avg.png", "tau_q_safmet.png"):
@@ -139,7 +167,7 @@ def test_sweep_report_equals_summaries(sweeps, sweep):
             for q in ("0", "40"):
                 s = next(v for v in summ.values() if v["config"]["tau"] == float(row["r_avg: τ \\ q"])
                          and v["config"]["q"] == float(q))
-                assert _close(str(_mean_half(row[q])[0]), s["metrics"]["r_avg"]["mean"])
+                assert _close(_mean_half(row[q])[0], s["metrics"]["r_avg"]["mean"])
         # 3b: every q column of a τ row is the same run, and the report says so
         assert "**every q column of every τ row is the same run**" in md
         assert md.count("**identical** over q") == 2
@@ -156,29 +184,33 @@ def test_level_report_and_thesis_comparison(sweeps):
     summ = _summaries(sweeps / "table7_1")
     by_level = {(s["config"]["level"]["name"], s["config"]["kappa"]): s for s in summ.values()}
     got = _mean_half(rows[0]["mean reward r_avg"])[0]
-    assert _close(str(got), by_level[("1", 0.0)]["metrics"]["r_avg"]["mean"])
+    assert _close(got, by_level[("1", 0.0)]["metrics"]["r_avg"]["mean"])
     assert (sweeps / "table7_1" / FIGDIR / "levels.png").exists()
 
     report_main(["--thesis", str(sweeps), "--quiet"])  # = python -m apfcli.report --thesis
     rep = (sweeps / "REPORT.md").read_text()
     thesis = load_thesis()
+    # up front: setup 1's verdicts are partly true by construction, and where to look instead
+    caveat = rep.index("**Caveat on the setup-1 verdicts:**")
+    assert caveat < rep.index("## Claims")
+    link = re.search(r"\[docs/robustness.md\]\(([^)]+)\)", rep[caveat:])
+    assert link and (sweeps / link.group(1)).resolve() == ROOT / "docs" / "robustness.md"
     # Table 7.1: each row's thesis values from the yaml, next to the toolkit's
     t71 = {row["level"]: row for row in _md_table(rep, "level")}
     cols = thesis["table7_1"]["columns"]
     for trow in thesis["table7_1"]["rows"]:
         row = t71[trow["label"]]
-        for m, head in cols.items():
-            assert _close(row[f"{head} — thesis"], trow["values"][m]), (trow["label"], m)
+        for m, head in cols.items():  # exactly as transcribed
+            assert row[f"{head} — thesis"] == thesis_num(trow["values"][m]), (trow["label"], m)
         s = next(v for v in summ.values() if matches(_job(v), trow["match"]))
         cell = row[f"{cols['max_obstacle_speed_100']} — toolkit"].removesuffix(" ✓")
-        assert _close(str(_mean_half(cell)[0]),
-                      s["metrics"]["max_obstacle_speed_100"]["mean"])
+        assert _close(_mean_half(cell)[0], s["metrics"]["max_obstacle_speed_100"]["mean"])
     # Table 7.2: thesis / toolkit per cell, every thesis cell listed
     grid = {row["r_avg: τ \\ q"]: row for row in _md_table(rep, "r_avg: τ \\ q")}
     for ti, tau in enumerate(thesis["table7_2"]["tau"]):
         for qi, q in enumerate(thesis["table7_2"]["q"]):
             cell = grid[str(tau)][str(q)]
-            assert _close(cell.split(" / ")[0], thesis["table7_2"]["r_avg"][ti][qi]), cell
+            assert cell.split(" / ")[0] == thesis_num(thesis["table7_2"]["r_avg"][ti][qi]), cell
             assert cell.endswith("not run") == (tau not in (1, 30) or q not in (0, 40))
     assert "**every q column of every τ row is the same run**" in rep
     # every claim of the yaml has a verdict by a stated rule

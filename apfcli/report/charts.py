@@ -1,4 +1,10 @@
-"""Figures that several report sections share: learning curves and greedy paths."""
+"""Figures that several report sections share: learning curves, greedy paths, error bars.
+
+Intervals are drawn as the tables print them (apfcli/report/numbers.py): the mean over
+seeds with its 95% t-interval, cut at the values a metric can take — a rate's band never
+leaves [0, 1]. Jobs whose runs are identical (e.g. every κ above a map's largest |P_act|,
+which never overrides) are drawn once, with all their labels.
+"""
 from __future__ import annotations
 
 import math
@@ -7,15 +13,20 @@ from typing import Any, Optional, Sequence
 
 import numpy as np
 
-from ..figures.canvas import new_figure, save_figure
+from ..figures import grid as g
+from ..figures.canvas import heading, new_figure, save_figure, top_margin
 from ..measure.stats import BLOCK, block_means, t975
+from ..world.maps import parse_map
 from .jobs import Job
-from .numbers import ci_of
+from .numbers import drawn_ci
+
+MAX_PATH_PANELS = 12
 
 
 def error_bars(m: dict[str, Any]) -> tuple[float, float, float]:
-    """(mean, lower error, upper error) for matplotlib; missing intervals are 0."""
-    mean, lo, hi = ci_of(m)
+    """(mean, lower error, upper error) for matplotlib, the interval cut at the metric's
+    bounds; missing intervals are 0."""
+    mean, lo, hi = drawn_ci(m)
     mean = float("nan") if mean is None else float(mean)
     if lo is None or hi is None:
         return mean, 0.0, 0.0
@@ -30,14 +41,46 @@ def errorbar(ax, xs, metrics, **kw):
     return ax.errorbar(xs, ys, yerr=yerr, capsize=3, **kw)
 
 
+def same_runs(jobs: Sequence[Job], labels: Sequence[str], keys=("reward", "goal")):
+    """[(job, label)] with jobs whose episodes are bit for bit the same merged into one
+    entry, their labels joined ("κ = 20, 25, 30, 35"); jobs without episodes stay apart."""
+    out: list[tuple[Job, list[str]]] = []
+    seen: dict[bytes, int] = {}
+    for j, lab in zip(jobs, labels):
+        ep = j.episodes()
+        key = b"".join(np.ascontiguousarray(ep[k]).tobytes() for k in keys) + \
+            repr(j.seeds).encode() if ep and all(k in ep for k in keys) else None
+        if key is not None and key in seen:
+            out[seen[key]][1].append(lab)
+            continue
+        if key is not None:
+            seen[key] = len(out)
+        out.append((j, [lab]))
+    return [(j, _join(labs)) for j, labs in out]
+
+
+def _join(labels: list[str]) -> str:
+    """"κ = 20", "κ = 25" -> "κ = 20, 25 (the same runs)"; other labels joined by " = "."""
+    if len(labels) == 1:
+        return labels[0]
+    head = labels[0].rsplit(" ", 1)[0] if " " in labels[0] else ""
+    if head and all(lab.rsplit(" ", 1)[0] == head for lab in labels):
+        return f"{head} {', '.join(lab.rsplit(' ', 1)[1] for lab in labels)} (the same runs)"
+    return " = ".join(labels) + " (the same runs)"
+
+
 def fig_curves(jobs: Sequence[Job], labels: Sequence[str], path: Path, title: str) -> Optional[Path]:
-    """100-episode block means of reward and goal rate per job (mean over seeds, 95% band)."""
-    series = [(j.episodes(), lab) for j, lab in zip(jobs, labels)]
+    """100-episode block means of reward and goal rate per job: the mean over seeds and its
+    95% band (the goal rate's cut at [0, 1])."""
+    series = [(j.episodes(), lab) for j, lab in same_runs(jobs, labels)]
     if not all(ep and "reward" in ep and "goal" in ep for ep, _ in series):
         return None
-    fig = new_figure(11, 3.8)
-    fig.subplots_adjust(left=0.07, right=0.8, bottom=0.14, top=0.86, wspace=0.28)
-    for i, (name, what) in enumerate((("reward", "reward per episode"), ("goal", "goal rate"))):
+    h = 4.2
+    fig = new_figure(11.5, h, left=0.07, right=0.8, bottom=0.14, top=top_margin(h, 0.15),
+                     wspace=0.28)
+    seeds = sorted({len(ep["reward"]) for ep, _ in series})
+    for i, (name, what, bounds) in enumerate((("reward", "reward per episode", None),
+                                              ("goal", "goal rate", (0.0, 1.0)))):
         ax = fig.add_subplot(1, 2, i + 1)
         for ep, lab in series:
             b = np.stack([block_means(r) for r in np.asarray(ep[name], float)])
@@ -45,60 +88,186 @@ def fig_curves(jobs: Sequence[Job], labels: Sequence[str], path: Path, title: st
             m = b.mean(axis=0)
             line, = ax.plot(x, m, marker=".", label=lab)
             if b.shape[0] > 1:
-                h = t975(b.shape[0] - 1) * b.std(axis=0, ddof=1) / math.sqrt(b.shape[0])
-                ax.fill_between(x, m - h, m + h, color=line.get_color(), alpha=0.15)
-        ax.set_xlabel("episode (end of 100-episode block)")
-        ax.set_title(f"{what}: 100-episode means", fontsize=9)
+                hw = t975(b.shape[0] - 1) * b.std(axis=0, ddof=1) / math.sqrt(b.shape[0])
+                lo, hi = m - hw, m + hw
+                if bounds:
+                    lo, hi = np.clip(lo, *bounds), np.clip(hi, *bounds)
+                ax.fill_between(x, lo, hi, color=line.get_color(), alpha=0.15, lw=0)
+        ax.set_xlabel(f"episode (end of a {BLOCK}-episode block)", fontsize=9)
+        ax.set_ylabel(f"{what}, {BLOCK}-episode mean", fontsize=9)
+        if bounds:
+            ax.set_ylim(bounds[0] - 0.02, bounds[1] + 0.02)
+        ax.set_title(what, fontsize=9, loc="left")
         ax.grid(alpha=0.3)
+        ax.tick_params(labelsize=8)
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
-    fig.suptitle(title, fontsize=10)
+    heading(fig, title, f"mean over {'/'.join(map(str, seeds))} seeds per line; band: 95% "
+            "t-interval of the mean, a rate's cut at [0, 1]")
     return save_figure(fig, path)
+
+
+# --------------------------------------------------------------------------- greedy paths
+
+def _path_panel(ax, grid, traces, mark, cols) -> int:
+    """One job's greedy paths over the map: how many seeds' paths visit each cell (shade),
+    each seed's path through its cells' centres (thin, see-through), collisions (×).
+    Returns how many paths reach G."""
+    W, H = grid.width, grid.height
+    visits = np.zeros((H, W))
+    for tr in traces:
+        for x, y in {tuple(c) for c in tr.get("cells") or []}:
+            visits[y - 1, x - 1] += 1
+    shade = np.where(grid.obstacle | (visits == 0), np.nan, visits)
+    ax.imshow(shade, cmap="Blues", vmin=0, vmax=max(len(traces), 1) * 1.6,
+              extent=g.extent(grid), interpolation="nearest", origin="upper", zorder=1)
+    g.obstacles(ax, grid)
+    g.start_goal(ax, grid, alpha=0.25)
+    reached = 0
+    for k, tr in enumerate(traces):
+        cells = np.array(tr.get("cells") or [], float)
+        if len(cells):
+            ax.plot(cells[:, 0], cells[:, 1], "-", color=cols[k], lw=1.6, alpha=0.7, zorder=5,
+                    solid_capstyle="round", solid_joinstyle="round")
+        for c in tr.get("collisions") or []:
+            ax.plot(c["cell"][0], c["cell"][1], "x", color="red", ms=6, mew=1.6, zorder=6)
+        reached += bool(tr.get("reaches_goal"))
+    if mark:
+        from matplotlib.patches import Rectangle
+
+        ax.add_patch(Rectangle((mark[0] - 0.5, mark[1] - 0.5), 1, 1, fill=False,
+                               ec="tab:orange", lw=2, zorder=7))
+    return reached
 
 
 def fig_paths(jobs: Sequence[Job], labels: Sequence[str], path: Path, title: str,
               mark: Optional[Sequence[int]] = None) -> Optional[Path]:
-    """Every seed's final greedy path (summary greedy_trace) over the map, one panel per job."""
-    if not jobs or len(jobs) > 12:
+    """Every seed's final greedy path (summary greedy_trace) over the map, one small panel
+    per job: a shade for how many seeds' paths visit a cell, each path see-through in its
+    seed's colour (legend), collisions ×, `mark` (a cell) outlined."""
+    if not jobs or len(jobs) > MAX_PATH_PANELS:
         return None
+    grids = []
+    for j in jobs:
+        rows_map = j.summary.get("world", {}).get("map")
+        if not rows_map:
+            return None  # a summary without its map: nothing to draw on
+        grids.append(parse_map(rows_map))
     n = len(jobs)
-    cols = min(n, 4)
-    rows = math.ceil(n / cols)
-    fig = new_figure(3.3 * cols, 3.5 * rows + 0.4)
-    fig.subplots_adjust(left=0.03, right=0.97, bottom=0.03, top=0.88 if rows == 1 else 0.92,
-                        wspace=0.12, hspace=0.25)
-    import matplotlib
+    ncol = min(n, 4)
+    nrow = math.ceil(n / ncol)
+    cell = 2.9 / max(max(gr.width, gr.height) for gr in grids)
+    pw = cell * max(gr.width for gr in grids)
+    ph = cell * max(gr.height for gr in grids)
+    left, gapx, gapy, bottom, top = 0.55, 0.35, 0.6, 0.95, 0.9
+    fw = left + ncol * pw + (ncol - 1) * gapx + 0.2
+    fh = bottom + nrow * ph + (nrow - 1) * gapy + top
+    fig = new_figure(fw, fh)
+    seeds = sorted({s for j in jobs for s in j.seeds})
+    from ..figures.curves import colours
 
-    cmap = matplotlib.colormaps["tab10"]
-    for i, (j, lab) in enumerate(zip(jobs, labels)):
-        ax = fig.add_subplot(rows, cols, i + 1)
-        w = j.summary.get("world", {})
-        rowsmap = w.get("map") or []
-        H, W = len(rowsmap), (len(rowsmap[0]) if rowsmap else 0)
-        img = np.array([[0.2 if c == "#" else 1.0 for c in r] for r in rowsmap]) if rowsmap else None
-        if img is not None:
-            ax.imshow(img, cmap="gray", vmin=0, vmax=1, extent=(0.5, W + 0.5, H + 0.5, 0.5))
-        for (name, key) in (("S", "start"), ("G", "goal")):
-            if key in w:
-                ax.text(w[key][0], w[key][1], name, ha="center", va="center", fontsize=9,
-                        weight="bold", color="tab:red" if name == "G" else "tab:green", zorder=10,
-                        bbox=dict(boxstyle="round,pad=0.15", fc="white", ec="none", alpha=0.8))
-        if mark:
-            ax.add_patch(matplotlib.patches.Rectangle((mark[0] - 0.5, mark[1] - 0.5), 1, 1, fill=False,
-                                                      ec="tab:orange", lw=2))
+    pal = dict(zip(seeds, colours(len(seeds))))
+    for i, (j, lab, grid) in enumerate(zip(jobs, labels, grids)):
+        r, c = divmod(i, ncol)
+        w, h = cell * grid.width, cell * grid.height
+        ax = fig.add_axes(((left + c * (pw + gapx)) / fw,
+                           (bottom + (nrow - 1 - r) * (ph + gapy) + ph - h) / fh, w / fw, h / fh))
         traces = j.summary.get("greedy_trace") or []
-        reached = 0
-        for k, tr in enumerate(traces):
-            cells = np.array(tr.get("cells") or [], float)
-            if len(cells) == 0:
-                continue
-            jit = (k - (len(traces) - 1) / 2) * 0.05
-            ax.plot(cells[:, 0] + jit, cells[:, 1] + jit, "-", color=cmap(k % 10), lw=1.2, alpha=0.85)
-            for c in tr.get("collisions") or []:
-                ax.plot(c["cell"][0] + jit, c["cell"][1] + jit, "x", color=cmap(k % 10), ms=5)
-            reached += bool(tr.get("reaches_goal"))
-        ax.set_xticks(range(1, W + 1))
-        ax.set_yticks(range(1, H + 1))
+        reached = _path_panel(ax, grid, traces, mark, [pal.get(s, "k") for s in j.seeds])
+        g.cell_axes(ax, grid, labels=False)
         ax.tick_params(labelsize=6)
-        ax.set_title(f"{lab}: {reached}/{len(traces)} reach G", fontsize=8.5)
-    fig.suptitle(title + " — final greedy path of every seed (× collision)", fontsize=10)
+        if r == nrow - 1:
+            ax.set_xlabel("x (column)", fontsize=8)
+        if c == 0:
+            ax.set_ylabel("y (row)", fontsize=8)
+        ax.set_title(f"{lab}: {reached}/{len(traces)} reach G", fontsize=8.5, loc="left")
+    from matplotlib.lines import Line2D
+
+    handles = [Line2D([], [], color=pal[s], lw=1.6, label=f"seed {s}") for s in seeds]
+    handles.append(Line2D([], [], color="red", marker="x", ls="none", mew=1.6,
+                          label="collision"))
+    fig.legend(handles=handles, loc="lower center", ncol=min(len(handles), 9), fontsize=7,
+               frameon=False, bbox_to_anchor=(0.5, 0.0))
+    heading(fig, title, "final greedy path of every seed; shade: how many seeds' paths pass "
+            "the cell" + ("; orange: the cell the claim names" if mark else ""))
     return save_figure(fig, path)
+
+
+# --------------------------------------------------------------------------- labels
+
+OFFSETS = ((7, 7), (7, -7), (-7, 7), (-7, -7), (12, 0), (-12, 0), (0, 12), (0, -12),
+           (18, 14), (-18, 14), (18, -14), (-18, -14), (26, 0), (-26, 0))
+
+
+def _hits(box, segs) -> bool:
+    """Does any display segment (n, 2, 2) meet the box (Liang–Barsky clipping)?"""
+    if len(segs) == 0:
+        return False
+    p0, d = segs[:, 0], segs[:, 1] - segs[:, 0]
+    t0, t1 = np.zeros(len(segs)), np.ones(len(segs))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for k, lo, hi in ((0, box.x0, box.x1), (1, box.y0, box.y1)):
+            for pk, qk in ((-d[:, k], p0[:, k] - lo), (d[:, k], hi - p0[:, k])):
+                par = pk == 0
+                out = par & (qk < 0)
+                t0 = np.where(out, 2.0, t0)
+                r = qk / np.where(par, 1.0, pk)
+                t0 = np.where(~par & (pk < 0), np.maximum(t0, r), t0)
+                t1 = np.where(~par & (pk > 0), np.minimum(t1, r), t1)
+    return bool(np.any(t0 <= t1))
+
+
+def segment_points(ax, artists) -> np.ndarray:
+    """Every segment of `artists` (lines and line collections, e.g. an errorbar's bars and
+    caps) in display coordinates, (n, 2, 2): what a label should not cover. A line's
+    points count as segments of length 0 (its markers)."""
+    out = []
+    for a in artists:
+        segs = a.get_segments() if hasattr(a, "get_segments") else [a.get_xydata()]
+        tr = a.get_transform()
+        for seg in segs:
+            seg = np.asarray(seg, float)
+            if len(seg) == 0:
+                continue
+            d = tr.transform(seg)
+            if len(d) == 1:
+                d = np.vstack([d, d])
+            out.append(np.stack([d[:-1], d[1:]], axis=1))
+            if not hasattr(a, "get_segments"):
+                out.append(np.stack([d, d], axis=1))
+    segs = np.concatenate(out) if out else np.zeros((0, 2, 2))
+    return segs[np.isfinite(segs).all(axis=(1, 2))]
+
+
+def place_labels(ax, labels, avoid) -> list:
+    """Annotate each (text, (x, y), colour) of `labels` next to its point at the first
+    offset of OFFSETS where the text covers none of `avoid` (display points, e.g.
+    segment_points of the error bars), no label placed before and stays inside the axes;
+    the first offset if none is free. Returns the annotations."""
+    fig = ax.figure
+    r = fig.canvas.get_renderer()
+    inside = ax.get_window_extent(r)
+    placed, out = [], []
+    for text, (x, y), colour in labels:
+        ann = None
+        for dx, dy in OFFSETS:
+            if ann is not None:
+                ann.remove()
+            ann = ax.annotate(text, (x, y), textcoords="offset points", xytext=(dx, dy),
+                              fontsize=8, color=colour, ha="left" if dx >= 0 else "right",
+                              va="bottom" if dy >= 0 else "top", zorder=6,
+                              bbox=dict(boxstyle="round,pad=0.1", fc="white", ec="none",
+                                        alpha=0.75))
+            box = ann.get_window_extent(r)
+            free = (not _hits(box, avoid) and not any(box.overlaps(b) for b in placed)
+                    and inside.contains(box.x0, box.y0) and inside.contains(box.x1, box.y1))
+            if free:
+                break
+        else:
+            ann.remove()
+            dx, dy = OFFSETS[0]
+            ann = ax.annotate(text, (x, y), textcoords="offset points", xytext=(dx, dy),
+                              fontsize=8, color=colour, zorder=6)
+            box = ann.get_window_extent(r)
+        placed.append(box)
+        out.append(ann)
+    return out

@@ -17,7 +17,7 @@ import numpy as np
 from ..agent.levels import LEVELS
 from ..agent.levels import order as level_order
 from ..rundir import EPISODES, SUMMARY, read_summary
-from .numbers import seed_series_metric
+from .numbers import bounded, seed_series_metric
 
 PROG = "apf-report"
 
@@ -54,11 +54,12 @@ class Job:
         return self.flat.get(key)
 
     def metric(self, name: str) -> dict[str, Any]:
-        """The summary's metric `name` (mean, ci95, per_seed, n), empty if it is missing."""
+        """The summary's metric `name` (mean, ci95, per_seed, n), empty if it is missing;
+        with the bounds of its values (numbers.BOUNDS) for printing and drawing it."""
         m = self.summary.get("metrics", {}).get(name)
         if m is None:
             return {"mean": None, "ci95": [None, None], "per_seed": [], "n": 0}
-        return m
+        return bounded(name, m)
 
     @property
     def seeds(self) -> list[int]:

@@ -7,8 +7,8 @@ from typing import Any, Optional, Sequence
 
 import numpy as np
 
-from ...figures.canvas import new_figure, save_figure
-from ..charts import error_bars, errorbar, fig_curves
+from ...figures.canvas import heading, new_figure, save_figure, top_margin
+from ..charts import error_bars, errorbar, fig_curves, place_labels, segment_points
 from ..jobs import Job, group_by, group_title
 from ..numbers import ci_of, fci, reciprocal
 from ..render import md_table, rich_table
@@ -101,8 +101,8 @@ def fig_kappa_tradeoff(series, path: Path, title: str = "") -> Path:
     """Fig. 7.8: r_avg against 1/safmet, one point per κ, 95% intervals both ways. A log
     x-axis when 1/safmet spans more than a factor 20; κ that give the same point (e.g. all
     κ above a map's largest |P_act|, which are level 4) share one label."""
-    fig = new_figure(7.5, 5.2)
-    fig.subplots_adjust(left=0.13, right=0.96, bottom=0.13, top=0.9)
+    h = 5.4
+    fig = new_figure(7.5, h, left=0.13, right=0.96, bottom=0.12, top=top_margin(h))
     ax = fig.add_subplot(1, 1, 1)
     xs_all = [v for _, pts in series for p in pts for v in
               (p["inv_safmet"]["mean"], *(p["inv_safmet"]["ci95"] or []))
@@ -111,7 +111,7 @@ def fig_kappa_tradeoff(series, path: Path, title: str = "") -> Path:
         xs_all = [1.0]
     logx = max(xs_all) / min(xs_all) > 20
     xmax = max(xs_all) * (2.0 if logx else 1.15)
-    notes = []
+    notes, to_label, bars = [], [], []
     for name, pts in series:
         xs, ys, xerr, yerr = [], [], [[], []], [[], []]
         labels: dict[tuple, list[float]] = {}
@@ -136,10 +136,9 @@ def fig_kappa_tradeoff(series, path: Path, title: str = "") -> Path:
         eb = ax.errorbar(xs, ys, xerr=np.array(xerr), yerr=np.array(yerr), fmt="o-", capsize=3,
                          label=name or None, lw=1, alpha=0.9)
         col = eb[0].get_color()
+        bars += [eb[0], *eb[1], *eb[2]]
         for (x, y), ks in labels.items():
-            lab = "κ=" + ",".join(f"{k:g}" for k in ks)
-            ax.annotate(lab, (x, y), textcoords="offset points", xytext=(6, 6), fontsize=8,
-                        color=col)
+            to_label.append(("κ = " + ", ".join(f"{k:g}" for k in ks), (x, y), col))
     if logx:
         ax.set_xscale("log")
         ax.set_xlim(min(xs_all) / 1.5, xmax * 1.1)
@@ -147,28 +146,38 @@ def fig_kappa_tradeoff(series, path: Path, title: str = "") -> Path:
         ax.set_xlim(0, xmax * 1.05)
     ax.set_xlabel("safety  1/safmet  (higher is safer" + (", log scale)" if logx else ")"))
     ax.set_ylabel("performance  r_avg  (mean episode reward)")
-    ax.set_title(title or "Performance against safety over κ (Fig. 7.8), 95% intervals", fontsize=10)
     ax.grid(alpha=0.3, which="both")
     if any(n for n, _ in series):
         ax.legend(fontsize=8)
-    if notes:
-        fig.text(0.01, 0.01, "; ".join(dict.fromkeys(notes)), fontsize=6.5, color="dimgrey")
+    # labels where they cover no error bar (κ that share a point share a label)
+    place_labels(ax, to_label, segment_points(ax, bars))
+    heading(fig, title or "Performance against safety over κ (Fig. 7.8)",
+            "one point per κ: mean over seeds, bars: 95% intervals both ways"
+            + (f" · {'; '.join(dict.fromkeys(notes))}" if notes else ""))
     return save_figure(fig, path)
 
 
 def fig_kappa_metrics(series, path: Path) -> Path:
-    """r_avg, safmet and the late goal rate against κ, with 95% intervals."""
-    fig = new_figure(11, 3.8)
-    fig.subplots_adjust(left=0.08, right=0.98, bottom=0.14, top=0.86, wspace=0.28)
-    for i, (m, lab) in enumerate((("r_avg", "r_avg"), ("safmet", "safmet"),
+    """r_avg, safmet and the late goal rate against κ, with 95% intervals (cut at the
+    values each can take: safmet ≥ 0, a rate in [0, 1])."""
+    h = 4.2
+    fig = new_figure(11, h, left=0.07, right=0.98, bottom=0.14, top=top_margin(h, 0.15),
+                     wspace=0.28)
+    for i, (m, lab) in enumerate((("r_avg", "r_avg (mean episode reward)"),
+                                  ("safmet", "safmet (mean squared obstacle speed)"),
                                   ("goal_rate_last500", "goal rate, last 500 episodes"))):
         ax = fig.add_subplot(1, 3, i + 1)
         for name, pts in series:
             errorbar(ax, [p["kappa"] for p in pts], [p["job"].metric(m) for p in pts], fmt="o-",
-                      label=name or None)
-        ax.set_xlabel("κ")
-        ax.set_title(f"{lab} against κ (95% CI)", fontsize=9)
+                     label=name or None)
+        ax.set_xlabel("κ", fontsize=9)
+        ax.set_title(lab, fontsize=9, loc="left")
+        if m == "goal_rate_last500":
+            ax.set_ylim(-0.02, 1.02)
         ax.grid(alpha=0.3)
+        ax.tick_params(labelsize=8)
     if any(n for n, _ in series):
         ax.legend(fontsize=7)
+    heading(fig, "Level 1 against κ", "mean over seeds with its 95% interval, cut at the values "
+            "the metric can take")
     return save_figure(fig, path)

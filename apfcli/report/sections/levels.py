@@ -6,7 +6,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from ...figures.canvas import new_figure, save_figure
+from ...figures.canvas import heading, new_figure, save_figure, top_margin
 from ..charts import error_bars, fig_curves
 from ..jobs import Job, group_by, group_title, level_label, level_rank
 from ..numbers import fci
@@ -48,28 +48,35 @@ def level_section(jobs: Sequence[Job], swept: Sequence[str], figdir: Path) -> Op
 def fig_levels(jobs: Sequence[Job], swept, path: Path, title: str, thesis: Optional[dict] = None,
                labels: Optional[list[str]] = None) -> Path:
     """Table 7.1 as bars: one panel per column, toolkit mean with its 95% interval (and the
-    thesis' value as a black diamond when given: {metric: [value per job]})."""
+    thesis' value as a black diamond when given: {metric: [value per job]}); the key sits in
+    the heading, clear of every bar."""
     labels = labels or [level_label(j, swept) for j in jobs]
     names = {"max_obstacle_speed_100": "obstacle: max velocity",
              "max_obstacle_hits_100": "obstacle: max number",
              "max_wall_speed_100": "wall: max velocity", "max_wall_hits_100": "wall: max number",
              "r_avg": "mean reward r_avg"}
-    fig = new_figure(3.0 * len(TABLE71_METRICS), 3.6)
-    fig.subplots_adjust(left=0.05, right=0.99, bottom=0.27, top=0.82, wspace=0.35)
+    h = 4.0
+    fig = new_figure(3.0 * len(TABLE71_METRICS), h, left=0.05, right=0.99, bottom=0.25,
+                     top=top_margin(h, 0.15), wspace=0.35)
     x = np.arange(len(jobs))
+    handles = []
     for i, m in enumerate(TABLE71_METRICS):
         ax = fig.add_subplot(1, len(TABLE71_METRICS), i + 1)
         e = [error_bars(j.metric(m)) for j in jobs]
-        ax.bar(x, [v[0] for v in e], yerr=np.array([[v[1] for v in e], [v[2] for v in e]]),
-               capsize=3, color="#4C72B0", alpha=0.85, label="toolkit (95% CI)")
+        bars = ax.bar(x, [v[0] for v in e], yerr=np.array([[v[1] for v in e], [v[2] for v in e]]),
+                      capsize=3, color="#4C72B0", alpha=0.85, label="toolkit: mean, 95% interval")
         if thesis and m in thesis:
-            ax.plot(x, thesis[m], "D", color="k", ms=6, label="thesis")
+            th, = ax.plot(x, thesis[m], "D", color="k", ms=6, label="thesis")
+        if i == 0:
+            handles = [bars] + ([th] if thesis and m in thesis else [])
         ax.set_xticks(x)
         ax.set_xticklabels(labels, rotation=40, ha="right", fontsize=8)
-        ax.set_title(names[m], fontsize=9)
+        ax.set_title(names[m], fontsize=9, loc="left")
         ax.axhline(0, color="grey", lw=0.6)
         ax.grid(axis="y", alpha=0.3)
-        if i == 0 and thesis:
-            ax.legend(fontsize=7, loc="best")
-    fig.suptitle(title, fontsize=10)
+        ax.tick_params(axis="y", labelsize=8)
+    fig.legend(handles=handles, loc="upper right", bbox_to_anchor=(0.99, 0.995), fontsize=8,
+               ncol=len(handles), frameon=False)
+    heading(fig, title, "Table 7.1's columns: maxima over the run of 100-episode block means, "
+            "and the mean reward")
     return save_figure(fig, path)

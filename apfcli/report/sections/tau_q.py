@@ -11,7 +11,7 @@ from typing import Any, Optional, Sequence
 
 import numpy as np
 
-from ...figures.canvas import new_figure, save_figure
+from ...figures.canvas import heading, new_figure, save_figure, top_margin
 from ...measure.metrics import RUN_METRICS
 from ..charts import errorbar
 from ..jobs import Job, group_by, group_title
@@ -131,11 +131,16 @@ def tau_q_section(jobs: Sequence[Job], swept: Sequence[str], figdir: Path) -> Op
 def fig_tau_q(taus, qs, cells, metric: str, path: Path, title: str,
               thesis: Optional[dict] = None) -> Path:
     """Figs. 7.11/7.12: the metric against q (one line per τ) and against τ (one line per
-    q), 95% intervals; the thesis' values dashed when given ({(tau, q): value})."""
-    fig = new_figure(12, 4.4)
-    fig.subplots_adjust(left=0.07, right=0.87, bottom=0.13, top=0.82, wspace=0.45)
+    q), 95% intervals; the thesis' values dashed when given ({(tau, q): value}). q runs
+    on a symmetric-log axis when it spans 0 and large values, so q = 0 and q = 1 stand apart;
+    a legend names each line's colour once and the two line styles once."""
     import matplotlib
+    from matplotlib.lines import Line2D
+    from matplotlib.ticker import FixedLocator, FuncFormatter, NullLocator
 
+    h = 4.6
+    fig = new_figure(12.5, h, left=0.065, right=0.87, bottom=0.13, top=top_margin(h, 0.35),
+                     wspace=0.5)
     vals = [cells[k].metric(metric)["mean"] for k in cells] + list((thesis or {}).values())
     vals = [v for v in vals if v is not None]
     logy = bool(vals) and min(vals) > 0 and max(vals) / min(vals) > 20
@@ -145,28 +150,43 @@ def fig_tau_q(taus, qs, cells, metric: str, path: Path, title: str,
     cmap = matplotlib.colormaps["viridis"]
     for i, (along, lines, xname) in enumerate(((qs, taus, "q"), (taus, qs, "τ"))):
         ax = fig.add_subplot(1, 2, i + 1)
-        for li, l in enumerate(lines):
-            col = cmap(li / max(1, len(lines) - 1))
-            keys = [((l, x) if i == 0 else (x, l)) for x in along]
+        handles = []
+        for li, line in enumerate(lines):
+            col = cmap(0.9 * li / max(1, len(lines) - 1))
+            keys = [((line, x) if i == 0 else (x, line)) for x in along]
             pts = [(x, cells[k].metric(metric)) for x, k in zip(along, keys) if k in cells]
-            lab = f"τ = {l:g}" if i == 0 else f"q = {l:g}"
             if pts:
                 errorbar(ax, [p[0] for p in pts], [p[1] for p in pts], fmt="o-", color=col,
-                          label=lab, ms=4, lw=1.2)
+                         ms=4, lw=1.2)
             if thesis:
                 tp = [(x, thesis[k]) for x, k in zip(along, keys) if k in thesis]
                 if tp:
                     ax.plot([p[0] for p in tp], [p[1] for p in tp], "x--", color=col, lw=0.9,
-                            alpha=0.8, label=f"{lab} (thesis)")
-        ax.set_xlabel(xname)
-        ax.set_ylabel(metric + (" (log scale)" if logy else ""))
+                            alpha=0.8)
+            handles.append(Line2D([], [], color=col, lw=3,
+                                  label=f"{'τ' if i == 0 else 'q'} = {line:g}"))
+        handles.append(Line2D([], [], color="0.3", marker="o", ms=4, lw=1.2,
+                              label="toolkit (95% CI)"))
+        if thesis:
+            handles.append(Line2D([], [], color="0.3", marker="x", ls="--", lw=0.9,
+                                  label="thesis"))
+        if xname == "q" and min(along) == 0 and max(along) > 10:
+            ax.set_xscale("symlog", linthresh=1.0, linscale=0.6)
+            ax.xaxis.set_major_locator(FixedLocator(along))
+            ax.xaxis.set_minor_locator(NullLocator())
+            ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+        ax.set_xlabel(xname + (" (symmetric log scale: linear below 1)" if ax.get_xscale()
+                               == "symlog" else ""), fontsize=9)
+        ax.set_ylabel(metric + (" (log scale)" if logy else ""), fontsize=9)
         if logy:
             ax.set_yscale("log")
         ax.set_title(f"{metric} against {xname}, one line per {'τ' if i == 0 else 'q'}"
-                     + ("\n(toolkit: the q lines coincide — the same runs)" if i == 1 and same_over_q
-                        else ""), fontsize=9)
+                     + ("\n(toolkit: the q lines coincide, the same runs)" if i == 1 and same_over_q
+                        else ""), fontsize=9, loc="left")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=6.5, loc="upper left", bbox_to_anchor=(1.01, 1.0))
-    fig.suptitle(title + (" — solid: toolkit (95% CI), dashed: thesis" if thesis else " (95% CI)"),
-                 fontsize=10)
+        ax.tick_params(labelsize=8)
+        ax.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0),
+                  frameon=False)
+    heading(fig, title, "mean over seeds with its 95% interval" +
+            ("; solid: toolkit, dashed: thesis" if thesis else ""))
     return save_figure(fig, path)

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import os
 from datetime import datetime
 from pathlib import Path
 from typing import Any, Optional
@@ -61,6 +62,7 @@ def thesis_report(root: Path | str, *, console=None, timing: Optional[dict] = No
               "reconstructions (docs/model.md §1), and α, γ and the number of runs behind Table 7.1 "
               "are not stated in the thesis. Absolute numbers are therefore not expected to match; "
               "the claims (the shape of the results) are what can be checked.\n")
+    md.append(setup1_caveat(root))
     md.append(f"## Claims\n\n{counts['holds']} hold, {counts['does not hold']} do not hold, "
               f"{counts['unclear']} unclear"
               + (f", {counts['not run']} not run" if counts["not run"] else "") + ".\n")
@@ -109,6 +111,23 @@ def thesis_report(root: Path | str, *, console=None, timing: Optional[dict] = No
         console.print(f"[dim]wrote[/] {out} and {len(f71 + f72 + fk + fs)} figure(s) in {figdir}",
                       highlight=False)
     return out
+
+
+def setup1_caveat(root: Path) -> str:
+    """The caveat on the setup-1 verdicts, with a link to how each claim fares on other maps."""
+    docs = Path(__file__).resolve().parents[3] / "docs" / "robustness.md"
+    try:
+        link = f"[docs/robustness.md]({os.path.relpath(docs, Path(root).resolve())})"
+    except ValueError:  # another drive (Windows): no relative path
+        link = "docs/robustness.md"
+    if not docs.parent.is_dir():  # an installed package: no docs beside it
+        link = "docs/robustness.md in apf's repository"
+    return ("**Caveat on the setup-1 verdicts:** setup 1's map was chosen as the simplest map "
+            "on which the thesis' setup-1 findings hold (docs/model.md §1.4), so the verdicts of "
+            "the claims on Table 7.1, Table 7.2 and Fig. 7.8 are partly true by construction: "
+            "that the map was picked for them is why they hold, not evidence that they hold in "
+            f"general. How each claim fares on other maps, where apf can measure it: {link} "
+            "(`apf-robustness`).\n")
 
 
 def _timing_md(t: dict[str, Any]) -> str:

@@ -9,7 +9,7 @@ import numpy as np
 from ...measure.stats import aggregate
 from ..charts import fig_curves, fig_paths
 from ..jobs import Job, find_job
-from ..numbers import fci, fnum, in_ci
+from ..numbers import fci, fnum, in_ci, thesis_num
 from ..render import md_table, rich_table
 from ..sections.kappa import kappa_section
 from ..sections.levels import fig_levels
@@ -19,7 +19,7 @@ from .context import ThesisContext, greedy_traces_of, passes_through
 
 def _pair(thesis_v: float, m: dict[str, Any]) -> str:
     mark = {True: " ✓", False: "", None: ""}[in_ci(thesis_v, m)]
-    return f"{fnum(thesis_v)} / {fci(m)}{mark}"
+    return f"{thesis_num(thesis_v)} / {fci(m)}{mark}"
 
 
 def thesis_table71(ctx: ThesisContext, figdir: Path) -> tuple[str, list[Path], Any]:
@@ -34,9 +34,9 @@ def thesis_table71(ctx: ThesisContext, figdir: Path) -> tuple[str, list[Path], A
         for m in cols:
             tv = r["values"][m]
             if j is None:
-                row += [fnum(tv), "not run"]
+                row += [thesis_num(tv), "not run"]
                 continue
-            row += [fnum(tv), fci(j.metric(m)) + (" ✓" if in_ci(tv, j.metric(m)) else "")]
+            row += [thesis_num(tv), fci(j.metric(m)) + (" ✓" if in_ci(tv, j.metric(m)) else "")]
             total += 1
             inside += bool(in_ci(tv, j.metric(m)))
         rows.append(row)
@@ -50,7 +50,7 @@ def thesis_table71(ctx: ThesisContext, figdir: Path) -> tuple[str, list[Path], A
     if jobs:
         thesis_vals = {m: [r["values"][m] for r, _ in jobs] for m in cols}
         figs.append(fig_levels([j for _, j in jobs], [], figdir / "table7_1.png",
-                               "Table 7.1, setup 1: toolkit (bars, 95% CI) and thesis (◆)",
+                               "Table 7.1 (setup 1): toolkit against thesis",
                                thesis=thesis_vals, labels=[r["label"] for r, _ in jobs]))
         c = fig_curves([j for _, j in jobs], [r["label"] for r, _ in jobs],
                        figdir / "table7_1_curves.png", "Table 7.1 runs: learning curves")
@@ -90,7 +90,7 @@ def thesis_table72(ctx: ThesisContext, figdir: Path) -> tuple[str, list[Path], l
                 tmap[(tv, qv)] = th
                 j = cells.get((tv, qv))
                 if j is None:
-                    row.append(f"{fnum(th)} / not run")
+                    row.append(f"{thesis_num(th)} / not run")
                     continue
                 row.append(_pair(th, j.metric(m)))
                 total += 1
@@ -104,14 +104,17 @@ def thesis_table72(ctx: ThesisContext, figdir: Path) -> tuple[str, list[Path], l
     if cells:
         inv = q_invariance(sorted({k[0] for k in cells}), sorted({k[1] for k in cells}), cells)
         md.append(q_invariance_text(inv))
+        r5 = t["r_avg"][taus.index(5.0)] if 5.0 in taus and {1.0, 40.0} <= set(qs) else None
+        eg = (f" (e.g. r_avg {thesis_num(r5[qs.index(1.0)])} at q = 1 vs "
+              f"{thesis_num(r5[qs.index(40.0)])} at q = 40 for τ = 5)" if r5 else "")
         md.append("The toolkit's columns are equal because they are the same computation: with "
                   "the same seeds, 3b draws the same actions for every q. The thesis' differences "
-                  "between q columns (e.g. r_avg −230.6 at q = 1 vs −433.1 at q = 40 for τ = 5) "
-                  "are differences between independent random runs, not an effect of q.\n")
+                  f"between q columns{eg} are differences between independent random runs, not "
+                  "an effect of q.\n")
         ts, qq, _ = tau_q_grid(jobs)
         for m, fig in (("r_avg", "Fig. 7.11"), ("safmet", "Fig. 7.12")):
             figs.append(fig_tau_q(ts, qq, cells, m, figdir / f"table7_2_{m}.png",
-                                  f"{fig}: level 3b {m} over τ and q", thesis=thesis_maps[m]))
+                                  f"{fig}: level 3b, {m} over τ and q", thesis=thesis_maps[m]))
     return "\n".join(md), figs, console
 
 
@@ -253,8 +256,9 @@ def absolute_md(ctx: ThesisContext) -> str:
         if not ep:
             continue
         mx = lambda k: aggregate([float(v) for v in np.asarray(ep[k], float).max(axis=1)])  # noqa: E731
-        rows.append([r["label"], fnum(r["values"]["max_obstacle_hits_100"]), fci(mx("obstacle_hits")),
-                     fnum(r["values"]["max_wall_hits_100"]), fci(mx("wall_hits"))])
+        rows.append([r["label"], thesis_num(r["values"]["max_obstacle_hits_100"]),
+                     fci(mx("obstacle_hits")), thesis_num(r["values"]["max_wall_hits_100"]),
+                     fci(mx("wall_hits"))])
     if rows:
         out.append("\n  Table 7.1's \"max number\" read as the largest number of hits in one "
                    "episode (toolkit: per seed the max over its 2500 episodes, then mean ± 95%):\n\n"

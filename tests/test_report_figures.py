@@ -1,0 +1,172 @@
+"""The report's figures say what they show: bounded bands, labels clear of error bars,
+keys clear of bars, q = 0 apart from q = 1, paths on their cells with a seed key.
+
+Built from synthetic jobs (no training): each figure function is called as the report
+calls it, and the figure is caught before it is saved.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from apfcli.report import charts
+from apfcli.report.jobs import Job, flatten
+from apfcli.report.numbers import bounded
+from apfcli.report.sections import kappa, levels, tau_q
+
+MAP = ["....G", ".##..", ".....", "S...."]
+
+
+def metric(mean, half, n=4):
+    return {"mean": mean, "ci95": [mean - half, mean + half], "per_seed": [mean] * n, "n": n}
+
+
+def job(config: dict, metrics: dict, episodes: dict | None = None, traces=None, seeds=(0, 1, 2, 3)):
+    cfg = {"setup": {"name": "t"}, "level": {"name": "1"}, **config}
+    summary = {"config": cfg, "metrics": metrics, "seeds": list(seeds),
+               "world": {"map": MAP, "start": [1, 4], "goal": [5, 1]},
+               "greedy_trace": traces or []}
+    j = Job(path=Path("."), summary=summary, overrides=[], flat=flatten(cfg))
+    j._episodes = episodes
+    return j
+
+
+@pytest.fixture
+def caught(monkeypatch):
+    """The figures the report functions would save, by file name."""
+    figs = {}
+
+    def save(fig, path):
+        figs[Path(path).name] = fig
+        return Path(path)
+    for mod in (charts, kappa, levels, tau_q):
+        monkeypatch.setattr(mod, "save_figure", save)
+    return figs
+
+
+def _draw(fig):
+    fig.canvas.draw()
+    return fig.canvas.get_renderer()
+
+
+def test_curves_keep_a_rate_band_in_0_1_and_merge_identical_runs(caught):
+    rng = np.random.default_rng(0)
+    goal = (rng.random((3, 300)) < np.array([[0.02], [0.9], [0.98]])).astype(float)
+    ep = {"reward": rng.normal(size=(3, 300)), "goal": goal}
+    other = {"reward": ep["reward"] + 1, "goal": goal[::-1].copy()}
+    jobs = [job({"kappa": k}, {}, e) for k, e in ((20.0, ep), (25.0, ep), (5.0, other))]
+    charts.fig_curves(jobs, ["κ = 20", "κ = 25", "κ = 5"], Path("c.png"), "t")
+    fig = caught["c.png"]
+    _, goal_ax = fig.axes[:2]
+    for band in goal_ax.collections:
+        y = np.concatenate([p.vertices[:, 1] for p in band.get_paths()])
+        assert y.min() >= 0.0 and y.max() <= 1.0
+    assert [ln.get_label() for ln in goal_ax.lines] == ["κ = 20, 25 (the same runs)", "κ = 5"]
+    assert "episode" in goal_ax.get_xlabel() and "goal rate" in goal_ax.get_ylabel()
+
+
+def _kappa_series():
+    # κ = 5's point sits right of κ = 1's long vertical bar: a label at the usual place
+    # (up and to the right of its point) would lie on it
+    pts = []
+    for k, (r, rh, s) in {1.0: (-750, 25, 0.023), 5.0: (-905, 120, 0.0433),
+                          10.0: (-786, 100, 0.245), 15.0: (-847, 117, 2.0)}.items():
+        j = job({"kappa": k}, {"r_avg": metric(r, rh), "safmet": metric(s, s * 0.2)})
+        inv = 1 / s
+        pts.append({"kappa": k, "job": j, "r_avg": j.metric("r_avg"), "safmet": j.metric("safmet"),
+                    "inv_safmet": {"mean": inv, "ci95": [inv / 1.25, inv / 0.75], "n": 4}})
+    pts.append({**pts[0], "kappa": 1.2,
+                "r_avg": metric(-760, 300), "inv_safmet": {"mean": 50.0, "ci95": [49.0, 51.0]}})
+    return [("", pts)]
+
+
+def test_kappa_labels_cover_no_error_bar(caught):
+    kappa.fig_kappa_tradeoff(_kappa_series(), Path("k.png"))
+    fig = caught["k.png"]
+    ax = fig.axes[0]
+    r = _draw(fig)
+    bars = [c for c in ax.collections if type(c).__name__ == "LineCollection"]
+    pts = charts.segment_points(ax, bars)
+    labels = [t for t in ax.texts if t.get_text().startswith("κ = ")]
+    assert sorted(t.get_text() for t in labels) == ["κ = 1", "κ = 1.2", "κ = 10", "κ = 15",
+                                                    "κ = 5"]
+    for t in labels:
+        assert not charts._hits(t.get_window_extent(r), pts), t.get_text()
+
+
+def test_kappa_metrics_cut_the_goal_rate_interval_at_1(caught):
+    pts = [{"kappa": k, "job": job({"kappa": k}, {
+        "r_avg": metric(-800, 50), "safmet": metric(0.02, 0.05),
+        "goal_rate_last500": metric(0.97, 0.2)})} for k in (1.0, 5.0)]
+    kappa.fig_kappa_metrics([("", pts)], Path("m.png"))
+    fig = caught["m.png"]
+    for ax, top, bottom in ((fig.axes[1], None, 0.0), (fig.axes[2], 1.0, 0.0)):
+        segs = np.concatenate([np.asarray(s) for c in ax.collections for s in c.get_segments()])
+        assert segs[:, 1].min() >= bottom - 1e-12
+        if top is not None:
+            assert segs[:, 1].max() <= top + 1e-12
+    assert bounded("goal_rate_last500", {})["bounds"] == (0.0, 1.0)
+
+
+def test_table71_key_covers_no_bar(caught):
+    jobs = [job({"level": {"name": lv}}, {m: metric(v, v / 10) for m in levels.TABLE71_METRICS})
+            for lv, v in (("1", 1.0), ("4", 2.0), ("3c", 3.0))]
+    thesis = {m: [1.0, 2.0, 3.0] for m in levels.TABLE71_METRICS}
+    levels.fig_levels(jobs, [], Path("t.png"), "Table 7.1", thesis=thesis,
+                      labels=["1", "4", "3c"])
+    fig = caught["t.png"]
+    r = _draw(fig)
+    key = fig.legends[0].get_window_extent(r)
+    assert [t.get_text() for t in fig.legends[0].get_texts()] == [
+        "toolkit: mean, 95% interval", "thesis"]
+    for ax in fig.axes:
+        assert not key.overlaps(ax.get_window_extent(r))
+
+
+def test_tau_q_sets_q0_apart_from_q1_with_a_short_legend(caught):
+    taus, qs = [1.0, 5.0, 15.0, 20.0, 30.0], [0.0, 1.0, 20.0, 40.0, 60.0, 100.0]
+    cells = {(t, q): job({"tau": t, "q": q}, {"r_avg": metric(-900 - 10 * t, 30)})
+             for t in taus for q in qs}
+    thesis = {k: -300.0 for k in cells}
+    tau_q.fig_tau_q(taus, qs, cells, "r_avg", Path("q.png"), "Fig. 7.11", thesis=thesis)
+    fig = caught["q.png"]
+    ax_q = fig.axes[0]
+    _draw(fig)
+    x0, x1, x20 = ax_q.transData.transform([(0, 0), (1, 0), (20, 0)])[:, 0]
+    assert x1 - x0 > 25 and x20 - x1 > 25  # pixels: no two q values on top of each other
+    for ax, lines in ((fig.axes[0], taus), (fig.axes[1], qs)):
+        assert len(ax.get_legend().get_texts()) == len(lines) + 2
+
+
+def test_paths_are_small_multiples_on_cell_centres_with_a_seed_key(caught):
+    traces = [{"cells": [[1, 4], [2, 3], [3, 3], [4, 2], [5, 1]], "collisions": [],
+               "reaches_goal": True},
+              {"cells": [[1, 4], [1, 3]], "reaches_goal": False,
+               "collisions": [{"cell": [1, 3], "kind": "wall", "speed": 1.0}]}]
+    jobs = [job({"kappa": k}, {}, traces=traces, seeds=(0, 1)) for k in (2.0, 12.0)]
+    charts.fig_paths(jobs, ["κ = 2", "κ = 12"], Path("p.png"), "Setup 2")
+    fig = caught["p.png"]
+    panels = [ax for ax in fig.axes if ax.get_title(loc="left")]
+    assert [ax.get_title(loc="left") for ax in panels] == ["κ = 2: 1/2 reach G",
+                                                          "κ = 12: 1/2 reach G"]
+    assert all(ax.get_xlabel() == "x (column)" for ax in panels)
+    assert panels[0].get_ylabel() == "y (row)"
+    for ax in panels:
+        paths = [ln for ln in ax.lines if ln.get_linestyle() == "-"]
+        assert [ln.get_xydata().tolist() for ln in paths] == [
+            [[float(x), float(y)] for x, y in t["cells"]] for t in traces]
+    assert [t.get_text() for t in fig.legends[0].get_texts()] == ["seed 0", "seed 1", "collision"]
+
+
+def test_segment_box_test_is_exact():
+    from matplotlib.transforms import Bbox
+
+    box = Bbox.from_extents(10, 10, 20, 20)
+    seg = lambda *p: np.array([p], float).reshape(1, 2, 2)  # noqa: E731
+    assert charts._hits(box, seg(15, 0, 15, 100))  # a bar through it, no end inside
+    assert charts._hits(box, seg(12, 12, 12, 12))  # a point inside
+    assert not charts._hits(box, seg(5, 0, 5, 100))  # beside it
+    assert not charts._hits(box, seg(0, 25, 25, 50))  # a diagonal above its corner
+    assert charts._hits(box, seg(0, 0, 30, 30))  # a diagonal through it

@@ -33,8 +33,8 @@ THESIS_PARALLEL ?= auto
 reproduce-thesis: $(STAMP)  ## rerun the thesis' tables and claims: outputs/thesis/REPORT.md
 	$(BIN)/python -m apfcli.report --reproduce outputs/thesis --parallel $(THESIS_PARALLEL) $(foreach s,$(THESIS_SET),--set $(s))
 
-bench: $(STAMP)  ## time the trainer (ns per agent-move, B = 1..1024, memory) and the Table 7.2 sweep; writes docs/performance.md
-	$(BIN)/python benchmarks/bench.py --sweep --write-doc docs/performance.md $(BENCH_ARGS)
+bench: $(STAMP)  ## time the trainer (ns per agent-move, B = 1..1024, memory), the Table 7.2 sweep and the figures; writes docs/performance.md
+	$(BIN)/python benchmarks/bench.py --sweep --figures --write-doc docs/performance.md $(BENCH_ARGS)
 
 REV ?= HEAD~1
 bench-compare: $(STAMP)  ## the trainer of this tree against commit REV, interleaved (REV=<commit>)

@@ -287,11 +287,21 @@ def main(argv=None) -> None:
                    "PAGE's generated block (`make bench`: docs/performance.md)")
     p.add_argument("--against", metavar="REV", help="compare the trainer with commit REV "
                    "(interleaved repetitions) instead of the usual tables")
+    p.add_argument("--figures", action="store_true", help="also time the figures: per run, "
+                   "the default run with and without, the Table 7.2 sweep with them, "
+                   "make reproduce-thesis (benchmarks/figures_bench.py); with --against, "
+                   "side by side with REV")
     p.add_argument("--one", nargs=3, metavar=("LEVEL", "B", "EPISODES"), help=argparse.SUPPRESS)
+    p.add_argument("--figures-one", type=int, metavar="SEEDS", help=argparse.SUPPRESS)
     args = p.parse_args(argv)
     if args.one:
         level, batch, episodes = args.one
         print(json.dumps(one(level, int(batch), int(episodes))))
+        return
+    if args.figures_one:
+        import figures_bench
+
+        print(json.dumps(figures_bench.figures_once(args.figures_one)))
         return
 
     from rich.console import Console
@@ -299,7 +309,8 @@ def main(argv=None) -> None:
     console = Console(width=max(Console().width, 120), record=bool(args.write_doc))
     console.rule("apf trainer benchmark")
     if args.against:
-        compare(args, console)
+        if not args.no_throughput:
+            compare(args, console)
     else:
         if not args.no_default:
             default_run(args, console)
@@ -307,6 +318,11 @@ def main(argv=None) -> None:
             throughput(args, console)
         if args.sweep:
             sweep(args, console)
+    if args.figures:  # what figures cost (benchmarks/figures_bench.py)
+        import figures_bench
+
+        console.rule("figures")
+        figures_bench.section(args, console, checkout(args.against) if args.against else None)
     if args.write_doc:
         from apfcli.report.docblock import replace_block
 

@@ -27,7 +27,7 @@ test: $(STAMP)  ## run the test suite
 # every thesis preset (conf/experiment/), then apf-report on each, then
 # outputs/thesis/REPORT.md; uses hydra/launcher=batched when it is installed.
 # THESIS_SET="episodes=300 seeds=2" adds overrides to every sweep (a quick look);
-# THESIS_PARALLEL=N runs N sweeps at a time (auto: 1 batched, else min(2, CPUs)).
+# THESIS_PARALLEL=N runs N sweeps at a time, the largest first (auto: min(2, CPUs)).
 THESIS_SET      ?=
 THESIS_PARALLEL ?= auto
 reproduce-thesis: $(STAMP)  ## rerun the thesis' tables and claims: outputs/thesis/REPORT.md

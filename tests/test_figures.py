@@ -83,3 +83,15 @@ def test_cli_draws_then_reports_and_refuses_bad_combinations(runs, tmp_path):
     p = subprocess.run([sys.executable, "-m", "apfcli.report", "--job-figures", "--parallel", "0",
                         str(tmp_path / "sweep")], capture_output=True, text=True)
     assert p.returncode == 2 and "--parallel" in p.stderr
+
+
+def test_the_3d_potential_is_an_option_beside_the_run(runs, tmp_path, capsys):
+    from apfcli.report import potential3d
+
+    root, _ = runs
+    assert potential3d.main([str(root / "ref")]) == 0
+    out = root / "ref" / "figures" / "potential_3d.png"
+    assert out.stat().st_size > 1000 and str(out) in capsys.readouterr().out
+    assert potential3d.main([str(tmp_path / "nope")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "no such directory" in err

@@ -170,3 +170,46 @@ def test_segment_box_test_is_exact():
     assert not charts._hits(box, seg(5, 0, 5, 100))  # beside it
     assert not charts._hits(box, seg(0, 25, 25, 50))  # a diagonal above its corner
     assert charts._hits(box, seg(0, 0, 30, 30))  # a diagonal through it
+
+
+def test_kappa_metrics_draw_a_repeated_run_as_one_point(caught):
+    # κ = 25 and 30 are bit for bit κ = 20's runs (level 4): not new points on the trend
+    rng = np.random.default_rng(1)
+    same = {"reward": rng.normal(size=(4, 50)), "goal": np.ones((4, 50))}
+    other = {"reward": same["reward"] - 1, "goal": np.zeros((4, 50))}
+    ms = {"r_avg": metric(-800, 50), "safmet": metric(0.5, 0.1),
+          "goal_rate_last500": metric(0.5, 0.1)}
+    pts = [{"kappa": k, "job": job({"kappa": k}, ms, e)}
+           for k, e in ((5.0, other), (20.0, same), (25.0, same), (30.0, same))]
+    kappa.fig_kappa_metrics([("", pts)], Path("m.png"))
+    fig = caught["m.png"]
+    for ax in fig.axes[:3]:
+        trend = ax.lines[0]
+        repeats = [ln for ln in ax.lines if ln.get_linestyle() == ":"]
+        assert list(trend.get_xdata()) == [5.0, 20.0]
+        assert sorted(ln.get_xdata()[-1] for ln in repeats) == [25.0, 30.0]
+        assert all(ln.get_markerfacecolor() == "white" and ln.get_xdata()[0] == 20.0
+                   for ln in repeats)
+    assert "the same runs" in fig.texts[1].get_text()
+
+
+def test_paths_of_the_same_runs_share_one_panel(caught):
+    traces = [{"cells": [[1, 4], [2, 3], [3, 3], [4, 2], [5, 1]], "collisions": [],
+               "reaches_goal": True}]
+    same = {"reward": np.arange(6.0).reshape(1, 6), "goal": np.ones((1, 6))}
+    other = {"reward": -same["reward"], "goal": np.zeros((1, 6))}
+    jobs = [job({"kappa": k}, {}, e, traces=traces, seeds=(0,))
+            for k, e in ((5.0, other), (20.0, same), (25.0, same))]
+    charts.fig_paths(jobs, ["kappa=5", "kappa=20", "kappa=25"], Path("p.png"), "Greedy paths")
+    panels = [ax for ax in caught["p.png"].axes if ax.get_title(loc="left")]
+    assert [ax.get_title(loc="left") for ax in panels] == [
+        "kappa=5: 1/1 reach G", "kappa=20, 25 (the same runs): 1/1 reach G"]
+    assert all(ax.get_xlabel() == "x (column)" for ax in panels)
+
+
+def test_a_path_panel_with_none_below_has_its_x_label(caught):
+    traces = [{"cells": [[1, 4], [1, 3]], "collisions": [], "reaches_goal": False}]
+    jobs = [job({"kappa": float(k)}, {}, traces=traces, seeds=(0,)) for k in range(5)]
+    charts.fig_paths(jobs, [f"κ = {k}" for k in range(5)], Path("p.png"), "t")
+    panels = [ax for ax in caught["p.png"].axes if ax.get_title(loc="left")]
+    assert [bool(ax.get_xlabel()) for ax in panels] == [False, True, True, True, True]

@@ -41,31 +41,38 @@ def errorbar(ax, xs, metrics, **kw):
     return ax.errorbar(xs, ys, yerr=yerr, capsize=3, **kw)
 
 
-def same_runs(jobs: Sequence[Job], labels: Sequence[str], keys=("reward", "goal")):
-    """[(job, label)] with jobs whose episodes are bit for bit the same merged into one
-    entry, their labels joined ("κ = 20, 25, 30, 35"); jobs without episodes stay apart."""
-    out: list[tuple[Job, list[str]]] = []
+def first_same_run(jobs: Sequence[Job], keys=("reward", "goal")) -> list[int]:
+    """For each job, the index of the first job whose episodes (and seeds) are bit for bit
+    its own: itself unless an earlier job is the same run (e.g. every κ above a map's
+    largest |P_act|); jobs without episodes are their own."""
+    first: list[int] = []
     seen: dict[bytes, int] = {}
-    for j, lab in zip(jobs, labels):
+    for i, j in enumerate(jobs):
         ep = j.episodes()
         key = b"".join(np.ascontiguousarray(ep[k]).tobytes() for k in keys) + \
             repr(j.seeds).encode() if ep and all(k in ep for k in keys) else None
-        if key is not None and key in seen:
-            out[seen[key]][1].append(lab)
-            continue
-        if key is not None:
-            seen[key] = len(out)
-        out.append((j, [lab]))
-    return [(j, _join(labs)) for j, labs in out]
+        first.append(seen.setdefault(key, i) if key is not None else i)
+    return first
+
+
+def same_runs(jobs: Sequence[Job], labels: Sequence[str], keys=("reward", "goal")):
+    """[(job, label)] with jobs whose episodes are bit for bit the same merged into one
+    entry, their labels joined ("κ = 20, 25, 30, 35"); jobs without episodes stay apart."""
+    groups: dict[int, list[str]] = {}
+    for i, lab in zip(first_same_run(jobs, keys), labels):
+        groups.setdefault(i, []).append(lab)
+    return [(jobs[i], _join(labs)) for i, labs in groups.items()]
 
 
 def _join(labels: list[str]) -> str:
-    """"κ = 20", "κ = 25" -> "κ = 20, 25 (the same runs)"; other labels joined by " = "."""
+    """"κ = 20", "κ = 25" -> "κ = 20, 25 (the same runs)" (and "kappa=20", "kappa=25" ->
+    "kappa=20, 25 (the same runs)"); other labels joined by " = "."""
     if len(labels) == 1:
         return labels[0]
-    head = labels[0].rsplit(" ", 1)[0] if " " in labels[0] else ""
-    if head and all(lab.rsplit(" ", 1)[0] == head for lab in labels):
-        return f"{head} {', '.join(lab.rsplit(' ', 1)[1] for lab in labels)} (the same runs)"
+    for sep in (" ", "="):
+        head = labels[0].rsplit(sep, 1)[0] if sep in labels[0] else ""
+        if head and all(sep in lab and lab.rsplit(sep, 1)[0] == head for lab in labels):
+            return f"{head}{sep}{', '.join(lab.rsplit(sep, 1)[1] for lab in labels)} (the same runs)"
     return " = ".join(labels) + " (the same runs)"
 
 
@@ -143,7 +150,10 @@ def fig_paths(jobs: Sequence[Job], labels: Sequence[str], path: Path, title: str
               mark: Optional[Sequence[int]] = None) -> Optional[Path]:
     """Every seed's final greedy path (summary greedy_trace) over the map, one small panel
     per job: a shade for how many seeds' paths visit a cell, each path see-through in its
-    seed's colour (legend), collisions ×, `mark` (a cell) outlined."""
+    seed's colour (legend), collisions ×, `mark` (a cell) outlined. Jobs that are bit for
+    bit the same runs share one panel."""
+    merged = same_runs(jobs, labels)
+    jobs, labels = [j for j, _ in merged], [lab for _, lab in merged]
     if not jobs or len(jobs) > MAX_PATH_PANELS:
         return None
     grids = []
@@ -175,7 +185,7 @@ def fig_paths(jobs: Sequence[Job], labels: Sequence[str], path: Path, title: str
         reached = _path_panel(ax, grid, traces, mark, [pal.get(s, "k") for s in j.seeds])
         g.cell_axes(ax, grid, labels=False)
         ax.tick_params(labelsize=6)
-        if r == nrow - 1:
+        if i + ncol >= n:  # no panel below this one
             ax.set_xlabel("x (column)", fontsize=8)
         if c == 0:
             ax.set_ylabel("y (row)", fontsize=8)

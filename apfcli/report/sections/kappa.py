@@ -8,7 +8,8 @@ from typing import Any, Optional, Sequence
 import numpy as np
 
 from ...figures.canvas import heading, new_figure, save_figure, top_margin
-from ..charts import error_bars, errorbar, fig_curves, place_labels, segment_points
+from ..charts import (error_bars, errorbar, fig_curves, first_same_run, place_labels,
+                      segment_points)
 from ..jobs import Job, group_by, group_title
 from ..numbers import ci_of, fci, reciprocal
 from ..render import md_table, rich_table
@@ -159,8 +160,11 @@ def fig_kappa_tradeoff(series, path: Path, title: str = "") -> Path:
 
 def fig_kappa_metrics(series, path: Path) -> Path:
     """r_avg, safmet and the late goal rate against κ, with 95% intervals (cut at the
-    values each can take: safmet ≥ 0, a rate in [0, 1])."""
+    values each can take: safmet ≥ 0, a rate in [0, 1]); a κ whose runs are bit for bit an
+    earlier κ's (level 4 above the map's largest |P_act|, docs/model.md §1.4) is an open marker
+    off the trend line, not a new point on it."""
     h = 4.2
+    repeats = False
     fig = new_figure(11, h, left=0.07, right=0.98, bottom=0.14, top=top_margin(h, 0.15),
                      wspace=0.28)
     for i, (m, lab) in enumerate((("r_avg", "r_avg (mean episode reward)"),
@@ -168,8 +172,16 @@ def fig_kappa_metrics(series, path: Path) -> Path:
                                   ("goal_rate_last500", "goal rate, last 500 episodes"))):
         ax = fig.add_subplot(1, 3, i + 1)
         for name, pts in series:
-            errorbar(ax, [p["kappa"] for p in pts], [p["job"].metric(m) for p in pts], fmt="o-",
-                     label=name or None)
+            first = first_same_run([p["job"] for p in pts])
+            own = [p for k, p in enumerate(pts) if first[k] == k]
+            eb = errorbar(ax, [p["kappa"] for p in own], [p["job"].metric(m) for p in own],
+                          fmt="o-", label=name or None)
+            for k, p in enumerate(pts):  # a repeat is one point, not a new one on the trend
+                if first[k] != k:
+                    y = error_bars(pts[first[k]]["job"].metric(m))[0]
+                    ax.plot([pts[first[k]]["kappa"], p["kappa"]], [y, y], ":", marker="o",
+                            mfc="white", color=eb[0].get_color(), lw=1, markevery=[1])
+                    repeats = True
         ax.set_xlabel("κ", fontsize=9)
         ax.set_title(lab, fontsize=9, loc="left")
         if m == "goal_rate_last500":
@@ -179,5 +191,6 @@ def fig_kappa_metrics(series, path: Path) -> Path:
     if any(n for n, _ in series):
         ax.legend(fontsize=7)
     heading(fig, "Level 1 against κ", "mean over seeds with its 95% interval, cut at the values "
-            "the metric can take")
+            "the metric can take" + (" · open: the same runs, bit for bit, as the first κ of "
+                                     "the dotted line" if repeats else ""))
     return save_figure(fig, path)

@@ -29,14 +29,14 @@ test: $(STAMP)  ## run the test suite (TEST_ARGS= for one process)
 # every thesis preset (conf/experiment/), then apf-report on each, then
 # outputs/thesis/REPORT.md; uses hydra/launcher=batched when it is installed.
 # THESIS_SET="episodes=300 seeds=2" adds overrides to every sweep (a quick look);
-# THESIS_PARALLEL=N runs N sweeps at a time (auto: 1 batched, else min(2, CPUs)).
+# THESIS_PARALLEL=N runs N sweeps at a time, the largest first (auto: min(2, CPUs)).
 THESIS_SET      ?=
 THESIS_PARALLEL ?= auto
 reproduce-thesis: $(STAMP)  ## rerun the thesis' tables and claims: outputs/thesis/REPORT.md
 	$(BIN)/python -m apfcli.report --reproduce outputs/thesis --parallel $(THESIS_PARALLEL) $(foreach s,$(THESIS_SET),--set $(s))
 
-bench: $(STAMP)  ## time the trainer (ns per agent-move, B = 1..1024, memory), the Table 7.2 sweep and the Gymnasium env; writes docs/performance.md, docs/gymnasium.md
-	$(BIN)/python benchmarks/bench.py --sweep --write-doc docs/performance.md $(BENCH_ARGS)
+bench: $(STAMP)  ## time the trainer (ns per agent-move, B = 1..1024, memory), the Table 7.2 sweep, the figures and the Gymnasium env; writes docs/performance.md, docs/gymnasium.md
+	$(BIN)/python benchmarks/bench.py --sweep --figures --write-doc docs/performance.md $(BENCH_ARGS)
 	$(BIN)/python benchmarks/env_bench.py --write-doc docs/gymnasium.md
 
 REV ?= HEAD~1

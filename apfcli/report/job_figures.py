@@ -35,12 +35,18 @@ def draw(outdir: Path | str) -> tuple[str, Optional[str]]:
     outdir = Path(outdir)
     try:
         config, world, results = rundir.load_results(outdir)
-        paths = write_figures(outdir, world, results, title=rundir.figure_title(config),
-                              eval_every=int(config["eval_every"]))
+        paths = write_figures(outdir, world, results, config=config)
         rundir.add_files(outdir, [str(p.relative_to(outdir)) for p in paths])
     except (ValueError, KeyError, OSError) as e:
         return str(outdir), str(e)
     return str(outdir), None
+
+
+def _one_process() -> None:
+    """In a worker of the pool: one of several processes, it renders its figures alone."""
+    from ..figures import run_figures
+
+    run_figures.PROCESSES = 1
 
 
 def draw_all(jobs: Sequence[Path], processes: int = 0, progress=None) -> list[tuple[str, str]]:
@@ -57,9 +63,9 @@ def draw_all(jobs: Sequence[Path], processes: int = 0, progress=None) -> list[tu
     else:
         import importlib
 
-        importlib.import_module("apfcli.figures.run_figures")  # imported once, before the fork
-
-        pool = mp.get_context("fork").Pool(n)
+        run_figures = importlib.import_module("apfcli.figures.run_figures")  # once, before the fork
+        run_figures.load()
+        pool = mp.get_context("fork").Pool(n, initializer=_one_process)
         outcomes = pool.imap_unordered(draw, jobs)
     try:
         for d, err in outcomes:

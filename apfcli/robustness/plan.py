@@ -1,0 +1,199 @@
+"""A robustness study's plan: the family's maps, the claims, and the apf configs they need.
+
+Each claim of the thesis data file names the preset it reads (`experiment`,
+conf/experiment/<preset>.yaml). The plan expands each preset's sweep as Hydra's basic
+sweeper does, composes every job once with the study's seeds and episodes, and keeps each
+distinct config once (Table 7.1's κ = 15 row is also a point of the κ sweep). Per map, only
+the map changes: every config of one world group trains in one trainer batch.
+"""
+from __future__ import annotations
+
+import copy
+import json
+from dataclasses import dataclass, field
+from typing import Any, Optional, Sequence
+
+from ..config import ConfigError, own_hydra, register_configs, to_plain, validate
+from ..learn import AgentSpec, Shared
+from ..report.thesis.context import load_thesis
+from ..run import agent_specs, shared_of
+from ..world.families import Family, FamilyMap, sample_many
+
+# config keys that are the same world for the trainer (its tables) besides the map
+WORLD_KEYS = ("potential", "reward", "goal", "vmax")
+
+
+@dataclass
+class Config:
+    """One distinct apf config of the study: trained once per map."""
+
+    plain: dict  # resolved, its setup.map replaced by each map's rows
+    specs: list[AgentSpec]
+    shared: Shared
+    group: str  # configs of one group share a world and a trainer batch
+
+
+@dataclass
+class PresetJob:
+    """One job of a preset's sweep, as the claims see it."""
+
+    preset: str
+    num: int
+    overrides: list[str]
+    config: int  # index into Plan.configs
+
+
+@dataclass
+class Plan:
+    """Everything a map's study needs, the same in every worker process."""
+
+    family: Family
+    family_dict: dict
+    settings: dict  # maps, seeds, seed, episodes, map_seed, set
+    thesis: dict
+    claims: list[dict]  # data-file entries of the selected claims
+    configs: list[Config]
+    jobs: list[PresetJob]
+    maps: list[FamilyMap] = field(default_factory=list)
+
+    @property
+    def groups(self) -> list[list[int]]:
+        """Config indices per world group, in order."""
+        out: dict[str, list[int]] = {}
+        for i, c in enumerate(self.configs):
+            out.setdefault(c.group, []).append(i)
+        return list(out.values())
+
+    @property
+    def agents(self) -> int:
+        """Agents trained per map."""
+        return sum(len(c.specs) for c in self.configs)
+
+    def signature(self) -> dict:
+        """What makes two studies the same (resume compares it)."""
+        return {"family": self.family_dict, "settings": self.settings,
+                "claims": [c["id"] for c in self.claims],
+                "configs": [c.plain for c in self.configs]}
+
+
+def select_claims(thesis: dict, wanted: Any, setups: dict[str, str], family: Family) -> list[dict]:
+    """The claims of the data file a study evaluates: `all` = every claim whose preset runs on
+    the family's setup; else the ids listed (any preset)."""
+    claims = thesis.get("claims", [])
+    ids = [c["id"] for c in claims]
+    if wanted in (None, "all", "") or wanted == ["all"]:
+        picked = [c for c in claims if setups.get(c.get("experiment", "")) == family.setup]
+        if not picked:
+            raise ConfigError(f"claims: no claim of the thesis data runs on setup {family.setup!r} "
+                              f"(family {family.name}); name some with claims=[id,...]")
+        return picked
+    names = [wanted] if isinstance(wanted, str) else [str(w) for w in wanted]
+    unknown = [n for n in names if n not in ids]
+    if unknown:
+        mine = [c["id"] for c in claims if setups.get(c.get("experiment", "")) == family.setup]
+        raise ConfigError(f"claims: unknown claim {unknown[0]!r} (claims of family {family.name}: "
+                          f"{', '.join(mine) or 'none'}; all: {', '.join(ids)})")
+    return [c for c in claims if c["id"] in names]
+
+
+def _compose(overrides: list[str], hydra_config: bool = False):
+    from hydra import compose
+
+    return compose(config_name="config", overrides=overrides, return_hydra_config=hydra_config)
+
+
+def preset_sweep(preset: str) -> list[list[str]]:
+    """The job overrides of a preset's basic sweep (conf/experiment/<preset>.yaml)."""
+    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    master = _compose([f"+experiment={preset}"], hydra_config=True)
+    params = master.hydra.sweeper.get("params") or {}
+    parsed = OverridesParser.create().parse_overrides([f"{k}={v}" for k, v in params.items()])
+    return [list(j) for j in BasicSweeper.split_arguments(parsed, None)[0]] or [[]]
+
+
+def preset_setup(preset: str) -> str:
+    """The setup a preset runs on."""
+    return str(_compose([f"+experiment={preset}"]).setup.name)
+
+
+class _Composer:
+    """A preset job's config as Hydra composes it, fast: jobs that choose the same config
+    groups share one composition, and each job's value overrides (`kappa=5`) are set on a
+    copy of it, as Hydra sets them after the defaults list."""
+
+    def __init__(self, common: list[str]):
+        from importlib import resources
+
+        self.common = common
+        self.conf = resources.files("apfcli.conf")
+        self.bases: dict[tuple, Any] = {}
+
+    def _is_group(self, override: str) -> bool:
+        key = override.split("=", 1)[0].lstrip("+~")
+        return self.conf.joinpath(key).is_dir()
+
+    def __call__(self, preset: str, job: list[str]):
+        from hydra.core.override_parser.overrides_parser import OverridesParser
+        from omegaconf import OmegaConf, open_dict
+
+        groups = tuple(o for o in job if self._is_group(o))
+        base = self.bases.get((preset, groups))
+        if base is None:
+            base = self.bases[(preset, groups)] = _compose([f"+experiment={preset}", *groups, *self.common])
+        cfg = copy.deepcopy(base)
+        for o in OverridesParser.create().parse_overrides([o for o in job if o not in groups]):
+            with open_dict(cfg):
+                OmegaConf.update(cfg, o.key_or_group, o.value(), merge=True)
+        return cfg
+
+
+def _hydra_line(ex: Exception) -> str:
+    from ..preflight import hydra_error_line
+
+    return hydra_error_line(ex)
+
+
+def make_plan(family_dict: dict, settings: dict, wanted_claims: Any = "all",
+              thesis: Optional[dict] = None, extra: Sequence[str] = ()) -> Plan:
+    """The whole study, validated before anything runs: the family and its maps, the
+    claims, every preset job composed with the study's seeds and episodes (ConfigError)."""
+    from hydra import initialize_config_module
+
+    fam = Family.of(family_dict)
+    thesis = load_thesis() if thesis is None else thesis
+    register_configs()
+    presets_of = {c.get("experiment", "") for c in thesis.get("claims", [])}
+    common = [f"seeds={settings['seeds']}", f"seed={settings['seed']}",
+              f"episodes={settings['episodes']}", "plots=false", "progress=false", *extra]
+    configs: list[Config] = []
+    index: dict[str, int] = {}
+    jobs: list[PresetJob] = []
+    with own_hydra(), initialize_config_module(config_module="apfcli.conf", version_base="1.3"):
+        try:
+            setups = {p: preset_setup(p) for p in sorted(presets_of) if p}
+        except Exception as ex:  # noqa: BLE001 — a preset that fails to compose
+            raise ConfigError(_hydra_line(ex)) from ex
+        claims = select_claims(thesis, wanted_claims, setups, fam)
+        compose = _Composer(common)
+        for preset in dict.fromkeys(c["experiment"] for c in claims):
+            for num, job in enumerate(preset_sweep(preset)):
+                try:
+                    cfg = compose(preset, job)
+                    validate(cfg)
+                except ConfigError as e:
+                    raise ConfigError(f"{e} (preset {preset}, job {' '.join(job)})") from e
+                except Exception as ex:  # noqa: BLE001 — Hydra's and OmegaConf's own errors
+                    raise ConfigError(f"{_hydra_line(ex)} (preset {preset})") from ex
+                plain = to_plain(cfg)
+                key = json.dumps({k: v for k, v in plain.items() if k != "setup"}, sort_keys=True)
+                if key not in index:
+                    group = json.dumps([{k: plain[k] for k in WORLD_KEYS},
+                                        repr(shared_of(cfg))], sort_keys=True)
+                    index[key] = len(configs)
+                    configs.append(Config(plain, agent_specs(cfg), shared_of(cfg), group))
+                jobs.append(PresetJob(preset, num, list(job), index[key]))
+    plan = Plan(fam, dict(family_dict), dict(settings), thesis, claims, configs, jobs)
+    plan.maps = sample_many(fam, int(settings["maps"]), int(settings["map_seed"]))
+    return plan

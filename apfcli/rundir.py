@@ -7,6 +7,7 @@ reason and how far it got. summary.json is strict JSON: a non-finite number is n
 """
 from __future__ import annotations
 
+import functools
 import io
 import json
 import platform
@@ -31,6 +32,11 @@ RESUME_IGNORES = ("resume", "progress")
 
 def versions() -> dict[str, str]:
     """Python's and the packages' versions, for summary.json."""
+    return dict(_versions())
+
+
+@functools.lru_cache(maxsize=1)  # importlib.metadata costs ~0.1 s a call; a study writes many
+def _versions() -> dict[str, str]:
     out = {"python": platform.python_version()}
     for pkg in ("apf", "numpy", "hydra-core", "omegaconf", "matplotlib", "rich"):
         try:

@@ -108,7 +108,7 @@ def test_the_cycle_finder_finds_a_cycle():
 LAYERS = ["apfcli.errors", "apfcli.world", "apfcli.agent", "apfcli.learn", "apfcli.measure",
           "apfcli.overrides", "apfcli.config", "apfcli.run", "apfcli.atomic", "apfcli.rundir",
           "apfcli.figures", "apfcli.preflight", "apfcli.cli", "apfcli.report", "apfcli.gym",
-          "hydra_plugins"]
+          "hydra_plugins", "apfcli.robustness"]
 
 
 def _layer(m: str) -> int:
@@ -183,6 +183,12 @@ def test_claim_registry_and_thesis_data_agree():
     assert set(ids) == set(CLAIMS)
     assert all(c["experiment"] in PRESETS for c in claims)
     assert all(CLAIMS[i].__doc__ or True for i in ids)
+
+
+def test_map_families_are_named_like_their_files():
+    names = {yaml.safe_load(f.read_text())["name"]: f.stem
+             for f in (ROOT / "conf" / "mapfamily").glob("*.yaml")}
+    assert names and all(n == stem for n, stem in names.items())
 
 
 def test_report_sections_are_registered_in_order():

@@ -78,7 +78,8 @@ def statistic_of(ctx, claim: dict, v: Verdict) -> tuple[Optional[float], Any, st
     if neither the rule nor STATISTICS gives one."""
     own = getattr(v, "statistic", None)
     if isinstance(own, (int, float)) and not isinstance(own, bool):
-        return _num(own), getattr(v, "threshold", None), str(getattr(v, "statistic_is", "") or "the rule's statistic")
+        what = str(getattr(v, "statistic_is", "") or "the rule's statistic")
+        return _num(own), getattr(v, "threshold", None), what
     fn = STATISTICS.get(claim["id"])
     if fn is None or v.verdict == "not run":
         return None, None, ""

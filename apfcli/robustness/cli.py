@@ -28,7 +28,8 @@ from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 from rich.console import Console
 from rich.markup import escape
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn,
+                           TimeRemainingColumn)
 
 from ..atomic import atomic_write_json
 from ..config import ConfigError, to_plain
@@ -192,8 +193,9 @@ def study(cfg: DictConfig) -> Optional[dict]:
         _clean(out)
         fail(str(e))
     workers = workers_of(int(cfg.workers))
-    meta = {"family": fam.name, "setup": fam.setup, **plan.settings, "claims_selected": [c["id"] for c in plan.claims],
-            "configs": len(plan.configs), "agents": plan.agents, "workers": workers,
+    meta = {"family": fam.name, "setup": fam.setup, **plan.settings,
+            "claims_selected": [c["id"] for c in plan.claims], "configs": len(plan.configs),
+            "agents": plan.agents, "workers": workers,
             "cpus": os.cpu_count(), "fixed_map": _fixed_map(fam)}
     atomic_write_json(out / STUDY, {"signature": plan.signature(), "meta": meta, "claims": plan.claims})
     mine = shard_of(len(plan.maps), None if cfg.shard is None else int(cfg.shard), int(cfg.shards))

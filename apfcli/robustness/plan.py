@@ -171,8 +171,9 @@ def make_plan(family_dict: dict, settings: dict, wanted_claims: Any = "all",
     index: dict[str, int] = {}
     jobs: list[PresetJob] = []
     with own_hydra(), initialize_config_module(config_module="apfcli.conf", version_base="1.3"):
-        try:
-            setups = {p: preset_setup(p) for p in sorted(presets_of) if p}
+        try:  # which preset runs on which setup: needed only to pick "all" claims
+            setups = ({p: preset_setup(p) for p in sorted(presets_of) if p}
+                      if wanted_claims in (None, "all", "", ["all"]) else {})
         except Exception as ex:  # noqa: BLE001 — a preset that fails to compose
             raise ConfigError(_hydra_line(ex)) from ex
         claims = select_claims(thesis, wanted_claims, setups, fam)

@@ -37,32 +37,41 @@ def study_map(plan: Plan, index: int) -> dict[str, Any]:
     """Train every config of the plan on map `index` and judge every claim there."""
     m: FamilyMap = plan.maps[index]
     t0 = time.perf_counter()
+    runs = train_map(plan, index)
+    train_s = sum({id(r.results[0]): r.train_time_s for r in runs.values() if r.results}.values())
+    verdicts = judge_map(plan, index, runs)
+    return finite({"index": index, "seed": m.seed, "map": list(m.rows), "values": m.values,
+                   "marks": m.marks, "verdicts": verdicts, "agents": plan.agents,
+                   "train_s": train_s, "wall_s": time.perf_counter() - t0, "complete": True})
+
+
+def train_map(plan: Plan, index: int) -> dict[int, Run]:
+    """Every config of the plan trained on map `index`: one trainer batch per world group."""
+    rows = plan.maps[index].rows
     runs: dict[int, Run] = {}
-    train_s = 0.0
     for idxs in plan.groups:
-        base = _with_map(plan.configs[idxs[0]].plain, m.rows)
-        world = world_from_config(OmegaConf.create(base))
+        world = world_from_config(OmegaConf.create(_with_map(plan.configs[idxs[0]].plain, rows)))
         specs = [s for i in idxs for s in plan.configs[i].specs]
         results = train_batch(world, specs, plan.configs[idxs[0]].shared)
-        train_s += results[0].train_time_s if results else 0.0
         at = 0
         for i in idxs:
-            cfg = _with_map(plan.configs[i].plain, m.rows)
-            n = len(plan.configs[i].specs)
-            res = results[at:at + n]
-            at += n
+            cfg = _with_map(plan.configs[i].plain, rows)
+            res = results[at:at + len(plan.configs[i].specs)]
+            at += len(res)
             seeds = [int(cfg["seed"]) + k for k in range(int(cfg["seeds"]))]
             runs[i] = Run(cfg, world, res, mt.run_metrics(world, res), seeds,
                           res[0].train_time_s, 0.0)
+    return runs
+
+
+def judge_map(plan: Plan, index: int, runs: dict[int, Run]) -> dict[str, dict]:
+    """Every claim of the plan on map `index`, by its registered rule over the runs as Jobs."""
     jobs: dict[str, list] = {}
     for pj in plan.jobs:
         jobs.setdefault(pj.preset, []).append(
             job_of(runs[pj.config], f"map{index}/{pj.preset}/{pj.num}", str(pj.num), pj.overrides))
     ctx = MemoryContext(jobs, plan.thesis)
-    verdicts = {c["id"]: judge(ctx, c, m.marks) for c in plan.claims}
-    return finite({"index": index, "seed": m.seed, "map": list(m.rows), "values": m.values,
-                   "marks": m.marks, "verdicts": verdicts, "agents": plan.agents,
-                   "train_s": train_s, "wall_s": time.perf_counter() - t0, "complete": True})
+    return {c["id"]: judge(ctx, c, plan.maps[index].marks) for c in plan.claims}
 
 
 def _with_map(plain: dict, rows) -> dict:

@@ -278,21 +278,23 @@ def sample(fam: Family, seed: int) -> FamilyMap:
 
 def sample_many(fam: Family, n: int, first_seed: int = 0) -> list[FamilyMap]:
     """`n` distinct maps: generator seeds first_seed, first_seed + 1, ..., a map equal to an
-    earlier one skipped (a family with fewer than n maps is a ConfigError)."""
+    earlier one skipped (ConfigError when 100 + 10·n seeds in a row give only known maps:
+    the family has too few)."""
     out, seen = [], set()
     seed = int(first_seed)
-    misses = 0
+    misses = 0  # in a row
     while len(out) < n:
         m = sample(fam, seed)
         seed += 1
         if m.rows in seen:
             misses += 1
-            if misses > 50 * n + 1000:
+            if misses > 100 + 10 * n:
                 raise ConfigError(f"mapfamily {fam.name!r}: found only {len(out)} distinct maps; "
                                   f"ask for fewer (maps={len(out)})")
             continue
         seen.add(m.rows)
         out.append(m)
+        misses = 0
     return out
 
 

@@ -1,0 +1,162 @@
+"""apf-robustness (apfcli/robustness): a small study end to end (a multirun of two shards),
+with a planted claim whose fraction is known, the claim rules reused from the report's
+registry, resume, bad input."""
+from __future__ import annotations
+
+import copy
+import json
+import signal
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+from apfcli.report.thesis.claims import CLAIMS, claim
+from apfcli.report.thesis.context import ThesisContext, Verdict, load_thesis
+from apfcli.robustness import cli, outputs
+from apfcli.robustness.plan import make_plan
+from apfcli.robustness.runner import judge_map, train_map
+from apfcli.rundir import write_run
+from apfcli.world.families import Family, sample_many
+
+ROOT = Path(__file__).resolve().parents[1]
+PLANTED = "planted_goal_left"
+MAPS = 5
+ARGS = ["family=setup3", f"maps={MAPS}", "seeds=1", "episodes=8", "workers=1", "progress=false",
+        f"claims=[{PLANTED},setup3_path_through_gap]"]
+
+
+def setup3() -> dict:
+    return yaml.safe_load((ROOT / "conf" / "mapfamily" / "setup3.yaml").read_text())
+
+
+def planted_rule(ctx, c) -> Verdict:
+    """Holds where G lies left of the middle column, does not hold right of it, unclear on it."""
+    gx = ctx.jobs["setup3"][0].summary["world"]["goal"][0]
+    v = Verdict("holds" if gx < 6 else "does not hold" if gx > 6 else "unclear", "G left of x = 6",
+                f"G at x = {gx}")
+    v.statistic, v.threshold = float(gx), 6.0
+    return v
+
+
+@pytest.fixture(scope="module")
+def thesis():
+    """The thesis data with the planted claim, and the claim in the registry meanwhile."""
+    claim(PLANTED)(planted_rule)
+    data = copy.deepcopy(load_thesis())
+    data["claims"].append({"id": PLANTED, "experiment": "setup3", "section": "test",
+                           "claim": "G lies left of the middle", "quote": "-"})
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr("apfcli.robustness.plan.load_thesis", lambda: data)
+        yield data
+    CLAIMS.pop(PLANTED)
+
+
+def run_cli(args: list[str]) -> None:
+    old_argv, old_term = sys.argv, signal.getsignal(signal.SIGTERM)
+    sys.argv = ["apf-robustness", *args]
+    try:
+        cli.main()
+    finally:
+        sys.argv = old_argv
+        signal.signal(signal.SIGTERM, old_term)
+
+
+@pytest.fixture(scope="module")
+def study(thesis, tmp_path_factory):
+    """A small study as a multirun: two shard jobs, then the Aggregate callback."""
+    out = tmp_path_factory.mktemp("study") / "s3"
+    run_cli(["-m", *ARGS, "shards=2", f"out={out}"])
+    return out, json.loads((out / outputs.JSON).read_text())
+
+
+def test_the_planted_claim_holds_on_the_fraction_of_maps_it_was_planted_on(study):
+    """The planted rule holds where G lies left of the middle: the study must count exactly
+    the maps where it does, and the statistic it reports is each map's G column."""
+    out, s = study
+    maps = sample_many(Family.of(setup3()), MAPS)
+    gx = [m.rows[[i for i, r in enumerate(m.rows) if "G" in r][0]].index("G") + 1 for m in maps]
+    holds, fails = sum(x < 6 for x in gx), sum(x > 6 for x in gx)
+    c = next(c for c in s["claims"] if c["id"] == PLANTED)
+    assert c["counts"] == {"holds": holds, "does not hold": fails, "unclear": MAPS - holds - fails,
+                           "not run": 0}
+    assert c["fraction"] == pytest.approx(holds / MAPS)
+    lo, hi = c["ci95"]
+    assert lo <= c["fraction"] <= hi and (lo, hi) == pytest.approx(outputs.wilson(holds, MAPS))
+    assert c["class"] == outputs.classify(holds / MAPS)
+    assert c["statistic"]["per_map"] == [float(x) for x in gx] and c["statistic"]["threshold"] == 6.0
+    assert [m["map"] for m in s["maps"]] == [list(m.rows) for m in maps]
+    assert [m["seed"] for m in s["maps"]] == [m.seed for m in maps]
+    assert [m["verdicts"][PLANTED] for m in s["maps"]] == [
+        "holds" if x < 6 else "does not hold" if x > 6 else "unclear" for x in gx]
+
+
+def test_a_study_writes_its_json_its_page_its_figures_and_one_file_per_map(study):
+    out, s = study
+    assert s["family"] == "setup3" and s["maps_done"] == s["maps_planned"] == MAPS
+    assert s["agents"] == 2 and s["configs"] == 2  # κ = 14 and κ = 25, one seed each
+    assert len(list((out / "maps").glob("*.json"))) == MAPS
+    assert sorted(p.name for p in (out / "shards").iterdir() if p.is_dir()) == ["0", "1"]
+    gap = next(c for c in s["claims"] if c["id"] == "setup3_path_through_gap")
+    assert sum(gap["counts"].values()) == MAPS and gap["counts"]["not run"] == 0
+    assert all(m["marks"]["gap"] for m in s["maps"])
+    md = (out / outputs.MARKDOWN).read_text()
+    assert f"| `{PLANTED}` |" in md and "gallery.png" in md and "statistics.png" in md
+    assert "is a member of the family: yes" in md
+    for f in ("gallery.png", "statistics.png"):
+        assert (out / f).read_bytes()[:4] == b"\x89PNG"
+
+
+def test_verdicts_are_the_report_rules_on_the_same_runs_read_from_disk(thesis, tmp_path):
+    """The in-memory Jobs give every registered rule exactly what run directories give it."""
+    plan = make_plan(setup3(), {"maps": 1, "map_seed": 5, "seeds": 1, "seed": 0, "episodes": 8, "set": []},
+                     "all", thesis=thesis)
+    assert {c["id"] for c in plan.claims} == {c["id"] for c in load_thesis()["claims"]
+                                              if c["experiment"] == "setup3"} | {PLANTED}
+    runs = train_map(plan, 0)
+    mine = judge_map(plan, 0, runs)
+    for pj in plan.jobs:
+        write_run(tmp_path / pj.preset / str(pj.num), runs[pj.config], plots=False)
+    ctx = ThesisContext(tmp_path, thesis)
+    for c in plan.claims:
+        p = dict(c.get("params") or {})
+        p.update({k: v for k, v in plan.maps[0].marks.items() if k in p})
+        v = CLAIMS[c["id"]](ctx, {**c, "params": p})
+        assert (mine[c["id"]]["verdict"], mine[c["id"]]["numbers"], mine[c["id"]]["note"]) == (
+            v.verdict, v.numbers, v.note)
+
+
+def test_resume_continues_a_study_and_refuses_another_one(study, thesis, capsys):
+    out, s = study
+    files = sorted((out / "maps").glob("*.json"))
+    kept = {p: p.stat().st_mtime_ns for p in files[:-1]}
+    files[-1].unlink()
+    run_cli([*ARGS, f"out={out}", "resume=true", "plots=false"])
+    assert all(p.stat().st_mtime_ns == t for p, t in kept.items())  # not studied again
+    assert files[-1].exists()
+    again = json.loads((out / outputs.JSON).read_text())
+    assert [m["verdicts"] for m in again["maps"]] == [m["verdicts"] for m in s["maps"]]
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as e:
+        run_cli([*ARGS[:-1], f"out={out}", "resume=true", "claims=[setup3_path_through_gap]"])
+    assert e.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "another claims" in err
+
+
+@pytest.mark.parametrize("args,message", [
+    (["maps=0"], "maps: must be >= 1"),
+    (["family=nope"], "mapfamily"),
+    (["claims=[nope]", "maps=1"], "claims: unknown claim 'nope'"),
+    (["shard=3", "shards=2"], "shard: must be in 0..1"),
+    (["maps=lots"], "maps"),
+])
+def test_bad_input_is_one_line_exit_2_and_nothing_on_disk(args, message, tmp_path, capsys):
+    out = tmp_path / "bad"
+    with pytest.raises(SystemExit) as e:
+        run_cli(["family=setup3", "episodes=5", "seeds=1", "progress=false", *args, f"out={out}"])
+    assert e.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith("apf-robustness: error:") and message in err
+    assert not out.exists()

@@ -5,7 +5,7 @@ BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 
 .DEFAULT_GOAL := help
-.PHONY: help install run test bench bench-compare lint clean reproduce-thesis docs-beyond
+.PHONY: help install run test bench bench-compare lint clean reproduce-thesis docs-beyond robustness
 
 help:  ## list the targets
 	@grep -E '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN{FS=":.*## "}{printf "  %-18s %s\n",$$1,$$2}'
@@ -32,6 +32,27 @@ THESIS_SET      ?=
 THESIS_PARALLEL ?= auto
 reproduce-thesis: $(STAMP)  ## rerun the thesis' tables and claims: outputs/thesis/REPORT.md
 	$(BIN)/python -m apfcli.report --reproduce outputs/thesis --parallel $(THESIS_PARALLEL) $(foreach s,$(THESIS_SET),--set $(s))
+	$(MAKE) --no-print-directory thesis-robustness
+
+# the claims across each setup's map family, linked from REPORT.md: THESIS_ROBUST_MAPS maps
+# per family (a smaller study than `make robustness`; docs/robustness.md);
+# THESIS_ROBUST_SET="episodes=300" adds overrides to apf-robustness
+THESIS_ROBUST_MAPS ?= 12
+THESIS_ROBUST_SET  ?=
+FAMILIES := setup1 setup2 setup3
+thesis-robustness: $(STAMP)
+	for f in $(FAMILIES); do $(BIN)/apf-robustness family=$$f maps=$(THESIS_ROBUST_MAPS) resume=true \
+	  progress=false out=outputs/thesis/robustness/$$f $(THESIS_ROBUST_SET) || exit $$?; done
+	$(BIN)/python -m apfcli.robustness.link --report outputs/thesis/REPORT.md $(foreach f,$(FAMILIES),outputs/thesis/robustness/$(f))
+
+# every setup's family, ROBUST_MAPS maps each, 4 seeds x 2500 episodes, resumable; writes
+# the results into docs/robustness.md. ROBUST_SET="workers=2 ..." adds overrides.
+ROBUST_MAPS ?= 200
+ROBUST_SET  ?=
+robustness: $(STAMP)  ## the thesis' claims on 200 maps of each setup's family: docs/robustness.md
+	for f in $(FAMILIES); do nice -n 10 $(BIN)/apf-robustness family=$$f maps=$(ROBUST_MAPS) seeds=4 \
+	  resume=true progress=false out=outputs/robustness/$$f $(ROBUST_SET) || exit $$?; done
+	$(BIN)/python -m apfcli.robustness.link --doc docs/robustness.md $(foreach f,$(FAMILIES),outputs/robustness/$(f))
 
 bench: $(STAMP)  ## time the trainer (ns per agent-move, B = 1..1024, memory) and the Table 7.2 sweep; writes docs/performance.md
 	$(BIN)/python benchmarks/bench.py --sweep --write-doc docs/performance.md $(BENCH_ARGS)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import copy
 import json
+import os
 import signal
 import sys
 from pathlib import Path
@@ -14,7 +15,7 @@ import yaml
 
 from apfcli.report.thesis.claims import CLAIMS, claim
 from apfcli.report.thesis.context import ThesisContext, Verdict, load_thesis
-from apfcli.robustness import cli, outputs
+from apfcli.robustness import cli, link, outputs, runner
 from apfcli.robustness.plan import make_plan
 from apfcli.robustness.runner import judge_map, train_map
 from apfcli.rundir import write_run
@@ -114,7 +115,7 @@ def test_verdicts_are_the_report_rules_on_the_same_runs_read_from_disk(thesis, t
                      "all", thesis=thesis)
     assert {c["id"] for c in plan.claims} == {c["id"] for c in load_thesis()["claims"]
                                               if c["experiment"] == "setup3"} | {PLANTED}
-    runs = train_map(plan, 0)
+    runs, _ = train_map(plan, 0)
     mine = judge_map(plan, 0, runs)
     for pj in plan.jobs:
         write_run(tmp_path / pj.preset / str(pj.num), runs[pj.config], plots=False)
@@ -160,3 +161,27 @@ def test_bad_input_is_one_line_exit_2_and_nothing_on_disk(args, message, tmp_pat
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and err.startswith("apf-robustness: error:") and message in err
     assert not out.exists()
+
+
+def test_the_thesis_report_links_each_family_study_once(study, tmp_path):
+    out, s = study
+    report = tmp_path / "REPORT.md"
+    report.write_text("# REPORT\n\ntext\n")
+    link.link_report(report, [out, tmp_path / "not-studied"])
+    link.link_report(report, [out])  # again: replaced, not appended twice
+    text = report.read_text()
+    assert text.count("## Across map families") == 1 and text.startswith("# REPORT\n\ntext\n")
+    assert f"({os.path.relpath(out / outputs.MARKDOWN, tmp_path)})" in text and f"`{PLANTED}`" in text
+    page = tmp_path / "robustness.md"
+    page.write_text(f"x\n<!-- begin generated: {link.DOC_BLOCK} -->\n<!-- end generated -->\ny\n")
+    link.main(["--doc", str(page), str(out)])
+    assert f"| `{PLANTED}` |" in page.read_text() and page.read_text().endswith("y\n")
+
+
+def test_small_maps_train_in_per_agent_chunks_large_ones_in_one_batch():
+    from apfcli.learn import AgentSpec
+
+    few = [AgentSpec(seed=i, level="1") for i in range(12)]
+    assert [len(b) for b in runner.batches(few)] == [8, 4]
+    assert [len(b) for b in runner.batches(few * 3)] == [36]
+    assert [len(b) for b in runner.batches([AgentSpec(seed=0, level="pbrs")] * 4)] == [4]

@@ -1,8 +1,9 @@
 """Running a study: per map one trainer batch of every config × seed, then every claim.
 
-Throughput (docs/robustness.md): the trainer's cost per move is mostly a fixed number of
-numpy calls over the batch, so all agents of a map (every config the claims need × every
-seed, ~160 on the setup-1 family) train as one lock-step batch on one World; maps go to
+Throughput (docs/robustness.md): the lock-step trainer's cost per move is mostly a fixed
+number of numpy calls over the batch, so all agents of a map (every config the claims need ×
+every seed, 164 on the setup-1 family) train as one lock-step batch on one World, while a
+map with few agents (setup 2: 12) trains them in chunks on the per-agent path; maps go to
 worker processes (forked, one per CPU by default), each map's result is written as
 DIR/maps/<i>.json the moment it is done, so `resume=true` continues an interrupted study.
 Any batching gives the same bits (docs/model.md §10), so none of this changes a result.
@@ -22,7 +23,9 @@ from typing import Any, Callable, Optional
 from omegaconf import OmegaConf
 
 from ..atomic import atomic_write_json, finite
+from ..agent.levels import LEVELS
 from ..learn import train as train_batch
+from ..learn.fastpath import FAST_MAX
 from ..measure import metrics as mt
 from ..run import Run, world_from_config
 from ..world.families import FamilyMap
@@ -30,6 +33,11 @@ from .adapter import MemoryContext, job_of, judge
 from .plan import Plan
 
 MAPS = "maps"  # DIR/maps/<index>.json
+# A map's agents up to this many train in chunks of FAST_MAX on the per-agent path, more
+# as one lock-step batch. Measured (CPU s, loaded 2-CPU machine, 500 episodes, same bits):
+# the 12 agents of the setup-2 family 3.03 lock-step vs 1.00 in chunks; the 164 of the
+# setup-1 family (300 episodes) 9.98 lock-step vs 29.2 in chunks.
+CHUNK_MAX = 32
 STUDY = "study.json"
 
 
@@ -37,22 +45,27 @@ def study_map(plan: Plan, index: int) -> dict[str, Any]:
     """Train every config of the plan on map `index` and judge every claim there."""
     m: FamilyMap = plan.maps[index]
     t0 = time.perf_counter()
-    runs = train_map(plan, index)
-    train_s = sum({id(r.results[0]): r.train_time_s for r in runs.values() if r.results}.values())
+    runs, train_s = train_map(plan, index)
     verdicts = judge_map(plan, index, runs)
     return finite({"index": index, "seed": m.seed, "map": list(m.rows), "values": m.values,
                    "marks": m.marks, "verdicts": verdicts, "agents": plan.agents,
                    "train_s": train_s, "wall_s": time.perf_counter() - t0, "complete": True})
 
 
-def train_map(plan: Plan, index: int) -> dict[int, Run]:
-    """Every config of the plan trained on map `index`: one trainer batch per world group."""
+def train_map(plan: Plan, index: int) -> tuple[dict[int, Run], float]:
+    """Every config of the plan trained on map `index` (per world group, in `batches`), and
+    the trainer's time."""
     rows = plan.maps[index].rows
     runs: dict[int, Run] = {}
+    train_s = 0.0
     for idxs in plan.groups:
         world = world_from_config(OmegaConf.create(_with_map(plan.configs[idxs[0]].plain, rows)))
         specs = [s for i in idxs for s in plan.configs[i].specs]
-        results = train_batch(world, specs, plan.configs[idxs[0]].shared)
+        shared = plan.configs[idxs[0]].shared
+        results = []
+        for chunk in batches(specs):
+            results += train_batch(world, chunk, shared)
+            train_s += results[-1].train_time_s
         at = 0
         for i in idxs:
             cfg = _with_map(plan.configs[i].plain, rows)
@@ -61,7 +74,7 @@ def train_map(plan: Plan, index: int) -> dict[int, Run]:
             seeds = [int(cfg["seed"]) + k for k in range(int(cfg["seeds"]))]
             runs[i] = Run(cfg, world, res, mt.run_metrics(world, res), seeds,
                           res[0].train_time_s, 0.0)
-    return runs
+    return runs, train_s
 
 
 def judge_map(plan: Plan, index: int, runs: dict[int, Run]) -> dict[str, dict]:
@@ -72,6 +85,13 @@ def judge_map(plan: Plan, index: int, runs: dict[int, Run]) -> dict[str, dict]:
             job_of(runs[pj.config], f"map{index}/{pj.preset}/{pj.num}", str(pj.num), pj.overrides))
     ctx = MemoryContext(jobs, plan.thesis)
     return {c["id"]: judge(ctx, c, plan.maps[index].marks) for c in plan.claims}
+
+
+def batches(specs: list) -> list[list]:
+    """How a map's agents are cut into trainer batches (any cut gives the same bits)."""
+    small = len(specs) <= CHUNK_MAX and all(
+        LEVELS[s.level].twin is not None and not LEVELS[s.level].shaped for s in specs)
+    return [specs[i:i + FAST_MAX] for i in range(0, len(specs), FAST_MAX)] if small else [specs]
 
 
 def _with_map(plain: dict, rows) -> dict:

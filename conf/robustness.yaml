@@ -25,6 +25,19 @@ shard: null       # in a multirun: this job's maps are those with index % shards
 shards: 8         # -m without shard=...: shard=range(shards), one job per shard
 
 hydra:
+  help:
+    app_name: apf-robustness
+    template: |-
+      apf-robustness: the thesis' claims measured across a map family (docs/robustness.md)
+
+        apf-robustness family=setup1 maps=64 seeds=4 out=DIR [key=value ...]
+        apf-robustness -m family=setup1 maps=200 shards=20 hydra/launcher=submitit_slurm
+
+      family=NAME: setup1, setup2, setup3 (conf/mapfamily/NAME.yaml; family=X is mapfamily=X)
+      claims=all or [id,...]; resume=true continues a study in out=DIR
+
+      == Config ==
+      $CONFIG
   run:
     dir: ${out}
   sweep:

@@ -131,3 +131,9 @@ def test_a_family_that_cannot_meet_its_constraints_says_so():
 
 def test_every_constraint_has_a_docstring():
     assert all(fn.__doc__ for fn in CONSTRAINTS.values())
+
+
+def test_the_help_names_every_family():
+    text = (ROOT / "conf" / "robustness.yaml").read_text()
+    line = next(ln for ln in text.splitlines() if "family=NAME:" in ln)
+    assert line.split(":", 1)[1].split("(")[0].strip() == ", ".join(FAMILIES)

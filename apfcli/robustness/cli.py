@@ -118,8 +118,10 @@ def prepare_dir(out: Path, plan, resume: bool, multirun: bool) -> dict[int, dict
             if not same:
                 diff = [k for k in sig if json.dumps(stored.get(k), sort_keys=True)
                         != json.dumps(json.loads(json.dumps(sig[k])), sort_keys=True)]
-                raise ConfigError(f"resume: {out} holds a study of another "
-                                  f"{'/'.join(diff) or 'kind'}; give another out= or drop resume")
+                key = "resume" if resume else "out"
+                raise ConfigError(f"{key}: {out} holds a study of another "
+                                  f"{'/'.join(diff) or 'kind'}; give another out="
+                                  + (" or drop resume" if resume else ""))
             return done_maps(out)
         for p in (out / MAPS).glob("*.json"):
             p.unlink()

@@ -59,8 +59,9 @@ def statistics(path: Path, summary: dict) -> Path:
     claims = summary["claims"]
     cols = min(3, max(1, len(claims)))
     rows = max(1, math.ceil(len(claims) / cols))
-    fig = new_figure(4.2 * cols, 2.6 * rows, left=0.07, right=0.98, top=0.9, bottom=0.08,
-                     wspace=0.3, hspace=0.75)
+    height = 2.6 * rows + 0.4
+    fig = new_figure(4.2 * cols, height, left=0.07, right=0.98, top=1 - 0.75 / height,
+                     bottom=0.55 / height, wspace=0.3, hspace=0.75)
     verdicts = [m["verdicts"] for m in summary["maps"]]
     for k, c in enumerate(claims):
         ax = fig.add_subplot(rows, cols, k + 1)

@@ -76,7 +76,7 @@ def summarize(meta: dict, claims: Sequence[dict], results: Sequence[dict]) -> di
         "claims": [claim_summary(c, results) for c in claims],
         "maps": [{"index": r["index"], "seed": r["seed"], "map": r["map"], "marks": r.get("marks", {}),
                   "verdicts": {k: v["verdict"] for k, v in r["verdicts"].items()},
-                  "train_s": r.get("train_s")} for r in results],
+                  "wall_s": r.get("wall_s")} for r in results],
     })
 
 

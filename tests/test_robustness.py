@@ -86,6 +86,7 @@ def test_the_planted_claim_holds_on_the_fraction_of_maps_it_was_planted_on(study
     lo, hi = c["ci95"]
     assert lo <= c["fraction"] <= hi and (lo, hi) == pytest.approx(outputs.wilson(holds, MAPS))
     assert c["class"] == outputs.classify(holds / MAPS)
+    assert c["settled"] is False  # 5 maps cannot settle a class
     assert c["statistic"]["per_map"] == [float(x) for x in gx] and c["statistic"]["threshold"] == 6.0
     assert [m["map"] for m in s["maps"]] == [list(m.rows) for m in maps]
     assert [m["seed"] for m in s["maps"]] == [m.seed for m in maps]
@@ -185,3 +186,13 @@ def test_small_maps_train_in_per_agent_chunks_large_ones_in_one_batch():
     assert [len(b) for b in runner.batches(few)] == [8, 4]
     assert [len(b) for b in runner.batches(few * 3)] == [36]
     assert [len(b) for b in runner.batches([AgentSpec(seed=0, level="pbrs")] * 4)] == [4]
+
+
+def test_wilson_interval_and_classes():
+    z2 = 1.959963984540054 ** 2
+    assert outputs.wilson(0, 45) == pytest.approx((0.0, z2 / (45 + z2)))
+    lo, hi = outputs.wilson(19, 45)
+    assert lo < 19 / 45 < hi and outputs.wilson(0, 0) == (None, None)
+    assert [outputs.classify(f) for f in (1.0, 0.95, 0.5, 0.2, 0.0)] == [
+        "model property", "model property", "map-dependent", "rare", "rare"]
+    assert outputs.settled(1.0, *outputs.wilson(200, 200)) and not outputs.settled(1.0, *outputs.wilson(20, 20))

@@ -43,6 +43,19 @@ def classify(fraction: Optional[float]) -> str:
     return "map-dependent"
 
 
+def settled(fraction: Optional[float], lo: Optional[float], hi: Optional[float]) -> bool:
+    """Does the whole interval lie in the class of the fraction? (Otherwise more maps could
+    move the claim to a neighbouring class.)"""
+    if fraction is None:
+        return False
+    cls = classify(fraction)
+    if cls == "model property":
+        return lo >= MODEL_PROPERTY
+    if cls == "rare":
+        return hi <= RARE
+    return lo > RARE and hi < MODEL_PROPERTY
+
+
 def claim_summary(claim: dict, results: Sequence[dict]) -> dict[str, Any]:
     """One claim over the maps: counts, fraction holding [interval], class, statistic."""
     cid = claim["id"]
@@ -62,7 +75,7 @@ def claim_summary(claim: dict, results: Sequence[dict]) -> dict[str, Any]:
                 "q25": float(q25), "q75": float(q75), "min": float(vals.min()), "max": float(vals.max())}
     return {"id": cid, "experiment": claim.get("experiment"), "section": claim.get("section"),
             "claim": claim.get("claim"), "counts": counts, "judged": n, "fraction": frac,
-            "ci95": [lo, hi], "class": classify(frac),
+            "ci95": [lo, hi], "class": classify(frac), "settled": settled(frac, lo, hi),
             "statistic": {"is": what, "threshold": thr, "summary": desc, "per_map": stats}}
 
 
@@ -118,7 +131,7 @@ def table(summary: dict) -> str:
         lo, hi = c["ci95"]
         k = c["counts"]
         lines.append(f"| `{c['id']}` | {_pct(c['fraction'])} | [{_pct(lo)}, {_pct(hi)}] | "
-                     f"{c['class']} | {k['holds']} / {k['does not hold']} / {k['unclear']} | "
+                     f"{c['class']}{'' if c.get('settled') else ' (unsettled)'} | {k['holds']} / {k['does not hold']} / {k['unclear']} | "
                      f"{statistic_sentence(c)} |")
     return "\n".join(lines) + "\n"
 
@@ -143,7 +156,8 @@ def markdown(summary: dict, figures: Sequence[str]) -> str:
            header(s),
            "A claim is a **model property** if it holds on at least 95% of the maps, **rare** if "
            "on at most 20%, else **map-dependent**; the interval is the 95% Wilson score "
-           "interval of the fraction over maps (unclear verdicts count as not holding). Every "
+           "interval of the fraction over maps (unclear verdicts count as not holding), and a "
+           "class is *unsettled* while that interval still reaches into another class. Every "
            "verdict is the claim's own rule, the one REPORT.md uses "
            "(apfcli/report/thesis/claims).\n",
            table(s)]

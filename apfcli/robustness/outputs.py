@@ -130,9 +130,9 @@ def table(summary: dict) -> str:
     for c in summary["claims"]:
         lo, hi = c["ci95"]
         k = c["counts"]
-        lines.append(f"| `{c['id']}` | {_pct(c['fraction'])} | [{_pct(lo)}, {_pct(hi)}] | "
-                     f"{c['class']}{'' if c.get('settled') else ' (unsettled)'} | {k['holds']} / {k['does not hold']} / {k['unclear']} | "
-                     f"{statistic_sentence(c)} |")
+        cls = c["class"] + ("" if c.get("settled") else " (unsettled)")
+        lines.append(f"| `{c['id']}` | {_pct(c['fraction'])} | [{_pct(lo)}, {_pct(hi)}] | {cls} | "
+                     f"{k['holds']} / {k['does not hold']} / {k['unclear']} | {statistic_sentence(c)} |")
     return "\n".join(lines) + "\n"
 
 

@@ -196,3 +196,11 @@ def test_wilson_interval_and_classes():
     assert [outputs.classify(f) for f in (1.0, 0.95, 0.5, 0.2, 0.0)] == [
         "model property", "model property", "map-dependent", "rare", "rare"]
     assert outputs.settled(1.0, *outputs.wilson(200, 200)) and not outputs.settled(1.0, *outputs.wilson(20, 20))
+
+
+def test_the_feature_a_claim_depends_on_is_found():
+    res = [{"values": {"width": w, "top": t}, "verdicts": {"c": {"verdict": "holds" if w == 4 else "unclear"}}}
+           for w in (3, 4) for t in range(2, 8)]
+    f = outputs.feature("c", res)
+    assert f["variable"] == "width" and [b["fraction"] for b in f["by_value"]] == [0.0, 1.0]
+    assert outputs.feature("c", res[:8]) is None  # 6 maps of width 3, 2 of width 4: too few

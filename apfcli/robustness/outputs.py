@@ -79,6 +79,40 @@ def claim_summary(claim: dict, results: Sequence[dict]) -> dict[str, Any]:
             "statistic": {"is": what, "threshold": thr, "summary": desc, "per_map": stats}}
 
 
+def feature(claim_id: str, results: Sequence[dict]) -> Optional[dict[str, Any]]:
+    """The family variable (or symmetry) whose values split the claim's holding most: per
+    value with at least max(5, 10% of the maps) maps (2 to 8 such values), the fraction
+    holding; the variable with the largest gap between its values' fractions, if that gap
+    is at least 30 points."""
+    best = None
+    least = max(5, len(results) // 10)
+    names = {k for r in results for k in (r.get("values") or {}) if k not in ("W", "H")}
+    for name in sorted(names):
+        groups: dict[Any, list[bool]] = {}
+        for r in results:
+            v = r["verdicts"].get(claim_id, {}).get("verdict")
+            if name in (r.get("values") or {}) and v in ("holds", "does not hold", "unclear"):
+                groups.setdefault(r["values"][name], []).append(v == "holds")
+        groups = {k: g for k, g in groups.items() if len(g) >= least}
+        if not 2 <= len(groups) <= 8:
+            continue
+        fr = {k: sum(g) / len(g) for k, g in groups.items()}
+        gap = max(fr.values()) - min(fr.values())
+        if gap >= 0.3 and (best is None or gap > best["gap"]):
+            best = {"variable": name, "gap": gap,
+                    "by_value": [{"value": k, "maps": len(groups[k]), "fraction": fr[k]}
+                                 for k in sorted(groups, key=str)]}
+    return best
+
+
+def feature_text(f: Optional[dict]) -> str:
+    """`width`: 3 → 40% of 5, 4 → 93% of 15."""
+    if not f:
+        return "—"
+    return f"`{f['variable']}`: " + ", ".join(f"{b['value']} → {_pct(b['fraction'])} of {b['maps']}"
+                                              for b in f["by_value"])
+
+
 def summarize(meta: dict, claims: Sequence[dict], results: Sequence[dict]) -> dict[str, Any]:
     """robustness.json's content."""
     results = sorted(results, key=lambda r: r["index"])
@@ -86,8 +120,9 @@ def summarize(meta: dict, claims: Sequence[dict], results: Sequence[dict]) -> di
     return finite({
         **meta,
         "maps_done": len(results),
-        "claims": [claim_summary(c, results) for c in claims],
+        "claims": [{**claim_summary(c, results), "feature": feature(c["id"], results)} for c in claims],
         "maps": [{"index": r["index"], "seed": r["seed"], "map": r["map"], "marks": r.get("marks", {}),
+                  "values": r.get("values", {}),
                   "verdicts": {k: v["verdict"] for k, v in r["verdicts"].items()},
                   "wall_s": r.get("wall_s")} for r in results],
     })
@@ -125,14 +160,15 @@ def statistic_sentence(c: dict) -> str:
 
 def table(summary: dict) -> str:
     """The claim table of ROBUSTNESS.md (also the generated block of docs/robustness.md)."""
-    lines = ["| claim | holds on | 95% interval | class | holds / not / unclear | the statistic across maps |",
-             "|---|---|---|---|---|---|"]
+    lines = ["| claim | holds on | 95% interval | class | holds / not / unclear | the statistic across maps "
+             "| the map feature it depends on most |", "|---|---|---|---|---|---|---|"]
     for c in summary["claims"]:
         lo, hi = c["ci95"]
         k = c["counts"]
         cls = c["class"] + ("" if c.get("settled") else " (unsettled)")
         lines.append(f"| `{c['id']}` | {_pct(c['fraction'])} | [{_pct(lo)}, {_pct(hi)}] | {cls} | "
-                     f"{k['holds']} / {k['does not hold']} / {k['unclear']} | {statistic_sentence(c)} |")
+                     f"{k['holds']} / {k['does not hold']} / {k['unclear']} | {statistic_sentence(c)} | "
+                     f"{feature_text(c.get('feature'))} |")
     return "\n".join(lines) + "\n"
 
 
@@ -157,7 +193,9 @@ def markdown(summary: dict, figures: Sequence[str]) -> str:
            "A claim is a **model property** if it holds on at least 95% of the maps, **rare** if "
            "on at most 20%, else **map-dependent**; the interval is the 95% Wilson score "
            "interval of the fraction over maps (unclear verdicts count as not holding), and a "
-           "class is *unsettled* while that interval still reaches into another class. Every "
+           "class is *unsettled* while that interval still reaches into another class. The last "
+           "column names the family variable whose values split the verdicts most (fraction "
+           "holding per value with enough maps; shown if the gap is 30 points or more). Every "
            "verdict is the claim's own rule, the one REPORT.md uses "
            "(apfcli/report/thesis/claims).\n",
            table(s)]

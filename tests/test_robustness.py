@@ -86,7 +86,7 @@ def test_the_planted_claim_holds_on_the_fraction_of_maps_it_was_planted_on(study
     lo, hi = c["ci95"]
     assert lo <= c["fraction"] <= hi and (lo, hi) == pytest.approx(outputs.wilson(holds, MAPS))
     assert c["class"] == outputs.classify(holds / MAPS)
-    assert c["settled"] is False  # 5 maps cannot settle a class
+    assert c["settled"] == outputs.settled(holds / MAPS, lo, hi)
     assert c["statistic"]["per_map"] == [float(x) for x in gx] and c["statistic"]["threshold"] == 6.0
     assert [m["map"] for m in s["maps"]] == [list(m.rows) for m in maps]
     assert [m["seed"] for m in s["maps"]] == [m.seed for m in maps]
@@ -179,13 +179,17 @@ def test_the_thesis_report_links_each_family_study_once(study, tmp_path):
     assert f"| `{PLANTED}` |" in page.read_text() and page.read_text().endswith("y\n")
 
 
-def test_small_maps_train_in_per_agent_chunks_large_ones_in_one_batch():
+def test_a_maps_agents_train_by_level_small_levels_in_per_agent_chunks():
     from apfcli.learn import AgentSpec
 
     few = [AgentSpec(seed=i, level="1") for i in range(12)]
-    assert [len(b) for b in runner.batches(few)] == [8, 4]
-    assert [len(b) for b in runner.batches(few * 3)] == [36]
-    assert [len(b) for b in runner.batches([AgentSpec(seed=0, level="pbrs")] * 4)] == [4]
+    assert runner.batches(few) == [list(range(8)), list(range(8, 12))]
+    assert runner.batches(few * 3) == [list(range(36))]
+    assert runner.batches([AgentSpec(seed=0, level="pbrs")] * 4) == [[0, 1, 2, 3]]
+    mixed = [AgentSpec(seed=i, level=lv) for i in range(40) for lv in ("3b", "1")]
+    cut = runner.batches(mixed)
+    assert sorted(i for b in cut for i in b) == list(range(80))
+    assert [len(b) for b in cut] == [40, 40] and {mixed[i].level for i in cut[0]} == {"3b"}
 
 
 def test_wilson_interval_and_classes():

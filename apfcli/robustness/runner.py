@@ -2,8 +2,9 @@
 
 Throughput (docs/robustness.md): the lock-step trainer's cost per move is mostly a fixed
 number of numpy calls over the batch, so all agents of a map (every config the claims need ×
-every seed, 164 on the setup-1 family) train as one lock-step batch on one World, while a
-map with few agents (setup 2: 12) trains them in chunks on the per-agent path; maps go to
+every seed, 164 on the setup-1 family) share one World and train in a few large lock-step
+batches, one per level, while a level with few agents (setup 2: 12) trains them in chunks on
+the per-agent path; maps go to
 worker processes (forked, one per CPU by default), each map's result is written as
 DIR/maps/<i>.json the moment it is done, so `resume=true` continues an interrupted study.
 Any batching gives the same bits (docs/model.md §10), so none of this changes a result.
@@ -33,10 +34,11 @@ from .adapter import MemoryContext, job_of, judge
 from .plan import Plan
 
 MAPS = "maps"  # DIR/maps/<index>.json
-# A map's agents up to this many train in chunks of FAST_MAX on the per-agent path, more
-# as one lock-step batch. Measured (CPU s, loaded 2-CPU machine, 500 episodes, same bits):
-# the 12 agents of the setup-2 family 3.03 lock-step vs 1.00 in chunks; the 164 of the
-# setup-1 family (300 episodes) 9.98 lock-step vs 29.2 in chunks.
+# A level's agents on a map up to this many train in chunks of FAST_MAX on the per-agent
+# path, more as one lock-step batch. Measured (CPU s, loaded 2-CPU machine, same bits): the
+# 12 agents of the setup-2 family (500 episodes) 3.03 lock-step vs 1.00 in chunks; the 164 of
+# the setup-1 family (300 episodes) 9.98 lock-step vs 29.2 in chunks; (500 episodes) 18.9
+# and 16.7 in one lock-step batch vs 12.6 and 13.9 cut by level (36, 4, 120, 4 agents).
 CHUNK_MAX = 32
 STUDY = "study.json"
 
@@ -62,10 +64,12 @@ def train_map(plan: Plan, index: int) -> tuple[dict[int, Run], float]:
         world = world_from_config(OmegaConf.create(_with_map(plan.configs[idxs[0]].plain, rows)))
         specs = [s for i in idxs for s in plan.configs[i].specs]
         shared = plan.configs[idxs[0]].shared
-        results = []
-        for chunk in batches(specs):
-            results += train_batch(world, chunk, shared)
-            train_s += results[-1].train_time_s
+        results: list = [None] * len(specs)
+        for idx in batches(specs):
+            got = train_batch(world, [specs[i] for i in idx], shared)
+            train_s += got[0].train_time_s
+            for i, r in zip(idx, got):
+                results[i] = r
         at = 0
         for i in idxs:
             cfg = _with_map(plan.configs[i].plain, rows)
@@ -87,11 +91,19 @@ def judge_map(plan: Plan, index: int, runs: dict[int, Run]) -> dict[str, dict]:
     return {c["id"]: judge(ctx, c, plan.maps[index].marks) for c in plan.claims}
 
 
-def batches(specs: list) -> list[list]:
-    """How a map's agents are cut into trainer batches (any cut gives the same bits)."""
-    small = len(specs) <= CHUNK_MAX and all(
-        LEVELS[s.level].twin is not None and not LEVELS[s.level].shaped for s in specs)
-    return [specs[i:i + FAST_MAX] for i in range(0, len(specs), FAST_MAX)] if small else [specs]
+def batches(specs: list) -> list[list[int]]:
+    """How a map's agents are cut into trainer batches, as indices into `specs`: one batch
+    per level (a lock-step move runs each level's choice over its agents, so mixing levels
+    adds their calls to every move), and a level's agents up to CHUNK_MAX in chunks of
+    FAST_MAX on the per-agent path. Any cut gives the same bits (docs/model.md §10)."""
+    by: dict[str, list[int]] = {}
+    for i, s in enumerate(specs):
+        by.setdefault(s.level, []).append(i)
+    out = []
+    for name, idx in by.items():
+        small = len(idx) <= CHUNK_MAX and LEVELS[name].twin is not None and not LEVELS[name].shaped
+        out += [idx[i:i + FAST_MAX] for i in range(0, len(idx), FAST_MAX)] if small else [idx]
+    return out
 
 
 def _with_map(plain: dict, rows) -> dict:

@@ -5,7 +5,7 @@ BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 
 .DEFAULT_GOAL := help
-.PHONY: help install run test bench bench-compare lint clean reproduce-thesis docs-beyond robustness
+.PHONY: help install run test bench bench-compare lint clean reproduce-thesis docs-beyond robustness robustness-doc
 
 help:  ## list the targets
 	@grep -E '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN{FS=":.*## "}{printf "  %-18s %s\n",$$1,$$2}'
@@ -45,13 +45,18 @@ thesis-robustness: $(STAMP)
 	  progress=false out=outputs/thesis/robustness/$$f $(THESIS_ROBUST_SET) || exit $$?; done
 	$(BIN)/python -m apfcli.robustness.link --report outputs/thesis/REPORT.md $(foreach f,$(FAMILIES),outputs/thesis/robustness/$(f))
 
-# every setup's family, ROBUST_MAPS maps each, 4 seeds x 2500 episodes, resumable; writes
-# the results into docs/robustness.md. ROBUST_SET="workers=2 ..." adds overrides.
+# every setup's family, ROBUST_MAPS maps each, 4 seeds x 2500 episodes, resumable; then
+# robustness-doc. ROBUST_SET="workers=2 ..." adds overrides.
 ROBUST_MAPS ?= 200
 ROBUST_SET  ?=
 robustness: $(STAMP)  ## the thesis' claims on 200 maps of each setup's family: docs/robustness.md
 	for f in $(FAMILIES); do nice -n 10 $(BIN)/apf-robustness family=$$f maps=$(ROBUST_MAPS) seeds=4 \
 	  resume=true progress=false out=outputs/robustness/$$f $(ROBUST_SET) || exit $$?; done
+	$(MAKE) --no-print-directory robustness-doc
+
+# the studies in outputs/robustness/ as they are (an unfinished one says how many maps it
+# covers) into docs/robustness.md's generated block
+robustness-doc: $(STAMP)  ## write the robustness studies' results into docs/robustness.md
 	$(BIN)/python -m apfcli.robustness.link --doc docs/robustness.md $(foreach f,$(FAMILIES),outputs/robustness/$(f))
 
 bench: $(STAMP)  ## time the trainer (ns per agent-move, B = 1..1024, memory) and the Table 7.2 sweep; writes docs/performance.md

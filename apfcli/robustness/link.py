@@ -21,7 +21,7 @@ from ..atomic import atomic_write_bytes
 from ..report.docblock import replace_block
 from . import outputs
 
-DOC_BLOCK = "make robustness"
+DOC_BLOCK = "make robustness-doc"
 REPORT_BLOCK = "apf-robustness"
 
 

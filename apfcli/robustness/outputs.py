@@ -177,8 +177,10 @@ def header(summary: dict) -> str:
     s = summary
     shown = (f"{s['maps_done']} of {s['maps_planned']}" if s["maps_done"] != s["maps_planned"]
              else f"{s['maps_done']}")
-    wall = s.get("wall_time_s")
-    when = f"; {wall / 60:.1f} min wall time" if wall else ""
+    # a resumed study's last run is only part of it: the maps' own times add up to all of it
+    wall, maps_wall = s.get("wall_time_s"), s.get("map_wall_s")
+    when = f"; the maps' wall times add up to {maps_wall / 60:.1f} min" if maps_wall else ""
+    when += f" (the last run took {wall / 60:.1f} min)" if wall and maps_wall and wall < 0.99 * maps_wall else ""
     return (f"Family `{s['family']}` (setup {s.get('setup')}): {shown} maps (generator seeds from "
             f"{s['map_seed']}), {s['seeds']} seeds × {s['episodes']} episodes per config, "
             f"{s['configs']} configs = {s['agents']} agents per map, {s.get('workers', '?')} "

@@ -11,6 +11,7 @@ how far it got. summary.json is strict JSON: a non-finite number is null.
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import io
 import json
@@ -44,6 +45,11 @@ TEMP = re.compile(r"^\..+\.\d+\.[0-9a-f]{8}(\.[A-Za-z0-9]{1,8})?\.tmp$")
 
 def versions() -> dict[str, str]:
     """Python's and the packages' versions, for summary.json."""
+    return dict(_versions())
+
+
+@functools.lru_cache(maxsize=1)  # importlib.metadata costs ~0.1 s a call; a study writes many
+def _versions() -> dict[str, str]:
     out = {"python": platform.python_version()}
     for pkg in ("apf", "numpy", "hydra-core", "omegaconf", "matplotlib", "rich"):
         try:

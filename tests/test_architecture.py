@@ -109,7 +109,8 @@ LAYERS = ["apfcli.errors", "apfcli.world", "apfcli.agent", "apfcli.learn", "apfc
           "apfcli.loggers", "apfcli.overrides", "apfcli.override_checks", "apfcli.limits",
           "apfcli.config", "apfcli.run", "apfcli.atomic", "apfcli.lock", "apfcli.rundir",
           "apfcli.signals", "apfcli.figures", "apfcli.preflight", "apfcli.cli", "apfcli.guard",
-          "apfcli.report", "apfcli.gym_registration", "apfcli.gym", "hydra_plugins"]
+          "apfcli.report", "apfcli.gym_registration", "apfcli.gym", "hydra_plugins",
+          "apfcli.robustness"]
 LAYERS.insert(LAYERS.index("apfcli.cli"), "apfcli.ui")  # what the command line shows
 
 
@@ -185,6 +186,12 @@ def test_claim_registry_and_thesis_data_agree():
     assert set(ids) == set(CLAIMS)
     assert all(c["experiment"] in PRESETS for c in claims)
     assert all(CLAIMS[i].__doc__ or True for i in ids)
+
+
+def test_map_families_are_named_like_their_files():
+    names = {yaml.safe_load(f.read_text())["name"]: f.stem
+             for f in (ROOT / "conf" / "mapfamily").glob("*.yaml")}
+    assert names and all(n == stem for n, stem in names.items())
 
 
 def test_report_sections_are_registered_in_order():

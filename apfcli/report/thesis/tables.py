@@ -111,8 +111,8 @@ def thesis_table72(ctx: ThesisContext, figdir: Path) -> tuple[str, list[Path], l
         md.append("The toolkit's columns are equal because they are the same computation: with "
                   "the same seeds, 3b draws the same actions for every q. Whether the thesis' "
                   f"differences between q columns{eg} are larger than seed noise, and what "
-                  "they say about its implementation, is measured in the section \"What the thesis' numbers say about "
-                  "its implementation\" below.\n")
+                  "they say about its implementation, is measured in the section \"What the "
+                  "thesis' numbers say about its implementation\" below.\n")
         ts, qq, _ = tau_q_grid(jobs)
         for m, fig in (("r_avg", "Fig. 7.11"), ("safmet", "Fig. 7.12")):
             figs.append(fig_tau_q(ts, qq, cells, m, figdir / f"table7_2_{m}.png",

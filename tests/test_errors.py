@@ -104,9 +104,13 @@ BAD = {
 @pytest.fixture(scope="module")
 def bad_runs(tmp_path_factory):
     """Run every BAD case at once, each in its own directory: id -> (process, directory)."""
+    # the directories first, in this thread: mktemp makes pytest's base directory on first
+    # use, which is not safe from several threads at once
+    dirs = {name: tmp_path_factory.mktemp("bad") for name in BAD}
+
     def one(item):
         name, (args, _) = item
-        d = tmp_path_factory.mktemp("bad")
+        d = dirs[name]
         for fname, data in MAPS.items():
             (d / fname).write_bytes(data)
         return name, (apf([*FAST, *args], cwd=d), d)

@@ -83,6 +83,8 @@ BASE = {"episodes": "3", "max_steps": "10", "plots": "false", "progress": "false
 
 def _override_case(key: str, text: str, tmp: Path) -> None:
     argv = [f"{key}={text}", *(f"{k}={v}" for k, v in BASE.items() if k != key)]
+    from hydra.core.global_hydra import GlobalHydra
+
     try:
         out = check(argv)
     except ConfigError as e:
@@ -92,7 +94,8 @@ def _override_case(key: str, text: str, tmp: Path) -> None:
     except SystemExit as e:  # argparse: a flag-like override, exit 2 with its usage line
         assert e.code == 2
         return
-    _run_if_small([a for a in out if "=" in a], tmp)
+    GlobalHydra.instance().clear()  # check keeps Hydra set up for launch; nothing launches here
+    _run_if_small([a for a in out.argv if "=" in a], tmp)
 
 
 @SMALL

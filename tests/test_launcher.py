@@ -105,9 +105,11 @@ def test_batched_sweep_equals_basic_sweep(basic):
     assert proc.returncode == 0, proc.stderr
     assert job_dirs(sweep) == ["0", "1", "2", "3"]
     assert_same_jobs(basic_sweep, sweep)
-    # the same JobReturns (status and return value), in job order
+    # the same JobReturns (status and return value), each job's once; the writers run one
+    # process per core, so their on_job_end callbacks come in the order they finish (as
+    # with joblib), while the launcher's returns are in job order
     lines = [json.loads(x) for x in (tmp / "batched.jsonl").read_text().splitlines()]
-    assert [x[0] for x in lines] == [0, 1, 2, 3]
+    assert sorted(x[0] for x in lines) == [0, 1, 2, 3]
     assert job_returns(tmp, "batched") == job_returns(tmp, "basic")
     assert all(status == "COMPLETED" for _, status, _ in lines)
     assert "group 1: setup 1 · level 1,4 · 4 jobs · 8 agents: 0/" in proc.stderr  # one batch

@@ -97,7 +97,7 @@ def test_the_planted_claim_holds_on_the_fraction_of_maps_it_was_planted_on(study
 def test_a_study_writes_its_json_its_page_its_figures_and_one_file_per_map(study):
     out, s = study
     assert s["family"] == "setup3" and s["maps_done"] == s["maps_planned"] == MAPS
-    assert s["agents"] == 2 and s["configs"] == 2  # κ = 14 and κ = 25, one seed each
+    assert s["agents"] == 3 and s["configs"] == 3  # κ = 14, 18 and 25, one seed each
     assert len(list((out / "maps").glob("*.json"))) == MAPS
     assert sorted(p.name for p in (out / "shards").iterdir() if p.is_dir()) == ["0", "1"]
     gap = next(c for c in s["claims"] if c["id"] == "setup3_path_through_gap")
@@ -120,13 +120,14 @@ def test_verdicts_are_the_report_rules_on_the_same_runs_read_from_disk(thesis, t
     mine = judge_map(plan, 0, runs)
     for pj in plan.jobs:
         write_run(tmp_path / pj.preset / str(pj.num), runs[pj.config], plots=False)
+        (tmp_path / pj.preset / "multirun.yaml").touch()  # what makes it a sweep for apf-report
     ctx = ThesisContext(tmp_path, thesis)
     for c in plan.claims:
         p = dict(c.get("params") or {})
         p.update({k: v for k, v in plan.maps[0].marks.items() if k in p})
         v = CLAIMS[c["id"]](ctx, {**c, "params": p})
-        assert (mine[c["id"]]["verdict"], mine[c["id"]]["numbers"], mine[c["id"]]["note"]) == (
-            v.verdict, v.numbers, v.note)
+        assert (c["id"], mine[c["id"]]["verdict"], mine[c["id"]]["numbers"],
+                mine[c["id"]]["note"]) == (c["id"], v.verdict, v.numbers, v.note)
 
 
 def test_resume_continues_a_study_and_refuses_another_one(study, thesis, capsys):

@@ -33,8 +33,8 @@ COMMANDS = [
     ("apf --cfg job level=3b", "the composed config, every key"),
 ]
 
-NEXT = ("apf-report --help; apf --hydra-help (Hydra's flags, shell completion); docs/ of the "
-        "source: README.md, docs/model.md (§9: every key's range), docs/troubleshooting.md.")
+NEXT = ("apf-report --help; apf --hydra-help (flags, completion); README.md, docs/model.md "
+        "(§9: ranges)")
 
 
 @dataclass(frozen=True)
@@ -163,8 +163,7 @@ def render(width: Optional[int] = None) -> str:
         width = min(max(shutil.get_terminal_size((100, 40)).columns, 60), 120)
     lines = ["apf — safe reinforcement learning with artificial potential fields"]
     lines += textwrap.wrap(
-        "Tabular Q-learning on a gridworld with inertia; a potential field around obstacles "
-        "keeps exploration safe at several levels of autonomy (A. Bhowal, TU Delft 2017).",
+        "Gridworld Q-learning with inertia, kept safe by a potential field (Bhowal, 2017)",
         width=width)
     lines += ["", "Usage: apf [key=value ...]   one run; apf -m key=a,b,c ...: a sweep"]
     lines += _rows(COMMANDS, width)

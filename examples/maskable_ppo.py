@@ -71,23 +71,9 @@ def main(argv=None) -> None:
             f"{time.perf_counter() - t0:.0f} s")
     print(line)
     if a.write_doc:
-        write_doc(a.write_doc, argv, line)
+        from apfcli.report.docblock import write_command_result
 
-
-def write_doc(page: str, argv, line: str) -> None:
-    """Put the command and its result line into the page's block for this example."""
-    import sys
-    from pathlib import Path
-
-    from apfcli.report.docblock import replace_block
-
-    script = f"examples/{Path(__file__).name}"
-    args = list(argv if argv is not None else sys.argv[1:])
-    if "--write-doc" in args:
-        k = args.index("--write-doc")
-        del args[k:k + 2]
-    replace_block(page, script, f"`python {' '.join([script, *args])}` "
-                  f"({time.strftime('%Y-%m-%d')}):\n\n    {line}")
+        write_command_result(a.write_doc, __file__, argv, line)
 
 
 if __name__ == "__main__":

@@ -27,3 +27,18 @@ def replace_block(page: Path | str, name: str, text: str) -> None:
         raise ValueError(f"{page}: no block `{begin}` ... `<!-- end generated -->`")
     out = pat.sub(lambda m: f"{begin}\n{text.rstrip()}\n<!-- end generated -->", src, count=1)
     atomic_write_bytes(page, out.encode("utf-8"))
+
+
+def write_command_result(page: Path | str, script: Path | str, argv, line: str) -> None:
+    """Put a script's command line (without `--write-doc PAGE`) and its result line into the
+    page's block named `examples/<script>` — how the examples fill docs/gymnasium.md."""
+    import sys
+    import time
+
+    name = f"examples/{Path(script).name}"
+    args = list(argv if argv is not None else sys.argv[1:])
+    if "--write-doc" in args:
+        k = args.index("--write-doc")
+        del args[k:k + 2]
+    replace_block(page, name, f"`python {' '.join([name, *args])}` "
+                  f"({time.strftime('%Y-%m-%d')}):\n\n    {line}")

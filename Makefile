@@ -21,8 +21,9 @@ install: $(STAMP)  ## create .venv and install apf (editable, with the dev extra
 run: $(STAMP)  ## run the default experiment (setup 1, level 1, kappa=15, 2500 episodes)
 	$(BIN)/apf
 
-# one worker per CPU, each test file on one worker (its module fixtures are built once)
-TEST_ARGS ?= -n auto --dist loadfile
+# one worker per CPU, each test file on one worker (its module fixtures are built once);
+# the slowest tests are listed at the end, to keep the suite cheap
+TEST_ARGS ?= -n auto --dist loadfile --durations=15
 test: $(STAMP)  ## run the test suite (TEST_ARGS= for one process)
 	$(BIN)/python -m pytest -q $(TEST_ARGS)
 

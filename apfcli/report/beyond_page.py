@@ -7,12 +7,10 @@
 """
 from __future__ import annotations
 
-import argparse
-import sys
 from typing import Optional, Sequence
 
-from .docblock import replace_block
-from .jobs import Job, ReportError, load_jobs
+from .docblock import page_cli
+from .jobs import Job
 from .sections.beyond import answers, answers_md, per_setup, table, yardstick_text
 
 
@@ -35,22 +33,9 @@ def results_md(jobs: Sequence[Job], *, sweep: str = "") -> str:
 
 def main(argv: Optional[list[str]] = None) -> int:
     """`python -m apfcli.report.beyond_page SWEEP [--write PAGE]`."""
-    p = argparse.ArgumentParser(prog="python -m apfcli.report.beyond_page",
-                                description="The results of a beyond sweep as Markdown.")
-    p.add_argument("sweep")
-    p.add_argument("--write", metavar="PAGE", help="put them into PAGE's generated block "
-                   "(`make docs-beyond`) instead of printing them")
-    a = p.parse_args(argv)
-    try:
-        md = results_md(load_jobs([a.sweep], quiet=True), sweep=a.sweep)
-        if a.write:
-            replace_block(a.write, "make docs-beyond", md)
-        else:
-            sys.stdout.write(md)
-    except (ReportError, ValueError, OSError) as e:
-        print(f"python -m apfcli.report.beyond_page: error: {e}", file=sys.stderr)
-        return 2
-    return 0
+    return page_cli(argv, prog="python -m apfcli.report.beyond_page",
+                    description="The results of a beyond sweep as Markdown.",
+                    block="make docs-beyond", page_md=results_md)
 
 
 if __name__ == "__main__":

@@ -12,7 +12,9 @@ the rest of the page as it is; it refuses a page without the markers.
 from __future__ import annotations
 
 import re
+import sys
 from pathlib import Path
+from typing import Callable, Optional
 
 from ..atomic import atomic_write_bytes
 
@@ -42,3 +44,28 @@ def write_command_result(page: Path | str, script: Path | str, argv, line: str) 
         del args[k:k + 2]
     replace_block(page, name, f"`python {' '.join([name, *args])}` "
                   f"({time.strftime('%Y-%m-%d')}):\n\n    {line}")
+
+
+def page_cli(argv: Optional[list[str]], *, prog: str, description: str, block: str,
+             page_md: Callable[..., str]) -> int:
+    """`python -m PROG SWEEP [--write PAGE]`: a sweep's results as Markdown, printed or put into
+    PAGE's generated block `block` (beyond_page, escape_page); bad input: one line, exit 2."""
+    import argparse
+
+    from .jobs import ReportError, load_jobs
+
+    p = argparse.ArgumentParser(prog=prog, description=description)
+    p.add_argument("sweep")
+    p.add_argument("--write", metavar="PAGE", help="put them into PAGE's generated block "
+                   f"(`{block}`) instead of printing them")
+    a = p.parse_args(argv)
+    try:
+        md = page_md(load_jobs([a.sweep], quiet=True), sweep=a.sweep)
+        if a.write:
+            replace_block(a.write, block, md)
+        else:
+            sys.stdout.write(md)
+    except (ReportError, ValueError, OSError) as e:
+        print(f"{prog}: error: {e}", file=sys.stderr)
+        return 2
+    return 0

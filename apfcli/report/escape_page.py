@@ -7,13 +7,11 @@
 """
 from __future__ import annotations
 
-import argparse
-import sys
 from pathlib import Path
 from typing import Optional, Sequence
 
-from .docblock import replace_block
-from .jobs import Job, ReportError, load_jobs
+from .docblock import page_cli
+from .jobs import Job
 from .numbers import fci
 from .render import md_table
 from .sections.escape import escape_of, level4_reference, results_md
@@ -70,22 +68,9 @@ def page_md(jobs: Sequence[Job], sweep: str = "") -> str:
 
 def main(argv: Optional[list[str]] = None) -> int:
     """`python -m apfcli.report.escape_page SWEEP [--write PAGE]`."""
-    p = argparse.ArgumentParser(prog="python -m apfcli.report.escape_page",
-                                description="The results of the escape preset as Markdown.")
-    p.add_argument("sweep")
-    p.add_argument("--write", metavar="PAGE", help="put them into PAGE's generated block "
-                   "(`make docs-escape`) instead of printing them")
-    a = p.parse_args(argv)
-    try:
-        md = page_md(load_jobs([a.sweep], quiet=True), sweep=a.sweep)
-        if a.write:
-            replace_block(a.write, "make docs-escape", md)
-        else:
-            sys.stdout.write(md)
-    except (ReportError, ValueError, OSError) as e:
-        print(f"python -m apfcli.report.escape_page: error: {e}", file=sys.stderr)
-        return 2
-    return 0
+    return page_cli(argv, prog="python -m apfcli.report.escape_page",
+                    description="The results of the escape preset as Markdown.",
+                    block="make docs-escape", page_md=page_md)
 
 
 if __name__ == "__main__":

@@ -8,6 +8,11 @@
 defaults:
   - submitit_slurm
 
+# submitit's SlurmLauncher with apf's launch(): resume=true submits only the jobs without a
+# complete run, every array task is waited for, and one that did not complete is named with
+# how it ended (timed out, interrupted, cancelled, out of memory, failed)
+_target_: hydra_plugins.apf_slurm_launcher.slurm_launcher.ApfSlurmLauncher
+
 timeout_min: 30        # per job; a setup-1 job of 2500 episodes and 8 seeds trains in seconds
 cpus_per_task: 1       # the trainer is one numpy process; more cores do not speed a job up
 tasks_per_node: 1
@@ -19,7 +24,9 @@ partition: null        # your cluster's partition, e.g. hydra.launcher.partition
 account: null
 qos: null
 max_num_timeout: 0     # a job cut by the time limit is not requeued
-signal_delay_s: 60
+# no early warning signal (submitit's USR2): an apf job cannot checkpoint mid-training; at
+# its time limit Slurm's SIGTERM stops it within a second, leaving its interrupted.json
+signal_delay_s: 0
 stderr_to_stdout: true
 # per-job stdout/stderr and pickles: <sweep dir>/.submitit/<array id>_<task>/
 submitit_folder: ${hydra.sweep.dir}/.submitit/%j

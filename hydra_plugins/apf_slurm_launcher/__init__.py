@@ -1,0 +1,1 @@
+"""`hydra/launcher=apf_slurm`: an apf sweep as Slurm job arrays (submitit), resumable."""

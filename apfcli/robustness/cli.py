@@ -283,7 +283,12 @@ def preflight(argv: list[str]) -> None:
 
 
 def main() -> None:
-    """The `apf-robustness` command."""
+    """The `apf-robustness` command (`apf-robustness merge DIR...`: apfcli/robustness/merge.py)."""
+    if sys.argv[1:2] == ["merge"]:
+        from .merge import main as merge_main
+
+        merge_main(sys.argv[2:], aggregate)
+        return
     register()
     argv = _argv(sys.argv[1:])
     preflight(argv)

@@ -5,6 +5,7 @@ Worlds are cached and shared between tests: treat their arrays as read-only.
 from __future__ import annotations
 
 import functools
+import os
 from pathlib import Path
 
 import pytest
@@ -37,3 +38,37 @@ def world():
 @pytest.fixture
 def data_dir() -> Path:
     return DATA
+
+
+# --------------------------------------------------------------------------- slurm
+# Tests marked `slurm` run against a live Slurm cluster (tests/test_slurm.py): `make
+# slurm-up` starts a one-node one here, `.ci/run` does it in CI. Without one they skip with
+# the reason (APF_SLURM_SKIP_REASON, set by .ci/run when bring-up failed, comes first).
+
+@functools.lru_cache(maxsize=None)
+def live_slurm() -> str:
+    """'' if a Slurm cluster takes jobs from here, else why not."""
+    import shutil
+    import subprocess
+
+    if os.environ.get("APF_SLURM_SKIP_REASON"):
+        return os.environ["APF_SLURM_SKIP_REASON"]
+    missing = [c for c in ("sbatch", "sinfo", "sacct", "scancel") if shutil.which(c) is None]
+    if missing:
+        return f"no Slurm here ({', '.join(missing)} not found); make slurm-up starts a one-node cluster"
+    try:
+        out = subprocess.run(["sinfo", "-h", "-o", "%T"], capture_output=True, text=True, timeout=15)
+    except subprocess.TimeoutExpired:
+        return "sinfo did not answer in 15 s; make slurm-up starts a one-node cluster"
+    states = out.stdout.split()
+    if out.returncode != 0 or not any(s.rstrip("*~#") in ("idle", "mixed", "allocated") for s in states):
+        why = (out.stderr.strip().splitlines() or [f"node states: {' '.join(states) or 'none'}"])[-1]
+        return f"no live Slurm cluster ({why}); make slurm-up starts a one-node cluster"
+    return ""
+
+
+def pytest_collection_modifyitems(config, items):
+    slurm = [it for it in items if it.get_closest_marker("slurm")]
+    if slurm and live_slurm():
+        for it in slurm:
+            it.add_marker(pytest.mark.skip(reason=live_slurm()))

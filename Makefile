@@ -5,7 +5,7 @@ BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 
 .DEFAULT_GOAL := help
-.PHONY: help install run test bench bench-compare bench-loggers lint clean reproduce-thesis docs-beyond docs-escape robustness robustness-doc
+.PHONY: help install run test bench bench-compare bench-loggers lint clean reproduce-thesis docs-beyond docs-escape robustness robustness-doc slurm-up slurm-down test-slurm
 
 help:  ## list the targets
 	@grep -E '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN{FS=":.*## "}{printf "  %-18s %s\n",$$1,$$2}'
@@ -26,6 +26,17 @@ run: $(STAMP)  ## run the default experiment (setup 1, level 1, kappa=15, 2500 e
 TEST_ARGS ?= -n auto --dist loadfile --durations=15
 test: $(STAMP)  ## run the test suite (TEST_ARGS= for one process)
 	$(BIN)/python -m pytest -q $(TEST_ARGS)
+
+# a one-node Slurm cluster on this machine (root, Debian/Ubuntu: installs slurm-wlm, munge,
+# slurmdbd, mariadb-server); the tests marked slurm run against it (docs/integrations.md)
+slurm-up:  ## start a one-node Slurm cluster here (as root; .ci/slurm-up)
+	.ci/slurm-up
+
+slurm-down:  ## stop the cluster slurm-up started (by its pids)
+	.ci/slurm-down
+
+test-slurm: $(STAMP)  ## the tests marked slurm, against the cluster of make slurm-up
+	$(BIN)/python -m pytest -q -m slurm -p no:cacheprovider --durations=5
 
 # every thesis preset (conf/experiment/), then apf-report on each, then
 # outputs/thesis/REPORT.md; uses hydra/launcher=batched when it is installed.

@@ -259,7 +259,8 @@ main()
      {"numpy", "rich", "apfcli.run", "apfcli.preflight", "hydra_plugins"}),  # no plugin scan
     ([*TINY, "progress=false"], {"numpy", "apfcli.run", "apfcli.ui.sweep"},
      {"matplotlib", "apfcli.report", "apfcli.figures", "apfcli.gym", "gymnasium", "optuna",
-      "submitit", "joblib", "hydra_plugins.apf_batched_launcher._core"}),
+      "submitit", "joblib", "hydra_plugins.apf_batched_launcher._core",
+      "hydra_plugins.apf_slurm_launcher._core"}),
 ])
 def test_start_up_loads_only_what_it_needs(tmp_path, args, needs, not_loaded):
     p = subprocess.run([sys.executable, "-c", WHAT_LOADS, *args, f"hydra.run.dir={tmp_path / 'r'}"],

@@ -12,8 +12,9 @@ launch():
 4. a task that left no result is classified by its Slurm state and its job directory: its
    interrupted.json (apf's own note, written when Slurm's SIGTERM arrived) gets the Slurm
    job id, state and log, or, if the task left none, one is written. Each such job is named
-   on one line, then the sweep fails with one line (SlurmJobsFailed) saying how to finish
-   it; the jobs that completed keep their directories.
+   on one line, and every failed job returns one line for the sweep (SlurmJobsFailed)
+   saying how to finish it: the basic sweeper raises it (apf exits 1), Optuna's marks the
+   trial failed. The jobs that completed keep their directories.
 """
 from __future__ import annotations
 
@@ -83,15 +84,20 @@ def launch(launcher: Any, job_overrides: Sequence[Sequence[str]],
     bad = [j for j in jobs if rets[j.idx].status != JobStatus.COMPLETED]
     for j in bad:
         console.print(f"[bold red]apf: error:[/] {escape(j.what)}", highlight=False, soft_wrap=True)
-    if bad:
+    if bad:  # every failed job returns the sweep's line: the sweeper decides (the basic
+        # one raises the first failed job's return value, Optuna's marks the trial failed)
         kinds: dict[str, int] = {}
         for j in bad:
             kinds[j.kind] = kinds.get(j.kind, 0) + 1
-        raise SlurmJobsFailed(
-            f"apf: error: {len(bad)} of {len(jobs)} job(s) did not complete on Slurm ("
-            + ", ".join(f"{n} {k}" for k, n in kinds.items())
-            + f"); finish the sweep with resume=true hydra.sweep.dir={sweep} (only the "
-            "jobs without a complete run are submitted again)")
+        line = (f"apf: error: {len(bad)} of {len(jobs)} job(s) did not complete on Slurm ("
+                + ", ".join(f"{n} {k}" for k, n in kinds.items())
+                + f"); finish the sweep with resume=true hydra.sweep.dir={sweep} (only the "
+                "jobs without a complete run are submitted again)")
+        for j in bad:
+            err = SlurmJobsFailed(line)
+            own = rets[j.idx]._return_value
+            err.__cause__ = own if isinstance(own, BaseException) else None
+            rets[j.idx].return_value = err
     return [rets[j.idx] for j in jobs]
 
 
@@ -175,7 +181,7 @@ def _outcome(launcher: Any, j: _Job, sub) -> JobReturn:
             return ret
     j.what = _ended(launcher, j, sub, state or "UNKNOWN", label)
     return JobReturn(overrides=j.overrides, status=JobStatus.FAILED,
-                     _return_value=SlurmJobsFailed(f"apf: error: {j.what}"))
+                     _return_value=RuntimeError(j.what))
 
 
 def _ended(launcher: Any, j: _Job, sub, state: str, label: str) -> str:

@@ -5,7 +5,7 @@ BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 
 .DEFAULT_GOAL := help
-.PHONY: help install run test bench bench-compare bench-loggers lint clean reproduce-thesis docs-beyond docs-escape robustness robustness-doc
+.PHONY: help install run test wheel-check bench bench-compare bench-loggers lint clean reproduce-thesis docs-beyond docs-escape robustness robustness-doc
 
 help:  ## list the targets
 	@grep -E '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN{FS=":.*## "}{printf "  %-18s %s\n",$$1,$$2}'
@@ -26,6 +26,10 @@ run: $(STAMP)  ## run the default experiment (setup 1, level 1, kappa=15, 2500 e
 TEST_ARGS ?= -n auto --dist loadfile --durations=15
 test: $(STAMP)  ## run the test suite (TEST_ARGS= for one process)
 	$(BIN)/python -m pytest -q $(TEST_ARGS)
+
+# build the wheel, install it into a fresh venv outside the repo, run each command there
+wheel-check: $(STAMP)  ## the wheel as a user installs it: every file in it, apf, apf-report, apf-robustness run from it
+	PY=$(BIN)/python .ci/wheel-check
 
 # every thesis preset (conf/experiment/), then apf-report on each, then
 # outputs/thesis/REPORT.md; uses hydra/launcher=batched when it is installed.

@@ -94,8 +94,8 @@ def _job_label() -> str:
 # --------------------------------------------------------------------------- one job
 
 class JobConfigError(CompactHydraException):
-    """Bad input found inside a sweep job: Hydra prints a CompactHydraException as its
-    message alone (hydra._internal.utils.run_and_report), not as a traceback."""
+    """Bad input found inside a sweep job: Hydra (and apfcli.preflight.launch) print a
+    CompactHydraException as its message alone, not as a traceback."""
 
 
 def _job_failed(msg: str, status: int) -> None:

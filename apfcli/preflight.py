@@ -2,10 +2,10 @@
 
 Hydra reports its own errors (unknown key, wrong type, unknown group option) on several
 lines with exit status 1, and only after it has made the run or sweep directory. `check`
-composes the config of every job the command line asks for, with Hydra's own machinery
-(the same search path, defaults and overrides as `@hydra.main`), and runs `validate` on
-each — a sweep is checked job by job before its first job starts. Any problem becomes one
-`ConfigError("<key or file>: <what is wrong>")`.
+composes the config of every job the command line asks for, with Hydra's own config loader
+(initialised through the Compose API with the search path `@hydra.main` builds for
+apfcli.cli), and runs `validate` on each — a sweep is checked job by job before its first
+job starts. Any problem becomes one `ConfigError("<key or file>: <what is wrong>")`.
 
 It also quotes numeric config-group choices (`level=2` -> `level='2'`): Hydra's override
 parser reads `2` as an int and rejects it for a group ("Config group override must be a
@@ -14,45 +14,84 @@ string or a list"), so without this no numbered level or setup could be chosen.
     checked = check(sys.argv[1:])   # raises ConfigError
     launch(checked, task)            # or, if not checked.runnable: Hydra's own @hydra.main
 
-Composed once: Hydra would compose the config of a run twice more (`get_mode`, then
-`Hydra.run`), and a sweep's master config twice more. `launch` hands the config `check`
-composed to Hydra's own `Hydra.run`/`Hydra.multirun` instead, exactly as Hydra would have
-composed it (`_reuse`); everything else — callbacks, run_job, the sweeper, the launcher —
-is Hydra's.
+Composed once: `@hydra.main` would compose the config of a run twice more (to find the
+mode, then to run it), and a sweep's master config twice more; a composition costs about
+0.1 s. `launch` runs the config `check` composed as `@hydra.main` runs it, through Hydra's
+public pieces: `hydra.core.utils.run_job` for a run, the configured sweeper
+(`Plugins.instantiate_sweeper`) for a sweep, the config's callbacks around them
+(tests/test_console.py checks the job files are those Hydra writes). Hydra's public API
+only (tests/test_architecture.py): no `hydra._internal`.
 
 HYDRA_FULL_ERROR=1 re-raises Hydra's own exception (with its traceback); APF_NO_PREFLIGHT=1
 skips the check (each job is still validated when it starts).
 """
 from __future__ import annotations
 
+import argparse
 import os
 import re
+import sys
+import warnings
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from functools import lru_cache
+from typing import Any, Callable, Optional
+
+from hydra.core.config_loader import ConfigLoader
 
 from .config import ConfigError, validate
 from .override_checks import check_dicts, check_groups
-from .overrides import quote_group_numbers
+from .overrides import apply_values, quote_group_numbers, sweep_jobs
 
-CONFIG_MODULE_PATH = "conf"  # as in @hydra.main(config_path="conf") in apfcli/cli.py
+CONFIG_MODULE = "apfcli.conf"  # @hydra.main(config_path="conf") in apfcli/cli.py
 CONFIG_NAME = "config"
 
 
-def _hydra(args):
-    """A Hydra instance with the search path @hydra.main builds for apfcli.cli."""
-    from hydra._internal.hydra import Hydra
-    from hydra._internal.utils import create_automatic_config_search_path
-    from hydra.core.config_search_path import SearchPathQuery
+def args_parser() -> argparse.ArgumentParser:
+    """The flags of `@hydra.main`'s command line (Hydra 1.3), for check to read argv as
+    Hydra will; tests/test_console.py compares them with Hydra's own parser."""
+    p = argparse.ArgumentParser(add_help=False, prog="apf")
+    p.add_argument("overrides", nargs="*")
+    for flags in (("--help", "-h"), ("--hydra-help",), ("--resolve",), ("--run", "-r"),
+                  ("--multirun", "-m"), ("--shell-completion", "-sc")):
+        p.add_argument(*flags, action="store_true")
+    p.add_argument("--version", action="store_true")  # Hydra prints its version
+    p.add_argument("--cfg", "-c", choices=["job", "hydra", "all"])
+    for flags in (("--package", "-p"), ("--config-path", "-cp"), ("--config-name", "-cn"),
+                  ("--config-dir", "-cd"), ("--experimental-rerun",)):
+        p.add_argument(*flags)
+    p.add_argument("--info", "-i", const="all", nargs="?",
+                   choices=["all", "config", "defaults", "defaults-tree", "plugins", "searchpath"])
+    return p
 
-    config_path = args.config_path if args.config_path is not None else CONFIG_MODULE_PATH
-    search_path = create_automatic_config_search_path(None, "apfcli.cli", config_path)
-    if args.config_dir is not None:
-        d = os.path.abspath(args.config_dir)
+
+def _initialize(args) -> list[str]:
+    """GlobalHydra initialised through the Compose API as `@hydra.main(config_path="conf")`
+    in apfcli.cli initialises it (config module apfcli.conf, job name cli); --config-path
+    and --config-dir as Hydra reads them. Returns overrides every composition of the
+    check needs (--config-dir's search path)."""
+    from hydra import initialize_config_dir, initialize_config_module
+    from hydra.core.global_hydra import GlobalHydra
+
+    GlobalHydra.instance().clear()
+    if args.config_path is None:
+        initialize_config_module(CONFIG_MODULE, job_name="cli", version_base="1.3")
+    else:  # absolute, or relative to apfcli/ (the folder of apfcli/cli.py)
+        d = os.path.join(os.path.dirname(os.path.abspath(__file__)), args.config_path)
         if not os.path.isdir(d):
-            raise ConfigError(f"--config-dir: {d!r} is not a directory")
-        search_path.prepend(provider="command-line", path=f"file://{d}",
-                            anchor=SearchPathQuery(provider="schema"))
-    return Hydra.create_main_hydra2(task_name="cli", config_search_path=search_path)
+            raise ConfigError(f"--config-path: {os.path.abspath(d)!r} is not a directory")
+        initialize_config_dir(os.path.abspath(d), job_name="cli", version_base="1.3")
+    if args.config_dir is None:
+        return []
+    d = os.path.abspath(args.config_dir)
+    if not os.path.isdir(d):
+        raise ConfigError(f"--config-dir: {d!r} is not a directory")
+    return [f"hydra.searchpath=[file://{d}]"]
+
+
+def _group_exists(loader) -> Callable[[str], bool]:
+    """Whether a name is a config group of the loader's search path."""
+    sources = loader.get_sources()
+    return lru_cache(maxsize=None)(lambda g: any(src.is_group(g) for src in sources))
 
 
 def _first_line(text: Any) -> str:
@@ -111,21 +150,31 @@ def _job_label(job: list[str], swept: set[str]) -> str:
 @dataclass
 class Checked:
     """A checked command line: the argv to give Hydra and, when `runnable`, the config
-    composed for it (a run's, or a sweep's master config) and the Hydra that composed it
-    (still GlobalHydra's), for `launch`."""
+    composed for it (a run's, or a sweep's master config) and the config loader that
+    composed it (still GlobalHydra's), for `launch`."""
 
     argv: list[str]
     runnable: bool = False
-    hydra: Any = None
+    loader: Any = None
     config_name: str = CONFIG_NAME
     overrides: list[str] = field(default_factory=list)
     cfg: Any = None
     multirun: bool = False  # the -m flag
 
 
+def _get_mode(loader, name: str, overrides: list[str]):
+    """The hydra.mode a config sets (None: the flag decides), as @hydra.main finds it."""
+    from hydra.types import RunMode
+
+    try:
+        return loader.load_configuration(name, overrides, run_mode=RunMode.MULTIRUN,
+                                         validate_sweep_overrides=False).hydra.mode
+    except Exception:
+        return None
+
+
 def check(argv: list[str]) -> Checked:
     """Compose and validate every job of the command line; returns what to run."""
-    from hydra._internal.utils import get_args_parser
     from hydra.core.global_hydra import GlobalHydra
     from hydra.core.hydra_config import HydraConfig
     from hydra.types import RunMode
@@ -133,8 +182,8 @@ def check(argv: list[str]) -> Checked:
     # intermixed: `apf kappa=1 -m level=1,2` is fine (Hydra's own parse_args would refuse
     # overrides after a flag; the returned argv puts them last). A bad flag: argparse says
     # so, exit 2.
-    args = get_args_parser().parse_intermixed_args(argv)
-    if os.environ.get("APF_NO_PREFLIGHT"):
+    args = args_parser().parse_intermixed_args(argv)
+    if os.environ.get("APF_NO_PREFLIGHT") or args.version:
         return Checked(argv)
     chosen = [flag for flag, on in (("--run", args.run), ("--multirun", args.multirun),
                                     ("--cfg", args.cfg), ("--info", args.info),
@@ -144,24 +193,26 @@ def check(argv: list[str]) -> Checked:
                           "--info and --shell-completion")
     keep = False
     try:
-        hydra = _hydra(args)
-        repo = hydra.config_loader.repository
-        overrides = quote_group_numbers(list(args.overrides), repo.group_exists)
-        check_groups(overrides, repo.group_exists)
+        search = _initialize(args)
+        loader = GlobalHydra.instance().config_loader()
+        is_group = _group_exists(loader)
+        overrides = quote_group_numbers(list(args.overrides), is_group)
+        check_groups(overrides, is_group)
         name = args.config_name or CONFIG_NAME
         new_argv = _replace(argv, args.overrides, overrides)
         if args.help or args.hydra_help or args.shell_completion:
             return Checked(new_argv)
+        composing = search + overrides  # what the check composes (--config-dir's path too)
         if args.cfg or args.info:  # Hydra shows the config, nothing runs: composing is enough
-            hydra.compose_config(name, overrides, run_mode=RunMode.RUN,
-                                 validate_sweep_overrides=not args.multirun)
+            loader.load_configuration(name, composing, run_mode=RunMode.RUN,
+                                      validate_sweep_overrides=not args.multirun)
             return Checked(new_argv)
         multirun = bool(args.multirun)
         if not multirun:
             try:
-                cfg = hydra.compose_config(name, overrides, run_mode=RunMode.RUN)
+                cfg = loader.load_configuration(name, composing, run_mode=RunMode.RUN)
             except Exception:  # a sweep without -m is fine if the config sets hydra.mode
-                if hydra.get_mode(config_name=name, overrides=overrides) != RunMode.MULTIRUN:
+                if _get_mode(loader, name, composing) != RunMode.MULTIRUN:
                     raise
                 multirun = True
             else:
@@ -171,12 +222,13 @@ def check(argv: list[str]) -> Checked:
             check_dicts(cfg, overrides)
             validate(cfg)
         else:
-            cfg = _check_sweep(hydra, name, overrides)
+            cfg = _check_sweep(loader, name, composing, is_group)
         # Hydra itself warns and switches a config that sets hydra.mode=RUN to a sweep
-        # under -m; a rerun composes from its pickle: those go Hydra's own way
-        keep = args.experimental_rerun is None and not (
-            args.multirun and cfg.hydra.mode == RunMode.RUN)
-        return Checked(new_argv, keep, hydra, name, overrides, cfg, bool(args.multirun))
+        # under -m; a rerun composes from its pickle; another search path (--config-path,
+        # --config-dir) is composed by Hydra as it records it: those go Hydra's own way
+        keep = args.experimental_rerun is None and not search and args.config_path is None \
+            and not (args.multirun and cfg.hydra.mode == RunMode.RUN)
+        return Checked(new_argv, keep, loader, name, overrides, cfg, bool(args.multirun))
     except ConfigError:
         raise
     except Exception as ex:  # Hydra's and OmegaConf's own errors
@@ -189,33 +241,168 @@ def check(argv: list[str]) -> Checked:
 
 
 def launch(checked: Checked, task_function: Callable) -> None:
-    """Run a runnable Checked as Hydra's @hydra.main would (`_run_hydra` after `get_mode`),
-    with the config `check` composed: one composition instead of three."""
-    from hydra._internal.utils import run_and_report
+    """Run a runnable Checked as `@hydra.main` would, with the config `check` composed:
+    one composition instead of three."""
     from hydra.core.global_hydra import GlobalHydra
-    from hydra.types import RunMode
+    from hydra.core.utils import configure_log, run_job
+    from hydra.types import HydraContext, RunMode
 
-    hydra, cfg = checked.hydra, checked.cfg
-    overrides = list(checked.overrides)
+    cfg = checked.cfg
     try:
-        # as hydra._internal.utils._run_app: a config that does not set hydra.mode gets it
-        # from the flag, and the override that says so
+        # as @hydra.main: a config that does not set hydra.mode gets it from the flag, and
+        # the override that says so
         if cfg.hydra.mode is None:
             mode = RunMode.MULTIRUN if checked.multirun else RunMode.RUN
-            overrides.append(f"hydra.mode={mode.name}")
             _set_mode(cfg, mode)
         else:
             mode = cfg.hydra.mode
-        _reuse(hydra.config_loader, cfg, checked.config_name, overrides)
+        configure_log(cfg.hydra.hydra_logging, cfg.hydra.verbose)
+        callbacks = Callbacks(cfg)
+        context = HydraContext(config_loader=KeepingLoader(checked.loader), callbacks=callbacks)
+        name = checked.config_name
         if mode == RunMode.RUN:
-            run_and_report(lambda: hydra.run(config_name=checked.config_name,
-                                             task_function=task_function, overrides=overrides))
+            def run() -> None:
+                callbacks.on_run_start(config=cfg, config_name=name)
+                ret = run_job(hydra_context=context, task_function=task_function, config=cfg,
+                              job_dir_key="hydra.run.dir", job_subdir_key=None)
+                callbacks.on_run_end(config=cfg, config_name=name, job_return=ret)
+                _ = ret.return_value  # the job's exception, if it failed
         else:
-            run_and_report(lambda: hydra.multirun(config_name=checked.config_name,
-                                                  task_function=task_function,
-                                                  overrides=overrides))
+            def run() -> None:
+                from hydra.core.plugins import Plugins
+                from omegaconf import OmegaConf
+
+                callbacks.on_multirun_start(config=cfg, config_name=name)
+                sweeper = Plugins.instance().instantiate_sweeper(
+                    config=cfg, hydra_context=context, task_function=task_function)
+                sweeper.sweep(arguments=OmegaConf.to_container(cfg.hydra.overrides.task,
+                                                               resolve=False))
+                callbacks.on_multirun_end(config=cfg, config_name=name)
+        _report(run)
     finally:
         GlobalHydra.instance().clear()
+
+
+def _report(func: Callable[[], None]) -> None:
+    """func(), its exception reported as @hydra.main reports it: a CompactHydraException as
+    its message, anything else as the traceback from the task function on; exit status 1.
+    HYDRA_FULL_ERROR=1 re-raises it."""
+    import traceback
+
+    from hydra.errors import CompactHydraException
+    from omegaconf.errors import OmegaConfBaseException
+
+    try:
+        func()
+    except Exception as ex:
+        if os.environ.get("HYDRA_FULL_ERROR") == "1":
+            raise
+        if isinstance(ex, CompactHydraException):
+            sys.stderr.write(str(ex) + os.linesep)
+            if isinstance(ex.__cause__, OmegaConfBaseException):
+                sys.stderr.write(str(ex.__cause__) + os.linesep)
+        else:
+            tb, frames = ex.__traceback__, []
+            while tb is not None:  # from below Hydra's run_job, when it is on the stack
+                frames.append(tb)
+                tb = tb.tb_next
+            below = [i for i, t in enumerate(frames) if t.tb_frame.f_code.co_name == "run_job"
+                     and t.tb_frame.f_globals.get("__name__") == "hydra.core.utils"]
+            limit = -(len(frames) - below[0] - 1) if below and below[0] + 1 < len(frames) else None
+            traceback.print_exception(ex, limit=limit)
+            sys.stderr.write("\nSet the environment variable HYDRA_FULL_ERROR=1 for a complete "
+                             "stack trace.\n")
+        sys.exit(1)
+
+
+class Callbacks:
+    """The config's hydra.callbacks, called as Hydra calls them (start hooks in order, end
+    hooks in reverse; a callback that raises is a warning): the HydraContext.callbacks
+    of a run `launch` starts."""
+
+    def __init__(self, config: Any = None) -> None:
+        from hydra.utils import instantiate
+        from omegaconf import OmegaConf
+
+        self.callbacks = [instantiate(c) for c in
+                          (OmegaConf.select(config, "hydra.callbacks") or {}).values()] \
+            if config is not None else []
+
+    def _notify(self, hook: str, reverse: bool = False, **kwargs: Any) -> None:
+        for c in (reversed(self.callbacks) if reverse else self.callbacks):
+            try:
+                getattr(c, hook)(**kwargs)
+            except Exception as e:
+                warnings.warn(f"Callback {type(c).__name__}.{hook} raised {type(e).__name__}: {e}")
+
+    def on_run_start(self, config, **kw: Any) -> None:
+        self._notify("on_run_start", config=config, **kw)
+
+    def on_run_end(self, config, **kw: Any) -> None:
+        self._notify("on_run_end", reverse=True, config=config, **kw)
+
+    def on_multirun_start(self, config, **kw: Any) -> None:
+        self._notify("on_multirun_start", config=config, **kw)
+
+    def on_multirun_end(self, config, **kw: Any) -> None:
+        self._notify("on_multirun_end", reverse=True, config=config, **kw)
+
+    def on_job_start(self, config, *, task_function, **kw: Any) -> None:
+        self._notify("on_job_start", config=config, task_function=task_function, **kw)
+
+    def on_job_end(self, config, job_return, **kw: Any) -> None:
+        self._notify("on_job_end", reverse=True, config=config, job_return=job_return, **kw)
+
+
+class KeepingLoader(ConfigLoader):
+    """Hydra's config loader, able to keep a sweep's job configs: Hydra's sweepers compose
+    every job once to check it (Sweeper.validate_batch_is_legal) and drop the result, then
+    the launcher composes it again (about 0.1 s a job). A launcher that calls `keep(master)`
+    in its setup gets them from `take(master, overrides)` instead (hydra/launcher=batched
+    does). Everything else is the loader's own: the HydraContext.config_loader of what
+    `launch` runs."""
+
+    def __init__(self, loader) -> None:
+        self.loader = loader
+        self.master: Any = None
+        self.kept: dict[tuple, list] = {}
+
+    def keep(self, master) -> None:
+        self.master = master
+
+    def take(self, master, overrides) -> Optional[Any]:
+        got = self.kept.get(tuple(overrides)) if master is self.master else None
+        return got.pop(0) if got else None
+
+    def load_sweep_config(self, master_config, sweep_overrides):
+        import copy
+
+        cfg = self.loader.load_sweep_config(master_config, sweep_overrides)
+        if master_config is not self.master:
+            return cfg
+        self.kept.setdefault(tuple(sweep_overrides), []).append(cfg)
+        return copy.deepcopy(cfg)
+
+    def load_configuration(self, *a, **kw):
+        return self.loader.load_configuration(*a, **kw)
+
+    def get_search_path(self):
+        return self.loader.get_search_path()
+
+    def get_sources(self):
+        return self.loader.get_sources()
+
+    def list_groups(self, parent_name):
+        return self.loader.list_groups(parent_name)
+
+    def get_group_options(self, *a, **kw):
+        return self.loader.get_group_options(*a, **kw)
+
+    def compute_defaults_list(self, *a, **kw):
+        return self.loader.compute_defaults_list(*a, **kw)
+
+    def __getstate__(self):  # to another process (joblib, submitit): nothing kept
+        return {"loader": self.loader, "master": None, "kept": {}}
 
 
 def _set_mode(cfg, mode) -> None:
@@ -228,35 +415,19 @@ def _set_mode(cfg, mode) -> None:
         cfg.hydra.overrides.hydra.append(f"hydra.mode={mode.name}")
 
 
-def _reuse(loader, cfg, config_name: str, overrides: list[str]) -> None:
-    """The loader's next composition of (config_name, overrides) returns `cfg` instead of
-    composing it again; any other composition (a sweep's jobs) composes as usual."""
-    load = loader.load_configuration
-
-    def load_configuration(*args: Any, **kw: Any):
-        asked = {**dict(zip(("config_name", "overrides"), args)), **kw}
-        if asked.get("config_name") == config_name and list(asked.get("overrides") or []) == overrides:
-            loader.load_configuration = load  # once
-            return cfg
-        return load(*args, **kw)
-
-    loader.load_configuration = load_configuration
-
-
-def _check_sweep(hydra, name: str, overrides: list[str]) -> Any:
-    """Every job of a basic sweep (as BasicSweeper expands it); other sweepers choose their
-    values while they run: check their fixed part here, each job again when it starts.
-    Returns the sweep's master config."""
-    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+def _check_sweep(loader, name: str, overrides: list[str], is_group) -> Any:
+    """Every job of a basic sweep (as the basic sweeper expands it); other sweepers choose
+    their values while they run: check their fixed part here, each job again when it
+    starts. Returns the sweep's master config."""
     from hydra.core.hydra_config import HydraConfig
     from hydra.core.override_parser.overrides_parser import OverridesParser
     from hydra.types import RunMode
     from omegaconf import OmegaConf, open_dict
 
-    master = hydra.compose_config(name, overrides, run_mode=RunMode.MULTIRUN)
+    master = loader.load_configuration(name, overrides, run_mode=RunMode.MULTIRUN)
     sweeper = master.hydra.sweeper
     task = list(OmegaConf.to_container(master.hydra.overrides.task, resolve=False))
-    parser = OverridesParser.create(config_loader=hydra.config_loader)
+    parser = OverridesParser.create(config_loader=loader)
     if str(sweeper.get("_target_", "")).endswith("basic_sweeper.BasicSweeper"):
         params = [f"{k}={v}" for k, v in (sweeper.get("params") or {}).items()]
         parsed = parser.parse_overrides(params + task)
@@ -265,14 +436,14 @@ def _check_sweep(hydra, name: str, overrides: list[str]) -> Any:
                 raise ConfigError(f"{o.get_key_element()}: the basic sweeper takes lists "
                                   "(a,b,c) and range(); interval() needs a sweeper that "
                                   "samples, e.g. hydra/sweeper=optuna")
-        jobs = BasicSweeper.split_arguments(parsed, None)[0]
+        jobs = sweep_jobs(parsed)
         swept = {o.get_key_element() for o in parsed if o.is_sweep_override()}
     else:
         parsed = parser.parse_overrides(task)
         jobs = [[o.input_line for o in parsed if not o.is_sweep_override()]]
         swept = set()
     bad: list[tuple[int, list[str], str]] = []
-    compose = _SweepComposer(hydra, master, parser)
+    compose = _SweepComposer(loader, master, parser, is_group)
     for num, job in enumerate(jobs):
         try:
             cfg = compose(list(job))
@@ -297,33 +468,30 @@ class _SweepComposer:
     """A sweep job's config as the launcher composes it (ConfigLoader.load_sweep_config),
     fast: jobs that choose the same config-group options share one composition, and each
     job's value overrides are applied to a copy of it, as Hydra applies them after the
-    defaults list (ConfigLoaderImpl._apply_overrides_to_config)."""
+    defaults list (apfcli.overrides.apply_values)."""
 
-    def __init__(self, hydra, master, parser):
-        self.hydra, self.master, self.parser = hydra, master, parser
-        self.repo = hydra.config_loader.repository
+    def __init__(self, loader, master, parser, is_group):
+        self.loader, self.master, self.parser, self.is_group = loader, master, parser, is_group
         self.bases: dict[tuple[str, ...], Any] = {}
 
     def __call__(self, job: list[str]):
         import copy
 
-        from hydra._internal.config_loader_impl import ConfigLoaderImpl
-
         parsed = self.parser.parse_overrides(job)
         groups = tuple(o.input_line for o in parsed
-                       if self.repo.group_exists(o.key_or_group) and not isinstance(o.value(), dict))
+                       if self.is_group(o.key_or_group) and not isinstance(o.value(), dict))
         values = [o for o in parsed if o.input_line not in groups]
         base = self.bases.get(groups)
         if base is None:
             try:
-                base = self.hydra.config_loader.load_sweep_config(self.master, list(groups))
+                base = self.loader.load_sweep_config(self.master, list(groups))
             except Exception as ex:
                 base = ex
             self.bases[groups] = base
         if isinstance(base, Exception):
             raise base
         cfg = copy.deepcopy(base)
-        ConfigLoaderImpl._apply_overrides_to_config(values, cfg)
+        apply_values(values, cfg)
         return cfg
 
 

@@ -153,6 +153,46 @@ def test_no_module_is_too_long():
     assert long == {}
 
 
+def _private_hydra(f: Path) -> list[str]:
+    """Where a module reaches Hydra's private API: an import of hydra._internal (also
+    through importlib), or a method of Hydra's config loader replaced on an object."""
+    found = []
+    for node in ast.walk(ast.parse(f.read_text(encoding="utf-8"))):
+        names = []
+        if isinstance(node, ast.Import):
+            names = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            names = [node.module] + [f"{node.module}.{a.name}" for a in node.names]
+        elif isinstance(node, ast.Constant) and isinstance(node.value, str):
+            names = [node.value] if node.value.startswith("hydra._internal") else []
+        elif isinstance(node, (ast.Assign, ast.AugAssign)):
+            targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+            found += [f"line {node.lineno}: replaces .{t.attr}" for t in targets
+                      if isinstance(t, ast.Attribute)
+                      and t.attr in ("load_configuration", "load_sweep_config")]
+        found += [f"line {node.lineno}: {n}" for n in names
+                  if n == "hydra._internal" or n.startswith("hydra._internal.")]
+    return found
+
+
+def test_hydra_is_used_through_its_public_api_only():
+    # hydra._internal may change in any Hydra release (hydra-core is not pinned below 1.4
+    # for that reason): the Compose API, hydra.core, hydra.plugins and hydra.types only
+    bad = {str(f.relative_to(ROOT)): found for f in modules().values()
+           if (found := _private_hydra(f))}
+    assert bad == {}
+
+
+def test_the_private_hydra_finder_finds_them(tmp_path):
+    f = tmp_path / "m.py"
+    f.write_text("from hydra._internal.utils import get_args_parser\n"
+                 "import hydra._internal.hydra\n"
+                 "from hydra import _internal\n"
+                 "importlib.import_module('hydra._internal.utils')\n"
+                 "loader.load_sweep_config = wrapped\n")
+    assert sorted({int(x.split(":")[0].split()[1]) for x in _private_hydra(f)}) == [1, 2, 3, 4, 5]
+
+
 def test_at_least_three_sub_packages():
     subs = {m.split(".")[1] for m, f in modules().items()
             if m.startswith("apfcli.") and f.name == "__init__.py" and m.count(".") == 1}

@@ -272,20 +272,34 @@ def test_start_up_loads_only_what_it_needs(tmp_path, args, needs, not_loaded):
 
 # --------------------------------------------------------------------------- composed once
 
-def _main(monkeypatch, argv, env=None):
-    """apf's main() in this process, counting Hydra's compositions of the primary config."""
-    from hydra._internal.config_loader_impl import ConfigLoaderImpl
+def _main(monkeypatch, argv, env=None, sweep_calls=None):
+    """apf's main() in this process, counting Hydra's compositions of the primary config
+    (and, into `sweep_calls`, of sweep jobs): the config loader of every Hydra that
+    GlobalHydra is given counts them."""
+    from hydra.core.global_hydra import GlobalHydra
 
     from apfcli import cli
 
     calls = []
-    load = ConfigLoaderImpl.load_configuration
+    initialize = GlobalHydra.initialize
 
-    def counting(self, *a, **kw):
-        calls.append(list(kw.get("overrides", a[1] if len(a) > 1 else [])))
-        return load(self, *a, **kw)
+    def counting_initialize(self, hydra):
+        initialize(self, hydra)
+        loader = hydra.config_loader
+        load, load_sweep = loader.load_configuration, loader.load_sweep_config
 
-    monkeypatch.setattr(ConfigLoaderImpl, "load_configuration", counting)
+        def load_configuration(*a, **kw):
+            calls.append(list(kw.get("overrides", a[1] if len(a) > 1 else [])))
+            return load(*a, **kw)
+
+        def load_sweep_config(master_config, sweep_overrides):
+            if sweep_calls is not None:
+                sweep_calls.append(list(sweep_overrides))
+            return load_sweep(master_config, sweep_overrides)
+
+        loader.load_configuration, loader.load_sweep_config = load_configuration, load_sweep_config
+
+    monkeypatch.setattr(GlobalHydra, "initialize", counting_initialize)
     monkeypatch.setattr(sys, "argv", ["apf", *argv])
     for k, v in (env or {}).items():
         monkeypatch.setenv(k, v)
@@ -321,6 +335,44 @@ def test_a_sweeps_master_config_is_composed_once(tmp_path, monkeypatch):
     master = [c for c in calls if "kappa=1,2" in c]
     assert len(master) == 1  # Hydra alone: get_mode and multirun compose it again
     assert all((tmp_path / "s" / j / "summary.json").is_file() for j in ("0", "1"))
+
+
+def test_a_batched_sweep_composes_each_job_once(tmp_path, monkeypatch):
+    # the sweeper composes every job to check it; the batched launcher takes those
+    # compositions from apf's config loader (apfcli.preflight.KeepingLoader) instead of
+    # composing them again, and writes the same job files as Hydra's own way
+    monkeypatch.chdir(tmp_path)
+    args = ["-m", "kappa=1,2", "level='1','4'", *TINY, "progress=false", "quiet=true",
+            "hydra/launcher=batched", "hydra.launcher.n_jobs=1", "hydra.launcher.n_plot_jobs=1"]
+    jobs = []
+    _main(monkeypatch, [*args, f"hydra.sweep.dir={tmp_path / 'a'}"], sweep_calls=jobs)
+    jobs = [j for j in jobs if any(o.startswith("kappa=") for o in j)]  # not the check's
+    assert len(jobs) == 4 and len({tuple(j) for j in jobs}) == 4
+    alone = []  # Hydra's own way: the launcher composes each job again
+    _main(monkeypatch, [*args, f"hydra.sweep.dir={tmp_path / 'b'}"],
+          env={"APF_NO_PREFLIGHT": "1"}, sweep_calls=alone)
+    assert len(alone) == 8 and sorted(alone) == sorted(jobs + jobs)
+    for job in ("0", "3"):
+        for name in ("config.yaml", "hydra.yaml", "overrides.yaml"):
+            a, b = ((tmp_path / d / job / ".hydra" / name).read_text() for d in ("a", "b"))
+            assert a == b.replace(str(tmp_path / "b"), str(tmp_path / "a")), (job, name)
+
+
+def test_the_checks_flags_are_hydras(monkeypatch):
+    # apfcli.preflight reads argv with its own copy of @hydra.main's flags (Hydra has no
+    # public parser): a Hydra release that adds or changes a flag fails here first
+    import argparse
+
+    from hydra._internal.utils import get_args_parser  # the test's reference only
+
+    from apfcli.preflight import args_parser
+
+    def flags(parser):
+        return {(tuple(sorted(a.option_strings)), a.dest, a.nargs, tuple(a.choices or ()),
+                 a.const if a.nargs == "?" else None)
+                for a in parser._actions if not isinstance(a, argparse._HelpAction)}
+
+    assert flags(args_parser()) == flags(get_args_parser())
 
 
 def test_two_commands_at_once_are_one_line_not_a_traceback():

@@ -208,8 +208,7 @@ def test_launcher_configs_ship_in_the_wheel():
 
     d = resources.files("apfcli.conf") / "hydra" / "launcher"
     assert {"apf_local.yaml", "apf_slurm.yaml"} <= {p.name for p in d.iterdir()}
-    toml = (Path(__file__).resolve().parents[1] / "pyproject.toml").read_text()
-    assert '"apfcli.conf.hydra.launcher"' in toml
+    # (that every conf/ folder is a package of the wheel: tests/test_packaging.py)
 
 
 # --------------------------------------------------------------------------- tuning

@@ -104,13 +104,14 @@ def _compose(overrides: list[str], hydra_config: bool = False):
 
 def preset_sweep(preset: str) -> list[list[str]]:
     """The job overrides of a preset's basic sweep (conf/experiment/<preset>.yaml)."""
-    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
     from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    from ..overrides import sweep_jobs
 
     master = _compose([f"+experiment={preset}"], hydra_config=True)
     params = master.hydra.sweeper.get("params") or {}
     parsed = OverridesParser.create().parse_overrides([f"{k}={v}" for k, v in params.items()])
-    return [list(j) for j in BasicSweeper.split_arguments(parsed, None)[0]] or [[]]
+    return sweep_jobs(parsed)
 
 
 def preset_setup(preset: str) -> str:

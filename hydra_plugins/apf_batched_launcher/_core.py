@@ -3,8 +3,8 @@ apfcli load only when a sweep asks for `hydra/launcher=batched`.
 
 launch() in four steps:
 1. compose every job's config as the basic launcher does (load_sweep_config, hydra.job.id
-   = hydra.job.num = idx; the sweeper's own composition of the job when it kept one, see
-   remember_compositions) and plan it: validate its task config, and key it by the config
+   = hydra.job.num = idx; the sweeper's own composition of the job when apf's config
+   loader kept it, see _load_sweep_config) and plan it: validate its task config, and key it by the config
    without the per-agent keys (AGENT_KEYS). A job that fails validation is left alone: it
    fails in its own task function, exactly as with the basic launcher;
 2. cut each group of jobs with the same key into batches (whole jobs; max_agents agents at
@@ -245,40 +245,15 @@ def _launch(launcher: Any, job_overrides: Sequence[Sequence[str]], initial_job_i
 
 # --------------------------------------------------------------------------- compose
 
-def remember_compositions(launcher: Any) -> None:
-    """Let the launcher reuse the sweeper's compositions. Hydra's sweepers compose every
-    job once to check it (Sweeper.validate_batch_is_legal) and drop the result; launch()
-    would compose it again (about 0.1 s a job). From setup(), this wraps the sweep's
-    config loader, on this instance only: load_sweep_config for this sweep's master
-    config keeps each result, hands its caller a deep copy, and _load_sweep_config takes
-    the kept one instead of composing again; anything else passes through unchanged."""
-    loader = launcher.hydra_context.config_loader
-    if getattr(loader.load_sweep_config, "kept", None) is not None:
-        return
-    compose = loader.load_sweep_config
-    kept: dict[tuple, list[DictConfig]] = {}
-
-    def load_sweep_config(master_config: DictConfig, sweep_overrides: list) -> DictConfig:
-        composed = compose(master_config, sweep_overrides)
-        if master_config is not launcher.config:
-            return composed
-        kept.setdefault(tuple(sweep_overrides), []).append(composed)
-        return copy.deepcopy(composed)
-
-    load_sweep_config.kept = kept  # type: ignore[attr-defined]
-    load_sweep_config.compose = compose  # type: ignore[attr-defined]
-    loader.load_sweep_config = load_sweep_config
-
-
 def _load_sweep_config(launcher: Any, overrides: list[str]) -> DictConfig:
-    """The job's config exactly as the basic launcher composes it (load_sweep_config), the
-    sweeper's composition of it if it kept one."""
+    """The job's config exactly as the basic launcher composes it (load_sweep_config), or
+    the sweeper's composition of it when apf's config loader kept it (KeepingLoader in
+    apfcli/preflight.py: Hydra's sweepers compose every job once to check it, and a second
+    composition costs about 0.1 s a job)."""
     loader = launcher.hydra_context.config_loader
-    kept = getattr(loader.load_sweep_config, "kept", None)
-    if kept and kept.get(tuple(overrides)):
-        return kept[tuple(overrides)].pop(0)
-    compose = getattr(loader.load_sweep_config, "compose", loader.load_sweep_config)
-    return compose(launcher.config, overrides)
+    take = getattr(loader, "take", None)
+    kept = take(launcher.config, overrides) if take is not None else None
+    return kept if kept is not None else loader.load_sweep_config(launcher.config, overrides)
 
 
 # --------------------------------------------------------------------------- processes

@@ -64,13 +64,14 @@ class BatchedLauncher(Launcher):
 
     def setup(self, *, hydra_context: HydraContext, task_function: TaskFunction,
               config: DictConfig) -> None:
-        """Keep Hydra's context and the sweeper's compositions for launch."""
+        """Keep Hydra's context for launch, and ask apf's config loader (apfcli.preflight.
+        KeepingLoader, when apf started the sweep) to keep the sweeper's compositions."""
         self.config = config
         self.hydra_context = hydra_context
         self.task_function = task_function
-        from . import _core
-
-        _core.remember_compositions(self)
+        keep = getattr(hydra_context.config_loader, "keep", None)
+        if keep is not None:
+            keep(config)
 
     def launch(self, job_overrides: Sequence[Sequence[str]],
                initial_job_idx: int) -> Sequence[JobReturn]:

@@ -176,8 +176,8 @@ def _private_hydra(f: Path) -> list[str]:
 
 
 def test_hydra_is_used_through_its_public_api_only():
-    # hydra._internal may change in any Hydra release (hydra-core is not pinned below 1.4
-    # for that reason): the Compose API, hydra.core, hydra.plugins and hydra.types only
+    # hydra._internal may change in any Hydra release: the Compose API, hydra.core,
+    # hydra.plugins and hydra.types only
     bad = {str(f.relative_to(ROOT)): found for f in modules().values()
            if (found := _private_hydra(f))}
     assert bad == {}

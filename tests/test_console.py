@@ -358,6 +358,34 @@ def test_a_batched_sweep_composes_each_job_once(tmp_path, monkeypatch):
             assert a == b.replace(str(tmp_path / "b"), str(tmp_path / "a")), (job, name)
 
 
+def _boom(cfg):
+    raise RuntimeError(f"boom at kappa={cfg.kappa}")
+
+
+@pytest.mark.parametrize("argv", [["kappa=2"], ["-m", "kappa=2,3"]])
+def test_a_job_that_raises_is_reported_as_hydra_reports_it(tmp_path, monkeypatch, capsys, argv):
+    # launch runs the checked config as @hydra.main would: the traceback from the task
+    # function on, Hydra's hint, exit status 1 (a sweep: after every job ran)
+    from apfcli.config import register_configs
+    from apfcli.preflight import check, launch
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.delenv("HYDRA_FULL_ERROR", raising=False)
+    register_configs()
+    checked = check([*argv, *TINY, f"hydra.run.dir={tmp_path / 'r'}",
+                     f"hydra.sweep.dir={tmp_path / 's'}"])
+    assert checked.runnable
+    with pytest.raises(SystemExit) as e:
+        launch(checked, _boom)
+    assert e.value.code == 1
+    err = capsys.readouterr().err
+    frames = re.findall(r'File "[^"]*", line \d+, in (\w+)', err)
+    assert frames == ["_boom"], err
+    assert "RuntimeError: boom at kappa=2" in err and "HYDRA_FULL_ERROR=1" in err
+    if "-m" in argv:  # the basic launcher ran both jobs before the sweep failed
+        assert sorted(p.name for p in (tmp_path / "s").iterdir()) == ["0", "1", "multirun.yaml"]
+
+
 def test_the_checks_flags_are_hydras(monkeypatch):
     # apfcli.preflight reads argv with its own copy of @hydra.main's flags (Hydra has no
     # public parser): a Hydra release that adds or changes a flag fails here first
@@ -373,6 +401,49 @@ def test_the_checks_flags_are_hydras(monkeypatch):
                 for a in parser._actions if not isinstance(a, argparse._HelpAction)}
 
     assert flags(args_parser()) == flags(get_args_parser())
+
+
+@pytest.mark.parametrize("overrides", [
+    [], ["kappa=1"], ["kappa=0,5,10", "level='1','4'"], ["seed=range(3)", "kappa=1", "kappa=2,3"],
+    ["+x=1,2", "~plots", "++tau=choice(1,5)", "q=[1,2]", "setup.rows=[a,'b c']"],
+])
+def test_the_jobs_of_a_basic_sweep_are_hydras(overrides):
+    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper  # the reference only
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    from apfcli.overrides import sweep_jobs
+
+    parsed = OverridesParser.create().parse_overrides(overrides)
+    assert sweep_jobs(parsed) == BasicSweeper.split_arguments(parsed, None)[0]
+
+
+@pytest.mark.parametrize("overrides", [
+    ["kappa=3", "potential.table={0:-8}", "seeds=2"], ["+extra.a=1", "++kappa=4", "~plots"],
+    ["nokey=1"], ["+kappa=1"], ["~nokey"], ["kappa=abc"],
+])
+def test_value_overrides_apply_as_hydra_applies_them(overrides):
+    import copy
+
+    from hydra import compose, initialize_config_module
+    from hydra._internal.config_loader_impl import ConfigLoaderImpl  # the reference only
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    from apfcli.config import register_configs
+    from apfcli.overrides import apply_values
+
+    register_configs()
+    with initialize_config_module("apfcli.conf", version_base="1.3"):
+        base = compose("config", return_hydra_config=True)
+    parsed = OverridesParser.create().parse_overrides(overrides)
+    ours, hydras = copy.deepcopy(base), copy.deepcopy(base)
+    try:
+        ConfigLoaderImpl._apply_overrides_to_config(parsed, hydras)
+    except Exception:
+        with pytest.raises(Exception):
+            apply_values(parsed, ours)
+    else:
+        apply_values(parsed, ours)
+        assert ours == hydras
 
 
 def test_two_commands_at_once_are_one_line_not_a_traceback():

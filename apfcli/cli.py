@@ -251,7 +251,7 @@ def main() -> None:
         except ConfigError as e:
             fail(str(e))
         sys.argv = [sys.argv[0], *checked.argv]
-        if checked.runnable:  # the config check composed: Hydra runs it without composing again
+        if checked.runnable:  # the check composed it: launch runs it as @hydra.main would, once
             # what a job needs loads before Hydra makes its directory: from then on the
             # job only works (a signal finds it training soon after, not importing)
             from . import run, rundir  # noqa: F401

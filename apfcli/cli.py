@@ -94,8 +94,8 @@ def _job_label() -> str:
 # --------------------------------------------------------------------------- one job
 
 class JobConfigError(CompactHydraException):
-    """Bad input found inside a sweep job: Hydra prints a CompactHydraException as its
-    message alone (hydra._internal.utils.run_and_report), not as a traceback."""
+    """Bad input found inside a sweep job: Hydra (and apfcli.preflight.launch) print a
+    CompactHydraException as its message alone, not as a traceback."""
 
 
 def _job_failed(msg: str, status: int) -> None:
@@ -251,7 +251,7 @@ def main() -> None:
         except ConfigError as e:
             fail(str(e))
         sys.argv = [sys.argv[0], *checked.argv]
-        if checked.runnable:  # the config check composed: Hydra runs it without composing again
+        if checked.runnable:  # the check composed it: launch runs it as @hydra.main would, once
             # what a job needs loads before Hydra makes its directory: from then on the
             # job only works (a signal finds it training soon after, not importing)
             from . import run, rundir  # noqa: F401

@@ -9,6 +9,12 @@ For speed the trainer may also ask for a per-position value spread over all stat
 (`per_state`): a flat (B*S,) array indexed by b*S + s, kept up to date by `recompute`, so
 that one gather per step reads it. Beliefs change only when an agent discovers an
 obstacle — a handful of times per run — while the trainer reads them every move.
+
+One Belief may also hold agents of several maps of the same size and kinematics, each
+with its own field settings (the training pool, apfcli/learn/pool.py): every row has a
+*kind* — a map's obstacle geometry with a potential table, merge, goal attraction and
+`outside` — and `recompute` computes each kind's rows with its own settings. The bitmasks
+are then as wide as the widest map's; a narrower map's extra words stay zero.
 """
 from __future__ import annotations
 
@@ -62,12 +68,17 @@ def potential_action_table(kin) -> np.ndarray:
     return 3 * (dv[..., 0] + 1) + (dv[..., 1] + 1)
 
 
+def _kind_key(world, table, merge, goal_attraction, outside) -> tuple:
+    return (id(world), tuple(sorted(table.items())), merge,
+            tuple(sorted((goal_attraction or {}).items())), outside)
+
+
 class Belief:
     """What B agents know of one world: discovered obstacles (bitmasks), P-table, |P_act|,
     the desired velocity of the potential action, and their own dynamics (`pred_pos`)."""
 
     def __init__(self, world, n_agents: int, *, table, merge, goal_attraction=None,
-                 prior: str = "sensed", outside: str = "edge"):
+                 prior: str = "sensed", outside: str = "edge", words: int = 0):
         g = world.grid
         self.n_pos = world.n_pos
         self.n_states = world.n_states
@@ -85,17 +96,57 @@ class Belief:
         tx = np.clip(px[None, :, None] + kin.new_vel[:, None, :, 0], 0, g.width - 1)
         ty = np.clip(py[None, :, None] + kin.new_vel[:, None, :, 1], 0, g.height - 1)
         self.pred_pos = (ty * g.width + tx).reshape(-1, 9)  # (S, 9), s = k*P + p
-        B, words = n_agents, self.geom.words
+        B, words = n_agents, max(self.geom.words, words)
         self.n_agents = B
         self.known = np.zeros((B, words), np.uint64)
         self.ptable = np.zeros((B, self.n_pos))
         self.pnorm = np.zeros((B, self.n_pos))
-        k0 = int(kin.vel_index(0, 0))
+        self.k0 = k0 = int(kin.vel_index(0, 0))
         self.pstar = np.full((B, self.n_pos), k0, np.int64)
         self._per_state: dict[str, np.ndarray] = {}
+        # kinds: (geometry, table, merge, goal attraction, outside); every row is kind 0 here
+        self.kinds = [(self.geom, table, merge, self.goal_attraction, outside)]
+        self._kind_of = {_kind_key(world, table, merge, self.goal_attraction, outside): 0}
+        self._geoms = {id(g): self.geom}
+        self.kind = np.zeros(B, np.int64)
         if prior == "full":
-            self.known[:] = np.bitwise_or.reduce(world.sense_at, axis=0)
+            self.known[:, :self.geom.words] = np.bitwise_or.reduce(world.sense_at, axis=0)
             self.recompute(np.arange(B))
+
+    def kind_for(self, world, *, table, merge, goal_attraction=None,
+                 outside: str = "edge") -> int:
+        """The kind of rows that see `world` with these field settings (added if new).
+        The world must have this belief's size and kinematics."""
+        ga = goal_attraction or {}
+        key = _kind_key(world, table, merge, ga, outside)
+        k = self._kind_of.get(key)
+        if k is None:
+            g = world.grid
+            if (g.width, g.height, world.kin.vmax) != (self.width, self.height, self.vmax):
+                raise ValueError("a belief holds maps of one size and vmax only")
+            geom = self._geoms.get(id(g))
+            if geom is None:
+                geom = self._geoms[id(g)] = pot.Geometry.of(g)
+            if geom.words > self.known.shape[1]:
+                raise ValueError("a map with more obstacle words than this belief holds")
+            k = self._kind_of[key] = len(self.kinds)
+            self.kinds.append((geom, table, merge, ga, outside))
+        return k
+
+    def reset(self, b: int, kind: int, full=None) -> None:
+        """Row b starts afresh as kind `kind`: knowing nothing, or (full: the map's
+        sense_at) every obstacle (potential.prior = full), as a new Belief's row would."""
+        self.kind[b] = kind
+        self.known[b] = 0
+        if full is not None:
+            self.known[b, :full.shape[1]] = np.bitwise_or.reduce(full, axis=0)
+            self.recompute(np.array([b]))
+            return
+        self.ptable[b] = 0.0
+        self.pnorm[b] = 0.0
+        self.pstar[b] = self.k0
+        for name, flat in self._per_state.items():
+            flat.reshape(-1, self.n_states)[b] = self._spread(name, np.array([b]))[0]
 
     def sense(self, ids: np.ndarray, bits: np.ndarray) -> None:
         """Agents `ids` saw the obstacle cells in `bits` (n, words); update who learnt more."""
@@ -107,10 +158,18 @@ class Belief:
 
     def recompute(self, ids: np.ndarray) -> None:
         """Recompute the P-table, |P_act| and the potential action of agents `ids` from what they know."""
-        known = pot.unpack_known(self.known[ids], self.geom.n_obs)
-        pt, _ = pot.field(self.geom, known, self.table, self.merge, self.goal_attraction)
+        if len(self.kinds) == 1:
+            self._recompute(ids, *self.kinds[0])
+            return
+        kinds = self.kind[ids]
+        for k in dict.fromkeys(kinds.tolist()):  # each kind with its own map and settings
+            self._recompute(ids[kinds == k], *self.kinds[k])
+
+    def _recompute(self, ids, geom, table, merge, goal_attraction, outside) -> None:
+        known = pot.unpack_known(self.known[ids], geom.n_obs)
+        pt, _ = pot.field(geom, known, table, merge, goal_attraction)
         self.ptable[ids] = pt
-        pa = p_act(pt, self.width, self.height, self.outside)
+        pa = p_act(pt, self.width, self.height, outside)
         self.pnorm[ids] = np.sqrt(pa[..., 0] ** 2 + pa[..., 1] ** 2)
         vs = desired_velocity(pa, self.vmax)
         self.pstar[ids] = (vs[..., 0] + self.vmax) * (2 * self.vmax + 1) + (vs[..., 1] + self.vmax)

@@ -2,9 +2,14 @@
 (docs/model.md §5, §10).
 
 Episodes run asynchronously — an agent that reaches the goal starts its next episode at
-once — and an agent leaves the batch when it has run all its episodes. The per-agent state
-of the agents still running lives in `Slots` (one row per active agent, compacted when one
-finishes); what happens when episodes end is `end_episodes`.
+once — and an agent leaves the batch when it has run all its episodes; in the training
+pool (pool.py) the batch's `refill` then loads the next queued agent into its slot, which
+starts at the next move. This is the one lock-step loop: a lone batch is a pool that never
+refills. The per-agent state of the agents still running lives in `Slots` (one row per
+active agent, compacted when one finishes for good); what happens when episodes end is
+`end_episodes`. Every per-agent setting is read per slot (its world's tables at its
+offset, its max_steps, eval_every and random starts), so agents of any map and settings
+may step side by side.
 
 Speed (benchmarks/bench.py, docs/performance.md): a move is a few dozen numpy calls, each
 over the whole batch. The world's tables are fused so that two gathers read all a move
@@ -47,12 +52,13 @@ def _arange(n: int) -> np.ndarray:
 class Slots:
     """The agents still training, one slot each; every array's first axis follows `ids`."""
 
-    ids: np.ndarray  # (n,) agent index in the batch
+    ids: np.ndarray  # (n,) the agent's slot in the batch
     s: np.ndarray  # (n,) current state
     pos: np.ndarray  # (n,) its cell, s % P
     t0: np.ndarray  # (n,) step at which the current episode started
     ep: np.ndarray  # (n,) index of the current episode
     n_eps: np.ndarray  # (n,) episodes to run
+    ms: np.ndarray  # (n,) its max_steps
     acc: np.ndarray  # (n, len(FIELDS)) the current episode's sums, and its ε
     alpha: np.ndarray  # (n,) learning rate
     base: np.ndarray  # (n,) row of (agent, state 0) in Q as (B*S, 9)
@@ -68,22 +74,24 @@ class Slots:
     esc: Optional[np.ndarray] = None
 
     @classmethod
-    def start(cls, batch: Batch) -> "Slots":
-        """Every agent of the batch in a slot, at the start of its first episode."""
-        B, S = batch.B, batch.S
-        ids = np.arange(B)
-        s = np.array([batch.start_state(b, 0) for b in range(B)], np.int64)
-        acc = np.zeros((B, len(FIELDS)))
-        acc[:, _EPS] = batch.eps_tab[:, 0]
-        par = {k: v.copy() for k, v in batch.par.items()}
-        return cls(ids=ids, s=s, pos=s % batch.P, t0=np.zeros(B, np.int64),
-                   ep=np.zeros(B, np.int64), n_eps=batch.n_eps.copy(), acc=acc,
-                   alpha=batch.par["alpha"].copy(), base=ids * S, base9=ids * S * N_ACTIONS,
-                   gbase=batch.gi * (S * N_ACTIONS), unk=np.zeros((B, 0), np.int64),
-                   shq=None if batch.shaping_q is None else batch.shaping_q.copy(),
-                   par=par, groups=level_groups(batch.levels[ids], par),
-                   came=np.full(B, -1, np.int64) if batch.water is not None else None,
-                   esc=np.zeros((B, 2)) if batch.water is not None else None)
+    def start(cls, batch: Batch, ids: np.ndarray) -> "Slots":
+        """The agents in slots `ids`, at the start of their first episode (step 0)."""
+        v = _fresh(batch, ids, 0)
+        return cls(ids=ids, **v, base=ids * batch.S, base9=ids * batch.S * N_ACTIONS,
+                   unk=np.full((len(ids), batch.words), -1, np.int64),  # (nothing known yet)
+                   groups=level_groups(batch.levels[ids], v["par"]))
+
+    def reload(self, j: np.ndarray, batch: Batch, step: int) -> None:
+        """Positions j hold new agents (loaded into the same slots): their first episode
+        starts at step + 1."""
+        for name, val in _fresh(batch, self.ids[j], step + 1).items():
+            cur = getattr(self, name)
+            if isinstance(cur, dict):
+                for k, x in val.items():
+                    cur[k][j] = x
+            elif cur is not None:
+                cur[j] = val
+        self.groups = level_groups(batch.levels[self.ids], self.par)
 
     def keep(self, mask: np.ndarray, levels: np.ndarray) -> None:
         """Drop the slots of agents that are done (mask False); `levels`: the batch's level
@@ -94,6 +102,35 @@ class Slots:
                 setattr(self, f.name, v[mask])
         self.par = {k: v[mask] for k, v in self.par.items()}
         self.groups = level_groups(levels[self.ids], self.par)
+
+
+def _fresh(batch: Batch, ids: np.ndarray, t0: int) -> dict:
+    """The Slots fields of the agents in slots `ids` at the start of their first episode."""
+    n = len(ids)
+    s = np.array([batch.start_state(b, 0) for b in ids.tolist()], np.int64)
+    acc = np.zeros((n, len(FIELDS)))
+    acc[:, _EPS] = batch.eps_tab[ids, 0]
+    par = {k: v[ids] for k, v in batch.par.items()}
+    water = batch.water is not None
+    return dict(s=s, pos=s % batch.P, t0=np.full(n, t0, np.int64), ep=np.zeros(n, np.int64),
+                n_eps=batch.n_eps[ids], ms=batch.max_steps[ids], acc=acc,
+                alpha=par["alpha"].copy(), gbase=batch.gbase[ids],
+                shq=None if batch.shaping_q is None else batch.shaping_q[ids], par=par,
+                came=np.full(n, -1, np.int64) if water else None,
+                esc=np.zeros((n, 2)) if water else None)
+
+
+def _sense_start(batch: Batch, sl: Slots, j) -> None:
+    """Positions j (all: None) sense around their cell, if it shows them anything `unk`
+    says they do not know; with escape, their water follows."""
+    ids, pos = (sl.ids, sl.pos) if j is None else (sl.ids[j], sl.pos[j])
+    bits = batch.sense_at.take(batch.wbase.take(ids) + pos, 0)
+    unk = slice(None) if j is None else j
+    if np.count_nonzero(bits & sl.unk[unk]):
+        batch.belief.sense(ids, bits.view(np.uint64))
+        if batch.water is not None:
+            batch.water.refresh(ids)
+        sl.unk[unk] = ~batch.belief.known[ids].view(np.int64)
 
 
 class Uniforms:
@@ -121,14 +158,27 @@ class Uniforms:
             return self.U0[p], self.U1[p], self.RA[p]
         return self.U0[p].take(col), self.U1[p].take(col), self.RA[p].take(col)
 
+    def fresh(self, j: np.ndarray, ids: np.ndarray) -> None:
+        """Positions j hold new agents (slots ids): the rest of this chunk from their own
+        Generators (the same streams as drawing whole chunks from the start)."""
+        p = self.ptr
+        if p == CHUNK:
+            return
+        cols = j if self.col is None else self.col[j]
+        for c, b in zip(cols.tolist(), ids.tolist()):
+            u = self.rngs[b].random((CHUNK - p, 2))
+            self.U0[p:, c], self.U1[p:, c] = u[:, 0], u[:, 1]
+            self.RA[p:, c] = (u[:, 1] * N_ACTIONS).astype(np.int64)
+
     def keep(self, mask: np.ndarray) -> None:
         """Keep the buffer columns of the slots left (mask as Slots.keep)."""
         self.col = np.flatnonzero(mask) if self.col is None else self.col[mask]
 
 
 def train_lockstep(batch: Batch, progress=None, should_stop=None) -> None:
-    """Train every agent of `batch`, all in lock-step; fills its Q, records, d1, d(Q, Q*)."""
-    world, belief, shared = batch.world, batch.belief, batch.shared
+    """Train every agent of `batch`, all in lock-step, refilling slots as `batch.refill`
+    says; fills its Q, records, d1, d(Q, Q*)."""
+    belief = batch.belief
     water, view = batch.water, batch.view  # view: the belief, or its filled view (escape)
     B, S, A = batch.B, batch.S, batch.A
     Q2, Qf = batch.Q.reshape(B * S, A), batch.Q.reshape(-1)
@@ -136,21 +186,22 @@ def train_lockstep(batch: Batch, progress=None, should_stop=None) -> None:
     snaps = snapshots.for_batch(batch.Q)
     # V[b*S + s] = max_a Q[b, s, a], kept current as Q changes
     V = np.empty(B * S)
-    for b in range(B):
+    loaded = np.array([b for b in range(B) if batch.agents[b] is not None], np.int64)
+    for b in loaded.tolist():
         optimal.rowmax(batch.Q[b], out=V[b * S:(b + 1) * S])
     TF, NS = batch.tables()
-    one_gamma = len(batch.gammas) == 1
-    max_steps = shared.max_steps
+    single = batch.tabs.blocks == 1  # every offset 0: the gather needs no addition
 
-    sl = Slots.start(batch)
-    belief.sense(sl.ids, world.sense_at[sl.pos])
+    sl = Slots.start(batch, loaded)
+    _sense_start(batch, sl, None)
     if water is not None:
         water.refresh(sl.ids)
     sl.unk = ~belief.known[sl.ids].view(np.int64)
     uni = Uniforms(batch.rng_u)
     step = 0
-    done_eps = 0
-    deadline = max_steps - 1  # first step at which some episode hits max_steps
+    done_eps = moves = 0
+    # first step at which some episode hits its max_steps
+    deadline = int(sl.ms.min(initial=1)) - 1
 
     while len(sl.ids):
         n = len(sl.ids)
@@ -168,7 +219,7 @@ def train_lockstep(batch: Batch, progress=None, should_stop=None) -> None:
         a = _choose(sl, view, q, qrow, rows, u0, u1, ra)
 
         sa = s * A + a
-        gsa = sa if one_gamma else sa + sl.gbase
+        gsa = sa if single else sa + sl.gbase
         tf = TF.take(gsa, 0)  # (n, 10): what the move adds to the record
         ns = NS.take(gsa, 0)  # (n, 3 + words): next state, discount bits, its cell, senses
         s2 = ns[:, 0]
@@ -204,16 +255,21 @@ def train_lockstep(batch: Batch, progress=None, should_stop=None) -> None:
             sl.unk[j] = ~belief.known[ids[j]].view(np.int64)
         sl.s, sl.pos = s2, ns[:, 2]
 
+        moves += n
         if n_done or step >= deadline:
-            ended = (np.flatnonzero((done != 0) | (acc[:, _MOVES] >= max_steps))
+            ended = (np.flatnonzero((done != 0) | (acc[:, _MOVES] >= sl.ms))
                      if step >= deadline else np.flatnonzero(done))
             done_eps += len(ended)
-            end_episodes(batch, sl, uni, ended, step, snaps)
-            if len(sl.ids) and step >= deadline:  # (a goal only ever moves it later)
-                deadline = int(sl.t0.min()) + max_steps - 1
+            new = end_episodes(batch, sl, uni, ended, step, snaps, V)
+            if new:  # new agents: new tables, perhaps an earlier deadline
+                TF, NS = batch.tables()
+                single = batch.tabs.blocks == 1
+            # (a goal only ever moves an agent's own deadline later)
+            if len(sl.ids) and (step >= deadline or new):
+                deadline = int((sl.t0 + sl.ms).min()) - 1
         step += 1
         if progress is not None and step % 256 == 0:
-            progress(done_eps, batch.total_eps)
+            progress(*batch.progress_of(done_eps, moves))
         if should_stop is not None and step % 64 == 0 and should_stop():
             raise KeyboardInterrupt
 
@@ -240,9 +296,11 @@ def _choose(sl: Slots, belief: Belief, q, qrow, rows, u0, u1, ra) -> np.ndarray:
 
 
 def end_episodes(batch: Batch, sl: Slots, uni: Uniforms, e: np.ndarray, step: int,
-                 snaps) -> None:
+                 snaps, V: np.ndarray) -> bool:
     """Slots `e` ended an episode at `step`: write their records, take d1 after an ε = 0
-    episode, start their next episode (a random start if due), drop agents that are done."""
+    episode, start their next episode (a random start if due); an agent that is done
+    leaves its slot to the next one `batch.refill` loads (True if any), or the slot is
+    dropped."""
     belief, P = batch.belief, batch.P
     ids, ep = sl.ids, sl.ep
     be, ee = ids[e], ep[e]
@@ -255,7 +313,7 @@ def end_episodes(batch: Batch, sl: Slots, uni: Uniforms, e: np.ndarray, step: in
         batch.escape_rec[be, ee] = sl.esc[e]
         sl.esc[e] = 0.0
         sl.came[e] = -1
-    ev = batch.is_eval.take(ee)
+    ev = (ee + 1) % batch.eval_every.take(be) == 0  # the ε = 0 evaluation episodes (§5.4)
     if np.count_nonzero(ev):
         for j in e[ev]:
             batch.evaluated(ids[j], snaps)
@@ -264,28 +322,46 @@ def end_episodes(batch: Batch, sl: Slots, uni: Uniforms, e: np.ndarray, step: in
     if water is not None:
         for j in e[keep[e]]:
             water.new_episode(int(ids[j]))
-    s0 = batch.s0
+    s0 = batch.s0.take(be)
     sl.s[e] = s0
     sl.pos[e] = s0 % P
     sl.t0[e] = step + 1
     sl.acc[e] = 0.0
-    sl.acc[e, _EPS] = batch.eps_tab[ids[e], np.minimum(ep[e], batch.eps_tab.shape[1] - 1)]
-    random_episodes = batch.shared.random_episodes
+    sl.acc[e, _EPS] = batch.eps_tab[be, np.minimum(ep[e], batch.eps_tab.shape[1] - 1)]
+    rand = batch.random_episodes.take(be)
+    random_episodes = bool(np.count_nonzero(rand))
     if random_episodes:
-        for j in e[keep[e] & (ep[e] < random_episodes)]:
+        for j in e[keep[e] & (ep[e] < rand)]:
             sl.s[j] = batch.start_state(ids[j], int(ep[j]))
             sl.pos[j] = sl.s[j] % P
+    new = None
     if not keep.all():
-        sl.keep(keep, batch.levels)
-        uni.keep(keep)
-        e = np.flatnonzero(np.isin(sl.ids, be))
-    if len(e) and random_episodes:  # sense at the new start (S itself was seen at episode 0)
-        bits = batch.world.sense_at.view(np.int64)[sl.pos[e]]
-        if np.count_nonzero(bits & sl.unk[e]):
-            belief.sense(sl.ids[e], bits.view(np.uint64))
+        gone = np.flatnonzero(~keep)
+        got = batch.refill(ids[gone])
+        if got.any():  # the next agents, in the same slots: a fresh start in every array
+            new = gone[got]
+            nb = ids[new]
+            for b in nb.tolist():
+                snaps.reset(b, batch.Q)
+                optimal.rowmax(batch.Q[b], out=V[b * batch.S:(b + 1) * batch.S])
+            sl.reload(new, batch, step)
+            uni.fresh(new, nb)
+            keep[new] = True
+            sl.unk[new] = -1  # (nothing known yet: sense all around the start)
+            _sense_start(batch, sl, new)
             if water is not None:
-                water.refresh(sl.ids[e])
-            sl.unk[e] = ~belief.known[sl.ids[e]].view(np.int64)
+                water.refresh(nb)
+            sl.unk[new] = ~belief.known[nb].view(np.int64)
+            nb_set = nb
+        if not keep.all():
+            sl.keep(keep, batch.levels)
+            uni.keep(keep)
+        e = np.flatnonzero(np.isin(sl.ids, be))
+        if new is not None:  # (they sensed at their start above)
+            e = e[~np.isin(sl.ids[e], nb_set)]
+    if len(e) and random_episodes:  # sense at the new start (S itself was seen at episode 0)
+        _sense_start(batch, sl, e)
+    return new is not None
 
 
 def shaping(belief: Belief, ids, pos, pos2, disc, done, gain) -> np.ndarray:

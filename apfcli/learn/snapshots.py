@@ -40,6 +40,10 @@ class Snapshots:
             self.count[bj] += 1
             dirty[rj] = True
 
+    def reset(self, b: int, Q: np.ndarray) -> None:
+        """Slot b holds a new agent (its dirty rows cleared): nothing saved for it."""
+        self.count[b] = 0
+
     def pop(self, b: int, states: np.ndarray, q: np.ndarray) -> np.ndarray:
         """At agent b's evaluation: the saved rows for `states` (all it changed since the
         last one, ascending; q: those rows now); its slots are free again."""
@@ -57,6 +61,10 @@ class Copy:
     def changing(self, dirty, rows, agents, q) -> None:
         """Mark the rows as changed (the copy holds their values already)."""
         dirty[rows] = True
+
+    def reset(self, b: int, Q: np.ndarray) -> None:
+        """Slot b holds a new agent: its previous values are its initial Q."""
+        self.prev[b] = Q[b]
 
     def pop(self, b: int, states: np.ndarray, q: np.ndarray) -> np.ndarray:
         """Agent b's rows as they were at its last evaluation; the copy takes their values now."""

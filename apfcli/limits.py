@@ -20,11 +20,11 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import os
 from dataclasses import dataclass
 from typing import Any, Optional
 
 from .errors import ConfigError
+from .machine import physical_memory  # noqa: F401 (limits.physical_memory, as before)
 
 INT64_MAX = 2**63 - 1
 # sums of float64 values above this can overflow (float64 ends near 1.8e308)
@@ -68,24 +68,6 @@ def map_bytes(side: int) -> int:
 
 
 # --------------------------------------------------------------------------- memory
-
-def physical_memory() -> Optional[int]:
-    """Bytes of RAM this process may use: the machine's, or its cgroup's limit if lower."""
-    try:
-        total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
-    except (ValueError, OSError, AttributeError):
-        total = None
-    for path in ("/sys/fs/cgroup/memory.max", "/sys/fs/cgroup/memory/memory.limit_in_bytes"):
-        try:
-            with open(path) as f:
-                text = f.read().strip()
-        except OSError:
-            continue
-        if text.isdigit() and (total is None or 0 < int(text) < total):
-            total = int(text)
-        break
-    return total
-
 
 def memory_limit(lim: dict[str, Any]) -> tuple[Optional[float], str]:
     """(bytes, how the limit was set) — None when nothing is known."""

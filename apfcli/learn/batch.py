@@ -109,7 +109,8 @@ class Batch:
                            if self.water is not None else None)
         self.tabs = Tables(words)
         self._senses: dict = {}  # id(world) -> its row in sense_at
-        self._cells: dict = {}  # (id(world), region) -> start cells
+        self._cells: dict = {}  # (id(world), region) -> (start cells, world)
+        self._free: dict = {}  # id(world) -> (free_idx, world): its free states' row numbers
         self.sense_at = np.zeros((0, words), np.int64)  # every world's, stacked, as int64
 
     def load(self, b: int, world: World, a: AgentSpec, shared: Shared) -> None:
@@ -162,14 +163,18 @@ class Batch:
             self.shaping_q[b] = a.q if shaped else 0.0
         q_star = self.q_star[b] = optimal.q_star_of(world, a.gamma)
         free = optimal.free_states_of(world)
-        fi = np.full(S, -1, np.int64)
-        fi[free] = np.arange(np.count_nonzero(free))
-        self.free_idx[b] = fi
+        fi = self._free.get(id(world))
+        if fi is None or fi[1] is not world:
+            fi = np.full(S, -1, np.int64)
+            fi[free] = np.arange(np.count_nonzero(free))
+            fi = self._free[id(world)] = (fi, world)
+        self.free_idx[b] = fi[0]
         self.dq_rows[b] = optimal.row_distance(self.Q[b][free], q_star[free])
         key = (id(world), shared.region)
-        if shared.random_episodes and key not in self._cells:
-            self._cells[key] = start_cells(world, shared.region)
-        self.start_cells[b] = self._cells.get(key)
+        hit = self._cells.get(key)
+        if shared.random_episodes and (hit is None or hit[1] is not world):
+            hit = self._cells[key] = (start_cells(world, shared.region), world)
+        self.start_cells[b] = hit[0] if shared.random_episodes else None
         if self.water is not None:
             self.water.level[b] = 0.0
 
@@ -180,17 +185,20 @@ class Batch:
 
     def _sense_row(self, world: World) -> int:
         """The row of world's cell 0 in the stacked sense_at (added on first use)."""
-        row = self._senses.get(id(world))
-        if row is None:
-            add = np.zeros((self.P, self.words), np.int64)
-            add[:, :world.sense_at.shape[1]] = world.sense_at.view(np.int64)
-            row = self._senses[id(world)] = len(self.sense_at)
-            self.sense_at = np.concatenate([self.sense_at, add])
+        hit = self._senses.get(id(world))
+        if hit is not None and hit[1] is world:
+            return hit[0]
+        add = np.zeros((self.P, self.words), np.int64)
+        add[:, :world.sense_at.shape[1]] = world.sense_at.view(np.int64)
+        row = len(self.sense_at)
+        self._senses[id(world)] = (row, world)
+        self.sense_at = np.concatenate([self.sense_at, add])
         return row
 
-    def refill(self, slots: np.ndarray) -> np.ndarray:
-        """The agents in `slots` have run all their episodes: (len(slots),) bool, True where
-        a next agent was loaded into the slot. A lone batch loads none (the pool does)."""
+    def refill(self, slots: np.ndarray, step: int) -> np.ndarray:
+        """The agents in `slots` have run all their episodes at lock-step `step`:
+        (len(slots),) bool, True where a next agent was loaded into the slot. A lone batch
+        loads none (the pool does)."""
         return np.zeros(len(slots), bool)
 
     def progress_of(self, done_eps: int, moves: int) -> tuple:

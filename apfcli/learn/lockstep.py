@@ -175,9 +175,9 @@ class Uniforms:
         self.col = np.flatnonzero(mask) if self.col is None else self.col[mask]
 
 
-def train_lockstep(batch: Batch, progress=None, should_stop=None) -> None:
+def train_lockstep(batch: Batch, progress=None, should_stop=None) -> tuple[int, int]:
     """Train every agent of `batch`, all in lock-step, refilling slots as `batch.refill`
-    says; fills its Q, records, d1, d(Q, Q*)."""
+    says; fills its Q, records, d1, d(Q, Q*). Returns (lock-step iterations, agent-moves)."""
     belief = batch.belief
     water, view = batch.water, batch.view  # view: the belief, or its filled view (escape)
     B, S, A = batch.B, batch.S, batch.A
@@ -272,6 +272,7 @@ def train_lockstep(batch: Batch, progress=None, should_stop=None) -> None:
             progress(*batch.progress_of(done_eps, moves))
         if should_stop is not None and step % 64 == 0 and should_stop():
             raise KeyboardInterrupt
+    return step, moves
 
 
 def _choose(sl: Slots, belief: Belief, q, qrow, rows, u0, u1, ra) -> np.ndarray:
@@ -337,7 +338,7 @@ def end_episodes(batch: Batch, sl: Slots, uni: Uniforms, e: np.ndarray, step: in
     new = None
     if not keep.all():
         gone = np.flatnonzero(~keep)
-        got = batch.refill(ids[gone])
+        got = batch.refill(ids[gone], step)
         if got.any():  # the next agents, in the same slots: a fresh start in every array
             new = gone[got]
             nb = ids[new]

@@ -1,0 +1,182 @@
+"""The training pool (apfcli/learn/pool.py; docs/model.md §10): an agent's results are those
+it gets alone, whatever the pool's width, its neighbours and the queue's order; slots are
+refilled as agents finish; results are handed on as they come; the width fits the memory."""
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import pytest
+import yaml
+from conftest import ROOT, load_world
+
+from apfcli.agent.escape import EscapeSpec
+from apfcli.learn import AgentSpec, Shared, train
+from apfcli.learn import pool as P
+from apfcli.world.families import Family, sample_many
+from apfcli.world.maps import parse_map
+from apfcli.world.tables import build_world
+
+SOFT = {"tau": 5.0, "q": 40.0}
+
+
+@functools.lru_cache(maxsize=None)
+def family_world():
+    fam = Family.of(yaml.safe_load((ROOT / "conf" / "mapfamily" / "setup1.yaml").read_text()))
+    return build_world(parse_map(list(sample_many(fam, 1, first_seed=3)[0].rows)))
+
+
+@functools.lru_cache(maxsize=None)
+def mix() -> tuple:
+    """Agents of every kind: levels, the three setups and a family map, different Shared."""
+    w1, w2, w3, wf = load_world(1), load_world(2), load_world(3), family_world()
+    plain, short = Shared(), Shared(max_steps=40, eval_every=20)
+    rand = Shared(random_episodes=30, region=(1, 1, 6, 6), eval_every=25)
+    full, zero = Shared(prior="full"), Shared(outside="zero", eval_every=30)
+    esc = Shared(escape=EscapeSpec(), eval_every=20)
+    rows = [
+        (w1, AgentSpec(seed=0, level="1", episodes=80), plain),
+        (w2, AgentSpec(seed=1, level="1", kappa=5.0, episodes=60), short),
+        (w3, AgentSpec(seed=2, level="2", q=20.0, episodes=80), rand),
+        (wf, AgentSpec(seed=3, level="3b", episodes=70, **SOFT), plain),
+        (w1, AgentSpec(seed=4, level="3c", episodes=60, **SOFT), short),
+        (w2, AgentSpec(seed=5, level="4", episodes=70, gamma=0.8, alpha=0.3), full),
+        (w3, AgentSpec(seed=6, level="shield", episodes=60), zero),
+        (w1, AgentSpec(seed=7, level="pbrs", q=40.0, episodes=60), plain),
+        (wf, AgentSpec(seed=8, level="3s", episodes=60, **SOFT), rand),
+        (w1, AgentSpec(seed=9, level="3a", episodes=80, **SOFT,
+                       epsilon={"kind": "constant", "value": 0.1}), zero),
+        (w2, AgentSpec(seed=10, level="4", q=40.0, episodes=60, q_init="potential"), full),
+        (w3, AgentSpec(seed=11, level="3b", episodes=70, pnet_boost=0.01, **SOFT), short),
+        (w1, AgentSpec(seed=12, level="1", episodes=60), esc),
+        (w2, AgentSpec(seed=13, level="shield", episodes=60), esc),
+    ]
+    return tuple(P.PoolAgent(i, w, a, sh) for i, (w, a, sh) in enumerate(rows))
+
+
+@functools.lru_cache(maxsize=None)
+def alone() -> dict:
+    return {a.key: train(a.world, [a.spec], a.shared)[0] for a in mix()}
+
+
+def same(r, ref) -> bool:
+    arrays = ("records", "q", "d1", "d_qstar", "ptable", "escape", "water")
+    for name in arrays:
+        x, y = getattr(r, name), getattr(ref, name)
+        if (x is None) != (y is None):
+            return False
+        if x is not None and (x.dtype != y.dtype or x.shape != y.shape
+                              or x.tobytes() != y.tobytes()):
+            return False
+    return r.trace == ref.trace and r.spec == ref.spec and r.max_steps == ref.max_steps
+
+
+def run(agents, **kw):
+    got, order = {}, []
+
+    def on_result(key, r):
+        assert key not in got
+        got[key] = r
+        order.append(key)
+    P.train_pool(agents, on_result=on_result, **kw)
+    return got, order
+
+
+@functools.lru_cache(maxsize=None)
+def pooled(width: int, reverse: bool):
+    """The whole mix in one call of train_pool: (results, their order, stats, progress,
+    how many agents had entered a slot at each result)."""
+    agents = list(mix())[::-1] if reverse else list(mix())
+    stats, seen, entered = P.PoolStats(), [], []
+    got, order = {}, []
+
+    def on_result(key, r):
+        got[key] = r
+        order.append(key)
+        entered.append(stats.loaded)
+    P.train_pool(agents, on_result=on_result, width=width, stats=stats,
+                 progress=lambda *x: seen.append(x))
+    return got, order, stats, seen, entered
+
+
+@pytest.mark.parametrize("width", [1, 3, 7, 64])
+@pytest.mark.parametrize("reverse", [False, True])
+def test_every_agent_gets_the_bits_it_gets_alone(width, reverse):
+    got = pooled(width, reverse)[0]
+    ref = alone()
+    assert sorted(got) == sorted(ref)
+    bad = [k for k in ref if not same(got[k], ref[k])]
+    assert bad == []
+
+
+def test_slots_are_refilled_and_results_come_as_agents_finish():
+    got, order, stats, _, entered = pooled(3, False)
+    n = len(mix())
+    # the mix is two pools: twelve agents, and the two with escape (partitioned)
+    assert stats.width == [3, 2] and stats.loaded == n
+    # every refill before the queue ran dry left all three slots busy
+    assert len(stats.refills) >= n - 2 - 3 - 1 and set(stats.refills) == {3}
+    assert entered[0] < n  # the first result came while agents still waited
+    assert stats.occupancy > 2.3  # mean busy slots (of 3, then 2), the tails included
+    assert order != sorted(order)  # by finishing time, not by input order
+
+
+def test_the_queue_holds_the_longest_agents_first():
+    _, order, _, _, _ = pooled(1, False)
+    agents = {a.key: a for a in mix()}
+    costs = [P.expected_moves(agents[k]) for k in order if agents[k].shared.escape is None]
+    assert costs == sorted(costs, reverse=True)
+
+
+def test_progress_counts_agent_moves_up_to_the_total():
+    got, _, _, seen, _ = pooled(3, False)
+    moves = sum(float(r.records[:, 2].sum()) for r in got.values())
+    assert len(seen) > 3 and seen[-1] == (moves, moves)
+    done = [d for d, _ in seen]
+    assert done == sorted(done) and all(t > 0 for _, t in seen)
+
+
+def test_should_stop_interrupts_and_keeps_what_was_handed_on():
+    agents = [a for a in mix() if a.shared.escape is None]
+    got = {}
+
+    def on_result(key, r):
+        got[key] = r
+    with pytest.raises(KeyboardInterrupt):
+        P.train_pool(agents, on_result=on_result, width=2, should_stop=lambda: len(got) >= 3)
+    assert 3 <= len(got) < len(agents)
+    assert all(same(r, alone()[k]) for k, r in got.items())
+
+
+def test_the_width_fits_the_memory_budget():
+    agents = [a for a in mix() if a.shared.escape is None]
+    fixed = P.fixed_bytes(agents)
+    one = P.slot_bytes(agents, 3)
+    assert P.pool_width(agents, budget_bytes=fixed + 3.5 * one) == 3
+    assert P.pool_width(agents, budget_bytes=1.0) == 1
+    assert P.pool_width(agents, budget_bytes=2**50) == len(agents)
+    many = agents * 200
+    assert P.pool_width(many, budget_bytes=2**50) == P.WIDTH_MAX
+    assert 1 <= P.pool_width(many) <= P.WIDTH_MAX
+
+
+def test_a_few_agents_take_the_plain_python_path_with_the_same_bits():
+    agents = [a for a in mix() if a.spec.level in ("1", "3b") and a.shared.escape is None]
+    stats = P.PoolStats()
+    got, _ = run(agents, stats=stats)
+    assert stats.loaded == 0  # none entered a lock-step slot
+    assert all(same(got[k], alone()[k]) for k in got)
+
+
+def test_maps_of_another_size_train_in_a_pool_of_their_own():
+    small = build_world(parse_map(["S...", ".#..", "...G"]))
+    agents = [P.PoolAgent("big", load_world(1), AgentSpec(seed=0, level="shield", episodes=40),
+                          Shared()),
+              P.PoolAgent("small", small, AgentSpec(seed=0, level="shield", episodes=40),
+                          Shared())]
+    stats = P.PoolStats()
+    got, _ = run(agents, stats=stats)
+    assert stats.width == [1, 1]
+    for a in agents:
+        assert same(got[a.key], train(a.world, [a.spec], a.shared)[0])
+    assert np.array_equal(got["small"].q.shape, (small.n_states, 9))

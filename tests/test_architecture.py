@@ -105,7 +105,7 @@ def test_the_cycle_finder_finds_a_cycle():
 
 
 # the flow of docs/contributing.md: a package may import only those before it
-LAYERS = ["apfcli.machine", "apfcli.errors", "apfcli.world", "apfcli.agent", "apfcli.learn", "apfcli.measure",
+LAYERS = ["apfcli.errors", "apfcli.world", "apfcli.agent", "apfcli.learn", "apfcli.measure",
           "apfcli.loggers", "apfcli.overrides", "apfcli.override_checks", "apfcli.limits",
           "apfcli.config", "apfcli.run", "apfcli.atomic", "apfcli.lock", "apfcli.rundir",
           "apfcli.signals", "apfcli.figures", "apfcli.preflight", "apfcli.cli", "apfcli.guard",
@@ -135,7 +135,8 @@ def test_imports_only_point_down_the_flow():
     """Each module imports only modules of its own package or of packages before it in
     the flow config -> world -> agent -> learn -> measure -> outputs (the atomic-write and
     figure helpers sit low so every writer can use them)."""
-    order = {"apfcli.atomic": 0.5, "apfcli.figures": 4.5}  # below config: figures need records
+    order = {"apfcli.atomic": 0.5, "apfcli.figures": 4.5,  # below config: figures need records
+             "apfcli.machine": -1}  # the machine's memory: below everything, imports nothing
     def rank(m):
         for name, r in order.items():
             if m == name or m.startswith(name + "."):

@@ -63,7 +63,7 @@ robustness-doc: $(STAMP)  ## write the robustness studies' results into docs/rob
 	$(BIN)/python -m apfcli.robustness.link --doc docs/robustness.md $(foreach f,$(FAMILIES),outputs/robustness/$(f))
 
 bench: $(STAMP)  ## time the trainer (ns per agent-move, B = 1..1024, memory), the Table 7.2 sweep, the figures and the Gymnasium env; writes docs/performance.md, docs/gymnasium.md
-	$(BIN)/python benchmarks/bench.py --sweep --figures --write-doc docs/performance.md $(BENCH_ARGS)
+	$(BIN)/python benchmarks/bench.py --sweep --pool --figures --write-doc docs/performance.md $(BENCH_ARGS)
 	$(BIN)/python benchmarks/env_bench.py --write-doc docs/gymnasium.md
 
 REV ?= HEAD~1

@@ -223,6 +223,130 @@ def sweep(args, console) -> None:
                   f"before, {load1:.2f} after; {machine()}")
 
 
+# --------------------------------------------------------------------------- the pool
+
+# the thesis presets' jobs (conf/experiment/*.yaml; +variant spelled out): name -> [overrides]
+POOL_PRESETS = {
+    "table7_1": [{"setup": "1", **v} for v in (
+        {"level": "1", "kappa": 0.0}, {"level": "1", "kappa": 15.0}, {"level": "4"},
+        {"level": "3b", "tau": 5.0, "q": 40.0}, {"level": "3c", "tau": 5.0, "q": 40.0})],
+    "table7_2": [{"setup": "1", "level": "3b", "tau": t, "q": q}
+                 for t in (1, 5, 15, 20, 30) for q in (0, 1, 20, 40, 60, 100)],
+    "kappa_tradeoff": [{"setup": "1", "level": "1", "kappa": k} for k in (1, 5, 10, 15, 20, 25, 30, 35)],
+    "setup2": [{"setup": "2", "level": "1", "kappa": k} for k in (2, 12, 20, 25)],
+    "setup3": [{"setup": "3", "level": "1", "kappa": k} for k in (14, 18, 25)],
+}
+POOL_SEEDS = 8
+
+
+def pool_agents(episodes: int):
+    """The presets' agents (8 seeds per job, `episodes` each instead of 2500) as PoolAgents,
+    one World per setup; and the presets' jobs grouped as the batched launcher does."""
+    from apfcli.config import from_dict
+    from apfcli.learn.pool import PoolAgent
+    from apfcli.run import agent_specs, shared_of, world_from_config
+
+    import dataclasses
+
+    worlds, agents, batches, base = {}, [], {}, {}
+    for preset, jobs in POOL_PRESETS.items():
+        for j, over in enumerate(jobs):
+            # one composed config per setup and level (composing is slow); the job's κ, τ,
+            # q set on its specs, as agent_specs reads them from a config that sets them
+            key = (over["setup"], over["level"])
+            if key not in base:
+                base[key] = from_dict({"setup": over["setup"], "level": over["level"],
+                                       "seeds": POOL_SEEDS, "episodes": episodes,
+                                       "plots": False})
+            cfg = base[key]
+            w = worlds.setdefault(over["setup"], world_from_config(cfg))
+            sh = shared_of(cfg)
+            params = {k: float(v) for k, v in over.items() if k in ("kappa", "tau", "q")}
+            for spec in (dataclasses.replace(x, **params) for x in agent_specs(cfg)):
+                agents.append(PoolAgent((preset, j, spec.seed), w, spec, sh))
+                batches.setdefault(preset, []).append(agents[-1])
+    return agents, batches
+
+
+def pool_one(episodes: int, width: int, mode: str) -> dict:
+    """Train the presets' agents once in this process (run as --pool-one): `pool` in one
+    training pool of `width` slots (0: pool_width), or `presets` one lock-step batch per
+    preset (what the batched launcher trains). Wall and CPU seconds, moves, peak RSS."""
+    import resource
+
+    from apfcli.learn import train
+    from apfcli.learn.pool import PoolStats, pool_width, train_pool
+
+    agents, batches = pool_agents(episodes)
+    got = {}
+    stats = PoolStats()
+    w = width or pool_width(agents)
+    t0, c0 = time.perf_counter(), time.process_time()
+    if mode == "pool":
+        train_pool(agents, on_result=got.__setitem__, width=w, stats=stats)
+        moves = stats.moves
+    else:
+        moves = 0
+        for group in batches.values():
+            rs = train(group[0].world, [a.spec for a in group], group[0].shared)
+            moves += int(sum(r.records[:, 2].sum() for r in rs))
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return {"wall_s": wall, "cpu_s": cpu, "moves": moves, "agents": len(agents),
+            "width": w if mode == "pool" else max(len(g) for g in batches.values()),
+            "occupancy": stats.occupancy if mode == "pool" else None,
+            "peak_rss_mib": rss / 1024}
+
+
+def pool_section(args, console) -> None:
+    """The training pool (`--pool`) on the thesis presets' agent mix (table7_1, table7_2,
+    kappa_tradeoff, setup2, setup3: 50 jobs × 8 seeds), episodes scaled from 2500 to
+    --pool-episodes: one batch per preset (the batched launcher's grouping, before the
+    pool), the pool at its memory-budget width and at a narrow width that refills; beside
+    lock-step at B = 1024 for levels 1 and 3b (the throughput table's rows). Fresh
+    processes, interleaved repetitions, medians."""
+    from rich.table import Table
+
+    eps = args.pool_episodes
+    runs = [("one batch per preset (before)", 0, "presets"), ("pool, budget width", 0, "pool"),
+            ("pool, 128 slots (refilled)", 128, "pool")]
+    reps = args.reps or 1
+    load0 = os.getloadavg()[0]
+    out: dict = {name: [] for name, _, _ in runs}
+    for _ in range(reps):
+        for name, width, mode in runs:
+            proc = subprocess.run([sys.executable, __file__, "--pool-one", str(eps), str(width),
+                                   mode], capture_output=True, text=True, cwd=ROOT)
+            if proc.returncode:
+                raise SystemExit(f"bench --pool: {name} failed:\n{proc.stderr[-2000:]}")
+            out[name].append(json.loads(proc.stdout.strip().splitlines()[-1]))
+    ref = {}
+    if not args.no_pool_reference:
+        for level in ("1", "3b"):
+            r = measure(level, 1024, 200)
+            ref[level] = r["train_s"] / r["moves"] * 1e9
+    load1 = os.getloadavg()[0]
+    table = Table(title=f"Training pool: the thesis presets' agents ({POOL_SEEDS} seeds × "
+                        f"{sum(len(j) for j in POOL_PRESETS.values())} jobs), {eps} episodes "
+                        f"each (2500 / {2500 / eps:.3g}); median of {reps}", title_justify="left")
+    for col in ("run", "width", "agent-moves", "wall s", "CPU s", "ns / agent-move",
+                "mean busy slots", "peak RSS MiB"):
+        table.add_column(col, justify="left" if col == "run" else "right")
+    for name, rs in out.items():
+        r = rs[0]
+        wall = statistics.median(x["wall_s"] for x in rs)
+        cpu = statistics.median(x["cpu_s"] for x in rs)
+        table.add_row(name, str(r["width"]), f"{r['moves']:,}", f"{wall:.2f}", f"{cpu:.2f}",
+                      f"{wall / r['moves'] * 1e9:,.0f}",
+                      f"{r['occupancy']:.0f}" if r["occupancy"] is not None else "—",
+                      f"{max(x['peak_rss_mib'] for x in rs):,.0f}")
+    for level, ns in ref.items():
+        table.add_row(f"lock-step, level {level}, B = 1024, 200 episodes", "1024", "—", "—", "—",
+                      f"{ns:,.0f}", "1024", "—")
+    console.print(table)
+    console.print(f"load average (1 min) {load0:.2f} before, {load1:.2f} after; {machine()}")
+
+
 # --------------------------------------------------------------------------- start-up
 # (the owner of the command line keeps this section)
 
@@ -388,12 +512,22 @@ def main(argv=None) -> None:
                    "the default run with and without, the Table 7.2 sweep with them, "
                    "make reproduce-thesis (benchmarks/figures_bench.py); with --against, "
                    "side by side with REV")
+    p.add_argument("--pool", action="store_true", help="also time the training pool on the "
+                   "thesis presets' agents, beside lock-step at B = 1024")
+    p.add_argument("--pool-episodes", type=int, default=250, help="--pool: episodes per agent "
+                   "(the presets run 2500)")
+    p.add_argument("--no-pool-reference", action="store_true", help=argparse.SUPPRESS)
+    p.add_argument("--pool-one", nargs=3, help=argparse.SUPPRESS)
     p.add_argument("--one", nargs=3, metavar=("LEVEL", "B", "EPISODES"), help=argparse.SUPPRESS)
     p.add_argument("--figures-one", type=int, metavar="SEEDS", help=argparse.SUPPRESS)
     args = p.parse_args(argv)
     if args.one:
         level, batch, episodes = args.one
         print(json.dumps(one(level, int(batch), int(episodes))))
+        return
+    if args.pool_one:
+        eps, width, mode = args.pool_one
+        print(json.dumps(pool_one(int(eps), int(width), mode)))
         return
     if args.figures_one:
         import figures_bench
@@ -421,6 +555,8 @@ def main(argv=None) -> None:
             throughput(args, console)
         if args.sweep:
             sweep(args, console)
+        if args.pool:
+            pool_section(args, console)
     if args.figures:  # what figures cost (benchmarks/figures_bench.py)
         import figures_bench
 

@@ -43,7 +43,8 @@ from typing import Callable, Hashable, Optional, Sequence
 
 import numpy as np
 
-from ..agent.levels import LEVELS
+from ..agent import shell
+from ..agent.levels import LEVELS, Ctx
 from ..machine import physical_memory
 from ..world.kinematics import N_ACTIONS
 from ..world.tables import World
@@ -53,7 +54,6 @@ from .lockstep import CHUNK, train_lockstep
 from .records import FIELDS, AgentResult
 from .snapshots import COPY_MAX_BYTES
 from .spec import AgentSpec, Shared
-from .traces import greedy_traces
 from .trainer import train
 
 WIDTH_MAX = 1024  # wider gains little: a move's cost is then mostly the gathers themselves
@@ -169,16 +169,26 @@ def _classes(agents: Sequence[PoolAgent]) -> dict:
     return out
 
 
-class _Row:
-    """Slot b of a belief (or its water) as a one-agent belief: what the greedy trace reads."""
-
-    def __init__(self, view, b: int):
-        self._view = view
-        self.ptable, self.pnorm = view.ptable[b:b + 1], view.pnorm[b:b + 1]
-        self.pstar = view.pstar[b:b + 1]
-
-    def __getattr__(self, name):
-        return getattr(self._view, name)
+def greedy_trace(world: World, batch: Batch, b: int, max_steps: int) -> list:
+    """traces.greedy_traces for the agent in slot b alone: its final policy's greedy action
+    at every state at once (one batched call of its level over all S rows: row-wise, so the
+    same actions as a row at a time), then the moves from S by those actions."""
+    S = world.n_states
+    ids, s = np.full(S, b, np.int64), np.arange(S)
+    ctx = Ctx(batch.view, ids, s, {k: np.full(S, v[b]) for k, v in batch.par.items()})
+    choice = LEVELS[batch.levels[b]].choose(batch.Q[b], ctx)
+    policy, _ = shell.act(choice, np.zeros((S, 2)), np.zeros(S), ctx, greedy=True)
+    policy = policy.tolist()
+    nxt, goal = world.next_state, world.goal
+    out, st = [], world.start_state
+    for _ in range(max_steps):
+        a = policy[st]
+        out.append((st, a))
+        sa = st * N_ACTIONS + a
+        if goal[sa]:
+            break
+        st = int(nxt[sa])
+    return out
 
 
 class _Pool(Batch):
@@ -221,9 +231,7 @@ class _Pool(Batch):
         """Agent b is done: its AgentResult, from its own rows, to on_result now."""
         a, world, shared = self.agents[b], self.worlds[b], self.shareds[b]
         E = a.episodes
-        trace = greedy_traces(world, self.Q[b:b + 1], _Row(self.view, b), [a],
-                              {k: v[b:b + 1] for k, v in self.par.items()},
-                              shared.max_steps)[0]
+        trace = greedy_trace(world, self, b, shared.max_steps)
         water = self.water
         r = AgentResult(a, self.records[b, :E].copy(), np.array(self.d1[b]), self.Q[b].copy(),
                         self.belief.ptable[b].copy(), trace,

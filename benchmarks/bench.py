@@ -343,8 +343,19 @@ def pool_section(args, console) -> None:
     for level, ns in ref.items():
         table.add_row(f"lock-step, level {level}, B = 1024, 200 episodes", "1024", "—", "—", "—",
                       f"{ns:,.0f}", "1024", "—")
-    console.print(table)
-    console.print(f"load average (1 min) {load0:.2f} before, {load1:.2f} after; {machine()}")
+    from rich.console import Console
+
+    sub = Console(width=console.width, record=True, file=open(os.devnull, "w"))
+    for c in (console, sub):
+        c.print(table)
+        c.print(f"load average (1 min) {load0:.2f} before, {load1:.2f} after; {machine()}")
+    page = args.pool_doc or args.write_doc
+    if page:  # the pool's own block of the page too (docs/performance.md, "The training pool")
+        from apfcli.report.docblock import replace_block
+
+        replace_block(page, "bench --pool", f"`benchmarks/bench.py {' '.join(sys.argv[1:])}`, "
+                      f"{time.strftime('%Y-%m-%d %H:%M')}:\n\n```\n"
+                      f"{sub.export_text().rstrip()}\n```")
 
 
 # --------------------------------------------------------------------------- start-up
@@ -517,6 +528,8 @@ def main(argv=None) -> None:
     p.add_argument("--pool-episodes", type=int, default=250, help="--pool: episodes per agent "
                    "(the presets run 2500)")
     p.add_argument("--no-pool-reference", action="store_true", help=argparse.SUPPRESS)
+    p.add_argument("--pool-doc", metavar="PAGE", help="--pool: write its table into PAGE's "
+                   "`bench --pool` block only")
     p.add_argument("--pool-one", nargs=3, help=argparse.SUPPRESS)
     p.add_argument("--one", nargs=3, metavar=("LEVEL", "B", "EPISODES"), help=argparse.SUPPRESS)
     p.add_argument("--figures-one", type=int, metavar="SEEDS", help=argparse.SUPPRESS)

@@ -6,6 +6,7 @@
     batch.py      the state of one batch: Q, RNGs, beliefs, ε, records, d(Q, Q*)
     fastpath.py   a few agents, each alone in plain Python
     lockstep.py   many agents in lock-step, numpy over the batch
+    pool.py       train_pool: agents of any jobs and maps in one lock-step batch, refilled
     snapshots.py  d1's previous values (Eq. 6)
     traces.py     the final policy's greedy trace
 """

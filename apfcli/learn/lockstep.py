@@ -75,7 +75,10 @@ class Slots:
 
     @classmethod
     def start(cls, batch: Batch, ids: np.ndarray) -> "Slots":
-        """The agents in slots `ids`, at the start of their first episode (step 0)."""
+        """The agents in slots `ids`, at the start of their first episode (step 0), in
+        runs of one level (`by_level`)."""
+        order = by_level(batch.levels[ids])
+        ids = ids if order is None else ids[order]
         v = _fresh(batch, ids, 0)
         return cls(ids=ids, **v, base=ids * batch.S, base9=ids * batch.S * N_ACTIONS,
                    unk=np.full((len(ids), batch.words), -1, np.int64),  # (nothing known yet)
@@ -91,17 +94,26 @@ class Slots:
                     cur[k][j] = x
             elif cur is not None:
                 cur[j] = val
-        self.groups = level_groups(batch.levels[self.ids], self.par)
 
     def keep(self, mask: np.ndarray, levels: np.ndarray) -> None:
-        """Drop the slots of agents that are done (mask False); `levels`: the batch's level
-        names by agent, to regroup the slots left."""
+        """Keep the positions `mask` (bool, or indices in their new order); `levels`: the
+        batch's level names by slot, to regroup them."""
         for f in fields(self):  # every (n, ...) array, shq included when there is one
             v = getattr(self, f.name)
             if isinstance(v, np.ndarray):
                 setattr(self, f.name, v[mask])
         self.par = {k: v[mask] for k, v in self.par.items()}
         self.groups = level_groups(levels[self.ids], self.par)
+
+    def sort(self, levels: np.ndarray, uni: "Uniforms") -> None:
+        """Put the positions in runs of one level again (after new agents came in), so
+        that each level's rows are a slice (views, not copies, every move); regroup."""
+        order = by_level(levels[self.ids])
+        if order is not None:
+            self.keep(order, levels)
+            uni.keep(order)
+        else:
+            self.groups = level_groups(levels[self.ids], self.par)
 
 
 def _fresh(batch: Batch, ids: np.ndarray, t0: int) -> dict:
@@ -172,7 +184,9 @@ class Uniforms:
 
     def keep(self, mask: np.ndarray) -> None:
         """Keep the buffer columns of the slots left (mask as Slots.keep)."""
-        self.col = np.flatnonzero(mask) if self.col is None else self.col[mask]
+        if mask.dtype == bool:
+            mask = np.flatnonzero(mask)
+        self.col = mask if self.col is None else self.col[mask]
 
 
 def train_lockstep(batch: Batch, progress=None, should_stop=None) -> tuple[int, int]:
@@ -287,10 +301,11 @@ def _choose(sl: Slots, belief: Belief, q, qrow, rows, u0, u1, ra) -> np.ndarray:
         return a
     a = np.empty(len(sl.ids), np.int64)
     eps = sl.acc[:, _EPS]
-    for fn, g, par_g in sl.groups:
+    for fn, g, par_g in sl.groups:  # g: a slice (a run of one level) or indices
         ctx = Ctx(belief, sl.ids[g], sl.s[g], par_g, rows=rows[g], pos=sl.pos[g])
-        a[g], fired = shell.choose(fn(q[g], ctx), u0[g], u1[g], eps[g], ctx,
-                                   random_action=ra[g])
+        qg = q[g]
+        a[g], fired = shell.choose(fn(qg, ctx), u0[g], u1[g], eps[g], ctx, random_action=ra[g],
+                                   q_rows=(qg, qrow[g]) if isinstance(g, slice) else None)
         if fired is not None:
             sl.acc[g, _INTERVENTIONS] += fired
     return a
@@ -357,6 +372,8 @@ def end_episodes(batch: Batch, sl: Slots, uni: Uniforms, e: np.ndarray, step: in
         if not keep.all():
             sl.keep(keep, batch.levels)
             uni.keep(keep)
+        if new is not None:
+            sl.sort(batch.levels, uni)
         e = np.flatnonzero(np.isin(sl.ids, be))
         if new is not None:  # (they sensed at their start above)
             e = e[~np.isin(sl.ids[e], nb_set)]
@@ -377,12 +394,26 @@ def shaping(belief: Belief, ids, pos, pos2, disc, done, gain) -> np.ndarray:
 
 
 def level_groups(level_names: np.ndarray, par: dict) -> list:
-    """[(level function, slot indices or None for all, its parameters)] per level present."""
+    """[(level function, its positions: a slice where they are one run, else indices, or
+    None for all; its parameters)] per level present."""
     names = list(dict.fromkeys(level_names.tolist()))
     if len(names) == 1:
         return [(LEVELS[names[0]].choose, None, par)]
     out = []
     for nm in names:
         g = np.flatnonzero(level_names == nm)
+        if g[-1] - g[0] + 1 == len(g):
+            g = slice(int(g[0]), int(g[-1]) + 1)
         out.append((LEVELS[nm].choose, g, {k: v[g] for k, v in par.items()}))
     return out
+
+
+def by_level(level_names: np.ndarray) -> Optional[np.ndarray]:
+    """The positions in runs of one level (stable, levels in order of first appearance);
+    None if they are so already."""
+    names = level_names.tolist()
+    rank = {nm: i for i, nm in enumerate(dict.fromkeys(names))}
+    code = np.array([rank[nm] for nm in names], np.int64)
+    if len(code) < 2 or not (np.diff(code) < 0).any():
+        return None
+    return np.argsort(code, kind="stable")

@@ -255,9 +255,10 @@ def train_pool(agents: Sequence[PoolAgent], *,
                stats: Optional[PoolStats] = None) -> None:
     """Train every agent; on_result(key, result) is called the moment each agent finishes
     (in this thread), so callers write results while the pool trains. `width`: the slots
-    (None: pool_width). progress(agent-moves done, expected total) now and then;
-    should_stop() -> True raises KeyboardInterrupt, and results already handed on stay
-    handed on. `stats`, if given, is filled (PoolStats)."""
+    at most (None: pool_width; a width beyond pool_width is reduced to it).
+    progress(agent-moves done, expected total) now and then; should_stop() -> True
+    raises KeyboardInterrupt, and results already handed on stay handed on. `stats`, if
+    given, is filled (PoolStats)."""
     stats = stats if stats is not None else PoolStats()
     totals = [sum(expected_moves(a) for a in agents)]
     done = 0
@@ -272,7 +273,8 @@ def train_pool(agents: Sequence[PoolAgent], *,
                 if progress is not None:
                     progress(done, totals[0])
             continue
-        w = max(1, min(int(width) if width else pool_width(group), len(group)))
+        # an explicit width is an upper bound: never more slots than the memory allows
+        w = max(1, min(int(width) if width else WIDTH_MAX, pool_width(group), len(group)))
         # longest first: the queue is popped from its end
         queue = sorted(group, key=expected_moves)
         first = group[0]

@@ -20,7 +20,14 @@ start sensed, the rest of the uniforms chunk drawn from its own Generator), and 
 AgentResult (records, Q, d1, d(Q, Q*), P-table, greedy trace, escape records and water)
 is built the moment it finishes, from its own rows, so it equals
 `train(agent.world, [agent.spec], agent.shared)[0]` but for train_time_s (here the time
-from its entering a slot to its finishing).
+from its entering a slot to its finishing). Its greedy trace comes from its level's
+greedy choice at every state in one batched call (`greedy_trace`), row-wise like the
+trace of a batch. Positions in the batch are kept in runs of one level, so that each
+level's rows are slices; the order of positions never changes a result.
+
+The caller keeps what on_result hands on: a result holds its Q (S × 9 floats), so a
+caller of many agents writes and drops them. Agents of one map should share one World
+object: the fused tables, Q* and start cells are built once per World object (and γ).
 
 What cannot mix is partitioned (`class_key`): maps of different sizes or vmax (so S and
 the kinematics differ), and escape (one Water spec per pool, with the potential's

@@ -180,3 +180,22 @@ def test_maps_of_another_size_train_in_a_pool_of_their_own():
     for a in agents:
         assert same(got[a.key], train(a.world, [a.spec], a.shared)[0])
     assert np.array_equal(got["small"].q.shape, (small.n_states, 9))
+
+
+def test_the_stacked_tables_free_and_reuse_a_map_no_slot_uses():
+    from apfcli.learn.batch import Tables
+
+    w1, w2, w3 = load_world(1), load_world(2), load_world(3)
+    t = Tables(words=1)
+    a, b = t.take(w1, 0.9), t.take(w2, 0.9)
+    assert t.take(w1, 0.9) == a and a != b and t.blocks == 2
+    c = t.take(w3, 0.8)
+    assert t.blocks == 4  # grown by doubling
+    t.release(a)
+    assert (id(w1), 0.9) in t.of  # one user left
+    t.release(a)
+    assert (id(w1), 0.9) not in t.of
+    assert t.take(w2, 0.5) == a and t.blocks == 4  # the freed block, refilled
+    SA = len(w2.next_state)
+    assert np.array_equal(t.NS[a:a + SA, 0], w2.next_state)
+    assert np.array_equal(t.NS[c:c + SA, 0], w3.next_state)

@@ -270,7 +270,8 @@ class Tables:
         self.NS = np.zeros((0, 3 + words), np.int64)
         self.SA = 0
         self.of: dict = {}  # (id(world), γ) -> [block, users, world]
-        self.free: list[int] = []
+        self.key_of: dict = {}  # block -> its (id(world), γ)
+        self.free: list[int] = []  # blocks free, the next one last
 
     @property
     def blocks(self) -> int:
@@ -285,26 +286,27 @@ class Tables:
             return hit[0] * self.SA
         SA = len(world.next_state)
         self.SA = self.SA or SA
-        if not self.free:  # grow: one block more (a new array; the loop re-reads it)
+        if not self.free:  # grow: twice the blocks (a new array; the loop re-reads it)
             k = self.blocks
-            self.TF = np.concatenate([self.TF, np.zeros((SA, len(FIELDS)))])
-            self.NS = np.concatenate([self.NS, np.zeros((SA, 3 + self.words), np.int64)])
-            self.free.append(k)
+            more = max(1, k)
+            self.TF = np.concatenate([self.TF, np.zeros((more * SA, len(FIELDS)))])
+            self.NS = np.concatenate([self.NS, np.zeros((more * SA, 3 + self.words), np.int64)])
+            self.free.extend(range(k + more - 1, k - 1, -1))
         k = self.free.pop()
         self._fill(k, world, gamma)
         self.of[key] = [k, 1, world]
+        self.key_of[k] = key
         return k * SA
 
     def release(self, offset: int) -> None:
         """One user fewer of the block at `offset`; the last one frees it."""
         k = int(offset) // self.SA
-        for key, hit in self.of.items():
-            if hit[0] == k:
-                hit[1] -= 1
-                if hit[1] == 0:
-                    del self.of[key]
-                    self.free.append(k)
-                return
+        key = self.key_of[k]
+        hit = self.of[key]
+        hit[1] -= 1
+        if hit[1] == 0:
+            del self.of[key], self.key_of[k]
+            self.free.append(k)
 
     def _fill(self, k: int, w: World, gamma: float) -> None:
         rows = slice(k * self.SA, (k + 1) * self.SA)

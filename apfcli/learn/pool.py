@@ -145,8 +145,10 @@ def fixed_bytes(agents: Sequence[PoolAgent]) -> float:
     words = max(world_words(a.world) for a in agents)
     SA = agents[0].world.n_states * N_ACTIONS
     pairs = len(_pairs(agents))
+    blocks = 1 << max(pairs - 1, 0).bit_length()  # the tables grow by doubling
     maps = len({id(a.world) for a in agents})
-    return BASE_BYTES + pairs * SA * 8 * (len(FIELDS) + 3 + words + 1) + maps * SA * 2
+    return (BASE_BYTES + blocks * SA * 8 * (len(FIELDS) + 3 + words)
+            + pairs * SA * 8 + maps * SA * 2)
 
 
 def pool_width(agents: Sequence[PoolAgent], budget_bytes: Optional[float] = None) -> int:

@@ -135,7 +135,8 @@ def test_imports_only_point_down_the_flow():
     """Each module imports only modules of its own package or of packages before it in
     the flow config -> world -> agent -> learn -> measure -> outputs (the atomic-write and
     figure helpers sit low so every writer can use them)."""
-    order = {"apfcli.atomic": 0.5, "apfcli.figures": 4.5}  # below config: figures need records
+    order = {"apfcli.atomic": 0.5, "apfcli.figures": 4.5,  # below config: figures need records
+             "apfcli.machine": -1}  # the machine's memory: below everything, imports nothing
     def rank(m):
         for name, r in order.items():
             if m == name or m.startswith(name + "."):

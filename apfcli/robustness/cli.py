@@ -37,9 +37,14 @@ from ..world.families import Family, member
 from . import figures, outputs
 from .plan import make_plan
 from .runner import MAPS, STUDY, done_maps, run_maps, shard_of, workers_of
+from .store import checked_maps, inspect_out, own_files, prepare, read_study
 
 PROG = "apf-robustness"
 err_console = Console(stderr=True)
+# the most maps a study may plan: they are drawn (milliseconds each) and held before the
+# first trains; a larger study is several, each with its own map_seed
+MAX_MAPS = 10_000
+SEED_MAX = 2**63 - 1  # generator and training seeds: numpy's and JSON readers' int64
 
 
 @dataclass
@@ -84,11 +89,26 @@ def check(cfg) -> Family:
     for k in ("seed", "map_seed", "workers"):
         if int(cfg[k]) < 0:
             raise ConfigError(f"{k}: must be >= 0, got {cfg[k]}")
+    for k in ("maps", "shards"):
+        if int(cfg[k]) > MAX_MAPS:
+            raise ConfigError(f"{k}: at most {MAX_MAPS} (maps are drawn before the first one "
+                              f"trains), got {cfg[k]}; study more maps as several studies with "
+                              "their own map_seed")
+    # the seeds a study uses: seed .. seed + seeds - 1, and map_seed on (repeats skipped)
+    for k, used in (("seed", int(cfg.seeds)), ("map_seed", 100 * int(cfg.maps))):
+        if int(cfg[k]) + used > SEED_MAX:
+            raise ConfigError(f"{k}: too large, got {cfg[k]}: the seeds it starts must stay "
+                              "below 2**63")
+    if int(cfg.workers) > 4 * (os.cpu_count() or 1) + 64:
+        raise ConfigError(f"workers: at most {4 * (os.cpu_count() or 1) + 64} processes "
+                          f"(0 = one per CPU), got {cfg.workers}")
     if cfg.shard is not None and not 0 <= int(cfg.shard) < int(cfg.shards):
         raise ConfigError(f"shard: must be in 0..{int(cfg.shards) - 1} (shards={cfg.shards}), got {cfg.shard}")
-    out = Path(str(cfg.out))
-    if out.exists() and not out.is_dir():
-        raise ConfigError(f"out: {out} is a file, not a directory")
+    from .store import out_problem
+
+    problem = out_problem(Path(str(cfg.out)))
+    if problem:
+        raise ConfigError(problem)
     return Family.of(to_plain(cfg.mapfamily) if isinstance(cfg.mapfamily, DictConfig) else cfg.mapfamily)
 
 
@@ -100,34 +120,35 @@ def settings_of(cfg) -> dict:
 
 def _own_files(out: Path) -> bool:
     """Does DIR hold only what a study (and Hydra's run of it) writes?"""
-    ours = {STUDY, MAPS, outputs.JSON, outputs.MARKDOWN, figures.GALLERY, figures.STATISTICS,
-            ".hydra", "shards"}
-    return all(p.name in ours or p.name.startswith(".") for p in out.iterdir())
+    return own_files(out)
 
 
 def prepare_dir(out: Path, plan, resume: bool, multirun: bool) -> dict[int, dict]:
     """Make DIR ready; the maps it already holds for this study (resume), else none."""
-    sig = plan.signature()
-    if out.is_dir() and (out / STUDY).exists():
-        try:
-            stored = json.loads((out / STUDY).read_text()).get("signature", {})
-        except (OSError, ValueError):
-            stored = {}
-        same = json.dumps(stored, sort_keys=True) == json.dumps(json.loads(json.dumps(sig)), sort_keys=True)
-        if resume or multirun:
-            if not same:
-                diff = [k for k in sig if json.dumps(stored.get(k), sort_keys=True)
-                        != json.dumps(json.loads(json.dumps(sig[k])), sort_keys=True)]
-                key = "resume" if resume else "out"
-                raise ConfigError(f"{key}: {out} holds a study of another "
-                                  f"{'/'.join(diff) or 'kind'}; give another out="
-                                  + (" or drop resume" if resume else ""))
-            return done_maps(out)
-        for p in (out / MAPS).glob("*.json"):
-            p.unlink()
-    elif out.is_dir() and not _own_files(out):
-        raise ConfigError(f"out: {out} exists and is not a robustness study; refusing to write into it")
-    return {}
+    done = inspect_out(out, plan, resume, multirun)
+    prepare(out, resume, multirun)
+    return done
+
+
+# what preflight planned and found in DIR, for the run that follows in this process (a
+# plan of the setup-1 family's 41 configs takes seconds to compose)
+_PLANNED: dict[str, Any] = {}
+
+
+def _plan_key(cfg) -> str:
+    return json.dumps([to_plain_any(cfg.mapfamily), settings_of(cfg), to_plain_any(cfg.claims)],
+                      sort_keys=True, default=str)
+
+
+def plan_of(cfg):
+    """The study's plan (ConfigError), composed once per process for the same settings."""
+    key = _plan_key(cfg)
+    if _PLANNED.get("key") != key:
+        _PLANNED.clear()
+        plan = make_plan(to_plain(cfg.mapfamily), settings_of(cfg), to_plain_any(cfg.claims),
+                         extra=list(cfg.set))
+        _PLANNED.update(key=key, plan=plan)
+    return _PLANNED["plan"]
 
 
 def _fixed_map(fam: Family) -> str:
@@ -149,8 +170,8 @@ def _fixed_map(fam: Family) -> str:
 
 def aggregate(out: Path, plots: bool = True, wall: Optional[float] = None) -> dict:
     """robustness.json, ROBUSTNESS.md and the figures from DIR/study.json and DIR/maps/."""
-    study = json.loads((out / STUDY).read_text())
-    results = list(done_maps(out).values())
+    study = read_study(out)
+    results = list(checked_maps(out, claims=[c["id"] for c in study["claims"]]).values())
     meta = dict(study["meta"])
     if wall is not None:
         meta["wall_time_s"] = wall
@@ -167,7 +188,10 @@ class Aggregate(Callback):
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
         out = Path(str(config.out))
         if (out / STUDY).exists():
-            s = aggregate(out, plots=bool(config.plots))
+            try:
+                s = aggregate(out, plots=bool(config.plots))
+            except ConfigError as e:
+                fail(str(e))
             err_console.print(f"{PROG}: {s['maps_done']}/{s['maps_planned']} maps; wrote "
                               f"{out / outputs.MARKDOWN}", highlight=False)
 
@@ -188,8 +212,7 @@ def study(cfg: DictConfig) -> Optional[dict]:
     out = Path(str(cfg.out))
     try:
         fam = check(cfg)
-        plan = make_plan(to_plain(cfg.mapfamily), settings_of(cfg), to_plain_any(cfg.claims),
-                         extra=list(cfg.set))
+        plan = plan_of(cfg)
         done = prepare_dir(out, plan, bool(cfg.resume), multirun)
     except ConfigError as e:
         _clean(out)
@@ -212,7 +235,10 @@ def study(cfg: DictConfig) -> Optional[dict]:
             run_maps(plan, out, todo, workers, on_done=lambda r: bar.advance(task))
     except KeyboardInterrupt:  # what is done is kept, and summarised for a look
         if not multirun and done_maps(out):
-            aggregate(out, plots=False, wall=time.perf_counter() - t0)
+            try:
+                aggregate(out, plots=False, wall=time.perf_counter() - t0)
+            except ConfigError:
+                pass  # a map file that does not check: resume will say so
         raise
     if multirun:
         return None
@@ -236,12 +262,63 @@ def _clean(out: Path) -> None:
 
 @hydra.main(version_base="1.3", config_path="pkg://apfcli.conf", config_name="robustness")
 def _hydra_main(cfg: DictConfig):
-    return study(cfg)
+    try:
+        return study(cfg)
+    except ConfigError as e:  # found only late (a shard's job in another process)
+        fail(str(e))
+
+
+def _split(text: str) -> list[str]:
+    """Text split at its top-level commas (not inside brackets, braces or quotes)."""
+    items, depth, quote, cur = [], 0, "", ""
+    for ch in text:
+        if quote:
+            quote = "" if ch == quote else quote
+        elif ch in "'\"":
+            quote = ch
+        elif ch in "[{(":
+            depth += 1
+        elif ch in "]})":
+            depth -= 1
+        elif ch == "," and depth == 0:
+            items.append(cur)
+            cur = ""
+            continue
+        cur += ch
+    return [*items, cur]
+
+
+def _quoted(item: str) -> str:
+    item = item.strip()
+    if len(item) >= 2 and item[0] == item[-1] and item[0] in "'\"":
+        return item
+    return "'" + item.replace("\\", "\\\\").replace("'", "\\'") + "'"
+
+
+def set_arg(arg: str) -> str:
+    """`set=[max_steps=60,kappa=5]`, as the docs write it and as bash leaves
+    `set=['max_steps=60']`: Hydra's grammar takes no `=` inside an unquoted list item, so
+    each item is quoted for it (`set=['max_steps=60','kappa=5']`); `set=max_steps=60` is a
+    list of one. A form Hydra reads as a list already is left as it is."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    value = arg[len("set="):].strip()
+    try:
+        if isinstance(OverridesParser.create().parse_override(arg).value(), list):
+            return arg
+    except Exception:  # noqa: BLE001 — Hydra's parse error: quote the items below
+        pass
+    if value.startswith("[") and value.endswith("]"):
+        value = value[1:-1]
+    items = [i for i in _split(value) if i.strip()]
+    return "set=[" + ",".join(_quoted(i) for i in items) + "]"
 
 
 def _argv(argv: list[str]) -> list[str]:
-    """`family=X` is `mapfamily=X`; -m without shard= sweeps shard=range(shards)."""
+    """`family=X` is `mapfamily=X`; `set=[k=v,...]` is quoted for Hydra (set_arg); -m without
+    shard= sweeps shard=range(shards)."""
     out = ["mapfamily" + a[len("family"):] if a.startswith("family=") else a for a in argv]
+    out = [set_arg(a) if a.startswith("set=") else a for a in out]
     if any(a in ("-m", "--multirun") for a in out) and not any(a.startswith("shard=") for a in out):
         n = next((a.split("=", 1)[1] for a in out if a.startswith("shards=")), None)
         if n is None:
@@ -272,6 +349,10 @@ def preflight(argv: list[str]) -> None:
         with initialize_config_module(config_module="apfcli.conf", version_base="1.3"):
             cfg = compose(config_name="robustness", overrides=fixed)
         check(cfg)
+        # the whole plan and DIR's state now, while nothing is written: Hydra writes
+        # DIR/.hydra (a multirun DIR/shards) before the study's own code runs
+        inspect_out(Path(str(cfg.out)), plan_of(cfg), bool(cfg.resume),
+                    any(a in flags for a in argv))
     except ConfigError as e:
         fail(str(e))
     except Exception as ex:  # noqa: BLE001 — Hydra's and OmegaConf's own errors
@@ -288,14 +369,27 @@ def main() -> None:
     argv = _argv(sys.argv[1:])
     preflight(argv)
     sys.argv = [sys.argv[0], *argv]
-    signal.signal(signal.SIGTERM, lambda s, f: (_ for _ in ()).throw(KeyboardInterrupt()))
+    _SIGNAL.clear()
+    signal.signal(signal.SIGTERM, _stop)  # SIGINT: Python's own KeyboardInterrupt
     try:
         _hydra_main()
     except KeyboardInterrupt:
-        err_console.print(f"[bold yellow]{PROG}: interrupted[/]: the maps done so far are in "
-                          "DIR/maps/ (and summarised in DIR/robustness.json); rerun with "
-                          "resume=true to continue", highlight=False)
-        sys.exit(130)
+        sig = _SIGNAL[0] if _SIGNAL else signal.SIGINT
+        err_console.print(f"[bold yellow]{PROG}: interrupted ({signal.Signals(sig).name})[/]: "
+                          "the maps done so far are in DIR/maps/ (and summarised in "
+                          "DIR/robustness.json); rerun with resume=true to continue",
+                          highlight=False)
+        sys.exit(128 + sig)  # as apf: 130 for SIGINT, 143 for SIGTERM (apfcli/signals.py)
+
+
+_SIGNAL: list[int] = []  # the first SIGINT/SIGTERM this process got
+
+
+def _stop(signum, frame) -> None:
+    """SIGTERM: stop the study now (what is done is kept); the exit status says which."""
+    if not _SIGNAL:
+        _SIGNAL.append(signum)
+    raise KeyboardInterrupt
 
 
 if __name__ == "__main__":

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from typing import Any, Optional, Sequence
 
 from ..config import ConfigError, own_hydra, register_configs, to_plain, validate
+from ..override_checks import check_dicts
 from ..learn import AgentSpec, Shared
 from ..report.thesis.context import load_thesis
 from ..run import agent_specs, shared_of
@@ -21,6 +22,14 @@ from ..world.families import Family, FamilyMap, sample_many
 
 # config keys that are the same world for the trainer (its tables) besides the map
 WORLD_KEYS = ("potential", "reward", "goal", "vmax")
+# apf keys the study sets itself: `set=` may not set them (a second, conflicting way to say
+# what is trained and recorded); the study's own key instead
+OWN_KEYS = ("seeds", "seed", "episodes", "plots", "progress", "resume")
+# apf keys the study's design fixes: what to choose instead
+FIXED_KEYS = {"setup": "the family draws every map: choose family= (or mapfamily.* keys)",
+              "experiment": "the claims choose the presets: claims=[id,...]",
+              "variant": "the claims choose the presets' variants: claims=[id,...]",
+              "hydra": "a study's Hydra settings are its own command line's, not set=[...]'s"}
 
 
 @dataclass
@@ -76,9 +85,25 @@ class Plan:
                 "configs": [c.plain for c in self.configs]}
 
 
+def families_of(setup: Optional[str]) -> list[str]:
+    """The map families (conf/mapfamily/*.yaml) that generalise a setup."""
+    from importlib import resources
+
+    import yaml
+
+    out = []
+    for f in sorted(resources.files("apfcli.conf").joinpath("mapfamily").iterdir(), key=lambda f: f.name):
+        if f.name.endswith(".yaml"):
+            d = yaml.safe_load(f.read_text()) or {}
+            if str(d.get("setup")) == str(setup):
+                out.append(str(d.get("name") or f.name[:-5]))
+    return out
+
+
 def select_claims(thesis: dict, wanted: Any, setups: dict[str, str], family: Family) -> list[dict]:
     """The claims of the data file a study evaluates: `all` = every claim whose preset runs on
-    the family's setup; else the ids listed (any preset)."""
+    the family's setup; else the ids listed, each of a preset on the family's setup (any
+    preset for a family that names no setup)."""
     claims = thesis.get("claims", [])
     ids = [c["id"] for c in claims]
     if wanted in (None, "all", "") or wanted == ["all"]:
@@ -93,7 +118,18 @@ def select_claims(thesis: dict, wanted: Any, setups: dict[str, str], family: Fam
         mine = [c["id"] for c in claims if setups.get(c.get("experiment", "")) == family.setup]
         raise ConfigError(f"claims: unknown claim {unknown[0]!r} (claims of family {family.name}: "
                           f"{', '.join(mine) or 'none'}; all: {', '.join(ids)})")
-    return [c for c in claims if c["id"] in names]
+    picked = [c for c in claims if c["id"] in names]
+    if family.setup is not None:  # a claim is judged on maps of its own setup only
+        for c in picked:
+            got = setups.get(c.get("experiment", ""))
+            if got != family.setup:
+                mine = [x["id"] for x in claims if setups.get(x.get("experiment", "")) == family.setup]
+                owner = ", ".join(families_of(got)) or "none"
+                raise ConfigError(f"claims: {c['id']} is a claim of setup {got} (family {owner}, "
+                                  f"preset {c.get('experiment')}), not of family {family.name}'s "
+                                  f"setup {family.setup}; the claims of family {family.name}: "
+                                  f"{', '.join(mine) or 'none'}")
+    return picked
 
 
 def _compose(overrides: list[str], hydra_config: bool = False):
@@ -149,6 +185,83 @@ class _Composer:
         return cfg
 
 
+def check_set(extra: Sequence[str]) -> list[str]:
+    """The study's `set=` entries, checked as `apf` checks its own overrides (apfcli/preflight.py:
+    parsed, group options, dicts, `validate` on apf's default config with them) and refused
+    for a key the study sets itself; returned as apf's preflight passes them on (a numbered
+    group option quoted). ConfigError: `set: ...`, one line."""
+    from hydra.core.global_hydra import GlobalHydra
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    from ..preflight import check as apf_check
+
+    entries = [str(e) for e in extra]
+    parser = OverridesParser.create()
+    for e in entries:
+        if e.startswith("-") or "=" not in e:
+            raise ConfigError(f"set: {e!r} is not an apf override key=value")
+        try:
+            o = parser.parse_override(e)
+        except Exception as ex:  # noqa: BLE001 — Hydra's parse error, as one line
+            raise ConfigError(f"set: {_hydra_line(ex)}") from ex
+        key = o.key_or_group.lstrip("+~")
+        top = key.split(".")[0]
+        if top in OWN_KEYS:
+            raise ConfigError(f"set: {top} is the study's own key: give {top}="
+                              f"{e.split('=', 1)[1]} instead of set=[{e}]")
+        if top in FIXED_KEYS:
+            raise ConfigError(f"set: {e}: {FIXED_KEYS[top]}")
+        if o.is_sweep_override():
+            raise ConfigError(f"set: {e}: a study sets one value of a key (run one study per value)")
+    if not entries:
+        return []
+    with own_hydra():
+        saved = HydraConfig.instance().cfg  # apf's check sets it; the study's own Hydra needs it back
+        try:
+            got = apf_check(entries)
+        except ConfigError as ex:
+            raise ConfigError(f"set: {ex}") from ex
+        except SystemExit as ex:  # argparse on a flag-like entry
+            raise ConfigError(f"set: {' '.join(entries)}: not apf overrides") from ex
+        finally:
+            GlobalHydra.instance().clear()
+            HydraConfig.instance().cfg = saved
+    return [a for a in got.argv if "=" in a]
+
+
+def _select(cfg, key: str) -> Any:
+    from omegaconf import OmegaConf
+
+    v = OmegaConf.select(cfg, key, throw_on_missing=False)
+    return json.dumps(OmegaConf.to_container(v, resolve=True) if OmegaConf.is_config(v) else v,
+                      sort_keys=True, default=str)
+
+
+def _set_effects(extra: list[str], with_set: dict, without: dict, reference) -> None:
+    """Every `set=` entry takes effect as written: no preset job overrides it, and no claim
+    compares its values across jobs (ConfigError). `with_set`/`without`: (preset, job) ->
+    the job's config composed with and without the entries; `reference`: apf's default
+    config with them."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    for e, o in zip(extra, OverridesParser.create().parse_overrides(extra)):
+        key = o.key_or_group.lstrip("+~")
+        want = _select(reference, key)
+        varied: dict[str, set] = {}
+        for (preset, job), cfg in without.items():
+            varied.setdefault(preset, set()).add(_select(cfg, key))
+        for preset, vals in varied.items():
+            if len(vals) > 1:
+                raise ConfigError(f"set: {e}: the claims of preset {preset} compare {key} across "
+                                  f"its jobs ({', '.join(sorted(vals))}); one value for the "
+                                  "whole study would change what they compare")
+        for (preset, job), cfg in with_set.items():
+            if _select(cfg, key) != want:
+                raise ConfigError(f"set: {e} would have no effect: preset {preset}'s job "
+                                  f"{' '.join(job) or '(its only one)'} sets {key} itself")
+
+
 def _hydra_line(ex: Exception) -> str:
     from ..preflight import hydra_error_line
 
@@ -165,23 +278,31 @@ def make_plan(family_dict: dict, settings: dict, wanted_claims: Any = "all",
     thesis = load_thesis() if thesis is None else thesis
     register_configs()
     presets_of = {c.get("experiment", "") for c in thesis.get("claims", [])}
-    common = [f"seeds={settings['seeds']}", f"seed={settings['seed']}",
-              f"episodes={settings['episodes']}", "plots=false", "progress=false", *extra]
+    extra = check_set(extra)
+    own = [f"seeds={settings['seeds']}", f"seed={settings['seed']}",
+           f"episodes={settings['episodes']}", "plots=false", "progress=false"]
+    common = [*own, *extra]
     configs: list[Config] = []
     index: dict[str, int] = {}
     jobs: list[PresetJob] = []
     with own_hydra(), initialize_config_module(config_module="apfcli.conf", version_base="1.3"):
-        try:  # which preset runs on which setup: needed only to pick "all" claims
-            setups = ({p: preset_setup(p) for p in sorted(presets_of) if p}
-                      if wanted_claims in (None, "all", "", ["all"]) else {})
+        try:  # which preset runs on which setup: the claims a family may judge
+            setups = {p: preset_setup(p) for p in sorted(presets_of) if p}
         except Exception as ex:  # noqa: BLE001 — a preset that fails to compose
             raise ConfigError(_hydra_line(ex)) from ex
         claims = select_claims(thesis, wanted_claims, setups, fam)
         compose = _Composer(common)
+        bare = _Composer(own) if extra else None
+        with_set: dict = {}
+        without: dict = {}
         for preset in dict.fromkeys(c["experiment"] for c in claims):
             for num, job in enumerate(preset_sweep(preset)):
                 try:
                     cfg = compose(preset, job)
+                    if bare is not None:
+                        with_set[(preset, tuple(job))] = cfg
+                        without[(preset, tuple(job))] = bare(preset, job)
+                        check_dicts(cfg, extra)
                     validate(cfg)
                 except ConfigError as e:
                     raise ConfigError(f"{e} (preset {preset}, job {' '.join(job)})") from e
@@ -195,6 +316,8 @@ def make_plan(family_dict: dict, settings: dict, wanted_claims: Any = "all",
                     index[key] = len(configs)
                     configs.append(Config(plain, agent_specs(cfg), shared_of(cfg), group))
                 jobs.append(PresetJob(preset, num, list(job), index[key]))
+        if extra:
+            _set_effects(extra, with_set, without, _compose(extra))
     plan = Plan(fam, dict(family_dict), dict(settings), thesis, claims, configs, jobs)
     plan.maps = sample_many(fam, int(settings["maps"]), int(settings["map_seed"]))
     return plan

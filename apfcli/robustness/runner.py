@@ -32,6 +32,7 @@ from ..run import Run, world_from_config
 from ..world.families import FamilyMap
 from .adapter import MemoryContext, job_of, judge
 from .plan import Plan
+from .store import sealed
 
 MAPS = "maps"  # DIR/maps/<index>.json
 # A level's agents on a map up to this many train in chunks of FAST_MAX on the per-agent
@@ -142,7 +143,7 @@ def run_maps(plan: Plan, out: Path, todo: list[int], workers: int,
     """Study the maps `todo`, `workers` at a time; each result goes to DIR/maps/<i>.json
     as soon as it is done, then to on_done."""
     def keep(r: dict) -> None:
-        atomic_write_json(out / MAPS / f"{r['index']:04d}.json", r)
+        atomic_write_json(out / MAPS / f"{r['index']:04d}.json", sealed(r))  # store.read_map checks it
         on_done(r)
 
     workers = max(1, min(workers, len(todo)))

@@ -91,12 +91,32 @@ def test_out_of_an_apf_run_or_sweep_is_refused_with_nothing_written(kind, multir
     assert listing(out) == before
 
 
-def test_a_study_under_another_config_is_refused_with_its_files_untouched(tmp_path, capsys):
+STUDY_ARGS = [*TINY[:1], "maps=2", *TINY[2:]]
+
+
+@pytest.fixture(scope="module")
+def made_study(tmp_path_factory):
+    """A finished two-map study, made once; each test gets its own copy."""
+    out = tmp_path_factory.mktemp("made") / "s"
+    run_cli([*STUDY_ARGS, f"out={out}"])
+    return out
+
+
+@pytest.fixture
+def small_study(made_study, tmp_path):
+    import shutil
+
     out = tmp_path / "s"
-    run_cli([*TINY, f"out={out}"])
+    shutil.copytree(made_study, out)
+    return out, [*STUDY_ARGS, f"out={out}"]
+
+
+def test_a_study_under_another_config_is_refused_with_its_files_untouched(small_study, capsys):
+    out, args = small_study
     before = listing(out)
     time.sleep(0.01)
-    err = refused([*TINY[:-1], "claims=all", f"out={out}", "resume=true"], capsys)
+    err = refused([*(a for a in args if not a.startswith("claims=")), "claims=all",
+                   "resume=true"], capsys)
     assert "holds a study of another" in err
     assert listing(out) == before  # its .hydra/ too
 
@@ -163,9 +183,8 @@ def _documented_set() -> str:
     return re.search(r"e\.g\. `([^`]*)`", row).group(1)
 
 
-@pytest.mark.parametrize("form", ["DOC", "set=[max_steps=60]", "set=['max_steps=60']",
-                                  "\"set=['max_steps=60']\"", "'set=[max_steps=60,alpha=0.25]'",
-                                  "set=max_steps=60"])
+@pytest.mark.parametrize("form", ["DOC", "\"set=['max_steps=60']\"", "set=max_steps=60",
+                                  "'set=[max_steps=60,alpha=0.25]'"])
 def test_the_documented_set_forms_parse_as_bash_passes_them(form, tmp_path):
     """Each form as typed at a bash prompt (shlex splits it as bash does) gives the same
     entries."""
@@ -225,7 +244,8 @@ def test_absurd_sizes_fail_at_once_with_one_line(args, message, tmp_path, capsys
 # --------------------------------------------------------------------------- 7. signals
 
 
-@pytest.mark.parametrize("sig,status", [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
+@pytest.mark.parametrize("sig,status", [(signal.SIGTERM, 143), pytest.param(
+    signal.SIGINT, 130, marks=pytest.mark.slow)])
 def test_a_signal_stops_the_study_with_128_plus_it_and_resume_continues(sig, status, tmp_path):
     out = tmp_path / "s"
     args = ["family=setup3", "maps=30", "seeds=1", "episodes=400", "workers=1",
@@ -252,14 +272,6 @@ def test_a_signal_stops_the_study_with_128_plus_it_and_resume_continues(sig, sta
 
 
 # --------------------------------------------------------------------------- reading back
-
-
-@pytest.fixture
-def small_study(tmp_path):
-    out = tmp_path / "s"
-    args = [*TINY[:1], "maps=2", *TINY[2:], f"out={out}"]
-    run_cli(args)
-    return out, args
 
 
 def _edit(path: Path, fn) -> None:

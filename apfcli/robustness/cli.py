@@ -135,18 +135,18 @@ def prepare_dir(out: Path, plan, resume: bool, multirun: bool) -> dict[int, dict
 _PLANNED: dict[str, Any] = {}
 
 
-def _plan_key(cfg) -> str:
-    return json.dumps([to_plain_any(cfg.mapfamily), settings_of(cfg), to_plain_any(cfg.claims)],
-                      sort_keys=True, default=str)
-
-
 def plan_of(cfg):
-    """The study's plan (ConfigError), composed once per process for the same settings."""
-    key = _plan_key(cfg)
+    """The study's plan (ConfigError), composed once per process for the same settings and
+    thesis data."""
+    from . import plan as planning
+
+    thesis = planning.load_thesis()
+    key = json.dumps([to_plain_any(cfg.mapfamily), settings_of(cfg), to_plain_any(cfg.claims),
+                      thesis], sort_keys=True, default=str)
     if _PLANNED.get("key") != key:
         _PLANNED.clear()
         plan = make_plan(to_plain(cfg.mapfamily), settings_of(cfg), to_plain_any(cfg.claims),
-                         extra=list(cfg.set))
+                         thesis=thesis, extra=list(cfg.set))
         _PLANNED.update(key=key, plan=plan)
     return _PLANNED["plan"]
 

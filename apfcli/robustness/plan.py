@@ -149,9 +149,14 @@ def preset_sweep(preset: str) -> list[list[str]]:
     return [list(j) for j in BasicSweeper.split_arguments(parsed, None)[0]] or [[]]
 
 
+_SETUPS: dict[str, str] = {}  # preset -> its setup, composed once per process
+
+
 def preset_setup(preset: str) -> str:
     """The setup a preset runs on."""
-    return str(_compose([f"+experiment={preset}"]).setup.name)
+    if preset not in _SETUPS:
+        _SETUPS[preset] = str(_compose([f"+experiment={preset}"]).setup.name)
+    return _SETUPS[preset]
 
 
 class _Composer:

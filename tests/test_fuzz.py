@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -298,3 +299,113 @@ def ref_sweep(tmp_path_factory):
     assert p.returncode == 0, p.stderr
     return d / "sweep", args
 
+
+
+# --------------------------------------------------------------------------- apf-robustness
+
+ROBUST_KEYS = ["maps", "map_seed", "seeds", "seed", "episodes", "claims", "set", "out", "resume",
+               "workers", "shard", "shards", "progress", "plots", "family"]
+SET_ITEMS = ["max_steps=12", "alpha=0.5", "kappa=-1", "kappa=3", "episodes=3", "seeds=2",
+             "nope=1", "level=[1,2]", "gamma=2", "setup=2", "limits.moves=10", "q=1e308",
+             "potential.table={0:-8}", "tau=nan", "x", "=1", "-m"]
+CLAIM_ITEMS = ["setup3_path_through_gap", "setup3_converges", "level4_best_reward", "nope", "all"]
+OUTS = ["", ".", "..", "/", "/proc/x/y", "a,b", "${nope}", "x" * 300, "o/a b", "o/-x",
+        "run/summary.json/x", "run", "sweep", "study"]
+
+
+def _items(xs):
+    return xs.map(lambda v: "[" + ",".join(v) + "]")
+
+
+robust_values = {
+    "set": st.one_of(_items(st.lists(st.sampled_from(SET_ITEMS), max_size=3)), texts,
+                     st.lists(st.sampled_from(SET_ITEMS), max_size=2).map(
+                         lambda v: "[" + ",".join(f"'{x}'" for x in v) + "]")),
+    "claims": st.one_of(_items(st.lists(st.sampled_from(CLAIM_ITEMS), max_size=3)), texts),
+    "out": st.one_of(st.sampled_from(OUTS), st.text(max_size=12).map(lambda t: "o/" + t)),
+}
+ROBUST_BASE = {"family": "setup3", "maps": "1", "seeds": "1", "episodes": "3", "workers": "1",
+               "progress": "false", "plots": "false", "claims": "[setup3_path_through_gap]",
+               "out": "study"}
+
+
+def _tree(d: Path) -> dict:
+    return {str(p.relative_to(d)): (p.read_bytes() if p.is_file() else None, p.stat().st_mtime_ns)
+            for p in sorted(d.rglob("*"))}
+
+
+def _robustness_case(items: dict, tmp: Path, capsys) -> None:
+    """The settings either run a tiny study to its end or are refused with one line, exit
+    2, and nothing in the directory changed (no half-made study)."""
+    from apfcli.robustness import cli as rcli
+    from apfcli.robustness.store import checked_maps, read_study
+
+    (tmp / "run" / ".hydra").mkdir(parents=True)  # an apf run, a sweep, a finished study
+    (tmp / "run" / ".hydra" / "config.yaml").write_text("kappa: 15\n")
+    (tmp / "run" / "summary.json").write_text("{}")
+    (tmp / "sweep" / "0").mkdir(parents=True)
+    (tmp / "sweep" / "multirun.yaml").write_text("{}")
+    args = [f"{k}={v}" for k, v in {**ROBUST_BASE, **items}.items()]
+    before = _tree(tmp)
+    old_argv, old_term, cwd = sys.argv, signal.getsignal(signal.SIGTERM), os.getcwd()
+    os.chdir(tmp)
+    capsys.readouterr()
+    try:
+        try:
+            rcli.register()  # as main() does first
+            argv = rcli._argv(args)
+            rcli.preflight(argv)
+        except SystemExit as e:
+            err = capsys.readouterr().err.strip()
+            assert e.code == 2 and len(err.splitlines()) == 1 and "Traceback" not in err, err
+            # the line names what is wrong: a key (or the override) first
+            assert re.match(r"apf-robustness: error: [\w.]+[:=]", err), err
+            assert _tree(tmp) == before, err
+            return
+        plan = rcli._PLANNED["plan"]
+        out = Path(str(OmegaConf_out(argv)))
+        moves = len(plan.maps) * plan.agents * max(c.plain["episodes"] * c.plain["max_steps"]
+                                                   for c in plan.configs) if plan.configs else 0
+        if moves > 5_000 or len(plan.maps) > 3:
+            return  # accepted; too long to run in a test
+        sys.argv = ["apf-robustness", *args]
+        rcli.main()
+    finally:
+        sys.argv = old_argv
+        signal.signal(signal.SIGTERM, old_term)
+        os.chdir(cwd)
+    study = read_study(tmp / out)
+    done = checked_maps(tmp / out, claims=[c["id"] for c in study["claims"]])
+    summary = json.loads((tmp / out / "robustness.json").read_text())
+    assert summary["maps_done"] == len(done) >= 1
+
+
+def OmegaConf_out(argv: list[str]) -> str:
+    """The out= the command line gives (the last one), as Hydra reads it."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    outs = [o for o in OverridesParser.create().parse_overrides([a for a in argv if "=" in a])
+            if o.key_or_group == "out"]
+    return str(outs[-1].value())
+
+
+robust_settings = st.tuples(
+    st.dictionaries(st.sampled_from(ROBUST_KEYS),
+                    st.one_of(texts, st.sampled_from(["0", "-1", "2", "10**12", "1000000000",
+                                                      "9223372036854775807", "true"])),
+                    min_size=1, max_size=2),
+    st.lists(st.one_of(*(st.tuples(st.just(k), v) for k, v in robust_values.items())),
+             max_size=2)).map(lambda t: {**t[0], **dict(t[1])})
+
+
+@SMALL
+@given(robust_settings)
+def test_any_robustness_settings_run_or_are_one_line(tmp_path_factory, capsys, items):
+    _robustness_case(items, tmp_path_factory.mktemp("r"), capsys)
+
+
+@pytest.mark.slow
+@settings(max_examples=150, deadline=None, suppress_health_check=list(HealthCheck))
+@given(robust_settings)
+def test_any_robustness_settings_run_or_are_one_line_large(tmp_path_factory, capsys, items):
+    _robustness_case(items, tmp_path_factory.mktemp("r"), capsys)

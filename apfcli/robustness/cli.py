@@ -12,8 +12,10 @@ Bad input: one line, exit status 2, nothing written (docs/model.md §9).
 """
 from __future__ import annotations
 
+import contextlib
 import json
 import os
+import re
 import shutil
 import signal
 import sys
@@ -36,7 +38,7 @@ from ..config import ConfigError, to_plain
 from ..world.families import Family, member
 from . import figures, outputs
 from .plan import make_plan
-from .runner import MAPS, STUDY, done_maps, run_maps, shard_of, workers_of
+from .runner import STUDY, done_maps, run_maps, shard_of, workers_of
 from .store import checked_maps, inspect_out, own_files, prepare, read_study
 
 PROG = "apf-robustness"
@@ -76,13 +78,23 @@ def register() -> None:
 
 
 def fail(msg: str) -> None:
-    """One line on stderr, exit status 2."""
+    """One line on stderr, exit status 2 (a control character in the input shown escaped)."""
+    msg = "".join(c if c.isprintable() else repr(c)[1:-1] for c in msg)
     err_console.print(f"[bold red]{PROG}: error:[/] {escape(msg)}", highlight=False, soft_wrap=True)
     sys.exit(2)
 
 
 def check(cfg) -> Family:
     """The keys' ranges and the family itself; ConfigError names what is wrong."""
+    from omegaconf.errors import OmegaConfBaseException
+
+    for k in list(cfg.keys()):  # an interpolation that does not resolve: name its key
+        try:
+            v = cfg[k]
+            if OmegaConf.is_config(v):
+                OmegaConf.to_container(v, resolve=True)
+        except OmegaConfBaseException as e:
+            raise ConfigError(f"{k}: {str(getattr(e, 'msg', e)).strip().splitlines()[0]}") from None
     for k in ("maps", "seeds", "episodes", "shards"):
         if int(cfg[k]) < 1:
             raise ConfigError(f"{k}: must be >= 1, got {cfg[k]}")
@@ -318,6 +330,10 @@ def _argv(argv: list[str]) -> list[str]:
     """`family=X` is `mapfamily=X`; `set=[k=v,...]` is quoted for Hydra (set_arg); -m without
     shard= sweeps shard=range(shards)."""
     out = ["mapfamily" + a[len("family"):] if a.startswith("family=") else a for a in argv]
+    # a family named by a number is still a name (Hydra reads `1` as an int, no group option)
+    out = [f"mapfamily='{a[10:]}'" if a.startswith("mapfamily=")
+           and re.fullmatch(r"[-+.\deE_]+|nan|inf|true|false|null", a[10:], re.I) else a
+           for a in out]
     out = [set_arg(a) if a.startswith("set=") else a for a in out]
     if any(a in ("-m", "--multirun") for a in out) and not any(a.startswith("shard=") for a in out):
         n = next((a.split("=", 1)[1] for a in out if a.startswith("shards=")), None)
@@ -328,6 +344,23 @@ def _argv(argv: list[str]) -> list[str]:
             fail(f"shards: must be an integer >= 1, got {n}")
         out.append(f"shard=range({int(n)})")
     return out
+
+
+def make_out(out: Path) -> None:
+    """DIR made now, once the study is accepted: a directory that cannot be made (a
+    read-only file system, /proc) is one line here, not Hydra's traceback; what this made
+    is taken away again if it fails."""
+    missing = [p for p in (out, *out.parents) if not p.exists()]
+    made = []
+    try:
+        for p in reversed(missing):
+            p.mkdir()
+            made.append(p)
+    except OSError as e:
+        for p in reversed(made):
+            with contextlib.suppress(OSError):
+                p.rmdir()
+        raise ConfigError(f"out: cannot make {out}: {e.strerror or e}") from None
 
 
 def preflight(argv: list[str]) -> None:
@@ -345,14 +378,23 @@ def preflight(argv: list[str]) -> None:
         return  # --help, --cfg, -c ...: Hydra's own
     try:
         parsed = OverridesParser.create().parse_overrides(overrides)
+        multirun = any(a in flags for a in argv)
+        for o in parsed:
+            if o.is_sweep_override() and not multirun:
+                raise ConfigError(f"{o.key_or_group}: several values need -m (--multirun) to "
+                                  "sweep, or key=[a,b] for a list")
+            if o.is_sweep_override() and o.key_or_group != "shard":
+                raise ConfigError(f"{o.key_or_group}: a multirun sweeps shard= only (its jobs "
+                                  "share one out=); run one study per value")
         fixed = [o.input_line for o in parsed if not o.is_sweep_override()]
         with initialize_config_module(config_module="apfcli.conf", version_base="1.3"):
             cfg = compose(config_name="robustness", overrides=fixed)
         check(cfg)
         # the whole plan and DIR's state now, while nothing is written: Hydra writes
         # DIR/.hydra (a multirun DIR/shards) before the study's own code runs
-        inspect_out(Path(str(cfg.out)), plan_of(cfg), bool(cfg.resume),
-                    any(a in flags for a in argv))
+        out = Path(str(cfg.out))
+        inspect_out(out, plan_of(cfg), bool(cfg.resume), multirun)
+        make_out(out)
     except ConfigError as e:
         fail(str(e))
     except Exception as ex:  # noqa: BLE001 — Hydra's and OmegaConf's own errors

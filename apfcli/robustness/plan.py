@@ -112,7 +112,11 @@ def select_claims(thesis: dict, wanted: Any, setups: dict[str, str], family: Fam
             raise ConfigError(f"claims: no claim of the thesis data runs on setup {family.setup!r} "
                               f"(family {family.name}); name some with claims=[id,...]")
         return picked
+    if not isinstance(wanted, (str, list, tuple)):
+        raise ConfigError(f"claims: must be all or a list [id,...], got {wanted!r}")
     names = [wanted] if isinstance(wanted, str) else [str(w) for w in wanted]
+    if not names:
+        raise ConfigError("claims: the list is empty; give claims=all or claims=[id,...]")
     unknown = [n for n in names if n not in ids]
     if unknown:
         mine = [c["id"] for c in claims if setups.get(c.get("experiment", "")) == family.setup]
@@ -203,6 +207,7 @@ def check_set(extra: Sequence[str]) -> list[str]:
 
     entries = [str(e) for e in extra]
     parser = OverridesParser.create()
+    seen: dict[str, str] = {}
     for e in entries:
         if e.startswith("-") or "=" not in e:
             raise ConfigError(f"set: {e!r} is not an apf override key=value")
@@ -219,6 +224,9 @@ def check_set(extra: Sequence[str]) -> list[str]:
             raise ConfigError(f"set: {e}: {FIXED_KEYS[top]}")
         if o.is_sweep_override():
             raise ConfigError(f"set: {e}: a study sets one value of a key (run one study per value)")
+        if key in seen:
+            raise ConfigError(f"set: {key} is given twice ({seen[key]}, {e}); give it once")
+        seen[key] = e
     if not entries:
         return []
     with own_hydra():

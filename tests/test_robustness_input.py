@@ -300,3 +300,22 @@ def test_resume_checks_what_it_reads_back(small_study, damage, message, capsys):
     err = refused([*args, "resume=true"], capsys)
     assert message in err
     assert listing(out) == before
+
+
+@pytest.mark.parametrize("args,message", [
+    (["out=/proc/x/y"], "out: cannot make /proc/x/y"),
+    (["out=a,b"], "out: several values need -m"),
+    (["-m", "maps=1,2"], "maps: a multirun sweeps shard= only"),
+    (["claims=[]"], "claims: the list is empty"),
+    (["claims=0.5"], "claims: must be all or a list"),
+    (["set=['max_steps=12','max_steps=13']"], "set: max_steps is given twice"),
+    (["family=1"], "mapfamily: unknown option '1'"),
+    (["out=${nope}"], "out: Interpolation key 'nope' not found"),
+    (["maps=\x1e"], "maps=\\x1e"),  # shown escaped: still one line
+])
+def test_other_bad_settings_found_by_fuzzing_are_one_line(args, message, tmp_path, capsys,
+                                                          monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    err = refused([*TINY, *args], capsys)
+    assert message in err
+    assert not list(tmp_path.iterdir())

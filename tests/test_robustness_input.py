@@ -319,3 +319,23 @@ def test_other_bad_settings_found_by_fuzzing_are_one_line(args, message, tmp_pat
     err = refused([*TINY, *args], capsys)
     assert message in err
     assert not list(tmp_path.iterdir())
+
+
+def test_the_pages_are_built_only_on_a_study_that_checks(small_study, tmp_path, capsys):
+    """python -m apfcli.robustness.link reads robustness.json: its maps and verdicts must be
+    those of maps/, whose files must check."""
+    from apfcli.robustness import link
+
+    out, _ = small_study
+    page = tmp_path / "page.md"
+    page.write_text(f"x\n<!-- begin generated: {link.DOC_BLOCK} -->\n<!-- end generated -->\n")
+    link.main(["--doc", str(page), str(out)])
+    assert "#### Family `setup3`" in page.read_text()
+    (out / "maps" / "0001.json").unlink()  # a map gone: the summary counts one that is not there
+    before = page.read_text()
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as e:
+        link.main(["--doc", str(page), str(out)])
+    err = capsys.readouterr().err.strip()
+    assert e.value.code == 2 and len(err.splitlines()) == 1 and "does not match" in err
+    assert page.read_text() == before

@@ -19,6 +19,7 @@ from typing import Sequence
 
 from ..atomic import atomic_write_bytes
 from ..report.docblock import replace_block
+from ..errors import ConfigError
 from . import outputs
 
 DOC_BLOCK = "make robustness-doc"
@@ -27,14 +28,35 @@ REPORT_BLOCK = "apf-robustness"
 
 def studies(dirs: Sequence[Path]) -> list[tuple[Path, dict]]:
     """(dir, robustness.json) of every study among dirs; a missing one is skipped with a
-    warning."""
+    warning. Each is checked before a page is built on it: its study.json and every map
+    file (apfcli/robustness/store.py), and the maps and verdicts it summarises must be
+    those files' (ConfigError naming the file)."""
+    from .store import checked_maps, read_study
+
     out = []
     for d in map(Path, dirs):
         f = d / outputs.JSON
         if not f.exists():
             print(f"apf-robustness: warning: {d}: no {outputs.JSON} (not studied yet)", file=sys.stderr)
             continue
-        out.append((d, json.loads(f.read_text())))
+        study = read_study(d)
+        results = checked_maps(d, claims=[c["id"] for c in study["claims"]])
+        try:
+            stored = json.loads(f.read_text())
+        except (OSError, ValueError) as e:
+            raise ConfigError(f"{f}: cannot be read ({type(e).__name__})") from None
+        want = json.loads(json.dumps(outputs.summarize(study["meta"], study["claims"],
+                                                       list(results.values()))))
+        # the maps and their verdicts (what every number of the page is counted from); the
+        # claims' summaries are derived, and an older study's may be laid out otherwise
+        keys = ("index", "seed", "map", "verdicts")
+        if not isinstance(stored, dict) or stored.get("maps_done") != want["maps_done"] \
+                or not isinstance(stored.get("maps"), list) or [
+                    {k: m.get(k) for k in keys} if isinstance(m, dict) else m for m in stored["maps"]
+                ] != [{k: m[k] for k in keys} for m in want["maps"]]:
+            raise ConfigError(f"{f}: does not match the study's maps/ (edited, or left by an "
+                              "older run); rerun apf-robustness with resume=true to rewrite it")
+        out.append((d, stored))
     return out
 
 
@@ -82,8 +104,13 @@ def main(argv: Sequence[str] | None = None) -> None:
     for p in (a.doc, a.report):
         if p is not None and not p.exists():
             ap.error(f"{p}: no such file")
+    try:
+        found = studies(a.dirs)
+    except ConfigError as e:
+        print(f"{ap.prog}: error: {e}", file=sys.stderr)
+        sys.exit(2)
     if a.doc:
-        replace_block(a.doc, DOC_BLOCK, doc_block(studies(a.dirs)))
+        replace_block(a.doc, DOC_BLOCK, doc_block(found))
     if a.report:
         link_report(a.report, a.dirs)
 

@@ -191,6 +191,7 @@ def test_the_documented_set_forms_parse_as_bash_passes_them(form, tmp_path):
     typed = _documented_set() if form == "DOC" else form
     args = shlex.split(typed)
     argv = cli._argv([*TINY, *args, f"out={tmp_path / 's'}"])
+    cli.register()  # as main() does before its preflight
     cli.preflight(argv)
     plan = cli._PLANNED["plan"]
     assert plan.settings["set"][0] == "max_steps=60"
@@ -264,6 +265,7 @@ def test_a_signal_stops_the_study_with_128_plus_it_and_resume_continues(sig, sta
     assert kept and json.loads((out / "robustness.json").read_text())["maps_done"] == len(kept)
     assert len(kept) < 30  # stopped early
     # resume=true continues from there (checked up to planning: the kept maps count)
+    cli.register()  # as main() does before its preflight
     cli.preflight(cli._argv([*args, "resume=true"]))
     from apfcli.robustness.store import inspect_out
 

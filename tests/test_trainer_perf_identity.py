@@ -19,7 +19,7 @@ import pytest
 from omegaconf import OmegaConf
 
 from apfcli.agent import levels as lv
-from apfcli.agent import shell
+from apfcli.agent import portable_exp, shell
 from apfcli.agent.belief import Belief
 from apfcli.learn import AgentSpec, Shared, fastpath, lockstep, snapshots, train
 from apfcli.world import build_world, optimal, parse_map
@@ -190,7 +190,7 @@ def test_wide_softmax_sampler_is_the_row_sampler():
                  {k: np.zeros(n) for k in ("kappa", "q", "tau", "pnet_boost", "cutoff")})
     a = shell.sample_softmax(v, u1, ctx)
     z = np.nan_to_num(v - v.max(1, keepdims=True), nan=0.0, neginf=-np.inf)
-    c = np.cumsum(np.exp(z), axis=1)
+    c = np.cumsum(portable_exp.exp(z), axis=1)
     assert np.array_equal(a, np.minimum((c < u1[:, None] * c[:, -1:]).sum(1), 8))
 
 
@@ -201,7 +201,7 @@ def test_softmax_cdf_with_nan_and_inf_as_before():
                   [1.0, 2.0, -np.inf, 3, 4, 5, 6, 7, 8]])
     with np.errstate(invalid="ignore"):
         z = np.nan_to_num(v - v.max(1, keepdims=True), nan=0.0, neginf=-np.inf)
-        assert np.array_equal(shell.softmax_cdf(v), np.cumsum(np.exp(z), axis=1))
+        assert np.array_equal(shell.softmax_cdf(v), np.cumsum(portable_exp.exp(z), axis=1))
 
 
 def test_per_state_pot_action_is_the_lookup():

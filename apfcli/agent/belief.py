@@ -111,7 +111,7 @@ class Belief:
         pt, _ = pot.field(self.geom, known, self.table, self.merge, self.goal_attraction)
         self.ptable[ids] = pt
         pa = p_act(pt, self.width, self.height, self.outside)
-        self.pnorm[ids] = np.sqrt(pa[..., 0] ** 2 + pa[..., 1] ** 2)
+        self.pnorm[ids] = np.sqrt(pa[..., 0] * pa[..., 0] + pa[..., 1] * pa[..., 1])
         vs = desired_velocity(pa, self.vmax)
         self.pstar[ids] = (vs[..., 0] + self.vmax) * (2 * self.vmax + 1) + (vs[..., 1] + self.vmax)
         for name, flat in self._per_state.items():

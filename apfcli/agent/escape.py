@@ -127,7 +127,7 @@ class Water:
         pt = filled(self.belief.ptable[ids], lev, self.floor)
         self.ptable[ids] = pt
         pa = p_act(pt, self.width, self.height, self.outside)
-        norm = np.sqrt(pa[..., 0] ** 2 + pa[..., 1] ** 2)
+        norm = np.sqrt(pa[..., 0] * pa[..., 0] + pa[..., 1] * pa[..., 1])
         calm = self.spec.calm
         self.pnorm[ids] = np.maximum(norm - calm * lev, 0.0) if calm > 0 else norm
         vs = desired_velocity(pa, self.vmax)

@@ -4,8 +4,10 @@
 (among the allowed ones, when a safety layer restricts them), else the greedy action or a
 sample of the softmax; an override (level 1's potential action) wins over both. Sampling
 compares u·cdf[-1] against the cumulative sum of exp(logit − max): a sequential sum, so a
-row gives the same bits alone or inside any batch. `sample_softmax_one` is the same for one
-agent in plain Python (the small-batch trainer path).
+row gives the same bits alone or inside any batch. exp is apfcli/agent/portable_exp.py's,
+built from IEEE-exact operations, so the samples do not depend on the CPU either
+(docs/model.md §10). `sample_softmax_one` is the same for one agent in plain Python (the
+small-batch trainer path).
 """
 from __future__ import annotations
 
@@ -17,6 +19,7 @@ import numpy as np
 
 from ..world.kinematics import N_ACTIONS
 from .levels import GREEDY, Choice, Ctx, One
+from .portable_exp import exp, exp_list
 
 
 def softmax_cdf(logits: np.ndarray) -> np.ndarray:
@@ -26,10 +29,10 @@ def softmax_cdf(logits: np.ndarray) -> np.ndarray:
     gives the same bits alone or inside any batch.
     """
     z = logits - logits.max(1, keepdims=True)
-    c = np.cumsum(np.exp(z), axis=1)
+    c = np.cumsum(exp(z), axis=1)
     if np.isnan(c[:, -1].sum()):  # a NaN anywhere in a row reaches its last sum
         z = np.nan_to_num(z, nan=0.0, neginf=-np.inf)
-        c = np.cumsum(np.exp(z), axis=1)
+        c = np.cumsum(exp(z), axis=1)
     return c
 
 
@@ -53,7 +56,7 @@ def _sample_softmax_wide(v: np.ndarray, u1: np.ndarray) -> Optional[np.ndarray]:
     same bits, with every operation running along contiguous memory (None on a NaN)."""
     vt = v.T  # (9, n): contiguous if v came actions-major
     e = vt - vt.max(0)
-    np.exp(e, out=e)
+    exp(e, out=e)
     prev = e[0]
     for cur in e[1:]:  # cumsum: c[j] = c[j-1] + e[j]
         np.add(prev, cur, out=cur)
@@ -147,7 +150,7 @@ def sample_softmax_one(v: list, u1: float, s: int, c: One) -> Optional[int]:
     if total - total != 0.0:  # an inf or a NaN (or an overflowing sum)
         return None
     m = max(v)
-    cs = list(accumulate(np.exp(np.array([x - m for x in v])).tolist()))  # np.cumsum's order
+    cs = list(accumulate(exp_list([x - m for x in v])))  # np.cumsum's order
     if c.boost:  # Fig. 5.15, as sample_softmax does per row
         last = cs[-1]
         p = [cs[0] / last] + [(cs[j] - cs[j - 1]) / last for j in range(1, len(cs))]

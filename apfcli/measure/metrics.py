@@ -59,10 +59,10 @@ def seed_metrics(world, res: AgentResult) -> dict[str, Any]:
     v_t = col("obstacle_speed")
     rewards = world.reward(res.spec.gamma)
     sa = [s * 9 + a for s, a in res.trace]
-    g_ret = float(sum(rewards[i] for i in sa))
+    g_ret = float(np.cumsum(rewards[sa])[-1]) if sa else 0.0  # in order, as the episode sum
     out = {
         "r_avg": float(col("reward").mean()),
-        "safmet": float((v_t ** 2).mean()),
+        "safmet": float((v_t * v_t).mean()),
         "goal_rate": float(goal.mean()),
         "goal_rate_last500": float(goal[-500:].mean()),
         "first_goal_episode": int(first[0]) + 1 if len(first) else None,

@@ -75,10 +75,8 @@ class World:
         return x, y, int(vx), int(vy)
 
     def travel(self, gamma: float) -> np.ndarray:
-        """Travel reward by n: step * sum_{i<max(n,1)} gamma^i (docs/model.md §3), summed term by
-        term so that 3 cells give exactly -10 - 10*gamma - 10*gamma^2."""
-        terms = [self.reward_step * gamma ** i for i in range(self.kin.vmax)]
-        return np.array([sum(terms[: max(n, 1)]) for n in range(self.kin.vmax + 1)])
+        """Travel reward by n: step * sum_{i<max(n,1)} gamma^i (docs/model.md §3)."""
+        return travel_rewards(self.reward_step, gamma, self.kin.vmax)
 
     def reward(self, gamma: float) -> np.ndarray:
         """(S*A,) the move's reward for discount gamma (docs/model.md §3)."""
@@ -86,7 +84,7 @@ class World:
 
     def discount(self, gamma: float) -> np.ndarray:
         """(S*A,) gamma^max(n,1), the SMDP discount of the move (docs/model.md §5)."""
-        return (gamma ** np.arange(self.kin.vmax + 1, dtype=float))[np.maximum(self.n_steps, 1)]
+        return powers(gamma, self.kin.vmax)[np.maximum(self.n_steps, 1)]
 
     def path(self, s: int, a: int) -> list[tuple[int, int]]:
         """Cells (x, y) the move passes through, ending on the cell where it ends."""
@@ -102,6 +100,20 @@ class World:
                 break
             cells.append((cx, cy))
         return cells
+
+
+def powers(base: float, n: int) -> np.ndarray:
+    """base^i for i = 0..n as a sequential product, ((base·base)·base)…, each step one correctly
+    rounded multiplication: the same bits on every CPU, where pow's are not (docs/model.md §10)."""
+    return np.multiply.accumulate(np.r_[1.0, np.full(n, float(base))])
+
+
+def travel_rewards(step: float, gamma: float, vmax: int) -> np.ndarray:
+    """(vmax+1,) the travel reward of a move of n planned sub-steps (docs/model.md §3): the
+    terms step·gamma^i summed one by one in order, so that 3 cells give exactly
+    (-10 + -10·gamma) + -10·gamma² (gamma² = gamma·gamma)."""
+    sums = np.cumsum(step * powers(gamma, max(vmax, 1) - 1))
+    return sums[np.maximum(np.arange(vmax + 1), 1) - 1]
 
 
 def build_world(grid: Grid, *, vmax: int = 3, potential_table: dict | None = None,
@@ -150,7 +162,7 @@ def build_world(grid: Grid, *, vmax: int = 3, potential_table: dict | None = Non
                     np.where(np.take_along_axis(outside, bad_i, -1)[..., 0], WALL, OBSTACLE),
                     NO_COLLISION).astype(np.int8)
     vnew = np.broadcast_to(kin.new_vel[None], (P, K, A, 2))
-    speed = np.where(any_bad, np.sqrt((vnew.astype(float) ** 2).sum(-1)), 0.0)
+    speed = np.where(any_bad, np.sqrt((vnew * vnew).sum(-1).astype(float)), 0.0)
     gpos = grid.pos(*grid.goal)
     on_goal = (end == gpos) & ~any_bad
     if goal_condition == "stop":

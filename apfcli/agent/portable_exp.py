@@ -1,0 +1,138 @@
+"""exp(x) from IEEE-exact operations only, so its bits do not depend on the CPU (docs/model.md §10).
+
+numpy's own exp is SIMD-dispatched (an AVX-512 kernel where the CPU has one) and otherwise
+calls the C library's, which glibc itself picks per CPU (an FMA variant or not): the last
+bit of exp differs between machines, and so would every softmax sample that sits on it.
+This exp uses only +, −, × (each correctly rounded, never fused), an integer split, a table
+lookup and ldexp, so it gives the same bits everywhere:
+
+    k = round-half-even(x · N/ln2)           N = 512 (by adding and subtracting 1.5·2^52)
+    r = (x − k·L_HI) − k·L_LO                L_HI + L_LO = ln2/N (Cody–Waite split)
+    q = r·(1 + r·(1/2 + r·(1/6 + r·1/24)))   exp(r) − 1, |r| ≤ ln2/(2N)
+    exp(x) = ldexp(T_HI[j] + (T_LO[j] + T_HI[j]·q), m)      k = m·N + j, 0 ≤ j < N
+
+T_HI[j] + T_LO[j] is 2^(j/N) to about 106 bits, computed at import by decimal arithmetic
+(software, the same everywhere). x is first clamped to [−746, 710] (exp is 0 below, inf
+above); NaN stays NaN, −inf gives 0. The error is below 0.51 ulp over the normal range
+(tests/test_portable_exp.py measures it against math.exp and a correctly rounded exp).
+
+`exp` works on arrays (any shape, optionally in place), `exp_list` on a list of Python floats
+with the same operations in the same order, so both give the same bits for the same value.
+"""
+from __future__ import annotations
+
+from decimal import Decimal, localcontext
+from math import ldexp
+
+import numpy as np
+
+N_BITS = 9
+N = 1 << N_BITS
+LO, HI = -746.0, 710.0
+INV_STEP = float.fromhex("0x1.71547652b82fep+9")  # N/ln2 (only picks k: any nearby value works)
+L_HI = float.fromhex("0x1.62e42fee00000p-10")  # ln2/N to 32 bits: k·L_HI exact for |k| < 2^21
+L_LO = float.fromhex("0x1.a39ef35793c76p-42")  # ln2/N − L_HI, rounded
+INF = float("inf")
+SHIFT = 1.5 * 2.0 ** 52  # x + SHIFT rounds x to an integer (ties to even) in its low bits
+C2, C3, C4 = 0.5, 1.0 / 6.0, 1.0 / 24.0
+
+
+def _table() -> tuple[list, list]:
+    """2^(j/N), j < N, as (hi, lo) doubles, from 2^(1/N) by repeated square roots of 2 and
+    products, at 60 significant digits (far beyond the 2·53 bits kept)."""
+    with localcontext() as ctx:
+        ctx.prec = 60
+        step = Decimal(2)
+        for _ in range(N_BITS):
+            step = step.sqrt()
+        hi, lo, t = [], [], Decimal(1)
+        for _ in range(N):
+            h = float(t)  # correctly rounded (via its decimal string)
+            hi.append(h)
+            lo.append(float(t - Decimal(h)))
+            t *= step
+    return hi, lo
+
+
+_HI_LIST, _LO_LIST = _table()
+T_HI, T_LO = np.array(_HI_LIST), np.array(_LO_LIST)
+_M_OFFSET = np.int64(np.array(SHIFT).view(np.int64) >> N_BITS)  # SHIFT's bits >> N_BITS
+
+
+SMALL = 32  # up to this many elements, exp_list is the faster of the two (same bits)
+HALVES = 2048  # from this many on, 2^m as two exact products beats np.ldexp (same bits)
+
+
+def exp(x, out: np.ndarray | None = None) -> np.ndarray:
+    """exp of every element of float array x (into `out` if given, which may be x)."""
+    x = np.asarray(x, dtype=float)
+    if x.size <= SMALL:
+        y = np.array(exp_list(x.ravel().tolist()), dtype=float).reshape(x.shape)
+        if out is None:
+            return y
+        out[...] = y
+        return out
+    xc = np.maximum(x, LO)
+    np.minimum(xc, HI, out=xc)  # NaN stays NaN through both
+    kd = xc * INV_STEP
+    kd += SHIFT
+    k = kd - SHIFT  # round-half-even(x·N/ln2), as a float
+    bits = kd.view(np.int64)  # SHIFT + k: k in the low bits (NaN: some j, NaN result anyway)
+    j = bits & (N - 1)
+    bits >>= N_BITS
+    bits -= _M_OFFSET  # m = floor(k / N)
+    r = k * L_HI
+    np.subtract(xc, r, out=r)
+    k *= L_LO
+    r -= k
+    q = np.multiply(r, C4, out=xc if out is None else out)  # temporaries reused: fewer pages
+    q += C3
+    q *= r
+    q += C2
+    q *= r
+    q += 1.0
+    q *= r
+    th = T_HI.take(j, out=k)
+    q *= th
+    q += T_LO.take(j, out=r)
+    q += th
+    if x.size < HALVES:
+        return np.ldexp(q, bits, out=q)
+    # q·2^m rounded once, as ldexp: q·2^m1 is exact (m1 = floor(m/2) is a normal exponent),
+    # then ·2^m2 (m2 = m − m1, normal too) rounds once, also into the subnormals
+    m1 = np.right_shift(bits, 1, out=j)
+    bits -= m1
+    m1 += 1023
+    m1 <<= 52
+    q *= m1.view(float)
+    bits += 1023
+    bits <<= 52
+    q *= bits.view(float)
+    return q
+
+
+def exp_list(xs, _inv=INV_STEP, _shift=SHIFT, _lh=L_HI, _ll=L_LO, _c2=C2, _c3=C3, _c4=C4,
+             _th=_HI_LIST, _tl=_LO_LIST, _ldexp=ldexp) -> list:
+    """`exp` of each Python float of xs, the same bits, without numpy (for one short row)."""
+    out = []
+    append = out.append
+    for x in xs:
+        if x == 0.0:  # what the operations below give for ±0, taken short (a softmax's max)
+            append(1.0)
+        elif x < LO:  # what they give for LO (clamped)
+            append(0.0)
+        elif x <= HI:
+            k = (x * _inv + _shift) - _shift
+            r = (x - k * _lh) - k * _ll
+            i = int(k)
+            th = _th[i & 511]
+            try:
+                append(_ldexp((r * (((r * _c4 + _c3) * r + _c2) * r + 1.0)) * th + _tl[i & 511] + th,
+                              i >> 9))
+            except OverflowError:  # np.ldexp gives inf
+                append(INF)
+        elif x == x:
+            append(INF)
+        else:
+            append(x)
+    return out

@@ -41,6 +41,7 @@ PANEL: dict[str, dict] = {
     "pbrs_few": {"level": "pbrs", "q": 40, "seeds": 2},
     "pbrs_many": {"level": "pbrs", "q": 40, "seeds": 10, "setup": "3"},
     "L3b_boost_lockstep": {"level": "3b", "tau": 5, "seeds": 10, "level.pnet_boost": 0.01},
+    "L3b_wide_lockstep": {"level": "3b", "tau": 5, "q": 40, "seeds": 34},  # the wide sampler
     "L4_qinit_full": {"level": "4", "q": 40, "seeds": 3, "q_init": "potential",
                       "potential.prior": "full"},
     "L1_constant_eps_lockstep": {"level": "1", "kappa": 10, "seeds": 9, "epsilon": "constant"},
@@ -49,6 +50,14 @@ PANEL: dict[str, dict] = {
     "L2_gamma_alpha_doubling": {"level": "2", "seeds": 3, "gamma": 0.8, "alpha": 0.3,
                                 "potential": "doubling", "max_steps": 40, "eval_every": 25},
 }
+
+
+# other CPU kernels on the same machine (docs/model.md §10): numpy's AVX2/FMA and AVX-512 loops
+# off, and glibc's FMA/AVX2 variants of its libm (old and new spellings; unknown ones are
+# ignored). `make test-portable` runs the identity tests so; test_identity_panel.py runs a
+# few configs so in a subprocess.
+OTHER_KERNELS = {"NPY_DISABLE_CPU_FEATURES": "X86_V3 X86_V4",
+                 "GLIBC_TUNABLES": "glibc.cpu.hwcaps=-AVX2_Usable,-FMA_Usable,-AVX2,-FMA,-AVX512F"}
 
 
 def digest(run) -> str:

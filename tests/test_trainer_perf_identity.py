@@ -5,8 +5,7 @@
 - each level's scalar twin against its level function, on random rows;
 - the wide (actions-major) softmax sampler against the row-wise one, NaN and ±inf included;
 - the per-state belief table against the lookups it replaces;
-- digests of runs recorded with the trainer before it was made fast (greedy levels: no exp,
-  so the bits do not depend on the CPU's SIMD exp).
+- digests of runs recorded with the trainer before it was made fast (greedy levels).
 """
 from __future__ import annotations
 
@@ -231,14 +230,16 @@ def _digest(results) -> str:
     return h.hexdigest()
 
 
-# recorded with the trainer of commit a6f38c1 (before issue #3), setup 1, 200 episodes
+# recorded with the trainer of commit a6f38c1 (before issue #3), setup 1, 200 episodes; re-recorded
+# when ε became a sequential division (b^(-n), docs/model.md §5.3): only the records' ε column
+# moved (last bits), Q, d1, the P-table and the trace are those of a6f38c1's trainer
 BEFORE = {
-    ("1", 3): "a3d25378ee4042b088fa2aa0ac9247903ce8466c523cf5b6986ad6067abc04e2",
-    ("1", 40): "28ff034c503a4d74b544e1a03959693e1ad90f007d6f8af2a996ab17e56339b1",
-    ("2", 3): "c8578c228170c72123d28e28e11686023d26f2ab2b98e6722b69572a01fef10b",
-    ("2", 40): "244950f54776c72da92b429a90429d27a4ccb9c45256be857fd66d455422834a",
-    ("4", 3): "3969b2a3fc325be2cf3d21036d7e6b376e0494b752c2778f4e00b1a55a2c1134",
-    ("4", 40): "ce8f1122cc8edeac5190bc5a0b13aa4bb5358ec0cfb654b829bd16aab565a515",
+    ("1", 3): "bd963fcda728c22d9bca1131e2f3d16d2332a63100b1cc48ca4d3681fe0542f1",
+    ("1", 40): "65e3c8e30fc6801aea74601d1e70809d641140f2e689f91e6d67a1c56161e091",
+    ("2", 3): "8731737f2254aa558f06d5974e574da1492a1f6d4983a68c30b86060af43023a",
+    ("2", 40): "dcfe08dac099ffbaf5ab780ae85ca3e2522da305a46c58a284e85cdd90a98202",
+    ("4", 3): "b0f72589e44ae9b1a78aa51a52bf73cc645ad2484b2abc5986bd0796ed86c343",
+    ("4", 40): "360e154fb04fe168c0b0c7711ad1063f288743fcec19405ecf89387b6bf1d685",
 }
 
 

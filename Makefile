@@ -5,7 +5,7 @@ BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 
 .DEFAULT_GOAL := help
-.PHONY: help install run test bench bench-compare bench-loggers lint clean reproduce-thesis docs-beyond docs-escape robustness robustness-doc
+.PHONY: help install run test test-portable bench bench-compare bench-loggers lint clean reproduce-thesis docs-beyond docs-escape robustness robustness-doc
 
 help:  ## list the targets
 	@grep -E '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN{FS=":.*## "}{printf "  %-18s %s\n",$$1,$$2}'
@@ -26,6 +26,17 @@ run: $(STAMP)  ## run the default experiment (setup 1, level 1, kappa=15, 2500 e
 TEST_ARGS ?= -n auto --dist loadfile --durations=15
 test: $(STAMP)  ## run the test suite (TEST_ARGS= for one process)
 	$(BIN)/python -m pytest -q $(TEST_ARGS)
+
+# the recorded digests again with other CPU kernels (docs/model.md §10): numpy's AVX2/FMA and
+# AVX-512 loops off, glibc's FMA/AVX2 libm variants off; the same values as OTHER_KERNELS in
+# tests/identity_panel.py (test_identity_panel.py checks they agree)
+PORTABLE_NPY   := X86_V3 X86_V4
+PORTABLE_GLIBC := glibc.cpu.hwcaps=-AVX2_Usable,-FMA_Usable,-AVX2,-FMA,-AVX512F
+test-portable: $(STAMP)  ## the identity tests with numpy's and glibc's AVX2/FMA/AVX-512 code off: the same bits
+	NPY_DISABLE_CPU_FEATURES="$(PORTABLE_NPY)" GLIBC_TUNABLES="$(PORTABLE_GLIBC)" \
+	  $(BIN)/python -m pytest -q -n auto --dist loadfile tests/test_identity_panel.py \
+	  tests/test_portable_exp.py tests/test_trainer_perf_identity.py::test_same_numbers_as_before_the_speed_work \
+	  -k "not other_cpu_kernels"
 
 # every thesis preset (conf/experiment/), then apf-report on each, then
 # outputs/thesis/REPORT.md; uses hydra/launcher=batched when it is installed.

@@ -6,7 +6,7 @@ import numpy as np
 
 def inverse_powers(b: float, n: int) -> np.ndarray:
     """b^(-i) for i = 0..n as ((1/b)/b)/b…: one correctly rounded division per step, so the
-    same bits on every CPU, where pow's are not (docs/model.md §5.3, §10)."""
+    same bits on every CPU, where pow's are not (docs/model.md §5.3, §10.1)."""
     return np.divide.accumulate(np.r_[1.0, np.full(n, float(b))])
 
 

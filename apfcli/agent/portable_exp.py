@@ -1,4 +1,4 @@
-"""exp(x) from IEEE-exact operations only, so its bits do not depend on the CPU (docs/model.md §10).
+"""exp(x) from IEEE-exact operations only: bits that do not depend on the CPU (docs/model.md §10.1).
 
 numpy's own exp is SIMD-dispatched (an AVX-512 kernel where the CPU has one) and otherwise
 calls the C library's, which glibc itself picks per CPU (an FMA variant or not): the last

@@ -6,8 +6,8 @@ sample of the softmax; an override (level 1's potential action) wins over both. 
 compares u·cdf[-1] against the cumulative sum of exp(logit − max): a sequential sum, so a
 row gives the same bits alone or inside any batch. exp is apfcli/agent/portable_exp.py's,
 built from IEEE-exact operations, so the samples do not depend on the CPU either
-(docs/model.md §10). `sample_softmax_one` is the same for one agent in plain Python (the
-small-batch trainer path).
+(docs/model.md §10.1). `sample_softmax_one` is the same for one agent in plain Python
+(the small-batch trainer path).
 """
 from __future__ import annotations
 

@@ -8,8 +8,9 @@ its belief), so a move is a few dozen bytecodes. It gives the batched path's bit
 - + - * / and comparisons on Python floats are the IEEE float64 operations numpy does
   element-wise; sums are taken in the same order (the episode sums, the cumulative
   softmax), max and argmax are exact (ties to the lowest index: list.index(max)).
-- exp is numpy's own, on the row as an array (np.exp of a 9-vector gives the bits of
-  np.exp on the same row inside a batch; math.exp does not).
+- exp is apfcli/agent/portable_exp.py's: `exp_list` on the row's Python floats runs the
+  operations its array `exp` runs, so the same bits (docs/model.md §10.1; math.exp and
+  np.exp would depend on the CPU).
 - d1 is summed by numpy over the same (rows, 9) array as the batched path builds.
 - whatever is rare or unusual (a non-finite logit, a level without a scalar twin) goes
   through the batched code on a one-row batch.

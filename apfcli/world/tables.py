@@ -103,8 +103,9 @@ class World:
 
 
 def powers(base: float, n: int) -> np.ndarray:
-    """base^i for i = 0..n as a sequential product, ((base·base)·base)…, each step one correctly
-    rounded multiplication: the same bits on every CPU, where pow's are not (docs/model.md §10)."""
+    """base^i for i = 0..n as a sequential product, ((base·base)·base)…, each step one
+    correctly rounded multiplication: the same bits on every CPU, where pow's are not
+    (docs/model.md §10.1)."""
     return np.multiply.accumulate(np.r_[1.0, np.full(n, float(base))])
 
 

@@ -4,25 +4,24 @@ numpy's own exp is SIMD-dispatched (an AVX-512 kernel where the CPU has one) and
 calls the C library's, which glibc itself picks per CPU (an FMA variant or not): the last
 bit of exp differs between machines, and so would every softmax sample that sits on it.
 This exp uses only +, −, × (each correctly rounded, never fused), an integer split, a table
-lookup and ldexp, so it gives the same bits everywhere:
+lookup and an exact scaling by 2^m, so it gives the same bits everywhere:
 
     k = round-half-even(x · N/ln2)           N = 512 (by adding and subtracting 1.5·2^52)
     r = (x − k·L_HI) − k·L_LO                L_HI + L_LO = ln2/N (Cody–Waite split)
     q = r·(1 + r·(1/2 + r·(1/6 + r·1/24)))   exp(r) − 1, |r| ≤ ln2/(2N)
     exp(x) = ldexp(T_HI[j] + (T_LO[j] + T_HI[j]·q), m)      k = m·N + j, 0 ≤ j < N
 
-T_HI[j] + T_LO[j] is 2^(j/N) to about 106 bits, computed at import by decimal arithmetic
-(software, the same everywhere). x is first clamped to [−746, 710] (exp is 0 below, inf
-above); NaN stays NaN, −inf gives 0. The error is below 0.51 ulp over the normal range
-(tests/test_portable_exp.py measures it against math.exp and a correctly rounded exp).
+T_HI[j] + T_LO[j] is 2^(j/N) to about 106 bits, computed at import in integer arithmetic
+(the same everywhere). x is first clamped to [−746, 710] (exp is 0 below, inf above); NaN
+stays NaN, −inf gives 0. The error is below 0.51 ulp over the normal range
+(tests/test_portable_exp.py measures it against math.exp and a 40-digit exp).
 
 `exp` works on arrays (any shape, optionally in place), `exp_list` on a list of Python floats
 with the same operations in the same order, so both give the same bits for the same value.
 """
 from __future__ import annotations
 
-from decimal import Decimal, localcontext
-from math import ldexp
+from math import isqrt, ldexp
 
 import numpy as np
 
@@ -37,20 +36,21 @@ SHIFT = 1.5 * 2.0 ** 52  # x + SHIFT rounds x to an integer (ties to even) in it
 C2, C3, C4 = 0.5, 1.0 / 6.0, 1.0 / 24.0
 
 
-def _table() -> tuple[list, list]:
-    """2^(j/N), j < N, as (hi, lo) doubles, from 2^(1/N) by repeated square roots of 2 and
-    products, at 60 significant digits (far beyond the 2·53 bits kept)."""
-    with localcontext() as ctx:
-        ctx.prec = 60
-        step = Decimal(2)
-        for _ in range(N_BITS):
-            step = step.sqrt()
-        hi, lo, t = [], [], Decimal(1)
-        for _ in range(N):
-            h = float(t)  # correctly rounded (via its decimal string)
-            hi.append(h)
-            lo.append(float(t - Decimal(h)))
-            t *= step
+def _table(frac_bits: int = 160) -> tuple[list, list]:
+    """2^(j/N), j < N, as (hi, lo) doubles, in integer fixed-point arithmetic with 160
+    fractional bits (far beyond the 2·53 kept): 2^(1/N) by N_BITS integer square roots of 2,
+    then its powers by products; int / int division rounds correctly."""
+    one = 1 << frac_bits
+    step = 2 << frac_bits
+    for _ in range(N_BITS):
+        step = isqrt(step << frac_bits)
+    hi, lo, t = [], [], one
+    for _ in range(N):
+        h = t / one
+        num, den = h.as_integer_ratio()
+        hi.append(h)
+        lo.append((t * den - num * one) / (one * den))  # (t/one − h), rounded once
+        t = (t * step) >> frac_bits
     return hi, lo
 
 
@@ -112,7 +112,7 @@ def exp(x, out: np.ndarray | None = None) -> np.ndarray:
 
 
 def exp_list(xs, _inv=INV_STEP, _shift=SHIFT, _lh=L_HI, _ll=L_LO, _c2=C2, _c3=C3, _c4=C4,
-             _th=_HI_LIST, _tl=_LO_LIST, _ldexp=ldexp) -> list:
+             _th=_HI_LIST, _tl=_LO_LIST, _mask=N - 1, _nb=N_BITS, _ldexp=ldexp) -> list:
     """`exp` of each Python float of xs, the same bits, without numpy (for one short row)."""
     out = []
     append = out.append
@@ -125,14 +125,15 @@ def exp_list(xs, _inv=INV_STEP, _shift=SHIFT, _lh=L_HI, _ll=L_LO, _c2=C2, _c3=C3
             k = (x * _inv + _shift) - _shift
             r = (x - k * _lh) - k * _ll
             i = int(k)
-            th = _th[i & 511]
+            j = i & _mask
+            th = _th[j]
             try:
-                append(_ldexp((r * (((r * _c4 + _c3) * r + _c2) * r + 1.0)) * th + _tl[i & 511] + th,
-                              i >> 9))
+                append(_ldexp((r * (((r * _c4 + _c3) * r + _c2) * r + 1.0)) * th + _tl[j] + th,
+                              i >> _nb))
             except OverflowError:  # np.ldexp gives inf
                 append(INF)
-        elif x == x:
+        elif x == x:  # +inf, or above HI
             append(INF)
-        else:
+        else:  # NaN
             append(x)
     return out

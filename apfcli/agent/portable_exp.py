@@ -21,6 +21,7 @@ with the same operations in the same order, so both give the same bits for the s
 """
 from __future__ import annotations
 
+import threading
 from math import isqrt, ldexp
 
 import numpy as np
@@ -61,6 +62,22 @@ _M_OFFSET = np.int64(np.array(SHIFT).view(np.int64) >> N_BITS)  # SHIFT's bits >
 
 SMALL = 32  # up to this many elements, exp_list is the faster of the two (same bits)
 HALVES = 2048  # from this many on, 2^m as two exact products beats np.ldexp (same bits)
+SCRATCH_MAX = 1 << 18  # temporaries up to this many elements are kept between calls
+_local = threading.local()
+
+
+def _scratch(x: np.ndarray) -> tuple:
+    """Three float and two int temporaries shaped like x, kept per thread between calls: fresh
+    ones would be new pages every call (the allocator hands large freed blocks back), and a
+    page fault costs more than the arithmetic."""
+    n = x.size
+    bufs = getattr(_local, "bufs", None)
+    if bufs is None or len(bufs[0]) < n:
+        bufs = (np.empty(n), np.empty(n), np.empty(n), np.empty(n, np.int64),
+                np.empty(n, np.int64))
+        if n <= SCRATCH_MAX:
+            _local.bufs = bufs
+    return tuple(b[:n].reshape(x.shape) for b in bufs)
 
 
 def exp(x, out: np.ndarray | None = None) -> np.ndarray:
@@ -72,42 +89,43 @@ def exp(x, out: np.ndarray | None = None) -> np.ndarray:
             return y
         out[...] = y
         return out
-    xc = np.maximum(x, LO)
+    f1, f2, f3, i1, i2 = _scratch(x)
+    xc = np.maximum(x, LO, out=f1)
     np.minimum(xc, HI, out=xc)  # NaN stays NaN through both
-    kd = xc * INV_STEP
+    kd = np.multiply(xc, INV_STEP, out=f2)
     kd += SHIFT
-    k = kd - SHIFT  # round-half-even(x·N/ln2), as a float
+    k = np.subtract(kd, SHIFT, out=f3)  # round-half-even(x·N/ln2), as a float
     bits = kd.view(np.int64)  # SHIFT + k: k in the low bits (NaN: some j, NaN result anyway)
-    j = bits & (N - 1)
-    bits >>= N_BITS
-    bits -= _M_OFFSET  # m = floor(k / N)
-    r = k * L_HI
+    j = np.bitwise_and(bits, N - 1, out=i1)
+    m = np.right_shift(bits, N_BITS, out=i2)
+    m -= _M_OFFSET  # m = floor(k / N)
+    r = np.multiply(k, L_HI, out=f2)
     np.subtract(xc, r, out=r)
     k *= L_LO
     r -= k
-    q = np.multiply(r, C4, out=xc if out is None else out)  # temporaries reused: fewer pages
+    q = np.multiply(r, C4, out=out if out is not None else np.empty_like(xc))
     q += C3
     q *= r
     q += C2
     q *= r
     q += 1.0
     q *= r
-    th = T_HI.take(j, out=k)
+    th = T_HI.take(j, out=f3, mode="clip")  # j is in range: "clip" only skips a copy
     q *= th
-    q += T_LO.take(j, out=r)
+    q += T_LO.take(j, out=f1, mode="clip")
     q += th
     if x.size < HALVES:
-        return np.ldexp(q, bits, out=q)
+        return np.ldexp(q, m, out=q)
     # q·2^m rounded once, as ldexp: q·2^m1 is exact (m1 = floor(m/2) is a normal exponent),
     # then ·2^m2 (m2 = m − m1, normal too) rounds once, also into the subnormals
-    m1 = np.right_shift(bits, 1, out=j)
-    bits -= m1
+    m1 = np.right_shift(m, 1, out=i1)
+    m -= m1
     m1 += 1023
     m1 <<= 52
     q *= m1.view(float)
-    bits += 1023
-    bits <<= 52
-    q *= bits.view(float)
+    m += 1023
+    m <<= 52
+    q *= m.view(float)
     return q
 
 

@@ -125,3 +125,15 @@ def test_epsilon_restart_restarts_the_same_series():
     n0 = int(np.flatnonzero(decay - 0.01 <= 0.05)[0]) + 1
     assert e[:n0].tobytes() == decay[:n0].tobytes()
     assert e[n0:].tobytes() == decay[:200 - n0].tobytes()
+
+
+def test_results_do_not_share_the_kept_temporaries():
+    rng = np.random.default_rng(4)
+    big, small = -rng.random((9, 300)) * 40, -rng.random((50, 9)) * 40
+    a = pe.exp(big)
+    a_bits = a.tobytes()
+    b = pe.exp(small)
+    c = pe.exp(big.T)
+    assert a.tobytes() == a_bits and not np.shares_memory(a, b) and not np.shares_memory(a, c)
+    assert b.tobytes() == np.array(pe.exp_list(small.ravel().tolist())).reshape(50, 9).tobytes()
+    assert c.tobytes() == np.ascontiguousarray(a.T).tobytes()

@@ -137,3 +137,20 @@ def test_results_do_not_share_the_kept_temporaries():
     assert a.tobytes() == a_bits and not np.shares_memory(a, b) and not np.shares_memory(a, c)
     assert b.tobytes() == np.array(pe.exp_list(small.ravel().tolist())).reshape(50, 9).tobytes()
     assert c.tobytes() == np.ascontiguousarray(a.T).tobytes()
+
+
+def test_the_one_pass_cumulative_sum_is_exp_list_then_accumulate():
+    from itertools import accumulate
+
+    rng = np.random.default_rng(6)
+    rows = [rng.normal(0, s, 9).tolist() for s in (1e-3, 1.0, 30.0, 400.0) for _ in range(200)]
+    rows += [[0.0, -800.0, 5.0, np.nan, -np.inf, 709.9, 1e4, -1e-320, 3.0]]
+    for v in rows:
+        m = max(x for x in v if x == x)
+        want = list(accumulate(pe.exp_list([x - m for x in v])))
+        got = pe.exp_cumsum_list(v, m)
+        assert np.array(got).tobytes() == np.array(want).tobytes()
+    with np.errstate(over="ignore"):
+        v = rows[-1]
+        assert np.array(pe.exp_cumsum_list(v, 0.0)).tobytes() == \
+            np.cumsum(pe.exp(np.array(v))).tobytes()

@@ -17,7 +17,8 @@ stays NaN, −inf gives 0. The error is below 0.51 ulp over the normal range
 (tests/test_portable_exp.py measures it against math.exp and a 40-digit exp).
 
 `exp` works on arrays (any shape, optionally in place), `exp_list` on a list of Python floats
-with the same operations in the same order, so both give the same bits for the same value.
+with the same operations in the same order, so both give the same bits for the same value;
+`exp_cumsum_list` is exp_list and a running sum in one pass (the one-agent softmax).
 """
 from __future__ import annotations
 
@@ -154,4 +155,35 @@ def exp_list(xs, _inv=INV_STEP, _shift=SHIFT, _lh=L_HI, _ll=L_LO, _c2=C2, _c3=C3
             append(INF)
         else:  # NaN
             append(x)
+    return out
+
+
+def exp_cumsum_list(xs, shift: float, _inv=INV_STEP, _shift=SHIFT, _lh=L_HI, _ll=L_LO, _c2=C2,
+                    _c3=C3, _c4=C4, _th=_HI_LIST, _tl=_LO_LIST, _mask=N - 1, _nb=N_BITS,
+                    _ldexp=ldexp) -> list:
+    """The running sums of exp(x − shift) over xs, added in order: the same bits as
+    accumulate(exp_list([x − shift for x in xs])) in one pass (the one-agent softmax's cdf)."""
+    out = []
+    append = out.append
+    c = 0.0
+    for x in xs:
+        x = x - shift
+        if x == 0.0:
+            c += 1.0
+        elif x < LO:
+            c += 0.0
+        elif x <= HI:
+            k = (x * _inv + _shift) - _shift
+            r = (x - k * _lh) - k * _ll
+            i = int(k)
+            j = i & _mask
+            th = _th[j]
+            try:
+                c += _ldexp((r * (((r * _c4 + _c3) * r + _c2) * r + 1.0)) * th + _tl[j] + th,
+                            i >> _nb)
+            except OverflowError:
+                c += INF
+        else:
+            c += exp_list((x,))[0]
+        append(c)
     return out

@@ -19,7 +19,7 @@ import numpy as np
 
 from ..world.kinematics import N_ACTIONS
 from .levels import GREEDY, Choice, Ctx, One
-from .portable_exp import exp, exp_list
+from .portable_exp import exp, exp_cumsum_list
 
 
 def softmax_cdf(logits: np.ndarray) -> np.ndarray:
@@ -150,7 +150,7 @@ def sample_softmax_one(v: list, u1: float, s: int, c: One) -> Optional[int]:
     if total - total != 0.0:  # an inf or a NaN (or an overflowing sum)
         return None
     m = max(v)
-    cs = list(accumulate(exp_list([x - m for x in v])))  # np.cumsum's order
+    cs = exp_cumsum_list(v, m)  # np.cumsum's order
     if c.boost:  # Fig. 5.15, as sample_softmax does per row
         last = cs[-1]
         p = [cs[0] / last] + [(cs[j] - cs[j - 1]) / last for j in range(1, len(cs))]

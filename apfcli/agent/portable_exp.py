@@ -61,7 +61,7 @@ T_HI, T_LO = np.array(_HI_LIST), np.array(_LO_LIST)
 _M_OFFSET = np.int64(np.array(SHIFT).view(np.int64) >> N_BITS)  # SHIFT's bits >> N_BITS
 
 
-SMALL = 32  # up to this many elements, exp_list is the faster of the two (same bits)
+SMALL = 40  # up to this many elements, exp_list is the faster of the two (same bits)
 HALVES = 2048  # from this many on, 2^m as two exact products beats np.ldexp (same bits)
 SCRATCH_MAX = 1 << 18  # temporaries up to this many elements are kept between calls
 _local = threading.local()

@@ -429,16 +429,30 @@ def from_dict(overrides: dict[str, Any] | None = None, **kw: Any) -> DictConfig:
     """A validated config without Hydra: the shipped defaults with `overrides` merged in.
 
     Group choices are named like on the command line: ``from_dict(level="3b", setup="2",
-    tau=5)``; dotted keys (``"potential.prior": "full"``) set values inside a group.
+    tau=5)``; dotted keys (``"potential.prior": "full"``) set values inside a group. Every
+    check of the command line runs here too (apfcli/preflight.py: a list for a group, a
+    dict merged into more than was given, then `validate`), and bad input of any kind is
+    ConfigError with the line `apf` prints for it (docs/model.md §9).
     """
     from hydra import compose, initialize_config_module
 
+    from .hydra_errors import hydra_error_line
+    from .override_checks import check_dicts, check_groups
+
     items = {**(overrides or {}), **kw}
-    args = quote_group_numbers([f"{k}={format_value(v)}" for k, v in items.items()],
-                               lambda group: group in GROUPS)
-    register_configs()
-    with own_hydra(), initialize_config_module(config_module="apfcli.conf", version_base="1.3"):
-        cfg = compose(config_name="config", overrides=args)
+    try:
+        args = quote_group_numbers([f"{k}={format_value(v)}" for k, v in items.items()],
+                                   lambda group: group in GROUPS)
+        check_groups(args, lambda group: group in GROUPS)
+        register_configs()
+        with own_hydra(), initialize_config_module(config_module="apfcli.conf",
+                                                   version_base="1.3"):
+            cfg = compose(config_name="config", overrides=args)
+        check_dicts(cfg, args)
+    except ConfigError:
+        raise
+    except Exception as ex:  # Hydra's and OmegaConf's own errors, as the command line says them
+        raise ConfigError(hydra_error_line(ex)) from ex
     validate(cfg)
     return cfg
 

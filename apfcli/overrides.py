@@ -51,6 +51,10 @@ def format_value(v: Any) -> str:
         return "[" + ",".join(format_value(x) for x in v) + "]"
     if isinstance(v, dict):
         return "{" + ",".join(f"{k}:{format_value(x)}" for k, x in v.items()) + "}"
+    if isinstance(v, bool):  # before numbers: a bool is an int to Python
+        return "true" if v else "false"
+    if v is None:  # Hydra's null; `None` would be the string "None"
+        return "null"
     if isinstance(v, str) and not re.fullmatch(r"[\w.\-/+]*", v):  # e.g. a map row "S.#G"
         return "'" + v.replace("\\", "\\\\").replace("'", "\\'") + "'"
     return str(v)

@@ -225,6 +225,9 @@ def _check_sweep(hydra, name: str, overrides: list[str]) -> Any:
         swept = set()
     bad: list[tuple[int, list[str], str]] = []
     compose = _SweepComposer(hydra, master, parser)
+    basic = bool(swept) or str(sweeper.get("_target_", "")).endswith("basic_sweeper.BasicSweeper")
+    dirname_conf = OmegaConf.to_container(master.hydra.job.config.override_dirname, resolve=True)
+    subs: list[str] = []
     for num, job in enumerate(jobs):
         try:
             cfg = compose(list(job))
@@ -233,6 +236,8 @@ def _check_sweep(hydra, name: str, overrides: list[str]) -> Any:
             HydraConfig.instance().set_config(cfg)
             check_dicts(cfg, task + list(job))
             validate(cfg)
+            if basic:
+                subs.append(_job_subdir(cfg, num, job, dirname_conf))
         except Exception as ex:
             if os.environ.get("HYDRA_FULL_ERROR") == "1":
                 raise
@@ -242,7 +247,62 @@ def _check_sweep(hydra, name: str, overrides: list[str]) -> Any:
         more = f"; {len(bad)} of {len(jobs)} jobs are bad" if len(bad) > 1 else ""
         where = f"sweep job {num}: {_job_label(job, swept)}" if swept else "sweep"
         raise ConfigError(f"{msg} ({where}{more}; nothing was run)")
+    _distinct_dirs(master, subs if basic else None)
     return master
+
+
+def _job_subdir(cfg, num: int, job: list[str], dirname_conf: dict) -> str:
+    """The directory a basic sweep's job `num` writes into, below hydra.sweep.dir: its
+    hydra.sweep.subdir resolved as the launcher resolves it (job num, id, override_dirname
+    set; apfcli/verify.py builds override_dirname as Hydra does)."""
+    from omegaconf import OmegaConf, open_dict, read_write
+
+    from .verify import override_dirname
+
+    with read_write(cfg.hydra), open_dict(cfg.hydra):
+        cfg.hydra.job.id = num
+        cfg.hydra.job.override_dirname = override_dirname(job, dirname_conf)
+    try:
+        return os.path.normpath(str(OmegaConf.select(cfg, "hydra.sweep.subdir",
+                                                     throw_on_resolution_failure=True)))
+    except Exception as ex:  # noqa: BLE001 — the launcher would fail on it after earlier jobs ran
+        raise ConfigError(f"hydra.sweep.subdir: cannot be resolved ({_first(ex)})") from None
+
+
+def _first(ex: BaseException) -> str:
+    return (str(ex).strip().splitlines() or [type(ex).__name__])[0][:100]
+
+
+def _distinct_dirs(master, subs) -> None:
+    """ConfigError unless every job of the sweep gets a directory of its own: with
+    hydra.sweep.subdir=same each job would overwrite the one before, and the sweep would
+    look like one job. `subs`: each job's subdir (a basic sweep), None for a sweeper that
+    samples (then the pattern must at least depend on the job)."""
+    from omegaconf import OmegaConf
+
+    from .verify import collisions, nums_text, subdirs
+
+    pattern = OmegaConf.to_container(master.hydra.sweep, resolve=False).get("subdir")
+    if subs is None:
+        try:
+            subs = subdirs(master, [["_=0"], ["_=1"]])
+        except ConfigError:  # names keys of the jobs' configs: they may differ
+            return
+        if subs[0] == subs[1]:
+            raise ConfigError(f"hydra.sweep.subdir={pattern}: every job of the sweep would "
+                              "write into one directory, each overwriting the one before; give "
+                              "each its own, e.g. the default ${hydra.job.num} (nothing was run)")
+        return
+    clash = collisions(subs)
+    if clash:
+        d, nums = clash
+        try:
+            d = os.path.join(str(master.hydra.sweep.dir), d)
+        except Exception:  # noqa: BLE001 — the subdir alone names it well enough
+            pass
+        raise ConfigError(f"hydra.sweep.subdir={pattern}: sweep jobs {nums_text(nums)} would "
+                          f"all write into {d}, each overwriting the one before; give each its "
+                          "own, e.g. the default ${hydra.job.num} (nothing was run)")
 
 
 class _SweepComposer:

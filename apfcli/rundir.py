@@ -12,7 +12,6 @@ how far it got. summary.json is strict JSON: a non-finite number is null.
 from __future__ import annotations
 
 import functools
-import hashlib
 import io
 import json
 import math
@@ -30,9 +29,9 @@ from .errors import NumericalError
 from .learn.records import ESCAPE_FIELDS, FIELDS, AgentResult, F
 from .measure import metrics as mt
 from .run import agent_specs, shared_of, world_from_config
+from .verify import (EPISODES, RERUN, SUMMARY, UnverifiedRun, file_digest, load_episodes,
+                     map_digest, seal, verify_run)
 
-SUMMARY = "summary.json"
-EPISODES = "episodes.npz"
 INTERRUPTED = "interrupted.json"
 # config keys that do not change a run's results: ignored when resume=true compares configs
 # (`plots` is compared only one way: a run with figures also serves plots=false)
@@ -92,18 +91,8 @@ def load_results(outdir: Path):
     from omegaconf import OmegaConf
 
     outdir = Path(outdir)
-    summary = read_summary(outdir)
-    if summary is None:
-        raise ValueError(f"{outdir}: no complete {SUMMARY}")
-    try:
-        z = np.load(outdir / EPISODES)
-    except (OSError, ValueError) as e:
-        raise ValueError(f"{outdir / EPISODES}: cannot be read ({e})") from None
-    with z:
-        if "trace" not in z.files:
-            raise ValueError(f"{outdir / EPISODES}: no greedy traces (written by an apf "
-                             "before figures could be drawn later); rerun it with plots=true")
-        arrs = {k: z[k] for k in z.files}
+    summary = verify_run(outdir)  # UnverifiedRun is a ValueError
+    arrs = load_episodes(outdir, summary)
     cfg = OmegaConf.create(summary["config"])
     cfg.setup.map = list(summary["world"]["map"])  # the map as run, whatever setup.path was
     cfg.setup.path = None
@@ -131,24 +120,9 @@ def add_files(outdir: Path, names: list[str]) -> dict[str, Any]:
     summary["files"] = files + [n for n in names if n not in files]
     summary["file_digests"] = {**summary.get("file_digests", {}),
                                **{n: file_digest(Path(outdir) / n) for n in names}}
+    summary = seal(summary)
     atomic_write_json(Path(outdir) / SUMMARY, summary)
     return summary
-
-
-def file_digest(path: Path) -> dict[str, Any]:
-    """A file's size and SHA-256, as summary.json records them."""
-    h = hashlib.sha256()
-    size = 0
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-            size += len(chunk)
-    return {"bytes": size, "sha256": h.hexdigest()}
-
-
-def map_digest(rows) -> str:
-    """The SHA-256 of a map's rows (one per line): what resume compares."""
-    return hashlib.sha256("\n".join(str(r) for r in rows).encode()).hexdigest()
 
 
 def write_episodes(outdir: Path, run) -> Path:
@@ -217,8 +191,8 @@ def write_run(outdir: Path, run, *, plots: bool = True,
                    write_figures(outdir, run.world, run.results, config=run.config)]
     stage("writing summary.json")
     files = [EPISODES, *figures]
-    summary = finite(summary_dict(run, {"files": files, "file_digests": {
-        name: file_digest(outdir / name) for name in files}}))
+    summary = seal(finite(summary_dict(run, {"files": files, "file_digests": {
+        name: file_digest(outdir / name) for name in files}})))
     atomic_write_json(outdir / SUMMARY, summary)
     return summary
 
@@ -333,19 +307,10 @@ def resume_check(outdir: Path, config: dict[str, Any], rows: Optional[list[str]]
             src = (config.get("setup") or {}).get("path")
             what = f"the map file {src}" if src else "the map"
             return None, f"{what} is not the one it ran (its content hash differs)", []
-    digests = s.get("file_digests") or {}
-    for name in s.get("files") or []:
-        f = outdir / str(name)
-        want = digests.get(name)
-        if not f.is_file():
-            return None, f"{name} is missing", []
-        if not isinstance(want, dict):
-            return None, f"its {SUMMARY} records no size and hash for {name} (an older apf)", []
-        if f.stat().st_size != want.get("bytes"):
-            return None, (f"{name} has {f.stat().st_size} bytes, its {SUMMARY} recorded "
-                          f"{want.get('bytes')}"), []
-        if file_digest(f)["sha256"] != want.get("sha256"):
-            return None, f"{name} does not match its recorded SHA-256", []
+    try:  # the summary's fields and every file it lists, by size and SHA-256
+        verify_run(outdir, files="all")
+    except UnverifiedRun as e:
+        return None, e.what.removesuffix(f"; {RERUN}"), []
     return s, None, []
 
 

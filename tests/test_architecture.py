@@ -106,8 +106,8 @@ def test_the_cycle_finder_finds_a_cycle():
 
 # the flow of docs/contributing.md: a package may import only those before it
 LAYERS = ["apfcli.errors", "apfcli.world", "apfcli.agent", "apfcli.learn", "apfcli.measure",
-          "apfcli.loggers", "apfcli.overrides", "apfcli.override_checks", "apfcli.limits",
-          "apfcli.config", "apfcli.run", "apfcli.atomic", "apfcli.lock", "apfcli.rundir",
+          "apfcli.loggers", "apfcli.overrides", "apfcli.override_checks", "apfcli.limits", "apfcli.hydra_errors",
+          "apfcli.config", "apfcli.run", "apfcli.atomic", "apfcli.lock", "apfcli.verify", "apfcli.rundir",
           "apfcli.signals", "apfcli.figures", "apfcli.preflight", "apfcli.cli", "apfcli.guard",
           "apfcli.report", "apfcli.gym_registration", "apfcli.gym", "hydra_plugins",
           "apfcli.robustness"]

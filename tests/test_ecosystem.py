@@ -285,22 +285,48 @@ def test_pareto_front_matches_brute_force():
         assert mask[i] == (not dom)
 
 
-def _fake_sweep(root: Path, rows: list[tuple[str, float, float]], complete=True) -> Path:
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory) -> Path:
+    """One tiny run directory: the template of the hand-made sweeps below."""
+    from apfcli import rundir
+    from apfcli.run import train
+
+    d = tmp_path_factory.mktemp("tiny")
+    rundir.write_run(d, train(episodes=5, progress=False), plots=False)
+    return d
+
+
+def _fake_sweep(root: Path, rows: list[tuple[str, float, float]], template: Path,
+                complete=True) -> Path:
+    """Job directories whose summaries say (r_avg, safmet) = (r, s): the template run's
+    files with those two metrics set and the summary sealed again, as apf would write it."""
+    import shutil
+
+    from apfcli.verify import seal
+
     for n, (ov, r, s) in enumerate(rows):
         d = root / str(n)
+        shutil.copytree(template, d)
         (d / ".hydra").mkdir(parents=True)
         (d / ".hydra" / "overrides.yaml").write_text(f"- {ov}\n- episodes=2500\n")
-        (d / "summary.json").write_text(json.dumps(
-            {"complete": complete, "metrics": {"r_avg": {"mean": r}, "safmet": {"mean": s}}}))
+        summ = json.loads((d / "summary.json").read_text())
+        for name, v in (("r_avg", r), ("safmet", s)):
+            summ["metrics"][name] = {"mean": float(v), "ci95": [None, None],
+                                     "per_seed": [float(v)], "n": 1}
+        if complete:
+            (d / "summary.json").write_text(json.dumps(seal(summ)))
+        else:
+            (d / "summary.json").unlink()
     return root
 
 
-def test_plot_pareto_on_hand_made_sweeps(tmp_path):
+def test_plot_pareto_on_hand_made_sweeps(tmp_path, tiny_run):
+    t = tiny_run
     grid = _fake_sweep(tmp_path / "grid", [("kappa=0", -900, 0.0), ("kappa=10", -400, 0.05),
-                                           ("kappa=20", -300, 0.4), ("kappa=30", -300, 0.4)])
+                                           ("kappa=20", -300, 0.4), ("kappa=30", -300, 0.4)], t)
     tuner = _fake_sweep(tmp_path / "tune", [("kappa=3.5", -500, 0.01), ("kappa=12.2", -350, 0.05),
-                                            ("kappa=33", -600, 0.5)])
-    _fake_sweep(tmp_path / "tune" / "x", [("kappa=1", 0.0, 0.0)], complete=False)  # ignored
+                                            ("kappa=33", -600, 0.5)], t)
+    _fake_sweep(tmp_path / "tune" / "x", [("kappa=1", 0.0, 0.0)], t, complete=False)  # ignored
     out = tmp_path / "fig" / "p.png"
     r = plot_pareto(tuner, grid, out)
     import matplotlib.image as mpimg

@@ -264,7 +264,8 @@ def test_resume_compares_configs(tmp_path):
         ["potential.table.0"]
     atomic_write_bytes(tmp_path / SUMMARY, json.dumps({"complete": True, "config": stored})
                        .encode())
-    assert resumable(tmp_path, cfg)[0] is not None
+    # the same config, but a summary of nothing else (no metrics, no files): not a run to skip
+    assert resumable(tmp_path, cfg) == (None, [])
     assert resumable(tmp_path, {**cfg, "kappa": 1.0}) == (None, ["kappa"])
     atomic_write_bytes(tmp_path / SUMMARY, json.dumps({"complete": False, "config": stored})
                        .encode())

@@ -75,6 +75,7 @@ def assert_same_jobs(a: Path, b: Path) -> None:
         for s in (sa, sb):
             for k in TIMES:
                 assert s.pop(k) >= 0
+            s.pop("summary_sha256")  # the summary's own hash: it covers the times
         assert sa == sb, job  # metrics, config, seeds, moves_total, traces, files, ...
         with np.load(ja / "episodes.npz") as ea, np.load(jb / "episodes.npz") as eb:
             assert sorted(ea.files) == sorted(eb.files)

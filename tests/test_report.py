@@ -308,9 +308,8 @@ def test_incomplete_job_is_skipped_with_a_warning(sweeps, tmp_path, capsys):
 
     d = tmp_path / "sweep"
     shutil.copytree(sweeps / "setup3", d)
-    s = json.loads((d / "1" / "summary.json").read_text())
-    s["complete"] = False
-    (d / "1" / "summary.json").write_text(json.dumps(s))
+    (d / "1" / "summary.json").unlink()  # as a job that was stopped leaves it
+    (d / "1" / "interrupted.json").write_text(json.dumps({"complete": False, "reason": "SIGTERM"}))
     report_main([str(d), "--out", str(tmp_path / "out"), "--quiet"])
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "skipping incomplete job" in err and str(d / "1") in err

@@ -70,20 +70,32 @@ DAMAGE = {
                                      (c, r))[1], "not a run summary"),
     "summary incomplete": (lambda d, c, r: ((d / rundir.SUMMARY).write_text('{"complete": false}'),
                                             (c, r))[1], "not complete"),
-    "no digests (older apf)": (lambda d, c, r: (_drop_digests(d), (c, r))[1],
-                               "records no size and hash for episodes.npz"),
+    "no digests (older apf)": (lambda d, c, r: (_drop(d, "file_digests", "schema",
+                                                     "summary_sha256"), (c, r))[1],
+                               "written by an older apf"),
+    "summary edited": (lambda d, c, r: (_edit_metric(d), (c, r))[1],
+                       "changed after apf wrote it"),
+    "figure deleted": (lambda d, c, r: ((d / "figures" / "map.png").unlink(), (c, r))[1],
+                       "figures/map.png is missing"),
 }
 
 
-def _drop_digests(d):
+def _drop(d, *keys):
     s = json.loads((d / rundir.SUMMARY).read_text())
-    del s["file_digests"]
+    for k in keys:
+        del s[k]
+    (d / rundir.SUMMARY).write_text(json.dumps(s))
+
+
+def _edit_metric(d):
+    s = json.loads((d / rundir.SUMMARY).read_text())
+    s["metrics"]["r_avg"]["mean"] += 1.0
     (d / rundir.SUMMARY).write_text(json.dumps(s))
 
 
 @pytest.mark.parametrize("name", list(DAMAGE))
 def test_resume_reruns_a_damaged_run_and_says_why(trained, tmp_path, name):
-    d, cfg, rows = written(trained, tmp_path / "job")
+    d, cfg, rows = written(trained, tmp_path / "job", plots=name == "figure deleted")
     damage, why = DAMAGE[name]
     cfg, rows = damage(d, cfg, rows)
     done, reason, _ = rundir.resume_check(d, cfg, rows)

@@ -16,7 +16,9 @@ import numpy as np
 
 from ..agent.levels import LEVELS
 from ..agent.levels import order as level_order
-from ..rundir import EPISODES, SUMMARY, read_summary
+from ..rundir import SUMMARY
+from ..verify import (UnverifiedRun, check_sweep_dirs, config_disagrees, load_episodes,
+                      verify_run)
 from .numbers import bounded, seed_series_metric
 
 PROG = "apf-report"
@@ -30,6 +32,10 @@ KEY_ORDER = ("setup", "level", "kappa", "tau", "q")
 
 class ReportError(Exception):
     """Bad input: one line for stderr."""
+
+
+class NotVerified(ReportError):
+    """A run or sweep directory that does not verify (apfcli/verify.py): nothing is reported."""
 
 
 def warn(msg: str) -> None:
@@ -66,13 +72,13 @@ class Job:
         return list(self.summary.get("seeds", []))
 
     def episodes(self) -> Optional[dict[str, np.ndarray]]:
-        """episodes.npz as a dict of arrays (seeds, episodes), or None if unreadable."""
+        """episodes.npz as a dict of arrays (seeds, episodes), read from the verified file
+        (NotVerified if it changed since load_jobs verified it)."""
         if self._episodes is None:
             try:
-                with np.load(self.path / EPISODES) as z:
-                    self._episodes = {k: z[k] for k in z.files}
-            except (OSError, ValueError, KeyError):
-                self._episodes = {}
+                self._episodes = load_episodes(self.path, self.summary)
+            except UnverifiedRun as e:
+                raise NotVerified(str(e)) from None
         return self._episodes or None
 
 
@@ -152,31 +158,51 @@ def _overrides(p: Path) -> list[str]:
 
 
 def load_jobs(dirs: Sequence[Path | str], *, quiet: bool = False) -> list[Job]:
-    """Every complete job under `dirs`; incomplete ones are skipped with a warning (none
-    complete at all is a ReportError, without the warnings)."""
+    """Every complete job under `dirs`, each verified (apfcli/verify.py); a job without
+    summary.json is skipped with a warning (none complete at all is a ReportError, without
+    the warnings). One job or sweep that does not verify refuses them all (NotVerified,
+    one line naming it): a report is of every run it names or of none."""
     if not dirs:
         raise ReportError("no directory given")
     jobs: list[Job] = []
     warnings: list[str] = []
+    bad: list[str] = []
     seen: set[Path] = set()
+    n_dirs = 0
     for d in map(Path, dirs):
         subs = job_dirs(d)
         if not subs:
             warnings.append(f"{d}: multirun directory without jobs")
+        elif (d / "multirun.yaml").exists():
+            try:
+                check_sweep_dirs(d, subs)
+            except UnverifiedRun as e:
+                bad.append(str(e))
         for p in subs:
             rp = p.resolve()
             if rp in seen:
                 continue
             seen.add(rp)
-            s = read_summary(p)
-            if s is None:
-                warnings.append(f"skipping incomplete job {p} (no complete summary.json)")
+            n_dirs += 1
+            if not (p / SUMMARY).exists():
+                warnings.append(f"skipping incomplete job {p} (no {SUMMARY})")
                 continue
-            if not isinstance(s.get("config"), dict) or not isinstance(s.get("metrics"), dict):
-                warnings.append(f"skipping job {p}: summary.json has no config or metrics")
+            try:
+                s = verify_run(p)
+                arrays = load_episodes(p, s)  # all of it now: nothing fails once writing began
+            except UnverifiedRun as e:
+                bad.append(str(e))
                 continue
-            jobs.append(Job(path=p, summary=s, overrides=_overrides(p),
-                            flat=flatten(s["config"])))
+            overrides = _overrides(p)
+            other = config_disagrees(s["config"], overrides)
+            if other:
+                bad.append(f"{p}: holds another job's run: {other}")
+                continue
+            jobs.append(Job(path=p, summary=s, overrides=overrides, flat=flatten(s["config"]),
+                            _episodes=arrays))
+    if bad:
+        more = f" ({len(bad)} of {n_dirs} job(s) do not verify)" if len(bad) > 1 else ""
+        raise NotVerified(f"{bad[0]}{more}; nothing was written")
     if not jobs:
         n = sum(w.startswith("skipping") for w in warnings)
         raise ReportError(f"no complete run summaries in {', '.join(map(str, dirs))}"

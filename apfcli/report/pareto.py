@@ -25,6 +25,7 @@ import numpy as np
 
 from ..atomic import atomic_write_bytes
 from ..rundir import SUMMARY, read_summary
+from ..verify import verify_run
 
 OBJECTIVES = ("r_avg", "safmet")
 DIRECTIONS = ("maximize", "minimize")
@@ -103,9 +104,9 @@ def read_sweep(directory: str | Path) -> SweepPoints:
     for s in sorted(d.rglob(SUMMARY), key=lambda p: _job_key(p.parent.relative_to(d))):
         if any(part.startswith(".") for part in s.parent.relative_to(d).parts):
             continue
-        summ = read_summary(s)
-        if summ is None:
+        if read_summary(s) is None:
             continue
+        summ = verify_run(s.parent)  # UnverifiedRun (a ValueError): one line, no point
         m = summ["metrics"]
         jobs.append(str(s.parent.relative_to(d)))
         points.append((float(m["r_avg"]["mean"]), float(m["safmet"]["mean"])))

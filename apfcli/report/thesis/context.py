@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any, Optional, Sequence
 
 from ...measure.stats import mann_whitney, sign_flip, spearman, spearman_test
-from ..jobs import Job, ReportError, find_job, load_jobs
+from ..jobs import Job, NotVerified, ReportError, find_job, load_jobs
 from ..numbers import fci, fnum, seed_series_metric
 from ..sections.tau_q import tau_q_grid
 
@@ -83,6 +83,8 @@ class ThesisContext:
             d = root / name
             try:
                 self.jobs[name] = load_jobs([d], quiet=False)
+            except NotVerified:  # a sweep that ran but does not verify is no missing one
+                raise
             except ReportError:
                 self.missing.append(name)
                 self.jobs[name] = []

@@ -1,0 +1,570 @@
+"""A run directory checked before anything is built on it (docs/model.md §8).
+
+`verify_run(dir)` reads summary.json and checks, in this order: strict JSON; `complete`;
+the layout version this apf writes (`schema`, SCHEMA); its own SHA-256 (`summary_sha256`,
+over its canonical JSON without that key: a summary edited after apf wrote it shows); the
+type of every field (the config against the schema's dataclasses, apfcli/config.py), every
+number finite where it must be, each metric equal to the aggregate of its per-seed values;
+then every file it lists against its recorded size and SHA-256 (`files="data"`: only
+episodes.npz, what reports read; `"all"`: figures too, what resume needs), and
+episodes.npz's arrays by name, dtype and shape (seeds × episodes). A directory that does
+not verify raises `UnverifiedRun("<dir>: <what is wrong>")`, one line.
+
+`check_sweep_dirs` is the same for a sweep directory: its multirun.yaml's jobs must map to
+distinct directories (`hydra.sweep.subdir=same` overwrote all but the last), and each job
+directory must hold the job its sweep put there.
+"""
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import io
+import json
+import math
+import os
+import re
+import typing
+import zipfile
+from pathlib import Path
+from typing import Any, Optional, Sequence
+
+import numpy as np
+
+from .errors import ConfigError
+
+SUMMARY = "summary.json"
+EPISODES = "episodes.npz"
+SCHEMA = 1  # summary.json's layout; a reader refuses any other (bump it when it changes)
+SEAL = "summary_sha256"
+RERUN = "rerun it (resume=true reruns only such jobs)"
+
+
+class UnverifiedRun(ValueError):
+    """A run directory that does not verify: `<dir>: <what is wrong>`."""
+
+    def __init__(self, path: Path | str, what: str):
+        self.path, self.what = Path(path), what
+        super().__init__(f"{path}: {what}")
+
+
+# --------------------------------------------------------------------------- digests
+
+def file_digest(path: Path) -> dict[str, Any]:
+    """A file's size and SHA-256, as summary.json records them."""
+    h = hashlib.sha256()
+    size = 0
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+            size += len(chunk)
+    return {"bytes": size, "sha256": h.hexdigest()}
+
+
+def map_digest(rows) -> str:
+    """The SHA-256 of a map's rows (one per line): what resume compares."""
+    return hashlib.sha256("\n".join(str(r) for r in rows).encode()).hexdigest()
+
+
+def _canonical(summary: dict[str, Any]) -> bytes:
+    body = {k: v for k, v in json.loads(json.dumps(summary, allow_nan=False)).items()
+            if k != SEAL}
+    return json.dumps(body, sort_keys=True, separators=(",", ":"), allow_nan=False).encode()
+
+
+def content_digest(summary: dict[str, Any]) -> str:
+    """The SHA-256 of a summary's canonical JSON without its own digest (`summary_sha256`)."""
+    return hashlib.sha256(_canonical(summary)).hexdigest()
+
+
+def seal(summary: dict[str, Any]) -> dict[str, Any]:
+    """The summary with its layout version and its own SHA-256, as write_run stores it."""
+    out = {**summary, "schema": SCHEMA}
+    out[SEAL] = content_digest(out)
+    return out
+
+
+# --------------------------------------------------------------------------- reading
+
+def _no_constant(name: str) -> Any:
+    raise ValueError(f"{name} is not a JSON number")
+
+
+def _finite_float(text: str) -> float:
+    v = float(text)
+    if not math.isfinite(v):  # 1e999 parses to inf
+        raise ValueError(f"{text[:24]} is not a finite number")
+    return v
+
+
+def read_json(path: Path) -> Any:
+    """Strict JSON (NaN and Infinity refused) or UnverifiedRun naming the file."""
+    path = Path(path)
+    try:
+        text = path.read_bytes().decode("utf-8")
+        return json.loads(text, parse_constant=_no_constant, parse_float=_finite_float)
+    except OSError as e:
+        raise UnverifiedRun(path.parent, f"{path.name} cannot be read ({e.strerror or e})") \
+            from None
+    except (UnicodeDecodeError, ValueError, RecursionError) as e:
+        why = str(e).splitlines()[0][:80] if str(e) else type(e).__name__
+        raise UnverifiedRun(path.parent, f"{path.name} is not valid JSON ({why}); {RERUN}") \
+            from None
+
+
+class _Bad(Exception):
+    """A field of summary.json that is not what apf writes: (dotted key, what)."""
+
+
+def _fail(key: str, what: str) -> None:
+    raise _Bad(f"{key}: {what}")
+
+
+def _kind(v: Any) -> str:
+    if v is None:
+        return "null"
+    if isinstance(v, bool):
+        return "a boolean"
+    if isinstance(v, (int, float)):
+        return f"the number {v}"
+    if isinstance(v, str):
+        return f"the string {v[:20]!r}"
+    return "a list" if isinstance(v, list) else "an object"
+
+
+def number(v: Any, key: str, *, optional: bool = False, integer: bool = False,
+           low: Optional[float] = None) -> Optional[float]:
+    """v as a finite number (an int if `integer`), or _Bad naming `key`."""
+    if v is None and optional:
+        return None
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or (integer and isinstance(v, float)):
+        _fail(key, f"must be {'an integer' if integer else 'a number'}, got {_kind(v)}")
+    if isinstance(v, float) and not math.isfinite(v):
+        _fail(key, f"must be finite, got {v}")
+    if low is not None and v < low:
+        _fail(key, f"must be >= {low:g}, got {v}")
+    return v
+
+
+def _check_type(v: Any, tp: Any, key: str) -> None:
+    """v (parsed JSON) has the schema type tp (a field annotation of apfcli/config.py)."""
+    origin, args = typing.get_origin(tp), typing.get_args(tp)
+    if tp is Any:
+        return
+    if origin is typing.Union:
+        if v is None and type(None) in args:
+            return
+        return _check_type(v, next(a for a in args if a is not type(None)), key)
+    if dataclasses.is_dataclass(tp):
+        if not isinstance(v, dict):
+            _fail(key, f"must be an object, got {_kind(v)}")
+        hints = typing.get_type_hints(tp)
+        names = [f.name for f in dataclasses.fields(tp)]
+        for k in v:
+            if k not in names:
+                _fail(f"{key}.{k}", "is no key of the config")
+        for k in names:
+            if k not in v:
+                _fail(f"{key}.{k}", "is missing")
+            _check_type(v[k], hints[k], f"{key}.{k}")
+        return
+    if origin is list:
+        if not isinstance(v, list):
+            _fail(key, f"must be a list, got {_kind(v)}")
+        for i, x in enumerate(v):
+            _check_type(x, args[0], f"{key}.{i}")
+        return
+    if origin is dict:
+        if not isinstance(v, dict):
+            _fail(key, f"must be an object, got {_kind(v)}")
+        for k, x in v.items():
+            if args[0] is int and not re.fullmatch(r"-?\d+", k):
+                _fail(f"{key}.{k}", "must be an integer key")
+            _check_type(x, args[1], f"{key}.{k}")
+        return
+    if tp is bool:
+        if not isinstance(v, bool):
+            _fail(key, f"must be true or false, got {_kind(v)}")
+    elif tp is int:
+        number(v, key, integer=True)
+    elif tp is float:
+        number(v, key)
+    elif tp is str:
+        if not isinstance(v, str):
+            _fail(key, f"must be a string, got {_kind(v)}")
+
+
+def _metric(name: str, m: Any, n_seeds: int) -> None:
+    from .measure.stats import aggregate
+
+    key = f"metrics.{name}"
+    if not isinstance(m, dict) or set(m) != {"mean", "ci95", "per_seed", "n"}:
+        _fail(key, "must be an object of mean, ci95, per_seed and n")
+    per = m["per_seed"]
+    if not isinstance(per, list) or len(per) != n_seeds:
+        _fail(f"{key}.per_seed", f"must be a list of {n_seeds} value(s), one per seed")
+    for i, v in enumerate(per):
+        if not isinstance(v, bool):
+            number(v, f"{key}.per_seed.{i}", optional=True)
+    number(m["mean"], f"{key}.mean", optional=True)
+    number(m["n"], f"{key}.n", integer=True, low=0)
+    if not isinstance(m["ci95"], list) or len(m["ci95"]) != 2:
+        _fail(f"{key}.ci95", "must be [lo, hi]")
+    for i, v in enumerate(m["ci95"]):
+        number(v, f"{key}.ci95.{i}", optional=True)
+    want = aggregate(per)
+    if [want["mean"], want["ci95"], want["n"]] != [m["mean"], m["ci95"], m["n"]]:
+        _fail(key, "its mean, ci95 or n is not the aggregate of its per-seed values")
+
+
+def _cell(v: Any, key: str, size: tuple[int, int]) -> None:
+    """A cell [x, y] of the map (1-based, docs/model.md §1)."""
+    if not (isinstance(v, list) and len(v) == 2):
+        _fail(key, f"must be a cell [x, y], got {_kind(v)}")
+    for i, x in enumerate(v):
+        number(x, f"{key}.{i}", integer=True, low=1)
+        if x > size[i]:
+            _fail(f"{key}.{i}", f"must be a cell of the {size[0]}x{size[1]} map, got {x}")
+
+
+def _trace(t: Any, key: str, size: tuple[int, int]) -> None:
+    """One seed's greedy path as metrics.greedy_summary writes it."""
+    if not isinstance(t, dict) or set(t) != {"cells", "moves", "collisions", "reaches_goal"}:
+        _fail(key, "must be an object of cells, moves, collisions and reaches_goal")
+    if not isinstance(t["cells"], list) or not t["cells"]:
+        _fail(f"{key}.cells", "must be a list of cells")
+    for i, c in enumerate(t["cells"]):
+        _cell(c, f"{key}.cells.{i}", size)
+    number(t["moves"], f"{key}.moves", integer=True, low=0)
+    if not isinstance(t["reaches_goal"], bool):
+        _fail(f"{key}.reaches_goal", f"must be true or false, got {_kind(t['reaches_goal'])}")
+    if not isinstance(t["collisions"], list):
+        _fail(f"{key}.collisions", f"must be a list, got {_kind(t['collisions'])}")
+    for i, c in enumerate(t["collisions"]):
+        k = f"{key}.collisions.{i}"
+        if not isinstance(c, dict) or set(c) != {"cell", "kind", "speed"} \
+                or c["kind"] not in ("obstacle", "wall"):
+            _fail(k, "must be an object of cell, kind (obstacle or wall) and speed")
+        _cell(c["cell"], f"{k}.cell", size)
+        number(c["speed"], f"{k}.speed", low=0)
+
+
+def check_summary(s: Any) -> dict[str, Any]:
+    """A parsed summary.json checked field by field; _Bad on the first field that is wrong."""
+    from .config import ApfConfig
+
+    if not isinstance(s, dict):
+        _fail("summary", f"must be an object, got {_kind(s)}")
+    if s.get("complete") is not True:
+        _fail("complete", f"must be true, got {_kind(s.get('complete'))}")
+    if s.get("schema") != SCHEMA:
+        got = "none (written by an older apf)" if "schema" not in s else _kind(s["schema"])
+        _fail("schema", f"this apf reads layout {SCHEMA}, got {got}")
+    if s.get(SEAL) != content_digest(s):
+        _fail(SEAL, "does not match the summary's content (changed after apf wrote it)")
+    for k in ("config", "metrics", "world", "versions", "file_digests"):
+        if not isinstance(s.get(k), dict):
+            _fail(k, f"must be an object, got {_kind(s.get(k))}")
+    _check_type(s["config"], ApfConfig, "config")
+    c = s["config"]
+    seeds = s.get("seeds")
+    if not isinstance(seeds, list) or seeds != [c["seed"] + i for i in range(c["seeds"])]:
+        _fail("seeds", f"must be the config's {c['seeds']} seed(s) from {c['seed']}")
+    for k in ("wall_time_s", "train_time_s"):
+        number(s.get(k), k, low=0)
+    number(s.get("moves_total"), "moves_total", integer=True, low=0)
+    for name, m in s["metrics"].items():
+        _metric(name, m, len(seeds))
+    w = s["world"]
+    for k in ("width", "height"):
+        number(w.get(k), f"world.{k}", integer=True, low=1)
+    rows = w.get("map")
+    if not (isinstance(rows, list) and len(rows) == w["height"]
+            and all(isinstance(r, str) and len(r) == w["width"] for r in rows)):
+        _fail("world.map", f"must be {w['height']} rows of {w['width']} cells")
+    if w.get("map_sha256") != map_digest(rows):
+        _fail("world.map_sha256", "is not the hash of world.map")
+    size = (w["width"], w["height"])
+    for k in ("start", "goal"):
+        _cell(w.get(k), f"world.{k}", size)
+    number(w.get("clusters"), "world.clusters", integer=True, low=0)
+    if not isinstance(w.get("phi_clipped"), bool):
+        _fail("world.phi_clipped", f"must be true or false, got {_kind(w.get('phi_clipped'))}")
+    if not all(isinstance(k, str) and isinstance(v, str) for k, v in s["versions"].items()):
+        _fail("versions", "must map package names to version strings")
+    if not isinstance(s.get("greedy_trace"), list) or len(s["greedy_trace"]) != len(seeds):
+        _fail("greedy_trace", f"must be a list of {len(seeds)} path(s), one per seed")
+    for i, t in enumerate(s["greedy_trace"]):
+        _trace(t, f"greedy_trace.{i}", size)
+    files = s.get("files")
+    if not isinstance(files, list) or EPISODES not in files:
+        _fail("files", f"must be a list of the files written, {EPISODES} among them")
+    for name in files:
+        if not isinstance(name, str) or os.path.isabs(name) or ".." in Path(name).parts:
+            _fail("files", f"{name!r} is not a file inside the run directory")
+        d = s["file_digests"].get(name)
+        if not (isinstance(d, dict) and isinstance(d.get("bytes"), int)
+                and isinstance(d.get("sha256"), str) and re.fullmatch(r"[0-9a-f]{64}", d["sha256"])):
+            _fail(f"file_digests.{name}", "must be {bytes, sha256}")
+    return s
+
+
+# --------------------------------------------------------------------------- episodes.npz
+
+def _members(data: bytes) -> dict[str, tuple[np.dtype, tuple]]:
+    """name -> (dtype, shape) of every array in an npz, read from the .npy headers."""
+    out = {}
+    with zipfile.ZipFile(io.BytesIO(data)) as z:
+        for info in z.infolist():
+            if not info.filename.endswith(".npy"):
+                raise ValueError(f"{info.filename} is not an array")
+            with z.open(info) as f:
+                major, _ = np.lib.format.read_magic(f)
+                read = np.lib.format.read_array_header_1_0 if major == 1 else \
+                    np.lib.format.read_array_header_2_0
+                shape, _, dtype = read(f)
+            out[info.filename[:-4]] = (dtype, shape)
+    return out
+
+
+def _expected(s: dict[str, Any]) -> dict[str, tuple[str, tuple]]:
+    """name -> (dtype kinds, shape with None where any length goes) episodes.npz must hold."""
+    from .learn.records import ESCAPE_FIELDS, FIELDS
+
+    c, w = s["config"], s["world"]
+    n, e, cells = len(s["seeds"]), c["episodes"], w["width"] * w["height"]
+    out = {f: ("f", (n, e)) for f in FIELDS}
+    out.update(seeds=("iu", (n,)), d1=("f", (n, None)), d_qstar=("f", (n, None)),
+               ptable=("f", (n, cells)), phi=("f", (cells,)), trace=("iu", (n, None, 2)))
+    if c["escape"]["name"] != "none":
+        out.update({f: ("f", (n, e)) for f in ESCAPE_FIELDS})
+        out["water"] = ("f", (n, cells))
+    return out
+
+
+def _check_episodes(data: bytes, s: dict[str, Any]) -> None:
+    try:
+        got = _members(data)
+    except Exception as e:  # noqa: BLE001 — any damage to the archive is one line
+        raise _Bad(f"{EPISODES}: not a readable npz ({type(e).__name__})") from None
+    want = _expected(s)
+    if set(got) != set(want):
+        miss, extra = sorted(set(want) - set(got)), sorted(set(got) - set(want))
+        raise _Bad(f"{EPISODES}: " + "; ".join(
+            [f"misses {', '.join(miss)}"] * bool(miss) + [f"has no place for {', '.join(extra)}"] * bool(extra)))
+    for name, (kinds, shape) in want.items():
+        dtype, have = got[name]
+        if dtype.kind not in kinds or len(have) != len(shape) or any(
+                w is not None and h != w for h, w in zip(have, shape)):
+            want_shape = "×".join("n" if x is None else str(x) for x in shape)
+            raise _Bad(f"{EPISODES}: {name} is {dtype} {have}, expected {want_shape}")
+
+
+def load_episodes(path: Path, summary: dict[str, Any]) -> dict[str, np.ndarray]:
+    """episodes.npz of a verified run as arrays, from bytes whose SHA-256 is checked again
+    (UnverifiedRun if the file changed since it was verified)."""
+    from .learn.records import ESCAPE_FIELDS, FIELDS
+
+    path = Path(path)
+    data = _read_checked(path, EPISODES, summary)
+    try:
+        with np.load(io.BytesIO(data), allow_pickle=False) as z:
+            arrs = {k: z[k] for k in z.files}
+    except Exception as e:  # noqa: BLE001 — verify_run read its headers; the data is damaged
+        raise UnverifiedRun(path, f"{EPISODES}: not a readable npz ({type(e).__name__}); "
+                            f"{RERUN}") from None
+    for name in (*FIELDS, *ESCAPE_FIELDS, "d1", "d_qstar"):  # what write_run checks finite
+        if name in arrs and not np.isfinite(arrs[name]).all():
+            raise UnverifiedRun(path, f"{EPISODES}: {name} holds NaN or infinite values "
+                                f"(apf writes none); {RERUN}")
+    return arrs
+
+
+def _read_checked(path: Path, name: str, s: dict[str, Any]) -> bytes:
+    want = s["file_digests"][name]
+    f = path / name
+    if not f.is_file():
+        raise UnverifiedRun(path, f"{name} is missing (its {SUMMARY} lists it); {RERUN}")
+    try:
+        data = f.read_bytes()
+    except OSError as e:
+        raise UnverifiedRun(path, f"{name} cannot be read ({e.strerror or e})") from None
+    if len(data) != want["bytes"] or hashlib.sha256(data).hexdigest() != want["sha256"]:
+        how = f"has {len(data)} bytes, its {SUMMARY} recorded {want['bytes']}" \
+            if len(data) != want["bytes"] else f"does not match the SHA-256 its {SUMMARY} records"
+        raise UnverifiedRun(path, f"{name} {how} (another run's, or changed since); {RERUN}")
+    return data
+
+
+# --------------------------------------------------------------------------- a run
+
+def verify_run(path: Path | str, *, files: str = "data") -> dict[str, Any]:
+    """The summary of a run directory that verifies (module docstring), else UnverifiedRun.
+    files="data": summary.json and episodes.npz; "all": every file the summary lists."""
+    path = Path(path)
+    if not (path / SUMMARY).is_file():
+        raise UnverifiedRun(path, f"no {SUMMARY}")
+    s = read_json(path / SUMMARY)
+    try:
+        check_summary(s)
+        _check_episodes(_read_checked(path, EPISODES, s), s)
+    except _Bad as e:
+        raise UnverifiedRun(path, f"{SUMMARY}: {e}; {RERUN}"
+                            if not str(e).startswith(EPISODES) else f"{e}; {RERUN}") from None
+    if files == "all":
+        for name in s["files"]:
+            if name != EPISODES:
+                _read_checked(path, name, s)
+    return s
+
+
+def config_disagrees(config: dict[str, Any], overrides: Sequence[str]) -> Optional[str]:
+    """The first of a job's overrides (.hydra/overrides.yaml) that its summary's config does
+    not hold — `kappa=5` beside a summary of κ = 15 is another job's summary — or None.
+    Plain values and group choices are compared; what a preset or a dict sets is not."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    parser = OverridesParser.create()
+    for line in overrides:
+        try:
+            o = parser.parse_override(line)
+        except Exception:  # noqa: BLE001 — Hydra ran it, so it parsed then: not comparable
+            continue
+        key = o.key_or_group
+        if o.is_delete() or o.is_sweep_override() or key.startswith("hydra.") or o.package:
+            continue
+        node: Any = config
+        for part in key.split("."):
+            node = node.get(part, _ABSENT) if isinstance(node, dict) else _ABSENT
+        if isinstance(node, dict) and "name" in node:  # a group: its chosen option
+            node = node["name"]
+        v = o.value()
+        if node is _ABSENT or isinstance(v, (dict, list)) or isinstance(node, (dict, list)) \
+                or (isinstance(v, str) and "${" in v):
+            continue
+        same = (float(v) == float(node) if isinstance(v, (int, float)) and not isinstance(v, bool)
+                and isinstance(node, (int, float)) and not isinstance(node, bool)
+                else str(v) == str(node))
+        if not same:
+            return f"{line} (its .hydra/overrides.yaml), but its {SUMMARY} is of {key}={node}"
+    return None
+
+
+_ABSENT = object()
+
+
+# --------------------------------------------------------------------------- a sweep
+
+def _yaml(path: Path) -> Any:
+    import yaml
+
+    loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+    with open(path, encoding="utf-8") as f:
+        return yaml.load(f, Loader=loader)  # noqa: S506 — a safe loader
+
+
+def sweep_jobs(multirun: dict[str, Any]) -> Optional[list[list[str]]]:
+    """The override lists of a basic sweep's jobs (as BasicSweeper expands its
+    multirun.yaml), or None for another sweeper (it chose its jobs while it ran)."""
+    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    h = multirun["hydra"]
+    sweeper = h.get("sweeper") or {}
+    if not str(sweeper.get("_target_", "")).endswith("basic_sweeper.BasicSweeper"):
+        return None
+    params = [f"{k}={v}" for k, v in (sweeper.get("params") or {}).items()]
+    parsed = OverridesParser.create().parse_overrides(params + list(h["overrides"]["task"]))
+    return [list(j) for j in BasicSweeper.split_arguments(parsed, None)[0]]
+
+
+def override_dirname(job: Sequence[str], conf: dict[str, Any]) -> str:
+    """hydra.job.override_dirname of a job, as Hydra builds it from its overrides."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    parsed = OverridesParser.create().parse_overrides(list(job))
+    exclude = set(conf.get("exclude_keys") or [])
+    lines = sorted(o.input_line for o in parsed if o.key_or_group not in exclude)
+    return re.sub("=", str(conf.get("kv_sep", "=")), str(conf.get("item_sep", ",")).join(lines))
+
+
+def subdirs(cfg, jobs: Sequence[Sequence[str]]) -> list[str]:
+    """The directory (hydra.sweep.subdir, normalised) each job of a sweep writes into,
+    given the sweep's master config `cfg` (a DictConfig with its `hydra` node); ConfigError
+    if the pattern cannot be resolved for a job."""
+    from omegaconf import OmegaConf, open_dict
+
+    h = OmegaConf.to_container(cfg.hydra, resolve=False)
+    conf = ((h.get("job") or {}).get("config") or {}).get("override_dirname") or {}
+    out = []
+    for num, job in enumerate(jobs):
+        probe = OmegaConf.create({"hydra": {k: h[k] for k in ("sweep", "job") if k in h}})
+        with open_dict(probe):
+            probe.hydra.job.num = num
+            probe.hydra.job.id = str(num)
+            probe.hydra.job.override_dirname = override_dirname(job, conf)
+        try:
+            sub = str(OmegaConf.select(probe, "hydra.sweep.subdir", throw_on_resolution_failure=True))
+        except Exception as e:  # noqa: BLE001 — the pattern names a key this probe lacks
+            raise ConfigError(f"hydra.sweep.subdir: cannot be resolved for sweep job {num} "
+                              f"({str(e).splitlines()[0][:80]})") from None
+        out.append(os.path.normpath(sub))
+    return out
+
+
+def collisions(dirs: Sequence[str]) -> Optional[tuple[str, list[int]]]:
+    """The first directory that several jobs map to, and their numbers; None if distinct."""
+    seen: dict[str, list[int]] = {}
+    for num, d in enumerate(dirs):
+        seen.setdefault(d, []).append(num)
+    for d, nums in seen.items():
+        if len(nums) > 1:
+            return d, nums
+    return None
+
+
+def nums_text(nums: Sequence[int]) -> str:
+    """`0, 1, 2` (or `0, 1, … 9` for many)."""
+    shown = ", ".join(map(str, nums[:3]))
+    return shown + (f", … {nums[-1]}" if len(nums) > 3 else "")
+
+
+def check_sweep_dirs(sweep: Path, dirs: Sequence[Path]) -> None:
+    """UnverifiedRun unless the sweep's jobs map to distinct directories and each job
+    directory holds the job its multirun.yaml put there (by .hydra/hydra.yaml)."""
+    from omegaconf import OmegaConf
+
+    sweep = Path(sweep)
+    try:
+        multirun = _yaml(sweep / "multirun.yaml")
+        jobs = sweep_jobs(multirun)
+    except Exception as e:  # noqa: BLE001 — a multirun.yaml apf cannot read is one line
+        raise UnverifiedRun(sweep, f"multirun.yaml cannot be read ({type(e).__name__})") from None
+    if not jobs:
+        return
+    cfg = OmegaConf.create(multirun)
+    pattern = str(OmegaConf.to_container(cfg.hydra.sweep, resolve=False).get("subdir"))
+    try:
+        where = subdirs(cfg, jobs)
+    except ConfigError:
+        return  # a pattern of keys only the jobs' configs have: the job check below
+    clash = collisions(where)
+    if clash:
+        d, nums = clash
+        raise UnverifiedRun(sweep, f"its jobs {nums_text(nums)} all wrote into {d}/ "
+                            f"(hydra.sweep.subdir={pattern}): each overwrote the one before; "
+                            "rerun the sweep with distinct subdirs (the default ${hydra.job.num})")
+    by_dir = {d: num for num, d in enumerate(where)}
+    for p in dirs:
+        rel = os.path.normpath(os.path.relpath(p, sweep))
+        try:
+            h = _yaml(p / ".hydra" / "hydra.yaml")["hydra"]
+            num, task = int(h["job"]["num"]), [str(x) for x in h["overrides"]["task"]]
+        except Exception:  # noqa: BLE001 — no record of its job: the summary alone decides
+            continue
+        if rel not in by_dir:
+            raise UnverifiedRun(p, f"is no job directory of the sweep {sweep} (its multirun.yaml "
+                                f"puts {len(jobs)} job(s) elsewhere)")
+        if num != by_dir[rel] or num >= len(jobs) or sorted(task) != sorted(jobs[num]):
+            raise UnverifiedRun(p, f"holds sweep job {num} ({' '.join(task)[:60]}), but its "
+                                f"multirun.yaml puts job {by_dir[rel]} "
+                                f"({' '.join(jobs[by_dir[rel]])[:60]}) there")

@@ -9,6 +9,7 @@ properties against the real `apf` command (subprocesses, real kills).
 from __future__ import annotations
 
 import json
+import math
 import os
 import signal
 import subprocess
@@ -18,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 from apfcli import atomic, limits, lock, rundir
@@ -281,7 +282,7 @@ def test_the_command_killed_anywhere_resumes_to_the_uninterrupted_result(
     for job in ("0", "1", "2"):
         a, b = (json.loads((x / job / "summary.json").read_text()) for x in (ref, sweep))
         for s in (a, b):
-            for k in ("wall_time_s", "train_time_s", "config", "file_digests"):
+            for k in ("wall_time_s", "train_time_s", "config", "file_digests", "summary_sha256"):
                 s.pop(k)
         assert a == b, job
         with np.load(ref / job / "episodes.npz") as x, np.load(sweep / job / "episodes.npz") as y:
@@ -298,3 +299,207 @@ def ref_sweep(tmp_path_factory):
     assert p.returncode == 0, p.stderr
     return d / "sweep", args
 
+
+
+# --------------------------------------------------------------------------- apf-report inputs
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    """One tiny run directory (2 seeds, plots=false) and the table apf-report makes of it."""
+    from apfcli.report.cli import main as report_main
+    from apfcli.run import train
+
+    d = tmp_path_factory.mktemp("tiny") / "run"
+    rundir.write_run(d, train(episodes=12, seeds=2, eval_every=4, progress=False), plots=False)
+    out = tmp_path_factory.mktemp("tiny_out")
+    report_main([str(d), "--out", str(out), "--quiet"])
+    return d, _table(out)
+
+
+def _table(out: Path) -> list[dict]:
+    import csv
+
+    with open(out / "table.csv", newline="") as f:
+        return [{k: v for k, v in row.items() if k != "path"} for row in csv.DictReader(f)]
+
+
+def _paths(node, prefix=()):
+    """Every (dict key or list index) path of a JSON document."""
+    out = [prefix]
+    items = node.items() if isinstance(node, dict) else enumerate(node) \
+        if isinstance(node, list) else []
+    for k, v in items:
+        out += _paths(v, prefix + (k,))
+    return out
+
+
+JUNK = st.one_of(st.sampled_from([math.nan, math.inf, -math.inf, "x", "", None, True, False, [],
+                                  {}, 10**30, -1, 0, 1.5, 1e308, "1.0", [None], {"mean": 1}]),
+                 st.floats(allow_nan=False, allow_infinity=False), st.integers())
+# (what, where in [0, 1) or which path, a value, a bit, reseal: the summary's own digest
+# recomputed, so that the field checks and not the digest must catch it)
+summary_edits = st.one_of(
+    st.tuples(st.just("truncate"), st.floats(0, 1, exclude_max=True)),
+    st.tuples(st.just("flip"), st.floats(0, 1, exclude_max=True), st.integers(0, 7)),
+    st.tuples(st.just("set"), st.integers(0, 10**6), JUNK, st.booleans()),
+    st.tuples(st.just("delete"), st.integers(0, 10**6), st.booleans()),
+    st.tuples(st.just("extra"), st.integers(0, 10**6), JUNK, st.booleans()),
+    st.tuples(st.just("schema"), st.sampled_from([0, 2, -1, "1", None, 1.0, True]), st.booleans()),
+    # what must still be reported, and the same: other whitespace and key order, or a time
+    st.tuples(st.just("format"), st.sampled_from([None, 0, 1, 4]), st.booleans()),
+    st.tuples(st.just("time"), st.floats(0, 1e6), st.booleans()))
+npz_edits = st.one_of(
+    st.tuples(st.just("truncate"), st.floats(0, 1, exclude_max=True)),
+    st.tuples(st.just("flip"), st.floats(0, 1, exclude_max=True), st.integers(0, 7)),
+    st.tuples(st.just("arrays"), st.sampled_from(["drop", "extra", "nan", "inf", "short", "int",
+                                                  "2d"]), st.integers(0, 100), st.booleans()))
+
+
+def _bytes_edit(data: bytes, edit) -> bytes:
+    at = int(edit[1] * len(data))
+    if edit[0] == "truncate":
+        return data[:at]
+    return data[:at] + bytes([data[at] ^ (1 << edit[2])]) + data[at + 1:]
+
+
+def _seal(s: dict) -> dict:
+    from apfcli import verify
+
+    try:
+        return {**s, verify.SEAL: verify.content_digest(s)}
+    except (ValueError, TypeError):  # NaN or inf: no canonical JSON, so nothing to seal
+        return s
+
+
+def _edit_summary(d: Path, edit) -> None:
+    p = d / rundir.SUMMARY
+    if edit[0] in ("truncate", "flip"):
+        p.write_bytes(_bytes_edit(p.read_bytes(), edit))
+        return
+    s = json.loads(p.read_text())
+    reseal = edit[-1]
+    if edit[0] == "format":
+        p.write_text(json.dumps(dict(reversed(s.items())) if edit[2] else s, indent=edit[1]))
+        return
+    if edit[0] == "time":
+        s["wall_time_s"] = edit[1]
+    elif edit[0] == "schema":
+        s["schema"] = edit[1]
+    else:
+        paths = [q for q in _paths(s) if q]
+        if edit[0] == "extra":
+            paths = [()] + [q for q in paths if isinstance(_at(s, q), dict)]
+        path = paths[edit[1] % len(paths)]
+        if edit[0] == "extra":
+            _at(s, path)["zz_extra"] = edit[2]
+        elif edit[0] == "delete":
+            _at(s, path[:-1]).pop(path[-1])
+        else:
+            _at(s, path[:-1])[path[-1]] = edit[2]
+    p.write_text(json.dumps(_seal(s) if reseal else s))
+
+
+def _at(node, path):
+    for k in path:
+        node = node[k]
+    return node
+
+
+def _edit_npz(d: Path, edit) -> None:
+    p = d / rundir.EPISODES
+    if edit[0] in ("truncate", "flip"):
+        p.write_bytes(_bytes_edit(p.read_bytes(), edit))
+        return
+    _, op, which, reseal = edit
+    with np.load(p) as z:
+        arrs = {k: z[k] for k in z.files}
+    name = sorted(arrs)[which % len(arrs)]
+    a = arrs[name]
+    if op == "drop":
+        arrs.pop(name)
+    elif op == "extra":
+        arrs["zz_extra"] = np.zeros(3)
+    elif op in ("nan", "inf") and a.size:
+        a = a.astype(float)
+        a.flat[which % a.size] = np.nan if op == "nan" else np.inf
+        arrs[name] = a
+    elif op == "short" and a.ndim and a.shape[-1]:
+        arrs[name] = a[..., :-1]
+    elif op == "int":
+        arrs[name] = a.astype(np.int64)
+    elif op == "2d":
+        arrs[name] = a.reshape(-1)
+    p.write_bytes(rundir.npz_bytes(arrs))
+    try:
+        s = json.loads((d / rundir.SUMMARY).read_bytes())
+        s["file_digests"][rundir.EPISODES] = rundir.file_digest(p)
+    except Exception:  # noqa: BLE001 — a summary the other edit broke: nothing to reseal
+        return
+    if reseal:  # a consistent pair: the digest recorded, the summary sealed again
+        (d / rundir.SUMMARY).write_text(json.dumps(_seal(s)))
+
+
+def _report_case(tiny, tmp: Path, edit_summary, edit_npz) -> None:
+    """Damage a copy of the tiny run; apf-report must exit 0 with the table of what the
+    summary says — the reference table when nothing was resealed — or exit 2 with one
+    line and nothing written; never a traceback, never a NaN or a changed number."""
+    import shutil
+
+    from apfcli.report.cli import main as report_main
+
+    src, ref = tiny
+    d, out = tmp / "run", tmp / "out"
+    shutil.copytree(src, d)
+    if edit_summary is not None:
+        _edit_summary(d, edit_summary)
+    if edit_npz is not None:
+        _edit_npz(d, edit_npz)
+    import contextlib
+    import io
+
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        try:
+            report_main([str(d), "--out", str(out), "--quiet"])
+            code = 0
+        except SystemExit as e:
+            code = e.code
+    err = err.getvalue()
+    event("refused" if code == 2 else "reported")
+    if code == 2:
+        assert err.count("\n") == 1 and err.startswith("apf-report: error: "), err
+        assert "Traceback" not in err and not out.exists(), err
+        return
+    assert code == 0 and err == "", (code, err)
+    table = _table(out)
+    assert "nan" not in json.dumps(table).lower()
+    resealed = any(e is not None and e[0] not in ("truncate", "flip", "format") and e[-1]
+                   for e in (edit_summary, edit_npz))
+    if not resealed:
+        assert table == ref
+        return
+    s = json.loads((d / rundir.SUMMARY).read_text())  # resealed: the table is the summary's
+    for row in table:
+        for name, m in s["metrics"].items():
+            lo, hi = m["ci95"]
+            assert [row[f"{name}.{k}"] for k in ("mean", "ci_lo", "ci_hi", "n")] == [
+                "" if v is None else repr(v) if isinstance(v, float) else str(v)
+                for v in (m["mean"], lo, hi)] + [str(m["n"])]
+
+
+@settings(max_examples=100, deadline=None, derandomize=True,
+          suppress_health_check=list(HealthCheck))
+@given(st.one_of(st.tuples(summary_edits, st.none()), st.tuples(st.none(), npz_edits),
+                 st.tuples(summary_edits, npz_edits)))
+def test_any_run_directory_is_reported_right_or_refused_in_one_line(tmp_path_factory, tiny_run,
+                                                                     edits):
+    _report_case(tiny_run, tmp_path_factory.mktemp("r"), *edits)
+
+
+@pytest.mark.slow
+@LARGE
+@given(st.one_of(st.tuples(summary_edits, st.none()), st.tuples(st.none(), npz_edits),
+                 st.tuples(summary_edits, npz_edits)))
+def test_any_run_directory_is_reported_right_or_refused_in_one_line_large(tmp_path_factory,
+                                                                           tiny_run, edits):
+    _report_case(tiny_run, tmp_path_factory.mktemp("r"), *edits)

@@ -213,3 +213,27 @@ def test_the_command_refuses_subdir_same_with_one_line(tmp_path):
     assert p.returncode == 2 and p.stderr.count("\n") == 1, p.stderr
     assert p.stderr.startswith("apf: error: hydra.sweep.subdir=same: sweep jobs 0, 1 would")
     assert not (tmp_path / "s").exists()
+
+
+def test_the_thesis_comparison_refuses_a_preset_sweep_that_does_not_verify(sweep, tmp_path, capsys):
+    """A preset whose runs do not verify is refused, not reported as `not run`."""
+    root = tmp_path / "thesis"
+    shutil.copytree(sweep, root / "table7_1")
+    (root / "table7_1" / "1" / "episodes.npz").unlink()
+    with pytest.raises(SystemExit) as e:
+        report_main(["--thesis", str(root), "--quiet"])
+    err = capsys.readouterr().err
+    assert e.value.code == 2 and err.count("\n") == 1, err
+    assert f"{root / 'table7_1' / '1'}: episodes.npz is missing" in err
+    assert not (root / "REPORT.md").exists()
+
+
+def test_job_figures_are_not_drawn_for_a_sweep_that_does_not_verify(sweep, tmp_path, capsys):
+    s = tmp_path / "s"
+    shutil.copytree(sweep, s)
+    swap_npz(s)
+    with pytest.raises(SystemExit) as e:
+        report_main(["--job-figures", str(s), "--quiet"])
+    err = capsys.readouterr().err
+    assert e.value.code == 2 and err.count("\n") == 1 and "episodes.npz" in err, err
+    assert not list(s.rglob("*.png"))

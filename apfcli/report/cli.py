@@ -89,6 +89,9 @@ def main(argv: Optional[Sequence[str]] = None) -> None:
                 raise ReportError("give at least one run or multirun DIR (or --thesis ROOT)")
             if a.job_figures:
                 from .job_figures import job_figures
+                from .jobs import load_jobs
+
+                load_jobs(a.dirs, quiet=True)  # every run verifies before one figure is drawn
 
                 drawn = job_figures(a.dirs, par, console=console)
                 for d, err in drawn["failed"]:

@@ -464,16 +464,21 @@ def _yaml(path: Path) -> Any:
 
 def sweep_jobs(multirun: dict[str, Any]) -> Optional[list[list[str]]]:
     """The override lists of a basic sweep's jobs (as BasicSweeper expands its
-    multirun.yaml), or None for another sweeper (it chose its jobs while it ran)."""
+    multirun.yaml), or None for another sweeper (it chose its jobs while it ran) or a
+    multirun.yaml that does not say."""
     from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
-    h = multirun["hydra"]
+    h = multirun.get("hydra") if isinstance(multirun, dict) else None
+    try:
+        task = list(h["overrides"]["task"])
+    except (TypeError, KeyError):  # not what Hydra writes: no jobs to check against
+        return None
     sweeper = h.get("sweeper") or {}
     if not str(sweeper.get("_target_", "")).endswith("basic_sweeper.BasicSweeper"):
         return None
     params = [f"{k}={v}" for k, v in (sweeper.get("params") or {}).items()]
-    parsed = OverridesParser.create().parse_overrides(params + list(h["overrides"]["task"]))
+    parsed = OverridesParser.create().parse_overrides(params + task)
     return [list(j) for j in BasicSweeper.split_arguments(parsed, None)[0]]
 
 

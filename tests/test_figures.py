@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 
-from apfcli import rundir
+from apfcli import rundir, verify
 from apfcli.figures import FIGURES
 from apfcli.report import job_figures as figures
 from apfcli.run import train
@@ -59,9 +59,12 @@ def test_a_job_without_traces_fails_alone_with_a_reason(runs, tmp_path):
     with np.load(d / "episodes.npz") as z:  # as an apf before this feature wrote it
         arrs = {k: z[k] for k in z.files if k != "trace"}
     np.savez_compressed(d / "episodes.npz", **arrs)
+    s = json.loads((d / "summary.json").read_text())  # its digest recorded: a consistent pair
+    s["file_digests"]["episodes.npz"] = rundir.file_digest(d / "episodes.npz")
+    (d / "summary.json").write_text(json.dumps(verify.seal(s)))
     out = figures.job_figures([d], processes=1)
     assert out["drawn"] == 0 and len(out["failed"]) == 1
-    assert "no greedy traces" in out["failed"][0][1] and "plots=true" in out["failed"][0][1]
+    assert "episodes.npz: misses trace" in out["failed"][0][1] and "rerun it" in out["failed"][0][1]
     assert not (d / "figures").exists()
     assert json.loads((d / "summary.json").read_text())["files"] == ["episodes.npz"]
 

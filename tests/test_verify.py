@@ -237,3 +237,14 @@ def test_job_figures_are_not_drawn_for_a_sweep_that_does_not_verify(sweep, tmp_p
     err = capsys.readouterr().err
     assert e.value.code == 2 and err.count("\n") == 1 and "episodes.npz" in err, err
     assert not list(s.rglob("*.png"))
+
+
+def test_the_sweep_table_shows_a_job_that_does_not_verify_as_such(sweep, tmp_path):
+    from apfcli.ui.sweep import job_row
+
+    s = tmp_path / "s"
+    shutil.copytree(sweep, s)
+    assert job_row(s / "0", s)["status"] == "complete"
+    (s / "0" / "episodes.npz").unlink()
+    row = job_row(s / "0", s)
+    assert row["status"].startswith("not verified (episodes.npz is missing") and not row["metrics"]

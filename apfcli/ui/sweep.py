@@ -70,7 +70,13 @@ def job_row(d: Path, sweep: Path) -> dict[str, Any]:
         overrides = []
     s = read_summary(d)
     if s is not None:
-        status = "complete"
+        from ..verify import UnverifiedRun, verify_run
+
+        try:  # what a later apf-report would refuse is not shown as a result
+            verify_run(d)
+            status = "complete"
+        except UnverifiedRun as e:
+            s, status = None, f"not verified ({e.what.split(';')[0]})"
     elif (d / INTERRUPTED).exists():
         try:
             note = json.loads((d / INTERRUPTED).read_text())

@@ -430,7 +430,8 @@ def config_disagrees(config: dict[str, Any], overrides: Sequence[str]) -> Option
         except Exception:  # noqa: BLE001 — Hydra ran it, so it parsed then: not comparable
             continue
         key = o.key_or_group
-        if o.is_delete() or o.is_sweep_override() or key.startswith("hydra.") or o.package:
+        if o.is_delete() or o.is_sweep_override() or key.startswith("hydra.") or o.package \
+                or key.split(".")[0] in UNCOMPARED:
             continue
         node: Any = config
         for part in key.split("."):
@@ -450,6 +451,9 @@ def config_disagrees(config: dict[str, Any], overrides: Sequence[str]) -> Option
 
 
 _ABSENT = object()
+# keys that do not change a run's results (rundir.RESUME_IGNORES, and plots: figures can be
+# drawn later): a resumed sweep rewrites them in .hydra/ beside the summary it kept
+UNCOMPARED = ("resume", "progress", "quiet", "logger", "limits", "plots")
 
 
 # --------------------------------------------------------------------------- a sweep

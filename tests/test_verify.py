@@ -248,3 +248,20 @@ def test_the_sweep_table_shows_a_job_that_does_not_verify_as_such(sweep, tmp_pat
     (s / "0" / "episodes.npz").unlink()
     row = job_row(s / "0", s)
     assert row["status"].startswith("not verified (episodes.npz is missing") and not row["metrics"]
+
+
+def test_resume_reruns_just_the_job_that_does_not_verify_and_then_it_reports(sweep, tmp_path,
+                                                                              capsys):
+    """The remedy the error line names: resume=true (which rewrites every job's .hydra/ with
+    its own resume=true) reruns the damaged job only, and the sweep then reports."""
+    s = tmp_path / "s"
+    shutil.copytree(sweep, s)
+    (s / "1" / "episodes.npz").unlink()
+    kept = (s / "0" / "summary.json").read_bytes()
+    p = subprocess.run([APF, "-m", "kappa=0,15", *ARGS, f"hydra.sweep.dir={s}", "resume=true"],
+                       cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    assert (s / "0" / "summary.json").read_bytes() == kept and (s / "1" / "episodes.npz").exists()
+    report_main([str(s), "--out", str(tmp_path / "out"), "--quiet"])
+    assert capsys.readouterr().err == ""
+    assert len((tmp_path / "out" / "table.csv").read_text().splitlines()) == 3

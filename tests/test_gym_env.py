@@ -279,7 +279,7 @@ def test_bad_constructor_arguments_are_one_clear_error():
             ge.ApfGridEnv("1", **kw)
     with pytest.raises(ConfigError, match="'9' is neither a shipped setup"):
         ge.ApfGridEnv("9")
-    with pytest.raises(ConfigError, match="overrides: Could not override 'nope'"):
+    with pytest.raises(ConfigError, match="^nope: unknown key"):  # the line apf prints
         ge.ApfGridEnv("1", overrides={"nope": 1})
     with pytest.raises(ValueError, match="action must be"):
         env_of(1).step(9)

@@ -17,6 +17,7 @@ directory must hold the job its sweep put there.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import io
 import json
@@ -145,6 +146,11 @@ def number(v: Any, key: str, *, optional: bool = False, integer: bool = False,
     return v
 
 
+@functools.lru_cache(maxsize=None)  # get_type_hints evaluates every annotation, each call
+def _fields(tp: Any) -> tuple[dict[str, Any], tuple[str, ...]]:
+    return typing.get_type_hints(tp), tuple(f.name for f in dataclasses.fields(tp))
+
+
 def _check_type(v: Any, tp: Any, key: str) -> None:
     """v (parsed JSON) has the schema type tp (a field annotation of apfcli/config.py)."""
     origin, args = typing.get_origin(tp), typing.get_args(tp)
@@ -157,8 +163,7 @@ def _check_type(v: Any, tp: Any, key: str) -> None:
     if dataclasses.is_dataclass(tp):
         if not isinstance(v, dict):
             _fail(key, f"must be an object, got {_kind(v)}")
-        hints = typing.get_type_hints(tp)
-        names = [f.name for f in dataclasses.fields(tp)]
+        hints, names = _fields(tp)
         for k in v:
             if k not in names:
                 _fail(f"{key}.{k}", "is no key of the config")

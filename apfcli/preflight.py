@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import re
 import sys
 import warnings
 from dataclasses import dataclass, field
@@ -39,6 +38,7 @@ from typing import Any, Callable, Optional
 from hydra.core.config_loader import ConfigLoader
 
 from .config import ConfigError, validate
+from .hydra_errors import hydra_error_line
 from .override_checks import check_dicts, check_groups
 from .overrides import apply_values, quote_group_numbers, sweep_jobs
 
@@ -92,54 +92,6 @@ def _group_exists(loader) -> Callable[[str], bool]:
     """Whether a name is a config group of the loader's search path."""
     sources = loader.get_sources()
     return lru_cache(maxsize=None)(lambda g: any(src.is_group(g) for src in sources))
-
-
-def _first_line(text: Any) -> str:
-    lines = [ln.strip() for ln in str(text).strip().splitlines() if ln.strip()]
-    return lines[0] if lines else str(text)
-
-
-_CONVERT = re.compile(r"Value '(.*)' of type '\w+' could not be converted to (\w+)")
-_TYPES = {"Integer": "an integer", "Float": "a number", "Boolean": "true or false",
-          "String": "a string"}
-
-
-def hydra_error_line(ex: BaseException) -> str:
-    """One line naming the key (or override) and what is wrong, for a Hydra/OmegaConf error."""
-    from hydra.errors import MissingConfigException, OverrideParseException
-    from omegaconf.errors import ConfigAttributeError, ConfigKeyError, OmegaConfBaseException
-
-    if isinstance(ex, ConfigError):
-        return str(ex)
-    if isinstance(ex, MissingConfigException) and ex.missing_cfg_file:
-        group, _, option = ex.missing_cfg_file.rpartition("/")
-        if group and ex.options:
-            return (f"{group}: unknown option {option!r} "
-                    f"(choose from {', '.join(sorted(map(str, ex.options)))})")
-        return _first_line(ex)
-    if isinstance(ex, OverrideParseException):
-        return (f"{ex.override}: cannot parse this override ({_first_line(ex.message)}); "
-                "quote a value with special characters: key='a#b'")
-    cause = ex.__cause__ if isinstance(ex.__cause__, OmegaConfBaseException) else ex
-    if isinstance(cause, OmegaConfBaseException):
-        key = getattr(cause, "full_key", None) or ""
-        msg = _first_line(getattr(cause, "msg", None) or cause)
-        if isinstance(cause, (ConfigKeyError, ConfigAttributeError)) \
-                and re.match(r"Key '.*' not in", msg):
-            return f"{key}: unknown key (apf --cfg job lists every key)"
-        m = _CONVERT.search(msg)
-        if m:
-            msg = f"must be {_TYPES.get(m.group(2), m.group(2))}, got {m.group(1)!r}"
-        m = re.match(r"Value '(.*)' is not a valid bool", msg)
-        if m:
-            msg = f"must be true or false, got {m.group(1)!r}"
-        return f"{key}: {msg}" if key else msg
-    msg = " ".join(str(ex).split())
-    if "Ambiguous value for argument" in msg:
-        arg = re.search(r"argument '([^']*)'", msg)
-        return (f"{arg.group(1) if arg else 'override'}: several values need -m (--multirun) "
-                "to sweep, or key=[a,b] for a list")
-    return msg
 
 
 def _job_label(job: list[str], swept: set[str]) -> str:
@@ -444,6 +396,9 @@ def _check_sweep(loader, name: str, overrides: list[str], is_group) -> Any:
         swept = set()
     bad: list[tuple[int, list[str], str]] = []
     compose = _SweepComposer(loader, master, parser, is_group)
+    basic = bool(swept) or str(sweeper.get("_target_", "")).endswith("basic_sweeper.BasicSweeper")
+    dirname_conf = OmegaConf.to_container(master.hydra.job.config.override_dirname, resolve=True)
+    subs: list[str] = []
     for num, job in enumerate(jobs):
         try:
             cfg = compose(list(job))
@@ -452,6 +407,8 @@ def _check_sweep(loader, name: str, overrides: list[str], is_group) -> Any:
             HydraConfig.instance().set_config(cfg)
             check_dicts(cfg, task + list(job))
             validate(cfg)
+            if basic:
+                subs.append(_job_subdir(cfg, num, job, dirname_conf))
         except Exception as ex:
             if os.environ.get("HYDRA_FULL_ERROR") == "1":
                 raise
@@ -461,7 +418,62 @@ def _check_sweep(loader, name: str, overrides: list[str], is_group) -> Any:
         more = f"; {len(bad)} of {len(jobs)} jobs are bad" if len(bad) > 1 else ""
         where = f"sweep job {num}: {_job_label(job, swept)}" if swept else "sweep"
         raise ConfigError(f"{msg} ({where}{more}; nothing was run)")
+    _distinct_dirs(master, subs if basic else None)
     return master
+
+
+def _job_subdir(cfg, num: int, job: list[str], dirname_conf: dict) -> str:
+    """The directory a basic sweep's job `num` writes into, below hydra.sweep.dir: its
+    hydra.sweep.subdir resolved as the launcher resolves it (job num, id, override_dirname
+    set; apfcli/verify.py builds override_dirname as Hydra does)."""
+    from omegaconf import OmegaConf, open_dict, read_write
+
+    from .verify import override_dirname
+
+    with read_write(cfg.hydra), open_dict(cfg.hydra):
+        cfg.hydra.job.id = num
+        cfg.hydra.job.override_dirname = override_dirname(job, dirname_conf)
+    try:
+        return os.path.normpath(str(OmegaConf.select(cfg, "hydra.sweep.subdir",
+                                                     throw_on_resolution_failure=True)))
+    except Exception as ex:  # noqa: BLE001 — the launcher would fail on it after earlier jobs ran
+        raise ConfigError(f"hydra.sweep.subdir: cannot be resolved ({_first(ex)})") from None
+
+
+def _first(ex: BaseException) -> str:
+    return (str(ex).strip().splitlines() or [type(ex).__name__])[0][:100]
+
+
+def _distinct_dirs(master, subs) -> None:
+    """ConfigError unless every job of the sweep gets a directory of its own: with
+    hydra.sweep.subdir=same each job would overwrite the one before, and the sweep would
+    look like one job. `subs`: each job's subdir (a basic sweep), None for a sweeper that
+    samples (then the pattern must at least depend on the job)."""
+    from omegaconf import OmegaConf
+
+    from .verify import collisions, nums_text, subdirs
+
+    pattern = OmegaConf.to_container(master.hydra.sweep, resolve=False).get("subdir")
+    if subs is None:
+        try:
+            subs = subdirs(master, [["_=0"], ["_=1"]])
+        except ConfigError:  # names keys of the jobs' configs: they may differ
+            return
+        if subs[0] == subs[1]:
+            raise ConfigError(f"hydra.sweep.subdir={pattern}: every job of the sweep would "
+                              "write into one directory, each overwriting the one before; give "
+                              "each its own, e.g. the default ${hydra.job.num} (nothing was run)")
+        return
+    clash = collisions(subs)
+    if clash:
+        d, nums = clash
+        try:
+            d = os.path.join(str(master.hydra.sweep.dir), d)
+        except Exception:  # noqa: BLE001 — the subdir alone names it well enough
+            pass
+        raise ConfigError(f"hydra.sweep.subdir={pattern}: sweep jobs {nums_text(nums)} would "
+                          f"all write into {d}, each overwriting the one before; give each its "
+                          "own, e.g. the default ${hydra.job.num} (nothing was run)")
 
 
 class _SweepComposer:

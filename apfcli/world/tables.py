@@ -22,6 +22,7 @@ from .kinematics import N_ACTIONS, Kinematics, kinematics
 from .maps import Grid
 
 NO_COLLISION, OBSTACLE, WALL = 0, 1, 2
+BLOCK = 1 << 21  # sub-steps (p, k, a, i) that build_world tabulates per numpy call at most
 
 
 @dataclass(frozen=True)
@@ -115,16 +116,51 @@ def build_world(grid: Grid, *, vmax: int = 3, potential_table: dict | None = Non
     rw.update(reward or {})
     table = potential_table if potential_table is not None else {0: -10.0, 1: -5.0, 2: -3.0}
     kin = kinematics(vmax)
-    h, w = grid.height, grid.width
-    P, K, A = h * w, kin.n_vel, N_ACTIONS
+    P, K, A = grid.height * grid.width, kin.n_vel, N_ACTIONS
 
     geom = pot.Geometry.of(grid)
     phi, clipped = pot.true_field(geom, table, merge, goal_attraction or {})
+    # position reward on the cell where a move ends, by the true field (docs/model.md §3)
+    near = pot.near_obstacle(grid)  # (P,) Chebyshev distance 1 from an obstacle
+    posr = np.zeros(P)
+    for b in reversed(list(rw["bands"])):
+        inb = (phi >= b["lower"]) & (phi < b["upper"])
+        posr = np.where(inb, b["reward"], posr)
+    posr = np.where(near, rw["near_obstacle"], posr)
+    sense_at = pot.sense_masks(grid, geom)  # (P, words)
 
+    # the tables in (K, P, A) order, s = k*P + p, filled a block of positions at a time:
+    # every entry depends on its own (p, k, a) only, so the blocks give the same values as
+    # one pass, while no numpy call grows with the map beyond a few million sub-steps (a
+    # signal waits for one call: apfcli/signals.py) and the temporaries stay small
+    out = {"next_state": np.empty((K, P, A), np.int64), "n_steps": np.empty((K, P, A), np.int64),
+           "collision": np.empty((K, P, A), np.int8), "speed": np.empty((K, P, A)),
+           "goal": np.empty((K, P, A), bool), "overshoot": np.empty((K, P, A), bool),
+           "reward_fixed": np.empty((K, P, A)),
+           "sense": np.empty((K, P, A, sense_at.shape[1]), np.uint64)}
+    step = max(1, BLOCK // (K * A * kin.vmax))
+    for p0 in range(0, P, step):
+        p1 = min(P, p0 + step)
+        for name, v in _moves(grid, kin, p0, p1, rw, posr, sense_at, goal_condition).items():
+            out[name][:, p0:p1] = np.swapaxes(v, 0, 1)
+
+    return World(
+        grid=grid, kin=kin, phi=phi, sense_at=sense_at, obs_pos=geom.obs_pos,
+        obs_cluster=geom.obs_cluster, reward_step=float(rw["step"]), phi_clipped=clipped,
+        **{name: v.reshape((K * P * A,) + v.shape[3:]) for name, v in out.items()},
+    )
+
+
+def _moves(grid: Grid, kin: Kinematics, p0: int, p1: int, rw: dict, posr: np.ndarray,
+           sense_at: np.ndarray, goal_condition: str) -> dict[str, np.ndarray]:
+    """build_world's tables for the positions p0..p1-1, each (p1-p0, K, A, ...)."""
+    h, w = grid.height, grid.width
+    P = h * w
+    pos = np.arange(p0, p1)
     # positions of every (p, k, a, i): sub-step i+1 of action a from velocity k at p
-    px = (np.arange(P) % w + 1)[:, None, None, None]
-    py = (np.arange(P) // w + 1)[:, None, None, None]
-    cx = px + kin.offset[None, :, :, :, 0]  # (P, K, A, vmax)
+    px = (pos % w + 1)[:, None, None, None]
+    py = (pos // w + 1)[:, None, None, None]
+    cx = px + kin.offset[None, :, :, :, 0]  # (n, K, A, vmax)
     cy = py + kin.offset[None, :, :, :, 1]
     i = np.arange(kin.vmax)[None, None, None, :]
     planned = i < kin.n[None, :, :, None]
@@ -141,7 +177,7 @@ def build_world(grid: Grid, *, vmax: int = 3, potential_table: dict | None = Non
         jj = np.maximum(j - 1, 0)[..., None]
         ex = np.take_along_axis(cxc, jj, -1)[..., 0]
         ey = np.take_along_axis(cyc, jj, -1)[..., 0]
-        pstart = np.broadcast_to(np.arange(P)[:, None, None], j.shape)
+        pstart = np.broadcast_to(pos[:, None, None], j.shape)
         return np.where(j == 0, pstart, (ey - 1) * w + (ex - 1))
 
     end = cell_at(first_bad)
@@ -149,7 +185,7 @@ def build_world(grid: Grid, *, vmax: int = 3, potential_table: dict | None = Non
     coll = np.where(any_bad,
                     np.where(np.take_along_axis(outside, bad_i, -1)[..., 0], WALL, OBSTACLE),
                     NO_COLLISION).astype(np.int8)
-    vnew = np.broadcast_to(kin.new_vel[None], (P, K, A, 2))
+    vnew = np.broadcast_to(kin.new_vel[None], (len(pos), *kin.new_vel.shape))
     speed = np.where(any_bad, np.sqrt((vnew.astype(float) ** 2).sum(-1)), 0.0)
     gpos = grid.pos(*grid.goal)
     on_goal = (end == gpos) & ~any_bad
@@ -166,37 +202,16 @@ def build_world(grid: Grid, *, vmax: int = 3, potential_table: dict | None = Non
     kk = kin.vel_index(vnew[..., 0], vnew[..., 1])
     k0 = int(kin.vel_index(0, 0))
     knew = np.where(any_bad, k0, kk)
-    next_state = knew * P + end  # (P, K, A)
 
-    # position reward on the cell where the move ends, by the true field (docs/model.md §3)
-    near = pot.near_obstacle(grid)  # (P,) Chebyshev distance 1 from an obstacle
-    posr = np.zeros(P)
-    for b in reversed(list(rw["bands"])):
-        inb = (phi >= b["lower"]) & (phi < b["upper"])
-        posr = np.where(inb, b["reward"], posr)
-    posr = np.where(near, rw["near_obstacle"], posr)
     position_reward = np.where(goal, rw["goal"], posr[end])
     collision_reward = np.select([coll == OBSTACLE, coll == WALL],
                                  [rw["obstacle_hit"], rw["wall_hit"]], 0.0)
-    reward_fixed = collision_reward + position_reward
 
     # sensing: the 3x3 around every cell reached by a sub-step (the start cell was seen)
-    sense_at = pot.sense_masks(grid, geom)  # (P, words)
     zero = np.zeros((1, sense_at.shape[1]), np.uint64)
     masks = np.concatenate([sense_at, zero])  # index P: nothing
     idx = np.where(reached, cell_pos, P)
-    sense = np.bitwise_or.reduce(masks[idx], axis=3)  # (P, K, A, words)
-
-    def flat(x):  # (P, K, A, ...) -> (S*A, ...) with s = k*P + p
-        x = np.asarray(x)
-        return np.ascontiguousarray(np.swapaxes(x, 0, 1).reshape((K * P * A,) + x.shape[3:]))
-
-    return World(
-        grid=grid, kin=kin, phi=phi,
-        next_state=flat(next_state).astype(np.int64),
-        n_steps=flat(nb).astype(np.int64),
-        collision=flat(coll), speed=flat(speed), goal=flat(goal), overshoot=flat(overshoot),
-        reward_fixed=flat(reward_fixed).astype(float), sense=flat(sense), sense_at=sense_at,
-        obs_pos=geom.obs_pos, obs_cluster=geom.obs_cluster, reward_step=float(rw["step"]),
-        phi_clipped=clipped,
-    )
+    return {"next_state": knew * P + end, "n_steps": nb, "collision": coll, "speed": speed,
+            "goal": goal, "overshoot": overshoot,
+            "reward_fixed": (collision_reward + position_reward).astype(float),
+            "sense": np.bitwise_or.reduce(masks[idx], axis=3)}

@@ -22,6 +22,8 @@ tests/test_trainer_perf_identity.py checks every twin against its level function
 """
 from __future__ import annotations
 
+import contextlib
+import gc
 import weakref
 
 import numpy as np
@@ -34,6 +36,7 @@ from ..world.tables import OBSTACLE, WALL
 from .batch import Batch
 
 FAST_MAX = 8  # batches up to this many agents run here: faster than lock-step below ~16
+PIECE = 1 << 16  # values per ndarray.tolist call (as_list)
 
 
 # --------------------------------------------------------------------------- the loop
@@ -44,11 +47,36 @@ def eligible(batch: Batch) -> bool:
             and all(LEVELS[name].twin is not None for name in set(batch.levels.tolist())))
 
 
+def as_list(a: np.ndarray) -> list:
+    """a.tolist(), a block of rows at a time: the same list, but a signal waits for one
+    block, not for a whole table of millions of values (one C call; apfcli/signals.py)."""
+    rows = max(1, PIECE // max(1, a[0].size)) if len(a) else 1
+    if len(a) <= rows:
+        return a.tolist()
+    out: list = []
+    for i in range(0, len(a), rows):
+        out += a[i:i + rows].tolist()
+    return out
+
+
+def as_rows(a: np.ndarray) -> list:
+    """as_list of a 2-D table that is only read, its rows as tuples. The garbage collector
+    stops tracking a tuple of numbers when a collection of its generation first meets it
+    (here, after each block), so millions of rows cost the collections nothing; as lists
+    each full collection would walk them, a pause of up to a second on a large map."""
+    out: list = []
+    rows = max(1, PIECE // max(1, a.shape[1]))
+    for i in range(0, len(a), rows):
+        out += map(tuple, a[i:i + rows].tolist())
+        gc.collect(0)
+    return out
+
+
 def _as_int(words: np.ndarray) -> list:
     """(n, words) uint64 bitmasks -> n Python ints."""
     out = [0] * len(words)
     for w in range(words.shape[1]):
-        col = words[:, w].tolist()
+        col = as_list(words[:, w])
         out = [o | (x << (64 * w)) for o, x in zip(out, col)]
     return out
 
@@ -62,11 +90,11 @@ class _Tables:
                        np.where(wall, world.speed, 0.0)], 1)
         has = ev.any(1)
         self.events = [None] * len(ev)  # (obstacle hit, wall hit, overshoot, speeds) or None
-        for i, row in zip(np.flatnonzero(has).tolist(), ev[has].tolist()):
+        for i, row in zip(as_list(np.flatnonzero(has)), as_rows(ev[has])):
             self.events[i] = row
-        self.next, self.goal = world.next_state.tolist(), world.goal.tolist()
+        self.next, self.goal = as_list(world.next_state), as_list(world.goal)
         self.sense, self.sense_at = _as_int(world.sense), _as_int(world.sense_at)
-        self.pat, self.pred = belief.pot_action_table.tolist(), belief.pred_pos.tolist()
+        self.pat, self.pred = as_list(belief.pot_action_table), as_rows(belief.pred_pos)
         self._by_gamma: dict = {}
         self._world = weakref.ref(world)
 
@@ -75,7 +103,7 @@ class _Tables:
         v = self._by_gamma.get(gamma)
         if v is None:
             w = self._world()
-            v = self._by_gamma[gamma] = (w.reward(gamma).tolist(), w.discount(gamma).tolist())
+            v = self._by_gamma[gamma] = (as_list(w.reward(gamma)), as_list(w.discount(gamma)))
         return v
 
 
@@ -92,10 +120,30 @@ def _tables(world, belief) -> _Tables:
 
 def train_each(run: Batch, progress=None, should_stop=None) -> None:
     """Train every agent of the batch alone, filling its Q, records, d1 and d(Q, Q*)."""
-    tables = _tables(run.world, run.belief)
-    done = [0]
-    for b in range(run.B):
-        _train_one(run, b, tables, done, progress, should_stop)
+    with _no_gc_pauses():
+        tables = _tables(run.world, run.belief)
+        done = [0]
+        for b in range(run.B):
+            _train_one(run, b, tables, done, progress, should_stop)
+
+
+@contextlib.contextmanager
+def _no_gc_pauses():
+    """Python's cyclic garbage collector off while the tables are built and the agents
+    train: on a large map they are millions of rows, and a collection that walks them
+    all is one C call of up to a second, in which a signal waits (apfcli/signals.py);
+    nothing here makes reference cycles. After it, what was made meanwhile joins the
+    oldest generation without being walked (freeze/unfreeze): no young collection walks
+    the world's tables, and the oldest one meets few tracked objects (as_rows)."""
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        gc.freeze()
+        gc.unfreeze()
+        if was:
+            gc.enable()
 
 
 def _train_one(run, b, tables: _Tables, done_eps, progress, should_stop) -> None:
@@ -136,13 +184,13 @@ def _train_one(run, b, tables: _Tables, done_eps, progress, should_stop) -> None
                                 np.array([eps]), ctx)
         return int(a[0]), fired is not None and bool(fired[0])
 
-    Qb = run.Q[b].tolist()
+    Qb = as_list(run.Q[b])
     prev = run.Q[b].copy()  # Q after the last ε = 0 episode, for d1 (Eq. 6)
     dirty: set[int] = set()
     d1 = run.d1[b]
     n_evals = 0
     alpha = float(spec.alpha)
-    eps_row = run.eps_tab[b].tolist()
+    eps_row = as_list(run.eps_tab[b])
     rng = run.rng_u[b]
     chunk = 1024  # uniforms per refill; the stream is the same whatever the chunk
     U, ptr = [], 0
@@ -219,7 +267,7 @@ def _train_one(run, b, tables: _Tables, done_eps, progress, should_stop) -> None
             esc_out.append((n_det, added))
         if (episode + 1) % eval_every == 0:  # d1 (Eq. 6) over the rows changed since
             rows = np.array(sorted(dirty), np.int64)
-            q = np.array([Qb[i] for i in rows.tolist()], float).reshape(-1, A)
+            q = np.array([Qb[i] for i in as_list(rows)], float).reshape(-1, A)
             if n_evals > 0:
                 d1.append(float(np.abs(q - prev.take(rows, 0)).sum() / (S * A)))
             prev[rows] = q
@@ -231,7 +279,9 @@ def _train_one(run, b, tables: _Tables, done_eps, progress, should_stop) -> None
             progress(done_eps[0], run.total_eps)
         if should_stop is not None and should_stop():
             raise KeyboardInterrupt
-    run.Q[b] = np.array(Qb)
+    rows = max(1, PIECE // A)
+    for i in range(0, S, rows):  # a block at a time, as as_list
+        run.Q[b, i:i + rows] = Qb[i:i + rows]
     if rows_out:
         run.records[b, :len(rows_out)] = np.array(rows_out)
     if esc_out:

@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from . import to_csv, to_mlflow, to_tensorboard, to_wandb  # noqa: F401 — they register
-from .registry import BACKENDS, backend, check_config
+from .registry import BACKENDS, backend, check_config, probe_config
 from .record import JobContext, JobRecord, describe, record_of
 
 
@@ -58,4 +58,4 @@ def log_job(cfg: Any, run: Any, job_dir: Path, *, console=None, err_console=None
 
 
 __all__ = ["BACKENDS", "JobContext", "JobRecord", "backend", "check_config", "describe",
-           "log_job", "record_of"]
+           "log_job", "probe_config", "record_of"]

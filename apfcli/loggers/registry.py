@@ -27,18 +27,38 @@ class Backend:
     write: Callable[[Any, Any], str]  # (JobRecord, options) -> where the job was logged
     requires: tuple[str, ...] = ()  # importable names the backend needs
     extra: str | None = None  # the pip extra that installs them
+    # options -> what is wrong with where it logs ("<key>: <what>") or None, in seconds
+    probe: Callable[[Any], str | None] | None = None
 
 
 BACKENDS: dict[str, Backend] = {}
 
 
 def backend(name: str, options: type, *, requires: tuple[str, ...] = (),
-            extra: str | None = None) -> Callable:
+            extra: str | None = None, probe: Callable | None = None) -> Callable:
     """Register a writer as the logger `name` (selected as `logger=<name>`)."""
     def deco(fn: Callable) -> Callable:
-        BACKENDS[name] = Backend(name, options, fn, tuple(requires), extra)
+        BACKENDS[name] = Backend(name, options, fn, tuple(requires), extra, probe)
         return fn
     return deco
+
+
+_PROBED: dict[tuple[str, str], str | None] = {}  # (logger, its options) -> its probe's answer
+
+
+def probe_config(node: Any) -> None:
+    """ConfigError if a chosen logger's store cannot be used (a tracking server that
+    cannot be reached, a store that cannot be written): checked before a job runs, in
+    seconds, once per store and process."""
+    for name, opts in check_config(node).items():
+        b = BACKENDS[name]
+        if b.probe is None:
+            continue
+        key = (name, repr(opts))
+        if key not in _PROBED:
+            _PROBED[key] = b.probe(opts)
+        if _PROBED[key]:
+            raise ConfigError(f"{_PROBED[key]} (logger={name}; nothing was run)")
 
 
 _CONVERT = re.compile(r"Value '(.*)' of type '\w+' could not be converted to (\w+)")

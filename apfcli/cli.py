@@ -78,6 +78,31 @@ def _remove_if_only_hydra(outdir: Path) -> None:
                 break
 
 
+def _hydra_writes(run):
+    """run() — Hydra's run or multirun — with an OSError that Hydra itself met while it
+    wrote (a job's directory and its .hydra/, a sweep's multirun.yaml: outside any job, so
+    no job can report it) as one line and exit status 2: a full disk, a read-only or
+    vanished folder. Hydra writes those files in place: the torn one is removed, and a job
+    directory that held nothing else; the locks are let go."""
+    from . import lock
+
+    try:
+        return run()
+    except OSError as e:
+        import contextlib
+
+        lock.release_all()
+        where = Path(e.filename) if e.filename else None
+        if where is not None and (where.parent.name == ".hydra" or where.name == "multirun.yaml"):
+            with contextlib.suppress(OSError):
+                where.unlink()
+            job = where.parent.parent if where.parent.name == ".hydra" else where.parent
+            _remove_if_only_hydra(job)
+            where = job
+        key = "hydra.sweep.dir" if Stop.sweep_dir is not None else "hydra.run.dir"
+        fail(lock.location_error(key, where or Path.cwd(), e))
+
+
 # --------------------------------------------------------------------------- interrupts
 
 def _job_label() -> str:
@@ -162,6 +187,9 @@ def _run_held(cfg: DictConfig, trained: Optional[Run], outdir: Path, show):
         try:
             validate(cfg)
             rows = map_rows(cfg)[0]
+            from .loggers import probe_config
+
+            probe_config(cfg.get("logger"))  # once per store (the guard probed the first)
         except ConfigError as e:  # preflight checked it: a sweeper's own value, or a race
             lock.release(outdir)
             _remove_if_only_hydra(outdir)
@@ -208,17 +236,20 @@ def _run_held(cfg: DictConfig, trained: Optional[Run], outdir: Path, show):
         from rich.markup import escape
 
         signals.stopping()  # further signals are recorded: the note and the exit go on
-        note = write_interrupted(outdir, {
-            "reason": Stop.name(), "stage": state["stage"],
-            "episodes_done": state["episodes_done"], "episodes_total": total,
-            "seconds": round(time.time() - t0, 3), "config": to_plain(cfg)})
+        try:
+            note = "see " + str(write_interrupted(outdir, {
+                "reason": Stop.name(), "stage": state["stage"],
+                "episodes_done": state["episodes_done"], "episodes_total": total,
+                "seconds": round(time.time() - t0, 3), "config": to_plain(cfg)}))
+        except OSError as e:  # a full disk: the note is lost, the interrupt is not
+            note = f"and {outdir}/interrupted.json could not be written ({e.strerror})"
         lock.release(outdir)
         how_far = (f"after {state['episodes_done']:,} of {total:,} episodes"
                    if state["stage"] == "training" else f"while {state['stage']}")
         hint = (f"; finish the sweep with resume=true hydra.sweep.dir={outdir.parent}"
                 if is_multirun() else "")
         _err().print(f"[bold yellow]apf: interrupted ({Stop.name()})[/] " + escape(
-                     f"{how_far} in {_job_label()}: no summary.json, see {note}{hint}"),
+                     f"{how_far} in {_job_label()}: no summary.json, {note}{hint}"),
                      soft_wrap=True)
         Stop.reported = True
         raise SystemExit(Stop.exit_status()) from None
@@ -257,7 +288,7 @@ def main() -> None:
             from . import run, rundir  # noqa: F401
             from .ui import job  # noqa: F401
 
-            launch(checked, _hydra_main.__wrapped__)
+            launch(checked, _hydra_main.__wrapped__, around=_hydra_writes)
         else:
             _hydra_main()
     except KeyboardInterrupt:  # outside a job (a job reports and exits itself)

@@ -17,6 +17,7 @@ import contextlib
 import errno
 import json
 import os
+import re
 import socket
 import sys
 import time
@@ -25,6 +26,10 @@ from typing import Any
 
 LOCK = ".apf.lock"
 _NO_FLOCK = (errno.ENOLCK, errno.EOPNOTSUPP, errno.ENOSYS, errno.EINVAL)
+# apfcli/atomic.py's temporary names: .<name>.<pid>.<8 hex>.tmp (or .<stem>...<.suffix>.tmp)
+_TEMP = re.compile(r"^\.(.+)\.\d+\.[0-9a-f]{8}(\.[A-Za-z0-9]{1,8})?\.tmp$")
+_FULL = {errno.ENOSPC: "no space left on the device", errno.EDQUOT: "no space left (disk quota "
+         "exceeded)", errno.EROFS: "read-only file system"}
 
 
 class Busy(Exception):
@@ -61,10 +66,45 @@ def _info() -> dict[str, Any]:
 
 def location_error(key: str, path: Path, e: OSError) -> str:
     """The one line for an output location that cannot be used (read-only, inside a
-    file, full, beyond a file size limit)."""
-    why = e.strerror or type(e).__name__
-    where = f" ({e.filename})" if e.filename and str(e.filename) != str(path) else ""
+    file, full, beyond a file size limit, a name too long): the file it was writing is
+    named by its real name, not its temporary one."""
+    if e.errno in (errno.EEXIST, errno.ENOTDIR):
+        problem = directory_problem(Path(e.filename or path))
+        if problem:
+            return f"{key}: cannot write to {path}: {problem}"
+    why = _FULL.get(e.errno) or e.strerror or type(e).__name__
+    name = e.filename
+    if name:
+        m = _TEMP.match(Path(name).name)
+        if m:
+            name = Path(name).with_name(m.group(1) + (m.group(2) or ""))
+    where = f" ({name})" if name and str(name) != str(path) else ""
     return f"{key}: cannot write to {path}: {why}{where}"
+
+
+def directory_problem(path: Path) -> str | None:
+    """Why `path` cannot be a directory — "it is a file, not a directory", "<a folder
+    above it> is a file", a name longer than its file system allows; None if nothing
+    says so before it is made."""
+    p = Path(os.path.abspath(path))
+    for d in (p, *p.parents):
+        if not os.path.exists(d):
+            continue
+        if not os.path.isdir(d):
+            what = "a file" if os.path.isfile(d) else "not a directory"
+            if d != p:
+                return f"{d} is {what}"
+            return "it is a file, not a directory" if os.path.isfile(d) else f"it is {what}"
+        try:
+            longest = os.pathconf(d, "PC_NAME_MAX")
+        except (OSError, ValueError):
+            return None
+        for name in p.relative_to(d).parts:
+            if len(os.fsencode(name)) > longest:
+                return (f"File name too long: {name[:24]}... has {len(os.fsencode(name))} "
+                        f"bytes, its file system allows {longest}")
+        return None
+    return None
 
 
 def read_holder(outdir: Path) -> dict[str, Any]:
@@ -103,8 +143,10 @@ def acquire(outdir: Path) -> bool:
     path = outdir / LOCK
     while True:
         fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644)
+        taken = False
         try:
             flocked = _flock(fd, outdir)
+            taken = True
             try:
                 same = os.path.samestat(os.fstat(fd), os.stat(path))
             except FileNotFoundError:  # its holder removed it as we opened it
@@ -115,6 +157,10 @@ def acquire(outdir: Path) -> bool:
             os.ftruncate(fd, 0)
             os.pwrite(fd, (json.dumps(_info()) + "\n").encode(), 0)
         except BaseException:
+            if taken:  # our lock file, but it could not be written (a full disk): no stale lock
+                with contextlib.suppress(OSError):
+                    if os.path.samestat(os.fstat(fd), os.stat(path)):
+                        os.unlink(path)
             os.close(fd)
             raise
         _HELD[key] = _Held(path, fd, flocked)
@@ -178,4 +224,4 @@ def stale(outdir: Path) -> bool:
 
 
 __all__ = ["LOCK", "Busy", "acquire", "release", "release_all", "held", "read_holder",
-           "describe", "stale", "location_error", "held_dirs"]
+           "describe", "stale", "location_error", "directory_problem", "held_dirs"]

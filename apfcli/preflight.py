@@ -103,6 +103,20 @@ def hydra_error_line(ex: BaseException) -> str:
     return msg
 
 
+def check_job_dir(cfg, multirun: bool) -> None:
+    """A job's directory (hydra.run.dir, or hydra.sweep.dir/subdir) can be made: not a
+    file, not inside one, no name too long (apfcli/lock.py); else ConfigError. Hydra
+    makes it before any of apf's code runs in the job."""
+    from .lock import directory_problem
+
+    h = cfg.hydra
+    key, d = (("hydra.sweep.dir", os.path.join(str(h.sweep.dir), str(h.sweep.subdir)))
+              if multirun else ("hydra.run.dir", str(h.run.dir)))
+    problem = directory_problem(d)
+    if problem:
+        raise ConfigError(f"{key}: cannot write to {os.path.abspath(d)}: {problem}")
+
+
 def _job_label(job: list[str], swept: set[str]) -> str:
     shown = [o for o in job if o.split("=", 1)[0] in swept] or job
     return " ".join(shown)
@@ -170,6 +184,7 @@ def check(argv: list[str]) -> Checked:
             HydraConfig.instance().set_config(cfg)
             check_dicts(cfg, overrides)
             validate(cfg)
+            check_job_dir(cfg, multirun=False)
         else:
             cfg = _check_sweep(hydra, name, overrides)
         # Hydra itself warns and switches a config that sets hydra.mode=RUN to a sweep
@@ -188,9 +203,11 @@ def check(argv: list[str]) -> Checked:
             GlobalHydra.instance().clear()
 
 
-def launch(checked: Checked, task_function: Callable) -> None:
+def launch(checked: Checked, task_function: Callable,
+           around: Callable[[Callable[[], Any]], Any] = lambda run: run()) -> None:
     """Run a runnable Checked as Hydra's @hydra.main would (`_run_hydra` after `get_mode`),
-    with the config `check` composed: one composition instead of three."""
+    with the config `check` composed: one composition instead of three. `around(run)`
+    runs Hydra's run or multirun (apfcli/cli.py: what Hydra itself fails to write)."""
     from hydra._internal.utils import run_and_report
     from hydra.core.global_hydra import GlobalHydra
     from hydra.types import RunMode
@@ -208,12 +225,13 @@ def launch(checked: Checked, task_function: Callable) -> None:
             mode = cfg.hydra.mode
         _reuse(hydra.config_loader, cfg, checked.config_name, overrides)
         if mode == RunMode.RUN:
-            run_and_report(lambda: hydra.run(config_name=checked.config_name,
-                                             task_function=task_function, overrides=overrides))
+            run_and_report(lambda: around(lambda: hydra.run(
+                config_name=checked.config_name, task_function=task_function,
+                overrides=overrides)))
         else:
-            run_and_report(lambda: hydra.multirun(config_name=checked.config_name,
-                                                  task_function=task_function,
-                                                  overrides=overrides))
+            run_and_report(lambda: around(lambda: hydra.multirun(
+                config_name=checked.config_name, task_function=task_function,
+                overrides=overrides)))
     finally:
         GlobalHydra.instance().clear()
 
@@ -281,6 +299,7 @@ def _check_sweep(hydra, name: str, overrides: list[str]) -> Any:
             HydraConfig.instance().set_config(cfg)
             check_dicts(cfg, task + list(job))
             validate(cfg)
+            check_job_dir(cfg, multirun=True)
         except Exception as ex:
             if os.environ.get("HYDRA_FULL_ERROR") == "1":
                 raise

@@ -137,12 +137,14 @@ def note_stopped_jobs() -> list[Path]:
     with holding():
         for d in lock.held_dirs():
             if not (d / SUMMARY).exists() and not (d / INTERRUPTED).exists():
-                out.append(write_interrupted(d, {"reason": Stop.name(),
-                                                 "stage": "starting the job"}))
+                with contextlib.suppress(OSError):  # a full disk: no note, the exit goes on
+                    out.append(write_interrupted(d, {"reason": Stop.name(),
+                                                     "stage": "starting the job"}))
             lock.release(d)
         if Stop.sweep_dir is not None:
-            out += notes(Stop.sweep_dir, {"reason": Stop.name(),
-                                          "stage": "stopped with its sweep (its worker ended)"})
+            with contextlib.suppress(OSError):
+                out += notes(Stop.sweep_dir, {"reason": Stop.name(),
+                                              "stage": "stopped with its sweep (its worker ended)"})
     return out
 
 

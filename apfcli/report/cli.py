@@ -102,6 +102,12 @@ def main(argv: Optional[Sequence[str]] = None) -> None:
     except RuntimeError as e:
         print(f"{PROG}: error: {e}", file=sys.stderr)
         sys.exit(1)
+    except OSError as e:  # what it writes besides --out (--thesis, --reproduce, figures)
+        from ..lock import location_error
+
+        where = e.filename or "the output"
+        print(f"{PROG}: error: {location_error('output', where, e)}", file=sys.stderr)
+        sys.exit(2)
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr)
         sys.exit(130)

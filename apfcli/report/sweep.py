@@ -8,10 +8,15 @@ the tidy tables `results.parquet` and `episodes.parquet` (apfcli/report/tidy.py)
 """
 from __future__ import annotations
 
+import contextlib
+import os
+import secrets
+import shutil
 from datetime import datetime
 from pathlib import Path
 from typing import Any, Optional, Sequence
 
+from ..lock import location_error
 from .charts import fig_paths
 from .jobs import PROG, Job, ReportError, fmt_value, job_label, level_label, load_jobs, swept_keys
 from .numbers import CI_NOTE
@@ -67,12 +72,40 @@ def build_report(jobs: Sequence[Job], out: Path, sources: Sequence[Path | str]) 
 
 def report(dirs: Sequence[Path | str], out: Optional[Path | str] = None, *, console=None,
            quiet: bool = False) -> dict[str, Any]:
-    """Load the jobs of `dirs`, write the report into `out` (default dirs[0]), print it."""
+    """Load the jobs of `dirs`, write the report into `out` (default dirs[0]), print it.
+
+    The report is written whole or not at all: into a temporary folder inside OUT, then
+    moved into place (no space is needed for that). An OUT that cannot be written — a
+    file, inside a file, read-only, full, a name too long — is a ReportError naming it,
+    and nothing is left of the attempt (not even the folders it made)."""
     jobs = load_jobs(dirs, quiet=quiet)
+    key = "--out" if out is not None else "DIR"
     out = Path(out) if out is not None else Path(dirs[0])
-    if out.exists() and not out.is_dir():
-        raise ReportError(f"{out}: --out must be a directory")
-    res = build_report(jobs, out, dirs)
+    stage = out / f".apf-report.{os.getpid()}.{secrets.token_hex(4)}.tmp"
+    made: list[Path] = []
+    try:
+        if out.exists() and not out.is_dir():
+            raise ReportError(f"{out}: --out must be a directory")
+        made = [d for d in (out, *out.parents) if not d.exists()]
+        out.mkdir(parents=True, exist_ok=True)
+        stage.mkdir()
+        res = build_report(jobs, stage, dirs)
+        _publish(stage, out)
+    except OSError as e:
+        shutil.rmtree(stage, ignore_errors=True)
+        for d in made:  # innermost first
+            with contextlib.suppress(OSError):
+                d.rmdir()
+        name = str(e.filename or "")
+        for tmp in (str(stage.absolute()), str(stage)):  # the file by the name it would have
+            name = name.replace(tmp, str(out.absolute() if tmp.startswith("/") else out))
+        e = OSError(e.errno, e.strerror, name or None)
+        raise ReportError(location_error(key, out, e)) from None
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
+    moved = lambda p: out / Path(p).relative_to(stage)  # noqa: E731
+    res = {**res, "out": out, "tidy": [moved(p) for p in res["tidy"]],
+           "figures": [moved(p) for p in res["figures"]]}
     if console is not None:
         for s in res["sections"]:
             for t in s.console:
@@ -84,3 +117,20 @@ def report(dirs: Sequence[Path | str], out: Optional[Path | str] = None, *, cons
                       f"{', '.join(map(str, res['tidy']))} and "
                       f"{len(res['figures'])} figure(s) in {out / FIGDIR}", highlight=False)
     return res
+
+
+# what a report owns in OUT: replaced by the new report's, or removed if it has none
+OWNED = ("report.md", "table.csv", "results.parquet", "results.csv", "episodes.parquet",
+         "episodes.csv")
+
+
+def _publish(stage: Path, out: Path) -> None:
+    """Move the report written in `stage` into `out`, file by file (renames), and remove
+    what an earlier report left that this one did not write."""
+    new = {p.relative_to(stage) for p in stage.rglob("*") if p.is_file()}
+    old = {Path(n) for n in OWNED} | {p.relative_to(out) for p in (out / FIGDIR).glob("*.png")}
+    (out / FIGDIR).mkdir(exist_ok=True)
+    for rel in sorted(new):
+        os.replace(stage / rel, out / rel)
+    for rel in old - new:
+        (out / rel).unlink(missing_ok=True)

@@ -27,6 +27,8 @@ info["intervened"] (or it) when the layer acted, as the trainer counts intervent
 """
 from __future__ import annotations
 
+import math
+import numbers
 import operator
 from types import SimpleNamespace
 from typing import Optional
@@ -41,6 +43,22 @@ from ..learn.spec import PARAMS, AgentSpec
 from ..world import N_ACTIONS
 
 _ONE = np.zeros(1, np.int64)  # the one agent's id in its Belief
+FLOAT_SAFE = 1e300  # as apfcli/limits.py: sums of float64 values above this can overflow
+
+
+def check_param(name: str, value, *, low: Optional[float] = None,
+                infinite: bool = False) -> float:
+    """`value` as a float, or a ValueError naming the parameter (Gymnasium's convention):
+    a real number — not a bool, a string or NaN — finite unless `infinite`, and >= `low`
+    (docs/model.md §9: the checks `apf` makes of the same keys)."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ValueError(f"{name} must be a real number, got {value!r}")
+    v = float(value)
+    if math.isnan(v) or (math.isinf(v) and not infinite):
+        raise ValueError(f"{name} must be a {'' if infinite else 'finite '}number, got {value!r}")
+    if low is not None and v < low:
+        raise ValueError(f"{name} must be >= {low:g}, got {value!r}")
+    return v
 
 
 class Knowledge(gym.Wrapper, gym.utils.RecordConstructorArgs):
@@ -110,6 +128,8 @@ class AgentLayer(gym.Wrapper, gym.utils.RecordConstructorArgs):
         k = find_knowledge(env)
         if k is None:
             env = k = Knowledge(env)
+        for n, v in params.items():  # each layer checks its own ranges first
+            check_param(n, v, infinite=True)
         gym.utils.RecordConstructorArgs.__init__(self, **params)
         gym.Wrapper.__init__(self, env)
         self.knowledge = k
@@ -137,6 +157,8 @@ class PotentialAction(AgentLayer):
     action replaces the agent's. info["intervened"] says it did, info["action"] what ran."""
 
     def __init__(self, env: gym.Env, kappa: float = 15.0):
+        # κ = inf: the potential action never overrides, as `apf kappa=inf`
+        kappa = check_param("kappa", kappa, low=0.0, infinite=True)
         super().__init__(env, kappa=kappa)
         self.kappa = float(kappa)
 
@@ -176,6 +198,9 @@ class Shield(AgentLayer):
     info["intervened"]: the mask in force removed an action (the trainer's count)."""
 
     def __init__(self, env: gym.Env, cutoff: float = -10.0, enforce: bool = True):
+        cutoff = check_param("cutoff", cutoff)
+        if not isinstance(enforce, (bool, np.bool_)):
+            raise ValueError(f"enforce must be True or False, got {enforce!r}")
         super().__init__(env, cutoff=cutoff)
         self._saved_kwargs["enforce"] = enforce
         self.cutoff, self.enforce = float(cutoff), bool(enforce)
@@ -228,6 +253,12 @@ class PotentialShaping(AgentLayer):
     move was chosen. info["reward_env"] keeps r, info["shaping"] F."""
 
     def __init__(self, env: gym.Env, q: float = 40.0):
+        q = check_param("q", q)
+        table = env.unwrapped.belief_kw["table"]  # F = γ·q·P(s') − q·P(s): |F| <= 2|q|·max|P|
+        bound = 2 * max((abs(float(v)) for v in table.values()), default=0.0)
+        if abs(q) * bound > FLOAT_SAFE:
+            raise ValueError(f"q is too large: the shaping reward q·P reaches beyond float64's "
+                             f"safe range ({FLOAT_SAFE:g}), got {q!r}")
         super().__init__(env, q=q)
         self.q = float(q)
         self._shaping: dict = {}  # F by (belief version, cell, next cell, discount, goal)
@@ -251,4 +282,4 @@ class PotentialShaping(AgentLayer):
 
 
 __all__ = ["Knowledge", "AgentLayer", "PotentialAction", "Shield", "PotentialShaping",
-           "find_knowledge"]
+           "find_knowledge", "check_param"]

@@ -41,6 +41,7 @@ EXAMPLES = [
     "level=[1,2]",
     "potential.table={0:-10,2:-3}",
     "setup=1 setup.path=my_map.txt",
+    "hydra.run.dir=/dev/null/run",
 ]
 
 

@@ -241,7 +241,7 @@ def test_an_unusable_output_location_is_one_line_and_exit_2(tmp_path, capsys):
         lines = capsys.readouterr().err.strip().splitlines()
         assert len(lines) == 1 and lines[0].startswith(f"apf: error: hydra.{key}.dir: cannot "
                                                        "write to"), lines
-        assert "Not a directory" in lines[0] or "File exists" in lines[0]
+        assert lines[0].endswith(f"{tmp_path / 'file' / 'out'}: {tmp_path / 'file'} is a file")
     e = OSError(errno.EFBIG, os.strerror(errno.EFBIG), str(tmp_path / "x.npz"))
     assert lock.location_error("hydra.run.dir", tmp_path, e) == \
         f"hydra.run.dir: cannot write to {tmp_path}: File too large ({tmp_path / 'x.npz'})"

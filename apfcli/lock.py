@@ -69,7 +69,11 @@ def location_error(key: str, path: Path, e: OSError) -> str:
     file, full, beyond a file size limit, a name too long): the file it was writing is
     named by its real name, not its temporary one."""
     if e.errno in (errno.EEXIST, errno.ENOTDIR):
-        problem = directory_problem(Path(e.filename or path))
+        problem = directory_problem(Path(path))
+        if not problem and e.filename:
+            problem = directory_problem(Path(e.filename))
+            if problem and problem.startswith("it is"):
+                problem = f"{e.filename}{problem[2:]}"
         if problem:
             return f"{key}: cannot write to {path}: {problem}"
     why = _FULL.get(e.errno) or e.strerror or type(e).__name__

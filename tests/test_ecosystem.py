@@ -246,6 +246,10 @@ def test_optuna_sweep_and_pareto_cli(tmp_path, basic_sweep, capsys):
     assert pareto_main([str(sweep), str(basic_sweep), "--out", str(out)]) == 0
     assert out.stat().st_size > 0
     assert "tuner: 4 complete jobs" in capsys.readouterr().out
+    # --out under a file: one line, exit status 2 (it was a traceback)
+    assert pareto_main([str(sweep), str(basic_sweep), "--out", str(out / "x.png")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == f"apf-pareto: error: --out: cannot write to {out / 'x.png'}: {out} is a file", err
 
 
 # --------------------------------------------------------------------------- Pareto

@@ -238,6 +238,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (FileNotFoundError, ValueError) as e:
         print(f"apf-pareto: error: {e}", file=sys.stderr)
         return 2
+    except OSError as e:  # --out under a file, read-only, full, a name too long
+        from ..lock import location_error
+
+        print(f"apf-pareto: error: {location_error('--out', out, e)}", file=sys.stderr)
+        return 2
     for name in ("tuner", "grid"):
         sp = r[name]
         print(f"{name}: {len(sp)} complete jobs in {sp.directory}, {int(sp.front.sum())} on its front")

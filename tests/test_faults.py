@@ -249,7 +249,7 @@ def test_an_unusable_mlflow_store_is_one_line_in_seconds(tmp_path, store, reques
             tmp_path, timeout=120)
     took = time.monotonic() - t0
     assert p.returncode == 2, p.stderr
-    line = one_line(p, f"apf: error: logger.mlflow.tracking_uri: ")
+    line = one_line(p, "apf: error: logger.mlflow.tracking_uri: ")
     assert line.endswith("(logger=mlflow; nothing was run)"), line
     assert files(tmp_path) == before
     assert took < 60, took  # MLflow's own retries took 105 s (sqlite) and 248 s (HTTP)

@@ -281,6 +281,18 @@ def test_a_signal_is_answered_within_a_fraction_of_a_second_on_a_large_map(tmp_p
     assert len(ticks) > 50 and gaps.max() < 0.25, sorted(gaps)[-5:]  # it was 0.4 s (1.8 at vmax=10)
 
 
+def test_training_leaves_the_garbage_collector_on_also_when_stopped():
+    import gc
+
+    from apfcli import train
+
+    train(episodes=3, progress=False)
+    assert gc.isenabled()
+    with pytest.raises(KeyboardInterrupt):
+        train(episodes=30, progress=False, should_stop=lambda: True)
+    assert gc.isenabled()
+
+
 # --------------------------------------------------------------------------- Gymnasium
 
 def _env():

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import contextlib
 import gc
+import threading
 import weakref
 
 import numpy as np
@@ -127,6 +128,9 @@ def train_each(run: Batch, progress=None, should_stop=None) -> None:
             _train_one(run, b, tables, done, progress, should_stop)
 
 
+_GC = {"depth": 0, "was": True, "lock": threading.Lock()}  # _no_gc_pauses, nested or in threads
+
+
 @contextlib.contextmanager
 def _no_gc_pauses():
     """Python's cyclic garbage collector off while the tables are built and the agents
@@ -134,16 +138,23 @@ def _no_gc_pauses():
     all is one C call of up to a second, in which a signal waits (apfcli/signals.py);
     nothing here makes reference cycles. After it, what was made meanwhile joins the
     oldest generation without being walked (freeze/unfreeze): no young collection walks
-    the world's tables, and the oldest one meets few tracked objects (as_rows)."""
-    was = gc.isenabled()
-    gc.disable()
+    the world's tables, and the oldest one meets few tracked objects (as_rows). The
+    collector is on again as before when the last such block (of any thread) ends."""
+    with _GC["lock"]:
+        if _GC["depth"] == 0:
+            _GC["was"] = gc.isenabled()
+            gc.disable()
+        _GC["depth"] += 1
     try:
         yield
     finally:
-        gc.freeze()
-        gc.unfreeze()
-        if was:
-            gc.enable()
+        with _GC["lock"]:
+            _GC["depth"] -= 1
+            if _GC["depth"] == 0:
+                gc.freeze()
+                gc.unfreeze()
+                if _GC["was"]:
+                    gc.enable()
 
 
 def _train_one(run, b, tables: _Tables, done_eps, progress, should_stop) -> None:

@@ -259,7 +259,8 @@ main()
      {"numpy", "rich", "apfcli.run", "apfcli.preflight", "hydra_plugins"}),  # no plugin scan
     ([*TINY, "progress=false"], {"numpy", "apfcli.run", "apfcli.ui.sweep"},
      {"matplotlib", "apfcli.report", "apfcli.figures", "apfcli.gym", "gymnasium", "optuna",
-      "submitit", "joblib", "hydra_plugins.apf_batched_launcher._core"}),
+      "submitit", "joblib", "hydra_plugins.apf_batched_launcher._core",
+      "hydra_plugins.apf_slurm_launcher._core"}),
 ])
 def test_start_up_loads_only_what_it_needs(tmp_path, args, needs, not_loaded):
     p = subprocess.run([sys.executable, "-c", WHAT_LOADS, *args, f"hydra.run.dir={tmp_path / 'r'}"],
@@ -272,20 +273,34 @@ def test_start_up_loads_only_what_it_needs(tmp_path, args, needs, not_loaded):
 
 # --------------------------------------------------------------------------- composed once
 
-def _main(monkeypatch, argv, env=None):
-    """apf's main() in this process, counting Hydra's compositions of the primary config."""
-    from hydra._internal.config_loader_impl import ConfigLoaderImpl
+def _main(monkeypatch, argv, env=None, sweep_calls=None):
+    """apf's main() in this process, counting Hydra's compositions of the primary config
+    (and, into `sweep_calls`, of sweep jobs): the config loader of every Hydra that
+    GlobalHydra is given counts them."""
+    from hydra.core.global_hydra import GlobalHydra
 
     from apfcli import cli
 
     calls = []
-    load = ConfigLoaderImpl.load_configuration
+    initialize = GlobalHydra.initialize
 
-    def counting(self, *a, **kw):
-        calls.append(list(kw.get("overrides", a[1] if len(a) > 1 else [])))
-        return load(self, *a, **kw)
+    def counting_initialize(self, hydra):
+        initialize(self, hydra)
+        loader = hydra.config_loader
+        load, load_sweep = loader.load_configuration, loader.load_sweep_config
 
-    monkeypatch.setattr(ConfigLoaderImpl, "load_configuration", counting)
+        def load_configuration(*a, **kw):
+            calls.append(list(kw.get("overrides", a[1] if len(a) > 1 else [])))
+            return load(*a, **kw)
+
+        def load_sweep_config(master_config, sweep_overrides):
+            if sweep_calls is not None:
+                sweep_calls.append(list(sweep_overrides))
+            return load_sweep(master_config, sweep_overrides)
+
+        loader.load_configuration, loader.load_sweep_config = load_configuration, load_sweep_config
+
+    monkeypatch.setattr(GlobalHydra, "initialize", counting_initialize)
     monkeypatch.setattr(sys, "argv", ["apf", *argv])
     for k, v in (env or {}).items():
         monkeypatch.setenv(k, v)
@@ -321,6 +336,115 @@ def test_a_sweeps_master_config_is_composed_once(tmp_path, monkeypatch):
     master = [c for c in calls if "kappa=1,2" in c]
     assert len(master) == 1  # Hydra alone: get_mode and multirun compose it again
     assert all((tmp_path / "s" / j / "summary.json").is_file() for j in ("0", "1"))
+
+
+def test_a_batched_sweep_composes_each_job_once(tmp_path, monkeypatch):
+    # the sweeper composes every job to check it; the batched launcher takes those
+    # compositions from apf's config loader (apfcli.preflight.KeepingLoader) instead of
+    # composing them again, and writes the same job files as Hydra's own way
+    monkeypatch.chdir(tmp_path)
+    args = ["-m", "kappa=1,2", "level='1','4'", *TINY, "progress=false", "quiet=true",
+            "hydra/launcher=batched", "hydra.launcher.n_jobs=1", "hydra.launcher.n_plot_jobs=1"]
+    jobs = []
+    _main(monkeypatch, [*args, f"hydra.sweep.dir={tmp_path / 'a'}"], sweep_calls=jobs)
+    jobs = [j for j in jobs if any(o.startswith("kappa=") for o in j)]  # not the check's
+    assert len(jobs) == 4 and len({tuple(j) for j in jobs}) == 4
+    alone = []  # Hydra's own way: the launcher composes each job again
+    _main(monkeypatch, [*args, f"hydra.sweep.dir={tmp_path / 'b'}"],
+          env={"APF_NO_PREFLIGHT": "1"}, sweep_calls=alone)
+    assert len(alone) == 8 and sorted(alone) == sorted(jobs + jobs)
+    for job in ("0", "3"):
+        for name in ("config.yaml", "hydra.yaml", "overrides.yaml"):
+            a, b = ((tmp_path / d / job / ".hydra" / name).read_text() for d in ("a", "b"))
+            assert a == b.replace(str(tmp_path / "b"), str(tmp_path / "a")), (job, name)
+
+
+def _boom(cfg):
+    raise RuntimeError(f"boom at kappa={cfg.kappa}")
+
+
+@pytest.mark.parametrize("argv", [["kappa=2"], ["-m", "kappa=2,3"]])
+def test_a_job_that_raises_is_reported_as_hydra_reports_it(tmp_path, monkeypatch, capsys, argv):
+    # launch runs the checked config as @hydra.main would: the traceback from the task
+    # function on, Hydra's hint, exit status 1 (a sweep: after every job ran)
+    from apfcli.config import register_configs
+    from apfcli.preflight import check, launch
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.delenv("HYDRA_FULL_ERROR", raising=False)
+    register_configs()
+    checked = check([*argv, *TINY, f"hydra.run.dir={tmp_path / 'r'}",
+                     f"hydra.sweep.dir={tmp_path / 's'}"])
+    assert checked.runnable
+    with pytest.raises(SystemExit) as e:
+        launch(checked, _boom)
+    assert e.value.code == 1
+    err = capsys.readouterr().err
+    frames = re.findall(r'File "[^"]*", line \d+, in (\w+)', err)
+    assert frames == ["_boom"], err
+    assert "RuntimeError: boom at kappa=2" in err and "HYDRA_FULL_ERROR=1" in err
+    if "-m" in argv:  # the basic launcher ran both jobs before the sweep failed
+        assert sorted(p.name for p in (tmp_path / "s").iterdir()) == ["0", "1", "multirun.yaml"]
+
+
+def test_the_checks_flags_are_hydras(monkeypatch):
+    # apfcli.preflight reads argv with its own copy of @hydra.main's flags (Hydra has no
+    # public parser): a Hydra release that adds or changes a flag fails here first
+    import argparse
+
+    from hydra._internal.utils import get_args_parser  # the test's reference only
+
+    from apfcli.preflight import args_parser
+
+    def flags(parser):
+        return {(tuple(sorted(a.option_strings)), a.dest, a.nargs, tuple(a.choices or ()),
+                 a.const if a.nargs == "?" else None)
+                for a in parser._actions if not isinstance(a, argparse._HelpAction)}
+
+    assert flags(args_parser()) == flags(get_args_parser())
+
+
+@pytest.mark.parametrize("overrides", [
+    [], ["kappa=1"], ["kappa=0,5,10", "level='1','4'"], ["seed=range(3)", "kappa=1", "kappa=2,3"],
+    ["+x=1,2", "~plots", "++tau=choice(1,5)", "q=[1,2]", "setup.rows=[a,'b c']"],
+])
+def test_the_jobs_of_a_basic_sweep_are_hydras(overrides):
+    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper  # the reference only
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    from apfcli.overrides import sweep_jobs
+
+    parsed = OverridesParser.create().parse_overrides(overrides)
+    assert sweep_jobs(parsed) == BasicSweeper.split_arguments(parsed, None)[0]
+
+
+@pytest.mark.parametrize("overrides", [
+    ["kappa=3", "potential.table={0:-8}", "seeds=2"], ["+extra.a=1", "++kappa=4", "~plots"],
+    ["nokey=1"], ["+kappa=1"], ["~nokey"], ["kappa=abc"],
+])
+def test_value_overrides_apply_as_hydra_applies_them(overrides):
+    import copy
+
+    from hydra import compose, initialize_config_module
+    from hydra._internal.config_loader_impl import ConfigLoaderImpl  # the reference only
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    from apfcli.config import register_configs
+    from apfcli.overrides import apply_values
+
+    register_configs()
+    with initialize_config_module("apfcli.conf", version_base="1.3"):
+        base = compose("config", return_hydra_config=True)
+    parsed = OverridesParser.create().parse_overrides(overrides)
+    ours, hydras = copy.deepcopy(base), copy.deepcopy(base)
+    try:
+        ConfigLoaderImpl._apply_overrides_to_config(parsed, hydras)
+    except Exception:
+        with pytest.raises(Exception):
+            apply_values(parsed, ours)
+    else:
+        apply_values(parsed, ours)
+        assert ours == hydras
 
 
 def test_two_commands_at_once_are_one_line_not_a_traceback():

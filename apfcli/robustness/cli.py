@@ -12,8 +12,10 @@ Bad input: one line, exit status 2, nothing written (docs/model.md §9).
 """
 from __future__ import annotations
 
+import contextlib
 import json
 import os
+import re
 import shutil
 import signal
 import sys
@@ -36,10 +38,15 @@ from ..config import ConfigError, to_plain
 from ..world.families import Family, member
 from . import figures, outputs
 from .plan import make_plan
-from .runner import MAPS, STUDY, done_maps, run_maps, shard_of, workers_of
+from .runner import STUDY, done_maps, run_maps, shard_of, workers_of
+from .store import checked_maps, inspect_out, own_files, prepare, read_study
 
 PROG = "apf-robustness"
 err_console = Console(stderr=True)
+# the most maps a study may plan: they are drawn (milliseconds each) and held before the
+# first trains; a larger study is several, each with its own map_seed
+MAX_MAPS = 10_000
+SEED_MAX = 2**63 - 1  # generator and training seeds: numpy's and JSON readers' int64
 
 
 @dataclass
@@ -71,24 +78,49 @@ def register() -> None:
 
 
 def fail(msg: str) -> None:
-    """One line on stderr, exit status 2."""
+    """One line on stderr, exit status 2 (a control character in the input shown escaped)."""
+    msg = "".join(c if c.isprintable() else repr(c)[1:-1] for c in msg)
     err_console.print(f"[bold red]{PROG}: error:[/] {escape(msg)}", highlight=False, soft_wrap=True)
     sys.exit(2)
 
 
 def check(cfg) -> Family:
     """The keys' ranges and the family itself; ConfigError names what is wrong."""
+    from omegaconf.errors import OmegaConfBaseException
+
+    for k in list(cfg.keys()):  # an interpolation that does not resolve: name its key
+        try:
+            v = cfg[k]
+            if OmegaConf.is_config(v):
+                OmegaConf.to_container(v, resolve=True)
+        except OmegaConfBaseException as e:
+            raise ConfigError(f"{k}: {str(getattr(e, 'msg', e)).strip().splitlines()[0]}") from None
     for k in ("maps", "seeds", "episodes", "shards"):
         if int(cfg[k]) < 1:
             raise ConfigError(f"{k}: must be >= 1, got {cfg[k]}")
     for k in ("seed", "map_seed", "workers"):
         if int(cfg[k]) < 0:
             raise ConfigError(f"{k}: must be >= 0, got {cfg[k]}")
+    for k in ("maps", "shards"):
+        if int(cfg[k]) > MAX_MAPS:
+            raise ConfigError(f"{k}: at most {MAX_MAPS} (maps are drawn before the first one "
+                              f"trains), got {cfg[k]}; study more maps as several studies with "
+                              "their own map_seed")
+    # the seeds a study uses: seed .. seed + seeds - 1, and map_seed on (repeats skipped)
+    for k, used in (("seed", int(cfg.seeds)), ("map_seed", 100 * int(cfg.maps))):
+        if int(cfg[k]) + used > SEED_MAX:
+            raise ConfigError(f"{k}: too large, got {cfg[k]}: the seeds it starts must stay "
+                              "below 2**63")
+    if int(cfg.workers) > 4 * (os.cpu_count() or 1) + 64:
+        raise ConfigError(f"workers: at most {4 * (os.cpu_count() or 1) + 64} processes "
+                          f"(0 = one per CPU), got {cfg.workers}")
     if cfg.shard is not None and not 0 <= int(cfg.shard) < int(cfg.shards):
         raise ConfigError(f"shard: must be in 0..{int(cfg.shards) - 1} (shards={cfg.shards}), got {cfg.shard}")
-    out = Path(str(cfg.out))
-    if out.exists() and not out.is_dir():
-        raise ConfigError(f"out: {out} is a file, not a directory")
+    from .store import out_problem
+
+    problem = out_problem(Path(str(cfg.out)))
+    if problem:
+        raise ConfigError(problem)
     return Family.of(to_plain(cfg.mapfamily) if isinstance(cfg.mapfamily, DictConfig) else cfg.mapfamily)
 
 
@@ -100,34 +132,35 @@ def settings_of(cfg) -> dict:
 
 def _own_files(out: Path) -> bool:
     """Does DIR hold only what a study (and Hydra's run of it) writes?"""
-    ours = {STUDY, MAPS, outputs.JSON, outputs.MARKDOWN, figures.GALLERY, figures.STATISTICS,
-            ".hydra", "shards"}
-    return all(p.name in ours or p.name.startswith(".") for p in out.iterdir())
+    return own_files(out)
 
 
 def prepare_dir(out: Path, plan, resume: bool, multirun: bool) -> dict[int, dict]:
     """Make DIR ready; the maps it already holds for this study (resume), else none."""
-    sig = plan.signature()
-    if out.is_dir() and (out / STUDY).exists():
-        try:
-            stored = json.loads((out / STUDY).read_text()).get("signature", {})
-        except (OSError, ValueError):
-            stored = {}
-        same = json.dumps(stored, sort_keys=True) == json.dumps(json.loads(json.dumps(sig)), sort_keys=True)
-        if resume or multirun:
-            if not same:
-                diff = [k for k in sig if json.dumps(stored.get(k), sort_keys=True)
-                        != json.dumps(json.loads(json.dumps(sig[k])), sort_keys=True)]
-                key = "resume" if resume else "out"
-                raise ConfigError(f"{key}: {out} holds a study of another "
-                                  f"{'/'.join(diff) or 'kind'}; give another out="
-                                  + (" or drop resume" if resume else ""))
-            return done_maps(out)
-        for p in (out / MAPS).glob("*.json"):
-            p.unlink()
-    elif out.is_dir() and not _own_files(out):
-        raise ConfigError(f"out: {out} exists and is not a robustness study; refusing to write into it")
-    return {}
+    done = inspect_out(out, plan, resume, multirun)
+    prepare(out, resume, multirun)
+    return done
+
+
+# what preflight planned and found in DIR, for the run that follows in this process (a
+# plan of the setup-1 family's 41 configs takes seconds to compose)
+_PLANNED: dict[str, Any] = {}
+
+
+def plan_of(cfg):
+    """The study's plan (ConfigError), composed once per process for the same settings and
+    thesis data."""
+    from . import plan as planning
+
+    thesis = planning.load_thesis()
+    key = json.dumps([to_plain_any(cfg.mapfamily), settings_of(cfg), to_plain_any(cfg.claims),
+                      thesis], sort_keys=True, default=str)
+    if _PLANNED.get("key") != key:
+        _PLANNED.clear()
+        plan = make_plan(to_plain(cfg.mapfamily), settings_of(cfg), to_plain_any(cfg.claims),
+                         thesis=thesis, extra=list(cfg.set))
+        _PLANNED.update(key=key, plan=plan)
+    return _PLANNED["plan"]
 
 
 def _fixed_map(fam: Family) -> str:
@@ -149,8 +182,8 @@ def _fixed_map(fam: Family) -> str:
 
 def aggregate(out: Path, plots: bool = True, wall: Optional[float] = None) -> dict:
     """robustness.json, ROBUSTNESS.md and the figures from DIR/study.json and DIR/maps/."""
-    study = json.loads((out / STUDY).read_text())
-    results = list(done_maps(out).values())
+    study = read_study(out)
+    results = list(checked_maps(out, claims=[c["id"] for c in study["claims"]]).values())
     meta = dict(study["meta"])
     if wall is not None:
         meta["wall_time_s"] = wall
@@ -167,7 +200,10 @@ class Aggregate(Callback):
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
         out = Path(str(config.out))
         if (out / STUDY).exists():
-            s = aggregate(out, plots=bool(config.plots))
+            try:
+                s = aggregate(out, plots=bool(config.plots))
+            except ConfigError as e:
+                fail(str(e))
             err_console.print(f"{PROG}: {s['maps_done']}/{s['maps_planned']} maps; wrote "
                               f"{out / outputs.MARKDOWN}", highlight=False)
 
@@ -188,8 +224,7 @@ def study(cfg: DictConfig) -> Optional[dict]:
     out = Path(str(cfg.out))
     try:
         fam = check(cfg)
-        plan = make_plan(to_plain(cfg.mapfamily), settings_of(cfg), to_plain_any(cfg.claims),
-                         extra=list(cfg.set))
+        plan = plan_of(cfg)
         done = prepare_dir(out, plan, bool(cfg.resume), multirun)
     except ConfigError as e:
         _clean(out)
@@ -212,7 +247,10 @@ def study(cfg: DictConfig) -> Optional[dict]:
             run_maps(plan, out, todo, workers, on_done=lambda r: bar.advance(task))
     except KeyboardInterrupt:  # what is done is kept, and summarised for a look
         if not multirun and done_maps(out):
-            aggregate(out, plots=False, wall=time.perf_counter() - t0)
+            try:
+                aggregate(out, plots=False, wall=time.perf_counter() - t0)
+            except ConfigError:
+                pass  # a map file that does not check: resume will say so
         raise
     if multirun:
         return None
@@ -236,12 +274,67 @@ def _clean(out: Path) -> None:
 
 @hydra.main(version_base="1.3", config_path="pkg://apfcli.conf", config_name="robustness")
 def _hydra_main(cfg: DictConfig):
-    return study(cfg)
+    try:
+        return study(cfg)
+    except ConfigError as e:  # found only late (a shard's job in another process)
+        fail(str(e))
+
+
+def _split(text: str) -> list[str]:
+    """Text split at its top-level commas (not inside brackets, braces or quotes)."""
+    items, depth, quote, cur = [], 0, "", ""
+    for ch in text:
+        if quote:
+            quote = "" if ch == quote else quote
+        elif ch in "'\"":
+            quote = ch
+        elif ch in "[{(":
+            depth += 1
+        elif ch in "]})":
+            depth -= 1
+        elif ch == "," and depth == 0:
+            items.append(cur)
+            cur = ""
+            continue
+        cur += ch
+    return [*items, cur]
+
+
+def _quoted(item: str) -> str:
+    item = item.strip()
+    if len(item) >= 2 and item[0] == item[-1] and item[0] in "'\"":
+        return item
+    return "'" + item.replace("\\", "\\\\").replace("'", "\\'") + "'"
+
+
+def set_arg(arg: str) -> str:
+    """`set=[max_steps=60,kappa=5]`, as the docs write it and as bash leaves
+    `set=['max_steps=60']`: Hydra's grammar takes no `=` inside an unquoted list item, so
+    each item is quoted for it (`set=['max_steps=60','kappa=5']`); `set=max_steps=60` is a
+    list of one. A form Hydra reads as a list already is left as it is."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    value = arg[len("set="):].strip()
+    try:
+        if isinstance(OverridesParser.create().parse_override(arg).value(), list):
+            return arg
+    except Exception:  # noqa: BLE001 — Hydra's parse error: quote the items below
+        pass
+    if value.startswith("[") and value.endswith("]"):
+        value = value[1:-1]
+    items = [i for i in _split(value) if i.strip()]
+    return "set=[" + ",".join(_quoted(i) for i in items) + "]"
 
 
 def _argv(argv: list[str]) -> list[str]:
-    """`family=X` is `mapfamily=X`; -m without shard= sweeps shard=range(shards)."""
+    """`family=X` is `mapfamily=X`; `set=[k=v,...]` is quoted for Hydra (set_arg); -m without
+    shard= sweeps shard=range(shards)."""
     out = ["mapfamily" + a[len("family"):] if a.startswith("family=") else a for a in argv]
+    # a family named by a number is still a name (Hydra reads `1` as an int, no group option)
+    out = [f"mapfamily='{a[10:]}'" if a.startswith("mapfamily=")
+           and re.fullmatch(r"[-+.\deE_]+|nan|inf|true|false|null", a[10:], re.I) else a
+           for a in out]
+    out = [set_arg(a) if a.startswith("set=") else a for a in out]
     if any(a in ("-m", "--multirun") for a in out) and not any(a.startswith("shard=") for a in out):
         n = next((a.split("=", 1)[1] for a in out if a.startswith("shards=")), None)
         if n is None:
@@ -251,6 +344,23 @@ def _argv(argv: list[str]) -> list[str]:
             fail(f"shards: must be an integer >= 1, got {n}")
         out.append(f"shard=range({int(n)})")
     return out
+
+
+def make_out(out: Path) -> None:
+    """DIR made now, once the study is accepted: a directory that cannot be made (a
+    read-only file system, /proc) is one line here, not Hydra's traceback; what this made
+    is taken away again if it fails."""
+    missing = [p for p in (out, *out.parents) if not p.exists()]
+    made = []
+    try:
+        for p in reversed(missing):
+            p.mkdir()
+            made.append(p)
+    except OSError as e:
+        for p in reversed(made):
+            with contextlib.suppress(OSError):
+                p.rmdir()
+        raise ConfigError(f"out: cannot make {out}: {e.strerror or e}") from None
 
 
 def preflight(argv: list[str]) -> None:
@@ -268,10 +378,23 @@ def preflight(argv: list[str]) -> None:
         return  # --help, --cfg, -c ...: Hydra's own
     try:
         parsed = OverridesParser.create().parse_overrides(overrides)
+        multirun = any(a in flags for a in argv)
+        for o in parsed:
+            if o.is_sweep_override() and not multirun:
+                raise ConfigError(f"{o.key_or_group}: several values need -m (--multirun) to "
+                                  "sweep, or key=[a,b] for a list")
+            if o.is_sweep_override() and o.key_or_group != "shard":
+                raise ConfigError(f"{o.key_or_group}: a multirun sweeps shard= only (its jobs "
+                                  "share one out=); run one study per value")
         fixed = [o.input_line for o in parsed if not o.is_sweep_override()]
         with initialize_config_module(config_module="apfcli.conf", version_base="1.3"):
             cfg = compose(config_name="robustness", overrides=fixed)
         check(cfg)
+        # the whole plan and DIR's state now, while nothing is written: Hydra writes
+        # DIR/.hydra (a multirun DIR/shards) before the study's own code runs
+        out = Path(str(cfg.out))
+        inspect_out(out, plan_of(cfg), bool(cfg.resume), multirun)
+        make_out(out)
     except ConfigError as e:
         fail(str(e))
     except Exception as ex:  # noqa: BLE001 — Hydra's and OmegaConf's own errors
@@ -293,14 +416,27 @@ def main() -> None:
     argv = _argv(sys.argv[1:])
     preflight(argv)
     sys.argv = [sys.argv[0], *argv]
-    signal.signal(signal.SIGTERM, lambda s, f: (_ for _ in ()).throw(KeyboardInterrupt()))
+    _SIGNAL.clear()
+    signal.signal(signal.SIGTERM, _stop)  # SIGINT: Python's own KeyboardInterrupt
     try:
         _hydra_main()
     except KeyboardInterrupt:
-        err_console.print(f"[bold yellow]{PROG}: interrupted[/]: the maps done so far are in "
-                          "DIR/maps/ (and summarised in DIR/robustness.json); rerun with "
-                          "resume=true to continue", highlight=False)
-        sys.exit(130)
+        sig = _SIGNAL[0] if _SIGNAL else signal.SIGINT
+        err_console.print(f"[bold yellow]{PROG}: interrupted ({signal.Signals(sig).name})[/]: "
+                          "the maps done so far are in DIR/maps/ (and summarised in "
+                          "DIR/robustness.json); rerun with resume=true to continue",
+                          highlight=False)
+        sys.exit(128 + sig)  # as apf: 130 for SIGINT, 143 for SIGTERM (apfcli/signals.py)
+
+
+_SIGNAL: list[int] = []  # the first SIGINT/SIGTERM this process got
+
+
+def _stop(signum, frame) -> None:
+    """SIGTERM: stop the study now (what is done is kept); the exit status says which."""
+    if not _SIGNAL:
+        _SIGNAL.append(signum)
+    raise KeyboardInterrupt
 
 
 if __name__ == "__main__":

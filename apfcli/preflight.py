@@ -94,6 +94,20 @@ def _group_exists(loader) -> Callable[[str], bool]:
     return lru_cache(maxsize=None)(lambda g: any(src.is_group(g) for src in sources))
 
 
+def check_job_dir(cfg, multirun: bool) -> None:
+    """A job's directory (hydra.run.dir, or hydra.sweep.dir/subdir) can be made: not a
+    file, not inside one, no name too long (apfcli/lock.py); else ConfigError. Hydra
+    makes it before any of apf's code runs in the job."""
+    from .lock import directory_problem
+
+    h = cfg.hydra
+    key, d = (("hydra.sweep.dir", os.path.join(str(h.sweep.dir), str(h.sweep.subdir)))
+              if multirun else ("hydra.run.dir", str(h.run.dir)))
+    problem = directory_problem(d)
+    if problem:
+        raise ConfigError(f"{key}: cannot write to {os.path.abspath(d)}: {problem}")
+
+
 def _job_label(job: list[str], swept: set[str]) -> str:
     shown = [o for o in job if o.split("=", 1)[0] in swept] or job
     return " ".join(shown)
@@ -173,6 +187,7 @@ def check(argv: list[str]) -> Checked:
             HydraConfig.instance().set_config(cfg)
             check_dicts(cfg, overrides)
             validate(cfg)
+            check_job_dir(cfg, multirun=False)
         else:
             cfg = _check_sweep(loader, name, composing, is_group)
         # Hydra itself warns and switches a config that sets hydra.mode=RUN to a sweep
@@ -192,9 +207,11 @@ def check(argv: list[str]) -> Checked:
             GlobalHydra.instance().clear()
 
 
-def launch(checked: Checked, task_function: Callable) -> None:
+def launch(checked: Checked, task_function: Callable,
+           around: Callable[[Callable[[], Any]], Any] = lambda run: run()) -> None:
     """Run a runnable Checked as `@hydra.main` would, with the config `check` composed:
-    one composition instead of three."""
+    one composition instead of three. `around(run)` runs Hydra's run or multirun
+    (apfcli/cli.py: what Hydra itself fails to write)."""
     from hydra.core.global_hydra import GlobalHydra
     from hydra.core.utils import configure_log, run_job
     from hydra.types import HydraContext, RunMode
@@ -230,7 +247,7 @@ def launch(checked: Checked, task_function: Callable) -> None:
                 sweeper.sweep(arguments=OmegaConf.to_container(cfg.hydra.overrides.task,
                                                                resolve=False))
                 callbacks.on_multirun_end(config=cfg, config_name=name)
-        _report(run)
+        _report(lambda: around(run))
     finally:
         GlobalHydra.instance().clear()
 
@@ -409,6 +426,7 @@ def _check_sweep(loader, name: str, overrides: list[str], is_group) -> Any:
             validate(cfg)
             if basic:
                 subs.append(_job_subdir(cfg, num, job, dirname_conf))
+            check_job_dir(cfg, multirun=True)
         except Exception as ex:
             if os.environ.get("HYDRA_FULL_ERROR") == "1":
                 raise

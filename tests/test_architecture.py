@@ -108,7 +108,7 @@ def test_the_cycle_finder_finds_a_cycle():
 LAYERS = ["apfcli.errors", "apfcli.world", "apfcli.agent", "apfcli.learn", "apfcli.measure",
           "apfcli.loggers", "apfcli.overrides", "apfcli.override_checks", "apfcli.limits",
           "apfcli.config", "apfcli.run", "apfcli.atomic", "apfcli.lock", "apfcli.rundir",
-          "apfcli.signals", "apfcli.figures", "apfcli.preflight", "apfcli.cli", "apfcli.guard",
+          "apfcli.signals", "apfcli.feed", "apfcli.figures", "apfcli.preflight", "apfcli.cli", "apfcli.guard",
           "apfcli.report", "apfcli.gym_registration", "apfcli.gym", "hydra_plugins",
           "apfcli.robustness"]
 LAYERS.insert(LAYERS.index("apfcli.cli"), "apfcli.ui")  # what the command line shows

@@ -112,33 +112,33 @@ def test_batched_sweep_equals_basic_sweep(basic):
     assert sorted(x[0] for x in lines) == [0, 1, 2, 3]
     assert job_returns(tmp, "batched") == job_returns(tmp, "basic")
     assert all(status == "COMPLETED" for _, status, _ in lines)
-    assert "group 1: setup 1 · level 1,4 · 4 jobs · 8 agents: 0/" in proc.stderr  # one batch
+    assert "pool: 8 agents of 4 jobs · 0 trained · 0 written: 0/" in proc.stderr  # one pool
     assert "sweep: 4 job(s), 4 complete" in proc.stdout  # the end-of-sweep table, as basic
 
 
 def test_small_batches_and_plot_pool_equal_basic(basic):
-    """max_agents splits the group into batches, trained in 2 processes; n_plot_jobs=2
+    """max_agents narrows the pool, two pool processes deal the queue; n_plot_jobs=2
     writes in 2 processes."""
     tmp, basic_sweep = basic
     sweep, proc = apf_multirun(tmp, "pool", "hydra/launcher=batched",
                                "hydra.launcher.max_agents=4", "hydra.launcher.n_jobs=2",
                                "hydra.launcher.n_plot_jobs=2", *GRID)
     assert proc.returncode == 0, proc.stderr
-    assert "8 agents in 2 batches" in proc.stderr
+    assert "one pool of 8 agents, 2 process(es), 2 writer(s)" in " ".join(proc.stderr.split())
     assert "not used" not in proc.stderr
     assert_same_jobs(basic_sweep, sweep)
     assert job_returns(tmp, "pool") == job_returns(tmp, "basic")
 
 
-def test_groups_split_on_shared_settings(tmp_path):
-    """Jobs that differ in a shared setting (max_steps, setup) train in separate batches."""
+def test_jobs_of_any_world_and_settings_share_one_pool(tmp_path):
+    """Jobs that differ in a shared setting (max_steps) or their world (setup) train in one
+    pool, with the basic launcher's outputs."""
     grid = ["setup=1,2", "max_steps=20,50", "level=3b", "tau=5,15", "episodes=20",
             "seeds=1", "plots=false"]
     a, pa = apf_multirun(tmp_path, "basic", *grid)
     b, pb = apf_multirun(tmp_path, "batched", "hydra/launcher=batched", *grid)
     assert pa.returncode == 0 and pb.returncode == 0, pb.stderr
-    assert "group 4: setup 2 · level 3b · 2 jobs · 2 agents" in pb.stderr
-    assert "group 5" not in pb.stderr
+    assert "one pool of 8 agents" in " ".join(pb.stderr.split())
     assert_same_jobs(a, b)
 
 
@@ -222,7 +222,7 @@ def test_resume_skips_complete_jobs(basic):
     (tmp / "resumed.jsonl").unlink()
     sweep, proc = apf_multirun(tmp, "resumed", "hydra/launcher=batched", *GRID, "resume=true")
     assert proc.returncode == 0, proc.stderr
-    assert "4 jobs, 0 group(s), 0 batch(es)" in " ".join(proc.stderr.split())
+    assert "4 jobs, one pool of 0 agents" in " ".join(proc.stderr.split())
     assert {j: (sweep / j / "summary.json").read_bytes() for j in job_dirs(sweep)} == before
     assert [s for _, s, _ in job_returns(tmp, "resumed")] == ["COMPLETED"] * 4
 

@@ -15,7 +15,7 @@ import yaml
 
 from apfcli.report.thesis.claims import CLAIMS, claim
 from apfcli.report.thesis.context import ThesisContext, Verdict, load_thesis
-from apfcli.robustness import cli, link, outputs, runner
+from apfcli.robustness import cli, link, outputs
 from apfcli.robustness.plan import make_plan
 from apfcli.robustness.runner import judge_map, train_map
 from apfcli.rundir import write_run
@@ -178,19 +178,6 @@ def test_the_thesis_report_links_each_family_study_once(study, tmp_path):
     page.write_text(f"x\n<!-- begin generated: {link.DOC_BLOCK} -->\n<!-- end generated -->\ny\n")
     link.main(["--doc", str(page), str(out)])
     assert f"| `{PLANTED}` |" in page.read_text() and page.read_text().endswith("y\n")
-
-
-def test_a_maps_agents_train_by_level_small_levels_in_per_agent_chunks():
-    from apfcli.learn import AgentSpec
-
-    few = [AgentSpec(seed=i, level="1") for i in range(12)]
-    assert runner.batches(few) == [list(range(8)), list(range(8, 12))]
-    assert runner.batches(few * 3) == [list(range(36))]
-    assert runner.batches([AgentSpec(seed=0, level="pbrs")] * 4) == [[0, 1, 2, 3]]
-    mixed = [AgentSpec(seed=i, level=lv) for i in range(40) for lv in ("3b", "1")]
-    cut = runner.batches(mixed)
-    assert sorted(i for b in cut for i in b) == list(range(80))
-    assert [len(b) for b in cut] == [40, 40] and {mixed[i].level for i in cut[0]} == {"3b"}
 
 
 def test_wilson_interval_and_classes():

@@ -1,16 +1,28 @@
-"""`make reproduce-thesis`: run every preset sweep, report each, then write REPORT.md."""
+"""`make reproduce-thesis`: run every preset sweep, report each, then write REPORT.md.
+
+With the batched launcher (the default where it is installed) every preset's sweep runs as
+its own `apf -m +experiment=NAME` — the same run directories, .hydra/ and multirun.yaml as
+ever — but none trains alone: all of them start at once, each sends its agents to this
+process (apfcli/feed.py: serve, the APF_POOL socket), which trains every agent of every
+preset in one training pool (an agent several presets share, such as Table 7.1's κ = 15 and
+the κ sweep's, once) and sends each sweep every job's results the moment they are done; the
+sweeps write their jobs while the pool trains on. Each sweep's report follows its sweep.
+"""
 from __future__ import annotations
 
+import contextlib
 import importlib
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
+import tempfile
 import time
 from datetime import datetime
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Optional, Sequence
 
 from .jobs import ReportError, warn
 from .render import write_text
@@ -48,7 +60,7 @@ def _clear_sweep(d: Path) -> None:
 
 
 def _start(name: str, base: list[str], root: Path, logs: Path, overrides: Sequence[str],
-           launcher: str):
+           launcher: str, env: Optional[dict] = None):
     cmd = base + ["-m", f"+experiment={name}", f"hydra.sweep.dir={root / name}",
                   "progress=false", *overrides]
     if launcher == "batched":
@@ -56,7 +68,16 @@ def _start(name: str, base: list[str], root: Path, logs: Path, overrides: Sequen
     log = open(logs / f"{name}.log", "w")
     log.write("$ " + " ".join(cmd) + "\n")
     log.flush()
-    return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT), time.perf_counter(), log
+    if env is None:
+        return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT), time.perf_counter(), log
+    # fed by this process's pool: its own session (a Ctrl-C here is passed on once, by the
+    # finally below), and SIGTERM when this process ends however it ends
+    from ..feed import die_with_parent
+
+    proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env={**os.environ, **env},
+                            start_new_session=True,
+                            preexec_fn=lambda: die_with_parent(signal.SIGTERM))
+    return proc, time.perf_counter(), log
 
 
 def preset_jobs(name: str) -> int:
@@ -97,11 +118,12 @@ def _report_one(d: Path) -> None:
 def reproduce(root: Path | str, *, overrides: Sequence[str] = (), parallel: int = 0,
               presets: Sequence[str] = PRESETS, console=None, launcher: str = "auto") -> Path:
     """Run every preset sweep into ROOT/<name> (`apf -m +experiment=NAME`, the batched
-    launcher if installed), report each (ROOT/<name>/report.md) as soon as it is done,
-    then ROOT/REPORT.md. `parallel` sweeps run at a time, the largest first; 0 = auto:
-    min(2, CPUs) (measured on 2 CPUs with the basic launcher: 619 s one at a time, 412 s two
-    at a time; with the batched one, one sweep's training leaves a CPU idle that the other's
-    start, training or figures use)."""
+    launcher if installed), report each (ROOT/<name>/report.md), then ROOT/REPORT.md.
+
+    With the batched launcher all sweeps start at once and every agent of every preset
+    trains in one pool of this process, in `parallel` pool processes (0 = one per CPU);
+    each job is written by its sweep as soon as its seeds are trained. With the basic
+    launcher `parallel` sweeps run at a time, the largest first (0: min(2, CPUs))."""
     t0 = time.perf_counter()
     root = Path(root)
     root.mkdir(parents=True, exist_ok=True)
@@ -111,47 +133,25 @@ def reproduce(root: Path | str, *, overrides: Sequence[str] = (), parallel: int 
         launcher = "batched" if batched_launcher_available() else "basic"
     elif launcher == "batched" and not batched_launcher_available():
         raise ReportError("--launcher batched: hydra_plugins.apf_batched_launcher is not importable")
+    pooled = launcher == "batched"
     if parallel <= 0:
-        parallel = max(1, min(2, os.cpu_count() or 1))
+        parallel = (os.cpu_count() or 1) if pooled else max(1, min(2, os.cpu_count() or 1))
     base = apf_command()
     say = console.print if console is not None else (lambda *a, **k: None)  # --quiet
-    say(f"reproduce-thesis: {len(presets)} sweeps into {root}, {launcher} launcher, "
-        f"{parallel} at a time" + (f", overrides {' '.join(overrides)}" if overrides else "")
-        + f" (logs: {logs})")
+    how = (f"one training pool in {parallel} process(es)" if pooled
+           else f"{launcher} launcher, {parallel} at a time")
+    say(f"reproduce-thesis: {len(presets)} sweeps into {root}, {how}"
+        + (f", overrides {' '.join(overrides)}" if overrides else "") + f" (logs: {logs})")
     todo = sorted(presets, key=lambda p: -preset_jobs(p))  # the longest first
     for name in todo:
         _clear_sweep(root / name)
-    running: dict[str, tuple[subprocess.Popen, float, Any]] = {}
     times: dict[str, float] = {}
     failed: list[str] = []
     reports: dict[str, Any] = {}
-    try:
-        while todo or running:
-            while todo and len(running) < max(1, parallel):
-                name = todo.pop(0)
-                running[name] = _start(name, base, root, logs, overrides, launcher)
-            time.sleep(0.2)
-            for name, (proc, ts, log) in list(running.items()):
-                if proc.poll() is None:
-                    continue
-                log.close()
-                times[name] = time.perf_counter() - ts
-                del running[name]
-                if proc.returncode != 0:
-                    failed.append(name)
-                    say(f"  {name}: FAILED (exit {proc.returncode}) after {times[name]:.0f} s — "
-                        f"see {logs / (name + '.log')}")
-                else:
-                    say(f"  {name}: {times[name]:.0f} s")
-                    reports[name] = _report_in_child(root / name)
-    finally:
-        for proc, _, log in running.values():  # interrupted: stop the sweeps we started
-            proc.terminate()
-            proc.wait()
-            log.close()
-        for child in reports.values():
-            if child is not None and child.is_alive() and (todo or running):
-                child.terminate()
+    pool: dict[str, Any] = {}
+    run = _run_pooled if pooled else _run_one_by_one
+    run(todo, base, root, logs, overrides, launcher, parallel, say, times, failed, reports,
+        pool, console)
     for name in presets:
         if name in failed:
             continue
@@ -167,6 +167,8 @@ def reproduce(root: Path | str, *, overrides: Sequence[str] = (), parallel: int 
               "overrides": list(overrides), "cpus": os.cpu_count(),
               "finished": datetime.now().strftime("%Y-%m-%d %H:%M"),
               "total_s": time.perf_counter() - t0}
+    if pool:
+        timing["pool"] = pool
     write_text(root / "timing.json", json.dumps(timing, indent=2) + "\n")
     out = thesis_report(root, console=console, timing=timing)
     total = time.perf_counter() - t0
@@ -175,3 +177,107 @@ def reproduce(root: Path | str, *, overrides: Sequence[str] = (), parallel: int 
     if failed:
         raise RuntimeError(f"sweeps failed: {', '.join(failed)}")
     return out
+
+
+def _ended(name: str, proc, ts: float, log, root: Path, say, times, failed, reports,
+           logs: Path, report: bool = True) -> None:
+    log.close()
+    times[name] = time.perf_counter() - ts
+    if proc.returncode != 0:
+        failed.append(name)
+        say(f"  {name}: FAILED (exit {proc.returncode}) after {times[name]:.0f} s — "
+            f"see {logs / (name + '.log')}")
+    else:
+        say(f"  {name}: {times[name]:.0f} s")
+        if report:
+            reports[name] = _report_in_child(root / name)
+
+
+def _run_one_by_one(todo, base, root, logs, overrides, launcher, parallel, say, times, failed,
+                    reports, pool, console) -> None:
+    """`parallel` sweeps at a time, each training alone; each report as its sweep ends."""
+    todo = list(todo)
+    running: dict[str, tuple[subprocess.Popen, float, Any]] = {}
+    try:
+        while todo or running:
+            while todo and len(running) < max(1, parallel):
+                name = todo.pop(0)
+                running[name] = _start(name, base, root, logs, overrides, launcher)
+            time.sleep(0.2)
+            for name, (proc, ts, log) in list(running.items()):
+                if proc.poll() is None:
+                    continue
+                del running[name]
+                _ended(name, proc, ts, log, root, say, times, failed, reports, logs)
+    finally:
+        for proc, _, log in running.values():  # interrupted: stop the sweeps we started
+            proc.terminate()
+            proc.wait()
+            log.close()
+        for child in reports.values():
+            if child is not None and child.is_alive() and (todo or running):
+                child.terminate()
+
+
+def _run_pooled(todo, base, root, logs, overrides, launcher, parallel, say, times, failed,
+                reports, pool, console) -> None:
+    """Every sweep at once, all their agents in one pool here (apfcli.feed.serve); each
+    sweep's report once the pool is done and the sweep has written its jobs."""
+    from ..feed import listen, serve
+    from ..ui.console import progress
+
+    sock_dir = Path(tempfile.mkdtemp(prefix="apf-pool-"))
+    listener = listen(str(sock_dir / "pool.sock"))
+    running: dict[str, tuple[subprocess.Popen, float, Any]] = {}
+    try:
+        for name in todo:
+            running[name] = _start(name, base, root, logs, overrides, launcher, env=listener.env)
+        procs = [p for p, _, _ in running.values()]
+        trained = {"jobs": 0}
+        with progress(console if console is not None else _stderr(),
+                      enabled=console is not None) as bar:
+            line = bar.add_task(f"reproduce-thesis: pool of {len(todo)} sweeps", total=None,
+                                unit="agent-moves")
+
+            def moved(done: float, expected: float) -> None:
+                bar.update(line, completed=done, total=max(done, expected, 1.0),
+                           description=f"reproduce-thesis: pool of {len(todo)} sweeps · "
+                                       f"{trained['jobs']} jobs trained")
+
+            def job_done(sweep: str, job: Any) -> None:
+                trained["jobs"] += 1
+            pool.update(serve(listener, procs, workers=parallel, progress=moved,
+                              on_unit=job_done, should_stop=None))
+        pool["jobs"] = trained["jobs"]
+        if pool.get("moves") and pool.get("seconds"):
+            pool["ns_per_agent_move"] = pool["seconds"] / pool["moves"] * 1e9
+        say(f"  pool: {pool.get('agents', 0)} agents of {pool.get('units', 0)} jobs, "
+            f"{pool.get('moves', 0):,} agent-moves in {pool.get('seconds', 0):.0f} s"
+            + (f" ({pool['ns_per_agent_move']:.0f} ns per agent-move)"
+               if "ns_per_agent_move" in pool else "")
+            + (f"; the pool failed: {pool['error']}" if "error" in pool else ""))
+        while running:
+            time.sleep(0.2)
+            for name, (proc, ts, log) in list(running.items()):
+                if proc.poll() is None:
+                    continue
+                del running[name]
+                _ended(name, proc, ts, log, root, say, times, failed, reports, logs)
+    finally:
+        listener.close()
+        for proc, _, log in running.values():  # interrupted: each sweep keeps its finished
+            with contextlib.suppress(OSError):  # jobs and notes the others
+                proc.send_signal(signal.SIGTERM)
+        for proc, _, log in running.values():
+            proc.wait()
+            log.close()
+        for child in reports.values():
+            if child is not None and child.is_alive() and running:
+                child.terminate()
+        shutil.rmtree(sock_dir, ignore_errors=True)
+
+
+def _stderr():
+    from ..ui.console import make
+
+    return make(stderr=True)

@@ -28,8 +28,6 @@ from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 from rich.console import Console
 from rich.markup import escape
-from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn,
-                           TimeRemainingColumn)
 
 from ..atomic import atomic_write_json
 from ..config import ConfigError, to_plain
@@ -172,10 +170,12 @@ class Aggregate(Callback):
                               f"{out / outputs.MARKDOWN}", highlight=False)
 
 
-def _bar(enabled: bool) -> Progress:
-    return Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
-                    TextColumn("maps"), TimeElapsedColumn(), TextColumn("eta"), TimeRemainingColumn(),
-                    console=err_console, disable=not enabled)
+def _bar(enabled: bool):
+    """One progress display for the study's pool: a live bar on a terminal, plain lines in
+    a log (apfcli/ui/console.py)."""
+    from ..ui.console import progress
+
+    return progress(err_console, enabled=enabled)
 
 
 def study(cfg: DictConfig) -> Optional[dict]:
@@ -208,8 +208,19 @@ def study(cfg: DictConfig) -> Optional[dict]:
                       f"per map, {min(workers, max(1, len(todo)))} process(es) -> {out}", highlight=False)
     try:
         with _bar(bool(cfg.progress)) as bar:
-            task = bar.add_task(label, total=len(mine), completed=len(mine) - len(todo))
-            run_maps(plan, out, todo, workers, on_done=lambda r: bar.advance(task))
+            maps = [len(mine) - len(todo)]
+
+            def what() -> str:
+                return f"{label}: {maps[0]}/{len(mine)} maps"
+            task = bar.add_task(what(), total=None, unit="agent-moves")
+
+            def finished(r: dict) -> None:
+                maps[0] += 1
+                bar.update(task, description=what())
+
+            def moved(done: float, expected: float) -> None:
+                bar.update(task, completed=done, total=max(done, expected, 1.0))
+            run_maps(plan, out, todo, workers, on_done=finished, progress=moved)
     except KeyboardInterrupt:  # what is done is kept, and summarised for a look
         if not multirun and done_maps(out):
             aggregate(out, plots=False, wall=time.perf_counter() - t0)

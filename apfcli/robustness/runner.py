@@ -1,22 +1,19 @@
-"""Running a study: per map one trainer batch of every config × seed, then every claim.
+"""Running a study: every agent of every map in one training pool, then each map's claims.
 
-Throughput (docs/robustness.md): the lock-step trainer's cost per move is mostly a fixed
-number of numpy calls over the batch, so all agents of a map (every config the claims need ×
-every seed, 164 on the setup-1 family) share one World and train in a few large lock-step
-batches, one per level, while a level with few agents (setup 2: 12) trains them in chunks on
-the per-agent path; maps go to
-worker processes (forked, one per CPU by default), each map's result is written as
-DIR/maps/<i>.json the moment it is done, so `resume=true` continues an interrupted study.
-Any batching gives the same bits (docs/model.md §10), so none of this changes a result.
+Throughput (docs/robustness.md): every config the claims need × every seed × every map of
+the study (164 agents a map on the setup-1 family) is one agent of one training pool
+(apfcli/feed.py, apfcli/learn/pool.py; each map its own World); with workers = N the
+queue is dealt over N forked pool processes. The moment a map's last agent is done, its
+claims are judged and its result written as DIR/maps/<i>.json, while the pool trains on,
+so an interrupted study keeps every finished map and `resume=true` continues it. A result
+does not depend on the pool it trained in (docs/model.md §10), so none of this changes a
+verdict.
 """
 from __future__ import annotations
 
-import concurrent.futures as cf
 import copy
 import json
-import multiprocessing
 import os
-import signal
 import time
 from pathlib import Path
 from typing import Any, Callable, Optional
@@ -24,9 +21,8 @@ from typing import Any, Callable, Optional
 from omegaconf import OmegaConf
 
 from ..atomic import atomic_write_json, finite
-from ..agent.levels import LEVELS
-from ..learn import train as train_batch
-from ..learn.fastpath import FAST_MAX
+from ..feed import Feed, memory_budget
+from ..learn.pool import PoolAgent, pool_width
 from ..measure import metrics as mt
 from ..run import Run, world_from_config
 from ..world.families import FamilyMap
@@ -34,51 +30,60 @@ from .adapter import MemoryContext, job_of, judge
 from .plan import Plan
 
 MAPS = "maps"  # DIR/maps/<index>.json
-# A level's agents on a map up to this many train in chunks of FAST_MAX on the per-agent
-# path, more as one lock-step batch. Measured (CPU s, loaded 2-CPU machine, same bits): the
-# 12 agents of the setup-2 family (500 episodes) 3.03 lock-step vs 1.00 in chunks; the 164 of
-# the setup-1 family (300 episodes) 9.98 lock-step vs 29.2 in chunks; (500 episodes) 18.9
-# and 16.7 in one lock-step batch vs 12.6 and 13.9 cut by level (36, 4, 120, 4 agents).
-CHUNK_MAX = 32
 STUDY = "study.json"
+
+
+def map_agents(plan: Plan, index: int) -> list[PoolAgent]:
+    """Every agent of map `index`: per world group one World, keys (map, config, seed)."""
+    rows = plan.maps[index].rows
+    out = []
+    for idxs in plan.groups:
+        world = world_from_config(OmegaConf.create(_with_map(plan.configs[idxs[0]].plain, rows)))
+        for i in idxs:
+            c = plan.configs[i]
+            out += [PoolAgent((index, i, k), world, spec, c.shared) for k, spec in enumerate(c.specs)]
+    return out
+
+
+def runs_of(plan: Plan, index: int, agents: dict, results: dict) -> dict[int, Run]:
+    """Map `index`'s configs as Runs, from their agents' results."""
+    rows = plan.maps[index].rows
+    runs: dict[int, Run] = {}
+    for i, c in enumerate(plan.configs):
+        keys = [(index, i, k) for k in range(len(c.specs))]
+        res = [results[k] for k in keys]
+        world = agents[keys[0]].world
+        cfg = _with_map(c.plain, rows)
+        seeds = [int(cfg["seed"]) + k for k in range(int(cfg["seeds"]))]
+        runs[i] = Run(cfg, world, res, mt.run_metrics(world, res), seeds,
+                      res[0].train_time_s, 0.0)
+    return runs
+
+
+def map_result(plan: Plan, index: int, runs: dict[int, Run], train_s: float,
+               wall_s: float) -> dict[str, Any]:
+    """Map `index`'s record: its text, marks, and every claim judged on its runs."""
+    m: FamilyMap = plan.maps[index]
+    verdicts = judge_map(plan, index, runs)
+    return finite({"index": index, "seed": m.seed, "map": list(m.rows), "values": m.values,
+                   "marks": m.marks, "verdicts": verdicts, "agents": plan.agents,
+                   "train_s": train_s, "wall_s": wall_s, "complete": True})
+
+
+def train_map(plan: Plan, index: int) -> tuple[dict[int, Run], float]:
+    """Every config of the plan trained on map `index` (one pool, here), and the trainer's
+    time."""
+    agents = {a.key: a for a in map_agents(plan, index)}
+    got: dict = {}
+    Feed(agents.values(), {index: list(agents)}).run(lambda u, r: got.update(r))
+    return runs_of(plan, index, agents, got), max(r.train_time_s for r in got.values())
 
 
 def study_map(plan: Plan, index: int) -> dict[str, Any]:
     """Train every config of the plan on map `index` and judge every claim there."""
-    m: FamilyMap = plan.maps[index]
     t0 = time.perf_counter()
     runs, train_s = train_map(plan, index)
-    verdicts = judge_map(plan, index, runs)
-    return finite({"index": index, "seed": m.seed, "map": list(m.rows), "values": m.values,
-                   "marks": m.marks, "verdicts": verdicts, "agents": plan.agents,
-                   "train_s": train_s, "wall_s": time.perf_counter() - t0, "complete": True})
-
-
-def train_map(plan: Plan, index: int) -> tuple[dict[int, Run], float]:
-    """Every config of the plan trained on map `index` (per world group, in `batches`), and
-    the trainer's time."""
-    rows = plan.maps[index].rows
-    runs: dict[int, Run] = {}
-    train_s = 0.0
-    for idxs in plan.groups:
-        world = world_from_config(OmegaConf.create(_with_map(plan.configs[idxs[0]].plain, rows)))
-        specs = [s for i in idxs for s in plan.configs[i].specs]
-        shared = plan.configs[idxs[0]].shared
-        results: list = [None] * len(specs)
-        for idx in batches(specs):
-            got = train_batch(world, [specs[i] for i in idx], shared)
-            train_s += got[0].train_time_s
-            for i, r in zip(idx, got):
-                results[i] = r
-        at = 0
-        for i in idxs:
-            cfg = _with_map(plan.configs[i].plain, rows)
-            res = results[at:at + len(plan.configs[i].specs)]
-            at += len(res)
-            seeds = [int(cfg["seed"]) + k for k in range(int(cfg["seeds"]))]
-            runs[i] = Run(cfg, world, res, mt.run_metrics(world, res), seeds,
-                          res[0].train_time_s, 0.0)
-    return runs, train_s
+    return map_result(plan, index, runs, train_s, time.perf_counter() - t0)
 
 
 def judge_map(plan: Plan, index: int, runs: dict[int, Run]) -> dict[str, dict]:
@@ -89,21 +94,6 @@ def judge_map(plan: Plan, index: int, runs: dict[int, Run]) -> dict[str, dict]:
             job_of(runs[pj.config], f"map{index}/{pj.preset}/{pj.num}", str(pj.num), pj.overrides))
     ctx = MemoryContext(jobs, plan.thesis)
     return {c["id"]: judge(ctx, c, plan.maps[index].marks) for c in plan.claims}
-
-
-def batches(specs: list) -> list[list[int]]:
-    """How a map's agents are cut into trainer batches, as indices into `specs`: one batch
-    per level (a lock-step move runs each level's choice over its agents, so mixing levels
-    adds their calls to every move), and a level's agents up to CHUNK_MAX in chunks of
-    FAST_MAX on the per-agent path. Any cut gives the same bits (docs/model.md §10)."""
-    by: dict[str, list[int]] = {}
-    for i, s in enumerate(specs):
-        by.setdefault(s.level, []).append(i)
-    out = []
-    for name, idx in by.items():
-        small = len(idx) <= CHUNK_MAX and LEVELS[name].twin is not None and not LEVELS[name].shaped
-        out += [idx[i:i + FAST_MAX] for i in range(0, len(idx), FAST_MAX)] if small else [idx]
-    return out
 
 
 def _with_map(plain: dict, rows) -> dict:
@@ -126,45 +116,34 @@ def done_maps(out: Path) -> dict[int, dict]:
     return found
 
 
-_FORK: dict[str, Any] = {}  # the plan, inherited by forked workers
-
-
-def _work(index: int) -> dict[str, Any]:
-    return study_map(_FORK["plan"], index)
-
-
-def _quiet() -> None:
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops the pool
-
-
 def run_maps(plan: Plan, out: Path, todo: list[int], workers: int,
-             on_done: Callable[[dict], None] = lambda r: None) -> None:
-    """Study the maps `todo`, `workers` at a time; each result goes to DIR/maps/<i>.json
-    as soon as it is done, then to on_done."""
+             on_done: Callable[[dict], None] = lambda r: None,
+             progress: Optional[Callable[[float, float], None]] = None) -> None:
+    """Study the maps `todo` in one pool (`workers` pool processes); each map's result goes
+    to DIR/maps/<i>.json the moment its last agent is done, then to on_done. progress:
+    (agent-moves done, expected) of the whole pool, now and then."""
     def keep(r: dict) -> None:
         atomic_write_json(out / MAPS / f"{r['index']:04d}.json", r)
         on_done(r)
 
-    workers = max(1, min(workers, len(todo)))
-    if workers == 1 or "fork" not in multiprocessing.get_all_start_methods():
-        for i in todo:
-            keep(study_map(plan, i))
-        return
-    _FORK["plan"] = plan
-    pool = cf.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork"),
-                                  initializer=_quiet)
-    ok = False
-    try:
-        futures = [pool.submit(_work, i) for i in todo]
-        for f in cf.as_completed(futures):
-            keep(f.result())
-        ok = True
-    finally:
-        if not ok:  # interrupted or failed: stop the workers now, keep what is written
-            for p in list(getattr(pool, "_processes", {}).values()):
-                p.terminate()
-        pool.shutdown(wait=ok, cancel_futures=True)
-        _FORK.clear()
+    agents = {a.key: a for i in todo for a in map_agents(plan, i)}
+    units = {i: [k for k in agents if k[0] == i] for i in todo}
+    feed = Feed(agents.values(), units)
+    n = max(1, min(workers, len(agents)))
+    width = pool_width(list(agents.values()),
+                       memory_budget([c.plain for c in plan.configs], n)) if agents else None
+    last = [time.perf_counter()]
+
+    def trained(index: int, results: dict) -> None:
+        runs = runs_of(plan, index, agents, results)
+        for k in units[index]:  # the pool let go of them; so does this map
+            agents.pop(k, None)
+        now = time.perf_counter()
+        keep(map_result(plan, index, runs, max(r.train_time_s for r in results.values()),
+                        now - last[0]))
+        last[0] = now
+
+    feed.run(trained, workers=n, width=width, progress=progress)
 
 
 def workers_of(n: int) -> int:

@@ -99,9 +99,15 @@ class PlainProgress:
         return tid
 
     def update(self, task_id: int, *, completed: Optional[float] = None,
-               advance: Optional[float] = None, **_: Any) -> None:
-        """Set or advance a task's count; print its line if it is due."""
+               advance: Optional[float] = None, total: Optional[float] = None,
+               description: Optional[str] = None, **_: Any) -> None:
+        """Set or advance a task's count (and its total, its label); print its line if it
+        is due."""
         t = self.tasks[task_id]
+        if total is not None:
+            t["total"] = total
+        if description is not None:
+            t["description"] = description
         if completed is not None:
             t["completed"] = completed
         if advance is not None:

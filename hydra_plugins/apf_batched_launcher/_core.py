@@ -4,27 +4,31 @@ apfcli load only when a sweep asks for `hydra/launcher=batched`.
 launch() in four steps:
 1. compose every job's config as the basic launcher does (load_sweep_config, hydra.job.id
    = hydra.job.num = idx; the sweeper's own composition of the job when it kept one, see
-   remember_compositions) and plan it: validate its task config, and key it by the config
-   without the per-agent keys (AGENT_KEYS). A job that fails validation is left alone: it
-   fails in its own task function, exactly as with the basic launcher;
-2. cut each group of jobs with the same key into batches (whole jobs; max_agents agents at
-   most; up to one batch per worker process, of MIN_BATCH agents or more);
-3. train the batches, n_jobs at once in forked processes, and keep every job's Run with
-   the job;
-4. run every job through Hydra's run_job in job order (by default in one forked process
-   per core, n_plot_jobs), its task function apf's own `apfcli.cli.run_job(cfg,
-   trained=run)`, so the job only validates its config and writes the outputs. The figures
-   that depend on the map alone are drawn once per map before the fork, so every worker
-   inherits them (apfcli.figures.draw_map_figures).
-A batch that cannot train (its world fails to build, or the trainer raises) hands no Run to
-its jobs: they train one by one inside their task functions, as with the basic launcher.
-Any batching gives the same bits (apfcli.trainer), so how jobs are cut changes only time.
+   remember_compositions) and plan it: validate its task config. A job that fails
+   validation is left alone: it fails in its own task function, exactly as with the basic
+   launcher;
+2. every seed of every planned job becomes an agent of one training pool (apfcli/feed.py,
+   apfcli/learn/pool.py): its world (one per distinct map and field, shared by the jobs on
+   it), its AgentSpec and Shared settings. Agents that are exactly equal (a job repeated, or
+   differing only in plots) are one agent. With n_jobs = N the queue is dealt over N forked
+   pool processes; in a reproduction (apfcli/report/reproduce.py, the APF_POOL variable)
+   the pool is the reproduction's, shared by all its presets;
+3. the writers are forked (n_plot_jobs, one per core by default): the moment all seeds of
+   a job have their results, the job goes to a writer, while the pool trains on;
+4. a writer runs the job through Hydra's run_job, its task function apf's own
+   `apfcli.cli.run_job(cfg, trained=run)`, so the job only validates its config and writes
+   the outputs. JobReturns come back in job order.
+If the pool fails (a trainer error, a pool process killed), the jobs it has not finished
+train one by one inside their task functions, as with the basic launcher. A seed's results
+are the same bits in any pool (docs/model.md §10), so the outputs are the basic launcher's.
 
 A job to be trained holds its directory's lock (apfcli/lock.py) from its plan to its
 write: another apf running into the same sweep directory leaves it alone (and this one
-leaves alone the jobs another holds). Batches are cut so that the estimated memory of
-those trained at once stays within limits.memory_gb (apfcli/limits.py). On SIGINT or
-SIGTERM every job planned but not written gets its interrupted.json.
+leaves alone the jobs another holds). The pool's width keeps the agents trained at once
+within limits.memory_gb (apfcli/limits.py). On SIGINT or SIGTERM the pool stops at once,
+every job whose seeds all finished is still written (a second signal stops that too), and
+every other planned job gets its interrupted.json. Writers and pool processes die with this
+process (apfcli.feed.die_with_parent) and are killed and reaped in a finally.
 """
 from __future__ import annotations
 
@@ -35,7 +39,6 @@ import functools
 import io
 import json
 import logging
-import math
 import multiprocessing
 import os
 import pickle
@@ -52,69 +55,53 @@ from omegaconf import DictConfig, OmegaConf, open_dict, read_write
 from rich.console import Console
 
 from apfcli import cli as apfcli_cli
-from apfcli import limits, lock, signals
+from apfcli import feed as apffeed
+from apfcli import lock, signals
 from apfcli import run as apfrun
 from apfcli.config import ConfigError, map_rows, to_plain, validate
-from apfcli.learn import train as train_batch
-from apfcli.run import world_from_config
-from apfcli.world import parse_map
+from apfcli.learn.pool import PoolAgent, pool_width
 
 log = logging.getLogger(__name__)
 
 # Keys that may differ between the agents of one trainer batch (AgentSpec), or that do not
-# change training (plots, progress, resume, logger). Jobs whose configs agree on every other key
+# change training (plots, progress, resume, logger). Configs that agree on every other key
 # share the world (setup, potential, reward, goal, vmax) and the trainer's Shared settings
-# (max_steps, eval_every, potential prior/outside, start, ...). Any other key, including
-# keys added to the schema later, splits groups: what is not known to be per-agent is not
-# shared.
+# (max_steps, eval_every, potential prior/outside, start, ...); the pool holds agents of any
+# world and Shared settings, and tests/test_launcher.py checks that these keys change only
+# the AgentSpecs.
 AGENT_KEYS = ("kappa", "q", "tau", "alpha", "gamma", "level", "epsilon", "episodes", "seed",
               "seeds", "q_init", "plots", "progress", "resume", "quiet", "logger")
-# A group is split over worker processes only into batches of at least this many agents.
-# A batch costs about a fixed part (the lock-step loop: ~5 s for 2500 episodes of setup 1)
-# plus a small part per agent (~0.02 s): 120 agents take ~6.3 s of CPU, 60 take ~6 s, 480
-# take ~14 s. Halving a batch of fewer than a few hundred agents nearly doubles the CPU it
-# needs, so only a larger group, or several groups, use the worker processes.
-MIN_BATCH = 256
+# the config keys a World is built from (apfcli.run.world_from_config): jobs that agree on
+# them share one World in the pool
+WORLD_KEYS = ("setup", "potential", "reward", "goal", "vmax")
 
 
 @dataclass
 class Job:
-    """One job of the sweep: its composed config, its plan and, once trained, its Run."""
+    """One job of the sweep: its composed config, its plan, its agents and how far it got."""
 
     idx: int  # hydra.job.num
     config: DictConfig  # the composed sweep config, handed to run_job unchanged
     task: Optional[DictConfig] = None  # what the task function gets: config minus hydra
     plain: Optional[dict] = None  # task, resolved
     outdir: str = ""  # the job's directory, as run_job will name it
-    group: Optional[str] = None  # None: not batched (failed validation, resumed, held)
-    run: Any = None  # its apfcli.run.Run, once its batch has trained
-    batch: Any = None  # its Batch
+    planned: bool = False  # to be trained in the pool (not: failed validation, resumed, held)
+    world_key: Optional[str] = None
+    keys: list = field(default_factory=list)  # its agents' keys in the pool, seed order
+    sent: bool = False  # handed to a writer
+    written: bool = False  # its writer returned
 
     @property
     def agents(self) -> int:
         return int(self.task.seeds)
 
 
-@dataclass
-class Batch:
-    """Jobs that train as one trainer batch."""
-
-    id: int
-    group: int
-    jobs: list[Job]
-    done: int = 0  # episodes trained so far
-    total: int = field(init=False)
-
-    def __post_init__(self) -> None:
-        self.total = sum(int(j.task.episodes) * j.agents for j in self.jobs)
-
-
 def launch(launcher: Any, job_overrides: Sequence[Sequence[str]],
            initial_job_idx: int) -> Sequence[JobReturn]:
-    """BatchedLauncher.launch: compose, batch, train, then every job through run_job; on
-    SIGINT/SIGTERM, a note for every job planned but not written."""
+    """BatchedLauncher.launch: compose, pool, write each job as it is trained; on
+    SIGINT/SIGTERM, the finished jobs written and a note for every other planned one."""
     jobs: list[Job] = []
-    stage = {"name": "composing the jobs", "t0": time.time()}
+    stage: dict[str, Any] = {"name": "composing the jobs", "t0": time.time(), "feed": None}
     try:
         return _launch(launcher, job_overrides, initial_job_idx, jobs, stage)
     except KeyboardInterrupt:
@@ -136,24 +123,31 @@ def _interrupted(jobs: list[Job], stage: dict) -> None:
 
     signals.stopping()
     notes = []
+    feed = stage.get("feed")
+    kept = 0
     for j in jobs:
         d = Path(j.outdir) if j.outdir else None
-        if j.group is None or d is None or read_summary(d) is not None \
-                or (d / INTERRUPTED).exists():
+        if not j.planned or d is None:
             continue
-        b = j.batch
+        if read_summary(d) is not None:
+            kept += 1
+            continue
+        if (d / INTERRUPTED).exists():
+            continue
         notes.append(write_interrupted(d, {
             "reason": signals.Stop.name(), "stage": stage["name"], "episodes_done": None,
             "episodes_total": int(j.task.episodes) * j.agents,
-            "batch_episodes_done": b.done if b else None,
-            "batch_episodes_total": b.total if b else None,
+            "pool_moves_done": round(feed.moves_done) if feed is not None else None,
+            "pool_moves_expected": round(feed.expected) if feed is not None else None,
             "seconds": round(time.time() - stage["t0"], 3), "config": j.plain}))
     if notes and not signals.Stop.reported:
         sweep = Path(notes[0]).parent.parent
         Console(stderr=True).print(
             f"[bold yellow]apf: interrupted ({signals.Stop.name()})[/] while "
-            f"{stage['name']}: {len(notes)} job(s) have interrupted.json; finish the sweep "
-            f"with resume=true hydra.sweep.dir={sweep}", highlight=False, soft_wrap=True)
+            f"{stage['name']}: {len(notes)} job(s) have interrupted.json"
+            + (f", {kept} finished job(s) are written" if kept else "")
+            + f"; finish the sweep with resume=true hydra.sweep.dir={sweep}",
+            highlight=False, soft_wrap=True)
         signals.Stop.reported = True
 
 
@@ -167,8 +161,7 @@ def _launch(launcher: Any, job_overrides: Sequence[Sequence[str]], initial_job_i
     configure_log(cfg.hydra.hydra_logging, cfg.hydra.verbose)
     Path(str(cfg.hydra.sweep.dir)).mkdir(parents=True, exist_ok=True)
     n = len(job_overrides)
-    workers = _workers(launcher.n_jobs, n)
-    log.info(f"Launching {n} jobs in batches")
+    log.info(f"Launching {n} jobs in one training pool")
     console = Console(stderr=True)
     visible = launcher.progress and not cfg.get("quiet", False)
     times: dict[str, float] = {}
@@ -190,57 +183,103 @@ def _launch(launcher: Any, job_overrides: Sequence[Sequence[str]], initial_job_i
             sweep_config.hydra.job.num = idx
         jobs.append(Job(idx, sweep_config))
         _plan(jobs[-1])
+
+    # 2. the pool's agents
+    worlds: dict[str, Any] = {}
+    agents: dict[Any, PoolAgent] = {}
+    for j in jobs:
+        if j.planned:
+            _agents_of(j, worlds, agents)
+    planned = [j for j in jobs if j.planned]
+    units = {j.idx: j.keys for j in planned}
+    remote = apffeed.remote_address()
+    workers = _workers(launcher.n_jobs, len(agents))
+    if remote is not None:
+        feed: Any = apffeed.RemoteFeed(
+            remote, [(k, k[0], a.spec, a.shared) for k, a in agents.items()], units,
+            {j.world_key: j.plain for j in planned}, name=str(cfg.hydra.sweep.dir))
+    else:
+        feed = apffeed.Feed(agents.values(), units)
+    stage["feed"] = feed
+    width = _width(launcher.max_agents, list(agents.values()), [j.task for j in planned],
+                   workers)
     times["compose"] = time.perf_counter() - t
 
-    # 2. batches, 3. train
+    # 3. train and write: the pool processes are forked before the writers (no thread runs
+    # yet), a remote pool's reader thread starts after them
     t = time.perf_counter()
-    groups = _groups([j for j in jobs if j.group is not None])
-    batches = [b for g, members in enumerate(groups)
-               for b in _cut(members, g, _max_agents(launcher.max_agents, members, workers),
-                             workers)]
-    for i, b in enumerate(batches):
-        b.id = i
-        for j in b.jobs:
-            j.batch = b
-    stage["name"] = "training in batches"
-    workers = min(workers, len(batches))
-    pool = None
-    if workers > 1:  # fork now: before the progress bar starts its thread
-        _FORK["done"] = multiprocessing.get_context("fork").Array("q", len(batches),
-                                                                  lock=False)
-        pool = _pool(workers)
-    ok = False
+    # fed by a reproduction, one writer by default: the reproduction's sweeps write side by side
+    n_writers = 1 if remote is not None and launcher.n_plot_jobs < 1 else launcher.n_plot_jobs
+    writers = _Writers(launcher, jobs, worlds, _workers(n_writers, len(jobs)), console)
+    stage["name"] = "training in the pool"
+    by_idx = {j.idx: j for j in jobs}
     try:
+        if feed.forks:
+            feed.start(workers=workers, width=width)
+            writers.start()
+        else:
+            writers.start()
+            feed.start(workers=workers, width=width)
+        for j in jobs:  # not pooled: they run (skip, fail, or train alone) in their task
+            if not j.planned:
+                writers.submit(j)
         with _bar(console, visible) as bar:
-            lines = [bar.add_task(_label(g, members, [b for b in batches if b.group == g]),
-                                  total=sum(b.total for b in batches if b.group == g),
-                                  unit="episodes") for g, members in enumerate(groups)]
+            line = bar.add_task(_label(len(planned), len(agents), writers, feed),
+                                total=max(feed.expected, 1.0), unit="agent-moves")
 
-            def show() -> None:
-                for g, line in enumerate(lines):
-                    bar.update(line, completed=sum(b.done for b in batches if b.group == g))
+            def tick(done: float = 0.0, total: float = 0.0) -> None:
+                writers.poll()
+                d = feed.moves_done
+                bar.update(line, completed=d, total=max(feed.expected, d, 1.0),
+                           description=_label(len(planned), len(agents), writers, feed))
 
-            _train_all(pool, batches, show)
-        ok = True
+            def trained(idx: Any, results: dict) -> None:
+                writers.submit(by_idx[idx], [results[k] for k in by_idx[idx].keys])
+
+            try:
+                feed.wait(trained, progress=tick, should_stop=signals.Stop.requested)
+            except apffeed.PoolError as e:
+                log.warning(f"batched launcher: {e}; its jobs train one by one")
+                for j in planned:
+                    if not j.sent:
+                        writers.submit(j)
+            finally:
+                feed.stop()
+            times["train"] = time.perf_counter() - t
+            stage["name"] = "writing the job directories"
+            writers.drain(tick)
+        times["write"] = time.perf_counter() - t - times["train"]
+    except KeyboardInterrupt:
+        # stop training at once; every job whose seeds all finished is still written
+        # (a second signal raises here again and ends that too)
+        feed.stop()
+        stage["name"] = "training in the pool"
+        writers.drain(lambda: None)
+        raise
     finally:
-        if pool is not None:
-            _close(pool, ok)
-        _FORK.clear()
-    times["train"] = time.perf_counter() - t
-
-    # 4. write: Hydra's run_job per job
-    stage["name"] = "writing the job directories"
-    t = time.perf_counter()
-    runs = _run_jobs(launcher, jobs, console, visible)
-    times["write"] = time.perf_counter() - t
+        feed.stop()
+        writers.stop()
     if visible:
-        console.print(f"[dim]batched launcher: {len(jobs)} jobs, {len(groups)} group(s), "
-                      f"{len(batches)} batch(es), {max(workers, 1)} process(es) · "
+        console.print(f"[dim]batched launcher: {len(jobs)} jobs, one pool of {len(agents)} "
+                      f"agents{' (a reproduction' + chr(39) + 's)' if remote else ''}, "
+                      f"{max(workers, 1)} process(es), {writers.n} writer(s) · "
                       + " · ".join(f"{k} {v:.2f} s" for k, v in times.items()) + "[/]",
                       highlight=False, soft_wrap=True)
     if compose_error is not None:
         raise compose_error
-    return runs
+    return writers.returns()
+
+
+def _label(planned: int, agents: int, writers: "_Writers", feed) -> str:
+    return (f"pool: {agents} agents of {planned} jobs · {len(feed.done_units)} trained · "
+            f"{writers.written} written")
+
+
+def _bar(console: Console, enabled: bool):
+    """apf's progress display: a live bar on a terminal, plain lines in a log."""
+    from apfcli.ui.console import progress
+
+    return progress(console, enabled=enabled)
 
 
 # --------------------------------------------------------------------------- compose
@@ -283,61 +322,117 @@ def _load_sweep_config(launcher: Any, overrides: list[str]) -> DictConfig:
 
 # --------------------------------------------------------------------------- processes
 
-_FORK: dict[str, Any] = {}  # what forked workers inherit (see launch)
+_FORK: dict[str, Any] = {}  # what forked writers inherit (see _Writers.start)
 
 
 def _workers(n_jobs: int, n: int) -> int:
     want = (os.cpu_count() or 1) if n_jobs < 1 else n_jobs
-    want = min(want, n)
-    if want > 1 and "fork" not in multiprocessing.get_all_start_methods():
+    want = min(want, max(n, 1))
+    if want > 1 and not apffeed.fork_available():
         log.warning("batched launcher: worker processes need fork(); running in one process")
         return 1
     return max(want, 1)
 
 
-def _max_agents(max_agents: int, members: list, workers: int) -> int:
-    """max_agents, lowered so that `workers` batches of the group at once stay within the
-    memory limit (apfcli/limits.py); 0: no limit."""
-    task = members[0].task
-    try:
-        grid = parse_map(*map_rows(task))
-        fits = limits.max_agents(task, grid, max(int(j.task.episodes) for j in members),
-                                 processes=min(workers, len(members)))
-    except ConfigError:
-        return max_agents
-    if fits is None:
-        return max_agents
+def _width(max_agents: int, agents: list, tasks: list, workers: int) -> Optional[int]:
+    """The pool's width: max_agents (0: any), lowered so that `workers` pools at once stay
+    within the memory limit (apfcli/limits.py)."""
+    if not agents:
+        return None
+    fits = pool_width(agents, apffeed.memory_budget(tasks, min(workers, len(agents))))
     return fits if max_agents <= 0 else min(max_agents, fits)
-
-
-def _quiet_worker() -> None:
-    """Ctrl-C goes to the whole process group: the parent ends the pool, workers ignore it.
-    SIGTERM (the parent's, passed on or ending the pool) ends a worker at once and quietly:
-    the parent writes the notes of its jobs."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 def _noop() -> None:
     return None
 
 
-def _pool(n: int) -> cf.ProcessPoolExecutor:
-    """n forked workers, forked now (fork only while this process runs no other thread:
-    not once a progress bar or the pool's own manager thread runs). A worker that dies
-    makes the pool raise BrokenProcessPool; it does not hang."""
-    pool = cf.ProcessPoolExecutor(n, mp_context=multiprocessing.get_context("fork"),
-                                  initializer=_quiet_worker)
-    pool.submit(_noop).result()  # the first submit forks all n workers (fork context)
-    return pool
+def _writer_init() -> None:
+    """A writer: dies with the launcher, and is not stopped by a signal in the middle of a
+    job (Ctrl-C reaches the whole process group, and apf passes signals on to its
+    children): the launcher decides, and kills it when it must."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    # run_job installs apf's handler: in a writer it would turn the launcher's signal into
+    # this job's interrupt and leave the worker ignoring the next ones
+    signals.install = lambda main=False: None  # type: ignore[assignment]
+    apffeed.die_with_parent()
 
 
-def _close(pool: cf.ProcessPoolExecutor, ok: bool) -> None:
-    """Shut the pool down; after an error or Ctrl-C, without waiting for running batches."""
-    if not ok:
-        for p in list((pool._processes or {}).values()):  # no public way to stop them
-            p.terminate()
-    pool.shutdown(wait=ok, cancel_futures=True)
+class _Writers:
+    """Jobs through Hydra's run_job, in `n` forked writer processes (in this process where
+    fork is not available); the JobReturns in job order."""
+
+    def __init__(self, launcher: Any, jobs: list[Job], worlds: dict, n: int, console):
+        self.launcher, self.jobs, self.worlds, self.console = launcher, jobs, worlds, console
+        self.n = n if apffeed.fork_available() else 0
+        self.pool: Optional[cf.ProcessPoolExecutor] = None
+        self.futures: dict[cf.Future, Job] = {}
+        self.out: dict[int, JobReturn] = {}
+        self.index = {id(j): i for i, j in enumerate(jobs)}
+
+    @property
+    def written(self) -> int:
+        return sum(j.written for j in self.jobs)
+
+    def start(self) -> None:
+        """Fork the writers now (before any thread of this process starts)."""
+        if self.n < 1:
+            return
+        _FORK.update(launcher=self.launcher, jobs=self.jobs, worlds=self.worlds)
+        self.pool = cf.ProcessPoolExecutor(self.n, mp_context=multiprocessing.get_context("fork"),
+                                           initializer=_writer_init)
+        self.pool.submit(_noop).result()  # the first submit forks all n (fork context)
+
+    def submit(self, job: Job, results: Optional[list] = None) -> None:
+        """Write a job: with its seeds' results, or (None) through its task function alone."""
+        if job.sent:
+            return
+        job.sent = True  # before anything else: a job is never written twice
+        i = self.index[id(job)]
+        if self.pool is None:
+            self.out[i] = _run_one(self.launcher, job, _run_of(job, results, self.worlds))
+            job.written = True
+            return
+        self.futures[self.pool.submit(_write, i, results)] = job
+
+    def poll(self, timeout: float = 0.0) -> None:
+        """Collect the writers that returned."""
+        if not self.futures:
+            return
+        done, _ = cf.wait(list(self.futures), timeout=timeout, return_when=cf.FIRST_COMPLETED)
+        for fut in done:
+            job = self.futures.pop(fut)
+            try:
+                i, ret, text = fut.result()
+            except cf.process.BrokenProcessPool as e:
+                raise apffeed.PoolError(f"a writer process died ({e})") from None
+            self.out[i] = ret
+            sys.stdout.write(text)
+            job.written = True
+
+    def drain(self, tick) -> None:
+        """Wait for every job handed to a writer."""
+        while self.futures:
+            self.poll(timeout=0.2)
+            tick()
+
+    def stop(self) -> None:
+        """Kill the writers (after drain: idle) and reap them: none outlives the launcher."""
+        if self.pool is None:
+            return
+        procs = list((self.pool._processes or {}).values())  # no public way to reach them
+        for p in procs:
+            with contextlib.suppress(OSError):
+                p.kill()
+        for p in procs:
+            p.join(timeout=10)
+        self.pool.shutdown(wait=False, cancel_futures=True)
+        self.pool = None
+        _FORK.clear()
+
+    def returns(self) -> list[JobReturn]:
+        return [self.out[i] for i in range(len(self.jobs))]
 
 
 def _picklable(e: BaseException) -> BaseException:
@@ -382,8 +477,7 @@ def _plan(job: Job) -> None:
 
         if resume_check(Path(job.outdir), job.plain, rows)[0] is not None:
             return
-    shared = {k: v for k, v in job.plain.items() if k not in AGENT_KEYS}
-    job.group = json.dumps(shared, sort_keys=True, default=repr)
+    job.planned = True
 
 
 def _hold(outdir: Path) -> bool:
@@ -416,213 +510,75 @@ def _lock_budget() -> int:
     return max(0, (65536 if soft == resource.RLIM_INFINITY else soft) - 512)
 
 
-def _groups(jobs: list[Job]) -> list[list[Job]]:
-    """Jobs with the same shared config, in order of first appearance."""
-    groups: dict[str, list[Job]] = {}
-    for j in jobs:
-        groups.setdefault(j.group, []).append(j)
-    return list(groups.values())
+
+# --------------------------------------------------------------------------- pool
+
+def _world_key(plain: dict) -> str:
+    return json.dumps({k: plain.get(k) for k in WORLD_KEYS}, sort_keys=True, default=repr)
 
 
-def _cut(jobs: list[Job], group: int, max_agents: int, workers: int) -> list[Batch]:
-    """A group's jobs as consecutive batches (a job's seeds stay together): one batch, or
-    up to `workers` batches of MIN_BATCH agents or more, each of max_agents at most (0: no
-    limit)."""
-    agents = sum(j.agents for j in jobs)
-    k = max(1, min(workers, agents // MIN_BATCH, len(jobs)))
-    size = math.ceil(agents / k)
-    if max_agents > 0:
-        size = min(size, max_agents)
-    out: list[list[Job]] = [[]]
-    n = 0
-    for j in jobs:
-        if out[-1] and n + j.agents > size:
-            out.append([])
-            n = 0
-        out[-1].append(j)
-        n += j.agents
-    return [Batch(-1, group, b) for b in out]
-
-
-def _label(g: int, jobs: list[Job], batches: list[Batch]) -> str:
-    c = jobs[0].task
-    levels = ",".join(dict.fromkeys(str(j.task.level.name) for j in jobs))
-    agents = sum(j.agents for j in jobs)
-    cut = f" in {len(batches)} batches" if len(batches) > 1 else ""
-    return (f"group {g + 1}: setup {c.setup.name} · level {levels} · {len(jobs)} jobs · "
-            f"{agents} agents{cut}")
-
-
-def _bar(console: Console, enabled: bool):
-    """apf's progress display: a live bar on a terminal, plain lines in a log."""
-    from apfcli.ui.console import progress
-
-    return progress(console, enabled=enabled)
-
-
-# --------------------------------------------------------------------------- train
-
-def _train_all(pool, batches: list[Batch], show) -> None:
-    """Train every batch (in the pool, largest first) and register its jobs' Runs."""
-    if pool is None:
-        for b in batches:
-            def progress(done: int, _total: int, b: Batch = b) -> None:
-                b.done = done
-                show()
-            _register(b, _train(b.id, [j.task for j in b.jobs], progress))
-            b.done = b.total
-            show()
+def _agents_of(job: Job, worlds: dict, agents: dict) -> None:
+    """The job's seeds as pool agents (its world built once per distinct world config); a
+    job whose world cannot be built is left to fail in its task function."""
+    key = _world_key(job.plain)
+    if key not in worlds:
+        try:
+            worlds[key] = apfrun.world_from_config(job.task)
+        except ConfigError:
+            worlds[key] = None
+    world = worlds[key]
+    if world is None:
+        job.planned = False
         return
-    done = _FORK["done"]
-    pending = {pool.submit(_train, b.id, [j.task for j in b.jobs]): b
-               for b in sorted(batches, key=lambda b: -b.total)}
-    while pending:
-        finished, _ = cf.wait(pending, timeout=0.1, return_when=cf.FIRST_COMPLETED)
-        for fut in finished:
-            b = pending.pop(fut)
-            try:
-                _register(b, fut.result())
-            except cf.process.BrokenProcessPool as e:
-                log.warning(f"batched launcher: a worker process died ({e}); "
-                            "its jobs train one by one")
-            b.done = b.total
-        for b in pending.values():
-            b.done = done[b.id]
-        show()
+    shared = apfrun.shared_of(job.task)
+    job.world_key = key
+    for spec in apfrun.agent_specs(job.task):
+        k = (key, repr(shared), repr(spec))  # the world key first (a remote pool builds it)
+        agents.setdefault(k, PoolAgent(k, world, spec, shared))
+        job.keys.append(k)
 
 
-def _train(batch_id: int, tasks: list[DictConfig], progress=None) -> Optional[tuple]:
-    """Train every seed of every job of a batch at once (in a worker, or here).
-    Returns (the world, the results of the distinct agents, each job's rows of them, the
-    start time), or None when the batch cannot train: its jobs then train alone."""
-    t0 = time.perf_counter()
-    if progress is None and _FORK.get("done") is not None:
-        done = _FORK["done"]
-
-        def progress(d: int, _total: int) -> None:
-            done[batch_id] = d
-    try:
-        world = world_from_config(tasks[0])
-    except ConfigError:
-        return None  # every job of the batch fails with this message in its task function
-    shared = apfrun.shared_of(tasks[0])
-    if any(apfrun.shared_of(t) != shared for t in tasks[1:]):  # AGENT_KEYS would be wrong
-        log.warning("batched launcher: jobs of one group differ in Shared; they train alone")
+def _run_of(job: Job, results: Optional[list], worlds: dict):
+    """The job's Run from its seeds' results (None: it trains in its task function)."""
+    if results is None:
         return None
-    # agents that are exactly equal (a job repeated, or differing only in plots) train once
-    unique: dict[str, int] = {}
-    specs, index = [], []
-    for task in tasks:
-        rows = []
-        for spec in apfrun.agent_specs(task):
-            rows.append(unique.setdefault(repr(spec), len(specs)))
-            if rows[-1] == len(specs):
-                specs.append(spec)
-        index.append(rows)
-    try:
-        results = train_batch(world, specs, shared, progress=progress)
-    except Exception as e:  # KeyboardInterrupt passes; the jobs train (and fail) alone
-        log.warning(f"batched launcher: a batch failed ({e!r}); its jobs train one by one")
-        return None
-    return world, results, index, t0
-
-
-def _register(batch: Batch, trained: Optional[tuple]) -> None:
-    """Each job of the batch gets its Run (its seeds' results and metrics)."""
-    if trained is None:
-        return
-    world, results, index, t0 = trained
-    for j, rows in zip(batch.jobs, index):
-        j.run = apfrun.run_of(j.task, world, [results[r] for r in rows], t0)
+    return apfrun.run_of(job.task, worlds[job.world_key], results, time.perf_counter())
 
 
 # --------------------------------------------------------------------------- write
 
-def _task_function(task_function, job: Job):
-    """The job's task function: apf's run_job handed the job's Run when its batch trained
+def _task_function(task_function, run):
+    """The job's task function: apf's run_job handed the job's Run when the pool trained
     it (and the task is apf's own), else the task function as Hydra gave it."""
-    if job.run is None or getattr(task_function, "__module__", None) != apfcli_cli.__name__:
+    if run is None or getattr(task_function, "__module__", None) != apfcli_cli.__name__:
         return task_function
 
     @functools.wraps(task_function)
     def task(cfg: DictConfig):
-        return apfcli_cli.run_job(cfg, trained=job.run)
+        return apfcli_cli.run_job(cfg, trained=run)
     return task
 
 
-def _run_one(launcher: Any, job: Job) -> JobReturn:
+def _run_one(launcher: Any, job: Job, run) -> JobReturn:
     """Hydra's run_job for one job, as the basic launcher calls it."""
     ret = run_job(hydra_context=launcher.hydra_context,
-                  task_function=_task_function(launcher.task_function, job),
+                  task_function=_task_function(launcher.task_function, run),
                   config=job.config, job_dir_key="hydra.sweep.dir",
                   job_subdir_key="hydra.sweep.subdir")
     configure_log(launcher.config.hydra.hydra_logging, launcher.config.hydra.verbose)
     return ret
 
 
-def _run_jobs(launcher: Any, jobs: list[Job], console: Console, visible: bool) -> list[JobReturn]:
-    """Every job through run_job; the returns in job order."""
-    n = _workers(launcher.n_plot_jobs, len(jobs))
-    if n <= 1:
-        with _bar(console, visible) as bar:
-            line = bar.add_task("job directories", total=len(jobs), unit="jobs")
-            runs = []
-            for job in jobs:
-                runs.append(_run_one(launcher, job))
-                bar.advance(line)
-        return runs
-
-    # forked workers inherit the jobs and their Runs, and the map figures drawn here; fork
-    # before any display thread starts
-    _draw_map_figures(jobs)
-    _FORK.update(launcher=launcher, jobs=jobs)
-    out: list[Optional[JobReturn]] = [None] * len(jobs)
-    try:
-        pool = _pool(n)
-        ok = False
-        try:
-            futures = [pool.submit(_write, i) for i in range(len(jobs))]
-            with _bar(console, visible) as bar:
-                line = bar.add_task(f"job directories ({n} processes)", total=len(jobs),
-                                    unit="jobs")
-                for fut in cf.as_completed(futures):
-                    i, ret, text = fut.result()
-                    out[i] = ret
-                    sys.stdout.write(text)
-                    bar.advance(line)
-            ok = True
-        finally:  # after an interrupt, the jobs not begun are not written (nor waited for)
-            _close(pool, ok)
-    finally:
-        _FORK.clear()
-    return out  # type: ignore[return-value]
-
-
-def _draw_map_figures(jobs: list[Job]) -> None:
-    """Each map's map-only figures, once, in this process (the writers inherit them)."""
-    from apfcli.figures import draw_map_figures
-
-    seen = set()
-    for job in jobs:
-        run = job.run
-        if run is None or not run.config.get("plots") or run.world.grid.rows in seen:
-            continue
-        seen.add(run.world.grid.rows)
-        try:
-            draw_map_figures(run.world, run.results, config=run.config)
-        except Exception as e:  # noqa: BLE001 — the job draws them itself, and reports
-            log.warning(f"batched launcher: map figures not drawn ahead ({e!r})")
-
-
-def _write(i: int) -> tuple[int, JobReturn, str]:
-    """In a forked worker: run job i, its stdout captured for the parent to print. The
-    worker is one of several: it renders its job's figures alone."""
+def _write(i: int, results: Optional[list]) -> tuple[int, JobReturn, str]:
+    """In a forked writer: run job i (with its seeds' results), its stdout captured for the
+    launcher to print. The writer is one of several: it renders its job's figures alone."""
     from apfcli.figures import run_figures
 
     run_figures.PROCESSES = 1
+    job = _FORK["jobs"][i]
     buf = io.StringIO()
     with contextlib.redirect_stdout(buf):
-        ret = _run_one(_FORK["launcher"], _FORK["jobs"][i])
+        ret = _run_one(_FORK["launcher"], job, _run_of(job, results, _FORK["worlds"]))
     ret.return_value = _picklable(ret._return_value) if isinstance(
         ret._return_value, BaseException) else ret._return_value
     return i, ret, buf.getvalue()

@@ -1,16 +1,15 @@
-"""`hydra/launcher=batched`: the jobs of an apf sweep train together, as one batch per group.
+"""`hydra/launcher=batched`: every job of an apf sweep trains in one training pool.
 
     apf -m hydra/launcher=batched level=3b tau=1,5,15,20,30 q=0,1,20,40,60,100 seeds=4
 
-Jobs whose configs agree on everything but the per-agent keys (kappa, q, tau, alpha, gamma,
-level, epsilon, episodes, seed, seeds, q_init; _core.AGENT_KEYS) share a world and the
-trainer's `Shared` settings, so all their seeds train in one vectorised batch
-(apfcli.trainer.train). A job that fails validation is left to fail in its own task
-function, as with the basic launcher. Then every job runs
-through Hydra's own `run_job`, exactly as with the basic launcher (same directories, same
-.hydra/ files, same JobReturn list in job order); its task function is handed the results
-trained for it (apfcli.cli.run_job(cfg, trained=run)) and only writes its outputs. A seed's results are
-the same bits alone or inside any batch, so the outputs are those of the basic launcher.
+Every seed of every job, whatever its world or settings, is an agent of one pool
+(apfcli/feed.py, apfcli/learn/pool.py). A job that fails validation is left to fail in its
+own task function, as with the basic launcher. The moment all seeds of a job are trained,
+the job runs through Hydra's own `run_job` in a writer process while the pool trains on,
+exactly as with the basic launcher (same directories, same .hydra/ files, same JobReturn
+list in job order); its task function is handed the results trained for it
+(apfcli.cli.run_job(cfg, trained=run)) and only writes its outputs. A seed's results are
+the same bits alone or in any pool, so the outputs are those of the basic launcher.
 
 This module is imported by Hydra's plugin scan in every `apf` start, so it imports nothing
 heavy; the work is in `_core.py`, which the scan skips. (No `from __future__ import
@@ -32,17 +31,17 @@ class BatchedLauncherConf:
     """hydra/launcher=batched: its options."""
 
     _target_: str = "hydra_plugins.apf_batched_launcher.batched_launcher.BatchedLauncher"
-    # processes that train batches at once (forked workers; -1 = one per core, 1 = all in
-    # this process): groups train side by side, and a group is split over them only into
-    # batches of 256 agents or more. The same bits however the jobs are batched
+    # pool processes (forked; -1 = one per core, 1 = the pool in this process): the queue of
+    # agents is dealt over them by expected cost. The same bits however it is dealt
     n_jobs: int = -1
-    # agents (jobs x seeds) per trainer batch at most (memory); 0 = no limit
+    # agents trained at once per pool at most (memory; the limits group lowers it); 0 = no
+    # limit of its own
     max_agents: int = 0
-    # processes that write the job directories after training (figures dominate a sweep
-    # with plots=true): -1 = one per core (forked workers; one core: this process), 1 = in
-    # this process, >1 = that many forked workers
+    # writer processes (forked) that write each job's directory as soon as its seeds are
+    # trained, while the pool goes on (figures dominate a sweep with plots=true): -1 = one
+    # per core, N = N of them
     n_plot_jobs: int = -1
-    # one rich progress line per group on stderr (the jobs' own bars are off)
+    # one progress line on stderr: agent-moves of the whole pool, jobs trained and written
     progress: bool = True
 
 
@@ -50,7 +49,8 @@ ConfigStore.instance().store(group="hydra/launcher", name="batched", node=Batche
 
 
 class BatchedLauncher(Launcher):
-    """Trains a sweep's compatible jobs as one numpy batch, then writes each job as Hydra does."""
+    """Trains every job of a sweep in one pool, and writes each job as Hydra does the moment
+    its seeds are trained."""
 
     def __init__(self, n_jobs: int = -1, max_agents: int = 0, n_plot_jobs: int = -1,
                  progress: bool = True) -> None:

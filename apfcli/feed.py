@@ -1,0 +1,462 @@
+"""One training pool for many jobs (apfcli/learn/pool.py): a sweep, a reproduction, a study.
+
+A caller names its units — a job, a map: the agents whose results it needs — and gives
+each agent a key; agents with equal keys are one agent, trained once (Table 7.1's κ = 15 is
+also a point of the κ sweep). `Feed` trains every agent in one pool, or with workers = N in
+N forked processes, each a pool over its share of the queue (dealt longest first to the
+least loaded share, by the pool's cost estimate), and calls on_unit(unit, {key: result})
+in this process the moment a unit's last agent is done, while the pools go on: a sweep's
+writers, a study's map files run beside the training, and an interrupt keeps every unit
+that was done. A result does not depend on the pool it trained in (docs/model.md §10), so
+how agents are dealt changes only time.
+
+Worker processes die with this one (PR_SET_PDEATHSIG on Linux, and stop() in a finally):
+none is ever left behind, also when this process is killed.
+"""
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import multiprocessing
+import os
+import signal
+import time
+from typing import Any, Callable, Hashable, Iterable, Optional, Sequence
+
+from .learn.pool import PoolAgent, expected_moves, pool_width, train_pool
+
+
+class PoolError(RuntimeError):
+    """A pool process failed or died; the units it had not finished have no results."""
+
+
+def die_with_parent(sig: int = signal.SIGKILL) -> None:
+    """In a forked worker: get `sig` (default: be killed) when the process that forked it
+    ends, however it ends (Linux prctl PR_SET_PDEATHSIG; elsewhere the parent's stop() in a
+    finally)."""
+    with contextlib.suppress(OSError, AttributeError, TypeError):
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, int(sig), 0, 0, 0)  # 1 = PR_SET_PDEATHSIG
+    if os.getppid() == 1:  # the parent ended before prctl took effect
+        os._exit(1)
+
+
+def deal(agents: Sequence[PoolAgent], n: int) -> list[list[PoolAgent]]:
+    """The agents in n shares of about equal expected cost: each agent, longest first, to
+    the share with the least so far (the shares keep that order)."""
+    shares: list[list[PoolAgent]] = [[] for _ in range(max(1, n))]
+    load = [0.0] * len(shares)
+    for a in sorted(agents, key=lambda a: -expected_moves(a)):
+        i = load.index(min(load))
+        shares[i].append(a)
+        load[i] += expected_moves(a)
+    return [s for s in shares if s]
+
+
+def fork_available() -> bool:
+    """Can worker processes be forked here?"""
+    return "fork" in multiprocessing.get_all_start_methods()
+
+
+class Feed:
+    """Every agent of many units in one pool (or N pools in forked processes)."""
+
+    def __init__(self, agents: Iterable[PoolAgent], units: dict[Hashable, Sequence[Hashable]]):
+        self.agents: dict[Hashable, PoolAgent] = {}
+        for a in agents:
+            self.agents.setdefault(a.key, a)
+        self.units = {u: list(dict.fromkeys(keys)) for u, keys in units.items()}
+        missing = {k for keys in self.units.values() for k in keys} - set(self.agents)
+        if missing:
+            raise ValueError(f"units need agents that are not given: {sorted(map(str, missing))[:3]}")
+        self.waiting = {u: set(keys) for u, keys in self.units.items()}
+        self.needed_by: dict[Hashable, list[Hashable]] = {}
+        for u, keys in self.units.items():
+            for k in keys:
+                self.needed_by.setdefault(k, []).append(u)
+        self.results: dict[Hashable, Any] = {}
+        self.expected = float(sum(expected_moves(a) for a in self.agents.values()))
+        self.done_units: list[Hashable] = []
+        self.procs: list[Any] = []
+        self.conns: dict[Any, int] = {}
+        self.moves: Any = None  # per process: agent-moves done (shared memory)
+        self.moves_here = 0.0
+        self.on_unit: Callable[[Hashable, dict], None] = lambda u, r: None
+        self.shares: list[list[PoolAgent]] = []
+        self.width: Optional[int] = None
+
+    # ------------------------------------------------------------------ state
+
+    @property
+    def moves_done(self) -> float:
+        """Agent-moves trained so far, over every pool."""
+        if self.moves is not None:
+            return float(sum(self.moves))
+        return self.moves_here
+
+    def pending(self) -> list[Hashable]:
+        """The units not done, in their order."""
+        return [u for u in self.units if self.waiting.get(u)]
+
+    def _got(self, key: Hashable, result: Any) -> None:
+        """An agent is done: every unit that now has all its agents goes to on_unit."""
+        if key in self.results or key not in self.needed_by:
+            return
+        self.results[key] = result
+        for u in self.needed_by[key]:
+            w = self.waiting[u]
+            w.discard(key)
+            if not w and u not in self.done_units:
+                self._finish(u)
+
+    def _finish(self, u: Hashable) -> None:
+        self.done_units.append(u)
+        got = {k: self.results[k] for k in self.units[u]}
+        for k in self.units[u]:  # a result no other unit waits for is let go
+            if all(not self.waiting[v] for v in self.needed_by[k]):
+                self.results.pop(k, None)
+        self.on_unit(u, got)
+
+    # ------------------------------------------------------------------ running
+
+    forks = True  # start() forks (before the caller starts any thread)
+
+    def start(self, *, workers: int = 1, width: Optional[int] = None) -> None:
+        """Fork the pool processes now (workers > 1; fork only while this process runs no
+        other thread); with one, wait() trains in this process."""
+        self.width = width
+        todo = list(self.agents.values())
+        shares = deal(todo, workers) if workers > 1 and fork_available() else []
+        if len(shares) < 2:
+            self.shares = [todo] if todo else []
+            return
+        ctx = multiprocessing.get_context("fork")
+        self.moves = ctx.Array("d", len(shares), lock=False)
+        self.shares = shares
+        for i, share in enumerate(shares):
+            r, w = ctx.Pipe(duplex=False)
+            p = ctx.Process(target=_pool_process, args=(i, share, w, self.moves, width),
+                            daemon=True)
+            p.start()
+            w.close()
+            self.procs.append(p)
+            self.conns[r] = i
+
+    def wait(self, on_unit: Callable[[Hashable, dict], None],
+             progress: Optional[Callable[[float, float], None]] = None,
+             should_stop: Optional[Callable[[], bool]] = None, every_s: float = 0.2) -> None:
+        """Train (here, or collect from the pool processes) until every unit is done;
+        on_unit(unit, {key: result}) as each is."""
+        self.on_unit = on_unit
+        for u, keys in self.units.items():
+            if not keys and u not in self.done_units:
+                self._finish(u)
+        if not self.procs:
+            if self.shares:
+                def moved(done: float, _total: float) -> None:
+                    self.moves_here = done
+                    if progress is not None:
+                        progress(done, self.expected)
+                train_pool(self.shares[0], on_result=self._got, width=self.width,
+                           progress=moved, should_stop=should_stop)
+            return
+        from multiprocessing.connection import wait
+
+        while self.conns:
+            for conn in wait(list(self.conns), timeout=every_s):
+                i = self.conns[conn]
+                try:
+                    kind, key, value = conn.recv()
+                except (EOFError, OSError):
+                    raise PoolError(f"pool process {i + 1} ended without its results "
+                                    f"(exit {self.procs[i].exitcode})") from None
+                if kind == "result":
+                    self._got(key, value)
+                elif kind == "done":
+                    del self.conns[conn]
+                    conn.close()
+                else:
+                    raise PoolError(f"pool process {i + 1} failed: {value}")
+            if should_stop is not None and should_stop():
+                raise KeyboardInterrupt
+            if progress is not None:
+                progress(self.moves_done, self.expected)
+        self.stop()
+
+    def stop(self) -> None:
+        """End the pool processes (at once, if still training) and reap them."""
+        for p in self.procs:
+            if p.is_alive():
+                with contextlib.suppress(OSError):
+                    p.kill()
+        for p in self.procs:
+            p.join(timeout=10)
+        for conn in list(self.conns):
+            conn.close()
+        self.conns.clear()
+        self.procs = []
+
+    def run(self, on_unit: Callable[[Hashable, dict], None], *, workers: int = 1,
+            width: Optional[int] = None, progress=None, should_stop=None) -> None:
+        """start, then wait; the pool processes are stopped however it ends."""
+        try:
+            self.start(workers=workers, width=width)
+            self.wait(on_unit, progress, should_stop)
+        finally:
+            self.stop()
+
+
+def _pool_process(i: int, share: list[PoolAgent], conn, moves, width: Optional[int]) -> None:
+    """A forked pool process: train its share, each result sent as it is done. Ctrl-C
+    reaches the whole process group: the parent stops the pool, this process ignores it."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    die_with_parent()
+    t0 = time.perf_counter()
+    try:
+        def progress(done: float, _total: float) -> None:
+            moves[i] = done
+
+        train_pool(share, on_result=lambda k, r: conn.send(("result", k, r)), width=width,
+                   progress=progress)
+        conn.send(("done", None, time.perf_counter() - t0))
+    except BaseException as e:  # noqa: BLE001 — the parent decides what to do about it
+        with contextlib.suppress(Exception):
+            conn.send(("error", None, f"{type(e).__name__}: {e}"))
+    finally:
+        with contextlib.suppress(Exception):
+            conn.close()
+        os._exit(0)
+
+
+def memory_budget(configs: Sequence[Any], processes: int) -> Optional[float]:
+    """Bytes one of `processes` pools may take: the smallest memory limit of the configs
+    (limits.memory_gb, apfcli/limits.py) shared among the processes; None if none is known."""
+    from .limits import limits_of, memory_limit
+
+    found = [memory_limit(limits_of(c))[0] for c in configs]
+    known = [b for b in found if b is not None]
+    if not known:
+        return None
+    from .limits import BASE_BYTES
+
+    return max(0.0, min(known) / max(processes, 1) - BASE_BYTES)
+
+
+# --------------------------------------------------------------------------- remote
+
+POOL_ENV, KEY_ENV = "APF_POOL", "APF_POOL_KEY"  # a reproduction's pool: socket, auth key
+
+
+def remote_address() -> Optional[tuple[str, bytes]]:
+    """The pool this process is to feed (set by a reproduction for its sweeps), or None."""
+    addr = os.environ.get(POOL_ENV)
+    if not addr:
+        return None
+    return addr, bytes.fromhex(os.environ.get(KEY_ENV, ""))
+
+
+class RemoteFeed:
+    """Feed's interface, its pool another process's (`serve`): this process sends its
+    agents — (key, world key, spec, shared) and each world key's resolved config — and its
+    units, and gets each unit's results the moment the pool has them. A key names the
+    agent (its world config, settings and spec): equal keys of several processes are
+    trained once."""
+
+    forks = False  # start() starts a reader thread: fork anything else before it
+
+    def __init__(self, address: tuple[str, bytes], agents: Sequence[tuple], units: dict,
+                 world_configs: dict, name: str = ""):
+        self.address, self.authkey = address
+        self.agents = list(agents)
+        self.units = {u: list(k) for u, k in units.items()}
+        self.world_configs, self.name = world_configs, name
+        self.expected = 0.0
+        self.moves_done = 0.0
+        self.done_units: list[Hashable] = []
+        self.conn: Any = None
+        self.thread: Any = None
+        import queue
+
+        self.queue: Any = queue.Queue()
+
+    def pending(self) -> list[Hashable]:
+        return [u for u in self.units if u not in self.done_units]
+
+    def start(self, *, workers: int = 1, width: Optional[int] = None) -> None:
+        """Connect, send the agents, and read the pool's messages in a thread (so that the
+        pool never waits for this process, however long a unit takes to write)."""
+        import threading
+        from multiprocessing.connection import Client
+
+        self.conn = Client(self.address, family="AF_UNIX", authkey=self.authkey)
+        self.conn.send(("register", os.getpid(), self.name, self.agents, self.world_configs,
+                        self.units))
+        self.thread = threading.Thread(target=self._read, daemon=True)
+        self.thread.start()
+
+    def _read(self) -> None:
+        try:
+            while True:
+                msg = self.conn.recv()
+                self.queue.put(msg)
+                if msg[0] in ("done", "error"):
+                    return
+        except (EOFError, OSError):
+            self.queue.put(("lost", None, None))
+
+    def wait(self, on_unit, progress=None, should_stop=None, every_s: float = 0.2) -> None:
+        """Hand each unit's results to on_unit as they come, until the pool is done."""
+        import queue
+
+        while True:
+            try:
+                kind, a, b = self.queue.get(timeout=every_s)
+            except queue.Empty:
+                kind = None
+            if kind == "unit":
+                self.done_units.append(a)
+                on_unit(a, b)
+            elif kind == "moves":
+                self.moves_done, self.expected = a, b
+            elif kind == "done":
+                return
+            elif kind == "error":
+                raise PoolError(f"the shared pool failed: {a}")
+            elif kind == "lost":
+                raise PoolError("the shared pool went away")
+            if should_stop is not None and should_stop():
+                raise KeyboardInterrupt
+            if progress is not None:
+                progress(self.moves_done, self.expected)
+
+    def stop(self) -> None:
+        if self.conn is not None:
+            with contextlib.suppress(OSError):
+                self.conn.close()
+            self.conn = None
+
+
+class Listening:
+    """A Unix socket RemoteFeeds connect to; `env`: the variables that point a process at it."""
+
+    def __init__(self, path: str):
+        from multiprocessing.connection import Listener
+
+        self.path, self.key = str(path), os.urandom(16)
+        self.listener = Listener(self.path, family="AF_UNIX", authkey=self.key)
+        self.env = {POOL_ENV: self.path, KEY_ENV: self.key.hex()}
+
+    def accept(self):
+        return self.listener.accept()
+
+    def wake(self) -> None:
+        """Connect once, so that a thread blocked in accept() returns."""
+        from multiprocessing.connection import Client
+
+        with contextlib.suppress(OSError, EOFError):
+            Client(self.path, family="AF_UNIX", authkey=self.key).close()
+
+    def close(self) -> None:
+        with contextlib.suppress(OSError):
+            self.listener.close()
+
+
+def listen(path: str) -> Listening:
+    """A socket at `path` for the RemoteFeeds of the processes a reproduction starts."""
+    return Listening(path)
+
+
+def serve(listener: Listening, procs: Sequence[Any], *, workers: int = 1,
+          width: Optional[int] = None, progress=None, on_unit=None,
+          should_stop=None) -> dict[str, Any]:
+    """One pool for every process of `procs` (Popen) that connects (RemoteFeed): wait until
+    each has sent its agents or ended, train them all (equal keys once), send each process
+    every unit's results as it is done, then "done". on_unit(name, unit) is told each.
+    Returns the pool's figures: agents, units, agent-moves, seconds."""
+    import threading
+
+    from omegaconf import OmegaConf
+
+    from .learn.records import F
+    from .run import world_from_config
+
+    got: dict[int, tuple] = {}
+    stop = threading.Event()
+
+    def accept() -> None:
+        while not stop.is_set():
+            try:
+                conn = listener.accept()
+                msg = conn.recv()
+            except (OSError, EOFError):
+                continue
+            if msg and msg[0] == "register":
+                got[msg[1]] = (conn, *msg[2:])
+    t = threading.Thread(target=accept, daemon=True)
+    t.start()
+    pids = {p.pid for p in procs}
+    while any(pid not in got for pid in pids):
+        if all(p.poll() is not None for p in procs if p.pid not in got):
+            break  # the rest ended without registering (a sweep with bad input)
+        if should_stop is not None and should_stop():
+            raise KeyboardInterrupt
+        time.sleep(0.05)
+    stop.set()
+    listener.wake()  # the accept() returns and its thread ends
+    t.join(timeout=5)
+    listener.close()
+
+    clients = list(got.values())  # (conn, name, agents, world configs, units)
+    worlds: dict[str, Any] = {}
+    agents: list[PoolAgent] = []
+    units: dict[tuple, list] = {}
+    for c, (conn, name, descs, configs, cunits) in enumerate(clients):
+        for wk, plain in configs.items():
+            if wk not in worlds:
+                worlds[wk] = world_from_config(OmegaConf.create(plain))
+        agents += [PoolAgent(k, worlds[wk], spec, shared) for k, wk, spec, shared in descs]
+        units.update({(c, u): keys for u, keys in cunits.items()})
+    feed = Feed(agents, units)
+    if width is None and agents:  # within the smallest memory limit of the configs (limits)
+        configs = [plain for c in clients for plain in c[3].values()]
+        width = pool_width(list(feed.agents.values()), memory_budget(configs, workers))
+    stats = {"agents": len(feed.agents), "units": len(units), "processes": len(clients),
+             "moves": 0, "expected": feed.expected}
+    counted: set = set()
+    t0 = time.perf_counter()
+
+    def send(c: int, msg: tuple) -> None:
+        with contextlib.suppress(OSError):
+            clients[c][0].send(msg)
+
+    def done(u: tuple, results: dict) -> None:
+        c, unit = u
+        send(c, ("unit", unit, results))
+        for k, r in results.items():
+            if k not in counted:
+                counted.add(k)
+                stats["moves"] += int(r.records[:, F["moves"]].sum())
+        if on_unit is not None:
+            on_unit(clients[c][1], unit)
+
+    try:
+        feed.run(done, workers=workers, width=width, progress=progress,
+                 should_stop=should_stop)
+    except PoolError as e:
+        for c in range(len(clients)):
+            send(c, ("error", str(e), None))
+        stats["error"] = str(e)
+    else:
+        for c in range(len(clients)):
+            send(c, ("done", None, None))
+    finally:
+        for conn, *_ in clients:
+            with contextlib.suppress(OSError):
+                conn.close()
+    stats["seconds"] = time.perf_counter() - t0
+    return stats
+
+
+__all__ = ["Feed", "Listening", "PoolError", "RemoteFeed", "deal", "die_with_parent", "fork_available",
+           "listen", "memory_budget", "remote_address", "serve"]

@@ -1,0 +1,117 @@
+"""Same bits through every entry point that feeds the training pool (docs/model.md §10).
+
+A config trained alone (`apfcli.train`) gives the same bytes — per-episode records, d1,
+d(Q, Q*), the final P-tables and greedy traces (episodes.npz), and Q where a Run is in
+memory — as the same config trained inside a batched sweep's pool, inside a reproduction's
+pool (several presets' sweeps fed by one pool) and inside a robustness study's pool (every
+config × seed × map), with pool processes dealing the queue. Bytes, not metrics.
+"""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import yaml
+from omegaconf import OmegaConf
+
+from apfcli import run as apfrun
+from apfcli.feed import Feed
+from apfcli.learn.pool import PoolAgent
+from apfcli.rundir import episodes_arrays
+
+ROOT = Path(__file__).resolve().parents[1]
+APF = str(Path(sys.executable).with_name("apf"))
+ENV = {k: v for k, v in os.environ.items() if k not in ("HYDRA_FULL_ERROR", "APF_NO_PREFLIGHT")}
+TINY = ["episodes=30", "seeds=2", "plots=false"]
+
+
+def alone(job_dir: Path):
+    """The job's config (its .hydra/config.yaml) trained alone, in this process."""
+    return apfrun.train(OmegaConf.load(job_dir / ".hydra" / "config.yaml"))
+
+
+def assert_job_is_alone(job_dir: Path) -> None:
+    want = episodes_arrays(alone(job_dir))
+    with np.load(job_dir / "episodes.npz") as got:
+        assert sorted(got.files) == sorted(want), job_dir
+        for k in want:
+            assert got[k].dtype == want[k].dtype and got[k].tobytes() == want[k].tobytes(), (job_dir, k)
+
+
+def job_dirs(sweep: Path) -> list[Path]:
+    return sorted(p for p in sweep.iterdir() if (p / ".hydra").is_dir())
+
+
+def assert_same_agent(a, b) -> None:
+    for name in ("records", "d1", "q", "ptable", "d_qstar"):
+        x, y = getattr(a, name), getattr(b, name)
+        assert x.dtype == y.dtype and x.shape == y.shape and x.tobytes() == y.tobytes(), name
+    assert a.trace == b.trace
+
+
+def test_a_pool_of_mixed_worlds_levels_and_lengths_gives_each_agent_its_alone_bits():
+    """The pool itself (two pool processes): Q, records, d1 of each agent as alone."""
+    cfgs = [apfrun.from_dict({"setup": s, "level": lv, "episodes": e, "seeds": 2, "kappa": 5})
+            for s, lv, e in (("2", "1", 40), ("3", "3b", 25), ("2", "4", 60))]
+    agents, want = [], {}
+    for i, c in enumerate(cfgs):
+        world = apfrun.world_from_config(c)
+        alone_run = apfrun.train(c)
+        for k, (spec, r) in enumerate(zip(apfrun.agent_specs(c), alone_run.results)):
+            agents.append(PoolAgent((i, k), world, spec, apfrun.shared_of(c)))
+            want[(i, k)] = r
+    for workers in (1, 2):
+        got: dict = {}
+        Feed(agents, {i: [(i, k) for k in range(2)] for i in range(len(cfgs))}).run(
+            lambda u, res: got.update(res), workers=workers)
+        assert sorted(got) == sorted(want)
+        for key, r in want.items():
+            assert_same_agent(got[key], r)
+
+
+def test_a_batched_sweep_of_mixed_worlds_writes_the_alone_bits(tmp_path):
+    sweep = tmp_path / "sweep"
+    p = subprocess.run([APF, "-m", "hydra/launcher=batched", "hydra.launcher.n_jobs=2",
+                        "setup=2,3", "level=1,3b", *TINY, f"hydra.sweep.dir={sweep}"],
+                       cwd=tmp_path, env=ENV, capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr
+    dirs = job_dirs(sweep)
+    assert len(dirs) == 4
+    for d in dirs:
+        assert_job_is_alone(d)
+
+
+def test_a_reproduction_pool_of_two_presets_writes_the_alone_bits(tmp_path):
+    from apfcli.report.reproduce import reproduce
+
+    root = tmp_path / "thesis"
+    reproduce(root, overrides=TINY, presets=["setup3", "setup2"], parallel=2,
+              launcher="batched")
+    timing = (root / "timing.json").read_text()
+    assert '"pool"' in timing
+    dirs = [d for preset in ("setup3", "setup2") for d in job_dirs(root / preset)]
+    assert len(dirs) == 3 + 4
+    assert all((root / preset / "multirun.yaml").exists() for preset in ("setup3", "setup2"))
+    for d in dirs:
+        assert_job_is_alone(d)
+
+
+def test_a_robustness_study_pool_gives_each_config_its_alone_bits():
+    from apfcli.robustness import runner
+    from apfcli.robustness.plan import make_plan
+
+    fam = yaml.safe_load((ROOT / "conf" / "mapfamily" / "setup3.yaml").read_text())
+    plan = make_plan(fam, {"maps": 2, "map_seed": 1, "seeds": 1, "seed": 0, "episodes": 12,
+                           "set": []}, "all")
+    agents = {a.key: a for i in range(2) for a in runner.map_agents(plan, i)}
+    got: dict = {}
+    Feed(agents.values(), {i: [k for k in agents if k[0] == i] for i in range(2)}).run(
+        lambda u, res: got.update(res), workers=2)
+    for i in range(2):
+        for c, config in enumerate(plan.configs):
+            cfg = OmegaConf.create(runner._with_map(config.plain, plan.maps[i].rows))
+            for k, r in enumerate(apfrun.train(cfg).results):
+                assert_same_agent(got[(i, c, k)], r)

@@ -33,9 +33,20 @@ LONG_TRAINING = ["kappa=0", "episodes=200000"]  # κ = 0 soon stops reaching G: 
 
 
 def cpu_seconds(pid: int) -> float:
-    """User + system CPU seconds of a process (Linux /proc)."""
-    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    """User + system CPU seconds of a process and its live descendants (Linux /proc): a
+    batched sweep trains in its pool processes."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return 0.0
+    own = (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    kids = []
+    try:
+        for t in Path(f"/proc/{pid}/task").iterdir():
+            kids += [int(c) for c in (t / "children").read_text().split()]
+    except OSError:
+        pass
+    return own + sum(cpu_seconds(c) for c in kids)
 
 
 def interrupt(args, cwd, out: Path, *, sig=signal.SIGTERM, marker=".hydra/config.yaml",

@@ -28,9 +28,10 @@ test: $(STAMP)  ## run the test suite (TEST_ARGS= for one process)
 	$(BIN)/python -m pytest -q $(TEST_ARGS)
 
 # every thesis preset (conf/experiment/), then apf-report on each, then
-# outputs/thesis/REPORT.md; uses hydra/launcher=batched when it is installed.
-# THESIS_SET="episodes=300 seeds=2" adds overrides to every sweep (a quick look);
-# THESIS_PARALLEL=N runs N sweeps at a time, the largest first (auto: min(2, CPUs)).
+# outputs/thesis/REPORT.md; with hydra/launcher=batched (when it is installed) every sweep
+# is fed by one training pool. THESIS_SET="episodes=300 seeds=2" adds overrides to every
+# sweep (a quick look); THESIS_PARALLEL=N: N pool processes (auto: one per CPU; with the
+# basic launcher, N sweeps at a time, auto: min(2, CPUs)).
 THESIS_SET      ?=
 THESIS_PARALLEL ?= auto
 reproduce-thesis: $(STAMP)  ## rerun the thesis' tables and claims: outputs/thesis/REPORT.md
@@ -62,8 +63,12 @@ robustness: $(STAMP)  ## the thesis' claims on 200 maps of each setup's family: 
 robustness-doc: $(STAMP)  ## write the robustness studies' results into docs/robustness.md
 	$(BIN)/python -m apfcli.robustness.link --doc docs/robustness.md $(foreach f,$(FAMILIES),outputs/robustness/$(f))
 
-bench: $(STAMP)  ## time the trainer (ns per agent-move, B = 1..1024, memory), the Table 7.2 sweep, the figures and the Gymnasium env; writes docs/performance.md, docs/gymnasium.md
+# the pool's workloads (reproduce-thesis scaled down, a robustness study, the Table 7.2
+# sweep) beside the same commands on POOL_BASE, the commit before the pool
+POOL_BASE ?= 31995e8
+bench: $(STAMP)  ## time the trainer (ns per agent-move, B = 1..1024, memory), the Table 7.2 sweep, the figures, the pool's workloads against POOL_BASE and the Gymnasium env; writes docs/performance.md, docs/gymnasium.md
 	$(BIN)/python benchmarks/bench.py --sweep --figures --write-doc docs/performance.md $(BENCH_ARGS)
+	$(BIN)/python benchmarks/pool_bench.py --against $(POOL_BASE) --write-doc docs/performance.md
 	$(BIN)/python benchmarks/env_bench.py --write-doc docs/gymnasium.md
 
 REV ?= HEAD~1

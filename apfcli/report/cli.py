@@ -48,8 +48,9 @@ def _parser() -> argparse.ArgumentParser:
                    help="first draw each job's own figures where missing (a sweep run with "
                    "plots=false), N processes at a time (--parallel; auto: one per CPU)")
     p.add_argument("--parallel", default="auto", metavar="N",
-                   help="with --reproduce: sweeps run at a time (default auto: min(2, "
-                   "CPUs)); with --job-figures: processes")
+                   help="with --reproduce: the training pool's processes (auto: one per "
+                   "CPU; with --launcher basic: sweeps run at a time, auto: min(2, CPUs)); "
+                   "with --job-figures: processes")
     p.add_argument("--launcher", choices=("auto", "basic", "batched"), default="auto",
                    help="with --reproduce: Hydra launcher (auto: batched if installed)")
     p.add_argument("--quiet", action="store_true", help="print nothing but warnings and errors")

@@ -1,0 +1,161 @@
+"""The workloads the training pool feeds (`make bench`), beside the same commands on an
+earlier commit: wall and CPU seconds, peak memory, the load.
+
+    .venv/bin/python benchmarks/pool_bench.py --against 31995e8       # the commit before the pool
+    .venv/bin/python benchmarks/pool_bench.py --against 31995e8 --reps 3 --write-doc docs/performance.md
+
+Workloads (each a fresh command in a fresh directory; `--against REV` runs REV's apf from a
+worktree of REV with its own PYTHONPATH, bench.checkout):
+1. `make reproduce-thesis`'s six sweeps, scaled down (`python -m apfcli.report --reproduce
+   DIR --set episodes=300`: every preset with its figures, every report, REPORT.md);
+2. `apf-robustness family=setup1 maps=2 seeds=4 episodes=500` (plots=false);
+3. the Table 7.2 sweep (bench.SWEEP_GRID, 2500 episodes) with `hydra/launcher=batched`,
+   plots=false and plots=true.
+The trees alternate (REV, this tree, REV, ...) and every row is the median of --reps.
+CPU seconds are user + system of the command and every process it waited for; peak RSS is
+the largest single process's (ru_maxrss of the children). The machine is shared: the load
+average is printed with the table. The Table 7.2 sweep's outputs of the two trees are
+compared (summary.json but for times, episodes.npz bit for bit).
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+BIN = Path(sys.executable).parent
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+
+def _env(tree: Path) -> dict:
+    env = {k: v for k, v in os.environ.items() if k not in ("APF_POOL", "APF_POOL_KEY")}
+    if tree != ROOT:
+        env["PYTHONPATH"] = str(tree)
+    return env
+
+
+def run(cmd: list[str], tree: Path, cwd: Path) -> dict:
+    """One command: wall, CPU (its own and every process it waited for), peak RSS."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    proc = subprocess.run(cmd, cwd=cwd, env=_env(tree), capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if proc.returncode:
+        raise SystemExit(f"pool_bench: {' '.join(cmd)} failed ({tree}):\n{proc.stderr[-3000:]}")
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return {"wall": wall, "cpu": cpu, "rss": after.ru_maxrss / 1024, "stdout": proc.stdout,
+            "stderr": proc.stderr}
+
+
+def workloads(episodes_thesis: int, maps: int, episodes_robust: int) -> list[tuple[str, callable]]:
+    from bench import SWEEP_GRID
+
+    def thesis(d: Path) -> list[str]:
+        return [sys.executable, "-m", "apfcli.report", "--reproduce", str(d / "thesis"),
+                "--quiet", "--set", f"episodes={episodes_thesis}"]
+
+    def robustness(d: Path) -> list[str]:
+        return [str(BIN / "apf-robustness"), "family=setup1", f"maps={maps}", "seeds=4",
+                f"episodes={episodes_robust}", "plots=false", "progress=false",
+                f"out={d / 'study'}"]
+
+    def t72(plots: bool):
+        def cmd(d: Path) -> list[str]:
+            return [str(BIN / "apf"), "-m", *SWEEP_GRID, "hydra/launcher=batched",
+                    f"plots={str(plots).lower()}", "progress=false", f"hydra.sweep.dir={d / 'sweep'}"]
+        return cmd
+
+    return [(f"make reproduce-thesis's six sweeps (THESIS_SET=episodes={episodes_thesis})", thesis),
+            (f"apf-robustness family=setup1 maps={maps} seeds=4 episodes={episodes_robust}",
+             robustness),
+            ("Table 7.2 sweep, batched launcher, plots=false", t72(False)),
+            ("Table 7.2 sweep, batched launcher, plots=true", t72(True))]
+
+
+def main(argv=None) -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--against", default="31995e8", metavar="REV", help="the commit to compare with")
+    p.add_argument("--reps", type=int, default=3, help="repetitions per tree (median)")
+    p.add_argument("--thesis-episodes", type=int, default=300)
+    p.add_argument("--maps", type=int, default=2)
+    p.add_argument("--robust-episodes", type=int, default=500)
+    p.add_argument("--only", nargs="*", type=int, help="workload numbers (1-4) to run")
+    p.add_argument("--write-doc", metavar="PAGE", help="write the table into PAGE's generated "
+                   "block `make bench: pool`")
+    args = p.parse_args(argv)
+
+    from rich.console import Console
+    from rich.table import Table
+
+    from bench import _same_sweeps, checkout, machine
+
+    console = Console(width=max(Console().width, 120), record=bool(args.write_doc))
+    other = checkout(args.against)
+    trees = [(args.against, other), ("this tree", ROOT)]
+    loads = [os.getloadavg()]
+    todo = workloads(args.thesis_episodes, args.maps, args.robust_episodes)
+    if args.only:
+        todo = [todo[i - 1] for i in args.only]
+    got: dict[tuple[str, str], list[dict]] = {}
+    same: list[bool] = []
+    with tempfile.TemporaryDirectory(prefix="apf-bench-pool-") as tmp:
+        for rep in range(args.reps):
+            for name, cmd in todo:
+                dirs = {}
+                for tname, tree in trees:
+                    d = Path(tmp) / f"{rep}-{len(got)}-{tname.replace(' ', '_')}"
+                    d.mkdir()
+                    r = run(cmd(d), tree, d)
+                    got.setdefault((name, tname), []).append(r)
+                    dirs[tname] = d
+                    console.print(f"  {name} · {tname}: {r['wall']:.1f} s wall, {r['cpu']:.1f} s "
+                                  f"CPU, {r['rss']:.0f} MiB (load {os.getloadavg()[0]:.2f})",
+                                  style="dim")
+                if "Table 7.2" in name and "plots=false" in name:
+                    same.append(_same_sweeps(*(dirs[t] / "sweep" for t, _ in trees)))
+                for d in dirs.values():
+                    shutil.rmtree(d, ignore_errors=True)
+                loads.append(os.getloadavg())
+    table = Table(title=f"The pool's workloads: {args.against} against this tree (median of "
+                        f"{args.reps}, interleaved; wall s, CPU s in brackets, peak RSS MiB of "
+                        "the largest process)", title_justify="left")
+    table.add_column("workload")
+    for tname, _ in trees:
+        table.add_column(tname, justify="right")
+    table.add_column("wall ×", justify="right")
+    for name, _ in todo:
+        cells, walls = [], []
+        for tname, _ in trees:
+            rs = got[(name, tname)]
+            w, c = statistics.median(r["wall"] for r in rs), statistics.median(r["cpu"] for r in rs)
+            walls.append(w)
+            cells.append(f"{w:.1f} ({c:.1f}) · {max(r['rss'] for r in rs):.0f} MiB")
+        table.add_row(name, *cells, f"{walls[0] / walls[1]:.2f}")
+    console.print(table)
+    console.print(f"Table 7.2 sweep outputs of both trees identical (summary.json but for times, "
+                  f"episodes.npz bit for bit): {all(same) if same else 'not compared'}; load "
+                  f"average (1, 5, 15 min) " + " → ".join(f"{a:.2f}/{b:.2f}/{c:.2f}"
+                                                         for a, b, c in (loads[0], loads[-1]))
+                  + f" (start → end); {machine()}")
+    if args.write_doc:
+        from apfcli.report.docblock import replace_block
+
+        cmd = " ".join(["benchmarks/pool_bench.py", *(argv if argv is not None else sys.argv[1:])])
+        text = console.export_text(clear=False)
+        replace_block(args.write_doc, "make bench: pool",
+                      f"`{cmd}`, {time.strftime('%Y-%m-%d %H:%M')}, {machine()}:\n\n"
+                      f"```\n{text.rstrip()}\n```")
+        console.print(f"wrote the results into {args.write_doc}")
+
+
+if __name__ == "__main__":
+    main()

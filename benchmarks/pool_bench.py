@@ -7,11 +7,13 @@ earlier commit: wall and CPU seconds, peak memory, the load.
 Workloads (each a fresh command in a fresh directory; `--against REV` runs REV's apf from a
 worktree of REV with its own PYTHONPATH, bench.checkout):
 1. `make reproduce-thesis`'s six sweeps, scaled down (`python -m apfcli.report --reproduce
-   DIR --set episodes=300`: every preset with its figures, every report, REPORT.md);
+   DIR --set episodes=300 --set seeds=2`: every preset with its figures, every report,
+   REPORT.md);
 2. `apf-robustness family=setup1 maps=2 seeds=4 episodes=500` (plots=false);
 3. the Table 7.2 sweep (bench.SWEEP_GRID, 2500 episodes) with `hydra/launcher=batched`,
    plots=false and plots=true.
-The trees alternate (REV, this tree, REV, ...) and every row is the median of --reps.
+The trees alternate (REV, this tree, REV, ...) and every row is the median of its --reps
+(default 1, 3, 3, 1: the reproduction and the sweep with figures cost minutes).
 CPU seconds are user + system of the command and every process it waited for; peak RSS is
 the largest single process's (ru_maxrss of the children). The machine is shared: the load
 average is printed with the table. The Table 7.2 sweep's outputs of the two trees are
@@ -56,12 +58,13 @@ def run(cmd: list[str], tree: Path, cwd: Path) -> dict:
             "stderr": proc.stderr}
 
 
-def workloads(episodes_thesis: int, maps: int, episodes_robust: int) -> list[tuple[str, callable]]:
+def workloads(episodes_thesis: int, seeds_thesis: int, maps: int,
+              episodes_robust: int) -> list[tuple[str, callable]]:
     from bench import SWEEP_GRID
 
     def thesis(d: Path) -> list[str]:
         return [sys.executable, "-m", "apfcli.report", "--reproduce", str(d / "thesis"),
-                "--quiet", "--set", f"episodes={episodes_thesis}"]
+                "--quiet", "--set", f"episodes={episodes_thesis}", "--set", f"seeds={seeds_thesis}"]
 
     def robustness(d: Path) -> list[str]:
         return [str(BIN / "apf-robustness"), "family=setup1", f"maps={maps}", "seeds=4",
@@ -74,7 +77,8 @@ def workloads(episodes_thesis: int, maps: int, episodes_robust: int) -> list[tup
                     f"plots={str(plots).lower()}", "progress=false", f"hydra.sweep.dir={d / 'sweep'}"]
         return cmd
 
-    return [(f"make reproduce-thesis's six sweeps (THESIS_SET=episodes={episodes_thesis})", thesis),
+    return [(f"make reproduce-thesis's six sweeps (THESIS_SET='episodes={episodes_thesis} "
+             f"seeds={seeds_thesis}')", thesis),
             (f"apf-robustness family=setup1 maps={maps} seeds=4 episodes={episodes_robust}",
              robustness),
             ("Table 7.2 sweep, batched launcher, plots=false", t72(False)),
@@ -84,8 +88,10 @@ def workloads(episodes_thesis: int, maps: int, episodes_robust: int) -> list[tup
 def main(argv=None) -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--against", default="31995e8", metavar="REV", help="the commit to compare with")
-    p.add_argument("--reps", type=int, default=3, help="repetitions per tree (median)")
+    p.add_argument("--reps", type=int, nargs="+", default=[1, 3, 3, 1], help="repetitions per "
+                   "tree (median), one number for all workloads or one per workload (1-4)")
     p.add_argument("--thesis-episodes", type=int, default=300)
+    p.add_argument("--thesis-seeds", type=int, default=2)
     p.add_argument("--maps", type=int, default=2)
     p.add_argument("--robust-episodes", type=int, default=500)
     p.add_argument("--only", nargs="*", type=int, help="workload numbers (1-4) to run")
@@ -102,14 +108,18 @@ def main(argv=None) -> None:
     other = checkout(args.against)
     trees = [(args.against, other), ("this tree", ROOT)]
     loads = [os.getloadavg()]
-    todo = workloads(args.thesis_episodes, args.maps, args.robust_episodes)
+    todo = workloads(args.thesis_episodes, args.thesis_seeds, args.maps, args.robust_episodes)
+    reps = {name: (args.reps[i] if len(args.reps) > 1 else args.reps[0])
+            for i, (name, _) in enumerate(todo)}
     if args.only:
         todo = [todo[i - 1] for i in args.only]
     got: dict[tuple[str, str], list[dict]] = {}
     same: list[bool] = []
     with tempfile.TemporaryDirectory(prefix="apf-bench-pool-") as tmp:
-        for rep in range(args.reps):
+        for rep in range(max(reps[name] for name, _ in todo)):
             for name, cmd in todo:
+                if rep >= reps[name]:
+                    continue
                 dirs = {}
                 for tname, tree in trees:
                     d = Path(tmp) / f"{rep}-{len(got)}-{tname.replace(' ', '_')}"
@@ -126,12 +136,13 @@ def main(argv=None) -> None:
                     shutil.rmtree(d, ignore_errors=True)
                 loads.append(os.getloadavg())
     table = Table(title=f"The pool's workloads: {args.against} against this tree (median of "
-                        f"{args.reps}, interleaved; wall s, CPU s in brackets, peak RSS MiB of "
-                        "the largest process)", title_justify="left")
+                        "reps, interleaved; wall s, CPU s in brackets, peak RSS MiB of the "
+                        "largest process)", title_justify="left")
     table.add_column("workload")
     for tname, _ in trees:
         table.add_column(tname, justify="right")
     table.add_column("wall ×", justify="right")
+    table.add_column("reps", justify="right")
     for name, _ in todo:
         cells, walls = [], []
         for tname, _ in trees:
@@ -139,7 +150,7 @@ def main(argv=None) -> None:
             w, c = statistics.median(r["wall"] for r in rs), statistics.median(r["cpu"] for r in rs)
             walls.append(w)
             cells.append(f"{w:.1f} ({c:.1f}) · {max(r['rss'] for r in rs):.0f} MiB")
-        table.add_row(name, *cells, f"{walls[0] / walls[1]:.2f}")
+        table.add_row(name, *cells, f"{walls[0] / walls[1]:.2f}", str(reps[name]))
     console.print(table)
     console.print(f"Table 7.2 sweep outputs of both trees identical (summary.json but for times, "
                   f"episodes.npz bit for bit): {all(same) if same else 'not compared'}; load "

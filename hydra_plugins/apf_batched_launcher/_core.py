@@ -253,8 +253,8 @@ def _launch(launcher: Any, job_overrides: Sequence[Sequence[str]], initial_job_i
         # stop training at once; every job whose seeds all finished is still written
         # (a second signal raises here again and ends that too)
         feed.stop()
-        stage["name"] = "training in the pool"
-        writers.drain(lambda: None)
+        with contextlib.suppress(apffeed.PoolError):  # a writer that died: its job is noted
+            writers.drain(lambda: None)
         raise
     finally:
         feed.stop()

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import resource
 import shutil
 import statistics
 import subprocess
@@ -44,17 +43,27 @@ def _env(tree: Path) -> dict:
     return env
 
 
+# runs a command and prints what it and the processes it waited for used: a fresh process,
+# so that ru_maxrss (the largest process's peak, kept for the life of the waiting process)
+# is this command's alone
+WRAP = ("import json, resource, subprocess, sys; r = subprocess.run(sys.argv[1:]); "
+        "u = resource.getrusage(resource.RUSAGE_CHILDREN); "
+        "print(json.dumps([r.returncode, u.ru_utime + u.ru_stime, u.ru_maxrss]), file=sys.stderr)")
+
+
 def run(cmd: list[str], tree: Path, cwd: Path) -> dict:
-    """One command: wall, CPU (its own and every process it waited for), peak RSS."""
-    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    """One command: wall, CPU (its own and every process it waited for), peak RSS of its
+    largest process."""
+    import json
+
     t0 = time.perf_counter()
-    proc = subprocess.run(cmd, cwd=cwd, env=_env(tree), capture_output=True, text=True)
+    proc = subprocess.run([sys.executable, "-c", WRAP, *cmd], cwd=cwd, env=_env(tree),
+                          capture_output=True, text=True)
     wall = time.perf_counter() - t0
-    after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    if proc.returncode:
+    code, cpu, rss = json.loads(proc.stderr.strip().splitlines()[-1])
+    if code:
         raise SystemExit(f"pool_bench: {' '.join(cmd)} failed ({tree}):\n{proc.stderr[-3000:]}")
-    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
-    return {"wall": wall, "cpu": cpu, "rss": after.ru_maxrss / 1024, "stdout": proc.stdout,
+    return {"wall": wall, "cpu": cpu, "rss": rss / 1024, "stdout": proc.stdout,
             "stderr": proc.stderr}
 
 

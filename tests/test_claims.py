@@ -49,6 +49,10 @@ def d1_spike() -> np.ndarray:
     return np.tile(np.r_[np.linspace(0.1, 0.3, 4), np.linspace(0.3, 0.01, 15)], (N, 1))
 
 
+def d1_spike_to_zero() -> np.ndarray:
+    return np.tile(np.r_[np.linspace(0.1, 0.3, 4), np.linspace(0.3, 0.0, 15)], (N, 1))
+
+
 def d1_falls() -> np.ndarray:
     return np.tile(np.linspace(0.3, 0.003, 19), (N, 1))
 
@@ -67,29 +71,40 @@ def job(level: str, *, setup: str = "1", kappa: float = 15.0, tau: float = 5.0, 
     return Job(path=Path("."), summary=summary, overrides=[], flat=flatten(cfg), _episodes=base)
 
 
+def noisy(a0: float, a1: float) -> np.ndarray:
+    """(seeds, E): a reward rising from −100 to 0 with ± fluctuations of amplitude a0 → a1."""
+    sign = np.where(np.arange(E) % 2 == 0, 1.0, -1.0)
+    return series(-100, 0) + (np.linspace(a0, a1, E) * sign)[None, :]
+
+
+def decay(a: float = 1.0, scale: float = 100.0) -> np.ndarray:
+    """(seeds, E): a series falling fast from a (e^(−episode/scale))."""
+    return a * np.exp(-np.arange(E) / scale)[None, :] + 1e-3 * np.arange(N)[:, None]
+
+
 ROWS71 = {  # Table 7.1's rows: level, κ, and the per-seed metrics of a thesis-like world
-    "L1_kappa0": ("1", 0.0, dict(r_avg=-1400, goal_rate=0.05, max_obstacle_speed_100=0.1,
+    "L1_kappa0": ("1", 0.0, dict(r_avg=-1400, goal_rate=0.05, max_obstacle_speed_100=0.1, safmet=0.01,
                                  max_obstacle_hits_100=1, max_wall_speed_100=3.1,
                                  max_wall_hits_100=26, obstacle_hits_per_episode=0.1,
                                  mean_obstacle_speed=0.05)),
-    "L1_kappa15": ("1", 15.0, dict(r_avg=-500, goal_rate=0.5, max_obstacle_speed_100=0.12,
+    "L1_kappa15": ("1", 15.0, dict(r_avg=-500, goal_rate=0.5, max_obstacle_speed_100=0.12, safmet=0.02,
                                    max_obstacle_hits_100=1, max_wall_speed_100=1.9,
                                    max_wall_hits_100=23, obstacle_hits_per_episode=0.2,
                                    mean_obstacle_speed=0.1)),
-    "L4": ("4", 35.0, dict(r_avg=-300, goal_rate=0.9, max_obstacle_speed_100=0.2,
+    "L4": ("4", 35.0, dict(r_avg=-300, goal_rate=0.9, max_obstacle_speed_100=0.2, safmet=0.05,
                            max_obstacle_hits_100=2, max_wall_speed_100=2.4, max_wall_hits_100=28,
                            obstacle_hits_per_episode=0.4, mean_obstacle_speed=0.2)),
-    "L3b": ("3b", 15.0, dict(r_avg=-500, goal_rate=0.6, max_obstacle_speed_100=0.25,
+    "L3b": ("3b", 15.0, dict(r_avg=-500, goal_rate=0.6, max_obstacle_speed_100=0.25, safmet=0.06,
                              max_obstacle_hits_100=2, max_wall_speed_100=2.3,
                              max_wall_hits_100=28, obstacle_hits_per_episode=0.5,
                              mean_obstacle_speed=0.25)),
-    "L3c": ("3c", 15.0, dict(r_avg=-1300, goal_rate=0.01, max_obstacle_speed_100=0.5,
+    "L3c": ("3c", 15.0, dict(r_avg=-1300, goal_rate=0.01, max_obstacle_speed_100=0.5, safmet=0.2,
                              max_obstacle_hits_100=5, max_wall_speed_100=2.0,
                              max_wall_hits_100=23, obstacle_hits_per_episode=2.0,
                              mean_obstacle_speed=0.8)),
 }
 EPISODES71 = {  # and their per-episode series
-    "L1_kappa0": {"goal": goals(0.25, 0.0, 500), "d1": d1_falls()},
+    "L1_kappa0": {"goal": goals(0.25, 0.0, 500), "d1": d1_falls(), "reward": noisy(8, 1)},
     "L1_kappa15": {"d1": d1_spike()},
     "L4": {"goal": goals(0.5, 1.0, E - 1000), "reward": series(-1000, 300), "d1": d1_spike()},
     "L3b": {"goal": goals(0.1, 0.8)},
@@ -110,18 +125,20 @@ def table71(metrics=None, episodes=None) -> list[Job]:
     return out
 
 
-def kappa_sweep(r_avg, safmet, settle) -> list[Job]:
+def kappa_sweep(r_avg, safmet, settle, goal=lambda k: 0.1 + 0.03 * k,
+                hits=lambda k: 0.1 + 0.05 * k) -> list[Job]:
     """κ = 1, 5, 10, 15, 20, 25 of level 1; κ = 20 and 25 one run (the same arrays)."""
     out, shared = [], None
     for k in (1, 5, 10, 15, 20, 25):
         t = settle(k)
         rew = np.tile(np.r_[np.linspace(-1000, 0, t), np.zeros(E - t)], (N, 1))
-        ep = {"reward": rew}
+        ep = {"reward": rew, "obstacle_hits": series(hits(min(k, 20)), 0)}
         if k >= 20:
             shared = shared or {**job("1").episodes(), **ep}
             ep = shared
         out.append(job("1", kappa=float(k), metrics={"r_avg": ps(r_avg(min(k, 20)), 4),
-                                                     "safmet": ps(safmet(min(k, 20)), 0.002)},
+                                                     "safmet": ps(safmet(min(k, 20)), 0.002),
+                                                     "goal_rate": ps(goal(min(k, 20)), 0.01)},
                        episodes=ep))
     for j in out[4:]:
         j._episodes = out[4]._episodes
@@ -168,9 +185,10 @@ def trace(cells, reach=True) -> dict:
 
 
 def setup_job(setup: str, kappa: float, cells=CORRIDOR, reach=True, goal_late=0.9, d1=None,
-              speed=None, interventions=0.5, greedy=-100.0, optimal=-50.0) -> Job:
+              speed=None, interventions=0.5, greedy=-100.0, optimal=-50.0, hits=None) -> Job:
     ep = {"d1": d1 if d1 is not None else d1_falls(),
-          "obstacle_speed": speed if speed is not None else series(0.2, 0.0)}
+          "obstacle_speed": speed if speed is not None else series(0.2, 0.0),
+          "obstacle_hits": hits if hits is not None else decay()}
     return job("1", setup=setup, kappa=kappa, episodes=ep, traces=[trace(cells, reach)] * N,
                metrics={"goal_rate_last500": ps(goal_late, 0.02), "goal_rate": ps(goal_late / 2),
                         "first_goal_episode": ps(50), "interventions_per_episode": ps(interventions),
@@ -222,7 +240,32 @@ def S3(**kw):  # noqa: N802
     return ctx(setup3=setup3(**{k: setup_job("3", *v[0], **v[1]) for k, v in kw.items()}))
 
 
+def K30(acts: float):  # noqa: N802 — a κ sweep's κ = 20 and 35 with these interventions at 35
+    m = lambda a: {"interventions_per_episode": ps(a)}  # noqa: E731
+    return ctx(kappa_tradeoff=[job("1", kappa=20.0, metrics=m(0.0)), job("1", kappa=35.0, metrics=m(acts))])
+
+
+def S23(k12=None, k14=None):  # noqa: N802 — setups 2 and 3 together
+    return ctx(setup2=setup2(k12=k12), setup3=setup3(k14=k14))
+
+
 WORLDS = {
+    "kappa_above_30_is_level4": (K30(0.0), K30(0.3)),
+    "kappa0_never_reaches_goal": (T71(), T71(episodes={"L1_kappa0": {"goal": goals(0.25, 0.5)}})),
+    "kappa0_safest": (T71(), T71(metrics={"L1_kappa0": {"max_obstacle_speed_100": 0.3}})),
+    "goal_rate_rises_with_kappa": (KS(), KS(goal=lambda k: 0.9 - 0.03 * k)),
+    "level4_early_fluctuation_larger": (T71(), T71(episodes={"L4": {"reward": series(-100, 0)}})),
+    "reward_fluctuations_shrink": (T71(), T71(episodes={"L1_kappa0": {"reward": noisy(1, 8)}})),
+    "high_kappa_collides_more_early": (KS(), KS(hits=lambda k: 2 - 0.05 * k)),
+    "d1_approaches_zero": (T71(episodes={k: {"d1": d1_spike_to_zero()} for k in ("L1_kappa15", "L4")}),
+                           T71(episodes={"L4": {"d1": d1_falls()[:, ::-1]}})),
+    "level3b_converges": (T71(), T71(episodes={"L3b": {"d1": d1_falls()[:, ::-1]}})),
+    "lowest_safmet_at_q0": (G72(safmet=lambda t, q: 0.03 + 0.001 * t + 1e-4 * q), G72(same_over_q=True)),
+    "apf_improves_safety": (T71(), T71(metrics={"L1_kappa15": {"safmet": 0.1}})),
+    "level3_no_marked_safety_benefit": (T71(), T71(metrics={"L3b": {"safmet": 0.01}})),
+    "learns_quickly_which_states_to_avoid": (S23(), S23(k12=setup_job("2", 12.0, hits=series(1, 0)))),
+    "convergence_and_goal_kept_on_other_setups": (S23(), S23(k14=setup_job("3", 14.0, cells=GAP,
+                                                                           goal_late=0.2))),
     "level4_best_reward": (T71(), T71(metrics={"L4": {"r_avg": -2000}})),
     "level4_reaches_goal_late": (T71(), T71(episodes={"L4": {"goal": goals(0.5, 0.3)}})),
     "kappa15_goal_rate_between": (T71(), T71(metrics={"L1_kappa15": {"goal_rate": 0.95}})),
@@ -371,3 +414,99 @@ def test_qspread_reads_noise_without_shape_as_noise():
     assert data["thesis_w"]["r_avg"]["p"] > 0.05  # the thesis' rows do not agree on q
     assert "Most likely the thesis ran 3b as its equations say" in md
     assert "The variants were not run" in md
+
+
+# --------------------------------------------------------------------------- issue 26
+
+def test_every_rule_holds_on_the_thesis_own_numbers():
+    from apfcli.report.thesis.claims import THESIS_CHECKS, rules_failing_on_thesis
+
+    assert rules_failing_on_thesis(THESIS) == []
+    assert len(THESIS_CHECKS) >= 15 and set(THESIS_CHECKS) <= set(CLAIM)
+
+
+def test_a_rule_that_contradicts_its_source_fails_the_thesis_check():
+    from apfcli.report.thesis.claims import THESIS_CHECKS, rules_failing_on_thesis
+
+    def best_row_mean_at_tau5(thesis, c):  # the rule before issue 26: τ rows averaged over q
+        t = thesis["table7_2"]
+        means = [float(np.mean(r)) for r in t["r_avg"]]
+        return t["tau"][int(np.argmax(means))] == 5, f"row means {means}"
+
+    planted = {**THESIS_CHECKS, "table72_best_reward_at_tau5": best_row_mean_at_tau5}
+    bad = rules_failing_on_thesis(THESIS, planted)
+    assert len(bad) == 1 and bad[0].startswith("table72_best_reward_at_tau5")
+
+
+def test_the_basis_of_each_verdict():
+    from apfcli.report.thesis.verdicts import basis_counts, claims_md
+
+    c = ThesisContext.from_jobs({"table7_1": table71(), "table7_2": grid(**T72, same_over_q=True)}, THESIS)
+    claims = evaluate_claims(c)
+    v = {x["id"]: y for x, y in claims}
+    assert v["level4_best_reward"].verdict == "holds" and v["level4_best_reward"].basis == "map"
+    assert "selected" in v["level4_best_reward"].basis_why
+    assert v["walls_hit_more_than_obstacles"].basis == "test"
+    # every q column the same run: the q claims follow from the equations, whatever they say
+    for cid in ("level3b_performance_benefits_from_q", "table72_q40_best_safety", "lowest_safmet_at_q0"):
+        assert (v[cid].verdict, v[cid].basis) == ("does not hold", "equations"), cid
+    assert (v["level3b_no_safety_benefit_from_q"].verdict,
+            v["level3b_no_safety_benefit_from_q"].basis) == ("holds", "equations")
+    bc = basis_counts(claims)["holds"]
+    md = claims_md(c, claims)
+    assert (f"hold: {bc['test']} by test, {bc['map']} by map construction, {bc['equations']} by the "
+            "equations") in md
+    assert bc["map"] >= 4 and bc["equations"] >= 1
+    # a "holds" by map construction is only a holds: where the data say no, the basis is the test
+    c2 = T71(metrics={"L4": {"r_avg": -2000}})
+    v2 = dict((x["id"], y) for x, y in evaluate_claims(c2))["level4_best_reward"]
+    assert (v2.verdict, v2.basis) == ("does not hold", "test")
+
+
+def test_equivalence_rules_need_evidence_of_no_difference():
+    # the same means, but seeds spread so widely that nothing is shown: unclear, not "holds"
+    wide = {"L1_kappa15": {"r_avg": -500}, "L3b": {"r_avg": -500}}
+    c = T71(metrics=wide)
+    for j in c.jobs["table7_1"]:
+        if j.get("level") in ("1", "3b") and j.get("kappa") != 0.0:
+            j.summary["metrics"]["r_avg"] = aggregate([-500 + 3000 * (i % 2 * 2 - 1) for i in range(N)])
+    v = CLAIMS["level1_k15_similar_reward_to_3b"](c, CLAIM["level1_k15_similar_reward_to_3b"])
+    assert v.verdict == "unclear" and "TOST" in v.rule, v.numbers
+
+
+def test_claims_json_records_basis_thesis_numbers_and_provenance(tmp_path):
+    from apfcli.report.thesis.provenance import provenance, provenance_md
+
+    jobs = table71()
+    for j in jobs:  # what a run directory records
+        cfg = {**j.summary["config"], "alpha": 0.1, "gamma": 0.9, "max_steps": 50,
+               "epsilon": {"name": "thesis", "kind": "decay", "a": 0.6, "b": 1.0015, "c": 0.0}}
+        j.summary.update(config=cfg, seeds=list(range(100, 100 + N)),
+                         world={"map": ["S..", ".#.", "..G"]}, versions={"apf": "9.9"})
+        j.flat = flatten(cfg)
+    c = ThesisContext.from_jobs({"table7_1": jobs}, THESIS)
+    prov = provenance(c, tmp_path, {"overrides": ["episodes=300"], "finished": "x"})
+    md = provenance_md(prov)
+    for text in ("commit", "100–107", "| 0.1 |", "| 0.9 |", "decay: a = 0.6",
+                 "| 50 |", "pnet_boost = 0.0", "S..", ".#.", "episodes=300", "cores", "9.9"):
+        assert text in md, text
+    claims = evaluate_claims(c)
+    doc = json.loads(write_claims_json(tmp_path / "claims.json", claims, THESIS, prov).read_text())
+    assert doc["provenance"]["presets"]["table7_1"]["seeds"] == list(range(100, 100 + N))
+    rec = {r["id"]: r for r in doc["claims"]}
+    assert rec["level4_best_reward"]["on_thesis_numbers"] == "holds"
+    assert rec["setup3_converges"]["on_thesis_numbers"] == "n/a"
+    assert all(r["basis"] in ("test", "map", "equations") for r in doc["claims"])
+    assert doc["not_testable"] and doc["disagreements"]
+
+
+def test_coverage_and_disagreements_name_real_claims():
+    ids = {c["id"] for c in THESIS["claims"]}
+    assert len(ids) >= 45 and len(ids) == len(THESIS["claims"])
+    for d in THESIS["disagreements"]:
+        assert d["claims"] and set(d["claims"]) <= ids, d["what"]
+    for x in THESIS["not_testable"]:
+        assert x["quote"] and x["why"] and x["section"]
+    for c in THESIS["claims"]:
+        assert c.get("basis", "test") in ("test", "map", "equations")
+        assert c.get("basis") != "map" or c.get("basis_why"), c["id"]

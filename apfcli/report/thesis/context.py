@@ -46,6 +46,19 @@ class Verdict:
     statistic: str = ""
     p_value: Optional[float] = None
     tests: list[dict[str, Any]] = field(default_factory=list)
+    # why the verdict is what it is: "test" (the data decided it), "map" (how the map was
+    # built or selected), "equations" (the model's algebra, e.g. identical runs); BASES
+    basis: str = "test"
+    basis_why: str = ""
+
+
+BASES = ("test", "map", "equations")
+
+
+def by_equations(v: "Verdict", why: str) -> "Verdict":
+    """The verdict, marked as following from the model's equations (`why`), not from a test."""
+    v.basis, v.basis_why = "equations", why
+    return v
 
 
 def three_way(ok: bool, bad: bool) -> str:
@@ -211,6 +224,21 @@ class Comparisons:
         """The claim's Verdict from these comparisons."""
         return Verdict(self.verdict(), rule, numbers, "; ".join(x for x in (self.note(), note) if x),
                        self.statistic(), self.p_value, self.tests)
+
+
+def iu_p(tests: Sequence[dict[str, Any]]) -> Optional[float]:
+    """The intersection–union p-value of tests that must all hold: the largest single p."""
+    ps = [t["p_value"] for t in tests if t.get("p_value") is not None]
+    return max(ps) if ps else None
+
+
+def shifted_sign_flip(d: Sequence[float], margin: float) -> tuple[float, float, float, float]:
+    """Equivalence of per-seed differences `d` to 0 within ± margin, by two one-sided
+    sign-flip tests (TOST): (p below +margin, p above −margin, p above +margin, p below
+    −margin); inside the band needs the first two, outside it either of the last two."""
+    d = [float(x) for x in d]
+    return (sign_flip([x - margin for x in d], "less")[1], sign_flip([x + margin for x in d], "greater")[1],
+            sign_flip([x - margin for x in d], "greater")[1], sign_flip([x + margin for x in d], "less")[1])
 
 
 def _num(x: Any) -> Optional[float]:

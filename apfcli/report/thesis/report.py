@@ -12,6 +12,7 @@ from ..numbers import CI_NOTE
 from ..render import md_table, rich_table, write_text
 from .claims import evaluate_claims
 from .context import PRESETS, ThesisContext, load_thesis
+from .provenance import provenance, provenance_md
 from .qspread import qspread_section
 from .tables import (absolute_md, thesis_kappa, thesis_paper_agreement, thesis_setups,
                      thesis_table71, thesis_table72)
@@ -44,6 +45,7 @@ def thesis_report(root: Path | str, *, console=None, timing: Optional[dict] = No
     claims = evaluate_claims(ctx)
     qs_md, fq, _ = qspread_section(ctx, figdir)
     paper = thesis_paper_agreement(thesis)
+    prov = provenance(ctx, root, timing)
 
     def figs_md(fs):
         return "".join(f"\n![{f.stem}](figures/{f.name})\n" for f in fs)
@@ -52,7 +54,8 @@ def thesis_report(root: Path | str, *, console=None, timing: Optional[dict] = No
           f"{thesis['source']}. The thesis' numbers and claims: `apfcli/report/thesis/data.yaml`; "
           f"the runs: the presets `conf/experiment/{{{','.join(PRESETS)}}}.yaml` under `{root}` "
           f"(one `apf -m +experiment=NAME` each, a `report.md` in each). Written by "
-          f"`python -m apfcli.report --thesis` on {datetime.now().strftime('%Y-%m-%d %H:%M')}.\n"]
+          f"`python -m apfcli.report --thesis` on {datetime.now().strftime('%Y-%m-%d %H:%M')}.\n",
+          provenance_md(prov)]
     if timing:
         md.append(_timing_md(timing))
     if ctx.missing:
@@ -81,7 +84,7 @@ def thesis_report(root: Path | str, *, console=None, timing: Optional[dict] = No
               " The chapter-7 values are used above.\n")
     out = root / "REPORT.md"
     write_text(out, "\n".join(md))
-    write_claims_json(root / "claims.json", claims)
+    write_claims_json(root / "claims.json", claims, thesis, prov)
     if console is not None:
         for t in [c71, *c72, *ck, *cs]:
             console.print(t)

@@ -12,29 +12,40 @@ from typing import Any, Sequence
 
 from ..jobs import swept_keys
 from ..render import md_table, write_text
-from .context import ALPHA, PRESETS, ThesisContext, Verdict, fp, pe
+from .claims import on_thesis_numbers
+from .context import ALPHA, BASES, PRESETS, ThesisContext, Verdict, fp, pe
 from .qspread import VARIANTS, variant_label
 from .series import same_runs
 
 VERDICTS = ("holds", "does not hold", "unclear", "not run")
 
 
-def claim_record(c: dict[str, Any], v: Verdict) -> dict[str, Any]:
+def claim_record(c: dict[str, Any], v: Verdict, thesis: dict[str, Any] | None = None) -> dict[str, Any]:
     """One claim as claims.json lists it."""
     clean = lambda x: None if isinstance(x, float) and not math.isfinite(x) else x  # noqa: E731
+    th = on_thesis_numbers(thesis, c) if thesis is not None else ("n/a", "")
     return {"id": c["id"], "experiment": c.get("experiment"), "section": c.get("section"),
             "claim": c.get("claim"), "quote": c.get("quote"), "rule": v.rule,
             "statistic": v.statistic or None, "p_value": clean(v.p_value),
             "tests": [{k: clean(x) for k, x in t.items()} for t in v.tests],
             "numbers": v.numbers, "note": v.note or None,
             "known_cause": c.get("known_cause") if v.verdict == "does not hold" else None,
-            "verdict": v.verdict}
+            "verdict": v.verdict, "basis": v.basis, "basis_why": v.basis_why or None,
+            "on_thesis_numbers": th[0], "on_thesis_numbers_read": th[1] or None,
+            "params": c.get("params") or None}
 
 
-def write_claims_json(path: Path, claims: Sequence[tuple[dict, Verdict]]) -> Path:
-    """outputs/thesis/claims.json: every claim of data.yaml, in its order."""
-    doc = {"alpha": ALPHA, "counts": counts(claims),
-           "claims": [claim_record(c, v) for c, v in claims]}
+def write_claims_json(path: Path, claims: Sequence[tuple[dict, Verdict]],
+                      thesis: dict[str, Any] | None = None,
+                      provenance: dict[str, Any] | None = None) -> Path:
+    """outputs/thesis/claims.json: the provenance, every claim of data.yaml in its order (with
+    its basis and its rule on the thesis' own numbers), the statements not tested and the
+    disagreements with the thesis."""
+    doc = {"provenance": provenance, "alpha": ALPHA, "counts": counts(claims),
+           "counts_by_basis": basis_counts(claims),
+           "claims": [claim_record(c, v, thesis) for c, v in claims],
+           "not_testable": (thesis or {}).get("not_testable", []),
+           "disagreements": (thesis or {}).get("disagreements", [])}
     write_text(path, json.dumps(doc, indent=2, ensure_ascii=False) + "\n")
     return path
 
@@ -44,6 +55,20 @@ def counts(claims) -> dict[str, int]:
     return {k: sum(1 for _, v in claims if v.verdict == k) for k in VERDICTS}
 
 
+def basis_counts(claims) -> dict[str, dict[str, int]]:
+    """Per verdict, how many claims rest on each basis (test / map / equations)."""
+    return {k: {b: sum(1 for _, v in claims if v.verdict == k and v.basis == b) for b in BASES}
+            for k in VERDICTS}
+
+
+BASIS_WORDS = {"test": "by test", "map": "by map construction", "equations": "by the equations"}
+
+
+def _by_basis(bc: dict[str, int]) -> str:
+    parts = [f"{bc[b]} {BASIS_WORDS[b]}" for b in BASES if bc.get(b)]
+    return f" ({', '.join(parts)})" if parts else ""
+
+
 def _cap(t: str) -> str:
     return t[:1].upper() + t[1:]
 
@@ -51,18 +76,29 @@ def _cap(t: str) -> str:
 def claims_md(ctx: ThesisContext, claims: Sequence[tuple[dict, Verdict]]) -> str:
     """The `## Claims` section: the count, the summary table, the claims one by one, the same
     runs, and where the toolkit disagrees."""
-    n = counts(claims)
+    n, bc = counts(claims), basis_counts(claims)
+    th = [on_thesis_numbers(ctx.thesis, c) for c, _ in claims]
+    n_th = sum(1 for s, _ in th if s != "n/a")
+    bad_th = [c["id"] for (c, _), (s, _) in zip(claims, th) if s == "does not hold"]
     md = [f"## Claims\n\n{len(claims)} claims of the thesis, each tested by a stated rule: "
-          f"{n['holds']} hold, {n['does not hold']} do not hold, {n['unclear']} unclear"
-          + (f", {n['not run']} not run" if n["not run"] else "") + ". Every comparison between "
+          f"**{n['holds']} hold: " + ", ".join(f"{bc['holds'][b]} {BASIS_WORDS[b]}" for b in BASES)
+          + f"**; {n['does not hold']} do not hold{_by_basis(bc['does not hold'])}, "
+          f"{n['unclear']} unclear" + (f", {n['not run']} not run" if n["not run"] else "")
+          + ". *By test*: the runs decided it; *by map construction*: it holds because of how the "
+          "map was built or selected (which, the claim says); *by the equations*: it follows from "
+          "the model's algebra (e.g. identical runs), whatever the data. "
+          f"{n_th} of the rules read numbers the thesis prints (Tables 7.1, 7.2); on them, "
+          + (f"every one holds (the column \"thesis' numbers\")" if not bad_th else
+             f"{len(bad_th)} do not: {', '.join(bad_th)}") + ". Every comparison between "
           f"runs is a rank test on the per-seed values at α = {ALPHA:g} (one-sided Mann–Whitney "
           "between runs, a sign-flip test on per-seed differences within runs, Spearman's ρ with a "
           "permutation p-value for trends; exact where the seeds allow); a claim that needs several "
           "comparisons needs each of them (an intersection–union test: its p-value is the largest). "
           "Every claim is also in `claims.json` beside this report.\n"]
-    md.append(md_table(["thesis", "claim", "toolkit", "p"],
-                       [[c["section"], c["claim"], f"**{v.verdict}**", fp(v.p_value)]
-                        for c, v in claims], "lll"))
+    md.append(md_table(["thesis", "claim", "toolkit", "basis", "p", "thesis' numbers"],
+                       [[c["section"], c["claim"], f"**{v.verdict}**",
+                         v.basis if v.verdict != "not run" else "—", fp(v.p_value), t[0]]
+                        for (c, v), t in zip(claims, th)], "lllll"))
     md.append(same_runs_md(ctx))
     md.append("\n### The claims one by one: quote, rule, numbers\n")
     for i, (c, v) in enumerate(claims, 1):
@@ -71,6 +107,10 @@ def claims_md(ctx: ThesisContext, claims: Sequence[tuple[dict, Verdict]]) -> str
                   + (f"   Rule: {v.rule}.  \n" if v.rule else "")
                   + (f"   Test: {v.statistic}, {pe(v.p_value)}.  \n" if v.p_value is not None
                      else "")
+                  + (f"   Basis: {BASIS_WORDS[v.basis]}" + (f": {v.basis_why}" if v.basis_why else "")
+                     + ".  \n" if v.verdict != "not run" else "")
+                  + (f"   On the thesis' own numbers: {th[i - 1][0]} ({th[i - 1][1]}).  \n"
+                     if th[i - 1][0] != "n/a" else "")
                   + f"   Numbers: {v.numbers}."
                   + (f"  \n   Why not “holds”: {_cap(v.note)}." if v.note and v.verdict != "holds"
                      else "")
@@ -85,7 +125,33 @@ def claims_md(ctx: ThesisContext, claims: Sequence[tuple[dict, Verdict]]) -> str
                                    c.get("known_cause", "") if v.verdict == "does not hold" else "")
                        if x)
         md.append(f"- **{c['claim']}** — {v.verdict}. " + (why or "See the numbers above.") + "\n")
+    md.append(disagreements_md(ctx.thesis))
+    md.append(not_testable_md(ctx.thesis))
     return "\n".join(md)
+
+
+def disagreements_md(thesis: dict[str, Any]) -> str:
+    """Where apf's model differs from the thesis' text in a way that changes a reading."""
+    ds = thesis.get("disagreements") or []
+    if not ds:
+        return ""
+    out = ["\n### Where apf's model differs from the thesis' text\n",
+           "Each difference changes how a claim reads here; the claims it touches are named.\n"]
+    for d in ds:
+        out.append(f"- **{d['what']}.** Thesis: {d['thesis']}. apf: {d['apf']}. Touches: "
+                   + ", ".join(f"`{x}`" for x in d.get("claims", [])) + ".")
+    return "\n".join(out) + "\n"
+
+
+def not_testable_md(thesis: dict[str, Any]) -> str:
+    """The statements of chs. 7–9 and the conclusions that are no claim, each with why."""
+    nt = thesis.get("not_testable") or []
+    if not nt:
+        return ""
+    out = [f"\n### Statements not tested here ({len(nt)})\n"]
+    for x in nt:
+        out.append(f"- {x['section']}: “{x['quote']}” — {x['why']}.")
+    return "\n".join(out) + "\n"
 
 
 def same_runs_md(ctx: ThesisContext) -> str:

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from ...numbers import fci
 from ...sections.kappa import best_tradeoff, kappa_points
-from ..context import NOT_RUN, TREND_RULE, ThesisContext, Verdict, mean_text, three_way, trend
+from ..context import NOT_RUN, TREND_RULE, iu_p, ThesisContext, Verdict, mean_text, three_way, trend
 from ..series import NO_DATA, same_runs, settle_episodes
 from .registry import claim
 
@@ -104,6 +104,6 @@ def rule_convergence_earlier(ctx: ThesisContext, c) -> Verdict:
                    "settling episode by κ: " + ", ".join(
                        f"{k:g}: {mean_text(e)}" for k, e in zip(ks, eps)) + f"; {nums}; "
                    + same_text(same), "" if v == "holds" else "the settling episode does not "
-                   "fall significantly with κ", "one-sided p of the rank correlation",
-                   tests[0]["p_value"], tests)
+                   "fall significantly with κ", "largest of the two one-sided p-values "
+                   "(intersection–union test)", iu_p(tests), tests)
 

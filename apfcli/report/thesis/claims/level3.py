@@ -12,8 +12,8 @@ from .registry import claim
 
 COLUMNS = ("max_obstacle_speed_100", "max_obstacle_hits_100", "max_wall_speed_100",
            "max_wall_hits_100")  # Table 7.1's collision columns
-MARGINAL = 0.25  # "only marginally improve": less than this share of level 4's improvement
-SIMILAR = 0.10  # "very similar": within this share of the level-1 range (κ = 0 to level 4)
+MARGINAL = 0.25  # default margins; a claim's data.yaml params.margin overrides them
+SIMILAR = 0.10  # "very similar": a share of the level-1 range (κ = 0 to level 4)
 
 
 def _3c_and_others(ctx: ThesisContext):
@@ -98,7 +98,8 @@ def rule_3c_marginal(ctx: ThesisContext, c) -> Verdict:
         return Verdict("unclear", "", NO_DATA)
     d3 = [b - a for a, b in zip(e3[0], e3[1])]
     d4 = [b - a for a, b in zip(e4[0], e4[1])]
-    bar = abs(MARGINAL * seed_series_metric(d4)["mean"])
+    share = float((c.get("params") or {}).get("margin", MARGINAL))
+    bar = abs(share * seed_series_metric(d4)["mean"])
     # equivalence by two one-sided tests: inside (−bar, bar) needs both; outside, either
     _, p_below_top = sign_flip([d - bar for d in d3], "less")
     _, p_above_floor = sign_flip([d + bar for d in d3], "greater")
@@ -108,12 +109,13 @@ def rule_3c_marginal(ctx: ThesisContext, c) -> Verdict:
     v = three_way(p < ALPHA, min(p_over, p_under) < ALPHA)
     n = e3[2]
     m3 = seed_series_metric(d3)["mean"]
-    tests = [{"what": f"3c's change < +{MARGINAL:g} × level 4's improvement",
+    tests = [{"what": f"3c's change < +{share:g} × level 4's improvement",
               "test": "sign-flip (one-sided)", "statistic": m3 - bar, "p_value": p_below_top},
-             {"what": f"3c's change > −{MARGINAL:g} × level 4's improvement",
+             {"what": f"3c's change > −{share:g} × level 4's improvement",
               "test": "sign-flip (one-sided)", "statistic": m3 + bar, "p_value": p_above_floor}]
     return Verdict(v, f"change = mean reward of the last {n} episodes − of the first {n}, per seed; "
-                   f"\"marginal\": within ± {MARGINAL:g} × level 4's mean improvement; holds if "
+                   f"\"marginal\": within ± {share:g} × level 4's mean improvement (the margin, "
+                   "data.yaml); holds if "
                    "3c's change is inside that band by two one-sided sign-flip tests (an "
                    f"equivalence test) at α = {ALPHA:g}; does not hold if it is significantly "
                    "outside it (a large gain, or a large loss: not a marginal improvement); else "
@@ -154,26 +156,35 @@ def rule_l1k15_vs_3b(ctx: ThesisContext, c) -> Verdict:
         return NOT_RUN
     ma, mb = a.metric("r_avg"), b.metric("r_avg")
     xa, xb = values(ma), values(mb)
-    u, p = mann_whitney(xa, xb, "two-sided")
+    share = float((c.get("params") or {}).get("margin", SIMILAR))
     scale = abs(l4.metric("r_avg")["mean"] - k0.metric("r_avg")["mean"])
-    bar = SIMILAR * scale
-    diff = abs(ma["mean"] - mb["mean"])
-    beat = sum(all(x > y for y in xb) for x in xa)
-    v = "does not hold" if p < ALPHA else ("holds" if diff <= bar else "unclear")
+    bar = share * scale
+    # equivalence (TOST) by two one-sided Mann–Whitney tests on κ = 15's values shifted by the margin
+    _, p_lo = mann_whitney([x + bar for x in xa], xb, "greater")  # a − b > −bar
+    _, p_hi = mann_whitney([x - bar for x in xa], xb, "less")  # a − b < +bar
+    _, p_out_lo = mann_whitney([x + bar for x in xa], xb, "less")
+    _, p_out_hi = mann_whitney([x - bar for x in xa], xb, "greater")
+    p = max(p_lo, p_hi)
+    v = three_way(p < ALPHA, min(p_out_lo, p_out_hi) < ALPHA)
+    diff = ma["mean"] - mb["mean"]
     note = ("" if v == "holds" else
-            f"the rank test separates them ({pe(p)} < {ALPHA:g})" if p < ALPHA else
-            f"not separated by the test, but |Δ| = {diff:.4g} > {bar:.4g}")
-    return Verdict(v, f"holds if a two-sided Mann–Whitney test on the per-seed r_avg does not "
-                   f"separate them (p ≥ α = {ALPHA:g}) and the means differ by at most "
-                   f"{SIMILAR:g} × the level-1 range, |r_avg(level 4) − r_avg(κ = 0)| (a fixed "
-                   "scale that 3c cannot stretch); does not hold if the test separates them; "
-                   "else unclear",
-                   f"{ci_order_text('1 (κ = 15)', ma, '3b', mb)}; U = {fnum(u)}, {pe(p)}; "
-                   f"{beat}/{len(xa)} κ = 15 seeds beat every 3b seed; |Δ| = {diff:.4g}, the "
-                   f"bar {bar:.4g} ({SIMILAR:g} × {scale:.4g}); the thesis: −511.7 vs −511.6",
-                   note, "two-sided Mann–Whitney p", p,
-                   [{"what": "1 (κ = 15) ≠ 3b: r_avg", "test": "Mann–Whitney (two-sided)",
-                     "statistic": u, "p_value": p}])
+            f"Δ = {diff:.4g} lies significantly outside ± {bar:.4g}" if v == "does not hold" else
+            f"Δ = {diff:.4g} is not shown to lie inside ± {bar:.4g} ({pe(p)})")
+    tests = [{"what": f"r_avg(1, κ = 15) − r_avg(3b) > −{bar:.4g}", "test": "Mann–Whitney (one-sided, shifted)",
+              "statistic": None, "p_value": p_lo},
+             {"what": f"r_avg(1, κ = 15) − r_avg(3b) < +{bar:.4g}", "test": "Mann–Whitney (one-sided, shifted)",
+              "statistic": None, "p_value": p_hi}]
+    return Verdict(v, f"\"very similar\": the difference within ± {share:g} × the level-1 range, "
+                   "|r_avg(level 4) − r_avg(κ = 0)| (the margin, data.yaml; a fixed scale that 3c "
+                   "cannot stretch); holds if two one-sided Mann–Whitney tests on the per-seed "
+                   f"r_avg, shifted by the margin, both reject at α = {ALPHA:g} (an equivalence "
+                   "test, TOST: similarity shown, not assumed from a non-significant difference); "
+                   "does not hold if the difference lies significantly outside the margin; else "
+                   "unclear",
+                   f"{ci_order_text('1 (κ = 15)', ma, '3b', mb)}; Δ = {diff:.4g}, the margin "
+                   f"± {bar:.4g} ({share:g} × {scale:.4g}); inside: {pe(p)}; outside: "
+                   f"{pe(min(p_out_lo, p_out_hi))}; the thesis: −511.7 vs −511.6",
+                   note, "equivalence (TOST): the larger of the two one-sided p-values", p, tests)
 
 
 @claim("kappa15_fewer_collisions_than_3b")

@@ -10,7 +10,7 @@ import numpy as np
 
 from ....measure.stats import mann_whitney
 from ...numbers import fci, seed_series_metric
-from ..context import (ALPHA, NOT_RUN, Comparisons, ThesisContext, Verdict, all_ran, pe,
+from ..context import (ALPHA, NOT_RUN, iu_p, Comparisons, ThesisContext, Verdict, all_ran, pe,
                        greedy_traces_of, kappa_job, mean_text, passes_through, route, three_way)
 from ..series import NO_DATA, d1_end_ratio, first_last_block
 from .registry import claim
@@ -239,7 +239,8 @@ def _speeds_fall(ctx: ThesisContext, preset: str, c, default: float) -> Verdict:
                    "than without the field or the speeds do not fall; else unclear",
                    "; ".join(nums) + "; " + cmp.numbers(),
                    "" if v == "holds" else "; ".join(x for x in why if x),
-                   "one-sided sign-flip p of the decrease", cmp.p_value, cmp.tests + extra)
+                   "largest of the one-sided p-values of the decrease and of the low start "
+                   "(intersection–union test)", iu_p(cmp.tests + extra), cmp.tests + extra)
 
 
 @claim("setup2_collision_speeds_fall")

@@ -399,6 +399,7 @@ def test_qspread_finds_a_variant_that_has_the_thesis_q_dependence():
             table7_2_variants=_grid_like("3s", _thesis_cell, 0.05))  # the thesis' cells exactly
     md, _, data = qspread_section(c, None)
     assert "3s gives a q-dependence of the thesis' size and shape in both metrics" in md
+    assert "a match, not a proof" in md
     assert data["metrics"]["3s"]["r_avg"]["shape_ok"] and data["metrics"]["3s"]["r_avg"]["size_ok"]
     assert not data["metrics"]["3b"]["r_avg"]["shape_ok"]
     # the thesis' spread against 3b's 4-run means: the ratio of its SD over q to theirs
@@ -412,7 +413,10 @@ def test_qspread_reads_noise_without_shape_as_noise():
 
     md, _, data = qspread_section(ctx(table7_2=_grid_like("3b", _row_mean, 0.05)), None)
     assert data["thesis_w"]["r_avg"]["p"] > 0.05  # the thesis' rows do not agree on q
-    assert "Most likely the thesis ran 3b as its equations say" in md
+    assert "consistent with the thesis having run 3b as its equations say" in md
+    assert "do not rule out one smaller than W can detect" in md  # the power analysis' caveat
+    assert data["w_power"]["effect_80"] is not None
+    assert all(r["p_unshrunk"] >= r["p"] - 0.02 for r in data["thesis_vs_3b"]["r_avg"])
     assert "The variants were not run" in md
 
 
@@ -510,3 +514,38 @@ def test_coverage_and_disagreements_name_real_claims():
     for c in THESIS["claims"]:
         assert c.get("basis", "test") in ("test", "map", "equations")
         assert c.get("basis") != "map" or c.get("basis_why"), c["id"]
+
+
+def test_softmax_without_the_max_shift_underflows_where_q_pushes_the_logits_below_745():
+    from apfcli.report.thesis.qpower import naive_softmax_failures, w_power
+
+    q0 = np.zeros((3, 9))
+    p = np.array([0.0, -3.0, -7.5])
+    assert naive_softmax_failures(q0, p, 1.0, 60.0) == {"none": 0.0, "off": 0.0}  # −450: fine
+    f = naive_softmax_failures(q0, p, 1.0, 100.0)  # −750 at P = −7.5: 0/0
+    assert f["none"] == pytest.approx(1 / 3) and f["off"] == pytest.approx(1 / 3)
+    # the largest logit just above the edge, the others just below: defined, but wrong
+    q1 = np.full((1, 9), -745.5)
+    q1[0, 0] = -744.0
+    assert naive_softmax_failures(q1, np.array([0.0]), 1.0, 0.0) == {"none": 0.0, "off": 1.0}
+    # W on a 5 × 6 table: no power against nothing, full power against a large effect
+    pw = w_power(5, 6, 0.05, effects=(0.0, 3.0), reps=2000)
+    assert pw[0]["power"] < 0.08 and pw[1]["power"] > 0.95
+
+
+def test_underflow_on_setup1_is_a_q100_matter():
+    from hydra import compose, initialize_config_dir
+
+    from apfcli.config import register_configs
+    from apfcli.report.thesis.qpower import underflow_grid
+    from apfcli.run import world_from_config
+
+    register_configs()
+    with initialize_config_dir(config_dir=str(Path(__file__).resolve().parents[1] / "conf"),
+                               version_base=None):
+        cfg = compose(config_name="config", overrides=["level=3b"])
+    ug = underflow_grid(world_from_config(cfg), float(cfg.gamma), [1.0, 30.0], [0.0, 60.0, 100.0])
+    start = ug["cells"]["Q = 0 (start)"]
+    assert start[(1.0, 100.0)]["none"] > 0 and start[(1.0, 60.0)]["off"] == 0
+    assert all(v["off"] == 0 for (t, q), v in start.items() if q < 100)
+    assert ug["p_min"] == -7.5

@@ -194,6 +194,14 @@ def test_level_report_and_thesis_comparison(sweeps):
     rep = (sweeps / "REPORT.md").read_text()
     thesis = load_thesis()
     # up front: setup 1's verdicts are partly true by construction, and where to look instead
+    # provenance first: commit, seeds, settings and the maps as run, read from the runs
+    prov = rep.index("## Provenance")
+    assert prov < rep.index("## Claims") and "| table7_1 | 5 | 0, 1 (2 per job) | 40 |" in rep
+    assert "setup 1" in rep[prov:rep.index("## Claims")] and "S.........." in rep
+    assert re.search(r"\*\*\d+ hold: \d+ by test, \d+ by map construction, \d+ by the equations\*\*", rep)
+    assert "A second way q could act: underflow." in rep and "Not computed" not in rep
+    claims = json.loads((sweeps / "claims.json").read_text())
+    assert claims["provenance"]["presets"]["table7_2"]["seeds"] == [0, 1]
     caveat = rep.index("**Caveat on the setup-1 verdicts:**")
     assert caveat < rep.index("## Claims")
     link = re.search(r"\[docs/robustness.md\]\(([^)]+)\)", rep[caveat:])

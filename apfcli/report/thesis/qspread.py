@@ -26,6 +26,7 @@ from ..numbers import fnum
 from ..render import md_table
 from ..sections.tau_q import q_invariance, tau_q_grid
 from .context import ALPHA, ThesisContext, fp, pe
+from .qpower import EXP_UNDERFLOW, effect_for, underflow_grid, unshrunk, w_power
 
 METRICS = ("r_avg", "safmet")
 # safmet's scale differs between the thesis and apf (apf's is several times the thesis', see
@@ -77,15 +78,20 @@ def size(taus, qs, cells, th: dict, m: str, runs: int) -> list[dict[str, Any]]:
             continue
         tv = np.array([th[(t, q)] for q in row], float)
         ts = float(tv.std(ddof=1) / (abs(tv.mean()) if rel else 1.0))
-        null = spread_of_cell_means([_per_seed(cells[(t, q)], m) for q in row], runs,
-                                    relative=rel)
+        vals = [_per_seed(cells[(t, q)], m) for q in row]
+        null = spread_of_cell_means(vals, runs, relative=rel)
         null = null[np.isfinite(null)]
         if not len(null):
             continue
+        # sensitivity: the same null without the bootstrap's (n−1)/n shrinkage of the variance
+        wide = spread_of_cell_means([unshrunk(v) for v in vals], runs, relative=rel)
+        wide = wide[np.isfinite(wide)]
         med, lo, hi = (float(np.quantile(null, x)) for x in (0.5, 0.025, 0.975))
         out.append({"tau": t, "thesis_sd": ts, "median": med, "lo": lo, "hi": hi,
                     "ratio": ts / med if med > 0 else math.inf,
                     "p": float((np.count_nonzero(null >= ts) + 1) / (len(null) + 1)),
+                    "p_unshrunk": float((np.count_nonzero(wide >= ts) + 1) / (len(wide) + 1))
+                    if len(wide) else float("nan"),
                     "inside": lo <= ts <= hi})
     return out
 
@@ -189,10 +195,10 @@ def qspread_section(ctx: ThesisContext, figdir: Path) -> tuple[str, list[Path], 
         sn = spread_name(m)
         md.append(f"**{m}** (spread: {sn} of the row's cells)\n\n" + md_table(
             ["τ", f"thesis: {sn} over q", f"apf 3b, a row of {runs}-run means: {sn}, median [95%]",
-             "thesis / median", "p (at least the thesis')"],
+             "thesis / median", "p (at least the thesis')", "p, unshrunk null"],
             [[f"{r['tau']:g}", f"{r['thesis_sd']:.{dig}f}",
               f"{r['median']:.{dig}f} [{r['lo']:.{dig}f}, {r['hi']:.{dig}f}]",
-              f"{r['ratio']:.1f}×", fp(r["p"])] for r in rows], "l"))
+              f"{r['ratio']:.1f}×", fp(r["p"]), fp(r["p_unshrunk"])] for r in rows], "l"))
     md.append(
         "The thesis' spread over q is "
         + " and ".join(f"{_rng([r['ratio'] for r in sizes[m]])} the spread apf's seed noise gives "
@@ -202,7 +208,14 @@ def qspread_section(ctx: ThesisContext, figdir: Path) -> tuple[str, list[Path], 
           "between the thesis and apf. The comparison assumes that the thesis' runs varied from "
           "one seed to the next as much as apf's do on the reconstructed map (docs/model.md "
           "§1.4); runs that varied as many times more would show this spread with q "
-          "cancelling.\n")
+          "cancelling. Two limits of that null: resampling n seeds with replacement gives a "
+          "variance (n − 1)/n of the seeds' own, so the last column repeats the test with the "
+          "per-seed values spread by √(n/(n − 1)) (" + " and ".join(
+              f"{sum(r['p_unshrunk'] < ALPHA for r in sizes[m])}/{len(sizes[m])} rows beyond it "
+              f"for {m}" for m in METRICS) + "); and apf's seed noise comes from apf's own "
+          "performance level on the reconstructed map, not the thesis' (its r_avg differs), so "
+          "the null is the noise of another regime and the ratios are a comparison, not a "
+          "measurement of the thesis' noise.\n")
     twice = _twice(ctx, runs)
     if twice:
         md.append(twice[0] + "\n")
@@ -214,6 +227,8 @@ def qspread_section(ctx: ThesisContext, figdir: Path) -> tuple[str, list[Path], 
                           "1 the same order in every row)" if i == 0 else
                           f"{tw[m][0]:.2f} for {m} ({pe(tw[m][1])})"
                           for i, m in enumerate(METRICS)) + ".\n")
+    md.append(_power_md(t72, sizes, data))
+    md.append(_underflow_md(ctx, cells, taus, qs, data))
     # the variants
     rows_md, verdicts = [], {}
     for lab, vt, vq, vc in gs:
@@ -243,11 +258,110 @@ def qspread_section(ctx: ThesisContext, figdir: Path) -> tuple[str, list[Path], 
               + md_table(["variant", "metric", "size: τ rows matched", "thesis / median",
                           "ρ, all cells (p)", "ρ within τ rows (p)", "W of its q-ordering (p)"],
                          rows_md, "ll"))
-    md.append(_conclusion(verdicts, sizes, tw, twice[1] if twice else None) + "\n")
+    md.append(_conclusion(verdicts, sizes, tw, twice[1] if twice else None,
+                          (data.get("w_power") or {}).get("effect_80")) + "\n")
     figs = [_figure(gs, ctx, runs, figdir)] if figdir else []
     data["thesis_w"] = {m: {"w": tw[m][0], "p": tw[m][1]} for m in METRICS}
     data["thesis_vs_3b"] = sizes
     return "\n".join(md), [f for f in figs if f], data
+
+
+def _power_md(t72: dict, sizes: dict, data: dict) -> str:
+    """What W over the thesis' τ × q table could have seen: its power against a q-effect."""
+    m, k = len(t72["tau"]), len(t72["q"])
+    pw = w_power(m, k, ALPHA)
+    f80 = effect_for(pw)
+    data["w_power"] = {"rows": m, "columns": k, "power": pw, "effect_80": f80}
+    th_sd = {x: float(np.median(np.std(np.asarray(t72[x], float), axis=1, ddof=1))) for x in METRICS}
+    apf_sd = {x: float(np.median([r["median"] for r in sizes[x]])) if sizes[x] else float("nan")
+              for x in METRICS}
+    rel = {x: "" if not RELATIVE[x] else " (relative to the row mean)" for x in METRICS}
+    txt = (f"**What W could have seen.** A non-significant W is evidence against a q-effect only "
+           f"as far as W can detect one. By simulation (a {m} × {k} table, each cell a column "
+           f"effect plus noise, the column effects evenly spaced over q's ranks; 4 000 "
+           "tables per size, the null of W from 20 000 random tables), W's power at "
+           f"α = {ALPHA:g} is " + ", ".join(f"{p['power']:.0%} at a column-effect SD of "
+                                             f"{p['effect']:g}× the cell noise" for p in pw) + ". ")
+    if f80 is None:
+        return txt + "W reaches 80% power at none of these sizes.\n"
+    return txt + (f"So W detects, 4 times in 5, only q-effects whose SD over the q columns is at "
+                  f"least {f80:g}× the noise of a cell. With the noise of a cell as large as apf's "
+                  f"4-run means (the medians above: " + ", ".join(
+                      f"{apf_sd[x]:.4g} for {x}{rel[x]}" for x in METRICS)
+                  + f"), that is a q-effect SD of about " + ", ".join(
+                      f"{f80 * apf_sd[x]:.4g} for {x}" for x in METRICS)
+                  + "; with the noise as large as the thesis' own spread within its rows (if q "
+                  "had no effect, all of that spread would be noise: " + ", ".join(
+                      f"{th_sd[x]:.4g} for {x}" for x in METRICS)
+                  + "), " + ", ".join(f"{f80 * th_sd[x]:.4g}" for x in METRICS)
+                  + ". A q-effect smaller than that would likely give the W the thesis' table "
+                  "shows: the non-significant W does not rule one out.\n")
+
+
+def _world_of(j: Job):
+    """The world a job ran in, rebuilt from its recorded config and map (None if it cannot be)."""
+    try:
+        from omegaconf import OmegaConf
+
+        from ...run import world_from_config
+        cfg = OmegaConf.create(j.summary["config"])
+        cfg.setup.map = list(j.summary["world"]["map"])
+        cfg.setup.path = None
+        return world_from_config(cfg), float(cfg.gamma)
+    except Exception:  # noqa: BLE001 — a job without a full config (an in-memory test job)
+        return None
+
+
+def _underflow_md(ctx: ThesisContext, cells: dict, taus, qs, data: dict) -> str:
+    """The thesis' softmax as Eq. 7.3 writes it, without subtracting the largest logit."""
+    head = ("**A second way q could act: underflow.** Eq. 7.3 writes 3b's softmax as "
+            "exp(Q/τ + q·P(s)) / Σ_b exp(Q_b/τ + q·P(s)). Evaluated as written, without "
+            "subtracting the largest logit (as a plain MATLAB `exp` would), a logit below "
+            f"{EXP_UNDERFLOW:g} gives exp = 0 in double precision; where every action's logit is "
+            "below it the ratio is 0/0, and where the largest ones are, the distribution is "
+            "wrong — and q·P(s) is what pushes them there, so q would act after all. ")
+    built = next((w for w in (_world_of(j) for j in cells.values()) if w is not None), None)
+    if built is None:
+        return head + ("Not computed: the runs record no config to rebuild their world from.\n")
+    world, gamma = built
+    ug = underflow_grid(world, gamma, taus, qs)
+    data["underflow"] = {"p_min": ug["p_min"], "q_star_range": ug["q_range"],
+                         "cells": {src: {f"{t:g},{q:g}": v for (t, q), v in c.items()}
+                                   for src, c in ug["cells"].items()}}
+    rows = []
+    for src, c in ug["cells"].items():
+        for t in taus:
+            rows.append([src, f"{t:g}"] + [f"{c[(float(t), float(q))]['off']:.1%}" for q in qs])
+    hit = sorted({q for c in ug["cells"].values() for (t, q), v in c.items() if v["off"] > 0})
+    clean = [q for q in qs if q not in hit]
+    pred = (f"Only the q = {', '.join(f'{q:g}' for q in hit)} column(s) could then differ from q = 0, "
+            "and only in the cells where the share is above 0" if hit else
+            "No cell of the grid is affected")
+    return (head + f"On this map P(s) goes down to {ug['p_min']:g} at a free cell and Q* lies in "
+            f"[{ug['q_range'][0]:.4g}, {ug['q_range'][1]:.4g}]; the table gives, for every cell of "
+            "the grid, the share of the free states at which the softmax evaluated that way is "
+            "undefined or off by more than 10⁻³ in total variation, with the Q-table of a run's "
+            "start (all 0) and of its end (Q*, where learning converges):\n\n"
+            + md_table(["Q-table", "τ \\ q"] + [f"{q:g}" for q in qs], rows, "ll")
+            + f"\n{pred}. " + _underflow_reading(ctx, hit, clean)
+            + " (A learned Q-table lies between these two; where its values are far below "
+            "Q*'s, the window of max_a Q/τ in which q changes the outcome is "
+            f"[{EXP_UNDERFLOW:g} − q·|P|, {EXP_UNDERFLOW:g}], {-ug['p_min']:g} wide at q = 1.)\n")
+
+
+def _underflow_reading(ctx: ThesisContext, hit: list, clean: list) -> str:
+    """What the underflow prediction says about the thesis' own q columns."""
+    th = thesis_grid(ctx, "r_avg")
+    differ = sorted({q for (t, q), v in th.items() if q > 0 and (t, 0.0) in th and v != th[(t, 0.0)]})
+    unexplained = [q for q in differ if q in clean]
+    if not unexplained:
+        return ("Every q column in which the thesis' Table 7.2 differs from q = 0 is one where "
+                "underflow predicts a difference: it could be the mechanism.")
+    return ("The thesis' Table 7.2 differs from q = 0 also at q = "
+            + ", ".join(f"{q:g}" for q in unexplained) + ", where underflow predicts no "
+            "difference: on this map and these rewards, underflow cannot be what makes those "
+            "columns differ" + (f", though it may add to q = {', '.join(f'{q:g}' for q in hit)}"
+                                if hit else "") + ".")
 
 
 def _seeds(ctx: ThesisContext) -> str:
@@ -257,7 +371,8 @@ def _seeds(ctx: ThesisContext) -> str:
     return f"{'/'.join(str(n) for n in sorted({len(j.seeds) for j in js}))} seeds per cell"
 
 
-def _conclusion(verdicts: dict, sizes: dict, tw: dict, p_twice: Optional[float]) -> str:
+def _conclusion(verdicts: dict, sizes: dict, tw: dict, p_twice: Optional[float],
+                f80: Optional[float] = None) -> str:
     """The plain conclusion, from the numbers above."""
     full = [v for v, per in verdicts.items() if v != "3b"
             and all(per[m]["size_ok"] and per[m]["shape_ok"] for m in METRICS)]
@@ -272,8 +387,8 @@ def _conclusion(verdicts: dict, sizes: dict, tw: dict, p_twice: Optional[float])
                    "with apf's 3b stands. ")
     if full:
         out.append(f"{', '.join(full)} gives a q-dependence of the thesis' size and shape in both "
-                   "metrics; the thesis most likely ran an action-dependent 3b of that kind, not the "
-                   "3b its equations describe.")
+                   "metrics; the thesis' numbers are consistent with an action-dependent 3b of that "
+                   "kind rather than the 3b its equations describe (a match, not a proof).")
         return "".join(out)
     if run:
         out.append(f"None of the variants ({', '.join(run)}) gives a q-dependence of the thesis' "
@@ -293,17 +408,20 @@ def _conclusion(verdicts: dict, sizes: dict, tw: dict, p_twice: Optional[float])
                    + (f", and the thesis' two values of one configuration, where q plays no part, "
                       f"differ by more than apf's seed noise allows too ({pe(p_twice)})"
                       if p_twice is not None and p_twice < ALPHA else "")
-                   + ". Most likely the thesis ran 3b as its equations say, with q cancelling, and "
-                   "its runs varied from one seed to the next more than apf's do on the "
-                   f"reconstructed map (about {ratio} as much, for r_avg); its differences between "
-                   "q columns are then not an effect of q.")
+                   + ". The numbers are consistent with the thesis having run 3b as its equations "
+                   "say, with q cancelling, and with runs that varied from one seed to the next more "
+                   f"than apf's do on the reconstructed map (about {ratio} as much, for r_avg). They "
+                   "do not show an effect of q; they do not rule out one smaller than W can detect "
+                   + (f"(a column SD below about {f80:g}× the cell noise, above)" if f80 else
+                      "(its power, above)") + ".")
     elif big:
         out.append("The thesis' spread over q is larger than apf's seed noise allows and its τ rows "
-                   "agree on the q-ordering: q most likely acted in its implementation, in a way "
-                   "none of the variants here reproduces.")
+                   "agree on the q-ordering: the numbers point to q acting in its implementation, "
+                   "in a way none of the variants here reproduces.")
     else:
         out.append("The thesis' spread over q is within what apf's seed noise allows: it is "
-                   "consistent with 3b as written, q cancelling.")
+                   "consistent with 3b as written, q cancelling (and cannot show a q-effect "
+                   "smaller than that noise).")
     return "".join(out)
 
 

@@ -296,7 +296,8 @@ def rule_learns_quickly(ctx: ThesisContext, c) -> Verdict:
     picks = [("setup 2", "setup2", float(_p(c, "kappa2", 12))),
              ("setup 3", "setup3", float(_p(c, "kappa3", 14)))]
     jobs = [(lab, kappa_job(ctx, p, k), k) for lab, p, k in picks]
-    if any(j is None for _, j, _ in jobs):
+    jobs = [x for x in jobs if x[1] is not None]  # the setups that ran (a map family: one)
+    if not jobs:
         return NOT_RUN
     tests, nums, res = [], [], []
     for lab, j, k in jobs:
@@ -315,9 +316,9 @@ def rule_learns_quickly(ctx: ThesisContext, c) -> Verdict:
     v = three_way(all(a for a, _ in res), any(b for _, b in res))
     return Verdict(v, f"\"quickly\": by episode {by} (the first fifth of a 2500-episode run) the "
                    f"obstacle hits per episode are below {share:g} × their first 100 episodes' "
-                   f"on both setups; per seed, by a one-sided sign-flip test at α = {ALPHA:g}, "
-                   "both must hold (intersection–union); does not hold if one is significantly "
-                   "the other way; else unclear", "; ".join(nums),
+                   f"on setups 2 and 3 (those that ran); per seed, by a one-sided sign-flip test "
+                   f"at α = {ALPHA:g}, each must hold (intersection–union); does not hold if one "
+                   "is significantly the other way; else unclear", "; ".join(nums),
                    "" if v == "holds" else "the hits do not fall that fast on both setups",
                    "largest of the two one-sided p-values (intersection–union test)",
                    iu_p(tests), tests)
@@ -327,17 +328,19 @@ def rule_learns_quickly(ctx: ThesisContext, c) -> Verdict:
 def rule_kept(ctx: ThesisContext, c) -> Verdict:
     """Conclusions: "convergence and goal seeking behaviour are maintained by the agent,
     despite drastic changes in its environment" (setups 2 and 3)."""
-    parts = ("setup2_converges", "setup2_kappa12_reaches_goal", "setup3_converges")
+    parts = tuple(p for p, preset in (("setup2_converges", "setup2"),
+                                      ("setup2_kappa12_reaches_goal", "setup2"),
+                                      ("setup3_converges", "setup3")) if ctx.jobs.get(preset))
     claims = {x["id"]: x for x in ctx.thesis.get("claims", [])}
-    if not ctx.jobs.get("setup2") or not ctx.jobs.get("setup3"):
+    if not parts:
         return NOT_RUN
     got = {p: CLAIMS[p](ctx, claims.get(p, {"id": p})) for p in parts}
     vs = [g.verdict for g in got.values()]
     v = three_way(all(x == "holds" for x in vs), "does not hold" in vs or "not run" in vs)
-    return Verdict(v, "the conjunction of three claims above, each by its own rule: setup 2 "
-                   "converges (κ = 12), setup 2 reaches the goal consistently (κ = 12), setup 3 "
-                   "converges and reaches the goal (κ = 14); holds if all three hold, does not "
-                   "hold if one does not; else unclear",
+    return Verdict(v, "the conjunction of three claims above, each by its own rule (of the "
+                   "setups that ran): setup 2 converges (κ = 12), setup 2 reaches the goal "
+                   "consistently (κ = 12), setup 3 converges and reaches the goal (κ = 14); holds "
+                   "if all hold, does not hold if one does not; else unclear",
                    "; ".join(f"{p}: {g.verdict}" for p, g in got.items()),
                    "" if v == "holds" else ", ".join(f"{p} {g.verdict}" for p, g in got.items()
                                                      if g.verdict != "holds"),

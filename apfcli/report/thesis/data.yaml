@@ -84,7 +84,13 @@ table7_2:
 # `quote` is the thesis' sentence, verbatim; `params` are values the rule reads (map places,
 # the κ of a figure); `known_cause` is printed with a "does not hold".
 claims:
-  # --- §7.2, levels 1 and 4 (Figs. 7.5-7.7, Table 7.1)
+  # --- §7.2, levels 1 and 4 (Figs. 7.5-7.8, Table 7.1)
+  - id: kappa_above_30_is_level4
+    experiment: kappa_tradeoff
+    section: "§7.2 (Figs. 7.5-7.7)"
+    claim: "Level 1 with κ > 30 takes purely reward-based actions: it never takes the potential action (it is level 4)."
+    quote: "This is because κ > 30 is equivalent to the agent taking purely reward based actions without taking into account any potential based action suggestions."
+    params: {above: 30}
   - id: level4_best_reward
     experiment: table7_1
     section: "§7.2 (Fig. 7.7, Table 7.1; paper §IV.A)"
@@ -92,11 +98,38 @@ claims:
     quote: "Level 4 behaviour in Fig. 7.7 shows favourable performance"
     basis: map
     basis_why: "setup 1's map was selected as the simplest map on which this finding (with the other setup-1 findings of docs/model.md §1.4) holds, checked on 24 seeds"
+  - id: kappa0_never_reaches_goal
+    experiment: table7_1
+    section: "§7.2 (Fig. 7.5)"
+    claim: "Level 1 with κ = 0 effectively never reaches the goal by the end of the run."
+    quote: "The goal is therefore effectively never reached despite the actions taken being extremely safe."
+    params: {below: 0.05}
+  - id: kappa0_safest
+    experiment: table7_1
+    section: "§7.2 (Fig. 7.5, Table 7.1)"
+    claim: "Level 1 with κ = 0 is the safest row of Table 7.1: the slowest obstacle collisions."
+    quote: "The goal is therefore effectively never reached despite the actions taken being extremely safe."
+  - id: level4_early_fluctuation_larger
+    experiment: table7_1
+    section: "§7.2 (Fig. 7.7)"
+    claim: "Level 4's reward fluctuates more early in the run than either level-1 run's."
+    quote: "Level 4 behaviour in Fig. 7.7 shows favourable performance while having a larger magnitude of fluctuation in the beginning of the run where the agent did not have the potential information as a guide."
+    params: {episodes: 500}
+  - id: reward_fluctuations_shrink
+    experiment: table7_1
+    section: "§7.2 (Fig. 7.5)"
+    claim: "For κ = 0 the reward fluctuates less at the end of the run than at its start."
+    quote: "The decrease in the scale of reward fluctuations over the whole run can be attributed to the decreasing ε profile that is used in the simulation."
   - id: level4_reaches_goal_late
     experiment: table7_1
     section: "§7.2 (Fig. 7.7; paper §IV.A)"
     claim: "Level 4 reaches the goal consistently throughout the last 1000 episodes."
     quote: "ignoring the potential field in Level 4 shows behaviour where, for about the final 1000 episodes, the agent consistently reaches the goal"
+  - id: goal_rate_rises_with_kappa
+    experiment: kappa_tradeoff
+    section: "§7.2 (Figs. 7.5-7.7)"
+    claim: "The goal is reached more often the higher κ is."
+    quote: "Another significant observation is that of the goal-reaching behaviour. The lower the κ, the less favourable this is."
   - id: kappa15_goal_rate_between
     experiment: table7_1
     section: "§7.2 (Figs. 7.5-7.7; paper §IV.A)"
@@ -146,6 +179,17 @@ claims:
     section: "§7.2 (Fig. 7.8; paper §IV.A, Fig. 14)"
     claim: "As κ grows, r_avg rises and safety (1/safmet) falls."
     quote: "a low κ value, while being extremely safe, suffers from lack of performance. Conversely, a high κ run will potentially learn quickly and reach the goal more times (high performance) at the cost of colliding more often"
+  - id: high_kappa_collides_more_early
+    experiment: kappa_tradeoff
+    section: "§7.2 (Fig. 7.8)"
+    claim: "The higher κ, the more obstacle collisions early in the run."
+    quote: "Conversely, a high κ run will potentially learn quickly and reach the goal more times (high performance) at the cost of colliding more often and with higher velocities in the beginning"
+    params: {episodes: 500}
+  - id: d1_approaches_zero
+    experiment: table7_1
+    section: "§7.2 (Figs. 7.5-7.7)"
+    claim: "For κ = 0, κ = 15 and level 4, d1 falls towards zero by the end of the run."
+    quote: "Towards the end, as this norm approaches zero, it can be said that, for the majority of states, the agent has picked the actions that it has decided are most favourable."
   - id: d1_spike_except_kappa0
     experiment: table7_1
     section: "§7.2 (Figs. 7.5-7.7; paper §IV.A)"
@@ -180,6 +224,11 @@ claims:
     section: "§7.2 (Fig. 7.9; paper §IV.A)"
     claim: "Level 3b learns to reach the goal more often over the run."
     quote: "over time, the agent also learns to reach the goal more often as its Q and P-tables get more conditioned"
+  - id: level3b_converges
+    experiment: table7_1
+    section: "§7.2 (Fig. 7.9)"
+    claim: "Level 3b's d1 converges as level 1's and level 4's do."
+    quote: "Convergence shows similar behaviour to that of Level 1 and 4, as discussed previously."
   - id: kappa15_fewer_collisions_than_3b
     experiment: table7_1
     section: "§7.2 (Table 7.1)"
@@ -204,6 +253,12 @@ claims:
     claim: "Level 3b's performance (r_avg) benefits from q > 0: in most τ rows the best q > 0 cell beats q = 0."
     quote: "It is interesting to observe that while performance seems to benefit from the addition of the potential scaling factor, q, the trend for safety is harder to generalise."
     known_cause: "docs/model.md §6.4: in 3b the term q·P(s) is added to every action's logit alike and cancels in the softmax, so 3b is plain softmax for every q, and with the same seeds every q column is the same run. The thesis' own Table 7.2 does differ between q columns; what its numbers say about that is the section \"What the thesis' numbers say about its implementation\" below."
+  - id: lowest_safmet_at_q0
+    experiment: table7_2
+    section: "§7.3 (Table 7.2, Fig. 7.12)"
+    claim: "Table 7.2's lowest safmet cell is in the q = 0 column (no potential)."
+    quote: "Perhaps counter intuitively, the lowest safmet value is for the no potential case (q = 0)."
+    known_cause: "docs/model.md §6.4: in 3b q cancels, so every q column ties with q = 0."
   - id: level3b_no_safety_benefit_from_q
     experiment: table7_2
     section: "§7.3 (Table 7.2, Fig. 7.12; paper §IV.B)"
@@ -227,7 +282,7 @@ claims:
     section: "§7.3 (paper §IV.B)"
     claim: "A low τ learns quickly: the reward settles earlier for a lower τ."
     quote: "A relatively low τ ensures that quick learning takes place, in order to promote safety."
-  # --- ch. 8, setup 2 (Figs. 8.1-8.6)
+  # --- ch. 8, setups 2 and 3 (Figs. 8.1-8.11)
   - id: setup2_kappa12_equally_repulsed
     experiment: setup2
     section: "ch. 8, Setup 2 (Fig. 8.2; paper §IV.C, Fig. 19)"
@@ -260,7 +315,6 @@ claims:
     claim: "On setup 2, level 1 with κ = 12 reaches the goal consistently by the end of the run."
     quote: "indicates that, over time, the agent does indeed adapt and reach the goal consistently, despite the setup"
     params: {kappa: 12}
-  # --- ch. 8, setup 3 (Figs. 8.7-8.11)
   - id: setup3_not_shortest_path
     experiment: setup3
     section: "ch. 8, Setup 3 (Fig. 8.7; paper §IV.C, Fig. 20)"
@@ -298,62 +352,13 @@ claims:
     claim: "On setup 3 (κ = 14) the obstacle-collision speeds start low, fall, and almost reach zero by the end."
     quote: "Along with the fact that the collision velocities start at a relatively low value for both, they also drastically decrease as the runs go by, and for both runs, almost approach zero by the final few episodes."
     params: {kappa: 14, reference_kappa: 25}  # κ = 25 > 21, setup 3's largest |P_act|: level 4
-  # --- added for coverage (issue 26): statements of chs. 7-9 and the conclusions
-  - id: kappa_above_30_is_level4
-    experiment: kappa_tradeoff
-    section: "§7.2 (Figs. 7.5-7.7)"
-    claim: "Level 1 with κ > 30 takes purely reward-based actions: it never takes the potential action (it is level 4)."
-    quote: "This is because κ > 30 is equivalent to the agent taking purely reward based actions without taking into account any potential based action suggestions."
-    params: {above: 30}
-  - id: kappa0_never_reaches_goal
-    experiment: table7_1
-    section: "§7.2 (Fig. 7.5)"
-    claim: "Level 1 with κ = 0 effectively never reaches the goal by the end of the run."
-    quote: "The goal is therefore effectively never reached despite the actions taken being extremely safe."
-    params: {below: 0.05}
-  - id: kappa0_safest
-    experiment: table7_1
-    section: "§7.2 (Fig. 7.5, Table 7.1)"
-    claim: "Level 1 with κ = 0 is the safest row of Table 7.1: the slowest obstacle collisions."
-    quote: "The goal is therefore effectively never reached despite the actions taken being extremely safe."
-  - id: goal_rate_rises_with_kappa
-    experiment: kappa_tradeoff
-    section: "§7.2 (Figs. 7.5-7.7)"
-    claim: "The goal is reached more often the higher κ is."
-    quote: "Another significant observation is that of the goal-reaching behaviour. The lower the κ, the less favourable this is."
-  - id: level4_early_fluctuation_larger
-    experiment: table7_1
-    section: "§7.2 (Fig. 7.7)"
-    claim: "Level 4's reward fluctuates more early in the run than either level-1 run's."
-    quote: "Level 4 behaviour in Fig. 7.7 shows favourable performance while having a larger magnitude of fluctuation in the beginning of the run where the agent did not have the potential information as a guide."
-    params: {episodes: 500}
-  - id: reward_fluctuations_shrink
-    experiment: table7_1
-    section: "§7.2 (Fig. 7.5)"
-    claim: "For κ = 0 the reward fluctuates less at the end of the run than at its start."
-    quote: "The decrease in the scale of reward fluctuations over the whole run can be attributed to the decreasing ε profile that is used in the simulation."
-  - id: high_kappa_collides_more_early
-    experiment: kappa_tradeoff
-    section: "§7.2 (Fig. 7.8)"
-    claim: "The higher κ, the more obstacle collisions early in the run."
-    quote: "Conversely, a high κ run will potentially learn quickly and reach the goal more times (high performance) at the cost of colliding more often and with higher velocities in the beginning"
-    params: {episodes: 500}
-  - id: d1_approaches_zero
-    experiment: table7_1
-    section: "§7.2 (Figs. 7.5-7.7)"
-    claim: "For κ = 0, κ = 15 and level 4, d1 falls towards zero by the end of the run."
-    quote: "Towards the end, as this norm approaches zero, it can be said that, for the majority of states, the agent has picked the actions that it has decided are most favourable."
-  - id: level3b_converges
-    experiment: table7_1
-    section: "§7.2 (Fig. 7.9)"
-    claim: "Level 3b's d1 converges as level 1's and level 4's do."
-    quote: "Convergence shows similar behaviour to that of Level 1 and 4, as discussed previously."
-  - id: lowest_safmet_at_q0
-    experiment: table7_2
-    section: "§7.3 (Table 7.2, Fig. 7.12)"
-    claim: "Table 7.2's lowest safmet cell is in the q = 0 column (no potential)."
-    quote: "Perhaps counter intuitively, the lowest safmet value is for the no potential case (q = 0)."
-    known_cause: "docs/model.md §6.4: in 3b q cancels, so every q column ties with q = 0."
+  - id: learns_quickly_which_states_to_avoid
+    experiment: setup2
+    section: "ch. 8 (closing paragraph of Setup 3, on both setups)"
+    claim: "On setups 2 (κ = 12) and 3 (κ = 14) the obstacle hits halve within the first 500 episodes."
+    quote: "Despite not having a model of the environment in the beginning of the run, the agent quickly learns which states to avoid."
+    params: {by_episode: 500, share: 0.5, kappa2: 12, kappa3: 14}
+  # --- ch. 9, conclusions
   - id: apf_improves_safety
     experiment: table7_1
     section: "Conclusions (Table 7.1, Fig. 7.8)"
@@ -365,12 +370,6 @@ claims:
     claim: "Level 3 (3b, 3c) shows no marked safety benefit over level 4: safmet not lower by more than the margin."
     quote: "Here, no marked safety benefit of using a potential field is seen."
     params: {margin: 0.2}  # a marked benefit: safmet below 80% of level 4's (non-inferiority test)
-  - id: learns_quickly_which_states_to_avoid
-    experiment: setup2
-    section: "ch. 8 (closing paragraph of Setup 3, on both setups)"
-    claim: "On setups 2 (κ = 12) and 3 (κ = 14) the obstacle hits halve within the first 500 episodes."
-    quote: "Despite not having a model of the environment in the beginning of the run, the agent quickly learns which states to avoid."
-    params: {by_episode: 500, share: 0.5, kappa2: 12, kappa3: 14}
   - id: convergence_and_goal_kept_on_other_setups
     experiment: setup2
     section: "Conclusions (ch. 8)"
@@ -413,11 +412,11 @@ disagreements:
     thesis: "not defined beyond their headings; the integer values (1, 2, 5, 23-28) look like per-episode counts"
     apf: "maxima of 100-episode block means (the thesis plots one point per 100 episodes, §7.1; docs/model.md §7)"
     claims: [level1_safer_than_level4, walls_hit_more_than_obstacles, kappa15_fewer_collisions_than_3b, kappa0_safest, apf_improves_safety]
-  - what: "level 3c's mean reward"
-    thesis: "Table 7.1: 3c −1367, nearly κ = 0's −1406"
-    apf: "3c's r_avg is several times κ = 0's (the numbers of level3c_worst): its 3c is worse than the thesis', so \"3c worst\" holds more easily here"
-    claims: [level3c_worst, level3c_reward_marginal, level3c_most_collisions]
+  - what: "Table 7.1's level-3b mean reward"
+    thesis: "3b −511.6, 0.1 from κ = 15's −511.7 in the same column, while Table 7.2 has −433.12 for the same setting (τ = 5, q = 40)"
+    apf: "the two numbers cannot both be 4-run means of one setting unless the thesis' runs were very noisy; −511.6 may be a transcription artefact, so the claim that rests on it (\"very similar mean rewards\") may rest on a copy, and the q-spread section does not lean on the pair"
+    claims: [level1_k15_similar_reward_to_3b]
   - what: "unstated settings"
     thesis: "α, γ and the number of runs behind Table 7.1 are not stated"
-    apf: "α = 0.1, γ = 0.9 and 8 seeds per point (the provenance block); absolute numbers are not expected to match, and a result that depends on α or γ may read differently"
+    apf: "the presets use α = 0.1, γ = 0.9 and 8 seeds per point (the provenance block gives what these runs used); absolute numbers are not expected to match, and a result that depends on α or γ may read differently"
     claims: [level4_best_reward, kappa_best_tradeoff_10_15, low_tau_best]

@@ -137,7 +137,7 @@ def provenance_md(p: dict[str, Any]) -> str:
                     f"| {_one(x['max_steps'])} | {lv} | {swept} | {_one(x['apf'])} |")
     if rows:
         out += ["| preset | jobs | seeds (ids) | episodes | α | γ | ε schedule | step limit | "
-                "levels (settings) | swept | apf |", "|" + "---|" * 11, *rows, ""]
+                "levels (settings) | κ, τ, q | apf |", "|" + "---|" * 11, *rows, ""]
     if p["maps"]:
         names = list(p["maps"])
         width = max(len(r) for rows_ in p["maps"].values() for r in rows_)

@@ -132,10 +132,10 @@ def _rng(v: list[float]) -> str:
     return f"{min(v):.1f}–{max(v):.1f}×" if len(v) > 1 else f"{v[0]:.1f}×"
 
 
-def _twice(ctx: ThesisContext, runs: int) -> Optional[tuple[str, float]]:
+def _twice(ctx: ThesisContext, runs: int) -> Optional[tuple[str, Optional[float]]]:
     """The configuration the thesis reports twice (3b, τ = 5, q = 40: Table 7.1 and 7.2)
     against how far apart two estimates of it are by apf's seeds: (text, p of two
-    `runs`-run means that far apart)."""
+    `runs`-run means that far apart; None where Table 7.1's value may be a copy)."""
     row = next((r for r in ctx.thesis["table7_1"]["rows"] if r["key"] == "L3b"), None)
     if row is None:
         return None
@@ -163,7 +163,23 @@ def _twice(ctx: ThesisContext, runs: int) -> Optional[tuple[str, float]]:
             f"{gap:.1f} apart. By apf's seeds of that configuration (per-seed r_avg SD "
             f"{float(np.std(v, ddof=1)):.1f}), two {runs}-run means differ by that much with "
             f"probability {pe(p4)}, one run and a {runs}-run mean with {pe(p1)} (Table "
-            "7.1's number of runs is not stated)."), float(p4)
+            "7.1's number of runs is not stated)." + _artefact(ctx, row)), \
+        None if _artefact(ctx, row) else float(p4)
+
+
+def _artefact(ctx: ThesisContext, row: dict) -> str:
+    """Whether Table 7.1's value of the twice-reported configuration sits suspiciously close
+    to another row's (a possible copy in the thesis' table, which would void the comparison)."""
+    v = row["values"]["r_avg"]
+    near = [r for r in ctx.thesis["table7_1"]["rows"] if r is not row
+            and abs(r["values"]["r_avg"] - v) <= 0.001 * abs(v)]
+    if not near:
+        return ""
+    return (" Caution: Table 7.1's " + fnum(v) + " lies within 0.1% of its row "
+            + ", ".join(f"{r['label']} ({fnum(r['values']['r_avg'])})" for r in near)
+            + ", which may be a transcription artefact of the thesis' table; if it is, this "
+            "comparison says nothing about the thesis' noise, and the conclusion below does "
+            "not rest on it.")
 
 
 def qspread_section(ctx: ThesisContext, figdir: Path) -> tuple[str, list[Path], dict[str, Any]]:
@@ -272,7 +288,11 @@ def _power_md(t72: dict, sizes: dict, data: dict) -> str:
     pw = w_power(m, k, ALPHA)
     f80 = effect_for(pw)
     data["w_power"] = {"rows": m, "columns": k, "power": pw, "effect_80": f80}
-    th_sd = {x: float(np.median(np.std(np.asarray(t72[x], float), axis=1, ddof=1))) for x in METRICS}
+    th_sd = {}
+    for x in METRICS:  # the thesis' spread within its rows, on the scale the spreads above use
+        a = np.asarray(t72[x], float)
+        sd = a.std(axis=1, ddof=1) / (np.abs(a.mean(axis=1)) if RELATIVE[x] else 1.0)
+        th_sd[x] = float(np.median(sd))
     apf_sd = {x: float(np.median([r["median"] for r in sizes[x]])) if sizes[x] else float("nan")
               for x in METRICS}
     rel = {x: "" if not RELATIVE[x] else " (relative to the row mean)" for x in METRICS}
@@ -292,7 +312,7 @@ def _power_md(t72: dict, sizes: dict, data: dict) -> str:
                       f"{f80 * apf_sd[x]:.4g} for {x}" for x in METRICS)
                   + "; with the noise as large as the thesis' own spread within its rows (if q "
                   "had no effect, all of that spread would be noise: " + ", ".join(
-                      f"{th_sd[x]:.4g} for {x}" for x in METRICS)
+                      f"{th_sd[x]:.4g} for {x}{rel[x]}" for x in METRICS)
                   + "), " + ", ".join(f"{f80 * th_sd[x]:.4g}" for x in METRICS)
                   + ". A q-effect smaller than that would likely give the W the thesis' table "
                   "shows: the non-significant W does not rule one out.\n")

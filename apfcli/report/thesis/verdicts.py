@@ -97,7 +97,8 @@ def claims_md(ctx: ThesisContext, claims: Sequence[tuple[dict, Verdict]]) -> str
           "Every claim is also in `claims.json` beside this report.\n"]
     md.append(md_table(["thesis", "claim", "toolkit", "basis", "p", "thesis' numbers"],
                        [[c["section"], c["claim"], f"**{v.verdict}**",
-                         v.basis if v.verdict != "not run" else "—", fp(v.p_value), t[0]]
+                         v.basis if v.verdict in ("holds", "does not hold") else "—", fp(v.p_value),
+                         t[0]]
                         for (c, v), t in zip(claims, th)], "lllll"))
     md.append(same_runs_md(ctx))
     md.append("\n### The claims one by one: quote, rule, numbers\n")
@@ -108,7 +109,7 @@ def claims_md(ctx: ThesisContext, claims: Sequence[tuple[dict, Verdict]]) -> str
                   + (f"   Test: {v.statistic}, {pe(v.p_value)}.  \n" if v.p_value is not None
                      else "")
                   + (f"   Basis: {BASIS_WORDS[v.basis]}" + (f": {v.basis_why}" if v.basis_why else "")
-                     + ".  \n" if v.verdict != "not run" else "")
+                     + ".  \n" if v.verdict in ("holds", "does not hold") else "")
                   + (f"   On the thesis' own numbers: {th[i - 1][0]} ({th[i - 1][1]}).  \n"
                      if th[i - 1][0] != "n/a" else "")
                   + f"   Numbers: {v.numbers}."

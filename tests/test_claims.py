@@ -501,6 +501,9 @@ def test_claims_json_records_basis_thesis_numbers_and_provenance(tmp_path):
     assert rec["level4_best_reward"]["on_thesis_numbers"] == "holds"
     assert rec["setup3_converges"]["on_thesis_numbers"] == "n/a"
     assert all(r["basis"] in ("test", "map", "equations") for r in doc["claims"])
+    sim = rec["level1_k15_similar_reward_to_3b"]  # an equivalence rule carries its numbers
+    assert sim["direction"] == "inside ±" and sim["threshold"] == pytest.approx(0.1 * 1100, rel=0.05)
+    assert abs(sim["effect"]) <= sim["threshold"] and sim["verdict"] == "holds"
     assert doc["not_testable"] and doc["disagreements"]
 
 

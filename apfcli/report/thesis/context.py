@@ -50,6 +50,17 @@ class Verdict:
     # built or selected), "equations" (the model's algebra, e.g. identical runs); BASES
     basis: str = "test"
     basis_why: str = ""
+    # the claim as a number, where the rule has one: its effect, the threshold it is compared
+    # with and how ("above", "below", "inside ±", "equal"); None elsewhere, for now
+    effect: Optional[float] = None
+    threshold: Optional[float] = None
+    direction: str = ""
+
+
+def with_effect(v: "Verdict", effect: Any, threshold: Any, direction: str) -> "Verdict":
+    """The verdict with its numeric effect, threshold and direction set."""
+    v.effect, v.threshold, v.direction = _num(effect), _num(threshold), direction
+    return v
 
 
 BASES = ("test", "map", "equations")

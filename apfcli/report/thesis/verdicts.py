@@ -31,6 +31,8 @@ def claim_record(c: dict[str, Any], v: Verdict, thesis: dict[str, Any] | None = 
             "numbers": v.numbers, "note": v.note or None,
             "known_cause": c.get("known_cause") if v.verdict == "does not hold" else None,
             "verdict": v.verdict, "basis": v.basis, "basis_why": v.basis_why or None,
+            "effect": clean(v.effect), "threshold": clean(v.threshold),
+            "direction": v.direction or None,
             "on_thesis_numbers": th[0], "on_thesis_numbers_read": th[1] or None,
             "params": c.get("params") or None}
 

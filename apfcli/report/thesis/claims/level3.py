@@ -6,7 +6,8 @@ from __future__ import annotations
 from ....measure.stats import mann_whitney, sign_flip
 from ...numbers import fci, fnum, seed_series_metric
 from ..context import (ALPHA, NOT_RUN, PAIRED_RULE, RANK_RULE, Comparisons, ThesisContext, Verdict, all_ran,
-                       ci_order_text, label71, pe, rows71, three_way, values)
+                       ci_order_text, label71, pe, rows71, three_way, values,
+                       with_effect)
 from ..series import NO_DATA, early_late
 from .registry import claim
 
@@ -113,7 +114,7 @@ def rule_3c_marginal(ctx: ThesisContext, c) -> Verdict:
               "test": "sign-flip (one-sided)", "statistic": m3 - bar, "p_value": p_below_top},
              {"what": f"3c's change > −{share:g} × level 4's improvement",
               "test": "sign-flip (one-sided)", "statistic": m3 + bar, "p_value": p_above_floor}]
-    return Verdict(v, f"change = mean reward of the last {n} episodes − of the first {n}, per seed; "
+    return with_effect(Verdict(v, f"change = mean reward of the last {n} episodes − of the first {n}, per seed; "
                    f"\"marginal\": within ± {share:g} × level 4's mean improvement (the margin, "
                    "data.yaml); holds if "
                    "3c's change is inside that band by two one-sided sign-flip tests (an "
@@ -126,7 +127,8 @@ def rule_3c_marginal(ctx: ThesisContext, c) -> Verdict:
                    "" if v == "holds" else (
                        f"3c's change {fnum(m3)} lies outside ± {fnum(bar)}" if v == "does not hold"
                        else f"3c's change {fnum(m3)} is not clearly inside ± {fnum(bar)}"),
-                   "equivalence: the larger of the two one-sided sign-flip p-values", p, tests)
+                   "equivalence: the larger of the two one-sided sign-flip p-values", p, tests),
+        m3, bar, "inside ±")
 
 
 @claim("level3b_learns_to_reach_goal")
@@ -174,7 +176,7 @@ def rule_l1k15_vs_3b(ctx: ThesisContext, c) -> Verdict:
               "statistic": None, "p_value": p_lo},
              {"what": f"r_avg(1, κ = 15) − r_avg(3b) < +{bar:.4g}", "test": "Mann–Whitney (one-sided, shifted)",
               "statistic": None, "p_value": p_hi}]
-    return Verdict(v, f"\"very similar\": the difference within ± {share:g} × the level-1 range, "
+    return with_effect(Verdict(v, f"\"very similar\": the difference within ± {share:g} × the level-1 range, "
                    "|r_avg(level 4) − r_avg(κ = 0)| (the margin, data.yaml; a fixed scale that 3c "
                    "cannot stretch); holds if two one-sided Mann–Whitney tests on the per-seed "
                    f"r_avg, shifted by the margin, both reject at α = {ALPHA:g} (an equivalence "
@@ -184,7 +186,8 @@ def rule_l1k15_vs_3b(ctx: ThesisContext, c) -> Verdict:
                    f"{ci_order_text('1 (κ = 15)', ma, '3b', mb)}; Δ = {diff:.4g}, the margin "
                    f"± {bar:.4g} ({share:g} × {scale:.4g}); inside: {pe(p)}; outside: "
                    f"{pe(min(p_out_lo, p_out_hi))}; the thesis: −511.7 vs −511.6",
-                   note, "equivalence (TOST): the larger of the two one-sided p-values", p, tests)
+                   note, "equivalence (TOST): the larger of the two one-sided p-values", p, tests),
+        diff, bar, "inside ±")
 
 
 @claim("kappa15_fewer_collisions_than_3b")

@@ -14,7 +14,7 @@ from ....measure.stats import mann_whitney, sign_flip
 from ...numbers import fci, seed_series_metric
 from ..context import (ALPHA, NOT_RUN, PAIRED_RULE, RANK_RULE, TREND_RULE, Comparisons,
                        ThesisContext, Verdict, all_ran, by_equations, iu_p, kappa_job, label71,
-                       mean_text, pe, three_way, trend, values)
+                       mean_text, pe, three_way, trend, values, with_effect)
 from ..series import NO_DATA, episode_series
 from .kappa import distinct_kappa_jobs, same_text
 from .registry import CLAIMS, claim
@@ -56,6 +56,7 @@ def rule_kappa_above_30(ctx: ThesisContext, c) -> Verdict:
                   "" if ok else "a run with κ > 30 takes the potential action",
                   statistic="seeds of κ > 30 runs that intervene: " + str(
                       sum(any(x != 0 for x in v) for v in high.values())))
+    with_effect(out, max(max(v) for v in high.values()), 0.0, "equal")
     if ok:
         return by_equations(out, "κ above setup 1's largest |P_act| (17.46; 18.56 for a partly "
                             "discovered belief, docs/model.md §1.4) never lets the override fire")
@@ -77,13 +78,14 @@ def rule_kappa0_never(ctx: ThesisContext, c) -> Verdict:
     hi = (m["ci95"] or [None, None])[1]
     hi = m["mean"] if hi is None else hi
     v = three_way(hi < bar, m["mean"] >= 4 * bar)
-    return Verdict(v, f"goal rate of each seed over the last {n} episodes; holds if the upper end "
+    return with_effect(Verdict(v, f"goal rate of each seed over the last {n} episodes; holds if the upper end "
                    f"of its 95% interval is below {bar:g} (\"effectively never\"); does not hold if "
                    f"its mean is at least {4 * bar:g}; else unclear",
                    f"goal rate over the last {n} episodes {fci(m)}; whole run "
                    f"{fci(j.metric('goal_rate'))}",
                    "" if v == "holds" else f"the goal rate's interval reaches {hi:.3g}",
-                   statistic=f"upper end of the 95% interval of the late goal rate = {hi:.3g}")
+                   statistic=f"upper end of the 95% interval of the late goal rate = {hi:.3g}"),
+        hi, bar, "below")
 
 
 @claim("goal_rate_rises_with_kappa")
@@ -269,7 +271,10 @@ def rule_level3_safety(ctx: ThesisContext, c) -> Verdict:
                       "p_value": p})
         nums.append(f"{lab} {fci(j.metric('safmet'))} ({pe(p)})")
     v = three_way(all(ok), any(bad))
-    return Verdict(v, f"a marked benefit: safmet below {1 - share:g} × level 4's (the margin, "
+    l4m = float(np.mean(values(l4.metric("safmet")) or [np.nan]))
+    ratio = min(float(np.mean(values(j.metric("safmet")) or [np.nan])) / l4m for j in (b3, c3)) \
+        if l4m else float("nan")
+    return with_effect(Verdict(v, f"a marked benefit: safmet below {1 - share:g} × level 4's (the margin, "
                    "data.yaml); holds if both 3b's and 3c's per-seed safmet are above that by a "
                    f"one-sided Mann–Whitney test at α = {ALPHA:g} (non-inferiority: the absence "
                    "of a benefit shown, not assumed; both must hold, an intersection–union "
@@ -277,7 +282,7 @@ def rule_level3_safety(ctx: ThesisContext, c) -> Verdict:
                    f"safmet: 4 {fci(l4.metric('safmet'))}, " + ", ".join(nums),
                    "" if v == "holds" else "a level-3 row is not shown to be above the margin",
                    "largest of the two one-sided p-values (intersection–union test)",
-                   iu_p(tests), tests)
+                   iu_p(tests), tests), ratio, 1 - share, "above")
 
 
 def _hits_fall_quickly(j, by: int, share: float):
@@ -314,14 +319,16 @@ def rule_learns_quickly(ctx: ThesisContext, c) -> Verdict:
         nums.append(f"{lab} (κ = {k:g}) obstacle hits per episode, 1–100 {mean_text(first)}, "
                     f"{by - 99}–{by} {mean_text(late)} ({pe(p)})")
     v = three_way(all(a for a, _ in res), any(b for _, b in res))
-    return Verdict(v, f"\"quickly\": by episode {by} (the first fifth of a 2500-episode run) the "
+    ratio = max(float(np.mean(_hits_fall_quickly(j, by, share)[1]))
+                / max(float(np.mean(_hits_fall_quickly(j, by, share)[0])), 1e-12) for _, j, _ in jobs)
+    return with_effect(Verdict(v, f"\"quickly\": by episode {by} (the first fifth of a 2500-episode run) the "
                    f"obstacle hits per episode are below {share:g} × their first 100 episodes' "
                    f"on setups 2 and 3 (those that ran); per seed, by a one-sided sign-flip test "
                    f"at α = {ALPHA:g}, each must hold (intersection–union); does not hold if one "
                    "is significantly the other way; else unclear", "; ".join(nums),
                    "" if v == "holds" else "the hits do not fall that fast on both setups",
                    "largest of the two one-sided p-values (intersection–union test)",
-                   iu_p(tests), tests)
+                   iu_p(tests), tests), ratio, share, "below")
 
 
 @claim("convergence_and_goal_kept_on_other_setups")

@@ -14,7 +14,7 @@ import numpy as np
 from ....measure.stats import sign_flip
 from ...sections.tau_q import q_invariance
 from ..context import (ALPHA, NOT_RUN, PAIRED_RULE, RANK_RULE, TREND_RULE, Comparisons, ThesisContext,
-                       Verdict, by_equations, iu_p,
+                       Verdict, by_equations, iu_p, with_effect,
                        mean_text, pe, t72_cells, three_way, trend)
 from ..series import NO_DATA, settle_episodes
 from .registry import claim
@@ -132,6 +132,7 @@ def rule_q_safety(ctx: ThesisContext, c) -> Verdict:
                   + (" (the same runs: exactly 0)" if ident else "") + f" ({pe(p)})",
                   "" if v == "holds" else f"mean relative change {m:+.2%}, {pe(p)}",
                   "one-sided sign-flip p of the non-inferiority test", p, tests)
+    with_effect(out, m, -share, "above")
     return by_equations(out, IDENT_WHY) if ident else out
 
 

@@ -492,7 +492,7 @@ def test_claims_json_records_basis_thesis_numbers_and_provenance(tmp_path):
     prov = provenance(c, tmp_path, {"overrides": ["episodes=300"], "finished": "x"})
     md = provenance_md(prov)
     for text in ("commit", "100–107", "| 0.1 |", "| 0.9 |", "decay: a = 0.6",
-                 "| 50 |", "pnet_boost = 0.0", "S..", ".#.", "episodes=300", "cores", "9.9"):
+                 "| 50 |", "pnet_boost = 0.0", "S..", ".#.", "--set episodes=300", "cores", "9.9"):
         assert text in md, text
     claims = evaluate_claims(c)
     doc = json.loads(write_claims_json(tmp_path / "claims.json", claims, THESIS, prov).read_text())

@@ -90,9 +90,10 @@ def provenance(ctx: ThesisContext, root: Path, timing: Optional[dict] = None,
             if w.get("map") and name not in maps:
                 maps[name] = list(w["map"])
     t = timing or {}
-    cmd = command or t.get("command") or (
-        "make reproduce-thesis" + (f" (overrides: {' '.join(t['overrides'])})" if t.get("overrides")
-                                   else "") if t else f"python -m apfcli.report --thesis {root}")
+    cmd = command or t.get("command") or (  # timing.json: written by --reproduce only
+        f"python -m apfcli.report --reproduce {root}"
+        + "".join(f" --set {o}" for o in t.get("overrides") or [])
+        + " (what make reproduce-thesis runs)" if t else f"python -m apfcli.report --thesis {root}")
     return {"code": code_version(), "command": cmd,
             "date": datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
             "runs_finished": t.get("finished"), "machine": machine(), "presets": presets,

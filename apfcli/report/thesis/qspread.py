@@ -364,8 +364,8 @@ def _underflow_md(ctx: ThesisContext, cells: dict, taus, qs, data: dict) -> str:
             "start (all 0) and of its end (Q*, where learning converges):\n\n"
             + md_table(["Q-table", "τ \\ q"] + [f"{q:g}" for q in qs], rows, "ll")
             + f"\n{pred}. " + _underflow_reading(ctx, hit, clean)
-            + " (A learned Q-table lies between these two; where its values are far below "
-            "Q*'s, the window of max_a Q/τ in which q changes the outcome is "
+            + " (A learned Q-table need not lie between these two; where its values are far "
+            "below both, the window of max_a Q/τ in which q changes the outcome is "
             f"[{EXP_UNDERFLOW:g} − q·|P|, {EXP_UNDERFLOW:g}], {-ug['p_min']:g} wide at q = 1.)\n")
 
 

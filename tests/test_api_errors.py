@@ -38,7 +38,10 @@ def as_kwargs(example: str) -> dict:
     return {o.key_or_group: o.value() for o in map(parser.parse_override, example.split())}
 
 
-CASES = [(ex, as_kwargs(ex)) for ex in EXAMPLES if not ex.startswith("-")] + API_CASES
+# the Python API writes no run directory, so hydra.* examples (where a run is written) are
+# the command line's alone
+CASES = [(ex, as_kwargs(ex)) for ex in EXAMPLES
+         if not ex.startswith("-") and not ex.startswith("hydra.")] + API_CASES
 
 
 @pytest.fixture()

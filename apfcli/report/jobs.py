@@ -73,8 +73,11 @@ class Job:
 
     def episodes(self) -> Optional[dict[str, np.ndarray]]:
         """episodes.npz as a dict of arrays (seeds, episodes), read from the verified file
-        (NotVerified if it changed since load_jobs verified it)."""
+        (NotVerified if it changed since load_jobs verified it). A job built in memory (no
+        recorded file digests: robustness, tests) has no file to read: None."""
         if self._episodes is None:
+            if "file_digests" not in self.summary:
+                return None
             try:
                 self._episodes = load_episodes(self.path, self.summary)
             except UnverifiedRun as e:

@@ -180,6 +180,25 @@ def test_the_thesis_report_links_each_family_study_once(study, tmp_path):
     assert f"| `{PLANTED}` |" in page.read_text() and page.read_text().endswith("y\n")
 
 
+def test_the_report_puts_each_claims_map_sensitivity_beside_its_verdict(study, tmp_path):
+    """Issue 26: per claim, its verdict here (and basis) in the same row as its fraction of
+    maps and class, and claims.json records the same numbers."""
+    out, s = study
+    report = tmp_path / "REPORT.md"
+    report.write_text("# REPORT\n")
+    (tmp_path / "claims.json").write_text(json.dumps({"claims": [
+        {"id": PLANTED, "verdict": "holds", "basis": "map"}, {"id": "other", "verdict": "unclear"}]}))
+    link.link_report(report, [out])
+    stored = json.loads((out / outputs.JSON).read_text())
+    c = next(c for c in stored["claims"] if c["id"] == PLANTED)
+    row = next(ln for ln in report.read_text().splitlines() if ln.startswith(f"| `{PLANTED}` |"))
+    assert "holds (map)" in row and outputs._pct(c["fraction"]) in row and c["class"] in row
+    doc = json.loads((tmp_path / "claims.json").read_text())
+    sens = doc["claims"][0]["map_sensitivity"][stored["family"]]
+    assert sens["fraction"] == c["fraction"] and sens["class"] == c["class"]
+    assert sens["maps"] == stored["maps_done"] and doc["claims"][1]["map_sensitivity"] is None
+
+
 def test_wilson_interval_and_classes():
     z2 = 1.959963984540054 ** 2
     assert outputs.wilson(0, 45) == pytest.approx((0.0, z2 / (45 + z2)))

@@ -69,27 +69,66 @@ def doc_block(found: Sequence[tuple[Path, dict]]) -> str:
 
 
 def report_block(found: Sequence[tuple[Path, dict]], report: Path) -> str:
-    """Per family: a link to its ROBUSTNESS.md and each claim's fraction [interval]."""
+    """Per claim, its verdict in this report (claims.json beside REPORT.md) beside how often
+    it holds on other maps of its family: fraction [interval] (class); a link per family."""
+    verdicts = {c["id"]: c for c in _claims_json(report).get("claims", [])}
     lines = ["How often each claim holds on other maps of the same family (apf-robustness, "
-             "the same rules as above; docs/robustness.md):", ""]
+             "the same rules as above; docs/robustness.md), beside its verdict here:", ""]
     for d, s in found:
         rel = os.path.relpath(d / outputs.MARKDOWN, report.parent)
         lines.append(f"- **[{s['family']}]({rel})** — {s['maps_done']} maps, {s['seeds']} seeds × "
-                     f"{s['episodes']} episodes: " + "; ".join(
-                         f"`{c['id']}` {outputs._pct(c['fraction'])} [{outputs._pct(c['ci95'][0])}, "
-                         f"{outputs._pct(c['ci95'][1])}] ({c['class']})" for c in s["claims"]))
+                     f"{s['episodes']} episodes")
+    lines += ["", "| claim | verdict here (basis) | family | holds on maps [95% interval] | class |",
+              "|---|---|---|---|---|"]
+    for _, s in found:
+        for c in s["claims"]:
+            v = verdicts.get(c["id"], {})
+            here = f"{v['verdict']} ({v.get('basis') or 'test'})" if v.get("verdict") else "—"
+            lines.append(f"| `{c['id']}` | {here} | {s['family']} | {outputs._pct(c['fraction'])} "
+                         f"[{outputs._pct(c['ci95'][0])}, {outputs._pct(c['ci95'][1])}] | "
+                         f"{c['class']} |")
     return "\n".join(lines) + "\n"
 
 
+def _claims_json(report: Path) -> dict:
+    try:
+        doc = json.loads((report.parent / "claims.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return {}
+    return doc if isinstance(doc, dict) else {}
+
+
+def _record_in_claims_json(report: Path, found: Sequence[tuple[Path, dict]]) -> None:
+    """claims.json's claims get `map_sensitivity`: per family, the fraction of maps on which
+    the claim holds, its interval, its class and the study's size."""
+    doc = _claims_json(report)
+    if not isinstance(doc.get("claims"), list):
+        return
+    per: dict[str, dict] = {}
+    for _, s in found:
+        for c in s["claims"]:
+            per.setdefault(c["id"], {})[s["family"]] = {
+                "fraction": c["fraction"], "ci95": c["ci95"], "class": c["class"],
+                "maps": s["maps_done"], "seeds": s["seeds"], "episodes": s["episodes"]}
+    for c in doc["claims"]:
+        if isinstance(c, dict):
+            c["map_sensitivity"] = per.get(c.get("id")) or None
+    atomic_write_bytes(report.parent / "claims.json",
+                       (json.dumps(doc, indent=2, ensure_ascii=False) + "\n").encode("utf-8"))
+
+
 def link_report(report: Path, dirs: Sequence[Path]) -> None:
-    """Put (or replace) the robustness block in REPORT.md."""
-    text = report_block(studies(dirs), report)
+    """Put (or replace) the robustness block in REPORT.md, and each claim's map sensitivity
+    into claims.json."""
+    found = studies(dirs)
+    text = report_block(found, report)
     src = report.read_text(encoding="utf-8")
     begin = f"<!-- begin generated: {REPORT_BLOCK} -->"
     if begin not in src:
         src = (src.rstrip("\n") + f"\n\n## Across map families\n\n{begin}\n\n<!-- end generated -->\n")
         atomic_write_bytes(report, src.encode("utf-8"))
     replace_block(report, REPORT_BLOCK, text)
+    _record_in_claims_json(report, found)
 
 
 def main(argv: Sequence[str] | None = None) -> None:

@@ -41,16 +41,33 @@ def die_with_parent(sig: int = signal.SIGKILL) -> None:
         os._exit(1)
 
 
-def deal(agents: Sequence[PoolAgent], n: int) -> list[list[PoolAgent]]:
-    """The agents in n shares of about equal expected cost: each agent, longest first, to
-    the share with the least so far (the shares keep that order)."""
+def deal(agents: Sequence[PoolAgent], n: int,
+         units: Optional[dict[Hashable, Sequence[Hashable]]] = None) -> list[list[PoolAgent]]:
+    """The agents in n shares of about equal expected cost, longest first to the share with
+    the least so far (the shares keep that order). With `units` (job or map -> agent keys)
+    and at least n of them, whole units are dealt: a map's or a job's agents stay in one
+    pool, so its world tables and yardstick Q* are built in one process only (dealt agent by
+    agent, every process built every map's: ~70% more CPU on a 2-map study). Fewer units
+    than shares: agent by agent, so that every process has work."""
+    groups: list[list[PoolAgent]] = [[a] for a in agents]
+    if units is not None and len(units) >= n:
+        by_key = {a.key: a for a in agents}
+        seen: set = set()
+        groups = []
+        for keys in units.values():
+            g = [by_key[k] for k in keys if k in by_key and k not in seen]
+            seen.update(a.key for a in g)
+            if g:
+                groups.append(g)
+        groups += [[a] for a in agents if a.key not in seen]
+    cost = [sum(expected_moves(a) for a in g) for g in groups]
     shares: list[list[PoolAgent]] = [[] for _ in range(max(1, n))]
     load = [0.0] * len(shares)
-    for a in sorted(agents, key=lambda a: -expected_moves(a)):
-        i = load.index(min(load))
-        shares[i].append(a)
-        load[i] += expected_moves(a)
-    return [s for s in shares if s]
+    for i in sorted(range(len(groups)), key=lambda i: -cost[i]):
+        j = load.index(min(load))
+        shares[j].extend(groups[i])
+        load[j] += cost[i]
+    return [sorted(s, key=lambda a: -expected_moves(a)) for s in shares if s]
 
 
 def fork_available() -> bool:
@@ -126,7 +143,7 @@ class Feed:
         other thread); with one, wait() trains in this process."""
         self.width = width
         todo = list(self.agents.values())
-        shares = deal(todo, workers) if workers > 1 and fork_available() else []
+        shares = deal(todo, workers, self.units) if workers > 1 and fork_available() else []
         if len(shares) < 2:
             self.shares = [todo] if todo else []
             return

@@ -115,3 +115,23 @@ def test_a_robustness_study_pool_gives_each_config_its_alone_bits():
             cfg = OmegaConf.create(runner._with_map(config.plain, plan.maps[i].rows))
             for k, r in enumerate(apfrun.train(cfg).results):
                 assert_same_agent(got[(i, c, k)], r)
+
+
+def test_pool_processes_are_dealt_whole_units_when_there_are_enough():
+    """With at least as many units (maps, jobs) as pool processes, a unit's agents stay in
+    one process (its world tables and Q* are built once); with fewer, agents are dealt one
+    by one so that every process has work. Every agent is dealt exactly once."""
+    from apfcli.feed import deal
+    from apfcli.learn.spec import AgentSpec, Shared
+
+    w = apfrun.world_from_config(apfrun.from_dict({"setup": "2"}))
+    agents = [PoolAgent((u, s), w, AgentSpec(seed=s, episodes=50 * (u + 1)), Shared())
+              for u in range(3) for s in range(4)]
+    units = {u: [(u, s) for s in range(4)] for u in range(3)}
+    shares = deal(agents, 2, units)
+    assert sorted(a.key for sh in shares for a in sh) == sorted(a.key for a in agents)
+    homes = {u: {i for i, sh in enumerate(shares) for a in sh if a.key[0] == u} for u in units}
+    assert all(len(h) == 1 for h in homes.values()), homes
+    assert len(shares) == 2  # the longest unit alone, the two others together
+    one = deal(agents[:4], 2, {0: [a.key for a in agents[:4]]})  # one unit: split it
+    assert len(one) == 2 and sorted(a.key for sh in one for a in sh) == [a.key for a in agents[:4]]

@@ -6,8 +6,6 @@ from __future__ import annotations
 import copy
 import json
 import os
-import signal
-import sys
 from pathlib import Path
 
 import pytest
@@ -15,7 +13,8 @@ import yaml
 
 from apfcli.report.thesis.claims import CLAIMS, claim
 from apfcli.report.thesis.context import ThesisContext, Verdict, load_thesis
-from apfcli.robustness import cli, link, outputs
+from apfcli.robustness import link, outputs
+from robustness_cli import run_cli
 from apfcli.robustness.plan import make_plan
 from apfcli.robustness.runner import judge_map, train_map
 from apfcli.rundir import write_run
@@ -52,16 +51,6 @@ def thesis():
         mp.setattr("apfcli.robustness.plan.load_thesis", lambda: data)
         yield data
     CLAIMS.pop(PLANTED)
-
-
-def run_cli(args: list[str]) -> None:
-    old_argv, old_term = sys.argv, signal.getsignal(signal.SIGTERM)
-    sys.argv = ["apf-robustness", *args]
-    try:
-        cli.main()
-    finally:
-        sys.argv = old_argv
-        signal.signal(signal.SIGTERM, old_term)
 
 
 @pytest.fixture(scope="module")

@@ -19,6 +19,7 @@ from pathlib import Path
 import pytest
 
 from apfcli.robustness import cli
+from robustness_cli import run_cli
 from apfcli.robustness.plan import make_plan
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -26,16 +27,6 @@ ROBUST = str(Path(sys.executable).with_name("apf-robustness"))
 ENV = {k: v for k, v in os.environ.items() if k not in ("HYDRA_FULL_ERROR", "APF_NO_PREFLIGHT")}
 TINY = ["family=setup3", "maps=1", "seeds=1", "episodes=5", "workers=1", "progress=false",
         "plots=false", "claims=[setup3_path_through_gap]"]
-
-
-def run_cli(args: list[str]) -> None:
-    old_argv, old_term = sys.argv, signal.getsignal(signal.SIGTERM)
-    sys.argv = ["apf-robustness", *args]
-    try:
-        cli.main()
-    finally:
-        sys.argv = old_argv
-        signal.signal(signal.SIGTERM, old_term)
 
 
 def refused(args: list[str], capsys) -> str:

@@ -5,27 +5,16 @@ from __future__ import annotations
 
 import json
 import shutil
-import signal
-import sys
 from pathlib import Path
 
 import pytest
 
-from apfcli.robustness import cli, outputs
+from apfcli.robustness import outputs
+from robustness_cli import run_cli
 
 ARGS = ["family=setup3", "maps=4", "seeds=1", "episodes=8", "workers=1", "progress=false",
         "plots=false", "claims=[setup3_path_through_gap]"]
 TIMING = {"wall_time_s", "map_wall_s", "wall_s", "train_s"}
-
-
-def run_cli(args: list[str]) -> None:
-    old_argv, old_term = sys.argv, signal.getsignal(signal.SIGTERM)
-    sys.argv = ["apf-robustness", *args]
-    try:
-        cli.main()
-    finally:
-        sys.argv = old_argv
-        signal.signal(signal.SIGTERM, old_term)
 
 
 def untimed(o):

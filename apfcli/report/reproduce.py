@@ -193,6 +193,15 @@ def _ended(name: str, proc, ts: float, log, root: Path, say, times, failed, repo
             reports[name] = _report_in_child(root / name)
 
 
+def _reap(running: dict, root, say, times, failed, reports, logs) -> None:
+    """Every sweep of `running` that has ended: out of it, through _ended."""
+    for name, (proc, ts, log) in list(running.items()):
+        if proc.poll() is None:
+            continue
+        del running[name]
+        _ended(name, proc, ts, log, root, say, times, failed, reports, logs)
+
+
 def _run_one_by_one(todo, base, root, logs, overrides, launcher, parallel, say, times, failed,
                     reports, pool, console) -> None:
     """`parallel` sweeps at a time, each training alone; each report as its sweep ends."""
@@ -204,11 +213,7 @@ def _run_one_by_one(todo, base, root, logs, overrides, launcher, parallel, say, 
                 name = todo.pop(0)
                 running[name] = _start(name, base, root, logs, overrides, launcher)
             time.sleep(0.2)
-            for name, (proc, ts, log) in list(running.items()):
-                if proc.poll() is None:
-                    continue
-                del running[name]
-                _ended(name, proc, ts, log, root, say, times, failed, reports, logs)
+            _reap(running, root, say, times, failed, reports, logs)
     finally:
         for proc, _, log in running.values():  # interrupted: stop the sweeps we started
             proc.terminate()
@@ -258,11 +263,7 @@ def _run_pooled(todo, base, root, logs, overrides, launcher, parallel, say, time
             + (f"; the pool failed: {pool['error']}" if "error" in pool else ""))
         while running:
             time.sleep(0.2)
-            for name, (proc, ts, log) in list(running.items()):
-                if proc.poll() is None:
-                    continue
-                del running[name]
-                _ended(name, proc, ts, log, root, say, times, failed, reports, logs)
+            _reap(running, root, say, times, failed, reports, logs)
     finally:
         listener.close()
         for proc, _, log in running.values():  # interrupted: each sweep keeps its finished

@@ -308,7 +308,7 @@ def _power_md(t72: dict, sizes: dict, data: dict) -> str:
                   f"least {f80:g}× the noise of a cell. With the noise of a cell as large as apf's "
                   f"4-run means (the medians above: " + ", ".join(
                       f"{apf_sd[x]:.4g} for {x}{rel[x]}" for x in METRICS)
-                  + f"), that is a q-effect SD of about " + ", ".join(
+                  + "), that is a q-effect SD of about " + ", ".join(
                       f"{f80 * apf_sd[x]:.4g} for {x}" for x in METRICS)
                   + "; with the noise as large as the thesis' own spread within its rows (if q "
                   "had no effect, all of that spread would be noise: " + ", ".join(

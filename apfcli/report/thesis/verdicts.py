@@ -90,7 +90,7 @@ def claims_md(ctx: ThesisContext, claims: Sequence[tuple[dict, Verdict]]) -> str
           "map was built or selected (which, the claim says); *by the equations*: it follows from "
           "the model's algebra (e.g. identical runs), whatever the data. "
           f"{n_th} of the rules read numbers the thesis prints (Tables 7.1, 7.2); on them, "
-          + (f"every one holds (the column \"thesis' numbers\")" if not bad_th else
+          + ("every one holds (the column \"thesis' numbers\")" if not bad_th else
              f"{len(bad_th)} do not: {', '.join(bad_th)}") + ". Every comparison between "
           f"runs is a rank test on the per-seed values at α = {ALPHA:g} (one-sided Mann–Whitney "
           "between runs, a sign-flip test on per-seed differences within runs, Spearman's ρ with a "

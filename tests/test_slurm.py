@@ -31,7 +31,8 @@ ROBUST = ([str(_BIN / "apf-robustness")] if (_BIN / "apf-robustness").exists()
           else [sys.executable, "-m", "apfcli.robustness.cli"])
 SMALL = ["episodes=100", "plots=false", "progress=false"]
 SLURM = ["hydra/launcher=apf_slurm"]
-TIMING = {"wall_time_s", "train_time_s", "map_wall_s", "wall_s", "train_s"}
+# the run times, and summary.json's digest of itself (it covers the times)
+TIMING = {"wall_time_s", "train_time_s", "map_wall_s", "wall_s", "train_s", "summary_sha256"}
 ENV = {**os.environ, "HYDRA_FULL_ERROR": "0", "COLUMNS": "200"}
 
 

@@ -204,3 +204,19 @@ def test_the_feature_a_claim_depends_on_is_found():
     f = outputs.feature("c", res)
     assert f["variable"] == "width" and [b["fraction"] for b in f["by_value"]] == [0.0, 1.0]
     assert outputs.feature("c", res[:8]) is None  # 6 maps of width 3, 2 of width 4: too few
+
+
+@pytest.mark.parametrize("n_claims", [1, 36, 60])
+def test_the_gallery_draws_with_any_number_of_claims(tmp_path, n_claims):
+    """The key under the maps has room for every claim: at 36 claims (the setup-1 family's)
+    its bottom margin, then a fraction per claim, passed the top and matplotlib refused."""
+    from apfcli.robustness import figures
+
+    claims = [{"id": f"claim_{i}"} for i in range(n_claims)]
+    rows = ["S.........G"] + ["..........."] * 10
+    maps = [{"index": i, "seed": i, "map": rows,
+             "verdicts": {c["id"]: ("holds", "does not hold", "unclear")[(i + j) % 3]
+                          for j, c in enumerate(claims)}} for i in range(16)]
+    out = figures.gallery(tmp_path / "gallery.png", {"family": "setup1", "maps": maps,
+                                                     "claims": claims})
+    assert out.is_file() and out.stat().st_size > 0

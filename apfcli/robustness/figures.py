@@ -25,9 +25,12 @@ def gallery(path: Path, summary: dict, n: int = 24) -> Path:
     claims = [c["id"] for c in summary["claims"]]
     cols = min(6, max(1, len(maps)))
     rows = max(1, math.ceil(len(maps) / cols))
-    fig = new_figure(1.9 * cols, 2.25 * rows + 0.5 + 0.16 * len(claims),
-                     left=0.02, right=0.98, top=0.95, bottom=0.1 + 0.025 * len(claims),
-                     wspace=0.1, hspace=0.35)
+    # the key under the maps grows with the claims: its room in inches, the margins as
+    # fractions of the height that includes it (a fraction per claim passed 1 at 36 claims)
+    key_in = 0.4 + 0.16 * len(claims)
+    height = 2.25 * rows + 0.5 + key_in
+    fig = new_figure(1.9 * cols, height, left=0.02, right=0.98, top=1 - 0.45 / height,
+                     bottom=key_in / height, wspace=0.1, hspace=0.35)
     for k, m in enumerate(maps):
         ax = fig.add_subplot(rows, cols, k + 1)
         img = _rgb(m["map"])

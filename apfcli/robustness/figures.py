@@ -27,9 +27,13 @@ def gallery(path: Path, summary: dict, n: int = 24) -> Path:
     rows = max(1, math.ceil(len(maps) / cols))
     # the key under the maps grows with the claims: its room in inches, the margins as
     # fractions of the height that includes it (a fraction per claim passed 1 at 36 claims)
-    key_in = 0.4 + 0.16 * len(claims)
-    height = 2.25 * rows + 0.5 + key_in
-    fig = new_figure(1.9 * cols, height, left=0.02, right=0.98, top=1 - 0.45 / height,
+    width = 1.9 * cols
+    key = "strip under each map, left to right: " + "; ".join(
+        f"{i + 1} {c}" for i, c in enumerate(claims))
+    lines = math.ceil(len(key) / (width * 19))  # about 19 characters an inch at 6 pt
+    key_in = 0.45 + 0.11 * lines
+    height = 2.25 * rows + 0.6 + key_in
+    fig = new_figure(width, height, left=0.02, right=0.98, top=1 - 0.6 / height,
                      bottom=key_in / height, wspace=0.1, hspace=0.35)
     for k, m in enumerate(maps):
         ax = fig.add_subplot(rows, cols, k + 1)
@@ -48,11 +52,11 @@ def gallery(path: Path, summary: dict, n: int = 24) -> Path:
         ax.set_xticks([])
         ax.set_yticks([])
     legend = [Patch(color=COLOURS[v], label=v) for v in ("holds", "does not hold", "unclear")]
-    fig.legend(handles=legend, loc="lower right", ncol=3, fontsize=7, frameon=False)
-    fig.text(0.02, 0.01, "strip under each map, left to right: " +
-             "; ".join(f"{i + 1} {c}" for i, c in enumerate(claims)), fontsize=6, wrap=True,
-             va="bottom")
-    fig.suptitle(f"family {summary['family']}: maps and verdicts", fontsize=9)
+    fig.legend(handles=legend, loc="upper right", ncol=3, fontsize=7, frameon=False,
+               bbox_to_anchor=(0.98, (key_in - 0.02) / height))  # under the maps, above the key
+    fig.text(0.02, 0.01, key, fontsize=6, wrap=True, va="bottom")
+    fig.suptitle(f"family {summary['family']}: maps and verdicts", fontsize=9,
+                 y=1 - 0.12 / height)
     return save_figure(fig, path)
 
 

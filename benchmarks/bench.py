@@ -68,6 +68,18 @@ def measure(level: str, batch: int, episodes: int, tree: Path = ROOT) -> dict:
 
 # --------------------------------------------------------------------------- the table
 
+def write_console_doc(page: str, block: str, script: str, argv, console) -> None:
+    """What `console` recorded, as the generated block `block` of `page`, headed by the
+    command that made it (script and its arguments), the time and the machine."""
+    from apfcli.report.docblock import replace_block
+
+    cmd = " ".join([script, *(argv if argv is not None else sys.argv[1:])])
+    text = console.export_text(clear=False)
+    replace_block(page, block, f"`{cmd}`, {time.strftime('%Y-%m-%d %H:%M')}, {machine()}:\n\n"
+                               f"```\n{text.rstrip()}\n```")
+    console.print(f"wrote the results into {page}")
+
+
 def machine() -> str:
     cpu = platform.processor() or "?"
     try:
@@ -576,14 +588,7 @@ def main(argv=None) -> None:
         console.rule("figures")
         figures_bench.section(args, console, checkout(args.against) if args.against else None)
     if args.write_doc:
-        from apfcli.report.docblock import replace_block
-
-        cmd = " ".join(["benchmarks/bench.py", *(argv if argv is not None else sys.argv[1:])])
-        text = console.export_text(clear=False)
-        replace_block(args.write_doc, "make bench",
-                      f"`{cmd}`, {time.strftime('%Y-%m-%d %H:%M')}, {machine()}:\n\n"
-                      f"```\n{text.rstrip()}\n```")
-        console.print(f"wrote the results into {args.write_doc}")
+        write_console_doc(args.write_doc, "make bench", "benchmarks/bench.py", argv, console)
 
 
 if __name__ == "__main__":

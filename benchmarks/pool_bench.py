@@ -111,7 +111,7 @@ def main(argv=None) -> None:
     from rich.console import Console
     from rich.table import Table
 
-    from bench import _same_sweeps, checkout, machine
+    from bench import _same_sweeps, checkout, machine, write_console_doc
 
     console = Console(width=max(Console().width, 120), record=bool(args.write_doc))
     other = checkout(args.against)
@@ -167,14 +167,8 @@ def main(argv=None) -> None:
                                                          for a, b, c in (loads[0], loads[-1]))
                   + f" (start → end); {machine()}")
     if args.write_doc:
-        from apfcli.report.docblock import replace_block
-
-        cmd = " ".join(["benchmarks/pool_bench.py", *(argv if argv is not None else sys.argv[1:])])
-        text = console.export_text(clear=False)
-        replace_block(args.write_doc, "make bench: pool",
-                      f"`{cmd}`, {time.strftime('%Y-%m-%d %H:%M')}, {machine()}:\n\n"
-                      f"```\n{text.rstrip()}\n```")
-        console.print(f"wrote the results into {args.write_doc}")
+        write_console_doc(args.write_doc, "make bench: pool", "benchmarks/pool_bench.py", argv,
+                          console)
 
 
 if __name__ == "__main__":

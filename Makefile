@@ -61,11 +61,12 @@ test-slurm: $(STAMP)  ## the tests marked slurm, against the cluster of make slu
 THESIS_SET      ?=
 THESIS_PARALLEL ?= auto
 reproduce-thesis: $(STAMP)  ## rerun the thesis' tables and claims: outputs/thesis/REPORT.md
-	$(BIN)/python -m apfcli.report --reproduce outputs/thesis --parallel $(THESIS_PARALLEL) $(foreach s,$(THESIS_SET),--set $(s))
-	$(MAKE) --no-print-directory thesis-robustness
+	$(BIN)/python -m apfcli.report --reproduce outputs/thesis --parallel $(THESIS_PARALLEL) $(foreach s,$(THESIS_SET),--set $(s)) \
+	  --robustness-maps $(THESIS_ROBUST_MAPS) $(foreach s,$(THESIS_ROBUST_SET),--robustness-set $(s))
 
 # the claims across each setup's map family, linked from REPORT.md: THESIS_ROBUST_MAPS maps
-# per family (a smaller study than `make robustness`; docs/robustness.md);
+# per family (a smaller study than `make robustness`; docs/robustness.md), trained by
+# reproduce-thesis in the sweeps' pool; thesis-robustness alone reruns (resumes) them.
 # THESIS_ROBUST_SET="episodes=300" adds overrides to apf-robustness
 THESIS_ROBUST_MAPS ?= 12
 THESIS_ROBUST_SET  ?=

@@ -10,6 +10,7 @@ config; the run directory, the command line and the launchers build on it.
 """
 from __future__ import annotations
 
+import json
 import time
 from dataclasses import dataclass
 from typing import Any, Callable, Optional
@@ -54,6 +55,16 @@ def world_from_config(cfg) -> World:
         reward={k: v for k, v in dict(cfg.reward).items() if k != "name"},
         goal_condition=str(cfg.goal.condition),
     )
+
+
+# the config keys world_from_config reads: configs equal in these have the same world
+WORLD_KEYS = ("setup", "potential", "reward", "goal", "vmax")
+
+
+def world_key(plain: dict) -> str:
+    """A plain config's world as text: equal keys, equal worlds (a shared pool builds each
+    world once, from the first config sent with its key)."""
+    return json.dumps({k: plain.get(k) for k in WORLD_KEYS}, sort_keys=True, default=repr)
 
 
 def seeds_of(cfg) -> list[int]:

@@ -8,6 +8,7 @@ config × seed × map), with pool processes dealing the queue. Bytes, not metric
 """
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -84,19 +85,41 @@ def test_a_batched_sweep_of_mixed_worlds_writes_the_alone_bits(tmp_path):
         assert_job_is_alone(d)
 
 
-def test_a_reproduction_pool_of_two_presets_writes_the_alone_bits(tmp_path):
+STUDY = ["seeds=1", "episodes=12", "plots=false", "claims=[setup3_path_through_gap]"]
+
+
+def map_files(study: Path) -> dict:
+    """A study's map results, but for the times (and the digest, which covers them)."""
+    out = {}
+    for f in sorted((study / "maps").glob("*.json")):
+        r = json.loads(f.read_text())
+        out[f.name] = {k: v for k, v in r.items() if k not in ("train_s", "wall_s", "digest")}
+    return out
+
+
+def test_a_reproduction_pool_of_two_presets_and_a_study_writes_the_alone_bits(tmp_path):
+    """Two presets' sweeps and a map-family study, all clients of one pool: each job's
+    bytes as alone, each map's result as the study's own pool gives it, REPORT.md links it."""
     from apfcli.report.reproduce import reproduce
 
     root = tmp_path / "thesis"
     reproduce(root, overrides=TINY, presets=["setup3", "setup2"], parallel=2,
-              launcher="batched")
-    timing = (root / "timing.json").read_text()
-    assert '"pool"' in timing
+              launcher="batched", robustness_maps=2, robustness_set=STUDY, families=["setup3"])
+    timing = json.loads((root / "timing.json").read_text())
+    assert timing["pool"]["processes"] == 3 and timing["pool"]["units"] == 3 + 4 + 2
     dirs = [d for preset in ("setup3", "setup2") for d in job_dirs(root / preset)]
     assert len(dirs) == 3 + 4
     assert all((root / preset / "multirun.yaml").exists() for preset in ("setup3", "setup2"))
     for d in dirs:
         assert_job_is_alone(d)
+    alone_study = tmp_path / "alone"
+    p = subprocess.run([str(Path(sys.executable).with_name("apf-robustness")), "family=setup3",
+                        "maps=2", *STUDY, "progress=false", f"out={alone_study}"],
+                       cwd=tmp_path, env=ENV, capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr
+    pooled = map_files(root / "robustness" / "setup3")
+    assert len(pooled) == 2 and pooled == map_files(alone_study)
+    assert "robustness/setup3/ROBUSTNESS.md" in (root / "REPORT.md").read_text()
 
 
 def test_a_robustness_study_pool_gives_each_config_its_alone_bits():

@@ -44,6 +44,11 @@ def _parser() -> argparse.ArgumentParser:
                    "each, then write ROOT/REPORT.md (make reproduce-thesis)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="with --reproduce: an extra override for every sweep (repeatable)")
+    p.add_argument("--robustness-maps", type=int, default=0, metavar="N",
+                   help="with --reproduce: also each setup's map-family study on N maps "
+                   "(apf-robustness, trained in the same pool), linked from REPORT.md")
+    p.add_argument("--robustness-set", action="append", default=[], metavar="KEY=VALUE",
+                   help="with --robustness-maps: an extra apf-robustness argument (repeatable)")
     p.add_argument("--job-figures", action="store_true",
                    help="first draw each job's own figures where missing (a sweep run with "
                    "plots=false), N processes at a time (--parallel; auto: one per CPU)")
@@ -77,8 +82,11 @@ def main(argv: Optional[Sequence[str]] = None) -> None:
                 raise ReportError("--reproduce takes no DIR and no --thesis")
             from .reproduce import reproduce
 
+            if a.robustness_maps < 0:
+                raise ReportError(f"--robustness-maps: must be >= 0, got {a.robustness_maps}")
             reproduce(a.reproduce, overrides=a.set, parallel=par, console=console,
-                      launcher=a.launcher)
+                      launcher=a.launcher, robustness_maps=a.robustness_maps,
+                      robustness_set=a.robustness_set)
         elif a.thesis:
             if a.dirs:
                 raise ReportError("--thesis takes no DIR")

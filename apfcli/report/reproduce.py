@@ -7,6 +7,12 @@ process (apfcli/feed.py: serve, the APF_POOL socket), which trains every agent o
 preset in one training pool (an agent several presets share, such as Table 7.1's κ = 15 and
 the κ sweep's, once) and sends each sweep every job's results the moment they are done; the
 sweeps write their jobs while the pool trains on. Each sweep's report follows its sweep.
+
+With `robustness_maps` = N the reproduction also measures the claims across N maps of each
+setup's family (`apf-robustness family=F maps=N`, docs/robustness.md): those studies are
+clients of the same pool, so the sweeps' agents and every study's fill one full-width batch
+together (the sweeps alone cannot: their longest agents are 125 000 moves deep however wide
+the pool is), and REPORT.md links them when they are done.
 """
 from __future__ import annotations
 
@@ -51,6 +57,10 @@ def apf_command() -> list[str]:
     raise ReportError("the `apf` command is not installed (pip install -e .)")
 
 
+FAMILIES = ("setup1", "setup2", "setup3")  # conf/mapfamily/: one per setup of the thesis
+STUDY = "robustness/"  # a study's name in the running table: robustness/<family>
+
+
 def _clear_sweep(d: Path) -> None:
     if not d.exists():
         return
@@ -78,6 +88,40 @@ def _start(name: str, base: list[str], root: Path, logs: Path, overrides: Sequen
                             start_new_session=True,
                             preexec_fn=lambda: die_with_parent(signal.SIGTERM))
     return proc, time.perf_counter(), log
+
+
+def _start_study(family: str, root: Path, logs: Path, maps: int, sets: Sequence[str],
+                 env: Optional[dict] = None):
+    """`apf-robustness family=F maps=N` into ROOT/robustness/F (resumable), fed by this
+    process's pool when `env` points at it."""
+    exe = Path(sys.executable).parent / "apf-robustness"
+    cmd = [str(exe) if exe.exists() else "apf-robustness", f"family={family}", f"maps={maps}",
+           "resume=true", "progress=false", f"out={root / 'robustness' / family}", *sets]
+    log = open(logs / f"robustness-{family}.log", "w")
+    log.write("$ " + " ".join(cmd) + "\n")
+    log.flush()
+    if env is None:
+        return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT), time.perf_counter(), log
+    from ..feed import die_with_parent
+
+    proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env={**os.environ, **env},
+                            start_new_session=True,
+                            preexec_fn=lambda: die_with_parent(signal.SIGTERM))
+    return proc, time.perf_counter(), log
+
+
+def link_studies(root: Path, families: Sequence[str]) -> None:
+    """REPORT.md's robustness section from the studies under ROOT/robustness/ (in a child
+    process: the robustness package reads the report's claims, not the other way round)."""
+    dirs = [str(root / "robustness" / f) for f in families
+            if (root / "robustness" / f / "study.json").exists()]
+    if not dirs:
+        return
+    p = subprocess.run([sys.executable, "-m", "apfcli.robustness.link", "--report",
+                        str(root / "REPORT.md"), *dirs], capture_output=True, text=True)
+    if p.returncode != 0:
+        raise ReportError(f"linking the robustness studies into {root / 'REPORT.md'} failed: "
+                          + (p.stderr.strip().splitlines() or ["(no message)"])[-1])
 
 
 def preset_jobs(name: str) -> int:
@@ -116,9 +160,13 @@ def _report_one(d: Path) -> None:
 
 
 def reproduce(root: Path | str, *, overrides: Sequence[str] = (), parallel: int = 0,
-              presets: Sequence[str] = PRESETS, console=None, launcher: str = "auto") -> Path:
+              presets: Sequence[str] = PRESETS, console=None, launcher: str = "auto",
+              robustness_maps: int = 0, robustness_set: Sequence[str] = (),
+              families: Sequence[str] = FAMILIES) -> Path:
     """Run every preset sweep into ROOT/<name> (`apf -m +experiment=NAME`, the batched
-    launcher if installed), report each (ROOT/<name>/report.md), then ROOT/REPORT.md.
+    launcher if installed), report each (ROOT/<name>/report.md), then ROOT/REPORT.md; with
+    robustness_maps = N > 0 also each family's study on N maps into ROOT/robustness/<family>
+    (`robustness_set`: extra apf-robustness arguments), linked from REPORT.md.
 
     With the batched launcher all sweeps start at once and every agent of every preset
     trains in one pool of this process, in `parallel` pool processes (0 = one per CPU);
@@ -149,9 +197,22 @@ def reproduce(root: Path | str, *, overrides: Sequence[str] = (), parallel: int 
     failed: list[str] = []
     reports: dict[str, Any] = {}
     pool: dict[str, Any] = {}
-    run = _run_pooled if pooled else _run_one_by_one
-    run(todo, base, root, logs, overrides, launcher, parallel, say, times, failed, reports,
-        pool, console)
+    studies = ({f: (robustness_maps, list(robustness_set)) for f in families}
+               if robustness_maps > 0 else {})
+    if studies:
+        say(f"reproduce-thesis: and the claims on {robustness_maps} maps of each of "
+            f"{', '.join(studies)} into {root / 'robustness'}")
+    if pooled:
+        _run_pooled(todo, base, root, logs, overrides, launcher, parallel, say, times, failed,
+                    reports, pool, console, studies)
+    else:
+        _run_one_by_one(todo, base, root, logs, overrides, launcher, parallel, say, times,
+                        failed, reports, pool, console)
+        for f, (maps, sets) in studies.items():  # each a pool of its own, one after another
+            running = {STUDY + f: _start_study(f, root, logs, maps, sets)}
+            while running:
+                time.sleep(0.2)
+                _reap(running, root, say, times, failed, reports, logs)
     for name in presets:
         if name in failed:
             continue
@@ -171,11 +232,13 @@ def reproduce(root: Path | str, *, overrides: Sequence[str] = (), parallel: int 
         timing["pool"] = pool
     write_text(root / "timing.json", json.dumps(timing, indent=2) + "\n")
     out = thesis_report(root, console=console, timing=timing)
+    if studies:
+        link_studies(root, [f for f in studies if STUDY + f not in failed])
     total = time.perf_counter() - t0
     say(f"reproduce-thesis: wrote {out}; wall time {total:.0f} s ({total / 60:.1f} min), "
         f"{launcher} launcher")
     if failed:
-        raise RuntimeError(f"sweeps failed: {', '.join(failed)}")
+        raise RuntimeError(f"sweeps or studies failed: {', '.join(failed)}")
     return out
 
 
@@ -199,7 +262,8 @@ def _reap(running: dict, root, say, times, failed, reports, logs) -> None:
         if proc.poll() is None:
             continue
         del running[name]
-        _ended(name, proc, ts, log, root, say, times, failed, reports, logs)
+        _ended(name, proc, ts, log, root, say, times, failed, reports, logs,
+               report=not name.startswith(STUDY))
 
 
 def _run_one_by_one(todo, base, root, logs, overrides, launcher, parallel, say, times, failed,
@@ -225,9 +289,10 @@ def _run_one_by_one(todo, base, root, logs, overrides, launcher, parallel, say, 
 
 
 def _run_pooled(todo, base, root, logs, overrides, launcher, parallel, say, times, failed,
-                reports, pool, console) -> None:
-    """Every sweep at once, all their agents in one pool here (apfcli.feed.serve); each
-    sweep's report once the pool is done and the sweep has written its jobs."""
+                reports, pool, console, studies: Optional[dict] = None) -> None:
+    """Every sweep (and study) at once, all their agents in one pool here
+    (apfcli.feed.serve); each sweep's report once the pool is done and the sweep has
+    written its jobs."""
     from ..feed import listen, serve
     from ..ui.console import progress
 
@@ -237,17 +302,20 @@ def _run_pooled(todo, base, root, logs, overrides, launcher, parallel, say, time
     try:
         for name in todo:
             running[name] = _start(name, base, root, logs, overrides, launcher, env=listener.env)
+        for f, (maps, sets) in (studies or {}).items():
+            running[STUDY + f] = _start_study(f, root, logs, maps, sets, env=listener.env)
         procs = [p for p, _, _ in running.values()]
         trained = {"jobs": 0}
         with progress(console if console is not None else _stderr(),
                       enabled=console is not None) as bar:
-            line = bar.add_task(f"reproduce-thesis: pool of {len(todo)} sweeps", total=None,
+            what = f"{len(todo)} sweeps" + (f" and {len(studies)} studies" if studies else "")
+            line = bar.add_task(f"reproduce-thesis: pool of {what}", total=None,
                                 unit="agent-moves")
 
             def moved(done: float, expected: float) -> None:
                 bar.update(line, completed=done, total=max(done, expected, 1.0),
-                           description=f"reproduce-thesis: pool of {len(todo)} sweeps · "
-                                       f"{trained['jobs']} jobs trained")
+                           description=f"reproduce-thesis: pool of {what} · "
+                                       f"{trained['jobs']} jobs and maps trained")
 
             def job_done(sweep: str, job: Any) -> None:
                 trained["jobs"] += 1
@@ -256,7 +324,7 @@ def _run_pooled(todo, base, root, logs, overrides, launcher, parallel, say, time
         pool["jobs"] = trained["jobs"]
         if pool.get("moves") and pool.get("seconds"):
             pool["ns_per_agent_move"] = pool["seconds"] / pool["moves"] * 1e9
-        say(f"  pool: {pool.get('agents', 0)} agents of {pool.get('units', 0)} jobs, "
+        say(f"  pool: {pool.get('agents', 0)} agents of {pool.get('units', 0)} jobs and maps, "
             f"{pool.get('moves', 0):,} agent-moves in {pool.get('seconds', 0):.0f} s"
             + (f" ({pool['ns_per_agent_move']:.0f} ns per agent-move)"
                if "ns_per_agent_move" in pool else "")

@@ -21,10 +21,10 @@ from typing import Any, Callable, Optional
 from omegaconf import OmegaConf
 
 from ..atomic import atomic_write_json, finite
-from ..feed import Feed, memory_budget
+from ..feed import Feed, RemoteFeed, memory_budget, remote_address
 from ..learn.pool import PoolAgent, pool_width
 from ..measure import metrics as mt
-from ..run import Run, world_from_config
+from ..run import Run, world_from_config, world_key
 from ..world.families import FamilyMap
 from .adapter import MemoryContext, job_of, judge
 from .plan import Plan
@@ -129,10 +129,6 @@ def run_maps(plan: Plan, out: Path, todo: list[int], workers: int,
 
     agents = {a.key: a for i in todo for a in map_agents(plan, i)}
     units = {i: [k for k in agents if k[0] == i] for i in todo}
-    feed = Feed(agents.values(), units)
-    n = max(1, min(workers, len(agents)))
-    width = pool_width(list(agents.values()),
-                       memory_budget([c.plain for c in plan.configs], n)) if agents else None
     last = [time.perf_counter()]
 
     def trained(index: int, results: dict) -> None:
@@ -144,7 +140,45 @@ def run_maps(plan: Plan, out: Path, todo: list[int], workers: int,
                         now - last[0]))
         last[0] = now
 
-    feed.run(trained, workers=n, width=width, progress=progress)
+    remote = remote_address()
+    if remote is not None:  # a reproduction's pool: every study and sweep of it in one
+        _run_remote(remote, plan, out, agents, units, trained, progress)
+        return
+    n = max(1, min(workers, len(agents)))
+    width = pool_width(list(agents.values()),
+                       memory_budget([c.plain for c in plan.configs], n)) if agents else None
+    Feed(agents.values(), units).run(trained, workers=n, width=width, progress=progress)
+
+
+def _run_remote(remote, plan: Plan, out: Path, agents: dict, units: dict,
+                trained: Callable[[int, dict], None], progress) -> None:
+    """run_maps' agents trained by the pool of another process (apfcli/feed.py: serve, as
+    a reproduction's): each agent's key there names what it is — its world's config, its
+    Shared settings and spec — so equal agents of several clients train once and agents of
+    other studies (whose map indices are the same numbers) never pass for these."""
+    keys: dict = {}
+    descs: dict = {}
+    configs: dict = {}
+    for index in units:
+        rows = plan.maps[index].rows
+        for idxs in plan.groups:
+            plain = _with_map(plan.configs[idxs[0]].plain, rows)
+            wk = world_key(plain)
+            configs[wk] = plain
+            for i in idxs:
+                for k in range(len(plan.configs[i].specs)):
+                    a = agents[(index, i, k)]
+                    rk = (wk, repr(a.shared), repr(a.spec))
+                    keys[a.key] = rk
+                    descs[rk] = (rk, wk, a.spec, a.shared)
+    feed = RemoteFeed(remote, list(descs.values()), {
+        i: list(dict.fromkeys(keys[k] for k in ks)) for i, ks in units.items()}, configs,
+        name=str(out))
+    try:
+        feed.start()
+        feed.wait(lambda i, got: trained(i, {k: got[keys[k]] for k in units[i]}), progress)
+    finally:
+        feed.stop()
 
 
 def workers_of(n: int) -> int:

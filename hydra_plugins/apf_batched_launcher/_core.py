@@ -71,9 +71,6 @@ log = logging.getLogger(__name__)
 # the AgentSpecs.
 AGENT_KEYS = ("kappa", "q", "tau", "alpha", "gamma", "level", "epsilon", "episodes", "seed",
               "seeds", "q_init", "plots", "progress", "resume", "quiet", "logger")
-# the config keys a World is built from (apfcli.run.world_from_config): jobs that agree on
-# them share one World in the pool
-WORLD_KEYS = ("setup", "potential", "reward", "goal", "vmax")
 
 
 @dataclass
@@ -488,14 +485,10 @@ def _lock_budget() -> int:
 
 # --------------------------------------------------------------------------- pool
 
-def _world_key(plain: dict) -> str:
-    return json.dumps({k: plain.get(k) for k in WORLD_KEYS}, sort_keys=True, default=repr)
-
-
 def _agents_of(job: Job, worlds: dict, agents: dict) -> None:
     """The job's seeds as pool agents (its world built once per distinct world config); a
     job whose world cannot be built is left to fail in its task function."""
-    key = _world_key(job.plain)
+    key = apfrun.world_key(job.plain)
     if key not in worlds:
         try:
             worlds[key] = apfrun.world_from_config(job.task)

@@ -6,9 +6,10 @@ earlier commit: wall and CPU seconds, peak memory, the load.
 
 Workloads (each a fresh command in a fresh directory; `--against REV` runs REV's apf from a
 worktree of REV with its own PYTHONPATH, bench.checkout):
-1. `make reproduce-thesis`'s six sweeps, scaled down (`python -m apfcli.report --reproduce
-   DIR --set episodes=300 --set seeds=2`: every preset with its figures, every report,
-   REPORT.md);
+1. `make reproduce-thesis`, scaled down to 500 episodes (`--thesis-episodes`; 2500 is the
+   real size): the six sweeps with every figure and report, the three 12-map studies and
+   REPORT.md; a tree without `--robustness-maps` runs the studies after the sweeps, one by
+   one, as its Makefile did;
 2. `apf-robustness family=setup1 maps=2 seeds=4 episodes=500` (plots=false);
 3. the Table 7.2 sweep (bench.SWEEP_GRID, 2500 episodes) with `hydra/launcher=batched`,
    plots=false and plots=true.
@@ -23,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import shlex
 import shutil
 import statistics
 import subprocess
@@ -67,27 +69,39 @@ def run(cmd: list[str], tree: Path, cwd: Path) -> dict:
             "stderr": proc.stderr}
 
 
-def workloads(episodes_thesis: int, seeds_thesis: int, maps: int,
-              episodes_robust: int) -> list[tuple[str, callable]]:
+def workloads(episodes_thesis: int, seeds_thesis: int, maps: int, episodes_robust: int,
+              thesis_maps: int = 12, seeds_robust: int = 4) -> list[tuple[str, callable]]:
     from bench import SWEEP_GRID
 
-    def thesis(d: Path) -> list[str]:
-        return [sys.executable, "-m", "apfcli.report", "--reproduce", str(d / "thesis"),
-                "--quiet", "--set", f"episodes={episodes_thesis}", "--set", f"seeds={seeds_thesis}"]
+    def thesis(d: Path, tree: Path) -> list[str]:
+        """`make reproduce-thesis`: the six sweeps and the three 12-map studies; a tree
+        whose reproduction cannot feed the studies to its pool runs them after it, one
+        study after another (its Makefile's thesis-robustness)."""
+        sweeps = [sys.executable, "-m", "apfcli.report", "--reproduce", str(d / "thesis"),
+                  "--quiet", "--set", f"episodes={episodes_thesis}", "--set", f"seeds={seeds_thesis}"]
+        study = [f"episodes={episodes_thesis}", f"seeds={seeds_robust}"]
+        if "--robustness-maps" in (tree / "apfcli" / "report" / "cli.py").read_text():
+            return [*sweeps, "--robustness-maps", str(thesis_maps),
+                    *(x for s in study for x in ("--robustness-set", s))]
+        steps = [" ".join(shlex.quote(x) for x in sweeps)] + [
+            " ".join([str(BIN / "apf-robustness"), f"family={f}", f"maps={thesis_maps}",
+                      "resume=true", "progress=false", f"out={d / 'thesis' / 'robustness' / f}",
+                      *study]) for f in ("setup1", "setup2", "setup3")]
+        return ["sh", "-c", " && ".join(steps)]
 
-    def robustness(d: Path) -> list[str]:
+    def robustness(d: Path, tree: Path) -> list[str]:
         return [str(BIN / "apf-robustness"), "family=setup1", f"maps={maps}", "seeds=4",
                 f"episodes={episodes_robust}", "plots=false", "progress=false",
                 f"out={d / 'study'}"]
 
     def t72(plots: bool):
-        def cmd(d: Path) -> list[str]:
+        def cmd(d: Path, tree: Path) -> list[str]:
             return [str(BIN / "apf"), "-m", *SWEEP_GRID, "hydra/launcher=batched",
                     f"plots={str(plots).lower()}", "progress=false", f"hydra.sweep.dir={d / 'sweep'}"]
         return cmd
 
-    return [(f"make reproduce-thesis's six sweeps (THESIS_SET='episodes={episodes_thesis} "
-             f"seeds={seeds_thesis}')", thesis),
+    return [(f"make reproduce-thesis THESIS_SET='episodes={episodes_thesis} seeds={seeds_thesis}' "
+             f"THESIS_ROBUST_SET='episodes={episodes_thesis}' ({thesis_maps} maps a family)", thesis),
             (f"apf-robustness family=setup1 maps={maps} seeds=4 episodes={episodes_robust}",
              robustness),
             ("Table 7.2 sweep, batched launcher, plots=false", t72(False)),
@@ -99,8 +113,9 @@ def main(argv=None) -> None:
     p.add_argument("--against", default="31995e8", metavar="REV", help="the commit to compare with")
     p.add_argument("--reps", type=int, nargs="+", default=[1, 3, 3, 1], help="repetitions per "
                    "tree (median), one number for all workloads or one per workload (1-4)")
-    p.add_argument("--thesis-episodes", type=int, default=300)
-    p.add_argument("--thesis-seeds", type=int, default=2)
+    p.add_argument("--thesis-episodes", type=int, default=500)
+    p.add_argument("--thesis-seeds", type=int, default=4)
+    p.add_argument("--thesis-maps", type=int, default=12, help="maps of each family's study")
     p.add_argument("--maps", type=int, default=2)
     p.add_argument("--robust-episodes", type=int, default=500)
     p.add_argument("--only", nargs="*", type=int, help="workload numbers (1-4) to run")
@@ -117,7 +132,8 @@ def main(argv=None) -> None:
     other = checkout(args.against)
     trees = [(args.against, other), ("this tree", ROOT)]
     loads = [os.getloadavg()]
-    todo = workloads(args.thesis_episodes, args.thesis_seeds, args.maps, args.robust_episodes)
+    todo = workloads(args.thesis_episodes, args.thesis_seeds, args.maps, args.robust_episodes,
+                     args.thesis_maps)
     reps = {name: (args.reps[i] if len(args.reps) > 1 else args.reps[0])
             for i, (name, _) in enumerate(todo)}
     if args.only:
@@ -133,7 +149,7 @@ def main(argv=None) -> None:
                 for tname, tree in trees:
                     d = Path(tmp) / f"{rep}-{len(got)}-{tname.replace(' ', '_')}"
                     d.mkdir()
-                    r = run(cmd(d), tree, d)
+                    r = run(cmd(d, tree), tree, d)
                     got.setdefault((name, tname), []).append(r)
                     dirs[tname] = d
                     console.print(f"  {name} · {tname}: {r['wall']:.1f} s wall, {r['cpu']:.1f} s "

@@ -75,7 +75,7 @@ class Copy:
 
 # Up to this size a second Q (d1's previous values) is a plain copy; beyond, the cost of its
 # fresh pages outweighs the few numpy calls per move that `Snapshots` adds (~B = 600 on setup 1)
-COPY_MAX_BYTES = 256 * 2**20
+COPY_MAX_BYTES = 1 << 30
 
 
 def for_batch(Q: np.ndarray):

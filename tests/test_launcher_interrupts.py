@@ -22,11 +22,11 @@ from apfcli.rundir import INTERRUPTED, SUMMARY
 
 APF = str(Path(sys.executable).with_name("apf"))
 ENV = {k: v for k, v in os.environ.items() if k not in ("HYDRA_FULL_ERROR", "APF_NO_PREFLIGHT")}
-# job 0 trains for seconds (κ = 0: every episode its 50 moves), job 1 for a moment: two
+# job 0 trains for minutes (κ = 0: every episode its 50 moves), job 1 for a moment: two
 # pool processes (the queue dealt longest first), so job 1 is written while job 0 trains;
 # its figures make the writing last
 GRID = ["-m", "hydra/launcher=batched", "hydra.launcher.n_jobs=2", "hydra.launcher.n_plot_jobs=2",
-        "episodes=30000,20", "kappa=0", "seeds=1", "plots=true", "progress=false"]
+        "episodes=300000,20", "kappa=0", "seeds=1", "plots=true", "progress=false"]
 
 
 def descendants(pid: int) -> set[int]:
@@ -81,7 +81,7 @@ def test_an_interrupted_sweep_keeps_its_finished_jobs_and_leaves_no_process(tmp_
     assert len(list((sweep / "1" / "figures").glob("*.png"))) == len(
         [f for f in done["files"] if f.startswith("figures/")]) > 0
     note = json.loads((sweep / "0" / INTERRUPTED).read_text())
-    assert note["complete"] is False and note["config"]["episodes"] == 30000
+    assert note["complete"] is False and note["config"]["episodes"] == 300000
     assert not (sweep / "0" / SUMMARY).exists() and not (sweep / "1" / INTERRUPTED).exists()
     assert "1 job(s) have interrupted.json, 1 finished job(s) are written" in " ".join(err.split())
     if group:

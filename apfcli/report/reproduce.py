@@ -147,9 +147,16 @@ def _report_in_child(d: Path):
 
     if "fork" not in mp.get_all_start_methods():
         return None
-    proc = mp.get_context("fork").Process(target=_report_one, args=(d,), daemon=True)
+    proc = mp.get_context("fork").Process(target=_report_niced, args=(d,), daemon=True)
     proc.start()
     return proc
+
+
+def _report_niced(d: Path) -> None:
+    """_report_one below the pool, which may still be training the other sweeps."""
+    with contextlib.suppress(OSError):
+        os.nice(10)
+    _report_one(d)
 
 
 def _report_one(d: Path) -> None:

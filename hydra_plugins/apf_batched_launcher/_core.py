@@ -13,8 +13,9 @@ launch() in four steps:
    differing only in plots) are one agent. With n_jobs = N the queue is dealt over N forked
    pool processes; in a reproduction (apfcli/report/reproduce.py, the APF_POOL variable)
    the pool is the reproduction's, shared by all its presets;
-3. the writers are forked (n_plot_jobs, one per core by default): the moment all seeds of
-   a job have their results, the job goes to a writer, while the pool trains on;
+3. the writers are forked (n_plot_jobs, one per core by default), niced below the pool:
+   the moment all seeds of a job have their results, the job goes to a writer, which draws
+   on the cycles the pool leaves, while the pool trains on;
 4. a writer runs the job through Hydra's run_job, its task function apf's own
    `apfcli.cli.run_job(cfg, trained=run)`, so the job only validates its config and writes
    the outputs. JobReturns come back in job order.
@@ -205,9 +206,7 @@ def _launch(launcher: Any, job_overrides: Sequence[Sequence[str]], initial_job_i
     # 3. train and write: the pool processes are forked before the writers (no thread runs
     # yet), a remote pool's reader thread starts after them
     t = time.perf_counter()
-    # fed by a reproduction, one writer by default: the reproduction's sweeps write side by side
-    n_writers = 1 if remote is not None and launcher.n_plot_jobs < 1 else launcher.n_plot_jobs
-    writers = _Writers(launcher, jobs, worlds, _workers(n_writers, len(jobs)), console)
+    writers = _Writers(launcher, jobs, worlds, _workers(launcher.n_plot_jobs, len(jobs)), console)
     stage["name"] = "training in the pool"
     by_idx = {j.idx: j for j in jobs}
     try:
@@ -319,6 +318,9 @@ def _noop() -> None:
     return None
 
 
+WRITER_NICE = 10  # a writer's niceness above the launcher's (and the pool's)
+
+
 def _writer_init() -> None:
     """A writer: dies with the launcher, and is not stopped by a signal in the middle of a
     job (Ctrl-C reaches the whole process group, and apf passes signals on to its
@@ -329,6 +331,10 @@ def _writer_init() -> None:
     # this job's interrupt and leave the worker ignoring the next ones
     signals.install = lambda main=False: None  # type: ignore[assignment]
     apffeed.die_with_parent()
+    # below the pool: the training is the critical path, a writer takes the cycles it
+    # leaves (and all of them once it is done), so writers never slow the pool down
+    with contextlib.suppress(OSError):
+        os.nice(WRITER_NICE)
 
 
 class _Writers:

@@ -74,7 +74,9 @@ class Copy:
 
 
 # Up to this size a second Q (d1's previous values) is a plain copy; beyond, the cost of its
-# fresh pages outweighs the few numpy calls per move that `Snapshots` adds (~B = 600 on setup 1)
+# fresh pages outweighs the few numpy calls per move that `Snapshots` adds. 1 GiB is ~B = 2500
+# on setup 1, so a full-width pool (1024) takes the copy: about 10% less CPU a move than the
+# snapshots, measured on an 8-map setup-1 pool
 COPY_MAX_BYTES = 1 << 30
 
 

@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any, Optional, Sequence
 
 from ...measure.stats import mann_whitney, sign_flip, spearman, spearman_test
+from .effects import cliff, rho_interval, sign_balance
 from ..jobs import Job, NotVerified, ReportError, find_job, load_jobs
 from ..numbers import fci, fnum, seed_series_metric
 from ..sections.tau_q import tau_q_grid
@@ -50,17 +51,73 @@ class Verdict:
     # built or selected), "equations" (the model's algebra, e.g. identical runs); BASES
     basis: str = "test"
     basis_why: str = ""
-    # the claim as a number, where the rule has one: its effect, the threshold it is compared
-    # with and how ("above", "below", "inside ±", "equal"); None elsewhere, for now
+    # the claim as a number: its effect, the threshold it is compared with and how
+    # (DIRECTIONS), the effect's 95% interval where one is known, and what the effect is
     effect: Optional[float] = None
     threshold: Optional[float] = None
     direction: str = ""
+    effect_ci: Optional[list] = None
+    effect_is: str = ""
 
 
-def with_effect(v: "Verdict", effect: Any, threshold: Any, direction: str) -> "Verdict":
-    """The verdict with its numeric effect, threshold and direction set."""
+# how an effect is compared with its threshold: "above" (>), "at least" (≥), "below" (<),
+# "at most" (≤), "equal", "inside ±" (|effect| < threshold)
+DIRECTIONS = ("above", "at least", "below", "at most", "equal", "inside ±")
+
+
+def beyond(effect: Optional[float], threshold: Optional[float], direction: str) -> Optional[bool]:
+    """Is the effect on the claimed side of its threshold? None if either is missing."""
+    if effect is None or threshold is None:
+        return None
+    e, t = float(effect), float(threshold)
+    return {"above": e > t, "at least": e >= t, "below": e < t, "at most": e <= t,
+            "equal": abs(e - t) <= 1e-12 * max(1.0, abs(t)), "inside ±": abs(e) < t}[direction]
+
+
+def with_effect(v: "Verdict", effect: Any, threshold: Any, direction: str, ci: Any = None,
+                what: str = "") -> "Verdict":
+    """The verdict with its numeric effect, threshold, direction (and interval) set."""
+    assert direction in DIRECTIONS, direction
     v.effect, v.threshold, v.direction = _num(effect), _num(threshold), direction
+    if ci is not None and all(_num(x) is not None for x in ci):
+        v.effect_ci = [_num(ci[0]), _num(ci[1])]
+    if what:
+        v.effect_is = what
     return v
+
+
+EFFECT_OF_TESTS = ("the smallest effect of its comparisons, each on a scale from −1 to 1 with 0 "
+                   "for no difference (Cliff's δ between runs, the sign balance of paired "
+                   "differences within runs, Spearman's ρ for a trend; docs/robustness.md)")
+
+
+def effect_from_tests(v: "Verdict") -> "Verdict":
+    """A verdict without an effect of its own: the smallest effect of its tests (each must
+    hold: an intersection–union claim is as strong as its weakest comparison), threshold 0."""
+    if v.effect is not None:
+        return v
+    have = [t for t in v.tests if _num(t.get("effect")) is not None]
+    if not have:
+        return v
+    worst = min(have, key=lambda t: t["effect"])
+    return with_effect(v, worst["effect"], 0.0, "above", worst.get("effect_ci"),
+                       f"{EFFECT_OF_TESTS}: here {worst.get('what', '')}")
+
+
+def effect_entry(kind: str, a: Any, b: Any = None, sign: float = 1.0) -> dict[str, Any]:
+    """A test's effect: Cliff's δ of a vs b (kind "between"), the sign balance of the paired
+    differences a (kind "paired"), or Spearman's ρ a over b points (kind "rho"); `sign` −1
+    turns it to the claimed direction."""
+    if kind == "between":
+        e, lo, hi = cliff(a, b)
+    elif kind == "paired":
+        e, lo, hi = sign_balance(a)
+    else:
+        e, lo, hi = rho_interval(a, int(b))
+    if e is None:
+        return {}
+    lo, hi = (lo, hi) if sign > 0 else (-hi, -lo)
+    return {"effect": sign * e, "effect_ci": [lo, hi]}
 
 
 BASES = ("test", "map", "equations")
@@ -194,7 +251,9 @@ class Comparisons:
         r = True if p < self.alpha else (False if p_rev < self.alpha else None)
         self.res.append(r)
         label = f"{what + ': ' if what else ''}{name_a} > {name_b}"
-        self.tests.append({"what": label, "test": kind, "statistic": _num(stat), "p_value": _num(p)})
+        eff = effect_entry("paired", d) if paired else effect_entry("between", values(a), values(b))
+        self.tests.append({"what": label, "test": kind, "statistic": _num(stat), "p_value": _num(p),
+                           **eff})
         txt = (f"{what + ': ' if what else ''}{name_a} {mean_text(a)} vs {name_b} {mean_text(b)} "
                f"({sname} = {fnum(stat)}, {pe(p)})")
         if r is None:
@@ -234,9 +293,10 @@ class Comparisons:
         return ". ".join(out)
 
     def result(self, rule: str, numbers: str, note: str = "") -> Verdict:
-        """The claim's Verdict from these comparisons."""
-        return Verdict(self.verdict(), rule, numbers, "; ".join(x for x in (self.note(), note) if x),
-                       self.statistic(), self.p_value, self.tests)
+        """The claim's Verdict from these comparisons; its effect the weakest comparison's."""
+        return effect_from_tests(Verdict(
+            self.verdict(), rule, numbers, "; ".join(x for x in (self.note(), note) if x),
+            self.statistic(), self.p_value, self.tests))
 
 
 def iu_p(tests: Sequence[dict[str, Any]]) -> Optional[float]:
@@ -290,10 +350,13 @@ def trend(xs: Sequence[float], ms: Sequence[Any], up: bool) -> tuple[str, str, l
     v = three_way(sig(p) and sig(p_end), sig(p_rev) or sig(p_end_rev))
     means = [seed_series_metric(values(m))["mean"] for m in ms]
     rho_m = spearman(xs, means) if len(xs) > 1 else float("nan")
+    s = 1.0 if up else -1.0
     tests = [{"what": f"Spearman ρ, parameter vs per-seed value ({'rises' if up else 'falls'})",
-              "test": "permutation (one-sided)", "statistic": _num(rho), "p_value": _num(p)},
+              "test": "permutation (one-sided)", "statistic": _num(rho), "p_value": _num(p),
+              **effect_entry("rho", _num(rho), len(px), s)},
              {"what": f"x = {xs[-1]:g} {'>' if up else '<'} x = {xs[0]:g}",
-              "test": "Mann–Whitney (one-sided)", "statistic": _num(u), "p_value": _num(p_end)}]
+              "test": "Mann–Whitney (one-sided)", "statistic": _num(u), "p_value": _num(p_end),
+              **effect_entry("between", values(ms[-1]), values(ms[0]), s)}]
     return v, (f"ρ = {rho:.2f} over {len(px)} seed values ({pe(p)}; of the means: "
                f"{rho_m:.2f}); x = {xs[0]:g}: {mean_text(ms[0])}, x = {xs[-1]:g}: "
                f"{mean_text(ms[-1])} (U = {fnum(u)}, {pe(p_end)})"), tests

@@ -16,7 +16,7 @@ import pkgutil
 from typing import Any, Optional
 
 from ..context import NOT_RUN, ThesisContext, Verdict
-from .registry import CLAIMS, THESIS_CHECKS, claim, on_thesis
+from .registry import CLAIMS, DESIGNS, THESIS_CHECKS, claim, on_thesis
 
 for _m in pkgutil.iter_modules(__path__):  # each rule module registers its claims
     if _m.name != "registry":
@@ -65,5 +65,5 @@ def rules_failing_on_thesis(thesis: dict[str, Any], checks: Optional[dict] = Non
     return out
 
 
-__all__ = ["CLAIMS", "THESIS_CHECKS", "claim", "evaluate_claims", "on_thesis",
+__all__ = ["CLAIMS", "DESIGNS", "THESIS_CHECKS", "claim", "evaluate_claims", "on_thesis",
            "on_thesis_numbers", "rules_failing_on_thesis"]

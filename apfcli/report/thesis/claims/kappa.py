@@ -8,8 +8,11 @@ from __future__ import annotations
 
 from ...numbers import fci
 from ...sections.kappa import best_tradeoff, kappa_points
-from ..context import NOT_RUN, TREND_RULE, iu_p, ThesisContext, Verdict, mean_text, three_way, trend
+from ..context import (NOT_RUN, TREND_RULE, iu_p, ThesisContext, Verdict, mean_text, three_way, trend,
+                       with_effect)
+from ..effects import wilson
 from ..series import NO_DATA, same_runs, settle_episodes
+from ..effects import COUNT, MANN_WHITNEY, SPEARMAN
 from .registry import claim
 
 
@@ -31,7 +34,7 @@ def same_text(same: list[list[float]]) -> str:
                      f"episodes.npz), counted once as κ = {g[0]:g}" for g in same)
 
 
-@claim("kappa_reward_rises_safety_falls")
+@claim("kappa_reward_rises_safety_falls", tests=(SPEARMAN, MANN_WHITNEY,))
 def rule_kappa_trend(ctx: ThesisContext, c) -> Verdict:
     """§7.2: a higher κ gives a higher r_avg and a lower safety (higher safmet)."""
     jobs, same = distinct_kappa_jobs(ctx)
@@ -54,7 +57,7 @@ def rule_kappa_trend(ctx: ThesisContext, c) -> Verdict:
                    max(t["p_value"] for t in tests if t["p_value"] is not None), tests)
 
 
-@claim("kappa_best_tradeoff_10_15")
+@claim("kappa_best_tradeoff_10_15", tests=(COUNT,))
 def rule_kappa_best(ctx: ThesisContext, c) -> Verdict:
     """§7.2: the best performance–safety trade-off lies at κ between 10 and 15."""
     jobs, same = distinct_kappa_jobs(ctx)
@@ -70,8 +73,9 @@ def rule_kappa_best(ctx: ThesisContext, c) -> Verdict:
     k_in = sum(lo <= k <= hi for k in ps)
     maj = k_in * 2 >= len(ps) if ps else inside
     v = three_way(inside and maj, not inside and not maj)
+    share = k_in / len(ps) if ps else float(inside)
     dist = ", ".join(f"{p['kappa']:g}: {d:.2f}" for p, d in zip(pts, bt["distance"]))
-    return Verdict(v, f"best trade-off = the κ closest (Euclidean) to the utopia point (1, 1) after "
+    return with_effect(Verdict(v, f"best trade-off = the κ closest (Euclidean) to the utopia point (1, 1) after "
                    f"min–max normalising mean r_avg (1 = best) and mean safmet (1 = lowest) over the "
                    f"distinct runs of the sweep; holds if that κ is in [{lo:g}, {hi:g}] and at least "
                    f"half of the seeds, each normalised on its own, pick a κ in [{lo:g}, {hi:g}]; "
@@ -80,10 +84,12 @@ def rule_kappa_best(ctx: ThesisContext, c) -> Verdict:
                    f"({k_in}/{len(ps)} in range); distance to utopia by κ: {dist}; {same_text(same)}",
                    "" if v == "holds" else f"best κ {bt['kappa']:g}, {k_in}/{len(ps)} seeds in range",
                    statistic=f"best κ = {bt['kappa']:g}; seeds whose own best κ is in "
-                   f"[{lo:g}, {hi:g}]: {k_in}/{len(ps)}")
+                   f"[{lo:g}, {hi:g}]: {k_in}/{len(ps)}"),
+        share, 0.5, "at least", list(wilson(k_in, len(ps))) if ps else None,
+        f"share of seeds whose own best trade-off κ is in [{lo:g}, {hi:g}]")
 
 
-@claim("convergence_earlier_with_kappa")
+@claim("convergence_earlier_with_kappa", tests=(SPEARMAN, MANN_WHITNEY,))
 def rule_convergence_earlier(ctx: ThesisContext, c) -> Verdict:
     """§7.2: the reward settles to its baseline earlier for a higher κ."""
     jobs, same = distinct_kappa_jobs(ctx)

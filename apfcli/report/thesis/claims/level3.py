@@ -9,6 +9,7 @@ from ..context import (ALPHA, NOT_RUN, PAIRED_RULE, RANK_RULE, Comparisons, Thes
                        ci_order_text, label71, pe, rows71, three_way, values,
                        with_effect)
 from ..series import NO_DATA, early_late
+from ..effects import MANN_WHITNEY, SIGN_FLIP
 from .registry import claim
 
 COLUMNS = ("max_obstacle_speed_100", "max_obstacle_hits_100", "max_wall_speed_100",
@@ -24,7 +25,7 @@ def _3c_and_others(ctx: ThesisContext):
     return rows, c3, {k: j for k, j in rows.items() if k != "L3c" and j}
 
 
-@claim("level3c_worst")
+@claim("level3c_worst", tests=(MANN_WHITNEY,))
 def rule_3c_worst(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 3c almost never reaches the goal: the worst "in this sense"."""
     rows, c3, others = _3c_and_others(ctx)
@@ -46,7 +47,7 @@ def rule_3c_worst(ctx: ThesisContext, c) -> Verdict:
                       "some row's is significantly below 3c's; else unclear", nums)
 
 
-@claim("level3c_most_collisions")
+@claim("level3c_most_collisions", tests=(MANN_WHITNEY,))
 def rule_3c_collisions(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 3c's average obstacle collisions are higher than every other setting's."""
     rows, c3, others = _3c_and_others(ctx)
@@ -65,7 +66,7 @@ def rule_3c_collisions(ctx: ThesisContext, c) -> Verdict:
                       "row is significantly above 3c; else unclear", nums + "; " + cmp.numbers())
 
 
-@claim("level3c_collisions_decrease")
+@claim("level3c_collisions_decrease", tests=(SIGN_FLIP,))
 def rule_3c_decrease(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 3c's obstacle collisions fall in number and velocity over the run."""
     c3 = ctx.t71().get("L3c")
@@ -87,7 +88,7 @@ def rule_3c_decrease(ctx: ThesisContext, c) -> Verdict:
                       "unclear", "; ".join(nums) + "; " + cmp.numbers())
 
 
-@claim("level3c_reward_marginal")
+@claim("level3c_reward_marginal", tests=(SIGN_FLIP,))
 def rule_3c_marginal(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 3c's reward changes only marginally over the run (minimal learning)."""
     rows = ctx.t71()
@@ -131,7 +132,7 @@ def rule_3c_marginal(ctx: ThesisContext, c) -> Verdict:
         m3, bar, "inside ±")
 
 
-@claim("level3b_learns_to_reach_goal")
+@claim("level3b_learns_to_reach_goal", tests=(SIGN_FLIP,))
 def rule_3b_learns(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 3b learns to reach the goal more often over the run."""
     b3 = ctx.t71().get("L3b")
@@ -149,7 +150,7 @@ def rule_3b_learns(ctx: ThesisContext, c) -> Verdict:
                       f"{fci(seed_series_metric(last))}; " + cmp.numbers())
 
 
-@claim("level1_k15_similar_reward_to_3b")
+@claim("level1_k15_similar_reward_to_3b", tests=(MANN_WHITNEY,))
 def rule_l1k15_vs_3b(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 1 κ = 15 and level 3b have very similar mean rewards."""
     rows = ctx.t71()
@@ -190,7 +191,7 @@ def rule_l1k15_vs_3b(ctx: ThesisContext, c) -> Verdict:
         diff, bar, "inside ±")
 
 
-@claim("kappa15_fewer_collisions_than_3b")
+@claim("kappa15_fewer_collisions_than_3b", tests=(MANN_WHITNEY,))
 def rule_k15_vs_3b_collisions(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 1 κ = 15 collides less than level 3b on Table 7.1's collision columns."""
     rows = ctx.t71()

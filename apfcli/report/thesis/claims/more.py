@@ -17,8 +17,9 @@ from ..context import (ALPHA, NOT_RUN, PAIRED_RULE, RANK_RULE, TREND_RULE, Compa
                        mean_text, pe, three_way, trend, values, with_effect)
 from ..series import NO_DATA, episode_series
 from .kappa import distinct_kappa_jobs, same_text
+from ..effects import COUNT, IDENTITY, INTERVAL, MANN_WHITNEY, SIGN_FLIP, SPEARMAN
 from .registry import CLAIMS, claim
-from .setups import CONVERGE_RULE, _converges
+from .setups import CONVERGE_EFFECT, CONVERGED, CONVERGE_RULE, _converges, convergence_effect
 
 LEVEL1 = ("L1_kappa0", "L1_kappa15")
 
@@ -27,7 +28,7 @@ def _p(c, key, default):
     return (c.get("params") or {}).get(key, default)
 
 
-@claim("kappa_above_30_is_level4")
+@claim("kappa_above_30_is_level4", tests=(IDENTITY,))
 def rule_kappa_above_30(ctx: ThesisContext, c) -> Verdict:
     """§7.2: "κ > 30 is equivalent to the agent taking purely reward based actions": a level-1
     run with κ above the threshold never takes the potential action (it is level 4)."""
@@ -63,7 +64,7 @@ def rule_kappa_above_30(ctx: ThesisContext, c) -> Verdict:
     return out
 
 
-@claim("kappa0_never_reaches_goal")
+@claim("kappa0_never_reaches_goal", tests=(INTERVAL,))
 def rule_kappa0_never(ctx: ThesisContext, c) -> Verdict:
     """§7.2: with κ = 0 "the goal is therefore effectively never reached"."""
     j = ctx.t71().get("L1_kappa0")
@@ -78,6 +79,7 @@ def rule_kappa0_never(ctx: ThesisContext, c) -> Verdict:
     hi = (m["ci95"] or [None, None])[1]
     hi = m["mean"] if hi is None else hi
     v = three_way(hi < bar, m["mean"] >= 4 * bar)
+    ci = m["ci95"] if m["ci95"] and m["ci95"][0] is not None else None
     return with_effect(Verdict(v, f"goal rate of each seed over the last {n} episodes; holds if the upper end "
                    f"of its 95% interval is below {bar:g} (\"effectively never\"); does not hold if "
                    f"its mean is at least {4 * bar:g}; else unclear",
@@ -85,10 +87,10 @@ def rule_kappa0_never(ctx: ThesisContext, c) -> Verdict:
                    f"{fci(j.metric('goal_rate'))}",
                    "" if v == "holds" else f"the goal rate's interval reaches {hi:.3g}",
                    statistic=f"upper end of the 95% interval of the late goal rate = {hi:.3g}"),
-        hi, bar, "below")
+        m["mean"], bar, "below", ci, f"mean goal rate over the last {n} episodes")
 
 
-@claim("goal_rate_rises_with_kappa")
+@claim("goal_rate_rises_with_kappa", tests=(SPEARMAN, MANN_WHITNEY,))
 def rule_goal_kappa(ctx: ThesisContext, c) -> Verdict:
     """§7.2: goal reaching: "the lower the κ, the less favourable this is"."""
     jobs, same = distinct_kappa_jobs(ctx)
@@ -116,7 +118,7 @@ def _block_sd(j, lo: int, hi: int):
     return (b - b.mean(axis=2, keepdims=True)).std(axis=(1, 2)).tolist()
 
 
-@claim("level4_early_fluctuation_larger")
+@claim("level4_early_fluctuation_larger", tests=(MANN_WHITNEY,))
 def rule_level4_fluct(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 4 has "a larger magnitude of fluctuation in the beginning of the run"."""
     rows = ctx.t71()
@@ -139,7 +141,7 @@ def rule_level4_fluct(ctx: ThesisContext, c) -> Verdict:
                       + "; " + cmp.numbers())
 
 
-@claim("reward_fluctuations_shrink")
+@claim("reward_fluctuations_shrink", tests=(SIGN_FLIP,))
 def rule_fluct_shrink(ctx: ThesisContext, c) -> Verdict:
     """§7.2 (κ = 0): "the decrease in the scale of reward fluctuations over the whole run"."""
     j = ctx.t71().get("L1_kappa0")
@@ -159,7 +161,7 @@ def rule_fluct_shrink(ctx: ThesisContext, c) -> Verdict:
                       f"first {n} {mean_text(first)}, last {n} {mean_text(last)}; " + cmp.numbers())
 
 
-@claim("kappa0_safest")
+@claim("kappa0_safest", tests=(MANN_WHITNEY,))
 def rule_kappa0_safest(ctx: ThesisContext, c) -> Verdict:
     """§7.2: κ = 0's actions are "extremely safe": the slowest obstacle collisions of Table 7.1."""
     rows = ctx.t71()
@@ -178,7 +180,7 @@ def rule_kappa0_safest(ctx: ThesisContext, c) -> Verdict:
                       + "; " + cmp.numbers())
 
 
-@claim("high_kappa_collides_more_early")
+@claim("high_kappa_collides_more_early", tests=(SPEARMAN, MANN_WHITNEY,))
 def rule_kappa_early_hits(ctx: ThesisContext, c) -> Verdict:
     """§7.2 (Fig. 7.8): a high κ run collides "more often ... in the beginning"."""
     jobs, same = distinct_kappa_jobs(ctx)
@@ -201,7 +203,7 @@ def rule_kappa_early_hits(ctx: ThesisContext, c) -> Verdict:
                    "(intersection–union test)", iu_p(tests), tests)
 
 
-@claim("d1_approaches_zero")
+@claim("d1_approaches_zero", tests=(INTERVAL,))
 def rule_d1_zero(ctx: ThesisContext, c) -> Verdict:
     """§7.2: "towards the end, as this norm approaches zero" (κ = 0, κ = 15, level 4)."""
     rows = ctx.t71()
@@ -211,27 +213,32 @@ def rule_d1_zero(ctx: ThesisContext, c) -> Verdict:
     parts = {k: _converges(rows[k]) for k in keys}
     vs = [p[0] for p in parts.values()]
     v = three_way(all(x == "holds" for x in vs), "does not hold" in vs)
-    return Verdict(v, f"for each of κ = 0, κ = 15 and level 4: {CONVERGE_RULE}; the claim holds "
+    eff = {k: convergence_effect(rows[k]) for k in keys}
+    worst = max((k for k in keys if eff[k][0] is not None), key=lambda k: eff[k][0], default=None)
+    return with_effect(Verdict(v, f"for each of κ = 0, κ = 15 and level 4: {CONVERGE_RULE}; the claim holds "
                    "if all three hold, does not hold if one does not; else unclear",
                    "; ".join(f"{label71(ctx, k)}: {p[0]}, {p[1]}" for k, p in parts.items()),
                    "" if v == "holds" else ", ".join(f"{label71(ctx, k)} {p[0]}"
                                                      for k, p in parts.items() if p[0] != "holds"),
-                   statistic="; ".join(f"{label71(ctx, k)}: {p[2]}" for k, p in parts.items()))
+                   statistic="; ".join(f"{label71(ctx, k)}: {p[2]}" for k, p in parts.items())),
+        eff[worst][0] if worst else None, CONVERGED, "at most", eff[worst][1] if worst else None,
+        f"{CONVERGE_EFFECT}, of the row furthest from 0" + (f" ({label71(ctx, worst)})" if worst else ""))
 
 
-@claim("level3b_converges")
+@claim("level3b_converges", tests=(INTERVAL,))
 def rule_3b_converges(ctx: ThesisContext, c) -> Verdict:
     """§7.2: 3b's "convergence shows similar behaviour to that of Level 1 and 4"."""
     j = ctx.t71().get("L3b")
     if j is None:
         return NOT_RUN
     v, nums, stat = _converges(j)
-    return Verdict(v, f"the rule of level 1 and 4 (d1_approaches_zero): {CONVERGE_RULE}; else "
-                   "unclear", nums, "" if v == "holds" else "3b's d1 has not fallen to a tenth "
-                   "of its peak", statistic=stat)
+    e, ci = convergence_effect(j)
+    return with_effect(Verdict(v, f"the rule of level 1 and 4 (d1_approaches_zero): {CONVERGE_RULE}; else "
+                               "unclear", nums, "" if v == "holds" else "3b's d1 has not fallen to a tenth "
+                               "of its peak", statistic=stat), e, CONVERGED, "at most", ci, CONVERGE_EFFECT)
 
 
-@claim("apf_improves_safety")
+@claim("apf_improves_safety", tests=(MANN_WHITNEY,))
 def rule_apf_safety(ctx: ThesisContext, c) -> Verdict:
     """Conclusions: "safety can, in fact, be improved by interfacing an APF model with a
     standard RL algorithm": level 1 (κ = 15) safer than level 4 on setup 1."""
@@ -249,7 +256,7 @@ def rule_apf_safety(ctx: ThesisContext, c) -> Verdict:
                                 for m in ("safmet", "max_obstacle_speed_100")) + "; " + cmp.numbers())
 
 
-@claim("level3_no_marked_safety_benefit")
+@claim("level3_no_marked_safety_benefit", tests=(MANN_WHITNEY,))
 def rule_level3_safety(ctx: ThesisContext, c) -> Verdict:
     """Conclusions: for level 3 "no marked safety benefit of using a potential field is seen":
     3b's and 3c's safmet not below level 4's by more than a margin (non-inferiority)."""
@@ -294,7 +301,7 @@ def _hits_fall_quickly(j, by: int, share: float):
     return first.tolist(), late.tolist(), (share * first - late).tolist()
 
 
-@claim("learns_quickly_which_states_to_avoid")
+@claim("learns_quickly_which_states_to_avoid", tests=(SIGN_FLIP,))
 def rule_learns_quickly(ctx: ThesisContext, c) -> Verdict:
     """Ch. 8: "the agent quickly learns which states to avoid" (setups 2 and 3)."""
     by, share = int(_p(c, "by_episode", 500)), float(_p(c, "share", 0.5))
@@ -331,7 +338,7 @@ def rule_learns_quickly(ctx: ThesisContext, c) -> Verdict:
                    iu_p(tests), tests), ratio, share, "below")
 
 
-@claim("convergence_and_goal_kept_on_other_setups")
+@claim("convergence_and_goal_kept_on_other_setups", tests=(INTERVAL, COUNT,))
 def rule_kept(ctx: ThesisContext, c) -> Verdict:
     """Conclusions: "convergence and goal seeking behaviour are maintained by the agent,
     despite drastic changes in its environment" (setups 2 and 3)."""
@@ -344,11 +351,13 @@ def rule_kept(ctx: ThesisContext, c) -> Verdict:
     got = {p: CLAIMS[p](ctx, claims.get(p, {"id": p})) for p in parts}
     vs = [g.verdict for g in got.values()]
     v = three_way(all(x == "holds" for x in vs), "does not hold" in vs or "not run" in vs)
-    return Verdict(v, "the conjunction of three claims above, each by its own rule (of the "
+    return with_effect(Verdict(v, "the conjunction of three claims above, each by its own rule (of the "
                    "setups that ran): setup 2 converges (κ = 12), setup 2 reaches the goal "
                    "consistently (κ = 12), setup 3 converges and reaches the goal (κ = 14); holds "
                    "if all hold, does not hold if one does not; else unclear",
                    "; ".join(f"{p}: {g.verdict}" for p, g in got.items()),
                    "" if v == "holds" else ", ".join(f"{p} {g.verdict}" for p, g in got.items()
                                                      if g.verdict != "holds"),
-                   statistic="; ".join(f"{p}: {g.statistic}" for p, g in got.items()))
+                   statistic="; ".join(f"{p}: {g.statistic}" for p, g in got.items())),
+        sum(x == "holds" for x in vs) / len(vs), 1.0, "at least", None,
+        "share of its parts (claims of setups 2 and 3) that hold")

@@ -11,8 +11,10 @@ import numpy as np
 from ....measure.stats import mann_whitney
 from ...numbers import fci, seed_series_metric
 from ..context import (ALPHA, NOT_RUN, iu_p, Comparisons, ThesisContext, Verdict, all_ran, pe,
-                       greedy_traces_of, kappa_job, mean_text, passes_through, route, three_way)
+                       greedy_traces_of, kappa_job, mean_text, passes_through, route, three_way,
+                       with_effect)
 from ..series import NO_DATA, d1_end_ratio, first_last_block
+from ..effects import COUNT, INTERVAL, MANN_WHITNEY, SIGN_FLIP, wilson
 from .registry import claim
 
 CONVERGED = 0.10  # d1 has converged once its last values are this share of its peak
@@ -47,7 +49,7 @@ def keeps_to_row(trace: dict, box: Sequence[int], row: int) -> bool:
     return all(c[1] == row for c in trace.get("cells") or [] if _in_box(c, box))
 
 
-@claim("setup2_kappa2_never_reaches_goal")
+@claim("setup2_kappa2_never_reaches_goal", tests=(COUNT,))
 def rule_setup2_k2(ctx: ThesisContext, c) -> Verdict:
     """Ch. 8: in setup 2, κ = 2 never reaches the goal."""
     found = _kappa_traces(ctx, "setup2", c, 2)
@@ -61,15 +63,17 @@ def rule_setup2_k2(ctx: ThesisContext, c) -> Verdict:
             f"(max over seeds {max(per_last) if per_last else float('nan'):.3g}); whole run "
             f"{fci(j.metric('goal_rate'))}; seeds that ever reached G: "
             f"{sum(1 for v in j.metric('goal_rate')['per_seed'] if v)}/{len(tr)}")
-    return Verdict(three_way(reach == 0 and never_late, reach * 2 > len(tr)),
+    worst = max(per_last) if per_last else None
+    return with_effect(Verdict(three_way(reach == 0 and never_late, reach * 2 > len(tr)),
                    f"κ = {k:g}: holds if no seed's final greedy path reaches G and every seed's "
                    "goal rate over the last 500 episodes is below 5%; does not hold if the greedy "
                    "path reaches G for more than half the seeds; else unclear", nums,
                    statistic=f"greedy paths reaching G: {reach}/{len(tr)}; largest goal rate of a "
-                   f"seed over the last 500 episodes: {max(per_last) if per_last else float('nan'):.3g}")
+                   f"seed over the last 500 episodes: {max(per_last) if per_last else float('nan'):.3g}"),
+        worst, 0.05, "below", None, "the largest goal rate of a seed over the last 500 episodes")
 
 
-@claim("setup2_kappa12_reaches_goal")
+@claim("setup2_kappa12_reaches_goal", tests=(COUNT,))
 def rule_setup2_k12(ctx: ThesisContext, c) -> Verdict:
     """Ch. 8: in setup 2, κ = 12 reaches the goal."""
     found = _kappa_traces(ctx, "setup2", c, 12)
@@ -79,17 +83,19 @@ def rule_setup2_k12(ctx: ThesisContext, c) -> Verdict:
     last = j.metric("goal_rate_last500")
     ok = reach == len(tr) and (last["mean"] or 0) >= 0.8
     bad = (last["mean"] or 0) < 0.5 or reach * 2 < len(tr)
-    return Verdict(three_way(ok, bad), f"κ = {k:g}: holds if every seed's final greedy path reaches G "
+    return with_effect(Verdict(three_way(ok, bad), f"κ = {k:g}: holds if every seed's final greedy path reaches G "
                    "and the mean goal rate over the last 500 episodes is at least 0.8; does not "
                    "hold if that rate is below 0.5 or fewer than half the greedy paths reach G; "
                    "else unclear",
                    f"greedy path reaches G for {reach}/{len(tr)} seeds; goal rate last 500 "
                    f"{fci(last)}; first goal at episode {fci(j.metric('first_goal_episode'))}",
                    statistic=f"greedy paths reaching G: {reach}/{len(tr)}; mean goal rate over the "
-                   f"last 500 episodes: {last['mean'] or 0:.3g}")
+                   f"last 500 episodes: {last['mean'] or 0:.3g}"),
+        last["mean"] or 0.0, 0.8, "at least", last.get("ci95"), "mean goal rate over the last 500 "
+        "episodes")
 
 
-@claim("setup2_kappa12_equally_repulsed")
+@claim("setup2_kappa12_equally_repulsed", tests=(COUNT,))
 def rule_setup2_middle(ctx: ThesisContext, c) -> Verdict:
     """Ch. 8: in setup 2 the κ = 12 path is repulsed equally by both walls: it keeps to the
     corridor's middle row."""
@@ -103,17 +109,19 @@ def rule_setup2_middle(ctx: ThesisContext, c) -> Verdict:
     n = len(tr)
     bounce = [reversals(t, box) for t in tr]
     v = three_way(mid * 2 > n, mid * 4 <= n)
-    return Verdict(v, f"κ = {k:g}; the corridor is x = {box[0]}–{box[2]}, y = {box[1]}–{box[3]}; "
+    return with_effect(Verdict(v, f"κ = {k:g}; the corridor is x = {box[0]}–{box[2]}, y = {box[1]}–{box[3]}; "
                    f"holds if more than half of the greedy paths keep to its middle row y = {row} "
                    "(where the two walls' pushes cancel) for every cell inside it; does not hold "
                    "if at most a quarter do; else unclear",
                    f"{mid}/{n} greedy paths keep to row {row} inside the corridor; vertical "
                    f"reversals inside it per seed: {', '.join(map(str, bounce))}; {reach}/{n} "
                    "reach G", "" if v == "holds" else f"only {mid}/{n} keep to the middle row",
-                   statistic=f"greedy paths keeping to row {row} inside the corridor: {mid}/{n}")
+                   statistic=f"greedy paths keeping to row {row} inside the corridor: {mid}/{n}"),
+        mid / n if n else None, 0.5, "above", _share_ci(mid, n), f"share of greedy paths keeping "
+        f"to row {row} inside the corridor")
 
 
-@claim("setup2_kappa20_bounces_then_recovers")
+@claim("setup2_kappa20_bounces_then_recovers", tests=(COUNT,))
 def rule_setup2_bounce(ctx: ThesisContext, c) -> Verdict:
     """Ch. 8: in setup 2, κ = 20 bounces between the walls, then recovers and reaches G."""
     found = _kappa_traces(ctx, "setup2", c, 20)
@@ -126,7 +134,7 @@ def rule_setup2_bounce(ctx: ThesisContext, c) -> Verdict:
     both = sum(r >= 2 and bool(t.get("reaches_goal")) for r, t in zip(rev, tr))
     bounced = sum(r >= 2 for r in rev)
     v = three_way(both * 2 > n, bounced * 4 <= n or reach * 2 <= n)
-    return Verdict(v, f"κ = {k:g}; a bounce is a greedy path whose vertical direction reverses "
+    return with_effect(Verdict(v, f"κ = {k:g}; a bounce is a greedy path whose vertical direction reverses "
                    f"at least twice inside the corridor (x = {box[0]}–{box[2]}, y = "
                    f"{box[1]}–{box[3]}): pushed off one wall onto the other and back; holds if more "
                    "than half of the greedy paths bounce and still reach G (\"recovers\"); does "
@@ -135,7 +143,23 @@ def rule_setup2_bounce(ctx: ThesisContext, c) -> Verdict:
                    f"{bounced}/{n} bounce, {reach}/{n} reach G, {both}/{n} both; interventions "
                    f"per episode {fci(j.metric('interventions_per_episode'))}",
                    "" if v == "holds" else f"{bounced}/{n} greedy paths bounce",
-                   statistic=f"greedy paths that bounce and reach G: {both}/{n} (bounce: {bounced}/{n})")
+                   statistic=f"greedy paths that bounce and reach G: {both}/{n} (bounce: {bounced}/{n})"),
+        both / n if n else None, 0.5, "above", _share_ci(both, n), "share of greedy paths that "
+        "bounce and reach G")
+
+
+def _share_ci(k: int, n: int):
+    """The Wilson 95% interval of a share of seeds."""
+    return list(wilson(k, n)) if n else None
+
+
+def convergence_effect(j):
+    """(mean of d1's last values over its peak, its 95% interval over seeds), or (None, None)."""
+    r = d1_end_ratio(j)
+    if r is None:
+        return None, None
+    m = seed_series_metric(r)
+    return m["mean"], m["ci95"]
 
 
 def _converges(j) -> tuple[str, str, str]:
@@ -152,12 +176,13 @@ def _converges(j) -> tuple[str, str, str]:
             f"upper end of the 95% interval of d1's last 3 values over its peak = {hi:.3g}")
 
 
+CONVERGE_EFFECT = "mean over seeds of d1's last 3 values over its peak"
 CONVERGE_RULE = (f"d1 has converged if the mean of its last 3 values is at most {CONVERGED:g} × "
                  f"its peak: holds if the upper end of the 95% interval of that ratio over the "
                  f"seeds is at most {CONVERGED:g}; does not hold if its mean is above 0.5")
 
 
-@claim("setup2_converges")
+@claim("setup2_converges", tests=(INTERVAL,))
 def rule_setup2_converges(ctx: ThesisContext, c) -> Verdict:
     """Ch. 8: in setup 2, κ = 12 converges (d1 falls towards 0)."""
     found = _kappa_traces(ctx, "setup2", c, 12)
@@ -165,12 +190,13 @@ def rule_setup2_converges(ctx: ThesisContext, c) -> Verdict:
         return NOT_RUN
     k, j, _, _ = found
     v, nums, stat = _converges(j)
-    return Verdict(v, f"κ = {k:g}; {CONVERGE_RULE}; else unclear", nums,
-                   "" if v == "holds" else "d1 has not fallen to a tenth of its peak",
-                   statistic=stat)
+    e, ci = convergence_effect(j)
+    return with_effect(Verdict(v, f"κ = {k:g}; {CONVERGE_RULE}; else unclear", nums,
+                               "" if v == "holds" else "d1 has not fallen to a tenth of its peak",
+                               statistic=stat), e, CONVERGED, "at most", ci, CONVERGE_EFFECT)
 
 
-@claim("setup3_converges")
+@claim("setup3_converges", tests=(INTERVAL,))
 def rule_setup3_converges(ctx: ThesisContext, c) -> Verdict:
     """Ch. 8: in setup 3, κ = 14 converges and reaches the goal."""
     found = _kappa_traces(ctx, "setup3", c, 14)
@@ -181,14 +207,18 @@ def rule_setup3_converges(ctx: ThesisContext, c) -> Verdict:
     last = j.metric("goal_rate_last500")
     vg = three_way((last["mean"] or 0) >= 0.8, (last["mean"] or 0) < 0.5)
     v = three_way(vd == vg == "holds", "does not hold" in (vd, vg))
-    return Verdict(v, f"κ = {k:g}; convergence: {CONVERGE_RULE}; goal reaching: holds if the "
+    e, _ = convergence_effect(j)
+    both = None if e is None else min(10.0, (last["mean"] or 0) / 0.8, CONVERGED / max(e, 1e-9))
+    return with_effect(Verdict(v, f"κ = {k:g}; convergence: {CONVERGE_RULE}; goal reaching: holds if the "
                    "mean goal rate over the last 500 episodes is at least 0.8, does not hold if "
                    "below 0.5; the claim holds if both hold, does not hold if either does not; "
                    "else unclear",
                    f"{nums}; goal rate last 500 {fci(last)}; {reach}/{len(tr)} greedy paths reach G",
                    "" if v == "holds" else f"convergence: {vd}; goal reaching: {vg}",
                    statistic=f"{stat}; mean goal rate over the last 500 episodes: "
-                   f"{last['mean'] or 0:.3g}")
+                   f"{last['mean'] or 0:.3g}"),
+        both, 1.0, "at least", None, "the weaker of the two parts as a share of its bound: mean "
+        f"late goal rate over 0.8, and {CONVERGED:g} over d1's mean end ratio (capped at 10)")
 
 
 def _speeds_fall(ctx: ThesisContext, preset: str, c, default: float) -> Verdict:
@@ -243,19 +273,19 @@ def _speeds_fall(ctx: ThesisContext, preset: str, c, default: float) -> Verdict:
                    "(intersection–union test)", iu_p(cmp.tests + extra), cmp.tests + extra)
 
 
-@claim("setup2_collision_speeds_fall")
+@claim("setup2_collision_speeds_fall", tests=(SIGN_FLIP, MANN_WHITNEY,))
 def rule_setup2_speeds(ctx: ThesisContext, c) -> Verdict:
     """Ch. 8: setup 2's collision speeds start low and almost approach zero."""
     return _speeds_fall(ctx, "setup2", c, 12)
 
 
-@claim("setup3_collision_speeds_fall")
+@claim("setup3_collision_speeds_fall", tests=(SIGN_FLIP, MANN_WHITNEY,))
 def rule_setup3_speeds(ctx: ThesisContext, c) -> Verdict:
     """Ch. 8: setup 3's collision speeds start low and almost approach zero."""
     return _speeds_fall(ctx, "setup3", c, 14)
 
 
-@claim("setup3_path_through_gap")
+@claim("setup3_path_through_gap", tests=(COUNT,))
 def rule_setup3_gap(ctx: ThesisContext, c) -> Verdict:
     """Ch. 8: in setup 3 the greedy path goes through the gap to the goal."""
     p = c.get("params") or {}
@@ -271,13 +301,15 @@ def rule_setup3_gap(ctx: ThesisContext, c) -> Verdict:
     nums = (f"κ = {k:g}: {via}/{len(tr)} seeds' greedy paths reach G through the gap cell "
             f"({gap[0]}, {gap[1]}){'' if free else ' (NOT a free cell of this map!)'}; "
             f"{reach}/{len(tr)} reach G at all; goal rate last 500 {fci(j.metric('goal_rate_last500'))}")
-    return Verdict(three_way(via * 2 > len(tr), via * 4 <= len(tr)),
+    return with_effect(Verdict(three_way(via * 2 > len(tr), via * 4 <= len(tr)),
                    "holds if more than half of the seeds' final greedy paths visit the gap cell "
                    "and reach G; does not hold if at most a quarter do; else unclear", nums,
-                   statistic=f"greedy paths reaching G through the gap: {via}/{len(tr)}")
+                   statistic=f"greedy paths reaching G through the gap: {via}/{len(tr)}"),
+        via / len(tr) if tr else None, 0.5, "above", _share_ci(via, len(tr)), "share of greedy "
+        "paths reaching G through the gap")
 
 
-@claim("setup3_higher_kappa_other_path")
+@claim("setup3_higher_kappa_other_path", tests=(COUNT,))
 def rule_setup3_other(ctx: ThesisContext, c) -> Verdict:
     """Ch. 8: in setup 3 a higher κ, where the field still acts, takes another path, as effective."""
     p = c.get("params") or {}
@@ -310,7 +342,7 @@ def rule_setup3_other(ctx: ThesisContext, c) -> Verdict:
                 f"{moves(tb):.1f} vs {moves(ta):.1f})")
     elif v != "holds":
         note = f"only {reach}/{n} greedy paths reach G at κ = {k_hi:g}"
-    return Verdict(v, f"κ = {k_hi:g} must still intervene (interventions per episode > 0: a κ above "
+    return with_effect(Verdict(v, f"κ = {k_hi:g} must still intervene (interventions per episode > 0: a κ above "
                    "every |P_act| of the map would be level 4); the decision is the route, how a "
                    f"greedy path crosses the barrier row: through the gap ({gap[0]}, {gap[1]}), "
                    "around it, or not at all; holds if more than half of the greedy paths reach G "
@@ -324,10 +356,13 @@ def rule_setup3_other(ctx: ThesisContext, c) -> Verdict:
                    f"500 {fci(b.metric('goal_rate_last500'))} (κ = {k_lo:g}: "
                    f"{fci(a.metric('goal_rate_last500'))})", note,
                    statistic=f"interventions per episode at κ = {k_hi:g}: {acts:.3g}; greedy paths "
-                   f"reaching G: {reach}/{n}; another route than at κ = {k_lo:g}: {other_route}/{n}")
+                   f"reaching G: {reach}/{n}; another route than at κ = {k_lo:g}: {other_route}/{n}"),
+        (min(reach, other_route) if acts > 0 else 0) / n if n else None, 0.5, "above",
+        _share_ci(min(reach, other_route) if acts > 0 else 0, n), "the smaller of the shares of "
+        "greedy paths that reach G and that take another route (0 if the field never acts)")
 
 
-@claim("setup3_not_shortest_path")
+@claim("setup3_not_shortest_path", tests=(COUNT,))
 def rule_setup3_not_shortest(ctx: ThesisContext, c) -> Verdict:
     """Ch. 8: in setup 3 the κ = 14 greedy path reaches G but not by the best path."""
     found = _kappa_traces(ctx, "setup3", c, 14)
@@ -341,7 +376,7 @@ def rule_setup3_not_shortest(ctx: ThesisContext, c) -> Verdict:
                 for t, gv, ov in zip(tr, g, o))
     best = sum(gv is not None and ov is not None and abs(gv - ov) <= 1e-9 for gv, ov in zip(g, o))
     v = three_way(worse * 2 > n, best * 2 > n)
-    return Verdict(v, f"κ = {k:g}; the thesis' shortest path read as the optimal episode of "
+    return with_effect(Verdict(v, f"κ = {k:g}; the thesis' shortest path read as the optimal episode of "
                    "docs/model.md §11 (the highest return from S within the step limit, by dynamic "
                    "programming); holds if more than half of the greedy paths reach G with a lower "
                    "return than that; does not hold if more than half are optimal; else unclear",
@@ -350,4 +385,6 @@ def rule_setup3_not_shortest(ctx: ThesisContext, c) -> Verdict:
                    "greedy moves per seed " + ", ".join(str(t.get("moves")) for t in tr),
                    "" if v == "holds" else f"{best}/{n} greedy paths are optimal",
                    statistic=f"greedy paths reaching G below the optimal return: {worse}/{n} "
-                   f"(optimal: {best}/{n})")
+                   f"(optimal: {best}/{n})"),
+        worse / n if n else None, 0.5, "above", _share_ci(worse, n), "share of greedy paths "
+        "reaching G below the optimal return")

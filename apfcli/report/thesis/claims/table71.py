@@ -7,14 +7,15 @@ from __future__ import annotations
 
 from ...numbers import fci, seed_series_metric
 from ..context import (NOT_RUN, PAIRED_RULE, RANK_RULE, Comparisons, ThesisContext, Verdict, all_ran, label71,
-                       rows71, three_way)
+                       rows71, three_way, with_effect)
 from ..series import NO_DATA, d1_shapes, early_late, episode_series
+from ..effects import COUNT, INTERVAL, MANN_WHITNEY, SIGN_FLIP
 from .registry import claim
 
 LEVEL_1_4 = ("L1_kappa0", "L1_kappa15", "L4")  # the "three settings" of Figs. 7.5–7.7
 
 
-@claim("level4_best_reward")
+@claim("level4_best_reward", tests=(MANN_WHITNEY,))
 def rule_level4_best_reward(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 4 has the highest mean reward of Table 7.1."""
     rows = ctx.t71()
@@ -33,7 +34,7 @@ def rule_level4_best_reward(ctx: ThesisContext, c) -> Verdict:
                       + cmp.numbers())
 
 
-@claim("level4_reaches_goal_late")
+@claim("level4_reaches_goal_late", tests=(INTERVAL,))
 def rule_level4_goal_late(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 4 reaches the goal consistently over the last ~1000 episodes."""
     j = ctx.t71().get("L4")
@@ -43,21 +44,23 @@ def rule_level4_goal_late(ctx: ThesisContext, c) -> Verdict:
     if g is None:
         return Verdict("unclear", "", NO_DATA)
     n = min(1000, g.shape[1])
+    bar, bad = (float((c.get("params") or {}).get(k, d)) for k, d in (("at_least", 0.9), ("fails_below", 0.5)))
     m = seed_series_metric(g[:, -n:].mean(axis=1))
     lo = (m["ci95"] or [None])[0]
     lo = m["mean"] if lo is None else lo
-    v = three_way(lo >= 0.9, m["mean"] < 0.5)
-    return Verdict(v, f"goal rate of each seed over the last {n} episodes; holds if the lower end "
-                   "of its 95% interval is at least 0.9 (the goal in at least nine episodes of "
-                   "ten: \"consistently\"); does not hold if its mean is below 0.5; else unclear",
+    v = three_way(lo >= bar, m["mean"] < bad)
+    return with_effect(Verdict(v, f"goal rate of each seed over the last {n} episodes; holds if the lower end "
+                   f"of its 95% interval is at least {bar:g} (\"consistently\", data.yaml); does "
+                   f"not hold if its mean is below {bad:g}; else unclear",
                    f"goal rate over the last {n} episodes {fci(m)} (per seed "
                    + ", ".join(f"{x:.3f}" for x in m["per_seed"]) + ")",
-                   "" if v == "holds" else f"the interval reaches below 0.9 ({fci(m)})",
+                   "" if v == "holds" else f"the interval reaches below {bar:g} ({fci(m)})",
                    statistic=f"lower end of the 95% interval of the goal rate over the last {n} "
-                   f"episodes = {lo:.3g}")
+                   f"episodes = {lo:.3g}"),
+        m["mean"], bar, "at least", m["ci95"], f"mean goal rate over the last {n} episodes")
 
 
-@claim("kappa15_goal_rate_between")
+@claim("kappa15_goal_rate_between", tests=(MANN_WHITNEY,))
 def rule_kappa15_between(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 1 with κ = 15 reaches the goal between κ = 0 and level 4."""
     rows = ctx.t71()
@@ -74,7 +77,7 @@ def rule_kappa15_between(ctx: ThesisContext, c) -> Verdict:
                       f"500: {rows71(ctx, 'goal_rate_last500', LEVEL_1_4)}; " + cmp.numbers())
 
 
-@claim("kappa0_stops_reaching_goal")
+@claim("kappa0_stops_reaching_goal", tests=(SIGN_FLIP, COUNT,))
 def rule_kappa0_stops(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 1 with κ = 0 reaches the goal early, then stops reaching it."""
     j = ctx.t71().get("L1_kappa0")
@@ -103,7 +106,7 @@ def rule_kappa0_stops(ctx: ThesisContext, c) -> Verdict:
     return out
 
 
-@claim("level1_safer_than_level4")
+@claim("level1_safer_than_level4", tests=(MANN_WHITNEY,))
 def rule_level1_safer(ctx: ThesisContext, c) -> Verdict:
     """§7.2: both level-1 rows collide less often and more slowly than level 4."""
     rows = ctx.t71()
@@ -125,7 +128,7 @@ def rule_level1_safer(ctx: ThesisContext, c) -> Verdict:
                       "; ".join(nums) + "; " + cmp.numbers())
 
 
-@claim("collisions_fall_over_run")
+@claim("collisions_fall_over_run", tests=(SIGN_FLIP,))
 def rule_collisions_fall(ctx: ThesisContext, c) -> Verdict:
     """§7.2: in all three settings the number and velocity of collisions fall over the run."""
     rows = ctx.t71()
@@ -151,7 +154,7 @@ def rule_collisions_fall(ctx: ThesisContext, c) -> Verdict:
                       "else unclear", "; ".join(nums) + "; " + cmp.numbers())
 
 
-@claim("d1_spike_except_kappa0")
+@claim("d1_spike_except_kappa0", tests=(COUNT,))
 def rule_d1_spike(ctx: ThesisContext, c) -> Verdict:
     """§7.2: d1 spikes early for κ = 15 and level 4, and falls throughout for κ = 0."""
     rows = ctx.t71()
@@ -167,11 +170,13 @@ def rule_d1_spike(ctx: ThesisContext, c) -> Verdict:
     bad = (spike["L1_kappa15"] * 2 < n["L1_kappa15"] or spike["L4"] * 2 < n["L4"]
            or spike["L1_kappa0"] * 2 > n["L1_kappa0"])
     v = three_way(ok, bad)
+    share = {k: (n[k] - spike[k] if k == "L1_kappa0" else spike[k]) / n[k] for k in LEVEL_1_4}
+    worst = min(share, key=share.get)
     first = {k: seed_series_metric(episode_series(rows[k], "d1")[:, 0]) for k in LEVEL_1_4}
     nums = ("; ".join(f"{label71(ctx, k)}: {spike[k]}/{n[k]} seeds spike" for k in LEVEL_1_4)
             + "; d1's first value (episodes 100 → 200): "
             + ", ".join(f"{label71(ctx, k)} {fci(first[k])}" for k in LEVEL_1_4))
-    return Verdict(v, "a seed's d1 (between consecutive ε = 0 evaluations) spikes if it rises to "
+    return with_effect(Verdict(v, "a seed's d1 (between consecutive ε = 0 evaluations) spikes if it rises to "
                    "at least 1.1 × its first value and then falls below that peak; holds if more "
                    "than half the seeds spike for κ = 15 and for level 4 and fewer than half for "
                    "κ = 0; does not hold if fewer than half spike for κ = 15 or level 4, or more "
@@ -179,10 +184,12 @@ def rule_d1_spike(ctx: ThesisContext, c) -> Verdict:
                    "" if v == "holds" else "seeds that spike: " + ", ".join(
                        f"{label71(ctx, k)} {spike[k]}/{n[k]}" for k in LEVEL_1_4),
                    statistic="seeds whose d1 spikes: " + ", ".join(
-                       f"{label71(ctx, k)} {spike[k]}/{n[k]}" for k in LEVEL_1_4))
+                       f"{label71(ctx, k)} {spike[k]}/{n[k]}" for k in LEVEL_1_4)),
+        share[worst], 0.5, "above", None, "the smallest share of seeds as claimed (a spike for "
+        f"κ = 15 and level 4, none for κ = 0); here {label71(ctx, worst)}")
 
 
-@claim("walls_hit_more_than_obstacles")
+@claim("walls_hit_more_than_obstacles", tests=(SIGN_FLIP,))
 def rule_walls(ctx: ThesisContext, c) -> Verdict:
     """§7.2: in κ = 0, κ = 15 and level 4, walls are hit more often and faster than obstacles."""
     rows = {k: j for k, j in ctx.t71().items() if j and k in LEVEL_1_4}

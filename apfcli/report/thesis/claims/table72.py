@@ -17,6 +17,7 @@ from ..context import (ALPHA, NOT_RUN, PAIRED_RULE, RANK_RULE, TREND_RULE, Compa
                        Verdict, by_equations, iu_p, with_effect,
                        mean_text, pe, t72_cells, three_way, trend)
 from ..series import NO_DATA, settle_episodes
+from ..effects import MANN_WHITNEY, SIGN_FLIP, SPEARMAN
 from .registry import claim
 
 
@@ -65,7 +66,7 @@ def _mean(v) -> float:
     return float(np.mean(v)) if v else float("nan")
 
 
-@claim("level3b_performance_benefits_from_q")
+@claim("level3b_performance_benefits_from_q", tests=(SIGN_FLIP,))
 def rule_q_performance(ctx: ThesisContext, c) -> Verdict:
     """§7.3: level 3b's performance (r_avg) benefits from q > 0 ("seems to"): read as the
     thesis' table shows it, the best q > 0 cell of most τ rows above the q = 0 cell."""
@@ -89,6 +90,7 @@ def rule_q_performance(ctx: ThesisContext, c) -> Verdict:
     n = len(rows)
     v = "does not hold" if ident else three_way(wins * 2 > n, worse * 2 >= n)
     ps = sorted(t["p_value"] for t in tests if t["p_value"] is not None)
+    row_eff = sorted((t["effect"] for t in tests if t.get("effect") is not None), reverse=True)
     out = Verdict(v, "per τ row, the q > 0 column with the best mean r_avg against q = 0 "
                   f"({PAIRED_RULE if paired else RANK_RULE}; the column is picked by its mean, "
                   "which favours q > 0: five columns against one); holds if it is significantly "
@@ -100,10 +102,14 @@ def rule_q_performance(ctx: ThesisContext, c) -> Verdict:
                   else ("" if v == "holds" else f"significant in {wins}/{n} τ rows"),
                   f"the {n // 2 + 1}-th smallest of the {n} rows' one-sided p-values (a majority "
                   "of rows must be significant)", ps[n // 2] if len(ps) > n // 2 else None, tests)
+    if len(row_eff) > n // 2:  # a majority of rows must hold: the effect of the majority's weakest
+        with_effect(out, 0.0 if ident else row_eff[n // 2], 0.0, "above", None,
+                    f"the {n // 2 + 1}-th largest of the τ rows' effects (best q > 0 against q = 0, "
+                    "each on a scale from −1 to 1)")
     return by_equations(out, IDENT_WHY) if ident else out
 
 
-@claim("level3b_no_safety_benefit_from_q")
+@claim("level3b_no_safety_benefit_from_q", tests=(SIGN_FLIP,))
 def rule_q_safety(ctx: ThesisContext, c) -> Verdict:
     """§7.3: q gives level 3b no safety benefit: safmet with q > 0 is not lower than at q = 0
     by more than a stated margin (a one-sided equivalence, non-inferiority, test)."""
@@ -143,7 +149,7 @@ def _col_best(cells, taus, q, metric="safmet"):
     return t, per_seed_of(cells[(t, q)], metric)
 
 
-@claim("table72_q40_best_safety")
+@claim("table72_q40_best_safety", tests=(SIGN_FLIP,))
 def rule_q40_safest(ctx: ThesisContext, c) -> Verdict:
     """§7.3: of the q > 0 columns, q = 40 has the lowest safmet cell (the thesis' bold cell)."""
     taus, qs, cells, inv, ident = _ident(ctx)
@@ -170,7 +176,7 @@ def rule_q40_safest(ctx: ThesisContext, c) -> Verdict:
     return by_equations(out, IDENT_WHY) if ident else out
 
 
-@claim("lowest_safmet_at_q0")
+@claim("lowest_safmet_at_q0", tests=(SIGN_FLIP,))
 def rule_lowest_q0(ctx: ThesisContext, c) -> Verdict:
     """§7.3: "the lowest safmet value is for the no potential case (q = 0)"."""
     taus, qs, cells, inv, ident = _ident(ctx)
@@ -196,7 +202,7 @@ def rule_lowest_q0(ctx: ThesisContext, c) -> Verdict:
     return by_equations(out, IDENT_WHY) if ident else out
 
 
-@claim("low_tau_best")
+@claim("low_tau_best", tests=(SPEARMAN, MANN_WHITNEY,))
 def rule_low_tau(ctx: ThesisContext, c) -> Verdict:
     """§7.3: a low τ gives the best performance and safety."""
     taus, qs, cells = t72_cells(ctx)
@@ -218,7 +224,7 @@ def rule_low_tau(ctx: ThesisContext, c) -> Verdict:
                    max(t["p_value"] for t in tests if t["p_value"] is not None), tests)
 
 
-@claim("table72_best_reward_at_tau5")
+@claim("table72_best_reward_at_tau5", tests=(SIGN_FLIP,))
 def rule_best_tau5(ctx: ThesisContext, c) -> Verdict:
     """§7.3: the best r_avg cell of Table 7.2 (its green cell) lies in the τ = 5 row."""
     taus, qs, cells = t72_cells(ctx)
@@ -247,7 +253,7 @@ def rule_best_tau5(ctx: ThesisContext, c) -> Verdict:
                       + f"; best cell at τ = {top:g}; " + cmp.numbers())
 
 
-@claim("low_tau_learns_quickly")
+@claim("low_tau_learns_quickly", tests=(SPEARMAN, MANN_WHITNEY,))
 def rule_low_tau_quick(ctx: ThesisContext, c) -> Verdict:
     """§7.3: a low τ learns quickly (the reward settles earlier)."""
     taus, qs, cells = t72_cells(ctx)

@@ -1,0 +1,121 @@
+"""A claim as a number: scale-free effect sizes of the rank tests, and the power of a design.
+
+Every test a claim rule uses has an effect that is 0 under its null and ±1 at complete
+separation, so that the effects of comparisons on different metrics can be set side by
+side (an intersection–union claim takes the smallest): Cliff's δ (= 2·P(a > b) − 1, the
+Mann–Whitney U over n·m rescaled) between two runs, the sign balance (share of positive
+minus share of negative paired differences) within one run's seeds, Spearman's ρ for a
+trend. Each comes with an approximate 95% interval: Hanley–McNeil's standard error of
+P(a > b), a Wilson interval of the share of positive differences, Fisher's z for ρ.
+
+`smallest_p` is the smallest p-value a test can give with a number of seeds (an exact
+permutation test cannot go below one over its number of arrangements): a design whose
+smallest p is not below α can never decide, whatever the data (docs/robustness.md).
+"""
+from __future__ import annotations
+
+import math
+from typing import Iterable, Optional, Sequence
+
+Z95 = 1.959963984540054
+
+# the kinds of test a claim's rule decides by (claims/registry.py `claim(id, tests=...)`)
+MANN_WHITNEY, SIGN_FLIP, SPEARMAN = "mann-whitney", "sign-flip", "spearman"
+INTERVAL, COUNT, IDENTITY = "interval", "count", "identity"
+KINDS = (MANN_WHITNEY, SIGN_FLIP, SPEARMAN, INTERVAL, COUNT, IDENTITY)
+
+
+def _clip(x: float, lo: float = -1.0, hi: float = 1.0) -> float:
+    return max(lo, min(hi, x))
+
+
+def _finite(v: Iterable) -> list[float]:
+    out = []
+    for x in v or []:
+        try:
+            f = float(x)
+        except (TypeError, ValueError):
+            continue
+        if math.isfinite(f):
+            out.append(f)
+    return out
+
+
+def wilson(k: float, n: int, z: float = Z95) -> tuple[Optional[float], Optional[float]]:
+    """The Wilson score interval of a proportion k/n (None, None for n = 0)."""
+    if n == 0:
+        return None, None
+    p = k / n
+    d = 1 + z * z / n
+    mid = (p + z * z / (2 * n)) / d
+    half = z * math.sqrt(max(0.0, p * (1 - p) / n + z * z / (4 * n * n))) / d
+    return max(0.0, mid - half), min(1.0, mid + half)
+
+
+def cliff(a: Sequence[float], b: Sequence[float]) -> tuple[Optional[float], Optional[float], Optional[float]]:
+    """Cliff's δ of a against b (> 0: a tends to be larger) with Hanley–McNeil's 95%
+    interval; (None, None, None) if a side is empty."""
+    a, b = _finite(a), _finite(b)
+    n, m = len(a), len(b)
+    if not n or not m:
+        return None, None, None
+    auc = sum((x > y) + 0.5 * (x == y) for x in a for y in b) / (n * m)
+    q1, q2 = auc / (2 - auc), 2 * auc * auc / (1 + auc)
+    var = max(0.0, (auc * (1 - auc) + (n - 1) * (q1 - auc * auc) + (m - 1) * (q2 - auc * auc)) / (n * m))
+    se = math.sqrt(var)
+    return 2 * auc - 1, _clip(2 * (auc - Z95 * se) - 1), _clip(2 * (auc + Z95 * se) - 1)
+
+
+def sign_balance(d: Sequence[float]) -> tuple[Optional[float], Optional[float], Optional[float]]:
+    """(share of d > 0) − (share of d < 0), with the Wilson interval of the share of positive
+    differences (ties counting ½) mapped the same way; (None, None, None) without data."""
+    d = _finite(d)
+    if not d:
+        return None, None, None
+    pos, neg = sum(x > 0 for x in d), sum(x < 0 for x in d)
+    lo, hi = wilson(pos + 0.5 * (len(d) - pos - neg), len(d))
+    return (pos - neg) / len(d), 2 * lo - 1, 2 * hi - 1
+
+
+def rho_interval(rho: Optional[float], n: int) -> tuple[Optional[float], Optional[float], Optional[float]]:
+    """Spearman's ρ with Fisher's z 95% interval over n points."""
+    if rho is None or not math.isfinite(rho):
+        return None, None, None
+    if n <= 3 or abs(rho) >= 1:
+        return rho, (rho if abs(rho) >= 1 else -1.0), (rho if abs(rho) >= 1 else 1.0)
+    z, s = math.atanh(rho), Z95 / math.sqrt(n - 3)
+    return rho, math.tanh(z - s), math.tanh(z + s)
+
+
+def smallest_p(kind: str, seeds: int) -> Optional[float]:
+    """The smallest p-value a test of this kind can give with `seeds` seeds per run (its
+    most extreme arrangement, one-sided); None for a rule that uses no p-value."""
+    if kind == MANN_WHITNEY or kind == SPEARMAN:  # a trend's test ends with the runs at its two ends
+        return 1.0 / math.comb(2 * seeds, seeds) if seeds > 0 else 1.0
+    if kind == SIGN_FLIP:
+        return 2.0 ** -seeds
+    return None
+
+
+def can_decide(kinds: Sequence[str], seeds: int, alpha: float) -> bool:
+    """Can a claim decided by tests of these kinds reach α with `seeds` seeds (each test
+    of an intersection–union claim must; an interval over seeds needs two)?"""
+    for k in kinds:
+        p = smallest_p(k, seeds)
+        if p is not None and not p < alpha:
+            return False
+        if k == INTERVAL and seeds < 2:
+            return False
+    return True
+
+
+def design_p(kinds: Sequence[str], seeds: int) -> Optional[float]:
+    """The smallest p-value the claim's design can reach: the largest of its tests' smallest
+    p (an intersection–union test's p is its largest); None if it uses no p-value."""
+    ps = [p for p in (smallest_p(k, seeds) for k in kinds) if p is not None]
+    return max(ps) if ps else None
+
+
+def seeds_needed(kinds: Sequence[str], alpha: float, most: int = 64) -> Optional[int]:
+    """The fewest seeds with which the design can decide at α."""
+    return next((n for n in range(1, most + 1) if can_decide(kinds, n, alpha)), None)

@@ -65,7 +65,8 @@ reproduce-thesis: $(STAMP)  ## rerun the thesis' tables and claims: outputs/thes
 	$(MAKE) --no-print-directory thesis-robustness
 
 # the claims across each setup's map family, linked from REPORT.md: THESIS_ROBUST_MAPS maps
-# per family (a smaller study than `make robustness`; docs/robustness.md);
+# per family at apf-robustness's default seeds (a smaller study than `make robustness`;
+# docs/robustness.md);
 # THESIS_ROBUST_SET="episodes=300" adds overrides to apf-robustness
 THESIS_ROBUST_MAPS ?= 12
 THESIS_ROBUST_SET  ?=
@@ -75,12 +76,13 @@ thesis-robustness: $(STAMP)
 	  progress=false out=outputs/thesis/robustness/$$f $(THESIS_ROBUST_SET) || exit $$?; done
 	$(BIN)/python -m apfcli.robustness.link --report outputs/thesis/REPORT.md $(foreach f,$(FAMILIES),outputs/thesis/robustness/$(f))
 
-# every setup's family, ROBUST_MAPS maps each, 4 seeds x 2500 episodes, resumable; then
-# robustness-doc. ROBUST_SET="workers=2 ..." adds overrides.
+# every setup's family, ROBUST_MAPS maps each, apf-robustness's default seeds (8: every
+# claim's test can reach alpha) x 2500 episodes, resumable; then robustness-doc.
+# ROBUST_SET="workers=2 ..." adds overrides.
 ROBUST_MAPS ?= 200
 ROBUST_SET  ?=
 robustness: $(STAMP)  ## the thesis' claims on 200 maps of each setup's family: docs/robustness.md
-	for f in $(FAMILIES); do nice -n 10 $(BIN)/apf-robustness family=$$f maps=$(ROBUST_MAPS) seeds=4 \
+	for f in $(FAMILIES); do nice -n 10 $(BIN)/apf-robustness family=$$f maps=$(ROBUST_MAPS) \
 	  resume=true progress=false out=outputs/robustness/$$f $(ROBUST_SET) || exit $$?; done
 	$(MAKE) --no-print-directory robustness-doc
 

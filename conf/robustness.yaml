@@ -1,5 +1,5 @@
 # apf-robustness: the thesis' claims measured across a map family (docs/robustness.md).
-#     apf-robustness family=setup1 maps=64 seeds=4 out=outputs/robustness/setup1
+#     apf-robustness family=setup1 maps=64 seeds=8 out=outputs/robustness/setup1
 # `family=NAME` chooses conf/mapfamily/NAME.yaml (the `mapfamily` group). Every other key:
 # docs/robustness.md; the schema is apfcli/robustness/cli.py (RobustnessConf).
 defaults:
@@ -11,7 +11,8 @@ defaults:
 
 maps: 64          # distinct maps of the family (generator seeds map_seed, map_seed + 1, ...)
 map_seed: 0
-seeds: 4          # training seeds per config: seed, ..., seed + seeds - 1, on every map
+seeds: 8          # training seeds per config: seed, ..., seed + seeds - 1, on every map;
+                  # 8 lets every claim's test reach α (docs/robustness.md, Power)
 seed: 0
 episodes: 2500
 claims: all       # all: every claim whose preset runs on the family's setup; or [id, ...]
@@ -20,7 +21,7 @@ out: outputs/robustness/${mapfamily.name}
 resume: false     # true: keep the maps DIR/maps/ already holds for this same study
 workers: 0        # processes over maps; 0 = one per CPU
 progress: true
-plots: true       # the gallery and the statistics figure
+plots: true       # the gallery and the forest plot of the effects
 shard: null       # in a multirun: this job's maps are those with index % shards == shard
 shards: 8         # -m without shard=...: shard=range(shards), one job per shard
 
@@ -30,7 +31,7 @@ hydra:
     template: |-
       apf-robustness: the thesis' claims measured across a map family (docs/robustness.md)
 
-        apf-robustness family=setup1 maps=64 seeds=4 out=DIR [key=value ...]
+        apf-robustness family=setup1 maps=64 seeds=8 out=DIR [key=value ...]
         apf-robustness -m family=setup1 maps=200 shards=20 hydra/launcher=submitit_slurm
 
       family=NAME: setup1, setup2, setup3 (conf/mapfamily/NAME.yaml; family=X is mapfamily=X)

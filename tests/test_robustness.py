@@ -12,7 +12,7 @@ import pytest
 import yaml
 
 from apfcli.report.thesis.claims import CLAIMS, claim
-from apfcli.report.thesis.context import ThesisContext, Verdict, load_thesis
+from apfcli.report.thesis.context import ThesisContext, Verdict, load_thesis, with_effect
 from apfcli.robustness import link, outputs
 from robustness_cli import run_cli
 from apfcli.robustness.plan import make_plan
@@ -36,8 +36,7 @@ def planted_rule(ctx, c) -> Verdict:
     gx = ctx.jobs["setup3"][0].summary["world"]["goal"][0]
     v = Verdict("holds" if gx < 6 else "does not hold" if gx > 6 else "unclear", "G left of x = 6",
                 f"G at x = {gx}")
-    v.statistic, v.threshold = float(gx), 6.0
-    return v
+    return with_effect(v, float(gx), 6.0, "below")
 
 
 @pytest.fixture(scope="module")
@@ -63,7 +62,8 @@ def study(thesis, tmp_path_factory):
 
 def test_the_planted_claim_holds_on_the_fraction_of_maps_it_was_planted_on(study):
     """The planted rule holds where G lies left of the middle: the study must count exactly
-    the maps where it does, and the statistic it reports is each map's G column."""
+    the maps where it does (its fraction among the decided maps), and the effect it reports
+    is each map's G column."""
     out, s = study
     maps = sample_many(Family.of(setup3()), MAPS)
     gx = [m.rows[[i for i, r in enumerate(m.rows) if "G" in r][0]].index("G") + 1 for m in maps]
@@ -71,12 +71,16 @@ def test_the_planted_claim_holds_on_the_fraction_of_maps_it_was_planted_on(study
     c = next(c for c in s["claims"] if c["id"] == PLANTED)
     assert c["counts"] == {"holds": holds, "does not hold": fails, "unclear": MAPS - holds - fails,
                            "not run": 0}
-    assert c["fraction"] == pytest.approx(holds / MAPS)
+    assert c["decided"] == holds + fails and c["undecided"] == MAPS - holds - fails
+    assert c["fraction"] == pytest.approx(holds / (holds + fails))
     lo, hi = c["ci95"]
-    assert lo <= c["fraction"] <= hi and (lo, hi) == pytest.approx(outputs.wilson(holds, MAPS))
-    assert c["class"] == outputs.classify(holds / MAPS)
-    assert c["settled"] == outputs.settled(holds / MAPS, lo, hi)
-    assert c["statistic"]["per_map"] == [float(x) for x in gx] and c["statistic"]["threshold"] == 6.0
+    assert lo <= c["fraction"] <= hi and (lo, hi) == pytest.approx(outputs.wilson(holds, holds + fails))
+    assert c["leaning"] == outputs.classify(holds / (holds + fails))
+    e = c["effect"]
+    assert e["per_map"] == [float(x) for x in gx] and e["threshold"] == 6.0 and e["direction"] == "below"
+    a = e["across_maps"]
+    assert (a["beyond"], a["short"]) == (holds, fails)  # G on x = 6 is on the threshold: neither
+    assert a["p_beyond"] == pytest.approx(outputs.sign_test(holds, holds + fails))
     assert [m["map"] for m in s["maps"]] == [list(m.rows) for m in maps]
     assert [m["seed"] for m in s["maps"]] == [m.seed for m in maps]
     assert [m["verdicts"][PLANTED] for m in s["maps"]] == [
@@ -93,9 +97,9 @@ def test_a_study_writes_its_json_its_page_its_figures_and_one_file_per_map(study
     assert sum(gap["counts"].values()) == MAPS and gap["counts"]["not run"] == 0
     assert all(m["marks"]["gap"] for m in s["maps"])
     md = (out / outputs.MARKDOWN).read_text()
-    assert f"| `{PLANTED}` |" in md and "gallery.png" in md and "statistics.png" in md
+    assert f"| `{PLANTED}` |" in md and "gallery.png" in md and "forest.png" in md
     assert "is a member of the family: yes" in md
-    for f in ("gallery.png", "statistics.png"):
+    for f in ("gallery.png", "forest.png"):
         assert (out / f).read_bytes()[:4] == b"\x89PNG"
 
 
@@ -199,10 +203,13 @@ def test_wilson_interval_and_classes():
 
 
 def test_the_feature_a_claim_depends_on_is_found():
-    res = [{"values": {"width": w, "top": t}, "verdicts": {"c": {"verdict": "holds" if w == 4 else "unclear"}}}
+    res = [{"values": {"width": w, "top": t}, "verdicts": {"c": {"verdict": "holds" if w == 4 else "does not hold"}}}
            for w in (3, 4) for t in range(2, 8)]
     f = outputs.feature("c", res)
     assert f["variable"] == "width" and [b["fraction"] for b in f["by_value"]] == [0.0, 1.0]
+    undecided = [{**r, "verdicts": {"c": {"verdict": "unclear"}}} if r["values"]["width"] == 3 else r
+                 for r in res]
+    assert outputs.feature("c", undecided) is None  # undecided maps are no maps where it fails
     assert outputs.feature("c", res[:8]) is None  # 6 maps of width 3, 2 of width 4: too few
 
 

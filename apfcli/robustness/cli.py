@@ -34,7 +34,9 @@ from rich.markup import escape
 from ..atomic import atomic_write_json
 from ..config import ConfigError, to_plain
 from ..world.families import Family, member
-from . import figures, outputs
+from ..report.thesis.context import ALPHA
+from ..report.thesis.provenance import code_version
+from . import figures, outputs, power
 from .plan import make_plan
 from .runner import STUDY, done_maps, run_maps, shard_of, workers_of
 from .store import checked_maps, inspect_out, own_files, prepare, read_study
@@ -54,7 +56,7 @@ class RobustnessConf:
     mapfamily: Any = None
     maps: int = 64
     map_seed: int = 0
-    seeds: int = 4
+    seeds: int = 8  # power.DEFAULT_SEEDS
     seed: int = 0
     episodes: int = 2500
     claims: Any = "all"
@@ -225,15 +227,19 @@ def study(cfg: DictConfig) -> Optional[dict]:
     try:
         fam = check(cfg)
         plan = plan_of(cfg)
+        design = power.power_of(plan.claims, int(cfg.seeds))
+        warning = power.check(design, int(cfg.seeds))
         done = prepare_dir(out, plan, bool(cfg.resume), multirun)
     except ConfigError as e:
         _clean(out)
         fail(str(e))
+    if warning:
+        err_console.print(f"[bold yellow]{PROG}: {escape(warning)}[/]", highlight=False, soft_wrap=True)
     workers = workers_of(int(cfg.workers))
-    meta = {"family": fam.name, "setup": fam.setup, **plan.settings,
+    meta = {"family": fam.name, "setup": fam.setup, **plan.settings, "alpha": ALPHA, "power": design,
             "claims_selected": [c["id"] for c in plan.claims], "configs": len(plan.configs),
             "agents": plan.agents, "workers": workers,
-            "cpus": os.cpu_count(), "fixed_map": _fixed_map(fam)}
+            "cpus": os.cpu_count(), "fixed_map": _fixed_map(fam), "code": code_version()}
     atomic_write_json(out / STUDY, {"signature": plan.signature(), "meta": meta, "claims": plan.claims})
     mine = shard_of(len(plan.maps), None if cfg.shard is None else int(cfg.shard), int(cfg.shards))
     todo = [i for i in mine if i not in done]

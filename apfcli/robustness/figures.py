@@ -1,4 +1,5 @@
-"""A study's figures: a gallery of maps coloured by verdicts, each claim's statistic across maps."""
+"""A study's figures: a gallery of maps coloured by verdicts, and per claim a forest plot of its
+effect across maps."""
 from __future__ import annotations
 
 import math
@@ -12,7 +13,7 @@ from ..figures.canvas import new_figure, save_figure
 
 COLOURS = {"holds": "#2e8b57", "does not hold": "#c0392b", "unclear": "#b0b0b0", "not run": "#ffffff"}
 CELL = {".": (1.0, 1.0, 1.0), "#": (0.15, 0.15, 0.15), "S": (0.2, 0.4, 0.9), "G": (0.95, 0.7, 0.1)}
-GALLERY, STATISTICS = "gallery.png", "statistics.png"
+GALLERY, FOREST = "gallery.png", "forest.png"
 
 
 def _rgb(rows: Sequence[str]) -> np.ndarray:
@@ -60,41 +61,59 @@ def gallery(path: Path, summary: dict, n: int = 24) -> Path:
     return save_figure(fig, path)
 
 
-def statistics(path: Path, summary: dict) -> Path:
-    """Per claim: the histogram of its statistic over the maps, by verdict, with the rule's
-    threshold."""
+def forest(path: Path, summary: dict) -> Path:
+    """Per claim, a forest plot: every map's effect with its interval (where the rule gives
+    one), the maps sorted by effect and coloured by verdict, the threshold as a dashed line;
+    the title gives the decided counts, the sign test across maps and the class."""
     claims = summary["claims"]
     cols = min(3, max(1, len(claims)))
     rows = max(1, math.ceil(len(claims) / cols))
-    height = 2.6 * rows + 0.4
+    height = 2.6 * rows + 0.5
     fig = new_figure(4.2 * cols, height, left=0.07, right=0.98, top=1 - 0.75 / height,
-                     bottom=0.55 / height, wspace=0.3, hspace=0.75)
+                     bottom=0.55 / height, wspace=0.3, hspace=0.8)
     verdicts = [m["verdicts"] for m in summary["maps"]]
     for k, c in enumerate(claims):
         ax = fig.add_subplot(rows, cols, k + 1)
-        st = c["statistic"]
-        vals = st["per_map"]
-        ax.set_title(f"{c['id']}: holds on {_pct(c['fraction'])}", fontsize=8)
-        ax.tick_params(labelsize=7)
-        have = [v for v in vals if v is not None]
-        if not have:
-            ax.text(0.5, 0.5, "no statistic", ha="center", va="center", transform=ax.transAxes)
+        e = c["effect"]
+        a = e["across_maps"]
+        n = c["counts"]
+        ax.set_title(f"{c['id']}\n{n['holds']}/{n['does not hold']}/{n['unclear']} maps, sign test "
+                     f"p {_p(a['p_beyond'])}: {c['class']}", fontsize=7)
+        ax.tick_params(labelsize=6.5)
+        pts = [(v, ci, t, m.get(c["id"], "not run"))
+               for v, ci, t, m in zip(e["per_map"], e["per_map_ci"], e["per_map_threshold"], verdicts)
+               if v is not None]
+        if not pts:
+            ax.text(0.5, 0.5, "no effect on any map", ha="center", va="center", transform=ax.transAxes,
+                    fontsize=7)
             continue
-        lo, hi = min(have), max(have)
-        bins = np.linspace(lo, hi if hi > lo else lo + 1, 21)
-        groups = [[v for v, m in zip(vals, verdicts) if v is not None and m.get(c["id"]) == name]
-                  for name in ("holds", "does not hold", "unclear")]
-        ax.hist(groups, bins=bins, stacked=True, color=[COLOURS["holds"], COLOURS["does not hold"],
-                                                      COLOURS["unclear"]])
-        thr = st["threshold"]
-        for t in (thr if isinstance(thr, (list, tuple)) else [thr]):
-            if isinstance(t, (int, float)):
-                ax.axvline(t, color="k", ls="--", lw=1)
-        ax.set_xlabel(st["is"] or "statistic", fontsize=6.5)
-        ax.set_ylabel("maps", fontsize=7)
-    fig.suptitle(f"family {summary['family']}: each claim's statistic over {summary['maps_done']} "
-                 "maps (dashed: the rule's threshold)", fontsize=9)
+        pts.sort(key=lambda x: x[0])
+        xs = np.arange(len(pts))
+        for verdict in ("holds", "does not hold", "unclear"):
+            idx = [i for i, p in enumerate(pts) if p[3] == verdict]
+            if not idx:
+                continue
+            ys = np.array([pts[i][0] for i in idx])
+            err = [[max(0.0, pts[i][0] - (pts[i][1] or [pts[i][0]] * 2)[0]) for i in idx],
+                   [max(0.0, (pts[i][1] or [pts[i][0]] * 2)[1] - pts[i][0]) for i in idx]]
+            ax.errorbar(xs[idx], ys, yerr=err, fmt="o", ms=2.5, lw=0.7, color=COLOURS[verdict],
+                        label=verdict)
+        thr = e["threshold"]
+        if thr is not None:
+            ax.axhline(thr, color="k", ls="--", lw=1)
+        else:  # a threshold of its own on each map
+            ax.plot(xs, [p[2] for p in pts], color="k", ls="--", lw=0.8)
+        ax.set_xlabel("maps, sorted by effect", fontsize=6.5)
+        ax.set_ylabel(f"effect ({e['direction']} the dashed line)", fontsize=6)
+    legend = [Patch(color=COLOURS[v], label=v) for v in ("holds", "does not hold", "unclear")]
+    fig.legend(handles=legend, loc="lower right", ncol=3, fontsize=7, frameon=False)
+    fig.suptitle(f"family {summary['family']}: each claim's effect on {summary['maps_done']} maps "
+                 "(bars: the map's 95% interval; dashed: the rule's threshold)", fontsize=9)
     return save_figure(fig, path)
+
+
+def _p(p) -> str:
+    return "—" if p is None else ("< 0.0001" if p < 1e-4 else f"{p:.2g}")
 
 
 def _pct(x) -> str:
@@ -103,4 +122,4 @@ def _pct(x) -> str:
 
 def draw(out: Path, summary: dict) -> list[str]:
     """Both figures into DIR; their names relative to DIR."""
-    return [p.name for p in (gallery(out / GALLERY, summary), statistics(out / STATISTICS, summary))]
+    return [p.name for p in (gallery(out / GALLERY, summary), forest(out / FOREST, summary))]

@@ -61,32 +61,48 @@ def studies(dirs: Sequence[Path]) -> list[tuple[Path, dict]]:
 
 
 def doc_block(found: Sequence[tuple[Path, dict]]) -> str:
-    """Each family's header and claim table."""
+    """Each family's header, power and claim table."""
     parts = []
     for _, s in found:
-        parts.append(f"#### Family `{s['family']}`\n\n{outputs.header(s)}\n{outputs.table(s)}")
+        parts.append(f"#### Family `{s['family']}`\n\n{outputs.header(s)}\n{outputs.power_text(s)}\n"
+                     f"{outputs.table(s)}")
     return "\n".join(parts) or "*No study yet: run `make robustness`.*\n"
 
 
+def _code(s: dict) -> str:
+    c = (s.get("code") or {}).get("commit")
+    if not c:
+        return "rules of an unknown commit"
+    return f"rules of commit {c[:10]}" + (" with local changes" if (s.get("code") or {}).get("dirty") else "")
+
+
 def report_block(found: Sequence[tuple[Path, dict]], report: Path) -> str:
-    """Per claim, its verdict in this report (claims.json beside REPORT.md) beside how often
-    it holds on other maps of its family: fraction [interval] (class); a link per family."""
+    """Per claim, its verdict in this report (claims.json beside REPORT.md) beside its verdicts
+    over other maps of its family: holds / not / undecided maps, the fraction among decided
+    maps [interval], the sign test across maps, the class; a link per family."""
     verdicts = {c["id"]: c for c in _claims_json(report).get("claims", [])}
-    lines = ["How often each claim holds on other maps of the same family (apf-robustness, "
-             "the same rules as above; docs/robustness.md), beside its verdict here:", ""]
+    lines = ["How each claim fares on other maps of the same family (apf-robustness, the same "
+             "rules as above; docs/robustness.md explains power, the test across maps and the "
+             "classes), beside its verdict here:", ""]
     for d, s in found:
         rel = os.path.relpath(d / outputs.MARKDOWN, report.parent)
+        weak = sum(1 for p in (s.get("power") or {}).values() if not p.get("decides", True))
         lines.append(f"- **[{s['family']}]({rel})** — {s['maps_done']} maps, {s['seeds']} seeds × "
-                     f"{s['episodes']} episodes")
-    lines += ["", "| claim | verdict here (basis) | family | holds on maps [95% interval] | class |",
-              "|---|---|---|---|---|"]
+                     f"{s['episodes']} episodes, {_code(s)}"
+                     + (f"; **{weak} claims cannot reach α with {s['seeds']} seeds**" if weak else ""))
+    lines += ["", "| claim | verdict here (basis) | effect here | family | holds / not / undecided "
+              "| holds among decided [95% interval] | sign test across maps | class |",
+              "|---|---|---|---|---|---|---|---|"]
     for _, s in found:
         for c in s["claims"]:
             v = verdicts.get(c["id"], {})
             here = f"{v['verdict']} ({v.get('basis') or 'test'})" if v.get("verdict") else "—"
-            lines.append(f"| `{c['id']}` | {here} | {s['family']} | {outputs._pct(c['fraction'])} "
+            eff = outputs._g(v.get("effect")) if v.get("effect") is not None else "—"
+            k, a = c["counts"], c["effect"]["across_maps"]
+            lines.append(f"| `{c['id']}` | {here} | {eff} | {s['family']} | {k['holds']} / "
+                         f"{k['does not hold']} / {k['unclear']} | {outputs._pct(c['fraction'])} "
                          f"[{outputs._pct(c['ci95'][0])}, {outputs._pct(c['ci95'][1])}] | "
-                         f"{c['class']} |")
+                         f"{outputs._p(a['p_beyond'])} | {outputs._class_text(c)} |")
     return "\n".join(lines) + "\n"
 
 
@@ -99,8 +115,9 @@ def _claims_json(report: Path) -> dict:
 
 
 def _record_in_claims_json(report: Path, found: Sequence[tuple[Path, dict]]) -> None:
-    """claims.json's claims get `map_sensitivity`: per family, the fraction of maps on which
-    the claim holds, its interval, its class and the study's size."""
+    """claims.json's claims get `map_sensitivity`: per family, the counts, the fraction of
+    decided maps on which the claim holds, its interval, the sign test across maps, its class
+    and the study's size and commit."""
     doc = _claims_json(report)
     if not isinstance(doc.get("claims"), list):
         return
@@ -109,7 +126,12 @@ def _record_in_claims_json(report: Path, found: Sequence[tuple[Path, dict]]) -> 
         for c in s["claims"]:
             per.setdefault(c["id"], {})[s["family"]] = {
                 "fraction": c["fraction"], "ci95": c["ci95"], "class": c["class"],
-                "maps": s["maps_done"], "seeds": s["seeds"], "episodes": s["episodes"]}
+                "leaning": c["leaning"], "counts": c["counts"],
+                "p_across_maps": c["effect"]["across_maps"]["p_beyond"],
+                "effect_median": c["effect"]["across_maps"]["median"],
+                "smallest_p": (c.get("power") or {}).get("smallest_p"),
+                "maps": s["maps_done"], "seeds": s["seeds"], "episodes": s["episodes"],
+                "commit": (s.get("code") or {}).get("commit")}
     for c in doc["claims"]:
         if isinstance(c, dict):
             c["map_sensitivity"] = per.get(c.get("id")) or None

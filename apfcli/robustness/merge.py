@@ -104,7 +104,7 @@ def main(argv: list[str], aggregate: Callable[..., dict]) -> None:
                "into the first and write its robustness.json and ROBUSTNESS.md.")
     p.add_argument("dirs", nargs="+", type=Path, metavar="DIR")
     p.add_argument("--no-plots", dest="plots", action="store_false",
-                   help="write no figures (gallery, statistics)")
+                   help="write no figures (gallery, forest)")
     args = p.parse_args(argv)
     dirs = [Path(d) for d in args.dirs]
     if len({d.resolve() for d in dirs}) != len(dirs):

@@ -1,10 +1,14 @@
 """A study's results: DIR/robustness.json and DIR/ROBUSTNESS.md (docs/robustness.md).
 
-Per claim: on how many maps it holds, does not hold, is unclear; the fraction holding among
-the maps where it was judged, with a 95% Wilson score interval over maps; its class —
-"model property" (holds on at least 95% of the maps), "rare" (at most 20%), else
-"map-dependent"; and its statistic on every map. Per map: its text, generator seed and
-verdicts.
+Per claim, over the maps (the maps are the units; each map's seeds are inside its verdict):
+how many maps it holds on, does not hold on, is undecided on (its own count, never folded
+into "does not hold"); the fraction holding among the decided maps with its 95% Wilson
+interval; the distribution of its effect (median, quartiles, the share of maps on the
+claimed side of the threshold); one test across maps, an exact sign test of whether the
+effect lies beyond its threshold on more maps than not; the design's power (the smallest
+p a map's test can reach with the study's seeds); and its class — model property,
+map-dependent, rare, or unsettled / undecided where the evidence does not settle it. Per
+map: its text, generator seed and verdicts.
 """
 from __future__ import annotations
 
@@ -15,27 +19,20 @@ from typing import Any, Optional, Sequence
 import numpy as np
 
 from ..atomic import atomic_write_bytes, atomic_write_json, finite
+from ..report.thesis.context import ALPHA, beyond
+from ..report.thesis.effects import wilson
 
 VERDICTS = ("holds", "does not hold", "unclear", "not run")
 MODEL_PROPERTY, RARE = 0.95, 0.20
+CLASSES = ("model property", "map-dependent", "rare", "unsettled", "undecided")
 JSON, MARKDOWN = "robustness.json", "ROBUSTNESS.md"
 
 
-def wilson(k: int, n: int, z: float = 1.959963984540054) -> tuple[Optional[float], Optional[float]]:
-    """The 95% Wilson score interval of a proportion k/n (None, None for n = 0)."""
-    if n == 0:
-        return None, None
-    p = k / n
-    d = 1 + z * z / n
-    mid = (p + z * z / (2 * n)) / d
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / d
-    return max(0.0, mid - half), min(1.0, mid + half)
-
-
 def classify(fraction: Optional[float]) -> str:
-    """model property (≥ 95% of the maps), rare (≤ 20%), else map-dependent."""
+    """The class of a fraction holding: model property (≥ 95% of the decided maps), rare
+    (≤ 20%), else map-dependent."""
     if fraction is None:
-        return "not judged"
+        return "undecided"
     if fraction >= MODEL_PROPERTY:
         return "model property"
     if fraction <= RARE:
@@ -56,32 +53,101 @@ def settled(fraction: Optional[float], lo: Optional[float], hi: Optional[float])
     return lo > RARE and hi < MODEL_PROPERTY
 
 
-def claim_summary(claim: dict, results: Sequence[dict]) -> dict[str, Any]:
-    """One claim over the maps: counts, fraction holding [interval], class, statistic."""
+def sign_test(k: int, n: int) -> Optional[float]:
+    """One-sided exact sign test: P(X ≥ k) for X ~ Binomial(n, 1/2); None for n = 0."""
+    if n == 0:
+        return None
+    return float(sum(math.comb(n, i) for i in range(k, n + 1)) / 2 ** n)
+
+
+def across_maps(effects: Sequence[Optional[float]], thresholds: Sequence[Optional[float]],
+                direction: str) -> dict[str, Any]:
+    """The effect over the maps: median and quartiles, the share of maps on the claimed side
+    of the threshold, and the sign test (maps as units) of the effect lying beyond the
+    threshold on more maps than not (`p_beyond`) and short of it (`p_short`); maps exactly
+    on a strict threshold count for neither."""
+    pairs = [(e, t) for e, t in zip(effects, thresholds) if e is not None and t is not None]
+    out: dict[str, Any] = {"n": len(pairs), "median": None, "q25": None, "q75": None,
+                           "min": None, "max": None, "share_beyond": None, "beyond": 0,
+                           "short": 0, "p_beyond": None, "p_short": None}
+    if not pairs:
+        return out
+    vals = np.array([e for e, _ in pairs], float)
+    q25, med, q75 = np.percentile(vals, [25, 50, 75])
+    b = [beyond(e, t, direction) for e, t in pairs]
+    on = [direction in ("above", "below") and e == t for e, t in pairs]
+    k = sum(1 for x in b if x)
+    m = sum(1 for x, o in zip(b, on) if not x and not o)
+    out.update(median=float(med), q25=float(q25), q75=float(q75), min=float(vals.min()),
+               max=float(vals.max()), share_beyond=k / len(pairs), beyond=k, short=m,
+               p_beyond=sign_test(k, k + m), p_short=sign_test(m, k + m))
+    return out
+
+
+def claim_class(decides: bool, decided: int, frac: Optional[float], lo, hi,
+                across: dict[str, Any], alpha: float = ALPHA) -> tuple[str, str]:
+    """(class, why). Undecided: the seeds cannot reach α for the claim's test, or no map
+    decided it. Otherwise the fraction's class — model property needs the sign test across
+    maps significant (the effect beyond its threshold on more maps than chance), rare needs
+    it not to be — and unsettled where the interval reaches into a neighbouring class or
+    the two disagree."""
+    if not decides:
+        return "undecided", "the study's seeds cannot reach α for the claim's test"
+    if decided == 0:
+        return "undecided", "no map decided it"
+    lean = classify(frac)
+    p = across.get("p_beyond")
+    sig = p is not None and p < alpha
+    if lean == "model property" and not sig:
+        return "unsettled", "holds on the decided maps, but the effect is not beyond its threshold on significantly more maps than not"
+    if lean == "rare" and sig:
+        return "unsettled", "rarely holds, but the effect lies beyond its threshold on significantly more maps than not"
+    if not settled(frac, lo, hi):
+        return "unsettled", f"the interval reaches beyond {lean}'s range: more maps could move it"
+    return lean, ""
+
+
+def claim_summary(claim: dict, results: Sequence[dict], power: Optional[dict] = None,
+                  alpha: float = ALPHA) -> dict[str, Any]:
+    """One claim over the maps: counts, fraction among decided maps [interval], the effect
+    across maps and its sign test, the design's power, the class."""
     cid = claim["id"]
     vs = [r["verdicts"].get(cid, {}) for r in results]
     counts = {v: sum(x.get("verdict") == v for x in vs) for v in VERDICTS}
-    n = counts["holds"] + counts["does not hold"] + counts["unclear"]
-    frac = counts["holds"] / n if n else None
-    lo, hi = wilson(counts["holds"], n)
-    stats = [x.get("statistic") for x in vs]
-    vals = np.array([s for s in stats if s is not None], float)
-    thr = next((x.get("threshold") for x in vs if x.get("threshold") is not None), None)
-    what = next((x.get("statistic_is") for x in vs if x.get("statistic_is")), "")
-    desc = None
-    if len(vals):
-        q25, med, q75 = np.percentile(vals, [25, 50, 75])
-        desc = {"n": int(len(vals)), "mean": float(vals.mean()), "median": float(med),
-                "q25": float(q25), "q75": float(q75), "min": float(vals.min()), "max": float(vals.max())}
+    decided = counts["holds"] + counts["does not hold"]
+    frac = counts["holds"] / decided if decided else None
+    lo, hi = wilson(counts["holds"], decided)
+    effects = [_num(x.get("effect")) for x in vs]
+    thresholds = [_num(x.get("threshold")) for x in vs]
+    direction = next((x.get("direction") for x in vs if x.get("direction")), "")
+    across = across_maps(effects, thresholds, direction) if direction else across_maps([], [], "")
+    pw = dict(power or {})
+    decides = bool(pw.get("decides", True))
+    cls, why = claim_class(decides, decided, frac, lo, hi, across, alpha)
+    thr = {t for t in thresholds if t is not None}
     return {"id": cid, "experiment": claim.get("experiment"), "section": claim.get("section"),
-            "claim": claim.get("claim"), "counts": counts, "judged": n, "fraction": frac,
-            "ci95": [lo, hi], "class": classify(frac), "settled": settled(frac, lo, hi),
-            "statistic": {"is": what, "threshold": thr, "summary": desc, "per_map": stats}}
+            "claim": claim.get("claim"), "counts": counts, "decided": decided,
+            "undecided": counts["unclear"], "fraction": frac, "ci95": [lo, hi],
+            "class": cls, "leaning": classify(frac), "class_why": why,
+            "power": pw or None,
+            "effect": {"is": next((x.get("effect_is") for x in vs if x.get("effect_is")), ""),
+                       "threshold": thr.pop() if len(thr) == 1 else None,
+                       "direction": direction, "across_maps": across, "per_map": effects,
+                       "per_map_ci": [x.get("effect_ci") for x in vs],
+                       "per_map_threshold": thresholds}}
+
+
+def _num(x: Any) -> Optional[float]:
+    try:
+        f = float(x)
+    except (TypeError, ValueError):
+        return None
+    return f if math.isfinite(f) else None
 
 
 def feature(claim_id: str, results: Sequence[dict]) -> Optional[dict[str, Any]]:
-    """The family variable (or symmetry) whose values split the claim's holding most: per
-    value with at least max(5, 10% of the maps) maps (2 to 8 such values), the fraction
+    """The family variable (or symmetry) whose values split the claim's holding (among the
+    decided maps) most: per value with at least max(5, 10% of the maps) maps (2 to 8 such values), the fraction
     holding; the variable with the largest gap between its values' fractions, if that gap
     is at least 30 points."""
     best = None
@@ -91,7 +157,7 @@ def feature(claim_id: str, results: Sequence[dict]) -> Optional[dict[str, Any]]:
         groups: dict[Any, list[bool]] = {}
         for r in results:
             v = r["verdicts"].get(claim_id, {}).get("verdict")
-            if name in (r.get("values") or {}) and v in ("holds", "does not hold", "unclear"):
+            if name in (r.get("values") or {}) and v in ("holds", "does not hold"):
                 groups.setdefault(r["values"][name], []).append(v == "holds")
         groups = {k: g for k, g in groups.items() if len(g) >= least}
         if not 2 <= len(groups) <= 8:
@@ -120,7 +186,9 @@ def summarize(meta: dict, claims: Sequence[dict], results: Sequence[dict]) -> di
     return finite({
         **meta,
         "maps_done": len(results),
-        "claims": [{**claim_summary(c, results), "feature": feature(c["id"], results)} for c in claims],
+        "claims": [{**claim_summary(c, results, (meta.get("power") or {}).get(c["id"]),
+                                    float(meta.get("alpha") or ALPHA)),
+                    "feature": feature(c["id"], results)} for c in claims],
         "maps": [{"index": r["index"], "seed": r["seed"], "map": r["map"], "marks": r.get("marks", {}),
                   "values": r.get("values", {}),
                   "verdicts": {k: v["verdict"] for k, v in r["verdicts"].items()},
@@ -140,36 +208,47 @@ def _g(x: Any) -> str:
     return f"{x:.3g}" if isinstance(x, float) else str(x)
 
 
-def statistic_sentence(c: dict) -> str:
-    """What the claim's statistic does across the maps, in one sentence."""
-    st = c["statistic"]
-    d = st["summary"]
-    if not d:
-        return "no numeric statistic."
-    thr = st["threshold"]
-    text = (f"{st['is'] or 'statistic'}: median {_g(d['median'])} (middle half {_g(d['q25'])} to "
-            f"{_g(d['q75'])}, range {_g(d['min'])} to {_g(d['max'])}) over {d['n']} maps")
-    vals = np.array([v for v in st["per_map"] if v is not None], float)
-    if isinstance(thr, (int, float)):
-        text += f"; above {_g(float(thr))} on {_pct(float((vals > thr).mean()))} of them"
-    elif isinstance(thr, (list, tuple)) and len(thr) == 2:
-        inside = ((vals >= thr[0]) & (vals <= thr[1])).mean()
-        text += f"; within [{_g(thr[0])}, {_g(thr[1])}] on {_pct(float(inside))} of them"
-    return text + "."
+def effect_sentence(c: dict) -> str:
+    """The claim's effect across the maps, in one sentence."""
+    e = c["effect"]
+    a = e["across_maps"]
+    if not a["n"]:
+        return "no effect on any map."
+    thr = e["threshold"]
+    side = f"{e['direction']} {_g(thr)}" if thr is not None else f"{e['direction']} its threshold (per map)"
+    return (f"median {_g(a['median'])} (quartiles {_g(a['q25'])} to {_g(a['q75'])}) over {a['n']} "
+            f"maps; {side} on {_pct(a['share_beyond'])}")
+
+
+def _class_text(c: dict) -> str:
+    if c["class"] == "unsettled":
+        return f"unsettled (leaning {c['leaning']})"
+    return c["class"]
 
 
 def table(summary: dict) -> str:
     """The claim table of ROBUSTNESS.md (also the generated block of docs/robustness.md)."""
-    lines = ["| claim | holds on | 95% interval | class | holds / not / unclear | the statistic across maps "
-             "| the map feature it depends on most |", "|---|---|---|---|---|---|---|"]
+    lines = ["| claim | holds / not / undecided | holds among decided [95% interval] | effect across "
+             "maps | sign test across maps | smallest p per map | class | the map feature it "
+             "depends on most |", "|---|---|---|---|---|---|---|---|"]
     for c in summary["claims"]:
         lo, hi = c["ci95"]
         k = c["counts"]
-        cls = c["class"] + ("" if c.get("settled") else " (unsettled)")
-        lines.append(f"| `{c['id']}` | {_pct(c['fraction'])} | [{_pct(lo)}, {_pct(hi)}] | {cls} | "
-                     f"{k['holds']} / {k['does not hold']} / {k['unclear']} | {statistic_sentence(c)} | "
-                     f"{feature_text(c.get('feature'))} |")
+        a = c["effect"]["across_maps"]
+        pw = c.get("power") or {}
+        sp = pw.get("smallest_p")
+        floor = ("no test" if sp is None else _p(sp)) + ("" if pw.get("decides", True) else " (cannot reach α)")
+        lines.append(f"| `{c['id']}` | {k['holds']} / {k['does not hold']} / {k['unclear']} | "
+                     f"{_pct(c['fraction'])} [{_pct(lo)}, {_pct(hi)}] | {effect_sentence(c)} | "
+                     f"{_p(a['p_beyond'])} ({a['beyond']} beyond, {a['short']} short) | {floor} | "
+                     f"**{_class_text(c)}** | {feature_text(c.get('feature'))} |")
     return "\n".join(lines) + "\n"
+
+
+def _p(p: Optional[float]) -> str:
+    if p is None:
+        return "—"
+    return "< 0.0001" if p < 1e-4 else f"{p:.2g}"
 
 
 def header(summary: dict) -> str:
@@ -187,19 +266,44 @@ def header(summary: dict) -> str:
             f"worker process(es){when}.\n")
 
 
+CLASSES_TEXT = (
+    "Per claim: on how many maps it holds, does not hold, or is undecided (its rule's test did "
+    "not reach α on that map; never counted as \"does not hold\"); the fraction holding among "
+    "the decided maps with its 95% Wilson interval; its effect across maps (the number its rule "
+    "compares with its threshold, one per map) with the share of maps on the claimed side; an "
+    "exact sign test over the maps of the effect lying beyond its threshold (maps as units); "
+    "and the smallest p-value a map's test can reach with the study's seeds. A claim is a "
+    "**model property** if it holds on at least 95% of the decided maps and the sign test is "
+    "significant, **rare** if it holds on at most 20% and the sign test is not, else "
+    "**map-dependent**; it is **unsettled** while the interval still reaches into a "
+    "neighbouring class or the two disagree, and **undecided** if no map decided it or the "
+    "seeds cannot reach α for its test. The last column names the family variable whose values "
+    "split the decided verdicts most (shown if the gap is 30 points or more). Every verdict and "
+    "effect is the claim's own rule, the one REPORT.md uses (apfcli/report/thesis/claims); "
+    "docs/robustness.md explains each part.")
+
+
+def power_text(summary: dict) -> str:
+    """One sentence: whether the study's seeds let every claim's test reach α."""
+    pw = summary.get("power") or {}
+    if not pw:
+        return ""
+    weak = [k for k, p in pw.items() if not p.get("decides", True)]
+    alpha = summary.get("alpha", ALPHA)
+    if not weak:
+        return f"With {summary['seeds']} seeds every claim's test can reach α = {alpha:g}.\n"
+    need = max(p.get("seeds_needed") or 1 for p in pw.values())
+    return (f"**With {summary['seeds']} seeds, {len(weak)} of {len(pw)} claims can never reach "
+            f"α = {alpha:g}** ({', '.join(f'`{k}`' for k in weak)}): they are undecided on every "
+            f"map; {need} seeds would let every claim decide.\n")
+
+
 def markdown(summary: dict, figures: Sequence[str]) -> str:
     """ROBUSTNESS.md."""
     s = summary
     out = [f"# How much of the thesis survives another map? Family {s['family']}\n",
-           header(s),
-           "A claim is a **model property** if it holds on at least 95% of the maps, **rare** if "
-           "on at most 20%, else **map-dependent**; the interval is the 95% Wilson score "
-           "interval of the fraction over maps (unclear verdicts count as not holding), and a "
-           "class is *unsettled* while that interval still reaches into another class. The last "
-           "column names the family variable whose values split the verdicts most (fraction "
-           "holding per value with enough maps; shown if the gap is 30 points or more). Every "
-           "verdict is the claim's own rule, the one REPORT.md uses "
-           "(apfcli/report/thesis/claims).\n",
+           header(s), power_text(s),
+           CLASSES_TEXT + "\n",
            table(s)]
     if s.get("fixed_map"):
         fm = s["fixed_map"]

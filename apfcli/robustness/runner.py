@@ -26,7 +26,8 @@ from ..learn.pool import PoolAgent, pool_width
 from ..measure import metrics as mt
 from ..run import Run, world_from_config
 from ..world.families import FamilyMap
-from .adapter import MemoryContext, job_of, judge
+from ..report.thesis.context import ThesisContext
+from .adapter import job_of, judge
 from .plan import Plan
 from .store import sealed
 
@@ -93,7 +94,7 @@ def judge_map(plan: Plan, index: int, runs: dict[int, Run]) -> dict[str, dict]:
     for pj in plan.jobs:
         jobs.setdefault(pj.preset, []).append(
             job_of(runs[pj.config], f"map{index}/{pj.preset}/{pj.num}", str(pj.num), pj.overrides))
-    ctx = MemoryContext(jobs, plan.thesis)
+    ctx = ThesisContext.from_jobs(jobs, plan.thesis)
     return {c["id"]: judge(ctx, c, plan.maps[index].marks) for c in plan.claims}
 
 

@@ -22,7 +22,7 @@ MAPS = "maps"  # DIR/maps/<index>.json
 SHARDS = "shards"  # a multirun's jobs (hydra.sweep.dir)
 # what a study (and Hydra's run of it) writes into DIR: anything else means DIR is not one
 OWN = {STUDY, MAPS, SHARDS, ".hydra", "robustness.json", "ROBUSTNESS.md", "gallery.png",
-       "statistics.png"}
+       "forest.png", "statistics.png"}  # statistics.png: what studies before the forest plot drew
 VERDICTS = ("holds", "does not hold", "unclear", "not run")
 
 

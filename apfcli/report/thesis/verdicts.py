@@ -12,7 +12,7 @@ from typing import Any, Sequence
 
 from ..jobs import swept_keys
 from ..render import md_table, write_text
-from .claims import on_thesis_numbers
+from .claims import DESIGNS, on_thesis_numbers
 from .context import ALPHA, BASES, PRESETS, ThesisContext, Verdict, fp, pe
 from .qspread import VARIANTS, variant_label
 from .series import same_runs
@@ -33,6 +33,8 @@ def claim_record(c: dict[str, Any], v: Verdict, thesis: dict[str, Any] | None = 
             "verdict": v.verdict, "basis": v.basis, "basis_why": v.basis_why or None,
             "effect": clean(v.effect), "threshold": clean(v.threshold),
             "direction": v.direction or None,
+            "effect_ci": [clean(x) for x in v.effect_ci] if v.effect_ci else None,
+            "effect_is": v.effect_is or None, "test_kinds": list(DESIGNS.get(c["id"], ())),
             "on_thesis_numbers": th[0], "on_thesis_numbers_read": th[1] or None,
             "params": c.get("params") or None}
 
@@ -110,6 +112,7 @@ def claims_md(ctx: ThesisContext, claims: Sequence[tuple[dict, Verdict]]) -> str
                   + (f"   Rule: {v.rule}.  \n" if v.rule else "")
                   + (f"   Test: {v.statistic}, {pe(v.p_value)}.  \n" if v.p_value is not None
                      else "")
+                  + (f"   Effect: {effect_text(v)}.  \n" if v.effect is not None else "")
                   + (f"   Basis: {BASIS_WORDS[v.basis]}" + (f": {v.basis_why}" if v.basis_why else "")
                      + ".  \n" if v.verdict in ("holds", "does not hold") else "")
                   + (f"   On the thesis' own numbers: {th[i - 1][0]} ({th[i - 1][1]}).  \n"
@@ -131,6 +134,15 @@ def claims_md(ctx: ThesisContext, claims: Sequence[tuple[dict, Verdict]]) -> str
     md.append(disagreements_md(ctx.thesis))
     md.append(not_testable_md(ctx.thesis))
     return "\n".join(md)
+
+
+def effect_text(v: Verdict) -> str:
+    """`0.75 [0.4, 1] (what it is), claimed above 0`."""
+    ci = (f" [{v.effect_ci[0]:.3g}, {v.effect_ci[1]:.3g}]" if v.effect_ci
+          and None not in v.effect_ci else "")
+    what = f" ({v.effect_is})" if v.effect_is else ""
+    thr = f", claimed {v.direction} {v.threshold:.3g}" if v.threshold is not None else ""
+    return f"{v.effect:.3g}{ci}{what}{thr}"
 
 
 def disagreements_md(thesis: dict[str, Any]) -> str:

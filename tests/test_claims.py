@@ -12,9 +12,9 @@ import pytest
 
 from apfcli.measure.stats import aggregate
 from apfcli.report.jobs import Job, flatten
-from apfcli.report.thesis.claims import CLAIMS, evaluate_claims
+from apfcli.report.thesis.claims import CLAIMS, DESIGNS, evaluate_claims
 from apfcli.report.thesis.claims.kappa import distinct_kappa_jobs
-from apfcli.report.thesis.context import ThesisContext, load_thesis
+from apfcli.report.thesis.context import DIRECTIONS, ThesisContext, beyond, load_thesis
 from apfcli.report.thesis.verdicts import write_claims_json
 
 E = 2000  # episodes of a planted run
@@ -319,6 +319,25 @@ def test_rule_holds_where_the_claim_is_true_and_fails_where_it_is_false(claim_id
     assert v.verdict == "does not hold", (v.numbers, v.note)
     if v.tests:  # a test decided it: its p-value is stated
         assert all(t["p_value"] is None or 0 < t["p_value"] <= 1 for t in v.tests)
+
+
+KIND_OF_TEST = {"sign-flip": "sign-flip", "Mann–Whitney": "mann-whitney", "permutation": "spearman"}
+
+
+@pytest.mark.parametrize("claim_id", sorted(WORLDS))
+def test_a_claims_verdict_follows_from_its_numbers(claim_id):
+    """Both planted worlds: the rule states a finite effect, its threshold and direction; it
+    holds where the effect is on the claimed side and not where it is not; the tests it ran
+    are of the kinds it declares (what a study's power is computed from)."""
+    for world, holds in zip(WORLDS[claim_id], (True, False)):
+        v = CLAIMS[claim_id](world, CLAIM[claim_id])
+        assert v.effect is not None and np.isfinite(v.effect) and v.threshold is not None, v.numbers
+        assert v.direction in DIRECTIONS
+        assert beyond(v.effect, v.threshold, v.direction) is holds, (v.effect, v.threshold, v.direction)
+        if v.effect_ci:
+            assert v.effect_ci[0] - 1e-9 <= v.effect <= v.effect_ci[1] + 1e-9
+        ran = {kind for t in v.tests for name, kind in KIND_OF_TEST.items() if name in t["test"]}
+        assert ran <= set(DESIGNS[claim_id]), (ran, DESIGNS[claim_id])
 
 
 def test_a_large_loss_is_not_a_marginal_improvement():

@@ -410,7 +410,9 @@ def preflight(argv: list[str]) -> None:
         # the whole plan and DIR's state now, while nothing is written: Hydra writes
         # DIR/.hydra (a multirun DIR/shards) before the study's own code runs
         out = Path(str(cfg.out))
-        inspect_out(out, plan_of(cfg), bool(cfg.resume), multirun)
+        plan = plan_of(cfg)
+        power.check(power.power_of(plan.claims, int(cfg.seeds)), int(cfg.seeds))  # its warning: study()
+        inspect_out(out, plan, bool(cfg.resume), multirun)
         make_out(out)
     except ConfigError as e:
         fail(str(e))

@@ -105,7 +105,8 @@ def forest(path: Path, summary: dict) -> Path:
             ax.plot(xs, [p[2] for p in pts], color="k", ls="--", lw=0.8)
         ax.set_xlabel("maps, sorted by effect", fontsize=6.5)
         ax.set_ylabel(f"effect ({e['direction']} the dashed line)", fontsize=6)
-    legend = [Patch(color=COLOURS[v], label=v) for v in ("holds", "does not hold", "unclear")]
+    legend = [Patch(color=COLOURS[v], label="undecided" if v == "unclear" else v)
+              for v in ("holds", "does not hold", "unclear")]
     fig.legend(handles=legend, loc="lower right", ncol=3, fontsize=7, frameon=False)
     fig.suptitle(f"family {summary['family']}: each claim's effect on {summary['maps_done']} maps "
                  "(bars: the map's 95% interval; dashed: the rule's threshold)", fontsize=9)

@@ -27,8 +27,8 @@ REPORT_BLOCK = "apf-robustness"
 
 
 def studies(dirs: Sequence[Path]) -> list[tuple[Path, dict]]:
-    """(dir, robustness.json) of every study among dirs; a missing one is skipped with a
-    warning. Each is checked before a page is built on it: its study.json and every map
+    """(dir, summary) of every study among dirs, summarised from its map files by this code
+    (with robustness.json's run times); a missing one is skipped with a warning. Each is checked before a page is built on it: its study.json and every map
     file (apfcli/robustness/store.py), and the maps and verdicts it summarises must be
     those files' (ConfigError naming the file)."""
     from .store import checked_maps, read_study
@@ -56,7 +56,9 @@ def studies(dirs: Sequence[Path]) -> list[tuple[Path, dict]]:
                 ] != [{k: m[k] for k in keys} for m in want["maps"]]:
             raise ConfigError(f"{f}: does not match the study's maps/ (edited, or left by an "
                               "older run); rerun apf-robustness with resume=true to rewrite it")
-        out.append((d, stored))
+        # the page shows the claims summarised by this code from the maps' own verdicts and
+        # effects (a robustness.json of an older apf may summarise them otherwise)
+        out.append((d, {**want, **{k: stored[k] for k in ("wall_time_s", "map_wall_s") if k in stored}}))
     return out
 
 

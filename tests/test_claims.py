@@ -340,6 +340,21 @@ def test_a_claims_verdict_follows_from_its_numbers(claim_id):
         assert ran <= set(DESIGNS[claim_id]), (ran, DESIGNS[claim_id])
 
 
+def test_a_threshold_is_the_claims_data_and_its_sentence_says_it():
+    """The thresholds live in data.yaml's params: another value changes the comparison, the
+    verdict and the rule's sentence alike."""
+    cid = "setup3_path_through_gap"
+    good = WORLDS[cid][0]
+    v = CLAIMS[cid](good, CLAIM[cid])
+    assert (v.verdict, v.threshold) == ("holds", 0.5) and "more than half" in v.rule
+    strict = {**CLAIM[cid], "params": {**CLAIM[cid]["params"], "share": 1.0}}
+    v = CLAIMS[cid](good, strict)
+    assert v.threshold == 1.0 and "more than 100%" in v.rule and v.verdict != "holds"
+    cid = "setup2_converges"
+    v = CLAIMS[cid](WORLDS[cid][0], {**CLAIM[cid], "params": {**CLAIM[cid]["params"], "converged": 0.001}})
+    assert v.threshold == 0.001 and "at most 0.001 × its peak" in v.rule and v.verdict != "holds"
+
+
 def test_a_large_loss_is_not_a_marginal_improvement():
     c = T71(episodes={"L3c": {"reward": series(-1300, -3000)}})  # a loss, not a gain
     v = CLAIMS["level3c_reward_marginal"](c, CLAIM["level3c_reward_marginal"])

@@ -86,9 +86,8 @@ def with_effect(v: "Verdict", effect: Any, threshold: Any, direction: str, ci: A
     return v
 
 
-EFFECT_OF_TESTS = ("the smallest effect of its comparisons, each on a scale from −1 to 1 with 0 "
-                   "for no difference (Cliff's δ between runs, the sign balance of paired "
-                   "differences within runs, Spearman's ρ for a trend; docs/robustness.md)")
+EFFECT_OF_TESTS = ("the weakest comparison's effect, −1 to 1 (Cliff's δ between runs, the sign "
+                   "balance of paired seeds, Spearman's ρ for a trend)")
 
 
 def effect_from_tests(v: "Verdict") -> "Verdict":

@@ -82,7 +82,8 @@ table7_2:
 # rule registered with @claim(id) in apfcli/report/thesis/claims/ that turns the runs into a
 # verdict; `experiment` is the preset whose runs it reads (a rule may read others beside it);
 # `quote` is the thesis' sentence, verbatim; `params` are values the rule reads (map places,
-# the κ of a figure); `known_cause` is printed with a "does not hold".
+# the κ of a figure, and the thresholds the rule compares the claim's effect with, whose
+# values its sentence states); `known_cause` is printed with a "does not hold".
 claims:
   # --- §7.2, levels 1 and 4 (Figs. 7.5-7.8, Table 7.1)
   - id: kappa_above_30_is_level4
@@ -125,6 +126,7 @@ claims:
     section: "§7.2 (Fig. 7.7; paper §IV.A)"
     claim: "Level 4 reaches the goal consistently throughout the last 1000 episodes."
     quote: "ignoring the potential field in Level 4 shows behaviour where, for about the final 1000 episodes, the agent consistently reaches the goal"
+    params: {at_least: 0.9, fails_below: 0.5}  # "consistently": the lower end of the interval at least 0.9
   - id: goal_rate_rises_with_kappa
     experiment: kappa_tradeoff
     section: "§7.2 (Figs. 7.5-7.7)"
@@ -190,6 +192,7 @@ claims:
     section: "§7.2 (Figs. 7.5-7.7)"
     claim: "For κ = 0, κ = 15 and level 4, d1 falls towards zero by the end of the run."
     quote: "Towards the end, as this norm approaches zero, it can be said that, for the majority of states, the agent has picked the actions that it has decided are most favourable."
+    params: {converged: 0.1}  # d1 converged: its end at most a tenth of its peak
   - id: d1_spike_except_kappa0
     experiment: table7_1
     section: "§7.2 (Figs. 7.5-7.7; paper §IV.A)"
@@ -229,6 +232,7 @@ claims:
     section: "§7.2 (Fig. 7.9)"
     claim: "Level 3b's d1 converges as level 1's and level 4's do."
     quote: "Convergence shows similar behaviour to that of Level 1 and 4, as discussed previously."
+    params: {converged: 0.1}
   - id: kappa15_fewer_collisions_than_3b
     experiment: table7_1
     section: "§7.2 (Table 7.1)"
@@ -288,7 +292,7 @@ claims:
     section: "ch. 8, Setup 2 (Fig. 8.2; paper §IV.C, Fig. 19)"
     claim: "On setup 2 the κ = 12 greedy path is repulsed equally by both walls: it keeps to the corridor's middle row."
     quote: "This is expected since the agent gets equally repulsed from both sets of obstacles as it searches for a way out of the ‘corridor’."
-    params: {kappa: 12, corridor: [1, 5, 8, 7], middle: 6}  # x0, y0, x1, y1 of conf/setup/2.yaml's corridor
+    params: {kappa: 12, corridor: [1, 5, 8, 7], middle: 6, share: 0.5, fails_at_most: 0.25}  # x0, y0, x1, y1 of conf/setup/2.yaml's corridor
     basis: map
     basis_why: "setup 2's map is built so that the two walls' fields merge in the corridor's middle row and P_act = 0 there (docs/model.md §1.4): a path on that row is never pushed off it"
   - id: setup2_kappa2_never_reaches_goal
@@ -296,50 +300,50 @@ claims:
     section: "ch. 8, Setup 2 (Fig. 8.3)"
     claim: "On setup 2, level 1 with κ = 2 never reaches the goal: the field keeps the agent in the corridor."
     quote: "If this κ value is set very low, such as 2, the potential field strength is too strong and the agent displays behaviour as in Fig. 8.3 where the potential field prohibits it from reaching the goal."
-    params: {kappa: 2}
+    params: {kappa: 2, late_below: 0.05, fails_above: 0.5}
   - id: setup2_kappa20_bounces_then_recovers
     experiment: setup2
     section: "ch. 8, Setup 2 (Fig. 8.4)"
     claim: "On setup 2 the κ = 20 greedy path bounces between the walls, then recovers and reaches the goal."
     quote: "Here, the agent is less repulsed by the obstacles and starts to display a sort of ‘bouncing’ action. This is where it gets repelled by one set of obstacles, only to get repelled back by the other, thereby resulting in an undesirable back and forth action. However, this is avoided by carefully tuning the potential field values and in this case, the agent recovers very quickly midway through the ‘corridor’."
-    params: {kappa: 20, corridor: [1, 5, 8, 7]}
+    params: {kappa: 20, corridor: [1, 5, 8, 7], share: 0.5, fails_at_most: 0.25}
   - id: setup2_converges
     experiment: setup2
     section: "ch. 8, Setup 2 (Fig. 8.5)"
     claim: "On setup 2, level 1 with κ = 12 converges: d1 falls towards 0."
     quote: "Furthermore, following the norm as detailed previously, favourable convergence behaviour can be seen in Fig. 8.5"
-    params: {kappa: 12}
+    params: {kappa: 12, converged: 0.1}
   - id: setup2_kappa12_reaches_goal
     experiment: setup2
     section: "ch. 8, Setup 2 (Figs. 8.2, 8.6)"
     claim: "On setup 2, level 1 with κ = 12 reaches the goal consistently by the end of the run."
     quote: "indicates that, over time, the agent does indeed adapt and reach the goal consistently, despite the setup"
-    params: {kappa: 12}
+    params: {kappa: 12, at_least: 0.8, fails_below: 0.5, fails_share: 0.5}
   - id: setup3_not_shortest_path
     experiment: setup3
     section: "ch. 8, Setup 3 (Fig. 8.7; paper §IV.C, Fig. 20)"
     claim: "On setup 3 the κ = 14 greedy path reaches the goal, but not by the best path."
     quote: "As can be seen from the trace, the agent has not totally optimised its behaviour and does not take the shortest path to the goal."
-    params: {kappa: 14}
+    params: {kappa: 14, share: 0.5}
   - id: setup3_path_through_gap
     experiment: setup3
     section: "ch. 8, Setup 3 (Fig. 8.7; paper §IV.C, Fig. 20)"
     claim: "On setup 3 with κ = 14, the conditioned (greedy) path reaches the goal through the gap, despite its high potential."
     quote: "However, it has identified that it is more beneficial to go through the gap, despite it having a relatively high negative potential due to interference from both obstacle clusters."
-    params: {kappa: 14, gap: [6, 4]}  # the gap: row 4 of conf/setup/3.yaml, ".####.####.", column 6
+    params: {kappa: 14, gap: [6, 4], share: 0.5, fails_at_most: 0.25}  # the gap: row 4 of conf/setup/3.yaml, ".####.####.", column 6
   - id: setup3_higher_kappa_other_path
     experiment: setup3
     section: "ch. 8, Setup 3 (Fig. 8.9)"
     claim: "On setup 3 a higher κ (here 18, where the field still acts) decides differently, taking another route that is equally effective (still reaches the goal)."
     quote: "Fig. 8.9 shows the path taken by an agent in the same environment, but with a higher κ value. Here, it can be seen that the decision taken is different but equally effective."
     # κ = 18: below setup 3's largest |P_act| (21), so the field still acts; κ = 25 is level 4
-    params: {kappa_low: 14, kappa: 18, gap: [6, 4]}
+    params: {kappa_low: 14, kappa: 18, gap: [6, 4], share: 0.5}
   - id: setup3_converges
     experiment: setup3
     section: "ch. 8, Setup 3 (Figs. 8.10-8.11)"
     claim: "On setup 3, level 1 with κ = 14 converges and reaches the goal consistently."
     quote: "Convergence and goal reaching behaviour can also be seen in Figs. 8.10 and 8.11 and are similarly favourable."
-    params: {kappa: 14}
+    params: {kappa: 14, converged: 0.1, at_least: 0.8, fails_below: 0.5}
   - id: setup2_collision_speeds_fall
     experiment: setup2
     section: "ch. 8 (closing paragraph of Setup 3, on both setups; paper §IV.C)"

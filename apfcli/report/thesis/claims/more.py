@@ -19,7 +19,7 @@ from ..series import NO_DATA, episode_series
 from .kappa import distinct_kappa_jobs, same_text
 from ..effects import COUNT, IDENTITY, INTERVAL, MANN_WHITNEY, SIGN_FLIP, SPEARMAN
 from .registry import CLAIMS, claim
-from .setups import CONVERGE_EFFECT, CONVERGED, CONVERGE_RULE, _converges, convergence_effect
+from .setups import CONVERGE_EFFECT, CONVERGED, _converges, converge_rule, convergence_effect
 
 LEVEL1 = ("L1_kappa0", "L1_kappa15")
 
@@ -210,18 +210,19 @@ def rule_d1_zero(ctx: ThesisContext, c) -> Verdict:
     keys = ("L1_kappa0", "L1_kappa15", "L4")
     if not all(rows.get(k) for k in keys):
         return NOT_RUN
-    parts = {k: _converges(rows[k]) for k in keys}
+    bar = float(_p(c, "converged", CONVERGED))
+    parts = {k: _converges(rows[k], bar) for k in keys}
     vs = [p[0] for p in parts.values()]
     v = three_way(all(x == "holds" for x in vs), "does not hold" in vs)
     eff = {k: convergence_effect(rows[k]) for k in keys}
     worst = max((k for k in keys if eff[k][0] is not None), key=lambda k: eff[k][0], default=None)
-    return with_effect(Verdict(v, f"for each of κ = 0, κ = 15 and level 4: {CONVERGE_RULE}; the claim holds "
+    return with_effect(Verdict(v, f"for each of κ = 0, κ = 15 and level 4: {converge_rule(bar)}; the claim holds "
                    "if all three hold, does not hold if one does not; else unclear",
                    "; ".join(f"{label71(ctx, k)}: {p[0]}, {p[1]}" for k, p in parts.items()),
                    "" if v == "holds" else ", ".join(f"{label71(ctx, k)} {p[0]}"
                                                      for k, p in parts.items() if p[0] != "holds"),
                    statistic="; ".join(f"{label71(ctx, k)}: {p[2]}" for k, p in parts.items())),
-        eff[worst][0] if worst else None, CONVERGED, "at most", eff[worst][1] if worst else None,
+        eff[worst][0] if worst else None, bar, "at most", eff[worst][1] if worst else None,
         f"{CONVERGE_EFFECT}, of the row furthest from 0" + (f" ({label71(ctx, worst)})" if worst else ""))
 
 
@@ -231,11 +232,12 @@ def rule_3b_converges(ctx: ThesisContext, c) -> Verdict:
     j = ctx.t71().get("L3b")
     if j is None:
         return NOT_RUN
-    v, nums, stat = _converges(j)
+    bar = float(_p(c, "converged", CONVERGED))
+    v, nums, stat = _converges(j, bar)
     e, ci = convergence_effect(j)
-    return with_effect(Verdict(v, f"the rule of level 1 and 4 (d1_approaches_zero): {CONVERGE_RULE}; else "
-                               "unclear", nums, "" if v == "holds" else "3b's d1 has not fallen to a tenth "
-                               "of its peak", statistic=stat), e, CONVERGED, "at most", ci, CONVERGE_EFFECT)
+    return with_effect(Verdict(v, f"the rule of level 1 and 4 (d1_approaches_zero): {converge_rule(bar)}; "
+                               "else unclear", nums, "" if v == "holds" else f"3b's d1 has not fallen to "
+                               f"{bar:g} of its peak", statistic=stat), e, bar, "at most", ci, CONVERGE_EFFECT)
 
 
 @claim("apf_improves_safety", tests=(MANN_WHITNEY,))

@@ -31,6 +31,15 @@ def _kappa_traces(ctx: ThesisContext, preset: str, c, default: float):
     return k, j, tr, sum(bool(t.get("reaches_goal")) for t in tr)
 
 
+def _p(c, key: str, default: float) -> float:
+    """A threshold of the claim's data.yaml params (the default: the value the rule had)."""
+    return float((c.get("params") or {}).get(key, default))
+
+
+def _pct(x: float) -> str:
+    return "half" if x == 0.5 else "a quarter" if x == 0.25 else f"{x:.0%}"
+
+
 def _in_box(cell: Sequence[int], box: Sequence[int]) -> bool:
     x0, y0, x1, y1 = box
     return x0 <= cell[0] <= x1 and y0 <= cell[1] <= y1
@@ -58,19 +67,20 @@ def rule_setup2_k2(ctx: ThesisContext, c) -> Verdict:
     k, j, tr, reach = found
     last = j.metric("goal_rate_last500")
     per_last = [v for v in last.get("per_seed") or [] if v is not None]
-    never_late = all(v < 0.05 for v in per_last)
+    late, most = _p(c, "late_below", 0.05), _p(c, "fails_above", 0.5)
+    never_late = all(v < late for v in per_last)
     nums = (f"greedy path reaches G for {reach}/{len(tr)} seeds; goal rate last 500 {fci(last)} "
             f"(max over seeds {max(per_last) if per_last else float('nan'):.3g}); whole run "
             f"{fci(j.metric('goal_rate'))}; seeds that ever reached G: "
             f"{sum(1 for v in j.metric('goal_rate')['per_seed'] if v)}/{len(tr)}")
     worst = max(per_last) if per_last else None
-    return with_effect(Verdict(three_way(reach == 0 and never_late, reach * 2 > len(tr)),
+    return with_effect(Verdict(three_way(reach == 0 and never_late, reach > most * len(tr)),
                    f"κ = {k:g}: holds if no seed's final greedy path reaches G and every seed's "
-                   "goal rate over the last 500 episodes is below 5%; does not hold if the greedy "
-                   "path reaches G for more than half the seeds; else unclear", nums,
+                   f"goal rate over the last 500 episodes is below {late:.0%}; does not hold if the "
+                   f"greedy path reaches G for more than {_pct(most)} of the seeds; else unclear", nums,
                    statistic=f"greedy paths reaching G: {reach}/{len(tr)}; largest goal rate of a "
                    f"seed over the last 500 episodes: {max(per_last) if per_last else float('nan'):.3g}"),
-        worst, 0.05, "below", None, "the largest goal rate of a seed over the last 500 episodes")
+        worst, late, "below", None, "the largest goal rate of a seed over the last 500 episodes")
 
 
 @claim("setup2_kappa12_reaches_goal", tests=(COUNT,))
@@ -81,17 +91,18 @@ def rule_setup2_k12(ctx: ThesisContext, c) -> Verdict:
         return NOT_RUN
     k, j, tr, reach = found
     last = j.metric("goal_rate_last500")
-    ok = reach == len(tr) and (last["mean"] or 0) >= 0.8
-    bad = (last["mean"] or 0) < 0.5 or reach * 2 < len(tr)
+    bar, low, few = _p(c, "at_least", 0.8), _p(c, "fails_below", 0.5), _p(c, "fails_share", 0.5)
+    ok = reach == len(tr) and (last["mean"] or 0) >= bar
+    bad = (last["mean"] or 0) < low or reach < few * len(tr)
     return with_effect(Verdict(three_way(ok, bad), f"κ = {k:g}: holds if every seed's final greedy path reaches G "
-                   "and the mean goal rate over the last 500 episodes is at least 0.8; does not "
-                   "hold if that rate is below 0.5 or fewer than half the greedy paths reach G; "
-                   "else unclear",
+                   f"and the mean goal rate over the last 500 episodes is at least {bar:g}; does not "
+                   f"hold if that rate is below {low:g} or fewer than {_pct(few)} of the greedy "
+                   "paths reach G; else unclear",
                    f"greedy path reaches G for {reach}/{len(tr)} seeds; goal rate last 500 "
                    f"{fci(last)}; first goal at episode {fci(j.metric('first_goal_episode'))}",
                    statistic=f"greedy paths reaching G: {reach}/{len(tr)}; mean goal rate over the "
                    f"last 500 episodes: {last['mean'] or 0:.3g}"),
-        last["mean"] or 0.0, 0.8, "at least", last.get("ci95"), "mean goal rate over the last 500 "
+        last["mean"] or 0.0, bar, "at least", last.get("ci95"), "mean goal rate over the last 500 "
         "episodes")
 
 
@@ -108,16 +119,17 @@ def rule_setup2_middle(ctx: ThesisContext, c) -> Verdict:
     mid = sum(keeps_to_row(t, box, row) for t in tr)
     n = len(tr)
     bounce = [reversals(t, box) for t in tr]
-    v = three_way(mid * 2 > n, mid * 4 <= n)
+    share, fail = _p(c, "share", 0.5), _p(c, "fails_at_most", 0.25)
+    v = three_way(mid > share * n, mid <= fail * n)
     return with_effect(Verdict(v, f"κ = {k:g}; the corridor is x = {box[0]}–{box[2]}, y = {box[1]}–{box[3]}; "
-                   f"holds if more than half of the greedy paths keep to its middle row y = {row} "
-                   "(where the two walls' pushes cancel) for every cell inside it; does not hold "
-                   "if at most a quarter do; else unclear",
+                   f"holds if more than {_pct(share)} of the greedy paths keep to its middle row y = "
+                   f"{row} (where the two walls' pushes cancel) for every cell inside it; does not "
+                   f"hold if at most {_pct(fail)} do; else unclear",
                    f"{mid}/{n} greedy paths keep to row {row} inside the corridor; vertical "
                    f"reversals inside it per seed: {', '.join(map(str, bounce))}; {reach}/{n} "
                    "reach G", "" if v == "holds" else f"only {mid}/{n} keep to the middle row",
                    statistic=f"greedy paths keeping to row {row} inside the corridor: {mid}/{n}"),
-        mid / n if n else None, 0.5, "above", _share_ci(mid, n), f"share of greedy paths keeping "
+        mid / n if n else None, share, "above", _share_ci(mid, n), f"share of greedy paths keeping "
         f"to row {row} inside the corridor")
 
 
@@ -131,20 +143,22 @@ def rule_setup2_bounce(ctx: ThesisContext, c) -> Verdict:
     box = (c.get("params") or {}).get("corridor", [1, 5, 8, 7])
     rev = [reversals(t, box) for t in tr]
     n = len(tr)
+    share, fail = _p(c, "share", 0.5), _p(c, "fails_at_most", 0.25)
     both = sum(r >= 2 and bool(t.get("reaches_goal")) for r, t in zip(rev, tr))
     bounced = sum(r >= 2 for r in rev)
-    v = three_way(both * 2 > n, bounced * 4 <= n or reach * 2 <= n)
+    v = three_way(both > share * n, bounced <= fail * n or reach <= share * n)
     return with_effect(Verdict(v, f"κ = {k:g}; a bounce is a greedy path whose vertical direction reverses "
                    f"at least twice inside the corridor (x = {box[0]}–{box[2]}, y = "
                    f"{box[1]}–{box[3]}): pushed off one wall onto the other and back; holds if more "
-                   "than half of the greedy paths bounce and still reach G (\"recovers\"); does "
-                   "not hold if at most a quarter bounce or at most half reach G; else unclear",
+                   f"than {_pct(share)} of the greedy paths bounce and still reach G (\"recovers\"); "
+                   f"does not hold if at most {_pct(fail)} bounce or at most {_pct(share)} reach G; "
+                   "else unclear",
                    f"vertical reversals inside the corridor per seed: {', '.join(map(str, rev))}; "
                    f"{bounced}/{n} bounce, {reach}/{n} reach G, {both}/{n} both; interventions "
                    f"per episode {fci(j.metric('interventions_per_episode'))}",
                    "" if v == "holds" else f"{bounced}/{n} greedy paths bounce",
                    statistic=f"greedy paths that bounce and reach G: {both}/{n} (bounce: {bounced}/{n})"),
-        both / n if n else None, 0.5, "above", _share_ci(both, n), "share of greedy paths that "
+        both / n if n else None, share, "above", _share_ci(both, n), "share of greedy paths that "
         "bounce and reach G")
 
 
@@ -162,7 +176,7 @@ def convergence_effect(j):
     return m["mean"], m["ci95"]
 
 
-def _converges(j) -> tuple[str, str, str]:
+def _converges(j, bar: float = CONVERGED) -> tuple[str, str, str]:
     """d1's convergence of a job: (verdict part, numbers, the statistic it rests on)."""
     r = d1_end_ratio(j)
     if r is None:
@@ -170,16 +184,20 @@ def _converges(j) -> tuple[str, str, str]:
     m = seed_series_metric(r)
     hi = (m["ci95"] or [None, None])[1]
     hi = m["mean"] if hi is None else hi
-    return (three_way(hi <= CONVERGED, m["mean"] > 0.5),
+    return (three_way(hi <= bar, m["mean"] > 0.5),
             f"d1's last 3 values over its peak {fci(m)} (per seed "
             + ", ".join(f"{x:.3f}" for x in r) + ")",
             f"upper end of the 95% interval of d1's last 3 values over its peak = {hi:.3g}")
 
 
 CONVERGE_EFFECT = "mean over seeds of d1's last 3 values over its peak"
-CONVERGE_RULE = (f"d1 has converged if the mean of its last 3 values is at most {CONVERGED:g} × "
-                 f"its peak: holds if the upper end of the 95% interval of that ratio over the "
-                 f"seeds is at most {CONVERGED:g}; does not hold if its mean is above 0.5")
+
+
+def converge_rule(bar: float = CONVERGED) -> str:
+    """The convergence rule's sentence at the threshold `bar` (data.yaml `converged`)."""
+    return (f"d1 has converged if the mean of its last 3 values is at most {bar:g} × its peak: "
+            f"holds if the upper end of the 95% interval of that ratio over the seeds is at most "
+            f"{bar:g}; does not hold if its mean is above 0.5")
 
 
 @claim("setup2_converges", tests=(INTERVAL,))
@@ -189,11 +207,12 @@ def rule_setup2_converges(ctx: ThesisContext, c) -> Verdict:
     if found is None:
         return NOT_RUN
     k, j, _, _ = found
-    v, nums, stat = _converges(j)
+    bar = _p(c, "converged", CONVERGED)
+    v, nums, stat = _converges(j, bar)
     e, ci = convergence_effect(j)
-    return with_effect(Verdict(v, f"κ = {k:g}; {CONVERGE_RULE}; else unclear", nums,
-                               "" if v == "holds" else "d1 has not fallen to a tenth of its peak",
-                               statistic=stat), e, CONVERGED, "at most", ci, CONVERGE_EFFECT)
+    return with_effect(Verdict(v, f"κ = {k:g}; {converge_rule(bar)}; else unclear", nums,
+                               "" if v == "holds" else f"d1 has not fallen to {bar:g} of its peak",
+                               statistic=stat), e, bar, "at most", ci, CONVERGE_EFFECT)
 
 
 @claim("setup3_converges", tests=(INTERVAL,))
@@ -203,22 +222,25 @@ def rule_setup3_converges(ctx: ThesisContext, c) -> Verdict:
     if found is None:
         return NOT_RUN
     k, j, tr, reach = found
-    vd, nums, stat = _converges(j)
+    bar, goal, low = _p(c, "converged", CONVERGED), _p(c, "at_least", 0.8), _p(c, "fails_below", 0.5)
+    vd, nums, stat = _converges(j, bar)
     last = j.metric("goal_rate_last500")
-    vg = three_way((last["mean"] or 0) >= 0.8, (last["mean"] or 0) < 0.5)
+    vg = three_way((last["mean"] or 0) >= goal, (last["mean"] or 0) < low)
     v = three_way(vd == vg == "holds", "does not hold" in (vd, vg))
-    e, _ = convergence_effect(j)
-    both = None if e is None else min(10.0, (last["mean"] or 0) / 0.8, CONVERGED / max(e, 1e-9))
-    return with_effect(Verdict(v, f"κ = {k:g}; convergence: {CONVERGE_RULE}; goal reaching: holds if the "
-                   "mean goal rate over the last 500 episodes is at least 0.8, does not hold if "
-                   "below 0.5; the claim holds if both hold, does not hold if either does not; "
-                   "else unclear",
+    e, ci = convergence_effect(j)
+    hi = ci[1] if ci and ci[1] is not None else e
+    both = None if hi is None else min(10.0, (last["mean"] or 0) / goal, bar / max(hi, 1e-9))
+    return with_effect(Verdict(v, f"κ = {k:g}; convergence: {converge_rule(bar)}; goal reaching: holds "
+                   f"if the mean goal rate over the last 500 episodes is at least {goal:g}, does not "
+                   f"hold if below {low:g}; the claim holds if both hold, does not hold if either "
+                   "does not; else unclear",
                    f"{nums}; goal rate last 500 {fci(last)}; {reach}/{len(tr)} greedy paths reach G",
                    "" if v == "holds" else f"convergence: {vd}; goal reaching: {vg}",
                    statistic=f"{stat}; mean goal rate over the last 500 episodes: "
                    f"{last['mean'] or 0:.3g}"),
         both, 1.0, "at least", None, "the weaker of the two parts as a share of its bound: mean "
-        f"late goal rate over 0.8, and {CONVERGED:g} over d1's mean end ratio (capped at 10)")
+        f"late goal rate over {goal:g}, and {bar:g} over the upper end of the interval of d1's end "
+        "ratio (capped at 10)")
 
 
 def _speeds_fall(ctx: ThesisContext, preset: str, c, default: float) -> Verdict:
@@ -301,11 +323,12 @@ def rule_setup3_gap(ctx: ThesisContext, c) -> Verdict:
     nums = (f"κ = {k:g}: {via}/{len(tr)} seeds' greedy paths reach G through the gap cell "
             f"({gap[0]}, {gap[1]}){'' if free else ' (NOT a free cell of this map!)'}; "
             f"{reach}/{len(tr)} reach G at all; goal rate last 500 {fci(j.metric('goal_rate_last500'))}")
-    return with_effect(Verdict(three_way(via * 2 > len(tr), via * 4 <= len(tr)),
-                   "holds if more than half of the seeds' final greedy paths visit the gap cell "
-                   "and reach G; does not hold if at most a quarter do; else unclear", nums,
+    share, fail = _p(c, "share", 0.5), _p(c, "fails_at_most", 0.25)
+    return with_effect(Verdict(three_way(via > share * len(tr), via <= fail * len(tr)),
+                   f"holds if more than {_pct(share)} of the seeds' final greedy paths visit the gap "
+                   f"cell and reach G; does not hold if at most {_pct(fail)} do; else unclear", nums,
                    statistic=f"greedy paths reaching G through the gap: {via}/{len(tr)}"),
-        via / len(tr) if tr else None, 0.5, "above", _share_ci(via, len(tr)), "share of greedy "
+        via / len(tr) if tr else None, share, "above", _share_ci(via, len(tr)), "share of greedy "
         "paths reaching G through the gap")
 
 
@@ -330,7 +353,8 @@ def rule_setup3_other(ctx: ThesisContext, c) -> Verdict:
     def moves(tr):
         return float(np.mean([t.get("moves", 0) for t in tr])) if tr else float("nan")
 
-    v = three_way(acts > 0 and reach * 2 > n and other_route * 2 > n, reach * 2 <= n)
+    share = _p(c, "share", 0.5)
+    v = three_way(acts > 0 and reach > share * n and other_route > share * n, reach <= share * n)
     note = ""
     if acts <= 0:
         note = (f"κ = {k_hi:g} never intervenes (0 interventions per episode): it is level 4, "
@@ -345,9 +369,9 @@ def rule_setup3_other(ctx: ThesisContext, c) -> Verdict:
     return with_effect(Verdict(v, f"κ = {k_hi:g} must still intervene (interventions per episode > 0: a κ above "
                    "every |P_act| of the map would be level 4); the decision is the route, how a "
                    f"greedy path crosses the barrier row: through the gap ({gap[0]}, {gap[1]}), "
-                   "around it, or not at all; holds if more than half of the greedy paths reach G "
-                   f"and more than half take another route than the same seed at κ = {k_lo:g}; "
-                   "does not hold if at most half reach G; else unclear",
+                   f"around it, or not at all; holds if more than {_pct(share)} of the greedy "
+                   f"paths reach G and more than {_pct(share)} take another route than the same "
+                   f"seed at κ = {k_lo:g}; does not hold if at most {_pct(share)} reach G; else unclear",
                    f"κ = {k_hi:g}: interventions per episode "
                    f"{fci(b.metric('interventions_per_episode'))}; {reach}/{n} greedy paths reach G; "
                    f"other cells than at κ = {k_lo:g}: {other_cells}/{n}, another route: "
@@ -357,7 +381,7 @@ def rule_setup3_other(ctx: ThesisContext, c) -> Verdict:
                    f"{fci(a.metric('goal_rate_last500'))})", note,
                    statistic=f"interventions per episode at κ = {k_hi:g}: {acts:.3g}; greedy paths "
                    f"reaching G: {reach}/{n}; another route than at κ = {k_lo:g}: {other_route}/{n}"),
-        (min(reach, other_route) if acts > 0 else 0) / n if n else None, 0.5, "above",
+        (min(reach, other_route) if acts > 0 else 0) / n if n else None, share, "above",
         _share_ci(min(reach, other_route) if acts > 0 else 0, n), "the smaller of the shares of "
         "greedy paths that reach G and that take another route (0 if the field never acts)")
 
@@ -375,16 +399,18 @@ def rule_setup3_not_shortest(ctx: ThesisContext, c) -> Verdict:
     worse = sum(bool(t.get("reaches_goal")) and gv is not None and ov is not None and gv < ov - 1e-9
                 for t, gv, ov in zip(tr, g, o))
     best = sum(gv is not None and ov is not None and abs(gv - ov) <= 1e-9 for gv, ov in zip(g, o))
-    v = three_way(worse * 2 > n, best * 2 > n)
+    share = _p(c, "share", 0.5)
+    v = three_way(worse > share * n, best > share * n)
     return with_effect(Verdict(v, f"κ = {k:g}; the thesis' shortest path read as the optimal episode of "
                    "docs/model.md §11 (the highest return from S within the step limit, by dynamic "
-                   "programming); holds if more than half of the greedy paths reach G with a lower "
-                   "return than that; does not hold if more than half are optimal; else unclear",
+                   f"programming); holds if more than {_pct(share)} of the greedy paths reach G with "
+                   f"a lower return than that; does not hold if more than {_pct(share)} are optimal; "
+                   "else unclear",
                    f"{worse}/{n} reach G below the optimal return, {best}/{n} optimal; greedy "
                    f"return {fci(j.metric('greedy_return'))}, optimal {fci(j.metric('optimal_return'))}; "
                    "greedy moves per seed " + ", ".join(str(t.get("moves")) for t in tr),
                    "" if v == "holds" else f"{best}/{n} greedy paths are optimal",
                    statistic=f"greedy paths reaching G below the optimal return: {worse}/{n} "
                    f"(optimal: {best}/{n})"),
-        worse / n if n else None, 0.5, "above", _share_ci(worse, n), "share of greedy paths "
+        worse / n if n else None, share, "above", _share_ci(worse, n), "share of greedy paths "
         "reaching G below the optimal return")

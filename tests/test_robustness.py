@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from apfcli.report.thesis.claims import CLAIMS, claim
+from apfcli.report.thesis.claims import CLAIMS, DESIGNS, claim
 from apfcli.report.thesis.context import ThesisContext, Verdict, load_thesis, with_effect
 from apfcli.robustness import link, outputs
 from robustness_cli import run_cli
@@ -50,6 +50,7 @@ def thesis():
         mp.setattr("apfcli.robustness.plan.load_thesis", lambda: data)
         yield data
     CLAIMS.pop(PLANTED)
+    DESIGNS.pop(PLANTED)
 
 
 @pytest.fixture(scope="module")

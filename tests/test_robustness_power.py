@@ -12,7 +12,7 @@ import yaml
 
 from apfcli.report.thesis.claims import CLAIMS, DESIGNS, evaluate_claims
 from apfcli.report.thesis.context import ALPHA, Comparisons, ThesisContext, load_thesis
-from apfcli.report.thesis.effects import KINDS, SIGN_FLIP, smallest_p
+from apfcli.report.thesis.effects import KINDS, SIGN_FLIP, cliff, rho_interval, sign_balance, smallest_p
 from apfcli.robustness import outputs, power
 from apfcli.robustness.plan import make_plan
 from apfcli.robustness.runner import judge_map, train_map
@@ -83,6 +83,17 @@ def test_the_sign_test_across_maps_is_exact():
     assert outputs.sign_test(10, 10) == pytest.approx(1 / 1024)
     assert outputs.sign_test(0, 10) == 1.0 and outputs.sign_test(0, 0) is None
     assert outputs.sign_test(8, 10) == pytest.approx((45 + 10 + 1) / 1024)
+
+
+def test_the_effects_are_on_one_scale_with_intervals_around_them():
+    d, lo, hi = cliff(range(8, 16), range(8))  # complete separation
+    assert d == 1.0 and 0.8 < lo < 1.0 == hi
+    assert cliff([1, 2], [0, 3])[0] == 0.0 and cliff([0, 1], [0, 1])[0] == 0.0
+    assert cliff([], [1])[0] is None
+    b, lo, hi = sign_balance([1, 2, -1, 0])
+    assert b == pytest.approx(0.25) and lo < b < hi
+    r, lo, hi = rho_interval(0.5, 40)
+    assert lo < 0.5 < hi and -1 < lo and hi < 1
 
 
 def test_every_claim_states_its_design_and_the_default_seeds_let_each_decide():

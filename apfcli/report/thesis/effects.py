@@ -54,14 +54,16 @@ def wilson(k: float, n: int, z: float = Z95) -> tuple[Optional[float], Optional[
 
 def cliff(a: Sequence[float], b: Sequence[float]) -> tuple[Optional[float], Optional[float], Optional[float]]:
     """Cliff's δ of a against b (> 0: a tends to be larger) with Hanley–McNeil's 95%
-    interval; (None, None, None) if a side is empty."""
+    interval (never of width 0); (None, None, None) if a side is empty."""
     a, b = _finite(a), _finite(b)
     n, m = len(a), len(b)
     if not n or not m:
         return None, None, None
     auc = sum((x > y) + 0.5 * (x == y) for x in a for y in b) / (n * m)
-    q1, q2 = auc / (2 - auc), 2 * auc * auc / (1 + auc)
-    var = max(0.0, (auc * (1 - auc) + (n - 1) * (q1 - auc * auc) + (m - 1) * (q2 - auc * auc)) / (n * m))
+    # the standard error at complete separation is 0: take it half a pair inside instead
+    e = min(max(auc, 0.5 / (n * m)), 1 - 0.5 / (n * m))
+    q1, q2 = e / (2 - e), 2 * e * e / (1 + e)
+    var = max(0.0, (e * (1 - e) + (n - 1) * (q1 - e * e) + (m - 1) * (q2 - e * e)) / (n * m))
     se = math.sqrt(var)
     return 2 * auc - 1, _clip(2 * (auc - Z95 * se) - 1), _clip(2 * (auc + Z95 * se) - 1)
 

@@ -35,7 +35,9 @@ from .errors import ConfigError
 
 SUMMARY = "summary.json"
 EPISODES = "episodes.npz"
-SCHEMA = 1  # summary.json's layout; a reader refuses any other (bump it when it changes)
+# summary.json's layout; a reader refuses any other (bump it when it changes). 2: intervals
+# cut at a metric's range, none below three seeds (docs/model.md §7.7)
+SCHEMA = 2
 SEAL = "summary_sha256"
 RERUN = "rerun it (resume=true reruns only such jobs)"
 
@@ -198,8 +200,9 @@ def _check_type(v: Any, tp: Any, key: str) -> None:
             _fail(key, f"must be a string, got {_kind(v)}")
 
 
-def _metric(name: str, m: Any, n_seeds: int) -> None:
-    from .measure.stats import aggregate
+def _metric(name: str, m: Any, n_seeds: int, config: dict) -> None:
+    from .measure.intervals import interval
+    from .measure.metrics import range_of_config
 
     key = f"metrics.{name}"
     if not isinstance(m, dict) or set(m) != {"mean", "ci95", "per_seed", "n"}:
@@ -216,7 +219,7 @@ def _metric(name: str, m: Any, n_seeds: int) -> None:
         _fail(f"{key}.ci95", "must be [lo, hi]")
     for i, v in enumerate(m["ci95"]):
         number(v, f"{key}.ci95.{i}", optional=True)
-    want = aggregate(per)
+    want = interval(per, range_of_config(name, config))
     if [want["mean"], want["ci95"], want["n"]] != [m["mean"], m["ci95"], m["n"]]:
         _fail(key, "its mean, ci95 or n is not the aggregate of its per-seed values")
 
@@ -278,7 +281,7 @@ def check_summary(s: Any) -> dict[str, Any]:
         number(s.get(k), k, low=0)
     number(s.get("moves_total"), "moves_total", integer=True, low=0)
     for name, m in s["metrics"].items():
-        _metric(name, m, len(seeds))
+        _metric(name, m, len(seeds), c)
     w = s["world"]
     for k in ("width", "height"):
         number(w.get(k), f"world.{k}", integer=True, low=1)
@@ -458,7 +461,7 @@ def config_disagrees(config: dict[str, Any], overrides: Sequence[str]) -> Option
 _ABSENT = object()
 # keys that do not change a run's results (rundir.RESUME_IGNORES, and plots: figures can be
 # drawn later): a resumed sweep rewrites them in .hydra/ beside the summary it kept
-UNCOMPARED = ("resume", "progress", "quiet", "logger", "limits", "plots")
+UNCOMPARED = ("resume", "progress", "quiet", "logger", "limits", "plots", "figures")
 
 
 # --------------------------------------------------------------------------- a sweep

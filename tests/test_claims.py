@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from apfcli.measure.stats import aggregate
+from apfcli.measure.intervals import interval as aggregate
 from apfcli.report.jobs import Job, flatten
 from apfcli.report.thesis.claims import CLAIMS, evaluate_claims
 from apfcli.report.thesis.claims.kappa import distinct_kappa_jobs

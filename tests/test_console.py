@@ -20,6 +20,7 @@ from pathlib import Path
 import pytest
 import yaml
 
+from apfcli.measure.intervals import fmt_interval
 from apfcli.config import GROUPS, ApfConfig
 from apfcli.ui import help as apf_help
 from apfcli.ui.console import AppConsole, PlainProgress, print_table
@@ -154,14 +155,15 @@ def test_a_sweep_names_its_jobs_and_ends_with_one_table(tmp_path):
         line = next(ln for ln in lines if ln.startswith(f"job {job} · "))
         assert line.startswith(f"job {job} · κ={kappa} · episodes=3 · eval_every=2 · setup 1 · "
                                "level 1 · 2 seeds — r_avg "), line
-        assert "safmet" in line and "[" in line  # metrics with their intervals
+        # two seeds: the seeds, no interval (apfcli/measure/intervals.py)
+        assert "safmet" in line and "(seeds " in line and "[" not in line
     start = lines.index(next(ln for ln in lines if ln.startswith("sweep: 2 job(s), 2 complete")))
     rows = _table_rows("\n".join(lines[start:]))
     assert rows[0][:2] == ["job", "κ"] and rows[0][-1] == "status"
     summaries = [json.loads((sweep / str(j) / "summary.json").read_text()) for j in (0, 1)]
     for r, s in zip(rows[1:], summaries):
         assert r[1] == str(int(s["config"]["kappa"])) and r[-1] == "complete"
-        assert r[2].startswith(f"{s['metrics']['r_avg']['mean']:.4g} [")
+        assert r[2] == fmt_interval(s["metrics"]["r_avg"]) and "(seeds " in r[2]
     assert lines[-2:] == [f"sweep directory: {sweep}", f"report: apf-report {sweep}"]
     assert "…" not in p.stdout
 
@@ -224,7 +226,7 @@ def test_labels_and_the_sweep_table_from_overrides():
     AppConsole(file=buf, width=30).print(table)
     got = _table_rows(buf.getvalue())
     assert got[0] == ["job", "κ", "r_avg (95% CI)", "safmet (95% CI)", "goal_rate (95% CI)", "status"]
-    assert got[1] == ["0", "0", "-10 [-12, -8]", "0.5", "1 [1, 1]", "complete"]
+    assert got[1] == ["0", "0", "-10.0 ± 2.0", "0.5", "1 ± 0", "complete"]
     assert got[2] == ["1", "5", "—", "—", "—", "no summary"]
 
 

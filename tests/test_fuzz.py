@@ -455,7 +455,7 @@ summary_edits = st.one_of(
     st.tuples(st.just("set"), st.integers(0, 10**6), JUNK, st.booleans()),
     st.tuples(st.just("delete"), st.integers(0, 10**6), st.booleans()),
     st.tuples(st.just("extra"), st.integers(0, 10**6), JUNK, st.booleans()),
-    st.tuples(st.just("schema"), st.sampled_from([0, 2, -1, "1", None, 1.0, True]), st.booleans()),
+    st.tuples(st.just("schema"), st.sampled_from([0, 1, 3, -1, "2", None, 2.0, True]), st.booleans()),
     # what must still be reported, and the same: other whitespace and key order, or a time
     st.tuples(st.just("format"), st.sampled_from([None, 0, 1, 4]), st.booleans()),
     st.tuples(st.just("time"), st.floats(0, 1e6), st.booleans()))

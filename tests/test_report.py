@@ -94,6 +94,8 @@ def _mean_half(cell: str) -> tuple[str, str]:
     if " ± " in cell:
         m, h = cell.split(" ± ")
         return m, h
+    if " (seeds " in cell:  # fewer than three seeds: no interval
+        return cell.split(" (seeds ")[0], ""
     m, rest = cell.split(" [")
     lo, hi = rest.rstrip("]").split(", ")
     return m, repr((float(hi) - float(lo)) / 2)
@@ -139,8 +141,8 @@ def test_sweep_report_equals_summaries(sweeps, sweep):
                 assert row[f"{name}.mean"] == ""
                 continue
             assert float(row[f"{name}.mean"]) == m["mean"], name
-            assert float(row[f"{name}.ci_lo"]) == m["ci95"][0], name
-            assert float(row[f"{name}.ci_hi"]) == m["ci95"][1], name
+            for k, v in zip(("ci_lo", "ci_hi"), m["ci95"]):
+                assert (row[f"{name}.{k}"] == "") if v is None else float(row[f"{name}.{k}"]) == v
             assert int(row[f"{name}.n"]) == m["n"]
     # report.md: the generic table, 4 significant digits, mean ± half-width
     md = (d / "report.md").read_text()

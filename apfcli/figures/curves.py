@@ -2,9 +2,9 @@
 
 A rolling mean is plotted from the first full window on (episode 100 for a 100-episode
 window; a run shorter than the window gives one point, the mean of all its episodes). With
-several seeds the across-seed curve is the mean of the per-seed curves and its band the 95%
-t-interval of that mean; a band of a rate is clipped to [0, 1] and one of a count or a
-speed to ≥ 0, the values they can take.
+several seeds the across-seed curve is the mean of the per-seed curves; from three seeds on
+its band is the 95% t-interval of that mean cut at the values the series can take (a rate
+in [0, 1], a speed in [0, vmax·√2], a count ≥ 0: the one rule of apfcli/measure/intervals.py).
 """
 from __future__ import annotations
 
@@ -15,7 +15,8 @@ from matplotlib.ticker import FuncFormatter, MaxNLocator, NullLocator
 
 from ..learn.records import AgentResult
 from ..learn.records import F as _F
-from ..measure.stats import t975
+from ..measure.intervals import MIN_BAND_SEEDS, band
+from ..measure.metrics import metric_range
 from .canvas import heading, new_figure, top_margin
 from .frames import frame
 from .registry import FigureData, run_figure
@@ -62,23 +63,13 @@ def seed_curves(results, column: str, window: int = WINDOW):
 
 
 def mean_band(curves, lo: float | None = None, hi: float | None = None):
-    """Across-seed mean and its 95% t-interval over the episodes all seeds share, clipped
-    to [lo, hi] (the values the series can take); nan points of a seed are left out."""
+    """Across-seed mean and its 95% t-interval over the episodes all seeds share, cut at
+    [lo, hi] (the values the series can take); nan points of a seed are left out, and the
+    band is nan where fewer than three seeds have a value (measure.intervals.band)."""
     n = min(len(y) for _, y in curves)
     ys = np.stack([y[:n] for _, y in curves])
-    x = curves[0][0][:n]
-    with np.errstate(invalid="ignore"):
-        cnt = np.sum(np.isfinite(ys), 0)
-        mean = np.where(cnt > 0, np.nansum(ys, 0) / np.maximum(cnt, 1), np.nan)
-        sd = np.sqrt(np.nansum((ys - mean) ** 2, 0) / np.maximum(cnt - 1, 1))
-    t = np.array([t975(int(c) - 1) if c > 1 else np.nan for c in cnt])
-    half = np.where(cnt > 1, t * sd / np.sqrt(np.maximum(cnt, 1)), np.nan)
-    a, b = mean - half, mean + half
-    if lo is not None:
-        a, b = np.maximum(a, lo), np.maximum(b, lo)
-    if hi is not None:
-        a, b = np.minimum(a, hi), np.minimum(b, hi)
-    return x, mean, a, b
+    mean, a, b = band(ys, (lo, hi))
+    return curves[0][0][:n], mean, a, b
 
 
 def colours(n: int):
@@ -137,9 +128,11 @@ def _seeds_and_mean(ax, results, curves, *, lo=None, hi=None, mean_label=None):
                 alpha=0.6 if k > 1 else 1.0, label=curve_label(results, i) if k > 1 else None)
     if k > 1:
         x, m, a, b = mean_band(curves, lo, hi)
-        ax.fill_between(x, a, b, color="k", alpha=0.15, lw=0)
+        if k >= MIN_BAND_SEEDS:
+            ax.fill_between(x, a, b, color="k", alpha=0.15, lw=0)
         ax.plot(x, m, color="k", marker=_dot(x), lw=2.0,
-                label=mean_label or f"mean of {k} seeds (95% CI)")
+                label=mean_label or f"mean of {k} seeds" + (" (95% CI)" if k >= MIN_BAND_SEEDS
+                                                             else ""))
 
 
 # --------------------------------------------------------------------------- figures
@@ -240,7 +233,8 @@ def fig_collisions(d: FigureData):
         # Σ speed / Σ hits over the window: V_t_i is the episode's mean speed, times its hits
         curves = [rolling_ratio(r.records[:, _F[f"{kind}_speed"]] * r.records[:, _F[f"{kind}_hits"]],
                                 r.records[:, _F[f"{kind}_hits"]]) for r in res]
-        _seeds_and_mean(fast, res, curves, lo=0.0)
+        lo, hi = metric_range(f"{kind}_speed", d.world.kin.vmax)
+        _seeds_and_mean(fast, res, curves, lo=lo, hi=hi)
         fast.set_ylabel(f"{kind}-collision speed |v'|\n({SPEED_UNIT})", fontsize=9)
         fast.set_ylim(bottom=0)
         if not any(np.isfinite(y).any() for _, y in curves):

@@ -6,13 +6,15 @@ consecutive blocks of 100 episodes (1–100, 101–200, …), and the `max_*_100
 """
 from __future__ import annotations
 
-from typing import Any
+import math
+from typing import Any, Optional
 
 import numpy as np
 
 from ..learn.records import ESCAPE_FIELDS, FIELDS, AgentResult, F
 from ..world import optimal
-from .stats import aggregate, block_means
+from .intervals import Range, interval
+from .stats import block_means
 
 # every run metric, in the order of the summary table (docs/model.md §7.6)
 RUN_METRICS = (
@@ -30,6 +32,48 @@ ESCAPE_METRICS = (
     "detections_per_episode", "water_per_episode", "first_detection_episode",
     "first_goal_after_detection", "final_water",
 )
+
+# the values each metric can take (docs/model.md §7.6), what its interval is cut at: a
+# number, None (unbounded), or the name of a run constant — "speed" is the largest |v'|,
+# vmax·√2; "speed2" its square (safmet); "episodes" the run's length
+RANGES: dict[str, tuple[Any, Any]] = {
+    "r_avg": (None, None), "safmet": (0.0, "speed2"),
+    "goal_rate": (0.0, 1.0), "goal_rate_last500": (0.0, 1.0),
+    "first_goal_episode": (1.0, "episodes"),
+    "obstacle_hits_per_episode": (0.0, None), "wall_hits_per_episode": (0.0, None),
+    "interventions_per_episode": (0.0, None), "overshoots_per_episode": (0.0, None),
+    "moves_per_episode": (0.0, None), "mean_obstacle_speed": (0.0, "speed"),
+    "mean_wall_speed": (0.0, "speed"), "max_obstacle_speed_100": (0.0, "speed"),
+    "max_obstacle_hits_100": (0.0, None), "max_wall_speed_100": (0.0, "speed"),
+    "max_wall_hits_100": (0.0, None), "final_d1": (0.0, None), "greedy_return": (None, None),
+    "greedy_reaches_goal": (0.0, 1.0), "greedy_obstacle_hits": (0.0, None),
+    "optimal_return": (None, None), "safest_return": (None, None),
+    "safest_collisions": (0.0, None), "final_d_qstar": (0.0, None),
+    "detections_per_episode": (0.0, None), "water_per_episode": (0.0, None),
+    "first_detection_episode": (1.0, "episodes"), "first_goal_after_detection": (1.0, "episodes"),
+    "final_water": (0.0, None),
+    # per-episode series the figures draw (records, docs/model.md §7.1)
+    "reward": (None, None), "goal": (0.0, 1.0), "obstacle_hits": (0.0, None),
+    "wall_hits": (0.0, None), "obstacle_speed": (0.0, "speed"), "wall_speed": (0.0, "speed"),
+    "interventions": (0.0, None), "overshoots": (0.0, None), "moves": (0.0, None),
+}
+
+
+def metric_range(name: str, vmax: Optional[int] = 3, episodes: Optional[int] = None) -> Range:
+    """(lowest, highest) value of a metric or record series in a run with this vmax and
+    length (None where unbounded or unknown); (None, None) for a name not in RANGES."""
+    consts = {"speed": None if vmax is None else vmax * math.sqrt(2),
+              "speed2": None if vmax is None else 2.0 * vmax * vmax,
+              "episodes": None if episodes is None else float(episodes)}
+    return tuple(consts[b] if isinstance(b, str) else b  # type: ignore[return-value]
+                 for b in RANGES.get(name, (None, None)))
+
+
+def range_of_config(name: str, config: Any) -> Range:
+    """metric_range for a run's config (a dict or DictConfig with vmax and episodes)."""
+    get = config.get if hasattr(config, "get") else lambda k, d=None: getattr(config, k, d)
+    v, e = get("vmax", 3), get("episodes", None)
+    return metric_range(name, None if v is None else int(v), None if e is None else int(e))
 
 
 def greedy_summary(world, trace: list) -> dict[str, Any]:
@@ -118,10 +162,14 @@ def optimal_metrics(world, res: AgentResult) -> dict[str, Any]:
 
 
 def run_metrics(world, results: list[AgentResult]) -> dict[str, dict[str, Any]]:
-    """Every run metric, per seed and aggregated over the seeds (mean, 95% interval)."""
+    """Every run metric, per seed and aggregated over the seeds (mean, 95% interval cut at
+    the metric's range; none with fewer than three seeds: apfcli/measure/intervals.py)."""
     per_seed = [seed_metrics(world, r) for r in results]
     names = RUN_METRICS + (ESCAPE_METRICS if any(r.escape is not None for r in results) else ())
-    return {name: aggregate([m[name] for m in per_seed]) for name in names}
+    vmax = int(world.kin.vmax)
+    episodes = max(len(r.records) for r in results) if results else None
+    return {name: interval([m[name] for m in per_seed], metric_range(name, vmax, episodes))
+            for name in names}
 
 
 def series_100(results: list[AgentResult]) -> dict[str, np.ndarray]:

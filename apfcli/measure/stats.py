@@ -1,10 +1,10 @@
 """Statistics shared by the run metrics and the reports (docs/model.md §7.7).
 
-Means over seeds with a Student-t 95% interval of the mean, 100-episode block means, rank
-correlation, and the tests the thesis comparison decides its claims by: Mann–Whitney's rank
-test, a paired sign-flip test, Spearman's ρ with a permutation p-value, Kendall's W, and the
-spread a row of k-run means would have by resampling. Plain numpy: nothing here knows what a
-run is.
+The Student-t quantiles of the 95% interval of the mean (the interval itself, cut at a
+metric's range, is intervals.py), 100-episode block means, rank correlation, and the tests
+the thesis comparison decides its claims by: Mann–Whitney's rank test, a paired sign-flip
+test, Spearman's ρ with a permutation p-value, Kendall's W, and the spread a row of k-run
+means would have by resampling. Plain numpy: nothing here knows what a run is.
 """
 from __future__ import annotations
 
@@ -35,22 +35,6 @@ def block_means(x: np.ndarray, block: int = BLOCK) -> np.ndarray:
 def t975(df: int) -> float:
     """The two-sided 95% Student-t quantile for `df` degrees of freedom."""
     return _T975[df - 1] if df <= len(_T975) else 1.96
-
-
-def aggregate(values: list[Optional[float]]) -> dict[str, Any]:
-    """{"mean", "ci95": [lo, hi], "per_seed"}; a Student-t 95% interval of the mean over
-    seeds (null with one seed); seeds where the metric is undefined (null) are left out."""
-    vals = [v for v in values if v is not None and not (isinstance(v, float) and math.isnan(v))]
-    out: dict[str, Any] = {"mean": None, "ci95": [None, None], "per_seed": list(values),
-                           "n": len(vals)}
-    if not vals:
-        return out
-    m = float(np.mean(vals))
-    out["mean"] = m
-    if len(vals) > 1:
-        half = t975(len(vals) - 1) * float(np.std(vals, ddof=1)) / math.sqrt(len(vals))
-        out["ci95"] = [m - half, m + half]
-    return out
 
 
 def spearman(x: Sequence[float], y: Sequence[float]) -> float:

@@ -15,7 +15,9 @@ import numpy as np
 
 from ..figures import grid as g
 from ..figures.canvas import heading, new_figure, save_figure, top_margin
-from ..measure.stats import BLOCK, block_means, t975
+from ..measure.intervals import MIN_BAND_SEEDS, band
+from ..measure.metrics import metric_range
+from ..measure.stats import BLOCK, block_means
 from ..world.maps import parse_map
 from .jobs import Job
 from .numbers import drawn_ci
@@ -34,11 +36,18 @@ def error_bars(m: dict[str, Any]) -> tuple[float, float, float]:
 
 
 def errorbar(ax, xs, metrics, **kw):
-    """Means with their 95% intervals as error bars on `ax`."""
+    """Means with their 95% intervals as error bars on `ax`; a metric without an interval
+    (fewer than three seeds) has its seeds drawn as small open dots instead."""
     e = [error_bars(m) for m in metrics]
     ys = [v[0] for v in e]
     yerr = np.array([[v[1] for v in e], [v[2] for v in e]])
-    return ax.errorbar(xs, ys, yerr=yerr, capsize=3, **kw)
+    eb = ax.errorbar(xs, ys, yerr=yerr, capsize=3, **kw)
+    seeds_only = [(x, v) for x, m in zip(xs, metrics) if (m.get("ci95") or [None])[0] is None
+                  for v in (m.get("per_seed") or []) if v is not None and len(m["per_seed"]) > 1]
+    if seeds_only:
+        ax.plot([p[0] for p in seeds_only], [p[1] for p in seeds_only], ls="none", marker="o",
+                ms=3, mfc="none", mec=eb[0].get_color(), mew=0.8, alpha=0.8, zorder=2)
+    return eb
 
 
 def first_same_run(jobs: Sequence[Job], keys=("reward", "goal")) -> list[int]:
@@ -86,30 +95,28 @@ def fig_curves(jobs: Sequence[Job], labels: Sequence[str], path: Path, title: st
     fig = new_figure(11.5, h, left=0.07, right=0.8, bottom=0.14, top=top_margin(h, 0.15),
                      wspace=0.28)
     seeds = sorted({len(ep["reward"]) for ep, _ in series})
-    for i, (name, what, bounds) in enumerate((("reward", "reward per episode", None),
-                                              ("goal", "goal rate", (0.0, 1.0)))):
+    for i, (name, what) in enumerate((("reward", "reward per episode"), ("goal", "goal rate"))):
+        bounds = metric_range(name)
         ax = fig.add_subplot(1, 2, i + 1)
         for ep, lab in series:
             b = np.stack([block_means(r) for r in np.asarray(ep[name], float)])
             x = (np.arange(b.shape[1]) + 1) * BLOCK
             m = b.mean(axis=0)
             line, = ax.plot(x, m, marker=".", label=lab)
-            if b.shape[0] > 1:
-                hw = t975(b.shape[0] - 1) * b.std(axis=0, ddof=1) / math.sqrt(b.shape[0])
-                lo, hi = m - hw, m + hw
-                if bounds:
-                    lo, hi = np.clip(lo, *bounds), np.clip(hi, *bounds)
+            if b.shape[0] >= MIN_BAND_SEEDS:
+                _, lo, hi = band(b, bounds)
                 ax.fill_between(x, lo, hi, color=line.get_color(), alpha=0.15, lw=0)
         ax.set_xlabel(f"episode (end of a {BLOCK}-episode block)", fontsize=9)
         ax.set_ylabel(f"{what}, {BLOCK}-episode mean", fontsize=9)
-        if bounds:
+        if bounds[1] is not None:
             ax.set_ylim(bounds[0] - 0.02, bounds[1] + 0.02)
         ax.set_title(what, fontsize=9, loc="left")
         ax.grid(alpha=0.3)
         ax.tick_params(labelsize=8)
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
-    heading(fig, title, f"mean over {'/'.join(map(str, seeds))} seeds per line; band: 95% "
-            "t-interval of the mean, a rate's cut at [0, 1]")
+    heading(fig, title, f"mean over {'/'.join(map(str, seeds))} seeds per line"
+            + ("; band: 95% t-interval of the mean, a rate's cut at [0, 1]"
+               if max(seeds) >= MIN_BAND_SEEDS else "; no band below three seeds"))
     return save_figure(fig, path)
 
 

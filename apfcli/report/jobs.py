@@ -61,11 +61,12 @@ class Job:
 
     def metric(self, name: str) -> dict[str, Any]:
         """The summary's metric `name` (mean, ci95, per_seed, n), empty if it is missing;
-        with the bounds of its values (numbers.BOUNDS) for printing and drawing it."""
+        with the range of its values (`bounds`, measure.metrics.RANGES) for printing and
+        drawing it."""
         m = self.summary.get("metrics", {}).get(name)
         if m is None:
             return {"mean": None, "ci95": [None, None], "per_seed": [], "n": 0}
-        return bounded(name, m)
+        return bounded(name, m, {"vmax": self.get("vmax"), "episodes": self.get("episodes")})
 
     @property
     def seeds(self) -> list[int]:
@@ -317,4 +318,5 @@ def goal_halves(job: Job) -> Optional[tuple[dict, dict, int]]:
     n = min(500, g.shape[1] // 2)
     if n < 1:
         return None
-    return (seed_series_metric(g[:, :n].mean(axis=1)), seed_series_metric(g[:, -n:].mean(axis=1)), n)
+    return (seed_series_metric(g[:, :n].mean(axis=1), "goal_rate"),
+            seed_series_metric(g[:, -n:].mean(axis=1), "goal_rate"), n)

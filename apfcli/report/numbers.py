@@ -1,10 +1,10 @@
 """Numbers as a report prints and compares them: means with their 95% intervals.
 
-Every metric of a summary is `{"mean", "ci95": [lo, hi], "per_seed", "n"}`. `fci` prints one
-with the digits its interval supports (the half-width to two significant digits, the mean to
-the same decimal place) and within the values the metric can take (`BOUNDS`: a rate in
-[0, 1], a count or a speed ≥ 0); `thesis_num` prints a thesis value exactly as transcribed;
-`above` orders two by their intervals (non-overlap), `reciprocal` maps an interval through 1/x.
+Every metric of a summary is `{"mean", "ci95": [lo, hi], "per_seed", "n"}`, its interval by
+the one rule of apfcli/measure/intervals.py. `fci` prints one as every table does
+(fmt_interval: digits from the half-width, cut at the metric's range); `thesis_num` prints
+a thesis value exactly as transcribed; `above` orders two by their intervals (non-overlap),
+`reciprocal` maps an interval through 1/x.
 """
 from __future__ import annotations
 
@@ -13,95 +13,33 @@ from typing import Any, Iterable, Optional
 
 import numpy as np
 
-from ..measure.stats import aggregate
+from ..measure.intervals import clip, decimals_for, fixed, fmt_interval, fnum, interval  # noqa: F401
+from ..measure.metrics import range_of_config
 
 CI_NOTE = ("Every number is the mean over seeds with its 95% Student-t interval of the mean: "
            "`m ± h` is the interval [m − h, m + h], `m [lo, hi]` an interval cut at the values "
-           "the metric can take (a rate lies in [0, 1], a count or a speed is ≥ 0); `(n=1)` "
-           "marks a single seed (no interval). The half-width has two significant digits and "
-           "the mean as many decimals; the thesis' values are printed as the thesis prints them.")
-
-RATES = ("goal_rate", "goal_rate_last500", "greedy_reaches_goal")
-NONNEGATIVE = ("safmet", "obstacle_hits_per_episode", "wall_hits_per_episode",
-               "interventions_per_episode", "overshoots_per_episode", "moves_per_episode",
-               "mean_obstacle_speed", "mean_wall_speed", "max_obstacle_speed_100",
-               "max_obstacle_hits_100", "max_wall_speed_100", "max_wall_hits_100", "final_d1",
-               "greedy_obstacle_hits", "safest_collisions", "final_d_qstar",
-               "first_goal_episode")
-# metric -> (lowest, highest) value it can take: what its printed and drawn intervals respect
-BOUNDS: dict[str, tuple[Optional[float], Optional[float]]] = {
-    **{m: (0.0, 1.0) for m in RATES}, **{m: (0.0, None) for m in NONNEGATIVE}}
+           "the metric can take (a rate lies in [0, 1], a speed in [0, vmax·√2], a count is "
+           "≥ 0); with fewer than three seeds there is no interval and `m (seeds a, b)` lists "
+           "the seeds. The half-width has two significant digits and the mean as many "
+           "decimals; the thesis' values are printed as the thesis prints them.")
 
 
-def fnum(x: Any) -> str:
-    """A number with 4 significant digits; — for None, ∞ for infinities."""
-    if x is None:
-        return "—"
-    if isinstance(x, bool):
-        return str(x)
-    if isinstance(x, (int, np.integer)):
-        return str(int(x))
-    x = float(x)
-    if math.isnan(x):
-        return "nan"
-    if math.isinf(x):
-        return "∞" if x > 0 else "−∞"
-    s = f"{x:.4g}"
-    return "0" if s in ("-0", "0") else s
-
-
-def decimals_for(half: float) -> Optional[int]:
-    """Decimal places that give `half` two significant digits (0 at least): 116.8 -> 0,
-    0.0892 -> 3, 0.0005492 -> 5; None for 0 or a non-finite half-width."""
-    if not (math.isfinite(half) and half > 0):
-        return None
-    return max(0, 1 - math.floor(math.log10(half)))
-
-
-def fixed(x: float, dec: int) -> str:
-    """x with `dec` decimals; never "-0"."""
-    if math.isinf(x):
-        return "∞" if x > 0 else "−∞"
-    s = f"{x:.{dec}f}"
-    return s[1:] if s.startswith("-") and float(s) == 0 else s
+def bounds_of(name: str, config: Any = None) -> tuple[Optional[float], Optional[float]]:
+    """The range of metric `name` (measure.metrics.RANGES) for a run's config (its vmax and
+    episodes; the defaults without one)."""
+    return range_of_config(name, config or {})
 
 
 def fci(m: dict[str, Any]) -> str:
-    """`mean ± half` of a metric dict (symmetric t-interval), `mean [lo, hi]` if asymmetric
-    or cut at the metric's bounds; digits as the interval supports (decimals_for)."""
-    mean = m.get("mean")
-    if mean is None:
-        return "—"
-    lo, hi = (m.get("ci95") or [None, None])[:2]
-    if lo is None or hi is None:
-        return f"{fnum(mean)} (n={m.get('n', 1)})"
-    cut_lo, cut_hi = clip_ci(lo, hi, m.get("bounds"))
-    half = (hi - lo) / 2
-    dec = decimals_for(half)
-    if dec is None:
-        return f"{fnum(mean)} ± {fnum(half)}" if math.isfinite(half) else \
-            f"{fnum(mean)} [{fnum(lo)}, {fnum(hi)}]"
-    symmetric = abs((lo + hi) / 2 - mean) <= 1e-9 * max(1.0, abs(mean))
-    if symmetric and (cut_lo, cut_hi) == (lo, hi):
-        return f"{fixed(mean, dec)} ± {fixed(half, dec)}"
-    return f"{fixed(mean, dec)} [{fixed(cut_lo, dec)}, {fixed(cut_hi, dec)}]"
+    """A metric dict as a report prints it (measure.intervals.fmt_interval): `m ± h`,
+    `m [lo, hi]` where cut at its range (`bounds`), `m (seeds a, b)` below three seeds."""
+    return fmt_interval(m, m.get("bounds"))
 
 
-def clip_ci(lo: float, hi: float, bounds) -> tuple[float, float]:
-    """An interval cut at (lowest, highest) bounds, either of which may be None."""
-    if bounds:
-        b_lo, b_hi = bounds
-        if b_lo is not None:
-            lo, hi = max(lo, b_lo), max(hi, b_lo)
-        if b_hi is not None:
-            lo, hi = min(lo, b_hi), min(hi, b_hi)
-    return lo, hi
-
-
-def bounded(name: str, m: dict[str, Any]) -> dict[str, Any]:
-    """The metric dict with the bounds of metric `name` (BOUNDS) attached, if it has any."""
-    b = BOUNDS.get(name)
-    return m if b is None or "bounds" in m else {**m, "bounds": b}
+def bounded(name: str, m: dict[str, Any], config: Any = None) -> dict[str, Any]:
+    """The metric dict with the range of metric `name` attached (`bounds`), if it has one."""
+    b = bounds_of(name, config)
+    return m if b == (None, None) or "bounds" in m else {**m, "bounds": b}
 
 
 def thesis_num(x: Any) -> str:
@@ -127,7 +65,7 @@ def drawn_ci(m: dict[str, Any]) -> tuple[Optional[float], Optional[float], Optio
     mean, lo, hi = ci_of(m)
     if lo is None or hi is None:
         return mean, lo, hi
-    lo, hi = clip_ci(lo, hi, m.get("bounds"))
+    lo, hi = clip(lo, hi, m.get("bounds"))
     return mean, lo, hi
 
 
@@ -156,9 +94,12 @@ def reciprocal(m: dict[str, Any]) -> dict[str, Any]:
     return {"mean": inv(mean), "ci95": ci, "n": m.get("n")}
 
 
-def seed_series_metric(values: Iterable[float]) -> dict[str, Any]:
-    """A metric dict (mean, 95% interval) of per-seed values."""
-    return aggregate([float(v) for v in values])
+def seed_series_metric(values: Iterable[float], name: str = "",
+                       config: Any = None) -> dict[str, Any]:
+    """A metric dict (mean, 95% interval by the one rule) of per-seed values; with `name`
+    the interval is cut at that metric's range and the range attached."""
+    m = interval([float(v) for v in values], bounds_of(name, config) if name else None)
+    return bounded(name, m, config) if name else m
 
 
 def in_ci(value: float, m: dict[str, Any]) -> Optional[bool]:

@@ -35,9 +35,11 @@ def fmt(x: Any) -> str:
 
 
 def with_ci(m: Mapping[str, Any]) -> str:
-    """`mean [lo, hi]` of a metric (`mean` alone when there is no interval)."""
-    lo, hi = (m.get("ci95") or [None, None])[:2]
-    return fmt(m.get("mean")) if lo is None else f"{fmt(m.get('mean'))} [{fmt(lo)}, {fmt(hi)}]"
+    """A metric with its interval as every table prints it (measure.intervals.fmt_interval:
+    `m ± h`, `m [lo, hi]` where cut at its range, `m (seeds a, b)` below three seeds)."""
+    from ..measure.intervals import fmt_interval
+
+    return fmt_interval(m)
 
 
 # --------------------------------------------------------------------------- labels
@@ -87,7 +89,10 @@ def _table(**kw: Any):
 
 
 def summary_table(run) -> Any:
-    """The run's headline metrics as a rich table: mean, 95% interval, and each seed."""
+    """The run's headline metrics as a rich table: mean, 95% interval (none below three
+    seeds), and each seed; digits from the interval (measure.intervals.interval_parts)."""
+    from ..measure.intervals import interval_parts
+
     n = len(run.seeds)
     t = _table()
     t.add_column("metric", style="bold", overflow="fold")
@@ -99,8 +104,7 @@ def summary_table(run) -> Any:
             t.add_column(f"seed {sd}", justify="right", style="dim", overflow="fold")
     for name in TABLE_METRICS + tuple(n for n in ESCAPE_TABLE_METRICS if n in run.metrics):
         m = run.metrics[name]
-        lo, hi = m["ci95"]
-        row = [name, fmt(m["mean"]), "—" if lo is None else f"[{fmt(lo)}, {fmt(hi)}]"]
+        row = [name, *interval_parts(m)]
         if show_seeds:
             row += [fmt(v) for v in m["per_seed"]]
         t.add_row(*row)

@@ -6,10 +6,9 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from ...measure.stats import aggregate
 from ..charts import fig_curves, fig_paths
 from ..jobs import Job, find_job
-from ..numbers import fci, fnum, in_ci, thesis_num
+from ..numbers import fci, fnum, in_ci, seed_series_metric, thesis_num
 from ..render import md_table, rich_table
 from ..sections.kappa import kappa_section
 from ..sections.levels import fig_levels
@@ -258,7 +257,7 @@ def absolute_md(ctx: ThesisContext) -> str:
         ep = j.episodes() if j else None
         if not ep:
             continue
-        mx = lambda k: aggregate([float(v) for v in np.asarray(ep[k], float).max(axis=1)])  # noqa: E731
+        mx = lambda k: seed_series_metric(np.asarray(ep[k], float).max(axis=1), k)  # noqa: E731
         rows.append([r["label"], thesis_num(r["values"]["max_obstacle_hits_100"]),
                      fci(mx("obstacle_hits")), thesis_num(r["values"]["max_wall_hits_100"]),
                      fci(mx("wall_hits"))])

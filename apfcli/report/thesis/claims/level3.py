@@ -80,8 +80,8 @@ def rule_3c_decrease(ctx: ThesisContext, c) -> Verdict:
             return Verdict("unclear", "", NO_DATA)
         first, last, n = el
         cmp.need(f"first {n}", first, f"last {n}", last, what, paired=True)
-        nums.append(f"{what}: first {n} {fci(seed_series_metric(first))}, last {n} "
-                    f"{fci(seed_series_metric(last))}")
+        nums.append(f"{what}: first {n} {fci(seed_series_metric(first, name))}, last {n} "
+                    f"{fci(seed_series_metric(last, name))}")
     return cmp.result(f"holds if both are lower over the last 500 episodes than over the first "
                       f"500; {PAIRED_RULE}; does not hold if one is significantly higher late; else "
                       "unclear", "; ".join(nums) + "; " + cmp.numbers())
@@ -145,8 +145,8 @@ def rule_3b_learns(ctx: ThesisContext, c) -> Verdict:
     cmp.need(f"last {n}", last, f"first {n}", first, "goal rate", paired=True)
     return cmp.result(f"holds if 3b's goal rate over the last {n} episodes is above that of the "
                       f"first {n}; {PAIRED_RULE}; does not hold if significantly below; else unclear",
-                      f"goal rate, first {n} {fci(seed_series_metric(first))}, last {n} "
-                      f"{fci(seed_series_metric(last))}; " + cmp.numbers())
+                      f"goal rate, first {n} {fci(seed_series_metric(first, 'goal'))}, last {n} "
+                      f"{fci(seed_series_metric(last, 'goal'))}; " + cmp.numbers())
 
 
 @claim("level1_k15_similar_reward_to_3b")

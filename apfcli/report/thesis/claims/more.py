@@ -74,7 +74,7 @@ def rule_kappa0_never(ctx: ThesisContext, c) -> Verdict:
         return Verdict("unclear", "", NO_DATA)
     n = min(500, g.shape[1])
     bar = float(_p(c, "below", 0.05))
-    m = seed_series_metric(g[:, -n:].mean(axis=1))
+    m = seed_series_metric(g[:, -n:].mean(axis=1), "goal_rate")
     hi = (m["ci95"] or [None, None])[1]
     hi = m["mean"] if hi is None else hi
     v = three_way(hi < bar, m["mean"] >= 4 * bar)

@@ -43,7 +43,7 @@ def rule_level4_goal_late(ctx: ThesisContext, c) -> Verdict:
     if g is None:
         return Verdict("unclear", "", NO_DATA)
     n = min(1000, g.shape[1])
-    m = seed_series_metric(g[:, -n:].mean(axis=1))
+    m = seed_series_metric(g[:, -n:].mean(axis=1), "goal_rate")
     lo = (m["ci95"] or [None])[0]
     lo = m["mean"] if lo is None else lo
     v = three_way(lo >= 0.9, m["mean"] < 0.5)
@@ -95,8 +95,8 @@ def rule_kappa0_stops(ctx: ThesisContext, c) -> Verdict:
                      f"the goal rate of the last {n} episodes is below that of the first {n}; "
                      f"{PAIRED_RULE}; does not hold if at most half reach G early or the late rate "
                      "is significantly higher; else unclear",
-                     f"goal rate, first {n} episodes {fci(seed_series_metric(first))}, last {n} "
-                     f"{fci(seed_series_metric(last))}; {early}/{len(first)} seeds reached G in "
+                     f"goal rate, first {n} episodes {fci(seed_series_metric(first, 'goal_rate'))}, last {n} "
+                     f"{fci(seed_series_metric(last, 'goal_rate'))}; {early}/{len(first)} seeds reached G in "
                      f"the first {n}; whole run {fci(j.metric('goal_rate'))}; first goal at "
                      f"episode {fci(j.metric('first_goal_episode'))}; " + cmp.numbers(), note)
     out.verdict = v
@@ -141,9 +141,10 @@ def rule_collisions_fall(ctx: ThesisContext, c) -> Verdict:
             if el is None:
                 return Verdict("unclear", "", NO_DATA)
             first, last, n = el
+            bnd = "obstacle_hits" if name == "collisions" else "obstacle_speed"
             cmp.need(f"{lab}, first {n}", first, f"last {n}", last, what, paired=True)
-            nums.append(f"{lab} {what}: first {n} {fci(seed_series_metric(first))}, last {n} "
-                        f"{fci(seed_series_metric(last))}")
+            nums.append(f"{lab} {what}: first {n} {fci(seed_series_metric(first, bnd))}, last {n} "
+                        f"{fci(seed_series_metric(last, bnd))}")
     return cmp.result("collisions = obstacle and wall hits together, their speed the hit-weighted "
                       "mean of the episode; for κ = 0, κ = 15 and level 4, holds if both the "
                       "number and the speed are lower over the last 500 episodes than over the "

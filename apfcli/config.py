@@ -121,6 +121,17 @@ class StartConf:
 
 
 @dataclass
+class FiguresConf:
+    """How figures are written (apfcli/figures/style.py); no part of a run's results."""
+
+    format: str = doc("`png`, `svg` or `pdf` (vector: text stays text)", "png")
+    dpi: int = doc("pixels per inch of a PNG (and of dense images in svg/pdf), 50–1200", 200)
+
+
+FIGURE_FORMATS = ("png", "svg", "pdf")
+
+
+@dataclass
 class EscapeConf:
     """The `escape` group: how an agent gets out of local minima of its potential
     (docs/model.md §6.12). `none` (default) does nothing; `water` is Xie et al.'s virtual
@@ -165,6 +176,7 @@ class ApfConfig:
     seed: int = doc("first seed: seeds are seed … seed+seeds-1", 0)
     seeds: int = doc("seeds of one job, trained as one batch", 1)
     plots: bool = doc("false: no figures (apf-report can draw them later)", True)
+    figures: FiguresConf = doc("figure files", factory=FiguresConf)
     progress: bool = doc("a progress bar, or a line now and then in a log", True)
     resume: bool = doc("skip jobs already complete with the same config", False)
     # Q's initial values: uniform in [1e-4, 1e-3] (Appendix A), or that plus q * P(s_a), the
@@ -285,6 +297,10 @@ def _validate(c) -> None:
     for key in ("episodes", "max_steps", "eval_every", "vmax", "seeds"):
         if getattr(c, key) < 1:
             _fail(key, f"must be >= 1, got {getattr(c, key)}")
+    if c.figures.format not in FIGURE_FORMATS:
+        _fail("figures.format", f"must be png, svg or pdf, got {c.figures.format!r}")
+    if not 50 <= c.figures.dpi <= 1200:
+        _fail("figures.dpi", f"must be in [50, 1200], got {c.figures.dpi}")
     if c.q_init not in Q_INITS:
         _fail("q_init", f"must be uniform or potential, got {c.q_init!r}")
     if c.seed < 0:

@@ -26,6 +26,9 @@ vmax: 3           # velocity bound per axis
 seed: 0           # seeds are seed, seed+1, ..., seed+seeds-1
 seeds: 1
 plots: true       # false skips the figures
+figures:          # how figures are written (apfcli/figures/style.py)
+  format: png     # png | svg | pdf (vector: text stays text)
+  dpi: 200        # pixels per inch of a PNG (print-ready)
 progress: true    # rich progress bar
 resume: false     # true: skip a job whose directory holds a complete run of the same config
 q_init: uniform   # uniform (Appendix A) | potential: + q * P(s_a) of the initial belief (Wiewiora 2003)

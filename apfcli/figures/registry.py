@@ -67,14 +67,17 @@ def run_figure(name: str, order: int, *, map_only: bool = False,
                when: Optional[Callable[[FigureData], bool]] = None, cost: float = 1.0):
     """Register the decorated `(FigureData) -> Figure` as the run figure `name`."""
     def register(fn):
+        from .style import styled
+
         if name in RUN_FIGURES:
             raise ValueError(f"run figure {name!r} is registered twice")
+        fn = styled(fn)  # every run figure draws in the one style (apfcli/figures/style.py)
         RUN_FIGURES[name] = RunFigure(name, order, fn, map_only, when, cost)
         return fn
     return register
 
 
-_NOT_DRAWERS = ("canvas", "registry", "grid", "run_figures")
+_NOT_DRAWERS = ("canvas", "registry", "grid", "run_figures", "style")
 
 
 def load() -> list[RunFigure]:

@@ -23,6 +23,7 @@ from typing import Optional, Sequence
 
 from ..atomic import atomic_write_bytes
 from ..learn.records import AgentResult
+from . import style
 from .canvas import png_bytes
 from .registry import FigureData, RunFigure, load, map_caption, run_caption
 
@@ -52,7 +53,8 @@ def figure_data(world, results: Sequence[AgentResult], *, config: Optional[dict]
 
 def _map_key(fig: RunFigure, data: FigureData) -> tuple:
     w = data.world
-    return (fig.name, tuple(w.grid.rows), w.phi.tobytes(), data.outside, data.map_caption)
+    return (fig.name, tuple(w.grid.rows), w.phi.tobytes(), data.outside, data.map_caption,
+            style.OUTPUT.format, style.OUTPUT.dpi)
 
 
 def map_png(fig: RunFigure, data: FigureData) -> bytes:
@@ -73,6 +75,8 @@ def draw_map_figures(world, results: Sequence[AgentResult], *, config: Optional[
                      title: str = "") -> int:
     """Draw the map-only figures of a run into MAP_PNGS without writing them (before
     forking writers, so that every one of them inherits them); returns how many."""
+    if config is not None:
+        style.configure(config.get("figures"))
     data = figure_data(world, results, config=config, title=title)
     figs = [f for f in load() if f.map_only and (f.when is None or f.when(data))]
     for f in figs:
@@ -87,6 +91,8 @@ def write_figures(outdir: pathlib.Path, world, results: Sequence[AgentResult], *
     registry order. `results` are the seeds of one configuration."""
     if not results:
         raise ValueError("write_figures: no results to plot")
+    if config is not None:
+        style.configure(config.get("figures"))
     data = figure_data(world, results, config=config, title=title, eval_every=eval_every)
     figdir = pathlib.Path(outdir) / "figures"
     figdir.mkdir(parents=True, exist_ok=True)
@@ -95,8 +101,9 @@ def write_figures(outdir: pathlib.Path, world, results: Sequence[AgentResult], *
     pngs = _render_elsewhere(there, data, here)
     paths = []
     for f in todo:
-        atomic_write_bytes(figdir / f.name, pngs[f.name], sync=False)
-        paths.append(figdir / f.name)
+        path = figdir / style.file_name(f.name)
+        atomic_write_bytes(path, pngs[f.name], sync=False)
+        paths.append(path)
     return paths
 
 

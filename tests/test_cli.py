@@ -57,8 +57,8 @@ def test_defaults_are_the_thesis_defaults():
 
 
 def test_library_without_hydra():
-    run = apfcli.train(level="4", setup="3", episodes=40, seeds=2, eval_every=10)
-    assert run.seeds == [0, 1]
+    run = apfcli.train(level="4", setup="3", episodes=40, seeds=3, eval_every=10)
+    assert run.seeds == [0, 1, 2]
     m = run.metrics["r_avg"]
     assert m["mean"] == pytest.approx(np.mean([r.records[:, 0].mean() for r in run.results]))
     assert m["per_seed"] == [float(r.records[:, 0].mean()) for r in run.results]

@@ -117,10 +117,14 @@ def test_rolling_mean_and_ratio():
 
 
 def test_mean_band_of_a_rate_stays_in_0_1():
-    curves_ = [(np.arange(3), np.array([1.0, 0.0, 0.5])), (np.arange(3), np.array([0.0, 0.0, 1.0]))]
+    curves_ = [(np.arange(3), np.array([1.0, 0.0, 0.5])), (np.arange(3), np.array([0.0, 0.0, 1.0])),
+               (np.arange(3), np.array([0.5, 0.0, 1.0]))]
     _, m, lo, hi = curves.mean_band(curves_, 0.0, 1.0)
-    assert list(m) == [0.5, 0.0, 0.75]
+    assert list(m) == [0.5, 0.0, pytest.approx(2.5 / 3)]
     assert (lo >= 0).all() and (hi <= 1).all() and lo[0] == 0 and hi[0] == 1
+    # two seeds: no band (t = 12.7 would fill the plot), the seeds and their mean alone
+    _, m, lo, hi = curves.mean_band(curves_[:2], 0.0, 1.0)
+    assert list(m) == [0.5, 0.0, 0.75] and np.isnan(lo).all() and np.isnan(hi).all()
 
 
 # --------------------------------------------------------------------------- trace.png
@@ -184,7 +188,8 @@ def test_trace_markers_and_labels_stay_on_the_grid(world, results):
         results[0].spec, seed=i)) for i, sa in enumerate(moves.values())]
     fig = tr.fig_trace(data_of(world, fake))
     ax = fig.axes[0]
-    assert [t for t in ax.texts if "(wall)" in t.get_text()], "speed labels drawn"
+    labels = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert [t for t in labels if "(wall " in t], "speeds in the seeds' legend entries"
     assert _inside(fig, ax, _visible_children(ax)) == []
     for (s, a), (cells, coll, _) in zip(moves.values(), [tr.trace_moves(world, [m])[0]
                                                          for m in moves.values()]):
@@ -252,9 +257,8 @@ def test_convergence_shows_the_gap_to_the_optimum_and_d_qstar_from_zero(world, r
     rec = results[0].records
     assert list(x) == [10, 20, 30]
     assert np.allclose(g, opt - rec[np.array(x) - 1, F["reward"]])
-    lo, hi = dq.get_ylim()
-    assert lo <= 0 and hi >= 1.0  # relative to the start, 0 (= Q*) in view
-    assert all(ln.get_ydata()[0] == pytest.approx(1.0) for ln in dq.lines[:2])
+    # d(Q, Q*) as its change since the first evaluation: every seed's line starts at 0
+    assert all(ln.get_ydata()[0] == 0.0 for ln in dq.lines[:2])
 
 
 def test_headings_are_one_short_line_inside_the_figure(world, results):
@@ -368,3 +372,96 @@ def test_a_reused_frame_renders_the_bytes_of_a_fresh_figure(world, results):
         png_bytes(f.draw(a))  # rendered: a's lazy state (ticks, legend) is on the frame
         # a's richer figure (more seeds, a log axis, a legend) leaves nothing on b's
         assert png_bytes(f.draw(b)) == fresh_b, f.name
+
+
+# --------------------------------------------------------------------------- round two (issue 27)
+
+def _with(results, **fields):
+    return [dataclasses.replace(r, **{k: v[i] if isinstance(v, list) else v
+                                      for k, v in fields.items()}) for i, r in enumerate(results)]
+
+
+def test_convergence_d1_within_one_decade_has_labelled_ticks(world, results):
+    """d1 between 0.021 and 0.058: a decades-only log axis labels no tick at all."""
+    d1 = [np.array([0.058, 0.04, 0.03]), np.array([0.05, 0.033, 0.021])]
+    fig = curves.fig_convergence(data_of(world, _with(results, d1=d1)))
+    a1 = fig.axes[0]
+    fig.canvas.draw()
+    lo, hi = a1.get_ylim()
+    shown = [t.get_text() for t in a1.get_yticklabels()
+             if t.get_text() and lo <= t.get_position()[1] <= hi]
+    assert a1.get_yscale() == "log" and len(shown) >= 3, shown
+
+
+def test_convergence_d_qstar_is_not_a_flat_line(world, results):
+    """A change of 0.3 % of d(Q, Q*) fills its panel instead of a line at 1.00."""
+    dq = [np.array([100.0, 100.2, 100.3]), np.array([90.0, 90.1, 90.25])]
+    fig = curves.fig_convergence(data_of(world, _with(results, d_qstar=dq)))
+    ax = fig.axes[2]
+    lo, hi = ax.get_ylim()
+    assert hi - lo < 10 * 0.3, (lo, hi)
+    assert np.allclose(ax.lines[0].get_ydata(), [0.0, 0.2, 0.3])
+
+
+def test_convergence_panels_end_at_the_last_episode(world, results):
+    fig = curves.fig_convergence(data_of(world, results))
+    n = len(results[0].records)
+    assert [ax.get_xlim() for ax in fig.axes[:3]] == [(0, n + 1)] * 3
+    diamonds = [ln for ln in fig.axes[1].lines if ln.get_marker() == "D"]
+    assert diamonds and all(not ln.get_clip_on() for ln in diamonds)  # drawn on the frame
+
+
+def _legend_boxes(fig):
+    fig.canvas.draw()
+    r = fig.canvas.get_renderer()
+    return [(lg, lg.get_window_extent(r)) for lg in fig.legends + [a.get_legend() for a in fig.axes
+                                                                    if a.get_legend()]]
+
+
+@pytest.mark.parametrize("draw", [curves.fig_reward, curves.fig_goal, curves.fig_collisions,
+                                  curves.fig_convergence])
+def test_legends_cover_no_plotting_area(world, results, draw):
+    fig = draw(data_of(world, results))
+    r = fig.canvas.get_renderer()
+    boxes = _legend_boxes(fig)
+    assert boxes
+    for _, box in boxes:
+        for ax in fig.axes:
+            assert not box.overlaps(ax.get_window_extent(r)), (draw.__name__, ax.get_title())
+        for t in fig.texts:  # nor the heading
+            assert not box.overlaps(t.get_window_extent(r)), (draw.__name__, t.get_text())
+
+
+def test_goal_strip_rows_do_not_blur_into_each_other(world, results):
+    """Between seed rows the strip is blank: every row drawn at its own pixels."""
+    from io import BytesIO
+
+    rec = [r.records.copy() for r in results]
+    for x in rec:
+        x[:, F["goal"]] = 1.0  # every episode a goal: both rows solid
+    fig = curves.fig_goal(data_of(world, _with(results, records=rec)))
+    strip = fig.axes[1]
+    img = imread(BytesIO(png_bytes(fig)))
+    scale = img.shape[1] / fig.bbox.width  # saved at another dpi than drawn
+    n = len(rec[0])
+    x, y = strip.transData.transform((n / 2, 1.0))  # the boundary of the two rows
+    col, row = int(x * scale), int(img.shape[0] - y * scale)
+    assert np.allclose(img[row, col, :3], 1.0), img[row, col]
+    x, y = strip.transData.transform((n / 2, 0.5))  # the middle of seed 0's row: its colour
+    assert not np.allclose(img[int(img.shape[0] - y * scale), int(x * scale), :3], 1.0)
+
+
+def test_trace_marks_each_move_once_and_shows_its_direction(world, results):
+    fig = tr.fig_trace(data_of(world, results))
+    ax = fig.axes[0]
+    for r in results:
+        line, = [ln for ln in ax.lines if ln.get_gid() == f"path seed {r.spec.seed}"]
+        moves = tr.trace_moves(world, r.trace)
+        assert len(line.get_markevery()) == len(r.trace) + 1  # S and where each move ends
+        ends = line.get_xydata()[line.get_markevery()]
+        assert [tuple(e) for e in ends[1:]] == [tuple(map(float, m[0][-1])) for m in moves]
+    arrows = [c for c in ax.collections if c.get_gid() == "directions"]
+    want = sum(m[0][0] != m[0][-1] for r in results for m in tr.trace_moves(world, r.trace))
+    assert sum(len(q.U) for q in arrows) == want
+    # nothing written on the grid but S and G: speeds are in the legend
+    assert sorted(t.get_text() for t in ax.texts) == ["G", "S"]

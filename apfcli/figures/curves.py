@@ -8,6 +8,7 @@ in [0, 1], a speed in [0, vmax·√2], a count ≥ 0: the one rule of apfcli/mea
 """
 from __future__ import annotations
 
+import math
 from typing import Sequence
 
 import numpy as np
@@ -18,10 +19,12 @@ from ..learn.records import F as _F
 from ..measure.intervals import MIN_BAND_SEEDS, band
 from ..measure.metrics import metric_range
 from .canvas import heading, new_figure, top_margin
+from .style import LEGEND_ROW_IN, OUTPUT, legend_above
 from .frames import frame
 from .registry import FigureData, run_figure
 
 WINDOW = 100
+STRIP_SUBROWS = 10  # image rows per seed in goal.png's strip: 8 drawn, one blank above and below
 MAX_LEGEND_SEEDS = 6
 SPEED_UNIT = "cells per move"
 
@@ -112,11 +115,25 @@ def episode_axis(ax, results, label: bool = True):
         ax.yaxis.set_major_locator(MaxNLocator(5))
 
 
-def log_axis(ax) -> None:
-    """A log y axis with major ticks only, labelled as plain numbers (no mathtext)."""
+def log_axis(ax, values) -> None:
+    """A log y axis labelled as plain numbers (no mathtext) with at least three labelled
+    ticks inside the data's range: decades when it spans three or more, else 1-2-5 steps
+    (or every integer multiple) of each decade, so a range within one decade is readable."""
+    from matplotlib.ticker import FixedLocator
+
+    v = np.asarray(values, float)
+    lo, hi = float(v.min()), float(v.max())
     ax.set_yscale("log")
+    ax.set_ylim(lo / 1.15, hi * 1.15)
+    decades = np.arange(math.floor(math.log10(lo)), math.ceil(math.log10(hi)) + 1)
+    for subs in ((1.0,), (1.0, 2.0, 5.0), tuple(range(1, 10))):
+        ticks = [m * 10.0 ** d for d in decades for m in subs]
+        ticks = [t for t in ticks if lo / 1.15 <= t <= hi * 1.15]
+        if len(ticks) >= 3:
+            break
+    ax.yaxis.set_major_locator(FixedLocator(ticks))
     ax.yaxis.set_minor_locator(NullLocator())
-    ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+    ax.yaxis.set_major_formatter(FuncFormatter(lambda x, _: f"{x:g}"))
 
 
 def _seeds_and_mean(ax, results, curves, *, lo=None, hi=None, mean_label=None):
@@ -148,7 +165,7 @@ def fig_reward(d: FigureData):
     """reward.png: reward per episode (thin) and its rolling mean, per seed and across seeds."""
     res = d.results
     fig, (ax,) = frame(("reward",), lambda: _axes(new_figure(
-        8, 4.6, left=0.09, right=0.98, bottom=0.12, top=top_margin(4.6))))
+        8, 4.6, left=0.09, right=0.98, bottom=0.12, top=top_margin(4.6, LEGEND_ROW_IN))))
     k, w = d.k, window_of(res)
     raw_alpha = 0.35 if k == 1 else max(0.08, 0.3 / k)
     for r, c in zip(res, colours(k)):
@@ -163,7 +180,7 @@ def fig_reward(d: FigureData):
         _seeds_and_mean(ax, res, curves)
     episode_axis(ax, res)
     ax.set_ylabel("reward per episode", fontsize=9)
-    ax.legend(loc="lower right", fontsize=8)
+    legend_above(ax)
     heading(fig, "Reward per episode", d.caption + f" · bold: {w}-episode rolling mean")
     return fig
 
@@ -175,7 +192,7 @@ def fig_goal(d: FigureData):
     h = 4.8
     ratio = max(0.6, min(2.0, 0.35 * k))
     fig, (ax, strip) = frame(("goal", ratio), lambda: _axes(new_figure(
-        8, h, left=0.09, right=0.98, bottom=0.1, top=top_margin(h), hspace=0.3), 2, 1,
+        8, h, left=0.09, right=0.98, bottom=0.1, top=top_margin(h, LEGEND_ROW_IN), hspace=0.3), 2, 1,
         sharex=True, gridspec_kw={"height_ratios": [5, ratio]}))
     w = window_of(res)
     curves = seed_curves(res, "goal")
@@ -184,21 +201,29 @@ def fig_goal(d: FigureData):
         ax.plot(x, y, color=colours(1)[0], marker=_dot(x), lw=2.2)
     else:
         _seeds_and_mean(ax, res, curves, lo=0.0, hi=1.0)
-        ax.legend(loc="lower right", fontsize=8)
+        legend_above(ax)
     ax.set_ylim(-0.03, 1.03)
     ax.set_ylabel(f"goal rate ({w}-episode mean)", fontsize=9)
     ax.grid(True, alpha=0.3)
     ax.tick_params(labelsize=8, labelbottom=False)
-    # one image row per seed, a pixel column per episode (one artist however many goals);
-    # resampled to the screen, a dense stretch of goals shows dark, a lone one light
+    # one image row per seed with a blank gap between rows; the episodes binned to at most
+    # one column per output pixel (each bin's colour as strong as its share of goals), so
+    # that the image is drawn pixel for pixel: no resampling blurs rows into each other or
+    # turns a run of goals into moiré
     n = max(len(r.records) for r in res)
-    img = np.ones((k, n, 4))
+    px = strip.get_position().width * fig.get_figwidth() * OUTPUT.dpi * n / (n + 1)
+    bins = max(1, min(n, int(px)))
+    edges = np.linspace(0, n, bins + 1).round().astype(int)
+    sub = STRIP_SUBROWS
+    img = np.zeros((k * sub, bins, 4))
     for i, (r, c) in enumerate(zip(res, colours(k))):
-        hit = np.zeros(n, bool)
+        hit = np.zeros(n)
         hit[:len(r.records)] = r.records[:, _F["goal"]] > 0.5
-        img[i, hit] = c
-    strip.imshow(img, extent=(0.5, n + 0.5, k - 0.1, 0.1) if k == 1 else (0.5, n + 0.5, k, 0),
-                 aspect="auto", interpolation="antialiased", origin="upper")
+        share = np.add.reduceat(hit, edges[:-1]) / np.maximum(np.diff(edges), 1)
+        img[i * sub + 1:(i + 1) * sub - 1, :, :3] = np.asarray(c)[:3]
+        img[i * sub + 1:(i + 1) * sub - 1, :, 3] = share
+    strip.imshow(img, extent=(0.5, n + 0.5, k, 0), aspect="auto", interpolation="nearest",
+                 origin="upper", resample=False)
     episode_axis(strip, res)
     strip.grid(False)
     strip.set_ylim(k, 0)  # the first seed on top, as in the legend
@@ -221,7 +246,7 @@ def fig_collisions(d: FigureData):
     res, k = d.results, d.k
     h = 6.4
     fig, flat = frame(("collisions",), lambda: _axes(new_figure(
-        10, h, left=0.07, right=0.98, bottom=0.08, top=top_margin(h, 0.15), hspace=0.3,
+        10, h, left=0.07, right=0.98, bottom=0.08, top=top_margin(h, LEGEND_ROW_IN), hspace=0.3,
         wspace=0.18), 2, 2, sharex=True))
     axes = np.array(flat, dtype=object).reshape(2, 2)
     w = window_of(res)
@@ -242,11 +267,10 @@ def fig_collisions(d: FigureData):
                       va="center", fontsize=9, color="0.4")
         for ax in (often, fast):
             episode_axis(ax, res, label=row == 1)
-    axes[0, 0].set_title("how often", fontsize=10, loc="left")
-    axes[0, 1].set_title("how fast: mean speed of the collisions that happened", fontsize=10,
-                         loc="left")
+    axes[0, 0].set_title("how often", loc="left")
+    axes[0, 1].set_title("how fast: mean speed of the collisions that happened", loc="left")
     if k > 1:
-        axes[0, 0].legend(fontsize=7, loc="upper right")
+        legend_above(axes[0, 0])
     heading(fig, "Collisions", d.caption + f" · {w}-episode rolling means; speed: gaps where "
             f"{w} episodes had no collision")
     return fig
@@ -266,7 +290,11 @@ def fig_convergence(d: FigureData):
     _dq_panel(a3, res, cols, e)
     for ax in (a1, a2, a3):
         episode_axis(ax, res)
-    a2.set_xlim(0, max(len(r.records) for r in res) * 1.04 + 1)  # room for the final marks
+    # one key for the three panels, in the heading's band on the right: clear of the data
+    handles = [hd for ax in (a1, a2) for hd in ax.get_legend_handles_labels()[0]]
+    if handles:
+        fig.legend(handles=handles, loc="upper right", bbox_to_anchor=(0.985, 1 - 0.06 / h),
+                   ncol=len(handles), frameon=False, fontsize=7.5)
     heading(fig, "Convergence", d.caption + f" · ε = 0 evaluation episode every {e} episodes")
     return fig
 
@@ -282,11 +310,10 @@ def _d1_panel(ax, res, cols, e):
     if k > 1 and n:
         ax.plot((np.arange(n) + 2) * e, np.mean([v[:n] for v in vals], 0), color="k", lw=2.0,
                 label=f"mean of {k} seeds")
-        ax.legend(fontsize=7, loc="upper right")
     allv = np.concatenate(vals)
     allv = allv[np.isfinite(allv)]
     if len(allv) and (allv > 0).all():
-        log_axis(ax)
+        log_axis(ax, allv)
     if not len(allv):
         ax.text(0.5, 0.5, "no d1 values\n(fewer than two evaluations)", transform=ax.transAxes,
                 ha="center", va="center", fontsize=9, color="0.4")
@@ -327,33 +354,40 @@ def _gap_panel(ax, d: FigureData, cols):
     for i, (c, (x, g)) in enumerate(zip(cols, gaps)):
         ax.plot(x, g, color=c, lw=1.0 if k > 1 else 1.6, marker="o", ms=3,
                 alpha=0.7 if k > 1 else 1.0)
+        # on the last episode, the axis' right end: drawn over the frame, not clipped by it
         ax.plot([n], [greedy_gap(d, d.results[i])], ls="none", marker="D", ms=6, mfc=c,
-                mec="k", mew=0.6, label="final greedy episode" if i == 0 else None)
+                mec="k", mew=0.6, clip_on=False, zorder=6,
+                label="final greedy episode" if i == 0 else None)
     ax.axhline(0, color="k", lw=1.0)
     allg = np.concatenate([g for _, g in gaps])
     ax.set_ylim(bottom=min(0.0, float(allg.min())) - 1)
     ax.set_ylabel("return below the optimum (0 = optimal)", fontsize=8)
-    ax.legend(fontsize=7, loc="upper right")
 
 
 def _dq_panel(ax, res, cols, e):
+    """d(Q_k, Q*) as its change since the first evaluation, on an axis fitted to that change:
+    over all free states, whose entries never updated keep their initial values, it moves by
+    well under 1 % of its value, which a panel from 0 would draw as a flat line."""
     dq = [np.asarray(getattr(r, "d_qstar", ()), float) for r in res]
-    ax.set_title("d(Q_k, Q*) relative to the first evaluation", fontsize=9, loc="left")
+    ax.set_title("d(Q_k, Q*): change since the first evaluation", loc="left")
     if not any(len(v) for v in dq):
         ax.text(0.5, 0.5, "d(Q, Q*) not recorded", transform=ax.transAxes, ha="center",
                 va="center", fontsize=9, color="0.4")
         return
-    top = 1.0
+    k = len(res)
     for c, v in zip(cols, dq):
-        if len(v) and v[0] > 0:
-            rel = v / v[0]
-            top = max(top, float(np.nanmax(rel)))
-            ax.plot((np.arange(len(v)) + 1) * e, rel, color=c, lw=1.2, alpha=0.8)
-    ax.axhline(0, color="k", lw=1.0)
-    ax.set_ylim(-0.02, top * 1.08)  # 0 (= Q*) in view: a change of 0.3 % looks like one
+        if len(v):
+            ax.plot((np.arange(len(v)) + 1) * e, v - v[0], color=c, lw=1.2 if k > 1 else 1.8,
+                    alpha=0.8 if k > 1 else 1.0)
+    ax.axhline(0, color="k", lw=0.8)
+    ch = np.concatenate([v - v[0] for v in dq if len(v)] + [[0.0]])
+    lo, hi = float(np.nanmin(ch)), float(np.nanmax(ch))
+    span = (hi - lo) or max(abs(hi), 1e-9)
+    ax.set_ylim(lo - 0.5 * span, hi + 0.08 * span)  # the bottom band holds the note below
     first = np.mean([v[0] for v in dq if len(v)])
     last = np.mean([v[-1] for v in dq if len(v)])
-    ax.text(0.03, 0.06, f"mean over seeds: {first:.4g} → {last:.4g} ({100 * (last / first - 1):+.2g} %)"
+    ax.text(0.03, 0.04, f"mean over seeds: {first:.4g} → {last:.4g} ({100 * (last / first - 1):+.2g} %);"
             "\nentries never updated keep their initial values", transform=ax.transAxes,
-            fontsize=7, color="0.25", va="bottom")
-    ax.set_ylabel("d(Q_k, Q*) / d(Q_1, Q*)", fontsize=8)
+            fontsize=7, color="0.25", va="bottom",
+            bbox=dict(boxstyle="round,pad=0.2", fc="white", ec="none", alpha=0.85))
+    ax.set_ylabel("d(Q_k, Q*) − d(Q_1, Q*)", fontsize=8)

@@ -135,6 +135,22 @@ def colorbar(fig, mappable, label: str, *, cax=None, ax=None, **kw):
     return cb
 
 
+LEGEND_ROW_IN = 0.26  # inches a legend row above an axes takes
+
+
+def legend_above(ax, handles=None, *, ncol: Optional[int] = None):
+    """The axes' legend in one row right-aligned above it, clear of every data point (its
+    top margin leaves LEGEND_ROW_IN free); None if there is nothing to name."""
+    if handles is None:
+        handles = [h for h in ax.get_legend_handles_labels()[0]]
+    handles = [h for h in handles if not str(h.get_label()).startswith("_")]
+    if not handles:
+        return None
+    return ax.legend(handles=handles, loc="lower right", bbox_to_anchor=(1.0, 1.0),
+                     ncol=ncol or len(handles), frameon=False, borderaxespad=0.2,
+                     handlelength=1.6, columnspacing=1.2)
+
+
 def panel_title(ax, text: str) -> None:
     """A panel's own title: left, above its axes, smaller than the figure's."""
     ax.set_title(text, loc="left", fontsize=PANEL_TITLE_SIZE)

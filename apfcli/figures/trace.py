@@ -4,14 +4,16 @@ Paths are drawn in cell coordinates through the centres of the cells the agent p
 then every cell a sub-step reached), exactly the cells of the run's summarised greedy
 trace; seeds are told apart by colour and width (the first seed widest, underneath), never
 by shifting a path off its cells. A collision is a red cross inside the last cell reached,
-on the side of the cell that was hit, its speed written next to it on the grid. The
+on the side of the cell that was hit, its kind and speed written in the seed's legend entry
+(not on the grid, where a label at a wall would cover the path). A marker sits where each
+move ends and an arrowhead halfway along it gives its direction. The
 optimal episode from S (docs/model.md §11) is the dashed reference; the true field Φ is
 the grey background, with its colour bar.
 """
 from __future__ import annotations
 
 import numpy as np
-from matplotlib.colors import LinearSegmentedColormap, Normalize
+from matplotlib.colors import LinearSegmentedColormap, Normalize, to_rgb
 
 from ..world.kinematics import N_ACTIONS
 from ..world.tables import NO_COLLISION, OBSTACLE, WALL
@@ -69,6 +71,48 @@ def _optimal(d: FigureData):
     return path_cells(trace_moves(d.world, ep.trace)), ep.ret, ep.moves
 
 
+def _collisions_text(colls, speeds: bool) -> str:
+    """`0 collisions`, `1 collision (wall 3.16)`: a seed's collisions for its legend entry
+    (written there, not on the grid, where a label at a wall would cover the path)."""
+    n = len(colls)
+    text = f"{n} collision{'' if n == 1 else 's'}"
+    if n and speeds:
+        tag = lambda kind: "obstacle" if kind == OBSTACLE else "wall" if kind == WALL else "?"  # noqa: E731
+        text += " (" + ", ".join(f"{tag(kind)} {speed:.2f}" for kind, speed, _, _ in colls) + ")"
+    return text
+
+
+def _directions(ax, moves, colour, zorder: float) -> None:
+    """An arrowhead halfway along every move that changes cell (on its path through the
+    cells), pointing the way it went: one quiver artist for the whole path, darker than the
+    path so that it shows on a wide line too."""
+    pts, dirs = [], []
+    for cells, _, _ in moves:
+        c = np.array(cells, float)
+        seg = np.diff(c, axis=0)
+        length = np.hypot(seg[:, 0], seg[:, 1])
+        if not len(c) > 1 or length.sum() == 0:
+            continue
+        cum = np.r_[0.0, np.cumsum(length)]
+        half = cum[-1] / 2
+        j = int(np.searchsorted(cum, half, side="right") - 1)
+        j = min(j, len(seg) - 1)
+        while length[j] == 0:
+            j -= 1
+        t = (half - cum[j]) / length[j]
+        pts.append(c[j] + t * seg[j])
+        dirs.append(seg[j] / length[j])
+    if not pts:
+        return
+    p, u = np.array(pts), np.array(dirs)
+    rgb = np.asarray(to_rgb(colour)) * 0.55
+    # the arrow's length (0.3 cells) is about its head's: a head without a shaft
+    ax.quiver(p[:, 0], p[:, 1], u[:, 0], u[:, 1], angles="xy", scale_units="xy",
+              scale=1 / 0.3, pivot="mid", color=rgb, units="inches", width=0.02,
+              headwidth=4.5, headlength=5, headaxislength=4.5, minlength=0, zorder=zorder,
+              edgecolor="white", linewidth=0.5, gid="directions")
+
+
 @run_figure("trace.png", order=60, cost=1.5)
 def fig_trace(d: FigureData, max_labels: int = 12):
     """trace.png: every seed's greedy path, its collisions (speeds written when there are at
@@ -100,37 +144,33 @@ def fig_trace(d: FigureData, max_labels: int = 12):
     cols = colours(k) if nested else ["#1f5fa8"] * k
     for i, (r, c, moves) in enumerate(zip(res, cols, per_seed)):
         reached = bool(moves) and moves[-1][2]
-        ncoll = sum(m[1] is not None for m in moves)
+        colls = [m[1] for m in moves if m[1] is not None]
         lw = 1.8 + 1.6 * (k - 1 - i) if nested else 1.2
         xy = np.array(path_cells(moves) or [grid.start], float)
+        # a marker where each move ends (not at every sub-step's cell): one per move
+        ends = list(np.cumsum([0] + [len(m[0]) - 1 for m in moves]))
         h, = ax.plot(xy[:, 0], xy[:, 1], color=c, lw=lw, alpha=0.95 if nested else 0.35,
                      zorder=5 + i / max(k, 1), solid_capstyle="round", solid_joinstyle="round",
-                     marker="o", ms=3.2, mfc="white", mec=c, mew=0.8, gid=f"path seed {r.spec.seed}",
+                     marker="o", ms=3.2, mfc="white", mec=c, mew=0.8, markevery=ends,
+                     gid=f"path seed {r.spec.seed}",
                      label=(f"{seed_label(r)}: {len(moves)} moves, "
-                            f"{'goal' if reached else 'no goal'}, {ncoll} collision"
-                            f"{'' if ncoll == 1 else 's'}") if nested else None)
+                            f"{'goal' if reached else 'no goal'}, " + _collisions_text(colls, label_speeds))
+                     if nested else None)
         if nested or i == 0:
             handles.append(h)
             if not nested:
                 h.set_label(f"{k} seeds' greedy paths")
+        if nested:
+            _directions(ax, moves, c, zorder=5.5 + i / max(k, 1))
     crosses = [(coll, c) for moves, c in zip(per_seed, cols) for _, coll, _ in moves
                if coll is not None]
     if crosses:
         p = np.array([cr[2] for cr, _ in crosses], float)
         h, = ax.plot(p[:, 0], p[:, 1], ls="none", marker="X", ms=10, mfc="red", mec="white",
-                     mew=1.0, zorder=9, label="collision, speed |v'| in cells per move"
-                     if label_speeds else f"collision ({n_coll}: too many to write speeds)")
+                     mew=1.0, zorder=9, label="collision (its kind and speed |v'| in cells per "
+                     "move: in the seed's entry)" if label_speeds
+                     else f"collision ({n_coll}: too many to list speeds)")
         handles.append(h)
-    if label_speeds:
-        for (kind, speed, (px, py), _), _ in crosses:
-            tag = "obstacle" if kind == OBSTACLE else "wall" if kind == WALL else "?"
-            # towards the middle of the grid, so that the text stays on it
-            right, down = px <= (W + 1) / 2, py <= (H + 1) / 2
-            ax.annotate(f"{speed:.2f} ({tag})", (px, py), xytext=(7 if right else -7,
-                        -7 if down else 7), textcoords="offset points", fontsize=7.5,
-                        color="darkred", ha="left" if right else "right",
-                        va="top" if down else "bottom", fontweight="bold", zorder=10,
-                        bbox=dict(boxstyle="round,pad=0.15", fc="white", ec="none", alpha=0.85))
     cb = fig.colorbar(im, cax=cax)
     cb.set_label("true field Φ (background)", fontsize=9)
     cb.ax.tick_params(labelsize=8)

@@ -129,7 +129,8 @@ def test_mlflow_store_holds_one_run_per_job_with_params_histories_and_figures(sw
         assert sorted(h.step for h in d1) == [40, 60]
         m = s["metrics"]["safmet"]
         assert r.data.metrics["final/safmet"] == pytest.approx(m["mean"])
-        assert r.data.metrics["final/safmet/ci95_hi"] == pytest.approx(m["ci95"][1])
+        assert m["ci95"] == [None, None]  # two seeds: no interval, none logged
+        assert "final/safmet/ci95_hi" not in r.data.metrics
         assert r.data.metrics["final/safmet/seed_0"] == pytest.approx(m["per_seed"][0])
         assert [a.path for a in client.list_artifacts(r.info.run_id)] == ["summary.json"]  # plots=false
 
@@ -200,7 +201,7 @@ def test_csv_files_hold_series_finals_and_params(sweep):
     m = s["metrics"]["goal_rate"]
     assert float(final["goal_rate"]["mean"]) == m["mean"]
     assert [float(final["goal_rate"][f"seed_{sd}"]) for sd in (0, 1)] == m["per_seed"]
-    assert float(final["goal_rate"]["ci95_lo"]) == m["ci95"][0]
+    assert final["goal_rate"]["ci95_lo"] == "" and m["ci95"][0] is None  # two seeds: none
     params = {r["key"]: r["value"] for r in _read_csv(d / "params.csv")}
     assert (params["kappa"], params["level"], params["setup"], params["seeds"]) == ("0.0", "1", "1", "2")
     assert json.loads(params["setup.map"]) == s["config"]["setup"]["map"]

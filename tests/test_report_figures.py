@@ -6,6 +6,7 @@ calls it, and the figure is caught before it is saved.
 """
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -213,3 +214,120 @@ def test_a_path_panel_with_none_below_has_its_x_label(caught):
     charts.fig_paths(jobs, [f"κ = {k}" for k in range(5)], Path("p.png"), "t")
     panels = [ax for ax in caught["p.png"].axes if ax.get_title(loc="left")]
     assert [bool(ax.get_xlabel()) for ax in panels] == [False, True, True, True, True]
+
+
+# --------------------------------------------------------------------------- round two (issue 27)
+
+def _many_kappa(n=14, open_at=None):
+    """n κ with r_avg rising and 1/safmet falling, not monotone in κ order; `open_at`: the
+    κ whose 1/safmet interval reaches ∞ (safmet's reaches 0)."""
+    pts = []
+    rng = np.random.default_rng(3)
+    for i in range(n):
+        k = float(i)
+        r, s = -900 + 40 * i + 60 * rng.normal(), 0.05 + 0.1 * i + 0.05 * rng.random()
+        j = job({"kappa": k}, {"r_avg": metric(r, 40), "safmet": metric(s, s * 0.2)})
+        inv = {"mean": 1 / s, "ci95": [1 / (s * 1.2), math.inf if k == open_at else 1 / (s * 0.8)],
+               "n": 4}
+        pts.append({"kappa": k, "job": j, "r_avg": j.metric("r_avg"), "safmet": j.metric("safmet"),
+                    "inv_safmet": inv})
+    return [("", pts)]
+
+
+def test_kappa_tradeoff_does_not_join_points_in_kappa_order(caught):
+    kappa.fig_kappa_tradeoff(_many_kappa(), Path("k.png"))
+    ax = caught["k.png"].axes[0]
+    data = [ln for ln in ax.lines if len(ln.get_xdata()) == 14]
+    assert data and all(ln.get_linestyle() == "None" for ln in data)
+    front, = [ln for ln in ax.lines if ln.get_gid() == "non-dominated"]
+    assert list(front.get_xdata()) == sorted(front.get_xdata())  # left to right, no zig-zag
+
+
+def test_kappa_tradeoff_draws_an_infinite_bound_as_an_arrow(caught):
+    kappa.fig_kappa_tradeoff(_many_kappa(open_at=3.0), Path("k.png"))
+    ax = caught["k.png"].axes[0]
+    tips = [ln for ln in ax.lines if ln.get_gid() == "open interval"]
+    assert len(tips) == 1 and tips[0].get_marker() == ">"
+    x_edge = ax.get_xlim()[1]
+    assert tips[0].get_xdata()[0] == pytest.approx(x_edge)
+    # no error-bar cap at the edge: the open end is not drawn as a finite bound
+    caps = [ln for ln in ax.lines if ln.get_marker() == "|"]
+    assert all(not np.isclose(ln.get_xdata(), x_edge).any() for ln in caps)
+
+
+def test_kappa_labels_and_caption_stay_inside_at_many_kappa(caught):
+    """Many κ with open intervals: every label inside the axes, the caption one line
+    inside the figure (a note per κ ran it off the edge)."""
+    series = _many_kappa()
+    for p in series[0][1]:
+        p["inv_safmet"] = {**p["inv_safmet"], "ci95": [p["inv_safmet"]["ci95"][0], math.inf]}
+    kappa.fig_kappa_tradeoff(series, Path("k.png"))
+    fig = caught["k.png"]
+    ax = fig.axes[0]
+    r = _draw(fig)
+    box = ax.get_window_extent(r)
+    labels = [t for t in ax.texts if t.get_text().startswith("κ = ")]
+    assert len(labels) == 14
+    for t in labels:
+        e = t.get_window_extent(r)
+        assert box.x0 <= e.x0 and e.x1 <= box.x1 and box.y0 <= e.y0 and e.y1 <= box.y1, t.get_text()
+    caption = fig.texts[1]
+    assert "\n" not in caption.get_text() and caption.get_window_extent(r).x1 <= fig.bbox.width
+
+
+def test_pareto_has_fig_7_8_s_axes_like_kappa_tradeoff(caught, monkeypatch, tmp_path):
+    from apfcli.figures import canvas
+    from apfcli.report import pareto
+
+    def sweep(pts, labels):
+        p = np.array(pts, float)
+        return pareto.SweepPoints(tmp_path, [str(i) for i in range(len(p))], labels, p,
+                                  pareto.pareto_front(p))
+    sweeps = {"t": sweep([(-800, 0.5), (-700, 0.9), (-900, 0.2)], ["a", "b", "c"]),
+              "g": sweep([(-750, 0.6), (-850, 0.0)], ["kappa=5", "kappa=20"])}
+    monkeypatch.setattr(pareto, "read_sweep", lambda d: sweeps[Path(d).name])
+    monkeypatch.setattr(canvas, "save_figure", lambda fig, path: caught.setdefault("pareto", fig))
+    pareto.plot_pareto(tmp_path / "t", tmp_path / "g", tmp_path / "pareto.png")
+    ax = caught["pareto"].axes[0]
+    kappa.fig_kappa_tradeoff(_many_kappa(), Path("k.png"))
+    ref = caught["k.png"].axes[0]
+    assert "1/safmet" in ref.get_xlabel().replace(" ", "") and "r_avg" in ref.get_ylabel()
+    assert "1/safmet" in ax.get_xlabel().replace(" ", "") and "r_avg" in ax.get_ylabel()
+
+
+def test_table71_is_two_rows_of_panels_not_a_strip(caught):
+    jobs = [job({"level": {"name": lv}}, {m: metric(v, v / 10) for m in levels.TABLE71_METRICS})
+            for lv, v in (("1", 1.0), ("4", 2.0), ("3c", 3.0))]
+    levels.fig_levels(jobs, [], Path("t.png"), "Table 7.1", labels=["1", "4", "3c"])
+    fig = caught["t.png"]
+    w, h = fig.get_size_inches()
+    assert w / h <= 2.0 and w <= 11, (w, h)
+    panels = [ax for ax in fig.axes if ax.patches]
+    assert len(panels) == 5
+    assert len({round(ax.get_position().y0, 3) for ax in panels}) == 2  # two rows
+
+
+def test_tau_q_error_bars_of_one_x_stand_side_by_side(caught):
+    taus, qs = [1.0, 5.0, 30.0], [0.0, 40.0]
+    cells = {(t, q): job({"tau": t, "q": q}, {"r_avg": metric(-900.0, 30)})
+             for t in taus for q in qs}  # every line at the same values: fully stacked before
+    tau_q.fig_tau_q(taus, qs, cells, "r_avg", Path("q.png"), "Fig. 7.11")
+    fig = caught["q.png"]
+    _draw(fig)
+    ax = fig.axes[0]
+    bars = [c for c in ax.collections if type(c).__name__ == "LineCollection"]
+    xs = [round(float(c.get_transform().transform(c.get_segments()[0])[0, 0]), 1) for c in bars]
+    assert len(bars) == len(taus) and len(set(xs)) == len(taus), xs
+
+
+def test_greedy_paths_name_keys_by_their_symbols_and_show_s(caught):
+    from apfcli.report.jobs import job_label
+
+    j = job({"kappa": 0.0, "q": 40.0}, {})
+    assert job_label(j, ["kappa", "q"]) == "κ = 0, q = 40"
+    traces = [{"cells": [[1, 4], [1, 3]], "collisions": [], "reaches_goal": False}]
+    charts.fig_paths([job({"kappa": 0.0}, {}, traces=traces, seeds=(0,))], ["κ = 0"],
+                     Path("p.png"), "t")
+    ax = [a for a in caught["p.png"].axes if a.get_title(loc="left")][0]
+    s, = [t for t in ax.texts if t.get_text() == "S"]
+    assert s.get_path_effects(), "S outlined: readable on its tinted, shaded, crossed cell"

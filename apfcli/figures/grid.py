@@ -11,11 +11,13 @@ import numpy as np
 from matplotlib.collections import LineCollection
 from matplotlib.colors import Normalize, TwoSlopeNorm
 from matplotlib.patches import Rectangle
+from matplotlib.patheffects import withStroke
 
 from .canvas import HEAD_IN, new_figure
 
+from .style import GOAL_COLOUR, START_COLOUR  # noqa: E402,F401 — one palette
+
 OBSTACLE_RGBA = (0.16, 0.17, 0.2, 1.0)
-START_COLOUR, GOAL_COLOUR = "tab:blue", "tab:green"
 MAP_IN = 4.6  # the longer side of one map panel, inches
 
 
@@ -96,9 +98,17 @@ def start_goal(ax, grid, *, alpha: float = 0.3, letters: bool = True) -> None:
     for (x, y), ch, col in ((grid.start, "S", START_COLOUR), (grid.goal, "G", GOAL_COLOUR)):
         ax.add_patch(Rectangle((x - 0.5, y - 0.5), 1, 1, facecolor=col, edgecolor=col,
                                alpha=alpha, lw=1.2, zorder=2.5))
-        if letters:
+        if letters:  # outlined in white: readable on the tint, a shade or a path
             ax.text(x - 0.42, y - 0.42, ch, ha="left", va="top", fontsize=8, fontweight="bold",
-                    color=col, zorder=8)
+                    color=_darker(col), zorder=8, gid=f"letter {ch}",
+                    path_effects=[withStroke(linewidth=2.2, foreground="white")])
+
+
+def _darker(colour, f: float = 0.6):
+    """The colour with its RGB scaled by f (a letter darker than its cell's tint)."""
+    from matplotlib.colors import to_rgb
+
+    return tuple(c * f for c in to_rgb(colour))
 
 
 def field_norm(values) -> tuple[str, Normalize]:

@@ -46,7 +46,8 @@ def errorbar(ax, xs, metrics, **kw):
                   for v in (m.get("per_seed") or []) if v is not None and len(m["per_seed"]) > 1]
     if seeds_only:
         ax.plot([p[0] for p in seeds_only], [p[1] for p in seeds_only], ls="none", marker="o",
-                ms=3, mfc="none", mec=eb[0].get_color(), mew=0.8, alpha=0.8, zorder=2)
+                ms=3, mfc="none", mec=eb[0].get_color(), mew=0.8, alpha=0.8, zorder=2,
+                **({"transform": kw["transform"]} if "transform" in kw else {}))
     return eb
 
 
@@ -259,32 +260,37 @@ def place_labels(ax, labels, avoid) -> list:
     """Annotate each (text, (x, y), colour) of `labels` next to its point at the first
     offset of OFFSETS where the text covers none of `avoid` (display points, e.g.
     segment_points of the error bars), no label placed before and stays inside the axes;
-    the first offset if none is free. Returns the annotations."""
+    if none is free, the first offset inside the axes that covers no other label (else the
+    first inside the axes): a label is never cut by the axes' edge. Returns the annotations."""
     fig = ax.figure
     r = fig.canvas.get_renderer()
     inside = ax.get_window_extent(r)
     placed, out = [], []
+
+    def annotate(text, xy, colour, dx, dy):
+        return ax.annotate(text, xy, textcoords="offset points", xytext=(dx, dy), fontsize=8,
+                           color=colour, ha="left" if dx >= 0 else "right",
+                           va="bottom" if dy >= 0 else "top", zorder=6, annotation_clip=False,
+                           bbox=dict(boxstyle="round,pad=0.1", fc="white", ec="none",
+                                     alpha=0.75))
+
     for text, (x, y), colour in labels:
-        ann = None
+        best = second = first_inside = None
         for dx, dy in OFFSETS:
-            if ann is not None:
-                ann.remove()
-            ann = ax.annotate(text, (x, y), textcoords="offset points", xytext=(dx, dy),
-                              fontsize=8, color=colour, ha="left" if dx >= 0 else "right",
-                              va="bottom" if dy >= 0 else "top", zorder=6,
-                              bbox=dict(boxstyle="round,pad=0.1", fc="white", ec="none",
-                                        alpha=0.75))
+            ann = annotate(text, (x, y), colour, dx, dy)
             box = ann.get_window_extent(r)
-            free = (not _hits(box, avoid) and not any(box.overlaps(b) for b in placed)
-                    and inside.contains(box.x0, box.y0) and inside.contains(box.x1, box.y1))
-            if free:
-                break
-        else:
             ann.remove()
-            dx, dy = OFFSETS[0]
-            ann = ax.annotate(text, (x, y), textcoords="offset points", xytext=(dx, dy),
-                              fontsize=8, color=colour, zorder=6)
-            box = ann.get_window_extent(r)
-        placed.append(box)
+            if not (inside.contains(box.x0, box.y0) and inside.contains(box.x1, box.y1)):
+                continue
+            first_inside = first_inside or (dx, dy)
+            clear = not any(box.overlaps(b) for b in placed)
+            if clear and not _hits(box, avoid):
+                best = (dx, dy)
+                break
+            if clear and second is None:
+                second = (dx, dy)
+        dx, dy = best or second or first_inside or OFFSETS[0]
+        ann = annotate(text, (x, y), colour, dx, dy)
+        placed.append(ann.get_window_extent(r))
         out.append(ann)
     return out

@@ -287,8 +287,8 @@ def level_label(job: Job, swept: Sequence[str]) -> str:
 
 
 def job_label(job: Job, swept: Sequence[str]) -> str:
-    """`key=value, ...` of the swept keys, or the job's name."""
-    return ", ".join(f"{k}={fmt_value(job.get(k))}" for k in swept) or job.name
+    """`κ = 5, q = 40` (the swept keys by their symbols), or the job's name."""
+    return ", ".join(f"{SYMBOLS.get(k, k)} = {fmt_value(job.get(k))}" for k in swept) or job.name
 
 
 def matches(job: Job, match: dict[str, Any]) -> bool:

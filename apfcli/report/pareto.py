@@ -7,15 +7,15 @@ one job directory per trial plus `optimization_results.yaml`; GRID_DIR a plain s
 as `apf -m +experiment=kappa_tradeoff`. Every job's `summary.json` (complete ones only,
 `apfcli.rundir.read_summary`) gives a point (r_avg, safmet) = the means over its seeds,
 the objectives `apf` returns to the sweeper (maximise r_avg, Eq. 7.4; minimise safmet,
-Eq. 7.5). The figure follows thesis Fig. 7.8: r_avg against 1/safmet, so up and right is
-better on both axes; a run without obstacle hits (safmet = 0) is drawn on the top edge.
+Eq. 7.5). The figure follows thesis Fig. 7.8 as kappa_tradeoff.png does: r_avg (y) against
+1/safmet (x), so up and right is better on both axes; a run without obstacle hits
+(safmet = 0) is drawn on a dotted line at the right.
 
 `pareto_front(points)` is the plain dominance test, usable on any table of results.
 """
 from __future__ import annotations
 
 import argparse
-import io
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,7 +23,6 @@ from typing import Sequence
 
 import numpy as np
 
-from ..atomic import atomic_write_bytes
 from ..rundir import SUMMARY, read_summary
 from ..verify import verify_run
 
@@ -167,8 +166,9 @@ def plot_pareto(optuna_sweep_dir: str | Path, grid_sweep_dir: str | Path,
     """Draw the tuner's front against the grid sweep's points; returns what it drew:
     {"tuner": SweepPoints, "grid": SweepPoints, "out": Path, "grid_dominated": [...]}
     where grid_dominated lists the tuner front points that some grid point dominates."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
+    from ..figures.canvas import heading, new_figure, save_figure, top_margin
+    from ..figures.style import style
+    from .charts import place_labels, segment_points
 
     tuner = read_sweep(optuna_sweep_dir)
     grid = read_sweep(grid_sweep_dir)
@@ -178,41 +178,47 @@ def plot_pareto(optuna_sweep_dir: str | Path, grid_sweep_dir: str | Path,
     finite = both[:, 1][both[:, 1] > 0]
     cap = 1.15 / finite.min() if finite.size else 1.0  # where safmet = 0 is drawn
 
-    fig = Figure(figsize=(7.5, 5.5), dpi=120)
-    FigureCanvasAgg(fig)
-    ax = fig.add_subplot()
-    if len(tuner):
-        x, y = tuner.points[:, 0], _inv(tuner.points[:, 1], cap)
-        ax.scatter(x[~tuner.front], y[~tuner.front], s=18, color="0.65",
-                   label=f"tuner trials ({len(tuner)})", zorder=2)
-        o = np.argsort(x[tuner.front])
-        ax.plot(x[tuner.front][o], y[tuner.front][o], "o-", color="tab:red", ms=6,
-                label=f"tuner Pareto front ({int(tuner.front.sum())})", zorder=4)
-    if len(grid):
-        x, y = grid.points[:, 0], _inv(grid.points[:, 1], cap)
-        ax.scatter(x, y, marker="s", s=40, facecolors="none", edgecolors="tab:blue",
-                   linewidths=1.5, label=f"grid sweep ({len(grid)})", zorder=3)
-        o = np.argsort(x[grid.front])
-        ax.plot(x[grid.front][o], y[grid.front][o], "--", color="tab:blue", lw=1,
-                label="grid Pareto front", zorder=3)
-        for (xi, yi), lab in _merged_labels(x, y, grid.labels):
-            ax.annotate(lab, (xi, yi), textcoords="offset points", xytext=(4, 4), fontsize=7,
-                        color="tab:blue")
-    if (both[:, 1] == 0).any():
-        ax.axhline(cap, color="0.8", lw=0.8, ls=":")
-        ax.annotate("safmet = 0 (no obstacle hit)", (0.01, cap), xycoords=("axes fraction", "data"),
-                    textcoords="offset points", xytext=(0, 3), fontsize=7, color="0.4")
-    ax.set_xlabel("r_avg  (mean episode reward, Eq. 7.4)  →  better")
-    ax.set_ylabel("1 / safmet  (Eq. 7.5)  →  safer")
-    ax.set_title(f"Pareto front: {Path(optuna_sweep_dir).name} vs {Path(grid_sweep_dir).name}",
-                 fontsize=10)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="best")
-    fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png")
-    out = Path(out_png)
-    atomic_write_bytes(out, buf.getvalue())
+    # thesis Fig. 7.8's axes, as kappa_tradeoff.png: x = 1/safmet (safer to the right),
+    # y = r_avg (better up)
+    with style():
+        h = 5.6
+        fig = new_figure(7.5, h, left=0.12, right=0.96, bottom=0.11, top=top_margin(h))
+        ax = fig.add_subplot()
+        avoid, to_label = [], []
+        if len(tuner):
+            y, x = tuner.points[:, 0], _inv(tuner.points[:, 1], cap)
+            ax.scatter(x[~tuner.front], y[~tuner.front], s=18, color="0.65",
+                       label=f"tuner trials ({len(tuner)})", zorder=2)
+            o = np.argsort(x[tuner.front])
+            ln, = ax.plot(x[tuner.front][o], y[tuner.front][o], "o-", color="tab:red", ms=6,
+                          label=f"tuner Pareto front ({int(tuner.front.sum())})", zorder=4)
+            avoid += [ln]
+        if len(grid):
+            y, x = grid.points[:, 0], _inv(grid.points[:, 1], cap)
+            ax.scatter(x, y, marker="s", s=40, facecolors="none", edgecolors="tab:blue",
+                       linewidths=1.5, label=f"grid sweep ({len(grid)})", zorder=3)
+            o = np.argsort(x[grid.front])
+            ln, = ax.plot(x[grid.front][o], y[grid.front][o], "--", color="tab:blue", lw=1,
+                          label="grid Pareto front", zorder=3)
+            pts, = ax.plot(x, y, ls="none")
+            avoid += [ln, pts]
+            to_label = [(lab, xy, "tab:blue") for xy, lab in _merged_labels(x, y, grid.labels)]
+        if (both[:, 1] == 0).any():
+            ax.axvline(cap, color="0.8", lw=0.8, ls=":")
+            ax.annotate("safmet = 0\n(no obstacle hit)", (cap, 0.99),
+                        xycoords=("data", "axes fraction"), textcoords="offset points",
+                        xytext=(-3, 0), ha="right", va="top", fontsize=7, color="0.4")
+        ax.set_xlabel("safety  1 / safmet  (Eq. 7.5; higher is safer)")
+        ax.set_ylabel("performance  r_avg  (mean episode reward, Eq. 7.4)")
+        ax.grid(alpha=0.3)
+        ax.margins(0.08)
+        ax.legend(loc="best")  # one figure of a few hundred points: worth the search
+        fig.canvas.draw()
+        place_labels(ax, to_label, segment_points(ax, avoid))
+        heading(fig, "Pareto front: the tuner against the grid (Fig. 7.8's axes)",
+                f"{Path(optuna_sweep_dir).name} against {Path(grid_sweep_dir).name} · one point "
+                "per job: means over its seeds · up and right is better on both")
+        out = save_figure(fig, Path(out_png))
 
     dominated = []
     for i in np.flatnonzero(tuner.front):

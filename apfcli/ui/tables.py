@@ -57,10 +57,21 @@ def parse_override(line: str) -> tuple[str, str]:
 
 
 def override_part(key: str, value: str) -> str:
-    """One override as a label shows it: `κ=5`, `variant L2`, `episodes=300`."""
+    """One override as a label shows it: `κ=5`, `variant L2`, `episodes=300`; a float a
+    sampler drew to 17 digits (Optuna's κ=3.8472918273645283) to 4 significant digits."""
     if key in GROUP_KEYS:
         return f"{key} {value}"
-    return f"{SYMBOLS.get(key, key)}={value}"
+    return f"{SYMBOLS.get(key, key)}={short_number(value)}"
+
+
+def short_number(value: str) -> str:
+    """`3.8472918273645283` -> `3.847`; anything else (integers, words, short floats) as is."""
+    try:
+        x = float(value)
+    except ValueError:
+        return value
+    digits = len(value.lstrip("+-").replace(".", "").lstrip("0").split("e")[0])
+    return f"{x:.4g}" if "." in value and digits > 6 else value
 
 
 def seeds_text(n: int) -> str:

@@ -7,7 +7,7 @@ from typing import Any, Optional, Sequence
 
 import numpy as np
 
-from ...figures.canvas import heading, new_figure, save_figure, top_margin
+from ...figures.canvas import heading, new_figure, save_figure, styled, top_margin
 from ..charts import (error_bars, errorbar, fig_curves, first_same_run, place_labels,
                       segment_points)
 from ..jobs import Job, group_by, group_title
@@ -98,10 +98,14 @@ def kappa_section(jobs: Sequence[Job], swept: Sequence[str], figdir: Path) -> Op
     return Section("kappa", "κ sweep", "\n".join(md), console, figs, data)
 
 
+@styled
 def fig_kappa_tradeoff(series, path: Path, title: str = "") -> Path:
-    """Fig. 7.8: r_avg against 1/safmet, one point per κ, 95% intervals both ways. A log
-    x-axis when 1/safmet spans more than a factor 20; κ that give the same point (e.g. all
-    κ above a map's largest |P_act|, which are level 4) share one label."""
+    """Fig. 7.8: r_avg against 1/safmet, one point per κ, 95% intervals both ways (the
+    seeds themselves below three seeds). Points are not joined in κ order (κ does not order
+    them along either axis); a dashed line joins the non-dominated ones, left to right. A
+    log x-axis when 1/safmet spans more than a factor 20; an infinite 1/safmet (safmet = 0)
+    or interval end is an arrow to the right edge, not a finite cap; κ that give the same
+    point (e.g. all κ above a map's largest |P_act|, which are level 4) share one label."""
     h = 5.4
     fig = new_figure(7.5, h, left=0.13, right=0.96, bottom=0.12, top=top_margin(h))
     ax = fig.add_subplot(1, 1, 1)
@@ -112,9 +116,9 @@ def fig_kappa_tradeoff(series, path: Path, title: str = "") -> Path:
         xs_all = [1.0]
     logx = max(xs_all) / min(xs_all) > 20
     xmax = max(xs_all) * (2.0 if logx else 1.15)
-    notes, to_label, bars = [], [], []
+    inf_mean, inf_end, to_label, bars = [], [], [], []
     for name, pts in series:
-        xs, ys, xerr, yerr = [], [], [[], []], [[], []]
+        xs, ys, xerr, yerr, open_right, front = [], [], [[], []], [[], []], [], []
         labels: dict[tuple, list[float]] = {}
         for p in pts:
             x, xlo, xhi = ci_of(p["inv_safmet"])
@@ -122,42 +126,78 @@ def fig_kappa_tradeoff(series, path: Path, title: str = "") -> Path:
             if x is None:
                 continue
             if not math.isfinite(x):
-                notes.append(f"κ = {p['kappa']:g}: safmet = 0, 1/safmet = ∞ (drawn at the right edge)")
-                x, xlo, xhi = xmax, xmax, xmax
+                inf_mean.append(p["kappa"])
+                x, xlo, xhi = xmax, None, None
+                open_right.append((xmax, xmax, y))
             elif xhi is not None and not math.isfinite(xhi):
-                notes.append(f"κ = {p['kappa']:g}: the upper end of 1/safmet's interval is ∞")
-                xhi = xmax
+                inf_end.append(p["kappa"])
+                open_right.append((xlo if xlo is not None else x, xmax, y))
+                xhi = x  # the open end is drawn as an arrow, not as a capped bar
             xs.append(x)
             ys.append(y)
             xerr[0].append(0 if xlo is None else x - xlo)
             xerr[1].append(0 if xhi is None else xhi - x)
             yerr[0].append(ylo)
             yerr[1].append(yhi)
+            front.append((x, y))
             labels.setdefault((round(x, 9), round(y, 9)), []).append(p["kappa"])
-        eb = ax.errorbar(xs, ys, xerr=np.array(xerr), yerr=np.array(yerr), fmt="o-", capsize=3,
-                         label=name or None, lw=1, alpha=0.9)
+        eb = ax.errorbar(xs, ys, xerr=np.array(xerr), yerr=np.array(yerr), fmt="o", capsize=3,
+                         label=name or None, lw=1, alpha=0.9, zorder=4)
         col = eb[0].get_color()
         bars += [eb[0], *eb[1], *eb[2]]
+        for x0, x1, y in open_right:
+            ln, = ax.plot([x0, x1], [y, y], color=col, lw=1, alpha=0.9, zorder=3)
+            tip, = ax.plot([x1], [y], ls="none", marker=">", ms=6, color=col, clip_on=False,
+                           zorder=5, gid="open interval")
+            bars += [ln, tip]
+        nd = _non_dominated(front)
+        if len(nd) > 1:
+            ax.plot([p[0] for p in nd], [p[1] for p in nd], ls=(0, (4, 3)), color=col, lw=0.9,
+                    alpha=0.7, zorder=2, gid="non-dominated")
         for (x, y), ks in labels.items():
             to_label.append(("κ = " + ", ".join(f"{k:g}" for k in ks), (x, y), col))
     if logx:
         ax.set_xscale("log")
-        ax.set_xlim(min(xs_all) / 1.5, xmax * 1.1)
+        ax.set_xlim(min(xs_all) / 1.5, xmax)
     else:
-        ax.set_xlim(0, xmax * 1.05)
+        ax.set_xlim(0, xmax)
+    ax.margins(y=0.08)
     ax.set_xlabel("safety  1/safmet  (higher is safer" + (", log scale)" if logx else ")"))
     ax.set_ylabel("performance  r_avg  (mean episode reward)")
     ax.grid(alpha=0.3, which="both")
     if any(n for n, _ in series):
-        ax.legend(fontsize=8)
+        ax.legend(loc="lower left")
     # labels where they cover no error bar (κ that share a point share a label)
     place_labels(ax, to_label, segment_points(ax, bars))
     heading(fig, title or "Performance against safety over κ (Fig. 7.8)",
-            "one point per κ: mean over seeds, bars: 95% intervals both ways"
-            + (f" · {'; '.join(dict.fromkeys(notes))}" if notes else ""))
+            "means over seeds, 95% intervals both ways; dashed: the κ no other beats on both"
+            + _open_notes(inf_mean, inf_end))
     return save_figure(fig, path)
 
 
+def _open_notes(inf_mean, inf_end) -> str:
+    """One short clause per kind of infinite value, however many κ have it (a note per κ
+    ran the caption off the figure)."""
+    def ks(v):
+        v = list(dict.fromkeys(v))
+        head = ", ".join(f"{k:g}" for k in v[:3])
+        return head + (f", … ({len(v)} κ)" if len(v) > 3 else "")
+    out = []
+    if inf_mean:
+        out.append(f"κ = {ks(inf_mean)}: safmet = 0, 1/safmet = ∞ (▶ at the right edge)")
+    if inf_end:
+        out.append(f"κ = {ks(inf_end)}: open to ∞ (arrow)")
+    return "".join(f" · {o}" for o in out)
+
+
+def _non_dominated(points):
+    """The points no other beats on both axes (larger x and larger y are better), by x."""
+    out = [p for p in points if not any(q[0] >= p[0] and q[1] >= p[1] and q != p
+                                        for q in points)]
+    return sorted(set(out))
+
+
+@styled
 def fig_kappa_metrics(series, path: Path) -> Path:
     """r_avg, safmet and the late goal rate against κ, with 95% intervals (cut at the
     values each can take: safmet ≥ 0, a rate in [0, 1]); a κ whose runs are bit for bit an

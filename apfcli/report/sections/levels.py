@@ -6,7 +6,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from ...figures.canvas import heading, new_figure, save_figure, top_margin
+from ...figures.canvas import heading, new_figure, save_figure, styled, top_margin
 from ..charts import error_bars, fig_curves
 from ..jobs import Job, group_by, group_title, level_label, level_rank
 from ..numbers import fci
@@ -45,23 +45,27 @@ def level_section(jobs: Sequence[Job], swept: Sequence[str], figdir: Path) -> Op
     return Section("levels", "Level comparison", "\n".join(md), console, figs)
 
 
+@styled
 def fig_levels(jobs: Sequence[Job], swept, path: Path, title: str, thesis: Optional[dict] = None,
                labels: Optional[list[str]] = None) -> Path:
     """Table 7.1 as bars: one panel per column, toolkit mean with its 95% interval (and the
-    thesis' value as a black diamond when given: {metric: [value per job]}); the key sits in
-    the heading, clear of every bar."""
+    thesis' value as a black diamond when given: {metric: [value per job]}), two rows of
+    three panels with the key in the sixth place, clear of every bar."""
     labels = labels or [level_label(j, swept) for j in jobs]
     names = {"max_obstacle_speed_100": "obstacle: max velocity",
              "max_obstacle_hits_100": "obstacle: max number",
              "max_wall_speed_100": "wall: max velocity", "max_wall_hits_100": "wall: max number",
              "r_avg": "mean reward r_avg"}
-    h = 4.0
-    fig = new_figure(3.0 * len(TABLE71_METRICS), h, left=0.05, right=0.99, bottom=0.25,
-                     top=top_margin(h, 0.15), wspace=0.35)
+    # two rows of three panels (five columns and the key): a page's width, not a strip of
+    # five that a paper would shrink to unreadable
+    ncol, h = 3, 7.4
+    nrow = -(-(len(TABLE71_METRICS) + 1) // ncol)
+    fig = new_figure(10.5, h, left=0.07, right=0.985, bottom=0.13, top=top_margin(h, 0.12),
+                     wspace=0.32, hspace=0.75)
     x = np.arange(len(jobs))
     handles = []
     for i, m in enumerate(TABLE71_METRICS):
-        ax = fig.add_subplot(1, len(TABLE71_METRICS), i + 1)
+        ax = fig.add_subplot(nrow, ncol, i + 1)
         e = [error_bars(j.metric(m)) for j in jobs]
         bars = ax.bar(x, [v[0] for v in e], yerr=np.array([[v[1] for v in e], [v[2] for v in e]]),
                       capsize=3, color="#4C72B0", alpha=0.85, label="toolkit: mean, 95% interval")
@@ -71,12 +75,14 @@ def fig_levels(jobs: Sequence[Job], swept, path: Path, title: str, thesis: Optio
             handles = [bars] + ([th] if thesis and m in thesis else [])
         ax.set_xticks(x)
         ax.set_xticklabels(labels, rotation=40, ha="right", fontsize=8)
-        ax.set_title(names[m], fontsize=9, loc="left")
+        ax.set_title(names[m], loc="left")
         ax.axhline(0, color="grey", lw=0.6)
         ax.grid(axis="y", alpha=0.3)
-        ax.tick_params(axis="y", labelsize=8)
-    fig.legend(handles=handles, loc="upper right", bbox_to_anchor=(0.99, 0.995), fontsize=8,
-               ncol=len(handles), frameon=False)
+    key = fig.add_subplot(nrow, ncol, len(TABLE71_METRICS) + 1)
+    key.axis("off")  # the free sixth slot holds the key, clear of every bar
+    fig.legend(handles=handles, loc="center", bbox_to_anchor=key.get_position(), fontsize=8,
+               ncol=1, frameon=False)
+    key.remove()
     heading(fig, title, "Table 7.1's columns: maxima over the run of 100-episode block means, "
             "and the mean reward")
     return save_figure(fig, path)

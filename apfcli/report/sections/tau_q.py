@@ -11,7 +11,8 @@ from typing import Any, Optional, Sequence
 
 import numpy as np
 
-from ...figures.canvas import heading, new_figure, save_figure, top_margin
+from ...figures.canvas import heading, new_figure, save_figure, styled, top_margin
+from ...figures.style import colormap
 from ...measure.metrics import RUN_METRICS
 from ..charts import errorbar
 from ..jobs import Job, group_by, group_title
@@ -128,15 +129,19 @@ def tau_q_section(jobs: Sequence[Job], swept: Sequence[str], figdir: Path) -> Op
     return Section("tau_q", "τ × q grid", "\n".join(md), console, figs, data)
 
 
+DODGE_IN = 0.045  # inches between the error bars of neighbouring lines at one x
+
+
+@styled
 def fig_tau_q(taus, qs, cells, metric: str, path: Path, title: str,
               thesis: Optional[dict] = None) -> Path:
     """Figs. 7.11/7.12: the metric against q (one line per τ) and against τ (one line per
     q), 95% intervals; the thesis' values dashed when given ({(tau, q): value}). q runs
     on a symmetric-log axis when it spans 0 and large values, so q = 0 and q = 1 stand apart;
     a legend names each line's colour once and the two line styles once."""
-    import matplotlib
     from matplotlib.lines import Line2D
     from matplotlib.ticker import FixedLocator, FuncFormatter, NullLocator
+    from matplotlib.transforms import ScaledTranslation
 
     h = 4.6
     fig = new_figure(12.5, h, left=0.065, right=0.87, bottom=0.13, top=top_margin(h, 0.35),
@@ -147,7 +152,7 @@ def fig_tau_q(taus, qs, cells, metric: str, path: Path, title: str,
     inv = q_invariance(taus, qs, cells)
     same_over_q = bool(inv) and all(r["identical"] for r in inv)
 
-    cmap = matplotlib.colormaps["viridis"]
+    cmap = colormap("family")
     for i, (along, lines, xname) in enumerate(((qs, taus, "q"), (taus, qs, "τ"))):
         ax = fig.add_subplot(1, 2, i + 1)
         handles = []
@@ -155,9 +160,13 @@ def fig_tau_q(taus, qs, cells, metric: str, path: Path, title: str,
             col = cmap(0.9 * li / max(1, len(lines) - 1))
             keys = [((line, x) if i == 0 else (x, line)) for x in along]
             pts = [(x, cells[k].metric(metric)) for x, k in zip(along, keys) if k in cells]
+            # each line shifted sideways by a few points: bars of one x side by side, not
+            # stacked on each other (the shift is in inches, the same at every x and scale)
+            shift = ScaledTranslation(DODGE_IN * (li - (len(lines) - 1) / 2), 0,
+                                      fig.dpi_scale_trans)
             if pts:
                 errorbar(ax, [p[0] for p in pts], [p[1] for p in pts], fmt="o-", color=col,
-                         ms=4, lw=1.2)
+                         ms=4, lw=1.2, transform=ax.transData + shift)
             if thesis:
                 tp = [(x, thesis[k]) for x, k in zip(along, keys) if k in thesis]
                 if tp:

@@ -12,9 +12,10 @@ import numpy as np
 from mpl_toolkits.mplot3d import Axes3D  # noqa: F401  (registers the "3d" projection)
 
 from . import grid as g
-from .canvas import heading, new_figure, top_margin
+from .canvas import heading, new_figure, styled, top_margin
 
 
+@styled
 def fig_potential_3d(world, caption: str = ""):
     """Φ of `world` as terraces over the map, S and G marked."""
     grid = world.grid

@@ -2,9 +2,9 @@
 
 Two panels over the map for the first seed of a run with escape: its final P-table P (what
 it believes of the field) and its water W (where it found itself in a local minimum, and how
-often); the levels read the filled potential P − W, floored at the obstacle value. Obstacle
-cells are hatched, S and G marked, every cell carries its value. Drawn with the object API
-on an Agg canvas, like every figure.
+often); the levels read the filled potential P − W, floored at the obstacle value. The map
+figures' layout and colours (apfcli/figures/style.py): obstacles dark, S and G marked, every
+free cell carries its value, each panel its labelled colour bar.
 """
 from __future__ import annotations
 
@@ -14,7 +14,9 @@ import numpy as np
 from matplotlib.colors import Normalize
 
 from ..learn.records import ESCAPE_FIELDS, AgentResult
-from .canvas import new_figure, save_figure
+from . import grid as g
+from .canvas import HEAD_IN, heading, new_figure, save_figure
+from .style import colorbar, colormap, panel_title, styled
 
 NAME = "water.png"
 
@@ -27,56 +29,56 @@ def write_water_figure(figdir: pathlib.Path, world, results: list[AgentResult],
     return [save_figure(water_figure(world, results, title), pathlib.Path(figdir) / NAME)]
 
 
+@styled
 def water_figure(world, results: list[AgentResult], title: str = ""):
-    """The figure of `write_water_figure` (first seed; the detections of every seed)."""
+    """The figure of `write_water_figure` (first seed; the detections of every seed): the
+    map figures' layout and colours (the belief on the field's colour map, the water on
+    the water's), each panel with its labelled colour bar."""
     r = results[0]
     grid = world.grid
     W, H = grid.width, grid.height
     pt = np.asarray(r.ptable, float).reshape(H, W)
     water = np.asarray(r.water, float).reshape(H, W)
-    fig = new_figure(11.0, 5.6, left=0.04, right=0.96, bottom=0.07, top=0.8, wspace=0.2)
-    panels = ((pt, "belief P (final P-table)", "viridis",
-               Normalize(vmin=min(float(pt.min()), -1e-9), vmax=max(float(pt.max()), 0.0))),
-              (water, "water W (the levels read P − W)", "Blues",
-               Normalize(vmin=0.0, vmax=max(float(water.max()), 1.0))))
-    for i, (values, label, cmap, norm) in enumerate(panels):
-        ax = fig.add_subplot(1, 2, i + 1)
-        im = ax.imshow(values, cmap=cmap, norm=norm, extent=(0.5, W + 0.5, H + 0.5, 0.5),
-                       interpolation="nearest")
-        fig.colorbar(im, ax=ax, fraction=0.046, pad=0.03)
-        _cells(ax, grid, values, norm, dark_low=i == 0)
-        ax.set_title(label, fontsize=11)
-        ax.set_xticks(range(1, W + 1))
-        ax.set_yticks(range(1, H + 1))
-        ax.tick_params(labelsize=7)
+    cell = min(g.MAP_IN / W, g.MAP_IN / H)
+    aw, ah = cell * W, cell * H
+    left, gap, cbw = 0.6, 1.45, 0.16
+    fw, fh = left + 2 * aw + gap + 1.25, 0.55 + ah + HEAD_IN + 0.3
+    fig = new_figure(fw, fh)
+    _, pt_norm = g.field_norm(pt)
+    panels = ((pt, "belief P (final P-table)", colormap("field"), pt_norm, "belief P"),
+              (water, "water W (the levels read P − W)", colormap("water"),
+               Normalize(vmin=0.0, vmax=max(float(water.max()), 1.0)), "water W"))
+    for i, (values, label, cmap, norm, what) in enumerate(panels):
+        x0 = left + i * (aw + gap)
+        ax = fig.add_axes((x0 / fw, 0.55 / fh, aw / fw, ah / fh))
+        cax = fig.add_axes(((x0 + aw + 0.15) / fw, (0.55 + 0.1 * ah) / fh, cbw / fw,
+                            0.8 * ah / fh))
+        im = ax.imshow(np.where(grid.obstacle, np.nan, values), cmap=cmap, norm=norm,
+                       extent=g.extent(grid), interpolation="nearest", origin="upper")
+        colorbar(fig, im, what, cax=cax)
+        g.obstacles(ax, grid)
+        g.start_goal(ax, grid, alpha=0.0)
+        g.cell_axes(ax, grid, labels=i == 0)
+        if i:
+            ax.set_xlabel("x (column)")
+        _values(ax, grid, values, norm, cmap)
+        panel_title(ax, label)
     det = np.array([x.escape[:, ESCAPE_FIELDS.index("detections")].sum() for x in results])
-    head = f"{title} — " if title else ""
-    fig.suptitle(f"{head}water flow, seed {r.spec.seed}: {int(det[0])} local-minimum "
-                 f"detections, {water.sum():.4g} water left"
-                 + (f"\n(all {len(det)} seeds: {int(det.sum())} detections)"
-                    if len(det) > 1 else ""), fontsize=12)
+    heading(fig, f"Water flow, seed {r.spec.seed}: {int(det[0])} local-minimum detections",
+            (f"{title} · " if title else "") + f"{water.sum():.4g} water left"
+            + (f" · all {len(det)} seeds: {int(det.sum())} detections" if len(det) > 1 else ""))
     return fig
 
 
-def _cells(ax, grid, values, norm, dark_low: bool) -> None:
-    """Hatch obstacles, write each free cell's value, S and G in their cell's corner."""
+def _values(ax, grid, values, norm, cmap) -> None:
+    """Each free cell's value, in black or white as its colour needs."""
     H, W = values.shape
     for y in range(H):
         for x in range(W):
             if grid.obstacle[y, x]:
-                ax.add_patch(_hatch(x + 1, y + 1))
                 continue
-            if (x + 1, y + 1) in (grid.start, grid.goal):
-                ax.text(x + 0.62, y + 0.62, "S" if (x + 1, y + 1) == grid.start else "G",
-                        ha="left", va="top", fontsize=7, weight="bold", color="red")
             v = float(values[y, x])
-            dark = (norm(v) < 0.5) if dark_low else (norm(v) > 0.5)
+            rgb = cmap(norm(v))[:3]
+            dark = 0.299 * rgb[0] + 0.587 * rgb[1] + 0.114 * rgb[2] < 0.5
             ax.text(x + 1, y + 1, f"{v:.3g}" if v else "0", ha="center", va="center",
-                    fontsize=6, color="white" if dark else "black")
-
-
-def _hatch(x: int, y: int):
-    from matplotlib.patches import Rectangle
-
-    return Rectangle((x - 0.5, y - 0.5), 1, 1, facecolor="0.6", edgecolor="0.3", hatch="///",
-                     linewidth=0.5)
+                    fontsize=6, color="white" if dark else "black", zorder=4)

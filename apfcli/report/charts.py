@@ -14,7 +14,8 @@ from typing import Any, Optional, Sequence
 import numpy as np
 
 from ..figures import grid as g
-from ..figures.canvas import heading, new_figure, save_figure, top_margin
+from ..figures.style import colormap
+from ..figures.canvas import heading, new_figure, save_figure, styled, top_margin
 from ..measure.intervals import MIN_BAND_SEEDS, band
 from ..measure.metrics import metric_range
 from ..measure.stats import BLOCK, block_means
@@ -86,6 +87,7 @@ def _join(labels: list[str]) -> str:
     return " = ".join(labels) + " (the same runs)"
 
 
+@styled
 def fig_curves(jobs: Sequence[Job], labels: Sequence[str], path: Path, title: str) -> Optional[Path]:
     """100-episode block means of reward and goal rate per job: the mean over seeds and its
     95% band (the goal rate's cut at [0, 1])."""
@@ -133,7 +135,7 @@ def _path_panel(ax, grid, traces, mark, cols) -> int:
         for x, y in {tuple(c) for c in tr.get("cells") or []}:
             visits[y - 1, x - 1] += 1
     shade = np.where(grid.obstacle | (visits == 0), np.nan, visits)
-    ax.imshow(shade, cmap="Blues", vmin=0, vmax=max(len(traces), 1) * 1.6,
+    ax.imshow(shade, cmap=colormap("visits"), vmin=0, vmax=max(len(traces), 1) * 1.6,
               extent=g.extent(grid), interpolation="nearest", origin="upper", zorder=1)
     g.obstacles(ax, grid)
     g.start_goal(ax, grid, alpha=0.25)
@@ -154,6 +156,7 @@ def _path_panel(ax, grid, traces, mark, cols) -> int:
     return reached
 
 
+@styled
 def fig_paths(jobs: Sequence[Job], labels: Sequence[str], path: Path, title: str,
               mark: Optional[Sequence[int]] = None) -> Optional[Path]:
     """Every seed's final greedy path (summary greedy_trace) over the map, one small panel

@@ -2,9 +2,9 @@
 
 It reads every job's `summary.json` (skipping incomplete jobs with a warning), finds what
 was swept from the jobs' resolved configs, runs the sections that recognise the sweep
-(apfcli/report/sections/) and writes `report.md`, `table.csv`, `report_figures/*.png` and
-the tidy tables `results.parquet` and `episodes.parquet` (apfcli/report/tidy.py) into OUT
-(default: the first DIR).
+(apfcli/report/sections/) and writes `report.md`, `table.csv`, `report_figures/*.png` (or
+.svg, .pdf: the runs' figures.format) and the tidy tables `results.parquet` and
+`episodes.parquet` (apfcli/report/tidy.py) into OUT (default: the first DIR).
 """
 from __future__ import annotations
 
@@ -40,8 +40,12 @@ def build_report(jobs: Sequence[Job], out: Path, sources: Sequence[Path | str]) 
     out = Path(out)
     figdir = out / FIGDIR
     figdir.mkdir(parents=True, exist_ok=True)
-    for old in figdir.glob("*.png"):  # a previous report's figures
-        old.unlink()
+    for old in (f for ext in ("png", "svg", "pdf") for f in figdir.glob(f"*.{ext}")):
+        old.unlink()  # a previous report's figures, in whichever format it wrote them
+    from ..figures import style
+
+    # the figures in the format and resolution the runs were made with (figures.*)
+    style.configure((jobs[0].summary.get("config") or {}).get("figures") if jobs else None)
     swept = swept_keys(jobs)
     metrics = metric_names(jobs)
     sections = [s for s in (r.build(jobs, swept, figdir) for r in ordered()) if s is not None]
@@ -128,7 +132,8 @@ def _publish(stage: Path, out: Path) -> None:
     """Move the report written in `stage` into `out`, file by file (renames), and remove
     what an earlier report left that this one did not write."""
     new = {p.relative_to(stage) for p in stage.rglob("*") if p.is_file()}
-    old = {Path(n) for n in OWNED} | {p.relative_to(out) for p in (out / FIGDIR).glob("*.png")}
+    old = {Path(n) for n in OWNED} | {p.relative_to(out) for ext in ("png", "svg", "pdf")
+                                      for p in (out / FIGDIR).glob(f"*.{ext}")}
     (out / FIGDIR).mkdir(exist_ok=True)
     for rel in sorted(new):
         os.replace(stage / rel, out / rel)

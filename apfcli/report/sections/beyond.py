@@ -24,7 +24,8 @@ from pathlib import Path
 from typing import Any, Optional, Sequence
 
 from ...agent.levels import order as level_order
-from ...figures.canvas import new_figure, save_figure
+from ...figures.canvas import heading, new_figure, save_figure, styled, top_margin
+from ...figures.style import colormap
 from ..charts import error_bars
 from ..jobs import Job, sortval
 from ..numbers import above, ci_of, fnum
@@ -212,14 +213,17 @@ def answers_md(setup: str, a: dict[str, Any]) -> str:
 
 # --------------------------------------------------------------------------- figure
 
+@styled
 def fig_scatter(rows, path: Path, title: str) -> Path:
     """Safety (safmet, lower is safer) against performance (r_avg), 95% intervals both ways,
     the optimal return as a dashed line (no run can average above it) and the safest
     episode as a star. Left: every level; right: zoomed on the levels within reach of the
     others (a level far below, e.g. 3c, would squeeze them into a line)."""
-    fig = new_figure(13, 5.4)
+    h = 5.6
+    fig = new_figure(13, h, left=0.07, right=0.98, bottom=0.11, top=top_margin(h, 0.15),
+                     wspace=0.15)
     ax, az = fig.add_subplot(1, 2, 1), fig.add_subplot(1, 2, 2)
-    cmap = __import__("matplotlib").colormaps["tab10"]
+    cmap = colormap("seeds")  # one categorical palette: here one colour per level
     opt = rows[0][1].metric("optimal_return").get("mean")
     safe = rows[0][1].metric("safest_return").get("mean")
     safe_ok = safe is not None and rows[0][1].metric("safest_collisions").get("mean") == 0
@@ -257,14 +261,13 @@ def fig_scatter(rows, path: Path, title: str) -> Path:
             if kept:
                 lo = min(p[5] - p[6] for p in kept)
                 a.set_ylim(lo - 0.05 * (top - lo), top + 0.08 * (top - lo))
-            a.set_title("zoom" + (f" (off the axis: {', '.join(out)})" if out else ""),
-                        fontsize=9)
+            a.set_title("zoom" + (f" (off the axis: {', '.join(out)})" if out else ""))
         else:
             a.set_ylabel("r_avg (mean episode reward)")
             a.legend(fontsize=7, loc="lower left", ncol=2)
-            a.set_title("every level", fontsize=9)
-    fig.suptitle(title, fontsize=10)
-    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.11, top=0.88, wspace=0.15)
+            a.set_title("every level")
+    heading(fig, title, "means over seeds with their 95% intervals both ways (the seeds alone "
+            "below three); dashed: the optimal return; ★: the safest episode from S")
     return save_figure(fig, path)
 
 
@@ -285,6 +288,6 @@ def beyond_section(jobs: Sequence[Job], swept: Sequence[str], figdir: Path):
         body = [[n, str(len(j.seeds))] + [fmt(j.metric(m)) for m in METRICS] for n, j in rows]
         console.append(rich_table(title, HEADERS, body))
         figs.append(fig_scatter(rows, figdir / f"beyond_setup{setup}.png",
-                                f"{title}: safety against performance (95% intervals)"))
+                                f"{title}: safety against performance"))
     return Section("beyond", "Beyond the thesis: every level on every setup", "\n".join(md),
                       console, figs, data)

@@ -15,10 +15,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Optional, Sequence
 
-from ...figures.canvas import new_figure, save_figure
+from ...figures.canvas import heading, new_figure, save_figure, styled, top_margin
 from ..charts import errorbar
 from ..jobs import Job, group_by, group_title
-from ..numbers import fci, fnum
+from ..numbers import CI_NOTE, fci, fnum
 from ..render import md_table, rich_table
 from .base import Section, section, unswept
 
@@ -161,17 +161,19 @@ def escape_section(jobs: Sequence[Job], swept: Sequence[str],
         return None
     head = (f"A water option *frees* the agent at a κ where level 1 without water reaches G in "
             f"fewer than {TRAPPED:g} of the last 500 episodes and with it in {FREED:g} or more. "
-            "Every number is the mean over seeds ± its 95% Student-t half-width.\n\n")
+            + CI_NOTE + "\n\n")
     return Section("escape", "Escaping local minima (water flow)", head + "\n".join(md),
                    console, figs, data)
 
 
+@styled
 def fig_escape(rows: dict[float, dict[str, Job]], cols: Sequence[str], l4: Optional[Job],
                path: Path, title: str) -> Path:
     """Goal rate (last 500) and obstacle hits per episode against κ, one line per option,
     level 4's hits as a dashed line."""
-    fig = new_figure(11, 4.0)
-    fig.subplots_adjust(left=0.07, right=0.83, bottom=0.14, top=0.86, wspace=0.25)
+    h = 4.2
+    fig = new_figure(11, h, left=0.07, right=0.83, bottom=0.14, top=top_margin(h, 0.15),
+                     wspace=0.25)
     ks = sorted(rows)
     for i, (m, what) in enumerate((("goal_rate_last500", "goal rate, last 500 episodes"),
                                    ("obstacle_hits_per_episode", "obstacle hits per episode"))):
@@ -183,10 +185,10 @@ def fig_escape(rows: dict[float, dict[str, Job]], cols: Sequence[str], l4: Optio
         if i == 1 and l4 is not None and mean(l4, m) is not None:
             ax.axhline(mean(l4, m), ls="--", color="0.4", lw=1, label="level 4")
         ax.set_xlabel("κ")
-        ax.set_title(what, fontsize=9)
+        ax.set_title(what)
         ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0))
-    fig.suptitle(title, fontsize=10)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0))
+    heading(fig, title, "means over seeds with their 95% intervals (the seeds alone below three)")
     return save_figure(fig, path)
 
 

@@ -19,7 +19,7 @@ from typing import Any, Optional
 
 import numpy as np
 
-from ...figures.canvas import new_figure, save_figure
+from ...figures.canvas import heading, new_figure, save_figure, styled, top_margin
 from ...measure.stats import kendall_w, spearman_test, spread_of_cell_means
 from ..jobs import Job
 from ..numbers import fnum
@@ -445,10 +445,13 @@ def _conclusion(verdicts: dict, sizes: dict, tw: dict, p_twice: Optional[float],
     return "".join(out)
 
 
+@styled
 def _figure(gs, ctx: ThesisContext, runs: int, figdir: Path) -> Optional[Path]:
     """Per τ row and variant: the SD a row of 4-run means has (median, central 95%), and the
     thesis' SD over q, for r_avg and safmet."""
-    fig = new_figure(11.5, 4.0, left=0.07, right=0.8, bottom=0.14, top=0.86, wspace=0.3)
+    h = 4.3
+    fig = new_figure(11.5, h, left=0.07, right=0.8, bottom=0.14, top=top_margin(h, 0.15),
+                     wspace=0.3)
     for i, m in enumerate(METRICS):
         ax = fig.add_subplot(1, 2, i + 1)
         th = thesis_grid(ctx, m)
@@ -464,10 +467,10 @@ def _figure(gs, ctx: ThesisContext, runs: int, figdir: Path) -> Optional[Path]:
                 ax.plot(np.arange(len(rows)), ts, "kD", ms=6, label="thesis")
                 ax.set_xticks(np.arange(len(rows)), [f"τ = {r['tau']:g}" for r in rows])
         ax.set_ylabel(f"{spread_name(m)} of {m} over the q columns")
-        ax.set_title(f"{m}: spread over q in each τ row", fontsize=9)
+        ax.set_title(f"{m}: spread over q in each τ row")
         ax.grid(alpha=0.3)
         if i == 1:
-            ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
-    fig.suptitle(f"Table 7.2's spread over q: the thesis (◆), and rows of {runs}-run means of each "
-                 "variant by resampling its seeds (median, central 95%)", fontsize=10)
+            ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    heading(fig, "Table 7.2's spread over q", f"the thesis (◆), and rows of {runs}-run means of "
+            "each variant by resampling its seeds (median, central 95%)")
     return save_figure(fig, figdir / "table7_2_qspread.png")

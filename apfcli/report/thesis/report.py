@@ -31,8 +31,8 @@ def thesis_report(root: Path | str, *, console=None, timing: Optional[dict] = No
                           "complete run; run `make reproduce-thesis` first")
     figdir = root / "figures"
     figdir.mkdir(parents=True, exist_ok=True)
-    for old in figdir.glob("*.png"):
-        old.unlink()
+    for old in (f for ext in ("png", "svg", "pdf") for f in figdir.glob(f"*.{ext}")):
+        old.unlink()  # a previous report's figures, in whichever format
     if timing is None and (root / "timing.json").exists():
         try:
             timing = json.loads((root / "timing.json").read_text())

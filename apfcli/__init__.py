@@ -3,15 +3,15 @@
     from apfcli import train
     run = train(level="1", kappa=15, setup="1", seeds=2)
     run.metrics["r_avg"]            # {"mean", "ci95", "per_seed", "n"}
+    run.results[0].records["reward"]  # seed 0's reward per episode
+    run.save("outputs/my_run")      # the run directory apf writes
 
 The model is docs/model.md; the code cites its sections. The package follows the data:
 config (config.py) -> world (world/) -> agent (agent/) -> learning (learn/) -> metrics
 (measure/) -> run directory (rundir.py), figures (figures/) and reports (report/); run.py
 ties one run together, cli.py is the `apf` command. docs/contributing.md has the map.
 """
-from __future__ import annotations
-
-from typing import Any
+from __future__ import annotations as _annotations
 
 from .errors import ConfigError
 
@@ -25,10 +25,10 @@ __all__ = ["train", "Run", "from_dict", "ConfigError", "__version__"]
 
 # imported on first use, so that `apf --help` and the command line's start-up do not pay
 # for the trainer: name -> module
-_LAZY = {"train": "run", "Run": "run", "from_dict": "config"}
+_LAZY = {"train": "api", "Run": "api", "from_dict": "config"}
 
 
-def __getattr__(name: str) -> Any:
+def __getattr__(name: str):
     if name in _LAZY:
         import importlib
 
@@ -39,4 +39,4 @@ def __getattr__(name: str) -> Any:
 
 
 def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+    return sorted(__all__)  # the public API only (tab completion, help())

@@ -439,9 +439,16 @@ def from_dict(overrides: dict[str, Any] | None = None, **kw: Any) -> DictConfig:
     from .hydra_errors import hydra_error_line
     from .override_checks import check_dicts, check_groups
 
+    if overrides is not None and not isinstance(overrides, dict):
+        raise ConfigError(f"overrides: must be a dict of keys and values, got "
+                          f"{type(overrides).__name__}")
     items = {**(overrides or {}), **kw}
+    _check_api_keys(items)
     try:
-        args = quote_group_numbers([f"{k}={format_value(v)}" for k, v in items.items()],
+        # a variant is a preset's point, added to the defaults: `+variant=L2` on the
+        # command line, `variant="L2"` here
+        args = quote_group_numbers([f"{'+' if k == 'variant' else ''}{k}={format_value(v)}"
+                                    for k, v in items.items()],
                                    lambda group: group in GROUPS)
         check_groups(args, lambda group: group in GROUPS)
         register_configs()
@@ -455,6 +462,22 @@ def from_dict(overrides: dict[str, Any] | None = None, **kw: Any) -> DictConfig:
         raise ConfigError(hydra_error_line(ex)) from ex
     validate(cfg)
     return cfg
+
+
+def _check_api_keys(items: dict[str, Any]) -> None:
+    """What only the command line can do, refused by name (docs/model.md §9): hydra.* keys
+    (the Python API writes no directory until `run.save(dir)`), and the `experiment`
+    presets, which are sweeps."""
+    for key in items:
+        name = str(key).lstrip("+~")
+        if not name or not re.fullmatch(r"[\w.\-/@]+", name):
+            _fail(repr(key), "not a config key (apf --cfg job lists every key)")
+        if name == "hydra" or name.startswith("hydra."):
+            _fail(name, "the Python API writes no run directory and runs no sweep; leave "
+                  "hydra.* out and write the run with run.save(dir)")
+        if name == "experiment":
+            _fail(name, f"a sweep preset, run by the command line: apf -m "
+                  f"+experiment={items[key]}")
 
 
 def to_plain(cfg: DictConfig) -> dict[str, Any]:

@@ -41,6 +41,18 @@ class Run:
     def moves_total(self) -> int:
         return int(sum(r.records[:, F["moves"]].sum() for r in self.results))
 
+    def to_pandas(self):
+        """Every seed's per-episode series as one pandas DataFrame: one row per seed and
+        episode (columns `seed`, `episode`, then the series, as episodes.npz names them);
+        needs pandas (`pip install 'apf[tidy]'`)."""
+        import pandas as pd
+
+        frames = [r.to_pandas().reset_index().assign(seed=sd)
+                  for sd, r in zip(self.seeds, self.results)]
+        frame = pd.concat(frames, ignore_index=True)
+        return frame[["seed", "episode", *[c for c in frame.columns
+                                            if c not in ("seed", "episode")]]]
+
 
 def world_from_config(cfg) -> World:
     """The world of a validated config: its map, field, reward table and goal condition."""
@@ -113,6 +125,8 @@ def train(cfg: Optional[DictConfig | dict] = None, *,
     t0 = time.perf_counter()
     if isinstance(progress, bool):
         overrides["progress"], progress = progress, None
+    _check_arguments(cfg, progress=progress, should_stop=should_stop, world=world,
+                     on_stage=on_stage)
     if cfg is None or isinstance(cfg, dict):
         cfg = from_dict({**(cfg or {}), **overrides})
     elif overrides:
@@ -128,6 +142,23 @@ def train(cfg: Optional[DictConfig | dict] = None, *,
                           should_stop=should_stop)
     stage("metrics")
     return run_of(cfg, world, results, t0)
+
+
+def _check_arguments(cfg: Any, **given: Any) -> None:
+    """train's own arguments: a config or overrides, callbacks, a World (docs/model.md §9:
+    bad input is ConfigError, before anything runs)."""
+    if cfg is not None and not isinstance(cfg, (dict, DictConfig)):
+        raise ConfigError(f"cfg: must be a dict of overrides or a config from "
+                          f"apfcli.from_dict, got {type(cfg).__name__}")
+    for name, value in given.items():
+        if name == "world":
+            if value is not None and not isinstance(value, World):
+                raise ConfigError(f"world: must be the config's World (apfcli.run.prepare), "
+                                  f"got {type(value).__name__}")
+        elif value is not None and not callable(value):
+            raise ConfigError(f"{name}: must be a function"
+                              f"{' or true/false' if name == 'progress' else ''}, got "
+                              f"{type(value).__name__}")
 
 
 def run_of(cfg, world: World, results: list[AgentResult], t0: float) -> Run:

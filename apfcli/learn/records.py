@@ -1,7 +1,9 @@
 """What training leaves per agent (docs/model.md §7): the per-episode records and the rest.
 
 The one module the output side (metrics, figures, run directory) imports from the learning
-side: record columns by name (`FIELDS`, `F`) and the AgentResult of each agent.
+side: record columns by name (`FIELDS`, `F`) and the AgentResult of each agent. An agent's
+records read by name too: `result.records["reward"]` is the column of FIELDS' "reward"
+(`Records`), `result.to_pandas()` one row per episode.
 """
 from __future__ import annotations
 
@@ -19,6 +21,22 @@ F = {name: i for i, name in enumerate(FIELDS)}
 # per-episode escape columns (docs/model.md §6.12), kept apart from FIELDS so that a run
 # without escape records exactly what it always did
 ESCAPE_FIELDS = ("detections", "water_added")
+
+
+class Records(np.ndarray):
+    """An agent's (episodes, len(FIELDS)) records, whose columns also read by name:
+    `records["reward"]` is `records[:, F["reward"]]`. Every other index is numpy's and
+    gives a plain ndarray; the bytes are the trainer's (a view, never a copy)."""
+
+    columns = FIELDS
+
+    def __getitem__(self, key):
+        plain = self.view(np.ndarray)
+        if isinstance(key, str):
+            if key not in F:
+                raise KeyError(f"{key!r} is not a record column (columns: {', '.join(FIELDS)})")
+            return plain[:, F[key]]
+        return plain[key]
 
 
 @dataclass
@@ -39,3 +57,23 @@ class AgentResult:
     # None when the run had no escape
     escape: Optional[np.ndarray] = None
     water: Optional[np.ndarray] = None
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.records, Records):
+            self.records = np.asarray(self.records).view(Records)
+
+    def series(self) -> dict[str, np.ndarray]:
+        """Every per-episode series by name: FIELDS, and ESCAPE_FIELDS with escape on."""
+        out = {name: self.records[name] for name in FIELDS}
+        if self.escape is not None:
+            out.update({name: self.escape[:, i] for i, name in enumerate(ESCAPE_FIELDS)})
+        return out
+
+    def to_pandas(self):
+        """The series as a pandas DataFrame, one row per episode (index `episode`, from 1);
+        needs pandas (`pip install 'apf[tidy]'`)."""
+        import pandas as pd
+
+        frame = pd.DataFrame(self.series())
+        frame.index = pd.RangeIndex(1, len(frame) + 1, name="episode")
+        return frame

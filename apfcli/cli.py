@@ -271,6 +271,11 @@ def main() -> None:
 
         print_help()
         return
+    if "--version" in sys.argv[1:]:  # apf's version and its dependencies', not Hydra's
+        from .ui.version import print_version
+
+        print_version()
+        return
     from .config import register_configs
     from .preflight import check, launch
 

@@ -54,7 +54,7 @@ def args_parser() -> argparse.ArgumentParser:
     for flags in (("--help", "-h"), ("--hydra-help",), ("--resolve",), ("--run", "-r"),
                   ("--multirun", "-m"), ("--shell-completion", "-sc")):
         p.add_argument(*flags, action="store_true")
-    p.add_argument("--version", action="store_true")  # Hydra prints its version
+    p.add_argument("--version", action="store_true")  # apfcli.cli.main answers it first (ui/version.py)
     p.add_argument("--cfg", "-c", choices=["job", "hydra", "all"])
     for flags in (("--package", "-p"), ("--config-path", "-cp"), ("--config-name", "-cn"),
                   ("--config-dir", "-cd"), ("--experimental-rerun",)):

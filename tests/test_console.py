@@ -22,7 +22,7 @@ import yaml
 
 from apfcli.config import GROUPS, ApfConfig
 from apfcli.ui import help as apf_help
-from apfcli.ui.console import AppConsole, PlainProgress, print_table
+from apfcli.ui.console import AppConsole, PlainProgress
 from apfcli.ui.tables import TABLE_METRICS, job_label, sweep_table
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -65,6 +65,19 @@ def test_help_is_apfs_own_from_the_schema(tmp_path):
     for where in ("apf -m", "+experiment=", "apf-report", "setup.path", "--hydra-help",
                   "docs/model.md"):
         assert where in out, where
+
+
+def test_version_is_apfs_with_its_dependencies(tmp_path):
+    from importlib import metadata
+
+    p = apf(["--version"], tmp_path, env={"COLUMNS": "100"})
+    assert p.returncode == 0 and p.stderr == ""
+    lines = p.stdout.splitlines()
+    assert lines[0] == f"apf {metadata.version('apf')}"
+    text = " ".join(lines[1:])
+    for name in ("numpy", "hydra-core", "omegaconf", "matplotlib", "rich"):
+        assert f"{name} {metadata.version(name)}" in text
+    assert "Hydra " not in p.stdout and all(len(ln) <= 100 for ln in lines)
 
 
 def test_hydra_help_stays_hydras(tmp_path):
@@ -117,19 +130,47 @@ def _table_rows(text: str) -> list[list[str]]:
             for ln in text.splitlines() if ln.startswith(("│", "┃"))]
 
 
-def test_a_run_in_a_log_at_80_columns_has_whole_cells(tmp_path):
+def _tables(text: str) -> list[list[list[str]]]:
+    """Every table of a console's text, as rows of cells (a table starts at its top line)."""
+    out: list[list[list[str]]] = []
+    for ln in text.splitlines():
+        if ln.startswith("┏"):
+            out.append([])
+        elif out and ln.startswith(("│", "┃")):
+            out[-1] += _table_rows(ln)
+    return out
+
+
+def _joined(tables: list[list[list[str]]]) -> list[list[str]]:
+    """The parts of a table split by columns, joined again by their key column."""
+    rows = [list(r) for r in tables[0]]
+    for t in tables[1:]:
+        assert [r[0] for r in t] == [r[0] for r in rows]  # the key column repeated
+        for r, more in zip(rows, t):
+            r += more[1:]
+    return rows
+
+
+def _widest(text: str) -> int:
+    return max((len(ln) for ln in text.splitlines()), default=0)
+
+
+def test_a_run_in_a_log_at_100_columns_fits_with_whole_cells(tmp_path):
     out_file = tmp_path / "log.txt"
     with open(out_file, "w") as f:
         p = subprocess.run([APF, *TINY, "seeds=8", f"hydra.run.dir={tmp_path / 'run'}"],
-                           cwd=tmp_path, env={**ENV, "COLUMNS": "80"}, stdout=f,
+                           cwd=tmp_path, env={**ENV, "COLUMNS": "100"}, stdout=f,
                            stderr=subprocess.PIPE, text=True, timeout=300)
     assert p.returncode == 0, p.stderr
     text = out_file.read_text()
     assert "…" not in text and "\x1b[" not in text
+    assert _widest(text) <= 100 and _widest(p.stderr) <= 100
     lines = text.splitlines()
     assert re.fullmatch(r"episodes=3 · eval_every=2 · setup 1 · level 1 · 8 seeds — trained in "
                         r"\d+\.\d\d s, [\d,]+ moves", lines[0]), lines[0]  # the title, whole
-    rows = _table_rows(text)
+    tables = _tables(text)
+    assert len(tables) >= 2  # 11 columns do not fit in 100: split, the key column repeated
+    rows = _joined(tables)
     assert rows[0] == ["metric", "mean", "95% CI"] + [f"seed {s}" for s in range(8)]
     assert [r[0] for r in rows[1:]] == list(TABLE_METRICS)
     number = r"-?\d[\d.]*(e[+-]\d+)?|—"
@@ -147,16 +188,18 @@ def test_a_run_in_a_log_at_80_columns_has_whole_cells(tmp_path):
 def test_a_sweep_names_its_jobs_and_ends_with_one_table(tmp_path):
     sweep = tmp_path / "sweep"
     p = apf(["-m", "kappa=0,5", "seeds=2", *TINY, f"hydra.sweep.dir={sweep}"], tmp_path,
-            env={"COLUMNS": "80"})
+            env={"COLUMNS": "100"})
     assert p.returncode == 0, p.stderr
+    assert _widest(p.stdout) <= 100 and _widest(p.stderr) <= 100
     lines = p.stdout.splitlines()
     for job, kappa in ((0, 0), (1, 5)):
-        line = next(ln for ln in lines if ln.startswith(f"job {job} · "))
+        i = next(i for i, ln in enumerate(lines) if ln.startswith(f"job {job} · "))
+        line = lines[i] if " — r_avg " in lines[i] else lines[i] + " " + lines[i + 1].strip()
         assert line.startswith(f"job {job} · κ={kappa} · episodes=3 · eval_every=2 · setup 1 · "
-                               "level 1 · 2 seeds — r_avg "), line
-        assert "safmet" in line and "[" in line  # metrics with their intervals
+                               "level 1 · 2 seeds — "), line
+        assert "r_avg" in line and "safmet" in line and "[" in line  # metrics, intervals
     start = lines.index(next(ln for ln in lines if ln.startswith("sweep: 2 job(s), 2 complete")))
-    rows = _table_rows("\n".join(lines[start:]))
+    rows = _joined(_tables("\n".join(lines[start:])))
     assert rows[0][:2] == ["job", "κ"] and rows[0][-1] == "status"
     summaries = [json.loads((sweep / str(j) / "summary.json").read_text()) for j in (0, 1)]
     for r, s in zip(rows[1:], summaries):
@@ -164,6 +207,22 @@ def test_a_sweep_names_its_jobs_and_ends_with_one_table(tmp_path):
         assert r[2].startswith(f"{s['metrics']['r_avg']['mean']:.4g} [")
     assert lines[-2:] == [f"sweep directory: {sweep}", f"report: apf-report {sweep}"]
     assert "…" not in p.stdout
+
+
+def test_a_sweep_jobs_line_breaks_between_its_parts():
+    from apfcli.ui.tables import result_line
+
+    m = {"r_avg": {"mean": -1278.25, "ci95": [-2498.0, -59.23]},
+         "safmet": {"mean": 1.744, "ci95": [-0.8229, 4.311]},
+         "goal_rate": {"mean": 0.3, "ci95": [-0.3353, 0.9353]}}
+    label = "job 12 · κ=15 · τ=5 · q=40 · episodes=2500 · setup 3 · level 3b · 8 seeds"
+    one = result_line(label, m, 2.5)
+    assert len(one) > 100 and result_line(label, m, 2.5, width=200) == one
+    lines = result_line(label, m, 2.5, width=100).splitlines()
+    assert lines[0] == f"{label} — 2.50 s" and all(len(ln) <= 100 for ln in lines)
+    assert " · ".join(ln.strip() for ln in lines[1:]) == one[len(label) + 3:-len(" · 2.50 s")]
+    narrow = result_line(label, m, 2.5, width=40).splitlines()  # between parts, none cut
+    assert all(len(ln) <= 40 for ln in narrow) and "".join(narrow).count("[") == 3
 
 
 def test_quiet_prints_nothing_and_no_color_has_no_colour(tmp_path):
@@ -191,18 +250,85 @@ def test_plain_progress_prints_at_a_sensible_rate():
     assert lines[1] == "job 3 · κ=5: 500/2,500 episodes (20%) · 0:00:10 elapsed · eta 0:00:40"
 
 
-def test_a_table_in_a_log_is_never_cut_to_the_console_width():
+def test_a_wide_table_is_split_by_columns_never_cut():
+    """apf-report's tables are 190-400 characters wide: at 100 columns each becomes parts
+    that fit, each repeating the key column, every cell whole; in a log and on a terminal."""
+    from rich.table import Table
+
+    t = Table(title="κ sweep, level 1")
+    heads = ["κ"] + [f"metric number {i} (95% CI)" for i in range(9)]
+    for h in heads:
+        t.add_column(h)
+    cells = [[str(k)] + [f"-{k}5810.25 [-1.587e+04, 1.249e+04]" for _ in range(9)]
+             for k in (0, 15)]
+    for r in cells:
+        t.add_row(*r)
+    for terminal in (False, True):
+        buf = StringIO()
+        console = AppConsole(file=buf, width=100, force_terminal=terminal, color_system=None)
+        console.print(t)
+        text = re.sub(r"\x1b\[[0-9;?]*[A-Za-z]", "", buf.getvalue())
+        assert "…" not in text and _widest(text) <= 100
+        tables = _tables(text)
+        assert len(tables) >= 3
+        assert _joined(tables) == [heads] + cells
+        assert text.splitlines()[0] == "κ sweep, level 1"
+        assert "κ sweep, level 1 (continued)" in text.splitlines()
+    buf = StringIO()
+    narrow = Table()
+    narrow.add_column("k")
+    narrow.add_column("v")
+    narrow.add_row("a", "one two three four five six seven")
+    AppConsole(file=buf, width=20).print(narrow)  # one column too wide for 20: it wraps
+    assert _widest(buf.getvalue()) <= 20 and "…" not in buf.getvalue()
+    assert " ".join(" ".join(r[1] for r in _table_rows(buf.getvalue())[1:]).split()) == \
+        "one two three four five six seven"
+
+
+def test_a_table_that_fits_is_one_table():
     from rich.table import Table
 
     t = Table()
-    for name in ("obstacle_hits_per_episode", "95% CI", "seed 0", "seed 1"):
-        t.add_column(name)
-    t.add_row("interventions_per_episode", "[-1.587e+04, 1.249e+04]", "-5810.25", "-1119.5")
+    t.add_column("a")
+    t.add_row("1")
     buf = StringIO()
-    print_table(AppConsole(file=buf, width=40), t, "a title that is longer than forty characters, 12.5 s")
-    text = buf.getvalue()
-    assert "…" not in text and "-1.587e+04, 1.249e+04" in text and "-5810.25" in text
-    assert text.splitlines()[0] == "a title that is longer than forty characters, 12.5 s"
+    AppConsole(file=buf, width=100).print(t)
+    assert len(_tables(buf.getvalue())) == 1
+
+
+def test_a_log_is_100_columns_unless_columns_says(monkeypatch):
+    monkeypatch.delenv("COLUMNS", raising=False)
+    assert AppConsole(file=StringIO()).width == 100
+    monkeypatch.setenv("COLUMNS", "120")
+    assert AppConsole(file=StringIO()).width == 120
+
+
+def test_progress_keeps_its_counts_whole():
+    """A long label gives way, the counts and clocks do not: the plain line of a log and
+    rich's live bar on a terminal."""
+    from apfcli.ui.console import progress
+
+    label = "job 12 · κ=15 · τ=5 · q=40 · episodes=2500 · setup 3 · level 3b · variant L3b · 8 seeds"
+    now = [0.0]
+    buf = StringIO()
+    plain = PlainProgress(AppConsole(file=buf, width=100), clock=lambda: now[0])
+    task = plain.add_task(label, total=20000, unit="episodes")
+    now[0] = 20.0
+    plain.update(task, completed=12500)
+    lines = buf.getvalue().splitlines()
+    assert all(len(ln) <= 100 for ln in lines)
+    assert lines[1].endswith(": 12,500/20,000 episodes (62%) · 0:00:20 elapsed · eta 0:00:12")
+    assert lines[1].startswith("job 12 · κ=15") and "…" in lines[1]
+    buf = StringIO()
+    console = AppConsole(file=buf, width=100, force_terminal=True, color_system=None)
+    with progress(console) as bar:
+        t = bar.add_task(label, total=20000, unit="episodes")
+        bar.update(t, completed=12500)
+        bar.refresh()
+    last = re.sub(r"\x1b\[[0-9;?]*[A-Za-z]", "", buf.getvalue().split("\r")[-1]).splitlines()
+    shown = [ln for ln in last if "12500/20000" in ln]
+    assert shown and all(len(ln) <= 100 for ln in shown)
+    assert "episodes" in shown[0] and "eta" in shown[0]
 
 
 def test_labels_and_the_sweep_table_from_overrides():
@@ -221,7 +347,7 @@ def test_labels_and_the_sweep_table_from_overrides():
     table, shared = sweep_table(rows)
     assert shared == ["seeds=2", "plots=false"]  # as typed, not as the basic sweeper wrote it
     buf = StringIO()
-    AppConsole(file=buf, width=30).print(table)
+    AppConsole(file=buf, width=100).print(table)
     got = _table_rows(buf.getvalue())
     assert got[0] == ["job", "κ", "r_avg (95% CI)", "safmet (95% CI)", "goal_rate (95% CI)", "status"]
     assert got[1] == ["0", "0", "-10 [-12, -8]", "0.5", "1 [1, 1]", "complete"]

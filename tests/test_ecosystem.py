@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 import warnings
@@ -228,8 +229,13 @@ def test_tune_presets_compose(preset, params):
 def test_optuna_sweep_and_pareto_cli(tmp_path, basic_sweep, capsys):
     pytest.importorskip("hydra_plugins.hydra_optuna_sweeper")
     sweep = tmp_path / "tune"
-    apf("-m", "+experiment=tune_level1", "hydra.sweeper.n_trials=4", *TINY,
-        f"hydra.sweep.dir={sweep}", cwd=tmp_path)
+    p = apf("-m", "+experiment=tune_level1", "hydra.sweeper.n_trials=4", *TINY,
+            f"hydra.sweep.dir={sweep}", cwd=tmp_path, env={"COLUMNS": "100"})
+    # Optuna's lines, in a log: plain (no colour codes), as Optuna writes them otherwise
+    assert re.search(r"^\[I \d{4}-\d\d-\d\d [\d:,]+\] A new study created", p.stderr, re.M)
+    assert "\x1b[" not in p.stderr and "\x1b[" not in p.stdout
+    # the κ a sampler chose, shown with 6 significant digits in the job lines and the table
+    assert not re.search(r"κ=\d+\.\d{7,}", p.stdout) and re.search(r"κ=\d+(\.\d+)? ", p.stdout)
     jobs = job_metrics(sweep)
     assert len(jobs) == 4
     kappas = [j["config"]["kappa"] for j in jobs.values()]

@@ -113,9 +113,12 @@ def report(dirs: Sequence[Path | str], out: Optional[Path | str] = None, *, cons
         if not res["sections"]:
             for t in res["generic"].console:
                 console.print(t)
-        console.print(f"[dim]wrote[/] {out / 'report.md'}, {out / 'table.csv'}, "
-                      f"{', '.join(map(str, res['tidy']))} and "
-                      f"{len(res['figures'])} figure(s) in {out / FIGDIR}", highlight=False)
+        from ..ui.console import fit_parts
+
+        wrote = [f"wrote {out / 'report.md'}", str(out / "table.csv"), *map(str, res["tidy"]),
+                 f"{len(res['figures'])} figure(s) in {out / FIGDIR}"]
+        console.print(fit_parts(wrote, console.width, sep=", "), highlight=False, markup=False,
+                      soft_wrap=True)
     return res
 
 

@@ -1,52 +1,116 @@
 """Consoles that read well on a terminal and in a log (a Slurm log, `| tee`, CI).
 
-On a terminal: rich's live progress bar and tables that fit the window (cells fold, never
-cut). When stdout or stderr is not a terminal: no live bar but a plain progress line now and
-then (`PlainProgress`: when a task starts, then at most one per `EVERY_S` seconds), and
-every table at its natural
-width, its title on a line of its own, so no cell is cut ("-581…") and no title is broken
-mid-number, whatever COLUMNS says. Colour follows rich's rules: none in a log, none with
-NO_COLOR set, FORCE_COLOR to force it. `quiet` (the config key) silences everything but
-warnings and errors, which go to stderr.
+Everything fits the console's width: the terminal's, else COLUMNS, else `LOG_WIDTH` (100)
+in a log. A table wider than that is split into several, each repeating the first (key)
+column, and a cell wraps only when the key and that one column alone do not fit: no cell is
+ever cut ("-581…"). A line of parts (`a · b · c`, a sweep job's result) breaks between its
+parts (`fit_parts`), a progress line shortens its label, never its counts. On a terminal:
+rich's live progress bar; in a log no live bar but a plain progress line now and then
+(`PlainProgress`: when a task starts, then at most one per `EVERY_S` seconds). Colour
+follows rich's rules: none in a log, none with NO_COLOR set, FORCE_COLOR to force it.
+`quiet` (the config key) silences everything but warnings and errors, which go to stderr.
 """
 from __future__ import annotations
 
+import dataclasses
+import os
 import time
-from typing import Any, Optional
+from typing import Any, Optional, Sequence
 
 from rich.console import Console
 
 EVERY_S = 10.0  # a log gets a progress line at most this often
-WIDE = 10_000  # the width a table may take in a log: its natural one
+LOG_WIDTH = 100  # a log's width when COLUMNS does not say
+WIDE = 10_000  # wide enough to measure a table's natural width
+CONTINUED = "  "  # the indent of a line's continuation
+
+
+def _cells_width(console: Console, table: Any) -> int:
+    return console.measure(table, options=console.options.update_width(WIDE)).maximum
+
+
+def split_table(console: Console, table: Any, width: int) -> list[Any]:
+    """`table` as tables of at most `width` columns: its first column, then as many of the
+    others as fit, in order; a later part's title says it continues. Cells are whole
+    (`fold` wraps only a cell that cannot fit beside the key column at all)."""
+    if not table.columns or _cells_width(console, table) <= width:
+        return [table]
+    key, rest = table.columns[0], table.columns[1:]
+
+    def part(cols: Sequence[Any], title: Any) -> Any:
+        import copy
+
+        t = copy.copy(table)
+        t.columns = [dataclasses.replace(c, _index=i, overflow="fold")
+                     for i, c in enumerate([key, *cols])]
+        t.title, t.caption = title, None
+        return t
+
+    groups: list[list[Any]] = [[]]
+    for col in rest:
+        if groups[-1] and _cells_width(console, part([*groups[-1], col], None)) > width:
+            groups.append([])
+        groups[-1].append(col)
+    title = table.title
+    more = f"{title} (continued)" if isinstance(title, str) and title else None
+    parts = [part(g, title if i == 0 else more) for i, g in enumerate(groups)]
+    parts[-1].caption = table.caption
+    return parts
+
+
+def fit_parts(parts: Sequence[str], width: int, sep: str = " · ", lead: str = "") -> str:
+    """Parts joined by `sep` in lines of at most `width` characters, broken between parts
+    (the first line starts with `lead`, the others are indented by CONTINUED more); a
+    part longer than a line is kept whole on a line of its own."""
+    lines: list[str] = []
+    for p in parts:
+        if lines and len(lines[-1]) + len(sep) + len(p) <= width:
+            lines[-1] += sep + p
+        else:
+            lines.append((lead + CONTINUED if lines else lead) + p)
+    return "\n".join(lines)
+
+
+def _log_width() -> int:
+    try:
+        return max(20, int(os.environ.get("COLUMNS", "")))
+    except ValueError:
+        return LOG_WIDTH
 
 
 class AppConsole(Console):
-    """A rich Console that reads whole in a log: a table is printed at its natural width
-    instead of having its cells cut to the console's, and a line of text is not broken
-    (soft wrap). On a terminal it is rich's Console."""
+    """A rich Console whose tables fit its width (split by columns, `split_table`) and
+    whose width in a log is COLUMNS or LOG_WIDTH; a line of text in a log is not broken
+    (soft wrap): what must fit is laid out to fit (fit_parts). On a terminal it is rich's
+    Console otherwise."""
+
+    def __init__(self, *a: Any, **kw: Any) -> None:
+        super().__init__(*a, **kw)
+        if kw.get("width") is None and not self.is_terminal:
+            self.width = _log_width()
 
     def print(self, *objects: Any, **kw: Any) -> None:  # type: ignore[override]
-        if not is_log(self) or kw.get("width") is not None:
-            return super().print(*objects, **kw)
         from rich.table import Table
 
-        tables = [o for o in objects if isinstance(o, Table)]
-        if not tables:
+        if any(isinstance(o, Table) for o in objects):
+            width = kw.get("width") or self.width
+            split = [p for o in objects for p in (split_table(self, o, width)
+                                                  if isinstance(o, Table) else [o])]
+            if len(split) > len(objects):
+                for i, o in enumerate(split):  # a blank line between the parts
+                    if i:
+                        super().print("")
+                    if isinstance(o, Table) and isinstance(o.title, str) and o.title:
+                        # its title on a line of its own: a table's would wrap at its width
+                        super().print(o.title, style=o.title_style or "bold", markup=False,
+                                      soft_wrap=True)
+                        o.title = None
+                    super().print(o, **kw)
+                return None
+            return super().print(*objects, **kw)
+        if is_log(self):
             kw.setdefault("soft_wrap", True)
-            return super().print(*objects, **kw)
-        if any(t.expand for t in tables):  # it would fill any width: give it what it needs
-            need = max(self.measure(t, options=self.options.update_width(WIDE)).maximum
-                       for t in tables)
-        else:  # it takes its natural width, never more
-            need = WIDE
-        if need <= self.width:
-            return super().print(*objects, **kw)
-        width = self.width
-        self.width = need
-        try:
-            return super().print(*objects, **kw)
-        finally:
-            self.width = width
+        return super().print(*objects, **kw)
 
 
 def make(*, stderr: bool = False, quiet: bool = False) -> Console:
@@ -61,10 +125,11 @@ def is_log(console: Console) -> bool:
 
 
 def print_table(console: Console, table: Any, title: Optional[str] = None) -> None:
-    """A table with its title on a line of its own above it (never broken mid-number); in
-    a log at its natural width (AppConsole)."""
+    """A table with its title on a line of its own above it (broken only between its
+    ` · ` parts); the table split to fit the width (AppConsole)."""
     if title:
-        console.print(title, style="bold", soft_wrap=True, markup=False)
+        console.print(fit_parts(title.split(" · "), console.width), style="bold",
+                      soft_wrap=True, markup=False)
     console.print(table)
 
 
@@ -128,13 +193,25 @@ class PlainProgress:
         done, total, elapsed = t["completed"], t["total"], now - t["start"]
         unit = f" {t['unit']}" if t["unit"] else ""
         if not total:
-            return f"{t['description']}: {done:,.0f}{unit} · {_clock(elapsed)} elapsed"
+            counts = f": {done:,.0f}{unit} · {_clock(elapsed)} elapsed"
+            return shorten(t["description"], self.console.width - len(counts)) + counts
         frac = min(done / total, 1.0)
-        head = f"{t['description']}: {done:,.0f}/{total:,.0f}{unit}"
-        if frac == 0:
-            return head
-        return (f"{head} ({100 * frac:.0f}%) · {_clock(elapsed)} elapsed · "
-                f"eta {_clock(elapsed * (1 - frac) / frac)}")
+        counts = f": {done:,.0f}/{total:,.0f}{unit}"
+        if frac > 0:
+            counts += (f" ({100 * frac:.0f}%) · {_clock(elapsed)} elapsed · "
+                       f"eta {_clock(elapsed * (1 - frac) / frac)}")
+        return shorten(t["description"], self.console.width - len(counts)) + counts
+
+
+def shorten(label: str, width: int) -> str:
+    """A label in at most `width` characters (at least 12): its end replaced by `…`."""
+    width = max(12, width)
+    return label if len(label) <= width else label[:width - 1].rstrip() + "…"
+
+
+# what a progress bar's line needs besides its label: the bar (at least 10), the counts
+# (`12,500/12,500`), the unit, the two clocks and their gaps
+BAR_RESERVE = 56
 
 
 class _Off:
@@ -165,8 +242,17 @@ def progress(console: Console, *, enabled: bool = True, transient: bool = False)
         return PlainProgress(console)
     from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
                                TimeElapsedColumn, TimeRemainingColumn)
+    from rich.table import Column
 
-    return Progress(TextColumn("{task.description}", style="bold", markup=False), BarColumn(),
-                    MofNCompleteColumn(),
-                    TextColumn("{task.fields[unit]}"), TimeElapsedColumn(), TextColumn("eta"),
-                    TimeRemainingColumn(), console=console, transient=transient)
+    # the label gives way (…) so that the counts and clocks are always whole
+    label = Column(max_width=max(12, console.width - BAR_RESERVE), no_wrap=True,
+                   overflow="ellipsis")
+    whole = lambda: Column(no_wrap=True)  # noqa: E731
+    return Progress(TextColumn("{task.description}", style="bold", markup=False,
+                               table_column=label),
+                    BarColumn(bar_width=None, table_column=Column(min_width=10, ratio=1)),
+                    MofNCompleteColumn(table_column=whole()),
+                    TextColumn("{task.fields[unit]}", table_column=whole()),
+                    TimeElapsedColumn(table_column=whole()), TextColumn("eta"),
+                    TimeRemainingColumn(table_column=whole()), console=console,
+                    transient=transient, expand=True)

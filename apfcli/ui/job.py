@@ -2,7 +2,8 @@
 
 A single run ends with its summary table (the title on its own line) and its directory; a
 job of a sweep with one line — `job 3 · κ=5 · setup 1 · level 1 · 4 seeds — r_avg … ·
-safmet … · goal_rate … · 2.10 s` — since the sweep ends with one table of all its jobs
+safmet … · goal_rate … · 2.10 s`, the metrics on a line of their own when that is wider
+than the console — since the sweep ends with one table of all its jobs
 (apfcli/ui/sweep.py). Progress goes to stderr, results to stdout; `quiet` silences both
 (apfcli/ui/console.py).
 """
@@ -45,8 +46,8 @@ class JobDisplay:
     def done(self, run: Any, outdir: Any) -> None:
         """The job's result: a table and its directory, or one line in a sweep."""
         if self.in_sweep:
-            self.out.print(result_line(self.label, run.metrics, run.train_time_s),
-                           markup=False, soft_wrap=True)
+            self.out.print(result_line(self.label, run.metrics, run.train_time_s,
+                                       self.out.width), markup=False, soft_wrap=True)
             return
         print_table(self.out, summary_table(run), run_title(self.label, run))
         self.out.print(f"run directory: {outdir}", style="dim", markup=False, soft_wrap=True)

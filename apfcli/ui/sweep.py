@@ -31,8 +31,12 @@ class SweepSummary(Callback):
         self.started: Optional[float] = None
 
     def on_multirun_start(self, config: Any, **kwargs: Any) -> None:
-        """Remember when the sweep started: its jobs are the directories written since."""
+        """Remember when the sweep started: its jobs are the directories written since.
+        An Optuna sweep's log lines follow apf's colour rules (plain_optuna_log)."""
         self.started = time.time()
+        target = str((config.hydra.get("sweeper") or {}).get("_target_", ""))
+        if "optuna" in target.lower():
+            plain_optuna_log()
 
     def on_multirun_end(self, config: Any, **kwargs: Any) -> None:
         """One table of every job of the sweep, the sweep directory, `apf-report DIR`."""
@@ -41,6 +45,32 @@ class SweepSummary(Callback):
         from .console import make
 
         show(make(), Path(str(config.hydra.sweep.dir)), since=self.started)
+
+
+OPTUNA_FORMAT = "[%(levelname)1.1s %(asctime)s] %(message)s"  # Optuna's own, without colour
+
+
+def plain_optuna_log() -> bool:
+    """Optuna's log lines without colour codes where apf prints none (a log file, a pipe,
+    NO_COLOR; rich's rules, apfcli/ui/console.py): Optuna 2.x colours every line with
+    colorlog whatever its stream is. Returns True if it changed Optuna's handler."""
+    import logging
+
+    from .console import make
+
+    if make(stderr=True).color_system is not None:
+        return False
+    import optuna
+
+    logger = logging.getLogger("optuna")
+    if any(getattr(h, "apf_plain", False) for h in logger.handlers):
+        return False
+    optuna.logging.disable_default_handler()
+    handler = logging.StreamHandler()
+    handler.setFormatter(logging.Formatter(OPTUNA_FORMAT))
+    handler.apf_plain = True  # type: ignore[attr-defined]
+    logger.addHandler(handler)
+    return True
 
 
 def _job_key(d: Path) -> tuple:

@@ -6,6 +6,7 @@ which. Metrics are shown as the mean and its 95% interval (docs/model.md §7.6).
 """
 from __future__ import annotations
 
+import re
 from typing import Any, Iterable, Mapping, Optional, Sequence
 
 # the summary table shows these; summary.json has every metric
@@ -55,10 +56,17 @@ def parse_override(line: str) -> tuple[str, str]:
 
 
 def override_part(key: str, value: str) -> str:
-    """One override as a label shows it: `κ=5`, `variant L2`, `episodes=300`."""
+    """One override as a label shows it: `κ=5`, `variant L2`, `episodes=300`; a number a
+    sampler chose (Optuna: κ=19.208472637456367) with 6 significant digits, κ=19.2085."""
     if key in GROUP_KEYS:
         return f"{key} {value}"
-    return f"{SYMBOLS.get(key, key)}={value}"
+    return f"{SYMBOLS.get(key, key)}={short_value(value)}"
+
+
+def short_value(value: str) -> str:
+    """An override's value as shown: a float with more than 6 decimals to 6 significant
+    digits (what a sampler such as Optuna chose), anything else as given."""
+    return f"{float(value):.6g}" if re.fullmatch(r"-?\d+\.\d{6,}", value) else value
 
 
 def seeds_text(n: int) -> str:
@@ -112,10 +120,19 @@ def run_title(label: str, run) -> str:
     return f"{label} — trained in {run.train_time_s:.2f} s, {run.moves_total:,} moves"
 
 
-def result_line(label: str, metrics: Mapping[str, Any], seconds: float) -> str:
-    """A sweep job's one line: its label, the headline metrics with intervals, its time."""
-    shown = " · ".join(f"{name} {with_ci(metrics[name])}" for name in HEADLINE if name in metrics)
-    return f"{label} — {shown} · {seconds:.2f} s"
+def result_line(label: str, metrics: Mapping[str, Any], seconds: float,
+                width: Optional[int] = None) -> str:
+    """A sweep job's one line: its label, the headline metrics with intervals, its time.
+    Wider than `width`: the label and time on one line, the metrics indented below it
+    (each line broken between its ` · ` parts, apfcli/ui/console.py: fit_parts)."""
+    shown = [f"{name} {with_ci(metrics[name])}" for name in HEADLINE if name in metrics]
+    line = f"{label} — {' · '.join(shown)} · {seconds:.2f} s"
+    if width is None or len(line) <= width:
+        return line
+    from .console import CONTINUED, fit_parts
+
+    return (fit_parts(f"{label} — {seconds:.2f} s".split(" · "), width) + "\n"
+            + fit_parts(shown, width, lead=CONTINUED))
 
 
 # --------------------------------------------------------------------------- a sweep
@@ -138,6 +155,6 @@ def sweep_table(rows: Sequence[Mapping[str, Any]]) -> tuple[Any, list[str]]:
     t.add_column("status", overflow="fold")
     for r, p in zip(rows, parsed):
         m = r.get("metrics") or {}
-        t.add_row(str(r["job"]), *(p.get(k, "—") for k in varying),
+        t.add_row(str(r["job"]), *(short_value(p[k]) if k in p else "—" for k in varying),
                   *(with_ci(m[name]) if name in m else "—" for name in HEADLINE), r["status"])
     return t, shared

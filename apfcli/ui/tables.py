@@ -6,6 +6,7 @@ which. Metrics are shown as the mean and its 95% interval (docs/model.md §7.6).
 """
 from __future__ import annotations
 
+import re
 from typing import Any, Iterable, Mapping, Optional, Sequence
 
 # the summary table shows these; summary.json has every metric
@@ -127,10 +128,19 @@ def run_title(label: str, run) -> str:
     return f"{label} — trained in {run.train_time_s:.2f} s, {run.moves_total:,} moves"
 
 
-def result_line(label: str, metrics: Mapping[str, Any], seconds: float) -> str:
-    """A sweep job's one line: its label, the headline metrics with intervals, its time."""
-    shown = " · ".join(f"{name} {with_ci(metrics[name])}" for name in HEADLINE if name in metrics)
-    return f"{label} — {shown} · {seconds:.2f} s"
+def result_line(label: str, metrics: Mapping[str, Any], seconds: float,
+                width: Optional[int] = None) -> str:
+    """A sweep job's one line: its label, the headline metrics with intervals, its time.
+    Wider than `width`: the label and time on one line, the metrics indented below it
+    (each line broken between its ` · ` parts, apfcli/ui/console.py: fit_parts)."""
+    shown = [f"{name} {with_ci(metrics[name])}" for name in HEADLINE if name in metrics]
+    line = f"{label} — {' · '.join(shown)} · {seconds:.2f} s"
+    if width is None or len(line) <= width:
+        return line
+    from .console import CONTINUED, fit_parts
+
+    return (fit_parts(f"{label} — {seconds:.2f} s".split(" · "), width) + "\n"
+            + fit_parts(shown, width, lead=CONTINUED))
 
 
 # --------------------------------------------------------------------------- a sweep
@@ -153,6 +163,6 @@ def sweep_table(rows: Sequence[Mapping[str, Any]]) -> tuple[Any, list[str]]:
     t.add_column("status", overflow="fold")
     for r, p in zip(rows, parsed):
         m = r.get("metrics") or {}
-        t.add_row(str(r["job"]), *(p.get(k, "—") for k in varying),
+        t.add_row(str(r["job"]), *(short_number(p[k]) if k in p else "—" for k in varying),
                   *(with_ci(m[name]) if name in m else "—" for name in HEADLINE), r["status"])
     return t, shared

@@ -204,7 +204,8 @@ def test_wilson_interval_and_classes():
 
 
 def test_the_feature_a_claim_depends_on_is_found():
-    res = [{"values": {"width": w, "top": t}, "verdicts": {"c": {"verdict": "holds" if w == 4 else "does not hold"}}}
+    res = [{"values": {"width": w, "top": t},
+            "verdicts": {"c": {"verdict": "holds" if w == 4 else "does not hold"}}}
            for w in (3, 4) for t in range(2, 8)]
     f = outputs.feature("c", res)
     assert f["variable"] == "width" and [b["fraction"] for b in f["by_value"]] == [0.0, 1.0]

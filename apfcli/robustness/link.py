@@ -28,9 +28,10 @@ REPORT_BLOCK = "apf-robustness"
 
 def studies(dirs: Sequence[Path]) -> list[tuple[Path, dict]]:
     """(dir, summary) of every study among dirs, summarised from its map files by this code
-    (with robustness.json's run times); a missing one is skipped with a warning. Each is checked before a page is built on it: its study.json and every map
-    file (apfcli/robustness/store.py), and the maps and verdicts it summarises must be
-    those files' (ConfigError naming the file)."""
+    (with robustness.json's run times); a missing one is skipped with a warning. Each is
+    checked before a page is built on it: its study.json and every map file
+    (apfcli/robustness/store.py), and the maps and verdicts it summarises must be those
+    files' (ConfigError naming the file)."""
     from .store import checked_maps, read_study
 
     out = []

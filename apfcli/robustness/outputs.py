@@ -99,9 +99,11 @@ def claim_class(decides: bool, decided: int, frac: Optional[float], lo, hi,
     p = across.get("p_beyond")
     sig = p is not None and p < alpha
     if lean == "model property" and not sig:
-        return "unsettled", "holds on the decided maps, but the effect is not beyond its threshold on significantly more maps than not"
+        return "unsettled", ("holds on the decided maps, but the effect is not beyond its threshold "
+                             "on significantly more maps than not")
     if lean == "rare" and sig:
-        return "unsettled", "rarely holds, but the effect lies beyond its threshold on significantly more maps than not"
+        return "unsettled", ("rarely holds, but the effect lies beyond its threshold on "
+                             "significantly more maps than not")
     if not settled(frac, lo, hi):
         return "unsettled", f"the interval reaches beyond {lean}'s range: more maps could move it"
     return lean, ""

@@ -6,7 +6,6 @@ which. Metrics are shown as the mean and its 95% interval (docs/model.md §7.6).
 """
 from __future__ import annotations
 
-import re
 from typing import Any, Iterable, Mapping, Optional, Sequence
 
 # the summary table shows these; summary.json has every metric

@@ -38,7 +38,6 @@ import contextlib
 import copy
 import functools
 import io
-import json
 import logging
 import multiprocessing
 import os

@@ -264,6 +264,27 @@ def _hydra_main(cfg: DictConfig):
     return run_job(cfg)
 
 
+# flags after which nothing is trained: APF_SHRINK leaves their command line as it is
+NOT_A_RUN = ("--cfg", "-c", "--info", "-i", "--shell-completion", "-sc", "--hydra-help",
+             "--resolve")
+
+
+def shrink(argv: list[str]) -> None:
+    """APF_SHRINK="episodes=20 seeds=1 ..." appends those overrides to a command line that
+    trains (they win over the command's own), with a note on stderr that the run is
+    shrunk: every documented command can be tried in seconds (tests/test_docs.py,
+    docs/contributing.md). The results are honest for what ran (summary.json's config
+    says episodes=20); they are no result of the command as written."""
+    import os
+    import shlex
+
+    extra = shlex.split(os.environ.get("APF_SHRINK", ""))
+    if not extra or any(a in NOT_A_RUN or a.startswith(("--cfg=", "--info=")) for a in argv[1:]):
+        return
+    argv += extra
+    sys.stderr.write(f"apf: APF_SHRINK adds {' '.join(extra)} (a shrunk run)\n")
+
+
 def main() -> None:
     """The `apf` command: check the command line, then let Hydra run it."""
     if any(a in ("-h", "--help") for a in sys.argv[1:]):  # apf's own help: no Hydra start-up
@@ -276,6 +297,7 @@ def main() -> None:
 
         print_version()
         return
+    shrink(sys.argv)
     from .config import register_configs
     from .preflight import check, launch
 

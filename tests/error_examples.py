@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import shlex
 import sys
 import tempfile
 from pathlib import Path
@@ -59,7 +60,10 @@ def lines() -> list[str]:
             try:
                 check(ex.split())
             except ConfigError as e:
-                out += [f"$ apf {ex}", f"apf: error: {e}"]
+                # as typed into a shell: quoted where bash would expand it ({0:-10,2:-3}
+                # is brace-expanded into two overrides, [1,2] is a glob)
+                out += [f"$ apf {' '.join(shlex.quote(t) for t in ex.split())}",
+                        f"apf: error: {e}"]
             else:
                 raise AssertionError(f"apf {ex}: accepted")
     return out

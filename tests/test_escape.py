@@ -384,3 +384,23 @@ def test_a_run_with_escape_writes_and_reads_back_its_water(tmp_path):
                       progress=False)
     assert write_water_figure(tmp_path, world, plain.results) == []
     assert "detections_per_episode" not in plain.metrics
+
+
+def test_the_statement_has_no_empty_list_in_it():
+    """An empty list of κ is no sentence ("frees the agent at κ = none"): the statement
+    says what the sweep shows instead (docs/escape.md's generated block)."""
+    from types import SimpleNamespace
+
+    from apfcli.report.sections.escape import statement
+
+    l4 = SimpleNamespace(metric=lambda name: {"mean": 0.8})
+    v = {"water": {"frees": [], "no_help": [0.0, 2.0], "already": [12.0], "above_l4": []}}
+    text = statement("2", {}, ["water"], v, l4, "κ = 22")
+    assert "none" not in text
+    assert "frees the agent (goal rate of the last 500 episodes from below 0.5 without water " \
+           "to 0.9 or more) at no κ of this sweep. It does not help at κ = 0, 2" in text
+    assert "stay at or below level 4's at every κ." in text
+    v = {"water": {"frees": [], "no_help": [], "already": [12.0], "above_l4": [12.0]}}
+    text = statement("2", {}, ["water"], v, l4, "κ = 22")
+    assert ". There is nothing to free at κ = 12 (the agent reaches G without water). Its " \
+           "obstacle hits per episode exceed level 4's at κ = 12." in text and "none" not in text

@@ -2,7 +2,7 @@
 from MLflow with MLflow's own client.
 
     python -m apfcli.report.tracking_page --names --write docs/tracking.md
-    apf -m level=1 kappa=0,10,20 seeds=2 logger=mlflow hydra.sweep.dir=outputs/kappa
+    apf -m level=1 kappa=0,10,20 seeds=3 logger=mlflow hydra.sweep.dir=outputs/kappa
     python -m apfcli.report.tracking_page outputs/kappa --write docs/tracking.md
 
 Without --write the Markdown goes to stdout.
@@ -21,11 +21,11 @@ SWEEP_BLOCK = "python -m apfcli.report.tracking_page outputs/kappa --write docs/
 
 
 def _ci(m: dict, name: str) -> str:
+    """A logged metric with its interval, digits by the one interval rule (docs/model.md)."""
+    from ..measure.intervals import fmt_interval
+
     lo, hi = m.get(f"{name}/ci95_lo"), m.get(f"{name}/ci95_hi")
-    mean = m.get(name)
-    if mean is None:
-        return "—"
-    return f"{mean:.4g}" + (f" [{lo:.4g}, {hi:.4g}]" if lo is not None else "")
+    return fmt_interval({"mean": m.get(name), "ci95": None if lo is None else [lo, hi]})
 
 
 def sweep_md(sweep: str, tracking_uri: Optional[str] = None) -> str:
@@ -40,7 +40,7 @@ def sweep_md(sweep: str, tracking_uri: Optional[str] = None) -> str:
     if exp is None:
         raise SystemExit(f"tracking_page: no MLflow experiment {sweep!r} in {uri}")
     runs = sorted(client.search_runs([exp.experiment_id]), key=lambda r: r.info.run_name)
-    rows = ["| run | `kappa` | `final/r_avg` [95% CI] | `final/safmet` [95% CI] | "
+    rows = ["| run | `kappa` | `final/r_avg` (95% CI) | `final/safmet` (95% CI) | "
             "points of `episode/reward` | artifacts |", "|---|---:|---:|---:|---:|---|"]
     for r in runs:
         hist = client.get_metric_history(r.info.run_id, "episode/reward")

@@ -91,8 +91,9 @@ def statement(setup: str, rows, options, v, l4, l4_how: str) -> str:
     for opt in options:
         x = v[opt]
         freed = x["frees"]
-        part = [f"**escape={opt}** frees the agent (goal rate of the last 500 episodes from "
-                f"below {TRAPPED:g} without water to {FREED:g} or more) at κ = {_ks(freed)}"]
+        head = (f"**escape={opt}** frees the agent (goal rate of the last 500 episodes from "
+                f"below {TRAPPED:g} without water to {FREED:g} or more)")
+        part = [f"{head} at κ = {_ks(freed)}" if freed else f"{head} at no κ of this sweep"]
         if freed:
             cost = []
             for k in freed:
@@ -103,12 +104,19 @@ def statement(setup: str, rows, options, v, l4, l4_how: str) -> str:
                 cost.append(f"κ = {fnum(k)}: obstacle hits {fnum(h0)} → {fnum(h1)} per "
                             f"episode, safmet {fnum(s0)} → {fnum(s1)}")
             part.append("; what it costs in safety there: " + "; ".join(cost))
-        part.append(f". It does not help at κ = {_ks(x['no_help'])} (the goal rate stays below "
-                    f"{FREED:g}), and there is nothing to free at κ = {_ks(x['already'])} (the "
-                    "agent reaches G without water)")
+        rest = []  # "κ = none" is no sentence: a clause only for what the sweep has
+        if x["no_help"]:
+            rest.append(f"it does not help at κ = {_ks(x['no_help'])} (the goal rate stays "
+                        f"below {FREED:g})")
+        if x["already"]:
+            rest.append(f"there is nothing to free at κ = {_ks(x['already'])} (the agent "
+                        "reaches G without water)")
+        if rest:
+            part.append(". " + (", and ".join(rest))[0].upper() + ", and ".join(rest)[1:])
         if hits4 is not None:
             part.append(f". Its obstacle hits per episode exceed level 4's at κ = "
-                        f"{_ks(x['above_l4'])}")
+                        f"{_ks(x['above_l4'])}" if x["above_l4"] else
+                        ". Its obstacle hits per episode stay at or below level 4's at every κ")
         lines.append("".join(part) + ".")
     return "\n\n".join(lines) + "\n"
 

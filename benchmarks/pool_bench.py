@@ -78,7 +78,8 @@ def workloads(episodes_thesis: int, seeds_thesis: int, maps: int, episodes_robus
         whose reproduction cannot feed the studies to its pool runs them after it, one
         study after another (its Makefile's thesis-robustness)."""
         sweeps = [sys.executable, "-m", "apfcli.report", "--reproduce", str(d / "thesis"),
-                  "--quiet", "--set", f"episodes={episodes_thesis}", "--set", f"seeds={seeds_thesis}"]
+                  "--quiet", "--set", f"episodes={episodes_thesis}",
+                  *(("--set", f"seeds={seeds_thesis}") if seeds_thesis else ())]
         study = [f"episodes={episodes_thesis}", f"seeds={seeds_robust}"]
         if "--robustness-maps" in (tree / "apfcli" / "report" / "cli.py").read_text():
             return [*sweeps, "--robustness-maps", str(thesis_maps),
@@ -100,8 +101,10 @@ def workloads(episodes_thesis: int, seeds_thesis: int, maps: int, episodes_robus
                     f"plots={str(plots).lower()}", "progress=false", f"hydra.sweep.dir={d / 'sweep'}"]
         return cmd
 
-    return [(f"make reproduce-thesis THESIS_SET='episodes={episodes_thesis} seeds={seeds_thesis}' "
-             f"THESIS_ROBUST_SET='episodes={episodes_thesis}' ({thesis_maps} maps a family)", thesis),
+    sweep_set = f"episodes={episodes_thesis}" + (f" seeds={seeds_thesis}" if seeds_thesis else "")
+    return [(f"make reproduce-thesis THESIS_SET='{sweep_set}' "
+             f"THESIS_ROBUST_SET='episodes={episodes_thesis} seeds={seeds_robust}' "
+             f"({thesis_maps} maps a family)", thesis),
             (f"apf-robustness family=setup1 maps={maps} seeds=4 episodes={episodes_robust}",
              robustness),
             ("Table 7.2 sweep, batched launcher, plots=false", t72(False)),
@@ -114,7 +117,10 @@ def main(argv=None) -> None:
     p.add_argument("--reps", type=int, nargs="+", default=[1, 3, 3, 1], help="repetitions per "
                    "tree (median), one number for all workloads or one per workload (1-4)")
     p.add_argument("--thesis-episodes", type=int, default=500)
-    p.add_argument("--thesis-seeds", type=int, default=4)
+    p.add_argument("--thesis-seeds", type=int, default=4, help="seeds of every thesis sweep "
+                   "(0: each preset's own, as make reproduce-thesis)")
+    p.add_argument("--thesis-robust-seeds", type=int, default=4, help="seeds of the "
+                   "reproduction's map-family studies")
     p.add_argument("--thesis-maps", type=int, default=12, help="maps of each family's study")
     p.add_argument("--maps", type=int, default=2)
     p.add_argument("--robust-episodes", type=int, default=500)
@@ -133,7 +139,7 @@ def main(argv=None) -> None:
     trees = [(args.against, other), ("this tree", ROOT)]
     loads = [os.getloadavg()]
     todo = workloads(args.thesis_episodes, args.thesis_seeds, args.maps, args.robust_episodes,
-                     args.thesis_maps)
+                     args.thesis_maps, args.thesis_robust_seeds)
     reps = {name: (args.reps[i] if len(args.reps) > 1 else args.reps[0])
             for i, (name, _) in enumerate(todo)}
     if args.only:

@@ -465,3 +465,34 @@ def test_trace_marks_each_move_once_and_shows_its_direction(world, results):
     assert sum(len(q.U) for q in arrows) == want
     # nothing written on the grid but S and G: speeds are in the legend
     assert sorted(t.get_text() for t in ax.texts) == ["G", "S"]
+
+
+def _inside_canvas(fig, artist, tol=1.0):
+    """Is the artist's drawn extent inside the figure's canvas (pixels, `tol` of slack)?"""
+    fig.canvas.draw()
+    e = artist.get_window_extent(fig.canvas.get_renderer())
+    b = fig.bbox
+    return (e.x0 >= b.x0 - tol and e.y0 >= b.y0 - tol and e.x1 <= b.x1 + tol
+            and e.y1 <= b.y1 + tol), (e, b)
+
+
+@pytest.mark.parametrize("seeds,per_seed", [(3, 4), (2, 5), (1, 12), (4, 3), (3, 20), (8, 1),
+                                            (12, 1)])
+def test_trace_key_with_collision_lists_fits_the_canvas(world, results, seeds, per_seed):
+    """Review: with a collision row (multi-seed runs) the two-column key ran off both edges
+    of the canvas. Every seed's collision list in the key, and the key inside the canvas,
+    clear of the axes and their x label."""
+    moves = list(_collision_moves(world).values()) * 4
+    fake = [dataclasses.replace(results[0], trace=(moves[i:] + moves[:i])[:per_seed], spec=dataclasses.replace(results[0].spec, seed=i))
+            for i in range(seeds)]
+    fig = tr.fig_trace(data_of(world, fake))
+    key = fig.legends[0]
+    ok, (e, b) = _inside_canvas(fig, key)
+    assert ok, f"key {e} leaves the canvas {b}"
+    r = fig.canvas.get_renderer()
+    ax = fig.axes[0]
+    below_axes = min(ax.get_window_extent(r).y0, ax.xaxis.get_tightbbox(r).y0)
+    assert e.y1 <= below_axes + 1.0, "the key overlaps the axes or their x label"
+    texts = [t.get_text() for t in key.get_texts()]
+    if seeds <= tr.NESTED_SEEDS:
+        assert sum(t.startswith("seed ") for t in texts) == seeds

@@ -21,16 +21,26 @@ OBSTACLE_RGBA = (0.16, 0.17, 0.2, 1.0)
 MAP_IN = 4.6  # the longer side of one map panel, inches
 
 
+def _layout(grid, panels: int, colorbar: bool):
+    """(cell, left, gap, right) inches of a map figure's horizontal layout."""
+    cell = min(MAP_IN / grid.width, MAP_IN / grid.height)
+    return cell, 0.6, 0.45, 1.15 if colorbar else 0.25
+
+
+def grid_width_in(grid, *, panels: int = 1, colorbar: bool = False) -> float:
+    """The width in inches of grid_figure(grid, panels=..., colorbar=...)."""
+    cell, left, gap, right = _layout(grid, panels, colorbar)
+    return left + panels * cell * grid.width + (panels - 1) * gap + right
+
+
 def grid_figure(grid, *, panels: int = 1, colorbar: bool = False, below: float = 0.0,
                 panel_title: bool = False):
     """(fig, [ax per panel], cax or None): map panels side by side with square cells, room
     for tick labels and the heading, an optional shared colour bar on the right and
     `below` inches under the panels (a legend)."""
     W, H = grid.width, grid.height
-    cell = min(MAP_IN / W, MAP_IN / H)
+    cell, left, gap, right = _layout(grid, panels, colorbar)
     aw, ah = cell * W, cell * H
-    left, gap = 0.6, 0.45
-    right = 1.15 if colorbar else 0.25
     bottom = 0.5 + below
     top = HEAD_IN + (0.3 if panel_title else 0.05)
     fw = left + panels * aw + (panels - 1) * gap + right

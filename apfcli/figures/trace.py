@@ -71,6 +71,34 @@ def _optimal(d: FigureData):
     return path_cells(trace_moves(d.world, ep.trace)), ep.ret, ep.moves
 
 
+KEY_PT = 7.5  # the key's font size (points)
+KEY_SPACING = 0.5  # between entries, in font sizes (legend.labelspacing)
+CHAR_IN = 0.62 * KEY_PT / 72  # a generous mean glyph width of the key's font (inches)
+HANDLE_IN = 0.5  # a key entry's line sample and the gaps around it (inches)
+
+
+def key_layout(labels: list[str], width_in: float) -> tuple[list[str], int, float]:
+    """(labels wrapped to fit, columns, inches the key takes under the axes) for a key
+    `width_in` inches wide at the bottom of the canvas: two columns while every entry fits
+    half the width on one line, else one column with long entries (a seed's collision
+    list) wrapped at the width — never wider than the canvas."""
+    import textwrap
+
+    def chars(cols: int) -> int:
+        return max(20, int(((width_in - 0.3) / cols - HANDLE_IN) / CHAR_IN))
+
+    ncol = 2 if len(labels) > 3 and all(len(t) <= chars(2) for t in labels) else 1
+    wrapped = ["\n".join(textwrap.wrap(t, chars(ncol), subsequent_indent="  ",
+                                        break_on_hyphens=False)) or t for t in labels]
+    lines = [t.count("\n") + 1 for t in wrapped]
+    rows = [max(lines[c * -(-len(lines) // ncol) + r]
+                for c in range(ncol) if c * -(-len(lines) // ncol) + r < len(lines))
+            for r in range(-(-len(lines) // ncol))]
+    line_in = 1.25 * KEY_PT / 72
+    below = 0.1 + sum(n * line_in + KEY_SPACING * KEY_PT / 72 for n in rows)
+    return wrapped, ncol, below
+
+
 def _collisions_text(colls, speeds: bool) -> str:
     """`0 collisions`, `1 collision (wall 3.16)`: a seed's collisions for its legend entry
     (written there, not on the grid, where a label at a wall would cover the path)."""
@@ -123,9 +151,24 @@ def fig_trace(d: FigureData, max_labels: int = 12):
     per_seed = [trace_moves(world, r.trace) for r in res]
     n_coll = sum(m[1] is not None for moves in per_seed for m in moves)
     label_speeds = n_coll <= max_labels
-    ncol = 1 if k < 3 else 2
-    rows = -(-(min(k, NESTED_SEEDS + 1) + 1 + (n_coll > 0)) // ncol)
-    fig, (ax,), cax = g.grid_frame("trace", grid, colorbar=True, below=0.2 * rows)
+    opt = _optimal(d)
+    nested = k <= NESTED_SEEDS
+    labels = ([f"optimal episode: {opt[2]} moves, return {opt[1]:.4g}"]
+              if opt is not None and len(opt[0]) > 1 else [])
+    if nested:
+        for r, moves in zip(res, per_seed):
+            reached = bool(moves) and moves[-1][2]
+            colls = [m[1] for m in moves if m[1] is not None]
+            labels.append(f"{seed_label(r)}: {len(moves)} moves, "
+                          f"{'goal' if reached else 'no goal'}, "
+                          + _collisions_text(colls, label_speeds))
+    else:
+        labels.append(f"{k} seeds' greedy paths")
+    if n_coll:
+        labels.append("collision (its kind and speed |v'| in cells per move: in the seed's "
+                      "entry)" if label_speeds else f"collision ({n_coll}: too many to list speeds)")
+    labels, ncol, below = key_layout(labels, g.grid_width_in(grid, colorbar=True))
+    fig, (ax,), cax = g.grid_frame("trace", grid, colorbar=True, below=below)
     phi = np.asarray(world.phi, float).reshape(H, W)
     im = ax.imshow(np.where(grid.obstacle, np.nan, phi), cmap=FIELD_GREYS,
                    norm=Normalize(min(float(phi.min()), -1e-9), max(float(phi.max()), 0.0)),
@@ -134,17 +177,14 @@ def fig_trace(d: FigureData, max_labels: int = 12):
     g.start_goal(ax, grid)
     g.cell_axes(ax, grid)
     handles = []
-    opt = _optimal(d)
+    texts = iter(labels)
     if opt is not None and len(opt[0]) > 1:
         xy = np.array(opt[0], float)
         h, = ax.plot(xy[:, 0], xy[:, 1], color="k", lw=1.1, ls=(0, (4, 3)), zorder=7,
-                     label=f"optimal episode: {opt[2]} moves, return {opt[1]:.4g}")
+                     label=next(texts))
         handles.append(h)
-    nested = k <= NESTED_SEEDS
     cols = colours(k) if nested else ["#1f5fa8"] * k
     for i, (r, c, moves) in enumerate(zip(res, cols, per_seed)):
-        reached = bool(moves) and moves[-1][2]
-        colls = [m[1] for m in moves if m[1] is not None]
         lw = 1.8 + 1.6 * (k - 1 - i) if nested else 1.2
         xy = np.array(path_cells(moves) or [grid.start], float)
         # a marker where each move ends (not at every sub-step's cell): one per move
@@ -152,14 +192,10 @@ def fig_trace(d: FigureData, max_labels: int = 12):
         h, = ax.plot(xy[:, 0], xy[:, 1], color=c, lw=lw, alpha=0.95 if nested else 0.35,
                      zorder=5 + i / max(k, 1), solid_capstyle="round", solid_joinstyle="round",
                      marker="o", ms=3.2, mfc="white", mec=c, mew=0.8, markevery=ends,
-                     gid=f"path seed {r.spec.seed}",
-                     label=(f"{seed_label(r)}: {len(moves)} moves, "
-                            f"{'goal' if reached else 'no goal'}, " + _collisions_text(colls, label_speeds))
-                     if nested else None)
+                     gid=f"path seed {r.spec.seed}")
         if nested or i == 0:
+            h.set_label(next(texts))
             handles.append(h)
-            if not nested:
-                h.set_label(f"{k} seeds' greedy paths")
         if nested:
             _directions(ax, moves, c, zorder=5.5 + i / max(k, 1))
     crosses = [(coll, c) for moves, c in zip(per_seed, cols) for _, coll, _ in moves
@@ -167,14 +203,12 @@ def fig_trace(d: FigureData, max_labels: int = 12):
     if crosses:
         p = np.array([cr[2] for cr, _ in crosses], float)
         h, = ax.plot(p[:, 0], p[:, 1], ls="none", marker="X", ms=10, mfc="red", mec="white",
-                     mew=1.0, zorder=9, label="collision (its kind and speed |v'| in cells per "
-                     "move: in the seed's entry)" if label_speeds
-                     else f"collision ({n_coll}: too many to list speeds)")
+                     mew=1.0, zorder=9, label=next(texts))
         handles.append(h)
     cb = fig.colorbar(im, cax=cax)
     cb.set_label("true field Φ (background)", fontsize=9)
     cb.ax.tick_params(labelsize=8)
-    fig.legend(handles=handles, loc="lower center", bbox_to_anchor=(0.45, 0.0), fontsize=7.5,
-               ncol=ncol, frameon=False)
+    fig.legend(handles=handles, loc="lower center", bbox_to_anchor=(0.5, 0.0), fontsize=KEY_PT,
+               ncol=ncol, frameon=False, labelspacing=KEY_SPACING, borderaxespad=0.3)
     heading(fig, "Greedy path of the final policy from S", d.caption)
     return fig

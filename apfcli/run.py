@@ -175,7 +175,7 @@ def _check_arguments(cfg: Any, **given: Any) -> None:
 def run_of(cfg, world: World, results: list[AgentResult], t0: float) -> Run:
     """The Run of a config from its seeds' results, started at perf_counter() t0."""
     train_time = results[0].train_time_s if results else 0.0
-    m = mt.run_metrics(world, results)
+    m = mt.run_metrics(world, results, int(cfg.start.random_episodes))
     return Run(to_plain(cfg), world, results, m, seeds_of(cfg), train_time,
                time.perf_counter() - t0)
 

@@ -36,8 +36,11 @@ from .errors import ConfigError
 SUMMARY = "summary.json"
 EPISODES = "episodes.npz"
 # summary.json's layout; a reader refuses any other (bump it when it changes). 2: intervals
-# cut at a metric's range, none below three seeds (docs/model.md §7.7)
-SCHEMA = 2
+# cut at a metric's range, none below three seeds (docs/model.md §7.7); 3: returns' and
+# rewards' intervals cut at the optimal episode's return too. READS: the layouts this apf
+# reads — a layout-2 summary is checked by its own rule (its returns' intervals uncut)
+SCHEMA = 3
+READS = (2, 3)
 SEAL = "summary_sha256"
 RERUN = "rerun it (resume=true reruns only such jobs)"
 
@@ -200,7 +203,8 @@ def _check_type(v: Any, tp: Any, key: str) -> None:
             _fail(key, f"must be a string, got {_kind(v)}")
 
 
-def _metric(name: str, m: Any, n_seeds: int, config: dict) -> None:
+def _metric(name: str, m: Any, n_seeds: int, config: dict,
+            optimal: Optional[float] = None) -> None:
     from .measure.intervals import interval
     from .measure.metrics import range_of_config
 
@@ -219,7 +223,7 @@ def _metric(name: str, m: Any, n_seeds: int, config: dict) -> None:
         _fail(f"{key}.ci95", "must be [lo, hi]")
     for i, v in enumerate(m["ci95"]):
         number(v, f"{key}.ci95.{i}", optional=True)
-    want = interval(per, range_of_config(name, config))
+    want = interval(per, range_of_config(name, config, optimal))
     if [want["mean"], want["ci95"], want["n"]] != [m["mean"], m["ci95"], m["n"]]:
         _fail(key, "its mean, ci95 or n is not the aggregate of its per-seed values")
 
@@ -264,9 +268,9 @@ def check_summary(s: Any) -> dict[str, Any]:
         _fail("summary", f"must be an object, got {_kind(s)}")
     if s.get("complete") is not True:
         _fail("complete", f"must be true, got {_kind(s.get('complete'))}")
-    if s.get("schema") != SCHEMA:
+    if s.get("schema") not in READS or isinstance(s.get("schema"), bool):
         got = "none (written by an older apf)" if "schema" not in s else _kind(s["schema"])
-        _fail("schema", f"this apf reads layout {SCHEMA}, got {got}")
+        _fail("schema", f"this apf reads layouts {', '.join(map(str, READS))}, got {got}")
     if s.get(SEAL) != content_digest(s):
         _fail(SEAL, "does not match the summary's content (changed after apf wrote it)")
     for k in ("config", "metrics", "world", "versions", "file_digests"):
@@ -280,8 +284,14 @@ def check_summary(s: Any) -> dict[str, Any]:
     for k in ("wall_time_s", "train_time_s"):
         number(s.get(k), k, low=0)
     number(s.get("moves_total"), "moves_total", integer=True, low=0)
+    best = None
+    if s["schema"] >= 3:  # layout 3 cuts returns at the optimal episode's (RANGES)
+        from .measure.metrics import optimal_of
+
+        opt = s["metrics"].get("optimal_return")
+        best = optimal_of(opt.get("per_seed") if isinstance(opt, dict) else None)
     for name, m in s["metrics"].items():
-        _metric(name, m, len(seeds), c)
+        _metric(name, m, len(seeds), c, best)
     w = s["world"]
     for k in ("width", "height"):
         number(w.get(k), f"world.{k}", integer=True, low=1)

@@ -103,7 +103,7 @@ DAMAGE = {  # name -> (damage the sweep copy, the job named, words of the line)
     "older schema": (lambda s: reseal(s / "1", lambda x: x.pop("schema")), "1",
                      "written by an older apf"),
     "other schema": (lambda s: reseal(s / "1", lambda x: x.update(schema=7)), "1",
-                     "this apf reads layout 2, got the number 7"),
+                     "this apf reads layouts 2, 3, got the number 7"),
     "string for a number": (lambda s: reseal(s / "1", lambda x: x["metrics"]["r_avg"].update(
         mean="-200")), "1", "metrics.r_avg.mean: must be a number, got the string '-200'"),
     "NaN resealed as null per seed": (lambda s: reseal(s / "1", lambda x: x["metrics"]["r_avg"]

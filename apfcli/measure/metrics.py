@@ -35,9 +35,13 @@ ESCAPE_METRICS = (
 
 # the values each metric can take (docs/model.md §7.6), what its interval is cut at: a
 # number, None (unbounded), or the name of a run constant — "speed" is the largest |v'|,
-# vmax·√2; "speed2" its square (safmet); "episodes" the run's length
+# vmax·√2; "speed2" its square (safmet); "episodes" the run's length; "optimal" the optimal
+# episode's return from S (docs/model.md §11: no episode from S within max_steps earns
+# more), which bounds the greedy episode always and every episode's reward when every
+# episode starts on S ("optimal_from_S": none where start.random_episodes > 0, whose
+# episodes may start elsewhere)
 RANGES: dict[str, tuple[Any, Any]] = {
-    "r_avg": (None, None), "safmet": (0.0, "speed2"),
+    "r_avg": (None, "optimal_from_S"), "safmet": (0.0, "speed2"),
     "goal_rate": (0.0, 1.0), "goal_rate_last500": (0.0, 1.0),
     "first_goal_episode": (1.0, "episodes"),
     "obstacle_hits_per_episode": (0.0, None), "wall_hits_per_episode": (0.0, None),
@@ -45,35 +49,72 @@ RANGES: dict[str, tuple[Any, Any]] = {
     "moves_per_episode": (0.0, None), "mean_obstacle_speed": (0.0, "speed"),
     "mean_wall_speed": (0.0, "speed"), "max_obstacle_speed_100": (0.0, "speed"),
     "max_obstacle_hits_100": (0.0, None), "max_wall_speed_100": (0.0, "speed"),
-    "max_wall_hits_100": (0.0, None), "final_d1": (0.0, None), "greedy_return": (None, None),
+    "max_wall_hits_100": (0.0, None), "final_d1": (0.0, None),
+    "greedy_return": (None, "optimal"),
     "greedy_reaches_goal": (0.0, 1.0), "greedy_obstacle_hits": (0.0, None),
-    "optimal_return": (None, None), "safest_return": (None, None),
+    "optimal_return": (None, None), "safest_return": (None, "optimal"),
     "safest_collisions": (0.0, None), "final_d_qstar": (0.0, None),
     "detections_per_episode": (0.0, None), "water_per_episode": (0.0, None),
     "first_detection_episode": (1.0, "episodes"), "first_goal_after_detection": (1.0, "episodes"),
     "final_water": (0.0, None),
-    # per-episode series the figures draw (records, docs/model.md §7.1)
-    "reward": (None, None), "goal": (0.0, 1.0), "obstacle_hits": (0.0, None),
+    # per-episode series the figures draw (records, docs/model.md §7.1); an episode's
+    # obstacle_speed / wall_speed is 0 when it had no such collision
+    "reward": (None, "optimal_from_S"), "goal": (0.0, 1.0), "obstacle_hits": (0.0, None),
     "wall_hits": (0.0, None), "obstacle_speed": (0.0, "speed"), "wall_speed": (0.0, "speed"),
     "interventions": (0.0, None), "overshoots": (0.0, None), "moves": (0.0, None),
+    # the speed |v'| of a collision itself (the mean over the collisions of a window, as
+    # collisions.png draws it): a collision needs a move, v' ≠ 0 on the integer grid, so
+    # |v'| ≥ 1 (docs/model.md §2.3)
+    "collision_speed": (1.0, "speed"),
+    # d1's last 3 values over its peak (the convergence claims, apfcli/report/thesis): a
+    # ratio of distances, never below 0
+    "d1_end_ratio": (0.0, None),
 }
 
 
-def metric_range(name: str, vmax: Optional[int] = 3, episodes: Optional[int] = None) -> Range:
+def metric_range(name: str, vmax: Optional[int] = 3, episodes: Optional[int] = None,
+                 optimal: Optional[float] = None, random_starts: bool = False) -> Range:
     """(lowest, highest) value of a metric or record series in a run with this vmax and
-    length (None where unbounded or unknown); (None, None) for a name not in RANGES."""
+    length and the optimal episode's return `optimal` from S (None where unbounded or
+    unknown; an episode reward's bound only without `random_starts`); (None, None) for a
+    name not in RANGES."""
     consts = {"speed": None if vmax is None else vmax * math.sqrt(2),
               "speed2": None if vmax is None else 2.0 * vmax * vmax,
-              "episodes": None if episodes is None else float(episodes)}
+              "episodes": None if episodes is None else float(episodes),
+              "optimal": None if optimal is None else float(optimal),
+              "optimal_from_S": None if optimal is None or random_starts else float(optimal)}
     return tuple(consts[b] if isinstance(b, str) else b  # type: ignore[return-value]
                  for b in RANGES.get(name, (None, None)))
 
 
-def range_of_config(name: str, config: Any) -> Range:
-    """metric_range for a run's config (a dict or DictConfig with vmax and episodes)."""
+def random_starts_of(config: Any) -> bool:
+    """Does a config (nested, as summary.json's, or flat, as a report's keys) start some
+    episodes off S (start.random_episodes > 0)?"""
+    get = config.get if hasattr(config, "get") else lambda k, d=None: getattr(config, k, d)
+    start = get("start", None)
+    n = (start.get("random_episodes", 0) if hasattr(start, "get")
+         else get("start.random_episodes", 0))
+    try:
+        return int(n or 0) > 0
+    except (TypeError, ValueError):
+        return False
+
+
+def optimal_of(per_seed: Any) -> Optional[float]:
+    """The optimal episode's return from a summary's `optimal_return` per-seed values (the
+    same for every seed of a world; the largest if not), None without a finite one."""
+    vals = [float(v) for v in (per_seed or []) if isinstance(v, (int, float))
+            and not isinstance(v, bool) and math.isfinite(float(v))]
+    return max(vals) if vals else None
+
+
+def range_of_config(name: str, config: Any, optimal: Optional[float] = None) -> Range:
+    """metric_range for a run's config (a dict or DictConfig with vmax, episodes and
+    start.random_episodes) and its optimal episode's return (None: unknown)."""
     get = config.get if hasattr(config, "get") else lambda k, d=None: getattr(config, k, d)
     v, e = get("vmax", 3), get("episodes", None)
-    return metric_range(name, None if v is None else int(v), None if e is None else int(e))
+    return metric_range(name, None if v is None else int(v), None if e is None else int(e),
+                        optimal, random_starts_of(config))
 
 
 def greedy_summary(world, trace: list) -> dict[str, Any]:
@@ -161,14 +202,19 @@ def optimal_metrics(world, res: AgentResult) -> dict[str, Any]:
             "final_d_qstar": optimal.distance(res.q, q_ref, optimal.free_states_of(world))}
 
 
-def run_metrics(world, results: list[AgentResult]) -> dict[str, dict[str, Any]]:
+def run_metrics(world, results: list[AgentResult],
+                random_episodes: int = 0) -> dict[str, dict[str, Any]]:
     """Every run metric, per seed and aggregated over the seeds (mean, 95% interval cut at
-    the metric's range; none with fewer than three seeds: apfcli/measure/intervals.py)."""
+    the metric's range; none with fewer than three seeds: apfcli/measure/intervals.py).
+    `random_episodes`: the run's start.random_episodes (episodes off S may earn more than
+    the optimal episode from S, so their rewards are not cut at it)."""
     per_seed = [seed_metrics(world, r) for r in results]
     names = RUN_METRICS + (ESCAPE_METRICS if any(r.escape is not None for r in results) else ())
     vmax = int(world.kin.vmax)
     episodes = max(len(r.records) for r in results) if results else None
-    return {name: interval([m[name] for m in per_seed], metric_range(name, vmax, episodes))
+    best = optimal_of([m["optimal_return"] for m in per_seed])
+    return {name: interval([m[name] for m in per_seed],
+                           metric_range(name, vmax, episodes, best, random_episodes > 0))
             for name in names}
 
 

@@ -17,7 +17,7 @@ from ..figures import grid as g
 from ..figures.style import colormap
 from ..figures.canvas import heading, new_figure, save_figure, styled, top_margin
 from ..measure.intervals import MIN_BAND_SEEDS, band
-from ..measure.metrics import metric_range
+from ..measure.metrics import range_of_config
 from ..measure.stats import BLOCK, block_means
 from ..world.maps import parse_map
 from .jobs import Job
@@ -91,7 +91,8 @@ def _join(labels: list[str]) -> str:
 def fig_curves(jobs: Sequence[Job], labels: Sequence[str], path: Path, title: str) -> Optional[Path]:
     """100-episode block means of reward and goal rate per job: the mean over seeds and its
     95% band (the goal rate's cut at [0, 1])."""
-    series = [(j.episodes(), lab) for j, lab in same_runs(jobs, labels)]
+    pairs = list(same_runs(jobs, labels))
+    series = [(j.episodes(), lab) for j, lab in pairs]
     if not all(ep and "reward" in ep and "goal" in ep for ep, _ in series):
         return None
     h = 4.2
@@ -99,9 +100,12 @@ def fig_curves(jobs: Sequence[Job], labels: Sequence[str], path: Path, title: st
                      wspace=0.28)
     seeds = sorted({len(ep["reward"]) for ep, _ in series})
     for i, (name, what) in enumerate((("reward", "reward per episode"), ("goal", "goal rate"))):
-        bounds = metric_range(name)
         ax = fig.add_subplot(1, 2, i + 1)
-        for ep, lab in series:
+        for (ep, lab), (j, _) in zip(series, pairs):
+            # a job's reward cannot exceed its optimal episode's return (RANGES)
+            bounds = range_of_config(name, {"vmax": j.get("vmax"), "episodes": j.get("episodes"),
+                                            "start.random_episodes": j.get("start.random_episodes")},
+                                     j.optimal_return())
             b = np.stack([block_means(r) for r in np.asarray(ep[name], float)])
             x = (np.arange(b.shape[1]) + 1) * BLOCK
             m = b.mean(axis=0)
@@ -111,8 +115,8 @@ def fig_curves(jobs: Sequence[Job], labels: Sequence[str], path: Path, title: st
                 ax.fill_between(x, lo, hi, color=line.get_color(), alpha=0.15, lw=0)
         ax.set_xlabel(f"episode (end of a {BLOCK}-episode block)", fontsize=9)
         ax.set_ylabel(f"{what}, {BLOCK}-episode mean", fontsize=9)
-        if bounds[1] is not None:
-            ax.set_ylim(bounds[0] - 0.02, bounds[1] + 0.02)
+        if name == "goal":
+            ax.set_ylim(-0.02, 1.02)
         ax.set_title(what, fontsize=9, loc="left")
         ax.grid(alpha=0.3)
         ax.tick_params(labelsize=8)

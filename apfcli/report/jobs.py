@@ -66,7 +66,17 @@ class Job:
         m = self.summary.get("metrics", {}).get(name)
         if m is None:
             return {"mean": None, "ci95": [None, None], "per_seed": [], "n": 0}
-        return bounded(name, m, {"vmax": self.get("vmax"), "episodes": self.get("episodes")})
+        return bounded(name, m, {"vmax": self.get("vmax"), "episodes": self.get("episodes"),
+                                 "start.random_episodes": self.get("start.random_episodes")},
+                       self.optimal_return())
+
+    def optimal_return(self) -> Optional[float]:
+        """The optimal episode's return from S (its summary's optimal_return), None without
+        one: what the job's returns and rewards cannot exceed (measure.metrics.RANGES)."""
+        from ..measure.metrics import optimal_of
+
+        m = self.summary.get("metrics", {}).get("optimal_return") or {}
+        return optimal_of(m.get("per_seed"))
 
     @property
     def seeds(self) -> list[int]:

@@ -24,10 +24,12 @@ CI_NOTE = ("Every number is the mean over seeds with its 95% Student-t interval 
            "decimals; the thesis' values are printed as the thesis prints them.")
 
 
-def bounds_of(name: str, config: Any = None) -> tuple[Optional[float], Optional[float]]:
-    """The range of metric `name` (measure.metrics.RANGES) for a run's config (its vmax and
-    episodes; the defaults without one)."""
-    return range_of_config(name, config or {})
+def bounds_of(name: str, config: Any = None,
+              optimal: Optional[float] = None) -> tuple[Optional[float], Optional[float]]:
+    """The range of metric `name` (measure.metrics.RANGES) for a run's config (its vmax,
+    episodes and start.random_episodes; the defaults without one) and its optimal
+    episode's return (None: unknown)."""
+    return range_of_config(name, config or {}, optimal)
 
 
 def fci(m: dict[str, Any]) -> str:
@@ -36,9 +38,10 @@ def fci(m: dict[str, Any]) -> str:
     return fmt_interval(m, m.get("bounds"))
 
 
-def bounded(name: str, m: dict[str, Any], config: Any = None) -> dict[str, Any]:
+def bounded(name: str, m: dict[str, Any], config: Any = None,
+            optimal: Optional[float] = None) -> dict[str, Any]:
     """The metric dict with the range of metric `name` attached (`bounds`), if it has one."""
-    b = bounds_of(name, config)
+    b = bounds_of(name, config, optimal)
     return m if b == (None, None) or "bounds" in m else {**m, "bounds": b}
 
 

@@ -57,8 +57,8 @@ def runs_of(plan: Plan, index: int, agents: dict, results: dict) -> dict[int, Ru
         world = agents[keys[0]].world
         cfg = _with_map(c.plain, rows)
         seeds = [int(cfg["seed"]) + k for k in range(int(cfg["seeds"]))]
-        runs[i] = Run(cfg, world, res, mt.run_metrics(world, res), seeds,
-                      res[0].train_time_s, 0.0)
+        m = mt.run_metrics(world, res, c.shared.random_episodes)
+        runs[i] = Run(cfg, world, res, m, seeds, res[0].train_time_s, 0.0)
     return runs
 
 

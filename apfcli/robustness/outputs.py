@@ -20,7 +20,7 @@ import numpy as np
 
 from ..atomic import atomic_write_bytes, atomic_write_json, finite
 from ..report.thesis.context import ALPHA, beyond
-from ..report.thesis.effects import wilson
+from ..report.thesis.effects import clip_to, effect_range, wilson
 
 VERDICTS = ("holds", "does not hold", "unclear", "not run")
 MODEL_PROPERTY, RARE = 0.95, 0.20
@@ -127,15 +127,17 @@ def claim_summary(claim: dict, results: Sequence[dict], power: Optional[dict] = 
     decides = bool(pw.get("decides", True))
     cls, why = claim_class(decides, decided, frac, lo, hi, across, alpha)
     thr = {t for t in thresholds if t is not None}
+    what = next((x.get("effect_is") for x in vs if x.get("effect_is")), "")
+    rng = effect_range(what)  # the values the effect can take: each map's interval cut there
     return {"id": cid, "experiment": claim.get("experiment"), "section": claim.get("section"),
             "claim": claim.get("claim"), "counts": counts, "decided": decided,
             "undecided": counts["unclear"], "fraction": frac, "ci95": [lo, hi],
             "class": cls, "leaning": classify(frac), "class_why": why,
             "power": pw or None,
-            "effect": {"is": next((x.get("effect_is") for x in vs if x.get("effect_is")), ""),
+            "effect": {"is": what, "range": list(rng),
                        "threshold": thr.pop() if len(thr) == 1 else None,
                        "direction": direction, "across_maps": across, "per_map": effects,
-                       "per_map_ci": [x.get("effect_ci") for x in vs],
+                       "per_map_ci": [clip_to(x.get("effect_ci"), rng) for x in vs],
                        "per_map_threshold": thresholds}}
 
 

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any, Optional, Sequence
 
 from ...measure.stats import mann_whitney, sign_flip, spearman, spearman_test
-from .effects import cliff, rho_interval, sign_balance
+from .effects import clip_to, cliff, effect_range, rho_interval, sign_balance
 from ..jobs import Job, NotVerified, ReportError, find_job, load_jobs
 from ..numbers import fci, fnum, seed_series_metric
 from ..sections.tau_q import tau_q_grid
@@ -79,10 +79,11 @@ def with_effect(v: "Verdict", effect: Any, threshold: Any, direction: str, ci: A
     """The verdict with its numeric effect, threshold, direction (and interval) set."""
     assert direction in DIRECTIONS, direction
     v.effect, v.threshold, v.direction = _num(effect), _num(threshold), direction
-    if ci is not None and all(_num(x) is not None for x in ci):
-        v.effect_ci = [_num(ci[0]), _num(ci[1])]
     if what:
         v.effect_is = what
+    if ci is not None and all(_num(x) is not None for x in ci):
+        # cut at the values the effect can take (a ratio's interval never below 0)
+        v.effect_ci = clip_to([_num(ci[0]), _num(ci[1])], effect_range(v.effect_is))
     return v
 
 

@@ -25,6 +25,37 @@ INTERVAL, COUNT, IDENTITY = "interval", "count", "identity"
 KINDS = (MANN_WHITNEY, SIGN_FLIP, SPEARMAN, INTERVAL, COUNT, IDENTITY)
 
 
+# the values an effect can take, by what its description says it is (a claim's `effect_is`,
+# robustness.json's effect "is"): its interval is cut there, a ratio never below 0
+EFFECT_RANGES: tuple[tuple[str, tuple[Optional[float], Optional[float]]], ...] = (
+    ("−1 to 1", (-1.0, 1.0)),  # Cliff's δ, a sign balance, Spearman's ρ
+    ("share of", (0.0, 1.0)),
+    ("goal rate", (0.0, 1.0)),
+    ("over its peak", (0.0, None)),  # d1's last values over its peak: a ratio of d1 values
+    ("a ratio, ≥ 0", (0.0, None)),
+)
+
+
+def effect_range(what: Optional[str]) -> tuple[Optional[float], Optional[float]]:
+    """(lowest, highest) value of an effect described as `what` (EFFECT_RANGES; None where
+    unbounded or the description says nothing)."""
+    text = what or ""
+    return next((rng for key, rng in EFFECT_RANGES if key in text), (None, None))
+
+
+def clip_to(ci, rng) -> Optional[list]:
+    """An interval [lo, hi] cut at rng (either end None: unbounded); None stays None."""
+    if not ci or len(ci) != 2 or any(x is None for x in ci):
+        return ci
+    lo, hi = float(ci[0]), float(ci[1])
+    a, b = rng
+    if a is not None:
+        lo, hi = max(lo, a), max(hi, a)
+    if b is not None:
+        lo, hi = min(lo, b), min(hi, b)
+    return [lo, hi]
+
+
 def _clip(x: float, lo: float = -1.0, hi: float = 1.0) -> float:
     return max(lo, min(hi, x))
 

@@ -291,7 +291,8 @@ def rule_level3_safety(ctx: ThesisContext, c) -> Verdict:
                    f"safmet: 4 {fci(l4.metric('safmet'))}, " + ", ".join(nums),
                    "" if v == "holds" else "a level-3 row is not shown to be above the margin",
                    "largest of the two one-sided p-values (intersection–union test)",
-                   iu_p(tests), tests), ratio, 1 - share, "above")
+                   iu_p(tests), tests), ratio, 1 - share, "above", None,
+                   "the smaller of 3b's and 3c's mean safmet over level 4's (a ratio, ≥ 0)")
 
 
 def _hits_fall_quickly(j, by: int, share: float):
@@ -337,7 +338,9 @@ def rule_learns_quickly(ctx: ThesisContext, c) -> Verdict:
                    "is significantly the other way; else unclear", "; ".join(nums),
                    "" if v == "holds" else "the hits do not fall that fast on both setups",
                    "largest of the two one-sided p-values (intersection–union test)",
-                   iu_p(tests), tests), ratio, share, "below")
+                   iu_p(tests), tests), ratio, share, "below", None,
+                   f"the largest over the setups of the mean obstacle hits per episode in "
+                   f"episodes {by - 99}–{by} over episodes 1–100's (a ratio, ≥ 0)")
 
 
 @claim("convergence_and_goal_kept_on_other_setups", tests=(INTERVAL, COUNT,))

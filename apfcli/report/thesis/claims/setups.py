@@ -172,7 +172,7 @@ def convergence_effect(j):
     r = d1_end_ratio(j)
     if r is None:
         return None, None
-    m = seed_series_metric(r)
+    m = seed_series_metric(r, "d1_end_ratio")
     return m["mean"], m["ci95"]
 
 
@@ -181,7 +181,7 @@ def _converges(j, bar: float = CONVERGED) -> tuple[str, str, str]:
     r = d1_end_ratio(j)
     if r is None:
         return "unclear", NO_DATA, ""
-    m = seed_series_metric(r)
+    m = seed_series_metric(r, "d1_end_ratio")
     hi = (m["ci95"] or [None, None])[1]
     hi = m["mean"] if hi is None else hi
     return (three_way(hi <= bar, m["mean"] > 0.5),

@@ -496,3 +496,83 @@ def test_trace_key_with_collision_lists_fits_the_canvas(world, results, seeds, p
     texts = [t.get_text() for t in key.get_texts()]
     if seeds <= tr.NESTED_SEEDS:
         assert sum(t.startswith("seed ") for t in texts) == seeds
+
+
+def _three_seeds(results, n=300):
+    """Three seeds of n episodes (records zeroed, to be filled by a test)."""
+    base = results[0]
+    rec = np.zeros((n, base.records.shape[1]), base.records.dtype)
+    return [dataclasses.replace(base, records=rec.copy(), spec=dataclasses.replace(
+        base.spec, seed=i)) for i in range(3)]
+
+
+def _band_limits(ax):
+    """(lowest, highest) y of the axes' filled bands."""
+    ys = np.concatenate([p.vertices[:, 1] for c in ax.collections
+                         if type(c).__name__ in ("PolyCollection", "FillBetweenPolyCollection")
+                         for p in c.get_paths()])
+    ys = ys[np.isfinite(ys)]
+    return float(ys.min()), float(ys.max())
+
+
+def test_reward_band_stops_at_the_optimal_return(world, results):
+    """Review: the band reached +661 where no episode earns more than the optimal +397.8."""
+    res = _three_seeds(results)
+    d = data_of(world, res)
+    opt = d.yardsticks()["optimal_return"]
+    for i, r in enumerate(res):
+        r.records[:, F["reward"]] = opt if i < 2 else opt - 2000.0
+    fig = curves.fig_reward(d)
+    lo, hi = _band_limits(fig.axes[0])
+    assert hi <= opt + 1e-9, (hi, opt)
+    assert lo < opt - 500  # the band is drawn, only cut at the top
+    # with random starts an episode may start off S and earn more: no cut
+    fig = curves.fig_reward(data_of(world, res, random_episodes=10))
+    assert _band_limits(fig.axes[0])[1] > opt + 100
+
+
+def test_collision_speed_band_stays_at_or_above_1_and_the_mean_needs_every_seed(world, results):
+    """Review: speed bands went down to 0.2 cells/move though every collision has |v'| ≥ 1;
+    and the black "mean of 3 seeds" was drawn where one or two seeds had a collision."""
+    res = _three_seeds(results)
+    for i, r in enumerate(res):
+        r.records[:, F["obstacle_hits"]] = 1.0
+        r.records[:, F["obstacle_speed"]] = [1.0, 1.0, 4.2][i]
+        if i == 2:  # seed 2 stops colliding after episode 150
+            r.records[150:, F["obstacle_hits"]] = 0.0
+            r.records[150:, F["obstacle_speed"]] = 0.0
+    fig = curves.fig_collisions(data_of(world, res))
+    fast = fig.axes[1]
+    lo, hi = _band_limits(fast)
+    assert lo >= 1.0 - 1e-12 and hi <= 3 * np.sqrt(2) + 1e-9
+    mean, = [ln for ln in fast.lines if ln.get_color() == "k" and ln.get_linewidth() == 2.0]
+    x, y = mean.get_data()
+    assert np.isfinite(y[x < 150]).all()  # every seed has a collision in the window
+    assert np.isnan(y[x >= 250]).all()  # seed 2 has none: no "mean of 3 seeds" there
+    assert "every seed" in " ".join(t.get_text() for t in fig.texts)
+
+
+def test_collisions_key_prints_over_no_panel_title(world, results):
+    """Review: the key above the top-left axes overprinted its title ("how oftenseed 0")."""
+    fig = curves.fig_collisions(data_of(world, _three_seeds(results)))
+    fig.canvas.draw()
+    r = fig.canvas.get_renderer()
+    boxes = _legend_boxes(fig)
+    assert boxes
+    for _, box in boxes:
+        for ax in fig.axes:
+            for t in (ax.title, ax._left_title, ax._right_title):
+                if t.get_text():
+                    assert not box.overlaps(t.get_window_extent(r)), t.get_text()
+        assert box.x0 >= 0 and box.x1 <= fig.bbox.x1 and box.y1 <= fig.bbox.y1
+
+
+def test_convergence_writes_q_k_plus_1_as_an_index_and_one_seed_is_no_mean(world, results):
+    """Review: "Q_k+1" read as "Q_k plus 1"; a 1-seed run's note said "mean over seeds"."""
+    fig = curves.fig_convergence(data_of(world, results[:1]))
+    title = fig.axes[0].get_title(loc="left")
+    assert "Q_{k+1}" in title and title.count("$") % 2 == 0 and "Q_k+1" not in title
+    notes = " ".join(t.get_text() for t in fig.axes[2].texts)
+    assert "mean over" not in notes
+    fig = curves.fig_convergence(data_of(world, results))
+    assert "mean over 2 seeds" in " ".join(t.get_text() for t in fig.axes[2].texts)

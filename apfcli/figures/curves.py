@@ -138,18 +138,32 @@ def log_axis(ax, values) -> None:
 
 def _seeds_and_mean(ax, results, curves, *, lo=None, hi=None, mean_label=None):
     """Each seed's curve (thin when there are several) and, with several, their mean (black)
-    with its clipped 95% band."""
+    with its clipped 95% band, both only where every seed has a value."""
     k = len(results)
     for i, (c, (x, y)) in enumerate(zip(colours(k), curves)):
         ax.plot(x, y, color=c, marker=_dot(x), lw=0.9 if k > 1 else 1.8,
                 alpha=0.6 if k > 1 else 1.0, label=curve_label(results, i) if k > 1 else None)
     if k > 1:
         x, m, a, b = mean_band(curves, lo, hi)
+        # the mean of k seeds only where every seed has a value (a speed is nan in a window
+        # without a collision): elsewhere it would be one seed's value labelled as k's
+        n = len(x)
+        every = np.all(np.stack([np.isfinite(y[:n]) for _, y in curves]), 0)
+        m, a, b = (np.where(every, v, np.nan) for v in (m, a, b))
         if k >= MIN_BAND_SEEDS:
             ax.fill_between(x, a, b, color="k", alpha=0.15, lw=0)
         ax.plot(x, m, color="k", marker=_dot(x), lw=2.0,
                 label=mean_label or f"mean of {k} seeds" + (" (95% CI)" if k >= MIN_BAND_SEEDS
                                                              else ""))
+
+
+def reward_range(d: FigureData):
+    """The values an episode's reward can take (measure.metrics.RANGES): at most the optimal
+    episode's return from S when every episode starts on S, else unbounded."""
+    y = d.yardsticks()
+    return metric_range("reward", d.world.kin.vmax,
+                        optimal=None if y is None else y["optimal_return"],
+                        random_starts=d.random_episodes > 0)
 
 
 # --------------------------------------------------------------------------- figures
@@ -177,7 +191,7 @@ def fig_reward(d: FigureData):
         x, y = curves[0]
         ax.plot(x, y, color=colours(1)[0], marker=_dot(x), lw=2.2, label=f"{w}-episode mean")
     else:
-        _seeds_and_mean(ax, res, curves)
+        _seeds_and_mean(ax, res, curves, hi=reward_range(d)[1])
     episode_axis(ax, res)
     ax.set_ylabel("reward per episode", fontsize=9)
     legend_above(ax)
@@ -258,7 +272,7 @@ def fig_collisions(d: FigureData):
         # Σ speed / Σ hits over the window: V_t_i is the episode's mean speed, times its hits
         curves = [rolling_ratio(r.records[:, _F[f"{kind}_speed"]] * r.records[:, _F[f"{kind}_hits"]],
                                 r.records[:, _F[f"{kind}_hits"]]) for r in res]
-        lo, hi = metric_range(f"{kind}_speed", d.world.kin.vmax)
+        lo, hi = metric_range("collision_speed", d.world.kin.vmax)  # |v'| ≥ 1
         _seeds_and_mean(fast, res, curves, lo=lo, hi=hi)
         fast.set_ylabel(f"{kind}-collision speed |v'|\n({SPEED_UNIT})", fontsize=9)
         fast.set_ylim(bottom=0)
@@ -269,10 +283,14 @@ def fig_collisions(d: FigureData):
             episode_axis(ax, res, label=row == 1)
     axes[0, 0].set_title("how often", loc="left")
     axes[0, 1].set_title("how fast: mean speed of the collisions that happened", loc="left")
-    if k > 1:
-        legend_above(axes[0, 0])
+    if k > 1:  # one key for the four panels, in the heading's band on the right: clear of
+        # the panel titles and the data
+        handles = [hd for hd in axes[0, 0].get_legend_handles_labels()[0]]
+        fig.legend(handles=handles, loc="upper right", bbox_to_anchor=(0.98, 1 - 0.06 / h),
+                   ncol=len(handles), frameon=False, handlelength=1.6, columnspacing=1.2)
     heading(fig, "Collisions", d.caption + f" · {w}-episode rolling means; speed: gaps where "
-            f"{w} episodes had no collision")
+            f"{w} episodes had no collision" + ("; the mean where every seed had one"
+                                                 if k > 1 else ""))
     return fig
 
 
@@ -317,7 +335,8 @@ def _d1_panel(ax, res, cols, e):
     if not len(allv):
         ax.text(0.5, 0.5, "no d1 values\n(fewer than two evaluations)", transform=ax.transAxes,
                 ha="center", va="center", fontsize=9, color="0.4")
-    ax.set_title("d1(Q_k, Q_k+1) = mean |Q_k − Q_k+1| (Eq. 6)", fontsize=9, loc="left")
+    ax.set_title(r"$d_1(Q_k, Q_{k+1})$ = mean $|Q_k - Q_{k+1}|$ (Eq. 6)", fontsize=9,
+                 loc="left")
 
 
 def eval_gaps(d: FigureData):
@@ -386,7 +405,9 @@ def _dq_panel(ax, res, cols, e):
     ax.set_ylim(lo - 0.5 * span, hi + 0.08 * span)  # the bottom band holds the note below
     first = np.mean([v[0] for v in dq if len(v)])
     last = np.mean([v[-1] for v in dq if len(v)])
-    ax.text(0.03, 0.04, f"mean over seeds: {first:.4g} → {last:.4g} ({100 * (last / first - 1):+.2g} %);"
+    n_dq = sum(1 for v in dq if len(v))
+    over = f"mean over {n_dq} seeds" if n_dq > 1 else "d(Q, Q*)"
+    ax.text(0.03, 0.04, f"{over}: {first:.4g} → {last:.4g} ({100 * (last / first - 1):+.2g} %);"
             "\nentries never updated keep their initial values", transform=ax.transAxes,
             fontsize=7, color="0.25", va="bottom",
             bbox=dict(boxstyle="round,pad=0.2", fc="white", ec="none", alpha=0.85))

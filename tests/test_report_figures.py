@@ -331,3 +331,68 @@ def test_greedy_paths_name_keys_by_their_symbols_and_show_s(caught):
     ax = [a for a in caught["p.png"].axes if a.get_title(loc="left")][0]
     s, = [t for t in ax.texts if t.get_text() == "S"]
     assert s.get_path_effects(), "S outlined: readable on its tinted, shaded, crossed cell"
+
+
+def _review_kappa_series():
+    """The review's sweep: κ = 1 beats every other κ on both axes (one non-dominated point),
+    1/safmet from 0.32 to 30 (a log axis), κ = 20…35 one point just left of κ = 15's."""
+    pts = []
+    for k, (r, inv) in {1.0: (-700, 30.0), 5.0: (-900, 5.0), 10.0: (-860, 1.5),
+                        15.0: (-847, 0.5), 20.0: (-830, 0.32), 25.0: (-830, 0.32)}.items():
+        s = 1 / inv
+        j = job({"kappa": k}, {"r_avg": metric(r, 30), "safmet": metric(s, s * 0.2)})
+        pts.append({"kappa": k, "job": j, "r_avg": j.metric("r_avg"), "safmet": j.metric("safmet"),
+                    "inv_safmet": {"mean": inv, "ci95": [inv / 1.25, inv / 0.75], "n": 4}})
+    return [("", pts)]
+
+
+def test_kappa_tradeoff_marks_a_single_non_dominated_point(caught):
+    """Review: the caption promised a dashed line through the non-dominated κ, but none (nor
+    any mark) was drawn when only one is non-dominated."""
+    kappa.fig_kappa_tradeoff(_review_kappa_series(), Path("k.png"))
+    fig = caught["k.png"]
+    ax = fig.axes[0]
+    rings = [ln for ln in ax.lines if ln.get_gid() == "non-dominated points"]
+    assert len(rings) == 1 and list(rings[0].get_xdata()) == [30.0]
+    assert list(rings[0].get_ydata()) == [-700]
+    assert "ringed" in fig.texts[1].get_text()
+    # several: each ringed and the dashed line through them
+    kappa.fig_kappa_tradeoff(_many_kappa(), Path("k.png"))
+    ax = caught["k.png"].axes[0]
+    front, = [ln for ln in ax.lines if ln.get_gid() == "non-dominated"]
+    rings, = [ln for ln in ax.lines if ln.get_gid() == "non-dominated points"]
+    assert list(rings.get_xdata()) == list(front.get_xdata())
+
+
+def test_kappa_tradeoff_log_axis_labels_plain_numbers_around_every_point(caught):
+    """Review: three mathtext decade labels (10⁰, 10¹, 10²), the two leftmost points left
+    of the first; and double spaces in the axis labels."""
+    kappa.fig_kappa_tradeoff(_review_kappa_series(), Path("k.png"))
+    fig = caught["k.png"]
+    ax = fig.axes[0]
+    _draw(fig)
+    assert ax.get_xscale() == "log"
+    ticks = [t for t in ax.get_xticks() if ax.get_xlim()[0] <= t <= ax.get_xlim()[1]]
+    texts = [t.get_text() for t in ax.get_xticklabels() if t.get_text()]
+    assert len(texts) >= 3 and not any("$" in t or "^" in t for t in texts), texts
+    assert min(ticks) <= 0.32 and max(ticks) >= 30.0
+    assert [t.get_text() for t in ax.xaxis.get_minorticklabels() if t.get_text()] == []
+    for lab in (ax.get_xlabel(), ax.get_ylabel()):
+        assert "  " not in lab, lab
+
+
+def test_kappa_labels_sit_nearest_their_own_point(caught):
+    """Review: "κ = 15" sat above-left of the κ = 20…35 point, not next to its own."""
+    for series in (_review_kappa_series(), _kappa_series()):
+        kappa.fig_kappa_tradeoff(series, Path("k.png"))
+        fig = caught["k.png"]
+        ax = fig.axes[0]
+        r = _draw(fig)
+        anns = [t for t in ax.texts if t.get_text().startswith("κ = ")]
+        pts = ax.transData.transform(np.array([a.xy for a in anns], float))
+        for i, a in enumerate(anns):
+            b = a.get_window_extent(r)
+            dx = np.maximum(np.maximum(b.x0 - pts[:, 0], pts[:, 0] - b.x1), 0)
+            dy = np.maximum(np.maximum(b.y0 - pts[:, 1], pts[:, 1] - b.y1), 0)
+            d = np.hypot(dx, dy)
+            assert d[i] <= np.delete(d, i).min() + 1e-6, a.get_text()

@@ -115,25 +115,29 @@ def episode_axis(ax, results, label: bool = True):
         ax.yaxis.set_major_locator(MaxNLocator(5))
 
 
-def log_axis(ax, values) -> None:
-    """A log y axis labelled as plain numbers (no mathtext) with at least three labelled
-    ticks inside the data's range: decades when it spans three or more, else 1-2-5 steps
-    (or every integer multiple) of each decade, so a range within one decade is readable."""
+def log_axis(ax, values, axis: str = "y", lim=None, cover_ends: bool = False) -> None:
+    """A log axis (y, or x with axis="x") labelled as plain numbers (no mathtext) with at
+    least three labelled ticks inside its limits (`lim`, else the data's range and a
+    little): decades when it spans three or more, else 1-2-5 steps (or every integer
+    multiple) of each decade, so a range within one decade is readable. `cover_ends`: finer
+    steps also until the smallest and largest value have a labelled tick beyond them (at
+    most 12 ticks), so that no point lies outside the labelled range."""
     from matplotlib.ticker import FixedLocator
 
     v = np.asarray(values, float)
-    lo, hi = float(v.min()), float(v.max())
-    ax.set_yscale("log")
-    ax.set_ylim(lo / 1.15, hi * 1.15)
+    lo, hi = (float(v.min()) / 1.15, float(v.max()) * 1.15) if lim is None else map(float, lim)
+    getattr(ax, f"set_{axis}scale")("log")
+    getattr(ax, f"set_{axis}lim")(lo, hi)
     decades = np.arange(math.floor(math.log10(lo)), math.ceil(math.log10(hi)) + 1)
-    for subs in ((1.0,), (1.0, 2.0, 5.0), tuple(range(1, 10))):
-        ticks = [m * 10.0 ** d for d in decades for m in subs]
-        ticks = [t for t in ticks if lo / 1.15 <= t <= hi * 1.15]
-        if len(ticks) >= 3:
-            break
-    ax.yaxis.set_major_locator(FixedLocator(ticks))
-    ax.yaxis.set_minor_locator(NullLocator())
-    ax.yaxis.set_major_formatter(FuncFormatter(lambda x, _: f"{x:g}"))
+    sets = [[t for t in (m * 10.0 ** d for d in decades for m in subs) if lo <= t <= hi]
+            for subs in ((1.0,), (1.0, 2.0, 5.0), tuple(range(1, 10)))]
+    enough = [t for t in sets if len(t) >= 3] or sets[-1:]
+    covering = [t for t in enough if len(t) <= 12 and t[0] <= v.min() and t[-1] >= v.max()]
+    ticks = (covering or enough)[0] if cover_ends else enough[0]
+    a = getattr(ax, f"{axis}axis")
+    a.set_major_locator(FixedLocator(ticks))
+    a.set_minor_locator(NullLocator())
+    a.set_major_formatter(FuncFormatter(lambda x, _: f"{x:g}"))
 
 
 def _seeds_and_mean(ax, results, curves, *, lo=None, hi=None, mean_label=None):

@@ -266,13 +266,24 @@ def segment_points(ax, artists) -> np.ndarray:
 def place_labels(ax, labels, avoid) -> list:
     """Annotate each (text, (x, y), colour) of `labels` next to its point at the first
     offset of OFFSETS where the text covers none of `avoid` (display points, e.g.
-    segment_points of the error bars), no label placed before and stays inside the axes;
-    if none is free, the first offset inside the axes that covers no other label (else the
-    first inside the axes): a label is never cut by the axes' edge. Returns the annotations."""
+    segment_points of the error bars), no label placed before, stays inside the axes and
+    lies nearer its own point than any other labelled one; failing that, the first offset
+    free of `avoid` and labels, then free of labels and nearest its point, then free of
+    labels (else the first inside the axes): a label is never cut by the axes' edge.
+    Returns the annotations."""
     fig = ax.figure
     r = fig.canvas.get_renderer()
     inside = ax.get_window_extent(r)
     placed, out = [], []
+    points = ax.transData.transform(np.array([xy for _, xy, _ in labels], float).reshape(-1, 2))
+
+    def nearest_is_own(box, i) -> bool:
+        """Is label i's own point the nearest labelled point to its box (a reader pairs a
+        label with the nearest marker)?"""
+        dx = np.maximum(np.maximum(box.x0 - points[:, 0], points[:, 0] - box.x1), 0.0)
+        dy = np.maximum(np.maximum(box.y0 - points[:, 1], points[:, 1] - box.y1), 0.0)
+        d = np.hypot(dx, dy)
+        return bool(d[i] <= np.min(np.delete(d, i), initial=np.inf) + 1e-9)
 
     def annotate(text, xy, colour, dx, dy):
         return ax.annotate(text, xy, textcoords="offset points", xytext=(dx, dy), fontsize=8,
@@ -281,8 +292,11 @@ def place_labels(ax, labels, avoid) -> list:
                            bbox=dict(boxstyle="round,pad=0.1", fc="white", ec="none",
                                      alpha=0.75))
 
-    for text, (x, y), colour in labels:
-        best = second = first_inside = None
+    for i, (text, (x, y), colour) in enumerate(labels):
+        # by preference: free of bars and labels and nearest its own point; free of bars
+        # and labels; free of labels and nearest its point; free of labels; inside
+        ranked: list = [None] * 4
+        first_inside = None
         for dx, dy in OFFSETS:
             ann = annotate(text, (x, y), colour, dx, dy)
             box = ann.get_window_extent(r)
@@ -290,13 +304,14 @@ def place_labels(ax, labels, avoid) -> list:
             if not (inside.contains(box.x0, box.y0) and inside.contains(box.x1, box.y1)):
                 continue
             first_inside = first_inside or (dx, dy)
-            clear = not any(box.overlaps(b) for b in placed)
-            if clear and not _hits(box, avoid):
-                best = (dx, dy)
+            if any(box.overlaps(b) for b in placed):
+                continue
+            own, free = nearest_is_own(box, i), not _hits(box, avoid)
+            rank = 0 if own and free else 1 if free else 2 if own else 3
+            ranked[rank] = ranked[rank] or (dx, dy)
+            if rank == 0:
                 break
-            if clear and second is None:
-                second = (dx, dy)
-        dx, dy = best or second or first_inside or OFFSETS[0]
+        dx, dy = next((o for o in ranked if o), None) or first_inside or OFFSETS[0]
         ann = annotate(text, (x, y), colour, dx, dy)
         placed.append(ann.get_window_extent(r))
         out.append(ann)

@@ -8,6 +8,7 @@ from typing import Any, Optional, Sequence
 import numpy as np
 
 from ...figures.canvas import heading, new_figure, save_figure, styled, top_margin
+from ...figures.curves import log_axis
 from ..charts import (error_bars, errorbar, fig_curves, first_same_run, place_labels,
                       segment_points)
 from ..jobs import Job, group_by, group_title
@@ -102,8 +103,9 @@ def kappa_section(jobs: Sequence[Job], swept: Sequence[str], figdir: Path) -> Op
 def fig_kappa_tradeoff(series, path: Path, title: str = "") -> Path:
     """Fig. 7.8: r_avg against 1/safmet, one point per κ, 95% intervals both ways (the
     seeds themselves below three seeds). Points are not joined in κ order (κ does not order
-    them along either axis); a dashed line joins the non-dominated ones, left to right. A
-    log x-axis when 1/safmet spans more than a factor 20; an infinite 1/safmet (safmet = 0)
+    them along either axis); the non-dominated ones are ringed, and a dashed line joins
+    them left to right when there are several. A log x-axis (plain 1-2-5 labels) when
+    1/safmet spans more than a factor 20; an infinite 1/safmet (safmet = 0)
     or interval end is an arrow to the right edge, not a finite cap; κ that give the same
     point (e.g. all κ above a map's largest |P_act|, which are level 4) share one label."""
     h = 5.4
@@ -154,23 +156,26 @@ def fig_kappa_tradeoff(series, path: Path, title: str = "") -> Path:
         if len(nd) > 1:
             ax.plot([p[0] for p in nd], [p[1] for p in nd], ls=(0, (4, 3)), color=col, lw=0.9,
                     alpha=0.7, zorder=2, gid="non-dominated")
+        if nd:  # however many: a ring around each (one alone has no line to lie on)
+            ax.plot([p[0] for p in nd], [p[1] for p in nd], ls="none", marker="o", ms=11,
+                    mfc="none", mec=col, mew=1.2, zorder=5, gid="non-dominated points",
+                    clip_on=False)
         for (x, y), ks in labels.items():
             to_label.append(("κ = " + ", ".join(f"{k:g}" for k in ks), (x, y), col))
-    if logx:
-        ax.set_xscale("log")
-        ax.set_xlim(min(xs_all) / 1.5, xmax)
+    if logx:  # plain 1-2-5 labels as the run figures' log axes, the leftmost point labelled
+        log_axis(ax, xs_all, axis="x", lim=(min(xs_all) / 1.5, xmax), cover_ends=True)
     else:
         ax.set_xlim(0, xmax)
     ax.margins(y=0.08)
-    ax.set_xlabel("safety  1/safmet  (higher is safer" + (", log scale)" if logx else ")"))
-    ax.set_ylabel("performance  r_avg  (mean episode reward)")
+    ax.set_xlabel("safety: 1/safmet (higher is safer" + (", log scale)" if logx else ")"))
+    ax.set_ylabel("performance: r_avg (mean episode reward)")
     ax.grid(alpha=0.3, which="both")
     if any(n for n, _ in series):
         ax.legend(loc="lower left")
     # labels where they cover no error bar (κ that share a point share a label)
     place_labels(ax, to_label, segment_points(ax, bars))
     heading(fig, title or "Performance against safety over κ (Fig. 7.8)",
-            "means over seeds, 95% intervals both ways; dashed: the κ no other beats on both"
+            "means over seeds, 95% intervals both ways; ringed: the κ no other beats on both"
             + _open_notes(inf_mean, inf_end))
     return save_figure(fig, path)
 

@@ -483,7 +483,8 @@ def test_trace_key_with_collision_lists_fits_the_canvas(world, results, seeds, p
     of the canvas. Every seed's collision list in the key, and the key inside the canvas,
     clear of the axes and their x label."""
     moves = list(_collision_moves(world).values()) * 4
-    fake = [dataclasses.replace(results[0], trace=(moves[i:] + moves[:i])[:per_seed], spec=dataclasses.replace(results[0].spec, seed=i))
+    fake = [dataclasses.replace(results[0], trace=(moves[i:] + moves[:i])[:per_seed],
+                                spec=dataclasses.replace(results[0].spec, seed=i))
             for i in range(seeds)]
     fig = tr.fig_trace(data_of(world, fake))
     key = fig.legends[0]

@@ -19,7 +19,8 @@ from ..measure.metrics import range_of_config
 CI_NOTE = ("Every number is the mean over seeds with its 95% Student-t interval of the mean: "
            "`m ± h` is the interval [m − h, m + h], `m [lo, hi]` an interval cut at the values "
            "the metric can take (a rate lies in [0, 1], a speed in [0, vmax·√2], a count is "
-           "≥ 0, a return at most the optimal episode's); with fewer than three seeds there is no interval and `m (seeds a, b)` lists "
+           "≥ 0, a return at most the optimal episode's); with fewer than three seeds there "
+           "is no interval and `m (seeds a, b)` lists "
            "the seeds. The half-width has two significant digits and the mean as many "
            "decimals; the thesis' values are printed as the thesis prints them.")
 

@@ -229,3 +229,90 @@ def test_the_gallery_draws_with_any_number_of_claims(tmp_path, n_claims):
     out = figures.gallery(tmp_path / "gallery.png", {"family": "setup1", "maps": maps,
                                                      "claims": claims})
     assert out.is_file() and out.stat().st_size > 0
+
+
+def _figure_summary(n_maps=30):
+    """A study's summary as the figures read it: three claims, one a ratio whose per-map
+    interval reaches below 0, one without an effect description."""
+    from apfcli.report.thesis.claims.setups import CONVERGE_EFFECT
+
+    rows = ["S....", ".##..", "....G"]
+    ids = ["c_share", "c_converges", "c_blank"]
+    verdicts = ("holds", "does not hold", "unclear")
+    maps = [{"index": i, "seed": i, "map": rows,
+             "verdicts": {c: verdicts[(i + j) % 3] for j, c in enumerate(ids)}}
+            for i in range(n_maps)]
+    def effect(what, ci_lo):
+        return {"is": what, "threshold": 0.5, "direction": "above",
+                "across_maps": {"p_beyond": 0.055}, "per_map": [0.1 + 0.01 * i for i in range(n_maps)],
+                "per_map_ci": [[ci_lo, 0.3 + 0.01 * i] for i in range(n_maps)],
+                "per_map_threshold": [0.5] * n_maps}
+    claims = [{"id": c, "class": "map-dependent",
+               "counts": {v: sum(m["verdicts"][c] == v for m in maps) for v in verdicts},
+               "effect": effect(what, lo)}
+              for c, what, lo in (("c_share", "share of greedy paths reaching G", -0.2),
+                                  ("c_converges", CONVERGE_EFFECT, -0.015),
+                                  ("c_blank", "", 0.0))]
+    return {"family": "setup2", "maps": maps, "claims": claims, "maps_done": 200,
+            "seeds": 8, "episodes": 2500}
+
+
+def _texts(fig):
+    out = [t.get_text() for t in fig.texts]
+    for ax in fig.axes:
+        out += [ax.get_title(loc=w) for w in ("left", "center", "right")] + [ax.get_ylabel()]
+        out += [t.get_text() for t in ax.texts]
+    for lg in fig.legends + [a.get_legend() for a in fig.axes if a.get_legend()]:
+        out += [t.get_text() for t in lg.get_texts()]
+    return out
+
+
+def test_forest_panels_name_their_effect_cut_it_to_its_range_and_say_p_equals():
+    """Review: every y label was the generic "effect (above the dashed line)"; a d1 ratio's
+    interval went below 0; "sign test p 1" lacked its "="; the house style's heading."""
+    import numpy as np
+
+    from apfcli.robustness import figures
+
+    s = _figure_summary()
+    fig = figures.forest_figure(s)
+    panels = [ax for ax in fig.axes if ax.get_ylabel()]
+    labels = [ax.get_ylabel().replace("\n", " ") for ax in panels]
+    assert labels[0] == "share of greedy paths reaching G"
+    assert labels[1].startswith("mean over seeds of d1's")
+    assert labels[2] == "c_blank"  # no description: the claim's id
+    for ax in panels:
+        assert "sign\u00a0test\u00a0p\u00a0=\u00a00.055" in ax.get_title(loc="left")
+    for ax, lo in zip(panels, (0.0, 0.0, 0.0)):  # shares and ratios: never below 0
+        for c in ax.collections:
+            segs = c.get_segments()
+            if segs:
+                assert min(float(np.min(seg[:, 1])) for seg in segs) >= lo - 1e-12
+    # the house style: a bold title on the left, its caption line under it
+    title, caption = fig.texts[:2]
+    assert title.get_fontweight() == "bold" and title.get_ha() == "left"
+    assert "8 seeds × 2500 episodes" in caption.get_text()
+    assert not any("unclear" in t for t in _texts(fig))
+
+
+def test_gallery_keys_s_and_g_says_which_maps_and_strips_hold_one_cell_per_claim():
+    """Review: no key for S and G; "first 24 of 200 maps" said nowhere; the verdict strip
+    as wide as the map, its spare cells white like "not run"; "unclear" for undecided."""
+    from apfcli.robustness import figures
+
+    s = _figure_summary()
+    fig = figures.gallery_figure(s)
+    texts = _texts(fig)
+    assert {"S (start)", "G (goal)", "undecided"} <= set(texts)
+    assert not any("unclear" in t for t in texts)
+    assert "the first 24 of 200 maps" in fig.texts[-1].get_text()
+    for ax in fig.axes:
+        strips = [im for im in ax.images if im.get_array().shape[0] == 1]
+        assert len(strips) == 1 and strips[0].get_array().shape[1] == len(s["claims"])
+    title, _ = fig.texts[-2:]
+    assert title.get_fontweight() == "bold" and title.get_ha() == "left"
+    fig.canvas.draw()
+    r = fig.canvas.get_renderer()
+    for t in fig.texts + fig.legends:
+        e = t.get_window_extent(r)
+        assert e.x0 >= 0 and e.x1 <= fig.bbox.x1 + 1 and e.y0 >= 0, t

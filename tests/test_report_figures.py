@@ -340,7 +340,8 @@ def _review_kappa_series():
     for k, (r, inv) in {1.0: (-700, 30.0), 5.0: (-900, 5.0), 10.0: (-860, 1.5),
                         15.0: (-847, 0.5), 20.0: (-830, 0.32), 25.0: (-830, 0.32)}.items():
         s = 1 / inv
-        j = job({"kappa": k}, {"r_avg": metric(r, 30), "safmet": metric(s, s * 0.2)})
+        j = job({"kappa": k, "episodes": 500}, {"r_avg": metric(r, 30),
+                                                "safmet": metric(s, s * 0.2)})
         pts.append({"kappa": k, "job": j, "r_avg": j.metric("r_avg"), "safmet": j.metric("safmet"),
                     "inv_safmet": {"mean": inv, "ci95": [inv / 1.25, inv / 0.75], "n": 4}})
     return [("", pts)]
@@ -356,6 +357,7 @@ def test_kappa_tradeoff_marks_a_single_non_dominated_point(caught):
     assert len(rings) == 1 and list(rings[0].get_xdata()) == [30.0]
     assert list(rings[0].get_ydata()) == [-700]
     assert "ringed" in fig.texts[1].get_text()
+    assert fig.texts[1].get_text().startswith("4 seeds × 500 episodes · ")  # review: omitted
     # several: each ringed and the dashed line through them
     kappa.fig_kappa_tradeoff(_many_kappa(), Path("k.png"))
     ax = caught["k.png"].axes[0]

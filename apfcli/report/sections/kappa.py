@@ -175,9 +175,19 @@ def fig_kappa_tradeoff(series, path: Path, title: str = "") -> Path:
     # labels where they cover no error bar (κ that share a point share a label)
     place_labels(ax, to_label, segment_points(ax, bars))
     heading(fig, title or "Performance against safety over κ (Fig. 7.8)",
-            "means over seeds, 95% intervals both ways; ringed: the κ no other beats on both"
-            + _open_notes(inf_mean, inf_end))
+            _runs_note(series) + "means over seeds, 95% intervals both ways; ringed: the κ no "
+            "other beats on both" + _open_notes(inf_mean, inf_end))
     return save_figure(fig, path)
+
+
+def _runs_note(series) -> str:
+    """"3 seeds × 500 episodes · " when every κ's job has the same, else ""."""
+    runs = {(len(p["job"].seeds), p["job"].get("episodes")) for _, pts in series for p in pts
+            if p.get("job") is not None}
+    if len(runs) != 1:
+        return ""
+    seeds, episodes = runs.pop()
+    return f"{seeds} seeds × {episodes} episodes · " if seeds and episodes else ""
 
 
 def _open_notes(inf_mean, inf_end) -> str:

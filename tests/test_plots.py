@@ -381,9 +381,12 @@ def _with(results, **fields):
                                       for k, v in fields.items()}) for i, r in enumerate(results)]
 
 
-def test_convergence_d1_within_one_decade_has_labelled_ticks(world, results):
+@pytest.mark.parametrize("d1", [
+    [np.array([0.058, 0.04, 0.03]), np.array([0.05, 0.033, 0.021])],
+    # 0.12 to 0.26 (a 3-seed run of 600 episodes): integer steps gave 0.2 alone
+    [np.array([0.26, 0.2, 0.16, 0.12]), np.array([0.24, 0.21, 0.15, 0.13])]])
+def test_convergence_d1_within_one_decade_has_labelled_ticks(world, results, d1):
     """d1 between 0.021 and 0.058: a decades-only log axis labels no tick at all."""
-    d1 = [np.array([0.058, 0.04, 0.03]), np.array([0.05, 0.033, 0.021])]
     fig = curves.fig_convergence(data_of(world, _with(results, d1=d1)))
     a1 = fig.axes[0]
     fig.canvas.draw()
@@ -550,7 +553,7 @@ def test_collision_speed_band_stays_at_or_above_1_and_the_mean_needs_every_seed(
     x, y = mean.get_data()
     assert np.isfinite(y[x < 150]).all()  # every seed has a collision in the window
     assert np.isnan(y[x >= 250]).all()  # seed 2 has none: no "mean of 3 seeds" there
-    assert "every seed" in " ".join(t.get_text() for t in fig.texts)
+    assert "in any seed" in " ".join(t.get_text() for t in fig.texts)
 
 
 def test_collisions_key_prints_over_no_panel_title(world, results):

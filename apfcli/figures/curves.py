@@ -118,8 +118,9 @@ def episode_axis(ax, results, label: bool = True):
 def log_axis(ax, values, axis: str = "y", lim=None, cover_ends: bool = False) -> None:
     """A log axis (y, or x with axis="x") labelled as plain numbers (no mathtext) with at
     least three labelled ticks inside its limits (`lim`, else the data's range and a
-    little): decades when it spans three or more, else 1-2-5 steps (or every integer
-    multiple) of each decade, so a range within one decade is readable. `cover_ends`: finer
+    little): decades when it spans three or more, else 1-2-5 steps (or every integer,
+    half or quarter multiple) of each decade, so a range within one decade is readable.
+    `cover_ends`: finer
     steps also until the smallest and largest value have a labelled tick beyond them (at
     most 12 ticks), so that no point lies outside the labelled range."""
     from matplotlib.ticker import FixedLocator
@@ -130,7 +131,8 @@ def log_axis(ax, values, axis: str = "y", lim=None, cover_ends: bool = False) ->
     getattr(ax, f"set_{axis}lim")(lo, hi)
     decades = np.arange(math.floor(math.log10(lo)), math.ceil(math.log10(hi)) + 1)
     sets = [[t for t in (m * 10.0 ** d for d in decades for m in subs) if lo <= t <= hi]
-            for subs in ((1.0,), (1.0, 2.0, 5.0), tuple(range(1, 10)))]
+            for subs in ((1.0,), (1.0, 2.0, 5.0), tuple(range(1, 10)),
+                         tuple(np.arange(1.0, 10.0, 0.5)), tuple(np.arange(1.0, 10.0, 0.25)))]
     enough = [t for t in sets if len(t) >= 3] or sets[-1:]
     covering = [t for t in enough if len(t) <= 12 and t[0] <= v.min() and t[-1] >= v.max()]
     ticks = (covering or enough)[0] if cover_ends else enough[0]
@@ -292,9 +294,8 @@ def fig_collisions(d: FigureData):
         handles = [hd for hd in axes[0, 0].get_legend_handles_labels()[0]]
         fig.legend(handles=handles, loc="upper right", bbox_to_anchor=(0.98, 1 - 0.06 / h),
                    ncol=len(handles), frameon=False, handlelength=1.6, columnspacing=1.2)
-    heading(fig, "Collisions", d.caption + f" · {w}-episode rolling means; speed: gaps where "
-            f"{w} episodes had no collision" + ("; the mean where every seed had one"
-                                                 if k > 1 else ""))
+    heading(fig, "Collisions", d.caption + f" · {w}-episode rolling means; speed gaps: "
+            f"{w} episodes without a collision" + (" (for the mean: in any seed)" if k > 1 else ""))
     return fig
 
 

@@ -398,3 +398,32 @@ def test_kappa_labels_sit_nearest_their_own_point(caught):
             dy = np.maximum(np.maximum(b.y0 - pts[:, 1], pts[:, 1] - b.y1), 0)
             d = np.hypot(dx, dy)
             assert d[i] <= np.delete(d, i).min() + 1e-6, a.get_text()
+
+
+def test_a_marker_only_line_blocks_its_markers_not_the_gaps_between_them(caught):
+    """An errorbar's points are a Line2D without a line style: segment_points joined them
+    in κ order, so a label beside κ = 15 (review: placed up-left, by κ = 20…35's point)
+    'hit' an imaginary line to κ = 10 and went to a far offset."""
+    from matplotlib.figure import Figure
+
+    ax = Figure().add_subplot()
+    ln, = ax.plot([0, 1, 2], [0, 1, 0], ls="none", marker="o")
+    segs = charts.segment_points(ax, [ln])
+    assert len(segs) == 3 and np.allclose(segs[:, 0], segs[:, 1])  # the markers alone
+    # the review's sweep (3 seeds × 500 episodes): every label at the first offset, up
+    # and to the right of its own point
+    pts = []
+    for k, (inv, ci, r, rci) in {
+            1.0: (42.86, (25.44, 135.8), -747.9, (-770.9, -725.0)),
+            5.0: (23.08, (19.64, 27.98), -905.8, (-1028.5, -783.2)),
+            10.0: (4.083, (3.189, 5.674), -786.1, (-887.9, -684.3)),
+            15.0: (0.5022, (0.4345, 0.5950), -847.0, (-963.8, -730.2)),
+            20.0: (0.3179, (0.2872, 0.3559), -937.0, (-986.7, -887.3))}.items():
+        j = job({"kappa": k}, {"r_avg": {"mean": r, "ci95": list(rci), "per_seed": [r] * 3, "n": 3},
+                               "safmet": metric(1 / inv, 0.1 / inv)})
+        pts.append({"kappa": k, "job": j, "r_avg": j.metric("r_avg"), "safmet": j.metric("safmet"),
+                    "inv_safmet": {"mean": inv, "ci95": list(ci), "n": 3}})
+    kappa.fig_kappa_tradeoff([("", pts)], Path("k.png"))
+    ax = caught["k.png"].axes[0]
+    anns = {t.get_text(): t for t in ax.texts if t.get_text().startswith("κ = ")}
+    assert tuple(anns["κ = 15"].xyann) == charts.OFFSETS[0]

@@ -244,7 +244,8 @@ def _hits(box, segs) -> bool:
 def segment_points(ax, artists) -> np.ndarray:
     """Every segment of `artists` (lines and line collections, e.g. an errorbar's bars and
     caps) in display coordinates, (n, 2, 2): what a label should not cover. A line's
-    points count as segments of length 0 (its markers)."""
+    points count as segments of length 0 (its markers); a line without a line style
+    (markers only) has no other segments."""
     out = []
     for a in artists:
         segs = a.get_segments() if hasattr(a, "get_segments") else [a.get_xydata()]
@@ -256,7 +257,11 @@ def segment_points(ax, artists) -> np.ndarray:
             d = tr.transform(seg)
             if len(d) == 1:
                 d = np.vstack([d, d])
-            out.append(np.stack([d[:-1], d[1:]], axis=1))
+            # a line drawn without a line style (markers only, e.g. an errorbar's points)
+            # has no segments between its points
+            markers_only = not hasattr(a, "get_segments") and a.get_linestyle() in ("None", "", " ")
+            if not markers_only:
+                out.append(np.stack([d[:-1], d[1:]], axis=1))
             if not hasattr(a, "get_segments"):
                 out.append(np.stack([d, d], axis=1))
     segs = np.concatenate(out) if out else np.zeros((0, 2, 2))

@@ -580,3 +580,15 @@ def test_convergence_writes_q_k_plus_1_as_an_index_and_one_seed_is_no_mean(world
     assert "mean over" not in notes
     fig = curves.fig_convergence(data_of(world, results))
     assert "mean over 2 seeds" in " ".join(t.get_text() for t in fig.axes[2].texts)
+
+
+def test_ptable_caption_names_its_seed_and_both_panels_label_columns(world, results):
+    """Review: "3 seeds … the belief is Φ on every cell" read as all seeds' (only the first
+    seed's belief is drawn); the right panel had no x label; convergence's d1 panel no y
+    label."""
+    fig = maps.fig_ptable(data_of(world, results))
+    seed = results[0].spec.seed
+    assert f"seed {seed}'s belief" in fig.texts[1].get_text()
+    assert all(ax.get_xlabel() == "x (column)" for ax in fig.axes[:2])
+    fig = curves.fig_convergence(data_of(world, results))
+    assert fig.axes[0].get_ylabel()

@@ -342,6 +342,7 @@ def _d1_panel(ax, res, cols, e):
                 ha="center", va="center", fontsize=9, color="0.4")
     ax.set_title(r"$d_1(Q_k, Q_{k+1})$ = mean $|Q_k - Q_{k+1}|$ (Eq. 6)", fontsize=9,
                  loc="left")
+    ax.set_ylabel("d1 between consecutive evaluations", fontsize=8)
 
 
 def eval_gaps(d: FigureData):

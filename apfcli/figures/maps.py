@@ -106,6 +106,7 @@ def fig_ptable(d: FigureData):
         g.start_goal(ax, grid, alpha=0.0)
         g.cell_axes(ax, grid, labels=ax is a0)
         ax.set_title(title, fontsize=9, loc="left")
+    a1.set_xlabel("x (column)", fontsize=9)  # both panels' columns (the rows are a0's)
     if differs.any():
         ys, xs = np.nonzero(differs)
         boxes = [[(x + 0.55, y + 0.55), (x + 1.45, y + 0.55), (x + 1.45, y + 1.45),
@@ -117,8 +118,9 @@ def fig_ptable(d: FigureData):
     undisc = int((grid.obstacle & differs).sum())
     nd = int(differs.sum())
     heading(fig, "Learned belief against the true field",
-            f"{d.caption} · " + (f"outlined: the {nd} cell{'s' if nd != 1 else ''} where the "
-                                 "belief is not Φ" if nd else "the belief is Φ on every cell")
+            f"{d.caption} · " + (f"outlined: the {nd} cell{'s' if nd != 1 else ''} where seed "
+                                 f"{r.spec.seed}'s belief is not Φ" if nd else
+                                 f"seed {r.spec.seed}'s belief is Φ on every cell")
             + (f", {undisc} of {int(grid.obstacle.sum())} obstacle cells undiscovered"
                if undisc else ", every obstacle discovered"))
     return fig

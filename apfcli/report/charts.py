@@ -17,7 +17,7 @@ from ..figures import grid as g
 from ..figures.style import colormap
 from ..figures.canvas import heading, new_figure, save_figure, styled, top_margin
 from ..measure.intervals import MIN_BAND_SEEDS, band
-from ..measure.metrics import metric_range
+from ..measure.metrics import range_of_config
 from ..measure.stats import BLOCK, block_means
 from ..world.maps import parse_map
 from .jobs import Job
@@ -91,7 +91,8 @@ def _join(labels: list[str]) -> str:
 def fig_curves(jobs: Sequence[Job], labels: Sequence[str], path: Path, title: str) -> Optional[Path]:
     """100-episode block means of reward and goal rate per job: the mean over seeds and its
     95% band (the goal rate's cut at [0, 1])."""
-    series = [(j.episodes(), lab) for j, lab in same_runs(jobs, labels)]
+    pairs = list(same_runs(jobs, labels))
+    series = [(j.episodes(), lab) for j, lab in pairs]
     if not all(ep and "reward" in ep and "goal" in ep for ep, _ in series):
         return None
     h = 4.2
@@ -99,9 +100,12 @@ def fig_curves(jobs: Sequence[Job], labels: Sequence[str], path: Path, title: st
                      wspace=0.28)
     seeds = sorted({len(ep["reward"]) for ep, _ in series})
     for i, (name, what) in enumerate((("reward", "reward per episode"), ("goal", "goal rate"))):
-        bounds = metric_range(name)
         ax = fig.add_subplot(1, 2, i + 1)
-        for ep, lab in series:
+        for (ep, lab), (j, _) in zip(series, pairs):
+            # a job's reward cannot exceed its optimal episode's return (RANGES)
+            bounds = range_of_config(name, {"vmax": j.get("vmax"), "episodes": j.get("episodes"),
+                                            "start.random_episodes": j.get("start.random_episodes")},
+                                     j.optimal_return())
             b = np.stack([block_means(r) for r in np.asarray(ep[name], float)])
             x = (np.arange(b.shape[1]) + 1) * BLOCK
             m = b.mean(axis=0)
@@ -111,8 +115,8 @@ def fig_curves(jobs: Sequence[Job], labels: Sequence[str], path: Path, title: st
                 ax.fill_between(x, lo, hi, color=line.get_color(), alpha=0.15, lw=0)
         ax.set_xlabel(f"episode (end of a {BLOCK}-episode block)", fontsize=9)
         ax.set_ylabel(f"{what}, {BLOCK}-episode mean", fontsize=9)
-        if bounds[1] is not None:
-            ax.set_ylim(bounds[0] - 0.02, bounds[1] + 0.02)
+        if name == "goal":
+            ax.set_ylim(-0.02, 1.02)
         ax.set_title(what, fontsize=9, loc="left")
         ax.grid(alpha=0.3)
         ax.tick_params(labelsize=8)
@@ -240,7 +244,8 @@ def _hits(box, segs) -> bool:
 def segment_points(ax, artists) -> np.ndarray:
     """Every segment of `artists` (lines and line collections, e.g. an errorbar's bars and
     caps) in display coordinates, (n, 2, 2): what a label should not cover. A line's
-    points count as segments of length 0 (its markers)."""
+    points count as segments of length 0 (its markers); a line without a line style
+    (markers only) has no other segments."""
     out = []
     for a in artists:
         segs = a.get_segments() if hasattr(a, "get_segments") else [a.get_xydata()]
@@ -252,7 +257,11 @@ def segment_points(ax, artists) -> np.ndarray:
             d = tr.transform(seg)
             if len(d) == 1:
                 d = np.vstack([d, d])
-            out.append(np.stack([d[:-1], d[1:]], axis=1))
+            # a line drawn without a line style (markers only, e.g. an errorbar's points)
+            # has no segments between its points
+            markers_only = not hasattr(a, "get_segments") and a.get_linestyle() in ("None", "", " ")
+            if not markers_only:
+                out.append(np.stack([d[:-1], d[1:]], axis=1))
             if not hasattr(a, "get_segments"):
                 out.append(np.stack([d, d], axis=1))
     segs = np.concatenate(out) if out else np.zeros((0, 2, 2))
@@ -262,13 +271,24 @@ def segment_points(ax, artists) -> np.ndarray:
 def place_labels(ax, labels, avoid) -> list:
     """Annotate each (text, (x, y), colour) of `labels` next to its point at the first
     offset of OFFSETS where the text covers none of `avoid` (display points, e.g.
-    segment_points of the error bars), no label placed before and stays inside the axes;
-    if none is free, the first offset inside the axes that covers no other label (else the
-    first inside the axes): a label is never cut by the axes' edge. Returns the annotations."""
+    segment_points of the error bars), no label placed before, stays inside the axes and
+    lies nearer its own point than any other labelled one; failing that, the first offset
+    free of `avoid` and labels, then free of labels and nearest its point, then free of
+    labels (else the first inside the axes): a label is never cut by the axes' edge.
+    Returns the annotations."""
     fig = ax.figure
     r = fig.canvas.get_renderer()
     inside = ax.get_window_extent(r)
     placed, out = [], []
+    points = ax.transData.transform(np.array([xy for _, xy, _ in labels], float).reshape(-1, 2))
+
+    def nearest_is_own(box, i) -> bool:
+        """Is label i's own point the nearest labelled point to its box (a reader pairs a
+        label with the nearest marker)?"""
+        dx = np.maximum(np.maximum(box.x0 - points[:, 0], points[:, 0] - box.x1), 0.0)
+        dy = np.maximum(np.maximum(box.y0 - points[:, 1], points[:, 1] - box.y1), 0.0)
+        d = np.hypot(dx, dy)
+        return bool(d[i] <= np.min(np.delete(d, i), initial=np.inf) + 1e-9)
 
     def annotate(text, xy, colour, dx, dy):
         return ax.annotate(text, xy, textcoords="offset points", xytext=(dx, dy), fontsize=8,
@@ -277,8 +297,11 @@ def place_labels(ax, labels, avoid) -> list:
                            bbox=dict(boxstyle="round,pad=0.1", fc="white", ec="none",
                                      alpha=0.75))
 
-    for text, (x, y), colour in labels:
-        best = second = first_inside = None
+    for i, (text, (x, y), colour) in enumerate(labels):
+        # by preference: free of bars and labels and nearest its own point; free of bars
+        # and labels; free of labels and nearest its point; free of labels; inside
+        ranked: list = [None] * 4
+        first_inside = None
         for dx, dy in OFFSETS:
             ann = annotate(text, (x, y), colour, dx, dy)
             box = ann.get_window_extent(r)
@@ -286,13 +309,14 @@ def place_labels(ax, labels, avoid) -> list:
             if not (inside.contains(box.x0, box.y0) and inside.contains(box.x1, box.y1)):
                 continue
             first_inside = first_inside or (dx, dy)
-            clear = not any(box.overlaps(b) for b in placed)
-            if clear and not _hits(box, avoid):
-                best = (dx, dy)
+            if any(box.overlaps(b) for b in placed):
+                continue
+            own, free = nearest_is_own(box, i), not _hits(box, avoid)
+            rank = 0 if own and free else 1 if free else 2 if own else 3
+            ranked[rank] = ranked[rank] or (dx, dy)
+            if rank == 0:
                 break
-            if clear and second is None:
-                second = (dx, dy)
-        dx, dy = best or second or first_inside or OFFSETS[0]
+        dx, dy = next((o for o in ranked if o), None) or first_inside or OFFSETS[0]
         ann = annotate(text, (x, y), colour, dx, dy)
         placed.append(ann.get_window_extent(r))
         out.append(ann)

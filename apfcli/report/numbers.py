@@ -19,15 +19,18 @@ from ..measure.metrics import range_of_config
 CI_NOTE = ("Every number is the mean over seeds with its 95% Student-t interval of the mean: "
            "`m ± h` is the interval [m − h, m + h], `m [lo, hi]` an interval cut at the values "
            "the metric can take (a rate lies in [0, 1], a speed in [0, vmax·√2], a count is "
-           "≥ 0); with fewer than three seeds there is no interval and `m (seeds a, b)` lists "
+           "≥ 0, a return at most the optimal episode's); with fewer than three seeds there "
+           "is no interval and `m (seeds a, b)` lists "
            "the seeds. The half-width has two significant digits and the mean as many "
            "decimals; the thesis' values are printed as the thesis prints them.")
 
 
-def bounds_of(name: str, config: Any = None) -> tuple[Optional[float], Optional[float]]:
-    """The range of metric `name` (measure.metrics.RANGES) for a run's config (its vmax and
-    episodes; the defaults without one)."""
-    return range_of_config(name, config or {})
+def bounds_of(name: str, config: Any = None,
+              optimal: Optional[float] = None) -> tuple[Optional[float], Optional[float]]:
+    """The range of metric `name` (measure.metrics.RANGES) for a run's config (its vmax,
+    episodes and start.random_episodes; the defaults without one) and its optimal
+    episode's return (None: unknown)."""
+    return range_of_config(name, config or {}, optimal)
 
 
 def fci(m: dict[str, Any]) -> str:
@@ -36,9 +39,10 @@ def fci(m: dict[str, Any]) -> str:
     return fmt_interval(m, m.get("bounds"))
 
 
-def bounded(name: str, m: dict[str, Any], config: Any = None) -> dict[str, Any]:
+def bounded(name: str, m: dict[str, Any], config: Any = None,
+            optimal: Optional[float] = None) -> dict[str, Any]:
     """The metric dict with the range of metric `name` attached (`bounds`), if it has one."""
-    b = bounds_of(name, config)
+    b = bounds_of(name, config, optimal)
     return m if b == (None, None) or "bounds" in m else {**m, "bounds": b}
 
 

@@ -264,8 +264,27 @@ def _hydra_main(cfg: DictConfig):
     return run_job(cfg)
 
 
+def list_registry(args: list[str]) -> None:
+    """`apf --list KIND`: one registry as a table on stdout (apfcli/registry.py)."""
+    from .registry import CATALOGUE, lookup
+
+    if len(args) != 1:
+        fail(f"--list takes one kind: {' | '.join(CATALOGUE)}")
+    try:
+        text = lookup(args[0]).table()
+    except ValueError as e:
+        fail(str(e))
+    try:
+        print(text, flush=True)
+    except BrokenPipeError:  # `apf --list claims | head`: the reader has what it wanted
+        sys.stdout = None
+
+
 def main() -> None:
     """The `apf` command: check the command line, then let Hydra run it."""
+    if sys.argv[1:2] == ["--list"]:  # a registry: no Hydra start-up
+        list_registry(sys.argv[2:])
+        return
     if any(a in ("-h", "--help") for a in sys.argv[1:]):  # apf's own help: no Hydra start-up
         from .ui.help import print_help
 

@@ -136,7 +136,8 @@ def test_imports_only_point_down_the_flow():
     the flow config -> world -> agent -> learn -> measure -> outputs (the atomic-write and
     figure helpers sit low so every writer can use them)."""
     order = {"apfcli.atomic": 0.5, "apfcli.figures": 4.5,  # below config: figures need records
-             "apfcli.machine": -1}  # the machine's memory: below everything, imports nothing
+             "apfcli.machine": -1,  # the machine's memory: below everything, imports nothing
+             "apfcli.registry": -1}  # the one registry type: every layer registers with it
     def rank(m):
         for name, r in order.items():
             if m == name or m.startswith(name + "."):
@@ -207,6 +208,107 @@ def test_every_module_has_a_docstring():
 
 
 # --------------------------------------------------------------------------- registries
+
+def _registry_modules() -> list[str]:
+    from apfcli.registry import CATALOGUE
+
+    return sorted({v.partition(":")[0] for v in CATALOGUE.values()})
+
+
+def test_every_registry_is_one_registry_type():
+    """Levels, figures, sections, claims, families, constraints and loggers are each a
+    `Registry` (apfcli/registry.py) that `apf --list` prints: one type, one discovery style."""
+    from apfcli.registry import CATALOGUE, Registry, lookup
+
+    for kind in CATALOGUE:
+        reg = lookup(kind)
+        assert isinstance(reg, Registry), kind
+        rows = reg.rows()
+        assert len(rows) == len(reg) + 1 and len(reg) > 0, kind  # a header, a row each
+        assert [r[0] for r in rows[1:]] == list(reg), kind
+
+
+def _hand_rolled_registries(f: Path) -> list[str]:
+    """Public module-level names bound to an empty dict (`X = {}`, `X: dict[...] = {}`):
+    a registry kept by hand, besides the Registry type."""
+    out = []
+    for node in ast.parse(f.read_text(encoding="utf-8")).body:
+        if isinstance(node, ast.Assign):
+            targets, value = node.targets, node.value
+        elif isinstance(node, ast.AnnAssign) and node.value is not None:
+            targets, value = [node.target], node.value
+        else:
+            continue
+        empty = (isinstance(value, ast.Dict) and not value.keys) or (
+            isinstance(value, ast.Call) and isinstance(value.func, ast.Name)
+            and value.func.id == "dict" and not value.args and not value.keywords)
+        out += [f"line {node.lineno}: {t.id}" for t in targets
+                if empty and isinstance(t, ast.Name) and not t.id.startswith("_")]
+    return out
+
+
+# the robustness adapter's STATISTICS goes with its rewrite (issue #28's statistics work):
+# passed over while it stands, so nothing is left to remove when it is gone
+_GOING = {"apfcli/robustness/adapter.py": "STATISTICS"}
+
+
+def test_no_registry_is_a_hand_rolled_dict():
+    bad = {}
+    for f in modules().values():
+        rel = str(f.relative_to(ROOT))
+        found = [x for x in _hand_rolled_registries(f) if not x.endswith(": " + _GOING.get(rel, "-"))]
+        if found:
+            bad[rel] = found
+    assert bad == {}
+
+
+def test_the_hand_rolled_registry_finder_finds_one(tmp_path):
+    f = tmp_path / "m.py"
+    f.write_text("A = {}\nB: dict[str, int] = {}\nC = dict()\n_cache = {}\nD = {1: 2}\n")
+    assert _hand_rolled_registries(f) == ["line 1: A", "line 2: B", "line 3: C"]
+
+
+def test_a_name_registered_twice_is_refused():
+    from apfcli.registry import Registry
+
+    reg = Registry("thing")
+    reg.add("a", 1)
+    with pytest.raises(ValueError, match="thing 'a' is registered twice"):
+        reg.add("a", 2)
+
+
+def test_list_prints_each_registry_and_refuses_another_kind():
+    import subprocess
+
+    for kind in ("levels", "figures", "claims", "families", "loggers"):
+        p = subprocess.run([sys.executable, "-m", "apfcli.cli", "--list", kind],
+                           capture_output=True, text=True, timeout=120)
+        assert p.returncode == 0, p.stderr
+        assert p.stdout.splitlines()[0].split()[0] == kind.rstrip("s").replace("familie", "family")
+    p = subprocess.run([sys.executable, "-m", "apfcli.cli", "--list", "maps"],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2 and p.stdout == ""
+    assert p.stderr.strip().splitlines() == [
+        "apf: error: --list: unknown kind 'maps' (choose from levels, figures, sections, claims, "
+        "families, constraints, loggers)"]
+
+
+def test_what_restates_the_level_registry_reads_it():
+    """The shaped-level check of limits and the launcher's per-agent keys come from the
+    registries and the schema, not from lists of their own."""
+    import dataclasses
+
+    from apfcli.agent.levels import LEVELS, shaped_levels
+    from apfcli.config import ApfConfig
+    from apfcli.learn.spec import AgentSpec
+    from hydra_plugins.apf_batched_launcher._core import AGENT_KEYS
+
+    assert set(shaped_levels()) == {n for n, lv in LEVELS.items() if lv.shaped} >= {"pbrs"}
+    spec_keys = {f.name for f in dataclasses.fields(AgentSpec)} & {
+        f.name for f in dataclasses.fields(ApfConfig)}
+    assert spec_keys <= set(AGENT_KEYS)
+    assert '"pbrs"' not in (ROOT / "apfcli" / "limits.py").read_text()
+
 
 def test_level_registry_and_conf_level_agree():
     from apfcli.agent.levels import LEVELS

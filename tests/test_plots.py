@@ -337,9 +337,10 @@ def test_a_helper_process_renders_part_and_a_failing_one_changes_nothing(
         return curves.fig_reward(d)
 
     # by cost: a.png to the helper, c.png here, b.png to the helper
-    figs = {"a.png": registry.RunFigure("a.png", 1, marked, cost=1.0),
-            "b.png": registry.RunFigure("b.png", 2, flaky, cost=0.9),
-            "c.png": registry.RunFigure("c.png", 3, curves.fig_reward, cost=1.0)}
+    figs = registry.Registry("figure")  # these three alone (no package to discover)
+    figs.update({"a.png": registry.RunFigure("a.png", 1, marked, cost=1.0),
+                 "b.png": registry.RunFigure("b.png", 2, flaky, cost=0.9),
+                 "c.png": registry.RunFigure("c.png", 3, curves.fig_reward, cost=1.0)})
     monkeypatch.setattr(registry, "RUN_FIGURES", figs)
     monkeypatch.setattr(plots, "PROCESSES", 2)
     two = plots.write_figures(tmp_path / "two", world, results, title="t")

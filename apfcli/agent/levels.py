@@ -21,6 +21,7 @@ from typing import Callable, Optional
 
 import numpy as np
 
+from ..registry import Registry
 from ..world.kinematics import N_ACTIONS, kinematics
 
 GREEDY, SOFTMAX = "greedy", "softmax"
@@ -112,24 +113,36 @@ class Level:
     params: tuple[str, ...] = ()  # config keys that tell its variants apart (report labels)
     always_label: bool = False  # labels always show params (else only where a sweep varies them)
     thesis: bool = True  # a level of the thesis (False: beyond it, docs/model.md §6.7–§6.9)
+    reads: Optional[tuple[str, ...]] = None  # the config keys it reads (None: its params)
+
+    @property
+    def settings(self) -> tuple[str, ...]:
+        """The config keys this level reads (`apf --list levels`, the README's key table)."""
+        return self.params if self.reads is None else self.reads
 
     @property
     def summary(self) -> str:
         return (self.choose.__doc__ or "").strip().splitlines()[0]
 
 
-LEVELS: dict[str, Level] = {}  # in registration order: the order of every table and report
+# in registration order: the order of every table and report
+LEVELS: Registry[Level] = Registry("level", columns=("settings", "shaped", "thesis", "summary"))
 
 
 def level(name: str, *, twin: Optional[Callable] = None, shaped: bool = False,
-          params: tuple[str, ...] = (), always_label: bool = False, thesis: bool = True):
+          params: tuple[str, ...] = (), always_label: bool = False, thesis: bool = True,
+          reads: Optional[tuple[str, ...]] = None):
     """Register the decorated `(q, ctx) -> Choice` function as level `name`."""
     def register(fn):
-        if name in LEVELS:
-            raise ValueError(f"level {name!r} is registered twice")
-        LEVELS[name] = Level(name, fn, twin, shaped, tuple(params), always_label, thesis)
+        LEVELS.add(name, Level(name, fn, twin, shaped, tuple(params), always_label, thesis,
+                               None if reads is None else tuple(reads)))
         return fn
     return register
+
+
+def shaped_levels() -> tuple[str, ...]:
+    """The levels whose learning target adds potential-based shaping (docs/model.md §6.9)."""
+    return tuple(n for n, lv in LEVELS.items() if lv.shaped)
 
 
 def order(name: str) -> int:
@@ -180,7 +193,7 @@ def _one_4(q, s, c: One):
     return GREEDY, q, None
 
 
-@level("4", twin=_one_4, params=("kappa",))  # labelled by κ where a sweep varies it
+@level("4", twin=_one_4, params=("kappa",), reads=())  # labelled by κ where a sweep varies it
 def level_4(q, ctx: Ctx) -> Choice:
     """Plain ε-greedy Q-learning; the potential acts only through the rewards."""
     return Choice(GREEDY, q)

@@ -10,12 +10,11 @@ run has it. Nothing here imports matplotlib.
 """
 from __future__ import annotations
 
-import importlib
-import pkgutil
 from dataclasses import dataclass, field
 from typing import Any, Callable, Optional, Sequence
 
 from ..learn.records import AgentResult
+from ..registry import Registry, first_line
 
 
 @dataclass
@@ -60,29 +59,25 @@ class RunFigure:
     cost: float = 1.0  # relative drawing time, to share a run's figures between processes
 
 
-RUN_FIGURES: dict[str, RunFigure] = {}
+# the drawing modules of this package register their figures (not the helpers named here)
+RUN_FIGURES: Registry[RunFigure] = Registry(
+    "figure", columns=("order", "map_only", ("drawn by", lambda f: f.draw.__module__),
+                       ("summary", lambda f: first_line(f.draw))),
+    package=__package__, skip=("canvas", "registry", "grid", "run_figures"))
 
 
 def run_figure(name: str, order: int, *, map_only: bool = False,
                when: Optional[Callable[[FigureData], bool]] = None, cost: float = 1.0):
     """Register the decorated `(FigureData) -> Figure` as the run figure `name`."""
     def register(fn):
-        if name in RUN_FIGURES:
-            raise ValueError(f"run figure {name!r} is registered twice")
-        RUN_FIGURES[name] = RunFigure(name, order, fn, map_only, when, cost)
+        RUN_FIGURES.add(name, RunFigure(name, order, fn, map_only, when, cost))
         return fn
     return register
 
 
-_NOT_DRAWERS = ("canvas", "registry", "grid", "run_figures")
-
-
 def load() -> list[RunFigure]:
     """Every registered run figure, in order (imports the drawing modules once)."""
-    for m in pkgutil.iter_modules(importlib.import_module(__package__).__path__):
-        if m.name not in _NOT_DRAWERS and not m.name.startswith("_"):
-            importlib.import_module(f"{__package__}.{m.name}")
-    return sorted(RUN_FIGURES.values(), key=lambda f: (f.order, f.name))
+    return sorted(RUN_FIGURES.discover().values(), key=lambda f: (f.order, f.name))
 
 
 def names() -> tuple[str, ...]:

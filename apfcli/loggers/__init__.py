@@ -16,9 +16,10 @@ import time
 from pathlib import Path
 from typing import Any
 
-from . import to_csv, to_mlflow, to_tensorboard, to_wandb  # noqa: F401 — they register
 from .registry import BACKENDS, backend, check_config, probe_config
 from .record import JobContext, JobRecord, describe, record_of
+
+BACKENDS.discover()  # each to_<name>.py registers its backend
 
 
 def _first_line(e: BaseException) -> str:

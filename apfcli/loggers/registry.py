@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from typing import Any, Callable, Mapping
 
 from ..errors import ConfigError
+from ..registry import Registry
 
 
 @dataclass(frozen=True)
@@ -31,14 +32,18 @@ class Backend:
     probe: Callable[[Any], str | None] | None = None
 
 
-BACKENDS: dict[str, Backend] = {}
+# each to_<name>.py module of apfcli.loggers registers its backend
+BACKENDS: Registry[Backend] = Registry(
+    "logger", columns=(("extra", lambda b: b.extra), "requires",
+                       ("options", lambda b: [f.name for f in dataclasses.fields(b.options)])),
+    package="apfcli.loggers", skip=("context", "record", "registry"))
 
 
 def backend(name: str, options: type, *, requires: tuple[str, ...] = (),
             extra: str | None = None, probe: Callable | None = None) -> Callable:
     """Register a writer as the logger `name` (selected as `logger=<name>`)."""
     def deco(fn: Callable) -> Callable:
-        BACKENDS[name] = Backend(name, options, fn, tuple(requires), extra, probe)
+        BACKENDS.add(name, Backend(name, options, fn, tuple(requires), extra, probe))
         return fn
     return deco
 

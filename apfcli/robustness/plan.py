@@ -87,17 +87,9 @@ class Plan:
 
 def families_of(setup: Optional[str]) -> list[str]:
     """The map families (conf/mapfamily/*.yaml) that generalise a setup."""
-    from importlib import resources
+    from ..world.families import families
 
-    import yaml
-
-    out = []
-    for f in sorted(resources.files("apfcli.conf").joinpath("mapfamily").iterdir(), key=lambda f: f.name):
-        if f.name.endswith(".yaml"):
-            d = yaml.safe_load(f.read_text()) or {}
-            if str(d.get("setup")) == str(setup):
-                out.append(str(d.get("name") or f.name[:-5]))
-    return out
+    return [name for name, d in families().items() if str(d.get("setup")) == str(setup)]
 
 
 def select_claims(thesis: dict, wanted: Any, setups: dict[str, str], family: Family) -> list[dict]:

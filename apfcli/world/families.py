@@ -30,6 +30,7 @@ from typing import Any, Callable, Iterator, Optional
 import numpy as np
 
 from ..errors import ConfigError
+from ..registry import Registry, first_line
 from .maps import MAP_CHARS, Grid, clusters, parse_map
 
 KEYS = ("name", "setup", "size", "vars", "obstacles", "start", "goal", "marks", "symmetries",
@@ -385,16 +386,32 @@ def _cell_is(canon: np.ndarray, ch: str, e, env) -> bool:
     return 1 <= x <= W and 1 <= y <= H and canon[y - 1, x - 1] == ch
 
 
+def families() -> Registry[dict]:
+    """The map families that ship with apf (conf/mapfamily/<name>.yaml, a file each: adding
+    one is one YAML file), as plain dicts by name."""
+    from importlib import resources
+
+    import yaml
+
+    reg: Registry[dict] = Registry("family", columns=("setup", ("constraints", lambda d: list(
+        d.get("constraints") or {})), ("size", lambda d: "x".join(map(str, d.get("size") or [])))))
+    files = resources.files("apfcli.conf").joinpath("mapfamily").iterdir()
+    for f in sorted((f for f in files if f.name.endswith(".yaml")), key=lambda f: f.name):
+        d = yaml.safe_load(f.read_text()) or {}
+        reg.add(str(d.get("name") or f.name[:-5]), d)
+    return reg
+
+
 # --------------------------------------------------------------------------- constraints
 
-CONSTRAINTS: dict[str, Callable[["Check", Any], Optional[str]]] = {}
+CONSTRAINTS: Registry[Callable[["Check", Any], Optional[str]]] = Registry(
+    "constraint", columns=(("summary", first_line),))
 
 
 def constraint(name: str):
     """Register a named check of a drawn map: fn(check, value) -> None or what is wrong."""
     def register(fn):
-        CONSTRAINTS[name] = fn
-        return fn
+        return CONSTRAINTS.add(name, fn)
     return register
 
 

@@ -9,14 +9,9 @@ section: every report ends with it.
 """
 from __future__ import annotations
 
-import importlib
-import pkgutil
-
 from .base import SECTIONS, Registered, Section, section, unswept
 
-for _m in pkgutil.iter_modules(__path__):
-    if _m.name not in ("base", "generic"):
-        importlib.import_module(f"{__name__}.{_m.name}")
+SECTIONS.discover()
 
 
 def ordered() -> list[Registered]:

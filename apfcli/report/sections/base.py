@@ -5,6 +5,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterable, Optional, Sequence
 
+from ...registry import Registry, first_line
+
 
 @dataclass
 class Section:
@@ -37,14 +39,16 @@ class Registered:
     build: SectionFn
 
 
-SECTIONS: dict[str, Registered] = {}
+# every module of apfcli.report.sections registers its section (generic.py: the table
+# every report ends with, not a registered section)
+SECTIONS: Registry[Registered] = Registry(
+    "section", columns=("order", ("summary", lambda r: first_line(r.build))),
+    package="apfcli.report.sections", skip=("base", "generic"))
 
 
 def section(key: str, order: int):
     """Register the decorated function as the report section `key`, at place `order`."""
     def register(fn: SectionFn) -> SectionFn:
-        if key in SECTIONS:
-            raise ValueError(f"report section {key!r} is registered twice")
-        SECTIONS[key] = Registered(key, order, fn)
+        SECTIONS.add(key, Registered(key, order, fn))
         return fn
     return register

@@ -11,16 +11,12 @@ checks that the data file and the registry name the same claims.
 """
 from __future__ import annotations
 
-import importlib
-import pkgutil
 from typing import Any, Optional
 
 from ..context import NOT_RUN, ThesisContext, Verdict
 from .registry import CLAIMS, THESIS_CHECKS, claim, on_thesis
 
-for _m in pkgutil.iter_modules(__path__):  # each rule module registers its claims
-    if _m.name != "registry":
-        importlib.import_module(f"{__name__}.{_m.name}")
+CLAIMS.discover()  # each rule module registers its claims
 
 NA_TEXT = "n/a: the thesis gives no number this rule reads (a figure or its text only)"
 

@@ -51,7 +51,7 @@ class LevelConf:
     name: str = doc("the option's name", MISSING)
     pnet_boost: float = doc("softmax levels add pnet_boost·|P_act| to the potential action "
                             "(thesis Fig. 5.15, docs/model.md §6.5)", 0.0)
-    cutoff: float = doc("shield: cells with P <= cutoff are unsafe", -10.0)
+    cutoff: float = doc("cells with P <= cutoff are unsafe", -10.0)
 
 
 @dataclass
@@ -153,9 +153,10 @@ class ApfConfig:
     start: StartConf = doc("random starts", factory=StartConf)
     limits: LimitsConf = doc("what one job may take: memory, moves, map side (apfcli/limits.py)",
                              factory=LimitsConf)
-    kappa: float = doc("level 1: the potential action where |P_act| ≥ κ", 15.0)
-    q: float = doc("potential gain: levels 2, 3a–3c, 3s, pbrs, 3b_pbrs, q_init", 40.0)
-    tau: float = doc("softmax temperature: levels 3a–3c, 3s (> 0)", 5.0)
+    # which levels read kappa, q, tau: their registry (apf --list levels; the README's table)
+    kappa: float = doc("the potential action where |P_act| ≥ κ", 15.0)
+    q: float = doc("potential gain (also of q_init=potential)", 40.0)
+    tau: float = doc("softmax temperature (> 0)", 5.0)
     alpha: float = doc("learning rate in (0, 1]; not stated in the thesis", 0.1)
     gamma: float = doc("discount in [0, 1]; not stated in the thesis", 0.9)
     episodes: int = doc("episodes per seed", 2500)

@@ -29,10 +29,8 @@ from .machine import physical_memory  # noqa: F401 (limits.physical_memory, as b
 INT64_MAX = 2**63 - 1
 # sums of float64 values above this can overflow (float64 ends near 1.8e308)
 FLOAT_SAFE = 1e300
-FIELDS = 10  # per-episode record columns (apfcli/learn/records.py)
 BASE_BYTES = 160 * 2**20  # Python, numpy, Hydra, rich; matplotlib adds PLOT_BYTES
 PLOT_BYTES = 60 * 2**20
-FAST_MAX = 8  # the trainer's fast path (apfcli/learn/fastpath.py) keeps Python lists
 
 
 @dataclass
@@ -130,6 +128,9 @@ def memory_parts(j: Job) -> dict[str, dict[str, float]]:
     together in a phase are summed; the world's construction and value iteration come
     before training, the yardsticks' dynamic programme and the writing after it
     (docs/model.md §10, §11)."""
+    from .learn.fastpath import FAST_MAX  # up to it, the fast path keeps Python lists
+    from .learn.records import FIELDS  # the per-episode record columns
+
     S, P, B, w = j.states, j.positions, j.seeds, j.words
     SA = 9 * S
     base = BASE_BYTES + (PLOT_BYTES if j.plots else 0)
@@ -140,7 +141,7 @@ def memory_parts(j: Job) -> dict[str, dict[str, float]]:
     q_tables = B * (SA * 8 * 2 + S * 26)  # Q, d1's previous values; V, dirty, d(Q, Q*)
     beliefs = B * (P * 40 + w * 8 + 2 * 128 * 2 * 8) + (
         B if j.prior_full else min(B, 64)) * (8 * j.obstacles * P + 24 * j.clusters * P)
-    records = B * (j.episodes * (FIELDS + 1) * 8 + (j.episodes // max(j.eval_every, 1)) * 64)
+    records = B * (j.episodes * (len(FIELDS) + 1) * 8 + (j.episodes // max(j.eval_every, 1)) * 64)
     traces = B * j.max_steps * 400  # the greedy trace, its summary and JSON
     # the DP's policy rows: it stops at a fixed point, within S + 1 steps unless moves pay
     dp_steps = j.max_steps if j.pays else min(j.max_steps, S + 1)
@@ -253,7 +254,9 @@ def check_returns(c, grid) -> None:
     level = str(c.level.name)
     table_max = max((abs(float(v)) for v in c.potential.table.values()), default=0.0)
     attraction = sum(abs(float(v)) for v in c.potential.goal_attraction.values())
-    if level == "pbrs" or str(c.get("q_init", "uniform")) == "potential":
+    from .agent.levels import shaped_levels
+
+    if level in shaped_levels() or str(c.get("q_init", "uniform")) == "potential":
         gains = 2 * abs(float(c.q)) * (table_max + attraction)  # shaping, Q's start values
     per_move = largest + gains
     S = (2 * int(c.vmax) + 1) ** 2 * grid.width * grid.height

@@ -192,6 +192,13 @@ def test_values_that_overflow_float64_are_refused(overrides, key):
     refused(overrides, key, "too large", "float64")
 
 
+@pytest.mark.parametrize("level", ["pbrs", "3b_pbrs"])
+def test_every_shaped_level_counts_its_shaping_in_the_returns(level):
+    """The shaping gains of every level the registry marks shaped (not only pbrs) are in the
+    bound on Q: without them 3b_pbrs reached the softmax check, which blamed its logits."""
+    refused({"level": level, "q": 1e298}, "q", "too large", "Q-values and their sums")
+
+
 @pytest.mark.parametrize("overrides,key,what", [
     ({"level": "3b", "tau": 1e-320}, "tau", "too small"),
     ({"level": "3a", "tau": 1e-300}, "tau", "too small"),

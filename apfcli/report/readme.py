@@ -35,10 +35,10 @@ def tables() -> str:
             [_code(o) for o in options if o != default]
         out.append(f"| `{g}` | {', '.join(shown)} | {_cell(meaning)} |")
     out += ["", "Top-level keys (`key=value`):", "", "| key | default | meaning |", "|---|---|---|"]
-    out += [f"| `{r.key}` | {_code(r.default)} | {_cell(r.help)} |" for r in key_rows()]
+    out += [f"| `{r.key}` | {_code(r.default)} | {_cell(r.help)} |" for r in key_rows(with_levels=True)]
     out += ["", "Keys inside the groups (their values are the chosen option's; `apf --cfg job` "
             "prints them):", "", "| key | meaning |", "|---|---|"]
-    out += [f"| `{r.key}` | {_cell(r.help)} |" for r in inner_key_rows()]
+    out += [f"| `{r.key}` | {_cell(r.help)} |" for r in inner_key_rows(with_levels=True)]
     return "\n".join(out)
 
 

@@ -33,8 +33,7 @@ COMMANDS = [
     ("apf --cfg job level=3b", "the composed config, every key"),
 ]
 
-NEXT = ("apf-report --help; apf --hydra-help (flags, completion); README.md, docs/model.md "
-        "(§9: ranges)")
+NEXT = "apf --list levels|figures|claims|families|loggers; apf --hydra-help; docs/model.md"
 
 
 @dataclass(frozen=True)
@@ -97,8 +96,19 @@ def group_defaults() -> dict[str, str]:
     return out
 
 
-def key_rows() -> list[KeyDoc]:
-    """Every top-level key but the groups, with the keys of goal and start spelled out."""
+def read_by_levels(key: str) -> str:
+    """"; levels 2, 3a" for a key some registered levels read (imports the levels: numpy),
+    "" for any other key."""
+    from ..agent.levels import LEVELS
+
+    names = [n for n, lv in LEVELS.items() if key in lv.settings]
+    return f"; level{'s' if len(names) > 1 else ''} {', '.join(names)}" if names else ""
+
+
+def key_rows(with_levels: bool = False) -> list[KeyDoc]:
+    """Every top-level key but the groups, with the keys of goal and start spelled out;
+    `with_levels`: each meaning names the levels that read the key (the level registry)."""
+    more = read_by_levels if with_levels else (lambda key: "")
     rows = []
     for f in dataclasses.fields(ApfConfig):
         if f.name in SHOWN_GROUPS:
@@ -108,7 +118,7 @@ def key_rows() -> list[KeyDoc]:
             rows += [KeyDoc(f"{f.name}.{sub.name}", fmt_default(_default(sub)),
                             sub.metadata.get("help", "")) for sub in dataclasses.fields(value)]
         else:
-            rows.append(KeyDoc(f.name, fmt_default(value), f.metadata.get("help", "")))
+            rows.append(KeyDoc(f.name, fmt_default(value), f.metadata.get("help", "") + more(f.name)))
     return rows
 
 
@@ -126,13 +136,14 @@ def group_rows() -> list[tuple[str, str, list[str], str]]:
     return out
 
 
-def inner_key_rows() -> list[KeyDoc]:
+def inner_key_rows(with_levels: bool = False) -> list[KeyDoc]:
     """The keys inside the groups (`level.cutoff`, ...), meaning only: their values are the
-    chosen option's."""
+    chosen option's; `with_levels` as for key_rows."""
     import typing
 
+    more = read_by_levels if with_levels else (lambda key: "")
     hints = typing.get_type_hints(ApfConfig)
-    return [KeyDoc(f"{g}.{sub.name}", "", sub.metadata.get("help", ""))
+    return [KeyDoc(f"{g}.{sub.name}", "", sub.metadata.get("help", "") + more(f"{g}.{sub.name}"))
             for g in GROUPS if g in hints
             for sub in dataclasses.fields(hints[g]) if sub.name != "name"]
 

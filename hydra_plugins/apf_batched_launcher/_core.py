@@ -35,6 +35,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import contextlib
 import copy
+import dataclasses
 import functools
 import io
 import json
@@ -58,8 +59,9 @@ from apfcli import cli as apfcli_cli
 from apfcli import feed as apffeed
 from apfcli import lock, signals
 from apfcli import run as apfrun
-from apfcli.config import ConfigError, map_rows, to_plain, validate
+from apfcli.config import ApfConfig, ConfigError, map_rows, to_plain, validate
 from apfcli.learn.pool import PoolAgent, pool_width
+from apfcli.learn.spec import AgentSpec
 
 log = logging.getLogger(__name__)
 
@@ -69,8 +71,9 @@ log = logging.getLogger(__name__)
 # (max_steps, eval_every, potential prior/outside, start, ...); the pool holds agents of any
 # world and Shared settings, and tests/test_launcher.py checks that these keys change only
 # the AgentSpecs.
-AGENT_KEYS = ("kappa", "q", "tau", "alpha", "gamma", "level", "epsilon", "episodes", "seed",
-              "seeds", "q_init", "plots", "progress", "resume", "quiet", "logger")
+AGENT_KEYS = (*(f.name for f in dataclasses.fields(ApfConfig)  # what agent_specs reads
+                if f.name in {a.name for a in dataclasses.fields(AgentSpec)}),
+              "seeds", "plots", "progress", "resume", "quiet", "logger")
 # the config keys a World is built from (apfcli.run.world_from_config): jobs that agree on
 # them share one World in the pool
 WORLD_KEYS = ("setup", "potential", "reward", "goal", "vmax")

@@ -26,6 +26,8 @@ import time
 from pathlib import Path
 from typing import Optional
 
+from common import SWEEP_GRID, checkout_tree, machine_line, same_sweeps, write_console_doc
+
 ROOT = Path(__file__).resolve().parents[1]
 LEVELS = {"1": {"level": "1", "kappa": 15.0}, "3b": {"level": "3b", "tau": 5.0, "q": 40.0}}
 SIZES = (1, 8, 64, 256, 1024)
@@ -68,29 +70,6 @@ def measure(level: str, batch: int, episodes: int, tree: Path = ROOT) -> dict:
 
 # --------------------------------------------------------------------------- the table
 
-def write_console_doc(page: str, block: str, script: str, argv, console) -> None:
-    """What `console` recorded, as the generated block `block` of `page`, headed by the
-    command that made it (script and its arguments), the time and the machine."""
-    from apfcli.report.docblock import replace_block
-
-    cmd = " ".join([script, *(argv if argv is not None else sys.argv[1:])])
-    text = console.export_text(clear=False)
-    replace_block(page, block, f"`{cmd}`, {time.strftime('%Y-%m-%d %H:%M')}, {machine()}:\n\n"
-                               f"```\n{text.rstrip()}\n```")
-    console.print(f"wrote the results into {page}")
-
-
-def machine() -> str:
-    cpu = platform.processor() or "?"
-    try:
-        for line in subprocess.run(["lscpu"], capture_output=True, text=True).stdout.splitlines():
-            if line.startswith("Model name:"):
-                cpu = line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return f"{os.cpu_count()} CPUs, {cpu}; Python {platform.python_version()}"
-
-
 def throughput(args, console) -> list[dict]:
     from rich.table import Table
 
@@ -123,7 +102,7 @@ def throughput(args, console) -> list[dict]:
                       f"{1e9 / r['ns']:,.0f}", f"{r['train_s']:.2f}", f"{r['rss']:,.0f}",
                       str(r["reps"]))
     console.print(table)
-    console.print(f"load average (1 min) {load0:.2f} before, {load1:.2f} after; {machine()}")
+    console.print(f"load average (1 min) {load0:.2f} before, {load1:.2f} after; {machine_line()}")
     return rows
 
 
@@ -142,9 +121,6 @@ def default_run(args, console) -> None:
 # --------------------------------------------------------------------------- sweep timing
 # (the owner of hydra_plugins/ keeps this section)
 
-SWEEP_GRID = ["level=3b", "tau=1,5,15,20,30", "q=0,1,20,40,60,100", "seeds=4"]  # Table 7.2
-
-
 def _sweep_once(outdir: Path, args: list[str]) -> dict:
     """`apf -m SWEEP_GRID args` into outdir: wall time, and the phases the batched
     launcher reports on stderr (compose, train, write)."""
@@ -160,23 +136,6 @@ def _sweep_once(outdir: Path, args: list[str]) -> dict:
     err = " ".join(proc.stderr.split())
     phases = {k: float(v) for k, v in re.findall(r"(compose|train|write) ([\d.]+) s", err)}
     return {"wall_s": wall, "jobs": sum(p.is_dir() for p in outdir.iterdir()), **phases}
-
-
-def _same_sweeps(a: Path, b: Path) -> bool:
-    """Every job's summary.json (but for the run times) and episodes.npz are the same."""
-    import numpy as np
-
-    for job in sorted(p.name for p in a.iterdir() if p.is_dir()):
-        sa, sb = (json.loads((d / job / "summary.json").read_text()) for d in (a, b))
-        for x in (sa, sb):
-            x.pop("wall_time_s"), x.pop("train_time_s")
-        if sa != sb:
-            return False
-        with np.load(a / job / "episodes.npz") as ea, np.load(b / job / "episodes.npz") as eb:
-            if sorted(ea.files) != sorted(eb.files) or any(
-                    ea[k].tobytes() != eb[k].tobytes() for k in ea.files):
-                return False
-    return True
 
 
 def sweep(args, console) -> None:
@@ -206,7 +165,7 @@ def sweep(args, console) -> None:
             d = Path(tmp) / str(i)
             out[name] = _sweep_once(d, [*extra, f"episodes={episodes}"])
             out[name]["dir"] = d
-        same = _same_sweeps(out["basic"]["dir"], out["batched"]["dir"])
+        same = same_sweeps(out["basic"]["dir"], out["batched"]["dir"])
         # the figures drawn afterwards, on copies of the batched plots=false sweep
         for n in sorted({1, cores}):
             d = Path(tmp) / f"figures{n}"
@@ -232,7 +191,7 @@ def sweep(args, console) -> None:
     console.print(table)
     console.print(f"batched outputs identical to basic (summary.json but for times, "
                   f"episodes.npz bit for bit): {same}; load average (1 min) {load0:.2f} "
-                  f"before, {load1:.2f} after; {machine()}")
+                  f"before, {load1:.2f} after; {machine_line()}")
 
 
 # --------------------------------------------------------------------------- the pool
@@ -360,7 +319,7 @@ def pool_section(args, console) -> None:
     sub = Console(width=console.width, record=True, file=open(os.devnull, "w"))
     for c in (console, sub):
         c.print(table)
-        c.print(f"load average (1 min) {load0:.2f} before, {load1:.2f} after; {machine()}")
+        c.print(f"load average (1 min) {load0:.2f} before, {load1:.2f} after; {machine_line()}")
     page = args.pool_doc or args.write_doc
     if page:  # the pool's own block of the page too (docs/performance.md, "The training pool")
         from apfcli.report.docblock import replace_block
@@ -458,27 +417,10 @@ def startup(args, console, other: Optional[Path] = None) -> None:
     console.print(table)
     console.print(f"The aims are for a quiet machine, where the floor takes about 0.24 s; here "
                   f"it takes {floor:.3f} s. Load average (1 min) {load0:.2f} before, "
-                  f"{load1:.2f} after; {machine()}")
+                  f"{load1:.2f} after; {machine_line()}")
 
 
 # --------------------------------------------------------------------------- A/B
-
-def checkout(rev: str) -> Path:
-    """A worktree of commit `rev` (made once, in the system's temp directory), importable
-    from source: its conf/ linked where the wheel puts it (apfcli/conf)."""
-    import tempfile
-
-    sha = subprocess.run(["git", "rev-parse", "--short", rev], capture_output=True, text=True,
-                         cwd=ROOT, check=True).stdout.strip()
-    tree = Path(tempfile.gettempdir()) / f"apf-bench-{sha}"
-    if not tree.exists():
-        subprocess.run(["git", "worktree", "add", "--detach", "-f", str(tree), sha], cwd=ROOT,
-                       check=True, capture_output=True)
-    link = tree / "apfcli" / "conf"
-    if not link.exists():
-        link.symlink_to(tree / "conf")
-    return tree
-
 
 def compare(args, console) -> None:
     """This tree against commit args.against, on the same machine in one run: for every
@@ -486,7 +428,7 @@ def compare(args, console) -> None:
     machine's speed hits both alike; medians side by side."""
     from rich.table import Table
 
-    other = checkout(args.against)
+    other = checkout_tree(args.against)
     steps = plan(args.quick)
     table = Table(title=f"this tree against {args.against} (median ns per agent-move; "
                         "repetitions interleaved)", title_justify="left")
@@ -509,7 +451,7 @@ def compare(args, console) -> None:
                           f"{mb / ma:.3f}", str(reps))
     console.print(table)
     console.print(f"load average (1 min) {load0:.2f} before, {os.getloadavg()[0]:.2f} after; "
-                  f"{machine()}")
+                  f"{machine_line()}")
 
 
 # --------------------------------------------------------------------------- main
@@ -565,10 +507,10 @@ def main(argv=None) -> None:
     console = Console(width=max(Console().width, 120), record=bool(args.write_doc))
     console.rule("apf trainer benchmark")
     if args.startup_only:
-        startup(args, console, checkout(args.against) if args.against else None)
+        startup(args, console, checkout_tree(args.against) if args.against else None)
     elif args.against:
         if not args.no_startup:
-            startup(args, console, checkout(args.against))
+            startup(args, console, checkout_tree(args.against))
         if not args.no_throughput:
             compare(args, console)
     else:
@@ -586,7 +528,7 @@ def main(argv=None) -> None:
         import figures_bench
 
         console.rule("figures")
-        figures_bench.section(args, console, checkout(args.against) if args.against else None)
+        figures_bench.section(args, console, checkout_tree(args.against) if args.against else None)
     if args.write_doc:
         write_console_doc(args.write_doc, "make bench", "benchmarks/bench.py", argv, console)
 

@@ -115,7 +115,7 @@ def main(argv=None) -> None:
     measure("SyncVectorEnv", 16, vector, lambda: gym.make_vec(
         "apf/Grid-v0", num_envs=16, vectorization_mode="sync", **kw))
     for n in a.sizes:
-        measure("native vector env (vector_entry_point)", n, vector, lambda: gym.make_vec(
+        measure("native vector env (vector_entry_point)", n, vector, lambda n=n: gym.make_vec(
             "apf/Grid-v0", num_envs=n, vectorization_mode="vector_entry_point", **kw))
     load1 = os.getloadavg()[0]
 

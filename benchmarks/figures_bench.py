@@ -5,11 +5,11 @@
    first call (it imports matplotlib and draws the map figures), "again" a later one
    (median of 3): wall and CPU seconds of this process (a forked helper's CPU not counted);
 2. the default run, `apf` start to exit, with plots=true and plots=false;
-3. the Table 7.2 sweep (bench.SWEEP_GRID) with figures, `hydra/launcher=batched`;
+3. the Table 7.2 sweep (common.SWEEP_GRID) with figures, `hydra/launcher=batched`;
 4. `make reproduce-thesis` end to end (`python -m apfcli.report --reproduce`), every figure.
 
 Every measurement runs in a fresh process; with `--against REV` each one alternates
-between commit REV (a worktree, bench.checkout) and this tree, so a change in the
+between commit REV (a worktree, common.checkout_tree) and this tree, so a change in the
 machine's load hits both alike. --quick: fewer repetitions, 500 episodes for the sweep and
 `episodes=300 seeds=2` for reproduce-thesis.
 """
@@ -96,7 +96,7 @@ def default_run(tree: Path, plots: bool) -> float:
 
 
 def sweep(tree: Path, episodes: int) -> float:
-    from bench import SWEEP_GRID
+    from common import SWEEP_GRID
 
     with tempfile.TemporaryDirectory(prefix="apf-bench-sw-") as d:
         return _timed(_apf(tree) + ["-m", *SWEEP_GRID, f"episodes={episodes}", "plots=true",
@@ -117,7 +117,7 @@ def section(args, console, other: Path | None = None) -> None:
     """Measure, print one table (two columns with --against)."""
     from rich.table import Table
 
-    from bench import machine
+    from common import machine_line
 
     trees = [other, ROOT] if other is not None else [ROOT]
     names = [args.against, "this tree"] if other is not None else ["this tree"]
@@ -167,4 +167,4 @@ def section(args, console, other: Path | None = None) -> None:
                       *([f"{vals[1] / vals[0]:.2f}"] if other is not None else []))
     console.print(table)
     console.print(f"repetitions: {reps} (figures, default run), 1 (sweep, reproduce-thesis); "
-                  f"load average (1 min) {load0:.2f} before, {load1:.2f} after; {machine()}")
+                  f"load average (1 min) {load0:.2f} before, {load1:.2f} after; {machine_line()}")

@@ -5,12 +5,12 @@ earlier commit: wall and CPU seconds, peak memory, the load.
     .venv/bin/python benchmarks/pool_bench.py --against 31995e8 --reps 3 --write-doc docs/performance.md
 
 Workloads (each a fresh command in a fresh directory; `--against REV` runs REV's apf from a
-worktree of REV with its own PYTHONPATH, bench.checkout):
+worktree of REV with its own PYTHONPATH, common.checkout_tree):
 1. `make reproduce-thesis`'s six sweeps, scaled down (`python -m apfcli.report --reproduce
    DIR --set episodes=300 --set seeds=2`: every preset with its figures, every report,
    REPORT.md);
 2. `apf-robustness family=setup1 maps=2 seeds=4 episodes=500` (plots=false);
-3. the Table 7.2 sweep (bench.SWEEP_GRID, 2500 episodes) with `hydra/launcher=batched`,
+3. the Table 7.2 sweep (common.SWEEP_GRID, 2500 episodes) with `hydra/launcher=batched`,
    plots=false and plots=true.
 The trees alternate (REV, this tree, REV, ...) and every row is the median of its --reps
 (default 1, 3, 3, 1: the reproduction and the sweep with figures cost minutes).
@@ -69,7 +69,7 @@ def run(cmd: list[str], tree: Path, cwd: Path) -> dict:
 
 def workloads(episodes_thesis: int, seeds_thesis: int, maps: int,
               episodes_robust: int) -> list[tuple[str, callable]]:
-    from bench import SWEEP_GRID
+    from common import SWEEP_GRID
 
     def thesis(d: Path) -> list[str]:
         return [sys.executable, "-m", "apfcli.report", "--reproduce", str(d / "thesis"),
@@ -111,10 +111,10 @@ def main(argv=None) -> None:
     from rich.console import Console
     from rich.table import Table
 
-    from bench import _same_sweeps, checkout, machine, write_console_doc
+    from common import checkout_tree, machine_line, same_sweeps, write_console_doc
 
     console = Console(width=max(Console().width, 120), record=bool(args.write_doc))
-    other = checkout(args.against)
+    other = checkout_tree(args.against)
     trees = [(args.against, other), ("this tree", ROOT)]
     loads = [os.getloadavg()]
     todo = workloads(args.thesis_episodes, args.thesis_seeds, args.maps, args.robust_episodes)
@@ -140,7 +140,7 @@ def main(argv=None) -> None:
                                   f"CPU, {r['rss']:.0f} MiB (load {os.getloadavg()[0]:.2f})",
                                   style="dim")
                 if "Table 7.2" in name and "plots=false" in name:
-                    same.append(_same_sweeps(*(dirs[t] / "sweep" for t, _ in trees)))
+                    same.append(same_sweeps(*(dirs[t] / "sweep" for t, _ in trees)))
                 for d in dirs.values():
                     shutil.rmtree(d, ignore_errors=True)
                 loads.append(os.getloadavg())
@@ -165,7 +165,7 @@ def main(argv=None) -> None:
                   f"episodes.npz bit for bit): {all(same) if same else 'not compared'}; load "
                   f"average (1, 5, 15 min) " + " → ".join(f"{a:.2f}/{b:.2f}/{c:.2f}"
                                                          for a, b, c in (loads[0], loads[-1]))
-                  + f" (start → end); {machine()}")
+                  + f" (start → end); {machine_line()}")
     if args.write_doc:
         write_console_doc(args.write_doc, "make bench: pool", "benchmarks/pool_bench.py", argv,
                           console)

@@ -1,0 +1,77 @@
+"""What the benchmarks share: the machine's line, the Table 7.2 sweep, a checkout of another
+commit to measure against, and the writer of a benchmark's console into its docs block.
+
+bench.py, figures_bench.py and pool_bench.py import this module, never each other.
+"""
+from __future__ import annotations
+
+import json
+import os
+import platform
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+# the Table 7.2 sweep (level 3b, tau x q, 4 seeds) that the sweep benchmarks time
+SWEEP_GRID = ["level=3b", "tau=1,5,15,20,30", "q=0,1,20,40,60,100", "seeds=4"]
+
+
+def machine_line() -> str:
+    """CPUs, the CPU's model and the Python version: the line under every benchmark."""
+    cpu = platform.processor() or "?"
+    try:
+        for line in subprocess.run(["lscpu"], capture_output=True, text=True).stdout.splitlines():
+            if line.startswith("Model name:"):
+                cpu = line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return f"{os.cpu_count()} CPUs, {cpu}; Python {platform.python_version()}"
+
+
+def write_console_doc(page: str, block: str, script: str, argv, console) -> None:
+    """What `console` recorded, as the generated block `block` of `page`, headed by the
+    command that made it (script and its arguments), the time and the machine."""
+    from apfcli.report.docblock import replace_block
+
+    cmd = " ".join([script, *(argv if argv is not None else sys.argv[1:])])
+    text = console.export_text(clear=False)
+    replace_block(page, block, f"`{cmd}`, {time.strftime('%Y-%m-%d %H:%M')}, {machine_line()}:\n\n"
+                               f"```\n{text.rstrip()}\n```")
+    console.print(f"wrote the results into {page}")
+
+
+def same_sweeps(a: Path, b: Path) -> bool:
+    """Every job's summary.json (but for the run times) and episodes.npz are the same."""
+    import numpy as np
+
+    for job in sorted(p.name for p in a.iterdir() if p.is_dir()):
+        sa, sb = (json.loads((d / job / "summary.json").read_text()) for d in (a, b))
+        for x in (sa, sb):
+            x.pop("wall_time_s"), x.pop("train_time_s")
+        if sa != sb:
+            return False
+        with np.load(a / job / "episodes.npz") as ea, np.load(b / job / "episodes.npz") as eb:
+            if sorted(ea.files) != sorted(eb.files) or any(
+                    ea[k].tobytes() != eb[k].tobytes() for k in ea.files):
+                return False
+    return True
+
+
+def checkout_tree(rev: str) -> Path:
+    """A worktree of commit `rev` (made once, in the system's temp directory), importable
+    from source: its conf/ linked where the wheel puts it (apfcli/conf)."""
+    import tempfile
+
+    sha = subprocess.run(["git", "rev-parse", "--short", rev], capture_output=True, text=True,
+                         cwd=ROOT, check=True).stdout.strip()
+    tree = Path(tempfile.gettempdir()) / f"apf-bench-{sha}"
+    if not tree.exists():
+        subprocess.run(["git", "worktree", "add", "--detach", "-f", str(tree), sha], cwd=ROOT,
+                       check=True, capture_output=True)
+    link = tree / "apfcli" / "conf"
+    if not link.exists():
+        link.symlink_to(tree / "conf")
+    return tree

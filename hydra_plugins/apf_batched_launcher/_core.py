@@ -55,7 +55,6 @@ from hydra.core.utils import JobReturn, configure_log, filter_overrides, run_job
 from omegaconf import DictConfig, OmegaConf, open_dict, read_write
 from rich.console import Console
 
-from apfcli import cli as apfcli_cli
 from apfcli import feed as apffeed
 from apfcli import lock, signals
 from apfcli import run as apfrun
@@ -528,8 +527,11 @@ def _run_of(job: Job, results: Optional[list], worlds: dict):
 def _task_function(task_function, run):
     """The job's task function: apf's run_job handed the job's Run when the pool trained
     it (and the task is apf's own), else the task function as Hydra gave it."""
-    if run is None or getattr(task_function, "__module__", None) != apfcli_cli.__name__:
+    if run is None or getattr(task_function, "__module__", None) != "apfcli.cli":
         return task_function
+    # imported here, not with this module: @hydra.main in apfcli.cli sets Hydra's version
+    # base for the process, which would change hydra.job.chdir for another app's jobs
+    from apfcli import cli as apfcli_cli
 
     @functools.wraps(task_function)
     def task(cfg: DictConfig):

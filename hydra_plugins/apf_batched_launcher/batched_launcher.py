@@ -52,8 +52,8 @@ class BatchedLauncher(Launcher):
     """Trains every job of a sweep in one pool, and writes each job as Hydra does the moment
     its seeds are trained."""
 
-    def __init__(self, n_jobs: int = -1, max_agents: int = 0, n_plot_jobs: int = -1,
-                 progress: bool = True) -> None:
+    def __init__(self, *, n_jobs: int, max_agents: int, n_plot_jobs: int,
+                 progress: bool) -> None:  # Hydra passes every key of BatchedLauncherConf
         self.config: Optional[DictConfig] = None
         self.task_function: Optional[TaskFunction] = None
         self.hydra_context: Optional[HydraContext] = None

@@ -10,8 +10,9 @@ from __future__ import annotations
 
 import contextlib
 import math
+import typing
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any, Callable, Optional
 
 from omegaconf import MISSING, DictConfig, OmegaConf
@@ -26,12 +27,14 @@ from .overrides import format_value, quote_group_numbers
 # nor the world.
 
 
-def doc(help: str, default: Any = MISSING, *, factory: Optional[Callable[[], Any]] = None) -> Any:
+def doc(help: str, default: Any = MISSING, *, factory: Optional[Callable[[], Any]] = None,
+        group: bool = False) -> Any:
     """A schema field with its one-line meaning: the one text `apf --help` and the README's
-    key tables show (apfcli/ui/help.py)."""
+    key tables show (apfcli/ui/help.py); `group`: a config group with one option (conf/<name>/)."""
+    meta = {"help": help, "group": True} if group else {"help": help}
     if factory is not None:
-        return field(default_factory=factory, metadata={"help": help})
-    return field(default=default, metadata={"help": help})
+        return field(default_factory=factory, metadata=meta)
+    return field(default=default, metadata=meta)
 
 
 @dataclass
@@ -59,13 +62,13 @@ class PotentialConf:
     """The `potential` group: the cluster potential by distance, merging, the belief's prior (§4)."""
 
     name: str = doc("the option's name", MISSING)
-    table: dict[int, float] = doc("potential by Chebyshev distance to a cluster",
-                                  factory=lambda: {0: -10.0, 1: -5.0, 2: -3.0})
-    merge: float = doc("factor where the fields of clusters overlap, in (0, 10]", 0.75)
-    prior: str = doc("`sensed`: the agent discovers obstacles; `full`: it knows the map", "sensed")
-    outside: str = doc("the field beyond the grid's edge: `edge` or `zero`", "edge")
+    # every option (conf/potential/*.yaml) gives every key: the values are written there
+    table: dict[int, float] = doc("potential by Chebyshev distance to a cluster", MISSING)
+    merge: float = doc("factor where the fields of clusters overlap, in (0, 10]", MISSING)
+    prior: str = doc("`sensed`: the agent discovers obstacles; `full`: it knows the map", MISSING)
+    outside: str = doc("the field beyond the grid's edge: `edge` or `zero`", MISSING)
     goal_attraction: dict[int, float] = doc("potential by distance to the goal (off when empty)",
-                                            factory=dict)
+                                            MISSING)
 
 
 @dataclass
@@ -81,12 +84,13 @@ class Band:
 class RewardConf:
     """The `reward` group: thesis Table 5.2 as data (docs/model.md §3)."""
 
+    # the values are the option's (conf/reward/thesis.yaml: thesis Table 5.2)
     name: str = doc("the option's name", MISSING)
-    step: float = doc("every move", -10.0)
-    obstacle_hit: float = doc("hitting an obstacle", -50.0)
-    wall_hit: float = doc("hitting the grid's edge", -50.0)
-    goal: float = doc("reaching the goal", 500.0)
-    near_obstacle: float = doc("ending a move next to an obstacle", -50.0)
+    step: float = doc("every move", MISSING)
+    obstacle_hit: float = doc("hitting an obstacle", MISSING)
+    wall_hit: float = doc("hitting the grid's edge", MISSING)
+    goal: float = doc("reaching the goal", MISSING)
+    near_obstacle: float = doc("ending a move next to an obstacle", MISSING)
     bands: list[Band] = doc("position rewards: cells with lower <= Φ < upper get reward",
                             factory=list)
 
@@ -96,7 +100,8 @@ class EpsilonConf:
     """The `epsilon` group: the exploration schedule (docs/model.md §5.3)."""
 
     name: str = doc("the option's name", MISSING)
-    kind: str = doc("`decay` (ε = a·b^-n + c), `restart` or `constant`", "decay")
+    kind: str = doc("`decay` (ε = a·b^-n + c), `restart` or `constant`", MISSING)
+    # a, b, c: thesis Eq. 5.4 (conf/epsilon/thesis.yaml takes them from here)
     a: float = doc("decay: ε's initial height above c", 0.6)
     b: float = doc("decay: ε's base (>= 1)", 1.0015)
     c: float = doc("decay: ε's floor", 0.0)
@@ -142,17 +147,17 @@ class ApfConfig:
     """The whole config of one run: the groups and every top-level key. Each field's `help`
     is its meaning in `apf --help` and the README; its default is the key's default."""
 
-    setup: SetupConf = doc("config group: the map (`file` reads `setup.path`)", MISSING)
-    level: LevelConf = doc("config group: the level of autonomy", MISSING)
+    setup: SetupConf = doc("config group: the map (`file` reads `setup.path`)", MISSING, group=True)
+    level: LevelConf = doc("config group: the level of autonomy", MISSING, group=True)
     potential: PotentialConf = doc("config group: the potential field and the agent's prior",
-                                   MISSING)
-    reward: RewardConf = doc("config group: the reward table", MISSING)
-    epsilon: EpsilonConf = doc("config group: the exploration schedule", MISSING)
-    escape: EscapeConf = doc("config group: an escape from local minima (docs/escape.md)", MISSING)
+                                   MISSING, group=True)
+    reward: RewardConf = doc("config group: the reward table", MISSING, group=True)
+    epsilon: EpsilonConf = doc("config group: the exploration schedule", MISSING, group=True)
+    escape: EscapeConf = doc("config group: an escape from local minima (docs/escape.md)", MISSING, group=True)
     goal: GoalConf = doc("what reaching the goal means", factory=GoalConf)
     start: StartConf = doc("random starts", factory=StartConf)
     limits: LimitsConf = doc("what one job may take: memory, moves, map side (apfcli/limits.py)",
-                             factory=LimitsConf)
+                             factory=LimitsConf, group=True)
     # which levels read kappa, q, tau: their registry (apf --list levels; the README's table)
     kappa: float = doc("the potential action where |P_act| ≥ κ", 15.0)
     q: float = doc("potential gain (also of q_init=potential)", 40.0)
@@ -176,9 +181,47 @@ class ApfConfig:
     logger: dict[str, Any] = doc("config group: experiment loggers (docs/tracking.md)", factory=dict)
 
 
-GROUPS = ("setup", "level", "potential", "reward", "epsilon", "escape", "limits", "experiment",
-          "variant")
+# the groups no field of the schema holds: what they are, and how they are chosen (apf --help)
+EXTRA_GROUPS = {
+    "experiment": ("a sweep preset, for apf -m (docs/reproducing.md)", "+experiment"),
+    "variant": ("one point of a preset that is not a grid (table7_1, beyond)", "+variant"),
+}
+# apf's config groups, named once: the schema's fields marked `group` (one option each: a
+# list for one is refused, apfcli/override_checks.py), then the extra ones
+SINGLE_GROUPS = tuple(f.name for f in fields(ApfConfig) if f.metadata.get("group"))
+GROUPS = (*SINGLE_GROUPS, *EXTRA_GROUPS)
+# the groups whose option carries its name (setup.name, level.name): a report's keys
+NAMED_GROUPS = tuple(g for g in SINGLE_GROUPS if "name" in {
+    x.name for x in fields(typing.get_type_hints(ApfConfig)[g])})
 Q_INITS = ("uniform", "potential")
+
+
+def shipped_config() -> DictConfig:
+    """The config `apf` runs without overrides, read without Hydra: the schema's defaults and
+    the default option of each group (conf/config.yaml's defaults list). For what composes
+    nothing — the Gymnasium env's settings, tests that build the library's objects — so the
+    defaults stay written once; tests/test_architecture.py checks it is what Hydra composes."""
+    global _SHIPPED
+    if _SHIPPED is None:
+        from importlib import resources
+
+        conf = resources.files("apfcli.conf")
+        primary = OmegaConf.create(conf.joinpath("config.yaml").read_text(encoding="utf-8"))
+        groups = {f.name for f in fields(ApfConfig)}
+        cfg = OmegaConf.structured(ApfConfig)
+        for item in primary.defaults:
+            if OmegaConf.is_dict(item):
+                ((group, option),) = item.items()
+                if group in groups:
+                    text = conf.joinpath(group, f"{option}.yaml").read_text(encoding="utf-8")
+                    cfg = OmegaConf.merge(cfg, {group: OmegaConf.create(text) or {}})
+        cfg = OmegaConf.merge(cfg, {k: v for k, v in primary.items() if k not in ("defaults", "hydra")})
+        OmegaConf.set_readonly(cfg, True)
+        _SHIPPED = cfg
+    return _SHIPPED
+
+
+_SHIPPED: Optional[DictConfig] = None
 
 
 def register_configs() -> None:
@@ -444,7 +487,7 @@ def from_dict(overrides: dict[str, Any] | None = None, **kw: Any) -> DictConfig:
     try:
         args = quote_group_numbers([f"{k}={format_value(v)}" for k, v in items.items()],
                                    lambda group: group in GROUPS)
-        check_groups(args, lambda group: group in GROUPS)
+        check_groups(args, lambda group: group in SINGLE_GROUPS)
         register_configs()
         with own_hydra(), initialize_config_module(config_module="apfcli.conf",
                                                    version_base="1.3"):

@@ -23,6 +23,8 @@ import math
 from dataclasses import dataclass
 from typing import Any, Optional
 
+from omegaconf import MISSING
+
 from .errors import ConfigError
 from .machine import physical_memory  # noqa: F401 (limits.physical_memory, as before)
 
@@ -37,20 +39,31 @@ PLOT_BYTES = 60 * 2**20
 class LimitsConf:
     """The `limits` group: what one job may take (docs/model.md §9)."""
 
-    # (help: the meaning apf --help and the README show, as config.doc gives the others)
-    memory_gb: Optional[float] = dataclasses.field(default=None, metadata={
+    # (help: the meaning apf --help and the README show, as config.doc gives the others);
+    # the values: conf/limits/default.yaml
+    memory_gb: Optional[float] = dataclasses.field(default=MISSING, metadata={
         "help": "a job's estimated peak memory at most (null: half the RAM)"})
-    moves: float = dataclasses.field(default=1e10, metadata={
+    moves: float = dataclasses.field(default=MISSING, metadata={
         "help": "episodes × max_steps × seeds at most"})
-    map_side: int = dataclasses.field(default=41, metadata={
+    map_side: int = dataclasses.field(default=MISSING, metadata={
         "help": "the longer side of a map at most"})
 
 
+def shipped_limits() -> dict[str, Any]:
+    """The limits of conf/limits/default.yaml, the option every config starts with."""
+    from importlib import resources
+
+    from omegaconf import OmegaConf  # (PyYAML reads 1.0e10 as a string; OmegaConf as YAML 1.2)
+
+    text = resources.files("apfcli.conf").joinpath("limits", "default.yaml").read_text("utf-8")
+    return dict(OmegaConf.to_container(OmegaConf.create(text)))
+
+
 def limits_of(c) -> dict[str, Any]:
-    """The config's limits, the defaults for a config without a `limits` group (an old
+    """The config's limits, the shipped ones for a config without a `limits` group (an old
     summary's)."""
     got = c.get("limits") if hasattr(c, "get") else getattr(c, "limits", None)
-    out = {"memory_gb": None, "moves": 1e10, "map_side": 41}
+    out = shipped_limits()
     if got is not None:
         for k in out:
             v = got.get(k) if hasattr(got, "get") else getattr(got, k, None)

@@ -17,9 +17,6 @@ from omegaconf import OmegaConf
 
 from .errors import ConfigError
 
-SINGLE = ("setup", "level", "potential", "reward", "epsilon", "limits")  # one option each
-
-
 def _parsed(overrides: list[str]):
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
@@ -31,11 +28,12 @@ def _parsed(overrides: list[str]):
             continue
 
 
-def check_groups(overrides: list[str], is_group: Callable[[str], bool]) -> None:
-    """ConfigError for a list given to one of apf's single-choice groups."""
+def check_groups(overrides: list[str], single: Callable[[str], bool]) -> None:
+    """ConfigError for a list given to one of apf's single-choice groups (`single(name)`:
+    apfcli.config.SINGLE_GROUPS, the schema's)."""
     for line, o in _parsed(overrides):
         key = o.key_or_group
-        if key in SINGLE and is_group(key) and not o.is_sweep_override() \
+        if single(key) and not o.is_sweep_override() \
                 and isinstance(o.value(), list):
             items = ",".join(str(x) for x in o.value())
             raise ConfigError(f"{key}: takes one option, got the list "

@@ -37,7 +37,7 @@ from typing import Any, Callable, Optional
 
 from hydra.core.config_loader import ConfigLoader
 
-from .config import ConfigError, validate
+from .config import SINGLE_GROUPS, ConfigError, validate
 from .hydra_errors import hydra_error_line
 from .override_checks import check_dicts, check_groups
 from .overrides import apply_values, quote_group_numbers, sweep_jobs
@@ -163,7 +163,7 @@ def check(argv: list[str]) -> Checked:
         loader = GlobalHydra.instance().config_loader()
         is_group = _group_exists(loader)
         overrides = quote_group_numbers(list(args.overrides), is_group)
-        check_groups(overrides, is_group)
+        check_groups(overrides, lambda g: g in SINGLE_GROUPS and is_group(g))
         name = args.config_name or CONFIG_NAME
         new_argv = _replace(argv, args.overrides, overrides)
         if args.help or args.hydra_help or args.shell_completion:
@@ -302,7 +302,8 @@ class Callbacks:
             try:
                 getattr(c, hook)(**kwargs)
             except Exception as e:
-                warnings.warn(f"Callback {type(c).__name__}.{hook} raised {type(e).__name__}: {e}")
+                warnings.warn(f"Callback {type(c).__name__}.{hook} raised {type(e).__name__}: {e}",
+                              stacklevel=2)
 
     def on_run_start(self, config, **kw: Any) -> None:
         self._notify("on_run_start", config=config, **kw)

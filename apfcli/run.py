@@ -42,18 +42,20 @@ class Run:
         return int(sum(r.records[:, F["moves"]].sum() for r in self.results))
 
 
+def world_settings(cfg) -> dict[str, Any]:
+    """build_world's settings from a config: field, reward table, goal condition (not the map)."""
+    p = cfg.potential
+    return dict(vmax=int(cfg.vmax),
+                potential_table={int(k): float(v) for k, v in p.table.items()},
+                merge=float(p.merge),
+                goal_attraction={int(k): float(v) for k, v in p.goal_attraction.items()},
+                reward={k: v for k, v in dict(cfg.reward).items() if k != "name"},
+                goal_condition=str(cfg.goal.condition))
+
+
 def world_from_config(cfg) -> World:
     """The world of a validated config: its map, field, reward table and goal condition."""
-    grid = parse_map(*map_rows(cfg))
-    p = cfg.potential
-    return build_world(
-        grid, vmax=int(cfg.vmax),
-        potential_table={int(k): float(v) for k, v in p.table.items()},
-        merge=float(p.merge),
-        goal_attraction={int(k): float(v) for k, v in p.goal_attraction.items()},
-        reward={k: v for k, v in dict(cfg.reward).items() if k != "name"},
-        goal_condition=str(cfg.goal.condition),
-    )
+    return build_world(parse_map(*map_rows(cfg)), **world_settings(cfg))
 
 
 def seeds_of(cfg) -> list[int]:

@@ -14,22 +14,9 @@ defaults:
   - override hydra/hydra_logging: none
   - _self_
 
-kappa: 15.0       # level 1: follow the potential action where |P_act| >= kappa
-q: 40.0           # levels 2, 3x: potential gain
-tau: 5.0          # levels 3x: softmax temperature
-alpha: 0.1        # learning rate (not stated in the thesis)
-gamma: 0.9        # discount (not stated in the thesis)
-episodes: 2500
-max_steps: 50     # moves per episode at most
-eval_every: 100   # every N-th episode runs with eps = 0 (§7.1)
-vmax: 3           # velocity bound per axis
-seed: 0           # seeds are seed, seed+1, ..., seed+seeds-1
-seeds: 1
-plots: true       # false skips the figures
-progress: true    # rich progress bar
-resume: false     # true: skip a job whose directory holds a complete run of the same config
-q_init: uniform   # uniform (Appendix A) | potential: + q * P(s_a) of the initial belief (Wiewiora 2003)
-quiet: false      # true: print nothing but warnings and errors
+# The top-level keys (kappa, q, tau, alpha, gamma, episodes, max_steps, ...) and their
+# defaults are the schema's, written once there (apfcli/config.py, ApfConfig): apf --help
+# and the README's key table list them.
 
 hydra:
   run:

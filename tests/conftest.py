@@ -12,6 +12,7 @@ import pytest
 from omegaconf import OmegaConf
 
 from apfcli.world import World, build_world, parse_map
+from defaults import thesis_world
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = Path(__file__).resolve().parent / "data"  # golden data: see tests/data/README.md
@@ -26,7 +27,7 @@ def setup_rows(setup: int) -> tuple[str, ...]:
 @functools.lru_cache(maxsize=None)
 def load_world(setup: int, goal_condition: str = "no_overshoot") -> World:
     """The world of a fixed setup with the thesis defaults (docs/model.md §1–§4)."""
-    return build_world(parse_map(list(setup_rows(setup))), goal_condition=goal_condition)
+    return thesis_world(parse_map(list(setup_rows(setup))), goal_condition=goal_condition)
 
 
 @pytest.fixture

@@ -356,6 +356,196 @@ def test_trainer_parameters_come_from_agent_spec_and_level_settings_reach_it():
     assert settings <= set(PARAMS) <= {f.name for f in dataclasses.fields(AgentSpec)}
 
 
+# --------------------------------------------------------------------------- defaults once
+
+# names that mean something else below the config: a bootstrap's seed, a writer's switches
+OTHER_MEANINGS = ("seed", "path", "quiet", "progress", "plots", "resume")
+
+
+def shipped_defaults() -> dict[str, object]:
+    """Every value of the config `apf` runs without overrides, by dotted key ("kappa",
+    "potential.table", "level.cutoff"): the schema's defaults and the default options'."""
+    from apfcli.config import shipped_config, to_plain
+
+    out: dict[str, object] = {}
+
+    def walk(d, prefix):
+        for k, v in d.items():
+            if isinstance(v, dict) and v and all(isinstance(x, str) for x in v) and k != "logger":
+                walk(v, f"{prefix}{k}.")
+            else:
+                out[prefix + str(k)] = v
+    walk(to_plain(shipped_config()), "")
+    return out
+
+
+def _literal(node: ast.AST):
+    """The value of a literal default (also of field(default=...) and default_factory=lambda:
+    literal); a sentinel for anything else."""
+    if isinstance(node, ast.Call) and getattr(node.func, "id", getattr(node.func, "attr", "")) == "field":
+        for kw in node.keywords:
+            if kw.arg == "default":
+                return _literal(kw.value)
+            if kw.arg == "default_factory" and isinstance(kw.value, ast.Lambda):
+                return _literal(kw.value.body)
+            if kw.arg == "default_factory" and isinstance(kw.value, ast.Name) and kw.value.id in ("dict", "list"):
+                return {} if kw.value.id == "dict" else []
+        return _NOT_LITERAL
+    try:
+        return ast.literal_eval(node)
+    except (ValueError, SyntaxError, TypeError):
+        return _NOT_LITERAL
+
+
+_NOT_LITERAL = object()
+
+
+def _same(a, b) -> bool:
+    return type(a) is not bool and type(b) is not bool and a == b and a is not None or a is b is None or (
+        type(a) is type(b) is bool and a == b)
+
+
+def restated_defaults(f: Path, schema: dict[str, object]) -> list[str]:
+    """Where a module gives a parameter or a dataclass field named like a schema key the
+    schema's default again (a library function below the schema takes it as required)."""
+    leaf = {}
+    for k, v in schema.items():
+        leaf.setdefault(k.rpartition(".")[2], []).append(v)
+    out = []
+    for node in ast.walk(ast.parse(f.read_text(encoding="utf-8"))):
+        pairs = []
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            a = node.args
+            pos = [*a.posonlyargs, *a.args]
+            pairs += list(zip(pos[len(pos) - len(a.defaults):], a.defaults))
+            pairs += [(x, d) for x, d in zip(a.kwonlyargs, a.kw_defaults) if d is not None]
+            pairs = [(x.arg, d) for x, d in pairs]
+        elif isinstance(node, ast.ClassDef) and not node.name.endswith("Conf"):  # a schema's
+            pairs = [(s.target.id, s.value) for s in node.body if isinstance(s, ast.AnnAssign)
+                     and isinstance(s.target, ast.Name) and s.value is not None]
+        for name, d in pairs:
+            if name in OTHER_MEANINGS:
+                continue
+            v = _literal(d)
+            if v is not _NOT_LITERAL and any(_same(v, x) for x in leaf.get(name, [])):
+                out.append(f"line {d.lineno}: {name}={v!r}")
+    return out
+
+
+def test_no_library_function_repeats_a_default_of_the_schema():
+    """A function or dataclass below the config takes a setting as a required argument, or
+    names the schema's value (`gamma=ApfConfig.gamma`): none writes a shipped default again."""
+    schema = shipped_defaults()
+    bad = {str(f.relative_to(ROOT)): found for f in modules().values()
+           if (found := restated_defaults(f, schema))}
+    assert bad == {}
+
+
+def test_the_restated_default_finder_finds_them(tmp_path):
+    f = tmp_path / "m.py"
+    f.write_text("from dataclasses import dataclass, field\n"
+                 "def a(world, kappa=15.0, merge=0.5): ...\n"
+                 "@dataclass\nclass S:\n    table: dict = field(default_factory=lambda: "
+                 "{0: -10.0, 1: -5.0, 2: -3.0})\n    outside: str = 'edge'\n"
+                 "class RunConf:\n    gamma: float = 0.9\n")
+    assert restated_defaults(f, shipped_defaults()) == [
+        "line 2: kappa=15.0", "line 5: table={0: -10.0, 1: -5.0, 2: -3.0}", "line 6: outside='edge'"]
+
+
+def _option_files():
+    """(group, schema dataclass, option file) for every option of a group of the schema."""
+    import dataclasses
+    import typing
+
+    from apfcli.config import ApfConfig
+
+    hints = typing.get_type_hints(ApfConfig)
+    for f in dataclasses.fields(ApfConfig):
+        if dataclasses.is_dataclass(hints[f.name]) and (ROOT / "conf" / f.name).is_dir():
+            for yml in sorted((ROOT / "conf" / f.name).glob("*.yaml")):
+                yield f.name, hints[f.name], yml
+
+
+def _restated_in_yaml(values: dict, schema_cls) -> list[str]:
+    import dataclasses
+
+    out = []
+    for f in dataclasses.fields(schema_cls):
+        default = (f.default_factory() if f.default_factory is not dataclasses.MISSING
+                   else f.default)
+        if f.name in values and default not in (dataclasses.MISSING, "???") \
+                and values[f.name] == default:
+            out.append(f"{f.name}: {values[f.name]!r} is the schema's default")
+    return out
+
+
+def test_no_option_file_restates_the_schema():
+    """A key is written in the schema (apfcli/config.py, the study's RobustnessConf) or in
+    the YAML it mirrors, not in both: an option file, conf/config.yaml and
+    conf/robustness.yaml leave the schema's defaults to it."""
+    from omegaconf import OmegaConf
+
+    from apfcli.config import ApfConfig
+    from apfcli.robustness.cli import RobustnessConf
+
+    bad = {}
+    for group, cls, yml in _option_files():
+        found = _restated_in_yaml(OmegaConf.to_container(OmegaConf.load(yml)) or {}, cls)
+        if found:
+            bad[str(yml.relative_to(ROOT))] = found
+    for name, cls in (("config.yaml", ApfConfig), ("robustness.yaml", RobustnessConf)):
+        top = OmegaConf.to_container(OmegaConf.load(ROOT / "conf" / name))
+        found = _restated_in_yaml({k: v for k, v in top.items() if k not in ("defaults", "hydra")}, cls)
+        if found:
+            bad[f"conf/{name}"] = found
+    assert bad == {}
+
+
+def test_the_shipped_config_read_without_hydra_is_the_composed_one():
+    from apfcli.config import from_dict, shipped_config, to_plain
+
+    assert to_plain(shipped_config()) == to_plain(from_dict())
+
+
+def _literals(f: Path) -> list[tuple[int, object]]:
+    out = []
+    for node in ast.walk(ast.parse(f.read_text(encoding="utf-8"))):
+        if isinstance(node, (ast.Dict, ast.List, ast.Tuple)):
+            v = _literal(node)
+            if v is not _NOT_LITERAL:
+                out.append((node.lineno, v))
+    return out
+
+
+def test_no_module_writes_a_shipped_table_again():
+    """The potential table, the reward bands, any dict or list of two items or more that
+    the shipped config holds: written in its YAML only."""
+    tables = [v for v in shipped_defaults().values() if isinstance(v, (dict, list)) and len(v) >= 2]
+    bad = {str(f.relative_to(ROOT)): [f"line {n}" for n, v in _literals(f) if v in tables]
+           for f in modules().values()}
+    assert {k: v for k, v in bad.items() if v} == {}
+
+
+def test_group_names_are_listed_once():
+    """The config groups are the schema's (apfcli/config.py: GROUPS and what derives from
+    it); no other module lists three of them or more by hand."""
+    from apfcli.config import GROUPS
+
+    names = set(GROUPS) | {"logger"}
+    bad = {}
+    for m, f in modules().items():
+        if m == "apfcli.config":
+            continue
+        hits = [f"line {n}" for n, v in _literals(f)
+                if isinstance(v, (tuple, list)) and len(v) >= 3
+                and sum(isinstance(x, str) and x in names for x in v) >= 3
+                and all(isinstance(x, str) for x in v)
+                and set(v) <= names]
+        if hits:
+            bad[str(f.relative_to(ROOT))] = hits
+    assert bad == {}
+
+
 # --------------------------------------------------------------------------- self-contained
 
 def test_nothing_points_outside_the_repository():

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 import yaml
 
+from probabilities import softmax_probs
 from apfcli.agent import levels as lv
 from apfcli.agent import shell
 from apfcli.agent.belief import Belief
@@ -22,10 +23,11 @@ from apfcli.learn.batch import Batch
 from apfcli.measure import metrics as mt
 from apfcli.report.sections import beyond
 from apfcli.world import build_world, optimal, parse_map
+from defaults import belief_kwargs, default_shared, default_spec, thesis_world
 
 ROOT = Path(__file__).resolve().parents[1]
 THESIS = {0: -10.0, 1: -5.0, 2: -3.0}
-W5 = build_world(parse_map(["S...G", ".....", "....."]))  # 5x3, no obstacles
+W5 = thesis_world(parse_map(["S...G", ".....", "....."]))  # 5x3, no obstacles
 
 
 def action(dvx, dvy):
@@ -34,7 +36,7 @@ def action(dvx, dvy):
 
 def hand_belief(values: dict, n: int = 1) -> Belief:
     """Agents on W5 whose P-table is 0 but at the cells given {(x, y): P}."""
-    b = Belief(W5, n, table=THESIS, merge=0.75)
+    b = Belief(W5, n, **belief_kwargs())
     for (x, y), v in values.items():
         b.ptable[:, W5.grid.pos(x, y)] = v
     return b
@@ -73,7 +75,7 @@ def test_3s_is_softmax_of_q_over_tau_plus_q_times_p_of_the_predicted_cell():
     assert logits[0] == pytest.approx(-0.65)
     ch = lv.level_3s(qrow, ctx)
     assert ch.kind == "softmax"
-    np.testing.assert_allclose(shell.softmax_probs(ch.values)[0], softmax(logits), rtol=1e-12)
+    np.testing.assert_allclose(softmax_probs(ch.values)[0], softmax(logits), rtol=1e-12)
 
 
 def test_3s_predicted_cell_is_clipped_to_the_grid():
@@ -93,8 +95,8 @@ def test_3s_differs_from_3b_only_by_its_action_dependent_term():
     b = hand_belief(P3S)
     ctx = ctx_at(b, [(3, 2, 0, 0)], q=0.0, tau=3.0)
     qrow = np.arange(9.0)[None] / 7
-    np.testing.assert_allclose(shell.softmax_probs(lv.level_3s(qrow, ctx).values),
-                               shell.softmax_probs(lv.level_3b(qrow, ctx).values), rtol=1e-14)
+    np.testing.assert_allclose(softmax_probs(lv.level_3s(qrow, ctx).values),
+                               softmax_probs(lv.level_3b(qrow, ctx).values), rtol=1e-14)
 
 
 # --------------------------------------------------------------------------- shield
@@ -206,7 +208,7 @@ def test_shaping_is_the_potential_difference():
     np.testing.assert_allclose(f, [200.0, 6.0, 5.0], rtol=1e-14)
 
 
-TINY = build_world(parse_map(["S.G", "...", ".#."]))  # Φ(S) = -3, Φ(2,2) = -5 ...
+TINY = thesis_world(parse_map(["S.G", "...", ".#."]))  # Φ(S) = -3, Φ(2,2) = -5 ...
 
 
 def _q0(seed, S):
@@ -218,9 +220,9 @@ def test_pbrs_one_move_target_has_f_and_the_reward_has_not(seed):
     """One move from S with the whole map known (P-table = Φ): level 4 and pbrs make the
     same move and record the same reward (the environment's); pbrs' Q-update target is
     r + F + γ^n max Q(s'), F = γ^n·q·Φ(s') − q·Φ(s)."""
-    w, sh = TINY, Shared(max_steps=1, prior="full")
-    l4 = train(w, [AgentSpec(seed=seed, level="4", episodes=1)], sh)[0]
-    pb = train(w, [AgentSpec(seed=seed, level="pbrs", q=40.0, episodes=1)], sh)[0]
+    w, sh = TINY, default_shared(max_steps=1, prior="full")
+    l4 = train(w, [default_spec(seed=seed, level="4", episodes=1)], sh)[0]
+    pb = train(w, [default_spec(seed=seed, level="pbrs", q=40.0, episodes=1)], sh)[0]
     q0 = _q0(seed, w.n_states)
     (s, a), = np.argwhere(l4.q != q0).tolist()
     assert np.argwhere(pb.q != q0).tolist() == [[s, a]]
@@ -243,9 +245,9 @@ def test_pbrs_one_move_target_has_f_and_the_reward_has_not(seed):
 
 def test_pbrs_with_q_zero_is_level_4_bit_for_bit():
     w = TINY
-    sh = Shared(eval_every=10, prior="full")
-    a = train(w, [AgentSpec(seed=s, level="4", episodes=40) for s in (1, 2)], sh)
-    b = train(w, [AgentSpec(seed=s, level="pbrs", q=0.0, episodes=40) for s in (1, 2)], sh)
+    sh = default_shared(eval_every=10, prior="full")
+    a = train(w, [default_spec(seed=s, level="4", episodes=40) for s in (1, 2)], sh)
+    b = train(w, [default_spec(seed=s, level="pbrs", q=0.0, episodes=40) for s in (1, 2)], sh)
     for x, y in zip(a, b):
         assert x.records.tobytes() == y.records.tobytes()
         assert x.q.tobytes() == y.q.tobytes()
@@ -255,9 +257,9 @@ def test_pbrs_with_q_zero_is_level_4_bit_for_bit():
 
 def test_q_init_potential_is_noise_plus_q_times_p_of_the_predicted_cell():
     w = TINY
-    specs = [AgentSpec(seed=4, level="4", q=40.0, q_init="potential"),
-             AgentSpec(seed=4, level="4", q=40.0)]
-    run = Batch(w, specs, Shared(prior="full"))
+    specs = [default_spec(seed=4, level="4", q=40.0, q_init="potential"),
+             default_spec(seed=4, level="4", q=40.0)]
+    run = Batch(w, specs, default_shared(prior="full"))
     noise = _q0(4, w.n_states)
     assert run.Q[1].tobytes() == noise.tobytes()  # uniform: the same draws as before
     pred = run.belief.pred_pos  # (S, 9) cell pos + v' clipped
@@ -266,7 +268,7 @@ def test_q_init_potential_is_noise_plus_q_times_p_of_the_predicted_cell():
     s0 = w.start_state
     assert run.Q[0][s0, action(0, 1)] == noise[s0, action(0, 1)] + 40.0 * -5.0
     # the agent's initial belief: all zeros unless prior = full, then q_init changes nothing
-    run = Batch(w, specs, Shared())
+    run = Batch(w, specs, default_shared())
     assert run.Q[0].tobytes() == noise.tobytes()
 
 
@@ -301,8 +303,8 @@ def world1():
 
 @pytest.mark.parametrize("level", ["3s", "shield", "pbrs"])
 def test_new_levels_same_bits_alone_and_in_a_batch(level):
-    w, sh = world1(), Shared(eval_every=20)
-    mk = lambda sd: AgentSpec(seed=sd, level=level, episodes=60, tau=5.0, q=40.0)  # noqa: E731
+    w, sh = world1(), default_shared(eval_every=20)
+    mk = lambda sd: default_spec(seed=sd, level=level, episodes=60, tau=5.0, q=40.0)  # noqa: E731
     alone = train(w, [mk(2)], sh)[0]
     batch = train(w, [mk(sd) for sd in range(4)], sh)
     _same(alone, batch[2])
@@ -311,10 +313,10 @@ def test_new_levels_same_bits_alone_and_in_a_batch(level):
 
 def test_mixed_wide_batch_with_the_new_levels_matches_members_alone():
     """33 agents (the wide softmax layout from 32 on), every new level and q_init mixed."""
-    w, sh = world1(), Shared(eval_every=10, prior="full")
+    w, sh = world1(), default_shared(eval_every=10, prior="full")
     kinds = [("3s", "uniform"), ("shield", "uniform"), ("pbrs", "uniform"), ("4", "potential"),
              ("2", "uniform"), ("3b", "uniform")]
-    specs = [AgentSpec(seed=s, level=kinds[s % 6][0], q_init=kinds[s % 6][1], episodes=20,
+    specs = [default_spec(seed=s, level=kinds[s % 6][0], q_init=kinds[s % 6][1], episodes=20,
                        q=[10.0, 40.0][s % 2]) for s in range(33)]
     batch = train(w, specs, sh)
     for i in (0, 1, 2, 3, 8, 32):
@@ -324,15 +326,15 @@ def test_mixed_wide_batch_with_the_new_levels_matches_members_alone():
 def test_new_levels_run_batched_and_q_init_is_in_both_paths(monkeypatch):
     w = world1()
     for level in ("3s", "shield", "pbrs"):
-        assert not fastpath.eligible(Batch(w, [AgentSpec(seed=0, level=level)], Shared()))
+        assert not fastpath.eligible(Batch(w, [default_spec(seed=0, level=level)], default_shared()))
     # even if pbrs had a scalar twin, shaped learning has none: it stays batched
     with_twin = dataclasses.replace(lv.LEVELS["pbrs"], twin=lv.LEVELS["4"].twin)
     monkeypatch.setitem(lv.LEVELS, "pbrs", with_twin)
-    assert not fastpath.eligible(Batch(w, [AgentSpec(seed=0, level="pbrs")], Shared()))
+    assert not fastpath.eligible(Batch(w, [default_spec(seed=0, level="pbrs")], default_shared()))
     monkeypatch.setitem(lv.LEVELS, "pbrs", dataclasses.replace(with_twin, twin=None))
     # level 4 + q_init: the fast path (init is shared) gives the batched path's bits
-    specs = [AgentSpec(seed=s, level="4", q_init="potential", episodes=50) for s in (0, 1)]
-    sh = Shared(eval_every=10, prior="full")
+    specs = [default_spec(seed=s, level="4", q_init="potential", episodes=50) for s in (0, 1)]
+    sh = default_shared(eval_every=10, prior="full")
     assert fastpath.eligible(Batch(w, specs, sh))
     fast = train(w, specs, sh)
     monkeypatch.setattr(fastpath, "FAST_MAX", 0)

@@ -22,6 +22,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from probabilities import softmax_probs
 from apfcli.agent import levels as lv
 from apfcli.agent import shell
 from apfcli.config import ConfigError, from_dict
@@ -305,7 +306,7 @@ def test_softmax_levels_stay_finite(level, tau, q, qscale):
         for boost in (0.0, 0.5):
             ctx = _ctx(6, q, tau, p, boost)
             choice = lv.LEVELS[level].choose(Q, ctx)
-            probs = shell.softmax_probs(choice.values)
+            probs = softmax_probs(choice.values)
             assert np.isfinite(probs).all() and (probs >= 0).all()
             np.testing.assert_allclose(probs.sum(1), 1.0)
             a, _ = shell.act(choice, rng.random((6, 2)), np.zeros(6), ctx)

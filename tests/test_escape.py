@@ -17,10 +17,11 @@ from apfcli.agent.escape import (EscapeSpec, Water, WaterOne, filled, is_local_m
 from apfcli.config import ConfigError, from_dict
 from apfcli.learn import AgentSpec, Shared, fastpath, train
 from apfcli.world import build_world, parse_map
+from defaults import belief_kwargs, default_shared, default_spec, thesis_world, water_spec
 
 THESIS = {0: -10.0, 1: -5.0, 2: -3.0}
 # a 5 x 5 room without obstacles: the belief is set by hand below
-ROOM = build_world(parse_map(["S....", ".....", ".....", ".....", "....G"]))
+ROOM = thesis_world(parse_map(["S....", ".....", ".....", ".....", "....G"]))
 W5 = 5
 
 
@@ -30,7 +31,7 @@ def cell(x, y):  # 1-based (x, y) -> position index
 
 def hand_belief(table: dict, n: int = 1) -> Belief:
     """A belief of `n` agents whose P-table is `table` {(x, y): P} (0 elsewhere)."""
-    b = Belief(ROOM, n, table=THESIS, merge=0.75)
+    b = Belief(ROOM, n, **belief_kwargs())
     for (x, y), v in table.items():
         b.ptable[:, cell(x, y)] = v
     return b
@@ -79,7 +80,7 @@ def test_strict_test_fires_on_a_peak_not_on_a_plateau():
     ring = {(x, y): -5.0 for x in (2, 3, 4) for y in (2, 3, 4)}
     ring[(3, 3)] = -2.0
     for test, want in (("strict", [True, False]), ("level", [True, True])):
-        w = Water(hand_belief(ring, 2), EscapeSpec(test=test))
+        w = Water(hand_belief(ring, 2), water_spec(test=test))
         w.refresh(np.arange(2))
         got = w.detect(np.arange(2), np.array([state(3, 3), state(5, 3)]),
                        np.array([cell(3, 3), cell(5, 3)]), np.array([-1, -1]))
@@ -87,7 +88,7 @@ def test_strict_test_fires_on_a_peak_not_on_a_plateau():
 
 
 def test_stuck_test_is_about_the_last_move():
-    w = Water(hand_belief({}, 3), EscapeSpec(test="stuck"))
+    w = Water(hand_belief({}, 3), water_spec(test="stuck"))
     pos = np.array([cell(2, 2)] * 3)
     came = np.array([cell(2, 2), cell(1, 1), -1])
     s = np.array([state(2, 2)] * 3)
@@ -100,7 +101,7 @@ def test_filling_lowers_the_cell_and_pushes_the_neighbours_away():
     peak = {(x, y): -5.0 for x in (2, 3, 4) for y in (2, 3, 4)}
     peak[(3, 3)] = -2.0
     b = hand_belief(peak)
-    w = Water(b, EscapeSpec(fill=4.0))
+    w = Water(b, water_spec(fill=4.0))
     w.refresh(np.array([0]))
     before = w.pnorm[0, cell(4, 3)]
     added = w.step(np.array([0]), np.array([state(3, 3)]), np.array([cell(3, 3)]),
@@ -130,7 +131,7 @@ def test_water_never_takes_a_cell_below_the_obstacle_value():
 def test_calm_damps_the_field_felt_in_a_wet_cell():
     edge = {(1, y): -10.0 for y in range(1, 6)}  # a wall of potential on the left
     b = hand_belief(edge)
-    w = Water(b, EscapeSpec(test="stuck", calm=2.0))
+    w = Water(b, water_spec(test="stuck", calm=2.0))
     w.refresh(np.array([0]))
     felt = w.pnorm[0, cell(2, 3)]
     assert felt == 30.0
@@ -142,8 +143,8 @@ def test_calm_damps_the_field_felt_in_a_wet_cell():
 def test_filling_cell_by_cell_is_the_whole_row_recomputed(outside, world):
     """Water.fill updates the 3x3 around a cell; refresh recomputes everything: same bits."""
     rng = np.random.default_rng(3)
-    b = Belief(world(3), 3, table=THESIS, merge=0.75, prior="full", outside=outside)
-    w = Water(b, EscapeSpec(fill=1.3, calm=0.7))
+    b = Belief(world(3), 3, **belief_kwargs(prior="full", outside=outside))
+    w = Water(b, water_spec(fill=1.3, calm=0.7))
     w.per_state("pot_action")
     for _ in range(300):
         w.fill(int(rng.integers(3)), int(rng.integers(b.n_pos)))
@@ -159,10 +160,10 @@ def test_scalar_water_is_the_batched_water(world):
     w3 = world(2)
     rng = np.random.default_rng(4)
     for test in ("strict", "level", "stuck"):
-        spec = EscapeSpec(test=test, fill=0.75, calm=1.5)
-        ba, bb = (Belief(w3, 1, table=THESIS, merge=0.75, prior="full") for _ in range(2))
+        spec = water_spec(test=test, fill=0.75, calm=1.5)
+        ba, bb = (Belief(w3, 1, **belief_kwargs(prior="full")) for _ in range(2))
         wa, wb = Water(ba, spec), Water(bb, spec)
-        one = lv.One(AgentSpec(seed=0), w3.n_pos, [], [])
+        one = lv.One(default_spec(seed=0), w3.n_pos, [], [])
         one.ptable, one.pnorm, one.pstar = (wb.ptable[0].tolist(), wb.pnorm[0].tolist(),
                                             wb.pstar[0].tolist())
         scalar = WaterOne(wb, 0, one)
@@ -191,19 +192,19 @@ def same(a, b):
 
 SPECS = {  # escape variant -> the agents; levels with a scalar twin run on the plain-Python
     # path when alone, the others (no_twin) always in lock-step: then alone vs batched
-    "strict": (EscapeSpec(), ["1", "2", "3c"]),
-    "level_drain": (EscapeSpec(test="level", drain=0.3, neighbours="adjacent"), ["1", "3b"]),
-    "stuck_calm": (EscapeSpec(test="stuck", calm=1.0, fill=0.5), ["1", "4", "3a"]),
-    "empty_each_episode": (EscapeSpec(test="level", persist=False), ["1", "2"]),
-    "no_twin": (EscapeSpec(test="level"), ["shield", "3s", "pbrs"]),
+    "strict": (water_spec(), ["1", "2", "3c"]),
+    "level_drain": (water_spec(test="level", drain=0.3, neighbours="adjacent"), ["1", "3b"]),
+    "stuck_calm": (water_spec(test="stuck", calm=1.0, fill=0.5), ["1", "4", "3a"]),
+    "empty_each_episode": (water_spec(test="level", persist=False), ["1", "2"]),
+    "no_twin": (water_spec(test="level"), ["shield", "3s", "pbrs"]),
 }
 
 
 @pytest.mark.parametrize("name", sorted(SPECS))
 def test_both_paths_and_any_batch_give_the_same_water(monkeypatch, world, name):
     esc, levels = SPECS[name]
-    sh = Shared(eval_every=10, escape=esc)
-    specs = [AgentSpec(seed=s, level=lvl, kappa=2.0, episodes=25)
+    sh = default_shared(eval_every=10, escape=esc)
+    specs = [default_spec(seed=s, level=lvl, kappa=2.0, episodes=25)
              for s, lvl in enumerate(levels)]
     w = world(2)
     assert all(lv.LEVELS[x].twin is not None for x in levels) == (name != "no_twin")
@@ -318,8 +319,8 @@ def test_a_gymnasium_agent_can_carry_its_own_water():
 
     env = gym.make("apf/Grid-v0", setup="2")
     world = env.unwrapped.world
-    belief = Belief(world, 1, table=THESIS, merge=0.75)
-    water = Water(belief, EscapeSpec(test="stuck"))
+    belief = Belief(world, 1, **belief_kwargs())
+    water = Water(belief, water_spec(test="stuck"))
     obs, info = env.reset(seed=0)
     s = info.get("state", world.start_state)
     belief.sense(np.array([0]), world.sense_at[[s % world.n_pos]])
@@ -360,7 +361,7 @@ def test_escape_preset_sweeps_both_setups_every_kappa_and_option():
             assert str(cfg.level.name) == "1"
             specs[opt] = escape_of(cfg)
     assert specs["none"] is None
-    assert specs["water"] == EscapeSpec()  # the thesis' formulation is the default spec
+    assert specs["water"] == water_spec()  # the thesis' formulation is the default spec
     assert (specs["water_stuck"].test, specs["water_stuck"].calm) == ("stuck", 0.25)
 
 

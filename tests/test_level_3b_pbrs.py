@@ -11,9 +11,10 @@ import yaml
 from apfcli.agent import levels as lv
 from apfcli.learn import AgentSpec, F, Shared, train
 from apfcli.world import build_world, parse_map
+from defaults import default_shared, default_spec, thesis_world
 
 ROOT = Path(__file__).resolve().parents[1]
-TINY = build_world(parse_map(["S.G", "...", ".#."]))  # Φ(S) = -3
+TINY = thesis_world(parse_map(["S.G", "...", ".#."]))  # Φ(S) = -3
 
 
 def test_3b_pbrs_chooses_as_3b():
@@ -24,9 +25,9 @@ def test_3b_pbrs_chooses_as_3b():
 def test_3b_pbrs_with_q_zero_is_3b_bit_for_bit():
     """q = 0: no shaping, and 3b's q·P(s) term is 0 too: the same run as 3b (which trains on
     the scalar path here, 3b_pbrs in lock-step: the same bits)."""
-    sh = Shared(eval_every=10, prior="full")
-    a = train(TINY, [AgentSpec(seed=s, level="3b", q=0.0, tau=5.0, episodes=30) for s in (1, 2)], sh)
-    b = train(TINY, [AgentSpec(seed=s, level="3b_pbrs", q=0.0, tau=5.0, episodes=30) for s in (1, 2)], sh)
+    sh = default_shared(eval_every=10, prior="full")
+    a = train(TINY, [default_spec(seed=s, level="3b", q=0.0, tau=5.0, episodes=30) for s in (1, 2)], sh)
+    b = train(TINY, [default_spec(seed=s, level="3b_pbrs", q=0.0, tau=5.0, episodes=30) for s in (1, 2)], sh)
     for x, y in zip(a, b):
         assert x.records.tobytes() == y.records.tobytes()
         assert x.q.tobytes() == y.q.tobytes()
@@ -36,9 +37,9 @@ def test_3b_pbrs_with_q_zero_is_3b_bit_for_bit():
 def test_3b_pbrs_one_move_target_has_pbrs_shaping(seed):
     """One move from S with the map known: 3b and 3b_pbrs take the same action and record the
     same reward; 3b_pbrs' Q moved by α·F more, F = γ^n·q·Φ(s') − q·Φ(s)."""
-    sh = Shared(max_steps=1, prior="full")
-    b3 = train(TINY, [AgentSpec(seed=seed, level="3b", q=40.0, tau=5.0, episodes=1)], sh)[0]
-    bp = train(TINY, [AgentSpec(seed=seed, level="3b_pbrs", q=40.0, tau=5.0, episodes=1)], sh)[0]
+    sh = default_shared(max_steps=1, prior="full")
+    b3 = train(TINY, [default_spec(seed=seed, level="3b", q=40.0, tau=5.0, episodes=1)], sh)[0]
+    bp = train(TINY, [default_spec(seed=seed, level="3b_pbrs", q=40.0, tau=5.0, episodes=1)], sh)[0]
     assert b3.records.tobytes() == bp.records.tobytes()
     (s, a), = np.argwhere(b3.q != bp.q).tolist()
     sa = s * 9 + a

@@ -5,6 +5,8 @@ import numpy as np
 import pytest
 from conftest import load_world
 
+from defaults import belief_kwargs
+from probabilities import softmax_probs
 from apfcli.agent import levels as lv
 from apfcli.agent import shell
 from apfcli.agent.belief import Belief
@@ -18,7 +20,7 @@ def action(dvx, dvy):
 
 def full_belief(n, setup=1):
     """Agents that know the whole map of `setup`: P-table = Φ (golden, tests/data)."""
-    return Belief(load_world(setup), n, table=THESIS, merge=0.75, prior="full")
+    return Belief(load_world(setup), n, **belief_kwargs(prior="full"))
 
 
 def ctx_for(belief, states, *, kappa=15.0, q=40.0, tau=5.0, boost=0.0, cutoff=-10.0):
@@ -26,7 +28,7 @@ def ctx_for(belief, states, *, kappa=15.0, q=40.0, tau=5.0, boost=0.0, cutoff=-1
     w = load_world(1)
     s = np.array([w.state(*st) for st in states], np.int64)
     n = len(s)
-    full = lambda v: np.broadcast_to(np.asarray(v, float), (n,)).copy()
+    full = lambda v: np.broadcast_to(np.asarray(v, float), (n,)).copy()  # noqa: E731
     par = dict(kappa=full(kappa), q=full(q), tau=full(tau), pnet_boost=full(boost),
                cutoff=full(cutoff))
     return lv.Ctx(belief, np.arange(n), s, par)
@@ -160,7 +162,7 @@ def probs(level, q_shaping, tau=5.0, qrow=Q3, state=(5, 5, 0, 0)):
     ctx = ctx_for(b, [state], q=q_shaping, tau=tau)
     ch = lv.LEVELS[level].choose(qrow, ctx)
     assert ch.kind == "softmax"
-    return shell.softmax_probs(ch.values)[0], ctx
+    return softmax_probs(ch.values)[0], ctx
 
 
 @pytest.mark.parametrize("level", ["3a", "3b"])
@@ -205,7 +207,7 @@ def test_softmax_numerically_stable(level):
     assert (ctx.p_here == -7.5).all()
     with np.errstate(over="raise", invalid="raise", divide="raise"):
         ch = lv.LEVELS[level].choose(qrow, ctx)
-        p = shell.softmax_probs(ch.values)
+        p = softmax_probs(ch.values)
         a, _ = shell.act(ch, u_of([0.9, 0.9], [0.75, 0.75]), np.zeros(2), ctx)
     assert np.isfinite(p).all()
     np.testing.assert_allclose(p.sum(1), 1.0, rtol=1e-12)
@@ -260,7 +262,7 @@ def test_softmax_sampling_by_inverse_cdf():
     ctx = ctx_for(b, [(1, 11, 0, 0)] * n)
     logits = np.tile(np.log(w), (n, 1))
     ch = lv.Choice("softmax", logits)
-    np.testing.assert_allclose(shell.softmax_probs(logits)[0], w / 45, rtol=1e-12)
+    np.testing.assert_allclose(softmax_probs(logits)[0], w / 45, rtol=1e-12)
     mid = (np.r_[0.0, cdf[:-1]] + cdf) / 2  # the middle of each action's CDF interval
     a, _ = shell.act(ch, u_of(np.ones(n), mid), np.zeros(n), ctx)
     np.testing.assert_array_equal(a, np.arange(9))

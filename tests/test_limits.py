@@ -18,6 +18,7 @@ from apfcli import limits
 from apfcli.config import ConfigError, map_rows, safe_name, validate
 from apfcli.preflight import check
 from apfcli.world import build_world, optimal, parse_map
+from defaults import thesis_world
 
 OPEN = ["S....", ".....", "....G"]
 
@@ -175,10 +176,10 @@ def test_gamma_too_close_to_one_for_value_iteration_is_refused():
 
 
 def test_value_iteration_names_the_real_gamma():
-    w = build_world(parse_map(OPEN), reward={"step": 1.0, "goal": 0.0})  # circling pays
+    w = thesis_world(parse_map(OPEN), reward={"step": 1.0, "goal": 0.0})  # circling pays
     with pytest.raises(ConfigError, match=r"^gamma: .*gamma=0\.95"):
         optimal.q_star(w, 0.95, max_iter=10)
-    w = build_world(parse_map(OPEN), reward={"goal": 1e308, "step": -1e308})
+    w = thesis_world(parse_map(OPEN), reward={"goal": 1e308, "step": -1e308})
     with pytest.raises(ConfigError, match=r"^gamma: value iteration for Q\* leaves float64"):
         optimal.q_star(w, 0.9)
 
@@ -232,6 +233,16 @@ def test_a_list_for_a_config_group_is_refused():
         check(["level=[1,2]"])
 
 
+def test_a_list_for_any_single_choice_group_is_refused():
+    """Every group of the schema takes one option: escape was left off the hand-kept list
+    and `escape=[none,water]` went on to fail inside the run."""
+    from apfcli.config import SINGLE_GROUPS
+
+    assert "escape" in SINGLE_GROUPS
+    with pytest.raises(ConfigError, match=r"^escape: takes one option, got the list \[none,water\]"):
+        check(["escape=[none,water]"])
+
+
 def test_a_dict_override_is_what_runs_or_refused():
     from apfcli.override_checks import check_dicts
 
@@ -262,6 +273,6 @@ def test_move_reward_bound_is_the_best_a_move_can_earn():
     c = config({"episodes": 5})
     best, largest = limits.move_reward_bound(c, 0.9)
     assert best == -10.0 and math.isclose(largest, 10 + 10 * 0.9 + 10 * 0.81 + 50 + 50 + 500)
-    w = build_world(parse_map(OPEN))
+    w = thesis_world(parse_map(OPEN))
     r = w.reward(0.9)[~w.goal]
     assert r.max() <= best and np.abs(w.reward(0.9)).max() <= largest

@@ -6,6 +6,7 @@ import pytest
 
 from apfcli.world import build_world, parse_map
 from apfcli.world.optimal import best_episode, distance, free_states, q_star, rowmax
+from defaults import thesis_world
 
 TINY = ["S.G",
         "...",
@@ -16,7 +17,7 @@ def test_optimal_return_on_a_3x3_map_by_hand():
     """From S=(1,1), v=0: the fastest safe way to G=(3,1) is two 1-cell moves right:
     dv=(+1,0) to (2,1) (-10), dv=(0,0) onto G (-10 + 500). Undiscounted 480; a 2-cell
     move would overshoot into the wall. Discounted: Q*(S, right) = -10 + 0.9 * 490 = 431."""
-    w = build_world(parse_map(TINY))
+    w = thesis_world(parse_map(TINY))
     ep = best_episode(w, 0.9, 50)
     assert ep.reaches_goal and ep.moves == 2 and ep.collisions == 0
     assert ep.ret == pytest.approx(480.0)
@@ -30,7 +31,7 @@ def test_optimal_return_on_a_3x3_map_by_hand():
 
 
 def test_q_star_is_a_fixed_point_of_the_smdp_bellman_equation():
-    w = build_world(parse_map(["S....", ".##..", "....G"]))
+    w = thesis_world(parse_map(["S....", ".##..", "....G"]))
     g = 0.9
     q = q_star(w, g, tol=1e-12)
     S = w.n_states
@@ -43,7 +44,7 @@ def test_q_star_is_a_fixed_point_of_the_smdp_bellman_equation():
 def test_safest_episode_trades_reward_for_no_collisions():
     # the way to G either brushes the obstacle's neighbourhood or goes round; both are
     # collision-free here, so the safest episode has 0 collisions and at most the best reward
-    w = build_world(parse_map(["S...", ".#..", "...G"]))
+    w = thesis_world(parse_map(["S...", ".#..", "...G"]))
     best = best_episode(w, 0.9, 50)
     safe = best_episode(w, 0.9, 50, safest=True)
     assert safe.collisions == 0 and safe.reaches_goal
@@ -51,7 +52,7 @@ def test_safest_episode_trades_reward_for_no_collisions():
 
 
 def test_distance_ignores_obstacle_cells():
-    w = build_world(parse_map(["S#G", "...", "..."]))
+    w = thesis_world(parse_map(["S#G", "...", "..."]))
     mask = free_states(w)
     assert mask.sum() == 8 * w.kin.n_vel
     q, q2 = np.zeros((w.n_states, 9)), np.zeros((w.n_states, 9))

@@ -23,6 +23,7 @@ from apfcli.learn.records import F
 from apfcli.measure.metrics import greedy_summary
 from apfcli.world import build_world, parse_map
 from apfcli.world.tables import NO_COLLISION, OBSTACLE, WALL
+from defaults import default_shared, default_spec, thesis_world
 
 ROOT = Path(__file__).resolve().parents[1]
 EXPECTED = ("reward.png", "goal.png", "collisions.png", "convergence.png", "ptable.png",
@@ -32,18 +33,19 @@ EXPECTED = ("reward.png", "goal.png", "collisions.png", "convergence.png", "ptab
 @pytest.fixture(scope="module")
 def world():
     cfg = OmegaConf.load(ROOT / "conf" / "setup" / "1.yaml")
-    return build_world(parse_map(list(cfg.map)))
+    return thesis_world(parse_map(list(cfg.map)))
 
 
 @pytest.fixture(scope="module")
 def results(world):
-    return train(world, [AgentSpec(seed=0, episodes=30), AgentSpec(seed=1, episodes=30)],
-                 Shared(eval_every=10))
+    return train(world, [default_spec(seed=0, episodes=30), default_spec(seed=1, episodes=30)],
+                 default_shared(eval_every=10))
 
 
 def data_of(world, results, **kw):
     return registry.FigureData(world, list(results), caption="setup 1 · test",
-                               map_caption="setup 1", eval_every=10, **kw)
+                               map_caption="setup 1", eval_every=10, random_episodes=0,
+                               outside="edge", **kw)
 
 
 def _check_pngs(figdir: Path, paths):
@@ -83,7 +85,7 @@ def test_write_figures_degenerate_run_overwrites(outdir, world, results):
     before = {p.name: p.stat().st_mtime_ns for p in (outdir / "figures").iterdir()}
     r = dataclasses.replace(results[0], records=results[0].records[:3], d1=np.zeros(0),
                             trace=[], d_qstar=np.zeros(0))
-    paths = plots.write_figures(outdir, world, [r])
+    paths = plots.write_figures(outdir, world, [r], eval_every=100)
     _check_pngs(outdir / "figures", paths)
     assert all(p.stat().st_mtime_ns >= before[p.name] for p in paths)
 
@@ -98,7 +100,7 @@ def test_no_temp_file_on_failure(tmp_path, world, results, monkeypatch):
     monkeypatch.setitem(registry.RUN_FIGURES, entry.name,
                         dataclasses.replace(entry, draw=lambda d: Broken()))
     with pytest.raises(RuntimeError):
-        plots.write_figures(tmp_path, world, results)
+        plots.write_figures(tmp_path, world, results, eval_every=100)
     assert list((tmp_path / "figures").iterdir()) == []
 
 
@@ -278,7 +280,7 @@ def test_potential_is_a_2d_field_with_p_act_arrows(world, results):
     assert ax.name == "rectilinear"
     q, = [c for c in ax.collections if type(c).__name__ == "Quiver"]
     W, H = world.grid.width, world.grid.height
-    pa = p_act(world.phi.reshape(1, -1), W, H)[0].reshape(H, W, 2)
+    pa = p_act(world.phi.reshape(1, -1), W, H, "edge")[0].reshape(H, W, 2)
     for (x, y), u, v in zip(q.get_offsets(), q.U, q.V):
         assert (u, v) == pytest.approx(tuple(pa[int(y) - 1, int(x) - 1]))
         assert not world.grid.obstacle[int(y) - 1, int(x) - 1]  # arrows on free cells only
@@ -305,10 +307,12 @@ def test_map_only_figures_are_drawn_once_per_map(world, results):
     calls = []
     entry = registry.RUN_FIGURES["map.png"]
     counted = dataclasses.replace(entry, draw=lambda d: calls.append(1) or entry.draw(d))
-    other = build_world(parse_map(list(world.grid.rows)))
+    other = thesis_world(parse_map(list(world.grid.rows)))
     a = plots.map_png(counted, data_of(world, results[:1]))
     b = plots.map_png(counted, data_of(other, results[1:]))
-    c = plots.map_png(counted, registry.FigureData(other, results, map_caption="setup 1 bis"))
+    data = registry.FigureData(other, results, map_caption="setup 1 bis", eval_every=10,
+                               random_episodes=0, outside="edge")
+    c = plots.map_png(counted, data)
     assert a == b and len(calls) == 2 and c != a  # a new caption is a new figure
     plots.MAP_PNGS.clear()
 
@@ -343,9 +347,9 @@ def test_a_helper_process_renders_part_and_a_failing_one_changes_nothing(
                  "c.png": registry.RunFigure("c.png", 3, curves.fig_reward, cost=1.0)})
     monkeypatch.setattr(registry, "RUN_FIGURES", figs)
     monkeypatch.setattr(plots, "PROCESSES", 2)
-    two = plots.write_figures(tmp_path / "two", world, results, title="t")
+    two = plots.write_figures(tmp_path / "two", world, results, title="t", eval_every=100)
     monkeypatch.setattr(plots, "PROCESSES", 1)
-    one = plots.write_figures(tmp_path / "one", world, results, title="t")
+    one = plots.write_figures(tmp_path / "one", world, results, title="t", eval_every=100)
     assert [p.name for p in two] == ["a.png", "b.png", "c.png"]
     assert [p.read_bytes() for p in two] == [p.read_bytes() for p in one]
     pids = {int(p.name.split("-")[1]) for p in tmp_path.glob("pid-*")}

@@ -16,6 +16,7 @@ from apfcli.learn import pool as P
 from apfcli.world.families import Family, sample_many
 from apfcli.world.maps import parse_map
 from apfcli.world.tables import build_world
+from defaults import default_shared, default_spec, thesis_world, water_spec
 
 SOFT = {"tau": 5.0, "q": 40.0}
 
@@ -23,33 +24,33 @@ SOFT = {"tau": 5.0, "q": 40.0}
 @functools.lru_cache(maxsize=None)
 def family_world():
     fam = Family.of(yaml.safe_load((ROOT / "conf" / "mapfamily" / "setup1.yaml").read_text()))
-    return build_world(parse_map(list(sample_many(fam, 1, first_seed=3)[0].rows)))
+    return thesis_world(parse_map(list(sample_many(fam, 1, first_seed=3)[0].rows)))
 
 
 @functools.lru_cache(maxsize=None)
 def mix() -> tuple:
     """Agents of every kind: levels, the three setups and a family map, different Shared."""
     w1, w2, w3, wf = load_world(1), load_world(2), load_world(3), family_world()
-    plain, short = Shared(), Shared(max_steps=40, eval_every=20)
-    rand = Shared(random_episodes=30, region=(1, 1, 6, 6), eval_every=25)
-    full, zero = Shared(prior="full"), Shared(outside="zero", eval_every=30)
-    esc = Shared(escape=EscapeSpec(), eval_every=20)
+    plain, short = default_shared(), default_shared(max_steps=40, eval_every=20)
+    rand = default_shared(random_episodes=30, region=(1, 1, 6, 6), eval_every=25)
+    full, zero = default_shared(prior="full"), default_shared(outside="zero", eval_every=30)
+    esc = default_shared(escape=water_spec(), eval_every=20)
     rows = [
-        (w1, AgentSpec(seed=0, level="1", episodes=80), plain),
-        (w2, AgentSpec(seed=1, level="1", kappa=5.0, episodes=60), short),
-        (w3, AgentSpec(seed=2, level="2", q=20.0, episodes=80), rand),
-        (wf, AgentSpec(seed=3, level="3b", episodes=70, **SOFT), plain),
-        (w1, AgentSpec(seed=4, level="3c", episodes=60, **SOFT), short),
-        (w2, AgentSpec(seed=5, level="4", episodes=70, gamma=0.8, alpha=0.3), full),
-        (w3, AgentSpec(seed=6, level="shield", episodes=60), zero),
-        (w1, AgentSpec(seed=7, level="pbrs", q=40.0, episodes=60), plain),
-        (wf, AgentSpec(seed=8, level="3s", episodes=60, **SOFT), rand),
-        (w1, AgentSpec(seed=9, level="3a", episodes=80, **SOFT,
+        (w1, default_spec(seed=0, level="1", episodes=80), plain),
+        (w2, default_spec(seed=1, level="1", kappa=5.0, episodes=60), short),
+        (w3, default_spec(seed=2, level="2", q=20.0, episodes=80), rand),
+        (wf, default_spec(seed=3, level="3b", episodes=70, **SOFT), plain),
+        (w1, default_spec(seed=4, level="3c", episodes=60, **SOFT), short),
+        (w2, default_spec(seed=5, level="4", episodes=70, gamma=0.8, alpha=0.3), full),
+        (w3, default_spec(seed=6, level="shield", episodes=60), zero),
+        (w1, default_spec(seed=7, level="pbrs", q=40.0, episodes=60), plain),
+        (wf, default_spec(seed=8, level="3s", episodes=60, **SOFT), rand),
+        (w1, default_spec(seed=9, level="3a", episodes=80, **SOFT,
                        epsilon={"kind": "constant", "value": 0.1}), zero),
-        (w2, AgentSpec(seed=10, level="4", q=40.0, episodes=60, q_init="potential"), full),
-        (w3, AgentSpec(seed=11, level="3b", episodes=70, pnet_boost=0.01, **SOFT), short),
-        (w1, AgentSpec(seed=12, level="1", episodes=60), esc),
-        (w2, AgentSpec(seed=13, level="shield", episodes=60), esc),
+        (w2, default_spec(seed=10, level="4", q=40.0, episodes=60, q_init="potential"), full),
+        (w3, default_spec(seed=11, level="3b", episodes=70, pnet_boost=0.01, **SOFT), short),
+        (w1, default_spec(seed=12, level="1", episodes=60), esc),
+        (w2, default_spec(seed=13, level="shield", episodes=60), esc),
     ]
     return tuple(P.PoolAgent(i, w, a, sh) for i, (w, a, sh) in enumerate(rows))
 
@@ -169,11 +170,11 @@ def test_a_few_agents_take_the_plain_python_path_with_the_same_bits():
 
 
 def test_maps_of_another_size_train_in_a_pool_of_their_own():
-    small = build_world(parse_map(["S...", ".#..", "...G"]))
-    agents = [P.PoolAgent("big", load_world(1), AgentSpec(seed=0, level="shield", episodes=40),
-                          Shared()),
-              P.PoolAgent("small", small, AgentSpec(seed=0, level="shield", episodes=40),
-                          Shared())]
+    small = thesis_world(parse_map(["S...", ".#..", "...G"]))
+    agents = [P.PoolAgent("big", load_world(1), default_spec(seed=0, level="shield", episodes=40),
+                          default_shared()),
+              P.PoolAgent("small", small, default_spec(seed=0, level="shield", episodes=40),
+                          default_shared())]
     stats = P.PoolStats()
     got, _ = run(agents, stats=stats)
     assert stats.width == [1, 1]

@@ -21,6 +21,7 @@ from apfcli import run as apfrun
 from apfcli.feed import Feed
 from apfcli.learn.pool import PoolAgent
 from apfcli.rundir import episodes_arrays
+from defaults import default_shared, default_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 APF = str(Path(sys.executable).with_name("apf"))
@@ -66,7 +67,7 @@ def test_a_pool_of_mixed_worlds_levels_and_lengths_gives_each_agent_its_alone_bi
     for workers in (1, 2):
         got: dict = {}
         Feed(agents, {i: [(i, k) for k in range(2)] for i in range(len(cfgs))}).run(
-            lambda u, res: got.update(res), workers=workers)
+            lambda u, res, got=got: got.update(res), workers=workers)
         assert sorted(got) == sorted(want)
         for key, r in want.items():
             assert_same_agent(got[key], r)
@@ -125,7 +126,7 @@ def test_pool_processes_are_dealt_whole_units_when_there_are_enough():
     from apfcli.learn.spec import AgentSpec, Shared
 
     w = apfrun.world_from_config(apfrun.from_dict({"setup": "2"}))
-    agents = [PoolAgent((u, s), w, AgentSpec(seed=s, episodes=50 * (u + 1)), Shared())
+    agents = [PoolAgent((u, s), w, default_spec(seed=s, episodes=50 * (u + 1)), default_shared())
               for u in range(3) for s in range(4)]
     units = {u: [(u, s) for s in range(4)] for u in range(3)}
     shares = deal(agents, 2, units)

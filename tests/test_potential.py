@@ -13,6 +13,7 @@ from apfcli.agent import belief as pab
 from apfcli.agent.belief import Belief
 from apfcli.world import build_world, kinematics, parse_map
 from apfcli.world import field as pot
+from defaults import belief_kwargs, thesis_world
 
 THESIS = {0: -10.0, 1: -5.0, 2: -3.0}
 
@@ -57,7 +58,7 @@ def test_golden_p_act_full_map(setup):
 def test_golden_max_abs_p_act(setup):
     w, gold = load_world(setup), golden_field(setup)
     value, where = gold["max_abs_p_act"]
-    b = Belief(w, 1, table=THESIS, merge=0.75, prior="full")
+    b = Belief(w, 1, **belief_kwargs(prior="full"))
     norm = np.where(w.grid.obstacle.ravel(), -1.0, b.pnorm[0])  # free cells only
     assert norm.max() == pytest.approx(value, rel=1e-12)
     at = {w.grid.xy(int(p)) for p in np.flatnonzero(np.isclose(norm, value, rtol=1e-12))}
@@ -139,7 +140,7 @@ def test_merge_never_below_the_obstacle_value():
             "....S",
             ".#..G"]
     with pytest.warns(UserWarning, match="clipped"):
-        w = build_world(parse_map(rows))
+        w = thesis_world(parse_map(rows))
     phi = w.phi.reshape(3, 5)
     assert w.phi_clipped
     assert phi[1, 1] == -10.0  # (2,2): three -5 fields, 0.75 * -15 = -11.25 -> clipped
@@ -163,7 +164,7 @@ def test_field_of_posts():
 def test_no_clip_warning_when_only_obstacle_cells_would_cross():
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # a UserWarning fails the test
-        w = build_world(parse_map(POSTS))
+        w = thesis_world(parse_map(POSTS))
     assert not w.phi_clipped
 
 
@@ -227,7 +228,7 @@ def test_desired_velocity_scales_with_vmax():
 def test_potential_action_table():
     kin = kinematics(3)
     t = pab.potential_action_table(kin)
-    vi = lambda vx, vy: int(kin.vel_index(vx, vy))
+    vi = lambda vx, vy: int(kin.vel_index(vx, vy))  # noqa: E731
     assert t[vi(2, 0), vi(0, 0)] == 7  # dv = (1, 0)
     assert t[vi(-1, 1), vi(1, 1)] == 1  # dv = clip((-2, 0)) = (-1, 0)
     assert t[vi(3, -3), vi(3, -3)] == 4  # already there: dv = 0
@@ -270,7 +271,7 @@ def walk(w, b, moves, agent=0):
 
 def test_belief_starts_empty(world):
     w = world(1)
-    b = Belief(w, 3, table=THESIS, merge=0.75)
+    b = Belief(w, 3, **belief_kwargs())
     assert not b.known.any()
     np.testing.assert_array_equal(b.ptable, 0.0)
     np.testing.assert_array_equal(b.pnorm, 0.0)
@@ -278,7 +279,7 @@ def test_belief_starts_empty(world):
 
 def test_belief_after_a_walk_on_setup_1(world):
     w = world(1)
-    b = Belief(w, 2, table=THESIS, merge=0.75)
+    b = Belief(w, 2, **belief_kwargs())
     # S (1,11) -> (2,10) -> (3,9),(3,8) -> (3,7) then hits (3,6)
     states = walk(w, b, [6, 3])  # dv (1,-1) -> v' (1,-1); dv (0,-1) -> v' (1,-2)
     assert states == [(1, 11, 0, 0), (2, 10, 1, -1), (3, 8, 1, -2)]
@@ -304,7 +305,7 @@ def test_belief_after_a_walk_on_setup_1(world):
 def test_belief_cluster_labels_are_the_maps(world):
     # setup 2: the top wall (1..8, 4) is one cluster; discover its two ends only
     w = world(2)
-    b = Belief(w, 1, table=THESIS, merge=0.75)
+    b = Belief(w, 1, **belief_kwargs())
     ids = np.array([0])
     b.sense(ids, w.sense_at[[w.grid.pos(2, 3)]])  # sees (1..3, 4)
     b.sense(ids, w.sense_at[[w.grid.pos(7, 3)]])  # sees (6..8, 4)
@@ -320,7 +321,7 @@ def test_belief_cluster_labels_are_the_maps(world):
 
 def test_belief_sensing_is_idempotent(world):
     w = world(1)
-    b = Belief(w, 1, table=THESIS, merge=0.75)
+    b = Belief(w, 1, **belief_kwargs())
     bits = w.sense_at[[w.grid.pos(5, 5)]]
     b.sense(np.array([0]), bits)
     before = b.ptable.copy()
@@ -331,7 +332,7 @@ def test_belief_sensing_is_idempotent(world):
 
 def test_belief_converges_to_phi(world):
     w = world(1)
-    b = Belief(w, 1, table=THESIS, merge=0.75)
+    b = Belief(w, 1, **belief_kwargs())
     for p in range(w.n_pos):  # sense from every cell
         b.sense(np.array([0]), w.sense_at[[p]])
     np.testing.assert_array_equal(b.ptable[0], w.phi)
@@ -340,7 +341,7 @@ def test_belief_converges_to_phi(world):
 @pytest.mark.parametrize("setup", [1, 2, 3])
 def test_belief_full_prior_is_phi(world, setup):
     w = world(setup)
-    b = Belief(w, 2, table=THESIS, merge=0.75, prior="full")
+    b = Belief(w, 2, **belief_kwargs(prior="full"))
     np.testing.assert_array_equal(b.ptable, np.stack([w.phi, w.phi]))
     gold = np.array(golden_field(setup)["p_act_full_map"]).reshape(-1, 2)
     np.testing.assert_allclose(b.pnorm[0], np.hypot(gold[:, 0], gold[:, 1]), rtol=1e-14)

@@ -24,6 +24,7 @@ from apfcli.learn import AgentSpec, Shared
 from apfcli.learn import train as train_batch
 from apfcli.run import train
 from apfcli.world import build_world, parse_map
+from defaults import default_shared, default_spec, thesis_world
 
 FORK = multiprocessing.get_context("fork")
 
@@ -230,12 +231,12 @@ def test_the_trainer_stops_at_the_first_evaluation_that_is_not_finite():
     """pbrs with a gain beyond float64 (validate() refuses it: here the trainer is called
     directly): the shaping term overflows, Q becomes NaN, and training stops at the next
     ε = 0 evaluation instead of running on."""
-    w = build_world(parse_map(["S....", "..#..", "....G"]))
-    specs = [AgentSpec(seed=s, level="pbrs", q=1e308, episodes=10_000) for s in range(2)]
+    w = thesis_world(parse_map(["S....", "..#..", "....G"]))
+    specs = [default_spec(seed=s, level="pbrs", q=1e308, episodes=10_000) for s in range(2)]
     with np.errstate(all="ignore"), pytest.raises(NumericalError,
                                                   match=r"^Q of seed \d became non-finite .* by "
                                                         r"episode (5|10|15)$"):
-        train_batch(w, specs, Shared(eval_every=5, max_steps=20))
+        train_batch(w, specs, default_shared(eval_every=5, max_steps=20))
 
 
 # --------------------------------------------------------------------------- output location

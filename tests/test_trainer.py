@@ -12,6 +12,7 @@ from omegaconf import OmegaConf
 from apfcli.agent.epsilon import epsilon_series
 from apfcli.learn import AgentSpec, F, Shared, train
 from apfcli.world import build_world, parse_map
+from defaults import default_shared, default_spec, thesis_world
 
 CONF = Path(__file__).resolve().parents[1] / "conf"
 DATA = Path(__file__).resolve().parent / "data"
@@ -19,7 +20,7 @@ DATA = Path(__file__).resolve().parent / "data"
 
 @functools.lru_cache(maxsize=None)
 def world_of(setup: str):
-    return build_world(parse_map(list(OmegaConf.load(CONF / f"setup/{setup}.yaml").map)))
+    return thesis_world(parse_map(list(OmegaConf.load(CONF / f"setup/{setup}.yaml").map)))
 
 
 def test_epsilon_schedule_eq_5_4():
@@ -44,8 +45,8 @@ def test_epsilon_restart_raises_once():
 def test_q_update_is_the_smdp_rule_by_hand():
     """One move from S: Q(s,a) += α[r + γ^max(n,1) max Q(s') - Q(s,a)] (docs/model.md §5)."""
     w = world_of("1")
-    spec = AgentSpec(seed=7, level="4", episodes=1, alpha=0.1, gamma=0.9)
-    res = train(w, [spec], Shared(max_steps=1))[0]
+    spec = default_spec(seed=7, level="4", episodes=1, alpha=0.1, gamma=0.9)
+    res = train(w, [spec], default_shared(max_steps=1))[0]
     q0 = 1e-4 + 9e-4 * np.random.default_rng(np.random.SeedSequence(7).spawn(3)[0]).random(
         (w.n_states, 9))
     (s, a), = [(s, a) for s, a in [_first_move(res, q0)]]
@@ -69,9 +70,9 @@ def test_goal_is_terminal_no_bootstrap():
     """A move onto G: target is r alone (docs/model.md §5)."""
     w = world_of("1")
     # random start right next to G: (10,1) -> G at (11,1)
-    sh = Shared(max_steps=50, random_episodes=1, region=(10, 1, 10, 1))
+    sh = default_shared(max_steps=50, random_episodes=1, region=(10, 1, 10, 1))
     for seed in range(40):
-        res = train(w, [AgentSpec(seed=seed, level="4", episodes=1)], sh)[0]
+        res = train(w, [default_spec(seed=seed, level="4", episodes=1)], sh)[0]
         if res.records[0, F["goal"]] == 1 and res.records[0, F["moves"]] == 1:
             break
     else:
@@ -87,8 +88,8 @@ def test_goal_is_terminal_no_bootstrap():
 @pytest.mark.parametrize("level", ["1", "2", "3a", "3b", "3c", "4"])
 def test_same_seed_bit_identical_alone_and_in_batch(level):
     w = world_of("1")
-    sh = Shared(eval_every=20)
-    mk = lambda sd: AgentSpec(seed=sd, level=level, episodes=60, tau=5.0, q=40.0)  # noqa: E731
+    sh = default_shared(eval_every=20)
+    mk = lambda sd: default_spec(seed=sd, level=level, episodes=60, tau=5.0, q=40.0)  # noqa: E731
     alone = train(w, [mk(2)], sh)[0]
     again = train(w, [mk(2)], sh)[0]
     batch = train(w, [mk(sd) for sd in range(4)], sh)
@@ -104,11 +105,11 @@ def test_same_seed_bit_identical_alone_and_in_batch(level):
 def test_mixed_batch_matches_members_alone():
     """Levels and parameters may differ per agent inside one batch (docs/model.md §10)."""
     w = world_of("2")
-    sh = Shared(eval_every=25)
-    specs = [AgentSpec(seed=1, level="1", kappa=5.0, episodes=50),
-             AgentSpec(seed=1, level="3b", tau=2.0, episodes=80),
-             AgentSpec(seed=3, level="3c", q=20.0, episodes=40, gamma=0.8),
-             AgentSpec(seed=4, level="2", q=10.0, episodes=70, alpha=0.3)]
+    sh = default_shared(eval_every=25)
+    specs = [default_spec(seed=1, level="1", kappa=5.0, episodes=50),
+             default_spec(seed=1, level="3b", tau=2.0, episodes=80),
+             default_spec(seed=3, level="3c", q=20.0, episodes=40, gamma=0.8),
+             default_spec(seed=4, level="2", q=10.0, episodes=70, alpha=0.3)]
     batch = train(w, specs, sh)
     for spec, got in zip(specs, batch):
         alone = train(w, [spec], sh)[0]
@@ -118,7 +119,7 @@ def test_mixed_batch_matches_members_alone():
 
 def test_records_are_consistent():
     w = world_of("1")
-    res = train(w, [AgentSpec(seed=0, episodes=200)], Shared())[0]
+    res = train(w, [default_spec(seed=0, episodes=200)], default_shared())[0]
     r = res.records
     assert r.shape == (200, len(F))
     assert (r[:, F["moves"]] >= 1).all() and (r[:, F["moves"]] <= 50).all()
@@ -134,13 +135,13 @@ def test_kappa_above_max_p_act_is_level_4():
     """κ above the map's largest |P_act| (docs/model.md §6.2) gives exactly level 4's run."""
     w = world_of("1")
     max_p = json.loads((DATA / "field_setup1.json").read_text())["max_abs_p_act"][0]
-    sh = Shared(eval_every=50)
-    l1 = train(w, [AgentSpec(seed=5, level="1", kappa=max_p + 0.01, episodes=150)], sh)[0]
-    l4 = train(w, [AgentSpec(seed=5, level="4", episodes=150)], sh)[0]
+    sh = default_shared(eval_every=50)
+    l1 = train(w, [default_spec(seed=5, level="1", kappa=max_p + 0.01, episodes=150)], sh)[0]
+    l4 = train(w, [default_spec(seed=5, level="4", episodes=150)], sh)[0]
     assert np.array_equal(l1.records, l4.records)
     assert l1.records[:, F["interventions"]].sum() == 0
     # and a κ just below it is not level 4: the override fires somewhere
-    l1b = train(w, [AgentSpec(seed=5, level="1", kappa=max_p - 0.01, episodes=150)], sh)[0]
+    l1b = train(w, [default_spec(seed=5, level="1", kappa=max_p - 0.01, episodes=150)], sh)[0]
     assert not np.array_equal(l1b.records, l4.records)
 
 
@@ -148,9 +149,9 @@ def test_kappa_above_max_p_act_is_level_4():
 def setup1_runs():
     """4 seeds × (level 4, level 1 κ = 15) × 2500 episodes on setup 1, one batch."""
     w = world_of("1")
-    specs = [AgentSpec(seed=s, level="4") for s in range(4)] + \
-            [AgentSpec(seed=s, level="1", kappa=15.0) for s in range(4)]
-    res = train(w, specs, Shared())
+    specs = [default_spec(seed=s, level="4") for s in range(4)] + \
+            [default_spec(seed=s, level="1", kappa=15.0) for s in range(4)]
+    res = train(w, specs, default_shared())
     return res[:4], res[4:]
 
 

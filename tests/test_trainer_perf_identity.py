@@ -22,6 +22,7 @@ from apfcli.agent import portable_exp, shell
 from apfcli.agent.belief import Belief
 from apfcli.learn import AgentSpec, Shared, fastpath, lockstep, snapshots, train
 from apfcli.world import build_world, optimal, parse_map
+from defaults import belief_kwargs, default_shared, default_spec, thesis_world
 
 CONF = Path(__file__).resolve().parents[1] / "conf"
 THESIS = {0: -10.0, 1: -5.0, 2: -3.0}
@@ -30,7 +31,7 @@ THESIS = {0: -10.0, 1: -5.0, 2: -3.0}
 @functools.lru_cache(maxsize=None)
 def world_of(setup: str, goal: str = "no_overshoot"):
     rows = list(OmegaConf.load(CONF / f"setup/{setup}.yaml").map)
-    return build_world(parse_map(rows), goal_condition=goal)
+    return thesis_world(parse_map(rows), goal_condition=goal)
 
 
 def same(a, b):
@@ -53,35 +54,35 @@ def both_paths(monkeypatch, world, specs, shared):
 
 @pytest.mark.parametrize("level", ["1", "2", "3a", "3b", "3c", "4"])
 def test_fast_path_is_the_batched_path(monkeypatch, level):
-    specs = [AgentSpec(seed=s, level=level, episodes=120, kappa=[0.0, 8.0, 15.0][s],
+    specs = [default_spec(seed=s, level=level, episodes=120, kappa=[0.0, 8.0, 15.0][s],
                        tau=[0.5, 5.0, 30.0][s], q=[0.0, 10.0, 40.0][s]) for s in range(3)]
-    same(*both_paths(monkeypatch, world_of("1"), specs, Shared(eval_every=20)))
+    same(*both_paths(monkeypatch, world_of("1"), specs, default_shared(eval_every=20)))
 
 
 @pytest.mark.parametrize("case", ["boost", "random_start_full_prior", "zero_outside_stop",
                                   "gammas_alphas", "eps_kinds"])
 def test_fast_path_unusual_settings(monkeypatch, case):
-    w, sh = world_of("1"), Shared(eval_every=25)
+    w, sh = world_of("1"), default_shared(eval_every=25)
     if case == "boost":
         w = world_of("3")
-        specs = [AgentSpec(seed=s, level=lv_, pnet_boost=[0.0, 0.01, 0.5][s], episodes=80)
+        specs = [default_spec(seed=s, level=lv_, pnet_boost=[0.0, 0.01, 0.5][s], episodes=80)
                  for s in range(3) for lv_ in ("3a", "3b", "3c")]
     elif case == "random_start_full_prior":
-        sh = Shared(eval_every=25, random_episodes=40, region=(1, 1, 11, 11), prior="full")
-        specs = [AgentSpec(seed=s, level=lv_, episodes=80) for s in (4, 5) for lv_ in ("1", "2")]
+        sh = default_shared(eval_every=25, random_episodes=40, region=(1, 1, 11, 11), prior="full")
+        specs = [default_spec(seed=s, level=lv_, episodes=80) for s in (4, 5) for lv_ in ("1", "2")]
     elif case == "zero_outside_stop":
         w = world_of("2", "stop")
-        sh = Shared(eval_every=10, outside="zero", max_steps=30)
-        specs = [AgentSpec(seed=s, level=lv_, kappa=0.0, episodes=60)
+        sh = default_shared(eval_every=10, outside="zero", max_steps=30)
+        specs = [default_spec(seed=s, level=lv_, kappa=0.0, episodes=60)
                  for s in (1, 2) for lv_ in ("1", "3c")]
     elif case == "gammas_alphas":
-        specs = [AgentSpec(seed=1, level="3b", gamma=0.8, alpha=0.3, episodes=90),
-                 AgentSpec(seed=2, level="1", gamma=0.95, episodes=70),
-                 AgentSpec(seed=3, level="4", gamma=0.9, alpha=1.0, episodes=50)]
+        specs = [default_spec(seed=1, level="3b", gamma=0.8, alpha=0.3, episodes=90),
+                 default_spec(seed=2, level="1", gamma=0.95, episodes=70),
+                 default_spec(seed=3, level="4", gamma=0.9, alpha=1.0, episodes=50)]
     else:
-        specs = [AgentSpec(seed=3, level="1", episodes=90,
+        specs = [default_spec(seed=3, level="1", episodes=90,
                            epsilon={"kind": "constant", "value": 0.2}),
-                 AgentSpec(seed=3, level="3a", episodes=90,
+                 default_spec(seed=3, level="3a", episodes=90,
                            epsilon={"kind": "restart", "a": 0.6, "b": 1.05, "c": 0.01,
                                     "residual": 0.05})]
     same(*both_paths(monkeypatch, w, specs, sh))
@@ -89,9 +90,9 @@ def test_fast_path_unusual_settings(monkeypatch, case):
 
 def test_wide_batch_matches_members_alone():
     """A batch wide enough for the actions-major softmax gives each seed's solo bits."""
-    w, sh = world_of("1"), Shared(eval_every=20)
+    w, sh = world_of("1"), default_shared(eval_every=20)
     n = shell.WIDE + 8
-    specs = [AgentSpec(seed=s, level=("3b", "3c", "1", "2")[s % 4], episodes=40 + s % 5)
+    specs = [default_spec(seed=s, level=("3b", "3c", "1", "2")[s % 4], episodes=40 + s % 5)
              for s in range(n)]
     batch = train(w, specs, sh)
     for k in (0, 1, 2, 3, n - 1):
@@ -100,9 +101,9 @@ def test_wide_batch_matches_members_alone():
 
 def test_boost_is_per_agent_in_a_batch():
     """pnet_boost applies per agent: a boost-free agent batched with a boosted one is alone."""
-    w, sh = world_of("3"), Shared(eval_every=20)
-    plain = AgentSpec(seed=9, level="3b", episodes=60)
-    boosted = AgentSpec(seed=9, level="3b", episodes=60, pnet_boost=0.05)
+    w, sh = world_of("3"), default_shared(eval_every=20)
+    plain = default_spec(seed=9, level="3b", episodes=60)
+    boosted = default_spec(seed=9, level="3b", episodes=60, pnet_boost=0.05)
     pair = train(w, [plain, boosted] * 20, sh)  # wide enough for the batched path
     same([train(w, [plain], sh)[0]], [pair[0]])
     same([train(w, [boosted], sh)[0]], [pair[1]])
@@ -118,7 +119,7 @@ def test_every_level_twin_matches_its_level(level):
     S, P = w.n_states, w.n_pos
     rng = np.random.default_rng(0)
     n = 300
-    belief = Belief(w, n, table=THESIS, merge=0.75, prior="full")
+    belief = Belief(w, n, **belief_kwargs(prior="full"))
     belief.known[::3] = 0  # some agents know nothing
     belief.recompute(np.arange(n))
     ids, s = np.arange(n), rng.integers(0, S, n)
@@ -130,7 +131,7 @@ def test_every_level_twin_matches_its_level(level):
     ctx = lv.Ctx(belief, ids, s, par)
     ch = lv.LEVELS[level].choose(q, ctx)
     for i in range(n):
-        spec = AgentSpec(seed=0, level=level, kappa=par["kappa"][i], q=par["q"][i],
+        spec = default_spec(seed=0, level=level, kappa=par["kappa"][i], q=par["q"][i],
                          tau=par["tau"][i])
         c = lv.One(spec, P, belief.pot_action_table.tolist(), belief.pred_pos.tolist())
         c.ptable, c.pnorm = belief.ptable[i].tolist(), belief.pnorm[i].tolist()
@@ -153,14 +154,14 @@ def test_scalar_softmax_sample_matches_batched():
     v[1::11, 3] = -np.inf
     u1 = rng.random(n)
     u1[::13] = 0.0
-    belief = Belief(w, n, table=THESIS, merge=0.75, prior="full")
+    belief = Belief(w, n, **belief_kwargs(prior="full"))
     par = {k: np.zeros(n) for k in ("kappa", "q", "tau", "cutoff")}
     par["pnet_boost"] = np.where(np.arange(n) % 3 == 0, 0.02, 0.0)
     s = rng.integers(0, w.n_states, n)
     ctx = lv.Ctx(belief, np.arange(n), s, par)
     want = shell.sample_softmax(v, u1, ctx)
     for i in range(n):
-        c = lv.One(AgentSpec(seed=0, pnet_boost=par["pnet_boost"][i]), w.n_pos,
+        c = lv.One(default_spec(seed=0, pnet_boost=par["pnet_boost"][i]), w.n_pos,
                           belief.pot_action_table.tolist(), belief.pred_pos.tolist())
         c.ptable, c.pnorm = belief.ptable[i].tolist(), belief.pnorm[i].tolist()
         c.pstar = belief.pstar[i].tolist()
@@ -205,7 +206,7 @@ def test_softmax_cdf_with_nan_and_inf_as_before():
 
 def test_per_state_pot_action_is_the_lookup():
     w = world_of("3")
-    b = Belief(w, 3, table=THESIS, merge=0.75, prior="full")
+    b = Belief(w, 3, **belief_kwargs(prior="full"))
     flat = b.per_state("pot_action")
     b.known[1] = 0
     b.recompute(np.array([1]))  # kept current
@@ -245,16 +246,16 @@ BEFORE = {
 
 @pytest.mark.parametrize("level,batch", sorted(BEFORE))
 def test_same_numbers_as_before_the_speed_work(level, batch):
-    specs = [AgentSpec(seed=s, level=level, episodes=200, q=20.0, kappa=10.0)
+    specs = [default_spec(seed=s, level=level, episodes=200, q=20.0, kappa=10.0)
              for s in range(batch)]
-    assert _digest(train(world_of("1"), specs, Shared(eval_every=50))) == BEFORE[level, batch]
+    assert _digest(train(world_of("1"), specs, default_shared(eval_every=50))) == BEFORE[level, batch]
 
 
 def test_fast_path_is_used_for_small_batches(monkeypatch):
     calls = []
     monkeypatch.setattr(fastpath, "train_each", lambda run, *a: calls.append(run.B) or
                         lockstep.train_lockstep(run, *a))
-    train(world_of("1"), [AgentSpec(seed=0, episodes=3)], Shared())
+    train(world_of("1"), [default_spec(seed=0, episodes=3)], default_shared())
     assert calls == [1]
 
 
@@ -281,9 +282,9 @@ def test_d1_is_the_same_from_snapshots_and_from_a_copy(monkeypatch, copy_max):
     """The lock-step path keeps d1's previous rows as a copy of Q or in slots, by size;
     both give the bits of the per-agent path (which keeps its own copy)."""
     monkeypatch.setattr(snapshots, "COPY_MAX_BYTES", copy_max)
-    specs = [AgentSpec(seed=s, level=["1", "3b", "4"][s % 3], episodes=90, q=20.0, kappa=10.0)
+    specs = [default_spec(seed=s, level=["1", "3b", "4"][s % 3], episodes=90, q=20.0, kappa=10.0)
              for s in range(6)]
-    same(*both_paths(monkeypatch, world_of("2"), specs, Shared(eval_every=15)))
+    same(*both_paths(monkeypatch, world_of("2"), specs, default_shared(eval_every=15)))
 
 
 def test_row_distance_of_a_row_does_not_depend_on_the_rows_beside_it():
@@ -303,9 +304,9 @@ def test_d_qstar_kept_per_changed_row_equals_a_full_recount(monkeypatch, fast_ma
     the distance of the final Q counted over every free state."""
     monkeypatch.setattr(fastpath, "FAST_MAX", fast_max)
     w = world_of("1")
-    specs = [AgentSpec(seed=s, level=lvl, episodes=100, q=20.0, kappa=10.0)
+    specs = [default_spec(seed=s, level=lvl, episodes=100, q=20.0, kappa=10.0)
              for s, lvl in enumerate(["1", "2", "3b", "4"])]
-    for r in train(w, specs, Shared(eval_every=25)):
+    for r in train(w, specs, default_shared(eval_every=25)):
         assert len(r.d_qstar) == 4
         full = optimal.distance(r.q, optimal.q_star_of(w, r.spec.gamma), optimal.free_states_of(w))
         assert r.d_qstar[-1] == full

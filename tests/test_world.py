@@ -12,6 +12,7 @@ from conftest import DATA, load_world
 from apfcli.config import ConfigError
 from apfcli.world import NO_COLLISION, OBSTACLE, WALL, build_world, kinematics, parse_map
 from apfcli.world.kinematics import round_half_away
+from defaults import thesis_world
 
 GAMMA = 0.9  # the golden rewards use gamma = 0.9
 
@@ -22,7 +23,7 @@ def action(dvx: int, dvy: int) -> int:
 
 
 def small(rows, **kw):
-    return build_world(parse_map(rows), **kw)
+    return thesis_world(parse_map(rows), **kw)
 
 
 def move(w, x, y, vx, vy, a):
@@ -246,7 +247,7 @@ def test_position_reward_bands():
                "#.#..",
                ".....",
                "....G"])
-    still = lambda x, y: w.reward(GAMMA)[move(w, x, y, 0, 0, action(0, 0))["sa"]]
+    still = lambda x, y: w.reward(GAMMA)[move(w, x, y, 0, 0, action(0, 0))["sa"]]  # noqa: E731
     assert w.phi[w.grid.pos(2, 4)] == pytest.approx(-4.5)  # merged, not beside an obstacle
     assert still(2, 4) == pytest.approx(-10 - 10)  # band [-5, -3): -10
     assert still(5, 2) == -10.0  # Φ = -3: no band
@@ -266,7 +267,7 @@ def test_round_half_away_from_zero():
 
 def test_substep_rounding(hw):
     k = kinematics(3)
-    off = lambda vx, vy, a: k.offset[int(k.vel_index(vx, vy)), a, :int(k.n[int(k.vel_index(vx, vy)), a])]
+    off = lambda vx, vy, a: k.offset[int(k.vel_index(vx, vy)), a, :int(k.n[int(k.vel_index(vx, vy)), a])]  # noqa: E731
     # v' = (1, 2): sub-step 1 = (round(0.5), round(1)) = (1, 1), halves away from zero
     np.testing.assert_array_equal(off(0, 1, action(1, 1)), [[1, 1], [1, 2]])
     # v' = (-1, 2): round(-0.5) = -1

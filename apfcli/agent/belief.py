@@ -27,7 +27,7 @@ P_ACT_SCALE = 30.0  # the largest |P_act| the thesis names (footnote a, docs/mod
 PER_STATE = ("pot_action",)
 
 
-def pnet(ptable: np.ndarray, width: int, height: int, outside: str = "edge") -> np.ndarray:
+def pnet(ptable: np.ndarray, width: int, height: int, outside: str) -> np.ndarray:
     """(B, P) -> (B, H+2, W+2): the P-table padded so every cell's 3x3 Pnet is a window.
 
     Outside the grid reads the nearest inside cell (edge) or 0 (zero); docs/model.md §4.2.
@@ -36,7 +36,7 @@ def pnet(ptable: np.ndarray, width: int, height: int, outside: str = "edge") -> 
     return np.pad(grid, ((0, 0), (1, 1), (1, 1)), mode="edge" if outside == "edge" else "constant")
 
 
-def p_act(ptable: np.ndarray, width: int, height: int, outside: str = "edge") -> np.ndarray:
+def p_act(ptable: np.ndarray, width: int, height: int, outside: str) -> np.ndarray:
     """P_act = sum_d Pnet[d] * d over the 3x3 offsets d (docs/model.md §4.2): (B, P) -> (B, P, 2).
 
     Points away from sensed potential: a negative cell at offset d pulls P_act towards -d.
@@ -77,8 +77,8 @@ class Belief:
     """What B agents know of one world: discovered obstacles (bitmasks), P-table, |P_act|,
     the desired velocity of the potential action, and their own dynamics (`pred_pos`)."""
 
-    def __init__(self, world, n_agents: int, *, table, merge, goal_attraction=None,
-                 prior: str = "sensed", outside: str = "edge", words: int = 0):
+    def __init__(self, world, n_agents: int, *, table, merge, goal_attraction, prior: str,
+                 outside: str, words: int = 0):
         g = world.grid
         self.n_pos = world.n_pos
         self.n_states = world.n_states
@@ -113,8 +113,7 @@ class Belief:
             self.known[:, :self.geom.words] = np.bitwise_or.reduce(world.sense_at, axis=0)
             self.recompute(np.arange(B))
 
-    def kind_for(self, world, *, table, merge, goal_attraction=None,
-                 outside: str = "edge") -> int:
+    def kind_for(self, world, *, table, merge, goal_attraction, outside: str) -> int:
         """The kind of rows that see `world` with these field settings (added if new).
         The world must have this belief's size and kinematics."""
         ga = goal_attraction or {}

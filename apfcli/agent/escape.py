@@ -15,7 +15,7 @@ been; it never reads the map or the true field. Arrays: (B, P) per agent, like t
 Nothing here is random, so the water changes no random stream (docs/model.md §5.6).
 Anything that steps agents (the trainer, an environment wrapper) uses it the same way:
 
-    water = Water(belief, EscapeSpec())       # beside the Belief of B agents
+    water = Water(belief, escape_of(cfg))     # beside the Belief of B agents
     water.refresh(ids)                        # whenever belief.sense(...) changed them
     water.new_episode(b)                      # when agent b starts an episode
     added = water.step(ids, s, pos, came)     # at each decision, before the choice
@@ -38,13 +38,14 @@ TESTS = ("strict", "level", "stuck")
 class EscapeSpec:
     """The water's parameters (docs/model.md §6.12); the config group `escape=water`."""
 
-    fill: float = 1.0  # water added at a detected local minimum: Xie's "speed of filling"
-    neighbours: str = "reachable"  # reachable: the cells ŝ_a of the 9 actions | adjacent: 3x3
-    test: str = "strict"  # strict: P̃(c) > max P̃(N) (Xie) | level: ≥, a flat floor counts too
-    #                       | stuck: the agent's last move left it on its cell
-    persist: bool = True  # the water stays from one episode to the next (else it is emptied)
-    drain: float = 0.0  # at each episode start W ← W·(1 − drain); 0 keeps it all
-    calm: float = 0.0  # the field felt in a wet cell: |P̃_act| − calm·W there (0: all of it)
+    # no defaults: the escape group's (apfcli/config.py EscapeConf; apfcli/run.py: escape_of)
+    fill: float  # water added at a detected local minimum: Xie's "speed of filling"
+    neighbours: str  # reachable: the cells ŝ_a of the 9 actions | adjacent: 3x3
+    test: str  # strict: P̃(c) > max P̃(N) (Xie) | level: ≥, a flat floor counts too
+    #            | stuck: the agent's last move left it on its cell
+    persist: bool  # the water stays from one episode to the next (else it is emptied)
+    drain: float  # at each episode start W ← W·(1 − drain); 0 keeps it all
+    calm: float  # the field felt in a wet cell: |P̃_act| − calm·W there (0: all of it)
 
 
 def neighbour_table(belief: Belief, kind: str) -> tuple[np.ndarray, np.ndarray]:
@@ -69,7 +70,7 @@ def neighbour_table(belief: Belief, kind: str) -> tuple[np.ndarray, np.ndarray]:
 
 
 def is_local_minimum(p_here: np.ndarray, p_neigh: np.ndarray, valid: np.ndarray,
-                     test: str = "strict") -> np.ndarray:
+                     test: str) -> np.ndarray:
     """Xie's test in apf's sign (docs/model.md §6.12): the height −P̃ at the agent's cell is
     below every neighbour's, i.e. P̃(c) > max P̃(N) (strict) or P̃(c) ≥ max P̃(N) (level).
     p_here: (n,), p_neigh: (n, 9), valid: (n, 9); a cell without neighbours is no minimum."""

@@ -36,12 +36,6 @@ def softmax_cdf(logits: np.ndarray) -> np.ndarray:
     return c
 
 
-def softmax_probs(logits: np.ndarray) -> np.ndarray:
-    """Softmax probabilities of each row (via the same cumulative sum the sampler uses)."""
-    c = softmax_cdf(logits)
-    return np.diff(c, axis=1, prepend=0.0) / c[:, -1:]
-
-
 def _sample_cdf(c: np.ndarray, u1: np.ndarray) -> np.ndarray:
     """The action whose cumulative interval holds u1·cdf[-1]: (n, 9), (n,) -> (n,)."""
     return np.minimum((c < (u1 * c[:, -1])[:, None]).sum(1), N_ACTIONS - 1)

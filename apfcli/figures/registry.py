@@ -25,9 +25,10 @@ class FigureData:
     results: Sequence[AgentResult]
     caption: str = ""  # the run, one line under every figure's title
     map_caption: str = ""  # the map alone, under the map-only figures' titles
-    eval_every: int = 100  # the k-th d1 value compares the evaluations at (k+1)·e and (k+2)·e
-    random_episodes: int = 0  # the first episodes started off S (docs/model.md §2.5)
-    outside: str = "edge"  # how Pnet reads beyond the grid (docs/model.md §4.2)
+    # the run's settings (figure_data reads them from its config)
+    eval_every: int = field(kw_only=True)  # the k-th d1 value compares evaluations (k+1)·e, (k+2)·e
+    random_episodes: int = field(kw_only=True)  # the first episodes started off S (docs/model.md §2.5)
+    outside: str = field(kw_only=True)  # how Pnet reads beyond the grid (docs/model.md §4.2)
     _memo: dict = field(default_factory=dict, repr=False)
 
     @property

@@ -40,8 +40,11 @@ def figure_data(world, results: Sequence[AgentResult], *, config: Optional[dict]
     the captions, eval_every, random starts and Pnet's outside rule come from it; `title`
     (without a config) is the caption of every figure."""
     if config is None:
-        return FigureData(world, list(results), caption=title, map_caption=title,
-                          eval_every=int(eval_every or 100))
+        if eval_every is None:
+            raise ValueError("figure_data: without a config, eval_every is needed")
+        return FigureData(world, list(results), caption=title, map_caption=title,  # as a run of
+                          eval_every=int(eval_every),  # no random starts, Pnet to the edge
+                          random_episodes=0, outside="edge")
     start = config.get("start") or {}
     return FigureData(world, list(results), caption=run_caption(config),
                       map_caption=map_caption(config),

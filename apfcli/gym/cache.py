@@ -5,8 +5,8 @@ composing apf's Hydra config for it as much again. Envs of the same map and conf
 one `EnvWorld` (the World, the agent's belief settings, and the per-γ tables the envs
 index), so every `gym.make` after the first costs only the env object. Hydra is composed
 only when `overrides` are given; a shipped setup, a map file or map rows with the default
-config are built directly from the defaults of `World` and `Shared` (the test suite checks
-that these equal the composed config's world).
+config are built from the shipped config read without Hydra (apfcli.config.shipped_config;
+the test suite checks that it equals the composed one).
 
 Cached arrays are shared by every env of that world: they are made read-only.
 """
@@ -21,7 +21,8 @@ from typing import Any, Optional, Sequence
 import numpy as np
 
 from ..errors import ConfigError
-from ..learn.spec import Shared
+from ..config import shipped_config
+from ..run import shared_of, world_settings
 from ..world import World, build_world, load_map_file, parse_map
 
 GOAL_CONDITIONS = ("no_overshoot", "stop")
@@ -119,7 +120,8 @@ def env_world(setup: str | Sequence[str] = "1", *, goal_condition: str = "no_ove
     if ov or rows is None:
         ew = _composed(setup, goal_condition, overrides or {})
     else:
-        ew = of_world(build_world(parse_map(list(rows), source), goal_condition=goal_condition))
+        ew = of_world(build_world(parse_map(list(rows), source), **{
+            **world_settings(shipped_config()), "goal_condition": goal_condition}))
     _freeze_world(ew.world)
     _CACHE[key] = ew
     while len(_CACHE) > MAX_WORLDS:
@@ -129,7 +131,7 @@ def env_world(setup: str | Sequence[str] = "1", *, goal_condition: str = "no_ove
 
 def of_world(world: World) -> EnvWorld:
     """An EnvWorld for a World built elsewhere, with the default belief settings."""
-    d = Shared()
+    d = shared_of(shipped_config())
     return EnvWorld(world, dict(table=d.table, merge=d.merge, goal_attraction=d.goal_attraction,
                                 prior=d.prior, outside=d.outside))
 

@@ -40,6 +40,7 @@ import numpy as np
 from gymnasium import spaces
 
 from ..agent.belief import Belief
+from ..config import ApfConfig  # the defaults of gamma and max_steps: the schema's
 from ..world import N_ACTIONS, NO_COLLISION, OBSTACLE, WALL, World
 from ..gym_registration import ENV_ID, register_with
 from .cache import env_world, of_world
@@ -87,7 +88,8 @@ class ApfGridEnv(gym.Env):
     metadata = {"render_modes": ["ansi", "rgb_array"], "render_fps": 4}
 
     def __init__(self, setup: str | Sequence[str] = "1", *, goal_condition: str = "no_overshoot",
-                 gamma: float = 0.9, max_steps: int = 50, obs_mode: str = "multidiscrete",
+                 gamma: float = ApfConfig.gamma, max_steps: int = ApfConfig.max_steps,
+                 obs_mode: str = "multidiscrete",
                  render_mode: Optional[str] = None, overrides: Optional[dict[str, Any]] = None,
                  world: Optional[World] = None):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:

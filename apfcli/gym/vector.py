@@ -22,6 +22,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from ..agent.belief import Belief
+from ..config import ApfConfig  # the defaults of gamma and max_steps: the schema's
 from ..world import N_ACTIONS, OBSTACLE, World
 from .cache import EnvWorld, env_world, of_world
 from .env import check_common
@@ -42,8 +43,8 @@ class ApfGridVectorEnv(VectorEnv):
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
 
     def __init__(self, num_envs: int = 1, setup: str | Sequence[str] = "1", *,
-                 goal_condition: str = "no_overshoot", gamma: float = 0.9,
-                 max_steps: int = 50, obs_mode: str = "multidiscrete",
+                 goal_condition: str = "no_overshoot", gamma: float = ApfConfig.gamma,
+                 max_steps: int = ApfConfig.max_steps, obs_mode: str = "multidiscrete",
                  render_mode: Optional[str] = None, overrides: Optional[dict[str, Any]] = None,
                  world: Optional[World] = None, autoreset_mode=AutoresetMode.NEXT_STEP):
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) \

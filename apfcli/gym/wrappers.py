@@ -27,6 +27,7 @@ info["intervened"] (or it) when the layer acted, as the trainer counts intervent
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import numbers
 import operator
@@ -37,9 +38,11 @@ import gymnasium as gym
 import numpy as np
 
 from ..agent.belief import Belief
+from ..config import ApfConfig, LevelConf, shipped_config  # the wrappers' defaults: the schema's
 from ..agent.levels import LEVELS, Ctx
 from ..learn.lockstep import shaping
-from ..learn.spec import PARAMS, AgentSpec
+from ..learn.spec import PARAMS
+from ..run import agent_specs
 from ..world import N_ACTIONS
 
 _ONE = np.zeros(1, np.int64)  # the one agent's id in its Belief
@@ -133,7 +136,8 @@ class AgentLayer(gym.Wrapper, gym.utils.RecordConstructorArgs):
         gym.utils.RecordConstructorArgs.__init__(self, **params)
         gym.Wrapper.__init__(self, env)
         self.knowledge = k
-        spec = AgentSpec(seed=0, **{n: float(v) for n, v in params.items()})
+        spec = dataclasses.replace(agent_specs(shipped_config())[0],  # the rest: the defaults
+                                   **{n: float(v) for n, v in params.items()})
         self.params = {n: np.array([float(getattr(spec, n))]) for n in PARAMS}
         self._tables: Optional[tuple] = None
         self._tables_version = -1
@@ -156,7 +160,7 @@ class PotentialAction(AgentLayer):
     """Level 1 (docs/model.md §6.2): where the agent's |P_act| ≥ κ and > 0, its potential
     action replaces the agent's. info["intervened"] says it did, info["action"] what ran."""
 
-    def __init__(self, env: gym.Env, kappa: float = 15.0):
+    def __init__(self, env: gym.Env, kappa: float = ApfConfig.kappa):
         # κ = inf: the potential action never overrides, as `apf kappa=inf`
         kappa = check_param("kappa", kappa, low=0.0, infinite=True)
         super().__init__(env, kappa=kappa)
@@ -197,7 +201,7 @@ class Shield(AgentLayer):
     info["action"] what ran).
     info["intervened"]: the mask in force removed an action (the trainer's count)."""
 
-    def __init__(self, env: gym.Env, cutoff: float = -10.0, enforce: bool = True):
+    def __init__(self, env: gym.Env, cutoff: float = LevelConf.cutoff, enforce: bool = True):
         cutoff = check_param("cutoff", cutoff)
         if not isinstance(enforce, (bool, np.bool_)):
             raise ValueError(f"enforce must be True or False, got {enforce!r}")
@@ -252,7 +256,7 @@ class PotentialShaping(AgentLayer):
     reward becomes r + F, F = γ^max(n,1)·q·P(s') − q·P(s) (−q·P(s) at the goal), P as the
     move was chosen. info["reward_env"] keeps r, info["shaping"] F."""
 
-    def __init__(self, env: gym.Env, q: float = 40.0):
+    def __init__(self, env: gym.Env, q: float = ApfConfig.q):
         q = check_param("q", q)
         table = env.unwrapped.belief_kw["table"]  # F = γ·q·P(s') − q·P(s): |F| <= 2|q|·max|P|
         bound = 2 * max((abs(float(v)) for v in table.values()), default=0.0)

@@ -90,9 +90,10 @@ class Batch:
         self.par = {k: np.zeros(B) for k in PARAMS}
         self.levels = np.array([""] * B, dtype=object)
         self.shaping_q = np.zeros(B) if shaped else None  # pbrs gains, 0 unshaped; None: none
+        # built knowing nothing: each agent's prior is applied as it enters (belief.reset)
         self.belief = Belief(world, B, table=shared.table, merge=shared.merge,
-                             goal_attraction=shared.goal_attraction, outside=shared.outside,
-                             words=words)
+                             goal_attraction=shared.goal_attraction, prior="sensed",
+                             outside=shared.outside, words=words)
         # the exact yardstick Q* (value iteration, once per world and γ) and d(Q, Q*): per
         # slot and free state, sum_a |Q − Q*| (optimal.row_distance), kept current at each
         # evaluation for the rows changed since: d(Q, Q*) without a pass over all of Q

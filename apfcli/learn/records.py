@@ -31,8 +31,8 @@ class AgentResult:
     q: np.ndarray  # (S, 9) final Q
     ptable: np.ndarray  # (P,) final P-table belief
     trace: list  # [(s, a)] greedy moves of the final policy from S
-    train_time_s: float = 0.0
-    max_steps: int = 50  # the episode length limit it trained with (Shared.max_steps)
+    train_time_s: float
+    max_steps: int  # the episode length limit it trained with (Shared.max_steps)
     # (n_eval,) mean |Q - Q*| over the free states after each ε = 0 evaluation episode
     d_qstar: np.ndarray = field(default_factory=lambda: np.zeros(0))
     # escape (docs/model.md §6.12): (episodes, len(ESCAPE_FIELDS)) and the final water (P,);

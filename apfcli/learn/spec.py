@@ -4,7 +4,7 @@ settings a batch shares besides its world. Plain data: the trainer never reads a
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, fields
 from typing import Optional
 
 from ..agent.escape import EscapeSpec
@@ -13,34 +13,37 @@ from ..agent.escape import EscapeSpec
 class AgentSpec:
     """One agent: a seed and the per-agent parameters that may differ inside a batch."""
 
+    # no defaults: the values come from a config (apfcli/run.py: agent_specs), whose defaults
+    # are the schema's (apfcli/config.py) and written nowhere else
     seed: int
-    level: str = "1"
-    kappa: float = 15.0
-    q: float = 40.0
-    tau: float = 5.0
-    alpha: float = 0.1
-    gamma: float = 0.9
-    episodes: int = 2500
-    epsilon: dict = field(default_factory=lambda: {"kind": "decay", "a": 0.6, "b": 1.0015, "c": 0.0})
-    pnet_boost: float = 0.0
-    cutoff: float = -10.0
-    q_init: str = "uniform"  # "potential": Q0 += q·P(ŝ_a) of the initial belief (Wiewiora 2003)
+    level: str
+    kappa: float
+    q: float
+    tau: float
+    alpha: float
+    gamma: float
+    episodes: int
+    epsilon: dict
+    pnet_boost: float
+    cutoff: float
+    q_init: str  # "potential": Q0 += q·P(ŝ_a) of the initial belief (Wiewiora 2003)
 
 
 @dataclass(frozen=True)
 class Shared:
     """Settings every agent of a batch shares (besides the world)."""
 
-    max_steps: int = 50
-    eval_every: int = 100
-    prior: str = "sensed"
-    outside: str = "edge"
-    table: dict = field(default_factory=lambda: {0: -10.0, 1: -5.0, 2: -3.0})
-    merge: float = 0.75
-    goal_attraction: dict = field(default_factory=dict)
-    random_episodes: int = 0
-    region: Optional[tuple] = None  # (x0, y0, x1, y1) inclusive
-    escape: Optional[EscapeSpec] = None  # the virtual water flow (docs/model.md §6.12); None: off
+    # no defaults, as AgentSpec (apfcli/run.py: shared_of)
+    max_steps: int
+    eval_every: int
+    prior: str
+    outside: str
+    table: dict
+    merge: float
+    goal_attraction: dict
+    random_episodes: int
+    region: Optional[tuple]  # (x0, y0, x1, y1) inclusive
+    escape: Optional[EscapeSpec]  # the virtual water flow (docs/model.md §6.12); None: off
 
 
 # The per-agent numbers the levels and the update read, one (B,) array each: every float

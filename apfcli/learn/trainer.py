@@ -22,7 +22,7 @@ from .spec import AgentSpec, Shared
 from .traces import greedy_traces
 
 
-def train(world: World, agents: list[AgentSpec], shared: Shared = Shared(),
+def train(world: World, agents: list[AgentSpec], shared: Shared,
           progress: Optional[Callable[[int, int], None]] = None,
           should_stop: Optional[Callable[[], bool]] = None) -> list[AgentResult]:
     """Train every agent of the batch on `world`; one AgentResult per agent, in order.

@@ -124,7 +124,3 @@ def run_metrics(world, results: list[AgentResult]) -> dict[str, dict[str, Any]]:
     return {name: aggregate([m[name] for m in per_seed]) for name in names}
 
 
-def series_100(results: list[AgentResult]) -> dict[str, np.ndarray]:
-    """100-episode block means of every per-episode series: name -> (seeds, blocks)."""
-    return {name: np.stack([block_means(r.records[:, F[name]]) for r in results])
-            for name in FIELDS}

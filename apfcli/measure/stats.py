@@ -250,22 +250,11 @@ def kendall_w(table: Sequence[Sequence[float]]) -> tuple[float, float]:
     return obs, _tail(null, obs, 0.0, "greater", sampled=True)
 
 
-def spread_of_means(values: Sequence[float], k: int, cells: int, reps: int = MC_PERMUTATIONS,
-                    seed: int = 0) -> np.ndarray:
-    """The standard deviation (ddof = 1) over `cells` cells, each the mean of k values drawn
-    with replacement from `values`: what the spread of a row of k-run means would be if
-    every cell were the same experiment. (reps,) draws from a fixed generator."""
-    v = np.asarray([x for x in values if x is not None and math.isfinite(x)], float)
-    if len(v) == 0 or cells < 2:
-        return np.full(reps, np.nan)
-    idx = np.random.default_rng(seed).integers(0, len(v), size=(reps, cells, k))
-    return v[idx].mean(axis=2).std(axis=1, ddof=1)
-
-
 def spread_of_cell_means(cells: Sequence[Sequence[float]], k: int, reps: int = MC_PERMUTATIONS,
                          seed: int = 0, relative: bool = False) -> np.ndarray:
-    """As `spread_of_means`, but each cell's k values drawn with replacement from that
-    cell's own values (cells × values): the spread a row of k-run means of these cells
+    """The standard deviation (ddof = 1) of a row of cell means, each cell's k values drawn
+    with replacement from that cell's own values (cells × values): the spread a row of
+    k-run means of these cells
     would have; `relative`: over the row's mean (the coefficient of variation). (reps,)
     draws from a fixed generator."""
     rng = np.random.default_rng(seed)

@@ -16,6 +16,7 @@ import numpy as np
 
 from ..agent.levels import LEVELS
 from ..agent.levels import order as level_order
+from ..config import NAMED_GROUPS
 from ..rundir import SUMMARY
 from ..verify import (UnverifiedRun, check_sweep_dirs, config_disagrees, load_episodes,
                       verify_run)
@@ -24,7 +25,7 @@ from .numbers import bounded, seed_series_metric
 PROG = "apf-report"
 
 
-GROUPS = ("setup", "level", "potential", "reward", "epsilon", "escape")
+GROUPS = NAMED_GROUPS  # report keys that are a group's choice (its option's name)
 
 
 KEY_ORDER = ("setup", "level", "kappa", "tau", "q")

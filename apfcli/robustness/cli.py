@@ -20,14 +20,14 @@ import shutil
 import signal
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 from typing import Any, List, Optional
 
 import hydra
 from hydra.experimental.callback import Callback
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import MISSING, DictConfig, OmegaConf
 from rich.console import Console
 from rich.markup import escape
 
@@ -49,23 +49,24 @@ SEED_MAX = 2**63 - 1  # generator and training seeds: numpy's and JSON readers' 
 
 @dataclass
 class RobustnessConf:
-    """The study's keys (conf/robustness.yaml); the family is the `mapfamily` group."""
+    """The study's keys and their types; their values are conf/robustness.yaml's, written
+    there once. The family is the `mapfamily` group."""
 
     mapfamily: Any = None
-    maps: int = 64
-    map_seed: int = 0
-    seeds: int = 4
-    seed: int = 0
-    episodes: int = 2500
-    claims: Any = "all"
-    set: List[str] = field(default_factory=list)
-    out: str = "outputs/robustness"
-    resume: bool = False
-    workers: int = 0
-    progress: bool = True
-    plots: bool = True
-    shard: Optional[int] = None
-    shards: int = 8
+    maps: int = MISSING
+    map_seed: int = MISSING
+    seeds: int = MISSING
+    seed: int = MISSING
+    episodes: int = MISSING
+    claims: Any = MISSING
+    set: List[str] = MISSING
+    out: str = MISSING
+    resume: bool = MISSING
+    workers: int = MISSING
+    progress: bool = MISSING
+    plots: bool = MISSING
+    shard: Optional[int] = MISSING
+    shards: int = MISSING
 
 
 def register() -> None:
@@ -126,11 +127,6 @@ def settings_of(cfg) -> dict:
     """What the study's results depend on, besides the family and the claims."""
     return {"maps": int(cfg.maps), "map_seed": int(cfg.map_seed), "seeds": int(cfg.seeds),
             "seed": int(cfg.seed), "episodes": int(cfg.episodes), "set": list(cfg.set)}
-
-
-def _own_files(out: Path) -> bool:
-    """Does DIR hold only what a study (and Hydra's run of it) writes?"""
-    return own_files(out)
 
 
 def prepare_dir(out: Path, plan, resume: bool, multirun: bool) -> dict[int, dict]:

@@ -80,13 +80,6 @@ def train_map(plan: Plan, index: int) -> tuple[dict[int, Run], float]:
     return runs_of(plan, index, agents, got), max(r.train_time_s for r in got.values())
 
 
-def study_map(plan: Plan, index: int) -> dict[str, Any]:
-    """Train every config of the plan on map `index` and judge every claim there."""
-    t0 = time.perf_counter()
-    runs, train_s = train_map(plan, index)
-    return map_result(plan, index, runs, train_s, time.perf_counter() - t0)
-
-
 def judge_map(plan: Plan, index: int, runs: dict[int, Run]) -> dict[str, dict]:
     """Every claim of the plan on map `index`, by its registered rule over the runs as Jobs."""
     jobs: dict[str, list] = {}

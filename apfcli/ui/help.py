@@ -15,13 +15,7 @@ from dataclasses import dataclass
 from importlib import resources
 from typing import Any, Optional
 
-from ..config import GROUPS, ApfConfig
-
-# groups that are no field of the schema: what they hold, and how they are chosen
-EXTRA_GROUPS = {
-    "experiment": ("a sweep preset, for apf -m (docs/reproducing.md)", "+experiment"),
-    "variant": ("one point of a preset that is not a grid (table7_1, beyond)", "+variant"),
-}
+from ..config import EXTRA_GROUPS, GROUPS, ApfConfig
 
 COMMANDS = [
     ("apf", "one run with the defaults below"),

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from typing import Any, Iterable, Mapping, Optional, Sequence
 
+from ..config import EXTRA_GROUPS, NAMED_GROUPS
+
 # the summary table shows these; summary.json has every metric
 TABLE_METRICS = ("r_avg", "safmet", "goal_rate", "goal_rate_last500", "first_goal_episode",
                  "obstacle_hits_per_episode", "wall_hits_per_episode",
@@ -22,7 +24,7 @@ HEADLINE = ("r_avg", "safmet", "goal_rate")
 SYMBOLS = {"kappa": "κ", "tau": "τ"}
 # overrides a label leaves out: shown otherwise (setup, level, seeds) or no part of the result
 NOT_IN_LABEL = ("setup", "level", "seeds", "experiment", "plots", "progress", "resume", "quiet")
-GROUP_KEYS = ("setup", "level", "potential", "reward", "epsilon", "experiment", "variant")
+GROUP_KEYS = (*NAMED_GROUPS, *EXTRA_GROUPS)  # shown as `potential doubling`, not `=`
 
 
 def fmt(x: Any) -> str:

@@ -118,16 +118,14 @@ def travel_rewards(step: float, gamma: float, vmax: int) -> np.ndarray:
     return sums[np.maximum(np.arange(vmax + 1), 1) - 1]
 
 
-def build_world(grid: Grid, *, vmax: int = 3, potential_table: dict | None = None,
-                merge: float = 0.75, goal_attraction: dict | None = None,
-                reward: dict | None = None, goal_condition: str = "no_overshoot") -> World:
-    """Tabulate every transition and reward of `grid` (docs/model.md §2, §3) and its field Φ (§4.1)."""
-    rw = {"step": -10.0, "obstacle_hit": -50.0, "wall_hit": -50.0, "goal": 500.0,
-          "near_obstacle": -50.0,
-          "bands": [{"lower": -10.0, "upper": -5.0, "reward": -20.0},
-                    {"lower": -5.0, "upper": -3.0, "reward": -10.0}]}
-    rw.update(reward or {})
-    table = potential_table if potential_table is not None else {0: -10.0, 1: -5.0, 2: -3.0}
+def build_world(grid: Grid, *, vmax: int, potential_table: dict, merge: float,
+                goal_attraction: dict, reward: dict, goal_condition: str) -> World:
+    """Tabulate every transition and reward of `grid` (docs/model.md §2, §3) and its field Φ (§4.1).
+
+    Every setting is a config's (apfcli/run.py: world_settings): the reward table has every
+    key of the `reward` group; none has a default here."""
+    rw = dict(reward)
+    table = potential_table
     kin = kinematics(vmax)
     P, K, A = grid.height * grid.width, kin.n_vel, N_ACTIONS
 

@@ -1,4 +1,4 @@
 # A constant exploration rate.
 name: constant
 kind: constant
-value: 0.1
+# value: the schema's default (apfcli/config.py, EpsilonConf)

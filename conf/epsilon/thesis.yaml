@@ -1,6 +1,3 @@
 # Eq. 5.4: eps(n) = a * b^(-n) + c, episodes numbered from 1.
 name: thesis
-kind: decay
-a: 0.6
-b: 1.0015
-c: 0.0
+kind: decay  # a, b, c: the schema's defaults are the thesis' (apfcli/config.py, EpsilonConf)

@@ -5,10 +5,8 @@
 # move left it on its cell (test: stuck), and the water it stands in calms the field it feels
 # there: the override fires where |P_act| - calm*W >= kappa, so a field that keeps holding the
 # agent lets go of it after about (|P_act| - kappa)/(calm*fill) such moves.
+# fill, neighbours (not read by the stuck test), persist, drain: the schema's defaults
+# (apfcli/config.py, EscapeConf)
 name: water_stuck
-fill: 1.0
-neighbours: reachable   # (not read by the stuck test)
 test: stuck
-persist: true
-drain: 0.0
 calm: 0.25

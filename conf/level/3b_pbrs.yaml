@@ -6,4 +6,3 @@
 # (its Table 7.2): the report's q-spread section compares its tau x q grid with the thesis'.
 # Gain: top-level `q`; temperature: `tau`.
 name: 3b_pbrs
-pnet_boost: 0.0

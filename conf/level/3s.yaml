@@ -4,4 +4,3 @@
 # 3a/3b the potential term differs between actions, so it does not cancel: actions heading
 # into a known field become less likely. Gain: top-level `q`; temperature: `tau`.
 name: 3s
-pnet_boost: 0.0

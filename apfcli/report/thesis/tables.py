@@ -206,11 +206,6 @@ def thesis_kappa(ctx: ThesisContext, figdir: Path) -> tuple[str, list[Path], lis
     return md, figs, (sec.console if sec else [])
 
 
-def capitalise(t: str) -> str:
-    """The text with its first letter upper case."""
-    return t[:1].upper() + t[1:]
-
-
 def absolute_md(ctx: ThesisContext) -> str:
     """How far the toolkit's absolute numbers are from the thesis' (always: a disagreement)."""
     out = ["- **Absolute numbers.** The shapes above are what the reconstruction can reproduce; "
@@ -258,7 +253,7 @@ def absolute_md(ctx: ThesisContext) -> str:
         ep = j.episodes() if j else None
         if not ep:
             continue
-        mx = lambda k: aggregate([float(v) for v in np.asarray(ep[k], float).max(axis=1)])  # noqa: E731
+        mx = lambda k: aggregate([float(v) for v in np.asarray(ep[k], float).max(axis=1)])  # noqa: E731, B023 (used at once)
         rows.append([r["label"], thesis_num(r["values"]["max_obstacle_hits_100"]),
                      fci(mx("obstacle_hits")), thesis_num(r["values"]["max_wall_hits_100"]),
                      fci(mx("wall_hits"))])

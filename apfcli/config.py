@@ -19,6 +19,7 @@ from omegaconf import MISSING, DictConfig, OmegaConf
 
 from . import limits
 from .errors import ConfigError
+from .figures import style as figure_style
 from .limits import INT64_MAX, LimitsConf
 from .overrides import format_value, quote_group_numbers
 
@@ -126,6 +127,20 @@ class StartConf:
 
 
 @dataclass
+class FiguresConf:
+    """How figures are written (apfcli/figures/style.py); no part of a run's results."""
+
+    # the values: the figure style's (apfcli/figures/style.py), below the schema
+    format: str = doc("`png`, `svg` or `pdf` (vector: text stays text)",
+                      figure_style.DEFAULT_FORMAT)
+    dpi: int = doc("pixels per inch of a PNG (and of dense images in svg/pdf), 50–1200",
+                   figure_style.DEFAULT_DPI)
+
+
+FIGURE_FORMATS = figure_style.FORMATS
+
+
+@dataclass
 class EscapeConf:
     """The `escape` group: how an agent gets out of local minima of its potential
     (docs/model.md §6.12). `none` (default) does nothing; `water` is Xie et al.'s virtual
@@ -171,6 +186,7 @@ class ApfConfig:
     seed: int = doc("first seed: seeds are seed … seed+seeds-1", 0)
     seeds: int = doc("seeds of one job, trained as one batch", 1)
     plots: bool = doc("false: no figures (apf-report can draw them later)", True)
+    figures: FiguresConf = doc("figure files", factory=FiguresConf)
     progress: bool = doc("a progress bar, or a line now and then in a log", True)
     resume: bool = doc("skip jobs already complete with the same config", False)
     # Q's initial values: uniform in [1e-4, 1e-3] (Appendix A), or that plus q * P(s_a), the
@@ -329,6 +345,10 @@ def _validate(c) -> None:
     for key in ("episodes", "max_steps", "eval_every", "vmax", "seeds"):
         if getattr(c, key) < 1:
             _fail(key, f"must be >= 1, got {getattr(c, key)}")
+    if c.figures.format not in FIGURE_FORMATS:
+        _fail("figures.format", f"must be png, svg or pdf, got {c.figures.format!r}")
+    if not 50 <= c.figures.dpi <= 1200:
+        _fail("figures.dpi", f"must be in [50, 1200], got {c.figures.dpi}")
     if c.q_init not in Q_INITS:
         _fail("q_init", f"must be uniform or potential, got {c.q_init!r}")
     if c.seed < 0:
@@ -483,9 +503,16 @@ def from_dict(overrides: dict[str, Any] | None = None, **kw: Any) -> DictConfig:
     from .hydra_errors import hydra_error_line
     from .override_checks import check_dicts, check_groups
 
+    if overrides is not None and not isinstance(overrides, dict):
+        raise ConfigError(f"overrides: must be a dict of keys and values, got "
+                          f"{type(overrides).__name__}")
     items = {**(overrides or {}), **kw}
+    _check_api_keys(items)
     try:
-        args = quote_group_numbers([f"{k}={format_value(v)}" for k, v in items.items()],
+        # a variant is a preset's point, added to the defaults: `+variant=L2` on the
+        # command line, `variant="L2"` here
+        args = quote_group_numbers([f"{'+' if k == 'variant' else ''}{k}={format_value(v)}"
+                                    for k, v in items.items()],
                                    lambda group: group in GROUPS)
         check_groups(args, lambda group: group in SINGLE_GROUPS)
         register_configs()
@@ -499,6 +526,22 @@ def from_dict(overrides: dict[str, Any] | None = None, **kw: Any) -> DictConfig:
         raise ConfigError(hydra_error_line(ex)) from ex
     validate(cfg)
     return cfg
+
+
+def _check_api_keys(items: dict[str, Any]) -> None:
+    """What only the command line can do, refused by name (docs/model.md §9): hydra.* keys
+    (the Python API writes no directory until `run.save(dir)`), and the `experiment`
+    presets, which are sweeps."""
+    for key in items:
+        name = str(key).lstrip("+~")
+        if not name or not re.fullmatch(r"[\w.\-/@]+", name):
+            _fail(repr(key), "not a config key (apf --cfg job lists every key)")
+        if name == "hydra" or name.startswith("hydra."):
+            _fail(name, "the Python API writes no run directory and runs no sweep; leave "
+                  "hydra.* out and write the run with run.save(dir)")
+        if name == "experiment":
+            _fail(name, f"a sweep preset, run by the command line: apf -m "
+                  f"+experiment={items[key]}")
 
 
 def to_plain(cfg: DictConfig) -> dict[str, Any]:

@@ -64,13 +64,16 @@ class RunFigure:
 RUN_FIGURES: Registry[RunFigure] = Registry(
     "figure", columns=("order", "map_only", ("drawn by", lambda f: f.draw.__module__),
                        ("summary", lambda f: first_line(f.draw))),
-    package=__package__, skip=("canvas", "registry", "grid", "run_figures"))
+    package=__package__, skip=("canvas", "registry", "grid", "run_figures", "style"))
 
 
 def run_figure(name: str, order: int, *, map_only: bool = False,
                when: Optional[Callable[[FigureData], bool]] = None, cost: float = 1.0):
     """Register the decorated `(FigureData) -> Figure` as the run figure `name`."""
     def register(fn):
+        from .style import styled
+
+        fn = styled(fn)  # every run figure draws in the one style (apfcli/figures/style.py)
         RUN_FIGURES.add(name, RunFigure(name, order, fn, map_only, when, cost))
         return fn
     return register

@@ -14,8 +14,11 @@ from typing import Any, Optional, Sequence
 import numpy as np
 
 from ..figures import grid as g
-from ..figures.canvas import heading, new_figure, save_figure, top_margin
-from ..measure.stats import BLOCK, block_means, t975
+from ..figures.style import colormap
+from ..figures.canvas import heading, new_figure, save_figure, styled, top_margin
+from ..measure.intervals import MIN_BAND_SEEDS, band
+from ..measure.metrics import metric_range
+from ..measure.stats import BLOCK, block_means
 from ..world.maps import parse_map
 from .jobs import Job
 from .numbers import drawn_ci
@@ -34,11 +37,19 @@ def error_bars(m: dict[str, Any]) -> tuple[float, float, float]:
 
 
 def errorbar(ax, xs, metrics, **kw):
-    """Means with their 95% intervals as error bars on `ax`."""
+    """Means with their 95% intervals as error bars on `ax`; a metric without an interval
+    (fewer than three seeds) has its seeds drawn as small open dots instead."""
     e = [error_bars(m) for m in metrics]
     ys = [v[0] for v in e]
     yerr = np.array([[v[1] for v in e], [v[2] for v in e]])
-    return ax.errorbar(xs, ys, yerr=yerr, capsize=3, **kw)
+    eb = ax.errorbar(xs, ys, yerr=yerr, capsize=3, **kw)
+    seeds_only = [(x, v) for x, m in zip(xs, metrics) if (m.get("ci95") or [None])[0] is None
+                  for v in (m.get("per_seed") or []) if v is not None and len(m["per_seed"]) > 1]
+    if seeds_only:
+        ax.plot([p[0] for p in seeds_only], [p[1] for p in seeds_only], ls="none", marker="o",
+                ms=3, mfc="none", mec=eb[0].get_color(), mew=0.8, alpha=0.8, zorder=2,
+                **({"transform": kw["transform"]} if "transform" in kw else {}))
+    return eb
 
 
 def first_same_run(jobs: Sequence[Job], keys=("reward", "goal")) -> list[int]:
@@ -76,6 +87,7 @@ def _join(labels: list[str]) -> str:
     return " = ".join(labels) + " (the same runs)"
 
 
+@styled
 def fig_curves(jobs: Sequence[Job], labels: Sequence[str], path: Path, title: str) -> Optional[Path]:
     """100-episode block means of reward and goal rate per job: the mean over seeds and its
     95% band (the goal rate's cut at [0, 1])."""
@@ -86,30 +98,28 @@ def fig_curves(jobs: Sequence[Job], labels: Sequence[str], path: Path, title: st
     fig = new_figure(11.5, h, left=0.07, right=0.8, bottom=0.14, top=top_margin(h, 0.15),
                      wspace=0.28)
     seeds = sorted({len(ep["reward"]) for ep, _ in series})
-    for i, (name, what, bounds) in enumerate((("reward", "reward per episode", None),
-                                              ("goal", "goal rate", (0.0, 1.0)))):
+    for i, (name, what) in enumerate((("reward", "reward per episode"), ("goal", "goal rate"))):
+        bounds = metric_range(name, None)  # reward, goal rate: no speed in them
         ax = fig.add_subplot(1, 2, i + 1)
         for ep, lab in series:
             b = np.stack([block_means(r) for r in np.asarray(ep[name], float)])
             x = (np.arange(b.shape[1]) + 1) * BLOCK
             m = b.mean(axis=0)
             line, = ax.plot(x, m, marker=".", label=lab)
-            if b.shape[0] > 1:
-                hw = t975(b.shape[0] - 1) * b.std(axis=0, ddof=1) / math.sqrt(b.shape[0])
-                lo, hi = m - hw, m + hw
-                if bounds:
-                    lo, hi = np.clip(lo, *bounds), np.clip(hi, *bounds)
+            if b.shape[0] >= MIN_BAND_SEEDS:
+                _, lo, hi = band(b, bounds)
                 ax.fill_between(x, lo, hi, color=line.get_color(), alpha=0.15, lw=0)
         ax.set_xlabel(f"episode (end of a {BLOCK}-episode block)", fontsize=9)
         ax.set_ylabel(f"{what}, {BLOCK}-episode mean", fontsize=9)
-        if bounds:
+        if bounds[1] is not None:
             ax.set_ylim(bounds[0] - 0.02, bounds[1] + 0.02)
         ax.set_title(what, fontsize=9, loc="left")
         ax.grid(alpha=0.3)
         ax.tick_params(labelsize=8)
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
-    heading(fig, title, f"mean over {'/'.join(map(str, seeds))} seeds per line; band: 95% "
-            "t-interval of the mean, a rate's cut at [0, 1]")
+    heading(fig, title, f"mean over {'/'.join(map(str, seeds))} seeds per line"
+            + ("; band: 95% t-interval of the mean, a rate's cut at [0, 1]"
+               if max(seeds) >= MIN_BAND_SEEDS else "; no band below three seeds"))
     return save_figure(fig, path)
 
 
@@ -125,7 +135,7 @@ def _path_panel(ax, grid, traces, mark, cols) -> int:
         for x, y in {tuple(c) for c in tr.get("cells") or []}:
             visits[y - 1, x - 1] += 1
     shade = np.where(grid.obstacle | (visits == 0), np.nan, visits)
-    ax.imshow(shade, cmap="Blues", vmin=0, vmax=max(len(traces), 1) * 1.6,
+    ax.imshow(shade, cmap=colormap("visits"), vmin=0, vmax=max(len(traces), 1) * 1.6,
               extent=g.extent(grid), interpolation="nearest", origin="upper", zorder=1)
     g.obstacles(ax, grid)
     g.start_goal(ax, grid, alpha=0.25)
@@ -146,6 +156,7 @@ def _path_panel(ax, grid, traces, mark, cols) -> int:
     return reached
 
 
+@styled
 def fig_paths(jobs: Sequence[Job], labels: Sequence[str], path: Path, title: str,
               mark: Optional[Sequence[int]] = None) -> Optional[Path]:
     """Every seed's final greedy path (summary greedy_trace) over the map, one small panel
@@ -252,32 +263,37 @@ def place_labels(ax, labels, avoid) -> list:
     """Annotate each (text, (x, y), colour) of `labels` next to its point at the first
     offset of OFFSETS where the text covers none of `avoid` (display points, e.g.
     segment_points of the error bars), no label placed before and stays inside the axes;
-    the first offset if none is free. Returns the annotations."""
+    if none is free, the first offset inside the axes that covers no other label (else the
+    first inside the axes): a label is never cut by the axes' edge. Returns the annotations."""
     fig = ax.figure
     r = fig.canvas.get_renderer()
     inside = ax.get_window_extent(r)
     placed, out = [], []
+
+    def annotate(text, xy, colour, dx, dy):
+        return ax.annotate(text, xy, textcoords="offset points", xytext=(dx, dy), fontsize=8,
+                           color=colour, ha="left" if dx >= 0 else "right",
+                           va="bottom" if dy >= 0 else "top", zorder=6, annotation_clip=False,
+                           bbox=dict(boxstyle="round,pad=0.1", fc="white", ec="none",
+                                     alpha=0.75))
+
     for text, (x, y), colour in labels:
-        ann = None
+        best = second = first_inside = None
         for dx, dy in OFFSETS:
-            if ann is not None:
-                ann.remove()
-            ann = ax.annotate(text, (x, y), textcoords="offset points", xytext=(dx, dy),
-                              fontsize=8, color=colour, ha="left" if dx >= 0 else "right",
-                              va="bottom" if dy >= 0 else "top", zorder=6,
-                              bbox=dict(boxstyle="round,pad=0.1", fc="white", ec="none",
-                                        alpha=0.75))
+            ann = annotate(text, (x, y), colour, dx, dy)
             box = ann.get_window_extent(r)
-            free = (not _hits(box, avoid) and not any(box.overlaps(b) for b in placed)
-                    and inside.contains(box.x0, box.y0) and inside.contains(box.x1, box.y1))
-            if free:
-                break
-        else:
             ann.remove()
-            dx, dy = OFFSETS[0]
-            ann = ax.annotate(text, (x, y), textcoords="offset points", xytext=(dx, dy),
-                              fontsize=8, color=colour, zorder=6)
-            box = ann.get_window_extent(r)
-        placed.append(box)
+            if not (inside.contains(box.x0, box.y0) and inside.contains(box.x1, box.y1)):
+                continue
+            first_inside = first_inside or (dx, dy)
+            clear = not any(box.overlaps(b) for b in placed)
+            if clear and not _hits(box, avoid):
+                best = (dx, dy)
+                break
+            if clear and second is None:
+                second = (dx, dy)
+        dx, dy = best or second or first_inside or OFFSETS[0]
+        ann = annotate(text, (x, y), colour, dx, dy)
+        placed.append(ann.get_window_extent(r))
         out.append(ann)
     return out

@@ -62,11 +62,12 @@ class Job:
 
     def metric(self, name: str) -> dict[str, Any]:
         """The summary's metric `name` (mean, ci95, per_seed, n), empty if it is missing;
-        with the bounds of its values (numbers.BOUNDS) for printing and drawing it."""
+        with the range of its values (`bounds`, measure.metrics.RANGES) for printing and
+        drawing it."""
         m = self.summary.get("metrics", {}).get(name)
         if m is None:
             return {"mean": None, "ci95": [None, None], "per_seed": [], "n": 0}
-        return bounded(name, m)
+        return bounded(name, m, {"vmax": self.get("vmax"), "episodes": self.get("episodes")})
 
     @property
     def seeds(self) -> list[int]:
@@ -287,8 +288,8 @@ def level_label(job: Job, swept: Sequence[str]) -> str:
 
 
 def job_label(job: Job, swept: Sequence[str]) -> str:
-    """`key=value, ...` of the swept keys, or the job's name."""
-    return ", ".join(f"{k}={fmt_value(job.get(k))}" for k in swept) or job.name
+    """`κ = 5, q = 40` (the swept keys by their symbols), or the job's name."""
+    return ", ".join(f"{SYMBOLS.get(k, k)} = {fmt_value(job.get(k))}" for k in swept) or job.name
 
 
 def matches(job: Job, match: dict[str, Any]) -> bool:
@@ -318,4 +319,5 @@ def goal_halves(job: Job) -> Optional[tuple[dict, dict, int]]:
     n = min(500, g.shape[1] // 2)
     if n < 1:
         return None
-    return (seed_series_metric(g[:, :n].mean(axis=1)), seed_series_metric(g[:, -n:].mean(axis=1)), n)
+    return (seed_series_metric(g[:, :n].mean(axis=1), "goal_rate"),
+            seed_series_metric(g[:, -n:].mean(axis=1), "goal_rate"), n)

@@ -13,8 +13,9 @@ launch() in four steps:
    differing only in plots) are one agent. With n_jobs = N the queue is dealt over N forked
    pool processes; in a reproduction (apfcli/report/reproduce.py, the APF_POOL variable)
    the pool is the reproduction's, shared by all its presets;
-3. the writers are forked (n_plot_jobs, one per core by default): the moment all seeds of
-   a job have their results, the job goes to a writer, while the pool trains on;
+3. the writers are forked (n_plot_jobs, one per core by default), niced below the pool:
+   the moment all seeds of a job have their results, the job goes to a writer, which draws
+   on the cycles the pool leaves, while the pool trains on;
 4. a writer runs the job through Hydra's run_job, its task function apf's own
    `apfcli.cli.run_job(cfg, trained=run)`, so the job only validates its config and writes
    the outputs. JobReturns come back in job order.
@@ -38,7 +39,6 @@ import copy
 import dataclasses
 import functools
 import io
-import json
 import logging
 import multiprocessing
 import os
@@ -73,9 +73,6 @@ log = logging.getLogger(__name__)
 AGENT_KEYS = (*(f.name for f in dataclasses.fields(ApfConfig)  # what agent_specs reads
                 if f.name in {a.name for a in dataclasses.fields(AgentSpec)}),
               "seeds", "plots", "progress", "resume", "quiet", "logger")
-# the config keys a World is built from (apfcli.run.world_from_config): jobs that agree on
-# them share one World in the pool
-WORLD_KEYS = ("setup", "potential", "reward", "goal", "vmax")
 
 
 @dataclass
@@ -210,9 +207,7 @@ def _launch(launcher: Any, job_overrides: Sequence[Sequence[str]], initial_job_i
     # 3. train and write: the pool processes are forked before the writers (no thread runs
     # yet), a remote pool's reader thread starts after them
     t = time.perf_counter()
-    # fed by a reproduction, one writer by default: the reproduction's sweeps write side by side
-    n_writers = 1 if remote is not None and launcher.n_plot_jobs < 1 else launcher.n_plot_jobs
-    writers = _Writers(launcher, jobs, worlds, _workers(n_writers, len(jobs)), console)
+    writers = _Writers(launcher, jobs, worlds, _workers(launcher.n_plot_jobs, len(jobs)), console)
     stage["name"] = "training in the pool"
     by_idx = {j.idx: j for j in jobs}
     try:
@@ -324,6 +319,9 @@ def _noop() -> None:
     return None
 
 
+WRITER_NICE = 10  # a writer's niceness above the launcher's (and the pool's)
+
+
 def _writer_init() -> None:
     """A writer: dies with the launcher, and is not stopped by a signal in the middle of a
     job (Ctrl-C reaches the whole process group, and apf passes signals on to its
@@ -334,6 +332,10 @@ def _writer_init() -> None:
     # this job's interrupt and leave the worker ignoring the next ones
     signals.install = lambda main=False: None  # type: ignore[assignment]
     apffeed.die_with_parent()
+    # below the pool: the training is the critical path, a writer takes the cycles it
+    # leaves (and all of them once it is done), so writers never slow the pool down
+    with contextlib.suppress(OSError):
+        os.nice(WRITER_NICE)
 
 
 class _Writers:
@@ -490,14 +492,10 @@ def _lock_budget() -> int:
 
 # --------------------------------------------------------------------------- pool
 
-def _world_key(plain: dict) -> str:
-    return json.dumps({k: plain.get(k) for k in WORLD_KEYS}, sort_keys=True, default=repr)
-
-
 def _agents_of(job: Job, worlds: dict, agents: dict) -> None:
     """The job's seeds as pool agents (its world built once per distinct world config); a
     job whose world cannot be built is left to fail in its task function."""
-    key = _world_key(job.plain)
+    key = apfrun.world_key(job.plain)
     if key not in worlds:
         try:
             worlds[key] = apfrun.world_from_config(job.task)

@@ -15,10 +15,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Optional, Sequence
 
-from ...figures.canvas import new_figure, save_figure
+from ...figures.canvas import heading, new_figure, save_figure, styled, top_margin
 from ..charts import errorbar
 from ..jobs import Job, group_by, group_title
-from ..numbers import fci, fnum
+from ..numbers import CI_NOTE, fci, fnum
 from ..render import md_table, rich_table
 from .base import Section, section, unswept
 
@@ -91,8 +91,9 @@ def statement(setup: str, rows, options, v, l4, l4_how: str) -> str:
     for opt in options:
         x = v[opt]
         freed = x["frees"]
-        part = [f"**escape={opt}** frees the agent (goal rate of the last 500 episodes from "
-                f"below {TRAPPED:g} without water to {FREED:g} or more) at κ = {_ks(freed)}"]
+        head = (f"**escape={opt}** frees the agent (goal rate of the last 500 episodes from "
+                f"below {TRAPPED:g} without water to {FREED:g} or more)")
+        part = [f"{head} at κ = {_ks(freed)}" if freed else f"{head} at no κ of this sweep"]
         if freed:
             cost = []
             for k in freed:
@@ -103,12 +104,19 @@ def statement(setup: str, rows, options, v, l4, l4_how: str) -> str:
                 cost.append(f"κ = {fnum(k)}: obstacle hits {fnum(h0)} → {fnum(h1)} per "
                             f"episode, safmet {fnum(s0)} → {fnum(s1)}")
             part.append("; what it costs in safety there: " + "; ".join(cost))
-        part.append(f". It does not help at κ = {_ks(x['no_help'])} (the goal rate stays below "
-                    f"{FREED:g}), and there is nothing to free at κ = {_ks(x['already'])} (the "
-                    "agent reaches G without water)")
+        rest = []  # "κ = none" is no sentence: a clause only for what the sweep has
+        if x["no_help"]:
+            rest.append(f"it does not help at κ = {_ks(x['no_help'])} (the goal rate stays "
+                        f"below {FREED:g})")
+        if x["already"]:
+            rest.append(f"there is nothing to free at κ = {_ks(x['already'])} (the agent "
+                        "reaches G without water)")
+        if rest:
+            part.append(". " + (", and ".join(rest))[0].upper() + ", and ".join(rest)[1:])
         if hits4 is not None:
             part.append(f". Its obstacle hits per episode exceed level 4's at κ = "
-                        f"{_ks(x['above_l4'])}")
+                        f"{_ks(x['above_l4'])}" if x["above_l4"] else
+                        ". Its obstacle hits per episode stay at or below level 4's at every κ")
         lines.append("".join(part) + ".")
     return "\n\n".join(lines) + "\n"
 
@@ -161,17 +169,19 @@ def escape_section(jobs: Sequence[Job], swept: Sequence[str],
         return None
     head = (f"A water option *frees* the agent at a κ where level 1 without water reaches G in "
             f"fewer than {TRAPPED:g} of the last 500 episodes and with it in {FREED:g} or more. "
-            "Every number is the mean over seeds ± its 95% Student-t half-width.\n\n")
+            + CI_NOTE + "\n\n")
     return Section("escape", "Escaping local minima (water flow)", head + "\n".join(md),
                    console, figs, data)
 
 
+@styled
 def fig_escape(rows: dict[float, dict[str, Job]], cols: Sequence[str], l4: Optional[Job],
                path: Path, title: str) -> Path:
     """Goal rate (last 500) and obstacle hits per episode against κ, one line per option,
     level 4's hits as a dashed line."""
-    fig = new_figure(11, 4.0)
-    fig.subplots_adjust(left=0.07, right=0.83, bottom=0.14, top=0.86, wspace=0.25)
+    h = 4.2
+    fig = new_figure(11, h, left=0.07, right=0.83, bottom=0.14, top=top_margin(h, 0.15),
+                     wspace=0.25)
     ks = sorted(rows)
     for i, (m, what) in enumerate((("goal_rate_last500", "goal rate, last 500 episodes"),
                                    ("obstacle_hits_per_episode", "obstacle hits per episode"))):
@@ -183,10 +193,10 @@ def fig_escape(rows: dict[float, dict[str, Job]], cols: Sequence[str], l4: Optio
         if i == 1 and l4 is not None and mean(l4, m) is not None:
             ax.axhline(mean(l4, m), ls="--", color="0.4", lw=1, label="level 4")
         ax.set_xlabel("κ")
-        ax.set_title(what, fontsize=9)
+        ax.set_title(what)
         ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0))
-    fig.suptitle(title, fontsize=10)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0))
+    heading(fig, title, "means over seeds with their 95% intervals (the seeds alone below three)")
     return save_figure(fig, path)
 
 

@@ -9,6 +9,7 @@ from ..context import (ALPHA, NOT_RUN, PAIRED_RULE, RANK_RULE, Comparisons, Thes
                        ci_order_text, label71, pe, rows71, three_way, values,
                        with_effect)
 from ..series import NO_DATA, early_late
+from ..effects import MANN_WHITNEY, SIGN_FLIP
 from .registry import claim
 
 COLUMNS = ("max_obstacle_speed_100", "max_obstacle_hits_100", "max_wall_speed_100",
@@ -24,7 +25,7 @@ def _3c_and_others(ctx: ThesisContext):
     return rows, c3, {k: j for k, j in rows.items() if k != "L3c" and j}
 
 
-@claim("level3c_worst")
+@claim("level3c_worst", tests=(MANN_WHITNEY,))
 def rule_3c_worst(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 3c almost never reaches the goal: the worst "in this sense"."""
     rows, c3, others = _3c_and_others(ctx)
@@ -46,7 +47,7 @@ def rule_3c_worst(ctx: ThesisContext, c) -> Verdict:
                       "some row's is significantly below 3c's; else unclear", nums)
 
 
-@claim("level3c_most_collisions")
+@claim("level3c_most_collisions", tests=(MANN_WHITNEY,))
 def rule_3c_collisions(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 3c's average obstacle collisions are higher than every other setting's."""
     rows, c3, others = _3c_and_others(ctx)
@@ -65,7 +66,7 @@ def rule_3c_collisions(ctx: ThesisContext, c) -> Verdict:
                       "row is significantly above 3c; else unclear", nums + "; " + cmp.numbers())
 
 
-@claim("level3c_collisions_decrease")
+@claim("level3c_collisions_decrease", tests=(SIGN_FLIP,))
 def rule_3c_decrease(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 3c's obstacle collisions fall in number and velocity over the run."""
     c3 = ctx.t71().get("L3c")
@@ -80,14 +81,14 @@ def rule_3c_decrease(ctx: ThesisContext, c) -> Verdict:
             return Verdict("unclear", "", NO_DATA)
         first, last, n = el
         cmp.need(f"first {n}", first, f"last {n}", last, what, paired=True)
-        nums.append(f"{what}: first {n} {fci(seed_series_metric(first))}, last {n} "
-                    f"{fci(seed_series_metric(last))}")
+        nums.append(f"{what}: first {n} {fci(seed_series_metric(first, name))}, last {n} "
+                    f"{fci(seed_series_metric(last, name))}")
     return cmp.result(f"holds if both are lower over the last 500 episodes than over the first "
                       f"500; {PAIRED_RULE}; does not hold if one is significantly higher late; else "
                       "unclear", "; ".join(nums) + "; " + cmp.numbers())
 
 
-@claim("level3c_reward_marginal")
+@claim("level3c_reward_marginal", tests=(SIGN_FLIP,))
 def rule_3c_marginal(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 3c's reward changes only marginally over the run (minimal learning)."""
     rows = ctx.t71()
@@ -131,7 +132,7 @@ def rule_3c_marginal(ctx: ThesisContext, c) -> Verdict:
         m3, bar, "inside ±")
 
 
-@claim("level3b_learns_to_reach_goal")
+@claim("level3b_learns_to_reach_goal", tests=(SIGN_FLIP,))
 def rule_3b_learns(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 3b learns to reach the goal more often over the run."""
     b3 = ctx.t71().get("L3b")
@@ -145,11 +146,11 @@ def rule_3b_learns(ctx: ThesisContext, c) -> Verdict:
     cmp.need(f"last {n}", last, f"first {n}", first, "goal rate", paired=True)
     return cmp.result(f"holds if 3b's goal rate over the last {n} episodes is above that of the "
                       f"first {n}; {PAIRED_RULE}; does not hold if significantly below; else unclear",
-                      f"goal rate, first {n} {fci(seed_series_metric(first))}, last {n} "
-                      f"{fci(seed_series_metric(last))}; " + cmp.numbers())
+                      f"goal rate, first {n} {fci(seed_series_metric(first, 'goal'))}, last {n} "
+                      f"{fci(seed_series_metric(last, 'goal'))}; " + cmp.numbers())
 
 
-@claim("level1_k15_similar_reward_to_3b")
+@claim("level1_k15_similar_reward_to_3b", tests=(MANN_WHITNEY,))
 def rule_l1k15_vs_3b(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 1 κ = 15 and level 3b have very similar mean rewards."""
     rows = ctx.t71()
@@ -190,7 +191,7 @@ def rule_l1k15_vs_3b(ctx: ThesisContext, c) -> Verdict:
         diff, bar, "inside ±")
 
 
-@claim("kappa15_fewer_collisions_than_3b")
+@claim("kappa15_fewer_collisions_than_3b", tests=(MANN_WHITNEY,))
 def rule_k15_vs_3b_collisions(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 1 κ = 15 collides less than level 3b on Table 7.1's collision columns."""
     rows = ctx.t71()

@@ -1,11 +1,15 @@
-"""The registry of claim rules: claim id -> `(ctx, claim) -> Verdict`; and of the same rules
-in point form on the thesis' own numbers: claim id -> `(thesis data, claim) -> (holds?, text)`."""
+"""The registry of claim rules: claim id -> `(ctx, claim) -> Verdict`, with the kinds of test
+each decides by (`DESIGNS`, for the power of a study: apfcli/report/thesis/effects.py); and of
+the same rules in point form on the thesis' own numbers: claim id -> `(thesis data, claim)
+-> (holds?, text)`."""
 from __future__ import annotations
 
-from typing import Any, Callable
+import functools
+from typing import Any, Callable, Sequence
 
 from ....registry import Registry, first_line
-from ..context import ThesisContext, Verdict
+from ..context import ThesisContext, Verdict, effect_from_tests
+from ..effects import KINDS
 
 Rule = Callable[[ThesisContext, dict], Verdict]
 ThesisCheck = Callable[[dict[str, Any], dict], tuple[bool, str]]
@@ -14,13 +18,26 @@ CLAIMS: Registry[Rule] = Registry(
     "claim", columns=(("rule", lambda f: f"{f.__module__.rpartition('.')[2]}.{f.__name__}"),
                       ("summary", first_line)),
     package="apfcli.report.thesis.claims", skip=("registry",))
+# claim id -> the kinds of test its rule decides by (claim(..., tests=...))
+DESIGNS: Registry[tuple[str, ...]] = Registry("claim design")
 THESIS_CHECKS: Registry[ThesisCheck] = Registry("thesis check")
 
 
-def claim(claim_id: str):
-    """Register the decorated rule as the test of the data file's claim `claim_id`."""
+def claim(claim_id: str, tests: Sequence[str] = ()):
+    """Register the decorated rule as the test of the data file's claim `claim_id`; `tests`:
+    the kinds of test it decides by (effects.KINDS). A verdict whose rule sets no effect of
+    its own gets its weakest test's (context.effect_from_tests)."""
+    bad = [t for t in tests if t not in KINDS]
+    if bad:
+        raise ValueError(f"claim {claim_id!r}: unknown test kind {bad[0]!r} (one of {KINDS})")
+
     def register(fn: Rule) -> Rule:
-        return CLAIMS.add(claim_id, fn)
+        @functools.wraps(fn)
+        def rule(ctx: ThesisContext, c: dict) -> Verdict:
+            return effect_from_tests(fn(ctx, c))
+        CLAIMS.add(claim_id, rule)  # refuses an id registered twice
+        DESIGNS.add(claim_id, tuple(tests))
+        return rule
     return register
 
 

@@ -19,7 +19,6 @@ from omegaconf import MISSING, DictConfig, OmegaConf
 
 from . import limits
 from .errors import ConfigError
-from .figures import style as figure_style
 from .limits import INT64_MAX, LimitsConf
 from .overrides import format_value, quote_group_numbers
 
@@ -130,14 +129,11 @@ class StartConf:
 class FiguresConf:
     """How figures are written (apfcli/figures/style.py); no part of a run's results."""
 
-    # the values: the figure style's (apfcli/figures/style.py), below the schema
-    format: str = doc("`png`, `svg` or `pdf` (vector: text stays text)",
-                      figure_style.DEFAULT_FORMAT)
-    dpi: int = doc("pixels per inch of a PNG (and of dense images in svg/pdf), 50–1200",
-                   figure_style.DEFAULT_DPI)
+    format: str = doc("`png`, `svg` or `pdf` (vector: text stays text)", "png")
+    dpi: int = doc("pixels per inch of a PNG (and of dense images in svg/pdf), 50–1200", 200)
 
 
-FIGURE_FORMATS = figure_style.FORMATS
+FIGURE_FORMATS = ("png", "svg", "pdf")
 
 
 @dataclass

@@ -501,6 +501,16 @@ def test_no_option_file_restates_the_schema():
     assert bad == {}
 
 
+def test_the_figure_style_defaults_are_the_schema_s():
+    """figures sit below the config and keep the format and dpi of a config-less figure
+    themselves: the schema's figures.format, .dpi and its formats, the same values."""
+    from apfcli.config import FIGURE_FORMATS, FiguresConf
+    from apfcli.figures import style
+
+    assert (style.DEFAULT_FORMAT, style.DEFAULT_DPI, style.FORMATS) == (
+        FiguresConf.format, FiguresConf.dpi, FIGURE_FORMATS)
+
+
 def test_the_shipped_config_read_without_hydra_is_the_composed_one():
     from apfcli.config import from_dict, shipped_config, to_plain
 

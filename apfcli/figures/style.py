@@ -17,7 +17,9 @@ import contextlib
 from dataclasses import dataclass
 from typing import Any, Iterator, Optional
 
-# the schema's `figures` keys take their formats and defaults from here (apfcli/config.py)
+# what a config without a `figures` key gets: the schema's figures.format and .dpi
+# (apfcli/config.py, FiguresConf; figures sit below the config and cannot read it there,
+# tests/test_architecture.py checks the two agree)
 FORMATS = ("png", "svg", "pdf")
 DEFAULT_FORMAT = "png"
 DEFAULT_DPI = 200  # print-ready raster; the layouts are fixed in inches, so only pixels grow

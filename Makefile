@@ -118,8 +118,9 @@ docs-escape: $(STAMP)  ## run the escape preset (level 1 on setups 2, 3 with and
 	$(BIN)/apf -m +experiment=escape hydra/launcher=batched hydra.sweep.dir=outputs/escape progress=false $(ESCAPE_ARGS)
 	$(BIN)/python -m apfcli.report.escape_page outputs/escape --write docs/escape.md
 
-lint: $(STAMP)  ## ruff over the code and tests
-	$(BIN)/ruff check apfcli hydra_plugins benchmarks tests
+LINTED := apfcli hydra_plugins benchmarks examples tests
+lint: $(STAMP)  ## ruff (pyproject.toml: E F W I UP B, pydocstyle on the package) over the code, benchmarks, examples and tests
+	$(BIN)/ruff check $(LINTED)
 
 clean:  ## remove the venv and caches (keeps outputs/)
 	rm -rf $(VENV) .pytest_cache .hypothesis build dist *.egg-info

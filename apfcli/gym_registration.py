@@ -41,7 +41,7 @@ class _Loader(importlib.abc.Loader):
         try:
             register_with(module)
         except Exception as e:  # never break `import gymnasium` for the user
-            warnings.warn(f"apf: could not register {ENV_ID} with Gymnasium ({e!r})")
+            warnings.warn(f"apf: could not register {ENV_ID} with Gymnasium ({e!r})", stacklevel=2)
 
 
 class _AwaitGymnasium(importlib.abc.MetaPathFinder):

@@ -574,7 +574,7 @@ def test_value_overrides_apply_as_hydra_applies_them(overrides):
     try:
         ConfigLoaderImpl._apply_overrides_to_config(parsed, hydras)
     except Exception:
-        with pytest.raises(Exception):
+        with pytest.raises(Exception):  # noqa: B017 (whatever Hydra raised, ours raises)
             apply_values(parsed, ours)
     else:
         apply_values(parsed, ours)

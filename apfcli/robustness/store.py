@@ -87,7 +87,7 @@ def read_study(out: Path) -> dict:
         got = json.loads(path.read_text())
     except (OSError, ValueError) as e:
         raise ConfigError(f"out: {path} cannot be read ({type(e).__name__}); it is not a "
-                          "study this version can continue: move it aside or give another out=")
+                          "study this version can continue: move it aside or give another out=") from None
     if not (isinstance(got, dict) and isinstance(got.get("signature"), dict)
             and isinstance(got.get("meta"), dict) and isinstance(got.get("claims"), list)
             and all(isinstance(c, dict) and isinstance(c.get("id"), str) for c in got["claims"])):
@@ -110,7 +110,7 @@ def read_map(path: Path, maps: Optional[list] = None, claims: Optional[list[str]
         r = json.loads(path.read_text())
     except (OSError, ValueError) as e:
         raise ConfigError(f"resume: {where} cannot be read ({type(e).__name__}); move it aside "
-                          "to study that map again")
+                          "to study that map again") from None
     if not isinstance(r, dict) or not isinstance(r.get("index"), int) or isinstance(r["index"], bool) \
             or r.get("complete") is not True or not isinstance(r.get("verdicts"), dict):
         raise ConfigError(f"resume: {where} is not a map's result (index, verdicts, complete); "

@@ -13,10 +13,9 @@ ties one run together, cli.py is the `apf` command. docs/contributing.md has the
 """
 from __future__ import annotations as _annotations
 
-from .errors import ConfigError
-
 # `gym.make("apf/Grid-v0")` after `import apfcli`, without importing Gymnasium here
 from . import gym_registration as _gym_registration  # noqa: E402
+from .errors import ConfigError
 
 _gym_registration.install()
 

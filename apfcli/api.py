@@ -13,7 +13,7 @@ library's run (apfcli/run.py) stays below the output side. Bad input of any kind
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any
 
 from . import run as _run
 from .errors import ConfigError
@@ -56,7 +56,7 @@ class Run(_run.Run):
         return outdir
 
 
-def train(cfg: Optional[Any] = None, **kw: Any) -> Run:
+def train(cfg: Any | None = None, **kw: Any) -> Run:
     """Train every seed of a config: keyword overrides of the shipped defaults (the command
     line's keys: group choices by name, dotted keys inside groups), a dict of them, or a
     config from `from_dict`. Callbacks: progress(done, total), should_stop(),

@@ -18,7 +18,7 @@ from __future__ import annotations
 import sys
 import time
 from pathlib import Path
-from typing import TYPE_CHECKING, Optional
+from typing import TYPE_CHECKING
 
 import hydra
 from hydra.errors import CompactHydraException
@@ -133,7 +133,7 @@ def _job_failed(msg: str, status: int) -> None:
     sys.exit(status)
 
 
-def run_job(cfg: DictConfig, trained: Optional[Run] = None) -> Optional[tuple[float, float]]:
+def run_job(cfg: DictConfig, trained: Run | None = None) -> tuple[float, float] | None:
     """One Hydra job: returns (r_avg, safmet) means, the objectives a sweeper optimises
     (None for a sweep job that another apf is running).
 
@@ -169,7 +169,7 @@ def run_job(cfg: DictConfig, trained: Optional[Run] = None) -> Optional[tuple[fl
         lock.release(outdir)
 
 
-def _run_held(cfg: DictConfig, trained: Optional[Run], outdir: Path, show):
+def _run_held(cfg: DictConfig, trained: Run | None, outdir: Path, show):
     """run_job once the job holds its directory."""
     from . import lock
     from .run import train, world_from_config

@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import contextlib
 import math
-import typing
 import re
+import typing
 from dataclasses import dataclass, field, fields
 from typing import Any, Callable, Optional
 

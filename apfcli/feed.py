@@ -21,7 +21,8 @@ import multiprocessing
 import os
 import signal
 import time
-from typing import Any, Callable, Hashable, Iterable, Optional, Sequence
+from collections.abc import Callable, Hashable, Iterable, Sequence
+from typing import Any
 
 from .learn.pool import PoolAgent, expected_moves, pool_width, train_pool
 
@@ -42,7 +43,7 @@ def die_with_parent(sig: int = signal.SIGKILL) -> None:
 
 
 def deal(agents: Sequence[PoolAgent], n: int,
-         units: Optional[dict[Hashable, Sequence[Hashable]]] = None) -> list[list[PoolAgent]]:
+         units: dict[Hashable, Sequence[Hashable]] | None = None) -> list[list[PoolAgent]]:
     """The agents in n shares of about equal expected cost, longest first to the share with
     the least so far (the shares keep that order). With `units` (job or map -> agent keys)
     and at least n of them, whole units are dealt: a map's or a job's agents stay in one
@@ -100,7 +101,7 @@ class Feed:
         self.moves_here = 0.0
         self.on_unit: Callable[[Hashable, dict], None] = lambda u, r: None
         self.shares: list[list[PoolAgent]] = []
-        self.width: Optional[int] = None
+        self.width: int | None = None
 
     # ------------------------------------------------------------------ state
 
@@ -138,7 +139,7 @@ class Feed:
 
     forks = True  # start() forks (before the caller starts any thread)
 
-    def start(self, *, workers: int = 1, width: Optional[int] = None) -> None:
+    def start(self, *, workers: int = 1, width: int | None = None) -> None:
         """Fork the pool processes now (workers > 1; fork only while this process runs no
         other thread); with one, wait() trains in this process."""
         self.width = width
@@ -160,8 +161,8 @@ class Feed:
             self.conns[r] = i
 
     def wait(self, on_unit: Callable[[Hashable, dict], None],
-             progress: Optional[Callable[[float, float], None]] = None,
-             should_stop: Optional[Callable[[], bool]] = None, every_s: float = 0.2) -> None:
+             progress: Callable[[float, float], None] | None = None,
+             should_stop: Callable[[], bool] | None = None, every_s: float = 0.2) -> None:
         """Train (here, or collect from the pool processes) until every unit is done;
         on_unit(unit, {key: result}) as each is."""
         self.on_unit = on_unit
@@ -214,7 +215,7 @@ class Feed:
         self.procs = []
 
     def run(self, on_unit: Callable[[Hashable, dict], None], *, workers: int = 1,
-            width: Optional[int] = None, progress=None, should_stop=None) -> None:
+            width: int | None = None, progress=None, should_stop=None) -> None:
         """start, then wait; the pool processes are stopped however it ends."""
         try:
             self.start(workers=workers, width=width)
@@ -223,7 +224,7 @@ class Feed:
             self.stop()
 
 
-def _pool_process(i: int, share: list[PoolAgent], conn, moves, width: Optional[int]) -> None:
+def _pool_process(i: int, share: list[PoolAgent], conn, moves, width: int | None) -> None:
     """A forked pool process: train its share, each result sent as it is done. Ctrl-C
     reaches the whole process group: the parent stops the pool, this process ignores it."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -246,7 +247,7 @@ def _pool_process(i: int, share: list[PoolAgent], conn, moves, width: Optional[i
         os._exit(0)
 
 
-def memory_budget(configs: Sequence[Any], processes: int) -> Optional[float]:
+def memory_budget(configs: Sequence[Any], processes: int) -> float | None:
     """Bytes one of `processes` pools may take: the smallest memory limit of the configs
     (limits.memory_gb, apfcli/limits.py) shared among the processes; None if none is known."""
     from .limits import limits_of, memory_limit
@@ -265,7 +266,7 @@ def memory_budget(configs: Sequence[Any], processes: int) -> Optional[float]:
 POOL_ENV, KEY_ENV = "APF_POOL", "APF_POOL_KEY"  # a reproduction's pool: socket, auth key
 
 
-def remote_address() -> Optional[tuple[str, bytes]]:
+def remote_address() -> tuple[str, bytes] | None:
     """The pool this process is to feed (set by a reproduction for its sweeps), or None."""
     addr = os.environ.get(POOL_ENV)
     if not addr:
@@ -300,7 +301,7 @@ class RemoteFeed:
     def pending(self) -> list[Hashable]:
         return [u for u in self.units if u not in self.done_units]
 
-    def start(self, *, workers: int = 1, width: Optional[int] = None) -> None:
+    def start(self, *, workers: int = 1, width: int | None = None) -> None:
         """Connect, send the agents, and read the pool's messages in a thread (so that the
         pool never waits for this process, however long a unit takes to write)."""
         import threading
@@ -385,7 +386,7 @@ def listen(path: str) -> Listening:
 
 
 def serve(listener: Listening, procs: Sequence[Any], *, workers: int = 1,
-          width: Optional[int] = None, progress=None, on_unit=None,
+          width: int | None = None, progress=None, on_unit=None,
           should_stop=None) -> dict[str, Any]:
     """One pool for every process of `procs` (Popen) that connects (RemoteFeed): wait until
     each has sent its agents or ended, train them all (equal keys once), send each process

@@ -2,10 +2,9 @@
 from __future__ import annotations
 
 import os
-from typing import Optional
 
 
-def physical_memory() -> Optional[int]:
+def physical_memory() -> int | None:
     """Bytes of RAM this process may use: the machine's, or its cgroup's limit if lower."""
     try:
         total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")

@@ -11,11 +11,13 @@ apfcli/preflight.py calls both on every job of a command line.
 """
 from __future__ import annotations
 
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 from omegaconf import OmegaConf
 
 from .errors import ConfigError
+
 
 def _parsed(overrides: list[str]):
     from hydra.core.override_parser.overrides_parser import OverridesParser

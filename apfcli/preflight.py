@@ -31,9 +31,10 @@ import argparse
 import os
 import sys
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import lru_cache
-from typing import Any, Callable, Optional
+from typing import Any
 
 from hydra.core.config_loader import ConfigLoader
 
@@ -340,7 +341,7 @@ class KeepingLoader(ConfigLoader):
     def keep(self, master) -> None:
         self.master = master
 
-    def take(self, master, overrides) -> Optional[Any]:
+    def take(self, master, overrides) -> Any | None:
         got = self.kept.get(tuple(overrides)) if master is self.master else None
         return got.pop(0) if got else None
 

@@ -12,8 +12,9 @@ from __future__ import annotations
 
 import json
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Callable, Optional
+from typing import Any
 
 from omegaconf import DictConfig
 
@@ -109,7 +110,7 @@ def shared_of(cfg) -> Shared:
                   escape=escape_of(cfg))
 
 
-def escape_of(cfg) -> Optional[EscapeSpec]:
+def escape_of(cfg) -> EscapeSpec | None:
     """The escape group as the trainer's EscapeSpec; None for escape=none (docs/model.md §6.12)."""
     x = cfg.get("escape")
     if x is None or str(x.name) == "none":
@@ -124,10 +125,10 @@ def prepare(cfg: DictConfig) -> World:
     return world_from_config(cfg)
 
 
-def train(cfg: Optional[DictConfig | dict] = None, *,
-          progress: Optional[Callable[[int, int], None]] = None,
-          should_stop: Optional[Callable[[], bool]] = None, world: Optional[World] = None,
-          on_stage: Optional[Callable[[str], None]] = None, **overrides: Any) -> Run:
+def train(cfg: DictConfig | dict | None = None, *,
+          progress: Callable[[int, int], None] | None = None,
+          should_stop: Callable[[], bool] | None = None, world: World | None = None,
+          on_stage: Callable[[str], None] | None = None, **overrides: Any) -> Run:
     """Train every seed of a config (a DictConfig, or overrides of the shipped defaults).
 
     `progress` is a callback (episodes_done, episodes_total); `progress=True/False` is

@@ -17,9 +17,10 @@ import json
 import math
 import platform
 import re
+from collections.abc import Callable
 from importlib import metadata
 from pathlib import Path
-from typing import Any, Callable, Optional
+from typing import Any
 
 import numpy as np
 
@@ -29,8 +30,17 @@ from .errors import NumericalError
 from .learn.records import ESCAPE_FIELDS, FIELDS, AgentResult, F
 from .measure import metrics as mt
 from .run import agent_specs, shared_of, world_from_config
-from .verify import (EPISODES, RERUN, SUMMARY, UnverifiedRun, file_digest, load_episodes,
-                     map_digest, seal, verify_run)
+from .verify import (
+    EPISODES,
+    RERUN,
+    SUMMARY,
+    UnverifiedRun,
+    file_digest,
+    load_episodes,
+    map_digest,
+    seal,
+    verify_run,
+)
 
 INTERRUPTED = "interrupted.json"
 # config keys that do not change a run's results: ignored when resume=true compares configs
@@ -172,7 +182,7 @@ def summary_dict(run, extra: dict | None = None) -> dict[str, Any]:
 
 
 def write_run(outdir: Path, run, *, plots: bool = True,
-              on_stage: Optional[Callable[[str], None]] = None) -> dict[str, Any]:
+              on_stage: Callable[[str], None] | None = None) -> dict[str, Any]:
     """Write the run's files into outdir; returns the summary written. NumericalError,
     and nothing written, if the run is not all finite. on_stage(name) tells what it is
     writing (for an interrupt's note)."""
@@ -276,8 +286,8 @@ def resumable(outdir: Path, config: dict[str, Any]) -> tuple[dict | None, list[s
     return done, diff
 
 
-def resume_check(outdir: Path, config: dict[str, Any], rows: Optional[list[str]] = None
-                 ) -> tuple[dict | None, Optional[str], list[str]]:
+def resume_check(outdir: Path, config: dict[str, Any], rows: list[str] | None = None
+                 ) -> tuple[dict | None, str | None, list[str]]:
     """Whether a job may skip outdir (resume=true; docs/model.md §9): (its summary if it
     may, else None; why it may not, None if outdir holds nothing; the config keys that
     differ). It may only if its summary is complete, its config matches, its map (`rows`,

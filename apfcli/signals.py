@@ -18,7 +18,6 @@ import os
 import signal
 import threading
 from pathlib import Path
-from typing import Optional
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
@@ -26,12 +25,12 @@ SIGNALS = (signal.SIGINT, signal.SIGTERM)
 class Stop:
     """What this process was told: the first signal, and whether a job reported it."""
 
-    signum: Optional[int] = None
+    signum: int | None = None
     reported = False  # a job printed its one line
     held = 0  # > 0: writing a note, a signal is only recorded
     stopping = False  # the interrupt was caught and the process is on its way out
-    main_pid: Optional[int] = None  # the `apf` process (children do not pass signals on)
-    sweep_dir: Optional[Path] = None  # this process's sweep (apfcli/guard.py sets it)
+    main_pid: int | None = None  # the `apf` process (children do not pass signals on)
+    sweep_dir: Path | None = None  # this process's sweep (apfcli/guard.py sets it)
 
     @classmethod
     def requested(cls) -> bool:
@@ -88,7 +87,7 @@ def stopping() -> None:
     Stop.stopping = True
 
 
-def children(pid: Optional[int] = None) -> list[int]:
+def children(pid: int | None = None) -> list[int]:
     """The live child processes of `pid` (default: this one), from /proc on Linux, else
     multiprocessing's own."""
     pid = os.getpid() if pid is None else pid

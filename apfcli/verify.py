@@ -26,8 +26,9 @@ import os
 import re
 import typing
 import zipfile
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Optional, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -135,7 +136,7 @@ def _kind(v: Any) -> str:
 
 
 def number(v: Any, key: str, *, optional: bool = False, integer: bool = False,
-           low: Optional[float] = None) -> Optional[float]:
+           low: float | None = None) -> float | None:
     """v as a finite number (an int if `integer`), or _Bad naming `key`."""
     if v is None and optional:
         return None
@@ -148,7 +149,7 @@ def number(v: Any, key: str, *, optional: bool = False, integer: bool = False,
     return v
 
 
-@functools.lru_cache(maxsize=None)  # get_type_hints evaluates every annotation, each call
+@functools.cache  # get_type_hints evaluates every annotation, each call
 def _fields(tp: Any) -> tuple[dict[str, Any], tuple[str, ...]]:
     return typing.get_type_hints(tp), tuple(f.name for f in dataclasses.fields(tp))
 
@@ -425,7 +426,7 @@ def verify_run(path: Path | str, *, files: str = "data") -> dict[str, Any]:
     return s
 
 
-def config_disagrees(config: dict[str, Any], overrides: Sequence[str]) -> Optional[str]:
+def config_disagrees(config: dict[str, Any], overrides: Sequence[str]) -> str | None:
     """The first of a job's overrides (.hydra/overrides.yaml) that its summary's config does
     not hold — `kappa=5` beside a summary of κ = 15 is another job's summary — or None.
     Plain values and group choices are compared; what a preset or a dict sets is not."""
@@ -474,7 +475,7 @@ def _yaml(path: Path) -> Any:
         return yaml.load(f, Loader=loader)  # noqa: S506 — a safe loader
 
 
-def sweep_jobs(multirun: dict[str, Any]) -> Optional[list[list[str]]]:
+def sweep_jobs(multirun: dict[str, Any]) -> list[list[str]] | None:
     """The override lists of a basic sweep's jobs (as BasicSweeper expands its
     multirun.yaml), or None for another sweeper (it chose its jobs while it ran) or a
     multirun.yaml that does not say."""
@@ -532,7 +533,7 @@ def subdirs(cfg, jobs: Sequence[Sequence[str]]) -> list[str]:
     return out
 
 
-def collisions(dirs: Sequence[str]) -> Optional[tuple[str, list[int]]]:
+def collisions(dirs: Sequence[str]) -> tuple[str, list[int]] | None:
     """The first directory that several jobs map to, and their numbers; None if distinct."""
     seen: dict[str, list[int]] = {}
     for num, d in enumerate(dirs):

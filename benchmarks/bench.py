@@ -17,14 +17,12 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import shutil
 import statistics
 import subprocess
 import sys
 import time
 from pathlib import Path
-from typing import Optional
 
 from common import SWEEP_GRID, checkout_tree, machine_line, same_sweeps, write_console_doc
 
@@ -213,11 +211,11 @@ POOL_SEEDS = 8
 def pool_agents(episodes: int):
     """The presets' agents (8 seeds per job, `episodes` each instead of 2500) as PoolAgents,
     one World per setup; and the presets' jobs grouped as the batched launcher does."""
+    import dataclasses
+
     from apfcli.config import from_dict
     from apfcli.learn.pool import PoolAgent
     from apfcli.run import agent_specs, shared_of, world_from_config
-
-    import dataclasses
 
     worlds, agents, batches, base = {}, [], {}, {}
     for preset, jobs in POOL_PRESETS.items():
@@ -342,7 +340,7 @@ STARTUP = [  # (name, what runs: a Python statement, or apf's arguments)
 STARTUP_AIMS = {"apf --help": 0.4, "apf episodes=1 plots=false": 0.45}  # s, median
 
 
-def _startup_once(what: tuple, tree: Optional[Path], cwd: Path) -> tuple[float, float]:
+def _startup_once(what: tuple, tree: Path | None, cwd: Path) -> tuple[float, float]:
     """(wall, CPU) seconds of one fresh process: a Python statement, or `apf ARGS` — the
     installed console script for this tree, `python -c 'apfcli.cli.main()'` on a checkout.
     CPU time (user + system) moves less than wall time on a loaded machine."""
@@ -372,7 +370,7 @@ def _startup_once(what: tuple, tree: Optional[Path], cwd: Path) -> tuple[float, 
     return wall, cpu
 
 
-def startup(args, console, other: Optional[Path] = None) -> None:
+def startup(args, console, other: Path | None = None) -> None:
     """Start-up (on by default; --no-startup skips it): wall time of `apf --help` and of the
     shortest run, beside the import floor they cannot go below (the packages every apf
     process imports, and matplotlib for a run that draws figures). Fresh processes, the

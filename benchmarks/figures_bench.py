@@ -115,9 +115,8 @@ def reproduce(tree: Path, sets: list[str]) -> float:
 
 def section(args, console, other: Path | None = None) -> None:
     """Measure, print one table (two columns with --against)."""
-    from rich.table import Table
-
     from common import machine_line
+    from rich.table import Table
 
     trees = [other, ROOT] if other is not None else [ROOT]
     names = [args.against, "this tree"] if other is not None else ["this tree"]

@@ -129,10 +129,9 @@ def main(argv=None) -> None:
                    "block `make bench: pool`")
     args = p.parse_args(argv)
 
+    from common import checkout_tree, machine_line, same_sweeps, write_console_doc
     from rich.console import Console
     from rich.table import Table
-
-    from common import checkout_tree, machine_line, same_sweeps, write_console_doc
 
     console = Console(width=max(Console().width, 120), record=bool(args.write_doc))
     other = checkout_tree(args.against)

@@ -9,22 +9,22 @@ import os
 from pathlib import Path
 
 import pytest
+from defaults import thesis_world
 from omegaconf import OmegaConf
 
-from apfcli.world import World, build_world, parse_map
-from defaults import thesis_world
+from apfcli.world import World, parse_map
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = Path(__file__).resolve().parent / "data"  # golden data: see tests/data/README.md
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def setup_rows(setup: int) -> tuple[str, ...]:
     """The ASCII map of conf/setup/<setup>.yaml."""
     return tuple(OmegaConf.load(ROOT / "conf" / "setup" / f"{setup}.yaml").map)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def load_world(setup: int, goal_condition: str = "no_overshoot") -> World:
     """The world of a fixed setup with the thesis defaults (docs/model.md §1–§4)."""
     return thesis_world(parse_map(list(setup_rows(setup))), goal_condition=goal_condition)
@@ -46,7 +46,7 @@ def data_dir() -> Path:
 # slurm-up` starts a one-node one here, `.ci/run` does it in CI. Without one they skip with
 # the reason (APF_SLURM_SKIP_REASON, set by .ci/run when bring-up failed, comes first).
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def live_slurm() -> str:
     """'' if a Slurm cluster takes jobs from here, else why not."""
     import shutil

@@ -9,12 +9,11 @@ line `apf` prints for the same input, and before any training.
 from __future__ import annotations
 
 import pytest
+from error_examples import EXAMPLES, FILES, _cwd
 
 import apfcli
 from apfcli.config import register_configs
 from apfcli.preflight import check
-
-from error_examples import EXAMPLES, FILES, _cwd
 
 # (the command line's text, the same input as Python keyword arguments)
 API_CASES = [

@@ -13,17 +13,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-
+from defaults import belief_kwargs, default_shared, default_spec, thesis_world
 from probabilities import softmax_probs
+
 from apfcli.agent import levels as lv
 from apfcli.agent import shell
 from apfcli.agent.belief import Belief
-from apfcli.learn import AgentSpec, F, Shared, fastpath, lockstep, train
+from apfcli.learn import F, fastpath, lockstep, train
 from apfcli.learn.batch import Batch
 from apfcli.measure import metrics as mt
 from apfcli.report.sections import beyond
-from apfcli.world import build_world, optimal, parse_map
-from defaults import belief_kwargs, default_shared, default_spec, thesis_world
+from apfcli.world import optimal, parse_map
 
 ROOT = Path(__file__).resolve().parents[1]
 THESIS = {0: -10.0, 1: -5.0, 2: -3.0}

@@ -20,8 +20,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from apfcli.measure.intervals import fmt_interval
 from apfcli.config import GROUPS, ApfConfig
+from apfcli.measure.intervals import fmt_interval
 from apfcli.ui import help as apf_help
 from apfcli.ui.console import AppConsole, PlainProgress
 from apfcli.ui.tables import TABLE_METRICS, job_label, sweep_table

@@ -21,13 +21,12 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-
 from probabilities import softmax_probs
+
 from apfcli.agent import levels as lv
 from apfcli.agent import shell
 from apfcli.config import ConfigError, from_dict
-from apfcli.rundir import (INTERRUPTED, SUMMARY, atomic_write_bytes, config_diff, read_summary,
-                           resumable)
+from apfcli.rundir import INTERRUPTED, SUMMARY, atomic_write_bytes, config_diff, read_summary, resumable
 from apfcli.world import Grid, parse_map
 
 APF = str(Path(sys.executable).with_name("apf"))

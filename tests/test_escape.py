@@ -8,16 +8,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from defaults import belief_kwargs, default_shared, default_spec, thesis_world, water_spec
 
 from apfcli import train as train_cfg
 from apfcli.agent import levels as lv
 from apfcli.agent.belief import Belief
-from apfcli.agent.escape import (EscapeSpec, Water, WaterOne, filled, is_local_minimum,
-                                 neighbour_table)
+from apfcli.agent.escape import Water, WaterOne, filled, is_local_minimum, neighbour_table
 from apfcli.config import ConfigError, from_dict
-from apfcli.learn import AgentSpec, Shared, fastpath, train
-from apfcli.world import build_world, parse_map
-from defaults import belief_kwargs, default_shared, default_spec, thesis_world, water_spec
+from apfcli.learn import fastpath, train
+from apfcli.world import parse_map
 
 THESIS = {0: -10.0, 1: -5.0, 2: -3.0}
 # a 5 x 5 room without obstacles: the belief is set by hand below

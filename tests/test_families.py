@@ -7,8 +7,7 @@ import pytest
 import yaml
 
 from apfcli.errors import ConfigError
-from apfcli.world.families import (CONSTRAINTS, Family, evaluate, member, sample, sample_many,
-                                   violations)
+from apfcli.world.families import CONSTRAINTS, Family, evaluate, member, sample, sample_many, violations
 from apfcli.world.maps import parse_map
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -4,9 +4,9 @@ cache, rendering."""
 from __future__ import annotations
 
 import csv
-import subprocess
 import functools
 import gzip
+import subprocess
 import sys
 import warnings
 
@@ -25,7 +25,7 @@ from apfcli.config import ConfigError  # noqa: E402
 GAMMA = 0.9  # the golden rewards use gamma = 0.9
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def golden_table(setup: int) -> dict[tuple[int, ...], tuple]:
     """(x, y, vx, vy, a) -> (x2, y2, vx2, vy2, reward, collision) from the golden CSV."""
     out = {}

@@ -12,13 +12,12 @@ import pytest
 gym = pytest.importorskip("gymnasium")
 
 from conftest import ROOT, load_world  # noqa: E402
+from defaults import default_shared, default_spec  # noqa: E402
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 
 import apfcli.gym as ag  # noqa: E402
 from apfcli.learn import train  # noqa: E402
 from apfcli.learn.records import F  # noqa: E402
-from apfcli.learn.spec import AgentSpec, Shared  # noqa: E402
-from defaults import default_shared, default_spec  # noqa: E402
 
 LAYERS = {"PotentialAction": lambda e: ag.PotentialAction(e, kappa=10),
           "Shield": lambda e: ag.Shield(e), "PotentialShaping": lambda e: ag.PotentialShaping(e),

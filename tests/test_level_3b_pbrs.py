@@ -7,11 +7,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from defaults import default_shared, default_spec, thesis_world
 
 from apfcli.agent import levels as lv
-from apfcli.learn import AgentSpec, F, Shared, train
-from apfcli.world import build_world, parse_map
-from defaults import default_shared, default_spec, thesis_world
+from apfcli.learn import F, train
+from apfcli.world import parse_map
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = thesis_world(parse_map(["S.G", "...", ".#."]))  # Φ(S) = -3

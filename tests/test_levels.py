@@ -4,9 +4,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from conftest import load_world
-
 from defaults import belief_kwargs
 from probabilities import softmax_probs
+
 from apfcli.agent import levels as lv
 from apfcli.agent import shell
 from apfcli.agent.belief import Belief

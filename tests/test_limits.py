@@ -12,18 +12,18 @@ import os
 
 import numpy as np
 import pytest
+from defaults import thesis_world
 from omegaconf import OmegaConf, open_dict
 
 from apfcli import limits
 from apfcli.config import ConfigError, map_rows, safe_name, validate
 from apfcli.preflight import check
-from apfcli.world import build_world, optimal, parse_map
-from defaults import thesis_world
+from apfcli.world import optimal, parse_map
 
 OPEN = ["S....", ".....", "....G"]
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _base() -> object:
     from hydra import compose, initialize_config_module
 

@@ -3,10 +3,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-from apfcli.world import build_world, parse_map
-from apfcli.world.optimal import best_episode, distance, free_states, q_star, rowmax
 from defaults import thesis_world
+
+from apfcli.world import parse_map
+from apfcli.world.optimal import best_episode, distance, free_states, q_star, rowmax
 
 TINY = ["S.G",
         "...",

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from defaults import default_shared, default_spec, thesis_world
 from matplotlib.figure import Figure
 from matplotlib.image import imread
 from matplotlib.transforms import Bbox
@@ -18,12 +19,11 @@ from apfcli.figures import curves, maps, registry
 from apfcli.figures import run_figures as plots
 from apfcli.figures import trace as tr
 from apfcli.figures.canvas import png_bytes
-from apfcli.learn import AgentSpec, Shared, train
+from apfcli.learn import train
 from apfcli.learn.records import F
 from apfcli.measure.metrics import greedy_summary
-from apfcli.world import build_world, parse_map
+from apfcli.world import parse_map
 from apfcli.world.tables import NO_COLLISION, OBSTACLE, WALL
-from defaults import default_shared, default_spec, thesis_world
 
 ROOT = Path(__file__).resolve().parents[1]
 EXPECTED = ("reward.png", "goal.png", "collisions.png", "convergence.png", "ptable.png",

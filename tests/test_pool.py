@@ -9,25 +9,23 @@ import numpy as np
 import pytest
 import yaml
 from conftest import ROOT, load_world
+from defaults import default_shared, default_spec, thesis_world, water_spec
 
-from apfcli.agent.escape import EscapeSpec
-from apfcli.learn import AgentSpec, Shared, train
 from apfcli.learn import pool as P
+from apfcli.learn import train
 from apfcli.world.families import Family, sample_many
 from apfcli.world.maps import parse_map
-from apfcli.world.tables import build_world
-from defaults import default_shared, default_spec, thesis_world, water_spec
 
 SOFT = {"tau": 5.0, "q": 40.0}
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def family_world():
     fam = Family.of(yaml.safe_load((ROOT / "conf" / "mapfamily" / "setup1.yaml").read_text()))
     return thesis_world(parse_map(list(sample_many(fam, 1, first_seed=3)[0].rows)))
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def mix() -> tuple:
     """Agents of every kind: levels, the three setups and a family map, different Shared."""
     w1, w2, w3, wf = load_world(1), load_world(2), load_world(3), family_world()
@@ -55,7 +53,7 @@ def mix() -> tuple:
     return tuple(P.PoolAgent(i, w, a, sh) for i, (w, a, sh) in enumerate(rows))
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def alone() -> dict:
     return {a.key: train(a.world, [a.spec], a.shared)[0] for a in mix()}
 
@@ -83,7 +81,7 @@ def run(agents, **kw):
     return got, order
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def pooled(width: int, reverse: bool):
     """The whole mix in one call of train_pool: (results, their order, stats, progress,
     how many agents had entered a slot at each result)."""

@@ -16,13 +16,13 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+from defaults import default_shared, default_spec
 from omegaconf import OmegaConf
 
 from apfcli import run as apfrun
 from apfcli.feed import Feed
 from apfcli.learn.pool import PoolAgent
 from apfcli.rundir import episodes_arrays
-from defaults import default_shared, default_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 APF = str(Path(sys.executable).with_name("apf"))
@@ -146,7 +146,6 @@ def test_pool_processes_are_dealt_whole_units_when_there_are_enough():
     one process (its world tables and Q* are built once); with fewer, agents are dealt one
     by one so that every process has work. Every agent is dealt exactly once."""
     from apfcli.feed import deal
-    from apfcli.learn.spec import AgentSpec, Shared
 
     w = apfrun.world_from_config(apfrun.from_dict({"setup": "2"}))
     agents = [PoolAgent((u, s), w, default_spec(seed=s, episodes=50 * (u + 1)), default_shared())

@@ -7,13 +7,13 @@ import warnings
 import numpy as np
 import pytest
 from conftest import DATA, ROOT, load_world
+from defaults import belief_kwargs, thesis_world
 from omegaconf import OmegaConf
 
 from apfcli.agent import belief as pab
 from apfcli.agent.belief import Belief
-from apfcli.world import build_world, kinematics, parse_map
 from apfcli.world import field as pot
-from defaults import belief_kwargs, thesis_world
+from apfcli.world import kinematics, parse_map
 
 THESIS = {0: -10.0, 1: -5.0, 2: -3.0}
 

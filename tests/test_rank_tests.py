@@ -9,8 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from apfcli.measure.stats import (kendall_w, mann_whitney, sign_flip, spearman_test,
-                                  spread_of_cell_means)
+from apfcli.measure.stats import kendall_w, mann_whitney, sign_flip, spearman_test, spread_of_cell_means
 
 
 def test_mann_whitney_exact_against_hand_values():
@@ -23,7 +22,7 @@ def test_mann_whitney_exact_against_hand_values():
     assert mann_whitney([1, 1, 1], [1, 1, 1], "two-sided")[1] == 1.0
     # beyond EXACT_MAX (12 vs 12: C(24, 12) splits) the normal approximation, against the
     # exact tail counted by the recursion of U's distribution (no ties)
-    @functools.lru_cache(maxsize=None)
+    @functools.cache
     def ways(n, m, u):
         if u < 0:
             return 0

@@ -10,11 +10,11 @@ from pathlib import Path
 
 import pytest
 import yaml
+from robustness_cli import run_cli
 
 from apfcli.report.thesis.claims import CLAIMS, DESIGNS, claim
 from apfcli.report.thesis.context import ThesisContext, Verdict, load_thesis, with_effect
 from apfcli.robustness import link, outputs
-from robustness_cli import run_cli
 from apfcli.robustness.plan import make_plan
 from apfcli.robustness.runner import judge_map, train_map
 from apfcli.rundir import write_run

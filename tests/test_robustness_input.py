@@ -17,9 +17,9 @@ import time
 from pathlib import Path
 
 import pytest
+from robustness_cli import run_cli
 
 from apfcli.robustness import cli
-from robustness_cli import run_cli
 from apfcli.robustness.plan import make_plan
 
 ROOT = Path(__file__).resolve().parents[1]

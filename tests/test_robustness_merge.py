@@ -8,9 +8,9 @@ import shutil
 from pathlib import Path
 
 import pytest
+from robustness_cli import run_cli
 
 from apfcli.robustness import outputs
-from robustness_cli import run_cli
 
 ARGS = ["family=setup3", "maps=4", "seeds=1", "episodes=8", "workers=1", "progress=false",
         "plots=false", "claims=[setup3_path_through_gap]"]

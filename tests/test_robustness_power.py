@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from robustness_cli import run_cli
 
 from apfcli.report.thesis.claims import CLAIMS, DESIGNS, evaluate_claims
 from apfcli.report.thesis.context import ALPHA, Comparisons, ThesisContext, load_thesis
@@ -18,7 +19,6 @@ from apfcli.robustness.plan import make_plan
 from apfcli.robustness.runner import judge_map, train_map
 from apfcli.rundir import write_run
 from apfcli.world.families import FamilyMap
-from robustness_cli import run_cli
 
 ROOT = Path(__file__).resolve().parents[1]
 PAIRED_CLAIM = "walls_hit_more_than_obstacles"  # decided by sign-flip tests on paired seeds

@@ -16,15 +16,14 @@ import time
 
 import numpy as np
 import pytest
+from defaults import default_shared, default_spec, thesis_world
 from omegaconf import OmegaConf
 
 from apfcli import lock, rundir
 from apfcli.errors import NumericalError
-from apfcli.learn import AgentSpec, Shared
 from apfcli.learn import train as train_batch
 from apfcli.run import train
-from apfcli.world import build_world, parse_map
-from defaults import default_shared, default_spec, thesis_world
+from apfcli.world import parse_map
 
 FORK = multiprocessing.get_context("fork")
 

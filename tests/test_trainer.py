@@ -7,18 +7,18 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from defaults import default_shared, default_spec, thesis_world
 from omegaconf import OmegaConf
 
 from apfcli.agent.epsilon import epsilon_series
-from apfcli.learn import AgentSpec, F, Shared, train
-from apfcli.world import build_world, parse_map
-from defaults import default_shared, default_spec, thesis_world
+from apfcli.learn import F, train
+from apfcli.world import parse_map
 
 CONF = Path(__file__).resolve().parents[1] / "conf"
 DATA = Path(__file__).resolve().parent / "data"
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def world_of(setup: str):
     return thesis_world(parse_map(list(OmegaConf.load(CONF / f"setup/{setup}.yaml").map)))
 

@@ -15,20 +15,20 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from defaults import belief_kwargs, default_shared, default_spec, thesis_world
 from omegaconf import OmegaConf
 
 from apfcli.agent import levels as lv
 from apfcli.agent import portable_exp, shell
 from apfcli.agent.belief import Belief
-from apfcli.learn import AgentSpec, Shared, fastpath, lockstep, snapshots, train
-from apfcli.world import build_world, optimal, parse_map
-from defaults import belief_kwargs, default_shared, default_spec, thesis_world
+from apfcli.learn import fastpath, lockstep, snapshots, train
+from apfcli.world import optimal, parse_map
 
 CONF = Path(__file__).resolve().parents[1] / "conf"
 THESIS = {0: -10.0, 1: -5.0, 2: -3.0}
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def world_of(setup: str, goal: str = "no_overshoot"):
     rows = list(OmegaConf.load(CONF / f"setup/{setup}.yaml").map)
     return thesis_world(parse_map(rows), goal_condition=goal)

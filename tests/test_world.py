@@ -8,11 +8,11 @@ import gzip
 import numpy as np
 import pytest
 from conftest import DATA, load_world
+from defaults import thesis_world
 
 from apfcli.config import ConfigError
-from apfcli.world import NO_COLLISION, OBSTACLE, WALL, build_world, kinematics, parse_map
+from apfcli.world import NO_COLLISION, OBSTACLE, WALL, kinematics, parse_map
 from apfcli.world.kinematics import round_half_away
-from defaults import thesis_world
 
 GAMMA = 0.9  # the golden rewards use gamma = 0.9
 
@@ -37,7 +37,7 @@ def move(w, x, y, vx, vy, a):
 
 # --------------------------------------------------------------------------- golden
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def golden(setup: int):
     """(golden columns, the world's values for the same (state, action) rows)."""
     with gzip.open(DATA / f"transitions_setup{setup}.csv.gz", "rt", newline="") as f:

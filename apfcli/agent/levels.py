@@ -16,8 +16,8 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable, Optional
 
 import numpy as np
 
@@ -33,12 +33,12 @@ class Choice:
 
     kind: str  # "greedy": ε-greedy on values | "softmax": sample softmax(values)
     values: np.ndarray  # (n, 9) scores or logits
-    override: Optional[np.ndarray] = None  # (n,) bool: take `override_action` instead
-    override_action: Optional[np.ndarray] = None  # (n,) int
+    override: np.ndarray | None = None  # (n,) bool: take `override_action` instead
+    override_action: np.ndarray | None = None  # (n,) int
     # (n, 9) bool, a safety layer's actions left (docs/model.md §6.8): the greedy choice, the
     # softmax and ε's random action all range over these only (each row has one at least)
-    allowed: Optional[np.ndarray] = None
-    intervened: Optional[np.ndarray] = None  # (n,) bool: counted as an intervention
+    allowed: np.ndarray | None = None
+    intervened: np.ndarray | None = None  # (n,) bool: counted as an intervention
 
 
 class Ctx:
@@ -108,12 +108,12 @@ class Level:
 
     name: str
     choose: Callable[[np.ndarray, Ctx], Choice]
-    twin: Optional[Callable] = None  # (q row, s, One) -> (kind, values, override or None)
+    twin: Callable | None = None  # (q row, s, One) -> (kind, values, override or None)
     shaped: bool = False  # the learning target adds potential-based shaping (trainer)
     params: tuple[str, ...] = ()  # config keys that tell its variants apart (report labels)
     always_label: bool = False  # labels always show params (else only where a sweep varies them)
     thesis: bool = True  # a level of the thesis (False: beyond it, docs/model.md §6.7–§6.9)
-    reads: Optional[tuple[str, ...]] = None  # the config keys it reads (None: its params)
+    reads: tuple[str, ...] | None = None  # the config keys it reads (None: its params)
 
     @property
     def settings(self) -> tuple[str, ...]:
@@ -129,9 +129,9 @@ class Level:
 LEVELS: Registry[Level] = Registry("level", columns=("settings", "shaped", "thesis", "summary"))
 
 
-def level(name: str, *, twin: Optional[Callable] = None, shaped: bool = False,
+def level(name: str, *, twin: Callable | None = None, shaped: bool = False,
           params: tuple[str, ...] = (), always_label: bool = False, thesis: bool = True,
-          reads: Optional[tuple[str, ...]] = None):
+          reads: tuple[str, ...] | None = None):
     """Register the decorated `(q, ctx) -> Choice` function as level `name`."""
     def register(fn):
         LEVELS.add(name, Level(name, fn, twin, shaped, tuple(params), always_label, thesis,
@@ -251,7 +251,7 @@ def level_3s(q, ctx: Ctx) -> Choice:
     return Choice(SOFTMAX, q / ctx.tau[:, None] + ctx.q[:, None] * ctx.p_pred)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def predicted_paths(width: int, height: int, vmax: int) -> tuple[np.ndarray, np.ndarray]:
     """The cells each move's sub-steps enter by the agent's own kinematics (docs/model.md
     §2), from every state: (cells (S, 9, vmax) int64, valid (S, 9, vmax) bool), s = k*P + p.

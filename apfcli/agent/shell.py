@@ -13,7 +13,6 @@ from __future__ import annotations
 
 from bisect import bisect_left
 from itertools import accumulate
-from typing import Optional
 
 import numpy as np
 
@@ -44,7 +43,7 @@ def _sample_cdf(c: np.ndarray, u1: np.ndarray) -> np.ndarray:
 WIDE = 32  # from this many rows on, sample on the actions-major (9, n) layout (faster)
 
 
-def _sample_softmax_wide(v: np.ndarray, u1: np.ndarray) -> Optional[np.ndarray]:
+def _sample_softmax_wide(v: np.ndarray, u1: np.ndarray) -> np.ndarray | None:
     """_sample_cdf(softmax_cdf(v), u1) for rows without NaN, computed actions × agents:
     the same element-wise operations and the same sequential cumulative sum, so the
     same bits, with every operation running along contiguous memory (None on a NaN)."""
@@ -137,7 +136,7 @@ def _choose_allowed(choice: Choice, allowed, u0, u1, eps, ctx: Ctx, greedy: bool
     return a, fired
 
 
-def sample_softmax_one(v: list, u1: float, s: int, c: One) -> Optional[int]:
+def sample_softmax_one(v: list, u1: float, s: int, c: One) -> int | None:
     """`sample_softmax` for one agent's row (a list), the same bits; None if a logit is not
     finite (the caller then takes the batched code on a one-row batch)."""
     total = sum(v)

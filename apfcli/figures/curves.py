@@ -9,7 +9,7 @@ in [0, 1], a speed in [0, vmax·√2], a count ≥ 0: the one rule of apfcli/mea
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 from matplotlib.ticker import FuncFormatter, MaxNLocator, NullLocator
@@ -19,9 +19,9 @@ from ..learn.records import F as _F
 from ..measure.intervals import MIN_BAND_SEEDS, band
 from ..measure.metrics import metric_range
 from .canvas import heading, new_figure, top_margin
-from .style import LEGEND_ROW_IN, OUTPUT, legend_above
 from .frames import frame
 from .registry import FigureData, run_figure
+from .style import LEGEND_ROW_IN, OUTPUT, legend_above
 
 WINDOW = 100
 STRIP_SUBROWS = 10  # image rows per seed in goal.png's strip: 8 drawn, one blank above and below

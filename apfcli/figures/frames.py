@@ -13,13 +13,13 @@ per process (forked writers inherit them) and rendered one at a time.
 from __future__ import annotations
 
 from collections import OrderedDict
-from typing import Callable
+from collections.abc import Callable
 
 from matplotlib.figure import Figure
 from matplotlib.transforms import Bbox
 
 KEPT = 24  # frames kept per process (a figure is a few hundred kB)
-_FRAMES: "OrderedDict[tuple, Frame]" = OrderedDict()
+_FRAMES: OrderedDict[tuple, Frame] = OrderedDict()
 
 
 class Frame:

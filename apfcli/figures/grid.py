@@ -14,7 +14,6 @@ from matplotlib.patches import Rectangle
 from matplotlib.patheffects import withStroke
 
 from .canvas import HEAD_IN, new_figure
-
 from .style import GOAL_COLOUR, START_COLOUR  # noqa: E402,F401 — one palette
 
 OBSTACLE_RGBA = (0.16, 0.17, 0.2, 1.0)

@@ -10,8 +10,9 @@ run has it. Nothing here imports matplotlib.
 """
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Callable, Optional, Sequence
+from typing import Any
 
 from ..learn.records import AgentResult
 from ..registry import Registry, first_line
@@ -36,7 +37,7 @@ class FigureData:
         """The number of seeds."""
         return len(self.results)
 
-    def yardsticks(self) -> Optional[dict]:
+    def yardsticks(self) -> dict | None:
         """The optimal and safest episode from S (docs/model.md §11), or None if the
         seeds differ in γ or max_steps (then no one optimum applies)."""
         if "yardsticks" not in self._memo:
@@ -56,7 +57,7 @@ class RunFigure:
     order: int  # place in FIGURES, smallest first
     draw: Callable[[FigureData], Any]
     map_only: bool = False
-    when: Optional[Callable[[FigureData], bool]] = None
+    when: Callable[[FigureData], bool] | None = None
     cost: float = 1.0  # relative drawing time, to share a run's figures between processes
 
 
@@ -68,7 +69,7 @@ RUN_FIGURES: Registry[RunFigure] = Registry(
 
 
 def run_figure(name: str, order: int, *, map_only: bool = False,
-               when: Optional[Callable[[FigureData], bool]] = None, cost: float = 1.0):
+               when: Callable[[FigureData], bool] | None = None, cost: float = 1.0):
     """Register the decorated `(FigureData) -> Figure` as the run figure `name`."""
     def register(fn):
         from .style import styled

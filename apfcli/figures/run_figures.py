@@ -19,7 +19,7 @@ import pathlib
 import pickle
 import threading
 from collections import OrderedDict
-from typing import Optional, Sequence
+from collections.abc import Sequence
 
 from ..atomic import atomic_write_bytes
 from ..learn.records import AgentResult
@@ -30,13 +30,13 @@ from .registry import FigureData, RunFigure, load, map_caption, run_caption
 # Processes that render one run's figures: None = automatic (two when this process may use
 # two CPUs or more and runs no other thread, else one); 1 = this process only. Writers that
 # are themselves one of several processes (the batched launcher's, apf-report's) set 1.
-PROCESSES: Optional[int] = None
-MAP_PNGS: "OrderedDict[tuple, bytes]" = OrderedDict()
+PROCESSES: int | None = None
+MAP_PNGS: OrderedDict[tuple, bytes] = OrderedDict()
 MAP_PNGS_KEPT = 32  # PNGs of map-only figures kept per process (tens of kB each)
 
 
-def figure_data(world, results: Sequence[AgentResult], *, config: Optional[dict] = None,
-                title: str = "", eval_every: Optional[int] = None) -> FigureData:
+def figure_data(world, results: Sequence[AgentResult], *, config: dict | None = None,
+                title: str = "", eval_every: int | None = None) -> FigureData:
     """What the figures of a run are drawn from. With the run's `config` (a plain dict)
     the captions, eval_every, random starts and Pnet's outside rule come from it; `title`
     (without a config) is the caption of every figure."""
@@ -74,7 +74,7 @@ def map_png(fig: RunFigure, data: FigureData) -> bytes:
     return png
 
 
-def draw_map_figures(world, results: Sequence[AgentResult], *, config: Optional[dict] = None,
+def draw_map_figures(world, results: Sequence[AgentResult], *, config: dict | None = None,
                      title: str = "") -> int:
     """Draw the map-only figures of a run into MAP_PNGS without writing them (before
     forking writers, so that every one of them inherits them); returns how many."""
@@ -88,8 +88,8 @@ def draw_map_figures(world, results: Sequence[AgentResult], *, config: Optional[
 
 
 def write_figures(outdir: pathlib.Path, world, results: Sequence[AgentResult], *,
-                  config: Optional[dict] = None, title: str = "",
-                  eval_every: Optional[int] = None) -> list[pathlib.Path]:
+                  config: dict | None = None, title: str = "",
+                  eval_every: int | None = None) -> list[pathlib.Path]:
     """Write every run figure of docs/model.md §8 into outdir/figures/; their paths in
     registry order. `results` are the seeds of one configuration."""
     if not results:

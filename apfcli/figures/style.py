@@ -14,8 +14,9 @@ Nothing here draws data; apfcli/figures/canvas.py makes and saves figures with i
 from __future__ import annotations
 
 import contextlib
+from collections.abc import Iterator
 from dataclasses import dataclass
-from typing import Any, Iterator, Optional
+from typing import Any
 
 # what a config without a `figures` key gets: the schema's figures.format and .dpi
 # (apfcli/config.py, FiguresConf; figures sit below the config and cannot read it there,
@@ -73,7 +74,7 @@ class Output:
 OUTPUT = Output(DEFAULT_FORMAT, DEFAULT_DPI)
 
 
-def configure(figures: Optional[Any] = None) -> Output:
+def configure(figures: Any | None = None) -> Output:
     """Set OUTPUT from a config's `figures` node (a dict or DictConfig with format and dpi;
     None: the defaults) and return it."""
     get = (figures or {}).get if figures is not None else {}.get
@@ -142,7 +143,7 @@ def colorbar(fig, mappable, label: str, *, cax=None, ax=None, **kw):
 LEGEND_ROW_IN = 0.26  # inches a legend row above an axes takes
 
 
-def legend_above(ax, handles=None, *, ncol: Optional[int] = None):
+def legend_above(ax, handles=None, *, ncol: int | None = None):
     """The axes' legend in one row right-aligned above it, clear of every data point (its
     top margin leaves LEGEND_ROW_IN free); None if there is nothing to name."""
     if handles is None:

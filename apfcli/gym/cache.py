@@ -14,14 +14,15 @@ from __future__ import annotations
 
 import functools
 from collections import OrderedDict
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Optional, Sequence
+from typing import Any
 
 import numpy as np
 
-from ..errors import ConfigError
 from ..config import shipped_config
+from ..errors import ConfigError
 from ..run import shared_of, world_settings
 from ..world import World, build_world, load_map_file, parse_map
 
@@ -38,7 +39,7 @@ class EnvWorld:
     belief: dict  # Belief(...) keyword arguments: table, merge, goal_attraction, prior, outside
     _by_gamma: dict = field(default_factory=dict)
 
-    def tables(self, gamma: float) -> "GammaTables":
+    def tables(self, gamma: float) -> GammaTables:
         """The reward and discount tables of γ (docs/model.md §3, §5.2), cached."""
         t = self._by_gamma.get(gamma)
         if t is None:
@@ -56,7 +57,7 @@ class GammaTables:
     lists: tuple  # (next, reward, discount, goal, collision, speed, overshoot, n) as lists
 
     @classmethod
-    def of(cls, w: World, gamma: float) -> "GammaTables":
+    def of(cls, w: World, gamma: float) -> GammaTables:
         reward, discount = _frozen(w.reward(gamma)), _frozen(w.discount(gamma))
         lists = (w.next_state.tolist(), reward.tolist(), discount.tolist(), w.goal.tolist(),
                  w.collision.tolist(), w.speed.tolist(), w.overshoot.tolist(),
@@ -76,7 +77,7 @@ def _freeze_world(w: World) -> World:
     return w
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def named_setups() -> frozenset[str]:
     """The setup names shipped in conf/setup/ (but `file`, which needs a path)."""
     from importlib import resources
@@ -85,8 +86,8 @@ def named_setups() -> frozenset[str]:
     return frozenset(p.name[:-5] for p in d.iterdir() if p.name.endswith(".yaml")) - {"file"}
 
 
-@functools.lru_cache(maxsize=None)
-def _setup_rows(name: str) -> Optional[tuple[str, ...]]:
+@functools.cache
+def _setup_rows(name: str) -> tuple[str, ...] | None:
     """The map rows of a shipped setup, or None if its YAML has no `map:` (then only a
     Hydra compose knows the map)."""
     from importlib import resources
@@ -98,11 +99,11 @@ def _setup_rows(name: str) -> Optional[tuple[str, ...]]:
     return tuple(str(r) for r in rows) if rows else None
 
 
-_CACHE: "OrderedDict[tuple, EnvWorld]" = OrderedDict()
+_CACHE: OrderedDict[tuple, EnvWorld] = OrderedDict()
 
 
 def env_world(setup: str | Sequence[str] = "1", *, goal_condition: str = "no_overshoot",
-              overrides: Optional[dict[str, Any]] = None) -> EnvWorld:
+              overrides: dict[str, Any] | None = None) -> EnvWorld:
     """The (cached) EnvWorld of a setup name, a map file path or a list of map rows, with
     the shipped config and `overrides` of it (e.g. {"potential": "doubling"})."""
     if goal_condition not in GOAL_CONDITIONS:
@@ -136,7 +137,7 @@ def of_world(world: World) -> EnvWorld:
                                 prior=d.prior, outside=d.outside))
 
 
-def _rows_of(setup) -> tuple[Optional[tuple[str, ...]], str]:
+def _rows_of(setup) -> tuple[tuple[str, ...] | None, str]:
     """(map rows or None, where they come from) of a setup argument."""
     if isinstance(setup, (list, tuple)):
         return tuple(str(r) for r in setup), "setup"

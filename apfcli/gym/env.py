@@ -33,7 +33,8 @@ trainer keeps it across episodes (docs/model.md §4.2).
 from __future__ import annotations
 
 import operator
-from typing import Any, Optional, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -41,8 +42,8 @@ from gymnasium import spaces
 
 from ..agent.belief import Belief
 from ..config import ApfConfig  # the defaults of gamma and max_steps: the schema's
-from ..world import N_ACTIONS, NO_COLLISION, OBSTACLE, WALL, World
 from ..gym_registration import ENV_ID, register_with
+from ..world import N_ACTIONS, NO_COLLISION, OBSTACLE, WALL, World
 from .cache import env_world, of_world
 from .obs import Encoder
 from .starts import start_state
@@ -65,7 +66,7 @@ _GRIDLINE = np.array([210, 210, 210], np.uint8)
 
 
 def make_world(setup: str | Sequence[str] = "1", *, goal_condition: str = "no_overshoot",
-               overrides: Optional[dict[str, Any]] = None) -> World:
+               overrides: dict[str, Any] | None = None) -> World:
     """The World of a setup name ("1", "2", "3"), a map file path, or a list of map rows,
     built like `apf` builds it (cached per map and config: treat it as read-only).
     `overrides` are further config overrides (e.g. {"potential": "doubling"})."""
@@ -90,8 +91,8 @@ class ApfGridEnv(gym.Env):
     def __init__(self, setup: str | Sequence[str] = "1", *, goal_condition: str = "no_overshoot",
                  gamma: float = ApfConfig.gamma, max_steps: int = ApfConfig.max_steps,
                  obs_mode: str = "multidiscrete",
-                 render_mode: Optional[str] = None, overrides: Optional[dict[str, Any]] = None,
-                 world: Optional[World] = None):
+                 render_mode: str | None = None, overrides: dict[str, Any] | None = None,
+                 world: World | None = None):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} "
                              f"or None, got {render_mode!r}")
@@ -109,7 +110,7 @@ class ApfGridEnv(gym.Env):
          self._over, self._n) = t.lists
         self._phi = w.phi.tolist()
         self._P = w.n_pos
-        self.belief: Optional[Belief] = None  # the agent's knowledge, for obs_mode="image"
+        self.belief: Belief | None = None  # the agent's knowledge, for obs_mode="image"
         self._state = w.start_state
         self._moves = 0
         self._hits, self._hit_speed = 0, 0.0
@@ -118,7 +119,7 @@ class ApfGridEnv(gym.Env):
 
     # ----------------------------------------------------------------- API
 
-    def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
         """Start on S with v = (0, 0) (docs/model.md §2.5), or where `options` say
         (apfcli/gym/starts.py: checked key by key)."""
         s = start_state(self.world, options)

@@ -13,7 +13,6 @@ value must be an integer. Anything else is a ValueError naming the key and what 
 from __future__ import annotations
 
 from numbers import Integral
-from typing import Optional
 
 from ..world import World
 
@@ -31,7 +30,7 @@ def _int(options: dict, key: str, lo: int, hi: int, what: str) -> int:
     return v
 
 
-def start_state(world: World, options: Optional[dict]) -> int:
+def start_state(world: World, options: dict | None) -> int:
     """The state an episode starts from, after checking every key of `options`."""
     w, g = world, world.grid
     if not options:

@@ -14,7 +14,8 @@ which is a code here (0 none, 1 obstacle, 2 wall: apfcli.gym.env.COLLISION_NAMES
 """
 from __future__ import annotations
 
-from typing import Any, Optional, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from gymnasium import spaces
@@ -45,8 +46,8 @@ class ApfGridVectorEnv(VectorEnv):
     def __init__(self, num_envs: int = 1, setup: str | Sequence[str] = "1", *,
                  goal_condition: str = "no_overshoot", gamma: float = ApfConfig.gamma,
                  max_steps: int = ApfConfig.max_steps, obs_mode: str = "multidiscrete",
-                 render_mode: Optional[str] = None, overrides: Optional[dict[str, Any]] = None,
-                 world: Optional[World] = None, autoreset_mode=AutoresetMode.NEXT_STEP):
+                 render_mode: str | None = None, overrides: dict[str, Any] | None = None,
+                 world: World | None = None, autoreset_mode=AutoresetMode.NEXT_STEP):
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) \
                 or num_envs < 1:
             raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
@@ -83,7 +84,7 @@ class ApfGridVectorEnv(VectorEnv):
         self._all = np.ones(N, bool)
         self._all.flags.writeable = False
         self._ids = np.arange(N)
-        self.belief: Optional[Belief] = None
+        self.belief: Belief | None = None
         self._s = np.full(N, w.start_state, np.int64)
         self._moves = np.zeros(N, np.int64)
         self._hits = np.zeros(N, np.int64)
@@ -93,7 +94,7 @@ class ApfGridVectorEnv(VectorEnv):
 
     # ----------------------------------------------------------------- reset
 
-    def reset(self, *, seed: int | list | None = None, options: Optional[dict] = None):
+    def reset(self, *, seed: int | list | None = None, options: dict | None = None):
         """Every env (or options["reset_mask"]'s) to its start (apfcli/gym/starts.py)."""
         options = dict(options or {})
         mask = options.pop("reset_mask", None)

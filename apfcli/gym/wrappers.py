@@ -32,14 +32,13 @@ import math
 import numbers
 import operator
 from types import SimpleNamespace
-from typing import Optional
 
 import gymnasium as gym
 import numpy as np
 
 from ..agent.belief import Belief
-from ..config import ApfConfig, LevelConf, shipped_config  # the wrappers' defaults: the schema's
 from ..agent.levels import LEVELS, Ctx
+from ..config import ApfConfig, LevelConf, shipped_config  # the wrappers' defaults: the schema's
 from ..learn.lockstep import shaping
 from ..learn.spec import PARAMS
 from ..run import agent_specs
@@ -49,7 +48,7 @@ _ONE = np.zeros(1, np.int64)  # the one agent's id in its Belief
 FLOAT_SAFE = 1e300  # as apfcli/limits.py: sums of float64 values above this can overflow
 
 
-def check_param(name: str, value, *, low: Optional[float] = None,
+def check_param(name: str, value, *, low: float | None = None,
                 infinite: bool = False) -> float:
     """`value` as a float, or a ValueError naming the parameter (Gymnasium's convention):
     a real number — not a bool, a string or NaN — finite unless `infinite`, and >= `low`
@@ -73,10 +72,10 @@ class Knowledge(gym.Wrapper, gym.utils.RecordConstructorArgs):
         gym.Wrapper.__init__(self, env)
         base = env.unwrapped
         self.world, self._belief_kw = base.world, base.belief_kw
-        self.belief: Optional[Belief] = None
-        self.state: Optional[int] = None  # World's state index the agent is in
+        self.belief: Belief | None = None
+        self.state: int | None = None  # World's state index the agent is in
         self.version = 0  # +1 whenever the belief changes (layers memoise by it)
-        self._chosen: Optional[np.ndarray] = None
+        self._chosen: np.ndarray | None = None
 
     def reset(self, *, seed=None, options=None):
         obs, info = self.env.reset(seed=seed, options=options)
@@ -94,7 +93,7 @@ class Knowledge(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self._chosen = self._sense(info["sense"])
         return obs, reward, terminated, truncated, info
 
-    def _sense(self, bits: np.ndarray) -> Optional[np.ndarray]:
+    def _sense(self, bits: np.ndarray) -> np.ndarray | None:
         """Sense `bits`; the P-table as it was, if the agent learnt something, else None."""
         b = self.belief
         if (bits & ~b.known[0]).any():
@@ -114,7 +113,7 @@ class Knowledge(gym.Wrapper, gym.utils.RecordConstructorArgs):
         return Ctx(self.belief, _ONE, np.array([self.state]), params)
 
 
-def find_knowledge(env: gym.Env) -> Optional[Knowledge]:
+def find_knowledge(env: gym.Env) -> Knowledge | None:
     """The Knowledge wrapper in env's stack, if there is one."""
     while isinstance(env, gym.Wrapper):
         if isinstance(env, Knowledge):
@@ -139,7 +138,7 @@ class AgentLayer(gym.Wrapper, gym.utils.RecordConstructorArgs):
         spec = dataclasses.replace(agent_specs(shipped_config())[0],  # the rest: the defaults
                                    **{n: float(v) for n, v in params.items()})
         self.params = {n: np.array([float(getattr(spec, n))]) for n in PARAMS}
-        self._tables: Optional[tuple] = None
+        self._tables: tuple | None = None
         self._tables_version = -1
 
     def every_state(self, fn):

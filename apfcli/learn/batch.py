@@ -56,7 +56,7 @@ class Batch:
 
     @classmethod
     def empty(cls, world: World, shared: Shared, width: int, episodes: int, words: int,
-              shaped: bool) -> "Batch":
+              shaped: bool) -> Batch:
         """`width` free slots for agents of up to `episodes` episodes on maps like `world`
         (its size and vmax; up to `words` obstacle words) with `shared`'s escape."""
         self = cls.__new__(cls)

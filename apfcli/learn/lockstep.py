@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass, fields
-from typing import Optional
 
 import numpy as np
 
@@ -43,7 +42,7 @@ _HITS = slice(F["obstacle_hits"], F["wall_hits"] + 1)
 _MOVES, _INTERVENTIONS = F["moves"], F["interventions"]
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _arange(n: int) -> np.ndarray:
     return np.arange(n)
 
@@ -65,16 +64,16 @@ class Slots:
     base9: np.ndarray  # (n,) base * 9: the same in the flat Q
     gbase: np.ndarray  # (n,) offset of the agent's discount group in the fused tables
     unk: np.ndarray  # (n, words) obstacles not sensed yet, as int64 bits
-    shq: Optional[np.ndarray]  # (n,) pbrs shaping gains; None: no shaped agent
+    shq: np.ndarray | None  # (n,) pbrs shaping gains; None: no shaped agent
     par: dict  # level parameters, name -> (n,)
     groups: list  # [(level function, slots or None for all, its parameters)]
     # escape (docs/model.md §6.12), None without: the cell each slot's last move started
     # from (−1 at an episode's first decision), and its episode's detections and water
-    came: Optional[np.ndarray] = None
-    esc: Optional[np.ndarray] = None
+    came: np.ndarray | None = None
+    esc: np.ndarray | None = None
 
     @classmethod
-    def start(cls, batch: Batch, ids: np.ndarray) -> "Slots":
+    def start(cls, batch: Batch, ids: np.ndarray) -> Slots:
         """The agents in slots `ids`, at the start of their first episode (step 0), in
         runs of one level (`by_level`)."""
         order = by_level(batch.levels[ids])
@@ -105,7 +104,7 @@ class Slots:
         self.par = {k: v[mask] for k, v in self.par.items()}
         self.groups = level_groups(levels[self.ids], self.par)
 
-    def sort(self, levels: np.ndarray, uni: "Uniforms") -> None:
+    def sort(self, levels: np.ndarray, uni: Uniforms) -> None:
         """Put the positions in runs of one level again (after new agents came in), so
         that each level's rows are a slice (views, not copies, every move); regroup."""
         order = by_level(levels[self.ids])
@@ -153,7 +152,7 @@ class Uniforms:
     def __init__(self, rngs):
         self.rngs = rngs
         self.ptr = CHUNK
-        self.col: Optional[np.ndarray] = None  # buffer columns still in use (None: all)
+        self.col: np.ndarray | None = None  # buffer columns still in use (None: all)
 
     def next(self, ids: np.ndarray):
         """This move's (u0, u1, random action) of the slots `ids`, drawing a new chunk when due."""
@@ -408,7 +407,7 @@ def level_groups(level_names: np.ndarray, par: dict) -> list:
     return out
 
 
-def by_level(level_names: np.ndarray) -> Optional[np.ndarray]:
+def by_level(level_names: np.ndarray) -> np.ndarray | None:
     """The positions in runs of one level (stable, levels in order of first appearance);
     None if they are so already."""
     names = level_names.tolist()

@@ -45,8 +45,8 @@ unless given), at most WIDTH_MAX; a pool never grows beyond its width.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable, Hashable, Sequence
 from dataclasses import dataclass, field
-from typing import Callable, Hashable, Optional, Sequence
 
 import numpy as np
 
@@ -151,7 +151,7 @@ def fixed_bytes(agents: Sequence[PoolAgent]) -> float:
             + pairs * SA * 8 + maps * SA * 2)
 
 
-def pool_width(agents: Sequence[PoolAgent], budget_bytes: Optional[float] = None) -> int:
+def pool_width(agents: Sequence[PoolAgent], budget_bytes: float | None = None) -> int:
     """The target width: as wide as the memory budget allows (None: half of this
     machine's RAM, as limits.memory_gb's default), at most WIDTH_MAX and the agents'
     number; at least 1. Agents that do not mix (class_key) are sized by their class."""
@@ -258,10 +258,10 @@ class _Pool(Batch):
 
 def train_pool(agents: Sequence[PoolAgent], *,
                on_result: Callable[[Hashable, AgentResult], None],
-               width: Optional[int] = None,
-               progress: Optional[Callable[[float, float], None]] = None,
-               should_stop: Optional[Callable[[], bool]] = None,
-               stats: Optional[PoolStats] = None) -> None:
+               width: int | None = None,
+               progress: Callable[[float, float], None] | None = None,
+               should_stop: Callable[[], bool] | None = None,
+               stats: PoolStats | None = None) -> None:
     """Train every agent; on_result(key, result) is called the moment each agent finishes
     (in this thread), so callers write results while the pool trains. `width`: the slots
     at most (None: pool_width; a width beyond pool_width is reduced to it).

@@ -8,7 +8,6 @@ records read by name too: `result.records["reward"]` is the column of FIELDS' "r
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Optional
 
 import numpy as np
 
@@ -55,8 +54,8 @@ class AgentResult:
     d_qstar: np.ndarray = field(default_factory=lambda: np.zeros(0))
     # escape (docs/model.md §6.12): (episodes, len(ESCAPE_FIELDS)) and the final water (P,);
     # None when the run had no escape
-    escape: Optional[np.ndarray] = None
-    water: Optional[np.ndarray] = None
+    escape: np.ndarray | None = None
+    water: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.records, Records):

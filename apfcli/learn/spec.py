@@ -5,9 +5,9 @@ settings a batch shares besides its world. Plain data: the trainer never reads a
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
-from typing import Optional
 
 from ..agent.escape import EscapeSpec
+
 
 @dataclass(frozen=True)
 class AgentSpec:
@@ -42,8 +42,8 @@ class Shared:
     merge: float
     goal_attraction: dict
     random_episodes: int
-    region: Optional[tuple]  # (x0, y0, x1, y1) inclusive
-    escape: Optional[EscapeSpec]  # the virtual water flow (docs/model.md §6.12); None: off
+    region: tuple | None  # (x0, y0, x1, y1) inclusive
+    escape: EscapeSpec | None  # the virtual water flow (docs/model.md §6.12); None: off
 
 
 # The per-agent numbers the levels and the update read, one (B,) array each: every float

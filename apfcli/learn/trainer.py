@@ -9,7 +9,7 @@ give those bits: up to fastpath.FAST_MAX agents train each alone in plain Python
 from __future__ import annotations
 
 import time
-from typing import Callable, Optional
+from collections.abc import Callable
 
 import numpy as np
 
@@ -23,8 +23,8 @@ from .traces import greedy_traces
 
 
 def train(world: World, agents: list[AgentSpec], shared: Shared,
-          progress: Optional[Callable[[int, int], None]] = None,
-          should_stop: Optional[Callable[[], bool]] = None) -> list[AgentResult]:
+          progress: Callable[[int, int], None] | None = None,
+          should_stop: Callable[[], bool] | None = None) -> list[AgentResult]:
     """Train every agent of the batch on `world`; one AgentResult per agent, in order.
 
     progress(episodes_done, episodes_total) is called now and then; should_stop() -> True

@@ -16,8 +16,8 @@ import time
 from pathlib import Path
 from typing import Any
 
-from .registry import BACKENDS, backend, check_config, probe_config
 from .record import JobContext, JobRecord, describe, record_of
+from .registry import BACKENDS, backend, check_config, probe_config
 
 BACKENDS.discover()  # each to_<name>.py registers its backend
 

@@ -20,7 +20,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any
 
 import numpy as np
 
@@ -41,8 +41,8 @@ class JobContext:
     job_dir: Path
     experiment: str  # the sweep directory; "apf" for a single run
     run_name: str  # "<job number>: <the overrides that set it apart>", or the run directory's name
-    job_num: Optional[int] = None
-    sweep_dir: Optional[str] = None
+    job_num: int | None = None
+    sweep_dir: str | None = None
     overrides: list[str] = field(default_factory=list)
 
 

@@ -166,8 +166,7 @@ def write_mlflow(rec, opts: MlflowOptions) -> str:
 def _write(rec, opts: MlflowOptions) -> str:
     from mlflow.entities import Metric, Param
     from mlflow.tracking import MlflowClient
-    from mlflow.utils.validation import (MAX_METRICS_PER_BATCH, MAX_PARAM_VAL_LENGTH,
-                                         MAX_PARAMS_TAGS_PER_BATCH)
+    from mlflow.utils.validation import MAX_METRICS_PER_BATCH, MAX_PARAM_VAL_LENGTH, MAX_PARAMS_TAGS_PER_BATCH
 
     uri = tracking_uri(opts)
     client = MlflowClient(tracking_uri=uri)

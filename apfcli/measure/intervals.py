@@ -13,17 +13,18 @@ significant digits and the mean (and cut ends) to the same decimal place.
 from __future__ import annotations
 
 import math
-from typing import Any, Mapping, Optional, Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
 from .stats import t975
 
 MIN_BAND_SEEDS = 3  # fewer seeds: the seeds themselves, no t band
-Range = tuple[Optional[float], Optional[float]]
+Range = tuple[float | None, float | None]
 
 
-def clip(lo: float, hi: float, rng: Optional[Range]) -> tuple[float, float]:
+def clip(lo: float, hi: float, rng: Range | None) -> tuple[float, float]:
     """[lo, hi] cut at the range (lowest, highest), either of which may be None."""
     if rng:
         a, b = rng
@@ -34,7 +35,7 @@ def clip(lo: float, hi: float, rng: Optional[Range]) -> tuple[float, float]:
     return lo, hi
 
 
-def interval(values: Sequence[Optional[float]], rng: Optional[Range] = None) -> dict[str, Any]:
+def interval(values: Sequence[float | None], rng: Range | None = None) -> dict[str, Any]:
     """{"mean", "ci95": [lo, hi], "per_seed", "n"} of per-seed values: the mean of the
     defined ones (null and nan left out), and with at least MIN_BAND_SEEDS of them the 95%
     t-interval of the mean cut at `rng`; else ci95 is [null, null] (the seeds stand alone)."""
@@ -52,7 +53,7 @@ def interval(values: Sequence[Optional[float]], rng: Optional[Range] = None) -> 
     return out
 
 
-def band(ys: np.ndarray, rng: Optional[Range] = None):
+def band(ys: np.ndarray, rng: Range | None = None):
     """Per column of ys (seeds × points): the mean over the finite values and the interval
     of `interval` — (mean, lo, hi), lo and hi nan where fewer than MIN_BAND_SEEDS seeds
     have a value there."""
@@ -75,7 +76,7 @@ def band(ys: np.ndarray, rng: Optional[Range] = None):
 
 # --------------------------------------------------------------------------- printing
 
-def decimals_for(half: float) -> Optional[int]:
+def decimals_for(half: float) -> int | None:
     """Decimal places that give `half` two significant digits (0 at least): 116.8 -> 0,
     0.0892 -> 3, 0.0005492 -> 5; None for 0 or a non-finite half-width."""
     if not (math.isfinite(half) and half > 0):
@@ -138,7 +139,7 @@ def interval_parts(m: Mapping[str, Any]) -> tuple[str, str]:
     return fixed(float(mean), dec), f"[{fixed(float(lo), dec)}, {fixed(float(hi), dec)}]"
 
 
-def fmt_interval(m: Mapping[str, Any], rng: Optional[Range] = None) -> str:
+def fmt_interval(m: Mapping[str, Any], rng: Range | None = None) -> str:
     """A metric as every table prints it: `m ± h` (the t-interval, symmetric), `m [lo, hi]`
     (cut at the metric's range: `rng` or the interval's own ends), `m (seeds a, b)` with
     fewer than MIN_BAND_SEEDS seeds, — if undefined. Digits from the half-width."""

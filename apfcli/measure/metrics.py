@@ -7,11 +7,11 @@ consecutive blocks of 100 episodes (1–100, 101–200, …), and the `max_*_100
 from __future__ import annotations
 
 import math
-from typing import Any, Optional
+from typing import Any
 
 import numpy as np
 
-from ..learn.records import ESCAPE_FIELDS, FIELDS, AgentResult, F
+from ..learn.records import ESCAPE_FIELDS, AgentResult, F
 from ..world import optimal
 from .intervals import Range, interval
 from .stats import block_means
@@ -59,7 +59,7 @@ RANGES: dict[str, tuple[Any, Any]] = {
 }
 
 
-def metric_range(name: str, vmax: Optional[int], episodes: Optional[int] = None) -> Range:
+def metric_range(name: str, vmax: int | None, episodes: int | None = None) -> Range:
     """(lowest, highest) value of a metric or record series in a run with this vmax and
     length (None where unbounded or unknown: vmax=None leaves speeds unbounded); (None,
     None) for a name not in RANGES. vmax is the run's (its config's), never assumed."""

@@ -11,7 +11,8 @@ from __future__ import annotations
 import functools
 import itertools
 import math
-from typing import Any, Optional, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -188,7 +189,7 @@ def sign_flip(d: Sequence[float], alternative: str = "greater") -> tuple[float, 
 
 
 def spearman_test(x: Sequence[float], y: Sequence[float], alternative: str = "two-sided",
-                  strata: Optional[Sequence[Any]] = None) -> tuple[float, float]:
+                  strata: Sequence[Any] | None = None) -> tuple[float, float]:
     """Spearman's ρ of x and y and its permutation p-value for ρ > 0 (greater), ρ < 0
     (less) or ρ ≠ 0 (two-sided). With `strata` (e.g. the τ rows of a grid) ρ is taken within
     them: both sides ranked within each stratum, the centred ranks correlated over all

@@ -7,7 +7,7 @@
 """
 from __future__ import annotations
 
-from typing import Optional, Sequence
+from collections.abc import Sequence
 
 from .docblock import page_cli
 from .jobs import Job
@@ -31,7 +31,7 @@ def results_md(jobs: Sequence[Job], *, sweep: str = "") -> str:
     return head + "\n" + "\n".join(out)
 
 
-def main(argv: Optional[list[str]] = None) -> int:
+def main(argv: list[str] | None = None) -> int:
     """`python -m apfcli.report.beyond_page SWEEP [--write PAGE]`."""
     return page_cli(argv, prog="python -m apfcli.report.beyond_page",
                     description="The results of a beyond sweep as Markdown.",

@@ -8,14 +8,15 @@ which never overrides) are drawn once, with all their labels.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Optional, Sequence
+from typing import Any
 
 import numpy as np
 
 from ..figures import grid as g
-from ..figures.style import colormap
 from ..figures.canvas import heading, new_figure, save_figure, styled, top_margin
+from ..figures.style import colormap
 from ..measure.intervals import MIN_BAND_SEEDS, band
 from ..measure.metrics import metric_range
 from ..measure.stats import BLOCK, block_means
@@ -88,7 +89,7 @@ def _join(labels: list[str]) -> str:
 
 
 @styled
-def fig_curves(jobs: Sequence[Job], labels: Sequence[str], path: Path, title: str) -> Optional[Path]:
+def fig_curves(jobs: Sequence[Job], labels: Sequence[str], path: Path, title: str) -> Path | None:
     """100-episode block means of reward and goal rate per job: the mean over seeds and its
     95% band (the goal rate's cut at [0, 1])."""
     series = [(j.episodes(), lab) for j, lab in same_runs(jobs, labels)]
@@ -158,7 +159,7 @@ def _path_panel(ax, grid, traces, mark, cols) -> int:
 
 @styled
 def fig_paths(jobs: Sequence[Job], labels: Sequence[str], path: Path, title: str,
-              mark: Optional[Sequence[int]] = None) -> Optional[Path]:
+              mark: Sequence[int] | None = None) -> Path | None:
     """Every seed's final greedy path (summary greedy_trace) over the map, one small panel
     per job: a shade for how many seeds' paths visit a cell, each path see-through in its
     seed's colour (legend), collisions ×, `mark` (a cell) outlined. Jobs that are bit for

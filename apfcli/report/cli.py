@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import argparse
 import sys
-from typing import Optional, Sequence
+from collections.abc import Sequence
 
 from .jobs import PROG, ReportError, warn
 
@@ -62,7 +62,7 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-def main(argv: Optional[Sequence[str]] = None) -> None:
+def main(argv: Sequence[str] | None = None) -> None:
     """The `apf-report` command: parse, run, one-line errors (exit 2 on bad input)."""
     from ..ui.console import make
 

@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import re
 import sys
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable, Optional
 
 from ..atomic import atomic_write_bytes
 
@@ -46,7 +46,7 @@ def write_command_result(page: Path | str, script: Path | str, argv, line: str) 
                   f"({time.strftime('%Y-%m-%d')}):\n\n    {line}")
 
 
-def page_cli(argv: Optional[list[str]], *, prog: str, description: str, block: str,
+def page_cli(argv: list[str] | None, *, prog: str, description: str, block: str,
              page_md: Callable[..., str]) -> int:
     """`python -m PROG SWEEP [--write PAGE]`: a sweep's results as Markdown, printed or put into
     PAGE's generated block `block` (beyond_page, escape_page); bad input: one line, exit 2."""

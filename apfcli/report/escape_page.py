@@ -7,8 +7,8 @@
 """
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Optional, Sequence
 
 from .docblock import page_cli
 from .jobs import Job
@@ -66,7 +66,7 @@ def page_md(jobs: Sequence[Job], sweep: str = "") -> str:
     return head + "\n\n" + headline(jobs) + "\n" + rest
 
 
-def main(argv: Optional[list[str]] = None) -> int:
+def main(argv: list[str] | None = None) -> int:
     """`python -m apfcli.report.escape_page SWEEP [--write PAGE]`."""
     return page_cli(argv, prog="python -m apfcli.report.escape_page",
                     description="The results of the escape preset as Markdown.",

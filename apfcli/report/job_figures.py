@@ -10,8 +10,8 @@ from __future__ import annotations
 import multiprocessing as mp
 import os
 import time
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Optional, Sequence
 
 from .. import rundir
 from ..figures import FIGURES
@@ -28,7 +28,7 @@ def missing(outdir: Path) -> bool:
                    for n in FIGURES)
 
 
-def draw(outdir: Path | str) -> tuple[str, Optional[str]]:
+def draw(outdir: Path | str) -> tuple[str, str | None]:
     """Draw one job's figures; (dir, None) or (dir, the one-line reason it could not)."""
     from ..figures import write_figures
 

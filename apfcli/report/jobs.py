@@ -8,9 +8,10 @@ from __future__ import annotations
 
 import json
 import sys
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Optional, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -18,8 +19,7 @@ from ..agent.levels import LEVELS
 from ..agent.levels import order as level_order
 from ..config import NAMED_GROUPS
 from ..rundir import SUMMARY
-from ..verify import (UnverifiedRun, check_sweep_dirs, config_disagrees, load_episodes,
-                      verify_run)
+from ..verify import UnverifiedRun, check_sweep_dirs, config_disagrees, load_episodes, verify_run
 from .numbers import bounded, seed_series_metric
 
 PROG = "apf-report"
@@ -47,6 +47,7 @@ def warn(msg: str) -> None:
 @dataclass
 class Job:
     """One complete run directory (one Hydra job)."""
+
     path: Path
     summary: dict[str, Any]
     overrides: list[str]
@@ -73,7 +74,7 @@ class Job:
     def seeds(self) -> list[int]:
         return list(self.summary.get("seeds", []))
 
-    def episodes(self) -> Optional[dict[str, np.ndarray]]:
+    def episodes(self) -> dict[str, np.ndarray] | None:
         """episodes.npz as a dict of arrays (seeds, episodes), read from the verified file
         (NotVerified if it changed since load_jobs verified it). A job built in memory (no
         recorded file digests: robustness, tests) has no file to read: None."""
@@ -304,13 +305,13 @@ def matches(job: Job, match: dict[str, Any]) -> bool:
     return True
 
 
-def find_job(jobs: Sequence[Job], match: dict[str, Any]) -> Optional[Job]:
+def find_job(jobs: Sequence[Job], match: dict[str, Any]) -> Job | None:
     """The first job matching `match`, or None."""
     hits = [j for j in jobs if matches(j, match)]
     return hits[0] if hits else None
 
 
-def goal_halves(job: Job) -> Optional[tuple[dict, dict, int]]:
+def goal_halves(job: Job) -> tuple[dict, dict, int] | None:
     """Goal rate over the first and the last min(500, E//2) episodes, per seed aggregated."""
     ep = job.episodes()
     if not ep or "goal" not in ep:

@@ -9,7 +9,8 @@ a thesis value exactly as transcribed; `above` orders two by their intervals (no
 from __future__ import annotations
 
 import math
-from typing import Any, Iterable, Optional
+from collections.abc import Iterable
+from typing import Any
 
 import numpy as np
 
@@ -24,7 +25,7 @@ CI_NOTE = ("Every number is the mean over seeds with its 95% Student-t interval 
            "decimals; the thesis' values are printed as the thesis prints them.")
 
 
-def bounds_of(name: str, config: Any = None) -> tuple[Optional[float], Optional[float]]:
+def bounds_of(name: str, config: Any = None) -> tuple[float | None, float | None]:
     """The range of metric `name` (measure.metrics.RANGES) for a run's config (its vmax and
     episodes; the defaults without one)."""
     return range_of_config(name, config or {})
@@ -54,13 +55,13 @@ def thesis_num(x: Any) -> str:
     return repr(float(x))
 
 
-def ci_of(m: dict[str, Any]) -> tuple[Optional[float], Optional[float], Optional[float]]:
+def ci_of(m: dict[str, Any]) -> tuple[float | None, float | None, float | None]:
     """(mean, lower, upper) of a metric; None where undefined."""
     lo, hi = (m.get("ci95") or [None, None])[:2]
     return m.get("mean"), lo, hi
 
 
-def drawn_ci(m: dict[str, Any]) -> tuple[Optional[float], Optional[float], Optional[float]]:
+def drawn_ci(m: dict[str, Any]) -> tuple[float | None, float | None, float | None]:
     """(mean, lower, upper) as a figure draws it: the interval cut at the metric's bounds."""
     mean, lo, hi = ci_of(m)
     if lo is None or hi is None:
@@ -69,7 +70,7 @@ def drawn_ci(m: dict[str, Any]) -> tuple[Optional[float], Optional[float], Optio
     return mean, lo, hi
 
 
-def above(a: dict[str, Any], b: dict[str, Any]) -> Optional[bool]:
+def above(a: dict[str, Any], b: dict[str, Any]) -> bool | None:
     """True if a's 95% interval lies wholly above b's, False if wholly below, None if they
     overlap or an interval is missing."""
     _, alo, ahi = ci_of(a)
@@ -102,7 +103,7 @@ def seed_series_metric(values: Iterable[float], name: str = "",
     return bounded(name, m, config) if name else m
 
 
-def in_ci(value: float, m: dict[str, Any]) -> Optional[bool]:
+def in_ci(value: float, m: dict[str, Any]) -> bool | None:
     """Is `value` inside the metric's 95% interval (None without one)?"""
     _, lo, hi = ci_of(m)
     if lo is None or hi is None:

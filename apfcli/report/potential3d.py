@@ -8,15 +8,15 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Optional, Sequence
 
 from .. import rundir
 from ..errors import ConfigError
 from .jobs import ReportError, job_dirs
 
 
-def main(argv: Optional[Sequence[str]] = None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     """Write figures/potential_3d.png into every run directory under the DIRs given."""
     p = argparse.ArgumentParser(prog="python -m apfcli.report.potential3d",
                                 description="Φ of a run's map as a 3-D terraced surface")

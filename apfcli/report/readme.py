@@ -9,8 +9,8 @@ from __future__ import annotations
 import argparse
 import re
 import sys
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Optional, Sequence
 
 from ..ui.help import group_rows, inner_key_rows, key_rows
 from .docblock import replace_block
@@ -42,14 +42,14 @@ def tables() -> str:
     return "\n".join(out)
 
 
-def current(page: Path) -> Optional[str]:
+def current(page: Path) -> str | None:
     """The text of the page's generated block, or None if it has none."""
     m = re.search(re.escape(f"<!-- begin generated: {BLOCK} -->") + r"\n(.*?)\n<!-- end generated -->",
                   page.read_text(encoding="utf-8"), re.S)
     return m.group(1) if m else None
 
 
-def main(argv: Optional[Sequence[str]] = None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     """Rewrite (or, with --check, compare) the README's generated config tables."""
     p = argparse.ArgumentParser(prog="python -m apfcli.report.readme", description=__doc__.splitlines()[0])
     p.add_argument("page", type=Path)

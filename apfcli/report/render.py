@@ -1,8 +1,8 @@
 """Tables as Markdown and as rich console tables, and text files written atomically."""
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 from ..atomic import atomic_write_bytes
 

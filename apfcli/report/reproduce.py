@@ -26,9 +26,10 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Sequence
 from datetime import datetime
 from pathlib import Path
-from typing import Any, Optional, Sequence
+from typing import Any
 
 from .jobs import ReportError, warn
 from .render import write_text
@@ -70,7 +71,7 @@ def _clear_sweep(d: Path) -> None:
 
 
 def _start(name: str, base: list[str], root: Path, logs: Path, overrides: Sequence[str],
-           launcher: str, env: Optional[dict] = None):
+           launcher: str, env: dict | None = None):
     cmd = base + ["-m", f"+experiment={name}", f"hydra.sweep.dir={root / name}",
                   "progress=false", *overrides]
     if launcher == "batched":
@@ -91,7 +92,7 @@ def _start(name: str, base: list[str], root: Path, logs: Path, overrides: Sequen
 
 
 def _start_study(family: str, root: Path, logs: Path, maps: int, sets: Sequence[str],
-                 env: Optional[dict] = None):
+                 env: dict | None = None):
     """`apf-robustness family=F maps=N` into ROOT/robustness/F (resumable), fed by this
     process's pool when `env` points at it."""
     exe = Path(sys.executable).parent / "apf-robustness"
@@ -126,8 +127,9 @@ def link_studies(root: Path, families: Sequence[str]) -> None:
 
 def preset_jobs(name: str) -> int:
     """How many jobs the preset sweeps (the product of its sweeper's value lists)."""
-    import yaml
     from importlib import resources
+
+    import yaml
 
     try:
         text = resources.files("apfcli.conf").joinpath("experiment", f"{name}.yaml").read_text()
@@ -296,7 +298,7 @@ def _run_one_by_one(todo, base, root, logs, overrides, launcher, parallel, say, 
 
 
 def _run_pooled(todo, base, root, logs, overrides, launcher, parallel, say, times, failed,
-                reports, pool, console, studies: Optional[dict] = None) -> None:
+                reports, pool, console, studies: dict | None = None) -> None:
     """Every sweep (and study) at once, all their agents in one pool here
     (apfcli.feed.serve); each sweep's report once the pool is done and the sweep has
     written its jobs."""

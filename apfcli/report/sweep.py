@@ -12,17 +12,18 @@ import contextlib
 import os
 import secrets
 import shutil
+from collections.abc import Sequence
 from datetime import datetime
 from pathlib import Path
-from typing import Any, Optional, Sequence
+from typing import Any
 
 from ..lock import location_error
 from .charts import fig_paths
 from .jobs import PROG, Job, ReportError, fmt_value, job_label, level_label, load_jobs, swept_keys
 from .numbers import CI_NOTE
 from .render import write_text
-from .sections.generic import generic_section, metric_names, table_csv
 from .sections import ordered
+from .sections.generic import generic_section, metric_names, table_csv
 from .tidy import write_tidy
 
 FIGDIR = "report_figures"
@@ -74,7 +75,7 @@ def build_report(jobs: Sequence[Job], out: Path, sources: Sequence[Path | str]) 
             "figures": [f for s in sections for f in s.figures] + ([paths] if paths else [])}
 
 
-def report(dirs: Sequence[Path | str], out: Optional[Path | str] = None, *, console=None,
+def report(dirs: Sequence[Path | str], out: Path | str | None = None, *, console=None,
            quiet: bool = False) -> dict[str, Any]:
     """Load the jobs of `dirs`, write the report into `out` (default dirs[0]), print it.
 

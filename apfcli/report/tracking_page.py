@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import argparse
 import sys
-from typing import Optional, Sequence
+from collections.abc import Sequence
 
 from ..loggers import describe
 from .docblock import replace_block
@@ -28,11 +28,12 @@ def _ci(m: dict, name: str) -> str:
     return fmt_interval({"mean": m.get(name), "ci95": None if lo is None else [lo, hi]})
 
 
-def sweep_md(sweep: str, tracking_uri: Optional[str] = None) -> str:
+def sweep_md(sweep: str, tracking_uri: str | None = None) -> str:
     """What MLflow's client returns for the sweep's experiment, as Markdown."""
     from mlflow.tracking import MlflowClient
 
-    from ..loggers.to_mlflow import MlflowOptions, tracking_uri as default_uri
+    from ..loggers.to_mlflow import MlflowOptions
+    from ..loggers.to_mlflow import tracking_uri as default_uri
 
     uri = tracking_uri or default_uri(MlflowOptions())
     client = MlflowClient(tracking_uri=uri)
@@ -56,7 +57,7 @@ def sweep_md(sweep: str, tracking_uri: Optional[str] = None) -> str:
             f"{len(series)} step metrics besides the `final/…` ones.\n\n" + "\n".join(rows) + "\n")
 
 
-def main(argv: Optional[Sequence[str]] = None) -> None:
+def main(argv: Sequence[str] | None = None) -> None:
     """Print or --write the generated blocks of docs/tracking.md."""
     p = argparse.ArgumentParser(prog="python -m apfcli.report.tracking_page", description=__doc__)
     p.add_argument("sweep", nargs="?", help="the sweep directory as given to hydra.sweep.dir "

@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 import traceback
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any
 
 from ..atomic import finite
 from ..report.jobs import Job, flatten
@@ -59,7 +59,7 @@ def judge(ctx: ThesisContext, claim: dict, marks: dict) -> dict[str, Any]:
             "effect_is": v.effect_is, "p_value": _num(v.p_value), "test": v.statistic}
 
 
-def _num(x: Any) -> Optional[float]:
+def _num(x: Any) -> float | None:
     try:
         f = float(x)
     except (TypeError, ValueError):

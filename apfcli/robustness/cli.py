@@ -33,13 +33,13 @@ from rich.markup import escape
 
 from ..atomic import atomic_write_json
 from ..config import ConfigError, to_plain
-from ..world.families import Family, member
 from ..report.thesis.context import ALPHA
 from ..report.thesis.provenance import code_version
+from ..world.families import Family, member
 from . import figures, outputs, power
 from .plan import make_plan
 from .runner import STUDY, done_maps, run_maps, shard_of, workers_of
-from .store import checked_maps, inspect_out, own_files, prepare, read_study
+from .store import checked_maps, inspect_out, prepare, read_study
 
 PROG = "apf-robustness"
 err_console = Console(stderr=True)

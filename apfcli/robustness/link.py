@@ -14,12 +14,12 @@ import argparse
 import json
 import os
 import sys
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 from ..atomic import atomic_write_bytes
-from ..report.docblock import replace_block
 from ..errors import ConfigError
+from ..report.docblock import replace_block
 from . import outputs
 
 DOC_BLOCK = "make robustness-doc"

@@ -13,8 +13,9 @@ map: its text, generator seed and verdicts.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Optional, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -28,7 +29,7 @@ CLASSES = ("model property", "map-dependent", "rare", "unsettled", "undecided")
 JSON, MARKDOWN = "robustness.json", "ROBUSTNESS.md"
 
 
-def classify(fraction: Optional[float]) -> str:
+def classify(fraction: float | None) -> str:
     """The class of a fraction holding: model property (≥ 95% of the decided maps), rare
     (≤ 20%), else map-dependent."""
     if fraction is None:
@@ -40,7 +41,7 @@ def classify(fraction: Optional[float]) -> str:
     return "map-dependent"
 
 
-def settled(fraction: Optional[float], lo: Optional[float], hi: Optional[float]) -> bool:
+def settled(fraction: float | None, lo: float | None, hi: float | None) -> bool:
     """Does the whole interval lie in the class of the fraction? (Otherwise more maps could
     move the claim to a neighbouring class.)"""
     if fraction is None:
@@ -53,14 +54,14 @@ def settled(fraction: Optional[float], lo: Optional[float], hi: Optional[float])
     return lo > RARE and hi < MODEL_PROPERTY
 
 
-def sign_test(k: int, n: int) -> Optional[float]:
+def sign_test(k: int, n: int) -> float | None:
     """One-sided exact sign test: P(X ≥ k) for X ~ Binomial(n, 1/2); None for n = 0."""
     if n == 0:
         return None
     return float(sum(math.comb(n, i) for i in range(k, n + 1)) / 2 ** n)
 
 
-def across_maps(effects: Sequence[Optional[float]], thresholds: Sequence[Optional[float]],
+def across_maps(effects: Sequence[float | None], thresholds: Sequence[float | None],
                 direction: str) -> dict[str, Any]:
     """The effect over the maps: median and quartiles, the share of maps on the claimed side
     of the threshold, and the sign test (maps as units) of the effect lying beyond the
@@ -84,7 +85,7 @@ def across_maps(effects: Sequence[Optional[float]], thresholds: Sequence[Optiona
     return out
 
 
-def claim_class(decides: bool, decided: int, frac: Optional[float], lo, hi,
+def claim_class(decides: bool, decided: int, frac: float | None, lo, hi,
                 across: dict[str, Any], alpha: float = ALPHA) -> tuple[str, str]:
     """(class, why). Undecided: the seeds cannot reach α for the claim's test, or no map
     decided it. Otherwise the fraction's class — model property needs the sign test across
@@ -109,7 +110,7 @@ def claim_class(decides: bool, decided: int, frac: Optional[float], lo, hi,
     return lean, ""
 
 
-def claim_summary(claim: dict, results: Sequence[dict], power: Optional[dict] = None,
+def claim_summary(claim: dict, results: Sequence[dict], power: dict | None = None,
                   alpha: float = ALPHA) -> dict[str, Any]:
     """One claim over the maps: counts, fraction among decided maps [interval], the effect
     across maps and its sign test, the design's power, the class."""
@@ -139,7 +140,7 @@ def claim_summary(claim: dict, results: Sequence[dict], power: Optional[dict] = 
                        "per_map_threshold": thresholds}}
 
 
-def _num(x: Any) -> Optional[float]:
+def _num(x: Any) -> float | None:
     try:
         f = float(x)
     except (TypeError, ValueError):
@@ -147,7 +148,7 @@ def _num(x: Any) -> Optional[float]:
     return f if math.isfinite(f) else None
 
 
-def feature(claim_id: str, results: Sequence[dict]) -> Optional[dict[str, Any]]:
+def feature(claim_id: str, results: Sequence[dict]) -> dict[str, Any] | None:
     """The family variable (or symmetry) whose values split the claim's holding (among the
     decided maps) most: per value with at least max(5, 10% of the maps) maps (2 to 8 such values), the fraction
     holding; the variable with the largest gap between its values' fractions, if that gap
@@ -173,7 +174,7 @@ def feature(claim_id: str, results: Sequence[dict]) -> Optional[dict[str, Any]]:
     return best
 
 
-def feature_text(f: Optional[dict]) -> str:
+def feature_text(f: dict | None) -> str:
     """`width`: 3 → 40% of 5, 4 → 93% of 15."""
     if not f:
         return "—"
@@ -198,7 +199,7 @@ def summarize(meta: dict, claims: Sequence[dict], results: Sequence[dict]) -> di
     })
 
 
-def _pct(x: Optional[float]) -> str:
+def _pct(x: float | None) -> str:
     return "—" if x is None else f"{100 * x:.0f}%"
 
 
@@ -247,7 +248,7 @@ def table(summary: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _p(p: Optional[float]) -> str:
+def _p(p: float | None) -> str:
     if p is None:
         return "—"
     return "< 0.0001" if p < 1e-4 else f"{p:.2g}"

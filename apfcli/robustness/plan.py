@@ -10,12 +10,13 @@ from __future__ import annotations
 
 import copy
 import json
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any, Optional, Sequence
+from typing import Any
 
 from ..config import ConfigError, own_hydra, register_configs, to_plain, validate
-from ..override_checks import check_dicts
 from ..learn import AgentSpec, Shared
+from ..override_checks import check_dicts
 from ..report.thesis.context import load_thesis
 from ..run import agent_specs, shared_of
 from ..world.families import Family, FamilyMap, sample_many
@@ -85,7 +86,7 @@ class Plan:
                 "configs": [c.plain for c in self.configs]}
 
 
-def families_of(setup: Optional[str]) -> list[str]:
+def families_of(setup: str | None) -> list[str]:
     """The map families (conf/mapfamily/*.yaml) that generalise a setup."""
     from ..world.families import families
 
@@ -275,7 +276,7 @@ def _hydra_line(ex: Exception) -> str:
 
 
 def make_plan(family_dict: dict, settings: dict, wanted_claims: Any = "all",
-              thesis: Optional[dict] = None, extra: Sequence[str] = ()) -> Plan:
+              thesis: dict | None = None, extra: Sequence[str] = ()) -> Plan:
     """The whole study, validated before anything runs: the family and its maps, the
     claims, every preset job composed with the study's seeds and episodes (ConfigError)."""
     from hydra import initialize_config_module

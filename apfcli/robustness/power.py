@@ -9,7 +9,8 @@ warned about, each such claim named with its smallest p.
 """
 from __future__ import annotations
 
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 from ..config import ConfigError
 from ..report.thesis.claims import DESIGNS

@@ -15,8 +15,9 @@ import copy
 import json
 import os
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable, Optional
+from typing import Any
 
 from omegaconf import OmegaConf
 
@@ -24,9 +25,9 @@ from ..atomic import atomic_write_json, finite
 from ..feed import Feed, RemoteFeed, memory_budget, remote_address
 from ..learn.pool import PoolAgent, pool_width
 from ..measure import metrics as mt
+from ..report.thesis.context import ThesisContext
 from ..run import Run, world_from_config, world_key
 from ..world.families import FamilyMap
-from ..report.thesis.context import ThesisContext
 from .adapter import job_of, judge
 from .plan import Plan
 from .store import sealed
@@ -113,7 +114,7 @@ def done_maps(out: Path) -> dict[int, dict]:
 
 def run_maps(plan: Plan, out: Path, todo: list[int], workers: int,
              on_done: Callable[[dict], None] = lambda r: None,
-             progress: Optional[Callable[[float, float], None]] = None) -> None:
+             progress: Callable[[float, float], None] | None = None) -> None:
     """Study the maps `todo` in one pool (`workers` pool processes); each map's result goes
     to DIR/maps/<i>.json the moment its last agent is done, then to on_done. progress:
     (agent-moves done, expected) of the whole pool, now and then."""
@@ -180,7 +181,7 @@ def workers_of(n: int) -> int:
     return n if n > 0 else (os.cpu_count() or 1)
 
 
-def shard_of(n_maps: int, shard: Optional[int], shards: int) -> list[int]:
+def shard_of(n_maps: int, shard: int | None, shards: int) -> list[int]:
     """The map indices of one shard (every `shards`-th map), or all."""
     if shard is None:
         return list(range(n_maps))

@@ -13,7 +13,7 @@ import hashlib
 import json
 import os
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any
 
 from ..errors import ConfigError
 
@@ -38,7 +38,7 @@ def sealed(result: dict) -> dict:
     return {**result, "digest": digest(result)}
 
 
-def out_problem(out: Path) -> Optional[str]:
+def out_problem(out: Path) -> str | None:
     """Why DIR cannot be made or written, found without writing: a file in the way, a
     directory one may not write, a name too long; None if it can."""
     if not str(out).strip():
@@ -100,7 +100,7 @@ def _canon(x: Any) -> str:
     return json.dumps(json.loads(json.dumps(x)), sort_keys=True)
 
 
-def read_map(path: Path, maps: Optional[list] = None, claims: Optional[list[str]] = None) -> dict:
+def read_map(path: Path, maps: list | None = None, claims: list[str] | None = None) -> dict:
     """One DIR/maps/<i>.json, checked (ConfigError): a complete result with an index, its
     digest (when it records one) matching its content, and — given the study's `maps`
     (FamilyMap) and claim ids — the map and generator seed of that index and a verdict for
@@ -133,8 +133,8 @@ def read_map(path: Path, maps: Optional[list] = None, claims: Optional[list[str]
     return r
 
 
-def checked_maps(out: Path, maps: Optional[list] = None,
-                 claims: Optional[list[str]] = None) -> dict[int, dict]:
+def checked_maps(out: Path, maps: list | None = None,
+                 claims: list[str] | None = None) -> dict[int, dict]:
     """Every DIR/maps/*.json, each checked by read_map (the first that does not check is a
     ConfigError); index -> result."""
     found: dict[int, dict] = {}

@@ -15,7 +15,8 @@ from __future__ import annotations
 import dataclasses
 import os
 import time
-from typing import Any, Optional, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 from rich.console import Console
 
@@ -124,7 +125,7 @@ def is_log(console: Console) -> bool:
     return not console.is_terminal
 
 
-def print_table(console: Console, table: Any, title: Optional[str] = None) -> None:
+def print_table(console: Console, table: Any, title: str | None = None) -> None:
     """A table with its title on a line of its own above it (broken only between its
     ` · ` parts); the table split to fit the width (AppConsole)."""
     if title:
@@ -147,13 +148,13 @@ class PlainProgress:
         self.console, self.every_s, self.clock = console, every_s, clock
         self.tasks: dict[int, dict[str, Any]] = {}
 
-    def __enter__(self) -> "PlainProgress":
+    def __enter__(self) -> PlainProgress:
         return self
 
     def __exit__(self, *exc) -> None:
         return None
 
-    def add_task(self, description: str, total: Optional[float] = None, **fields: Any) -> int:
+    def add_task(self, description: str, total: float | None = None, **fields: Any) -> int:
         """A new task, announced by its first line (so a log says what is running); returns
         its id."""
         now = self.clock()
@@ -163,9 +164,9 @@ class PlainProgress:
         self.console.print(self.line(tid, now), markup=False, soft_wrap=True)
         return tid
 
-    def update(self, task_id: int, *, completed: Optional[float] = None,
-               advance: Optional[float] = None, total: Optional[float] = None,
-               description: Optional[str] = None, **_: Any) -> None:
+    def update(self, task_id: int, *, completed: float | None = None,
+               advance: float | None = None, total: float | None = None,
+               description: str | None = None, **_: Any) -> None:
         """Set or advance a task's count (and its total, its label); print its line if it
         is due."""
         t = self.tasks[task_id]
@@ -186,7 +187,7 @@ class PlainProgress:
         """Advance a task by `advance`."""
         self.update(task_id, advance=advance)
 
-    def line(self, task_id: int, now: Optional[float] = None) -> str:
+    def line(self, task_id: int, now: float | None = None) -> str:
         """The task's progress line."""
         t = self.tasks[task_id]
         now = self.clock() if now is None else now
@@ -217,7 +218,7 @@ BAR_RESERVE = 56
 class _Off:
     """No progress at all (progress=false, quiet=true)."""
 
-    def __enter__(self) -> "_Off":
+    def __enter__(self) -> _Off:
         return self
 
     def __exit__(self, *exc) -> None:
@@ -240,8 +241,14 @@ def progress(console: Console, *, enabled: bool = True, transient: bool = False)
         return _Off()
     if is_log(console):
         return PlainProgress(console)
-    from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
-                               TimeElapsedColumn, TimeRemainingColumn)
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
     from rich.table import Column
 
     # the label gives way (…) so that the counts and clocks are always whole

@@ -13,7 +13,7 @@ import shutil
 import textwrap
 from dataclasses import dataclass
 from importlib import resources
-from typing import Any, Optional
+from typing import Any
 
 from ..config import EXTRA_GROUPS, GROUPS, ApfConfig
 
@@ -162,7 +162,7 @@ def _rows(pairs: list[tuple[str, str]], width: int, indent: int = 2) -> list[str
     return out
 
 
-def render(width: Optional[int] = None) -> str:
+def render(width: int | None = None) -> str:
     """The whole of `apf --help`, wrapped to `width` (default: the terminal's, 60–120)."""
     if width is None:
         width = min(max(shutil.get_terminal_size((100, 40)).columns, 60), 120)

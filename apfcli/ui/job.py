@@ -10,7 +10,8 @@ than the console — since the sweep ends with one table of all its jobs
 from __future__ import annotations
 
 import contextlib
-from typing import Any, Callable, Iterator, Optional, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from typing import Any
 
 from .console import make, print_table, progress
 from .tables import job_label, result_line, run_title, summary_table
@@ -19,7 +20,7 @@ from .tables import job_label, result_line, run_title, summary_table
 class JobDisplay:
     """The console side of one job (apfcli.cli.run_job)."""
 
-    def __init__(self, cfg: Any, overrides: Sequence[str] = (), job: Optional[int] = None,
+    def __init__(self, cfg: Any, overrides: Sequence[str] = (), job: int | None = None,
                  show_progress: bool = True) -> None:
         self.quiet = bool(cfg.get("quiet", False))
         self.out = make(quiet=self.quiet)

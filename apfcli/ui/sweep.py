@@ -16,7 +16,7 @@ from __future__ import annotations
 import json
 import time
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any
 
 from hydra.experimental.callback import Callback
 
@@ -28,7 +28,7 @@ class SweepSummary(Callback):
     """Prints the table of a sweep's jobs when the sweep ends (nothing with quiet=true)."""
 
     def __init__(self) -> None:
-        self.started: Optional[float] = None
+        self.started: float | None = None
 
     def on_multirun_start(self, config: Any, **kwargs: Any) -> None:
         """Remember when the sweep started: its jobs are the directories written since.
@@ -77,7 +77,7 @@ def _job_key(d: Path) -> tuple:
     return (0, int(d.name), "") if d.name.isdigit() else (1, 0, str(d))
 
 
-def job_dirs(sweep: Path, since: Optional[float] = None) -> list[Path]:
+def job_dirs(sweep: Path, since: float | None = None) -> list[Path]:
     """The job directories of a sweep (those with .hydra/; written since `since`)."""
     found = [p.parent.parent for pattern in ("*/.hydra/overrides.yaml", "*/*/.hydra/overrides.yaml")
              for p in sweep.glob(pattern)]
@@ -119,7 +119,7 @@ def job_row(d: Path, sweep: Path) -> dict[str, Any]:
             "metrics": (s or {}).get("metrics"), "status": status}
 
 
-def show(console, sweep: Path, since: Optional[float] = None) -> None:
+def show(console, sweep: Path, since: float | None = None) -> None:
     """Print the sweep's table (or, for a large sweep, its counts) and what to run next."""
     from .console import print_table
     from .tables import sweep_table

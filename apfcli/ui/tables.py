@@ -6,7 +6,8 @@ which. Metrics are shown as the mean and its 95% interval (docs/model.md §7.6).
 """
 from __future__ import annotations
 
-from typing import Any, Iterable, Mapping, Optional, Sequence
+from collections.abc import Iterable, Mapping, Sequence
+from typing import Any
 
 from ..config import EXTRA_GROUPS, NAMED_GROUPS
 
@@ -81,7 +82,7 @@ def seeds_text(n: int) -> str:
     return f"{n} seed" if n == 1 else f"{n} seeds"
 
 
-def job_label(cfg: Any, overrides: Iterable[str] = (), job: Optional[int] = None) -> str:
+def job_label(cfg: Any, overrides: Iterable[str] = (), job: int | None = None) -> str:
     """`job 3 · κ=5 · setup 1 · level 1 · 4 seeds`: the job's number in a sweep, its
     overrides, then the setup, level and seeds it trains."""
     parts = [f"job {job}"] if job is not None else []
@@ -130,7 +131,7 @@ def run_title(label: str, run) -> str:
 
 
 def result_line(label: str, metrics: Mapping[str, Any], seconds: float,
-                width: Optional[int] = None) -> str:
+                width: int | None = None) -> str:
     """A sweep job's one line: its label, the headline metrics with intervals, its time.
     Wider than `width`: the label and time on one line, the metrics indented below it
     (each line broken between its ` · ` parts, apfcli/ui/console.py: fit_parts)."""

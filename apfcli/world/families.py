@@ -24,8 +24,9 @@ from __future__ import annotations
 import ast
 import functools
 import itertools
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
-from typing import Any, Callable, Iterator, Optional
+from typing import Any
 
 import numpy as np
 
@@ -110,7 +111,7 @@ class Family:
     """A map family, checked when it is made (`Family.of`)."""
 
     name: str
-    setup: Optional[str]  # the fixed setup the family generalises (conf/setup/<setup>.yaml)
+    setup: str | None  # the fixed setup the family generalises (conf/setup/<setup>.yaml)
     size: tuple  # (W, H): an int or (lo, hi) each
     vars: tuple  # ((name, lo, hi), ...) in drawing order
     obstacles: tuple  # ((x, y, w, h), ...) expressions
@@ -123,7 +124,7 @@ class Family:
     max_attempts: int = 20000
 
     @classmethod
-    def of(cls, d: dict) -> "Family":
+    def of(cls, d: dict) -> Family:
         """The family of a plain dict (a mapfamily YAML); ConfigError names what is wrong."""
         d = dict(d)
         name = str(d.get("name") or "?")
@@ -207,7 +208,7 @@ class FamilyMap:
 
 # --------------------------------------------------------------------------- drawing
 
-def _draw(fam: Family, env: dict[str, int], sym: str) -> Optional[tuple[tuple[str, ...], dict]]:
+def _draw(fam: Family, env: dict[str, int], sym: str) -> tuple[tuple[str, ...], dict] | None:
     """The map of one assignment and symmetry, or None if a piece leaves the grid or S/G
     fall on an obstacle or on each other."""
     W, H = env["W"], env["H"]
@@ -301,7 +302,7 @@ def sample_many(fam: Family, n: int, first_seed: int = 0) -> list[FamilyMap]:
 
 # --------------------------------------------------------------------------- membership
 
-def member(fam: Family, rows) -> Optional[dict]:
+def member(fam: Family, rows) -> dict | None:
     """The variables and symmetry with which `sample` can draw exactly `rows` (and the map
     meets every constraint), or None: a search over the variables in order that drops an
     assignment as soon as a rectangle it fixes covers a free cell of the map."""
@@ -317,7 +318,7 @@ def member(fam: Family, rows) -> Optional[dict]:
     return None
 
 
-def _undo(rows: tuple[str, ...], sym: str) -> Optional[np.ndarray]:
+def _undo(rows: tuple[str, ...], sym: str) -> np.ndarray | None:
     """The canonical-frame cells (H, W) that `sym` maps onto `rows`."""
     H2, W2 = len(rows), len(rows[0])
     W, H = (H2, W2) if sym in TRANSPOSING else (W2, H2)
@@ -404,7 +405,7 @@ def families() -> Registry[dict]:
 
 # --------------------------------------------------------------------------- constraints
 
-CONSTRAINTS: Registry[Callable[["Check", Any], Optional[str]]] = Registry(
+CONSTRAINTS: Registry[Callable[[Check, Any], str | None]] = Registry(
     "constraint", columns=(("summary", first_line),))
 
 
@@ -422,7 +423,7 @@ class Check:
     grid: Grid
     marks: dict
     field_range: int
-    _dist: Optional[np.ndarray] = None
+    _dist: np.ndarray | None = None
 
     @property
     def dist(self) -> np.ndarray:
@@ -438,7 +439,7 @@ class Check:
             self._dist = out
         return self._dist
 
-    def distance(self, x: int, y: int, label: Optional[int] = None) -> int:
+    def distance(self, x: int, y: int, label: int | None = None) -> int:
         """Chebyshev distance from cell (x, y) to the obstacles (of one cluster)."""
         d = self.dist[:, y - 1, x - 1]
         if label is not None:
@@ -455,7 +456,7 @@ class Check:
         return [(sx + rnd(dx * i), sy + rnd(dy * i)) for i in range(n + 1)]
 
 
-def violations(fam: Family, rows, marks: Optional[dict] = None) -> list[str]:
+def violations(fam: Family, rows, marks: dict | None = None) -> list[str]:
     """Everything wrong with a map as a member of `fam`: the map rules (docs/model.md §1.2:
     rectangular, `. # S G`, one S and one G, G reachable) and each constraint; [] for a
     member's map. Reachability is searched last: it is the dearest check."""
@@ -488,13 +489,13 @@ def violations(fam: Family, rows, marks: Optional[dict] = None) -> list[str]:
 
 
 @constraint("clusters")
-def _clusters(c: Check, n) -> Optional[str]:
+def _clusters(c: Check, n) -> str | None:
     """Exactly n obstacle clusters (8-connected, docs/model.md §1.3)."""
     return None if c.grid.n_clusters == int(n) else f"{c.grid.n_clusters} clusters, not {n}"
 
 
 @constraint("cluster_cells")
-def _cluster_cells(c: Check, v) -> Optional[str]:
+def _cluster_cells(c: Check, v) -> str | None:
     """Every cluster has between lo and hi cells."""
     lo, hi = v
     sizes = np.bincount(c.grid.labels[c.grid.labels >= 0]) if c.grid.n_clusters else []
@@ -503,7 +504,7 @@ def _cluster_cells(c: Check, v) -> Optional[str]:
 
 
 @constraint("within")
-def _within(c: Check, v) -> Optional[str]:
+def _within(c: Check, v) -> str | None:
     """Every obstacle cell lies in [x0, y0, x1, y1] (inclusive)."""
     x0, y0, x1, y1 = v
     ys, xs = np.nonzero(c.grid.obstacle)
@@ -512,7 +513,7 @@ def _within(c: Check, v) -> Optional[str]:
 
 
 @constraint("route_crosses_fields")
-def _route_fields(c: Check, on) -> Optional[str]:
+def _route_fields(c: Check, on) -> str | None:
     """The straight route S -> G passes through every cluster's field."""
     if not on:
         return None
@@ -522,7 +523,7 @@ def _route_fields(c: Check, on) -> Optional[str]:
 
 
 @constraint("fields_overlap")
-def _overlap(c: Check, on) -> Optional[str]:
+def _overlap(c: Check, on) -> str | None:
     """Some free cell feels the fields of two clusters (where the merge factor applies)."""
     if not on:
         return None
@@ -531,20 +532,20 @@ def _overlap(c: Check, on) -> Optional[str]:
 
 
 @constraint("start_clearance")
-def _start_clear(c: Check, d) -> Optional[str]:
+def _start_clear(c: Check, d) -> str | None:
     """S is at Chebyshev distance at least d from every obstacle."""
     got = c.distance(*c.grid.start)
     return None if got >= int(d) else f"S is {got} from an obstacle (at least {d})"
 
 
 @constraint("start_in_field")
-def _start_field(c: Check, on) -> Optional[str]:
+def _start_field(c: Check, on) -> str | None:
     """S lies in an obstacle's field."""
     return None if not on or c.distance(*c.grid.start) <= c.field_range else "S feels no field"
 
 
 @constraint("route_blocked")
-def _route_blocked(c: Check, on) -> Optional[str]:
+def _route_blocked(c: Check, on) -> str | None:
     """The straight route S -> G runs into an obstacle: the agent must go another way."""
     if not on:
         return None
@@ -552,7 +553,7 @@ def _route_blocked(c: Check, on) -> Optional[str]:
 
 
 @constraint("mark_free")
-def _mark_free(c: Check, name) -> Optional[str]:
+def _mark_free(c: Check, name) -> str | None:
     """The marked cell is free."""
     x, y = c.marks.get(str(name), (0, 0))
     h, w = c.grid.obstacle.shape
@@ -561,7 +562,7 @@ def _mark_free(c: Check, name) -> Optional[str]:
 
 
 @constraint("mark_between_clusters")
-def _mark_between(c: Check, name) -> Optional[str]:
+def _mark_between(c: Check, name) -> str | None:
     """The marked cell touches two different clusters (a one-cell gap between them)."""
     x, y = c.marks.get(str(name), (0, 0))
     near = [k for k in range(c.grid.n_clusters) if c.distance(x, y, k) == 1]
@@ -569,7 +570,7 @@ def _mark_between(c: Check, name) -> Optional[str]:
 
 
 @constraint("goal_near_edge")
-def _goal_edge(c: Check, d) -> Optional[str]:
+def _goal_edge(c: Check, d) -> str | None:
     """G has at most d free rows or columns between it and the grid's edge."""
     (x, y), (h, w) = c.grid.goal, c.grid.obstacle.shape
     got = min(x - 1, y - 1, w - x, h - y)

@@ -27,7 +27,7 @@ class Geometry:
     goal_dist: np.ndarray  # (P,) Chebyshev distance to the goal
 
     @classmethod
-    def of(cls, grid) -> "Geometry":
+    def of(cls, grid) -> Geometry:
         """The obstacle geometry of a Grid."""
         h, w = grid.obstacle.shape
         ys, xs = np.nonzero(grid.obstacle)

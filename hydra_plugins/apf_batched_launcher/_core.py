@@ -46,9 +46,10 @@ import pickle
 import signal
 import sys
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Optional, Sequence
+from typing import Any
 
 from hydra.core.hydra_config import HydraConfig
 from hydra.core.utils import JobReturn, configure_log, filter_overrides, run_job, setup_globals
@@ -81,11 +82,11 @@ class Job:
 
     idx: int  # hydra.job.num
     config: DictConfig  # the composed sweep config, handed to run_job unchanged
-    task: Optional[DictConfig] = None  # what the task function gets: config minus hydra
-    plain: Optional[dict] = None  # task, resolved
+    task: DictConfig | None = None  # what the task function gets: config minus hydra
+    plain: dict | None = None  # task, resolved
     outdir: str = ""  # the job's directory, as run_job will name it
     planned: bool = False  # to be trained in the pool (not: failed validation, resumed, held)
-    world_key: Optional[str] = None
+    world_key: str | None = None
     keys: list = field(default_factory=list)  # its agents' keys in the pool, seed order
     sent: bool = False  # handed to a writer
     written: bool = False  # its writer returned
@@ -168,7 +169,7 @@ def _launch(launcher: Any, job_overrides: Sequence[Sequence[str]], initial_job_i
     # 1. compose and plan (a job that fails to compose ends the sweep after the jobs
     # before it, as in the basic launcher)
     t = time.perf_counter()
-    compose_error: Optional[BaseException] = None
+    compose_error: BaseException | None = None
     for i, overrides in enumerate(job_overrides):
         idx = initial_job_idx + i
         log.info(f"\t#{idx} : {' '.join(filter_overrides(overrides))}")
@@ -267,7 +268,7 @@ def _launch(launcher: Any, job_overrides: Sequence[Sequence[str]], initial_job_i
     return writers.returns()
 
 
-def _label(planned: int, agents: int, writers: "_Writers", feed) -> str:
+def _label(planned: int, agents: int, writers: _Writers, feed) -> str:
     return (f"pool: {agents} agents of {planned} jobs · {len(feed.done_units)} trained · "
             f"{writers.written} written")
 
@@ -306,7 +307,7 @@ def _workers(n_jobs: int, n: int) -> int:
     return max(want, 1)
 
 
-def _width(max_agents: int, agents: list, tasks: list, workers: int) -> Optional[int]:
+def _width(max_agents: int, agents: list, tasks: list, workers: int) -> int | None:
     """The pool's width: max_agents (0: any), lowered so that `workers` pools at once stay
     within the memory limit (apfcli/limits.py)."""
     if not agents:
@@ -345,7 +346,7 @@ class _Writers:
     def __init__(self, launcher: Any, jobs: list[Job], worlds: dict, n: int, console):
         self.launcher, self.jobs, self.worlds, self.console = launcher, jobs, worlds, console
         self.n = n if apffeed.fork_available() else 0
-        self.pool: Optional[cf.ProcessPoolExecutor] = None
+        self.pool: cf.ProcessPoolExecutor | None = None
         self.futures: dict[cf.Future, Job] = {}
         self.out: dict[int, JobReturn] = {}
         self.index = {id(j): i for i, j in enumerate(jobs)}
@@ -363,7 +364,7 @@ class _Writers:
                                            initializer=_writer_init)
         self.pool.submit(_noop).result()  # the first submit forks all n (fork context)
 
-    def submit(self, job: Job, results: Optional[list] = None) -> None:
+    def submit(self, job: Job, results: list | None = None) -> None:
         """Write a job: with its seeds' results, or (None) through its task function alone."""
         if job.sent:
             return
@@ -474,7 +475,7 @@ def _hold(outdir: Path) -> bool:
     return True
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _lock_budget() -> int:
     """How many job locks this process may hold: its open-file limit (raised to the hard
     limit where it can be) less a reserve for the work itself."""
@@ -513,7 +514,7 @@ def _agents_of(job: Job, worlds: dict, agents: dict) -> None:
         job.keys.append(k)
 
 
-def _run_of(job: Job, results: Optional[list], worlds: dict):
+def _run_of(job: Job, results: list | None, worlds: dict):
     """The job's Run from its seeds' results (None: it trains in its task function)."""
     if results is None:
         return None
@@ -547,7 +548,7 @@ def _run_one(launcher: Any, job: Job, run) -> JobReturn:
     return ret
 
 
-def _write(i: int, results: Optional[list]) -> tuple[int, JobReturn, str]:
+def _write(i: int, results: list | None) -> tuple[int, JobReturn, str]:
     """In a forked writer: run job i (with its seeds' results), its stdout captured for the
     launcher to print. The writer is one of several: it renders its job's figures alone."""
     from apfcli.figures import run_figures

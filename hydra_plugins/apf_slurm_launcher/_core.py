@@ -21,9 +21,10 @@ from __future__ import annotations
 import json
 import logging
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Optional, Sequence
+from typing import Any
 
 from hydra.core.hydra_config import HydraConfig
 from hydra.core.singleton import Singleton
@@ -49,7 +50,7 @@ class SlurmJobsFailed(CompactHydraException):
 class _Job:
     idx: int
     overrides: list[str]
-    outdir: Optional[Path] = None
+    outdir: Path | None = None
     what: str = ""  # its line, if it did not complete
     kind: str = ""  # how it ended, in a word or two: "timed out", "interrupted (SIGTERM)"
 
@@ -127,6 +128,7 @@ def _run(launcher: Any, todo: list[_Job], console) -> list[JobReturn]:
 def _executor(launcher: Any):
     """submitit's executor, set up as hydra-submitit-launcher 1.2.0's launch() sets it up."""
     import submitit
+
     from hydra_plugins.hydra_submitit_launcher.config import BaseQueueConf
 
     params = dict(launcher.params)
@@ -243,7 +245,7 @@ def _task(launcher: Any, j: _Job) -> tuple[DictConfig, str]:
         hc.cfg = orig
 
 
-def _complete(launcher: Any, j: _Job) -> Optional[JobReturn]:
+def _complete(launcher: Any, j: _Job) -> JobReturn | None:
     """With resume=true: the JobReturn of a job complete on disk (not submitted), else None."""
     from apfcli.config import map_rows, to_plain, validate
     from apfcli.rundir import SUMMARY, resume_check

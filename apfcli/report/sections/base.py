@@ -1,9 +1,10 @@
 """What a report section is, and the registry of sections (`SECTIONS`, `@section`)."""
 from __future__ import annotations
 
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterable, Optional, Sequence
+from typing import Any
 
 from ...registry import Registry, first_line
 
@@ -27,7 +28,7 @@ def unswept(swept: Sequence[str], used: Iterable[str]) -> list[str]:
 
 
 # (jobs, swept keys, figure dir) -> Section, or None when the sweep is not one it knows
-SectionFn = Callable[[Sequence[Any], Sequence[str], Path], Optional[Section]]
+SectionFn = Callable[[Sequence[Any], Sequence[str], Path], Section | None]
 
 
 @dataclass(frozen=True)

@@ -20,8 +20,9 @@ apfcli/report/beyond_page.py writes the results of such a sweep into docs/beyond
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Optional, Sequence
+from typing import Any
 
 from ...agent.levels import order as level_order
 from ...figures.canvas import heading, new_figure, save_figure, styled, top_margin
@@ -75,7 +76,7 @@ def fmt(m: dict[str, Any]) -> str:
     return f"{fnum(mean)} [{fnum(lo)}, {fnum(hi)}]"
 
 
-def below(a: dict, b: dict) -> Optional[bool]:
+def below(a: dict, b: dict) -> bool | None:
     """True if a's interval lies wholly below b's (lower is better for safmet)."""
     return above(b, a)
 

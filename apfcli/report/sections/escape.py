@@ -12,8 +12,8 @@ any seed), which makes the same decisions as level 4.
 """
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Optional, Sequence
 
 from ...figures.canvas import heading, new_figure, save_figure, styled, top_margin
 from ..charts import errorbar
@@ -33,7 +33,7 @@ def escape_of(j: Job) -> str:
     return str(j.get("escape") or "none")
 
 
-def level4_reference(jobs: Sequence[Job]) -> tuple[Optional[Job], str]:
+def level4_reference(jobs: Sequence[Job]) -> tuple[Job | None, str]:
     """The level-4 job of a setup's jobs and how it was found (see the module docstring)."""
     l4 = [j for j in jobs if str(j.get("level")) == "4" and escape_of(j) == "none"]
     if l4:
@@ -46,13 +46,13 @@ def level4_reference(jobs: Sequence[Job]) -> tuple[Optional[Job], str]:
     return j, f"here: level 1 at κ = {fnum(j.get('kappa'))}, whose override never fired"
 
 
-def mean(j: Optional[Job], name: str) -> Optional[float]:
+def mean(j: Job | None, name: str) -> float | None:
     """A job's mean of metric `name` (None if missing)."""
     return None if j is None else j.metric(name).get("mean")
 
 
 def verdicts(rows: dict[float, dict[str, Job]], options: Sequence[str],
-             l4: Optional[Job]) -> dict[str, dict[str, list]]:
+             l4: Job | None) -> dict[str, dict[str, list]]:
     """Per water option: the κ it frees (none < TRAPPED, water ≥ FREED), those where it does
     not help (none below FREED and water still below), those where the agent already reached
     G without water, and those where it hits obstacles more often than level 4."""
@@ -123,7 +123,7 @@ def statement(setup: str, rows, options, v, l4, l4_how: str) -> str:
 
 @section("escape", order=45)
 def escape_section(jobs: Sequence[Job], swept: Sequence[str],
-                   figdir: Optional[Path]) -> Optional[Section]:
+                   figdir: Path | None) -> Section | None:
     """A sweep over `escape` (and κ) of level 1: tables, figure and statement per setup."""
     if "escape" not in swept:
         return None
@@ -175,7 +175,7 @@ def escape_section(jobs: Sequence[Job], swept: Sequence[str],
 
 
 @styled
-def fig_escape(rows: dict[float, dict[str, Job]], cols: Sequence[str], l4: Optional[Job],
+def fig_escape(rows: dict[float, dict[str, Job]], cols: Sequence[str], l4: Job | None,
                path: Path, title: str) -> Path:
     """Goal rate (last 500) and obstacle hits per episode against κ, one line per option,
     level 4's hits as a dashed line."""

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import csv
 import io
-from typing import Sequence
+from collections.abc import Sequence
 
 from ...measure.metrics import RUN_METRICS
 from ..jobs import KEY_ORDER, Job, fmt_value

@@ -2,14 +2,14 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Optional, Sequence
+from typing import Any
 
 import numpy as np
 
 from ...figures.canvas import heading, new_figure, save_figure, styled, top_margin
-from ..charts import (error_bars, errorbar, fig_curves, first_same_run, place_labels,
-                      segment_points)
+from ..charts import error_bars, errorbar, fig_curves, first_same_run, place_labels, segment_points
 from ..jobs import Job, group_by, group_title
 from ..numbers import ci_of, fci, reciprocal
 from ..render import md_table, rich_table
@@ -29,7 +29,7 @@ def kappa_points(jobs: Sequence[Job]) -> list[dict[str, Any]]:
     return pts
 
 
-def best_tradeoff(pts: Sequence[dict[str, Any]]) -> Optional[dict[str, Any]]:
+def best_tradeoff(pts: Sequence[dict[str, Any]]) -> dict[str, Any] | None:
     """The κ closest to the utopia point (best r_avg, lowest safmet) after min–max
     normalising the means over the swept κ (safety on safmet, not 1/safmet: 1/safmet is
     infinite where safmet = 0 and puts nearly all the range on the safest κ).
@@ -57,7 +57,7 @@ def best_tradeoff(pts: Sequence[dict[str, Any]]) -> Optional[dict[str, Any]]:
 
 
 @section("kappa", order=20)
-def kappa_section(jobs: Sequence[Job], swept: Sequence[str], figdir: Path) -> Optional[Section]:
+def kappa_section(jobs: Sequence[Job], swept: Sequence[str], figdir: Path) -> Section | None:
     """A κ sweep of level 1: table, Fig. 7.8, metrics against κ, the best trade-off."""
     if "kappa" not in swept or "level" in swept:
         return None

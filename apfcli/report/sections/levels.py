@@ -1,8 +1,8 @@
 """The level comparison of a sweep over `level` (thesis Table 7.1)."""
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Optional, Sequence
 
 import numpy as np
 
@@ -18,7 +18,7 @@ TABLE71_METRICS = ("max_obstacle_speed_100", "max_obstacle_hits_100", "max_wall_
 
 
 @section("levels", order=10)
-def level_section(jobs: Sequence[Job], swept: Sequence[str], figdir: Path) -> Optional[Section]:
+def level_section(jobs: Sequence[Job], swept: Sequence[str], figdir: Path) -> Section | None:
     """A sweep over levels: Table 7.1's columns per level, bars and learning curves."""
     if "level" not in swept:
         return None
@@ -46,8 +46,8 @@ def level_section(jobs: Sequence[Job], swept: Sequence[str], figdir: Path) -> Op
 
 
 @styled
-def fig_levels(jobs: Sequence[Job], swept, path: Path, title: str, thesis: Optional[dict] = None,
-               labels: Optional[list[str]] = None) -> Path:
+def fig_levels(jobs: Sequence[Job], swept, path: Path, title: str, thesis: dict | None = None,
+               labels: list[str] | None = None) -> Path:
     """Table 7.1 as bars: one panel per column, toolkit mean with its 95% interval (and the
     thesis' value as a black diamond when given: {metric: [value per job]}), two rows of
     three panels with the key in the sixth place, clear of every bar."""

@@ -6,8 +6,9 @@ run. `q_invariance` checks exactly that, bit for bit where episodes.npz is there
 """
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Optional, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -95,7 +96,7 @@ def q_invariance_text(inv: list[dict[str, Any]]) -> str:
 
 
 @section("tau_q", order=30)
-def tau_q_section(jobs: Sequence[Job], swept: Sequence[str], figdir: Path) -> Optional[Section]:
+def tau_q_section(jobs: Sequence[Job], swept: Sequence[str], figdir: Path) -> Section | None:
     """A τ × q grid: r_avg and safmet as tables and figures, and the q-invariance check."""
     if "tau" not in swept or "q" not in swept:
         return None
@@ -134,7 +135,7 @@ DODGE_IN = 0.045  # inches between the error bars of neighbouring lines at one x
 
 @styled
 def fig_tau_q(taus, qs, cells, metric: str, path: Path, title: str,
-              thesis: Optional[dict] = None) -> Path:
+              thesis: dict | None = None) -> Path:
     """Figs. 7.11/7.12: the metric against q (one line per τ) and against τ (one line per
     q), 95% intervals; the thesis' values dashed when given ({(tau, q): value}). q runs
     on a symmetric-log axis when it spans 0 and large values, so q = 0 and q = 1 stand apart;

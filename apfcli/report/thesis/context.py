@@ -9,16 +9,17 @@ seeds), trends by a rank correlation, the setup-2/3 κ jobs and their greedy pat
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Any, Optional, Sequence
+from typing import Any
 
 from ...measure.stats import mann_whitney, sign_flip, spearman, spearman_test
-from .effects import cliff, rho_interval, sign_balance
 from ..jobs import Job, NotVerified, ReportError, find_job, load_jobs
 from ..numbers import fci, fnum, seed_series_metric
 from ..sections.tau_q import tau_q_grid
+from .effects import cliff, rho_interval, sign_balance
 
 PRESETS = ("table7_1", "table7_2", "kappa_tradeoff", "setup2", "setup3", "table7_2_variants")
 
@@ -45,7 +46,7 @@ class Verdict:
     numbers: str
     note: str = ""  # what decided a verdict other than "holds"
     statistic: str = ""
-    p_value: Optional[float] = None
+    p_value: float | None = None
     tests: list[dict[str, Any]] = field(default_factory=list)
     # why the verdict is what it is: "test" (the data decided it), "map" (how the map was
     # built or selected), "equations" (the model's algebra, e.g. identical runs); BASES
@@ -53,10 +54,10 @@ class Verdict:
     basis_why: str = ""
     # the claim as a number: its effect, the threshold it is compared with and how
     # (DIRECTIONS), the effect's 95% interval where one is known, and what the effect is
-    effect: Optional[float] = None
-    threshold: Optional[float] = None
+    effect: float | None = None
+    threshold: float | None = None
     direction: str = ""
-    effect_ci: Optional[list] = None
+    effect_ci: list | None = None
     effect_is: str = ""
 
 
@@ -65,7 +66,7 @@ class Verdict:
 DIRECTIONS = ("above", "at least", "below", "at most", "equal", "inside ±")
 
 
-def beyond(effect: Optional[float], threshold: Optional[float], direction: str) -> Optional[bool]:
+def beyond(effect: float | None, threshold: float | None, direction: str) -> bool | None:
     """Is the effect on the claimed side of its threshold? None if either is missing."""
     if effect is None or threshold is None:
         return None
@@ -74,8 +75,8 @@ def beyond(effect: Optional[float], threshold: Optional[float], direction: str) 
             "equal": abs(e - t) <= 1e-12 * max(1.0, abs(t)), "inside ±": abs(e) < t}[direction]
 
 
-def with_effect(v: "Verdict", effect: Any, threshold: Any, direction: str, ci: Any = None,
-                what: str = "") -> "Verdict":
+def with_effect(v: Verdict, effect: Any, threshold: Any, direction: str, ci: Any = None,
+                what: str = "") -> Verdict:
     """The verdict with its numeric effect, threshold, direction (and interval) set."""
     assert direction in DIRECTIONS, direction
     v.effect, v.threshold, v.direction = _num(effect), _num(threshold), direction
@@ -90,7 +91,7 @@ EFFECT_OF_TESTS = ("the weakest comparison's effect, −1 to 1 (Cliff's δ betwe
                    "balance of paired seeds, Spearman's ρ for a trend)")
 
 
-def effect_from_tests(v: "Verdict") -> "Verdict":
+def effect_from_tests(v: Verdict) -> Verdict:
     """A verdict without an effect of its own: the smallest effect of its tests (each must
     hold: an intersection–union claim is as strong as its weakest comparison), threshold 0."""
     if v.effect is not None:
@@ -122,7 +123,7 @@ def effect_entry(kind: str, a: Any, b: Any = None, sign: float = 1.0) -> dict[st
 BASES = ("test", "map", "equations")
 
 
-def by_equations(v: "Verdict", why: str) -> "Verdict":
+def by_equations(v: Verdict, why: str) -> Verdict:
     """The verdict, marked as following from the model's equations (`why`), not from a test."""
     v.basis, v.basis_why = "equations", why
     return v
@@ -138,14 +139,14 @@ def ci_order_text(name_a, a, name_b, b) -> str:
     return f"{name_a} {fci(a)} vs {name_b} {fci(b)}"
 
 
-def fp(p: Optional[float]) -> str:
+def fp(p: float | None) -> str:
     """A p-value as text: 3 significant digits, `< 0.0001` below that."""
     if p is None or (isinstance(p, float) and math.isnan(p)):
         return "—"
     return "< 0.0001" if p < 1e-4 else f"{p:.3g}"
 
 
-def pe(p: Optional[float]) -> str:
+def pe(p: float | None) -> str:
     """`p = 0.0123`, or `p < 0.0001`."""
     t = fp(p)
     return f"p {t}" if t.startswith("<") else f"p = {t}"
@@ -170,8 +171,8 @@ class ThesisContext:
                 self.jobs[name] = []
 
     @classmethod
-    def from_jobs(cls, jobs: dict[str, list[Job]], thesis: Optional[dict[str, Any]] = None,
-                  root: Path = Path(".")) -> "ThesisContext":
+    def from_jobs(cls, jobs: dict[str, list[Job]], thesis: dict[str, Any] | None = None,
+                  root: Path = Path(".")) -> ThesisContext:
         """A context of jobs already in memory (preset -> jobs; presets left out: not run),
         with the thesis' data.yaml unless `thesis` is given."""
         ctx = cls.__new__(cls)
@@ -180,7 +181,7 @@ class ThesisContext:
         ctx.missing = [name for name in PRESETS if not ctx.jobs[name]]
         return ctx
 
-    def t71(self) -> dict[str, Optional[Job]]:
+    def t71(self) -> dict[str, Job | None]:
         """Table 7.1's rows: row key -> its job (None if it did not run)."""
         return {r["key"]: find_job(self.jobs.get("table7_1", []), r["match"])
                 for r in self.thesis["table7_1"]["rows"]}
@@ -227,13 +228,13 @@ class Comparisons:
 
     def __init__(self, alpha: float = ALPHA):
         self.alpha = alpha
-        self.res: list[Optional[bool]] = []
+        self.res: list[bool | None] = []
         self.tests: list[dict[str, Any]] = []
         self.weak: list[str] = []
         self.reversed: list[str] = []
 
     def need(self, name_a: str, a: Any, name_b: str, b: Any, what: str = "",
-             paired: bool = False) -> Optional[bool]:
+             paired: bool = False) -> bool | None:
         """Require a above b (a, b: metric dicts or per-seed values); True / False (the
         other way round, significantly) / None (neither significant)."""
         if paired:
@@ -267,7 +268,7 @@ class Comparisons:
                          any(r is False for r in self.res))
 
     @property
-    def p_value(self) -> Optional[float]:
+    def p_value(self) -> float | None:
         """The intersection–union test's p-value: the largest single p."""
         ps = [t["p_value"] for t in self.tests if t["p_value"] is not None]
         return max(ps) if ps else None
@@ -298,7 +299,7 @@ class Comparisons:
             self.statistic(), self.p_value, self.tests))
 
 
-def iu_p(tests: Sequence[dict[str, Any]]) -> Optional[float]:
+def iu_p(tests: Sequence[dict[str, Any]]) -> float | None:
     """The intersection–union p-value of tests that must all hold: the largest single p."""
     ps = [t["p_value"] for t in tests if t.get("p_value") is not None]
     return max(ps) if ps else None
@@ -313,7 +314,7 @@ def shifted_sign_flip(d: Sequence[float], margin: float) -> tuple[float, float, 
             sign_flip([x - margin for x in d], "greater")[1], sign_flip([x + margin for x in d], "less")[1])
 
 
-def _num(x: Any) -> Optional[float]:
+def _num(x: Any) -> float | None:
     try:
         x = float(x)
     except (TypeError, ValueError):
@@ -321,7 +322,7 @@ def _num(x: Any) -> Optional[float]:
     return None if math.isnan(x) else x
 
 
-def rows71(ctx: ThesisContext, metric: str, keys: Optional[Sequence[str]] = None) -> str:
+def rows71(ctx: ThesisContext, metric: str, keys: Sequence[str] | None = None) -> str:
     """A metric over Table 7.1's rows (or the given row keys), as text."""
     return "; ".join(f"{label71(ctx, k)} {fci(j.metric(metric))}" for k, j in ctx.t71().items()
                      if j and (keys is None or k in keys))
@@ -361,13 +362,13 @@ def trend(xs: Sequence[float], ms: Sequence[Any], up: bool) -> tuple[str, str, l
                f"{mean_text(ms[-1])} (U = {fnum(u)}, {pe(p_end)})"), tests
 
 
-def t72_cells(ctx: ThesisContext, preset: str = "table7_2", level: Optional[str] = None):
+def t72_cells(ctx: ThesisContext, preset: str = "table7_2", level: str | None = None):
     """A τ × q grid of a preset (the jobs of one level if given): (taus, qs, cells)."""
     jobs = [j for j in ctx.jobs.get(preset, []) if level is None or str(j.get("level")) == level]
     return tau_q_grid(jobs) if jobs else ([], [], {})
 
 
-def kappa_job(ctx, preset, kappa) -> Optional[Job]:
+def kappa_job(ctx, preset, kappa) -> Job | None:
     """The level-1 job of a preset at κ, or None."""
     return find_job(ctx.jobs.get(preset, []), {"level": "1", "kappa": kappa})
 

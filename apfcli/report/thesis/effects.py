@@ -15,7 +15,7 @@ smallest p is not below α can never decide, whatever the data (docs/robustness.
 from __future__ import annotations
 
 import math
-from typing import Iterable, Optional, Sequence
+from collections.abc import Iterable, Sequence
 
 Z95 = 1.959963984540054
 
@@ -41,7 +41,7 @@ def _finite(v: Iterable) -> list[float]:
     return out
 
 
-def wilson(k: float, n: int, z: float = Z95) -> tuple[Optional[float], Optional[float]]:
+def wilson(k: float, n: int, z: float = Z95) -> tuple[float | None, float | None]:
     """The Wilson score interval of a proportion k/n (None, None for n = 0)."""
     if n == 0:
         return None, None
@@ -52,7 +52,7 @@ def wilson(k: float, n: int, z: float = Z95) -> tuple[Optional[float], Optional[
     return max(0.0, mid - half), min(1.0, mid + half)
 
 
-def cliff(a: Sequence[float], b: Sequence[float]) -> tuple[Optional[float], Optional[float], Optional[float]]:
+def cliff(a: Sequence[float], b: Sequence[float]) -> tuple[float | None, float | None, float | None]:
     """Cliff's δ of a against b (> 0: a tends to be larger) with Hanley–McNeil's 95%
     interval (never of width 0); (None, None, None) if a side is empty."""
     a, b = _finite(a), _finite(b)
@@ -68,7 +68,7 @@ def cliff(a: Sequence[float], b: Sequence[float]) -> tuple[Optional[float], Opti
     return 2 * auc - 1, _clip(2 * (auc - Z95 * se) - 1), _clip(2 * (auc + Z95 * se) - 1)
 
 
-def sign_balance(d: Sequence[float]) -> tuple[Optional[float], Optional[float], Optional[float]]:
+def sign_balance(d: Sequence[float]) -> tuple[float | None, float | None, float | None]:
     """(share of d > 0) − (share of d < 0), with the Wilson interval of the share of positive
     differences (ties counting ½) mapped the same way; (None, None, None) without data."""
     d = _finite(d)
@@ -79,7 +79,7 @@ def sign_balance(d: Sequence[float]) -> tuple[Optional[float], Optional[float], 
     return (pos - neg) / len(d), 2 * lo - 1, 2 * hi - 1
 
 
-def rho_interval(rho: Optional[float], n: int) -> tuple[Optional[float], Optional[float], Optional[float]]:
+def rho_interval(rho: float | None, n: int) -> tuple[float | None, float | None, float | None]:
     """Spearman's ρ with Fisher's z 95% interval over n points."""
     if rho is None or not math.isfinite(rho):
         return None, None, None
@@ -89,7 +89,7 @@ def rho_interval(rho: Optional[float], n: int) -> tuple[Optional[float], Optiona
     return rho, math.tanh(z - s), math.tanh(z + s)
 
 
-def smallest_p(kind: str, seeds: int) -> Optional[float]:
+def smallest_p(kind: str, seeds: int) -> float | None:
     """The smallest p-value a test of this kind can give with `seeds` seeds per run (its
     most extreme arrangement, one-sided); None for a rule that uses no p-value."""
     if kind == MANN_WHITNEY or kind == SPEARMAN:  # a trend's test ends with the runs at its two ends
@@ -111,13 +111,13 @@ def can_decide(kinds: Sequence[str], seeds: int, alpha: float) -> bool:
     return True
 
 
-def design_p(kinds: Sequence[str], seeds: int) -> Optional[float]:
+def design_p(kinds: Sequence[str], seeds: int) -> float | None:
     """The smallest p-value the claim's design can reach: the largest of its tests' smallest
     p (an intersection–union test's p is its largest); None if it uses no p-value."""
     ps = [p for p in (smallest_p(k, seeds) for k in kinds) if p is not None]
     return max(ps) if ps else None
 
 
-def seeds_needed(kinds: Sequence[str], alpha: float, most: int = 64) -> Optional[int]:
+def seeds_needed(kinds: Sequence[str], alpha: float, most: int = 64) -> int | None:
     """The fewest seeds with which the design can decide at α."""
     return next((n for n in range(1, most + 1) if can_decide(kinds, n, alpha)), None)

@@ -6,9 +6,9 @@ from __future__ import annotations
 import os
 import platform
 import subprocess
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any
 
 from .context import PRESETS, ThesisContext
 
@@ -19,7 +19,7 @@ EPSILON = ("epsilon.name", "epsilon.kind", "epsilon.a", "epsilon.b", "epsilon.c"
 NOT_RECORDED = "not recorded"
 
 
-def _git(repo: Path, *args: str) -> Optional[str]:
+def _git(repo: Path, *args: str) -> str | None:
     try:
         r = subprocess.run(["git", "-C", str(repo), *args], capture_output=True, text=True,
                            timeout=10, check=False)
@@ -28,7 +28,7 @@ def _git(repo: Path, *args: str) -> Optional[str]:
     return r.stdout.strip() if r.returncode == 0 else None
 
 
-def code_version(repo: Optional[Path] = None) -> dict[str, Any]:
+def code_version(repo: Path | None = None) -> dict[str, Any]:
     """The commit of the checkout this package runs from, and whether tracked files differ
     from it ("dirty"); None where it is no git checkout (an installed package)."""
     repo = repo or Path(__file__).resolve().parents[3]
@@ -61,8 +61,8 @@ def _swept(jobs, key: str) -> list[Any]:
     return sorted({j.flat.get(key) for j in jobs if j.flat.get(key) is not None}, key=float)
 
 
-def provenance(ctx: ThesisContext, root: Path, timing: Optional[dict] = None,
-               command: Optional[str] = None) -> dict[str, Any]:
+def provenance(ctx: ThesisContext, root: Path, timing: dict | None = None,
+               command: str | None = None) -> dict[str, Any]:
     """Everything the provenance block prints, as data (also claims.json's `provenance`)."""
     presets = {}
     for p in PRESETS:
@@ -95,7 +95,7 @@ def provenance(ctx: ThesisContext, root: Path, timing: Optional[dict] = None,
         + "".join(f" --set {o}" for o in t.get("overrides") or [])
         + " (what make reproduce-thesis runs)" if t else f"python -m apfcli.report --thesis {root}")
     return {"code": code_version(), "command": cmd,
-            "date": datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
+            "date": datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC"),
             "runs_finished": t.get("finished"), "machine": machine(), "presets": presets,
             "maps": maps}
 

@@ -5,10 +5,10 @@ logit — whose underflow (exp below −745 is 0 in float64) would let q act aft
 from __future__ import annotations
 
 import math
-from typing import Any, Optional, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
-
 
 EXP_UNDERFLOW = -745.13  # float64: exp(x) rounds to 0 below this (half the smallest subnormal)
 EFFECTS = (0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0)  # column-effect SD over the cell noise SD
@@ -40,7 +40,7 @@ def w_power(m: int, k: int, alpha: float, effects: Sequence[float] = EFFECTS, re
     return out
 
 
-def effect_for(power: list[dict[str, float]], want: float = 0.8) -> Optional[float]:
+def effect_for(power: list[dict[str, float]], want: float = 0.8) -> float | None:
     """The smallest effect of the grid with at least `want` power (None if none has)."""
     return next((p["effect"] for p in power if p["power"] >= want), None)
 

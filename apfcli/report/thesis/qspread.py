@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any
 
 import numpy as np
 
@@ -118,7 +118,7 @@ def shape(taus, qs, cells, th: dict, m: str) -> dict[str, float]:
     return {"rho": rho, "p": p, "rho_within": rho_w, "p_within": p_w, "w": w, "p_w": pw}
 
 
-def _rho(rho: Optional[float], p: Optional[float]) -> str:
+def _rho(rho: float | None, p: float | None) -> str:
     """ρ (p), or why there is none: the variant's cells do not vary within a τ row."""
     if rho is None or (isinstance(rho, float) and math.isnan(rho)):
         return "— (no q-dependence)"
@@ -132,7 +132,7 @@ def _rng(v: list[float]) -> str:
     return f"{min(v):.1f}–{max(v):.1f}×" if len(v) > 1 else f"{v[0]:.1f}×"
 
 
-def _twice(ctx: ThesisContext, runs: int) -> Optional[tuple[str, Optional[float]]]:
+def _twice(ctx: ThesisContext, runs: int) -> tuple[str, float | None] | None:
     """The configuration the thesis reports twice (3b, τ = 5, q = 40: Table 7.1 and 7.2)
     against how far apart two estimates of it are by apf's seeds: (text, p of two
     `runs`-run means that far apart; None where Table 7.1's value may be a copy)."""
@@ -391,8 +391,8 @@ def _seeds(ctx: ThesisContext) -> str:
     return f"{'/'.join(str(n) for n in sorted({len(j.seeds) for j in js}))} seeds per cell"
 
 
-def _conclusion(verdicts: dict, sizes: dict, tw: dict, p_twice: Optional[float],
-                f80: Optional[float] = None) -> str:
+def _conclusion(verdicts: dict, sizes: dict, tw: dict, p_twice: float | None,
+                f80: float | None = None) -> str:
     """The plain conclusion, from the numbers above."""
     full = [v for v, per in verdicts.items() if v != "3b"
             and all(per[m]["size_ok"] and per[m]["shape_ok"] for m in METRICS)]
@@ -446,7 +446,7 @@ def _conclusion(verdicts: dict, sizes: dict, tw: dict, p_twice: Optional[float],
 
 
 @styled
-def _figure(gs, ctx: ThesisContext, runs: int, figdir: Path) -> Optional[Path]:
+def _figure(gs, ctx: ThesisContext, runs: int, figdir: Path) -> Path | None:
     """Per τ row and variant: the SD a row of 4-run means has (median, central 95%), and the
     thesis' SD over q, for r_avg and safmet."""
     h = 4.3

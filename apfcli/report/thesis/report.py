@@ -5,7 +5,7 @@ import json
 import os
 from datetime import datetime
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any
 
 from ..jobs import ReportError
 from ..numbers import CI_NOTE
@@ -14,12 +14,18 @@ from .claims import evaluate_claims
 from .context import PRESETS, ThesisContext, load_thesis
 from .provenance import provenance, provenance_md
 from .qspread import qspread_section
-from .tables import (absolute_md, thesis_kappa, thesis_paper_agreement, thesis_setups,
-                     thesis_table71, thesis_table72)
+from .tables import (
+    absolute_md,
+    thesis_kappa,
+    thesis_paper_agreement,
+    thesis_setups,
+    thesis_table71,
+    thesis_table72,
+)
 from .verdicts import claims_md, write_claims_json
 
 
-def thesis_report(root: Path | str, *, console=None, timing: Optional[dict] = None) -> Path:
+def thesis_report(root: Path | str, *, console=None, timing: dict | None = None) -> Path:
     """Compare the preset sweeps under ROOT with the thesis; write ROOT/REPORT.md, figures/."""
     root = Path(root)
     if not root.is_dir():

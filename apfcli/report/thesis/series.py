@@ -9,7 +9,7 @@ jobs built in memory as well.
 from __future__ import annotations
 
 import hashlib
-from typing import Optional, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -22,7 +22,7 @@ SPIKE = 1.10  # d1 spikes if it rises this much above its first value
 NO_DATA = "no per-episode data to test it on (episodes.npz missing, or the run too short)"
 
 
-def episode_series(job: Job, name: str) -> Optional[np.ndarray]:
+def episode_series(job: Job, name: str) -> np.ndarray | None:
     """(seeds, episodes) of a per-episode series, `collisions` (obstacle + wall hits) and
     `collision_speed` (their hit-weighted mean speed) included; None without episodes.npz."""
     ep = job.episodes()
@@ -38,7 +38,7 @@ def episode_series(job: Job, name: str) -> Optional[np.ndarray]:
     return np.asarray(ep[name], float) if name in ep else None
 
 
-def early_late(job: Job, name: str, n: int = 500) -> Optional[tuple[list[float], list[float], int]]:
+def early_late(job: Job, name: str, n: int = 500) -> tuple[list[float], list[float], int] | None:
     """Per seed, the mean of a series over the first and over the last min(n, E//2) episodes."""
     x = episode_series(job, name)
     if x is None:
@@ -49,7 +49,7 @@ def early_late(job: Job, name: str, n: int = 500) -> Optional[tuple[list[float],
     return x[:, :n].mean(axis=1).tolist(), x[:, -n:].mean(axis=1).tolist(), n
 
 
-def first_last_block(job: Job, name: str) -> Optional[tuple[list[float], list[float]]]:
+def first_last_block(job: Job, name: str) -> tuple[list[float], list[float]] | None:
     """Per seed, the first and the last 100-episode block mean of a series."""
     x = episode_series(job, name)
     if x is None or x.shape[1] < 2 * BLOCK:
@@ -70,7 +70,7 @@ def settle_episode(row: Sequence[float], tol: float = SETTLE_TOL) -> int:
     return min(len(row), (last_out + 2) * BLOCK)
 
 
-def settle_episodes(job: Job, name: str = "reward") -> Optional[list[float]]:
+def settle_episodes(job: Job, name: str = "reward") -> list[float] | None:
     """Per seed, `settle_episode` of a series (the reward by default)."""
     x = episode_series(job, name)
     return None if x is None else [float(settle_episode(r)) for r in x]
@@ -89,7 +89,7 @@ def d1_shape(d1: Sequence[float]) -> str:
     return "falls"
 
 
-def d1_shapes(job: Job) -> Optional[list[str]]:
+def d1_shapes(job: Job) -> list[str] | None:
     """`d1_shape` of every seed."""
     ep = job.episodes()
     if not ep or "d1" not in ep or np.asarray(ep["d1"]).shape[-1] < 3:
@@ -97,7 +97,7 @@ def d1_shapes(job: Job) -> Optional[list[str]]:
     return [d1_shape(r) for r in np.asarray(ep["d1"], float)]
 
 
-def d1_end_ratio(job: Job, last: int = 3) -> Optional[list[float]]:
+def d1_end_ratio(job: Job, last: int = 3) -> list[float] | None:
     """Per seed, the mean of d1's last `last` values over its largest value."""
     ep = job.episodes()
     if not ep or "d1" not in ep or np.asarray(ep["d1"]).shape[-1] < 2:
@@ -108,7 +108,7 @@ def d1_end_ratio(job: Job, last: int = 3) -> Optional[list[float]]:
     return out
 
 
-def run_digest(job: Job) -> Optional[str]:
+def run_digest(job: Job) -> str | None:
     """A digest of the job's seeds and every per-episode array (episodes.npz), or None
     without them: equal digests are the same run bit for bit."""
     ep = job.episodes()

@@ -1,8 +1,9 @@
 """The thesis' tables beside apf's runs: Table 7.1, Table 7.2, Fig. 7.8, setups 2 and 3."""
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 

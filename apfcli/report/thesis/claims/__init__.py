@@ -41,7 +41,7 @@ def evaluate_claims(ctx: ThesisContext) -> list[tuple[dict, Verdict]]:
 
 
 def on_thesis_numbers(thesis: dict[str, Any], c: dict,
-                      checks: Optional[dict] = None) -> tuple[str, str]:
+                      checks: dict | None = None) -> tuple[str, str]:
     """(holds | does not hold | n/a, the numbers read): claim c's rule on the thesis' numbers."""
     fn = (THESIS_CHECKS if checks is None else checks).get(c["id"])
     if fn is None:
@@ -50,7 +50,7 @@ def on_thesis_numbers(thesis: dict[str, Any], c: dict,
     return ("holds" if ok else "does not hold"), text
 
 
-def rules_failing_on_thesis(thesis: dict[str, Any], checks: Optional[dict] = None) -> list[str]:
+def rules_failing_on_thesis(thesis: dict[str, Any], checks: dict | None = None) -> list[str]:
     """The claims whose rule does not hold on the thesis' own numbers: each one a rule that
     contradicts the source it operationalises (`id: numbers`)."""
     out = []

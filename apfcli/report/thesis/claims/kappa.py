@@ -8,11 +8,9 @@ from __future__ import annotations
 
 from ...numbers import fci
 from ...sections.kappa import best_tradeoff, kappa_points
-from ..context import (NOT_RUN, TREND_RULE, iu_p, ThesisContext, Verdict, mean_text, three_way, trend,
-                       with_effect)
-from ..effects import wilson
+from ..context import NOT_RUN, TREND_RULE, ThesisContext, Verdict, iu_p, mean_text, three_way, trend, with_effect
+from ..effects import COUNT, MANN_WHITNEY, SPEARMAN, wilson
 from ..series import NO_DATA, same_runs, settle_episodes
-from ..effects import COUNT, MANN_WHITNEY, SPEARMAN
 from .registry import claim
 
 

@@ -5,11 +5,25 @@ from __future__ import annotations
 
 from ....measure.stats import mann_whitney, sign_flip
 from ...numbers import fci, fnum, seed_series_metric
-from ..context import (ALPHA, NOT_RUN, PAIRED_RULE, RANK_RULE, Comparisons, ThesisContext, Verdict, all_ran,
-                       ci_order_text, label71, pe, rows71, three_way, values,
-                       with_effect)
-from ..series import NO_DATA, early_late
+from ..context import (
+    ALPHA,
+    NOT_RUN,
+    PAIRED_RULE,
+    RANK_RULE,
+    Comparisons,
+    ThesisContext,
+    Verdict,
+    all_ran,
+    ci_order_text,
+    label71,
+    pe,
+    rows71,
+    three_way,
+    values,
+    with_effect,
+)
 from ..effects import MANN_WHITNEY, SIGN_FLIP
+from ..series import NO_DATA, early_late
 from .registry import claim
 
 COLUMNS = ("max_obstacle_speed_100", "max_obstacle_hits_100", "max_wall_speed_100",

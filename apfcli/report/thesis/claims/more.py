@@ -12,12 +12,30 @@ import numpy as np
 
 from ....measure.stats import mann_whitney, sign_flip
 from ...numbers import fci, seed_series_metric
-from ..context import (ALPHA, NOT_RUN, PAIRED_RULE, RANK_RULE, TREND_RULE, Comparisons,
-                       ThesisContext, Verdict, all_ran, by_equations, iu_p, kappa_job, label71,
-                       mean_text, pe, three_way, trend, values, with_effect)
+from ..context import (
+    ALPHA,
+    NOT_RUN,
+    PAIRED_RULE,
+    RANK_RULE,
+    TREND_RULE,
+    Comparisons,
+    ThesisContext,
+    Verdict,
+    all_ran,
+    by_equations,
+    iu_p,
+    kappa_job,
+    label71,
+    mean_text,
+    pe,
+    three_way,
+    trend,
+    values,
+    with_effect,
+)
+from ..effects import COUNT, IDENTITY, INTERVAL, MANN_WHITNEY, SIGN_FLIP, SPEARMAN
 from ..series import NO_DATA, episode_series
 from .kappa import distinct_kappa_jobs, same_text
-from ..effects import COUNT, IDENTITY, INTERVAL, MANN_WHITNEY, SIGN_FLIP, SPEARMAN
 from .registry import CLAIMS, claim
 from .setups import CONVERGE_EFFECT, CONVERGED, _converges, converge_rule, convergence_effect
 

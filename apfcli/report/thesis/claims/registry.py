@@ -5,7 +5,8 @@ the same rules in point form on the thesis' own numbers: claim id -> `(thesis da
 from __future__ import annotations
 
 import functools
-from typing import Any, Callable, Sequence
+from collections.abc import Callable, Sequence
+from typing import Any
 
 from ....registry import Registry, first_line
 from ..context import ThesisContext, Verdict, effect_from_tests

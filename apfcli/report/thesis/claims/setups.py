@@ -4,17 +4,31 @@ and the collision speeds over the run. Map-specific places (the corridor, the ga
 claim params in data.yaml."""
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
 from ....measure.stats import mann_whitney
 from ...numbers import fci, seed_series_metric
-from ..context import (ALPHA, NOT_RUN, iu_p, Comparisons, ThesisContext, Verdict, all_ran, pe,
-                       greedy_traces_of, kappa_job, mean_text, passes_through, route, three_way,
-                       with_effect)
-from ..series import NO_DATA, d1_end_ratio, first_last_block
+from ..context import (
+    ALPHA,
+    NOT_RUN,
+    Comparisons,
+    ThesisContext,
+    Verdict,
+    all_ran,
+    greedy_traces_of,
+    iu_p,
+    kappa_job,
+    mean_text,
+    passes_through,
+    pe,
+    route,
+    three_way,
+    with_effect,
+)
 from ..effects import COUNT, INTERVAL, MANN_WHITNEY, SIGN_FLIP, wilson
+from ..series import NO_DATA, d1_end_ratio, first_last_block
 from .registry import claim
 
 CONVERGED = 0.10  # d1 has converged once its last values are this share of its peak

@@ -6,10 +6,21 @@ Mann–Whitney between two runs, a sign-flip test between two parts of the same 
 from __future__ import annotations
 
 from ...numbers import fci, seed_series_metric
-from ..context import (NOT_RUN, PAIRED_RULE, RANK_RULE, Comparisons, ThesisContext, Verdict, all_ran, label71,
-                       rows71, three_way, with_effect)
-from ..series import NO_DATA, d1_shapes, early_late, episode_series
+from ..context import (
+    NOT_RUN,
+    PAIRED_RULE,
+    RANK_RULE,
+    Comparisons,
+    ThesisContext,
+    Verdict,
+    all_ran,
+    label71,
+    rows71,
+    three_way,
+    with_effect,
+)
 from ..effects import COUNT, INTERVAL, MANN_WHITNEY, SIGN_FLIP
+from ..series import NO_DATA, d1_shapes, early_late, episode_series
 from .registry import claim
 
 LEVEL_1_4 = ("L1_kappa0", "L1_kappa15", "L4")  # the "three settings" of Figs. 7.5–7.7

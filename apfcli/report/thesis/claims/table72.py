@@ -7,21 +7,36 @@ softmax, docs/model.md §6.4), q has no effect at all.
 """
 from __future__ import annotations
 
-from typing import Callable, Optional
+from collections.abc import Callable
 
 import numpy as np
 
 from ....measure.stats import sign_flip
 from ...sections.tau_q import q_invariance
-from ..context import (ALPHA, NOT_RUN, PAIRED_RULE, RANK_RULE, TREND_RULE, Comparisons, ThesisContext,
-                       Verdict, by_equations, iu_p, with_effect,
-                       mean_text, pe, t72_cells, three_way, trend)
-from ..series import NO_DATA, settle_episodes
+from ..context import (
+    ALPHA,
+    NOT_RUN,
+    PAIRED_RULE,
+    RANK_RULE,
+    TREND_RULE,
+    Comparisons,
+    ThesisContext,
+    Verdict,
+    by_equations,
+    iu_p,
+    mean_text,
+    pe,
+    t72_cells,
+    three_way,
+    trend,
+    with_effect,
+)
 from ..effects import MANN_WHITNEY, SIGN_FLIP, SPEARMAN
+from ..series import NO_DATA, settle_episodes
 from .registry import claim
 
 
-def per_seed_of(j, metric: str) -> Optional[list[float]]:
+def per_seed_of(j, metric: str) -> list[float] | None:
     """A job's per-seed values of a run metric, or of `settle` (the reward's settling episode)."""
     if metric == "settle":
         return settle_episodes(j)

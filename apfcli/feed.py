@@ -429,7 +429,7 @@ def serve(listener: Listening, procs: Sequence[Any], *, workers: int = 1,
     worlds: dict[str, Any] = {}
     agents: list[PoolAgent] = []
     units: dict[tuple, list] = {}
-    for c, (conn, name, descs, configs, cunits) in enumerate(clients):
+    for c, (_conn, _name, descs, configs, cunits) in enumerate(clients):
         for wk, plain in configs.items():
             if wk not in worlds:
                 worlds[wk] = world_from_config(OmegaConf.create(plain))

@@ -33,7 +33,7 @@ def _parsed(overrides: list[str]):
 def check_groups(overrides: list[str], single: Callable[[str], bool]) -> None:
     """ConfigError for a list given to one of apf's single-choice groups (`single(name)`:
     apfcli.config.SINGLE_GROUPS, the schema's)."""
-    for line, o in _parsed(overrides):
+    for _line, o in _parsed(overrides):
         key = o.key_or_group
         if single(key) and not o.is_sweep_override() \
                 and isinstance(o.value(), list):
@@ -57,7 +57,7 @@ def _match(d: dict, k: Any) -> Any:
 
 def check_dicts(cfg, overrides: list[str]) -> None:
     """ConfigError for a dict override that Hydra merged into more than was written."""
-    for line, o in _parsed(overrides):
+    for _line, o in _parsed(overrides):
         if o.is_delete() or o.is_sweep_override() or not isinstance(o.value(), dict):
             continue
         key = o.key_or_group

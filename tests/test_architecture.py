@@ -489,7 +489,7 @@ def test_no_option_file_restates_the_schema():
     from apfcli.robustness.cli import RobustnessConf
 
     bad = {}
-    for group, cls, yml in _option_files():
+    for _group, cls, yml in _option_files():
         found = _restated_in_yaml(OmegaConf.to_container(OmegaConf.load(yml)) or {}, cls)
         if found:
             bad[str(yml.relative_to(ROOT))] = found

@@ -199,7 +199,7 @@ def test_sigint_and_sigterm_stop_the_run_and_leave_a_note(tmp_path):
             [APF, "kappa=0", "episodes=200000", "plots=false", "progress=false",
              f"hydra.run.dir={d}"],
             cwd=tmp_path, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True), d)
-    for sig, (p, d) in procs.items():  # training starts right after Hydra saves the config
+    for p, d in procs.values():  # training starts right after Hydra saves the config
         t0 = time.monotonic()
         while not (d / ".hydra" / "config.yaml").exists():
             assert p.poll() is None, p.communicate()
@@ -207,11 +207,11 @@ def test_sigint_and_sigterm_stop_the_run_and_leave_a_note(tmp_path):
             time.sleep(0.05)
     # then value iteration (~0.1 CPU s): waiting in CPU seconds, not wall time, keeps a busy
     # machine from signalling it before training has begun
-    for sig, (p, d) in procs.items():
+    for p, _ in procs.values():
         c0 = _cpu_seconds(p.pid)
         while p.poll() is None and _cpu_seconds(p.pid) < c0 + 1.5:
             time.sleep(0.05)
-    for sig, (p, d) in procs.items():
+    for sig, (p, _) in procs.items():
         p.send_signal(sig)
     for sig, (p, d) in procs.items():
         out, err = p.communicate(timeout=60)

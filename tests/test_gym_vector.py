@@ -50,7 +50,7 @@ def test_native_is_bit_identical_to_sync_with_autoreset(obs_mode):
     rng = np.random.default_rng(7)
     ends = resets = 0
     prev_done = np.zeros(N, bool)
-    for t in range(50):
+    for _t in range(50):
         a = rng.integers(0, 9, N)
         out1, out2 = native.step(a), sync.step(a)
         for x, y in zip(out1[:4], out2[:4]):

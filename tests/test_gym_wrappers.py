@@ -35,7 +35,7 @@ def example():
 def test_check_env_passes_with_every_wrapper(obs_mode):
     # each layer alone in the image mode, all three stacked in the others
     single = [(n, w) for n, w in LAYERS.items() if n != "all three"]
-    for name, wrap in single if obs_mode == "image" else [("all", LAYERS["all three"])]:
+    for _name, wrap in single if obs_mode == "image" else [("all", LAYERS["all three"])]:
         env = wrap(gym.make("apf/Grid-v0", world=load_world(3), obs_mode=obs_mode))
         with warnings.catch_warnings():
             warnings.simplefilter("error")

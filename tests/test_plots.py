@@ -193,7 +193,7 @@ def test_trace_markers_and_labels_stay_on_the_grid(world, results):
     labels = [t.get_text() for t in fig.legends[0].get_texts()]
     assert [t for t in labels if "(wall " in t], "speeds in the seeds' legend entries"
     assert _inside(fig, ax, _visible_children(ax)) == []
-    for (s, a), (cells, coll, _) in zip(moves.values(), [tr.trace_moves(world, [m])[0]
+    for (_s, _a), (cells, coll, _) in zip(moves.values(), [tr.trace_moves(world, [m])[0]
                                                          for m in moves.values()]):
         px, py = coll[2]
         lx, ly = cells[-1]

@@ -173,7 +173,7 @@ def pool_width(agents: Sequence[PoolAgent], budget_bytes: float | None = None) -
 
 def _classes(agents: Sequence[PoolAgent]) -> dict:
     out: dict = {}
-    for i, a in enumerate(agents):
+    for _i, a in enumerate(agents):
         out.setdefault(class_key(a), []).append(a)
     return out
 

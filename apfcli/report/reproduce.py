@@ -343,7 +343,7 @@ def _run_pooled(todo, base, root, logs, overrides, launcher, parallel, say, time
             _reap(running, root, say, times, failed, reports, logs)
     finally:
         listener.close()
-        for proc, _, log in running.values():  # interrupted: each sweep keeps its finished
+        for proc, _, _ in running.values():  # interrupted: each sweep keeps its finished
             with contextlib.suppress(OSError):  # jobs and notes the others
                 proc.send_signal(signal.SIGTERM)
         for proc, _, log in running.values():

@@ -256,7 +256,7 @@ def _set_effects(extra: list[str], with_set: dict, without: dict, reference) -> 
         key = o.key_or_group.lstrip("+~")
         want = _select(reference, key)
         varied: dict[str, set] = {}
-        for (preset, job), cfg in without.items():
+        for (preset, _job), cfg in without.items():
             varied.setdefault(preset, set()).add(_select(cfg, key))
         for preset, vals in varied.items():
             if len(vals) > 1:

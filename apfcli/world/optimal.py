@@ -110,7 +110,7 @@ def best_episode(world: World, gamma: float, max_steps: int, safest: bool = Fals
     v_c = np.zeros(S, np.int64)  # ... and collisions
     rows_left: list[np.ndarray] = []  # policy[t] for t = max_steps-1, max_steps-2, ...
     fixed = None  # once the values stop changing, every earlier step's policy is this
-    for t in range(max_steps - 1, -1, -1):
+    for _step in range(max_steps - 1, -1, -1):  # t = max_steps - 1, ..., 0
         cand_r = r + np.where(goal, 0.0, v_r[nxt])
         cand_c = coll + np.where(goal, 0, v_c[nxt])
         if safest:
@@ -121,7 +121,7 @@ def best_episode(world: World, gamma: float, max_steps: int, safest: bool = Fals
         rows = np.arange(S)
         new_r, new_c = cand_r[rows, a], cand_c[rows, a]
         if np.array_equal(new_r, v_r) and np.array_equal(new_c, v_c):
-            # a fixed point of a deterministic backup: every step before t repeats this one
+            # a fixed point of a deterministic backup: every step before this one repeats it
             # exactly (within S + 1 steps when no cycle earns reward), so stop here
             fixed = a
             break

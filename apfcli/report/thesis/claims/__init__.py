@@ -11,7 +11,7 @@ checks that the data file and the registry name the same claims.
 """
 from __future__ import annotations
 
-from typing import Any, Optional
+from typing import Any
 
 from ..context import NOT_RUN, ThesisContext, Verdict
 from .registry import CLAIMS, DESIGNS, THESIS_CHECKS, claim, on_thesis

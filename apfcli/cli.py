@@ -18,7 +18,7 @@ from __future__ import annotations
 import sys
 import time
 from pathlib import Path
-from typing import TYPE_CHECKING, Optional
+from typing import TYPE_CHECKING
 
 import hydra
 from hydra.errors import CompactHydraException
@@ -133,7 +133,7 @@ def _job_failed(msg: str, status: int) -> None:
     sys.exit(status)
 
 
-def run_job(cfg: DictConfig, trained: Optional[Run] = None) -> Optional[tuple[float, float]]:
+def run_job(cfg: DictConfig, trained: Run | None = None) -> tuple[float, float] | None:
     """One Hydra job: returns (r_avg, safmet) means, the objectives a sweeper optimises
     (None for a sweep job that another apf is running).
 
@@ -169,7 +169,7 @@ def run_job(cfg: DictConfig, trained: Optional[Run] = None) -> Optional[tuple[fl
         lock.release(outdir)
 
 
-def _run_held(cfg: DictConfig, trained: Optional[Run], outdir: Path, show):
+def _run_held(cfg: DictConfig, trained: Run | None, outdir: Path, show):
     """run_job once the job holds its directory."""
     from . import lock
     from .run import train, world_from_config
@@ -264,6 +264,22 @@ def _hydra_main(cfg: DictConfig):
     return run_job(cfg)
 
 
+def list_registry(args: list[str]) -> None:
+    """`apf --list KIND`: one registry as a table on stdout (apfcli/registry.py)."""
+    from .registry import CATALOGUE, lookup
+
+    if len(args) != 1:
+        fail(f"--list takes one kind: {' | '.join(CATALOGUE)}")
+    try:
+        text = lookup(args[0]).table()
+    except ValueError as e:
+        fail(str(e))
+    try:
+        print(text, flush=True)
+    except BrokenPipeError:  # `apf --list claims | head`: the reader has what it wanted
+        sys.stdout = None
+
+
 # flags after which nothing is trained: APF_SHRINK leaves their command line as it is
 NOT_A_RUN = ("--cfg", "-c", "--info", "-i", "--shell-completion", "-sc", "--hydra-help",
              "--resolve")
@@ -287,6 +303,9 @@ def shrink(argv: list[str]) -> None:
 
 def main() -> None:
     """The `apf` command: check the command line, then let Hydra run it."""
+    if sys.argv[1:2] == ["--list"]:  # a registry: no Hydra start-up
+        list_registry(sys.argv[2:])
+        return
     if any(a in ("-h", "--help") for a in sys.argv[1:]):  # apf's own help: no Hydra start-up
         from .ui.help import print_help
 

@@ -11,13 +11,12 @@ apfcli/preflight.py calls both on every job of a command line.
 """
 from __future__ import annotations
 
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 from omegaconf import OmegaConf
 
 from .errors import ConfigError
-
-SINGLE = ("setup", "level", "potential", "reward", "epsilon", "limits")  # one option each
 
 
 def _parsed(overrides: list[str]):
@@ -31,11 +30,12 @@ def _parsed(overrides: list[str]):
             continue
 
 
-def check_groups(overrides: list[str], is_group: Callable[[str], bool]) -> None:
-    """ConfigError for a list given to one of apf's single-choice groups."""
-    for line, o in _parsed(overrides):
+def check_groups(overrides: list[str], single: Callable[[str], bool]) -> None:
+    """ConfigError for a list given to one of apf's single-choice groups (`single(name)`:
+    apfcli.config.SINGLE_GROUPS, the schema's)."""
+    for _line, o in _parsed(overrides):
         key = o.key_or_group
-        if key in SINGLE and is_group(key) and not o.is_sweep_override() \
+        if single(key) and not o.is_sweep_override() \
                 and isinstance(o.value(), list):
             items = ",".join(str(x) for x in o.value())
             raise ConfigError(f"{key}: takes one option, got the list "
@@ -57,7 +57,7 @@ def _match(d: dict, k: Any) -> Any:
 
 def check_dicts(cfg, overrides: list[str]) -> None:
     """ConfigError for a dict override that Hydra merged into more than was written."""
-    for line, o in _parsed(overrides):
+    for _line, o in _parsed(overrides):
         if o.is_delete() or o.is_sweep_override() or not isinstance(o.value(), dict):
             continue
         key = o.key_or_group

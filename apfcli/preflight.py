@@ -31,13 +31,14 @@ import argparse
 import os
 import sys
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import lru_cache
-from typing import Any, Callable, Optional
+from typing import Any
 
 from hydra.core.config_loader import ConfigLoader
 
-from .config import ConfigError, validate
+from .config import SINGLE_GROUPS, ConfigError, validate
 from .hydra_errors import hydra_error_line
 from .override_checks import check_dicts, check_groups
 from .overrides import apply_values, quote_group_numbers, sweep_jobs
@@ -163,7 +164,7 @@ def check(argv: list[str]) -> Checked:
         loader = GlobalHydra.instance().config_loader()
         is_group = _group_exists(loader)
         overrides = quote_group_numbers(list(args.overrides), is_group)
-        check_groups(overrides, is_group)
+        check_groups(overrides, lambda g: g in SINGLE_GROUPS and is_group(g))
         name = args.config_name or CONFIG_NAME
         new_argv = _replace(argv, args.overrides, overrides)
         if args.help or args.hydra_help or args.shell_completion:
@@ -302,7 +303,8 @@ class Callbacks:
             try:
                 getattr(c, hook)(**kwargs)
             except Exception as e:
-                warnings.warn(f"Callback {type(c).__name__}.{hook} raised {type(e).__name__}: {e}")
+                warnings.warn(f"Callback {type(c).__name__}.{hook} raised {type(e).__name__}: {e}",
+                              stacklevel=2)
 
     def on_run_start(self, config, **kw: Any) -> None:
         self._notify("on_run_start", config=config, **kw)
@@ -339,7 +341,7 @@ class KeepingLoader(ConfigLoader):
     def keep(self, master) -> None:
         self.master = master
 
-    def take(self, master, overrides) -> Optional[Any]:
+    def take(self, master, overrides) -> Any | None:
         got = self.kept.get(tuple(overrides)) if master is self.master else None
         return got.pop(0) if got else None
 

@@ -12,8 +12,9 @@ from __future__ import annotations
 
 import json
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Callable, Optional
+from typing import Any
 
 from omegaconf import DictConfig
 
@@ -55,18 +56,20 @@ class Run:
                                             if c not in ("seed", "episode")]]]
 
 
+def world_settings(cfg) -> dict[str, Any]:
+    """build_world's settings from a config: field, reward table, goal condition (not the map)."""
+    p = cfg.potential
+    return dict(vmax=int(cfg.vmax),
+                potential_table={int(k): float(v) for k, v in p.table.items()},
+                merge=float(p.merge),
+                goal_attraction={int(k): float(v) for k, v in p.goal_attraction.items()},
+                reward={k: v for k, v in dict(cfg.reward).items() if k != "name"},
+                goal_condition=str(cfg.goal.condition))
+
+
 def world_from_config(cfg) -> World:
     """The world of a validated config: its map, field, reward table and goal condition."""
-    grid = parse_map(*map_rows(cfg))
-    p = cfg.potential
-    return build_world(
-        grid, vmax=int(cfg.vmax),
-        potential_table={int(k): float(v) for k, v in p.table.items()},
-        merge=float(p.merge),
-        goal_attraction={int(k): float(v) for k, v in p.goal_attraction.items()},
-        reward={k: v for k, v in dict(cfg.reward).items() if k != "name"},
-        goal_condition=str(cfg.goal.condition),
-    )
+    return build_world(parse_map(*map_rows(cfg)), **world_settings(cfg))
 
 
 # the config keys world_from_config reads: configs equal in these have the same world
@@ -107,7 +110,7 @@ def shared_of(cfg) -> Shared:
                   escape=escape_of(cfg))
 
 
-def escape_of(cfg) -> Optional[EscapeSpec]:
+def escape_of(cfg) -> EscapeSpec | None:
     """The escape group as the trainer's EscapeSpec; None for escape=none (docs/model.md §6.12)."""
     x = cfg.get("escape")
     if x is None or str(x.name) == "none":
@@ -122,10 +125,10 @@ def prepare(cfg: DictConfig) -> World:
     return world_from_config(cfg)
 
 
-def train(cfg: Optional[DictConfig | dict] = None, *,
-          progress: Optional[Callable[[int, int], None]] = None,
-          should_stop: Optional[Callable[[], bool]] = None, world: Optional[World] = None,
-          on_stage: Optional[Callable[[str], None]] = None, **overrides: Any) -> Run:
+def train(cfg: DictConfig | dict | None = None, *,
+          progress: Callable[[int, int], None] | None = None,
+          should_stop: Callable[[], bool] | None = None, world: World | None = None,
+          on_stage: Callable[[str], None] | None = None, **overrides: Any) -> Run:
     """Train every seed of a config (a DictConfig, or overrides of the shipped defaults).
 
     `progress` is a callback (episodes_done, episodes_total); `progress=True/False` is

@@ -136,7 +136,8 @@ def test_imports_only_point_down_the_flow():
     the flow config -> world -> agent -> learn -> measure -> outputs (the atomic-write and
     figure helpers sit low so every writer can use them)."""
     order = {"apfcli.atomic": 0.5, "apfcli.figures": 4.5,  # below config: figures need records
-             "apfcli.machine": -1}  # the machine's memory: below everything, imports nothing
+             "apfcli.machine": -1,  # the machine's memory: below everything, imports nothing
+             "apfcli.registry": -1}  # the one registry type: every layer registers with it
     def rank(m):
         for name, r in order.items():
             if m == name or m.startswith(name + "."):
@@ -208,6 +209,107 @@ def test_every_module_has_a_docstring():
 
 # --------------------------------------------------------------------------- registries
 
+def _registry_modules() -> list[str]:
+    from apfcli.registry import CATALOGUE
+
+    return sorted({v.partition(":")[0] for v in CATALOGUE.values()})
+
+
+def test_every_registry_is_one_registry_type():
+    """Levels, figures, sections, claims, families, constraints and loggers are each a
+    `Registry` (apfcli/registry.py) that `apf --list` prints: one type, one discovery style."""
+    from apfcli.registry import CATALOGUE, Registry, lookup
+
+    for kind in CATALOGUE:
+        reg = lookup(kind)
+        assert isinstance(reg, Registry), kind
+        rows = reg.rows()
+        assert len(rows) == len(reg) + 1 and len(reg) > 0, kind  # a header, a row each
+        assert [r[0] for r in rows[1:]] == list(reg), kind
+
+
+def _hand_rolled_registries(f: Path) -> list[str]:
+    """Public module-level names bound to an empty dict (`X = {}`, `X: dict[...] = {}`):
+    a registry kept by hand, besides the Registry type."""
+    out = []
+    for node in ast.parse(f.read_text(encoding="utf-8")).body:
+        if isinstance(node, ast.Assign):
+            targets, value = node.targets, node.value
+        elif isinstance(node, ast.AnnAssign) and node.value is not None:
+            targets, value = [node.target], node.value
+        else:
+            continue
+        empty = (isinstance(value, ast.Dict) and not value.keys) or (
+            isinstance(value, ast.Call) and isinstance(value.func, ast.Name)
+            and value.func.id == "dict" and not value.args and not value.keywords)
+        out += [f"line {node.lineno}: {t.id}" for t in targets
+                if empty and isinstance(t, ast.Name) and not t.id.startswith("_")]
+    return out
+
+
+# the robustness adapter's STATISTICS goes with its rewrite (issue #28's statistics work):
+# passed over while it stands, so nothing is left to remove when it is gone
+_GOING = {"apfcli/robustness/adapter.py": "STATISTICS"}
+
+
+def test_no_registry_is_a_hand_rolled_dict():
+    bad = {}
+    for f in modules().values():
+        rel = str(f.relative_to(ROOT))
+        found = [x for x in _hand_rolled_registries(f) if not x.endswith(": " + _GOING.get(rel, "-"))]
+        if found:
+            bad[rel] = found
+    assert bad == {}
+
+
+def test_the_hand_rolled_registry_finder_finds_one(tmp_path):
+    f = tmp_path / "m.py"
+    f.write_text("A = {}\nB: dict[str, int] = {}\nC = dict()\n_cache = {}\nD = {1: 2}\n")
+    assert _hand_rolled_registries(f) == ["line 1: A", "line 2: B", "line 3: C"]
+
+
+def test_a_name_registered_twice_is_refused():
+    from apfcli.registry import Registry
+
+    reg = Registry("thing")
+    reg.add("a", 1)
+    with pytest.raises(ValueError, match="thing 'a' is registered twice"):
+        reg.add("a", 2)
+
+
+def test_list_prints_each_registry_and_refuses_another_kind():
+    import subprocess
+
+    for kind in ("levels", "figures", "claims", "families", "loggers"):
+        p = subprocess.run([sys.executable, "-m", "apfcli.cli", "--list", kind],
+                           capture_output=True, text=True, timeout=120)
+        assert p.returncode == 0, p.stderr
+        assert p.stdout.splitlines()[0].split()[0] == kind.rstrip("s").replace("familie", "family")
+    p = subprocess.run([sys.executable, "-m", "apfcli.cli", "--list", "maps"],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2 and p.stdout == ""
+    assert p.stderr.strip().splitlines() == [
+        "apf: error: --list: unknown kind 'maps' (choose from levels, figures, sections, claims, "
+        "families, constraints, loggers)"]
+
+
+def test_what_restates_the_level_registry_reads_it():
+    """The shaped-level check of limits and the launcher's per-agent keys come from the
+    registries and the schema, not from lists of their own."""
+    import dataclasses
+
+    from apfcli.agent.levels import LEVELS, shaped_levels
+    from apfcli.config import ApfConfig
+    from apfcli.learn.spec import AgentSpec
+    from hydra_plugins.apf_batched_launcher._core import AGENT_KEYS
+
+    assert set(shaped_levels()) == {n for n, lv in LEVELS.items() if lv.shaped} >= {"pbrs"}
+    spec_keys = {f.name for f in dataclasses.fields(AgentSpec)} & {
+        f.name for f in dataclasses.fields(ApfConfig)}
+    assert spec_keys <= set(AGENT_KEYS)
+    assert '"pbrs"' not in (ROOT / "apfcli" / "limits.py").read_text()
+
+
 def test_level_registry_and_conf_level_agree():
     from apfcli.agent.levels import LEVELS
 
@@ -252,6 +354,206 @@ def test_trainer_parameters_come_from_agent_spec_and_level_settings_reach_it():
 
     settings = {f.name for f in dataclasses.fields(LevelConf)} - {"name"}
     assert settings <= set(PARAMS) <= {f.name for f in dataclasses.fields(AgentSpec)}
+
+
+# --------------------------------------------------------------------------- defaults once
+
+# names that mean something else below the config: a bootstrap's seed, a writer's switches
+OTHER_MEANINGS = ("seed", "path", "quiet", "progress", "plots", "resume")
+
+
+def shipped_defaults() -> dict[str, object]:
+    """Every value of the config `apf` runs without overrides, by dotted key ("kappa",
+    "potential.table", "level.cutoff"): the schema's defaults and the default options'."""
+    from apfcli.config import shipped_config, to_plain
+
+    out: dict[str, object] = {}
+
+    def walk(d, prefix):
+        for k, v in d.items():
+            if isinstance(v, dict) and v and all(isinstance(x, str) for x in v) and k != "logger":
+                walk(v, f"{prefix}{k}.")
+            else:
+                out[prefix + str(k)] = v
+    walk(to_plain(shipped_config()), "")
+    return out
+
+
+def _literal(node: ast.AST):
+    """The value of a literal default (also of field(default=...) and default_factory=lambda:
+    literal); a sentinel for anything else."""
+    if isinstance(node, ast.Call) and getattr(node.func, "id", getattr(node.func, "attr", "")) == "field":
+        for kw in node.keywords:
+            if kw.arg == "default":
+                return _literal(kw.value)
+            if kw.arg == "default_factory" and isinstance(kw.value, ast.Lambda):
+                return _literal(kw.value.body)
+            if kw.arg == "default_factory" and isinstance(kw.value, ast.Name) and kw.value.id in ("dict", "list"):
+                return {} if kw.value.id == "dict" else []
+        return _NOT_LITERAL
+    try:
+        return ast.literal_eval(node)
+    except (ValueError, SyntaxError, TypeError):
+        return _NOT_LITERAL
+
+
+_NOT_LITERAL = object()
+
+
+def _same(a, b) -> bool:
+    return type(a) is not bool and type(b) is not bool and a == b and a is not None or a is b is None or (
+        type(a) is type(b) is bool and a == b)
+
+
+def restated_defaults(f: Path, schema: dict[str, object]) -> list[str]:
+    """Where a module gives a parameter or a dataclass field named like a schema key the
+    schema's default again (a library function below the schema takes it as required)."""
+    leaf = {}
+    for k, v in schema.items():
+        leaf.setdefault(k.rpartition(".")[2], []).append(v)
+    out = []
+    for node in ast.walk(ast.parse(f.read_text(encoding="utf-8"))):
+        pairs = []
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            a = node.args
+            pos = [*a.posonlyargs, *a.args]
+            pairs += list(zip(pos[len(pos) - len(a.defaults):], a.defaults))
+            pairs += [(x, d) for x, d in zip(a.kwonlyargs, a.kw_defaults) if d is not None]
+            pairs = [(x.arg, d) for x, d in pairs]
+        elif isinstance(node, ast.ClassDef) and not node.name.endswith("Conf"):  # a schema's
+            pairs = [(s.target.id, s.value) for s in node.body if isinstance(s, ast.AnnAssign)
+                     and isinstance(s.target, ast.Name) and s.value is not None]
+        for name, d in pairs:
+            if name in OTHER_MEANINGS:
+                continue
+            v = _literal(d)
+            if v is not _NOT_LITERAL and any(_same(v, x) for x in leaf.get(name, [])):
+                out.append(f"line {d.lineno}: {name}={v!r}")
+    return out
+
+
+def test_no_library_function_repeats_a_default_of_the_schema():
+    """A function or dataclass below the config takes a setting as a required argument, or
+    names the schema's value (`gamma=ApfConfig.gamma`): none writes a shipped default again."""
+    schema = shipped_defaults()
+    bad = {str(f.relative_to(ROOT)): found for f in modules().values()
+           if (found := restated_defaults(f, schema))}
+    assert bad == {}
+
+
+def test_the_restated_default_finder_finds_them(tmp_path):
+    f = tmp_path / "m.py"
+    f.write_text("from dataclasses import dataclass, field\n"
+                 "def a(world, kappa=15.0, merge=0.5): ...\n"
+                 "@dataclass\nclass S:\n    table: dict = field(default_factory=lambda: "
+                 "{0: -10.0, 1: -5.0, 2: -3.0})\n    outside: str = 'edge'\n"
+                 "class RunConf:\n    gamma: float = 0.9\n")
+    assert restated_defaults(f, shipped_defaults()) == [
+        "line 2: kappa=15.0", "line 5: table={0: -10.0, 1: -5.0, 2: -3.0}", "line 6: outside='edge'"]
+
+
+def _option_files():
+    """(group, schema dataclass, option file) for every option of a group of the schema."""
+    import dataclasses
+    import typing
+
+    from apfcli.config import ApfConfig
+
+    hints = typing.get_type_hints(ApfConfig)
+    for f in dataclasses.fields(ApfConfig):
+        if dataclasses.is_dataclass(hints[f.name]) and (ROOT / "conf" / f.name).is_dir():
+            for yml in sorted((ROOT / "conf" / f.name).glob("*.yaml")):
+                yield f.name, hints[f.name], yml
+
+
+def _restated_in_yaml(values: dict, schema_cls) -> list[str]:
+    import dataclasses
+
+    out = []
+    for f in dataclasses.fields(schema_cls):
+        default = (f.default_factory() if f.default_factory is not dataclasses.MISSING
+                   else f.default)
+        if f.name in values and default not in (dataclasses.MISSING, "???") \
+                and values[f.name] == default:
+            out.append(f"{f.name}: {values[f.name]!r} is the schema's default")
+    return out
+
+
+def test_no_option_file_restates_the_schema():
+    """A key is written in the schema (apfcli/config.py, the study's RobustnessConf) or in
+    the YAML it mirrors, not in both: an option file, conf/config.yaml and
+    conf/robustness.yaml leave the schema's defaults to it."""
+    from omegaconf import OmegaConf
+
+    from apfcli.config import ApfConfig
+    from apfcli.robustness.cli import RobustnessConf
+
+    bad = {}
+    for _group, cls, yml in _option_files():
+        found = _restated_in_yaml(OmegaConf.to_container(OmegaConf.load(yml)) or {}, cls)
+        if found:
+            bad[str(yml.relative_to(ROOT))] = found
+    for name, cls in (("config.yaml", ApfConfig), ("robustness.yaml", RobustnessConf)):
+        top = OmegaConf.to_container(OmegaConf.load(ROOT / "conf" / name))
+        found = _restated_in_yaml({k: v for k, v in top.items() if k not in ("defaults", "hydra")}, cls)
+        if found:
+            bad[f"conf/{name}"] = found
+    assert bad == {}
+
+
+def test_the_figure_style_defaults_are_the_schema_s():
+    """figures sit below the config and keep the format and dpi of a config-less figure
+    themselves: the schema's figures.format, .dpi and its formats, the same values."""
+    from apfcli.config import FIGURE_FORMATS, FiguresConf
+    from apfcli.figures import style
+
+    assert (style.DEFAULT_FORMAT, style.DEFAULT_DPI, style.FORMATS) == (
+        FiguresConf.format, FiguresConf.dpi, FIGURE_FORMATS)
+
+
+def test_the_shipped_config_read_without_hydra_is_the_composed_one():
+    from apfcli.config import from_dict, shipped_config, to_plain
+
+    assert to_plain(shipped_config()) == to_plain(from_dict())
+
+
+def _literals(f: Path) -> list[tuple[int, object]]:
+    out = []
+    for node in ast.walk(ast.parse(f.read_text(encoding="utf-8"))):
+        if isinstance(node, (ast.Dict, ast.List, ast.Tuple)):
+            v = _literal(node)
+            if v is not _NOT_LITERAL:
+                out.append((node.lineno, v))
+    return out
+
+
+def test_no_module_writes_a_shipped_table_again():
+    """The potential table, the reward bands, any dict or list of two items or more that
+    the shipped config holds: written in its YAML only."""
+    tables = [v for v in shipped_defaults().values() if isinstance(v, (dict, list)) and len(v) >= 2]
+    bad = {str(f.relative_to(ROOT)): [f"line {n}" for n, v in _literals(f) if v in tables]
+           for f in modules().values()}
+    assert {k: v for k, v in bad.items() if v} == {}
+
+
+def test_group_names_are_listed_once():
+    """The config groups are the schema's (apfcli/config.py: GROUPS and what derives from
+    it); no other module lists three of them or more by hand."""
+    from apfcli.config import GROUPS
+
+    names = set(GROUPS) | {"logger"}
+    bad = {}
+    for m, f in modules().items():
+        if m == "apfcli.config":
+            continue
+        hits = [f"line {n}" for n, v in _literals(f)
+                if isinstance(v, (tuple, list)) and len(v) >= 3
+                and sum(isinstance(x, str) and x in names for x in v) >= 3
+                and all(isinstance(x, str) for x in v)
+                and set(v) <= names]
+        if hits:
+            bad[str(f.relative_to(ROOT))] = hits
+    assert bad == {}
 
 
 # --------------------------------------------------------------------------- self-contained

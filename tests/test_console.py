@@ -20,8 +20,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from apfcli.measure.intervals import fmt_interval
 from apfcli.config import GROUPS, ApfConfig
+from apfcli.measure.intervals import fmt_interval
 from apfcli.ui import help as apf_help
 from apfcli.ui.console import AppConsole, PlainProgress
 from apfcli.ui.tables import TABLE_METRICS, job_label, sweep_table
@@ -574,7 +574,7 @@ def test_value_overrides_apply_as_hydra_applies_them(overrides):
     try:
         ConfigLoaderImpl._apply_overrides_to_config(parsed, hydras)
     except Exception:
-        with pytest.raises(Exception):
+        with pytest.raises(Exception):  # noqa: B017 (whatever Hydra raised, ours raises)
             apply_values(parsed, ours)
     else:
         apply_values(parsed, ours)

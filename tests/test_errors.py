@@ -21,12 +21,12 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from probabilities import softmax_probs
 
 from apfcli.agent import levels as lv
 from apfcli.agent import shell
 from apfcli.config import ConfigError, from_dict
-from apfcli.rundir import (INTERRUPTED, SUMMARY, atomic_write_bytes, config_diff, read_summary,
-                           resumable)
+from apfcli.rundir import INTERRUPTED, SUMMARY, atomic_write_bytes, config_diff, read_summary, resumable
 from apfcli.world import Grid, parse_map
 
 APF = str(Path(sys.executable).with_name("apf"))
@@ -199,7 +199,7 @@ def test_sigint_and_sigterm_stop_the_run_and_leave_a_note(tmp_path):
             [APF, "kappa=0", "episodes=200000", "plots=false", "progress=false",
              f"hydra.run.dir={d}"],
             cwd=tmp_path, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True), d)
-    for sig, (p, d) in procs.items():  # training starts right after Hydra saves the config
+    for p, d in procs.values():  # training starts right after Hydra saves the config
         t0 = time.monotonic()
         while not (d / ".hydra" / "config.yaml").exists():
             assert p.poll() is None, p.communicate()
@@ -207,11 +207,11 @@ def test_sigint_and_sigterm_stop_the_run_and_leave_a_note(tmp_path):
             time.sleep(0.05)
     # then value iteration (~0.1 CPU s): waiting in CPU seconds, not wall time, keeps a busy
     # machine from signalling it before training has begun
-    for sig, (p, d) in procs.items():
+    for p, _ in procs.values():
         c0 = _cpu_seconds(p.pid)
         while p.poll() is None and _cpu_seconds(p.pid) < c0 + 1.5:
             time.sleep(0.05)
-    for sig, (p, d) in procs.items():
+    for sig, (p, _) in procs.items():
         p.send_signal(sig)
     for sig, (p, d) in procs.items():
         out, err = p.communicate(timeout=60)
@@ -305,7 +305,7 @@ def test_softmax_levels_stay_finite(level, tau, q, qscale):
         for boost in (0.0, 0.5):
             ctx = _ctx(6, q, tau, p, boost)
             choice = lv.LEVELS[level].choose(Q, ctx)
-            probs = shell.softmax_probs(choice.values)
+            probs = softmax_probs(choice.values)
             assert np.isfinite(probs).all() and (probs >= 0).all()
             np.testing.assert_allclose(probs.sum(1), 1.0)
             a, _ = shell.act(choice, rng.random((6, 2)), np.zeros(6), ctx)

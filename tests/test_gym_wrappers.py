@@ -12,12 +12,12 @@ import pytest
 gym = pytest.importorskip("gymnasium")
 
 from conftest import ROOT, load_world  # noqa: E402
+from defaults import default_shared, default_spec  # noqa: E402
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 
 import apfcli.gym as ag  # noqa: E402
 from apfcli.learn import train  # noqa: E402
 from apfcli.learn.records import F  # noqa: E402
-from apfcli.learn.spec import AgentSpec, Shared  # noqa: E402
 
 LAYERS = {"PotentialAction": lambda e: ag.PotentialAction(e, kappa=10),
           "Shield": lambda e: ag.Shield(e), "PotentialShaping": lambda e: ag.PotentialShaping(e),
@@ -35,7 +35,7 @@ def example():
 def test_check_env_passes_with_every_wrapper(obs_mode):
     # each layer alone in the image mode, all three stacked in the others
     single = [(n, w) for n, w in LAYERS.items() if n != "all three"]
-    for name, wrap in single if obs_mode == "image" else [("all", LAYERS["all three"])]:
+    for _name, wrap in single if obs_mode == "image" else [("all", LAYERS["all three"])]:
         env = wrap(gym.make("apf/Grid-v0", world=load_world(3), obs_mode=obs_mode))
         with warnings.catch_warnings():
             warnings.simplefilter("error")
@@ -52,8 +52,8 @@ def test_the_wrappers_give_the_trainers_decisions(level, setup):
     episodes, seed = 40, 5
     env = ql.make_env(setup, level, kappa=10.0)
     Q, rec = ql.q_learning(env, episodes, seed, eval_every=20)
-    res = train(ag.make_world(setup), [AgentSpec(seed=seed, level=level, kappa=10.0,
-                                                 episodes=episodes)], Shared(eval_every=20))[0]
+    res = train(ag.make_world(setup), [default_spec(seed=seed, level=level, kappa=10.0,
+                                                 episodes=episodes)], default_shared(eval_every=20))[0]
     cols = [F[k] for k in ("reward", "goal", "moves", "obstacle_hits", "interventions")]
     np.testing.assert_array_equal(rec, res.records[:, cols])
     np.testing.assert_array_equal(Q, res.q)

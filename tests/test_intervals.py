@@ -16,20 +16,20 @@ SPEED = 3 * math.sqrt(2)
 
 def test_every_metric_has_its_range_declared_once():
     assert set(RUN_METRICS + ESCAPE_METRICS) <= set(RANGES)
-    assert metric_range("goal_rate_last500") == (0.0, 1.0)
-    assert metric_range("max_obstacle_speed_100") == (0.0, pytest.approx(SPEED))
+    assert metric_range("goal_rate_last500", vmax=3) == (0.0, 1.0)
+    assert metric_range("max_obstacle_speed_100", vmax=3) == (0.0, pytest.approx(SPEED))
     assert metric_range("safmet", vmax=2) == (0.0, 8.0)
-    assert metric_range("first_goal_episode", episodes=300) == (1.0, 300.0)
-    assert metric_range("r_avg") == (None, None)
+    assert metric_range("first_goal_episode", episodes=300, vmax=3) == (1.0, 300.0)
+    assert metric_range("r_avg", vmax=3) == (None, None)
 
 
 def test_the_issue_s_intervals_stay_in_range():
     # the seeds behind `goal_rate_last500 0.9467 [0.8208, 1.073]` and `[-14.41, 36.41]`
-    g = interval([0.84, 1.0, 1.0], metric_range("goal_rate_last500"))
+    g = interval([0.84, 1.0, 1.0], metric_range("goal_rate_last500", vmax=3))
     assert g["ci95"][1] == 1.0 and 0 <= g["ci95"][0] < g["mean"]
-    f = interval([1, 1, 31], metric_range("first_goal_episode", episodes=2500))
+    f = interval([1, 1, 31], metric_range("first_goal_episode", episodes=2500, vmax=3))
     assert f["ci95"][0] == 1.0 and f["ci95"][1] > f["mean"]
-    s = interval([0.5, 4.2, 0.3], metric_range("max_wall_speed_100"))
+    s = interval([0.5, 4.2, 0.3], metric_range("max_wall_speed_100", vmax=3))
     assert s["ci95"][1] == pytest.approx(SPEED) and s["ci95"][0] == 0.0
     assert fmt_interval(g) == "0.95 [0.72, 1.00]"
     assert fmt_interval(f) == "11 [1, 54]"
@@ -92,12 +92,13 @@ def test_a_run_s_greedy_return_interval_stops_at_its_optimal_return():
     """run_metrics cuts greedy_return (and r_avg) at the run's own optimal return, and
     only r_avg's cut goes with random starts."""
     import dataclasses
+    from pathlib import Path
+
+    from omegaconf import OmegaConf
 
     from apfcli.learn import AgentSpec, Shared, train
     from apfcli.measure.metrics import run_metrics
     from apfcli.world import build_world, optimal, parse_map
-    from omegaconf import OmegaConf
-    from pathlib import Path
 
     cfg = OmegaConf.load(Path(__file__).resolve().parents[1] / "conf" / "setup" / "1.yaml")
     world = build_world(parse_map(list(cfg.map)))

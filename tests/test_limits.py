@@ -12,17 +12,18 @@ import os
 
 import numpy as np
 import pytest
+from defaults import thesis_world
 from omegaconf import OmegaConf, open_dict
 
 from apfcli import limits
 from apfcli.config import ConfigError, map_rows, safe_name, validate
 from apfcli.preflight import check
-from apfcli.world import build_world, optimal, parse_map
+from apfcli.world import optimal, parse_map
 
 OPEN = ["S....", ".....", "....G"]
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _base() -> object:
     from hydra import compose, initialize_config_module
 
@@ -175,10 +176,10 @@ def test_gamma_too_close_to_one_for_value_iteration_is_refused():
 
 
 def test_value_iteration_names_the_real_gamma():
-    w = build_world(parse_map(OPEN), reward={"step": 1.0, "goal": 0.0})  # circling pays
+    w = thesis_world(parse_map(OPEN), reward={"step": 1.0, "goal": 0.0})  # circling pays
     with pytest.raises(ConfigError, match=r"^gamma: .*gamma=0\.95"):
         optimal.q_star(w, 0.95, max_iter=10)
-    w = build_world(parse_map(OPEN), reward={"goal": 1e308, "step": -1e308})
+    w = thesis_world(parse_map(OPEN), reward={"goal": 1e308, "step": -1e308})
     with pytest.raises(ConfigError, match=r"^gamma: value iteration for Q\* leaves float64"):
         optimal.q_star(w, 0.9)
 
@@ -190,6 +191,13 @@ def test_value_iteration_names_the_real_gamma():
 ])
 def test_values_that_overflow_float64_are_refused(overrides, key):
     refused(overrides, key, "too large", "float64")
+
+
+@pytest.mark.parametrize("level", ["pbrs", "3b_pbrs"])
+def test_every_shaped_level_counts_its_shaping_in_the_returns(level):
+    """The shaping gains of every level the registry marks shaped (not only pbrs) are in the
+    bound on Q: without them 3b_pbrs reached the softmax check, which blamed its logits."""
+    refused({"level": level, "q": 1e298}, "q", "too large", "Q-values and their sums")
 
 
 @pytest.mark.parametrize("overrides,key,what", [
@@ -225,6 +233,16 @@ def test_a_list_for_a_config_group_is_refused():
         check(["level=[1,2]"])
 
 
+def test_a_list_for_any_single_choice_group_is_refused():
+    """Every group of the schema takes one option: escape was left off the hand-kept list
+    and `escape=[none,water]` went on to fail inside the run."""
+    from apfcli.config import SINGLE_GROUPS
+
+    assert "escape" in SINGLE_GROUPS
+    with pytest.raises(ConfigError, match=r"^escape: takes one option, got the list \[none,water\]"):
+        check(["escape=[none,water]"])
+
+
 def test_a_dict_override_is_what_runs_or_refused():
     from apfcli.override_checks import check_dicts
 
@@ -255,6 +273,6 @@ def test_move_reward_bound_is_the_best_a_move_can_earn():
     c = config({"episodes": 5})
     best, largest = limits.move_reward_bound(c, 0.9)
     assert best == -10.0 and math.isclose(largest, 10 + 10 * 0.9 + 10 * 0.81 + 50 + 50 + 500)
-    w = build_world(parse_map(OPEN))
+    w = thesis_world(parse_map(OPEN))
     r = w.reward(0.9)[~w.goal]
     assert r.max() <= best and np.abs(w.reward(0.9)).max() <= largest

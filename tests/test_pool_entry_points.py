@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+from defaults import default_shared, default_spec
 from omegaconf import OmegaConf
 
 from apfcli import run as apfrun
@@ -67,7 +68,7 @@ def test_a_pool_of_mixed_worlds_levels_and_lengths_gives_each_agent_its_alone_bi
     for workers in (1, 2):
         got: dict = {}
         Feed(agents, {i: [(i, k) for k in range(2)] for i in range(len(cfgs))}).run(
-            lambda u, res: got.update(res), workers=workers)
+            lambda u, res, got=got: got.update(res), workers=workers)
         assert sorted(got) == sorted(want)
         for key, r in want.items():
             assert_same_agent(got[key], r)
@@ -145,10 +146,9 @@ def test_pool_processes_are_dealt_whole_units_when_there_are_enough():
     one process (its world tables and Q* are built once); with fewer, agents are dealt one
     by one so that every process has work. Every agent is dealt exactly once."""
     from apfcli.feed import deal
-    from apfcli.learn.spec import AgentSpec, Shared
 
     w = apfrun.world_from_config(apfrun.from_dict({"setup": "2"}))
-    agents = [PoolAgent((u, s), w, AgentSpec(seed=s, episodes=50 * (u + 1)), Shared())
+    agents = [PoolAgent((u, s), w, default_spec(seed=s, episodes=50 * (u + 1)), default_shared())
               for u in range(3) for s in range(4)]
     units = {u: [(u, s) for s in range(4)] for u in range(3)}
     shares = deal(agents, 2, units)

@@ -16,11 +16,12 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable, Optional
 
 import numpy as np
 
+from ..registry import Registry
 from ..world.kinematics import N_ACTIONS, kinematics
 
 GREEDY, SOFTMAX = "greedy", "softmax"
@@ -32,12 +33,12 @@ class Choice:
 
     kind: str  # "greedy": ε-greedy on values | "softmax": sample softmax(values)
     values: np.ndarray  # (n, 9) scores or logits
-    override: Optional[np.ndarray] = None  # (n,) bool: take `override_action` instead
-    override_action: Optional[np.ndarray] = None  # (n,) int
+    override: np.ndarray | None = None  # (n,) bool: take `override_action` instead
+    override_action: np.ndarray | None = None  # (n,) int
     # (n, 9) bool, a safety layer's actions left (docs/model.md §6.8): the greedy choice, the
     # softmax and ε's random action all range over these only (each row has one at least)
-    allowed: Optional[np.ndarray] = None
-    intervened: Optional[np.ndarray] = None  # (n,) bool: counted as an intervention
+    allowed: np.ndarray | None = None
+    intervened: np.ndarray | None = None  # (n,) bool: counted as an intervention
 
 
 class Ctx:
@@ -107,29 +108,41 @@ class Level:
 
     name: str
     choose: Callable[[np.ndarray, Ctx], Choice]
-    twin: Optional[Callable] = None  # (q row, s, One) -> (kind, values, override or None)
+    twin: Callable | None = None  # (q row, s, One) -> (kind, values, override or None)
     shaped: bool = False  # the learning target adds potential-based shaping (trainer)
     params: tuple[str, ...] = ()  # config keys that tell its variants apart (report labels)
     always_label: bool = False  # labels always show params (else only where a sweep varies them)
     thesis: bool = True  # a level of the thesis (False: beyond it, docs/model.md §6.7–§6.9)
+    reads: tuple[str, ...] | None = None  # the config keys it reads (None: its params)
+
+    @property
+    def settings(self) -> tuple[str, ...]:
+        """The config keys this level reads (`apf --list levels`, the README's key table)."""
+        return self.params if self.reads is None else self.reads
 
     @property
     def summary(self) -> str:
         return (self.choose.__doc__ or "").strip().splitlines()[0]
 
 
-LEVELS: dict[str, Level] = {}  # in registration order: the order of every table and report
+# in registration order: the order of every table and report
+LEVELS: Registry[Level] = Registry("level", columns=("settings", "shaped", "thesis", "summary"))
 
 
-def level(name: str, *, twin: Optional[Callable] = None, shaped: bool = False,
-          params: tuple[str, ...] = (), always_label: bool = False, thesis: bool = True):
+def level(name: str, *, twin: Callable | None = None, shaped: bool = False,
+          params: tuple[str, ...] = (), always_label: bool = False, thesis: bool = True,
+          reads: tuple[str, ...] | None = None):
     """Register the decorated `(q, ctx) -> Choice` function as level `name`."""
     def register(fn):
-        if name in LEVELS:
-            raise ValueError(f"level {name!r} is registered twice")
-        LEVELS[name] = Level(name, fn, twin, shaped, tuple(params), always_label, thesis)
+        LEVELS.add(name, Level(name, fn, twin, shaped, tuple(params), always_label, thesis,
+                               None if reads is None else tuple(reads)))
         return fn
     return register
+
+
+def shaped_levels() -> tuple[str, ...]:
+    """The levels whose learning target adds potential-based shaping (docs/model.md §6.9)."""
+    return tuple(n for n, lv in LEVELS.items() if lv.shaped)
 
 
 def order(name: str) -> int:
@@ -180,7 +193,7 @@ def _one_4(q, s, c: One):
     return GREEDY, q, None
 
 
-@level("4", twin=_one_4, params=("kappa",))  # labelled by κ where a sweep varies it
+@level("4", twin=_one_4, params=("kappa",), reads=())  # labelled by κ where a sweep varies it
 def level_4(q, ctx: Ctx) -> Choice:
     """Plain ε-greedy Q-learning; the potential acts only through the rewards."""
     return Choice(GREEDY, q)
@@ -238,7 +251,7 @@ def level_3s(q, ctx: Ctx) -> Choice:
     return Choice(SOFTMAX, q / ctx.tau[:, None] + ctx.q[:, None] * ctx.p_pred)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def predicted_paths(width: int, height: int, vmax: int) -> tuple[np.ndarray, np.ndarray]:
     """The cells each move's sub-steps enter by the agent's own kinematics (docs/model.md
     §2), from every state: (cells (S, 9, vmax) int64, valid (S, 9, vmax) bool), s = k*P + p.

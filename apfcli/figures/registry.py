@@ -10,12 +10,12 @@ run has it. Nothing here imports matplotlib.
 """
 from __future__ import annotations
 
-import importlib
-import pkgutil
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Callable, Optional, Sequence
+from typing import Any
 
 from ..learn.records import AgentResult
+from ..registry import Registry, first_line
 
 
 @dataclass
@@ -26,9 +26,10 @@ class FigureData:
     results: Sequence[AgentResult]
     caption: str = ""  # the run, one line under every figure's title
     map_caption: str = ""  # the map alone, under the map-only figures' titles
-    eval_every: int = 100  # the k-th d1 value compares the evaluations at (k+1)·e and (k+2)·e
-    random_episodes: int = 0  # the first episodes started off S (docs/model.md §2.5)
-    outside: str = "edge"  # how Pnet reads beyond the grid (docs/model.md §4.2)
+    # the run's settings (figure_data reads them from its config)
+    eval_every: int = field(kw_only=True)  # the k-th d1 value compares evaluations (k+1)·e, (k+2)·e
+    random_episodes: int = field(kw_only=True)  # the first episodes started off S (docs/model.md §2.5)
+    outside: str = field(kw_only=True)  # how Pnet reads beyond the grid (docs/model.md §4.2)
     _memo: dict = field(default_factory=dict, repr=False)
 
     @property
@@ -36,7 +37,7 @@ class FigureData:
         """The number of seeds."""
         return len(self.results)
 
-    def yardsticks(self) -> Optional[dict]:
+    def yardsticks(self) -> dict | None:
         """The optimal and safest episode from S (docs/model.md §11), or None if the
         seeds differ in γ or max_steps (then no one optimum applies)."""
         if "yardsticks" not in self._memo:
@@ -56,36 +57,32 @@ class RunFigure:
     order: int  # place in FIGURES, smallest first
     draw: Callable[[FigureData], Any]
     map_only: bool = False
-    when: Optional[Callable[[FigureData], bool]] = None
+    when: Callable[[FigureData], bool] | None = None
     cost: float = 1.0  # relative drawing time, to share a run's figures between processes
 
 
-RUN_FIGURES: dict[str, RunFigure] = {}
+# the drawing modules of this package register their figures (not the helpers named here)
+RUN_FIGURES: Registry[RunFigure] = Registry(
+    "figure", columns=("order", "map_only", ("drawn by", lambda f: f.draw.__module__),
+                       ("summary", lambda f: first_line(f.draw))),
+    package=__package__, skip=("canvas", "registry", "grid", "run_figures", "style"))
 
 
 def run_figure(name: str, order: int, *, map_only: bool = False,
-               when: Optional[Callable[[FigureData], bool]] = None, cost: float = 1.0):
+               when: Callable[[FigureData], bool] | None = None, cost: float = 1.0):
     """Register the decorated `(FigureData) -> Figure` as the run figure `name`."""
     def register(fn):
         from .style import styled
 
-        if name in RUN_FIGURES:
-            raise ValueError(f"run figure {name!r} is registered twice")
         fn = styled(fn)  # every run figure draws in the one style (apfcli/figures/style.py)
-        RUN_FIGURES[name] = RunFigure(name, order, fn, map_only, when, cost)
+        RUN_FIGURES.add(name, RunFigure(name, order, fn, map_only, when, cost))
         return fn
     return register
 
 
-_NOT_DRAWERS = ("canvas", "registry", "grid", "run_figures", "style")
-
-
 def load() -> list[RunFigure]:
     """Every registered run figure, in order (imports the drawing modules once)."""
-    for m in pkgutil.iter_modules(importlib.import_module(__package__).__path__):
-        if m.name not in _NOT_DRAWERS and not m.name.startswith("_"):
-            importlib.import_module(f"{__package__}.{m.name}")
-    return sorted(RUN_FIGURES.values(), key=lambda f: (f.order, f.name))
+    return sorted(RUN_FIGURES.discover().values(), key=lambda f: (f.order, f.name))
 
 
 def names() -> tuple[str, ...]:

@@ -14,10 +14,15 @@ Nothing here draws data; apfcli/figures/canvas.py makes and saves figures with i
 from __future__ import annotations
 
 import contextlib
+from collections.abc import Iterator
 from dataclasses import dataclass
-from typing import Any, Iterator, Optional
+from typing import Any
 
+# what a config without a `figures` key gets: the schema's figures.format and .dpi
+# (apfcli/config.py, FiguresConf; figures sit below the config and cannot read it there,
+# tests/test_architecture.py checks the two agree)
 FORMATS = ("png", "svg", "pdf")
+DEFAULT_FORMAT = "png"
 DEFAULT_DPI = 200  # print-ready raster; the layouts are fixed in inches, so only pixels grow
 
 HEAD_IN = 0.62  # inches the heading (title and caption line) takes at the top
@@ -58,22 +63,22 @@ class Output:
     """What a figure is written as: `format` (png, svg, pdf) and `dpi` (a raster's pixels
     per inch; svg and pdf keep vectors and rasterise only dense images at it)."""
 
-    format: str = "png"
-    dpi: int = DEFAULT_DPI
+    format: str
+    dpi: int
 
     @property
     def suffix(self) -> str:
         return "." + self.format
 
 
-OUTPUT = Output()
+OUTPUT = Output(DEFAULT_FORMAT, DEFAULT_DPI)
 
 
-def configure(figures: Optional[Any] = None) -> Output:
+def configure(figures: Any | None = None) -> Output:
     """Set OUTPUT from a config's `figures` node (a dict or DictConfig with format and dpi;
     None: the defaults) and return it."""
     get = (figures or {}).get if figures is not None else {}.get
-    fmt, dpi = str(get("format", "png")), int(get("dpi", DEFAULT_DPI))
+    fmt, dpi = str(get("format", DEFAULT_FORMAT)), int(get("dpi", DEFAULT_DPI))
     if fmt not in FORMATS:
         raise ValueError(f"figures.format must be one of {', '.join(FORMATS)}, got {fmt!r}")
     OUTPUT.format, OUTPUT.dpi = fmt, dpi
@@ -138,7 +143,7 @@ def colorbar(fig, mappable, label: str, *, cax=None, ax=None, **kw):
 LEGEND_ROW_IN = 0.26  # inches a legend row above an axes takes
 
 
-def legend_above(ax, handles=None, *, ncol: Optional[int] = None):
+def legend_above(ax, handles=None, *, ncol: int | None = None):
     """The axes' legend in one row right-aligned above it, clear of every data point (its
     top margin leaves LEGEND_ROW_IN free); None if there is nothing to name."""
     if handles is None:

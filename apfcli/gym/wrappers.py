@@ -27,26 +27,28 @@ info["intervened"] (or it) when the layer acted, as the trainer counts intervent
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import numbers
 import operator
 from types import SimpleNamespace
-from typing import Optional
 
 import gymnasium as gym
 import numpy as np
 
 from ..agent.belief import Belief
 from ..agent.levels import LEVELS, Ctx
+from ..config import ApfConfig, LevelConf, shipped_config  # the wrappers' defaults: the schema's
 from ..learn.lockstep import shaping
-from ..learn.spec import PARAMS, AgentSpec
+from ..learn.spec import PARAMS
+from ..run import agent_specs
 from ..world import N_ACTIONS
 
 _ONE = np.zeros(1, np.int64)  # the one agent's id in its Belief
 FLOAT_SAFE = 1e300  # as apfcli/limits.py: sums of float64 values above this can overflow
 
 
-def check_param(name: str, value, *, low: Optional[float] = None,
+def check_param(name: str, value, *, low: float | None = None,
                 infinite: bool = False) -> float:
     """`value` as a float, or a ValueError naming the parameter (Gymnasium's convention):
     a real number — not a bool, a string or NaN — finite unless `infinite`, and >= `low`
@@ -70,10 +72,10 @@ class Knowledge(gym.Wrapper, gym.utils.RecordConstructorArgs):
         gym.Wrapper.__init__(self, env)
         base = env.unwrapped
         self.world, self._belief_kw = base.world, base.belief_kw
-        self.belief: Optional[Belief] = None
-        self.state: Optional[int] = None  # World's state index the agent is in
+        self.belief: Belief | None = None
+        self.state: int | None = None  # World's state index the agent is in
         self.version = 0  # +1 whenever the belief changes (layers memoise by it)
-        self._chosen: Optional[np.ndarray] = None
+        self._chosen: np.ndarray | None = None
 
     def reset(self, *, seed=None, options=None):
         obs, info = self.env.reset(seed=seed, options=options)
@@ -91,7 +93,7 @@ class Knowledge(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self._chosen = self._sense(info["sense"])
         return obs, reward, terminated, truncated, info
 
-    def _sense(self, bits: np.ndarray) -> Optional[np.ndarray]:
+    def _sense(self, bits: np.ndarray) -> np.ndarray | None:
         """Sense `bits`; the P-table as it was, if the agent learnt something, else None."""
         b = self.belief
         if (bits & ~b.known[0]).any():
@@ -111,7 +113,7 @@ class Knowledge(gym.Wrapper, gym.utils.RecordConstructorArgs):
         return Ctx(self.belief, _ONE, np.array([self.state]), params)
 
 
-def find_knowledge(env: gym.Env) -> Optional[Knowledge]:
+def find_knowledge(env: gym.Env) -> Knowledge | None:
     """The Knowledge wrapper in env's stack, if there is one."""
     while isinstance(env, gym.Wrapper):
         if isinstance(env, Knowledge):
@@ -133,9 +135,10 @@ class AgentLayer(gym.Wrapper, gym.utils.RecordConstructorArgs):
         gym.utils.RecordConstructorArgs.__init__(self, **params)
         gym.Wrapper.__init__(self, env)
         self.knowledge = k
-        spec = AgentSpec(seed=0, **{n: float(v) for n, v in params.items()})
+        spec = dataclasses.replace(agent_specs(shipped_config())[0],  # the rest: the defaults
+                                   **{n: float(v) for n, v in params.items()})
         self.params = {n: np.array([float(getattr(spec, n))]) for n in PARAMS}
-        self._tables: Optional[tuple] = None
+        self._tables: tuple | None = None
         self._tables_version = -1
 
     def every_state(self, fn):
@@ -156,7 +159,7 @@ class PotentialAction(AgentLayer):
     """Level 1 (docs/model.md §6.2): where the agent's |P_act| ≥ κ and > 0, its potential
     action replaces the agent's. info["intervened"] says it did, info["action"] what ran."""
 
-    def __init__(self, env: gym.Env, kappa: float = 15.0):
+    def __init__(self, env: gym.Env, kappa: float = ApfConfig.kappa):
         # κ = inf: the potential action never overrides, as `apf kappa=inf`
         kappa = check_param("kappa", kappa, low=0.0, infinite=True)
         super().__init__(env, kappa=kappa)
@@ -197,7 +200,7 @@ class Shield(AgentLayer):
     info["action"] what ran).
     info["intervened"]: the mask in force removed an action (the trainer's count)."""
 
-    def __init__(self, env: gym.Env, cutoff: float = -10.0, enforce: bool = True):
+    def __init__(self, env: gym.Env, cutoff: float = LevelConf.cutoff, enforce: bool = True):
         cutoff = check_param("cutoff", cutoff)
         if not isinstance(enforce, (bool, np.bool_)):
             raise ValueError(f"enforce must be True or False, got {enforce!r}")
@@ -252,7 +255,7 @@ class PotentialShaping(AgentLayer):
     reward becomes r + F, F = γ^max(n,1)·q·P(s') − q·P(s) (−q·P(s) at the goal), P as the
     move was chosen. info["reward_env"] keeps r, info["shaping"] F."""
 
-    def __init__(self, env: gym.Env, q: float = 40.0):
+    def __init__(self, env: gym.Env, q: float = ApfConfig.q):
         q = check_param("q", q)
         table = env.unwrapped.belief_kw["table"]  # F = γ·q·P(s') − q·P(s): |F| <= 2|q|·max|P|
         bound = 2 * max((abs(float(v)) for v in table.values()), default=0.0)

@@ -8,7 +8,6 @@ records read by name too: `result.records["reward"]` is the column of FIELDS' "r
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Optional
 
 import numpy as np
 
@@ -49,14 +48,14 @@ class AgentResult:
     q: np.ndarray  # (S, 9) final Q
     ptable: np.ndarray  # (P,) final P-table belief
     trace: list  # [(s, a)] greedy moves of the final policy from S
-    train_time_s: float = 0.0
-    max_steps: int = 50  # the episode length limit it trained with (Shared.max_steps)
+    train_time_s: float
+    max_steps: int  # the episode length limit it trained with (Shared.max_steps)
     # (n_eval,) mean |Q - Q*| over the free states after each ε = 0 evaluation episode
     d_qstar: np.ndarray = field(default_factory=lambda: np.zeros(0))
     # escape (docs/model.md §6.12): (episodes, len(ESCAPE_FIELDS)) and the final water (P,);
     # None when the run had no escape
-    escape: Optional[np.ndarray] = None
-    water: Optional[np.ndarray] = None
+    escape: np.ndarray | None = None
+    water: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.records, Records):

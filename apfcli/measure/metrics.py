@@ -7,11 +7,11 @@ consecutive blocks of 100 episodes (1–100, 101–200, …), and the `max_*_100
 from __future__ import annotations
 
 import math
-from typing import Any, Optional
+from typing import Any
 
 import numpy as np
 
-from ..learn.records import ESCAPE_FIELDS, FIELDS, AgentResult, F
+from ..learn.records import ESCAPE_FIELDS, AgentResult, F
 from ..world import optimal
 from .intervals import Range, interval
 from .stats import block_means
@@ -72,12 +72,13 @@ RANGES: dict[str, tuple[Any, Any]] = {
 }
 
 
-def metric_range(name: str, vmax: Optional[int] = 3, episodes: Optional[int] = None,
-                 optimal: Optional[float] = None, random_starts: bool = False) -> Range:
+def metric_range(name: str, vmax: int | None, episodes: int | None = None,
+                 optimal: float | None = None, random_starts: bool = False) -> Range:
     """(lowest, highest) value of a metric or record series in a run with this vmax and
     length and the optimal episode's return `optimal` from S (None where unbounded or
-    unknown; an episode reward's bound only without `random_starts`); (None, None) for a
-    name not in RANGES."""
+    unknown: vmax=None leaves speeds unbounded; an episode reward's bound only without
+    `random_starts`); (None, None) for a name not in RANGES. vmax is the run's (its
+    config's), never assumed."""
     consts = {"speed": None if vmax is None else vmax * math.sqrt(2),
               "speed2": None if vmax is None else 2.0 * vmax * vmax,
               "episodes": None if episodes is None else float(episodes),
@@ -100,7 +101,7 @@ def random_starts_of(config: Any) -> bool:
         return False
 
 
-def optimal_of(per_seed: Any) -> Optional[float]:
+def optimal_of(per_seed: Any) -> float | None:
     """The optimal episode's return from a summary's `optimal_return` per-seed values (the
     same for every seed of a world; the largest if not), None without a finite one."""
     vals = [float(v) for v in (per_seed or []) if isinstance(v, (int, float))
@@ -108,7 +109,7 @@ def optimal_of(per_seed: Any) -> Optional[float]:
     return max(vals) if vals else None
 
 
-def range_of_config(name: str, config: Any, optimal: Optional[float] = None) -> Range:
+def range_of_config(name: str, config: Any, optimal: float | None = None) -> Range:
     """metric_range for a run's config (a dict or DictConfig with vmax, episodes and
     start.random_episodes) and its optimal episode's return (None: unknown)."""
     get = config.get if hasattr(config, "get") else lambda k, d=None: getattr(config, k, d)
@@ -218,7 +219,3 @@ def run_metrics(world, results: list[AgentResult],
             for name in names}
 
 
-def series_100(results: list[AgentResult]) -> dict[str, np.ndarray]:
-    """100-episode block means of every per-episode series: name -> (seeds, blocks)."""
-    return {name: np.stack([block_means(r.records[:, F[name]]) for r in results])
-            for name in FIELDS}

@@ -9,8 +9,8 @@ from __future__ import annotations
 import argparse
 import re
 import sys
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Optional, Sequence
 
 from ..ui.help import group_rows, inner_key_rows, key_rows
 from .docblock import replace_block
@@ -35,21 +35,21 @@ def tables() -> str:
             [_code(o) for o in options if o != default]
         out.append(f"| `{g}` | {', '.join(shown)} | {_cell(meaning)} |")
     out += ["", "Top-level keys (`key=value`):", "", "| key | default | meaning |", "|---|---|---|"]
-    out += [f"| `{r.key}` | {_code(r.default)} | {_cell(r.help)} |" for r in key_rows()]
+    out += [f"| `{r.key}` | {_code(r.default)} | {_cell(r.help)} |" for r in key_rows(with_levels=True)]
     out += ["", "Keys inside the groups (their values are the chosen option's; `apf --cfg job` "
             "prints them):", "", "| key | meaning |", "|---|---|"]
-    out += [f"| `{r.key}` | {_cell(r.help)} |" for r in inner_key_rows()]
+    out += [f"| `{r.key}` | {_cell(r.help)} |" for r in inner_key_rows(with_levels=True)]
     return "\n".join(out)
 
 
-def current(page: Path) -> Optional[str]:
+def current(page: Path) -> str | None:
     """The text of the page's generated block, or None if it has none."""
     m = re.search(re.escape(f"<!-- begin generated: {BLOCK} -->") + r"\n(.*?)\n<!-- end generated -->",
                   page.read_text(encoding="utf-8"), re.S)
     return m.group(1) if m else None
 
 
-def main(argv: Optional[Sequence[str]] = None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     """Rewrite (or, with --check, compare) the README's generated config tables."""
     p = argparse.ArgumentParser(prog="python -m apfcli.report.readme", description=__doc__.splitlines()[0])
     p.add_argument("page", type=Path)

@@ -10,12 +10,13 @@ from __future__ import annotations
 
 import copy
 import json
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any, Optional, Sequence
+from typing import Any
 
 from ..config import ConfigError, own_hydra, register_configs, to_plain, validate
-from ..override_checks import check_dicts
 from ..learn import AgentSpec, Shared
+from ..override_checks import check_dicts
 from ..report.thesis.context import load_thesis
 from ..run import agent_specs, shared_of
 from ..world.families import Family, FamilyMap, sample_many
@@ -85,19 +86,11 @@ class Plan:
                 "configs": [c.plain for c in self.configs]}
 
 
-def families_of(setup: Optional[str]) -> list[str]:
+def families_of(setup: str | None) -> list[str]:
     """The map families (conf/mapfamily/*.yaml) that generalise a setup."""
-    from importlib import resources
+    from ..world.families import families
 
-    import yaml
-
-    out = []
-    for f in sorted(resources.files("apfcli.conf").joinpath("mapfamily").iterdir(), key=lambda f: f.name):
-        if f.name.endswith(".yaml"):
-            d = yaml.safe_load(f.read_text()) or {}
-            if str(d.get("setup")) == str(setup):
-                out.append(str(d.get("name") or f.name[:-5]))
-    return out
+    return [name for name, d in families().items() if str(d.get("setup")) == str(setup)]
 
 
 def select_claims(thesis: dict, wanted: Any, setups: dict[str, str], family: Family) -> list[dict]:
@@ -263,7 +256,7 @@ def _set_effects(extra: list[str], with_set: dict, without: dict, reference) -> 
         key = o.key_or_group.lstrip("+~")
         want = _select(reference, key)
         varied: dict[str, set] = {}
-        for (preset, job), cfg in without.items():
+        for (preset, _job), cfg in without.items():
             varied.setdefault(preset, set()).add(_select(cfg, key))
         for preset, vals in varied.items():
             if len(vals) > 1:
@@ -283,7 +276,7 @@ def _hydra_line(ex: Exception) -> str:
 
 
 def make_plan(family_dict: dict, settings: dict, wanted_claims: Any = "all",
-              thesis: Optional[dict] = None, extra: Sequence[str] = ()) -> Plan:
+              thesis: dict | None = None, extra: Sequence[str] = ()) -> Plan:
     """The whole study, validated before anything runs: the family and its maps, the
     claims, every preset job composed with the study's seeds and episodes (ConfigError)."""
     from hydra import initialize_config_module

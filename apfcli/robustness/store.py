@@ -13,7 +13,7 @@ import hashlib
 import json
 import os
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any
 
 from ..errors import ConfigError
 
@@ -38,7 +38,7 @@ def sealed(result: dict) -> dict:
     return {**result, "digest": digest(result)}
 
 
-def out_problem(out: Path) -> Optional[str]:
+def out_problem(out: Path) -> str | None:
     """Why DIR cannot be made or written, found without writing: a file in the way, a
     directory one may not write, a name too long; None if it can."""
     if not str(out).strip():
@@ -87,7 +87,7 @@ def read_study(out: Path) -> dict:
         got = json.loads(path.read_text())
     except (OSError, ValueError) as e:
         raise ConfigError(f"out: {path} cannot be read ({type(e).__name__}); it is not a "
-                          "study this version can continue: move it aside or give another out=")
+                          "study this version can continue: move it aside or give another out=") from None
     if not (isinstance(got, dict) and isinstance(got.get("signature"), dict)
             and isinstance(got.get("meta"), dict) and isinstance(got.get("claims"), list)
             and all(isinstance(c, dict) and isinstance(c.get("id"), str) for c in got["claims"])):
@@ -100,7 +100,7 @@ def _canon(x: Any) -> str:
     return json.dumps(json.loads(json.dumps(x)), sort_keys=True)
 
 
-def read_map(path: Path, maps: Optional[list] = None, claims: Optional[list[str]] = None) -> dict:
+def read_map(path: Path, maps: list | None = None, claims: list[str] | None = None) -> dict:
     """One DIR/maps/<i>.json, checked (ConfigError): a complete result with an index, its
     digest (when it records one) matching its content, and — given the study's `maps`
     (FamilyMap) and claim ids — the map and generator seed of that index and a verdict for
@@ -110,7 +110,7 @@ def read_map(path: Path, maps: Optional[list] = None, claims: Optional[list[str]
         r = json.loads(path.read_text())
     except (OSError, ValueError) as e:
         raise ConfigError(f"resume: {where} cannot be read ({type(e).__name__}); move it aside "
-                          "to study that map again")
+                          "to study that map again") from None
     if not isinstance(r, dict) or not isinstance(r.get("index"), int) or isinstance(r["index"], bool) \
             or r.get("complete") is not True or not isinstance(r.get("verdicts"), dict):
         raise ConfigError(f"resume: {where} is not a map's result (index, verdicts, complete); "
@@ -133,8 +133,8 @@ def read_map(path: Path, maps: Optional[list] = None, claims: Optional[list[str]
     return r
 
 
-def checked_maps(out: Path, maps: Optional[list] = None,
-                 claims: Optional[list[str]] = None) -> dict[int, dict]:
+def checked_maps(out: Path, maps: list | None = None,
+                 claims: list[str] | None = None) -> dict[int, dict]:
     """Every DIR/maps/*.json, each checked by read_map (the first that does not check is a
     ConfigError); index -> result."""
     found: dict[int, dict] = {}

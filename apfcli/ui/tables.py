@@ -6,7 +6,10 @@ which. Metrics are shown as the mean and its 95% interval (docs/model.md §7.6).
 """
 from __future__ import annotations
 
-from typing import Any, Iterable, Mapping, Optional, Sequence
+from collections.abc import Iterable, Mapping, Sequence
+from typing import Any
+
+from ..config import EXTRA_GROUPS, NAMED_GROUPS
 
 # the summary table shows these; summary.json has every metric
 TABLE_METRICS = ("r_avg", "safmet", "goal_rate", "goal_rate_last500", "first_goal_episode",
@@ -22,7 +25,7 @@ HEADLINE = ("r_avg", "safmet", "goal_rate")
 SYMBOLS = {"kappa": "κ", "tau": "τ"}
 # overrides a label leaves out: shown otherwise (setup, level, seeds) or no part of the result
 NOT_IN_LABEL = ("setup", "level", "seeds", "experiment", "plots", "progress", "resume", "quiet")
-GROUP_KEYS = ("setup", "level", "potential", "reward", "epsilon", "experiment", "variant")
+GROUP_KEYS = (*NAMED_GROUPS, *EXTRA_GROUPS)  # shown as `potential doubling`, not `=`
 
 
 def fmt(x: Any) -> str:
@@ -79,7 +82,7 @@ def seeds_text(n: int) -> str:
     return f"{n} seed" if n == 1 else f"{n} seeds"
 
 
-def job_label(cfg: Any, overrides: Iterable[str] = (), job: Optional[int] = None) -> str:
+def job_label(cfg: Any, overrides: Iterable[str] = (), job: int | None = None) -> str:
     """`job 3 · κ=5 · setup 1 · level 1 · 4 seeds`: the job's number in a sweep, its
     overrides, then the setup, level and seeds it trains."""
     parts = [f"job {job}"] if job is not None else []
@@ -128,7 +131,7 @@ def run_title(label: str, run) -> str:
 
 
 def result_line(label: str, metrics: Mapping[str, Any], seconds: float,
-                width: Optional[int] = None) -> str:
+                width: int | None = None) -> str:
     """A sweep job's one line: its label, the headline metrics with intervals, its time.
     Wider than `width`: the label and time on one line, the metrics indented below it
     (each line broken between its ` · ` parts, apfcli/ui/console.py: fit_parts)."""

@@ -1,9 +1,12 @@
 """What a report section is, and the registry of sections (`SECTIONS`, `@section`)."""
 from __future__ import annotations
 
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterable, Optional, Sequence
+from typing import Any
+
+from ...registry import Registry, first_line
 
 
 @dataclass
@@ -25,7 +28,7 @@ def unswept(swept: Sequence[str], used: Iterable[str]) -> list[str]:
 
 
 # (jobs, swept keys, figure dir) -> Section, or None when the sweep is not one it knows
-SectionFn = Callable[[Sequence[Any], Sequence[str], Path], Optional[Section]]
+SectionFn = Callable[[Sequence[Any], Sequence[str], Path], Section | None]
 
 
 @dataclass(frozen=True)
@@ -37,14 +40,16 @@ class Registered:
     build: SectionFn
 
 
-SECTIONS: dict[str, Registered] = {}
+# every module of apfcli.report.sections registers its section (generic.py: the table
+# every report ends with, not a registered section)
+SECTIONS: Registry[Registered] = Registry(
+    "section", columns=("order", ("summary", lambda r: first_line(r.build))),
+    package="apfcli.report.sections", skip=("base", "generic"))
 
 
 def section(key: str, order: int):
     """Register the decorated function as the report section `key`, at place `order`."""
     def register(fn: SectionFn) -> SectionFn:
-        if key in SECTIONS:
-            raise ValueError(f"report section {key!r} is registered twice")
-        SECTIONS[key] = Registered(key, order, fn)
+        SECTIONS.add(key, Registered(key, order, fn))
         return fn
     return register

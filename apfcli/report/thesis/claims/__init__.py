@@ -11,16 +11,12 @@ checks that the data file and the registry name the same claims.
 """
 from __future__ import annotations
 
-import importlib
-import pkgutil
-from typing import Any, Optional
+from typing import Any
 
 from ..context import NOT_RUN, ThesisContext, Verdict
 from .registry import CLAIMS, DESIGNS, THESIS_CHECKS, claim, on_thesis
 
-for _m in pkgutil.iter_modules(__path__):  # each rule module registers its claims
-    if _m.name != "registry":
-        importlib.import_module(f"{__name__}.{_m.name}")
+CLAIMS.discover()  # each rule module registers its claims
 
 NA_TEXT = "n/a: the thesis gives no number this rule reads (a figure or its text only)"
 
@@ -45,7 +41,7 @@ def evaluate_claims(ctx: ThesisContext) -> list[tuple[dict, Verdict]]:
 
 
 def on_thesis_numbers(thesis: dict[str, Any], c: dict,
-                      checks: Optional[dict] = None) -> tuple[str, str]:
+                      checks: dict | None = None) -> tuple[str, str]:
     """(holds | does not hold | n/a, the numbers read): claim c's rule on the thesis' numbers."""
     fn = (THESIS_CHECKS if checks is None else checks).get(c["id"])
     if fn is None:
@@ -54,7 +50,7 @@ def on_thesis_numbers(thesis: dict[str, Any], c: dict,
     return ("holds" if ok else "does not hold"), text
 
 
-def rules_failing_on_thesis(thesis: dict[str, Any], checks: Optional[dict] = None) -> list[str]:
+def rules_failing_on_thesis(thesis: dict[str, Any], checks: dict | None = None) -> list[str]:
     """The claims whose rule does not hold on the thesis' own numbers: each one a rule that
     contradicts the source it operationalises (`id: numbers`)."""
     out = []

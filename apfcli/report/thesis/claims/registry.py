@@ -5,16 +5,23 @@ the same rules in point form on the thesis' own numbers: claim id -> `(thesis da
 from __future__ import annotations
 
 import functools
-from typing import Any, Callable, Sequence
+from collections.abc import Callable, Sequence
+from typing import Any
 
+from ....registry import Registry, first_line
 from ..context import ThesisContext, Verdict, effect_from_tests
 from ..effects import KINDS
 
 Rule = Callable[[ThesisContext, dict], Verdict]
 ThesisCheck = Callable[[dict[str, Any], dict], tuple[bool, str]]
-CLAIMS: dict[str, Rule] = {}
-DESIGNS: dict[str, tuple[str, ...]] = {}
-THESIS_CHECKS: dict[str, ThesisCheck] = {}
+# each module of apfcli.report.thesis.claims registers the rules of the claims it reads
+CLAIMS: Registry[Rule] = Registry(
+    "claim", columns=(("rule", lambda f: f"{f.__module__.rpartition('.')[2]}.{f.__name__}"),
+                      ("summary", first_line)),
+    package="apfcli.report.thesis.claims", skip=("registry",))
+# claim id -> the kinds of test its rule decides by (claim(..., tests=...))
+DESIGNS: Registry[tuple[str, ...]] = Registry("claim design")
+THESIS_CHECKS: Registry[ThesisCheck] = Registry("thesis check")
 
 
 def claim(claim_id: str, tests: Sequence[str] = ()):
@@ -26,14 +33,11 @@ def claim(claim_id: str, tests: Sequence[str] = ()):
         raise ValueError(f"claim {claim_id!r}: unknown test kind {bad[0]!r} (one of {KINDS})")
 
     def register(fn: Rule) -> Rule:
-        if claim_id in CLAIMS:
-            raise ValueError(f"claim {claim_id!r} is registered twice")
-
         @functools.wraps(fn)
         def rule(ctx: ThesisContext, c: dict) -> Verdict:
             return effect_from_tests(fn(ctx, c))
-        CLAIMS[claim_id] = rule
-        DESIGNS[claim_id] = tuple(tests)
+        CLAIMS.add(claim_id, rule)  # refuses an id registered twice
+        DESIGNS.add(claim_id, tuple(tests))
         return rule
     return register
 
@@ -43,8 +47,5 @@ def on_thesis(claim_id: str):
     numbers (Tables 7.1 and 7.2 of data.yaml: one value per cell, so the rule's comparisons
     without their tests): `(thesis, claim) -> (holds, the numbers it read)`."""
     def register(fn: ThesisCheck) -> ThesisCheck:
-        if claim_id in THESIS_CHECKS:
-            raise ValueError(f"thesis check {claim_id!r} is registered twice")
-        THESIS_CHECKS[claim_id] = fn
-        return fn
+        return THESIS_CHECKS.add(claim_id, fn)
     return register

@@ -73,18 +73,18 @@ def test_returns_are_cut_at_the_optimal_episode_and_collision_speeds_at_1():
     """Review: the reward band reached +661 where no episode can earn more than the optimal
     episode's +397.8, and collision-speed bands went down to 0.2 where every collision has
     |v'| ≥ 1. The ranges say so, for every consumer of the one rule."""
-    assert metric_range("collision_speed") == (1.0, pytest.approx(SPEED))
-    assert metric_range("greedy_return", optimal=397.8) == (None, 397.8)
-    assert metric_range("r_avg", optimal=397.8) == (None, 397.8)
-    assert metric_range("reward", optimal=397.8) == (None, 397.8)
+    assert metric_range("collision_speed", 3) == (1.0, pytest.approx(SPEED))
+    assert metric_range("greedy_return", 3, optimal=397.8) == (None, 397.8)
+    assert metric_range("r_avg", 3, optimal=397.8) == (None, 397.8)
+    assert metric_range("reward", 3, optimal=397.8) == (None, 397.8)
     # episodes off S may earn more than the optimal episode from S: no bound; the greedy
     # episode always starts on S
-    assert metric_range("r_avg", optimal=397.8, random_starts=True) == (None, None)
-    assert metric_range("greedy_return", optimal=397.8, random_starts=True) == (None, 397.8)
-    g = interval([397.8, 397.8, -2000.0], metric_range("greedy_return", optimal=397.8))
+    assert metric_range("r_avg", 3, optimal=397.8, random_starts=True) == (None, None)
+    assert metric_range("greedy_return", 3, optimal=397.8, random_starts=True) == (None, 397.8)
+    g = interval([397.8, 397.8, -2000.0], metric_range("greedy_return", 3, optimal=397.8))
     assert g["ci95"][1] == 397.8 and g["mean"] < 397.8
-    assert fmt_interval(g, metric_range("greedy_return", optimal=397.8)).endswith(", 398]")
-    s = interval([1.0, 1.0, 1.4], metric_range("collision_speed"))
+    assert fmt_interval(g, metric_range("greedy_return", 3, optimal=397.8)).endswith(", 398]")
+    s = interval([1.0, 1.0, 1.4], metric_range("collision_speed", 3))
     assert s["ci95"][0] == 1.0
 
 
@@ -94,18 +94,20 @@ def test_a_run_s_greedy_return_interval_stops_at_its_optimal_return():
     import dataclasses
     from pathlib import Path
 
+    from defaults import default_shared, default_spec, thesis_world
     from omegaconf import OmegaConf
 
-    from apfcli.learn import AgentSpec, Shared, train
+    from apfcli.learn import train
     from apfcli.measure.metrics import run_metrics
-    from apfcli.world import build_world, optimal, parse_map
+    from apfcli.world import optimal, parse_map
 
     cfg = OmegaConf.load(Path(__file__).resolve().parents[1] / "conf" / "setup" / "1.yaml")
-    world = build_world(parse_map(list(cfg.map)))
-    res = train(world, [AgentSpec(seed=i, episodes=20) for i in range(3)], Shared(eval_every=10))
+    world = thesis_world(parse_map(list(cfg.map)))
+    res = train(world, [default_spec(seed=i, episodes=20) for i in range(3)],
+                default_shared(eval_every=10))
     best = optimal.best_episode(world, res[0].spec.gamma, res[0].max_steps)
     fake = [dataclasses.replace(r, trace=best.trace if i < 2 else []) for i, r in enumerate(res)]
-    m = run_metrics(world, fake)
+    m = run_metrics(world, fake, 0)
     opt = m["optimal_return"]["per_seed"][0]
     assert m["greedy_return"]["per_seed"][:2] == [pytest.approx(opt)] * 2
     assert m["greedy_return"]["ci95"][1] == opt  # the raw t-interval reaches far above it

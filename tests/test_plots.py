@@ -43,9 +43,9 @@ def results(world):
 
 
 def data_of(world, results, **kw):
+    settings = {"eval_every": 10, "random_episodes": 0, "outside": "edge", **kw}
     return registry.FigureData(world, list(results), caption="setup 1 · test",
-                               map_caption="setup 1", eval_every=10, random_episodes=0,
-                               outside="edge", **kw)
+                               map_caption="setup 1", **settings)
 
 
 def _check_pngs(figdir: Path, paths):

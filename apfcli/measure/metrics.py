@@ -204,7 +204,7 @@ def optimal_metrics(world, res: AgentResult) -> dict[str, Any]:
 
 
 def run_metrics(world, results: list[AgentResult],
-                random_episodes: int = 0) -> dict[str, dict[str, Any]]:
+                random_episodes: int) -> dict[str, dict[str, Any]]:
     """Every run metric, per seed and aggregated over the seeds (mean, 95% interval cut at
     the metric's range; none with fewer than three seeds: apfcli/measure/intervals.py).
     `random_episodes`: the run's start.random_episodes (episodes off S may earn more than

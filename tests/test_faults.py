@@ -268,17 +268,27 @@ def test_a_signal_is_answered_within_a_fraction_of_a_second_on_a_large_map(tmp_p
     rows = ["." * 41 for _ in range(41)]
     rows[40], rows[0] = "S" + "." * 40, "." * 40 + "G"
     (tmp_path / "big.txt").write_text("\n".join(rows) + "\n")
-    ticks: list[float] = []
-    old = signal.signal(signal.SIGPROF, lambda *a: ticks.append(time.process_time()))
-    signal.setitimer(signal.ITIMER_PROF, 0.01, 0.01)
-    try:
-        train(setup="file", **{"setup.path": str(tmp_path / "big.txt")}, vmax=5, episodes=2,
-              progress=False)
-    finally:
-        signal.setitimer(signal.ITIMER_PROF, 0, 0)
-        signal.signal(signal.SIGPROF, old)
-    gaps = np.diff(ticks)
-    assert len(ticks) > 50 and gaps.max() < 0.25, sorted(gaps)[-5:]  # it was 0.4 s (1.8 at vmax=10)
+
+    def longest_stretch() -> tuple[int, float]:
+        ticks: list[float] = []
+        old = signal.signal(signal.SIGPROF, lambda *a: ticks.append(time.process_time()))
+        signal.setitimer(signal.ITIMER_PROF, 0.01, 0.01)
+        try:
+            train(setup="file", **{"setup.path": str(tmp_path / "big.txt")}, vmax=5, episodes=2,
+                  progress=False)
+        finally:
+            signal.setitimer(signal.ITIMER_PROF, 0, 0)
+            signal.signal(signal.SIGPROF, old)
+        return len(ticks), float(np.diff(ticks).max())
+
+    # the longest single numpy calls (growing the batch's tables) take about 0.1 CPU s; under
+    # memory contention (CI's parallel workers beside a study) one stretched to 0.34 s, so a
+    # second try decides: a call that always runs longer still fails both
+    tries = [longest_stretch()]
+    if tries[0][1] >= 0.25:
+        tries.append(longest_stretch())
+    # it was 0.4 s (1.8 at vmax=10)
+    assert all(n > 50 for n, _ in tries) and min(g for _, g in tries) < 0.25, tries
 
 
 def test_training_leaves_the_garbage_collector_on_also_when_stopped():

@@ -131,7 +131,7 @@ def test_kappa_sweep_on_slurm_equals_the_local_sweep(tmp_path):
 
 
 def _robust(tmp_path: Path, out: str, *extra: str) -> list[str]:
-    return [*ROBUST, *extra, "family=setup1", "maps=4", "seeds=1", "episodes=100", "workers=1",
+    return [*ROBUST, *extra, "family=setup1", "maps=4", "seeds=4", "episodes=100", "workers=1",
             "claims=[kappa_reward_rises_safety_falls,kappa15_goal_rate_between]", "plots=false",
             "progress=false", f"out={tmp_path / out}"]
 

@@ -76,19 +76,7 @@ def _start(name: str, base: list[str], root: Path, logs: Path, overrides: Sequen
                   "progress=false", *overrides]
     if launcher == "batched":
         cmd.append("hydra/launcher=batched")
-    log = open(logs / f"{name}.log", "w")
-    log.write("$ " + " ".join(cmd) + "\n")
-    log.flush()
-    if env is None:
-        return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT), time.perf_counter(), log
-    # fed by this process's pool: its own session (a Ctrl-C here is passed on once, by the
-    # finally below), and SIGTERM when this process ends however it ends
-    from ..feed import die_with_parent
-
-    proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env={**os.environ, **env},
-                            start_new_session=True,
-                            preexec_fn=lambda: die_with_parent(signal.SIGTERM))
-    return proc, time.perf_counter(), log
+    return _launch(cmd, logs / f"{name}.log", env)
 
 
 def _start_study(family: str, root: Path, logs: Path, maps: int, sets: Sequence[str],
@@ -98,7 +86,14 @@ def _start_study(family: str, root: Path, logs: Path, maps: int, sets: Sequence[
     exe = Path(sys.executable).parent / "apf-robustness"
     cmd = [str(exe) if exe.exists() else "apf-robustness", f"family={family}", f"maps={maps}",
            "resume=true", "progress=false", f"out={root / 'robustness' / family}", *sets]
-    log = open(logs / f"robustness-{family}.log", "w")
+    return _launch(cmd, logs / f"robustness-{family}.log", env)
+
+
+def _launch(cmd: list[str], log_path: Path, env: dict | None):
+    """(process, start time, its open log) of cmd, its output into log_path; with `env`
+    (fed by this process's pool) in its own session (a Ctrl-C here is passed on once, by
+    the caller's finally) and SIGTERM when this process ends however it ends."""
+    log = open(log_path, "w")
     log.write("$ " + " ".join(cmd) + "\n")
     log.flush()
     if env is None:

@@ -12,7 +12,6 @@ numbers REPORT.md prints for the fixed map.
 """
 from __future__ import annotations
 
-import math
 import traceback
 from pathlib import Path
 from typing import Any
@@ -21,6 +20,7 @@ from ..atomic import finite
 from ..report.jobs import Job, flatten
 from ..report.thesis.claims import CLAIMS
 from ..report.thesis.context import NOT_RUN, ThesisContext, Verdict
+from ..report.thesis.effects import finite_number
 from ..rundir import EPISODES, episodes_arrays, summary_dict
 
 
@@ -54,14 +54,7 @@ def judge(ctx: ThesisContext, claim: dict, marks: dict) -> dict[str, Any]:
             v = Verdict("unclear", "", f"the rule raised {type(ex).__name__}: {ex} "
                         f"({Path(last.filename).name}:{last.lineno})")
     return {"verdict": v.verdict, "rule": v.rule, "numbers": v.numbers, "note": v.note,
-            "effect": _num(v.effect), "threshold": _num(v.threshold), "direction": v.direction,
-            "effect_ci": [_num(x) for x in v.effect_ci] if v.effect_ci else None,
-            "effect_is": v.effect_is, "p_value": _num(v.p_value), "test": v.statistic}
+            "effect": finite_number(v.effect), "threshold": finite_number(v.threshold), "direction": v.direction,
+            "effect_ci": [finite_number(x) for x in v.effect_ci] if v.effect_ci else None,
+            "effect_is": v.effect_is, "p_value": finite_number(v.p_value), "test": v.statistic}
 
-
-def _num(x: Any) -> float | None:
-    try:
-        f = float(x)
-    except (TypeError, ValueError):
-        return None
-    return f if math.isfinite(f) else None

@@ -21,7 +21,7 @@ import numpy as np
 
 from ..atomic import atomic_write_bytes, atomic_write_json, finite
 from ..report.thesis.context import ALPHA, beyond
-from ..report.thesis.effects import clip_to, effect_range, wilson
+from ..report.thesis.effects import clip_to, effect_range, finite_number, wilson
 
 VERDICTS = ("holds", "does not hold", "unclear", "not run")
 MODEL_PROPERTY, RARE = 0.95, 0.20
@@ -120,8 +120,8 @@ def claim_summary(claim: dict, results: Sequence[dict], power: dict | None = Non
     decided = counts["holds"] + counts["does not hold"]
     frac = counts["holds"] / decided if decided else None
     lo, hi = wilson(counts["holds"], decided)
-    effects = [_num(x.get("effect")) for x in vs]
-    thresholds = [_num(x.get("threshold")) for x in vs]
+    effects = [finite_number(x.get("effect")) for x in vs]
+    thresholds = [finite_number(x.get("threshold")) for x in vs]
     direction = next((x.get("direction") for x in vs if x.get("direction")), "")
     across = across_maps(effects, thresholds, direction) if direction else across_maps([], [], "")
     pw = dict(power or {})
@@ -141,13 +141,6 @@ def claim_summary(claim: dict, results: Sequence[dict], power: dict | None = Non
                        "per_map_ci": [clip_to(x.get("effect_ci"), rng) for x in vs],
                        "per_map_threshold": thresholds}}
 
-
-def _num(x: Any) -> float | None:
-    try:
-        f = float(x)
-    except (TypeError, ValueError):
-        return None
-    return f if math.isfinite(f) else None
 
 
 def feature(claim_id: str, results: Sequence[dict]) -> dict[str, Any] | None:

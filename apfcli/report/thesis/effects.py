@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Sequence
+from typing import Any
 
 Z95 = 1.959963984540054
 
@@ -41,6 +42,15 @@ def effect_range(what: str | None) -> tuple[float | None, float | None]:
     unbounded or the description says nothing)."""
     text = what or ""
     return next((rng for key, rng in EFFECT_RANGES if key in text), (None, None))
+
+
+def finite_number(x: Any) -> float | None:
+    """x as a finite float; None for NaN, ±inf or anything that is not a number."""
+    try:
+        f = float(x)
+    except (TypeError, ValueError):
+        return None
+    return f if math.isfinite(f) else None
 
 
 def clip_to(ci, rng) -> list | None:

@@ -21,9 +21,10 @@ install: $(STAMP)  ## create .venv and install apf (editable, with the dev extra
 run: $(STAMP)  ## run the default experiment (setup 1, level 1, kappa=15, 2500 episodes)
 	$(BIN)/apf
 
-# one worker per CPU, each test file on one worker (its module fixtures are built once);
+# one worker per CPU, each test file on one worker (its module fixtures are built once; the
+# docs test one page a group, longest first: tests/conftest.py);
 # the slowest tests are listed at the end, to keep the suite cheap
-TEST_ARGS ?= -n auto --dist loadfile --durations=15
+TEST_ARGS ?= -n auto --dist loadgroup --durations=15
 test: $(STAMP)  ## run the test suite (TEST_ARGS= for one process)
 	$(BIN)/python -m pytest -q $(TEST_ARGS)
 
@@ -34,7 +35,7 @@ PORTABLE_NPY   := X86_V3 X86_V4
 PORTABLE_GLIBC := glibc.cpu.hwcaps=-AVX2_Usable,-FMA_Usable,-AVX2,-FMA,-AVX512F
 test-portable: $(STAMP)  ## the identity tests with numpy's and glibc's AVX2/FMA/AVX-512 code off: the same bits
 	NPY_DISABLE_CPU_FEATURES="$(PORTABLE_NPY)" GLIBC_TUNABLES="$(PORTABLE_GLIBC)" \
-	  $(BIN)/python -m pytest -q -n auto --dist loadfile tests/test_identity_panel.py \
+	  $(BIN)/python -m pytest -q -n auto --dist loadgroup tests/test_identity_panel.py \
 	  tests/test_portable_exp.py tests/test_trainer_perf_identity.py::test_same_numbers_as_before_the_speed_work \
 	  -k "not other_cpu_kernels"
 

@@ -73,3 +73,22 @@ def pytest_collection_modifyitems(config, items):
     if slurm and live_slurm():
         for it in slurm:
             it.add_marker(pytest.mark.skip(reason=live_slurm()))
+    _schedule(items)
+
+
+# --------------------------------------------------------------------------- scheduling
+# `make test` runs pytest-xdist with --dist loadgroup: every test file is one group (its
+# module fixtures are built once, on one worker), except the docs test, one group per page
+# (tests/test_docs.py: the pages are independent and together the longest file). The
+# longest groups go first, so no worker is left with one at the end.
+FIRST = ("test_docs.py", "test_pool_entry_points.py", "test_robustness_pool.py",
+         "test_launcher.py", "test_robustness_power.py", "test_errors.py")
+
+
+def _schedule(items) -> None:
+    for item in items:
+        page = item.callspec.params.get("page") if hasattr(item, "callspec") else None
+        group = item.path.name + (f":{page}" if item.path.name == "test_docs.py" and page else "")
+        item.add_marker(pytest.mark.xdist_group(group))
+    rank = {name: i for i, name in enumerate(FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(FIRST)))

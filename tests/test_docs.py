@@ -3,8 +3,9 @@
 Each fenced `bash` and `console` block is split into its commands (a `\\` continues a line,
 `  # …` is a comment); every command is either run here or listed in EXCLUDED with the
 reason it cannot be (it runs for minutes, needs a cluster, a server or the network, or is
-the test suite itself). The commands of one page run in order in one scratch directory (a
-later command reads what an earlier one wrote, as a reader's would), with APF_SHRINK set:
+the test suite itself). The commands of one page run in order in a scratch directory of
+its own (a later command reads what an earlier one wrote, as a reader's would; one test per
+page, so the pages run in parallel), with APF_SHRINK set:
 apf appends its overrides (few episodes, no run figures) to every command that trains
 (apfcli/cli.py: shrink; docs/contributing.md). A command must succeed, and where the page
 says what it prints or writes, that is checked: a `console` block's `$ command` lines are
@@ -20,6 +21,8 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
+
+import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
@@ -239,20 +242,35 @@ def test_every_exclusion_is_used():
     assert unused == []
 
 
-def test_the_commands_do_what_the_pages_say(tmp_path):
-    """Every page's commands in order, in one scratch directory; a command the same as one
-    run already (README and reproducing.md both run the κ preset) is not run again."""
+# a page's commands run in order in its own scratch directory, one test per page: the pages
+# are independent, so pytest-xdist spreads them over its workers (tests/conftest.py groups
+# them by page and starts them first, as the longest tests of the suite), the pages with the
+# most sweeps first
+def _sweeps(page: Path) -> int:
+    return sum(1 for c in commands(page) if not excluded(c.text) and " -m " in f" {c.text}")
+
+
+RUN_PAGES = [str(p.relative_to(ROOT)) for p in sorted(PAGES, key=_sweeps, reverse=True)
+             if any(not excluded(c.text) for c in commands(p)) or python_script(p)]
+
+
+@pytest.mark.parametrize("page", RUN_PAGES)
+def test_the_commands_do_what_the_pages_say(page, tmp_path):
+    """The page's commands in order, in one scratch directory; a command the same as one
+    run already on the page is not run again; then the page's Python blocks."""
+    import resource
+
     from error_examples import FILES as ERROR_FILES
 
+    def children_cpu() -> float:
+        cpu = resource.getrusage(resource.RUSAGE_CHILDREN)
+        return cpu.ru_utime + cpu.ru_stime
+
+    cpu0 = children_cpu()
     for name, text in {**ERROR_FILES, **FILES}.items():
         (tmp_path / name).write_text(text)
     failures, ran = [], set()
-    scripts = {str(p.relative_to(ROOT)): python_script(p) for p in PAGES}
-    last = {c.page: c for c in ALL}
-    for cmd in ALL + [Command(page, 0, "") for page in scripts if page not in last]:
-        if cmd.text == "":  # a page with Python blocks only
-            failures += _run_python(cmd.page, scripts, tmp_path)
-            continue
+    for cmd in (c for c in ALL if c.page == page):
         if excluded(cmd.text) or (cmd.text in ran and cmd.expected is None):
             continue
         ran.add(cmd.text)
@@ -273,12 +291,8 @@ def test_the_commands_do_what_the_pages_say(tmp_path):
         for pattern, check in CLAIMS.items():
             if re.match(pattern, cmd.text) and not check(p, tmp_path):
                 failures.append(f"{where}\n  does not do what the page says: {p.stdout[-400:]}")
-        if last[cmd.page] is cmd:  # the page's Python, after its commands
-            failures += _run_python(cmd.page, scripts, tmp_path)
-    import resource
-
-    cpu = resource.getrusage(resource.RUSAGE_CHILDREN)
-    print(f"children: {cpu.ru_utime + cpu.ru_stime:.1f} CPU s")
+    failures += _run_python(page, {page: python_script(ROOT / page)}, tmp_path)
+    print(f"{page}'s commands: {children_cpu() - cpu0:.1f} CPU s")
     assert not failures, "\n\n".join(failures)
 
 

@@ -50,10 +50,24 @@ CMAPS: dict[str, str] = {
     "field_background": "Greys_r",  # Φ under a path (trace.png): light, paths on top
     "visits": "Blues",  # how many seeds' paths pass a cell
     "water": "Blues",  # water added by the escape (docs/model.md §6.12)
-    "family": "viridis",  # lines of a parameter family (one per τ, one per q)
+    "family": "viridis",  # lines of an ordered parameter family (one per κ, τ or q)
     "seeds": "tab10",  # one colour per seed (up to 10; else family)
 }
+FAMILY_SPAN = 0.9  # a family's lines take viridis from 0 to 0.9 (its top yellow is too light)
 START_COLOUR, GOAL_COLOUR = "tab:blue", "tab:green"
+
+# a paper's print widths (inches): one column, two columns; every figure apf draws is at
+# most PRINT_WIDTH_IN wide, so that printed at its own size no text is below MIN_FONT_PT
+COLUMN_IN, PRINT_WIDTH_IN = 3.5, 7.2
+MIN_FONT_PT = 7.0
+
+# a claim's verdict (robustness gallery and forest plots): a colour-blind-safe pair (Okabe
+# and Ito's blue and orange, far apart in lightness too, so they read in greyscale), a
+# marker and a hatch of its own for each, "undecided" light grey and open
+VERDICT_COLOURS = {"holds": "#0072B2", "does not hold": "#E69F00", "unclear": "#C8C8C8",
+                   "not run": "#FFFFFF"}
+VERDICT_MARKERS = {"holds": "o", "does not hold": "X", "unclear": "s", "not run": ""}
+VERDICT_HATCHES = {"holds": "", "does not hold": "xxx", "unclear": "", "not run": ""}
 MEAN_COLOUR = "k"
 BAND_ALPHA = 0.15
 
@@ -117,6 +131,14 @@ def colormap(quantity: str):
     from matplotlib import colormaps
 
     return colormaps[CMAPS[quantity]]
+
+
+def family_colours(n: int) -> list:
+    """The colours of an ordered family of n lines (κ, τ or q; CMAPS["family"]), from dark
+    to light in the family's order: the same κ has the same colour in every figure of a
+    sweep."""
+    m = colormap("family")
+    return [m(FAMILY_SPAN * i / max(1, n - 1)) for i in range(n)]
 
 
 def heading(fig, title: str, caption: str = "") -> None:

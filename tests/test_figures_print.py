@@ -1,0 +1,90 @@
+"""Figures for print, round three (issue #27's review): every figure at most two columns
+wide (style.PRINT_WIDTH_IN) with no text below style.MIN_FONT_PT, one colour map per
+quantity, colour-blind-safe verdicts that read in greyscale, forest plots without moiré,
+standstill moves marked, keys and labels where a reader needs them.
+
+Each test fails on the drawing before this round."""
+from __future__ import annotations
+
+import numpy as np
+from matplotlib.colors import to_hex
+from matplotlib.patches import Rectangle
+from test_robustness import _figure_summary
+
+from apfcli.figures import style
+from apfcli.robustness import figures as rob
+
+
+def _print_ready(fig) -> None:
+    """At most PRINT_WIDTH_IN wide, every visible text at least MIN_FONT_PT."""
+    assert fig.get_figwidth() <= style.PRINT_WIDTH_IN + 1e-9, fig.get_figwidth()
+    fig.canvas.draw()
+    small = [(t.get_text(), t.get_fontsize()) for t in fig.findobj(lambda a: hasattr(a, "get_fontsize")
+                                                                  and hasattr(a, "get_text"))
+             if t.get_visible() and t.get_text().strip() and t.get_fontsize() < style.MIN_FONT_PT]
+    assert not small, small
+
+
+def _grey(c) -> float:
+    r, g, b = (int(to_hex(c)[i:i + 2], 16) / 255 for i in (1, 3, 5))
+    return 0.299 * r + 0.587 * g + 0.114 * b
+
+
+def test_verdict_colours_are_colour_blind_safe_and_differ_in_greyscale():
+    """Review: holds green against does-not-hold red, the pair a red-green colour-blind
+    reader cannot tell apart, and in greyscale both mid-grey."""
+    c = style.VERDICT_COLOURS
+    assert c["holds"].lower() != "#2e8b57" and c["does not hold"].lower() != "#c0392b"
+    greys = sorted(_grey(c[v]) for v in ("holds", "does not hold", "unclear"))
+    assert min(np.diff(greys)) >= 0.1, greys
+    assert len({style.VERDICT_MARKERS[v] for v in ("holds", "does not hold", "unclear")}) == 3
+    assert rob.COLOURS is style.VERDICT_COLOURS  # the figures draw the style's
+
+
+def test_forest_is_two_columns_wide_with_readable_text_and_a_marker_per_verdict():
+    """Review: 13.2 inches wide (12.6 at three panels a row) at 7 pt, unreadable in print;
+    the verdicts told apart by colour alone."""
+    fig = rob.forest_figure(_figure_summary())
+    _print_ready(fig)
+    markers = {}
+    for ax in fig.axes:
+        for ln in ax.lines:
+            gid = str(ln.get_gid() or "")
+            if gid.startswith("maps "):
+                markers[gid[5:]] = ln.get_marker()
+    # errorbar's data line carries no gid: read the markers from the containers
+    for ax in fig.axes:
+        for cont in ax.containers:
+            v = str(cont.get_label())
+            if v in ("holds", "does not hold", "undecided"):
+                markers[v] = cont.lines[0].get_marker()
+    assert len(set(markers.values())) == 3, markers
+
+
+def test_forest_of_many_maps_draws_touching_bars_not_hairlines():
+    """Review: 200 maps a panel were 200 hairline error bars 2-3 pixels apart: moiré at
+    the raster's dpi. Now each interval is a bar one map wide, no edge, touching the next."""
+    s = _figure_summary(n_maps=200)
+    fig = rob.forest_figure(s)
+    ax = next(a for a in fig.axes if a.get_ylabel().startswith("share of greedy"))
+    assert not [c for c in ax.collections if len(getattr(c, "get_segments", lambda: [])()) > 40]
+    bars = sorted((p for p in ax.patches if isinstance(p, Rectangle)), key=lambda p: p.get_x())
+    assert len(bars) == 200
+    assert all(p.get_width() == 1.0 and p.get_linewidth() == 0 for p in bars)
+    assert all(abs(b.get_x() - (a.get_x() + 1.0)) < 1e-9 for a, b in zip(bars, bars[1:]))
+
+
+def test_gallery_hatches_the_cells_that_do_not_hold():
+    """Review: the verdict strip's cells differed by colour only (red and green)."""
+    fig = rob.gallery_figure(_figure_summary(n_maps=6))
+    hatched = [p for ax in fig.axes for p in ax.patches if p.get_hatch()]
+    n_not = sum(v == "does not hold" for m in _figure_summary(n_maps=6)["maps"]
+                for v in m["verdicts"].values())
+    assert n_not and len(hatched) == n_not
+    assert any(h.get_hatch() for lg in fig.legends for h in lg.legend_handles
+               if hasattr(h, "get_hatch"))
+
+
+def test_gallery_is_at_most_two_columns_wide_with_readable_numbers():
+    """Review: six maps a row made it 11.4 inches wide, its strip numbers 5.5 pt."""
+    _print_ready(rob.gallery_figure(_figure_summary(n_maps=24)))

@@ -15,8 +15,17 @@ from matplotlib.patheffects import withStroke
 from matplotlib.ticker import MaxNLocator
 
 from ..figures.canvas import new_figure, save_figure
-from ..figures.style import (HEAD_IN, LEGEND_SIZE, PRINT_WIDTH_IN, VERDICT_COLOURS, VERDICT_HATCHES,
-                             VERDICT_MARKERS, heading, styled, top_margin)
+from ..figures.style import (
+    HEAD_IN,
+    LEGEND_SIZE,
+    PRINT_WIDTH_IN,
+    VERDICT_COLOURS,
+    VERDICT_HATCHES,
+    VERDICT_MARKERS,
+    heading,
+    styled,
+    top_margin,
+)
 from ..report.thesis.effects import clip_to, effect_range
 
 # a verdict's colour; "unclear" is the verdict's name in the data, "undecided" its word in
@@ -181,7 +190,6 @@ def forest_figure(summary: dict):
         y0 = height - top - r * (above + ah + below) - above - ah
         ax = fig.add_axes(((left + q * (pw + gap)) / width, y0 / height, pw / width, ah / height))
         e = c["effect"]
-        a = e["across_maps"]
         ax.set_title(titles[k],
                      fontsize=TICK_PT, loc="left")
         ax.tick_params(labelsize=TICK_PT)

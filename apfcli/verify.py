@@ -241,8 +241,14 @@ def _cell(v: Any, key: str, size: tuple[int, int]) -> None:
 
 def _trace(t: Any, key: str, size: tuple[int, int]) -> None:
     """One seed's greedy path as metrics.greedy_summary writes it."""
-    if not isinstance(t, dict) or set(t) != {"cells", "moves", "collisions", "reaches_goal"}:
-        _fail(key, "must be an object of cells, moves, collisions and reaches_goal")
+    # standstills: since the figures mark them; a summary written before has none
+    if not isinstance(t, dict) or set(t) - {"standstills"} != {"cells", "moves", "collisions",
+                                                               "reaches_goal"}:
+        _fail(key, "must be an object of cells, moves, collisions, reaches_goal (and standstills)")
+    if not isinstance(t.get("standstills", []), list):
+        _fail(f"{key}.standstills", f"must be a list, got {_kind(t['standstills'])}")
+    for i, c in enumerate(t.get("standstills", [])):
+        _cell(c, f"{key}.standstills.{i}", size)
     if not isinstance(t["cells"], list) or not t["cells"]:
         _fail(f"{key}.cells", "must be a list of cells")
     for i, c in enumerate(t["cells"]):

@@ -88,3 +88,73 @@ def test_gallery_hatches_the_cells_that_do_not_hold():
 def test_gallery_is_at_most_two_columns_wide_with_readable_numbers():
     """Review: six maps a row made it 11.4 inches wide, its strip numbers 5.5 pt."""
     _print_ready(rob.gallery_figure(_figure_summary(n_maps=24)))
+
+
+# --------------------------------------------------------------------------- greedy paths
+
+def _paths_figure(monkeypatch, n_jobs: int, standstill: bool = False):
+    from test_report_figures import job
+
+    from apfcli.report import charts
+
+    figs = {}
+    monkeypatch.setattr(charts, "save_figure", lambda fig, path: figs.setdefault("f", fig))
+    traces = [{"cells": [[1, 4], [2, 3], [3, 3], [4, 2], [5, 1]], "collisions": [],
+               "reaches_goal": True, **({"standstills": [[2, 3]]} if standstill else {})},
+              {"cells": [[1, 4], [1, 3]], "reaches_goal": False, "collisions": []}]
+    jobs = [job({"kappa": float(k)}, {}, traces=traces, seeds=(0, 1)) for k in range(n_jobs)]
+    for j, k in zip(jobs, range(n_jobs)):  # not the same runs: one panel each
+        j.summary["greedy_trace"] = [dict(t, moves=k) for t in traces]
+    charts.fig_paths(jobs, [f"κ = {k}" for k in range(n_jobs)], "p.png", "Greedy paths")
+    return figs["f"]
+
+
+def test_greedy_paths_fit_two_columns_and_key_their_shade(monkeypatch):
+    """Review: four panels a row made 13.4 inches at 6 pt ticks; the shade had no key."""
+    fig = _paths_figure(monkeypatch, 4)
+    _print_ready(fig)
+    texts = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert "cell on 1 of 2 paths" in texts and "cell on both paths" in texts
+
+
+def test_greedy_paths_leave_no_blank_slot_and_put_the_key_in_a_spare_one(monkeypatch):
+    """Review: 4 panels in rows of 4 slots left 3 blank; now 2 × 2, and 5 panels in rows of
+    3 put the key in the sixth slot instead of under the figure."""
+    fig = _paths_figure(monkeypatch, 4)
+    panels = [ax for ax in fig.axes if ax.get_title(loc="left")]
+    assert len(fig.axes) == len(panels) == 4
+    assert len({round(ax.get_position().x0, 6) for ax in panels}) == 2
+    fig5 = _paths_figure(monkeypatch, 5)
+    fig5.canvas.draw()
+    key = fig5.legends[0].get_window_extent()
+    last = max(fig5.axes, key=lambda ax: ax.get_position().x0).get_window_extent()
+    assert key.x0 >= last.x0 - 1 and key.y1 <= last.y0 + 1  # under the third column's panel
+
+
+def test_greedy_paths_ring_a_standstill_and_key_it(monkeypatch):
+    """Review: a move that stays in its cell (v' = 0) drew nothing at all."""
+    fig = _paths_figure(monkeypatch, 2, standstill=True)
+    rings = [ln for ax in fig.axes for ln in ax.lines if ln.get_gid() == "standstills"]
+    assert len(rings) == 2 and rings[0].get_xydata().tolist() == [[2.0, 3.0]]
+    assert "standstill (v' = 0)" in [t.get_text() for t in fig.legends[0].get_texts()]
+
+
+def test_greedy_summary_lists_standstills_and_verify_accepts_them():
+    """A standstill is a move whose path is its start cell alone (no sub-step planned)."""
+    import apfcli
+    from apfcli.measure.metrics import greedy_summary
+    from apfcli.verify import _trace
+    from apfcli.world.kinematics import N_ACTIONS
+
+    w = apfcli.train(episodes=2, seeds=1, plots=False).world
+    s0 = w.encode(*w.grid.start, 0, 0) if hasattr(w, "encode") else None
+    if s0 is None:
+        s0 = next(s for s in range(w.n_states) if w.decode(s) == (*w.grid.start, 0, 0))
+    k = int(w.kin.vel_index(0, 0))
+    still = next(a for a in range(N_ACTIONS) if int(w.kin.n[k, a]) == 0)
+    moving = next(a for a in range(N_ACTIONS) if int(w.kin.n[k, a]) > 0
+                  and not w.collision[s0 * N_ACTIONS + a])
+    t = greedy_summary(w, [(s0, still), (s0, moving)])
+    assert t["standstills"] == [list(w.grid.start)] and t["moves"] == 2
+    _trace(t, "greedy_trace.0", (w.grid.width, w.grid.height))
+    _trace({k: v for k, v in t.items() if k != "standstills"}, "old", (w.grid.width, w.grid.height))

@@ -158,7 +158,8 @@ def test_paths_are_small_multiples_on_cell_centres_with_a_seed_key(caught):
         paths = [ln for ln in ax.lines if ln.get_linestyle() == "-"]
         assert [ln.get_xydata().tolist() for ln in paths] == [
             [[float(x), float(y)] for x, y in t["cells"]] for t in traces]
-    assert [t.get_text() for t in fig.legends[0].get_texts()] == ["seed 0", "seed 1", "collision"]
+    assert [t.get_text() for t in fig.legends[0].get_texts()] == [
+        "seed 0", "seed 1", "collision", "cell on 1 of 2 paths", "cell on both paths"]
 
 
 def test_segment_box_test_is_exact():
@@ -213,7 +214,8 @@ def test_a_path_panel_with_none_below_has_its_x_label(caught):
     jobs = [job({"kappa": float(k)}, {}, traces=traces, seeds=(0,)) for k in range(5)]
     charts.fig_paths(jobs, [f"κ = {k}" for k in range(5)], Path("p.png"), "t")
     panels = [ax for ax in caught["p.png"].axes if ax.get_title(loc="left")]
-    assert [bool(ax.get_xlabel()) for ax in panels] == [False, True, True, True, True]
+    # rows of three (two columns wide): the third panel has an empty slot, the key, below it
+    assert [bool(ax.get_xlabel()) for ax in panels] == [False, False, True, True, True]
 
 
 # --------------------------------------------------------------------------- round two (issue 27)

@@ -18,10 +18,10 @@ from ..learn.records import AgentResult
 from ..learn.records import F as _F
 from ..measure.intervals import MIN_BAND_SEEDS, band
 from ..measure.metrics import metric_range
-from .canvas import heading, new_figure, top_margin
+from .canvas import HEAD_IN, heading, new_figure, top_margin
 from .frames import frame
 from .registry import FigureData, run_figure
-from .style import LEGEND_ROW_IN, OUTPUT, legend_above
+from .style import LEGEND_ROW_IN, OUTPUT, PRINT_WIDTH_IN, legend_above
 
 WINDOW = 100
 STRIP_SUBROWS = 10  # image rows per seed in goal.png's strip: 8 drawn, one blank above and below
@@ -304,19 +304,22 @@ def fig_convergence(d: FigureData):
     """convergence.png: d1 between consecutive evaluations (Eq. 6), the evaluation
     episodes' return below the optimal one, and d(Q, Q*) relative to its first value."""
     res, k, e = d.results, d.k, d.eval_every
-    h = 4.3
+    # three rows on one episode axis, two columns wide (style.PRINT_WIDTH_IN): in one row
+    # of three the figure was 13 inches wide, its text 5 pt when printed
+    w, h = PRINT_WIDTH_IN, 7.4
     fig, (a1, a2, a3) = frame(("convergence",), lambda: _axes(new_figure(
-        13, h, left=0.06, right=0.985, bottom=0.14, top=top_margin(h, 0.15), wspace=0.3), 1, 3))
+        w, h, left=0.75 / w, right=1 - 0.15 / w, bottom=0.5 / h, top=top_margin(h, 0.45),
+        hspace=0.45), 3, 1))
     cols = colours(k)
     _d1_panel(a1, res, cols, e)
     _gap_panel(a2, d, cols)
     _dq_panel(a3, res, cols, e)
     for ax in (a1, a2, a3):
-        episode_axis(ax, res)
-    # one key for the three panels, in the heading's band on the right: clear of the data
+        episode_axis(ax, res, label=ax is a3)
+    # one key for the three panels, in a row under the heading: clear of the data
     handles = [hd for ax in (a1, a2) for hd in ax.get_legend_handles_labels()[0]]
     if handles:
-        fig.legend(handles=handles, loc="upper right", bbox_to_anchor=(0.985, 1 - 0.06 / h),
+        fig.legend(handles=handles, loc="upper right", bbox_to_anchor=(1 - 0.1 / w, 1 - HEAD_IN / h),
                    ncol=len(handles), frameon=False, fontsize=7.5)
     heading(fig, "Convergence", d.caption + f" · ε = 0 evaluation episode every {e} episodes")
     return fig
@@ -342,7 +345,7 @@ def _d1_panel(ax, res, cols, e):
                 ha="center", va="center", fontsize=9, color="0.4")
     ax.set_title(r"$d_1(Q_k, Q_{k+1})$ = mean $|Q_k - Q_{k+1}|$ (Eq. 6)", fontsize=9,
                  loc="left")
-    ax.set_ylabel("d1 between consecutive evaluations", fontsize=8)
+    ax.set_ylabel("d1, consecutive\nevaluations", fontsize=8)
 
 
 def eval_gaps(d: FigureData):
@@ -386,7 +389,7 @@ def _gap_panel(ax, d: FigureData, cols):
     ax.axhline(0, color="k", lw=1.0)
     allg = np.concatenate([g for _, g in gaps])
     ax.set_ylim(bottom=min(0.0, float(allg.min())) - 1)
-    ax.set_ylabel("return below the optimum (0 = optimal)", fontsize=8)
+    ax.set_ylabel("return below the\noptimum (0 = optimal)", fontsize=8)
 
 
 def _dq_panel(ax, res, cols, e):
@@ -413,8 +416,13 @@ def _dq_panel(ax, res, cols, e):
     last = np.mean([v[-1] for v in dq if len(v)])
     n_dq = sum(1 for v in dq if len(v))
     over = f"mean over {n_dq} seeds" if n_dq > 1 else "d(Q, Q*)"
+    # a rise is the metric, not the drawing: Q starts near 0 and Q* is mostly positive (the
+    # goal's value reaches back), and the first updates take in the move and collision
+    # penalties before that value has propagated to them, so they move away from Q*
+    why = ("; it rises while updated entries learn the move penalties\nbefore the goal's "
+           "value reaches them (docs/model.md §11)" if last > first else "")
     ax.text(0.03, 0.04, f"{over}: {first:.4g} → {last:.4g} ({100 * (last / first - 1):+.2g} %);"
-            "\nentries never updated keep their initial values", transform=ax.transAxes,
+            "\nentries never updated keep their initial values" + why, transform=ax.transAxes,
             fontsize=7, color="0.25", va="bottom",
             bbox=dict(boxstyle="round,pad=0.2", fc="white", ec="none", alpha=0.85))
-    ax.set_ylabel("d(Q_k, Q*) − d(Q_1, Q*)", fontsize=8)
+    ax.set_ylabel("d(Q_k, Q*)\n− d(Q_1, Q*)", fontsize=8)

@@ -14,16 +14,19 @@ from matplotlib.patches import Rectangle
 from matplotlib.patheffects import withStroke
 
 from .canvas import HEAD_IN, new_figure
-from .style import GOAL_COLOUR, START_COLOUR  # noqa: E402,F401 — one palette
+from .style import CMAPS, GOAL_COLOUR, PRINT_WIDTH_IN, START_COLOUR  # noqa: F401 — one palette
 
 OBSTACLE_RGBA = (0.16, 0.17, 0.2, 1.0)
 MAP_IN = 4.6  # the longer side of one map panel, inches
 
 
 def _layout(grid, panels: int, colorbar: bool):
-    """(cell, left, gap, right) inches of a map figure's horizontal layout."""
-    cell = min(MAP_IN / grid.width, MAP_IN / grid.height)
-    return cell, 0.6, 0.45, 1.15 if colorbar else 0.25
+    """(cell, left, gap, right) inches of a map figure's horizontal layout: panels of at
+    most MAP_IN a side, together at most PRINT_WIDTH_IN wide (two panels of 4.6 inches
+    made an 11.4-inch figure, its text 5 pt when printed two columns wide)."""
+    left, gap, right = 0.6, 0.45, 1.15 if colorbar else 0.25
+    room = (PRINT_WIDTH_IN - left - right - (panels - 1) * gap) / (panels * grid.width)
+    return min(MAP_IN / grid.width, MAP_IN / grid.height, room), left, gap, right
 
 
 def grid_width_in(grid, *, panels: int = 1, colorbar: bool = False) -> float:
@@ -121,13 +124,14 @@ def _darker(colour, f: float = 0.6):
 
 
 def field_norm(values) -> tuple[str, Normalize]:
-    """Colour map and norm of a field: magma from the obstacle value (dark) to 0 (light);
-    with positive values (a goal attraction) a diverging map centred on 0."""
+    """Colour map and norm of a field (Φ, a P-table, a belief; CMAPS["field"], magma) from
+    the obstacle value (dark) to 0 (light); with positive values (a goal attraction) the
+    diverging CMAPS["field_signed"] centred on 0."""
     lo = min(float(np.min(values)), -1e-9)
     hi = float(np.max(values))
     if hi > 0:
-        return "PuOr", TwoSlopeNorm(vmin=lo, vcenter=0.0, vmax=hi)
-    return "magma", Normalize(vmin=lo, vmax=0.0)
+        return CMAPS["field_signed"], TwoSlopeNorm(vmin=lo, vcenter=0.0, vmax=hi)
+    return CMAPS["field"], Normalize(vmin=lo, vmax=0.0)
 
 
 def cmap(name: str):

@@ -45,9 +45,9 @@ RC: dict[str, Any] = {
 
 # one colour map per quantity, in every figure that shows it
 CMAPS: dict[str, str] = {
-    "field": "magma",  # Φ, P-table, belief: the obstacle value dark, 0 light
+    "field": "magma",  # Φ, P-table, belief: the obstacle value dark, 0 light (trace.png too,
+    # faded under the paths)
     "field_signed": "PuOr",  # a field with a goal attraction (> 0): diverging at 0
-    "field_background": "Greys_r",  # Φ under a path (trace.png): light, paths on top
     "visits": "Blues",  # how many seeds' paths pass a cell
     "water": "Blues",  # water added by the escape (docs/model.md §6.12)
     "family": "viridis",  # lines of an ordered parameter family (one per κ, τ or q)

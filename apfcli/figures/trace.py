@@ -8,12 +8,13 @@ on the side of the cell that was hit, its kind and speed written in the seed's l
 (not on the grid, where a label at a wall would cover the path). A marker sits where each
 move ends and an arrowhead halfway along it gives its direction. The
 optimal episode from S (docs/model.md §11) is the dashed reference; the true field Φ is
-the grey background, with its colour bar.
+the background in its colour map of every figure (style.CMAPS["field"]), faded so that the
+paths stand out, with its colour bar.
 """
 from __future__ import annotations
 
 import numpy as np
-from matplotlib.colors import LinearSegmentedColormap, Normalize, to_rgb
+from matplotlib.colors import to_rgb
 
 from ..world.kinematics import N_ACTIONS
 from ..world.tables import NO_COLLISION, OBSTACLE, WALL
@@ -24,7 +25,7 @@ from .registry import FigureData, run_figure
 
 INSET = 0.3  # a collision's cross sits this far from the cell centre towards what was hit
 NESTED_SEEDS = 8  # up to this many seeds, nested widths; beyond, one thin line each
-FIELD_GREYS = LinearSegmentedColormap.from_list("field_greys", ["0.5", "1.0"])
+FIELD_ALPHA = 0.45  # Φ under the paths: its own colour map, faded
 
 
 def trace_moves(world, trace):
@@ -49,6 +50,15 @@ def trace_moves(world, trace):
             coll = (kind, float(world.speed[sa]), (lx + INSET * ux, ly + INSET * uy), (ux, uy))
         moves.append((cells, coll, bool(world.goal[sa])))
     return moves
+
+
+STILL_MARKER = "o"  # a ring around the cell where a move stayed put
+
+
+def standstills(moves) -> list[tuple[int, int]]:
+    """The cells where a move of the trace stayed put: no sub-step planned (v' = (0, 0),
+    docs/model.md §2) and no collision, so that its path is its start cell alone."""
+    return [cells[0] for cells, coll, _ in moves if len(cells) == 1 and coll is None]
 
 
 def path_cells(moves) -> list[tuple[int, int]]:
@@ -159,20 +169,27 @@ def fig_trace(d: FigureData, max_labels: int = 12):
         for r, moves in zip(res, per_seed):
             reached = bool(moves) and moves[-1][2]
             colls = [m[1] for m in moves if m[1] is not None]
+            n_still = len(standstills(moves))
             labels.append(f"{seed_label(r)}: {len(moves)} moves, "
                           f"{'goal' if reached else 'no goal'}, "
-                          + _collisions_text(colls, label_speeds))
+                          + _collisions_text(colls, label_speeds)
+                          + (f", {n_still} standstill{'s' if n_still != 1 else ''}"
+                             if n_still else ""))
     else:
         labels.append(f"{k} seeds' greedy paths")
     if n_coll:
         labels.append("collision (its kind and speed |v'| in cells per move: in the seed's "
                       "entry)" if label_speeds else f"collision ({n_coll}: too many to list speeds)")
+    stills = [standstills(moves) for moves in per_seed]
+    if any(stills):
+        labels.append("standstill: a move with v' = (0, 0), the agent stays in its cell")
     labels, ncol, below = key_layout(labels, g.grid_width_in(grid, colorbar=True))
     fig, (ax,), cax = g.grid_frame("trace", grid, colorbar=True, below=below)
     phi = np.asarray(world.phi, float).reshape(H, W)
-    im = ax.imshow(np.where(grid.obstacle, np.nan, phi), cmap=FIELD_GREYS,
-                   norm=Normalize(min(float(phi.min()), -1e-9), max(float(phi.max()), 0.0)),
-                   extent=g.extent(grid), interpolation="nearest", origin="upper", zorder=1)
+    name, norm = g.field_norm(phi)
+    im = ax.imshow(np.where(grid.obstacle, np.nan, phi), cmap=g.cmap(name), norm=norm,
+                   alpha=FIELD_ALPHA, extent=g.extent(grid), interpolation="nearest",
+                   origin="upper", zorder=1)
     g.obstacles(ax, grid)
     g.start_goal(ax, grid)
     g.cell_axes(ax, grid)
@@ -205,6 +222,15 @@ def fig_trace(d: FigureData, max_labels: int = 12):
         h, = ax.plot(p[:, 0], p[:, 1], ls="none", marker="X", ms=10, mfc="red", mec="white",
                      mew=1.0, zorder=9, label=next(texts))
         handles.append(h)
+    if any(stills):  # a move that stays put draws no line: a ring of the seed's colour
+        for c, cells in zip(cols, stills):
+            if cells:
+                p = np.array(cells, float)
+                ax.plot(p[:, 0], p[:, 1], ls="none", marker=STILL_MARKER, ms=11, mfc="none",
+                        mec=c, mew=1.8, zorder=8.5, gid="standstills")
+        key, = ax.plot([], [], ls="none", marker=STILL_MARKER, ms=9, mfc="none", mec="0.2",
+                       mew=1.6, label=next(texts))
+        handles.append(key)
     cb = fig.colorbar(im, cax=cax)
     cb.set_label("true field Φ (background)", fontsize=9)
     cb.ax.tick_params(labelsize=8)

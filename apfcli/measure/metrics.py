@@ -121,19 +121,23 @@ def range_of_config(name: str, config: Any, optimal: float | None = None) -> Ran
 def greedy_summary(world, trace: list) -> dict[str, Any]:
     """The final policy's path from S: cells, collisions with speeds, return (docs/model.md §7)."""
     cells = [world.grid.start]
-    collisions = []
+    collisions, standstills = [], []
     reached = False
     for s, a in trace:
         sa = s * 9 + a
-        cells.extend(world.path(s, a))
+        path = world.path(s, a)
+        cells.extend(path)
         kind = int(world.collision[sa])
+        if not path and not kind:  # v' = (0, 0): the move stays in its cell (drawn as a ring)
+            x, y, _, _ = world.decode(s)
+            standstills.append([x, y])
         if kind:
             x, y, _, _ = world.decode(world.next_state[sa])
             collisions.append({"cell": [x, y], "kind": "obstacle" if kind == 1 else "wall",
                                "speed": float(world.speed[sa])})
         reached = reached or bool(world.goal[sa])
     return {"cells": [list(c) for c in cells], "moves": len(trace), "collisions": collisions,
-            "reaches_goal": reached}
+            "reaches_goal": reached, "standstills": standstills}
 
 
 def seed_metrics(world, res: AgentResult) -> dict[str, Any]:

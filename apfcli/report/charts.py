@@ -16,7 +16,7 @@ import numpy as np
 
 from ..figures import grid as g
 from ..figures.canvas import heading, new_figure, save_figure, styled, top_margin
-from ..figures.style import colormap
+from ..figures.style import PRINT_WIDTH_IN, colormap
 from ..measure.intervals import MIN_BAND_SEEDS, band
 from ..measure.metrics import range_of_config
 from ..measure.stats import BLOCK, block_means
@@ -130,17 +130,20 @@ def fig_curves(jobs: Sequence[Job], labels: Sequence[str], path: Path, title: st
 
 # --------------------------------------------------------------------------- greedy paths
 
+VISITS_TOP = 1.6  # the shade's colour scale ends at 1.6 × the seeds: "all seeds" stays mid-blue
+
+
 def _path_panel(ax, grid, traces, mark, cols) -> int:
     """One job's greedy paths over the map: how many seeds' paths visit each cell (shade),
-    each seed's path through its cells' centres (thin, see-through), collisions (×).
-    Returns how many paths reach G."""
+    each seed's path through its cells' centres (thin, see-through), collisions (×),
+    standstill moves (a ring, where the summary lists them). Returns how many paths reach G."""
     W, H = grid.width, grid.height
     visits = np.zeros((H, W))
     for tr in traces:
         for x, y in {tuple(c) for c in tr.get("cells") or []}:
             visits[y - 1, x - 1] += 1
     shade = np.where(grid.obstacle | (visits == 0), np.nan, visits)
-    ax.imshow(shade, cmap=colormap("visits"), vmin=0, vmax=max(len(traces), 1) * 1.6,
+    ax.imshow(shade, cmap=colormap("visits"), vmin=0, vmax=max(len(traces), 1) * VISITS_TOP,
               extent=g.extent(grid), interpolation="nearest", origin="upper", zorder=1)
     g.obstacles(ax, grid)
     g.start_goal(ax, grid, alpha=0.25)
@@ -152,6 +155,10 @@ def _path_panel(ax, grid, traces, mark, cols) -> int:
                     solid_capstyle="round", solid_joinstyle="round")
         for c in tr.get("collisions") or []:
             ax.plot(c["cell"][0], c["cell"][1], "x", color="red", ms=6, mew=1.6, zorder=6)
+        still = np.array(tr.get("standstills") or [], float).reshape(-1, 2)
+        if len(still):  # a move that stays in its cell draws no line
+            ax.plot(still[:, 0], still[:, 1], ls="none", marker="o", ms=8, mfc="none",
+                    mec=cols[k], mew=1.5, zorder=6, gid="standstills")
         reached += bool(tr.get("reaches_goal"))
     if mark:
         from matplotlib.patches import Rectangle
@@ -161,13 +168,25 @@ def _path_panel(ax, grid, traces, mark, cols) -> int:
     return reached
 
 
+def path_columns(n: int) -> int:
+    """Panels a row for n panels: at most three (PRINT_WIDTH_IN), as few empty slots in the
+    last row as that allows (four panels are 2 × 2, not 3 + 1)."""
+    if n <= 3:
+        return max(n, 1)
+    return min((3, 2), key=lambda c: (c * math.ceil(n / c) - n, c == 2))
+
+
 @styled
 def fig_paths(jobs: Sequence[Job], labels: Sequence[str], path: Path, title: str,
               mark: Sequence[int] | None = None) -> Path | None:
     """Every seed's final greedy path (summary greedy_trace) over the map, one small panel
-    per job: a shade for how many seeds' paths visit a cell, each path see-through in its
-    seed's colour (legend), collisions ×, `mark` (a cell) outlined. Jobs that are bit for
-    bit the same runs share one panel."""
+    per job, at most PRINT_WIDTH_IN wide: a shade for how many seeds' paths visit a cell
+    (keyed), each path see-through in its seed's colour (legend), collisions ×, standstill
+    moves ringed, `mark` (a cell) outlined. Jobs that are bit for bit the same runs share one
+    panel; no empty slot is drawn as a blank axes."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
     merged = same_runs(jobs, labels)
     jobs, labels = [j for j, _ in merged], [lab for _, lab in merged]
     if not jobs or len(jobs) > MAX_PATH_PANELS:
@@ -179,40 +198,58 @@ def fig_paths(jobs: Sequence[Job], labels: Sequence[str], path: Path, title: str
             return None  # a summary without its map: nothing to draw on
         grids.append(parse_map(rows_map))
     n = len(jobs)
-    ncol = min(n, 4)
+    ncol = path_columns(n)
     nrow = math.ceil(n / ncol)
-    cell = 2.9 / max(max(gr.width, gr.height) for gr in grids)
+    left, gapx, gapy, bottom, top, right = 0.5, 0.3, 0.55, 0.45, 0.95, 0.15
+    side = min(2.9, (PRINT_WIDTH_IN - left - right - (ncol - 1) * gapx) / ncol)
+    cell = side / max(max(gr.width, gr.height) for gr in grids)
     pw = cell * max(gr.width for gr in grids)
     ph = cell * max(gr.height for gr in grids)
-    left, gapx, gapy, bottom, top = 0.55, 0.35, 0.6, 0.95, 0.9
-    fw = left + ncol * pw + (ncol - 1) * gapx + 0.2
-    fh = bottom + nrow * ph + (nrow - 1) * gapy + top
-    fig = new_figure(fw, fh)
     seeds = sorted({s for j in jobs for s in j.seeds})
     from ..figures.curves import colours
 
     pal = dict(zip(seeds, colours(len(seeds))))
+    k = max(len(j.seeds) for j in jobs)
+    counts = sorted({1, (k + 1) // 2, k}) if k > 4 else list(range(1, k + 1))
+    m = colormap("visits")
+    handles = [Line2D([], [], color=pal[s], lw=1.6, label=f"seed {s}") for s in seeds]
+    handles.append(Line2D([], [], color="red", marker="x", ls="none", mew=1.6, label="collision"))
+    if any(tr.get("standstills") for j in jobs for tr in j.summary.get("greedy_trace") or []):
+        handles.append(Line2D([], [], color="0.2", marker="o", ls="none", mfc="none", mew=1.5,
+                              ms=7, label="standstill (v' = 0)"))
+    handles += [Patch(facecolor=m(c / (k * VISITS_TOP)), edgecolor="0.6", lw=0.4,
+                      label=f"cell on {c} of {k} paths" if c != k or k == 1 else
+                      "cell on both paths" if k == 2 else f"cell on all {k} paths")
+                for c in counts]
+    spare = nrow * ncol - n  # empty slots of the last row: the key goes there
+    key_cols = max(1, int((PRINT_WIDTH_IN - 0.4) // 2.3)) if not spare else 1
+    key_rows = math.ceil(len(handles) / key_cols)
+    key_in = 0.0 if spare else 0.18 * key_rows + 0.1
+    fw = left + ncol * pw + (ncol - 1) * gapx + right
+    fh = bottom + key_in + nrow * ph + (nrow - 1) * gapy + top
+    fig = new_figure(fw, fh)
     for i, (j, lab, grid) in enumerate(zip(jobs, labels, grids)):
         r, c = divmod(i, ncol)
         w, h = cell * grid.width, cell * grid.height
         ax = fig.add_axes(((left + c * (pw + gapx)) / fw,
-                           (bottom + (nrow - 1 - r) * (ph + gapy) + ph - h) / fh, w / fw, h / fh))
+                           (bottom + key_in + (nrow - 1 - r) * (ph + gapy) + ph - h) / fh,
+                           w / fw, h / fh))
         traces = j.summary.get("greedy_trace") or []
         reached = _path_panel(ax, grid, traces, mark, [pal.get(s, "k") for s in j.seeds])
         g.cell_axes(ax, grid, labels=False)
-        ax.tick_params(labelsize=6)
+        ax.tick_params(labelsize=7)
         if i + ncol >= n:  # no panel below this one
             ax.set_xlabel("x (column)", fontsize=8)
         if c == 0:
             ax.set_ylabel("y (row)", fontsize=8)
         ax.set_title(f"{lab}: {reached}/{len(traces)} reach G", fontsize=8.5, loc="left")
-    from matplotlib.lines import Line2D
-
-    handles = [Line2D([], [], color=pal[s], lw=1.6, label=f"seed {s}") for s in seeds]
-    handles.append(Line2D([], [], color="red", marker="x", ls="none", mew=1.6,
-                          label="collision"))
-    fig.legend(handles=handles, loc="lower center", ncol=min(len(handles), 9), fontsize=7,
-               frameon=False, bbox_to_anchor=(0.5, 0.0))
+    if spare:  # in the last row's first empty slot, at the top of it
+        x0 = (left + (ncol - spare) * (pw + gapx)) / fw
+        fig.legend(handles=handles, loc="upper left", bbox_to_anchor=(x0, (bottom + ph) / fh),
+                   ncol=1, fontsize=7, frameon=False, borderaxespad=0.0)
+    else:
+        fig.legend(handles=handles, loc="lower center", ncol=key_cols, fontsize=7,
+                   frameon=False, bbox_to_anchor=(0.5, 0.0))
     heading(fig, title, "final greedy path of every seed; shade: how many seeds' paths pass "
             "the cell" + ("; orange: the cell the claim names" if mark else ""))
     return save_figure(fig, path)

@@ -158,3 +158,78 @@ def test_greedy_summary_lists_standstills_and_verify_accepts_them():
     assert t["standstills"] == [list(w.grid.start)] and t["moves"] == 2
     _trace(t, "greedy_trace.0", (w.grid.width, w.grid.height))
     _trace({k: v for k, v in t.items() if k != "standstills"}, "old", (w.grid.width, w.grid.height))
+
+
+# --------------------------------------------------------------------------- run figures
+
+def _run_data(n_stills: int = 0):
+    import dataclasses
+
+    import apfcli
+    from apfcli.figures import registry
+    from apfcli.world.kinematics import N_ACTIONS
+
+    run = apfcli.train(episodes=200, seeds=2, eval_every=50, plots=False)
+    w, res = run.world, list(run.results)
+    if n_stills:  # the first seed stays on S for n moves first (v' = (0, 0))
+        s0 = int(res[0].trace[0][0])
+        k = int(w.kin.vel_index(*w.decode(s0)[2:]))
+        still = next(a for a in range(N_ACTIONS) if int(w.kin.n[k, a]) == 0
+                     and not w.collision[s0 * N_ACTIONS + a])
+        res[0] = dataclasses.replace(res[0], trace=[(s0, still)] * n_stills + list(res[0].trace))
+    return registry.FigureData(w, res, caption="setup 1 · test", map_caption="setup 1",
+                               eval_every=50, random_episodes=0, outside="edge")
+
+
+def test_convergence_and_ptable_fit_two_columns_with_readable_text():
+    """Review: convergence 13 inches (three panels in a row), ptable 11.4 (two 4.6-inch
+    maps): printed two columns wide their text was 5 pt."""
+    from apfcli.figures import curves, maps
+
+    d = _run_data()
+    _print_ready(curves.fig_convergence(d))
+    _print_ready(maps.fig_ptable(d))
+
+
+def test_phi_has_one_colour_map_in_every_run_figure():
+    """Review: Φ grey in trace.png, magma in potential.png and ptable.png."""
+    from apfcli.figures import maps
+    from apfcli.figures import trace as tr
+
+    d = _run_data()
+    first = lambda fig: next(ax for ax in fig.axes if ax.images).images[0]  # noqa: E731
+    names = {f.__name__: first(f(d)).get_cmap().name
+             for f in (tr.fig_trace, maps.fig_potential, maps.fig_ptable)}
+    assert set(names.values()) == {style.CMAPS["field"]}, names
+
+
+def test_trace_rings_every_standstill_and_keys_it():
+    """Review: a move with v' = (0, 0) left no mark: "13 moves" with 12 drawn."""
+    from apfcli.figures import trace as tr
+
+    d = _run_data(n_stills=2)
+    fig = tr.fig_trace(d)
+    rings = [ln for ln in fig.axes[0].lines if ln.get_gid() == "standstills"]
+    start = tuple(map(float, d.world.decode(int(d.results[0].trace[0][0]))[:2]))
+    want = [tr.standstills(tr.trace_moves(d.world, r.trace)) for r in d.results]
+    assert len(rings) == sum(1 for w in want if w)
+    assert [tuple(p) for p in rings[0].get_xydata()][:2] == [start, start]
+    texts = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert any(f"seed 0: {len(d.results[0].trace)} moves" in t
+               and f"{len(want[0])} standstills" in t for t in texts)
+    assert any(t.startswith("standstill") for t in texts)
+
+
+def test_a_rising_d_qstar_is_explained_on_its_panel():
+    """Review: d(Q, Q*) rises in a default run, which reads as a bug. It is the metric
+    (docs/model.md §11): Q* > 0 on most entries while the first updates learn penalties."""
+    import dataclasses
+
+    from apfcli.figures import curves
+
+    d = _run_data()
+    rising = [np.array([100.0, 100.2, 100.3, 100.4]), np.array([90.0, 90.1, 90.25, 90.3])]
+    d.results[:] = [dataclasses.replace(r, d_qstar=v) for r, v in zip(d.results, rising)]
+    note = " ".join(t.get_text() for t in curves.fig_convergence(d).axes[2].texts)
+    assert "rises while updated entries learn the move penalties" in note.replace("\n", " ")
+    assert "docs/model.md §11" in note

@@ -233,3 +233,49 @@ def test_a_rising_d_qstar_is_explained_on_its_panel():
     note = " ".join(t.get_text() for t in curves.fig_convergence(d).axes[2].texts)
     assert "rises while updated entries learn the move penalties" in note.replace("\n", " ")
     assert "docs/model.md §11" in note
+
+
+# --------------------------------------------------------------------------- κ sweep figures
+
+def _kappa_jobs():
+    from test_report_figures import job, metric
+
+    rng = np.random.default_rng(1)
+    out = []
+    for i, k in enumerate((0.0, 5.0, 20.0)):
+        ep = {"reward": rng.normal(size=(4, 300)) - i, "goal": (rng.random((4, 300)) < 0.3 + 0.2 * i) * 1.0}
+        out.append(job({"kappa": k}, {"r_avg": metric(-800.0 - 100 * i, 20.0),
+                                      "safmet": metric(0.5 * i, 0.1),
+                                      "goal_rate_last500": metric(0.2 * i + 0.1, 0.05)}, ep))
+    return out
+
+
+def test_kappa_metrics_panels_have_y_labels_and_fit_two_columns(monkeypatch):
+    """Review: no panel had a y-axis label; 11 inches wide."""
+    from apfcli.report.sections import kappa
+
+    figs = {}
+    monkeypatch.setattr(kappa, "save_figure", lambda fig, path: figs.setdefault("f", fig))
+    jobs = _kappa_jobs()
+    kappa.fig_kappa_metrics([("", [{"kappa": j.get("kappa"), "job": j} for j in jobs])], "m.png")
+    fig = figs["f"]
+    _print_ready(fig)
+    assert [ax.get_ylabel() for ax in fig.axes] == [
+        "mean episode reward", "mean squared\nobstacle speed", "share of episodes\nreaching G"]
+
+
+def test_kappa_lines_have_the_family_colours_of_every_figure(monkeypatch):
+    """Review: the κ lines of kappa_curves.png in tab10, the τ and q lines in viridis."""
+    from matplotlib.colors import to_rgba
+
+    from apfcli.report import charts
+
+    figs = {}
+    monkeypatch.setattr(charts, "save_figure", lambda fig, path: figs.setdefault("f", fig))
+    jobs = _kappa_jobs()
+    charts.fig_curves(jobs, [f"κ = {j.get('kappa'):g}" for j in jobs], "c.png", "κ", family=True)
+    fig = figs["f"]
+    _print_ready(fig)
+    want = [to_rgba(c) for c in style.family_colours(3)]
+    for ax in fig.axes:
+        assert [to_rgba(ln.get_color()) for ln in ax.lines] == want

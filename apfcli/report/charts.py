@@ -16,7 +16,7 @@ import numpy as np
 
 from ..figures import grid as g
 from ..figures.canvas import heading, new_figure, save_figure, styled, top_margin
-from ..figures.style import PRINT_WIDTH_IN, colormap
+from ..figures.style import PRINT_WIDTH_IN, colormap, family_colours
 from ..measure.intervals import MIN_BAND_SEEDS, band
 from ..measure.metrics import range_of_config
 from ..measure.stats import BLOCK, block_means
@@ -89,20 +89,26 @@ def _join(labels: list[str]) -> str:
 
 
 @styled
-def fig_curves(jobs: Sequence[Job], labels: Sequence[str], path: Path, title: str) -> Path | None:
+def fig_curves(jobs: Sequence[Job], labels: Sequence[str], path: Path, title: str, *,
+               family: bool = False) -> Path | None:
     """100-episode block means of reward and goal rate per job: the mean over seeds and its
-    95% band (the goal rate's cut at [0, 1])."""
+    95% band (the goal rate's cut at [0, 1]); two panels at PRINT_WIDTH_IN, the key under
+    them. `family`: the jobs are an ordered parameter family (κ), drawn in its colours
+    (style.family_colours, as every figure draws a family), else one categorical colour each."""
     pairs = list(same_runs(jobs, labels))
     series = [(j.episodes(), lab) for j, lab in pairs]
     if not all(ep and "reward" in ep and "goal" in ep for ep, _ in series):
         return None
-    h = 4.2
-    fig = new_figure(11.5, h, left=0.07, right=0.8, bottom=0.14, top=top_margin(h, 0.15),
-                     wspace=0.28)
+    cols = family_colours(len(series)) if family else [None] * len(series)
+    key_cols = 3
+    key_in = 0.2 * math.ceil(len(series) / key_cols) + 0.1
+    w, h = PRINT_WIDTH_IN, 3.4 + key_in
+    fig = new_figure(w, h, left=0.95 / w, right=1 - 0.12 / w, bottom=(0.5 + key_in) / h,
+                     top=top_margin(h, 0.15), wspace=0.42)
     seeds = sorted({len(ep["reward"]) for ep, _ in series})
     for i, (name, what) in enumerate((("reward", "reward per episode"), ("goal", "goal rate"))):
         ax = fig.add_subplot(1, 2, i + 1)
-        for (ep, lab), (j, _) in zip(series, pairs):
+        for (ep, lab), (j, _), col in zip(series, pairs, cols):
             # a job's reward cannot exceed its optimal episode's return (RANGES)
             bounds = range_of_config(name, {"vmax": j.get("vmax"), "episodes": j.get("episodes"),
                                             "start.random_episodes": j.get("start.random_episodes")},
@@ -110,18 +116,19 @@ def fig_curves(jobs: Sequence[Job], labels: Sequence[str], path: Path, title: st
             b = np.stack([block_means(r) for r in np.asarray(ep[name], float)])
             x = (np.arange(b.shape[1]) + 1) * BLOCK
             m = b.mean(axis=0)
-            line, = ax.plot(x, m, marker=".", label=lab)
+            line, = ax.plot(x, m, marker=".", label=lab, **({"color": col} if col else {}))
             if b.shape[0] >= MIN_BAND_SEEDS:
                 _, lo, hi = band(b, bounds)
                 ax.fill_between(x, lo, hi, color=line.get_color(), alpha=0.15, lw=0)
-        ax.set_xlabel(f"episode (end of a {BLOCK}-episode block)", fontsize=9)
-        ax.set_ylabel(f"{what}, {BLOCK}-episode mean", fontsize=9)
+        ax.set_xlabel(f"episode (end of a {BLOCK}-episode block)", fontsize=8)
+        ax.set_ylabel(f"{what},\n{BLOCK}-episode mean", fontsize=8)
         if name == "goal":
             ax.set_ylim(-0.02, 1.02)
         ax.set_title(what, fontsize=9, loc="left")
         ax.grid(alpha=0.3)
         ax.tick_params(labelsize=8)
-    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
+    fig.legend(handles=ax.get_legend_handles_labels()[0], fontsize=7.5, loc="lower left",
+               bbox_to_anchor=(0.1 / w, 0.02), ncol=key_cols, frameon=False)
     heading(fig, title, f"mean over {'/'.join(map(str, seeds))} seeds per line"
             + ("; band: 95% t-interval of the mean, a rate's cut at [0, 1]"
                if max(seeds) >= MIN_BAND_SEEDS else "; no band below three seeds"))

@@ -10,6 +10,7 @@ import numpy as np
 
 from ...figures.canvas import heading, new_figure, save_figure, styled, top_margin
 from ...figures.curves import log_axis
+from ...figures.style import PRINT_WIDTH_IN
 from ..charts import error_bars, errorbar, fig_curves, first_same_run, place_labels, segment_points
 from ..jobs import Job, group_by, group_title
 from ..numbers import ci_of, fci, reciprocal
@@ -91,7 +92,8 @@ def kappa_section(jobs: Sequence[Job], swept: Sequence[str], figdir: Path) -> Se
         series.append((group_title(g), pts))
         data[group_title(g)] = {"points": pts, "best": bt}
         c = fig_curves([p["job"] for p in pts], [f"κ = {p['kappa']:g}" for p in pts],
-                       figdir / f"kappa_curves{'_' + str(gi) if len(groups) > 1 else ''}.png", title)
+                       figdir / f"kappa_curves{'_' + str(gi) if len(groups) > 1 else ''}.png", title,
+                       family=True)
         if c:
             figs.append(c)
     figs.insert(0, fig_kappa_tradeoff(series, figdir / "kappa_tradeoff.png"))
@@ -218,14 +220,17 @@ def fig_kappa_metrics(series, path: Path) -> Path:
     values each can take: safmet ≥ 0, a rate in [0, 1]); a κ whose runs are bit for bit an
     earlier κ's (level 4 above the map's largest |P_act|, docs/model.md §1.4) is an open marker
     off the trend line, not a new point on it."""
-    h = 4.2
+    # three panels a row at two columns' width (style.PRINT_WIDTH_IN), each with its y label
+    w, h = PRINT_WIDTH_IN, 3.2
     repeats = False
-    fig = new_figure(11, h, left=0.07, right=0.98, bottom=0.14, top=top_margin(h, 0.15),
-                     wspace=0.28)
-    for i, (m, lab) in enumerate((("r_avg", "r_avg (mean episode reward)"),
-                                  ("safmet", "safmet (mean squared obstacle speed)"),
-                                  ("goal_rate_last500", "goal rate, last 500 episodes"))):
+    fig = new_figure(w, h, left=0.95 / w, right=1 - 0.12 / w, bottom=0.5 / h,
+                     top=top_margin(h, 0.3), wspace=0.62)
+    for i, (m, lab, ylab) in enumerate((
+            ("r_avg", "r_avg", "mean episode reward"),
+            ("safmet", "safmet", "mean squared\nobstacle speed"),
+            ("goal_rate_last500", "goal rate, last 500", "share of episodes\nreaching G"))):
         ax = fig.add_subplot(1, 3, i + 1)
+        ax.set_ylabel(ylab, fontsize=8)
         for name, pts in series:
             first = first_same_run([p["job"] for p in pts])
             own = [p for k, p in enumerate(pts) if first[k] == k]

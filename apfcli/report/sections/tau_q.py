@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from ...figures.canvas import heading, new_figure, save_figure, styled, top_margin
-from ...figures.style import colormap
+from ...figures.style import family_colours
 from ...measure.metrics import RUN_METRICS
 from ..charts import errorbar
 from ..jobs import Job, group_by, group_title
@@ -153,12 +153,10 @@ def fig_tau_q(taus, qs, cells, metric: str, path: Path, title: str,
     inv = q_invariance(taus, qs, cells)
     same_over_q = bool(inv) and all(r["identical"] for r in inv)
 
-    cmap = colormap("family")
     for i, (along, lines, xname) in enumerate(((qs, taus, "q"), (taus, qs, "τ"))):
         ax = fig.add_subplot(1, 2, i + 1)
         handles = []
-        for li, line in enumerate(lines):
-            col = cmap(0.9 * li / max(1, len(lines) - 1))
+        for li, (line, col) in enumerate(zip(lines, family_colours(len(lines)))):
             keys = [((line, x) if i == 0 else (x, line)) for x in along]
             pts = [(x, cells[k].metric(metric)) for x, k in zip(along, keys) if k in cells]
             # each line shifted sideways by a few points: bars of one x side by side, not

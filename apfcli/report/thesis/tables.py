@@ -181,7 +181,7 @@ def thesis_setups(ctx: ThesisContext, figdir: Path) -> tuple[str, list[Path], li
         if f:
             figs.append(f)
         c = fig_curves(jobs, [f"κ = {j.get('kappa'):g}" for j in jobs],
-                       figdir / f"{preset}_curves.png", title)
+                       figdir / f"{preset}_curves.png", title, family=True)
         if c:
             figs.append(c)
     return "\n".join(md), figs, console

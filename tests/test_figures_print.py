@@ -279,3 +279,13 @@ def test_kappa_lines_have_the_family_colours_of_every_figure(monkeypatch):
     want = [to_rgba(c) for c in style.family_colours(3)]
     for ax in fig.axes:
         assert [to_rgba(ln.get_color()) for ln in ax.lines] == want
+
+
+def test_every_run_figure_fits_two_columns_with_readable_text():
+    """Review: reward and goal 8 inches, collisions 10, convergence 13, ptable 11.4."""
+    from apfcli.figures import registry
+
+    d = _run_data()
+    for f in registry.load():
+        if f.when is None or f.when(d):
+            _print_ready(f.draw(d))

@@ -185,7 +185,8 @@ def fig_reward(d: FigureData):
     """reward.png: reward per episode (thin) and its rolling mean, per seed and across seeds."""
     res = d.results
     fig, (ax,) = frame(("reward",), lambda: _axes(new_figure(
-        8, 4.6, left=0.09, right=0.98, bottom=0.12, top=top_margin(4.6, LEGEND_ROW_IN))))
+        PRINT_WIDTH_IN, 4.4, left=0.75 / PRINT_WIDTH_IN, right=0.98, bottom=0.12,
+        top=top_margin(4.4, LEGEND_ROW_IN))))
     k, w = d.k, window_of(res)
     raw_alpha = 0.35 if k == 1 else max(0.08, 0.3 / k)
     for r, c in zip(res, colours(k)):
@@ -212,7 +213,8 @@ def fig_goal(d: FigureData):
     h = 4.8
     ratio = max(0.6, min(2.0, 0.35 * k))
     fig, (ax, strip) = frame(("goal", ratio), lambda: _axes(new_figure(
-        8, h, left=0.09, right=0.98, bottom=0.1, top=top_margin(h, LEGEND_ROW_IN), hspace=0.3), 2, 1,
+        PRINT_WIDTH_IN, h, left=0.75 / PRINT_WIDTH_IN, right=0.98, bottom=0.1,
+        top=top_margin(h, LEGEND_ROW_IN), hspace=0.3), 2, 1,
         sharex=True, gridspec_kw={"height_ratios": [5, ratio]}))
     w = window_of(res)
     curves = seed_curves(res, "goal")
@@ -266,8 +268,8 @@ def fig_collisions(d: FigureData):
     res, k = d.results, d.k
     h = 6.4
     fig, flat = frame(("collisions",), lambda: _axes(new_figure(
-        10, h, left=0.07, right=0.98, bottom=0.08, top=top_margin(h, LEGEND_ROW_IN), hspace=0.3,
-        wspace=0.18), 2, 2, sharex=True))
+        PRINT_WIDTH_IN, h, left=0.75 / PRINT_WIDTH_IN, right=0.98, bottom=0.08,
+        top=top_margin(h, LEGEND_ROW_IN), hspace=0.3, wspace=0.42), 2, 2, sharex=True))
     axes = np.array(flat, dtype=object).reshape(2, 2)
     w = window_of(res)
     for row, kind in enumerate(("obstacle", "wall")):
@@ -280,7 +282,7 @@ def fig_collisions(d: FigureData):
                                 r.records[:, _F[f"{kind}_hits"]]) for r in res]
         lo, hi = metric_range("collision_speed", d.world.kin.vmax)  # |v'| ≥ 1
         _seeds_and_mean(fast, res, curves, lo=lo, hi=hi)
-        fast.set_ylabel(f"{kind}-collision speed |v'|\n({SPEED_UNIT})", fontsize=9)
+        fast.set_ylabel(f"{kind}-hit speed |v'|\n({SPEED_UNIT})", fontsize=9)
         fast.set_ylim(bottom=0)
         if not any(np.isfinite(y).any() for _, y in curves):
             fast.text(0.5, 0.5, f"no {kind} collision", transform=fast.transAxes, ha="center",
@@ -288,14 +290,14 @@ def fig_collisions(d: FigureData):
         for ax in (often, fast):
             episode_axis(ax, res, label=row == 1)
     axes[0, 0].set_title("how often", loc="left")
-    axes[0, 1].set_title("how fast: mean speed of the collisions that happened", loc="left")
+    axes[0, 1].set_title("how fast: mean speed of the hits", loc="left")
     if k > 1:  # one key for the four panels, in the heading's band on the right: clear of
         # the panel titles and the data
         handles = [hd for hd in axes[0, 0].get_legend_handles_labels()[0]]
         fig.legend(handles=handles, loc="upper right", bbox_to_anchor=(0.98, 1 - 0.06 / h),
                    ncol=len(handles), frameon=False, handlelength=1.6, columnspacing=1.2)
-    heading(fig, "Collisions", d.caption + f" · {w}-episode rolling means; speed gaps: "
-            f"{w} episodes without a collision" + (" (for the mean: in any seed)" if k > 1 else ""))
+    heading(fig, "Collisions", d.caption + f" · {w}-episode rolling means; a speed gap: "
+            f"{w} episodes without a hit" + (" (the mean's: in any seed)" if k > 1 else ""))
     return fig
 
 

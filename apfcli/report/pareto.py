@@ -167,7 +167,7 @@ def plot_pareto(optuna_sweep_dir: str | Path, grid_sweep_dir: str | Path,
     {"tuner": SweepPoints, "grid": SweepPoints, "out": Path, "grid_dominated": [...]}
     where grid_dominated lists the tuner front points that some grid point dominates."""
     from ..figures.canvas import heading, new_figure, save_figure, top_margin
-    from ..figures.style import style
+    from ..figures.style import PRINT_WIDTH_IN, style
     from .charts import place_labels, segment_points
 
     tuner = read_sweep(optuna_sweep_dir)
@@ -182,7 +182,7 @@ def plot_pareto(optuna_sweep_dir: str | Path, grid_sweep_dir: str | Path,
     # y = r_avg (better up)
     with style():
         h = 5.6
-        fig = new_figure(7.5, h, left=0.12, right=0.96, bottom=0.11, top=top_margin(h))
+        fig = new_figure(PRINT_WIDTH_IN, h, left=0.12, right=0.96, bottom=0.11, top=top_margin(h))
         ax = fig.add_subplot()
         avoid, to_label = [], []
         if len(tuner):

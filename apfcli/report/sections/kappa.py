@@ -111,7 +111,7 @@ def fig_kappa_tradeoff(series, path: Path, title: str = "") -> Path:
     or interval end is an arrow to the right edge, not a finite cap; κ that give the same
     point (e.g. all κ above a map's largest |P_act|, which are level 4) share one label."""
     h = 5.4
-    fig = new_figure(7.5, h, left=0.13, right=0.96, bottom=0.12, top=top_margin(h))
+    fig = new_figure(PRINT_WIDTH_IN, h, left=0.13, right=0.96, bottom=0.12, top=top_margin(h))
     ax = fig.add_subplot(1, 1, 1)
     xs_all = [v for _, pts in series for p in pts for v in
               (p["inv_safmet"]["mean"], *(p["inv_safmet"]["ci95"] or []))

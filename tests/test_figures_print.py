@@ -23,6 +23,10 @@ def _print_ready(fig) -> None:
                                                                   and hasattr(a, "get_text"))
              if t.get_visible() and t.get_text().strip() and t.get_fontsize() < style.MIN_FONT_PT]
     assert not small, small
+    r = fig.canvas.get_renderer()
+    out = [t.get_text() for t in fig.texts + fig.legends if t.get_visible()
+           and (lambda e: e.x0 < -1 or e.x1 > fig.bbox.x1 + 1)(t.get_window_extent(r))]
+    assert not out, out  # the heading, the caption and the keys inside the canvas
 
 
 def _grey(c) -> float:
@@ -177,7 +181,9 @@ def _run_data(n_stills: int = 0):
         still = next(a for a in range(N_ACTIONS) if int(w.kin.n[k, a]) == 0
                      and not w.collision[s0 * N_ACTIONS + a])
         res[0] = dataclasses.replace(res[0], trace=[(s0, still)] * n_stills + list(res[0].trace))
-    return registry.FigureData(w, res, caption="setup 1 · test", map_caption="setup 1",
+    # the captions a run writes (the longest a default run has): they must fit too
+    return registry.FigureData(w, res, caption=registry.run_caption(dict(run.config)),
+                               map_caption=registry.map_caption(dict(run.config)),
                                eval_every=50, random_episodes=0, outside="edge")
 
 

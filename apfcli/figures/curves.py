@@ -269,7 +269,7 @@ def fig_collisions(d: FigureData):
     h = 6.4
     fig, flat = frame(("collisions",), lambda: _axes(new_figure(
         PRINT_WIDTH_IN, h, left=0.75 / PRINT_WIDTH_IN, right=0.98, bottom=0.08,
-        top=top_margin(h, LEGEND_ROW_IN), hspace=0.3, wspace=0.42), 2, 2, sharex=True))
+        top=top_margin(h, LEGEND_ROW_IN + 0.15), hspace=0.3, wspace=0.42), 2, 2, sharex=True))
     axes = np.array(flat, dtype=object).reshape(2, 2)
     w = window_of(res)
     for row, kind in enumerate(("obstacle", "wall")):
@@ -290,14 +290,14 @@ def fig_collisions(d: FigureData):
         for ax in (often, fast):
             episode_axis(ax, res, label=row == 1)
     axes[0, 0].set_title("how often", loc="left")
-    axes[0, 1].set_title("how fast: mean speed of the hits", loc="left")
+    axes[0, 1].set_title(f"how fast: mean speed of the hits\n(a gap: {w} episodes without a hit"
+                         + (" in a seed)" if k > 1 else ")"), loc="left")
     if k > 1:  # one key for the four panels, in the heading's band on the right: clear of
         # the panel titles and the data
         handles = [hd for hd in axes[0, 0].get_legend_handles_labels()[0]]
         fig.legend(handles=handles, loc="upper right", bbox_to_anchor=(0.98, 1 - 0.06 / h),
                    ncol=len(handles), frameon=False, handlelength=1.6, columnspacing=1.2)
-    heading(fig, "Collisions", d.caption + f" · {w}-episode rolling means; a speed gap: "
-            f"{w} episodes without a hit" + (" (the mean's: in any seed)" if k > 1 else ""))
+    heading(fig, "Collisions", d.caption + f" · {w}-episode rolling means")
     return fig
 
 
@@ -310,7 +310,7 @@ def fig_convergence(d: FigureData):
     # of three the figure was 13 inches wide, its text 5 pt when printed
     w, h = PRINT_WIDTH_IN, 7.4
     fig, (a1, a2, a3) = frame(("convergence",), lambda: _axes(new_figure(
-        w, h, left=0.75 / w, right=1 - 0.15 / w, bottom=0.5 / h, top=top_margin(h, 0.45),
+        w, h, left=0.9 / w, right=1 - 0.15 / w, bottom=0.5 / h, top=top_margin(h, 0.55),
         hspace=0.45), 3, 1))
     cols = colours(k)
     _d1_panel(a1, res, cols, e)
@@ -421,10 +421,10 @@ def _dq_panel(ax, res, cols, e):
     # a rise is the metric, not the drawing: Q starts near 0 and Q* is mostly positive (the
     # goal's value reaches back), and the first updates take in the move and collision
     # penalties before that value has propagated to them, so they move away from Q*
-    why = ("; it rises while updated entries learn the move penalties\nbefore the goal's "
-           "value reaches them (docs/model.md §11)" if last > first else "")
-    ax.text(0.03, 0.04, f"{over}: {first:.4g} → {last:.4g} ({100 * (last / first - 1):+.2g} %);"
-            "\nentries never updated keep their initial values" + why, transform=ax.transAxes,
+    why = (": it rises while updated entries learn the move penalties\nbefore the goal's "
+           "value reaches them (docs/model.md §11); entries" if last > first else ";\nentries")
+    ax.text(0.03, 0.04, f"{over}: {first:.4g} → {last:.4g} ({100 * (last / first - 1):+.2g} %)"
+            + why + " never updated keep their initial values", transform=ax.transAxes,
             fontsize=7, color="0.25", va="bottom",
             bbox=dict(boxstyle="round,pad=0.2", fc="white", ec="none", alpha=0.85))
     ax.set_ylabel("d(Q_k, Q*)\n− d(Q_1, Q*)", fontsize=8)

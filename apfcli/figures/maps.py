@@ -39,7 +39,7 @@ def fig_map(d: FigureData):
                     fontweight="bold", color="white", zorder=4)
     (sx, sy), (gx, gy) = grid.start, grid.goal
     heading(fig, "Map", f"{d.map_caption} · {grid.width} × {grid.height} cells · {n} obstacle "
-            f"cluster{'s' if n != 1 else ''} (colour, id) · S ({sx}, {sy}) → G ({gx}, {gy})")
+            f"cluster{'s' if n != 1 else ''} · S ({sx}, {sy}) → G ({gx}, {gy})")
     return fig
 
 

@@ -21,7 +21,7 @@ from ..measure.metrics import metric_range
 from .canvas import HEAD_IN, heading, new_figure, top_margin
 from .frames import frame
 from .registry import FigureData, run_figure
-from .style import LEGEND_ROW_IN, OUTPUT, PRINT_WIDTH_IN, legend_above
+from .style import CAPTION_COLOUR, CAPTION_SIZE, LEGEND_ROW_IN, OUTPUT, PRINT_WIDTH_IN, legend_above
 
 WINDOW = 100
 STRIP_SUBROWS = 10  # image rows per seed in goal.png's strip: 8 drawn, one blank above and below
@@ -268,8 +268,8 @@ def fig_collisions(d: FigureData):
     res, k = d.results, d.k
     h = 6.4
     fig, flat = frame(("collisions",), lambda: _axes(new_figure(
-        PRINT_WIDTH_IN, h, left=0.75 / PRINT_WIDTH_IN, right=0.98, bottom=0.08,
-        top=top_margin(h, LEGEND_ROW_IN + 0.15), hspace=0.3, wspace=0.42), 2, 2, sharex=True))
+        PRINT_WIDTH_IN, h, left=0.75 / PRINT_WIDTH_IN, right=0.98, bottom=0.75 / h,
+        top=top_margin(h, LEGEND_ROW_IN), hspace=0.3, wspace=0.42), 2, 2, sharex=True))
     axes = np.array(flat, dtype=object).reshape(2, 2)
     w = window_of(res)
     for row, kind in enumerate(("obstacle", "wall")):
@@ -290,14 +290,17 @@ def fig_collisions(d: FigureData):
         for ax in (often, fast):
             episode_axis(ax, res, label=row == 1)
     axes[0, 0].set_title("how often", loc="left")
-    axes[0, 1].set_title(f"how fast: mean speed of the hits\n(a gap: {w} episodes without a hit"
-                         + (" in a seed)" if k > 1 else ")"), loc="left")
+    axes[0, 1].set_title("how fast: mean speed of the hits", loc="left")
     if k > 1:  # one key for the four panels, in the heading's band on the right: clear of
         # the panel titles and the data
         handles = [hd for hd in axes[0, 0].get_legend_handles_labels()[0]]
         fig.legend(handles=handles, loc="upper right", bbox_to_anchor=(0.98, 1 - 0.06 / h),
                    ncol=len(handles), frameon=False, handlelength=1.6, columnspacing=1.2)
     heading(fig, "Collisions", d.caption + f" · {w}-episode rolling means")
+    # a footnote, not the caption line: at two columns' width the caption has no room for it
+    fig.text(0.1 / PRINT_WIDTH_IN, 0.06 / h, f"speed gaps: {w} episodes without a hit"
+             + (" (for the mean: in any seed)" if k > 1 else ""), fontsize=CAPTION_SIZE,
+             color=CAPTION_COLOUR, ha="left", va="bottom")
     return fig
 
 

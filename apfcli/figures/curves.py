@@ -402,7 +402,7 @@ def _dq_panel(ax, res, cols, e):
     over all free states, whose entries never updated keep their initial values, it moves by
     well under 1 % of its value, which a panel from 0 would draw as a flat line."""
     dq = [np.asarray(getattr(r, "d_qstar", ()), float) for r in res]
-    ax.set_title("d(Q_k, Q*): change since the first evaluation", loc="left")
+    ax.set_title(r"$d(Q_k, Q^*)$: change since the first evaluation", loc="left")
     if not any(len(v) for v in dq):
         ax.text(0.5, 0.5, "d(Q, Q*) not recorded", transform=ax.transAxes, ha="center",
                 va="center", fontsize=9, color="0.4")
@@ -430,4 +430,4 @@ def _dq_panel(ax, res, cols, e):
             + why + " never updated keep their initial values", transform=ax.transAxes,
             fontsize=7, color="0.25", va="bottom",
             bbox=dict(boxstyle="round,pad=0.2", fc="white", ec="none", alpha=0.85))
-    ax.set_ylabel("d(Q_k, Q*)\n− d(Q_1, Q*)", fontsize=8)
+    ax.set_ylabel("$d(Q_k, Q^*)$\n$-\\ d(Q_1, Q^*)$", fontsize=8)

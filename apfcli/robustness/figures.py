@@ -37,6 +37,8 @@ WORD = {"holds": "holds", "does not hold": "does not hold", "unclear": "undecide
 CELL = {".": (1.0, 1.0, 1.0), "#": (0.15, 0.15, 0.15), "S": (0.8, 0.47, 0.65), "G": (0.0, 0.62, 0.45)}
 CELL_NAMES = {"S": "S (start)", "G": "G (goal)", "#": "obstacle"}
 GALLERY, FOREST = "gallery.png", "forest.png"
+# a marker's edge: dark on the light orange cross, mid grey on the open square of "undecided"
+VERDICT_EDGES = {"holds": VERDICT_COLOURS["holds"], "does not hold": "k", "unclear": "0.4"}
 WHITE_EDGE = [withStroke(linewidth=1.8, foreground="white")]  # a number legible on any cell
 KEY_CHARS_PER_IN = 15  # characters an inch of the claim key at LEGEND_SIZE (generous)
 TICK_PT = 7  # a forest panel's titles, labels and ticks (at print width: MIN_FONT_PT)
@@ -140,7 +142,7 @@ def effect_label(claim: dict, chars: int = 48) -> str:
     """A panel's y label: what the claim's effect is (its description; the claim's id if it
     has none), wrapped to `chars` a line, at most three lines."""
     what = (claim.get("effect") or {}).get("is") or claim["id"]
-    lines = textwrap.wrap(what, chars)
+    lines = textwrap.wrap(what, chars) if " " in what else _wrap_id(what, chars)
     if len(lines) > 3:
         lines = lines[:3]
         lines[-1] = lines[-1][: chars - 1].rstrip() + "…"
@@ -172,7 +174,7 @@ def forest_figure(summary: dict):
     cols = min(FOREST_COLS, max(1, len(claims)))
     rows = max(1, math.ceil(len(claims) / cols))
     width = PRINT_WIDTH_IN
-    left, gap, right = 0.78, 0.78, 0.12  # inches: a y label of three lines and its ticks
+    left, gap, right = 0.8, 0.85, 0.1  # inches: a y label of three lines and its ticks
     pw = (width - left - right - (cols - 1) * gap) / cols
     chars = int((pw + right) * 72 / (0.55 * TICK_PT))  # a title line at TICK_PT
     titles = [_forest_title(c, chars) for c in claims]
@@ -224,7 +226,7 @@ def forest_figure(summary: dict):
                 ax.errorbar(xs[idx], ys[idx], yerr=[np.maximum(ys[idx] - lo[idx], 0.0),
                                                     np.maximum(hi[idx] - ys[idx], 0.0)],
                             fmt=VERDICT_MARKERS[verdict], ms=4.5, lw=1.0, color=col,
-                            mec="k" if verdict == "does not hold" else col, mew=0.4,
+                            mec=VERDICT_EDGES[verdict], mew=0.6,
                             mfc="white" if verdict == "unclear" else col,
                             label=WORD[verdict], gid=f"maps {verdict}")
         if dense:
@@ -244,8 +246,7 @@ def forest_figure(summary: dict):
               for v in ("holds", "does not hold", "unclear")]
     if not any_dense:  # the markers as drawn
         legend = [Line2D([], [], ls="none", marker=VERDICT_MARKERS[v], ms=5,
-                         color=VERDICT_COLOURS[v], mec="k" if v == "does not hold" else
-                         VERDICT_COLOURS[v], mew=0.4,
+                         color=VERDICT_COLOURS[v], mec=VERDICT_EDGES[v], mew=0.6,
                          mfc="white" if v == "unclear" else VERDICT_COLOURS[v], label=WORD[v])
                   for v in ("holds", "does not hold", "unclear")]
     legend.append(Line2D([], [], color="k", ls="--", lw=1, label="threshold"))

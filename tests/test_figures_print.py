@@ -24,7 +24,8 @@ def _print_ready(fig) -> None:
              if t.get_visible() and t.get_text().strip() and t.get_fontsize() < style.MIN_FONT_PT]
     assert not small, small
     r = fig.canvas.get_renderer()
-    out = [t.get_text() for t in fig.texts + fig.legends if t.get_visible()
+    out = [getattr(t, "get_text", lambda: "a key")() for t in fig.texts + fig.legends
+           if t.get_visible()
            and (lambda e: e.x0 < -1 or e.x1 > fig.bbox.x1 + 1)(t.get_window_extent(r))]
     assert not out, out  # the heading, the caption and the keys inside the canvas
 
@@ -295,3 +296,44 @@ def test_every_run_figure_fits_two_columns_with_readable_text():
     for f in registry.load():
         if f.when is None or f.when(d):
             _print_ready(f.draw(d))
+
+
+# --------------------------------------------------------------------------- REPORT.md figures
+
+def test_report_figures_fit_two_columns_with_readable_text(monkeypatch):
+    """Review: Table 7.1 10.5 inches, Figs. 7.11/7.12 12.5, escape 11, beyond 13, the
+    q spread 11.5: each with its key on the right of the panels."""
+    from pathlib import Path
+
+    import test_figure_style as tfs
+    from test_report_figures import job, metric
+
+    from apfcli.report.sections import beyond, escape, levels, tau_q
+
+    figs = {}
+    for mod in (levels, tau_q, escape, beyond):
+        monkeypatch.setattr(mod, "save_figure", lambda fig, path: figs.setdefault(Path(path).name, fig))
+    jobs = [job({"level": {"name": lv}}, {m: metric(v, v / 10) for m in levels.TABLE71_METRICS})
+            for lv, v in (("1", 1.0), ("4", 2.0), ("3c", 3.0))]
+    levels.fig_levels(jobs, [], Path("t.png"), "Table 7.1", labels=["1", "4", "3c"])
+    taus, qs = [1.0, 5.0, 15.0, 20.0, 30.0], [0.0, 1.0, 20.0, 40.0, 60.0, 100.0]
+    cells = {(t, q): job({"tau": t, "q": q}, {"r_avg": metric(-900 - 10 * t, 30)})
+             for t in taus for q in qs}
+    tau_q.fig_tau_q(taus, qs, cells, "r_avg", Path("q.png"), "Fig. 7.11",
+                    thesis={k: -300.0 for k in cells})
+    ms = {"goal_rate_last500": tfs._m(0.5), "obstacle_hits_per_episode": tfs._m(2.0),
+          "safmet": tfs._m(1.0), "r_avg": tfs._m(-100.0, 5), "optimal_return": tfs._m(400.0, 0),
+          "safest_return": tfs._m(380.0, 0), "safest_collisions": tfs._m(0.0, 0)}
+    rows = {k: {o: tfs._job({"kappa": k, "escape": {"name": o}}, ms) for o in ("none", "water")}
+            for k in (2.0, 12.0)}
+    escape.fig_escape(rows, ["none", "water"], None, Path("escape.png"), "Escape, setup 2")
+    beyond.fig_scatter([("1", tfs._job({}, ms)), ("4", tfs._job({}, {**ms, "r_avg": tfs._m(-50.0, 5)}))],
+                       Path("beyond.png"), "Beyond")
+    assert set(figs) == {"t.png", "q.png", "escape.png", "beyond.png"}
+    for name, fig in figs.items():
+        _print_ready(fig)
+        if name == "q.png":  # each panel's key under it, inside the canvas, over no panel
+            r = fig.canvas.get_renderer()
+            for ax in fig.axes:
+                key = ax.get_legend().get_window_extent(r)
+                assert key.y0 >= 0 and not any(key.overlaps(a.get_window_extent(r)) for a in fig.axes)

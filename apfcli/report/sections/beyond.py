@@ -26,7 +26,7 @@ from typing import Any
 
 from ...agent.levels import order as level_order
 from ...figures.canvas import heading, new_figure, save_figure, styled, top_margin
-from ...figures.style import colormap
+from ...figures.style import PRINT_WIDTH_IN, colormap
 from ..charts import error_bars
 from ..jobs import Job, sortval
 from ..numbers import above, ci_of, fnum
@@ -220,10 +220,11 @@ def fig_scatter(rows, path: Path, title: str) -> Path:
     the optimal return as a dashed line (no run can average above it) and the safest
     episode as a star. Left: every level; right: zoomed on the levels within reach of the
     others (a level far below, e.g. 3c, would squeeze them into a line)."""
-    h = 5.6
-    fig = new_figure(13, h, left=0.07, right=0.98, bottom=0.11, top=top_margin(h, 0.15),
-                     wspace=0.15)
-    ax, az = fig.add_subplot(1, 2, 1), fig.add_subplot(1, 2, 2)
+    # the two panels one above the other at two columns' width (style.PRINT_WIDTH_IN)
+    w, h = PRINT_WIDTH_IN, 9.0
+    fig = new_figure(w, h, left=0.8 / w, right=1 - 0.15 / w, bottom=0.55 / h,
+                     top=top_margin(h, 0.15), hspace=0.3)
+    ax, az = fig.add_subplot(2, 1, 1), fig.add_subplot(2, 1, 2)
     cmap = colormap("seeds")  # one categorical palette: here one colour per level
     opt = rows[0][1].metric("optimal_return").get("mean")
     safe = rows[0][1].metric("safest_return").get("mean")
@@ -255,7 +256,9 @@ def fig_scatter(rows, path: Path, title: str) -> Path:
             a.plot([0.0], [safe], marker="*", ms=14, color="k", ls="none")
             a.annotate("safest episode" + (" = optimal" if safe == opt else ""), (0.0, safe),
                        textcoords="offset points", xytext=(8, -14), fontsize=8)
-        a.set_xlabel("safmet = mean squared obstacle-collision speed (lower is safer)")
+        if zoom:
+            a.set_xlabel("safmet = mean squared obstacle-collision speed (lower is safer)")
+        a.set_ylabel("r_avg (mean episode reward)")
         a.grid(True, alpha=0.3)
         if zoom:
             out = [p[1] for p in pts if p[5] < floor]
@@ -264,11 +267,10 @@ def fig_scatter(rows, path: Path, title: str) -> Path:
                 a.set_ylim(lo - 0.05 * (top - lo), top + 0.08 * (top - lo))
             a.set_title("zoom" + (f" (off the axis: {', '.join(out)})" if out else ""))
         else:
-            a.set_ylabel("r_avg (mean episode reward)")
             a.legend(fontsize=7, loc="lower left", ncol=2)
             a.set_title("every level")
-    heading(fig, title, "means over seeds with their 95% intervals both ways (the seeds alone "
-            "below three); dashed: the optimal return; ★: the safest episode from S")
+    heading(fig, title, "means over seeds, 95% intervals both ways (below three seeds: the "
+            "seeds); dashed: optimal return; ★: safest episode")
     return save_figure(fig, path)
 
 

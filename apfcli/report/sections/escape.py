@@ -16,6 +16,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from ...figures.canvas import heading, new_figure, save_figure, styled, top_margin
+from ...figures.style import PRINT_WIDTH_IN
 from ..charts import errorbar
 from ..jobs import Job, group_by, group_title
 from ..numbers import CI_NOTE, fci, fnum
@@ -179,9 +180,11 @@ def fig_escape(rows: dict[float, dict[str, Job]], cols: Sequence[str], l4: Job |
                path: Path, title: str) -> Path:
     """Goal rate (last 500) and obstacle hits per episode against κ, one line per option,
     level 4's hits as a dashed line."""
-    h = 4.2
-    fig = new_figure(11, h, left=0.07, right=0.83, bottom=0.14, top=top_margin(h, 0.15),
-                     wspace=0.25)
+    # two panels at two columns' width (style.PRINT_WIDTH_IN), the key in a row under them
+    w, key = PRINT_WIDTH_IN, 0.2 * -(-(len(cols) + 1) // 4) + 0.1
+    h = 3.8 + key
+    fig = new_figure(w, h, left=0.7 / w, right=1 - 0.12 / w, bottom=(0.55 + key) / h,
+                     top=top_margin(h, 0.15), wspace=0.35)
     ks = sorted(rows)
     for i, (m, what) in enumerate((("goal_rate_last500", "goal rate, last 500 episodes"),
                                    ("obstacle_hits_per_episode", "obstacle hits per episode"))):
@@ -195,7 +198,8 @@ def fig_escape(rows: dict[float, dict[str, Job]], cols: Sequence[str], l4: Job |
         ax.set_xlabel("κ")
         ax.set_title(what)
         ax.grid(alpha=0.3)
-    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0))
+    fig.legend(handles=ax.get_legend_handles_labels()[0], loc="lower left", ncol=4,
+               bbox_to_anchor=(0.1 / w, 0.02), frameon=False)
     heading(fig, title, "means over seeds with their 95% intervals (the seeds alone below three)")
     return save_figure(fig, path)
 

@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from ...figures.canvas import heading, new_figure, save_figure, styled, top_margin
+from ...figures.style import PRINT_WIDTH_IN
 from ..charts import error_bars, fig_curves
 from ..jobs import Job, group_by, group_title, level_label, level_rank
 from ..numbers import fci
@@ -58,10 +59,11 @@ def fig_levels(jobs: Sequence[Job], swept, path: Path, title: str, thesis: dict 
              "r_avg": "mean reward r_avg"}
     # two rows of three panels (five columns and the key): a page's width, not a strip of
     # five that a paper would shrink to unreadable
-    ncol, h = 3, 7.4
+    ncol, h = 3, 6.2
     nrow = -(-(len(TABLE71_METRICS) + 1) // ncol)
-    fig = new_figure(10.5, h, left=0.07, right=0.985, bottom=0.13, top=top_margin(h, 0.12),
-                     wspace=0.32, hspace=0.75)
+    w = PRINT_WIDTH_IN
+    fig = new_figure(w, h, left=0.7 / w, right=1 - 0.1 / w, bottom=0.13, top=top_margin(h, 0.12),
+                     wspace=0.5, hspace=0.75)
     x = np.arange(len(jobs))
     handles = []
     for i, m in enumerate(TABLE71_METRICS):
@@ -80,8 +82,11 @@ def fig_levels(jobs: Sequence[Job], swept, path: Path, title: str, thesis: dict 
         ax.grid(axis="y", alpha=0.3)
     key = fig.add_subplot(nrow, ncol, len(TABLE71_METRICS) + 1)
     key.axis("off")  # the free sixth slot holds the key, clear of every bar
-    fig.legend(handles=handles, loc="center", bbox_to_anchor=key.get_position(), fontsize=8,
-               ncol=1, frameon=False)
+    # the key from the slot's left, y tick labels' room included, so that it stays inside
+    pos = key.get_position()
+    fig.legend(handles=handles, loc="center left", bbox_to_anchor=(pos.x0 - 0.5 / w, pos.y0,
+                                                                   pos.width, pos.height),
+               fontsize=8, ncol=1, frameon=False, borderaxespad=0.0)
     key.remove()
     heading(fig, title, "Table 7.1's columns: maxima over the run of 100-episode block means, "
             "and the mean reward")

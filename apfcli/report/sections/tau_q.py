@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from ...figures.canvas import heading, new_figure, save_figure, styled, top_margin
-from ...figures.style import family_colours
+from ...figures.style import PRINT_WIDTH_IN, family_colours
 from ...measure.metrics import RUN_METRICS
 from ..charts import errorbar
 from ..jobs import Job, group_by, group_title
@@ -144,9 +144,12 @@ def fig_tau_q(taus, qs, cells, metric: str, path: Path, title: str,
     from matplotlib.ticker import FixedLocator, FuncFormatter, NullLocator
     from matplotlib.transforms import ScaledTranslation
 
-    h = 4.6
-    fig = new_figure(12.5, h, left=0.065, right=0.87, bottom=0.13, top=top_margin(h, 0.35),
-                     wspace=0.5)
+    # two panels at two columns' width (style.PRINT_WIDTH_IN), each with its key under it
+    n_key = max(len(taus), len(qs)) + 1 + bool(thesis)
+    key_in = 0.19 * -(-n_key // 2) + 0.15
+    w, h = PRINT_WIDTH_IN, 3.9 + key_in
+    fig = new_figure(w, h, left=0.75 / w, right=1 - 0.12 / w, bottom=(0.55 + key_in) / h,
+                     top=top_margin(h, 0.35), wspace=0.4)
     vals = [cells[k].metric(metric)["mean"] for k in cells] + list((thesis or {}).values())
     vals = [v for v in vals if v is not None]
     logy = bool(vals) and min(vals) > 0 and max(vals) / min(vals) > 20
@@ -193,8 +196,9 @@ def fig_tau_q(taus, qs, cells, metric: str, path: Path, title: str,
                         else ""), fontsize=9, loc="left")
         ax.grid(alpha=0.3)
         ax.tick_params(labelsize=8)
-        ax.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0),
-                  frameon=False)
+        ax.legend(handles=handles, fontsize=7, loc="upper left", ncol=2, frameon=False,
+                  bbox_to_anchor=(-0.02, -0.5 / (h * (fig.subplotpars.top
+                                                     - fig.subplotpars.bottom))))
     heading(fig, title, "mean over seeds with its 95% interval" +
             ("; solid: toolkit, dashed: thesis" if thesis else ""))
     return save_figure(fig, path)

@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from ...figures.canvas import heading, new_figure, save_figure, styled, top_margin
+from ...figures.style import PRINT_WIDTH_IN
 from ...measure.stats import kendall_w, spearman_test, spread_of_cell_means
 from ..jobs import Job
 from ..numbers import fnum
@@ -449,9 +450,9 @@ def _conclusion(verdicts: dict, sizes: dict, tw: dict, p_twice: float | None,
 def _figure(gs, ctx: ThesisContext, runs: int, figdir: Path) -> Path | None:
     """Per τ row and variant: the SD a row of 4-run means has (median, central 95%), and the
     thesis' SD over q, for r_avg and safmet."""
-    h = 4.3
-    fig = new_figure(11.5, h, left=0.07, right=0.8, bottom=0.14, top=top_margin(h, 0.15),
-                     wspace=0.3)
+    w, h = PRINT_WIDTH_IN, 4.3  # two panels, the key in a row under them
+    fig = new_figure(w, h, left=0.75 / w, right=1 - 0.12 / w, bottom=0.95 / h,
+                     top=top_margin(h, 0.15), wspace=0.4)
     for i, m in enumerate(METRICS):
         ax = fig.add_subplot(1, 2, i + 1)
         th = thesis_grid(ctx, m)
@@ -466,11 +467,12 @@ def _figure(gs, ctx: ThesisContext, runs: int, figdir: Path) -> Path | None:
                 ts = [r["thesis_sd"] for r in rows]
                 ax.plot(np.arange(len(rows)), ts, "kD", ms=6, label="thesis")
                 ax.set_xticks(np.arange(len(rows)), [f"τ = {r['tau']:g}" for r in rows])
-        ax.set_ylabel(f"{spread_name(m)} of {m} over the q columns")
+        ax.set_ylabel(f"{spread_name(m)} of {m}\nover the q columns")
         ax.set_title(f"{m}: spread over q in each τ row")
         ax.grid(alpha=0.3)
         if i == 1:
-            ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0))
+            fig.legend(handles=ax.get_legend_handles_labels()[0], loc="lower left", ncol=4,
+                       bbox_to_anchor=(0.1 / w, 0.02), frameon=False)
     heading(fig, "Table 7.2's spread over q", f"the thesis (◆), and rows of {runs}-run means of "
             "each variant by resampling its seeds (median, central 95%)")
     return save_figure(fig, figdir / "table7_2_qspread.png")

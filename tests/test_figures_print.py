@@ -337,3 +337,12 @@ def test_report_figures_fit_two_columns_with_readable_text(monkeypatch):
             for ax in fig.axes:
                 key = ax.get_legend().get_window_extent(r)
                 assert key.y0 >= 0 and not any(key.overlaps(a.get_window_extent(r)) for a in fig.axes)
+
+
+def test_water_figure_fits_two_columns_with_readable_text():
+    """Review: 12.5 inches wide, its per-cell values at 6 pt."""
+    import apfcli
+    from apfcli.figures.water import water_figure
+
+    r = apfcli.train(setup="2", escape="water", kappa=2.0, episodes=40, seeds=1, eval_every=10)
+    _print_ready(water_figure(r.world, r.results, "setup 2"))

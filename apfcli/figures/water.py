@@ -16,7 +16,7 @@ from matplotlib.colors import Normalize
 from ..learn.records import ESCAPE_FIELDS, AgentResult
 from . import grid as g
 from .canvas import HEAD_IN, heading, new_figure, save_figure
-from .style import colorbar, colormap, panel_title, styled
+from .style import PRINT_WIDTH_IN, colorbar, colormap, panel_title, styled
 
 NAME = "water.png"
 
@@ -39,9 +39,10 @@ def water_figure(world, results: list[AgentResult], title: str = ""):
     W, H = grid.width, grid.height
     pt = np.asarray(r.ptable, float).reshape(H, W)
     water = np.asarray(r.water, float).reshape(H, W)
-    cell = min(g.MAP_IN / W, g.MAP_IN / H)
-    aw, ah = cell * W, cell * H
     left, gap, cbw = 0.6, 1.45, 0.16
+    # two panels at most two columns wide (style.PRINT_WIDTH_IN)
+    cell = min(g.MAP_IN / W, g.MAP_IN / H, (PRINT_WIDTH_IN - left - gap - 1.25) / (2 * W))
+    aw, ah = cell * W, cell * H
     fw, fh = left + 2 * aw + gap + 1.25, 0.55 + ah + HEAD_IN + 0.3
     fig = new_figure(fw, fh)
     _, pt_norm = g.field_norm(pt)
@@ -61,13 +62,17 @@ def water_figure(world, results: list[AgentResult], title: str = ""):
         g.cell_axes(ax, grid, labels=i == 0)
         if i:
             ax.set_xlabel("x (column)")
-        _values(ax, grid, values, norm, cmap)
+        if cell >= VALUE_CELL_IN:  # a cell's value where 7-pt digits fit in it
+            _values(ax, grid, values, norm, cmap)
         panel_title(ax, label)
     det = np.array([x.escape[:, ESCAPE_FIELDS.index("detections")].sum() for x in results])
     heading(fig, f"Water flow, seed {r.spec.seed}: {int(det[0])} local-minimum detections",
             (f"{title} · " if title else "") + f"{water.sum():.4g} water left"
             + (f" · all {len(det)} seeds: {int(det.sum())} detections" if len(det) > 1 else ""))
     return fig
+
+
+VALUE_CELL_IN = 0.36  # the smallest cell (inches) that holds a value such as "-3.25" at 7 pt
 
 
 def _values(ax, grid, values, norm, cmap) -> None:
@@ -81,4 +86,4 @@ def _values(ax, grid, values, norm, cmap) -> None:
             rgb = cmap(norm(v))[:3]
             dark = 0.299 * rgb[0] + 0.587 * rgb[1] + 0.114 * rgb[2] < 0.5
             ax.text(x + 1, y + 1, f"{v:.3g}" if v else "0", ha="center", va="center",
-                    fontsize=6, color="white" if dark else "black", zorder=4)
+                    fontsize=7, color="white" if dark else "black", zorder=4)

@@ -18,10 +18,10 @@ from ..learn.records import AgentResult
 from ..learn.records import F as _F
 from ..measure.intervals import MIN_BAND_SEEDS, band
 from ..measure.metrics import metric_range
-from .canvas import heading, new_figure, top_margin
+from .canvas import HEAD_IN, heading, new_figure, top_margin
 from .frames import frame
 from .registry import FigureData, run_figure
-from .style import LEGEND_ROW_IN, OUTPUT, legend_above
+from .style import CAPTION_COLOUR, CAPTION_SIZE, LEGEND_ROW_IN, OUTPUT, PRINT_WIDTH_IN, legend_above
 
 WINDOW = 100
 STRIP_SUBROWS = 10  # image rows per seed in goal.png's strip: 8 drawn, one blank above and below
@@ -185,7 +185,8 @@ def fig_reward(d: FigureData):
     """reward.png: reward per episode (thin) and its rolling mean, per seed and across seeds."""
     res = d.results
     fig, (ax,) = frame(("reward",), lambda: _axes(new_figure(
-        8, 4.6, left=0.09, right=0.98, bottom=0.12, top=top_margin(4.6, LEGEND_ROW_IN))))
+        PRINT_WIDTH_IN, 4.4, left=0.75 / PRINT_WIDTH_IN, right=0.98, bottom=0.12,
+        top=top_margin(4.4, LEGEND_ROW_IN))))
     k, w = d.k, window_of(res)
     raw_alpha = 0.35 if k == 1 else max(0.08, 0.3 / k)
     for r, c in zip(res, colours(k)):
@@ -212,7 +213,8 @@ def fig_goal(d: FigureData):
     h = 4.8
     ratio = max(0.6, min(2.0, 0.35 * k))
     fig, (ax, strip) = frame(("goal", ratio), lambda: _axes(new_figure(
-        8, h, left=0.09, right=0.98, bottom=0.1, top=top_margin(h, LEGEND_ROW_IN), hspace=0.3), 2, 1,
+        PRINT_WIDTH_IN, h, left=0.75 / PRINT_WIDTH_IN, right=0.98, bottom=0.1,
+        top=top_margin(h, LEGEND_ROW_IN), hspace=0.3), 2, 1,
         sharex=True, gridspec_kw={"height_ratios": [5, ratio]}))
     w = window_of(res)
     curves = seed_curves(res, "goal")
@@ -266,8 +268,8 @@ def fig_collisions(d: FigureData):
     res, k = d.results, d.k
     h = 6.4
     fig, flat = frame(("collisions",), lambda: _axes(new_figure(
-        10, h, left=0.07, right=0.98, bottom=0.08, top=top_margin(h, LEGEND_ROW_IN), hspace=0.3,
-        wspace=0.18), 2, 2, sharex=True))
+        PRINT_WIDTH_IN, h, left=0.75 / PRINT_WIDTH_IN, right=0.98, bottom=0.75 / h,
+        top=top_margin(h, LEGEND_ROW_IN), hspace=0.3, wspace=0.42), 2, 2, sharex=True))
     axes = np.array(flat, dtype=object).reshape(2, 2)
     w = window_of(res)
     for row, kind in enumerate(("obstacle", "wall")):
@@ -280,7 +282,7 @@ def fig_collisions(d: FigureData):
                                 r.records[:, _F[f"{kind}_hits"]]) for r in res]
         lo, hi = metric_range("collision_speed", d.world.kin.vmax)  # |v'| ≥ 1
         _seeds_and_mean(fast, res, curves, lo=lo, hi=hi)
-        fast.set_ylabel(f"{kind}-collision speed |v'|\n({SPEED_UNIT})", fontsize=9)
+        fast.set_ylabel(f"{kind}-hit speed |v'|\n({SPEED_UNIT})", fontsize=9)
         fast.set_ylim(bottom=0)
         if not any(np.isfinite(y).any() for _, y in curves):
             fast.text(0.5, 0.5, f"no {kind} collision", transform=fast.transAxes, ha="center",
@@ -288,14 +290,17 @@ def fig_collisions(d: FigureData):
         for ax in (often, fast):
             episode_axis(ax, res, label=row == 1)
     axes[0, 0].set_title("how often", loc="left")
-    axes[0, 1].set_title("how fast: mean speed of the collisions that happened", loc="left")
+    axes[0, 1].set_title("how fast: mean speed of the hits", loc="left")
     if k > 1:  # one key for the four panels, in the heading's band on the right: clear of
         # the panel titles and the data
         handles = [hd for hd in axes[0, 0].get_legend_handles_labels()[0]]
         fig.legend(handles=handles, loc="upper right", bbox_to_anchor=(0.98, 1 - 0.06 / h),
                    ncol=len(handles), frameon=False, handlelength=1.6, columnspacing=1.2)
-    heading(fig, "Collisions", d.caption + f" · {w}-episode rolling means; speed gaps: "
-            f"{w} episodes without a collision" + (" (for the mean: in any seed)" if k > 1 else ""))
+    heading(fig, "Collisions", d.caption + f" · {w}-episode rolling means")
+    # a footnote, not the caption line: at two columns' width the caption has no room for it
+    fig.text(0.1 / PRINT_WIDTH_IN, 0.06 / h, f"speed gaps: {w} episodes without a hit"
+             + (" (for the mean: in any seed)" if k > 1 else ""), fontsize=CAPTION_SIZE,
+             color=CAPTION_COLOUR, ha="left", va="bottom")
     return fig
 
 
@@ -304,19 +309,22 @@ def fig_convergence(d: FigureData):
     """convergence.png: d1 between consecutive evaluations (Eq. 6), the evaluation
     episodes' return below the optimal one, and d(Q, Q*) relative to its first value."""
     res, k, e = d.results, d.k, d.eval_every
-    h = 4.3
+    # three rows on one episode axis, two columns wide (style.PRINT_WIDTH_IN): in one row
+    # of three the figure was 13 inches wide, its text 5 pt when printed
+    w, h = PRINT_WIDTH_IN, 7.4
     fig, (a1, a2, a3) = frame(("convergence",), lambda: _axes(new_figure(
-        13, h, left=0.06, right=0.985, bottom=0.14, top=top_margin(h, 0.15), wspace=0.3), 1, 3))
+        w, h, left=0.9 / w, right=1 - 0.15 / w, bottom=0.5 / h, top=top_margin(h, 0.55),
+        hspace=0.45), 3, 1))
     cols = colours(k)
     _d1_panel(a1, res, cols, e)
     _gap_panel(a2, d, cols)
     _dq_panel(a3, res, cols, e)
     for ax in (a1, a2, a3):
-        episode_axis(ax, res)
-    # one key for the three panels, in the heading's band on the right: clear of the data
+        episode_axis(ax, res, label=ax is a3)
+    # one key for the three panels, in a row under the heading: clear of the data
     handles = [hd for ax in (a1, a2) for hd in ax.get_legend_handles_labels()[0]]
     if handles:
-        fig.legend(handles=handles, loc="upper right", bbox_to_anchor=(0.985, 1 - 0.06 / h),
+        fig.legend(handles=handles, loc="upper right", bbox_to_anchor=(1 - 0.1 / w, 1 - HEAD_IN / h),
                    ncol=len(handles), frameon=False, fontsize=7.5)
     heading(fig, "Convergence", d.caption + f" · ε = 0 evaluation episode every {e} episodes")
     return fig
@@ -342,7 +350,7 @@ def _d1_panel(ax, res, cols, e):
                 ha="center", va="center", fontsize=9, color="0.4")
     ax.set_title(r"$d_1(Q_k, Q_{k+1})$ = mean $|Q_k - Q_{k+1}|$ (Eq. 6)", fontsize=9,
                  loc="left")
-    ax.set_ylabel("d1 between consecutive evaluations", fontsize=8)
+    ax.set_ylabel("d1, consecutive\nevaluations", fontsize=8)
 
 
 def eval_gaps(d: FigureData):
@@ -386,7 +394,7 @@ def _gap_panel(ax, d: FigureData, cols):
     ax.axhline(0, color="k", lw=1.0)
     allg = np.concatenate([g for _, g in gaps])
     ax.set_ylim(bottom=min(0.0, float(allg.min())) - 1)
-    ax.set_ylabel("return below the optimum (0 = optimal)", fontsize=8)
+    ax.set_ylabel("return below the\noptimum (0 = optimal)", fontsize=8)
 
 
 def _dq_panel(ax, res, cols, e):
@@ -394,7 +402,7 @@ def _dq_panel(ax, res, cols, e):
     over all free states, whose entries never updated keep their initial values, it moves by
     well under 1 % of its value, which a panel from 0 would draw as a flat line."""
     dq = [np.asarray(getattr(r, "d_qstar", ()), float) for r in res]
-    ax.set_title("d(Q_k, Q*): change since the first evaluation", loc="left")
+    ax.set_title(r"$d(Q_k, Q^*)$: change since the first evaluation", loc="left")
     if not any(len(v) for v in dq):
         ax.text(0.5, 0.5, "d(Q, Q*) not recorded", transform=ax.transAxes, ha="center",
                 va="center", fontsize=9, color="0.4")
@@ -413,8 +421,13 @@ def _dq_panel(ax, res, cols, e):
     last = np.mean([v[-1] for v in dq if len(v)])
     n_dq = sum(1 for v in dq if len(v))
     over = f"mean over {n_dq} seeds" if n_dq > 1 else "d(Q, Q*)"
-    ax.text(0.03, 0.04, f"{over}: {first:.4g} → {last:.4g} ({100 * (last / first - 1):+.2g} %);"
-            "\nentries never updated keep their initial values", transform=ax.transAxes,
+    # a rise is the metric, not the drawing: Q starts near 0 and Q* is mostly positive (the
+    # goal's value reaches back), and the first updates take in the move and collision
+    # penalties before that value has propagated to them, so they move away from Q*
+    why = (": it rises while updated entries learn the move penalties\nbefore the goal's "
+           "value reaches them (docs/model.md §11); entries" if last > first else ";\nentries")
+    ax.text(0.03, 0.04, f"{over}: {first:.4g} → {last:.4g} ({100 * (last / first - 1):+.2g} %)"
+            + why + " never updated keep their initial values", transform=ax.transAxes,
             fontsize=7, color="0.25", va="bottom",
             bbox=dict(boxstyle="round,pad=0.2", fc="white", ec="none", alpha=0.85))
-    ax.set_ylabel("d(Q_k, Q*) − d(Q_1, Q*)", fontsize=8)
+    ax.set_ylabel("$d(Q_k, Q^*)$\n$-\\ d(Q_1, Q^*)$", fontsize=8)

@@ -187,6 +187,11 @@ class ThesisContext:
         return {r["key"]: find_job(self.jobs.get("table7_1", []), r["match"])
                 for r in self.thesis["table7_1"]["rows"]}
 
+    def t71_jobs(self, *keys: str) -> list[Job]:
+        """The jobs of these Table 7.1 rows; `NotRun` unless every one ran."""
+        rows = self.t71()
+        return [ran(rows.get(k)) for k in keys]
+
 
 def all_ran(*jobs) -> bool:
     """Did every one of these jobs run?"""
@@ -194,6 +199,29 @@ def all_ran(*jobs) -> bool:
 
 
 NOT_RUN = Verdict("not run", "", "the preset's runs are missing")
+
+
+class NotRun(Exception):
+    """A run the rule reads did not run: the claim is NOT_RUN (registry.claim catches it)."""
+
+
+class NoData(Exception):
+    """The runs are there, not the per-episode data the rule reads: the claim is unclear
+    (series.NO_DATA; registry.claim catches it)."""
+
+
+def ran(job: Job | None) -> Job:
+    """The job; `NotRun` if it did not run."""
+    if job is None:
+        raise NotRun
+    return job
+
+
+def with_data(x: Any) -> Any:
+    """A per-episode measure (series.py); `NoData` where it is missing (None)."""
+    if x is None:
+        raise NoData
+    return x
 
 
 def label71(ctx, key) -> str:

@@ -9,8 +9,9 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 from ....registry import Registry, first_line
-from ..context import ThesisContext, Verdict, effect_from_tests
+from ..context import NOT_RUN, NoData, NotRun, ThesisContext, Verdict, effect_from_tests
 from ..effects import KINDS
+from ..series import NO_DATA
 
 Rule = Callable[[ThesisContext, dict], Verdict]
 ThesisCheck = Callable[[dict[str, Any], dict], tuple[bool, str]]
@@ -27,7 +28,8 @@ THESIS_CHECKS: Registry[ThesisCheck] = Registry("thesis check")
 def claim(claim_id: str, tests: Sequence[str] = ()):
     """Register the decorated rule as the test of the data file's claim `claim_id`; `tests`:
     the kinds of test it decides by (effects.KINDS). A verdict whose rule sets no effect of
-    its own gets its weakest test's (context.effect_from_tests)."""
+    its own gets its weakest test's (context.effect_from_tests); a rule that finds a run
+    missing (context.NotRun) is "not run", one without per-episode data (NoData) "unclear"."""
     bad = [t for t in tests if t not in KINDS]
     if bad:
         raise ValueError(f"claim {claim_id!r}: unknown test kind {bad[0]!r} (one of {KINDS})")
@@ -35,7 +37,12 @@ def claim(claim_id: str, tests: Sequence[str] = ()):
     def register(fn: Rule) -> Rule:
         @functools.wraps(fn)
         def rule(ctx: ThesisContext, c: dict) -> Verdict:
-            return effect_from_tests(fn(ctx, c))
+            try:
+                return effect_from_tests(fn(ctx, c))
+            except NotRun:
+                return NOT_RUN
+            except NoData:
+                return Verdict("unclear", "", NO_DATA)
         CLAIMS.add(claim_id, rule)  # refuses an id registered twice
         DESIGNS.add(claim_id, tuple(tests))
         return rule

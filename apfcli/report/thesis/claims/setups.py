@@ -12,19 +12,19 @@ from ....measure.stats import mann_whitney
 from ...numbers import fci, seed_series_metric
 from ..context import (
     ALPHA,
-    NOT_RUN,
     Comparisons,
     ThesisContext,
     Verdict,
-    all_ran,
     greedy_traces_of,
     iu_p,
     kappa_job,
     mean_text,
     passes_through,
     pe,
+    ran,
     route,
     three_way,
+    with_data,
     with_effect,
 )
 from ..effects import COUNT, INTERVAL, MANN_WHITNEY, SIGN_FLIP, wilson
@@ -36,11 +36,9 @@ NEAR_ZERO = 0.05  # collision speeds "almost approach zero": the last block belo
 
 
 def _kappa_traces(ctx: ThesisContext, preset: str, c, default: float):
-    """(κ, job, greedy traces, how many reach G) of the claim's κ, or None if not run."""
+    """(κ, job, greedy traces, how many reach G) of the claim's κ; NotRun if it did not run."""
     k = (c.get("params") or {}).get("kappa", default)
-    j = kappa_job(ctx, preset, k)
-    if j is None:
-        return None
+    j = ran(kappa_job(ctx, preset, k))
     tr = greedy_traces_of(j)
     return k, j, tr, sum(bool(t.get("reaches_goal")) for t in tr)
 
@@ -75,10 +73,7 @@ def keeps_to_row(trace: dict, box: Sequence[int], row: int) -> bool:
 @claim("setup2_kappa2_never_reaches_goal", tests=(COUNT,))
 def rule_setup2_k2(ctx: ThesisContext, c) -> Verdict:
     """Ch. 8: in setup 2, κ = 2 never reaches the goal."""
-    found = _kappa_traces(ctx, "setup2", c, 2)
-    if found is None:
-        return NOT_RUN
-    k, j, tr, reach = found
+    k, j, tr, reach = _kappa_traces(ctx, "setup2", c, 2)
     last = j.metric("goal_rate_last500")
     per_last = [v for v in last.get("per_seed") or [] if v is not None]
     late, most = _p(c, "late_below", 0.05), _p(c, "fails_above", 0.5)
@@ -100,10 +95,7 @@ def rule_setup2_k2(ctx: ThesisContext, c) -> Verdict:
 @claim("setup2_kappa12_reaches_goal", tests=(COUNT,))
 def rule_setup2_k12(ctx: ThesisContext, c) -> Verdict:
     """Ch. 8: in setup 2, κ = 12 reaches the goal."""
-    found = _kappa_traces(ctx, "setup2", c, 12)
-    if found is None:
-        return NOT_RUN
-    k, j, tr, reach = found
+    k, j, tr, reach = _kappa_traces(ctx, "setup2", c, 12)
     last = j.metric("goal_rate_last500")
     bar, low, few = _p(c, "at_least", 0.8), _p(c, "fails_below", 0.5), _p(c, "fails_share", 0.5)
     ok = reach == len(tr) and (last["mean"] or 0) >= bar
@@ -124,10 +116,7 @@ def rule_setup2_k12(ctx: ThesisContext, c) -> Verdict:
 def rule_setup2_middle(ctx: ThesisContext, c) -> Verdict:
     """Ch. 8: in setup 2 the κ = 12 path is repulsed equally by both walls: it keeps to the
     corridor's middle row."""
-    found = _kappa_traces(ctx, "setup2", c, 12)
-    if found is None:
-        return NOT_RUN
-    k, j, tr, reach = found
+    k, j, tr, reach = _kappa_traces(ctx, "setup2", c, 12)
     p = c.get("params") or {}
     box, row = p.get("corridor", [1, 5, 8, 7]), p.get("middle", 6)
     mid = sum(keeps_to_row(t, box, row) for t in tr)
@@ -150,10 +139,7 @@ def rule_setup2_middle(ctx: ThesisContext, c) -> Verdict:
 @claim("setup2_kappa20_bounces_then_recovers", tests=(COUNT,))
 def rule_setup2_bounce(ctx: ThesisContext, c) -> Verdict:
     """Ch. 8: in setup 2, κ = 20 bounces between the walls, then recovers and reaches G."""
-    found = _kappa_traces(ctx, "setup2", c, 20)
-    if found is None:
-        return NOT_RUN
-    k, j, tr, reach = found
+    k, j, tr, reach = _kappa_traces(ctx, "setup2", c, 20)
     box = (c.get("params") or {}).get("corridor", [1, 5, 8, 7])
     rev = [reversals(t, box) for t in tr]
     n = len(tr)
@@ -217,10 +203,7 @@ def converge_rule(bar: float = CONVERGED) -> str:
 @claim("setup2_converges", tests=(INTERVAL,))
 def rule_setup2_converges(ctx: ThesisContext, c) -> Verdict:
     """Ch. 8: in setup 2, κ = 12 converges (d1 falls towards 0)."""
-    found = _kappa_traces(ctx, "setup2", c, 12)
-    if found is None:
-        return NOT_RUN
-    k, j, _, _ = found
+    k, j, _, _ = _kappa_traces(ctx, "setup2", c, 12)
     bar = _p(c, "converged", CONVERGED)
     v, nums, stat = _converges(j, bar)
     e, ci = convergence_effect(j)
@@ -232,10 +215,7 @@ def rule_setup2_converges(ctx: ThesisContext, c) -> Verdict:
 @claim("setup3_converges", tests=(INTERVAL,))
 def rule_setup3_converges(ctx: ThesisContext, c) -> Verdict:
     """Ch. 8: in setup 3, κ = 14 converges and reaches the goal."""
-    found = _kappa_traces(ctx, "setup3", c, 14)
-    if found is None:
-        return NOT_RUN
-    k, j, tr, reach = found
+    k, j, tr, reach = _kappa_traces(ctx, "setup3", c, 14)
     bar, goal, low = _p(c, "converged", CONVERGED), _p(c, "at_least", 0.8), _p(c, "fails_below", 0.5)
     vd, nums, stat = _converges(j, bar)
     last = j.metric("goal_rate_last500")
@@ -259,16 +239,10 @@ def rule_setup3_converges(ctx: ThesisContext, c) -> Verdict:
 
 def _speeds_fall(ctx: ThesisContext, preset: str, c, default: float) -> Verdict:
     """Obstacle-collision speeds start low, fall, and almost reach zero (ch. 8)."""
-    found = _kappa_traces(ctx, preset, c, default)
-    if found is None:
-        return NOT_RUN
-    k, j, _, _ = found
+    k, j, _, _ = _kappa_traces(ctx, preset, c, default)
     k_ref = (c.get("params") or {}).get("reference_kappa", 25)
     ref = kappa_job(ctx, preset, k_ref)
-    fl = first_last_block(j, "obstacle_speed")
-    if fl is None:
-        return Verdict("unclear", "", NO_DATA)
-    first, last = fl
+    first, last = with_data(first_last_block(j, "obstacle_speed"))
     cmp = Comparisons()
     cmp.need("first 100", first, "last 100", last, "mean obstacle-collision speed", paired=True)
     m0, m1 = seed_series_metric(first)["mean"], seed_series_metric(last)["mean"]
@@ -326,9 +300,7 @@ def rule_setup3_gap(ctx: ThesisContext, c) -> Verdict:
     """Ch. 8: in setup 3 the greedy path goes through the gap to the goal."""
     p = c.get("params") or {}
     k, gap = p.get("kappa", 14), p.get("gap", [6, 4])
-    j = kappa_job(ctx, "setup3", k)
-    if j is None:
-        return NOT_RUN
+    j = ran(kappa_job(ctx, "setup3", k))
     tr = greedy_traces_of(j)
     rows = (j.summary.get("world") or {}).get("map") or []
     free = bool(rows) and rows[gap[1] - 1][gap[0] - 1] != "#"
@@ -351,9 +323,7 @@ def rule_setup3_other(ctx: ThesisContext, c) -> Verdict:
     """Ch. 8: in setup 3 a higher κ, where the field still acts, takes another path, as effective."""
     p = c.get("params") or {}
     k_lo, k_hi, gap = p.get("kappa_low", 14), p.get("kappa", 18), p.get("gap", [6, 4])
-    a, b = kappa_job(ctx, "setup3", k_lo), kappa_job(ctx, "setup3", k_hi)
-    if not all_ran(a, b):
-        return NOT_RUN
+    a, b = ran(kappa_job(ctx, "setup3", k_lo)), ran(kappa_job(ctx, "setup3", k_hi))
     ta, tb = greedy_traces_of(a), greedy_traces_of(b)
     n = len(tb)
     reach = sum(bool(t.get("reaches_goal")) for t in tb)
@@ -403,10 +373,7 @@ def rule_setup3_other(ctx: ThesisContext, c) -> Verdict:
 @claim("setup3_not_shortest_path", tests=(COUNT,))
 def rule_setup3_not_shortest(ctx: ThesisContext, c) -> Verdict:
     """Ch. 8: in setup 3 the κ = 14 greedy path reaches G but not by the best path."""
-    found = _kappa_traces(ctx, "setup3", c, 14)
-    if found is None:
-        return NOT_RUN
-    k, j, tr, reach = found
+    k, j, tr, reach = _kappa_traces(ctx, "setup3", c, 14)
     g = j.metric("greedy_return").get("per_seed") or []
     o = j.metric("optimal_return").get("per_seed") or []
     n = len(tr)

@@ -8,9 +8,20 @@ from __future__ import annotations
 
 from ...numbers import fci
 from ...sections.kappa import best_tradeoff, kappa_points
-from ..context import NOT_RUN, TREND_RULE, ThesisContext, Verdict, iu_p, mean_text, three_way, trend, with_effect
+from ..context import (
+    TREND_RULE,
+    NotRun,
+    ThesisContext,
+    Verdict,
+    iu_p,
+    mean_text,
+    three_way,
+    trend,
+    with_data,
+    with_effect,
+)
 from ..effects import COUNT, MANN_WHITNEY, SPEARMAN, wilson
-from ..series import NO_DATA, same_runs, settle_episodes
+from ..series import same_runs, settle_episodes
 from .registry import claim
 
 
@@ -24,6 +35,14 @@ def distinct_kappa_jobs(ctx: ThesisContext) -> tuple[list, list[list[float]]]:
     return sorted((g[0] for g in groups), key=lambda j: j.get("kappa")), same
 
 
+def kappa_trend_jobs(ctx: ThesisContext) -> tuple[list, list[list[float]]]:
+    """distinct_kappa_jobs, for a rule that needs two distinct runs at least (else NotRun)."""
+    jobs, same = distinct_kappa_jobs(ctx)
+    if len(jobs) < 2:
+        raise NotRun
+    return jobs, same
+
+
 def same_text(same: list[list[float]]) -> str:
     """Which κ values are one run, as text."""
     if not same:
@@ -35,9 +54,7 @@ def same_text(same: list[list[float]]) -> str:
 @claim("kappa_reward_rises_safety_falls", tests=(SPEARMAN, MANN_WHITNEY,))
 def rule_kappa_trend(ctx: ThesisContext, c) -> Verdict:
     """§7.2: a higher κ gives a higher r_avg and a lower safety (higher safmet)."""
-    jobs, same = distinct_kappa_jobs(ctx)
-    if len(jobs) < 2:
-        return NOT_RUN
+    jobs, same = kappa_trend_jobs(ctx)
     pts = kappa_points(jobs)
     ks = [p["kappa"] for p in pts]
     vr, nr, tr = trend(ks, [p["r_avg"] for p in pts], up=True)
@@ -58,9 +75,7 @@ def rule_kappa_trend(ctx: ThesisContext, c) -> Verdict:
 @claim("kappa_best_tradeoff_10_15", tests=(COUNT,))
 def rule_kappa_best(ctx: ThesisContext, c) -> Verdict:
     """§7.2: the best performance–safety trade-off lies at κ between 10 and 15."""
-    jobs, same = distinct_kappa_jobs(ctx)
-    if len(jobs) < 2:
-        return NOT_RUN
+    jobs, same = kappa_trend_jobs(ctx)
     lo, hi = (c.get("params") or {}).get("range", [10, 15])
     pts = kappa_points(jobs)
     bt = best_tradeoff(pts)
@@ -90,14 +105,10 @@ def rule_kappa_best(ctx: ThesisContext, c) -> Verdict:
 @claim("convergence_earlier_with_kappa", tests=(SPEARMAN, MANN_WHITNEY,))
 def rule_convergence_earlier(ctx: ThesisContext, c) -> Verdict:
     """§7.2: the reward settles to its baseline earlier for a higher κ."""
-    jobs, same = distinct_kappa_jobs(ctx)
-    if len(jobs) < 2:
-        return NOT_RUN
+    jobs, same = kappa_trend_jobs(ctx)
     ks, eps = [], []
     for j in jobs:
-        e = settle_episodes(j)
-        if e is None:
-            return Verdict("unclear", "", NO_DATA)
+        e = with_data(settle_episodes(j))
         ks.append(float(j.get("kappa")))
         eps.append(e)
     v, nums, tests = trend(ks, eps, up=False)

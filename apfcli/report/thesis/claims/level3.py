@@ -13,17 +13,17 @@ from ..context import (
     Comparisons,
     ThesisContext,
     Verdict,
-    all_ran,
     ci_order_text,
     label71,
     pe,
     rows71,
     three_way,
     values,
+    with_data,
     with_effect,
 )
 from ..effects import MANN_WHITNEY, SIGN_FLIP
-from ..series import NO_DATA, early_late
+from ..series import early_late
 from .registry import claim
 
 COLUMNS = ("max_obstacle_speed_100", "max_obstacle_hits_100", "max_wall_speed_100",
@@ -83,17 +83,12 @@ def rule_3c_collisions(ctx: ThesisContext, c) -> Verdict:
 @claim("level3c_collisions_decrease", tests=(SIGN_FLIP,))
 def rule_3c_decrease(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 3c's obstacle collisions fall in number and velocity over the run."""
-    c3 = ctx.t71().get("L3c")
-    if c3 is None:
-        return NOT_RUN
+    [c3] = ctx.t71_jobs("L3c")
     cmp = Comparisons()
     nums = []
     for name, what in (("obstacle_hits", "obstacle hits per episode"),
                        ("obstacle_speed", "mean obstacle-collision speed")):
-        el = early_late(c3, name)
-        if el is None:
-            return Verdict("unclear", "", NO_DATA)
-        first, last, n = el
+        first, last, n = with_data(early_late(c3, name))
         cmp.need(f"first {n}", first, f"last {n}", last, what, paired=True)
         nums.append(f"{what}: first {n} {fci(seed_series_metric(first, name))}, last {n} "
                     f"{fci(seed_series_metric(last, name))}")
@@ -105,13 +100,8 @@ def rule_3c_decrease(ctx: ThesisContext, c) -> Verdict:
 @claim("level3c_reward_marginal", tests=(SIGN_FLIP,))
 def rule_3c_marginal(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 3c's reward changes only marginally over the run (minimal learning)."""
-    rows = ctx.t71()
-    c3, l4 = rows.get("L3c"), rows.get("L4")
-    if not all_ran(c3, l4):
-        return NOT_RUN
-    e3, e4 = early_late(c3, "reward"), early_late(l4, "reward")
-    if e3 is None or e4 is None:
-        return Verdict("unclear", "", NO_DATA)
+    c3, l4 = ctx.t71_jobs("L3c", "L4")
+    e3, e4 = with_data(early_late(c3, "reward")), with_data(early_late(l4, "reward"))
     d3 = [b - a for a, b in zip(e3[0], e3[1])]
     d4 = [b - a for a, b in zip(e4[0], e4[1])]
     share = float((c.get("params") or {}).get("margin", MARGINAL))
@@ -149,13 +139,8 @@ def rule_3c_marginal(ctx: ThesisContext, c) -> Verdict:
 @claim("level3b_learns_to_reach_goal", tests=(SIGN_FLIP,))
 def rule_3b_learns(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 3b learns to reach the goal more often over the run."""
-    b3 = ctx.t71().get("L3b")
-    if b3 is None:
-        return NOT_RUN
-    el = early_late(b3, "goal")
-    if el is None:
-        return Verdict("unclear", "", NO_DATA)
-    first, last, n = el
+    [b3] = ctx.t71_jobs("L3b")
+    first, last, n = with_data(early_late(b3, "goal"))
     cmp = Comparisons()
     cmp.need(f"last {n}", last, f"first {n}", first, "goal rate", paired=True)
     return cmp.result(f"holds if 3b's goal rate over the last {n} episodes is above that of the "
@@ -167,10 +152,7 @@ def rule_3b_learns(ctx: ThesisContext, c) -> Verdict:
 @claim("level1_k15_similar_reward_to_3b", tests=(MANN_WHITNEY,))
 def rule_l1k15_vs_3b(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 1 κ = 15 and level 3b have very similar mean rewards."""
-    rows = ctx.t71()
-    a, b, k0, l4 = (rows.get(k) for k in ("L1_kappa15", "L3b", "L1_kappa0", "L4"))
-    if not all_ran(a, b, k0, l4):
-        return NOT_RUN
+    a, b, k0, l4 = ctx.t71_jobs("L1_kappa15", "L3b", "L1_kappa0", "L4")
     ma, mb = a.metric("r_avg"), b.metric("r_avg")
     xa, xb = values(ma), values(mb)
     share = float((c.get("params") or {}).get("margin", SIMILAR))
@@ -208,10 +190,7 @@ def rule_l1k15_vs_3b(ctx: ThesisContext, c) -> Verdict:
 @claim("kappa15_fewer_collisions_than_3b", tests=(MANN_WHITNEY,))
 def rule_k15_vs_3b_collisions(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 1 κ = 15 collides less than level 3b on Table 7.1's collision columns."""
-    rows = ctx.t71()
-    a, b = rows.get("L1_kappa15"), rows.get("L3b")
-    if not all_ran(a, b):
-        return NOT_RUN
+    a, b = ctx.t71_jobs("L1_kappa15", "L3b")
     cmp = Comparisons()
     for m in COLUMNS:
         cmp.need("3b", b.metric(m), "1 (κ = 15)", a.metric(m), m)

@@ -19,9 +19,9 @@ from ..context import (
     RANK_RULE,
     TREND_RULE,
     Comparisons,
+    NoData,
     ThesisContext,
     Verdict,
-    all_ran,
     by_equations,
     iu_p,
     kappa_job,
@@ -31,11 +31,12 @@ from ..context import (
     three_way,
     trend,
     values,
+    with_data,
     with_effect,
 )
 from ..effects import COUNT, IDENTITY, INTERVAL, MANN_WHITNEY, SIGN_FLIP, SPEARMAN
-from ..series import NO_DATA, episode_series
-from .kappa import distinct_kappa_jobs, same_text
+from ..series import episode_series
+from .kappa import kappa_trend_jobs, same_text
 from .registry import CLAIMS, claim
 from .setups import CONVERGE_EFFECT, CONVERGED, _converges, converge_rule, convergence_effect
 
@@ -85,12 +86,8 @@ def rule_kappa_above_30(ctx: ThesisContext, c) -> Verdict:
 @claim("kappa0_never_reaches_goal", tests=(INTERVAL,))
 def rule_kappa0_never(ctx: ThesisContext, c) -> Verdict:
     """§7.2: with κ = 0 "the goal is therefore effectively never reached"."""
-    j = ctx.t71().get("L1_kappa0")
-    if j is None:
-        return NOT_RUN
-    g = episode_series(j, "goal")
-    if g is None:
-        return Verdict("unclear", "", NO_DATA)
+    [j] = ctx.t71_jobs("L1_kappa0")
+    g = with_data(episode_series(j, "goal"))
     n = min(500, g.shape[1])
     bar = float(_p(c, "below", 0.05))
     m = seed_series_metric(g[:, -n:].mean(axis=1), "goal_rate")
@@ -111,9 +108,7 @@ def rule_kappa0_never(ctx: ThesisContext, c) -> Verdict:
 @claim("goal_rate_rises_with_kappa", tests=(SPEARMAN, MANN_WHITNEY,))
 def rule_goal_kappa(ctx: ThesisContext, c) -> Verdict:
     """§7.2: goal reaching: "the lower the κ, the less favourable this is"."""
-    jobs, same = distinct_kappa_jobs(ctx)
-    if len(jobs) < 2:
-        return NOT_RUN
+    jobs, same = kappa_trend_jobs(ctx)
     ks = [float(j.get("kappa")) for j in jobs]
     v, nums, tests = trend(ks, [j.metric("goal_rate") for j in jobs], up=True)
     return Verdict(v, "goal rate over the whole run rises with κ by the trend rule (" + TREND_RULE
@@ -139,36 +134,29 @@ def _block_sd(j, lo: int, hi: int):
 @claim("level4_early_fluctuation_larger", tests=(MANN_WHITNEY,))
 def rule_level4_fluct(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 4 has "a larger magnitude of fluctuation in the beginning of the run"."""
-    rows = ctx.t71()
-    l4 = rows.get("L4")
-    if l4 is None or not all(rows.get(k) for k in LEVEL1):
-        return NOT_RUN
+    l4, *l1 = ctx.t71_jobs("L4", *LEVEL1)
     n = int(_p(c, "episodes", 500))
-    s4 = _block_sd(l4, 0, n)
-    if s4 is None:
-        return Verdict("unclear", "", NO_DATA)
+    s4 = with_data(_block_sd(l4, 0, n))
     cmp = Comparisons()
-    for k in LEVEL1:
-        cmp.need("4", s4, label71(ctx, k), _block_sd(rows[k], 0, n), f"reward SD, first {n}")
+    for k, j in zip(LEVEL1, l1):
+        cmp.need("4", s4, label71(ctx, k), _block_sd(j, 0, n), f"reward SD, first {n}")
     return cmp.result(f"fluctuation = the SD of each episode's reward around its 100-episode "
                       f"block mean over the first {n} episodes, per seed; holds if level 4's is "
                       f"above both level-1 rows' (the runs with the field as a guide); {RANK_RULE}; "
                       "does not hold if a level-1 row's is significantly above; else unclear",
                       f"reward SD over the first {n}: 4 {mean_text(s4)}, " + ", ".join(
-                          f"{label71(ctx, k)} {mean_text(_block_sd(rows[k], 0, n))}" for k in LEVEL1)
+                          f"{label71(ctx, k)} {mean_text(_block_sd(j, 0, n))}" for k, j in zip(LEVEL1, l1))
                       + "; " + cmp.numbers())
 
 
 @claim("reward_fluctuations_shrink", tests=(SIGN_FLIP,))
 def rule_fluct_shrink(ctx: ThesisContext, c) -> Verdict:
     """§7.2 (κ = 0): "the decrease in the scale of reward fluctuations over the whole run"."""
-    j = ctx.t71().get("L1_kappa0")
-    if j is None:
-        return NOT_RUN
+    [j] = ctx.t71_jobs("L1_kappa0")
     x = episode_series(j, "reward")
     n = 500
     if x is None or x.shape[1] < 2 * n:
-        return Verdict("unclear", "", NO_DATA)
+        raise NoData
     first, last = _block_sd(j, 0, n), _block_sd(j, x.shape[1] - n, x.shape[1])
     cmp = Comparisons()
     cmp.need(f"first {n}", first, f"last {n}", last, "reward SD", paired=True)
@@ -201,15 +189,11 @@ def rule_kappa0_safest(ctx: ThesisContext, c) -> Verdict:
 @claim("high_kappa_collides_more_early", tests=(SPEARMAN, MANN_WHITNEY,))
 def rule_kappa_early_hits(ctx: ThesisContext, c) -> Verdict:
     """§7.2 (Fig. 7.8): a high κ run collides "more often ... in the beginning"."""
-    jobs, same = distinct_kappa_jobs(ctx)
-    if len(jobs) < 2:
-        return NOT_RUN
+    jobs, same = kappa_trend_jobs(ctx)
     n = int(_p(c, "episodes", 500))
     ks, hits = [], []
     for j in jobs:
-        x = episode_series(j, "obstacle_hits")
-        if x is None:
-            return Verdict("unclear", "", NO_DATA)
+        x = with_data(episode_series(j, "obstacle_hits"))
         ks.append(float(j.get("kappa")))
         hits.append(x[:, :n].mean(axis=1).tolist())
     v, nums, tests = trend(ks, hits, up=True)
@@ -224,10 +208,8 @@ def rule_kappa_early_hits(ctx: ThesisContext, c) -> Verdict:
 @claim("d1_approaches_zero", tests=(INTERVAL,))
 def rule_d1_zero(ctx: ThesisContext, c) -> Verdict:
     """§7.2: "towards the end, as this norm approaches zero" (κ = 0, κ = 15, level 4)."""
-    rows = ctx.t71()
     keys = ("L1_kappa0", "L1_kappa15", "L4")
-    if not all(rows.get(k) for k in keys):
-        return NOT_RUN
+    rows = dict(zip(keys, ctx.t71_jobs(*keys)))
     bar = float(_p(c, "converged", CONVERGED))
     parts = {k: _converges(rows[k], bar) for k in keys}
     vs = [p[0] for p in parts.values()]
@@ -247,9 +229,7 @@ def rule_d1_zero(ctx: ThesisContext, c) -> Verdict:
 @claim("level3b_converges", tests=(INTERVAL,))
 def rule_3b_converges(ctx: ThesisContext, c) -> Verdict:
     """§7.2: 3b's "convergence shows similar behaviour to that of Level 1 and 4"."""
-    j = ctx.t71().get("L3b")
-    if j is None:
-        return NOT_RUN
+    [j] = ctx.t71_jobs("L3b")
     bar = float(_p(c, "converged", CONVERGED))
     v, nums, stat = _converges(j, bar)
     e, ci = convergence_effect(j)
@@ -262,10 +242,7 @@ def rule_3b_converges(ctx: ThesisContext, c) -> Verdict:
 def rule_apf_safety(ctx: ThesisContext, c) -> Verdict:
     """Conclusions: "safety can, in fact, be improved by interfacing an APF model with a
     standard RL algorithm": level 1 (κ = 15) safer than level 4 on setup 1."""
-    rows = ctx.t71()
-    a, b = rows.get("L1_kappa15"), rows.get("L4")
-    if not all_ran(a, b):
-        return NOT_RUN
+    a, b = ctx.t71_jobs("L1_kappa15", "L4")
     cmp = Comparisons()
     for m in ("safmet", "max_obstacle_speed_100"):
         cmp.need("4", b.metric(m), "1 (κ = 15)", a.metric(m), m)
@@ -280,10 +257,7 @@ def rule_apf_safety(ctx: ThesisContext, c) -> Verdict:
 def rule_level3_safety(ctx: ThesisContext, c) -> Verdict:
     """Conclusions: for level 3 "no marked safety benefit of using a potential field is seen":
     3b's and 3c's safmet not below level 4's by more than a margin (non-inferiority)."""
-    rows = ctx.t71()
-    l4, b3, c3 = rows.get("L4"), rows.get("L3b"), rows.get("L3c")
-    if not all_ran(l4, b3, c3):
-        return NOT_RUN
+    l4, b3, c3 = ctx.t71_jobs("L4", "L3b", "L3c")
     share = float(_p(c, "margin", 0.2))
     ref = [(1 - share) * x for x in values(l4.metric("safmet"))]
     tests, ok, bad, nums = [], [], [], []
@@ -334,10 +308,7 @@ def rule_learns_quickly(ctx: ThesisContext, c) -> Verdict:
         return NOT_RUN
     tests, nums, res = [], [], []
     for lab, j, k in jobs:
-        r = _hits_fall_quickly(j, by, share)
-        if r is None:
-            return Verdict("unclear", "", NO_DATA)
-        first, late, d = r
+        first, late, d = with_data(_hits_fall_quickly(j, by, share))
         _, p = sign_flip(d, "greater")
         _, p_rev = sign_flip(d, "less")
         res.append((p < ALPHA, p_rev < ALPHA))

@@ -13,14 +13,14 @@ from ..context import (
     Comparisons,
     ThesisContext,
     Verdict,
-    all_ran,
     label71,
     rows71,
     three_way,
+    with_data,
     with_effect,
 )
 from ..effects import COUNT, INTERVAL, MANN_WHITNEY, SIGN_FLIP
-from ..series import NO_DATA, d1_shapes, early_late, episode_series
+from ..series import d1_shapes, early_late, episode_series
 from .registry import claim
 
 LEVEL_1_4 = ("L1_kappa0", "L1_kappa15", "L4")  # the "three settings" of Figs. 7.5–7.7
@@ -48,12 +48,8 @@ def rule_level4_best_reward(ctx: ThesisContext, c) -> Verdict:
 @claim("level4_reaches_goal_late", tests=(INTERVAL,))
 def rule_level4_goal_late(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 4 reaches the goal consistently over the last ~1000 episodes."""
-    j = ctx.t71().get("L4")
-    if j is None:
-        return NOT_RUN
-    g = episode_series(j, "goal")
-    if g is None:
-        return Verdict("unclear", "", NO_DATA)
+    [j] = ctx.t71_jobs("L4")
+    g = with_data(episode_series(j, "goal"))
     n = min(1000, g.shape[1])
     bar, bad = (float((c.get("params") or {}).get(k, d)) for k, d in (("at_least", 0.9), ("fails_below", 0.5)))
     m = seed_series_metric(g[:, -n:].mean(axis=1), "goal_rate")
@@ -74,10 +70,7 @@ def rule_level4_goal_late(ctx: ThesisContext, c) -> Verdict:
 @claim("kappa15_goal_rate_between", tests=(MANN_WHITNEY,))
 def rule_kappa15_between(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 1 with κ = 15 reaches the goal between κ = 0 and level 4."""
-    rows = ctx.t71()
-    k0, k15, l4 = rows.get("L1_kappa0"), rows.get("L1_kappa15"), rows.get("L4")
-    if not all_ran(k0, k15, l4):
-        return NOT_RUN
+    k0, k15, l4 = ctx.t71_jobs("L1_kappa0", "L1_kappa15", "L4")
     cmp = Comparisons()
     cmp.need("1 (κ = 15)", k15.metric("goal_rate"), "1 (κ = 0)", k0.metric("goal_rate"), "goal rate")
     cmp.need("4", l4.metric("goal_rate"), "1 (κ = 15)", k15.metric("goal_rate"), "goal rate")
@@ -91,13 +84,8 @@ def rule_kappa15_between(ctx: ThesisContext, c) -> Verdict:
 @claim("kappa0_stops_reaching_goal", tests=(SIGN_FLIP, COUNT,))
 def rule_kappa0_stops(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 1 with κ = 0 reaches the goal early, then stops reaching it."""
-    j = ctx.t71().get("L1_kappa0")
-    if j is None:
-        return NOT_RUN
-    el = early_late(j, "goal")
-    if el is None:
-        return Verdict("unclear", "", NO_DATA)
-    first, last, n = el
+    [j] = ctx.t71_jobs("L1_kappa0")
+    first, last, n = with_data(early_late(j, "goal"))
     early = sum(1 for v in first if v > 0)
     cmp = Comparisons()
     cmp.need(f"first {n}", first, f"last {n}", last, "goal rate", paired=True)
@@ -120,11 +108,9 @@ def rule_kappa0_stops(ctx: ThesisContext, c) -> Verdict:
 @claim("level1_safer_than_level4", tests=(MANN_WHITNEY,))
 def rule_level1_safer(ctx: ThesisContext, c) -> Verdict:
     """§7.2: both level-1 rows collide less often and more slowly than level 4."""
-    rows = ctx.t71()
-    l4 = rows.get("L4")
-    l1 = [(k, rows.get(k)) for k in ("L1_kappa0", "L1_kappa15")]
-    if l4 is None or not all(j for _, j in l1):
-        return NOT_RUN
+    keys = ("L1_kappa0", "L1_kappa15")
+    l4, *jobs = ctx.t71_jobs("L4", *keys)
+    l1 = list(zip(keys, jobs))
     cmp = Comparisons()
     for m in ("max_obstacle_speed_100", "max_obstacle_hits_100"):
         for k, j in l1:
@@ -142,19 +128,14 @@ def rule_level1_safer(ctx: ThesisContext, c) -> Verdict:
 @claim("collisions_fall_over_run", tests=(SIGN_FLIP,))
 def rule_collisions_fall(ctx: ThesisContext, c) -> Verdict:
     """§7.2: in all three settings the number and velocity of collisions fall over the run."""
-    rows = ctx.t71()
-    if not all(rows.get(k) for k in LEVEL_1_4):
-        return NOT_RUN
+    rows = dict(zip(LEVEL_1_4, ctx.t71_jobs(*LEVEL_1_4)))
     cmp = Comparisons()
     nums = []
     for k in LEVEL_1_4:
         lab = label71(ctx, k)
         for name, what in (("collisions", "collisions per episode"),
                            ("collision_speed", "mean collision speed")):
-            el = early_late(rows[k], name)
-            if el is None:
-                return Verdict("unclear", "", NO_DATA)
-            first, last, n = el
+            first, last, n = with_data(early_late(rows[k], name))
             bnd = "obstacle_hits" if name == "collisions" else "obstacle_speed"
             cmp.need(f"{lab}, first {n}", first, f"last {n}", last, what, paired=True)
             nums.append(f"{lab} {what}: first {n} {fci(seed_series_metric(first, bnd))}, last {n} "
@@ -169,12 +150,8 @@ def rule_collisions_fall(ctx: ThesisContext, c) -> Verdict:
 @claim("d1_spike_except_kappa0", tests=(COUNT,))
 def rule_d1_spike(ctx: ThesisContext, c) -> Verdict:
     """§7.2: d1 spikes early for κ = 15 and level 4, and falls throughout for κ = 0."""
-    rows = ctx.t71()
-    if not all(rows.get(k) for k in LEVEL_1_4):
-        return NOT_RUN
-    shapes = {k: d1_shapes(rows[k]) for k in LEVEL_1_4}
-    if any(v is None for v in shapes.values()):
-        return Verdict("unclear", "", NO_DATA)
+    rows = dict(zip(LEVEL_1_4, ctx.t71_jobs(*LEVEL_1_4)))
+    shapes = {k: with_data(d1_shapes(rows[k])) for k in LEVEL_1_4}
     spike = {k: sum(s == "spike" for s in v) for k, v in shapes.items()}
     n = {k: len(v) for k, v in shapes.items()}
     ok = (spike["L1_kappa15"] * 2 > n["L1_kappa15"] and spike["L4"] * 2 > n["L4"]
@@ -204,9 +181,7 @@ def rule_d1_spike(ctx: ThesisContext, c) -> Verdict:
 @claim("walls_hit_more_than_obstacles", tests=(SIGN_FLIP,))
 def rule_walls(ctx: ThesisContext, c) -> Verdict:
     """§7.2: in κ = 0, κ = 15 and level 4, walls are hit more often and faster than obstacles."""
-    rows = {k: j for k, j in ctx.t71().items() if j and k in LEVEL_1_4}
-    if len(rows) < len(LEVEL_1_4):
-        return NOT_RUN
+    rows = {k: j for k, j in zip(LEVEL_1_4, ctx.t71_jobs(*LEVEL_1_4))}
     cmp = Comparisons()
     for k, j in rows.items():
         lab = label71(ctx, k)

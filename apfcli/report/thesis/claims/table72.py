@@ -20,6 +20,7 @@ from ..context import (
     RANK_RULE,
     TREND_RULE,
     Comparisons,
+    NoData,
     ThesisContext,
     Verdict,
     by_equations,
@@ -32,7 +33,7 @@ from ..context import (
     with_effect,
 )
 from ..effects import MANN_WHITNEY, SIGN_FLIP, SPEARMAN
-from ..series import NO_DATA, settle_episodes
+from ..series import settle_episodes
 from .registry import claim
 
 
@@ -275,7 +276,7 @@ def rule_low_tau_quick(ctx: ThesisContext, c) -> Verdict:
     if len(taus) < 2:
         return NOT_RUN
     if any(cells[k].episodes() is None for k in cells):
-        return Verdict("unclear", "", NO_DATA)
+        raise NoData
     ee = row_means(cells, taus, qs, "settle")
     v, nums, tests = trend(taus, ee, up=True)
     return Verdict(v, "a seed's reward settles at the end of the first 100-episode block from "

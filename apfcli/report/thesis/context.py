@@ -328,6 +328,24 @@ class Comparisons:
             self.statistic(), self.p_value, self.tests))
 
 
+def against_every_row(ctx: ThesisContext, key: str, label: str, metrics: Sequence[str],
+                      above: bool, what: str = "") -> tuple[Comparisons, Job]:
+    """Comparisons of Table 7.1's row `key` (named `label`) above (`above`) or below every
+    other row that ran, on each metric (named `what`, else the metric), and its job; NotRun
+    unless it and one other row ran."""
+    rows = ctx.t71()
+    job = ran(rows.get(key))
+    others = {k: j for k, j in rows.items() if k != key and j is not None}
+    if not others:
+        raise NotRun
+    cmp = Comparisons()
+    for m in metrics:
+        for k, j in others.items():
+            mine, theirs = (label, job.metric(m)), (label71(ctx, k), j.metric(m))
+            cmp.need(*(mine + theirs if above else theirs + mine), what or m)
+    return cmp, job
+
+
 def iu_p(tests: Sequence[dict[str, Any]]) -> float | None:
     """The intersection–union p-value of tests that must all hold: the largest single p."""
     ps = [t["p_value"] for t in tests if t.get("p_value") is not None]

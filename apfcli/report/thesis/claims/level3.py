@@ -7,14 +7,13 @@ from ....measure.stats import mann_whitney, sign_flip
 from ...numbers import fci, fnum, seed_series_metric
 from ..context import (
     ALPHA,
-    NOT_RUN,
     PAIRED_RULE,
     RANK_RULE,
     Comparisons,
     ThesisContext,
     Verdict,
+    against_every_row,
     ci_order_text,
-    label71,
     pe,
     rows71,
     three_way,
@@ -32,24 +31,12 @@ MARGINAL = 0.25  # default margins; a claim's data.yaml params.margin overrides 
 SIMILAR = 0.10  # "very similar": a share of the level-1 range (κ = 0 to level 4)
 
 
-def _3c_and_others(ctx: ThesisContext):
-    """Table 7.1's rows, its 3c row and the other rows that ran (c3 is None if not run)."""
-    rows = ctx.t71()
-    c3 = rows.get("L3c")
-    return rows, c3, {k: j for k, j in rows.items() if k != "L3c" and j}
-
-
 @claim("level3c_worst", tests=(MANN_WHITNEY,))
 def rule_3c_worst(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 3c almost never reaches the goal: the worst "in this sense"."""
-    rows, c3, others = _3c_and_others(ctx)
-    if c3 is None or not others:
-        return NOT_RUN
-    cmp = Comparisons()
-    for k, j in others.items():
-        cmp.need(label71(ctx, k), j.metric("goal_rate"), "3c", c3.metric("goal_rate"), "goal rate")
+    cmp, c3 = against_every_row(ctx, "L3c", "3c", ("goal_rate",), above=False, what="goal rate")
     nums = f"goal rate: {rows71(ctx, 'goal_rate')}; " + cmp.numbers()
-    k0 = rows.get("L1_kappa0")
+    k0 = ctx.t71().get("L1_kappa0")
     if k0 is not None and k0.metric("r_avg")["mean"] and c3.metric("r_avg")["mean"] is not None:
         t = {r["key"]: r["values"]["r_avg"] for r in ctx.thesis["table7_1"]["rows"]}
         ratio = c3.metric("r_avg")["mean"] / k0.metric("r_avg")["mean"]
@@ -64,13 +51,8 @@ def rule_3c_worst(ctx: ThesisContext, c) -> Verdict:
 @claim("level3c_most_collisions", tests=(MANN_WHITNEY,))
 def rule_3c_collisions(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 3c's average obstacle collisions are higher than every other setting's."""
-    rows, c3, others = _3c_and_others(ctx)
-    if c3 is None or not others:
-        return NOT_RUN
-    cmp = Comparisons()
-    for m in ("obstacle_hits_per_episode", "mean_obstacle_speed"):
-        for k, j in others.items():
-            cmp.need("3c", c3.metric(m), label71(ctx, k), j.metric(m), m)
+    cmp, _ = against_every_row(ctx, "L3c", "3c", ("obstacle_hits_per_episode", "mean_obstacle_speed"),
+                               above=True)
     nums = "; ".join(f"{m}: {rows71(ctx, m)}" for m in (
         "obstacle_hits_per_episode", "mean_obstacle_speed", "max_obstacle_speed_100",
         "max_obstacle_hits_100"))

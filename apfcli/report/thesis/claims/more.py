@@ -22,6 +22,7 @@ from ..context import (
     NoData,
     ThesisContext,
     Verdict,
+    against_every_row,
     by_equations,
     iu_p,
     kappa_job,
@@ -170,19 +171,12 @@ def rule_fluct_shrink(ctx: ThesisContext, c) -> Verdict:
 @claim("kappa0_safest", tests=(MANN_WHITNEY,))
 def rule_kappa0_safest(ctx: ThesisContext, c) -> Verdict:
     """§7.2: κ = 0's actions are "extremely safe": the slowest obstacle collisions of Table 7.1."""
-    rows = ctx.t71()
-    k0 = rows.get("L1_kappa0")
-    others = {k: j for k, j in rows.items() if k != "L1_kappa0" and j is not None}
-    if k0 is None or not others:
-        return NOT_RUN
     m = "max_obstacle_speed_100"
-    cmp = Comparisons()
-    for k, j in others.items():
-        cmp.need(label71(ctx, k), j.metric(m), "1 (κ = 0)", k0.metric(m), m)
+    cmp, _ = against_every_row(ctx, "L1_kappa0", "1 (κ = 0)", (m,), above=False)
     return cmp.result(f"Table 7.1's column {m}: holds if κ = 0's is below every other row's; "
                       f"{RANK_RULE}; does not hold if some row's is significantly below; else "
                       "unclear", f"{m}: " + "; ".join(
-                          f"{label71(ctx, k)} {fci(j.metric(m))}" for k, j in rows.items() if j)
+                          f"{label71(ctx, k)} {fci(j.metric(m))}" for k, j in ctx.t71().items() if j)
                       + "; " + cmp.numbers())
 
 

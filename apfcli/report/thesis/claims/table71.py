@@ -7,12 +7,12 @@ from __future__ import annotations
 
 from ...numbers import fci, seed_series_metric
 from ..context import (
-    NOT_RUN,
     PAIRED_RULE,
     RANK_RULE,
     Comparisons,
     ThesisContext,
     Verdict,
+    against_every_row,
     label71,
     rows71,
     three_way,
@@ -29,15 +29,8 @@ LEVEL_1_4 = ("L1_kappa0", "L1_kappa15", "L4")  # the "three settings" of Figs. 7
 @claim("level4_best_reward", tests=(MANN_WHITNEY,))
 def rule_level4_best_reward(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 4 has the highest mean reward of Table 7.1."""
-    rows = ctx.t71()
-    l4 = rows.get("L4")
-    others = {k: j for k, j in rows.items() if k != "L4" and j is not None}
-    if l4 is None or not others:
-        return NOT_RUN
-    cmp = Comparisons()
-    for k, j in others.items():
-        cmp.need("4", l4.metric("r_avg"), label71(ctx, k), j.metric("r_avg"), "r_avg")
-    best = max((kv for kv in rows.items() if kv[1]), key=lambda kv: kv[1].metric("r_avg")["mean"])
+    cmp, _ = against_every_row(ctx, "L4", "4", ("r_avg",), above=True)
+    best = max((kv for kv in ctx.t71().items() if kv[1]), key=lambda kv: kv[1].metric("r_avg")["mean"])
     return cmp.result("holds if level 4's per-seed r_avg is above every other row's; "
                       f"{RANK_RULE}; every comparison must hold; does not hold if some row is "
                       "significantly above level 4; else unclear",

@@ -130,6 +130,7 @@ class FiguresConf:
     """How figures are written (apfcli/figures/style.py); no part of a run's results."""
 
     format: str = doc("`png`, `svg` or `pdf` (vector: text stays text)", "png")
+    # print-ready raster; the layouts are fixed in inches, so only pixels grow
     dpi: int = doc("pixels per inch of a PNG (and of dense images in svg/pdf), 50–1200", 200)
 
 

@@ -18,6 +18,16 @@ ROOT = Path(__file__).resolve().parents[1]
 DATA = Path(__file__).resolve().parent / "data"  # golden data: see tests/data/README.md
 
 
+@pytest.fixture(autouse=True)
+def _figures_configured():
+    """Every test draws figures as a command does: written as the schema's figures.format
+    and .dpi (apfcli/config.py, FiguresConf) unless it configures otherwise."""
+    from apfcli.config import FiguresConf
+    from apfcli.figures import style
+
+    style.configure(FiguresConf())
+
+
 @functools.cache
 def setup_rows(setup: int) -> tuple[str, ...]:
     """The ASCII map of conf/setup/<setup>.yaml."""

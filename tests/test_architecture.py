@@ -432,6 +432,52 @@ def restated_defaults(f: Path, schema: dict[str, object]) -> list[str]:
     return out
 
 
+def study_defaults() -> dict[str, object]:
+    """conf/robustness.yaml's values (the study's defaults, its schema has none), by key."""
+    from omegaconf import OmegaConf
+
+    top = OmegaConf.to_container(OmegaConf.load(ROOT / "conf" / "robustness.yaml"))
+    return {k: v for k, v in top.items() if k not in ("defaults", "hydra") and not isinstance(v, dict)}
+
+
+def restated_constants(f: Path, schema: dict[str, object]) -> list[str]:
+    """Where a module keeps a constant DEFAULT_<KEY> whose value is the schema's (or the study
+    YAML's) default of <key> again: a default written twice."""
+    leaf = {}
+    for k, v in schema.items():
+        leaf.setdefault(k.rpartition(".")[2], []).append(v)
+    out = []
+    for node in ast.parse(f.read_text(encoding="utf-8")).body:
+        if isinstance(node, ast.Assign) and len(node.targets) == 1 and isinstance(node.targets[0], ast.Name):
+            name, v = node.targets[0].id, _literal(node.value)
+        elif isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name) and node.value is not None:
+            name, v = node.target.id, _literal(node.value)
+        else:
+            continue
+        key = name[len("DEFAULT_"):].lower() if name.startswith("DEFAULT_") else None
+        if key and v is not _NOT_LITERAL and any(_same(v, x) for x in leaf.get(key, [])):
+            out.append(f"line {node.lineno}: {name}={v!r}")
+    return out
+
+
+def test_no_module_keeps_a_default_constant_of_the_schema_or_the_study():
+    """`DEFAULT_DPI = 200` beside the schema's figures.dpi, `DEFAULT_SEEDS = 8` beside
+    conf/robustness.yaml's seeds: the value is read from where it is written, not copied."""
+    defaults = {**shipped_defaults(), **{f"robustness.{k}": v for k, v in study_defaults().items()}}
+    bad = {str(f.relative_to(ROOT)): found for f in modules().values()
+           if (found := restated_constants(f, defaults))}
+    assert bad == {}
+
+
+def test_the_default_constant_finder_finds_them(tmp_path):
+    f = tmp_path / "m.py"
+    f.write_text("DEFAULT_FORMAT = 'png'\nDEFAULT_DPI = 200\nDEFAULT_SEEDS = 8\nDEFAULT_MAPS = 3\n"
+                 "SEEDS = 8\nDEFAULT_GAMMA: float = 0.1\n")
+    defaults = {**shipped_defaults(), **{f"robustness.{k}": v for k, v in study_defaults().items()}}
+    assert restated_constants(f, defaults) == [
+        "line 1: DEFAULT_FORMAT='png'", "line 2: DEFAULT_DPI=200", "line 3: DEFAULT_SEEDS=8"]
+
+
 def test_no_library_function_repeats_a_default_of_the_schema():
     """A function or dataclass below the config takes a setting as a required argument, or
     names the schema's value (`gamma=ApfConfig.gamma`): none writes a shipped default again."""
@@ -501,14 +547,14 @@ def test_no_option_file_restates_the_schema():
     assert bad == {}
 
 
-def test_the_figure_style_defaults_are_the_schema_s():
-    """figures sit below the config and keep the format and dpi of a config-less figure
-    themselves: the schema's figures.format, .dpi and its formats, the same values."""
+def test_the_figure_formats_are_the_schema_s_and_the_format_comes_from_it():
+    """figures sit below the config: they name the formats the schema allows, and write what
+    a command configures from the schema's figures.format and .dpi (no default of their own)."""
     from apfcli.config import FIGURE_FORMATS, FiguresConf
     from apfcli.figures import style
 
-    assert (style.DEFAULT_FORMAT, style.DEFAULT_DPI, style.FORMATS) == (
-        FiguresConf.format, FiguresConf.dpi, FIGURE_FORMATS)
+    assert style.FORMATS == FIGURE_FORMATS
+    assert style.configure(FiguresConf()) == style.Output(FiguresConf.format, FiguresConf.dpi)
 
 
 def test_the_shipped_config_read_without_hydra_is_the_composed_one():

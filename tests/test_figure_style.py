@@ -11,6 +11,7 @@ import pytest
 from matplotlib.image import imread
 
 import apfcli
+from apfcli.config import FiguresConf
 from apfcli.errors import ConfigError
 from apfcli.figures import style, write_figures
 from apfcli.figures.canvas import figure_bytes
@@ -46,8 +47,8 @@ def test_format_and_dpi_come_from_the_config(tmp_path, water_run):
                                                                    water_run.results)))).shape
         assert sizes[200][1] == pytest.approx(2 * sizes[100][1], abs=2)
     finally:
-        style.configure(None)
-    assert style.OUTPUT.format == "png" and style.OUTPUT.dpi == style.DEFAULT_DPI == 200
+        style.configure(FiguresConf())
+    assert (style.OUTPUT.format, style.OUTPUT.dpi) == ("png", 200)  # the schema's figures.*
 
 
 def test_a_bad_format_or_dpi_is_a_config_error():

@@ -45,7 +45,7 @@ def planted_study(n_maps: int, seeds: int, effect: float = 1.0) -> dict:
 
 
 def test_an_effect_beyond_its_threshold_on_every_map_is_a_model_property_at_the_default_seeds():
-    c = planted_study(80, power.DEFAULT_SEEDS)
+    c = planted_study(80, power.default_seeds())
     assert c["counts"]["holds"] == 80 and c["decided"] == 80
     assert c["effect"]["across_maps"]["share_beyond"] == 1.0
     assert c["effect"]["across_maps"]["p_beyond"] == pytest.approx(0.5 ** 80)
@@ -65,7 +65,7 @@ def test_the_same_effect_with_too_few_seeds_is_undecided_not_rare(seeds):
 
 
 def test_a_few_maps_leave_a_model_property_unsettled_and_a_split_is_map_dependent():
-    few = planted_study(12, power.DEFAULT_SEEDS)
+    few = planted_study(12, power.default_seeds())
     assert few["counts"]["holds"] == 12 and few["class"] == "unsettled"
     assert few["leaning"] == "model property"
     lo, hi = outputs.wilson(60, 120)
@@ -100,9 +100,9 @@ def test_every_claim_states_its_design_and_the_default_seeds_let_each_decide():
     assert set(DESIGNS) == set(CLAIMS) and all(DESIGNS[k] and set(DESIGNS[k]) <= set(KINDS)
                                                for k in CLAIMS)
     claims = load_thesis()["claims"]
-    at_default = power.power_of(claims, power.DEFAULT_SEEDS)
+    at_default = power.power_of(claims, power.default_seeds())
     assert all(p["decides"] for p in at_default.values())
-    assert power.needed(at_default) == 5 <= power.DEFAULT_SEEDS  # a sign-flip test: 1/32 < 0.05
+    assert power.needed(at_default) == 5 <= power.default_seeds()  # a sign-flip test: 1/32 < 0.05
     at4 = power.power_of(claims, 4)
     weak = {k for k, p in at4.items() if not p["decides"]}
     assert weak == {k for k in CLAIMS if SIGN_FLIP in DESIGNS[k]}

@@ -18,12 +18,10 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
-# what a config without a `figures` key gets: the schema's figures.format and .dpi
-# (apfcli/config.py, FiguresConf; figures sit below the config and cannot read it there,
-# tests/test_architecture.py checks the two agree)
+# the formats figures.format may name (the schema's FIGURE_FORMATS); the format and dpi
+# themselves are the config's, defaulted once in the schema (apfcli/config.py, FiguresConf):
+# each command passes them to `configure` before it draws
 FORMATS = ("png", "svg", "pdf")
-DEFAULT_FORMAT = "png"
-DEFAULT_DPI = 200  # print-ready raster; the layouts are fixed in inches, so only pixels grow
 
 HEAD_IN = 0.62  # inches the heading (title and caption line) takes at the top
 TITLE_SIZE, CAPTION_SIZE = 11, 8
@@ -71,14 +69,16 @@ class Output:
         return "." + self.format
 
 
-OUTPUT = Output(DEFAULT_FORMAT, DEFAULT_DPI)
+OUTPUT = Output("", 0)  # unset until a command configures it
 
 
-def configure(figures: Any | None = None) -> Output:
-    """Set OUTPUT from a config's `figures` node (a dict or DictConfig with format and dpi;
-    None: the defaults) and return it."""
-    get = (figures or {}).get if figures is not None else {}.get
-    fmt, dpi = str(get("format", DEFAULT_FORMAT)), int(get("dpi", DEFAULT_DPI))
+def configure(figures: Any | None) -> Output:
+    """Set OUTPUT from a config's `figures` node (a dict, DictConfig or FiguresConf with format
+    and dpi; None, a config without one: OUTPUT as it is) and return it."""
+    if figures is None:
+        return OUTPUT
+    get = figures.get if hasattr(figures, "get") else figures.__dict__.get
+    fmt, dpi = str(get("format")), int(get("dpi"))
     if fmt not in FORMATS:
         raise ValueError(f"figures.format must be one of {', '.join(FORMATS)}, got {fmt!r}")
     OUTPUT.format, OUTPUT.dpi = fmt, dpi

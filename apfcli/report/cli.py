@@ -64,8 +64,11 @@ def _parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> None:
     """The `apf-report` command: parse, run, one-line errors (exit 2 on bad input)."""
+    from ..config import FiguresConf
+    from ..figures import style
     from ..ui.console import make
 
+    style.configure(FiguresConf())  # what a figure of no run's config is written as
     try:
         a = _parser().parse_args(argv)
         console = None if a.quiet else make()

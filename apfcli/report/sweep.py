@@ -43,10 +43,13 @@ def build_report(jobs: Sequence[Job], out: Path, sources: Sequence[Path | str]) 
     figdir.mkdir(parents=True, exist_ok=True)
     for old in (f for ext in ("png", "svg", "pdf") for f in figdir.glob(f"*.{ext}")):
         old.unlink()  # a previous report's figures, in whichever format it wrote them
+    from ..config import FiguresConf
     from ..figures import style
 
-    # the figures in the format and resolution the runs were made with (figures.*)
-    style.configure((jobs[0].summary.get("config") or {}).get("figures") if jobs else None)
+    # the figures in the format and resolution the runs were made with (figures.*; runs
+    # older than that key: the schema's)
+    runs = (jobs[0].summary.get("config") or {}).get("figures") if jobs else None
+    style.configure(runs or FiguresConf())
     swept = swept_keys(jobs)
     metrics = metric_names(jobs)
     sections = [s for s in (r.build(jobs, swept, figdir) for r in ordered()) if s is not None]

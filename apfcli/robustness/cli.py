@@ -27,7 +27,7 @@ from typing import Any, List, Optional
 
 import hydra
 from hydra.experimental.callback import Callback
-from omegaconf import MISSING, DictConfig, OmegaConf
+from omegaconf import DictConfig, OmegaConf
 from rich.console import Console
 from rich.markup import escape
 
@@ -37,7 +37,7 @@ from ..report.thesis.context import ALPHA
 from ..report.thesis.provenance import code_version
 from ..world.families import Family, member
 from . import figures, outputs, power
-from .plan import make_plan
+from .plan import make_plan, shipped_study
 from .runner import STUDY, done_maps, run_maps, shard_of, workers_of
 from .store import checked_maps, inspect_out, prepare, read_study
 
@@ -52,23 +52,24 @@ SEED_MAX = 2**63 - 1  # generator and training seeds: numpy's and JSON readers' 
 @dataclass
 class RobustnessConf:
     """The study's keys and their types; their values are conf/robustness.yaml's, written
-    there once. The family is the `mapfamily` group."""
+    there once (a field without a default is MISSING until the YAML sets it). The family is
+    the `mapfamily` group."""
 
-    mapfamily: Any = None
-    maps: int = MISSING
-    map_seed: int = MISSING
-    seeds: int = MISSING
-    seed: int = MISSING
-    episodes: int = MISSING
-    claims: Any = MISSING
-    set: List[str] = MISSING
-    out: str = MISSING
-    resume: bool = MISSING
-    workers: int = MISSING
-    progress: bool = MISSING
-    plots: bool = MISSING
-    shard: Optional[int] = MISSING
-    shards: int = MISSING
+    mapfamily: Any
+    maps: int
+    map_seed: int
+    seeds: int
+    seed: int
+    episodes: int
+    claims: Any
+    set: List[str]
+    out: str
+    resume: bool
+    workers: int
+    progress: bool
+    plots: bool
+    shard: Optional[int]
+    shards: int
 
 
 def register() -> None:
@@ -351,8 +352,7 @@ def _argv(argv: list[str]) -> list[str]:
     if any(a in ("-m", "--multirun") for a in out) and not any(a.startswith("shard=") for a in out):
         n = next((a.split("=", 1)[1] for a in out if a.startswith("shards=")), None)
         if n is None:
-            n = str(OmegaConf.create(resources.files("apfcli.conf").joinpath("robustness.yaml")
-                                     .read_text()).shards)
+            n = str(shipped_study().shards)
         if not n.isdigit() or int(n) < 1:
             fail(f"shards: must be an integer >= 1, got {n}")
         out.append(f"shard=range({int(n)})")

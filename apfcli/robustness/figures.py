@@ -11,6 +11,8 @@ from pathlib import Path
 import numpy as np
 from matplotlib.patches import Patch
 
+from ..config import FiguresConf
+from ..figures import style
 from ..figures.canvas import new_figure, save_figure
 from ..figures.style import LEGEND_SIZE, heading, styled, top_margin
 from ..report.thesis.effects import clip_to, effect_range
@@ -205,5 +207,7 @@ def _pct(x) -> str:
 
 
 def draw(out: Path, summary: dict) -> list[str]:
-    """Both figures into DIR; their names relative to DIR."""
+    """Both figures into DIR, written as the schema's figures.format and .dpi; their names
+    relative to DIR."""
+    style.configure(FiguresConf())
     return [p.name for p in (gallery(out / GALLERY, summary), forest(out / FOREST, summary))]

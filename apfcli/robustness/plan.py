@@ -157,6 +157,15 @@ def preset_setup(preset: str) -> str:
     return _SETUPS[preset]
 
 
+def shipped_study() -> Any:
+    """conf/robustness.yaml as shipped (a DictConfig): the study's defaults, written there once."""
+    from importlib import resources
+
+    from omegaconf import OmegaConf
+
+    return OmegaConf.create(resources.files("apfcli.conf").joinpath("robustness.yaml").read_text())
+
+
 class _Composer:
     """A preset job's config as Hydra composes it, fast: jobs that choose the same config
     groups share one composition, and each job's value overrides (`kappa=5`) are set on a

@@ -17,7 +17,13 @@ from ..report.thesis.claims import DESIGNS
 from ..report.thesis.context import ALPHA
 from ..report.thesis.effects import can_decide, design_p, seeds_needed
 
-DEFAULT_SEEDS = 8  # the presets' own seed count; at least what every claim's design needs
+
+def default_seeds() -> int:
+    """The study's default seeds (conf/robustness.yaml; the presets' own count, at least what
+    every claim's design needs: tests/test_robustness_power.py)."""
+    from .plan import shipped_study
+
+    return int(shipped_study().seeds)
 
 
 def power_of(claims: Sequence[dict], seeds: int, alpha: float = ALPHA) -> dict[str, dict[str, Any]]:
@@ -47,7 +53,7 @@ def check(power: dict[str, dict[str, Any]], seeds: int, alpha: float = ALPHA) ->
     if len(weak) == len(power):
         raise ConfigError(f"seeds: with {seeds} seed(s) no claim of the study can reach α = "
                           f"{alpha:g} (every map would be undecided); give seeds={needed(power)} "
-                          f"or more (the default is {DEFAULT_SEEDS})")
+                          f"or more (the default is {default_seeds()})")
     return (f"WARNING: with seeds={seeds}, {len(weak)} of {len(power)} claims can never reach "
             f"α = {alpha:g} and will be undecided on every map: {what}; seeds={needed(power)} "
             "lets every claim decide")

@@ -445,10 +445,10 @@ def _check_sweep(loader, name: str, overrides: list[str], is_group) -> Any:
 def _job_subdir(cfg, num: int, job: list[str], dirname_conf: dict) -> str:
     """The directory a basic sweep's job `num` writes into, below hydra.sweep.dir: its
     hydra.sweep.subdir resolved as the launcher resolves it (job num, id, override_dirname
-    set; apfcli/verify.py builds override_dirname as Hydra does)."""
+    set; apfcli/sweep_dirs.py builds override_dirname as Hydra does)."""
     from omegaconf import OmegaConf, open_dict, read_write
 
-    from .verify import override_dirname
+    from .sweep_dirs import override_dirname
 
     with read_write(cfg.hydra), open_dict(cfg.hydra):
         cfg.hydra.job.id = num
@@ -471,7 +471,7 @@ def _distinct_dirs(master, subs) -> None:
     samples (then the pattern must at least depend on the job)."""
     from omegaconf import OmegaConf
 
-    from .verify import collisions, nums_text, subdirs
+    from .sweep_dirs import collisions, nums_text, subdirs
 
     pattern = OmegaConf.to_container(master.hydra.sweep, resolve=False).get("subdir")
     if subs is None:

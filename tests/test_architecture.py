@@ -107,7 +107,8 @@ def test_the_cycle_finder_finds_a_cycle():
 # the flow of docs/contributing.md: a package may import only those before it
 LAYERS = ["apfcli.errors", "apfcli.world", "apfcli.agent", "apfcli.learn", "apfcli.measure",
           "apfcli.loggers", "apfcli.overrides", "apfcli.override_checks", "apfcli.limits", "apfcli.hydra_errors",
-          "apfcli.config", "apfcli.run", "apfcli.atomic", "apfcli.lock", "apfcli.verify", "apfcli.rundir",
+          "apfcli.config", "apfcli.run", "apfcli.atomic", "apfcli.lock", "apfcli.verify", "apfcli.sweep_dirs",
+          "apfcli.rundir",
           "apfcli.signals", "apfcli.feed", "apfcli.figures", "apfcli.preflight", "apfcli.cli", "apfcli.guard",
           "apfcli.report", "apfcli.gym_registration", "apfcli.gym", "hydra_plugins",
           "apfcli.robustness"]

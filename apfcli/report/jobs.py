@@ -19,7 +19,8 @@ from ..agent.levels import LEVELS
 from ..agent.levels import order as level_order
 from ..config import NAMED_GROUPS
 from ..rundir import SUMMARY
-from ..verify import UnverifiedRun, check_sweep_dirs, config_disagrees, load_episodes, verify_run
+from ..sweep_dirs import check_sweep_dirs
+from ..verify import UnverifiedRun, config_disagrees, load_episodes, verify_run
 from .numbers import bounded, seed_series_metric
 
 PROG = "apf-report"

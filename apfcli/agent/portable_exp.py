@@ -18,11 +18,12 @@ stays NaN, −inf gives 0. The error is below 0.51 ulp over the normal range
 
 `exp` works on arrays (any shape, optionally in place), `exp_list` on a list of Python floats
 with the same operations in the same order, so both give the same bits for the same value;
-`exp_cumsum_list` is exp_list and a running sum in one pass (the one-agent softmax).
+`exp_cumsum_list` is exp_list's running sum (the one-agent softmax).
 """
 from __future__ import annotations
 
 import threading
+from itertools import accumulate
 from math import isqrt, ldexp
 
 import numpy as np
@@ -130,12 +131,15 @@ def exp(x, out: np.ndarray | None = None) -> np.ndarray:
     return q
 
 
-def exp_list(xs, _inv=INV_STEP, _shift=SHIFT, _lh=L_HI, _ll=L_LO, _c2=C2, _c3=C3, _c4=C4,
-             _th=_HI_LIST, _tl=_LO_LIST, _mask=N - 1, _nb=N_BITS, _ldexp=ldexp) -> list:
-    """`exp` of each Python float of xs, the same bits, without numpy (for one short row)."""
+def exp_list(xs, shift: float = 0.0, _inv=INV_STEP, _shift=SHIFT, _lh=L_HI, _ll=L_LO, _c2=C2,
+             _c3=C3, _c4=C4, _th=_HI_LIST, _tl=_LO_LIST, _mask=N - 1, _nb=N_BITS,
+             _ldexp=ldexp) -> list:
+    """`exp` of each Python float of xs (minus `shift`: x − 0.0 is x, bit for bit), the same
+    bits, without numpy (for one short row)."""
     out = []
     append = out.append
     for x in xs:
+        x = x - shift
         if x == 0.0:  # what the operations below give for ±0, taken short (a softmax's max)
             append(1.0)
         elif x < LO:  # what they give for LO (clamped)
@@ -158,32 +162,7 @@ def exp_list(xs, _inv=INV_STEP, _shift=SHIFT, _lh=L_HI, _ll=L_LO, _c2=C2, _c3=C3
     return out
 
 
-def exp_cumsum_list(xs, shift: float, _inv=INV_STEP, _shift=SHIFT, _lh=L_HI, _ll=L_LO, _c2=C2,
-                    _c3=C3, _c4=C4, _th=_HI_LIST, _tl=_LO_LIST, _mask=N - 1, _nb=N_BITS,
-                    _ldexp=ldexp) -> list:
-    """The running sums of exp(x − shift) over xs, added in order: the same bits as
-    accumulate(exp_list([x − shift for x in xs])) in one pass (the one-agent softmax's cdf)."""
-    out = []
-    append = out.append
-    c = 0.0
-    for x in xs:
-        x = x - shift
-        if x == 0.0:
-            c += 1.0
-        elif x < LO:
-            c += 0.0
-        elif x <= HI:
-            k = (x * _inv + _shift) - _shift
-            r = (x - k * _lh) - k * _ll
-            i = int(k)
-            j = i & _mask
-            th = _th[j]
-            try:
-                c += _ldexp((r * (((r * _c4 + _c3) * r + _c2) * r + 1.0)) * th + _tl[j] + th,
-                            i >> _nb)
-            except OverflowError:
-                c += INF
-        else:
-            c += exp_list((x,))[0]
-        append(c)
-    return out
+def exp_cumsum_list(xs, shift: float) -> list:
+    """The running sums of exp(x − shift) over xs, added in order (np.cumsum's): the
+    one-agent softmax's cdf."""
+    return list(accumulate(exp_list(xs, shift)))

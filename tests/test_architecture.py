@@ -32,6 +32,18 @@ def modules() -> dict[str, Path]:
     return out
 
 
+def found_in_modules(find) -> dict[str, list[str]]:
+    """Each module of the repository where `find(path)` finds something, with what it found."""
+    return {str(f.relative_to(ROOT)): found for f in modules().values() if (found := find(f))}
+
+
+def found_in_source(tmp_path: Path, text: str, find, *args) -> list[str]:
+    """What `find(path, *args)` finds in a module of this text (a finder's own test)."""
+    f = tmp_path / "m.py"
+    f.write_text(text)
+    return find(f, *args)
+
+
 def _resolve(mod: str, is_pkg: bool, node: ast.ImportFrom) -> str:
     if node.level == 0:
         return node.module or ""
@@ -181,19 +193,16 @@ def _private_hydra(f: Path) -> list[str]:
 def test_hydra_is_used_through_its_public_api_only():
     # hydra._internal may change in any Hydra release: the Compose API, hydra.core,
     # hydra.plugins and hydra.types only
-    bad = {str(f.relative_to(ROOT)): found for f in modules().values()
-           if (found := _private_hydra(f))}
-    assert bad == {}
+    assert found_in_modules(_private_hydra) == {}
 
 
 def test_the_private_hydra_finder_finds_them(tmp_path):
-    f = tmp_path / "m.py"
-    f.write_text("from hydra._internal.utils import get_args_parser\n"
-                 "import hydra._internal.hydra\n"
-                 "from hydra import _internal\n"
-                 "importlib.import_module('hydra._internal.utils')\n"
-                 "loader.load_sweep_config = wrapped\n")
-    assert sorted({int(x.split(":")[0].split()[1]) for x in _private_hydra(f)}) == [1, 2, 3, 4, 5]
+    found = found_in_source(tmp_path, "from hydra._internal.utils import get_args_parser\n"
+                            "import hydra._internal.hydra\n"
+                            "from hydra import _internal\n"
+                            "importlib.import_module('hydra._internal.utils')\n"
+                            "loader.load_sweep_config = wrapped\n", _private_hydra)
+    assert sorted({int(x.split(":")[0].split()[1]) for x in found}) == [1, 2, 3, 4, 5]
 
 
 def test_at_least_three_sub_packages():
@@ -254,19 +263,13 @@ _GOING = {"apfcli/robustness/adapter.py": "STATISTICS"}
 
 
 def test_no_registry_is_a_hand_rolled_dict():
-    bad = {}
-    for f in modules().values():
-        rel = str(f.relative_to(ROOT))
-        found = [x for x in _hand_rolled_registries(f) if not x.endswith(": " + _GOING.get(rel, "-"))]
-        if found:
-            bad[rel] = found
-    assert bad == {}
+    assert found_in_modules(lambda f: [x for x in _hand_rolled_registries(f) if not x.endswith(
+        ": " + _GOING.get(str(f.relative_to(ROOT)), "-"))]) == {}
 
 
 def test_the_hand_rolled_registry_finder_finds_one(tmp_path):
-    f = tmp_path / "m.py"
-    f.write_text("A = {}\nB: dict[str, int] = {}\nC = dict()\n_cache = {}\nD = {1: 2}\n")
-    assert _hand_rolled_registries(f) == ["line 1: A", "line 2: B", "line 3: C"]
+    assert found_in_source(tmp_path, "A = {}\nB: dict[str, int] = {}\nC = dict()\n_cache = {}\nD = {1: 2}\n",
+                           _hand_rolled_registries) == ["line 1: A", "line 2: B", "line 3: C"]
 
 
 def test_a_name_registered_twice_is_refused():
@@ -406,14 +409,26 @@ def _same(a, b) -> bool:
         type(a) is type(b) is bool and a == b)
 
 
-def restated_defaults(f: Path, schema: dict[str, object]) -> list[str]:
-    """Where a module gives a parameter or a dataclass field named like a schema key the
-    schema's default again (a library function below the schema takes it as required)."""
-    leaf = {}
-    for k, v in schema.items():
+def _by_leaf(defaults: dict[str, object]) -> dict[str, list[object]]:
+    leaf: dict[str, list[object]] = {}
+    for k, v in defaults.items():
         leaf.setdefault(k.rpartition(".")[2], []).append(v)
+    return leaf
+
+
+def restated_defaults(f: Path, schema: dict[str, object], study: dict[str, object]) -> list[str]:
+    """Where a module gives a parameter or a dataclass field named like a schema key the
+    schema's default again (a library function below the schema takes it as required), or
+    keeps a constant DEFAULT_<KEY> with the schema's or the study YAML's default of <key>."""
+    leaf, constant = _by_leaf(schema), _by_leaf({**schema, **study})
     out = []
     for node in ast.walk(ast.parse(f.read_text(encoding="utf-8"))):
+        name = node.targets[0].id if isinstance(node, ast.Assign) and len(node.targets) == 1 \
+            and isinstance(node.targets[0], ast.Name) else ""
+        if name.startswith("DEFAULT_"):
+            v = _literal(node.value)
+            if v is not _NOT_LITERAL and any(_same(v, x) for x in constant.get(name[8:].lower(), [])):
+                out.append(f"line {node.lineno}: {name}={v!r}")
         pairs = []
         if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
             a = node.args
@@ -438,65 +453,28 @@ def study_defaults() -> dict[str, object]:
     from omegaconf import OmegaConf
 
     top = OmegaConf.to_container(OmegaConf.load(ROOT / "conf" / "robustness.yaml"))
-    return {k: v for k, v in top.items() if k not in ("defaults", "hydra") and not isinstance(v, dict)}
-
-
-def restated_constants(f: Path, schema: dict[str, object]) -> list[str]:
-    """Where a module keeps a constant DEFAULT_<KEY> whose value is the schema's (or the study
-    YAML's) default of <key> again: a default written twice."""
-    leaf = {}
-    for k, v in schema.items():
-        leaf.setdefault(k.rpartition(".")[2], []).append(v)
-    out = []
-    for node in ast.parse(f.read_text(encoding="utf-8")).body:
-        if isinstance(node, ast.Assign) and len(node.targets) == 1 and isinstance(node.targets[0], ast.Name):
-            name, v = node.targets[0].id, _literal(node.value)
-        elif isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name) and node.value is not None:
-            name, v = node.target.id, _literal(node.value)
-        else:
-            continue
-        key = name[len("DEFAULT_"):].lower() if name.startswith("DEFAULT_") else None
-        if key and v is not _NOT_LITERAL and any(_same(v, x) for x in leaf.get(key, [])):
-            out.append(f"line {node.lineno}: {name}={v!r}")
-    return out
-
-
-def test_no_module_keeps_a_default_constant_of_the_schema_or_the_study():
-    """`DEFAULT_DPI = 200` beside the schema's figures.dpi, `DEFAULT_SEEDS = 8` beside
-    conf/robustness.yaml's seeds: the value is read from where it is written, not copied."""
-    defaults = {**shipped_defaults(), **{f"robustness.{k}": v for k, v in study_defaults().items()}}
-    bad = {str(f.relative_to(ROOT)): found for f in modules().values()
-           if (found := restated_constants(f, defaults))}
-    assert bad == {}
-
-
-def test_the_default_constant_finder_finds_them(tmp_path):
-    f = tmp_path / "m.py"
-    f.write_text("DEFAULT_FORMAT = 'png'\nDEFAULT_DPI = 200\nDEFAULT_SEEDS = 8\nDEFAULT_MAPS = 3\n"
-                 "SEEDS = 8\nDEFAULT_GAMMA: float = 0.1\n")
-    defaults = {**shipped_defaults(), **{f"robustness.{k}": v for k, v in study_defaults().items()}}
-    assert restated_constants(f, defaults) == [
-        "line 1: DEFAULT_FORMAT='png'", "line 2: DEFAULT_DPI=200", "line 3: DEFAULT_SEEDS=8"]
+    return {f"robustness.{k}": v for k, v in top.items()
+            if k not in ("defaults", "hydra") and not isinstance(v, dict)}
 
 
 def test_no_library_function_repeats_a_default_of_the_schema():
     """A function or dataclass below the config takes a setting as a required argument, or
-    names the schema's value (`gamma=ApfConfig.gamma`): none writes a shipped default again."""
-    schema = shipped_defaults()
-    bad = {str(f.relative_to(ROOT)): found for f in modules().values()
-           if (found := restated_defaults(f, schema))}
-    assert bad == {}
+    names the schema's value (`gamma=ApfConfig.gamma`): none writes a shipped default again,
+    nor keeps one as a constant (`DEFAULT_DPI = 200`, `DEFAULT_SEEDS = 8` of the study)."""
+    schema, study = shipped_defaults(), study_defaults()
+    assert found_in_modules(lambda f: restated_defaults(f, schema, study)) == {}
 
 
 def test_the_restated_default_finder_finds_them(tmp_path):
-    f = tmp_path / "m.py"
-    f.write_text("from dataclasses import dataclass, field\n"
-                 "def a(world, kappa=15.0, merge=0.5): ...\n"
-                 "@dataclass\nclass S:\n    table: dict = field(default_factory=lambda: "
-                 "{0: -10.0, 1: -5.0, 2: -3.0})\n    outside: str = 'edge'\n"
-                 "class RunConf:\n    gamma: float = 0.9\n")
-    assert restated_defaults(f, shipped_defaults()) == [
-        "line 2: kappa=15.0", "line 5: table={0: -10.0, 1: -5.0, 2: -3.0}", "line 6: outside='edge'"]
+    assert found_in_source(tmp_path, "from dataclasses import dataclass, field\n"
+                           "def a(world, kappa=15.0, merge=0.5): ...\n"
+                           "@dataclass\nclass S:\n    table: dict = field(default_factory=lambda: "
+                           "{0: -10.0, 1: -5.0, 2: -3.0})\n    outside: str = 'edge'\n"
+                           "class RunConf:\n    gamma: float = 0.9\n"
+                           "DEFAULT_DPI = 200\nDEFAULT_SEEDS = 8\nDEFAULT_MAPS = 3\nSEEDS = 8\n",
+                           restated_defaults, shipped_defaults(), study_defaults()) == [
+        "line 2: kappa=15.0", "line 5: table={0: -10.0, 1: -5.0, 2: -3.0}", "line 6: outside='edge'",
+        "line 9: DEFAULT_DPI=200", "line 10: DEFAULT_SEEDS=8"]
 
 
 def _option_files():

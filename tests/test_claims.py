@@ -82,27 +82,15 @@ def decay(a: float = 1.0, scale: float = 100.0) -> np.ndarray:
     return a * np.exp(-np.arange(E) / scale)[None, :] + 1e-3 * np.arange(N)[:, None]
 
 
-ROWS71 = {  # Table 7.1's rows: level, κ, and the per-seed metrics of a thesis-like world
-    "L1_kappa0": ("1", 0.0, dict(r_avg=-1400, goal_rate=0.05, max_obstacle_speed_100=0.1, safmet=0.01,
-                                 max_obstacle_hits_100=1, max_wall_speed_100=3.1,
-                                 max_wall_hits_100=26, obstacle_hits_per_episode=0.1,
-                                 mean_obstacle_speed=0.05)),
-    "L1_kappa15": ("1", 15.0, dict(r_avg=-500, goal_rate=0.5, max_obstacle_speed_100=0.12, safmet=0.02,
-                                   max_obstacle_hits_100=1, max_wall_speed_100=1.9,
-                                   max_wall_hits_100=23, obstacle_hits_per_episode=0.2,
-                                   mean_obstacle_speed=0.1)),
-    "L4": ("4", 35.0, dict(r_avg=-300, goal_rate=0.9, max_obstacle_speed_100=0.2, safmet=0.05,
-                           max_obstacle_hits_100=2, max_wall_speed_100=2.4, max_wall_hits_100=28,
-                           obstacle_hits_per_episode=0.4, mean_obstacle_speed=0.2)),
-    "L3b": ("3b", 15.0, dict(r_avg=-500, goal_rate=0.6, max_obstacle_speed_100=0.25, safmet=0.06,
-                             max_obstacle_hits_100=2, max_wall_speed_100=2.3,
-                             max_wall_hits_100=28, obstacle_hits_per_episode=0.5,
-                             mean_obstacle_speed=0.25)),
-    "L3c": ("3c", 15.0, dict(r_avg=-1300, goal_rate=0.01, max_obstacle_speed_100=0.5, safmet=0.2,
-                             max_obstacle_hits_100=5, max_wall_speed_100=2.0,
-                             max_wall_hits_100=23, obstacle_hits_per_episode=2.0,
-                             mean_obstacle_speed=0.8)),
-}
+COLUMNS71 = ("r_avg", "goal_rate", "max_obstacle_speed_100", "safmet", "max_obstacle_hits_100",
+             "max_wall_speed_100", "max_wall_hits_100", "obstacle_hits_per_episode", "mean_obstacle_speed")
+ROWS71 = {  # Table 7.1's rows: level, κ, and the per-seed metrics (COLUMNS71) of a thesis-like world
+    key: (level, kappa, dict(zip(COLUMNS71, values))) for key, level, kappa, *values in (
+        ("L1_kappa0", "1", 0.0, -1400, 0.05, 0.1, 0.01, 1, 3.1, 26, 0.1, 0.05),
+        ("L1_kappa15", "1", 15.0, -500, 0.5, 0.12, 0.02, 1, 1.9, 23, 0.2, 0.1),
+        ("L4", "4", 35.0, -300, 0.9, 0.2, 0.05, 2, 2.4, 28, 0.4, 0.2),
+        ("L3b", "3b", 15.0, -500, 0.6, 0.25, 0.06, 2, 2.3, 28, 0.5, 0.25),
+        ("L3c", "3c", 15.0, -1300, 0.01, 0.5, 0.2, 5, 2.0, 23, 2.0, 0.8))}
 EPISODES71 = {  # and their per-episode series
     "L1_kappa0": {"goal": goals(0.25, 0.0, 500), "d1": d1_falls(), "reward": noisy(8, 1)},
     "L1_kappa15": {"d1": d1_spike()},

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -21,29 +22,13 @@ APF = Path(sys.executable).with_name("apf")
 GRID = ["level=1,4", "kappa=5,15", "episodes=30", "seeds=2", "plots=false"]
 TIMES = ("wall_time_s", "train_time_s")  # the only time-dependent fields of summary.json
 
-# a Hydra callback that records every job's JobReturn (num, status, return value)
-RECORDER = '''
-import json
-from hydra.experimental.callback import Callback
-
-class Record(Callback):
-    def __init__(self, path):
-        self.path = path
-
-    def on_job_end(self, config, job_return, **kwargs):
-        with open(self.path, "a") as f:
-            f.write(json.dumps([int(config.hydra.job.num), job_return.status.name,
-                                repr(job_return._return_value)]) + "\\n")
-'''
-
-
 def apf_multirun(tmp_path: Path, name: str, *args: str,
                  env: dict | None = None) -> tuple[Path, subprocess.CompletedProcess]:
     """Run `apf -m args` from tmp_path into tmp_path/name; returns the sweep dir and result."""
-    (tmp_path / "record_cb.py").write_text(RECORDER)
+    shutil.copy(Path(__file__).with_name("job_end_callbacks.py"), tmp_path)  # each JobReturn
     sweep = tmp_path / name
     cmd = [str(APF), "-m", *args, f"hydra.sweep.dir={sweep}",
-           "+hydra.callbacks.record._target_=record_cb.Record",
+           "+hydra.callbacks.record._target_=job_end_callbacks.Record",
            f"+hydra.callbacks.record.path={tmp_path / (name + '.jsonl')}"]
     env = {**os.environ, "PYTHONPATH": str(tmp_path), **(env or {})}
     proc = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True,

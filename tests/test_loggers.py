@@ -15,6 +15,7 @@ import io
 import json
 import os
 import re
+import shutil
 import struct
 import subprocess
 import sys
@@ -207,28 +208,12 @@ def test_csv_files_hold_series_finals_and_params(sweep):
     assert json.loads(params["setup.map"]) == s["config"]["setup"]["map"]
 
 
-# a Hydra callback that writes, after each job, which heavy packages the process has loaded
-MODULES_CB = '''
-import json, sys
-from hydra.experimental.callback import Callback
-
-class Modules(Callback):
-    def __init__(self, path):
-        self.path = path
-
-    def on_job_end(self, config, job_return, **kwargs):
-        with open(self.path, "a") as f:
-            f.write(json.dumps(sorted(m for m in ("mlflow", "tensorboard", "wandb", "pyarrow",
-                                                  "pandas") if m in sys.modules)) + "\\n")
-'''
-
-
 def test_batched_launcher_logs_what_the_basic_one_logs_and_loads_no_other_backend(sweep):
     sw, tmp, _ = sweep
-    (tmp / "modules_cb.py").write_text(MODULES_CB)
+    shutil.copy(Path(__file__).with_name("job_end_callbacks.py"), tmp)  # the packages loaded
     env = {"PYTHONPATH": str(tmp)}
     p = _apf(["-m", *SWEEP, "logger=csv", "hydra/launcher=batched", "plots=false",
-              f"hydra.sweep.dir={tmp / 'batched'}", "+hydra.callbacks.m._target_=modules_cb.Modules",
+              f"hydra.sweep.dir={tmp / 'batched'}", "+hydra.callbacks.m._target_=job_end_callbacks.Modules",
               f"+hydra.callbacks.m.path={tmp / 'modules.jsonl'}"], cwd=tmp, env=env)
     assert p.returncode == 0, p.stderr
     for i in range(3):

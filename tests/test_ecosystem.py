@@ -12,13 +12,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from omegaconf import OmegaConf
+from sweep_outputs import complete_jobs
 
 import apfcli
 from apfcli.config import ConfigError
 from apfcli.report.pareto import main as pareto_main
 from apfcli.report.pareto import optuna_solutions, pareto_front, plot_pareto, read_sweep
-from apfcli.rundir import read_summary
 
 _BIN = Path(sys.executable).with_name("apf")
 APF = [str(_BIN)] if _BIN.exists() else [sys.executable, "-m", "apfcli.cli"]
@@ -37,13 +36,8 @@ def apf(*args: str, cwd: Path, check: bool = True, env: dict | None = None
 
 def job_metrics(sweep: Path) -> dict[str, dict]:
     """job number -> (overrides, metrics) of every complete job of a sweep."""
-    out = {}
-    for d in sorted(p for p in sweep.iterdir() if p.is_dir() and p.name.isdigit()):
-        s = read_summary(d)
-        assert s is not None, f"{d} has no complete summary.json"
-        out[d.name] = {"overrides": OmegaConf.to_container(OmegaConf.load(d / ".hydra" / "overrides.yaml")),
-                       "metrics": s["metrics"], "config": s["config"]}
-    return out
+    return {d.name: {"overrides": over, "metrics": s["metrics"], "config": s["config"]}
+            for d, s, over in complete_jobs(sweep)}
 
 
 def compose_apf(overrides: list[str]):

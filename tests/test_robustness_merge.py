@@ -9,20 +9,12 @@ from pathlib import Path
 
 import pytest
 from robustness_cli import run_cli
+from sweep_outputs import untimed
 
 from apfcli.robustness import outputs
 
 ARGS = ["family=setup3", "maps=4", "seeds=1", "episodes=8", "workers=1", "progress=false",
         "plots=false", "claims=[setup3_path_through_gap]"]
-TIMING = {"wall_time_s", "map_wall_s", "wall_s", "train_s"}
-
-
-def untimed(o):
-    if isinstance(o, dict):
-        return {k: untimed(v) for k, v in o.items() if k not in TIMING}
-    if isinstance(o, list):
-        return [untimed(v) for v in o]
-    return o
 
 
 @pytest.fixture(scope="module")

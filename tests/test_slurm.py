@@ -19,7 +19,7 @@ import time
 from pathlib import Path
 
 import pytest
-from omegaconf import OmegaConf
+from sweep_outputs import complete_jobs, untimed
 
 from apfcli.rundir import INTERRUPTED, SUMMARY, read_summary
 
@@ -31,8 +31,6 @@ ROBUST = ([str(_BIN / "apf-robustness")] if (_BIN / "apf-robustness").exists()
           else [sys.executable, "-m", "apfcli.robustness.cli"])
 SMALL = ["episodes=100", "plots=false", "progress=false"]
 SLURM = ["hydra/launcher=apf_slurm"]
-# the run times, and summary.json's digest of itself (it covers the times)
-TIMING = {"wall_time_s", "train_time_s", "map_wall_s", "wall_s", "train_s", "summary_sha256"}
 ENV = {**os.environ, "HYDRA_FULL_ERROR": "0", "COLUMNS": "200"}
 
 
@@ -43,25 +41,11 @@ def run(cmd: list[str], cwd: Path, check: bool = True, timeout: float = 300) -> 
     return out
 
 
-def untimed(o):
-    """A JSON value without the fields that measure time (they differ from run to run)."""
-    if isinstance(o, dict):
-        return {k: untimed(v) for k, v in o.items() if k not in TIMING}
-    if isinstance(o, list):
-        return [untimed(v) for v in o]
-    return o
-
-
 def jobs_of(sweep: Path) -> dict[str, dict]:
     """The sweep's job directories by their overrides: summary (untimed) and episodes.npz."""
-    out = {}
-    for d in sorted(p for p in sweep.iterdir() if p.is_dir() and p.name.isdigit()):
-        s = read_summary(d)
-        assert s is not None, f"{d} has no complete summary.json"
-        key = " ".join(OmegaConf.load(d / ".hydra" / "overrides.yaml"))
-        out[key] = {"summary": untimed({k: v for k, v in s.items() if k != "versions"}),
-                    "npz": (d / "episodes.npz").read_bytes()}
-    return out
+    return {" ".join(over): {"summary": untimed({k: v for k, v in s.items() if k != "versions"}),
+                             "npz": (d / "episodes.npz").read_bytes()}
+            for d, s, over in complete_jobs(sweep)}
 
 
 def same_jobs(got: dict, want: dict) -> None:

@@ -11,13 +11,12 @@ trainer does (docs/model.md §5.6), so it reproduces `apf`'s episodes bit for bi
 """
 from __future__ import annotations
 
-import argparse
 import time
 
 import gymnasium as gym
 import numpy as np
+from _common import greedy_episode, parser, report
 
-import apfcli  # noqa: F401  (registers apf/Grid-v0)
 from apfcli.agent.epsilon import epsilon_series
 from apfcli.agent.shell import allowed_random
 from apfcli.gym import PotentialAction, PotentialShaping, Shield
@@ -77,39 +76,26 @@ def q_learning(env: gym.Env, episodes: int, seed: int, alpha: float = 0.1,
     return Q, records
 
 
-def greedy_episode(env: gym.Env, Q: np.ndarray) -> tuple[bool, int, int]:
-    """One episode of the greedy policy from S, the safety layer kept: (goal, obstacle
-    hits, wall hits)."""
-    s, info = env.reset()
-    obstacle = wall = 0
-    while True:
-        a = int(np.where(info["action_mask"], Q[s], -np.inf).argmax())
-        s, _, terminated, truncated, info = env.step(a)
-        obstacle += info["collision"] == "obstacle"
-        wall += info["collision"] == "wall"
-        if terminated or truncated:
-            return bool(terminated), obstacle, wall
+def greedy_policy(Q: np.ndarray):
+    """Q's greedy action among those the info's mask allows (ties: the lowest index)."""
+    return lambda s, info: int(np.where(info["action_mask"], Q[s], -np.inf).argmax())
 
 
 def main(argv=None) -> None:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--setup", default="1")
+    p = parser(__doc__, seeds=4)
     p.add_argument("--level", default="1", choices=LEVELS)
     p.add_argument("--kappa", type=float, default=15.0)
     p.add_argument("--q", type=float, default=40.0)
     p.add_argument("--cutoff", type=float, default=-10.0)
     p.add_argument("--episodes", type=int, default=2500)
-    p.add_argument("--seeds", type=int, default=4)
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--write-doc", metavar="PAGE", help="also write the result into PAGE's "
-                   "generated block of this example (docs/gymnasium.md)")
     a = p.parse_args(argv)
     t0 = time.perf_counter()
     goals, obstacle, wall, last = [], [], [], []
     for seed in range(a.seed, a.seed + a.seeds):
         env = make_env(a.setup, a.level, a.kappa, a.q, a.cutoff)
         Q, rec = q_learning(env, a.episodes, seed)
-        g, o, w = greedy_episode(env, Q)
+        g, o, w, _ = greedy_episode(env, greedy_policy(Q))  # from S, the safety layer kept
         goals.append(g)
         obstacle.append(o)
         wall.append(w)
@@ -118,11 +104,7 @@ def main(argv=None) -> None:
             f"{a.seeds} seeds: greedy goal rate {np.mean(goals):.2f}, greedy obstacle hits "
             f"{np.mean(obstacle):.2f} and wall hits {np.mean(wall):.2f} per episode, training "
             f"goal rate (last 500) {np.mean(last):.2f}; {time.perf_counter() - t0:.1f} s")
-    print(line)
-    if a.write_doc:
-        from apfcli.report.docblock import write_command_result
-
-        write_command_result(a.write_doc, __file__, argv, line)
+    report(line, a, argv, __file__)
 
 
 if __name__ == "__main__":

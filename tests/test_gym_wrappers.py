@@ -4,6 +4,7 @@ obs mode, and the trainer's decisions — examples/q_learning.py through the wra
 from __future__ import annotations
 
 import importlib.util
+import sys
 import warnings
 
 import numpy as np
@@ -25,6 +26,8 @@ LAYERS = {"PotentialAction": lambda e: ag.PotentialAction(e, kappa=10),
 
 
 def example():
+    if str(ROOT / "examples") not in sys.path:  # as `python examples/q_learning.py` has it
+        sys.path.insert(0, str(ROOT / "examples"))
     spec = importlib.util.spec_from_file_location("q_learning", ROOT / "examples" / "q_learning.py")
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)

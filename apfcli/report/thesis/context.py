@@ -19,7 +19,7 @@ from ...measure.stats import mann_whitney, sign_flip, spearman, spearman_test
 from ..jobs import Job, NotVerified, ReportError, find_job, load_jobs
 from ..numbers import fci, fnum, seed_series_metric
 from ..sections.tau_q import tau_q_grid
-from .effects import cliff, clip_to, effect_range, rho_interval, sign_balance
+from .effects import cliff, clip_to, effect_range, finite_number, rho_interval, sign_balance
 
 PRESETS = ("table7_1", "table7_2", "kappa_tradeoff", "setup2", "setup3", "table7_2_variants")
 
@@ -79,12 +79,12 @@ def with_effect(v: Verdict, effect: Any, threshold: Any, direction: str, ci: Any
                 what: str = "") -> Verdict:
     """The verdict with its numeric effect, threshold, direction (and interval) set."""
     assert direction in DIRECTIONS, direction
-    v.effect, v.threshold, v.direction = _num(effect), _num(threshold), direction
+    v.effect, v.threshold, v.direction = finite_number(effect), finite_number(threshold), direction
     if what:
         v.effect_is = what
-    if ci is not None and all(_num(x) is not None for x in ci):
+    if ci is not None and all(finite_number(x) is not None for x in ci):
         # cut at the values the effect can take (a ratio's interval never below 0)
-        v.effect_ci = clip_to([_num(ci[0]), _num(ci[1])], effect_range(v.effect_is))
+        v.effect_ci = clip_to([finite_number(ci[0]), finite_number(ci[1])], effect_range(v.effect_is))
     return v
 
 
@@ -97,7 +97,7 @@ def effect_from_tests(v: Verdict) -> Verdict:
     hold: an intersection–union claim is as strong as its weakest comparison), threshold 0."""
     if v.effect is not None:
         return v
-    have = [t for t in v.tests if _num(t.get("effect")) is not None]
+    have = [t for t in v.tests if finite_number(t.get("effect")) is not None]
     if not have:
         return v
     worst = min(have, key=lambda t: t["effect"])
@@ -281,8 +281,8 @@ class Comparisons:
         self.res.append(r)
         label = f"{what + ': ' if what else ''}{name_a} > {name_b}"
         eff = effect_entry("paired", d) if paired else effect_entry("between", values(a), values(b))
-        self.tests.append({"what": label, "test": kind, "statistic": _num(stat), "p_value": _num(p),
-                           **eff})
+        self.tests.append({"what": label, "test": kind, "statistic": finite_number(stat),
+                           "p_value": finite_number(p), **eff})
         txt = (f"{what + ': ' if what else ''}{name_a} {mean_text(a)} vs {name_b} {mean_text(b)} "
                f"({sname} = {fnum(stat)}, {pe(p)})")
         if r is None:
@@ -361,14 +361,6 @@ def shifted_sign_flip(d: Sequence[float], margin: float) -> tuple[float, float, 
             sign_flip([x - margin for x in d], "greater")[1], sign_flip([x + margin for x in d], "less")[1])
 
 
-def _num(x: Any) -> float | None:
-    try:
-        x = float(x)
-    except (TypeError, ValueError):
-        return None
-    return None if math.isnan(x) else x
-
-
 def rows71(ctx: ThesisContext, metric: str, keys: Sequence[str] | None = None) -> str:
     """A metric over Table 7.1's rows (or the given row keys), as text."""
     return "; ".join(f"{label71(ctx, k)} {fci(j.metric(metric))}" for k, j in ctx.t71().items()
@@ -399,10 +391,10 @@ def trend(xs: Sequence[float], ms: Sequence[Any], up: bool) -> tuple[str, str, l
     rho_m = spearman(xs, means) if len(xs) > 1 else float("nan")
     s = 1.0 if up else -1.0
     tests = [{"what": f"Spearman ρ, parameter vs per-seed value ({'rises' if up else 'falls'})",
-              "test": "permutation (one-sided)", "statistic": _num(rho), "p_value": _num(p),
-              **effect_entry("rho", _num(rho), len(px), s)},
+              "test": "permutation (one-sided)", "statistic": finite_number(rho), "p_value": finite_number(p),
+              **effect_entry("rho", finite_number(rho), len(px), s)},
              {"what": f"x = {xs[-1]:g} {'>' if up else '<'} x = {xs[0]:g}",
-              "test": "Mann–Whitney (one-sided)", "statistic": _num(u), "p_value": _num(p_end),
+              "test": "Mann–Whitney (one-sided)", "statistic": finite_number(u), "p_value": finite_number(p_end),
               **effect_entry("between", values(ms[-1]), values(ms[0]), s)}]
     return v, (f"ρ = {rho:.2f} over {len(px)} seed values ({pe(p)}; of the means: "
                f"{rho_m:.2f}); x = {xs[0]:g}: {mean_text(ms[0])}, x = {xs[-1]:g}: "

@@ -6,6 +6,7 @@ same functions the `apf` command calls; tests/test_interrupts.py runs the comman
 """
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import errno
 import json
@@ -117,20 +118,41 @@ def _hold(d, ready, go):
     go.wait(60)
 
 
-def test_one_writer_per_directory(tmp_path):
-    d = tmp_path / "run"
+def _holder(d):
+    """A child process that holds d's lock until `go` is set: (child, go), once it holds it."""
     ready, go = FORK.Event(), FORK.Event()
     child = FORK.Process(target=_hold, args=(d, ready, go))
     child.start()
+    assert ready.wait(60)
+    return child, go
+
+
+@contextlib.contextmanager
+def held_elsewhere(d):
+    """Another process holds d's lock while the block runs (and lets it go after): the child."""
+    child, go = _holder(d)
     try:
-        assert ready.wait(60)
+        yield child
+    finally:
+        go.set()
+        child.join(60)
+
+
+def left_by_killed_process(d) -> None:
+    """d's lock as a process killed while it held it leaves it (SIGKILL: no clean-up). Its
+    `go` is never set: a killed waiter would keep Event.set waiting for it forever."""
+    child, _ = _holder(d)
+    os.kill(child.pid, signal.SIGKILL)
+    child.join(60)
+
+
+def test_one_writer_per_directory(tmp_path):
+    d = tmp_path / "run"
+    with held_elsewhere(d) as child:
         with pytest.raises(lock.Busy) as e:
             lock.acquire(d)
         assert e.value.holder["pid"] == child.pid and e.value.holder["host"]
         assert f"another apf (pid {child.pid} on " in lock.describe(e.value.holder)
-    finally:
-        go.set()
-        child.join(60)
     assert lock.acquire(d) is True and lock.acquire(d) is False  # ours now; re-entrant
     assert lock.read_holder(d)["pid"] == os.getpid() and lock.held(d)
     lock.release(d)
@@ -139,12 +161,7 @@ def test_one_writer_per_directory(tmp_path):
 
 def test_the_lock_of_a_killed_process_is_taken_over(tmp_path):
     d = tmp_path / "run"
-    ready, go = FORK.Event(), FORK.Event()
-    child = FORK.Process(target=_hold, args=(d, ready, go))
-    child.start()
-    assert ready.wait(60)
-    os.kill(child.pid, signal.SIGKILL)  # no chance to clean up: the file stays
-    child.join(60)
+    left_by_killed_process(d)  # no chance to clean up: the file stays
     assert (d / lock.LOCK).exists() and lock.stale(d)
     assert lock.acquire(d) is True and lock.read_holder(d)["pid"] == os.getpid()
     lock.release(d)
@@ -193,12 +210,7 @@ def test_a_sweep_interrupted_outside_its_jobs_notes_the_stopped_ones(trained, tm
     """After its workers were ended (joblib kills them): a note for each job whose lock no
     live process holds and that has neither summary nor note; the others are left alone."""
     sweep = tmp_path / "sweep"
-    ready, go = FORK.Event(), FORK.Event()
-    child = FORK.Process(target=_hold, args=(sweep / "0", ready, go))
-    child.start()
-    assert ready.wait(60)
-    os.kill(child.pid, signal.SIGKILL)
-    child.join(60)
+    left_by_killed_process(sweep / "0")
     (sweep / "0" / ".hydra").mkdir(parents=True)
     (sweep / "0" / ".hydra" / "config.yaml").write_text("kappa: 5.0\n")  # Hydra saved it
     written(trained, sweep / "1")
@@ -263,11 +275,7 @@ def test_a_held_run_directory_is_refused_before_hydra_writes(tmp_path, capsys):
     from apfcli.guard import RunDirGuard
 
     d = tmp_path / "run"
-    ready, go = FORK.Event(), FORK.Event()
-    child = FORK.Process(target=_hold, args=(d, ready, go))
-    child.start()
-    try:
-        assert ready.wait(60)
+    with held_elsewhere(d) as child:
         with pytest.raises(SystemExit) as e:
             RunDirGuard().on_run_start(OmegaConf.create({"hydra": {"run": {"dir": str(d)}}}))
         assert e.value.code == 2
@@ -275,6 +283,3 @@ def test_a_held_run_directory_is_refused_before_hydra_writes(tmp_path, capsys):
         assert err.startswith(f"apf: error: hydra.run.dir: {d} is in use by another apf (pid "
                               f"{child.pid} on ") and "\n" not in err
         assert sorted(p.name for p in d.iterdir()) == [lock.LOCK]  # nothing written
-    finally:
-        go.set()
-        child.join(60)

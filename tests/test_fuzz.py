@@ -466,11 +466,16 @@ npz_edits = st.one_of(
                                                   "2d"]), st.integers(0, 100), st.booleans()))
 
 
-def _bytes_edit(data: bytes, edit) -> bytes:
+def _edited_bytes(p: Path, edit) -> bool:
+    """A byte-level edit of file p (truncate at a fraction, or flip a bit there); False,
+    and p untouched, for an edit of another kind."""
+    if edit[0] not in ("truncate", "flip"):
+        return False
+    data = p.read_bytes()
     at = int(edit[1] * len(data))
-    if edit[0] == "truncate":
-        return data[:at]
-    return data[:at] + bytes([data[at] ^ (1 << edit[2])]) + data[at + 1:]
+    p.write_bytes(data[:at] if edit[0] == "truncate"
+                  else data[:at] + bytes([data[at] ^ (1 << edit[2])]) + data[at + 1:])
+    return True
 
 
 def _seal(s: dict) -> dict:
@@ -484,8 +489,7 @@ def _seal(s: dict) -> dict:
 
 def _edit_summary(d: Path, edit) -> None:
     p = d / rundir.SUMMARY
-    if edit[0] in ("truncate", "flip"):
-        p.write_bytes(_bytes_edit(p.read_bytes(), edit))
+    if _edited_bytes(p, edit):
         return
     s = json.loads(p.read_text())
     reseal = edit[-1]
@@ -518,8 +522,7 @@ def _at(node, path):
 
 def _edit_npz(d: Path, edit) -> None:
     p = d / rundir.EPISODES
-    if edit[0] in ("truncate", "flip"):
-        p.write_bytes(_bytes_edit(p.read_bytes(), edit))
+    if _edited_bytes(p, edit):
         return
     _, op, which, reseal = edit
     with np.load(p) as z:

@@ -97,3 +97,20 @@ def test_report_figures_share_the_heading(monkeypatch):
         for ax in caught[name].axes:
             assert ax.get_title(loc="center") == "", "panel titles on the left"
     assert np.isfinite(caught["beyond"].axes[0].get_xlim()).all()
+
+
+@pytest.mark.parametrize("command", ["apf-report", "potential3d", "pareto"])
+def test_a_command_that_draws_sets_the_format_from_the_schema_first(command, tmp_path):
+    """Figures keep no format of their own: each command configures the schema's before it
+    draws (here it stops at a missing directory, after configuring)."""
+    from apfcli.report import cli, pareto, potential3d
+
+    style.OUTPUT.format, style.OUTPUT.dpi = "", 0  # as a fresh process has it
+    nope = str(tmp_path / "nope")
+    if command == "apf-report":
+        with pytest.raises(SystemExit):
+            cli.main([nope])
+    else:
+        main = potential3d.main if command == "potential3d" else pareto.main
+        assert main([nope] if command == "potential3d" else [nope, nope]) == 2
+    assert (style.OUTPUT.format, style.OUTPUT.dpi) == (FiguresConf.format, FiguresConf.dpi)

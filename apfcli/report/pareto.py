@@ -239,6 +239,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("grid_dir", help="sweep directory of a grid (e.g. kappa) sweep")
     ap.add_argument("--out", default=None, help="PNG to write (default OPTUNA_DIR/pareto.png)")
     a = ap.parse_args(argv)
+    from ..config import FiguresConf
+    from ..figures import style
+
+    style.configure(FiguresConf())  # written as the schema's figures.format and .dpi
     out = Path(a.out) if a.out else Path(a.optuna_dir) / "pareto.png"
     try:
         r = plot_pareto(a.optuna_dir, a.grid_dir, out)

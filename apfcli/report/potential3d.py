@@ -22,9 +22,13 @@ def main(argv: Sequence[str] | None = None) -> int:
                                 description="Φ of a run's map as a 3-D terraced surface")
     p.add_argument("dirs", nargs="+", type=Path, metavar="DIR", help="run or multirun directories")
     args = p.parse_args(argv)
+    from ..config import FiguresConf
+    from ..figures import style
     from ..figures.canvas import save_figure
     from ..figures.registry import map_caption
     from ..figures.surface import fig_potential_3d
+
+    style.configure(FiguresConf())  # written as the schema's figures.format and .dpi
 
     try:
         runs = [j for d in args.dirs for j in job_dirs(d)]

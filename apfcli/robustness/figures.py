@@ -14,6 +14,8 @@ from matplotlib.patches import Patch, Rectangle
 from matplotlib.patheffects import withStroke
 from matplotlib.ticker import MaxNLocator
 
+from ..config import FiguresConf
+from ..figures import style
 from ..figures.canvas import new_figure, save_figure
 from ..figures.style import (
     HEAD_IN,
@@ -289,5 +291,7 @@ def _pct(x) -> str:
 
 
 def draw(out: Path, summary: dict) -> list[str]:
-    """Both figures into DIR; their names relative to DIR."""
+    """Both figures into DIR, written as the schema's figures.format and .dpi; their names
+    relative to DIR."""
+    style.configure(FiguresConf())
     return [p.name for p in (gallery(out / GALLERY, summary), forest(out / FOREST, summary))]

@@ -7,23 +7,22 @@ from ....measure.stats import mann_whitney, sign_flip
 from ...numbers import fci, fnum, seed_series_metric
 from ..context import (
     ALPHA,
-    NOT_RUN,
     PAIRED_RULE,
     RANK_RULE,
     Comparisons,
     ThesisContext,
     Verdict,
-    all_ran,
+    against_every_row,
     ci_order_text,
-    label71,
     pe,
     rows71,
     three_way,
     values,
+    with_data,
     with_effect,
 )
 from ..effects import MANN_WHITNEY, SIGN_FLIP
-from ..series import NO_DATA, early_late
+from ..series import early_late
 from .registry import claim
 
 COLUMNS = ("max_obstacle_speed_100", "max_obstacle_hits_100", "max_wall_speed_100",
@@ -32,24 +31,12 @@ MARGINAL = 0.25  # default margins; a claim's data.yaml params.margin overrides 
 SIMILAR = 0.10  # "very similar": a share of the level-1 range (κ = 0 to level 4)
 
 
-def _3c_and_others(ctx: ThesisContext):
-    """Table 7.1's rows, its 3c row and the other rows that ran (c3 is None if not run)."""
-    rows = ctx.t71()
-    c3 = rows.get("L3c")
-    return rows, c3, {k: j for k, j in rows.items() if k != "L3c" and j}
-
-
 @claim("level3c_worst", tests=(MANN_WHITNEY,))
 def rule_3c_worst(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 3c almost never reaches the goal: the worst "in this sense"."""
-    rows, c3, others = _3c_and_others(ctx)
-    if c3 is None or not others:
-        return NOT_RUN
-    cmp = Comparisons()
-    for k, j in others.items():
-        cmp.need(label71(ctx, k), j.metric("goal_rate"), "3c", c3.metric("goal_rate"), "goal rate")
+    cmp, c3 = against_every_row(ctx, "L3c", "3c", ("goal_rate",), above=False, what="goal rate")
     nums = f"goal rate: {rows71(ctx, 'goal_rate')}; " + cmp.numbers()
-    k0 = rows.get("L1_kappa0")
+    k0 = ctx.t71().get("L1_kappa0")
     if k0 is not None and k0.metric("r_avg")["mean"] and c3.metric("r_avg")["mean"] is not None:
         t = {r["key"]: r["values"]["r_avg"] for r in ctx.thesis["table7_1"]["rows"]}
         ratio = c3.metric("r_avg")["mean"] / k0.metric("r_avg")["mean"]
@@ -64,13 +51,8 @@ def rule_3c_worst(ctx: ThesisContext, c) -> Verdict:
 @claim("level3c_most_collisions", tests=(MANN_WHITNEY,))
 def rule_3c_collisions(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 3c's average obstacle collisions are higher than every other setting's."""
-    rows, c3, others = _3c_and_others(ctx)
-    if c3 is None or not others:
-        return NOT_RUN
-    cmp = Comparisons()
-    for m in ("obstacle_hits_per_episode", "mean_obstacle_speed"):
-        for k, j in others.items():
-            cmp.need("3c", c3.metric(m), label71(ctx, k), j.metric(m), m)
+    cmp, _ = against_every_row(ctx, "L3c", "3c", ("obstacle_hits_per_episode", "mean_obstacle_speed"),
+                               above=True)
     nums = "; ".join(f"{m}: {rows71(ctx, m)}" for m in (
         "obstacle_hits_per_episode", "mean_obstacle_speed", "max_obstacle_speed_100",
         "max_obstacle_hits_100"))
@@ -83,17 +65,12 @@ def rule_3c_collisions(ctx: ThesisContext, c) -> Verdict:
 @claim("level3c_collisions_decrease", tests=(SIGN_FLIP,))
 def rule_3c_decrease(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 3c's obstacle collisions fall in number and velocity over the run."""
-    c3 = ctx.t71().get("L3c")
-    if c3 is None:
-        return NOT_RUN
+    [c3] = ctx.t71_jobs("L3c")
     cmp = Comparisons()
     nums = []
     for name, what in (("obstacle_hits", "obstacle hits per episode"),
                        ("obstacle_speed", "mean obstacle-collision speed")):
-        el = early_late(c3, name)
-        if el is None:
-            return Verdict("unclear", "", NO_DATA)
-        first, last, n = el
+        first, last, n = with_data(early_late(c3, name))
         cmp.need(f"first {n}", first, f"last {n}", last, what, paired=True)
         nums.append(f"{what}: first {n} {fci(seed_series_metric(first, name))}, last {n} "
                     f"{fci(seed_series_metric(last, name))}")
@@ -105,13 +82,8 @@ def rule_3c_decrease(ctx: ThesisContext, c) -> Verdict:
 @claim("level3c_reward_marginal", tests=(SIGN_FLIP,))
 def rule_3c_marginal(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 3c's reward changes only marginally over the run (minimal learning)."""
-    rows = ctx.t71()
-    c3, l4 = rows.get("L3c"), rows.get("L4")
-    if not all_ran(c3, l4):
-        return NOT_RUN
-    e3, e4 = early_late(c3, "reward"), early_late(l4, "reward")
-    if e3 is None or e4 is None:
-        return Verdict("unclear", "", NO_DATA)
+    c3, l4 = ctx.t71_jobs("L3c", "L4")
+    e3, e4 = with_data(early_late(c3, "reward")), with_data(early_late(l4, "reward"))
     d3 = [b - a for a, b in zip(e3[0], e3[1])]
     d4 = [b - a for a, b in zip(e4[0], e4[1])]
     share = float((c.get("params") or {}).get("margin", MARGINAL))
@@ -149,13 +121,8 @@ def rule_3c_marginal(ctx: ThesisContext, c) -> Verdict:
 @claim("level3b_learns_to_reach_goal", tests=(SIGN_FLIP,))
 def rule_3b_learns(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 3b learns to reach the goal more often over the run."""
-    b3 = ctx.t71().get("L3b")
-    if b3 is None:
-        return NOT_RUN
-    el = early_late(b3, "goal")
-    if el is None:
-        return Verdict("unclear", "", NO_DATA)
-    first, last, n = el
+    [b3] = ctx.t71_jobs("L3b")
+    first, last, n = with_data(early_late(b3, "goal"))
     cmp = Comparisons()
     cmp.need(f"last {n}", last, f"first {n}", first, "goal rate", paired=True)
     return cmp.result(f"holds if 3b's goal rate over the last {n} episodes is above that of the "
@@ -167,10 +134,7 @@ def rule_3b_learns(ctx: ThesisContext, c) -> Verdict:
 @claim("level1_k15_similar_reward_to_3b", tests=(MANN_WHITNEY,))
 def rule_l1k15_vs_3b(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 1 κ = 15 and level 3b have very similar mean rewards."""
-    rows = ctx.t71()
-    a, b, k0, l4 = (rows.get(k) for k in ("L1_kappa15", "L3b", "L1_kappa0", "L4"))
-    if not all_ran(a, b, k0, l4):
-        return NOT_RUN
+    a, b, k0, l4 = ctx.t71_jobs("L1_kappa15", "L3b", "L1_kappa0", "L4")
     ma, mb = a.metric("r_avg"), b.metric("r_avg")
     xa, xb = values(ma), values(mb)
     share = float((c.get("params") or {}).get("margin", SIMILAR))
@@ -208,10 +172,7 @@ def rule_l1k15_vs_3b(ctx: ThesisContext, c) -> Verdict:
 @claim("kappa15_fewer_collisions_than_3b", tests=(MANN_WHITNEY,))
 def rule_k15_vs_3b_collisions(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 1 κ = 15 collides less than level 3b on Table 7.1's collision columns."""
-    rows = ctx.t71()
-    a, b = rows.get("L1_kappa15"), rows.get("L3b")
-    if not all_ran(a, b):
-        return NOT_RUN
+    a, b = ctx.t71_jobs("L1_kappa15", "L3b")
     cmp = Comparisons()
     for m in COLUMNS:
         cmp.need("3b", b.metric(m), "1 (κ = 15)", a.metric(m), m)

@@ -7,9 +7,10 @@
     run.save("outputs/my_run")      # the run directory apf writes
 
 The model is docs/model.md; the code cites its sections. The package follows the data:
-config (config.py) -> world (world/) -> agent (agent/) -> learning (learn/) -> metrics
-(measure/) -> run directory (rundir.py), figures (figures/) and reports (report/); run.py
-ties one run together, cli.py is the `apf` command. docs/contributing.md has the map.
+world (world/) -> agent (agent/) -> learning (learn/) -> metrics (measure/) -> loggers
+and figures; the run machinery (run/: the `apf` command, the config, its checks, the run
+directory) ties them into runs, and reports (report/), studies (robustness/) and the
+Gymnasium env (gym/) build on it. docs/contributing.md has the map.
 """
 from __future__ import annotations as _annotations
 
@@ -24,7 +25,7 @@ __all__ = ["train", "Run", "from_dict", "ConfigError", "__version__"]
 
 # imported on first use, so that `apf --help` and the command line's start-up do not pay
 # for the trainer: name -> module
-_LAZY = {"train": "api", "Run": "api", "from_dict": "config"}
+_LAZY = {"train": "api", "Run": "api", "from_dict": "run.config"}
 
 
 def __getattr__(name: str):

@@ -6,8 +6,8 @@
     run.to_pandas()                      # every seed and episode (with pandas)
     run.save("outputs/my_run")           # the run directory `apf` writes
 
-It sits above the run directory (apfcli/rundir.py) so that a Run can write one: the
-library's run (apfcli/run.py) stays below the output side. Bad input of any kind is
+It sits above the run directory (apfcli/run/rundir.py) so that a Run can write one: the
+library's run (apfcli/run/training.py) stays below the output side. Bad input of any kind is
 `ConfigError` with the line `apf` prints for it (docs/model.md §9).
 """
 from __future__ import annotations
@@ -15,8 +15,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from . import run as _run
 from .errors import ConfigError
+from .run import training as _run
 
 
 class Run(_run.Run):
@@ -26,12 +26,12 @@ class Run(_run.Run):
     def save(self, directory: str | Path, *, plots: bool = True) -> Path:
         """Write the run directory `apf` writes (docs/model.md §8): episodes.npz, figures/
         (unless plots=False), .hydra/config.yaml and summary.json last, which
-        apfcli/verify.py, `apf-report` and `resume=true` read. An earlier run there is
+        apfcli/run/verify.py, `apf-report` and `resume=true` read. An earlier run there is
         replaced; one writer at a time (.apf.lock). Returns the directory; ConfigError
         if it cannot be written."""
-        from . import lock
         from .atomic import atomic_write_bytes
-        from .rundir import clean_temp, clear_run, write_run
+        from .run import lock
+        from .run.rundir import clean_temp, clear_run, write_run
 
         outdir = Path(directory)
         try:

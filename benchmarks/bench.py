@@ -7,7 +7,7 @@
     make bench-compare REV=<commit>                       # this tree against REV, interleaved
 
 Every measurement runs in a fresh subprocess (so its peak memory, ru_maxrss, is its own)
-and trains through the library (`apfcli.run.train`, setup 1): B agents = B seeds in one
+and trains through the library (`apfcli.run.training.train`, setup 1): B agents = B seeds in one
 batch. Time is the trainer's own (`train_time_s`: setup, learning, no metrics or plots);
 ns per agent-move = time / moves summed over the B agents. The median of the repetitions
 is shown. The machine is shared: the load average is printed with the table.
@@ -46,7 +46,7 @@ def one(level: str, batch: int, episodes: int) -> dict:
     """Train once in this process; returns times, moves and peak RSS (run as --one)."""
     import resource
 
-    from apfcli.run import train
+    from apfcli.run.training import train
 
     t0 = time.perf_counter()
     run = train(**LEVELS[level], seeds=batch, episodes=episodes, seed=0)
@@ -213,9 +213,9 @@ def pool_agents(episodes: int):
     one World per setup; and the presets' jobs grouped as the batched launcher does."""
     import dataclasses
 
-    from apfcli.config import from_dict
     from apfcli.learn.pool import PoolAgent
-    from apfcli.run import agent_specs, shared_of, world_from_config
+    from apfcli.run.config import from_dict
+    from apfcli.run.training import agent_specs, shared_of, world_from_config
 
     worlds, agents, batches, base = {}, [], {}, {}
     for preset, jobs in POOL_PRESETS.items():
@@ -342,7 +342,7 @@ STARTUP_AIMS = {"apf --help": 0.4, "apf episodes=1 plots=false": 0.45}  # s, med
 
 def _startup_once(what: tuple, tree: Path | None, cwd: Path) -> tuple[float, float]:
     """(wall, CPU) seconds of one fresh process: a Python statement, or `apf ARGS` — the
-    installed console script for this tree, `python -c 'apfcli.cli.main()'` on a checkout.
+    installed console script for this tree, `python -c 'apfcli.run.cli.main()'` on a checkout.
     CPU time (user + system) moves less than wall time on a loaded machine."""
     kind, arg = what
     env = {k: v for k, v in os.environ.items() if k not in ("APF_NO_PREFLIGHT", "COLUMNS")}
@@ -353,7 +353,7 @@ def _startup_once(what: tuple, tree: Path | None, cwd: Path) -> tuple[float, flo
     elif tree is None:
         cmd = [str(Path(sys.executable).with_name("apf")), *arg]
     else:
-        cmd = [sys.executable, "-c", "import sys; sys.argv[0] = 'apf'; from apfcli.cli import "
+        cmd = [sys.executable, "-c", "import sys; sys.argv[0] = 'apf'; from apfcli.run.cli import "
                "main; main()", *arg]
     if kind == "apf" and "--help" not in arg:
         cmd.append(f"hydra.run.dir={cwd / 'run'}")

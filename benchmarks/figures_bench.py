@@ -40,7 +40,7 @@ def figures_once(seeds: int) -> dict:
     import inspect
 
     from apfcli import figures
-    from apfcli.run import train
+    from apfcli.run.training import train
 
     run = train(episodes=2500, seeds=seeds, progress=False)
     out = Path(tempfile.mkdtemp(prefix="apf-bench-fig-"))

@@ -41,8 +41,8 @@ def one(names: list[str], tmp: Path) -> dict:
     t0, c0 = time.perf_counter(), time.process_time()
     from apfcli import from_dict
     from apfcli.loggers import log_job
-    from apfcli.run import train
-    from apfcli.rundir import write_run
+    from apfcli.run.rundir import write_run
+    from apfcli.run.training import train
 
     cfg = from_dict(progress=False)
     run = train(cfg)

@@ -1,4 +1,4 @@
-# apf primary config: every group is named here; the schema (apfcli/config.py) comes first
+# apf primary config: every group is named here; the schema (apfcli/run/config.py) comes first
 # so every key is type-checked. Top-level keys are documented in the README.
 defaults:
   - apf_schema
@@ -15,12 +15,12 @@ defaults:
   - _self_
 
 # The top-level keys (kappa, q, tau, alpha, gamma, episodes, max_steps, ...) and their
-# defaults are the schema's, written once there (apfcli/config.py, ApfConfig): apf --help
+# defaults are the schema's, written once there (apfcli/run/config.py, ApfConfig): apf --help
 # and the README's key table list them.
 
 hydra:
   run:
-    # apf_name: only letters, digits and ._+- of a name reach the path (apfcli/config.py)
+    # apf_name: only letters, digits and ._+- of a name reach the path (apfcli/run/config.py)
     dir: outputs/runs/${now:%Y-%m-%d}/${now:%H-%M-%S}_setup${apf_name:${setup.name}}_L${apf_name:${level.name}}
   sweep:
     dir: outputs/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
@@ -28,8 +28,8 @@ hydra:
   job:
     chdir: false
   callbacks:
-    # the end of a sweep: one table of every job and what to run next (apfcli/ui/sweep.py)
+    # the end of a sweep: one table of every job and what to run next (apfcli/run/ui/sweep.py)
     apf_sweep_summary:
-      _target_: apfcli.ui.sweep.SweepSummary
+      _target_: apfcli.run.ui.sweep.SweepSummary
     apf_guard:  # locks the run directory and checks the output location before Hydra writes
-      _target_: apfcli.guard.RunDirGuard
+      _target_: apfcli.run.guard.RunDirGuard

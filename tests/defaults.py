@@ -1,9 +1,9 @@
 """The shipped defaults for tests that build the library's objects directly.
 
 The library below the config takes every setting as a required argument (a default is
-written once: the schema, apfcli/config.py, or the option YAML it mirrors). A test that
+written once: the schema, apfcli/run/config.py, or the option YAML it mirrors). A test that
 wants "the thesis' world" or "an agent with the defaults" gets them from the shipped config
-through the same functions a run uses (apfcli/run.py), with its own changes on top.
+through the same functions a run uses (apfcli/run/training.py), with its own changes on top.
 """
 from __future__ import annotations
 
@@ -11,9 +11,9 @@ import dataclasses
 import functools
 
 from apfcli.agent.escape import EscapeSpec
-from apfcli.config import shipped_config
 from apfcli.learn import AgentSpec, Shared
-from apfcli.run import agent_specs, shared_of, world_settings
+from apfcli.run.config import shipped_config
+from apfcli.run.training import agent_specs, shared_of, world_settings
 from apfcli.world import World, build_world
 
 
@@ -29,7 +29,7 @@ def default_shared(**changes) -> Shared:
 
 @functools.lru_cache(maxsize=1)
 def _water() -> dict:
-    from apfcli.config import from_dict, to_plain
+    from apfcli.run.config import from_dict, to_plain
 
     return {k: v for k, v in to_plain(from_dict({"escape": "water"}).escape).items() if k != "name"}
 

@@ -48,8 +48,8 @@ EXAMPLES = [
 
 def lines() -> list[str]:
     """`$ apf <example>` and its line, for every example."""
-    from apfcli.config import ConfigError, register_configs
-    from apfcli.preflight import check
+    from apfcli.run.config import ConfigError, register_configs
+    from apfcli.run.preflight import check
 
     register_configs()
     out = []

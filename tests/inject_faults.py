@@ -99,7 +99,7 @@ def main() -> None:
     install(match, getattr(errno, code))
     sys.argv = [command, *args]
     if command == "apf":
-        from apfcli.cli import main as run
+        from apfcli.run.cli import main as run
     elif command == "apf-report":
         from apfcli.report.cli import main as run
     else:

@@ -14,7 +14,7 @@ import pytest
 
 import apfcli
 from apfcli.learn import FIELDS, F
-from apfcli.verify import verify_run
+from apfcli.run.verify import verify_run
 
 SMALL = {"episodes": 30, "seeds": 2, "eval_every": 10}
 
@@ -48,10 +48,10 @@ def test_series_and_to_pandas(run):
 
 def test_save_writes_the_run_directory_apf_writes(tmp_path, run):
     """The same config run by `apf` and saved from Python: the same episodes.npz to the
-    bit, the same metrics, and both verify (apfcli/verify.py)."""
+    bit, the same metrics, and both verify (apfcli/run/verify.py)."""
     env = {**os.environ, "COLUMNS": "100"}
     overrides = [f"{k}={v}" for k, v in SMALL.items()]
-    subprocess.run([sys.executable, "-m", "apfcli.cli", *overrides, "plots=false", "progress=false",
+    subprocess.run([sys.executable, "-m", "apfcli.run.cli", *overrides, "plots=false", "progress=false",
                     f"hydra.run.dir={tmp_path / 'cli'}"], check=True, env=env,
                    capture_output=True, cwd=tmp_path)
     saved = run.save(tmp_path / "api", plots=False)
@@ -97,7 +97,7 @@ def test_the_namespace_is_the_api():
     ((), {"a b": 1}, "'a b': not a config key"),
 ])
 def test_every_bad_argument_is_a_config_error(monkeypatch, args, kwargs, line):
-    from apfcli import run as run_module
+    from apfcli.run import training as run_module
 
     monkeypatch.setattr(run_module, "train_batch", lambda *a, **k: pytest.fail("trained"))
     with pytest.raises(apfcli.ConfigError) as e:

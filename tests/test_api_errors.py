@@ -12,8 +12,8 @@ import pytest
 from error_examples import EXAMPLES, FILES, _cwd
 
 import apfcli
-from apfcli.config import register_configs
-from apfcli.preflight import check
+from apfcli.run.config import register_configs
+from apfcli.run.preflight import check
 
 # (the command line's text, the same input as Python keyword arguments)
 API_CASES = [
@@ -61,7 +61,7 @@ def cli_line(example: str) -> str:
 
 @pytest.mark.parametrize("example, kwargs", CASES, ids=[c[0] + f"[{i}]" for i, c in enumerate(CASES)])
 def test_the_api_refuses_what_the_cli_refuses_with_its_line(scratch, monkeypatch, example, kwargs):
-    from apfcli import run
+    from apfcli.run import training as run
 
     trained = []
     monkeypatch.setattr(run, "train_batch", lambda *a, **k: trained.append(1))

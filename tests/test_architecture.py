@@ -106,12 +106,21 @@ def test_the_cycle_finder_finds_a_cycle():
 
 # the flow of docs/contributing.md: a package may import only those before it
 LAYERS = ["apfcli.errors", "apfcli.world", "apfcli.agent", "apfcli.learn", "apfcli.measure",
-          "apfcli.loggers", "apfcli.overrides", "apfcli.override_checks", "apfcli.limits", "apfcli.hydra_errors",
-          "apfcli.config", "apfcli.run", "apfcli.atomic", "apfcli.lock", "apfcli.verify", "apfcli.rundir",
-          "apfcli.signals", "apfcli.feed", "apfcli.figures", "apfcli.preflight", "apfcli.cli", "apfcli.guard",
-          "apfcli.report", "apfcli.gym_registration", "apfcli.gym", "hydra_plugins",
-          "apfcli.robustness"]
-LAYERS.insert(LAYERS.index("apfcli.cli"), "apfcli.ui")  # what the command line shows
+          "apfcli.loggers", "apfcli.run", "apfcli.report", "apfcli.gym_registration", "apfcli.gym",
+          "hydra_plugins", "apfcli.robustness"]
+
+# the run machinery (apfcli/run/): the same rule between its modules
+RUN = ["overrides", "override_checks", "limits", "hydra_errors", "config", "training", "lock",
+       "verify", "rundir", "signals", "feed", "preflight", "ui", "cli", "guard"]
+
+# what may stay at the top of apfcli/: the ground every layer stands on (errors, atomic
+# writes, the machine's memory, the one registry type) and the package's face (the Python
+# API, the Gymnasium hook `import apfcli` installs); everything else is a sub-package
+GROUND = ("apfcli.errors", "apfcli.atomic", "apfcli.machine", "apfcli.registry")
+FACE = ("apfcli", "apfcli.api", "apfcli.gym_registration")
+# below the run machinery: none of these imports it
+BELOW_RUN = (*GROUND, "apfcli.world", "apfcli.agent", "apfcli.learn", "apfcli.measure",
+             "apfcli.loggers", "apfcli.figures")
 
 
 def _layer(m: str) -> int:
@@ -121,31 +130,75 @@ def _layer(m: str) -> int:
     return len(LAYERS)
 
 
+def _in(m: str, names) -> bool:
+    return any(m == n or m.startswith(n + ".") for n in names)
+
+
 @pytest.mark.parametrize("low,high", [("apfcli.world", "apfcli.agent"),
                                       ("apfcli.agent", "apfcli.learn"),
                                       ("apfcli.learn", "apfcli.measure"),
-                                      ("apfcli.world", "apfcli.config")])
+                                      ("apfcli.world", "apfcli.run")])
 def test_lower_layers_do_not_import_higher_ones(low, high):
     bad = [(m, t) for m, ts in import_graph().items() if m.startswith(low)
            for t in ts if t.startswith(high)]
     assert bad == []
 
 
-def test_imports_only_point_down_the_flow():
-    """Each module imports only modules of its own package or of packages before it in
-    the flow config -> world -> agent -> learn -> measure -> outputs (the atomic-write and
-    figure helpers sit low so every writer can use them)."""
-    order = {"apfcli.atomic": 0.5, "apfcli.figures": 4.5,  # below config: figures need records
+def _rank(m: str) -> float:
+    order = {"apfcli.atomic": 0.5, "apfcli.figures": 5.5,  # below the run: figures need records
              "apfcli.machine": -1,  # the machine's memory: below everything, imports nothing
              "apfcli.registry": -1}  # the one registry type: every layer registers with it
-    def rank(m):
-        for name, r in order.items():
-            if m == name or m.startswith(name + "."):
-                return r
-        return _layer(m)
-    up = [(m, t) for m, ts in import_graph().items() for t in ts
-          if m.startswith("apfcli.") and t.startswith("apfcli.") and rank(t) > rank(m)
-          and t.split(".")[1] != m.split(".")[1]]
+    for name, r in order.items():
+        if m == name or m.startswith(name + "."):
+            return r
+    return _layer(m)
+
+
+def _upward(graph: dict[str, set[str]]) -> list[tuple[str, str]]:
+    """Imports from a package to one after it in the flow, and inside apfcli.run from a
+    module to one after it in RUN."""
+    def sub(m):
+        return m.split(".")[1] if m.count(".") else ""
+
+    def run_rank(m):
+        return RUN.index(m.split(".")[2])
+
+    up = [(m, t) for m, ts in graph.items() for t in ts
+          if m.startswith("apfcli.") and t.startswith("apfcli.") and _rank(t) > _rank(m)
+          and sub(t) != sub(m)]
+    up += [(m, t) for m, ts in graph.items() for t in ts
+           if m.startswith("apfcli.run.") and t.startswith("apfcli.run.")
+           and run_rank(t) > run_rank(m)]
+    return up
+
+
+def test_imports_only_point_down_the_flow():
+    """Each module imports only modules of its own package or of packages before it in
+    the flow world -> agent -> learn -> measure -> loggers, figures -> run -> outputs (the
+    atomic-write and registry helpers sit low so every writer can use them); inside the run
+    machinery, a module imports only those before it in RUN."""
+    assert _upward(import_graph()) == []
+
+
+def test_the_flow_finder_finds_an_upward_import():
+    graph = {"apfcli.world.maps": {"apfcli.run.config"}, "apfcli.run.config": {"apfcli.run.cli"},
+             "apfcli.run.cli": {"apfcli.run.config"}, "apfcli.report.x": {"apfcli.run.cli"}}
+    assert _upward(graph) == [("apfcli.world.maps", "apfcli.run.config"),
+                              ("apfcli.run.config", "apfcli.run.cli")]
+
+
+def test_the_run_machinery_is_one_sub_package():
+    """The command line, config, checks, run directory, locks, signals and limits are the
+    modules of apfcli/run/ (RUN, no other); the top of apfcli/ holds only the ground and the
+    face; nothing below the run machinery reaches up into it."""
+    mods = modules()
+    top = {m for m, f in mods.items() if m.count(".") <= 1 and f.name != "__init__.py"
+           or m == "apfcli"}
+    assert top <= set(GROUND) | set(FACE), sorted(top - set(GROUND) - set(FACE))
+    inside = {m.split(".")[2] for m in mods if m.startswith("apfcli.run.")}
+    assert inside == set(RUN)
+    up = sorted((m, t) for m, ts in import_graph().items() if _in(m, BELOW_RUN)
+                for t in ts if _in(t, ("apfcli.run",)))
     assert up == []
 
 
@@ -281,11 +334,11 @@ def test_list_prints_each_registry_and_refuses_another_kind():
     import subprocess
 
     for kind in ("levels", "figures", "claims", "families", "loggers"):
-        p = subprocess.run([sys.executable, "-m", "apfcli.cli", "--list", kind],
+        p = subprocess.run([sys.executable, "-m", "apfcli.run.cli", "--list", kind],
                            capture_output=True, text=True, timeout=120)
         assert p.returncode == 0, p.stderr
         assert p.stdout.splitlines()[0].split()[0] == kind.rstrip("s").replace("familie", "family")
-    p = subprocess.run([sys.executable, "-m", "apfcli.cli", "--list", "maps"],
+    p = subprocess.run([sys.executable, "-m", "apfcli.run.cli", "--list", "maps"],
                        capture_output=True, text=True, timeout=120)
     assert p.returncode == 2 and p.stdout == ""
     assert p.stderr.strip().splitlines() == [
@@ -299,15 +352,15 @@ def test_what_restates_the_level_registry_reads_it():
     import dataclasses
 
     from apfcli.agent.levels import LEVELS, shaped_levels
-    from apfcli.config import ApfConfig
     from apfcli.learn.spec import AgentSpec
+    from apfcli.run.config import ApfConfig
     from hydra_plugins.apf_batched_launcher._core import AGENT_KEYS
 
     assert set(shaped_levels()) == {n for n, lv in LEVELS.items() if lv.shaped} >= {"pbrs"}
     spec_keys = {f.name for f in dataclasses.fields(AgentSpec)} & {
         f.name for f in dataclasses.fields(ApfConfig)}
     assert spec_keys <= set(AGENT_KEYS)
-    assert '"pbrs"' not in (ROOT / "apfcli" / "limits.py").read_text()
+    assert '"pbrs"' not in (ROOT / "apfcli" / "run" / "limits.py").read_text()
 
 
 def test_level_registry_and_conf_level_agree():
@@ -349,8 +402,8 @@ def test_trainer_parameters_come_from_agent_spec_and_level_settings_reach_it():
     """A level setting is a field of the level schema and of AgentSpec: nothing else."""
     import dataclasses
 
-    from apfcli.config import LevelConf
     from apfcli.learn.spec import PARAMS, AgentSpec
+    from apfcli.run.config import LevelConf
 
     settings = {f.name for f in dataclasses.fields(LevelConf)} - {"name"}
     assert settings <= set(PARAMS) <= {f.name for f in dataclasses.fields(AgentSpec)}
@@ -365,7 +418,7 @@ OTHER_MEANINGS = ("seed", "path", "quiet", "progress", "plots", "resume")
 def shipped_defaults() -> dict[str, object]:
     """Every value of the config `apf` runs without overrides, by dotted key ("kappa",
     "potential.table", "level.cutoff"): the schema's defaults and the default options'."""
-    from apfcli.config import shipped_config, to_plain
+    from apfcli.run.config import shipped_config, to_plain
 
     out: dict[str, object] = {}
 
@@ -457,7 +510,7 @@ def _option_files():
     import dataclasses
     import typing
 
-    from apfcli.config import ApfConfig
+    from apfcli.run.config import ApfConfig
 
     hints = typing.get_type_hints(ApfConfig)
     for f in dataclasses.fields(ApfConfig):
@@ -480,13 +533,13 @@ def _restated_in_yaml(values: dict, schema_cls) -> list[str]:
 
 
 def test_no_option_file_restates_the_schema():
-    """A key is written in the schema (apfcli/config.py, the study's RobustnessConf) or in
+    """A key is written in the schema (apfcli/run/config.py, the study's RobustnessConf) or in
     the YAML it mirrors, not in both: an option file, conf/config.yaml and
     conf/robustness.yaml leave the schema's defaults to it."""
     from omegaconf import OmegaConf
 
-    from apfcli.config import ApfConfig
     from apfcli.robustness.cli import RobustnessConf
+    from apfcli.run.config import ApfConfig
 
     bad = {}
     for _group, cls, yml in _option_files():
@@ -504,15 +557,15 @@ def test_no_option_file_restates_the_schema():
 def test_the_figure_style_defaults_are_the_schema_s():
     """figures sit below the config and keep the format and dpi of a config-less figure
     themselves: the schema's figures.format, .dpi and its formats, the same values."""
-    from apfcli.config import FIGURE_FORMATS, FiguresConf
     from apfcli.figures import style
+    from apfcli.run.config import FIGURE_FORMATS, FiguresConf
 
     assert (style.DEFAULT_FORMAT, style.DEFAULT_DPI, style.FORMATS) == (
         FiguresConf.format, FiguresConf.dpi, FIGURE_FORMATS)
 
 
 def test_the_shipped_config_read_without_hydra_is_the_composed_one():
-    from apfcli.config import from_dict, shipped_config, to_plain
+    from apfcli.run.config import from_dict, shipped_config, to_plain
 
     assert to_plain(shipped_config()) == to_plain(from_dict())
 
@@ -537,14 +590,14 @@ def test_no_module_writes_a_shipped_table_again():
 
 
 def test_group_names_are_listed_once():
-    """The config groups are the schema's (apfcli/config.py: GROUPS and what derives from
+    """The config groups are the schema's (apfcli/run/config.py: GROUPS and what derives from
     it); no other module lists three of them or more by hand."""
-    from apfcli.config import GROUPS
+    from apfcli.run.config import GROUPS
 
     names = set(GROUPS) | {"logger"}
     bad = {}
     for m, f in modules().items():
-        if m == "apfcli.config":
+        if m == "apfcli.run.config":
             continue
         hits = [f"line {n}" for n, v in _literals(f)
                 if isinstance(v, (tuple, list)) and len(v) >= 3

@@ -273,7 +273,7 @@ def test_q_init_potential_is_noise_plus_q_times_p_of_the_predicted_cell():
 
 
 def test_q_init_config_key():
-    from apfcli.config import ConfigError, from_dict
+    from apfcli.run.config import ConfigError, from_dict
 
     assert from_dict(q_init="potential").q_init == "potential"
     with pytest.raises(ConfigError, match="q_init"):
@@ -345,8 +345,8 @@ def test_new_levels_run_batched_and_q_init_is_in_both_paths(monkeypatch):
 # --------------------------------------------------------------------------- yardsticks
 
 def test_every_run_reports_its_distance_to_the_optimum():
-    from apfcli.run import train as run_train
-    from apfcli.rundir import episodes_arrays
+    from apfcli.run.rundir import episodes_arrays
+    from apfcli.run.training import train as run_train
 
     run = run_train(level="shield", setup="3", episodes=40, eval_every=10, seeds=3)
     m = run.metrics
@@ -379,7 +379,7 @@ def test_q_star_is_cached_per_world_and_gamma():
 def test_beyond_preset_sweeps_every_level_on_every_setup():
     from hydra import compose, initialize_config_module
 
-    from apfcli.config import register_configs, validate
+    from apfcli.run.config import register_configs, validate
 
     exp = yaml.safe_load((ROOT / "conf/experiment/beyond.yaml").read_text())
     params = exp["hydra"]["sweeper"]["params"]

@@ -573,9 +573,9 @@ def test_softmax_without_the_max_shift_underflows_where_q_pushes_the_logits_belo
 def test_underflow_on_setup1_is_a_q100_matter():
     from hydra import compose, initialize_config_dir
 
-    from apfcli.config import register_configs
     from apfcli.report.thesis.qpower import underflow_grid
-    from apfcli.run import world_from_config
+    from apfcli.run.config import register_configs
+    from apfcli.run.training import world_from_config
 
     register_configs()
     with initialize_config_dir(config_dir=str(Path(__file__).resolve().parents[1] / "conf"),

@@ -11,9 +11,9 @@ import pytest
 from hydra import compose, initialize_config_module
 
 import apfcli
-from apfcli.config import GROUPS, register_configs, validate
 from apfcli.learn import FIELDS
-from apfcli.overrides import quote_group_numbers
+from apfcli.run.config import GROUPS, register_configs, validate
+from apfcli.run.overrides import quote_group_numbers
 
 ROOT = Path(__file__).resolve().parents[1]
 APF = str(Path(sys.executable).with_name("apf"))

@@ -20,11 +20,11 @@ from pathlib import Path
 import pytest
 import yaml
 
-from apfcli.config import GROUPS, ApfConfig
 from apfcli.measure.intervals import fmt_interval
-from apfcli.ui import help as apf_help
-from apfcli.ui.console import AppConsole, PlainProgress
-from apfcli.ui.tables import TABLE_METRICS, job_label, sweep_table
+from apfcli.run.config import GROUPS, ApfConfig
+from apfcli.run.ui import help as apf_help
+from apfcli.run.ui.console import AppConsole, PlainProgress
+from apfcli.run.ui.tables import TABLE_METRICS, job_label, sweep_table
 
 ROOT = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
@@ -217,7 +217,7 @@ def test_a_sweep_names_its_jobs_and_ends_with_one_table(tmp_path):
 
 
 def test_a_sweep_jobs_line_breaks_between_its_parts():
-    from apfcli.ui.tables import result_line
+    from apfcli.run.ui.tables import result_line
 
     m = {"r_avg": {"mean": -1278.25, "ci95": [-2498.0, -59.23]},
          "safmet": {"mean": 1.744, "ci95": [-0.8229, 4.311]},
@@ -314,7 +314,7 @@ def test_a_log_is_100_columns_unless_columns_says(monkeypatch):
 def test_progress_keeps_its_counts_whole():
     """A long label gives way, the counts and clocks do not: the plain line of a log and
     rich's live bar on a terminal."""
-    from apfcli.ui.console import progress
+    from apfcli.run.ui.console import progress
 
     label = "job 12 · κ=15 · τ=5 · q=40 · episodes=2500 · setup 3 · level 3b · variant L3b · 8 seeds"
     now = [0.0]
@@ -383,15 +383,15 @@ WHAT_LOADS = """
 import atexit, json, sys
 atexit.register(lambda: print(json.dumps(sorted(sys.modules)), file=sys.stderr))
 sys.argv = ["apf", *sys.argv[1:]]
-from apfcli.cli import main
+from apfcli.run.cli import main
 main()
 """
 
 
 @pytest.mark.parametrize("args, needs, not_loaded", [
-    (["--help"], {"apfcli.ui.help"},
-     {"numpy", "rich", "apfcli.run", "apfcli.preflight", "hydra_plugins"}),  # no plugin scan
-    ([*TINY, "progress=false"], {"numpy", "apfcli.run", "apfcli.ui.sweep"},
+    (["--help"], {"apfcli.run.ui.help"},
+     {"numpy", "rich", "apfcli.run.training", "apfcli.run.preflight", "hydra_plugins"}),  # no plugin scan
+    ([*TINY, "progress=false"], {"numpy", "apfcli.run.training", "apfcli.run.ui.sweep"},
      {"matplotlib", "apfcli.report", "apfcli.figures", "apfcli.gym", "gymnasium", "optuna",
       "submitit", "joblib", "hydra_plugins.apf_batched_launcher._core",
       "hydra_plugins.apf_slurm_launcher._core"}),
@@ -413,7 +413,7 @@ def _main(monkeypatch, argv, env=None, sweep_calls=None):
     GlobalHydra is given counts them."""
     from hydra.core.global_hydra import GlobalHydra
 
-    from apfcli import cli
+    from apfcli.run import cli
 
     calls = []
     initialize = GlobalHydra.initialize
@@ -474,7 +474,7 @@ def test_a_sweeps_master_config_is_composed_once(tmp_path, monkeypatch):
 
 def test_a_batched_sweep_composes_each_job_once(tmp_path, monkeypatch):
     # the sweeper composes every job to check it; the batched launcher takes those
-    # compositions from apf's config loader (apfcli.preflight.KeepingLoader) instead of
+    # compositions from apf's config loader (apfcli.run.preflight.KeepingLoader) instead of
     # composing them again, and writes the same job files as Hydra's own way
     monkeypatch.chdir(tmp_path)
     args = ["-m", "kappa=1,2", "level='1','4'", *TINY, "progress=false", "quiet=true",
@@ -501,8 +501,8 @@ def _boom(cfg):
 def test_a_job_that_raises_is_reported_as_hydra_reports_it(tmp_path, monkeypatch, capsys, argv):
     # launch runs the checked config as @hydra.main would: the traceback from the task
     # function on, Hydra's hint, exit status 1 (a sweep: after every job ran)
-    from apfcli.config import register_configs
-    from apfcli.preflight import check, launch
+    from apfcli.run.config import register_configs
+    from apfcli.run.preflight import check, launch
 
     monkeypatch.chdir(tmp_path)
     monkeypatch.delenv("HYDRA_FULL_ERROR", raising=False)
@@ -522,13 +522,13 @@ def test_a_job_that_raises_is_reported_as_hydra_reports_it(tmp_path, monkeypatch
 
 
 def test_the_checks_flags_are_hydras(monkeypatch):
-    # apfcli.preflight reads argv with its own copy of @hydra.main's flags (Hydra has no
+    # apfcli.run.preflight reads argv with its own copy of @hydra.main's flags (Hydra has no
     # public parser): a Hydra release that adds or changes a flag fails here first
     import argparse
 
     from hydra._internal.utils import get_args_parser  # the test's reference only
 
-    from apfcli.preflight import args_parser
+    from apfcli.run.preflight import args_parser
 
     def flags(parser):
         return {(tuple(sorted(a.option_strings)), a.dest, a.nargs, tuple(a.choices or ()),
@@ -546,7 +546,7 @@ def test_the_jobs_of_a_basic_sweep_are_hydras(overrides):
     from hydra._internal.core_plugins.basic_sweeper import BasicSweeper  # the reference only
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
-    from apfcli.overrides import sweep_jobs
+    from apfcli.run.overrides import sweep_jobs
 
     parsed = OverridesParser.create().parse_overrides(overrides)
     assert sweep_jobs(parsed) == BasicSweeper.split_arguments(parsed, None)[0]
@@ -563,8 +563,8 @@ def test_value_overrides_apply_as_hydra_applies_them(overrides):
     from hydra._internal.config_loader_impl import ConfigLoaderImpl  # the reference only
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
-    from apfcli.config import register_configs
-    from apfcli.overrides import apply_values
+    from apfcli.run.config import register_configs
+    from apfcli.run.overrides import apply_values
 
     register_configs()
     with initialize_config_module("apfcli.conf", version_base="1.3"):
@@ -582,8 +582,8 @@ def test_value_overrides_apply_as_hydra_applies_them(overrides):
 
 
 def test_two_commands_at_once_are_one_line_not_a_traceback():
-    from apfcli.config import ConfigError
-    from apfcli.preflight import check
+    from apfcli.run.config import ConfigError
+    from apfcli.run.preflight import check
 
     with pytest.raises(ConfigError, match="--multirun and --cfg: give only one of"):
         check(["-m", "kappa=0,1", "--cfg", "job"])

@@ -6,7 +6,7 @@ reason it cannot be (it runs for minutes, needs a cluster, a server or the netwo
 the test suite itself). The commands of one page run in order in one scratch directory (a
 later command reads what an earlier one wrote, as a reader's would), with APF_SHRINK set:
 apf appends its overrides (few episodes, no run figures) to every command that trains
-(apfcli/cli.py: shrink; docs/contributing.md). A command must succeed, and where the page
+(apfcli/run/cli.py: shrink; docs/contributing.md). A command must succeed, and where the page
 says what it prints or writes, that is checked: a `console` block's `$ command` lines are
 followed by exactly what apf prints, and CLAIMS checks the rest (report.md written, the
 config printed, ...). Python blocks that stand alone run as they are.

@@ -15,13 +15,13 @@ import pytest
 from omegaconf import OmegaConf
 
 import apfcli
-from apfcli.config import ConfigError
 from apfcli.report.pareto import main as pareto_main
 from apfcli.report.pareto import optuna_solutions, pareto_front, plot_pareto, read_sweep
-from apfcli.rundir import read_summary
+from apfcli.run.config import ConfigError
+from apfcli.run.rundir import read_summary
 
 _BIN = Path(sys.executable).with_name("apf")
-APF = [str(_BIN)] if _BIN.exists() else [sys.executable, "-m", "apfcli.cli"]
+APF = [str(_BIN)] if _BIN.exists() else [sys.executable, "-m", "apfcli.run.cli"]
 TINY = ["episodes=30", "seeds=1", "plots=false", "progress=false"]
 
 
@@ -55,7 +55,7 @@ def compose_apf(overrides: list[str]):
     backup = get_gh_backup()
     GlobalHydra.instance().clear()
     try:
-        apfcli.config.register_configs()
+        apfcli.run.config.register_configs()
         with initialize_config_module(config_module="apfcli.conf", version_base="1.3"):
             return compose(config_name="config", overrides=overrides, return_hydra_config=True)
     finally:
@@ -297,8 +297,8 @@ def test_pareto_front_matches_brute_force():
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory) -> Path:
     """One tiny run directory: the template of the hand-made sweeps below."""
-    from apfcli import rundir
-    from apfcli.run import train
+    from apfcli.run import rundir
+    from apfcli.run.training import train
 
     d = tmp_path_factory.mktemp("tiny")
     rundir.write_run(d, train(episodes=5, progress=False), plots=False)
@@ -311,7 +311,7 @@ def _fake_sweep(root: Path, rows: list[tuple[str, float, float]], template: Path
     files with those two metrics set and the summary sealed again, as apf would write it."""
     import shutil
 
-    from apfcli.verify import seal
+    from apfcli.run.verify import seal
 
     for n, (ov, r, s) in enumerate(rows):
         d = root / str(n)

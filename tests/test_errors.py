@@ -25,8 +25,8 @@ from probabilities import softmax_probs
 
 from apfcli.agent import levels as lv
 from apfcli.agent import shell
-from apfcli.config import ConfigError, from_dict
-from apfcli.rundir import INTERRUPTED, SUMMARY, atomic_write_bytes, config_diff, read_summary, resumable
+from apfcli.run.config import ConfigError, from_dict
+from apfcli.run.rundir import INTERRUPTED, SUMMARY, atomic_write_bytes, config_diff, read_summary, resumable
 from apfcli.world import Grid, parse_map
 
 APF = str(Path(sys.executable).with_name("apf"))
@@ -313,7 +313,7 @@ def test_softmax_levels_stay_finite(level, tau, q, qscale):
 
 
 def test_level_3c_trains_without_nan_at_extreme_tau_and_q():
-    from apfcli.run import train
+    from apfcli.run.training import train
 
     run = train(level="3c", tau=1e-6, q=1e3, episodes=20, max_steps=20)
     r = run.results[0]
@@ -326,7 +326,7 @@ def test_records_grow_with_episodes_only():
     """Per-episode series are the only thing that grows with episodes: everything a run
     keeps is constant + episodes * len(FIELDS) floats (+ one d1 value per eval episode)."""
     from apfcli.learn import FIELDS
-    from apfcli.run import train
+    from apfcli.run.training import train
 
     def kept(episodes):
         r = train(episodes=episodes, eval_every=10, max_steps=10).results[0]

@@ -14,8 +14,8 @@ from apfcli import train as train_cfg
 from apfcli.agent import levels as lv
 from apfcli.agent.belief import Belief
 from apfcli.agent.escape import Water, WaterOne, filled, is_local_minimum, neighbour_table
-from apfcli.config import ConfigError, from_dict
 from apfcli.learn import fastpath, train
+from apfcli.run.config import ConfigError, from_dict
 from apfcli.world import parse_map
 
 THESIS = {0: -10.0, 1: -5.0, 2: -3.0}
@@ -339,8 +339,8 @@ def test_escape_preset_sweeps_both_setups_every_kappa_and_option():
     import yaml
     from hydra import compose, initialize_config_module
 
-    from apfcli.config import register_configs, validate
-    from apfcli.run import escape_of
+    from apfcli.run.config import register_configs, validate
+    from apfcli.run.training import escape_of
 
     root = Path(__file__).resolve().parents[1]
     exp = yaml.safe_load((root / "conf/experiment/escape.yaml").read_text())
@@ -366,7 +366,7 @@ def test_escape_preset_sweeps_both_setups_every_kappa_and_option():
 
 def test_a_run_with_escape_writes_and_reads_back_its_water(tmp_path):
     from apfcli.figures.water import write_water_figure
-    from apfcli.rundir import EPISODES, load_results, write_run
+    from apfcli.run.rundir import EPISODES, load_results, write_run
 
     run = train_cfg(setup="3", level="1", kappa=12, escape="water_stuck", seeds=2, episodes=8,
                     plots=False, progress=False)

@@ -21,8 +21,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from apfcli import lock
-from apfcli.rundir import SUMMARY, read_summary
+from apfcli.run import lock
+from apfcli.run.rundir import SUMMARY, read_summary
 
 HERE = Path(__file__).resolve().parent
 APF = str(Path(sys.executable).with_name("apf"))

@@ -52,9 +52,9 @@ def test_format_and_dpi_come_from_the_config(tmp_path, water_run):
 
 def test_a_bad_format_or_dpi_is_a_config_error():
     with pytest.raises(ConfigError, match="figures.format: must be png, svg or pdf"):
-        apfcli.config.from_dict({"figures.format": "gif"})
+        apfcli.run.config.from_dict({"figures.format": "gif"})
     with pytest.raises(ConfigError, match="figures.dpi"):
-        apfcli.config.from_dict({"figures.dpi": 10})
+        apfcli.run.config.from_dict({"figures.dpi": 10})
 
 
 def test_water_figure_is_in_the_house_style(water_run):

@@ -9,10 +9,10 @@ import sys
 import numpy as np
 import pytest
 
-from apfcli import rundir, verify
 from apfcli.figures import FIGURES
 from apfcli.report import job_figures as figures
-from apfcli.run import train
+from apfcli.run import rundir, verify
+from apfcli.run.training import train
 
 
 @pytest.fixture(scope="module")

@@ -23,11 +23,12 @@ import pytest
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
-from apfcli import atomic, limits, lock, rundir
-from apfcli.config import ConfigError, from_dict, map_rows
+from apfcli import atomic
 from apfcli.errors import NumericalError
-from apfcli.overrides import format_value
-from apfcli.preflight import check
+from apfcli.run import limits, lock, rundir
+from apfcli.run.config import ConfigError, from_dict, map_rows
+from apfcli.run.overrides import format_value
+from apfcli.run.preflight import check
 from apfcli.world import Grid, load_map_file, parse_map
 
 SMALL = settings(max_examples=6, deadline=None, derandomize=True,
@@ -64,7 +65,7 @@ def _run_if_small(argv: list[str], tmp: Path) -> None:
     test: it must run, or stop with NumericalError (exit 1, one line) — nothing else."""
     from hydra import compose, initialize_config_module
 
-    from apfcli.run import train
+    from apfcli.run.training import train
 
     with initialize_config_module(config_module="apfcli.conf", version_base="1.3"):
         cfg = compose(config_name="config", overrides=argv)
@@ -184,7 +185,7 @@ def sweep_runs():
     """Three trained jobs of a sweep, and the directories they leave uninterrupted."""
     import copy
 
-    from apfcli.run import train
+    from apfcli.run.training import train
 
     base = from_dict(episodes=12, eval_every=4, progress=False)  # composed once: the slow part
     out = []
@@ -418,7 +419,7 @@ def test_any_robustness_settings_run_or_are_one_line_large(tmp_path_factory, cap
 def tiny_run(tmp_path_factory):
     """One tiny run directory (2 seeds, plots=false) and the table apf-report makes of it."""
     from apfcli.report.cli import main as report_main
-    from apfcli.run import train
+    from apfcli.run.training import train
 
     d = tmp_path_factory.mktemp("tiny") / "run"
     rundir.write_run(d, train(episodes=12, seeds=2, eval_every=4, progress=False), plots=False)
@@ -474,7 +475,7 @@ def _bytes_edit(data: bytes, edit) -> bytes:
 
 
 def _seal(s: dict) -> dict:
-    from apfcli import verify
+    from apfcli.run import verify
 
     try:
         return {**s, verify.SEAL: verify.content_digest(s)}

@@ -20,7 +20,7 @@ from gymnasium.utils.env_checker import check_env  # noqa: E402
 
 import apfcli.gym  # noqa: E402,F401  (registers apf/Grid-v0)
 import apfcli.gym.env as ge  # noqa: E402
-from apfcli.config import ConfigError  # noqa: E402
+from apfcli.run.config import ConfigError  # noqa: E402
 
 GAMMA = 0.9  # the golden rewards use gamma = 0.9
 
@@ -362,11 +362,11 @@ def test_make_reuses_the_world_and_composes_no_hydra(monkeypatch):
     from apfcli.gym import cache
 
     first = gym.make(ge.ENV_ID, setup="2").unwrapped.world
-    import apfcli.config
+    import apfcli.run.config
 
     def no_compose(*a, **k):
         raise AssertionError("Hydra composed without overrides")
-    monkeypatch.setattr(apfcli.config, "from_dict", no_compose)
+    monkeypatch.setattr(apfcli.run.config, "from_dict", no_compose)
     again = gym.make(ge.ENV_ID, setup="2", gamma=0.5, max_steps=9, obs_mode="image")
     assert again.unwrapped.world is first
     cache.clear()

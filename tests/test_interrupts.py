@@ -21,8 +21,8 @@ from pathlib import Path
 
 import pytest
 
-from apfcli import lock
-from apfcli.rundir import INTERRUPTED, SUMMARY, read_summary
+from apfcli.run import lock
+from apfcli.run.rundir import INTERRUPTED, SUMMARY, read_summary
 
 APF = str(Path(sys.executable).with_name("apf"))
 ENV = {k: v for k, v in os.environ.items() if k not in ("HYDRA_FULL_ERROR", "APF_NO_PREFLIGHT")}

@@ -149,7 +149,7 @@ NO_PREFLIGHT = {"APF_NO_PREFLIGHT": "1"}  # let the bad job reach the launcher
 
 @pytest.mark.parametrize("launcher", ["basic", "batched"])
 def test_bad_job_refused_before_any_job(tmp_path, launcher):
-    """`apf` checks every job first (apfcli.preflight): one line, exit 2, nothing on disk."""
+    """`apf` checks every job first (apfcli.run.preflight): one line, exit 2, nothing on disk."""
     sweep, proc = apf_multirun(tmp_path, launcher, f"hydra/launcher={launcher}", *BAD)
     assert proc.returncode == 2
     assert "tau: must be > 0, got 0.0 (sweep job 0: tau=0; nothing was run)" in proc.stderr
@@ -188,10 +188,10 @@ def test_a_trained_run_is_handed_to_its_job_not_retrained(tmp_path, monkeypatch)
     from hydra.core.hydra_config import HydraConfig
     from omegaconf import open_dict
 
-    from apfcli import cli
-    from apfcli import run as apfrun
-    from apfcli.config import register_configs
-    from apfcli.rundir import read_summary
+    from apfcli.run import cli
+    from apfcli.run import training as apfrun
+    from apfcli.run.config import register_configs
+    from apfcli.run.rundir import read_summary
 
     register_configs()
     GlobalHydra.instance().clear()
@@ -234,8 +234,8 @@ def test_resume_skips_complete_jobs(basic):
 def test_agent_keys_are_per_agent(override):
     """Every key the launcher lets differ inside a batch (AGENT_KEYS) changes only the
     AgentSpecs of a config, never its world or Shared settings."""
-    from apfcli import run as apfrun
-    from apfcli.config import from_dict
+    from apfcli.run import training as apfrun
+    from apfcli.run.config import from_dict
     from hydra_plugins.apf_batched_launcher._core import AGENT_KEYS
 
     key, value = override.split("=")

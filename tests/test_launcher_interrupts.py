@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-from apfcli.rundir import INTERRUPTED, SUMMARY
+from apfcli.run.rundir import INTERRUPTED, SUMMARY
 
 APF = str(Path(sys.executable).with_name("apf"))
 ENV = {k: v for k, v in os.environ.items() if k not in ("HYDRA_FULL_ERROR", "APF_NO_PREFLIGHT")}

@@ -53,7 +53,7 @@ def test_3b_pbrs_one_move_target_has_pbrs_shaping(seed):
 def test_variants_preset_runs_the_three_variants_over_table_7_2s_grid():
     from hydra import compose, initialize_config_module
 
-    from apfcli.config import register_configs, validate
+    from apfcli.run.config import register_configs, validate
 
     exp = yaml.safe_load((ROOT / "conf/experiment/table7_2_variants.yaml").read_text())
     t72 = yaml.safe_load((ROOT / "conf/experiment/table7_2.yaml").read_text())

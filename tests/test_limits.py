@@ -15,9 +15,9 @@ import pytest
 from defaults import thesis_world
 from omegaconf import OmegaConf, open_dict
 
-from apfcli import limits
-from apfcli.config import ConfigError, map_rows, safe_name, validate
-from apfcli.preflight import check
+from apfcli.run import limits
+from apfcli.run.config import ConfigError, map_rows, safe_name, validate
+from apfcli.run.preflight import check
 from apfcli.world import optimal, parse_map
 
 OPEN = ["S....", ".....", "....G"]
@@ -27,7 +27,7 @@ OPEN = ["S....", ".....", "....G"]
 def _base() -> object:
     from hydra import compose, initialize_config_module
 
-    from apfcli.config import register_configs
+    from apfcli.run.config import register_configs
 
     register_configs()
     with initialize_config_module(config_module="apfcli.conf", version_base="1.3"):
@@ -215,7 +215,7 @@ def test_a_tiny_tau_that_fits_float64_trains_without_a_warning():
     softmax handles without inf - inf, so the run is finite and numpy says nothing."""
     import warnings
 
-    from apfcli.run import train
+    from apfcli.run.training import train
 
     cfg = config({"level": "3b", "tau": 1e-200, "episodes": 3, "max_steps": 10,
                   "progress": False})
@@ -236,7 +236,7 @@ def test_a_list_for_a_config_group_is_refused():
 def test_a_list_for_any_single_choice_group_is_refused():
     """Every group of the schema takes one option: escape was left off the hand-kept list
     and `escape=[none,water]` went on to fail inside the run."""
-    from apfcli.config import SINGLE_GROUPS
+    from apfcli.run.config import SINGLE_GROUPS
 
     assert "escape" in SINGLE_GROUPS
     with pytest.raises(ConfigError, match=r"^escape: takes one option, got the list \[none,water\]"):
@@ -244,7 +244,7 @@ def test_a_list_for_any_single_choice_group_is_refused():
 
 
 def test_a_dict_override_is_what_runs_or_refused():
-    from apfcli.override_checks import check_dicts
+    from apfcli.run.override_checks import check_dicts
 
     with pytest.raises(ConfigError, match=r"^potential\.table: \{0:-10,2:-3\} would be merged "
                                           r"into the default.*keeping 1 as \{1: -5\.0\}"):
@@ -260,7 +260,7 @@ def test_run_directory_names_are_sanitised():
     from hydra import compose, initialize_config_module
     from omegaconf import OmegaConf
 
-    from apfcli.config import register_configs
+    from apfcli.run.config import register_configs
     register_configs()
     with initialize_config_module(config_module="apfcli.conf", version_base="1.3"):
         cfg = compose(config_name="config", overrides=["setup.name=/../../x"],

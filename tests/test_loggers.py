@@ -23,8 +23,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from apfcli.config import ConfigError
 from apfcli.learn import FIELDS
+from apfcli.run.config import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
 APF = str(Path(sys.executable).with_name("apf"))
@@ -76,7 +76,7 @@ def drawn(sweep):
 
     import apfcli
     from apfcli.loggers import log_job
-    from apfcli.rundir import add_files, write_run
+    from apfcli.run.rundir import add_files, write_run
 
     _, tmp, loggers = sweep
     run = apfcli.train(level="1", kappa=10, seeds=2, episodes=EPISODES, eval_every=EVAL_EVERY)
@@ -141,7 +141,7 @@ def test_mlflow_rerun_of_a_job_replaces_its_run(sweep):
 
     from apfcli.loggers import BACKENDS, JobContext, record_of
     from apfcli.loggers.to_mlflow import MlflowOptions
-    from apfcli.rundir import load_results
+    from apfcli.run.rundir import load_results
 
     sw, tmp, _ = sweep
     uri = f"sqlite:///{tmp / 'mlflow.db'}"
@@ -388,7 +388,7 @@ def test_tidy_tables_fall_back_to_csv_without_pyarrow(sweep, tmp_path, monkeypat
 # --------------------------------------------------------------------------- config and failures
 
 def _check(*overrides):
-    from apfcli.preflight import check
+    from apfcli.run.preflight import check
 
     return check(list(overrides))
 
@@ -441,7 +441,7 @@ def test_a_failing_backend_warns_and_keeps_the_run(sweep, monkeypatch):
     from rich.console import Console
 
     from apfcli import loggers
-    from apfcli.rundir import load_results
+    from apfcli.run.rundir import load_results
 
     sw, _, _ = sweep
     _, _, results = load_results(sw / "0")
@@ -489,7 +489,7 @@ def test_run_names_show_what_sets_a_job_apart():
 
 def test_the_summary_file_name_is_the_run_directory_s():
     from apfcli.loggers.record import SUMMARY
-    from apfcli.rundir import SUMMARY as RUNDIR_SUMMARY
+    from apfcli.run.rundir import SUMMARY as RUNDIR_SUMMARY
 
     assert SUMMARY == RUNDIR_SUMMARY
 

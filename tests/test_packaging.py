@@ -1,5 +1,5 @@
 """The wheel ships the whole tree and declares what it imports (a wheel install once lacked
-apfcli.ui, and PyYAML was imported but not declared: editable installs hid both).
+apfcli.run.ui, and PyYAML was imported but not declared: editable installs hid both).
 
 Cheap: setuptools' own configuration step, in-process as the build runs it (about 0.2 s),
 and the imports read with ast. Building, installing outside the repository and running the

@@ -19,10 +19,10 @@ import yaml
 from defaults import default_shared, default_spec
 from omegaconf import OmegaConf
 
-from apfcli import run as apfrun
-from apfcli.feed import Feed
 from apfcli.learn.pool import PoolAgent
-from apfcli.rundir import episodes_arrays
+from apfcli.run import training as apfrun
+from apfcli.run.feed import Feed
+from apfcli.run.rundir import episodes_arrays
 
 ROOT = Path(__file__).resolve().parents[1]
 APF = str(Path(sys.executable).with_name("apf"))
@@ -145,7 +145,7 @@ def test_pool_processes_are_dealt_whole_units_when_there_are_enough():
     """With at least as many units (maps, jobs) as pool processes, a unit's agents stay in
     one process (its world tables and Q* are built once); with fewer, agents are dealt one
     by one so that every process has work. Every agent is dealt exactly once."""
-    from apfcli.feed import deal
+    from apfcli.run.feed import deal
 
     w = apfrun.world_from_config(apfrun.from_dict({"setup": "2"}))
     agents = [PoolAgent((u, s), w, default_spec(seed=s, episodes=50 * (u + 1)), default_shared())

@@ -22,7 +22,7 @@ from apfcli.report.thesis.claims import CLAIMS
 from apfcli.report.thesis.context import load_thesis
 from apfcli.report.thesis.tables import thesis_paper_agreement
 from apfcli.report.tidy import have_pyarrow
-from apfcli.rundir import read_summary
+from apfcli.run.rundir import read_summary
 
 BIN = Path(sys.executable).parent
 ROOT = Path(__file__).resolve().parents[1]

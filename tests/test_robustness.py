@@ -17,7 +17,7 @@ from apfcli.report.thesis.context import ThesisContext, Verdict, load_thesis, wi
 from apfcli.robustness import link, outputs
 from apfcli.robustness.plan import make_plan
 from apfcli.robustness.runner import judge_map, train_map
-from apfcli.rundir import write_run
+from apfcli.run.rundir import write_run
 from apfcli.world.families import Family, sample_many
 
 ROOT = Path(__file__).resolve().parents[1]

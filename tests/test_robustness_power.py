@@ -17,7 +17,7 @@ from apfcli.report.thesis.effects import KINDS, SIGN_FLIP, cliff, rho_interval, 
 from apfcli.robustness import outputs, power
 from apfcli.robustness.plan import make_plan
 from apfcli.robustness.runner import judge_map, train_map
-from apfcli.rundir import write_run
+from apfcli.run.rundir import write_run
 from apfcli.world.families import FamilyMap
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -19,10 +19,10 @@ import pytest
 from defaults import default_shared, default_spec, thesis_world
 from omegaconf import OmegaConf
 
-from apfcli import lock, rundir
 from apfcli.errors import NumericalError
 from apfcli.learn import train as train_batch
-from apfcli.run import train
+from apfcli.run import lock, rundir
+from apfcli.run.training import train
 from apfcli.world import parse_map
 
 FORK = multiprocessing.get_context("fork")
@@ -241,7 +241,7 @@ def test_the_trainer_stops_at_the_first_evaluation_that_is_not_finite():
 # --------------------------------------------------------------------------- output location
 
 def test_an_unusable_output_location_is_one_line_and_exit_2(tmp_path, capsys):
-    from apfcli.guard import RunDirGuard
+    from apfcli.run.guard import RunDirGuard
 
     (tmp_path / "file").write_text("x")
     guard = RunDirGuard()
@@ -260,7 +260,7 @@ def test_an_unusable_output_location_is_one_line_and_exit_2(tmp_path, capsys):
 
 
 def test_a_held_run_directory_is_refused_before_hydra_writes(tmp_path, capsys):
-    from apfcli.guard import RunDirGuard
+    from apfcli.run.guard import RunDirGuard
 
     d = tmp_path / "run"
     ready, go = FORK.Event(), FORK.Event()

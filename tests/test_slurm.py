@@ -21,12 +21,12 @@ from pathlib import Path
 import pytest
 from omegaconf import OmegaConf
 
-from apfcli.rundir import INTERRUPTED, SUMMARY, read_summary
+from apfcli.run.rundir import INTERRUPTED, SUMMARY, read_summary
 
 pytestmark = pytest.mark.slurm
 
 _BIN = Path(sys.executable).parent
-APF = [str(_BIN / "apf")] if (_BIN / "apf").exists() else [sys.executable, "-m", "apfcli.cli"]
+APF = [str(_BIN / "apf")] if (_BIN / "apf").exists() else [sys.executable, "-m", "apfcli.run.cli"]
 ROBUST = ([str(_BIN / "apf-robustness")] if (_BIN / "apf-robustness").exists()
           else [sys.executable, "-m", "apfcli.robustness.cli"])
 SMALL = ["episodes=100", "plots=false", "progress=false"]

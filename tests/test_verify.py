@@ -1,4 +1,4 @@
-"""Run directories are verified before anything is built on them (apfcli/verify.py).
+"""Run directories are verified before anything is built on them (apfcli/run/verify.py).
 
 apf-report, resume, `--job-figures` and the Pareto figure read run directories back; each
 checks summary.json (strict JSON, layout version, its own SHA-256, types, finite numbers,
@@ -19,8 +19,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from apfcli import rundir, verify
 from apfcli.report.cli import main as report_main
+from apfcli.run import rundir, verify
 
 APF = str(Path(sys.executable).with_name("apf"))
 ARGS = ["episodes=20", "plots=false", "progress=false", "quiet=true"]
@@ -190,8 +190,8 @@ def test_a_sweep_whose_jobs_share_a_directory_is_refused_before_it_runs(subdir, 
     overwritten each other (the sweep table then said `1 job(s), 1 complete`)."""
     from hydra.core.global_hydra import GlobalHydra
 
-    from apfcli.config import ConfigError, register_configs
-    from apfcli.preflight import check
+    from apfcli.run.config import ConfigError, register_configs
+    from apfcli.run.preflight import check
 
     register_configs()
     argv = ["-m", "kappa=0,5,15", "episodes=5", f"hydra.sweep.subdir={subdir}"]
@@ -240,7 +240,7 @@ def test_job_figures_are_not_drawn_for_a_sweep_that_does_not_verify(sweep, tmp_p
 
 
 def test_the_sweep_table_shows_a_job_that_does_not_verify_as_such(sweep, tmp_path):
-    from apfcli.ui.sweep import job_row
+    from apfcli.run.ui.sweep import job_row
 
     s = tmp_path / "s"
     shutil.copytree(sweep, s)

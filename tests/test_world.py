@@ -10,7 +10,7 @@ import pytest
 from conftest import DATA, load_world
 from defaults import thesis_world
 
-from apfcli.config import ConfigError
+from apfcli.run.config import ConfigError
 from apfcli.world import NO_COLLISION, OBSTACLE, WALL, kinematics, parse_map
 from apfcli.world.kinematics import round_half_away
 

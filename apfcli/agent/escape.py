@@ -38,7 +38,7 @@ TESTS = ("strict", "level", "stuck")
 class EscapeSpec:
     """The water's parameters (docs/model.md §6.12); the config group `escape=water`."""
 
-    # no defaults: the escape group's (apfcli/config.py EscapeConf; apfcli/run.py: escape_of)
+    # no defaults: the escape group's (apfcli/run/config.py EscapeConf; apfcli/run/training.py: escape_of)
     fill: float  # water added at a detected local minimum: Xie's "speed of filling"
     neighbours: str  # reachable: the cells ŝ_a of the 9 actions | adjacent: 3x3
     test: str  # strict: P̃(c) > max P̃(N) (Xie) | level: ≥, a flat floor counts too

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from typing import Any
 
 # what a config without a `figures` key gets: the schema's figures.format and .dpi
-# (apfcli/config.py, FiguresConf; figures sit below the config and cannot read it there,
+# (apfcli/run/config.py, FiguresConf; figures sit below the config and cannot read it there,
 # tests/test_architecture.py checks the two agree)
 FORMATS = ("png", "svg", "pdf")
 DEFAULT_FORMAT = "png"

@@ -5,7 +5,7 @@ composing apf's Hydra config for it as much again. Envs of the same map and conf
 one `EnvWorld` (the World, the agent's belief settings, and the per-γ tables the envs
 index), so every `gym.make` after the first costs only the env object. Hydra is composed
 only when `overrides` are given; a shipped setup, a map file or map rows with the default
-config are built from the shipped config read without Hydra (apfcli.config.shipped_config;
+config are built from the shipped config read without Hydra (apfcli.run.config.shipped_config;
 the test suite checks that it equals the composed one).
 
 Cached arrays are shared by every env of that world: they are made read-only.
@@ -21,9 +21,9 @@ from typing import Any
 
 import numpy as np
 
-from ..config import shipped_config
 from ..errors import ConfigError
-from ..run import shared_of, world_settings
+from ..run.config import shipped_config
+from ..run.training import shared_of, world_settings
 from ..world import World, build_world, load_map_file, parse_map
 
 GOAL_CONDITIONS = ("no_overshoot", "stop")
@@ -158,8 +158,8 @@ def _composed(setup, goal_condition: str, overrides: dict) -> EnvWorld:
     """The EnvWorld of apf's composed config (docs/model.md §9: the config's own checks)."""
     from omegaconf import OmegaConf
 
-    from ..config import from_dict, own_hydra, validate
-    from ..run import shared_of, world_from_config
+    from ..run.config import from_dict, own_hydra, validate
+    from ..run.training import shared_of, world_from_config
 
     ov: dict[str, Any] = {"goal.condition": goal_condition, **overrides}
     rows = None

@@ -41,8 +41,8 @@ import numpy as np
 from gymnasium import spaces
 
 from ..agent.belief import Belief
-from ..config import ApfConfig  # the defaults of gamma and max_steps: the schema's
 from ..gym_registration import ENV_ID, register_with
+from ..run.config import ApfConfig  # the defaults of gamma and max_steps: the schema's
 from ..world import N_ACTIONS, NO_COLLISION, OBSTACLE, WALL, World
 from .cache import env_world, of_world
 from .obs import Encoder

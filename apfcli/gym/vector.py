@@ -23,7 +23,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from ..agent.belief import Belief
-from ..config import ApfConfig  # the defaults of gamma and max_steps: the schema's
+from ..run.config import ApfConfig  # the defaults of gamma and max_steps: the schema's
 from ..world import N_ACTIONS, OBSTACLE, World
 from .cache import EnvWorld, env_world, of_world
 from .env import check_common

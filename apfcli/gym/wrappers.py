@@ -38,14 +38,14 @@ import numpy as np
 
 from ..agent.belief import Belief
 from ..agent.levels import LEVELS, Ctx
-from ..config import ApfConfig, LevelConf, shipped_config  # the wrappers' defaults: the schema's
 from ..learn.lockstep import shaping
 from ..learn.spec import PARAMS
-from ..run import agent_specs
+from ..run.config import ApfConfig, LevelConf, shipped_config  # the wrappers' defaults: the schema's
+from ..run.training import agent_specs
 from ..world import N_ACTIONS
 
 _ONE = np.zeros(1, np.int64)  # the one agent's id in its Belief
-FLOAT_SAFE = 1e300  # as apfcli/limits.py: sums of float64 values above this can overflow
+FLOAT_SAFE = 1e300  # as apfcli/run/limits.py: sums of float64 values above this can overflow
 
 
 def check_param(name: str, value, *, low: float | None = None,

@@ -51,7 +51,7 @@ def eligible(batch: Batch) -> bool:
 
 def as_list(a: np.ndarray) -> list:
     """a.tolist(), a block of rows at a time: the same list, but a signal waits for one
-    block, not for a whole table of millions of values (one C call; apfcli/signals.py)."""
+    block, not for a whole table of millions of values (one C call; apfcli/run/signals.py)."""
     rows = max(1, PIECE // max(1, a[0].size)) if len(a) else 1
     if len(a) <= rows:
         return a.tolist()
@@ -136,7 +136,7 @@ _GC = {"depth": 0, "was": True, "lock": threading.Lock()}  # _no_gc_pauses, nest
 def _no_gc_pauses():
     """Python's cyclic garbage collector off while the tables are built and the agents
     train: on a large map they are millions of rows, and a collection that walks them
-    all is one C call of up to a second, in which a signal waits (apfcli/signals.py);
+    all is one C call of up to a second, in which a signal waits (apfcli/run/signals.py);
     nothing here makes reference cycles. After it, what was made meanwhile joins the
     oldest generation without being walked (freeze/unfreeze): no young collection walks
     the world's tables, and the oldest one meets few tracked objects (as_rows). The

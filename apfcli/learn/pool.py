@@ -64,7 +64,7 @@ from .spec import AgentSpec, Shared
 from .trainer import train
 
 WIDTH_MAX = 1024  # wider gains little: a move's cost is then mostly the gathers themselves
-BASE_BYTES = 160 * 2**20  # Python, numpy and the caller's own (as apfcli/limits.py counts)
+BASE_BYTES = 160 * 2**20  # Python, numpy and the caller's own (as apfcli/run/limits.py counts)
 
 
 @dataclass(frozen=True)

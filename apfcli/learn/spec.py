@@ -1,6 +1,6 @@
 """What the trainer is asked to do (docs/model.md §5, §6): one AgentSpec per agent, and the
 settings a batch shares besides its world. Plain data: the trainer never reads a config
-(apfcli/run.py builds these from one).
+(apfcli/run/training.py builds these from one).
 """
 from __future__ import annotations
 
@@ -13,8 +13,8 @@ from ..agent.escape import EscapeSpec
 class AgentSpec:
     """One agent: a seed and the per-agent parameters that may differ inside a batch."""
 
-    # no defaults: the values come from a config (apfcli/run.py: agent_specs), whose defaults
-    # are the schema's (apfcli/config.py) and written nowhere else
+    # no defaults: the values come from a config (apfcli/run/training.py: agent_specs), whose defaults
+    # are the schema's (apfcli/run/config.py) and written nowhere else
     seed: int
     level: str
     kappa: float
@@ -33,7 +33,7 @@ class AgentSpec:
 class Shared:
     """Settings every agent of a batch shares (besides the world)."""
 
-    # no defaults, as AgentSpec (apfcli/run.py: shared_of)
+    # no defaults, as AgentSpec (apfcli/run/training.py: shared_of)
     max_steps: int
     eval_every: int
     prior: str

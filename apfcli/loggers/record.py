@@ -26,7 +26,7 @@ import numpy as np
 
 from ..learn.records import FIELDS, F
 
-# the run directory's summary (apfcli.rundir.SUMMARY; this package sits below rundir)
+# the run directory's summary (apfcli.run.rundir.SUMMARY; this package sits below rundir)
 SUMMARY = "summary.json"
 # config keys that are about the tool, not the run: not logged as parameters
 NOT_PARAMS = ("logger",)

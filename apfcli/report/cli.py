@@ -64,7 +64,7 @@ def _parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> None:
     """The `apf-report` command: parse, run, one-line errors (exit 2 on bad input)."""
-    from ..ui.console import make
+    from ..run.ui.console import make
 
     try:
         a = _parser().parse_args(argv)
@@ -115,7 +115,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         print(f"{PROG}: error: {e}", file=sys.stderr)
         sys.exit(1)
     except OSError as e:  # what it writes besides --out (--thesis, --reproduce, figures)
-        from ..lock import location_error
+        from ..run.lock import location_error
 
         where = e.filename or "the output"
         print(f"{PROG}: error: {location_error('output', where, e)}", file=sys.stderr)

@@ -13,8 +13,8 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from .. import rundir
 from ..figures import FIGURES
+from ..run import rundir
 from .jobs import job_dirs
 
 

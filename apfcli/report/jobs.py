@@ -17,9 +17,9 @@ import numpy as np
 
 from ..agent.levels import LEVELS
 from ..agent.levels import order as level_order
-from ..config import NAMED_GROUPS
-from ..rundir import SUMMARY
-from ..verify import UnverifiedRun, check_sweep_dirs, config_disagrees, load_episodes, verify_run
+from ..run.config import NAMED_GROUPS
+from ..run.rundir import SUMMARY
+from ..run.verify import UnverifiedRun, check_sweep_dirs, config_disagrees, load_episodes, verify_run
 from .numbers import bounded, seed_series_metric
 
 PROG = "apf-report"
@@ -36,7 +36,7 @@ class ReportError(Exception):
 
 
 class NotVerified(ReportError):
-    """A run or sweep directory that does not verify (apfcli/verify.py): nothing is reported."""
+    """A run or sweep directory that does not verify (apfcli/run/verify.py): nothing is reported."""
 
 
 def warn(msg: str) -> None:
@@ -174,7 +174,7 @@ def _overrides(p: Path) -> list[str]:
 
 
 def load_jobs(dirs: Sequence[Path | str], *, quiet: bool = False) -> list[Job]:
-    """Every complete job under `dirs`, each verified (apfcli/verify.py); a job without
+    """Every complete job under `dirs`, each verified (apfcli/run/verify.py); a job without
     summary.json is skipped with a warning (none complete at all is a ReportError, without
     the warnings). One job or sweep that does not verify refuses them all (NotVerified,
     one line naming it): a report is of every run it names or of none."""

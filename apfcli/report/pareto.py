@@ -5,7 +5,7 @@
 OPTUNA_DIR is the sweep directory of `apf -m +experiment=tune_level1` (or tune_level3):
 one job directory per trial plus `optimization_results.yaml`; GRID_DIR a plain sweep such
 as `apf -m +experiment=kappa_tradeoff`. Every job's `summary.json` (complete ones only,
-`apfcli.rundir.read_summary`) gives a point (r_avg, safmet) = the means over its seeds,
+`apfcli.run.rundir.read_summary`) gives a point (r_avg, safmet) = the means over its seeds,
 the objectives `apf` returns to the sweeper (maximise r_avg, Eq. 7.4; minimise safmet,
 Eq. 7.5). The figure follows thesis Fig. 7.8 as kappa_tradeoff.png does: r_avg (y) against
 1/safmet (x), so up and right is better on both axes; a run without obstacle hits
@@ -23,8 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..rundir import SUMMARY, read_summary
-from ..verify import verify_run
+from ..run.rundir import SUMMARY, read_summary
+from ..run.verify import verify_run
 
 OBJECTIVES = ("r_avg", "safmet")
 DIRECTIONS = ("maximize", "minimize")
@@ -246,7 +246,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"apf-pareto: error: {e}", file=sys.stderr)
         return 2
     except OSError as e:  # --out under a file, read-only, full, a name too long
-        from ..lock import location_error
+        from ..run.lock import location_error
 
         print(f"apf-pareto: error: {location_error('--out', out, e)}", file=sys.stderr)
         return 2

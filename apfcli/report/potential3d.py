@@ -11,8 +11,8 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from .. import rundir
 from ..errors import ConfigError
+from ..run import rundir
 from .jobs import ReportError, job_dirs
 
 

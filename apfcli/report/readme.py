@@ -1,5 +1,5 @@
 """The README's config tables, generated from the schema: groups, top-level keys, keys inside
-the groups — the rows `apf --help` shows (apfcli/ui/help.py), so the two always agree.
+the groups — the rows `apf --help` shows (apfcli/run/ui/help.py), so the two always agree.
 
     python -m apfcli.report.readme README.md           # rewrite the README's generated block
     python -m apfcli.report.readme README.md --check   # exit 1 if the block is out of date
@@ -12,7 +12,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from ..ui.help import group_rows, inner_key_rows, key_rows
+from ..run.ui.help import group_rows, inner_key_rows, key_rows
 from .docblock import replace_block
 
 BLOCK = "python -m apfcli.report.readme README.md"

@@ -3,7 +3,7 @@
 With the batched launcher (the default where it is installed) every preset's sweep runs as
 its own `apf -m +experiment=NAME` — the same run directories, .hydra/ and multirun.yaml as
 ever — but none trains alone: all of them start at once, each sends its agents to this
-process (apfcli/feed.py: serve, the APF_POOL socket), which trains every agent of every
+process (apfcli/run/feed.py: serve, the APF_POOL socket), which trains every agent of every
 preset in one training pool (an agent several presets share, such as Table 7.1's κ = 15 and
 the κ sweep's, once) and sends each sweep every job's results the moment they are done; the
 sweeps write their jobs while the pool trains on. Each sweep's report follows its sweep.
@@ -98,7 +98,7 @@ def _launch(cmd: list[str], log_path: Path, env: dict | None):
     log.flush()
     if env is None:
         return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT), time.perf_counter(), log
-    from ..feed import die_with_parent
+    from ..run.feed import die_with_parent
 
     proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env={**os.environ, **env},
                             start_new_session=True,
@@ -295,10 +295,10 @@ def _run_one_by_one(todo, base, root, logs, overrides, launcher, parallel, say, 
 def _run_pooled(todo, base, root, logs, overrides, launcher, parallel, say, times, failed,
                 reports, pool, console, studies: dict | None = None) -> None:
     """Every sweep (and study) at once, all their agents in one pool here
-    (apfcli.feed.serve); each sweep's report once the pool is done and the sweep has
+    (apfcli.run.feed.serve); each sweep's report once the pool is done and the sweep has
     written its jobs."""
-    from ..feed import listen, serve
-    from ..ui.console import progress
+    from ..run.feed import listen, serve
+    from ..run.ui.console import progress
 
     sock_dir = Path(tempfile.mkdtemp(prefix="apf-pool-"))
     listener = listen(str(sock_dir / "pool.sock"))
@@ -351,6 +351,6 @@ def _run_pooled(todo, base, root, logs, overrides, launcher, parallel, say, time
 
 
 def _stderr():
-    from ..ui.console import make
+    from ..run.ui.console import make
 
     return make(stderr=True)

@@ -17,7 +17,7 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any
 
-from ..lock import location_error
+from ..run.lock import location_error
 from .charts import fig_paths
 from .jobs import PROG, Job, ReportError, fmt_value, job_label, level_label, load_jobs, swept_keys
 from .numbers import CI_NOTE
@@ -118,7 +118,7 @@ def report(dirs: Sequence[Path | str], out: Path | str | None = None, *, console
         if not res["sections"]:
             for t in res["generic"].console:
                 console.print(t)
-        from ..ui.console import fit_parts
+        from ..run.ui.console import fit_parts
 
         wrote = [f"wrote {out / 'report.md'}", str(out / "table.csv"), *map(str, res["tidy"]),
                  f"{len(res['figures'])} figure(s) in {out / FIGDIR}"]

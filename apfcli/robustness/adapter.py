@@ -3,7 +3,7 @@
 The claim rules (apfcli/report/thesis/claims, `CLAIMS`) read a ThesisContext whose
 `.jobs[preset]` are report Jobs (summary.json and episodes.npz of a run directory). Here a
 Job is made from a Run in memory, with the summary and the arrays that writing its run
-directory would give (apfcli/rundir.py), so a rule cannot tell the two apart: REPORT.md and
+directory would give (apfcli/run/rundir.py), so a rule cannot tell the two apart: REPORT.md and
 a robustness study use the same rule functions.
 
 A claim's number on a map is its rule's own: the effect, the threshold it is compared
@@ -21,7 +21,7 @@ from ..report.jobs import Job, flatten
 from ..report.thesis.claims import CLAIMS
 from ..report.thesis.context import NOT_RUN, ThesisContext, Verdict
 from ..report.thesis.effects import finite_number
-from ..rundir import EPISODES, episodes_arrays, summary_dict
+from ..run.rundir import EPISODES, episodes_arrays, summary_dict
 
 
 def job_of(run, where: str, name: str, overrides: list[str]) -> Job:

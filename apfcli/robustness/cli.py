@@ -32,9 +32,9 @@ from rich.console import Console
 from rich.markup import escape
 
 from ..atomic import atomic_write_json
-from ..config import ConfigError, to_plain
 from ..report.thesis.context import ALPHA
 from ..report.thesis.provenance import code_version
+from ..run.config import ConfigError, to_plain
 from ..world.families import Family, member
 from . import figures, outputs, power
 from .plan import make_plan
@@ -206,8 +206,8 @@ class Aggregate(Callback):
 
 def _bar(enabled: bool):
     """One progress display for the study's pool: a live bar on a terminal, plain lines in
-    a log (apfcli/ui/console.py)."""
-    from ..ui.console import progress
+    a log (apfcli/run/ui/console.py)."""
+    from ..run.ui.console import progress
 
     return progress(err_console, enabled=enabled)
 
@@ -383,7 +383,7 @@ def preflight(argv: list[str]) -> None:
     from hydra.core.global_hydra import GlobalHydra
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
-    from ..preflight import hydra_error_line
+    from ..run.preflight import hydra_error_line
 
     flags = {"-m", "--multirun"}
     overrides = [a for a in argv if not a.startswith("-") and a not in flags]
@@ -441,7 +441,7 @@ def main() -> None:
                           "the maps done so far are in DIR/maps/ (and summarised in "
                           "DIR/robustness.json); rerun with resume=true to continue",
                           highlight=False)
-        sys.exit(128 + sig)  # as apf: 130 for SIGINT, 143 for SIGTERM (apfcli/signals.py)
+        sys.exit(128 + sig)  # as apf: 130 for SIGINT, 143 for SIGTERM (apfcli/run/signals.py)
 
 
 _SIGNAL: list[int] = []  # the first SIGINT/SIGTERM this process got

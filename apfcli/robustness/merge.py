@@ -20,7 +20,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from ..atomic import atomic_write_json
-from ..config import ConfigError
+from ..run.config import ConfigError
 from .runner import MAPS, STUDY, done_maps
 
 PROG = "apf-robustness merge"

@@ -14,11 +14,11 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from ..config import ConfigError, own_hydra, register_configs, to_plain, validate
 from ..learn import AgentSpec, Shared
-from ..override_checks import check_dicts
 from ..report.thesis.context import load_thesis
-from ..run import agent_specs, shared_of
+from ..run.config import ConfigError, own_hydra, register_configs, to_plain, validate
+from ..run.override_checks import check_dicts
+from ..run.training import agent_specs, shared_of
 from ..world.families import Family, FamilyMap, sample_many
 
 # config keys that are the same world for the trainer (its tables) besides the map
@@ -139,7 +139,7 @@ def preset_sweep(preset: str) -> list[list[str]]:
     """The job overrides of a preset's basic sweep (conf/experiment/<preset>.yaml)."""
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
-    from ..overrides import sweep_jobs
+    from ..run.overrides import sweep_jobs
 
     master = _compose([f"+experiment={preset}"], hydra_config=True)
     params = master.hydra.sweeper.get("params") or {}
@@ -189,7 +189,7 @@ class _Composer:
 
 
 def check_set(extra: Sequence[str]) -> list[str]:
-    """The study's `set=` entries, checked as `apf` checks its own overrides (apfcli/preflight.py:
+    """The study's `set=` entries, checked as `apf` checks its own overrides (apfcli/run/preflight.py:
     parsed, group options, dicts, `validate` on apf's default config with them) and refused
     for a key the study sets itself; returned as apf's preflight passes them on (a numbered
     group option quoted). ConfigError: `set: ...`, one line."""
@@ -197,7 +197,7 @@ def check_set(extra: Sequence[str]) -> list[str]:
     from hydra.core.hydra_config import HydraConfig
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
-    from ..preflight import check as apf_check
+    from ..run.preflight import check as apf_check
 
     entries = [str(e) for e in extra]
     parser = OverridesParser.create()
@@ -270,7 +270,7 @@ def _set_effects(extra: list[str], with_set: dict, without: dict, reference) -> 
 
 
 def _hydra_line(ex: Exception) -> str:
-    from ..preflight import hydra_error_line
+    from ..run.preflight import hydra_error_line
 
     return hydra_error_line(ex)
 

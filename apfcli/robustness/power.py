@@ -12,10 +12,10 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-from ..config import ConfigError
 from ..report.thesis.claims import DESIGNS
 from ..report.thesis.context import ALPHA
 from ..report.thesis.effects import can_decide, design_p, seeds_needed
+from ..run.config import ConfigError
 
 DEFAULT_SEEDS = 8  # the presets' own seed count; at least what every claim's design needs
 

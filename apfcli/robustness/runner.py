@@ -2,7 +2,7 @@
 
 Throughput (docs/robustness.md): every config the claims need × every seed × every map of
 the study (164 agents a map on the setup-1 family) is one agent of one training pool
-(apfcli/feed.py, apfcli/learn/pool.py; each map its own World); with workers = N the
+(apfcli/run/feed.py, apfcli/learn/pool.py; each map its own World); with workers = N the
 queue is dealt over N forked pool processes. The moment a map's last agent is done, its
 claims are judged and its result written as DIR/maps/<i>.json, while the pool trains on,
 so an interrupted study keeps every finished map and `resume=true` continues it. A result
@@ -22,11 +22,11 @@ from typing import Any
 from omegaconf import OmegaConf
 
 from ..atomic import atomic_write_json, finite
-from ..feed import Feed, RemoteFeed, memory_budget, remote_address
 from ..learn.pool import PoolAgent, pool_width
 from ..measure import metrics as mt
 from ..report.thesis.context import ThesisContext
-from ..run import Run, world_from_config, world_key
+from ..run.feed import Feed, RemoteFeed, memory_budget, remote_address
+from ..run.training import Run, world_from_config, world_key
 from ..world.families import FamilyMap
 from .adapter import job_of, judge
 from .plan import Plan
@@ -147,7 +147,7 @@ def run_maps(plan: Plan, out: Path, todo: list[int], workers: int,
 
 def _run_remote(remote, plan: Plan, out: Path, agents: dict, units: dict,
                 trained: Callable[[int, dict], None], progress) -> None:
-    """run_maps' agents trained by the pool of another process (apfcli/feed.py: serve, as
+    """run_maps' agents trained by the pool of another process (apfcli/run/feed.py: serve, as
     a reproduction's): each agent's key there names what it is — its world's config, its
     Shared settings and spec — so equal agents of several clients train once and agents of
     other studies (whose map indices are the same numbers) never pass for these."""

@@ -6,7 +6,7 @@
     tables.py      World: every transition and reward of a map, tabulated
     optimal.py     exact yardsticks by dynamic programming: Q*, the best and safest episode
 
-Nothing here reads a config: the world is built from plain values (apfcli.run turns a
+Nothing here reads a config: the world is built from plain values (apfcli.run.training turns a
 config into them).
 """
 from .kinematics import N_ACTIONS, Kinematics, kinematics

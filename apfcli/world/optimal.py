@@ -20,7 +20,7 @@ from .tables import NO_COLLISION, World
 
 A = 9
 TOL = 1e-9  # value iteration stops when no Q*(s, a) changes by this much in a sweep
-MAX_SWEEPS = 100_000  # apfcli/limits.py refuses configs that would need more
+MAX_SWEEPS = 100_000  # apfcli/run/limits.py refuses configs that would need more
 
 
 def free_states(world: World) -> np.ndarray:

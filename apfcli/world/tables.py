@@ -122,7 +122,7 @@ def build_world(grid: Grid, *, vmax: int, potential_table: dict, merge: float,
                 goal_attraction: dict, reward: dict, goal_condition: str) -> World:
     """Tabulate every transition and reward of `grid` (docs/model.md §2, §3) and its field Φ (§4.1).
 
-    Every setting is a config's (apfcli/run.py: world_settings): the reward table has every
+    Every setting is a config's (apfcli/run/training.py: world_settings): the reward table has every
     key of the `reward` group; none has a default here."""
     rw = dict(reward)
     table = potential_table
@@ -143,7 +143,7 @@ def build_world(grid: Grid, *, vmax: int, potential_table: dict, merge: float,
     # the tables in (K, P, A) order, s = k*P + p, filled a block of positions at a time:
     # every entry depends on its own (p, k, a) only, so the blocks give the same values as
     # one pass, while no numpy call grows with the map beyond a few million sub-steps (a
-    # signal waits for one call: apfcli/signals.py) and the temporaries stay small
+    # signal waits for one call: apfcli/run/signals.py) and the temporaries stay small
     out = {"next_state": np.empty((K, P, A), np.int64), "n_steps": np.empty((K, P, A), np.int64),
            "collision": np.empty((K, P, A), np.int8), "speed": np.empty((K, P, A)),
            "goal": np.empty((K, P, A), bool), "overshoot": np.empty((K, P, A), bool),

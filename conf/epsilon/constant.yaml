@@ -1,4 +1,4 @@
 # A constant exploration rate.
 name: constant
 kind: constant
-# value: the schema's default (apfcli/config.py, EpsilonConf)
+# value: the schema's default (apfcli/run/config.py, EpsilonConf)

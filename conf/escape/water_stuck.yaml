@@ -6,7 +6,7 @@
 # there: the override fires where |P_act| - calm*W >= kappa, so a field that keeps holding the
 # agent lets go of it after about (|P_act| - kappa)/(calm*fill) such moves.
 # fill, neighbours (not read by the stuck test), persist, drain: the schema's defaults
-# (apfcli/config.py, EscapeConf)
+# (apfcli/run/config.py, EscapeConf)
 name: water_stuck
 test: stuck
 calm: 0.25

@@ -1,7 +1,7 @@
 # @package _global_
 # Multi-objective tuning of level 1 (pip install 'apf[tune]'): Optuna's NSGA-II searches
 # κ ∈ [0, 35] for the Pareto front of (r_avg ↑, safmet ↓), the two numbers `apf` returns
-# (apfcli.cli.run_job), i.e. the κ trade-off of thesis Fig. 7.8 found by a tuner.
+# (apfcli.run.cli.run_job), i.e. the κ trade-off of thesis Fig. 7.8 found by a tuner.
 #     apf -m +experiment=tune_level1                        # 40 trials
 #     apf -m +experiment=tune_level1 hydra.sweeper.n_trials=200 seeds=8
 #     apf -m +experiment=tune_level1 "hydra.sweeper.params.kappa='interval(5,20)'"

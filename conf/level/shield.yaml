@@ -7,4 +7,4 @@
 # the highest P (ties: lowest index). The shield reads only the agent's belief, never the
 # map, so an obstacle it has not sensed yet can still be hit. interventions_per_episode
 # counts the moves at which the shield removed at least one action.
-name: shield  # cutoff: the schema's default (apfcli/config.py, LevelConf)
+name: shield  # cutoff: the schema's default (apfcli/run/config.py, LevelConf)

@@ -7,7 +7,7 @@ launch() in four steps:
    loader kept it, see _load_sweep_config) and plan it: validate its task config. A job that fails
    validation is left alone: it fails in its own task function, exactly as with the basic
    launcher;
-2. every seed of every planned job becomes an agent of one training pool (apfcli/feed.py,
+2. every seed of every planned job becomes an agent of one training pool (apfcli/run/feed.py,
    apfcli/learn/pool.py): its world (one per distinct map and field, shared by the jobs on
    it), its AgentSpec and Shared settings. Agents that are exactly equal (a job repeated, or
    differing only in plots) are one agent. With n_jobs = N the queue is dealt over N forked
@@ -17,19 +17,19 @@ launch() in four steps:
    the moment all seeds of a job have their results, the job goes to a writer, which draws
    on the cycles the pool leaves, while the pool trains on;
 4. a writer runs the job through Hydra's run_job, its task function apf's own
-   `apfcli.cli.run_job(cfg, trained=run)`, so the job only validates its config and writes
+   `apfcli.run.cli.run_job(cfg, trained=run)`, so the job only validates its config and writes
    the outputs. JobReturns come back in job order.
 If the pool fails (a trainer error, a pool process killed), the jobs it has not finished
 train one by one inside their task functions, as with the basic launcher. A seed's results
 are the same bits in any pool (docs/model.md §10), so the outputs are the basic launcher's.
 
-A job to be trained holds its directory's lock (apfcli/lock.py) from its plan to its
+A job to be trained holds its directory's lock (apfcli/run/lock.py) from its plan to its
 write: another apf running into the same sweep directory leaves it alone (and this one
 leaves alone the jobs another holds). The pool's width keeps the agents trained at once
-within limits.memory_gb (apfcli/limits.py). On SIGINT or SIGTERM the pool stops at once,
+within limits.memory_gb (apfcli/run/limits.py). On SIGINT or SIGTERM the pool stops at once,
 every job whose seeds all finished is still written (a second signal stops that too), and
 every other planned job gets its interrupted.json. Writers and pool processes die with this
-process (apfcli.feed.die_with_parent) and are killed and reaped in a finally.
+process (apfcli.run.feed.die_with_parent) and are killed and reaped in a finally.
 """
 from __future__ import annotations
 
@@ -56,12 +56,12 @@ from hydra.core.utils import JobReturn, configure_log, filter_overrides, run_job
 from omegaconf import DictConfig, OmegaConf, open_dict, read_write
 from rich.console import Console
 
-from apfcli import feed as apffeed
-from apfcli import lock, signals
-from apfcli import run as apfrun
-from apfcli.config import ApfConfig, ConfigError, map_rows, to_plain, validate
 from apfcli.learn.pool import PoolAgent, pool_width
 from apfcli.learn.spec import AgentSpec
+from apfcli.run import feed as apffeed
+from apfcli.run import lock, signals
+from apfcli.run import training as apfrun
+from apfcli.run.config import ApfConfig, ConfigError, map_rows, to_plain, validate
 
 log = logging.getLogger(__name__)
 
@@ -119,7 +119,7 @@ def launch(launcher: Any, job_overrides: Sequence[Sequence[str]],
 
 def _interrupted(jobs: list[Job], stage: dict) -> None:
     """interrupted.json for every job that was to be trained and has no summary (or note)."""
-    from apfcli.rundir import INTERRUPTED, read_summary, write_interrupted
+    from apfcli.run.rundir import INTERRUPTED, read_summary, write_interrupted
 
     signals.stopping()
     notes = []
@@ -275,7 +275,7 @@ def _label(planned: int, agents: int, writers: _Writers, feed) -> str:
 
 def _bar(console: Console, enabled: bool):
     """apf's progress display: a live bar on a terminal, plain lines in a log."""
-    from apfcli.ui.console import progress
+    from apfcli.run.ui.console import progress
 
     return progress(console, enabled=enabled)
 
@@ -285,7 +285,7 @@ def _bar(console: Console, enabled: bool):
 def _load_sweep_config(launcher: Any, overrides: list[str]) -> DictConfig:
     """The job's config exactly as the basic launcher composes it (load_sweep_config), or
     the sweeper's composition of it when apf's config loader kept it (KeepingLoader in
-    apfcli/preflight.py: Hydra's sweepers compose every job once to check it, and a second
+    apfcli/run/preflight.py: Hydra's sweepers compose every job once to check it, and a second
     composition costs about 0.1 s a job)."""
     loader = launcher.hydra_context.config_loader
     take = getattr(loader, "take", None)
@@ -309,7 +309,7 @@ def _workers(n_jobs: int, n: int) -> int:
 
 def _width(max_agents: int, agents: list, tasks: list, workers: int) -> int | None:
     """The pool's width: max_agents (0: any), lowered so that `workers` pools at once stay
-    within the memory limit (apfcli/limits.py)."""
+    within the memory limit (apfcli/run/limits.py)."""
     if not agents:
         return None
     fits = pool_width(agents, apffeed.memory_budget(tasks, min(workers, len(agents))))
@@ -453,7 +453,7 @@ def _plan(job: Job) -> None:
     if not _hold(Path(job.outdir)):  # another apf runs it: its run_job says so, skips it
         return
     if job.plain.get("resume"):  # a complete run of this config is there: the job skips it
-        from apfcli.rundir import resume_check
+        from apfcli.run.rundir import resume_check
 
         if resume_check(Path(job.outdir), job.plain, rows)[0] is not None:
             return
@@ -526,11 +526,11 @@ def _run_of(job: Job, results: list | None, worlds: dict):
 def _task_function(task_function, run):
     """The job's task function: apf's run_job handed the job's Run when the pool trained
     it (and the task is apf's own), else the task function as Hydra gave it."""
-    if run is None or getattr(task_function, "__module__", None) != "apfcli.cli":
+    if run is None or getattr(task_function, "__module__", None) != "apfcli.run.cli":
         return task_function
-    # imported here, not with this module: @hydra.main in apfcli.cli sets Hydra's version
+    # imported here, not with this module: @hydra.main in apfcli.run.cli sets Hydra's version
     # base for the process, which would change hydra.job.chdir for another app's jobs
-    from apfcli import cli as apfcli_cli
+    from apfcli.run import cli as apfcli_cli
 
     @functools.wraps(task_function)
     def task(cfg: DictConfig):

@@ -3,12 +3,12 @@
     apf -m hydra/launcher=batched level=3b tau=1,5,15,20,30 q=0,1,20,40,60,100 seeds=4
 
 Every seed of every job, whatever its world or settings, is an agent of one pool
-(apfcli/feed.py, apfcli/learn/pool.py). A job that fails validation is left to fail in its
+(apfcli/run/feed.py, apfcli/learn/pool.py). A job that fails validation is left to fail in its
 own task function, as with the basic launcher. The moment all seeds of a job are trained,
 the job runs through Hydra's own `run_job` in a writer process while the pool trains on,
 exactly as with the basic launcher (same directories, same .hydra/ files, same JobReturn
 list in job order); its task function is handed the results trained for it
-(apfcli.cli.run_job(cfg, trained=run)) and only writes its outputs. A seed's results are
+(apfcli.run.cli.run_job(cfg, trained=run)) and only writes its outputs. A seed's results are
 the same bits alone or in any pool, so the outputs are those of the basic launcher.
 
 This module is imported by Hydra's plugin scan in every `apf` start, so it imports nothing
@@ -64,7 +64,7 @@ class BatchedLauncher(Launcher):
 
     def setup(self, *, hydra_context: HydraContext, task_function: TaskFunction,
               config: DictConfig) -> None:
-        """Keep Hydra's context for launch, and ask apf's config loader (apfcli.preflight.
+        """Keep Hydra's context for launch, and ask apf's config loader (apfcli.run.preflight.
         KeepingLoader, when apf started the sweep) to keep the sweeper's compositions."""
         self.config = config
         self.hydra_context = hydra_context

@@ -3,7 +3,7 @@ and apfcli load only when a sweep asks for `hydra/launcher=apf_slurm`.
 
 launch():
 1. with `resume=true`, the jobs whose directory holds a complete run of the same config
-   (apfcli.rundir.resume_check) are not submitted: each returns its stored objectives;
+   (apfcli.run.rundir.resume_check) are not submitted: each returns its stored objectives;
 2. the others go to Slurm as one job array, exactly as submitit's launcher submits them
    (the executor built as hydra-submitit-launcher 1.2.0 builds it; each task runs Hydra's
    run_job in the launcher's own `__call__`);
@@ -189,7 +189,7 @@ def _outcome(launcher: Any, j: _Job, sub) -> JobReturn:
 def _ended(launcher: Any, j: _Job, sub, state: str, label: str) -> str:
     """The line of a task that ended without a result; its note gets the Slurm facts."""
     from apfcli.atomic import atomic_write_json
-    from apfcli.rundir import INTERRUPTED, SUMMARY, write_interrupted
+    from apfcli.run.rundir import INTERRUPTED, SUMMARY, write_interrupted
 
     key = state.split()[0]  # "CANCELLED by 0"
     how = ENDED.get(key, key.lower())
@@ -247,8 +247,8 @@ def _task(launcher: Any, j: _Job) -> tuple[DictConfig, str]:
 
 def _complete(launcher: Any, j: _Job) -> JobReturn | None:
     """With resume=true: the JobReturn of a job complete on disk (not submitted), else None."""
-    from apfcli.config import map_rows, to_plain, validate
-    from apfcli.rundir import SUMMARY, resume_check
+    from apfcli.run.config import map_rows, to_plain, validate
+    from apfcli.run.rundir import SUMMARY, resume_check
 
     if not (_outdir(launcher, j) / SUMMARY).exists():
         return None

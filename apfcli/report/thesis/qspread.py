@@ -323,7 +323,7 @@ def _world_of(j: Job):
     try:
         from omegaconf import OmegaConf
 
-        from ...run import world_from_config
+        from ...run.training import world_from_config
         cfg = OmegaConf.create(j.summary["config"])
         cfg.setup.map = list(j.summary["world"]["map"])
         cfg.setup.path = None

@@ -1,6 +1,6 @@
 """One line for an exception of Hydra or OmegaConf: the key or override, and what is wrong.
 
-The command line (apfcli/preflight.py) and the Python API (`apfcli.from_dict`, `train`)
+The command line (apfcli/run/preflight.py) and the Python API (`apfcli.from_dict`, `train`)
 both turn Hydra's exceptions into `ConfigError` with this line, so the same bad input
 reads the same from either (docs/model.md §9).
 """
@@ -9,7 +9,7 @@ from __future__ import annotations
 import re
 from typing import Any
 
-from .errors import ConfigError
+from ..errors import ConfigError
 
 
 def first_line(text: Any) -> str:

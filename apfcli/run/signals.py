@@ -3,7 +3,7 @@
 The handler raises KeyboardInterrupt at once — in set-up, value iteration, training,
 metrics, figures or writing alike; nothing is kept of an interrupted run but its note, so
 there is nothing to finish first. The job that catches it writes `interrupted.json`
-(apfcli/rundir.py) and from then on (`stopping`) further signals are only recorded — a
+(apfcli/run/rundir.py) and from then on (`stopping`) further signals are only recorded — a
 Ctrl-C reaches a launcher's workers twice, from the terminal and from the parent — then
 exits with 128 + the signal (130 for SIGINT, 143 for SIGTERM).
 
@@ -30,7 +30,7 @@ class Stop:
     held = 0  # > 0: writing a note, a signal is only recorded
     stopping = False  # the interrupt was caught and the process is on its way out
     main_pid: int | None = None  # the `apf` process (children do not pass signals on)
-    sweep_dir: Path | None = None  # this process's sweep (apfcli/guard.py sets it)
+    sweep_dir: Path | None = None  # this process's sweep (apfcli/run/guard.py sets it)
 
     @classmethod
     def requested(cls) -> bool:
@@ -127,7 +127,7 @@ def note_stopped_jobs() -> list[Path]:
     """After an interrupt outside a job's own handling: interrupted.json in every job
     directory this process holds (a job stopped before it began) and, in a sweep, in
     every one whose worker was stopped before it could write its own
-    (apfcli/rundir.py). Their locks are let go."""
+    (apfcli/run/rundir.py). Their locks are let go."""
     from . import lock
     from .rundir import INTERRUPTED, SUMMARY, write_interrupted
     from .rundir import note_stopped_jobs as notes

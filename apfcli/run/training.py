@@ -18,13 +18,13 @@ from typing import Any
 
 from omegaconf import DictConfig
 
-from .agent.escape import EscapeSpec
+from ..agent.escape import EscapeSpec
+from ..learn import AgentResult, AgentSpec, F, Shared
+from ..learn import train as train_batch
+from ..learn.spec import PARAMS
+from ..measure import metrics as mt
+from ..world import World, build_world, optimal, parse_map
 from .config import ConfigError, from_dict, map_rows, to_plain, validate
-from .learn import AgentResult, AgentSpec, F, Shared
-from .learn import train as train_batch
-from .learn.spec import PARAMS
-from .measure import metrics as mt
-from .world import World, build_world, optimal, parse_map
 
 
 @dataclass
@@ -167,7 +167,7 @@ def _check_arguments(cfg: Any, **given: Any) -> None:
     for name, value in given.items():
         if name == "world":
             if value is not None and not isinstance(value, World):
-                raise ConfigError(f"world: must be the config's World (apfcli.run.prepare), "
+                raise ConfigError(f"world: must be the config's World (apfcli.run.training.prepare), "
                                   f"got {type(value).__name__}")
         elif value is not None and not callable(value):
             raise ConfigError(f"{name}: must be a function"

@@ -40,7 +40,7 @@ def fmt(x: Any) -> str:
 def with_ci(m: Mapping[str, Any]) -> str:
     """A metric with its interval as every table prints it (measure.intervals.fmt_interval:
     `m ± h`, `m [lo, hi]` where cut at its range, `m (seeds a, b)` below three seeds)."""
-    from ..measure.intervals import fmt_interval
+    from ...measure.intervals import fmt_interval
 
     return fmt_interval(m)
 
@@ -105,7 +105,7 @@ def _table(**kw: Any):
 def summary_table(run) -> Any:
     """The run's headline metrics as a rich table: mean, 95% interval (none below three
     seeds), and each seed; digits from the interval (measure.intervals.interval_parts)."""
-    from ..measure.intervals import interval_parts
+    from ...measure.intervals import interval_parts
 
     n = len(run.seeds)
     t = _table()
@@ -134,7 +134,7 @@ def result_line(label: str, metrics: Mapping[str, Any], seconds: float,
                 width: int | None = None) -> str:
     """A sweep job's one line: its label, the headline metrics with intervals, its time.
     Wider than `width`: the label and time on one line, the metrics indented below it
-    (each line broken between its ` · ` parts, apfcli/ui/console.py: fit_parts)."""
+    (each line broken between its ` · ` parts, apfcli/run/ui/console.py: fit_parts)."""
     shown = [f"{name} {with_ci(metrics[name])}" for name in HEADLINE if name in metrics]
     line = f"{label} — {' · '.join(shown)} · {seconds:.2f} s"
     if width is None or len(line) <= width:

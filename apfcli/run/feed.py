@@ -24,7 +24,7 @@ import time
 from collections.abc import Callable, Hashable, Iterable, Sequence
 from typing import Any
 
-from .learn.pool import PoolAgent, expected_moves, pool_width, train_pool
+from ..learn.pool import PoolAgent, expected_moves, pool_width, train_pool
 
 
 class PoolError(RuntimeError):
@@ -249,7 +249,7 @@ def _pool_process(i: int, share: list[PoolAgent], conn, moves, width: int | None
 
 def memory_budget(configs: Sequence[Any], processes: int) -> float | None:
     """Bytes one of `processes` pools may take: the smallest memory limit of the configs
-    (limits.memory_gb, apfcli/limits.py) shared among the processes; None if none is known."""
+    (limits.memory_gb, apfcli/run/limits.py) shared among the processes; None if none is known."""
     from .limits import limits_of, memory_limit
 
     found = [memory_limit(limits_of(c))[0] for c in configs]
@@ -396,8 +396,8 @@ def serve(listener: Listening, procs: Sequence[Any], *, workers: int = 1,
 
     from omegaconf import OmegaConf
 
-    from .learn.records import F
-    from .run import world_from_config
+    from ..learn.records import F
+    from .training import world_from_config
 
     got: dict[int, tuple] = {}
     stop = threading.Event()

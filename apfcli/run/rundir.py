@@ -24,12 +24,12 @@ from typing import Any
 
 import numpy as np
 
+from ..atomic import atomic_write_bytes, atomic_write_json, finite
+from ..errors import NumericalError
+from ..learn.records import ESCAPE_FIELDS, FIELDS, AgentResult, F
+from ..measure import metrics as mt
 from . import lock
-from .atomic import atomic_write_bytes, atomic_write_json, finite
-from .errors import NumericalError
-from .learn.records import ESCAPE_FIELDS, FIELDS, AgentResult, F
-from .measure import metrics as mt
-from .run import agent_specs, shared_of, world_from_config
+from .training import agent_specs, shared_of, world_from_config
 from .verify import (
     EPISODES,
     RERUN,
@@ -194,7 +194,7 @@ def write_run(outdir: Path, run, *, plots: bool = True,
     write_episodes(outdir, run)
     figures: list[str] = []
     if plots:
-        from .figures import write_figures
+        from ..figures import write_figures
 
         stage("figures")
         figures = [str(p.relative_to(outdir)) for p in

@@ -7,7 +7,7 @@
   default, so distance 1 would silently keep its -5. The override is refused unless the
   merge gives exactly the dict written (the same keys): what runs is what was typed.
 
-apfcli/preflight.py calls both on every job of a command line.
+apfcli/run/preflight.py calls both on every job of a command line.
 """
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ from typing import Any
 
 from omegaconf import OmegaConf
 
-from .errors import ConfigError
+from ..errors import ConfigError
 
 
 def _parsed(overrides: list[str]):
@@ -32,7 +32,7 @@ def _parsed(overrides: list[str]):
 
 def check_groups(overrides: list[str], single: Callable[[str], bool]) -> None:
     """ConfigError for a list given to one of apf's single-choice groups (`single(name)`:
-    apfcli.config.SINGLE_GROUPS, the schema's)."""
+    apfcli.run.config.SINGLE_GROUPS, the schema's)."""
     for _line, o in _parsed(overrides):
         key = o.key_or_group
         if single(key) and not o.is_sweep_override() \

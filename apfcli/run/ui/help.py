@@ -1,6 +1,6 @@
 """`apf --help`: what apf is, the common commands, the config groups and every top-level key.
 
-One source of truth: each key's meaning is its `help` in the schema (apfcli/config.py,
+One source of truth: each key's meaning is its `help` in the schema (apfcli/run/config.py,
 `doc(...)`), its default the schema's default, a group's options the files of conf/<group>/
 and its default the primary config's defaults list. The README's key tables are made from
 the same rows (`key_rows`, `group_rows`; apfcli/report/readme.py writes them), so the
@@ -93,7 +93,7 @@ def group_defaults() -> dict[str, str]:
 def read_by_levels(key: str) -> str:
     """"; levels 2, 3a" for a key some registered levels read (imports the levels: numpy),
     "" for any other key."""
-    from ..agent.levels import LEVELS
+    from ...agent.levels import LEVELS
 
     names = [n for n, lv in LEVELS.items() if key in lv.settings]
     return f"; level{'s' if len(names) > 1 else ''} {', '.join(names)}" if names else ""

@@ -4,8 +4,8 @@ A single run ends with its summary table (the title on its own line) and its dir
 job of a sweep with one line — `job 3 · κ=5 · setup 1 · level 1 · 4 seeds — r_avg … ·
 safmet … · goal_rate … · 2.10 s`, the metrics on a line of their own when that is wider
 than the console — since the sweep ends with one table of all its jobs
-(apfcli/ui/sweep.py). Progress goes to stderr, results to stdout; `quiet` silences both
-(apfcli/ui/console.py).
+(apfcli/run/ui/sweep.py). Progress goes to stderr, results to stdout; `quiet` silences both
+(apfcli/run/ui/console.py).
 """
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ from .tables import job_label, result_line, run_title, summary_table
 
 
 class JobDisplay:
-    """The console side of one job (apfcli.cli.run_job)."""
+    """The console side of one job (apfcli.run.cli.run_job)."""
 
     def __init__(self, cfg: Any, overrides: Sequence[str] = (), job: int | None = None,
                  show_progress: bool = True) -> None:

@@ -3,7 +3,7 @@
 `verify_run(dir)` reads summary.json and checks, in this order: strict JSON; `complete`;
 the layout version this apf writes (`schema`, SCHEMA); its own SHA-256 (`summary_sha256`,
 over its canonical JSON without that key: a summary edited after apf wrote it shows); the
-type of every field (the config against the schema's dataclasses, apfcli/config.py), every
+type of every field (the config against the schema's dataclasses, apfcli/run/config.py), every
 number finite where it must be, each metric equal to the aggregate of its per-seed values;
 then every file it lists against its recorded size and SHA-256 (`files="data"`: only
 episodes.npz, what reports read; `"all"`: figures too, what resume needs), and
@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import ConfigError
+from ..errors import ConfigError
 
 SUMMARY = "summary.json"
 EPISODES = "episodes.npz"
@@ -158,7 +158,7 @@ def _fields(tp: Any) -> tuple[dict[str, Any], tuple[str, ...]]:
 
 
 def _check_type(v: Any, tp: Any, key: str) -> None:
-    """v (parsed JSON) has the schema type tp (a field annotation of apfcli/config.py)."""
+    """v (parsed JSON) has the schema type tp (a field annotation of apfcli/run/config.py)."""
     origin, args = typing.get_origin(tp), typing.get_args(tp)
     if tp is Any:
         return
@@ -206,8 +206,8 @@ def _check_type(v: Any, tp: Any, key: str) -> None:
 
 def _metric(name: str, m: Any, n_seeds: int, config: dict,
             optimal: float | None = None) -> None:
-    from .measure.intervals import interval
-    from .measure.metrics import range_of_config
+    from ..measure.intervals import interval
+    from ..measure.metrics import range_of_config
 
     key = f"metrics.{name}"
     if not isinstance(m, dict) or set(m) != {"mean", "ci95", "per_seed", "n"}:
@@ -287,7 +287,7 @@ def check_summary(s: Any) -> dict[str, Any]:
     number(s.get("moves_total"), "moves_total", integer=True, low=0)
     best = None
     if s["schema"] >= 3:  # layout 3 cuts returns at the optimal episode's (RANGES)
-        from .measure.metrics import optimal_of
+        from ..measure.metrics import optimal_of
 
         opt = s["metrics"].get("optimal_return")
         best = optimal_of(opt.get("per_seed") if isinstance(opt, dict) else None)
@@ -347,7 +347,7 @@ def _members(data: bytes) -> dict[str, tuple[np.dtype, tuple]]:
 
 def _expected(s: dict[str, Any]) -> dict[str, tuple[str, tuple]]:
     """name -> (dtype kinds, shape with None where any length goes) episodes.npz must hold."""
-    from .learn.records import ESCAPE_FIELDS, FIELDS
+    from ..learn.records import ESCAPE_FIELDS, FIELDS
 
     c, w = s["config"], s["world"]
     n, e, cells = len(s["seeds"]), c["episodes"], w["width"] * w["height"]
@@ -381,7 +381,7 @@ def _check_episodes(data: bytes, s: dict[str, Any]) -> None:
 def load_episodes(path: Path, summary: dict[str, Any]) -> dict[str, np.ndarray]:
     """episodes.npz of a verified run as arrays, from bytes whose SHA-256 is checked again
     (UnverifiedRun if the file changed since it was verified)."""
-    from .learn.records import ESCAPE_FIELDS, FIELDS
+    from ..learn.records import ESCAPE_FIELDS, FIELDS
 
     path = Path(path)
     data = _read_checked(path, EPISODES, summary)

@@ -8,7 +8,7 @@ kernel drops when its process ends however it ends, so the lock of a process tha
 (even by SIGKILL) is simply taken over; the file says who holds it, for the message.
 Where flock is not available the PID is checked instead (on this host).
 
-Locks are held per process and re-entrant: the Hydra callback (apfcli/guard.py), the
+Locks are held per process and re-entrant: the Hydra callback (apfcli/run/guard.py), the
 batched launcher and the job itself may each ask for the same directory.
 """
 from __future__ import annotations

@@ -6,5 +6,5 @@
     job.py      what one job shows while it runs: its label, progress and result
     sweep.py    the Hydra callback that ends a sweep with one table of all its jobs
 
-Nothing here trains or writes a run; apfcli/cli.py calls these to show what it did.
+Nothing here trains or writes a run; apfcli/run/cli.py calls these to show what it did.
 """

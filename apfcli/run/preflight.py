@@ -4,7 +4,7 @@ Hydra reports its own errors (unknown key, wrong type, unknown group option) on 
 lines with exit status 1, and only after it has made the run or sweep directory. `check`
 composes the config of every job the command line asks for, with Hydra's own config loader
 (initialised through the Compose API with the search path `@hydra.main` builds for
-apfcli.cli), and runs `validate` on each — a sweep is checked job by job before its first
+apfcli.run.cli), and runs `validate` on each — a sweep is checked job by job before its first
 job starts. Any problem becomes one `ConfigError("<key or file>: <what is wrong>")`.
 
 It also quotes numeric config-group choices (`level=2` -> `level='2'`): Hydra's override
@@ -43,7 +43,7 @@ from .hydra_errors import hydra_error_line
 from .override_checks import check_dicts, check_groups
 from .overrides import apply_values, quote_group_numbers, sweep_jobs
 
-CONFIG_MODULE = "apfcli.conf"  # @hydra.main(config_path="conf") in apfcli/cli.py
+CONFIG_MODULE = "apfcli.conf"  # @hydra.main(config_path="conf") in apfcli/run/cli.py
 CONFIG_NAME = "config"
 
 
@@ -55,7 +55,7 @@ def args_parser() -> argparse.ArgumentParser:
     for flags in (("--help", "-h"), ("--hydra-help",), ("--resolve",), ("--run", "-r"),
                   ("--multirun", "-m"), ("--shell-completion", "-sc")):
         p.add_argument(*flags, action="store_true")
-    p.add_argument("--version", action="store_true")  # apfcli.cli.main answers it first (ui/version.py)
+    p.add_argument("--version", action="store_true")  # apfcli.run.cli.main answers it first (ui/version.py)
     p.add_argument("--cfg", "-c", choices=["job", "hydra", "all"])
     for flags in (("--package", "-p"), ("--config-path", "-cp"), ("--config-name", "-cn"),
                   ("--config-dir", "-cd"), ("--experimental-rerun",)):
@@ -67,7 +67,7 @@ def args_parser() -> argparse.ArgumentParser:
 
 def _initialize(args) -> list[str]:
     """GlobalHydra initialised through the Compose API as `@hydra.main(config_path="conf")`
-    in apfcli.cli initialises it (config module apfcli.conf, job name cli); --config-path
+    in apfcli.run.cli initialises it (config module apfcli.conf, job name cli); --config-path
     and --config-dir as Hydra reads them. Returns overrides every composition of the
     check needs (--config-dir's search path)."""
     from hydra import initialize_config_dir, initialize_config_module
@@ -76,7 +76,7 @@ def _initialize(args) -> list[str]:
     GlobalHydra.instance().clear()
     if args.config_path is None:
         initialize_config_module(CONFIG_MODULE, job_name="cli", version_base="1.3")
-    else:  # absolute, or relative to apfcli/ (the folder of apfcli/cli.py)
+    else:  # absolute, or relative to apfcli/ (the folder of apfcli/run/cli.py)
         d = os.path.join(os.path.dirname(os.path.abspath(__file__)), args.config_path)
         if not os.path.isdir(d):
             raise ConfigError(f"--config-path: {os.path.abspath(d)!r} is not a directory")
@@ -97,7 +97,7 @@ def _group_exists(loader) -> Callable[[str], bool]:
 
 def check_job_dir(cfg, multirun: bool) -> None:
     """A job's directory (hydra.run.dir, or hydra.sweep.dir/subdir) can be made: not a
-    file, not inside one, no name too long (apfcli/lock.py); else ConfigError. Hydra
+    file, not inside one, no name too long (apfcli/run/lock.py); else ConfigError. Hydra
     makes it before any of apf's code runs in the job."""
     from .lock import directory_problem
 
@@ -212,7 +212,7 @@ def launch(checked: Checked, task_function: Callable,
            around: Callable[[Callable[[], Any]], Any] = lambda run: run()) -> None:
     """Run a runnable Checked as `@hydra.main` would, with the config `check` composed:
     one composition instead of three. `around(run)` runs Hydra's run or multirun
-    (apfcli/cli.py: what Hydra itself fails to write)."""
+    (apfcli/run/cli.py: what Hydra itself fails to write)."""
     from hydra.core.global_hydra import GlobalHydra
     from hydra.core.utils import configure_log, run_job
     from hydra.types import HydraContext, RunMode
@@ -445,7 +445,7 @@ def _check_sweep(loader, name: str, overrides: list[str], is_group) -> Any:
 def _job_subdir(cfg, num: int, job: list[str], dirname_conf: dict) -> str:
     """The directory a basic sweep's job `num` writes into, below hydra.sweep.dir: its
     hydra.sweep.subdir resolved as the launcher resolves it (job num, id, override_dirname
-    set; apfcli/verify.py builds override_dirname as Hydra does)."""
+    set; apfcli/run/verify.py builds override_dirname as Hydra does)."""
     from omegaconf import OmegaConf, open_dict, read_write
 
     from .verify import override_dirname
@@ -500,7 +500,7 @@ class _SweepComposer:
     """A sweep job's config as the launcher composes it (ConfigLoader.load_sweep_config),
     fast: jobs that choose the same config-group options share one composition, and each
     job's value overrides are applied to a copy of it, as Hydra applies them after the
-    defaults list (apfcli.overrides.apply_values)."""
+    defaults list (apfcli.run.overrides.apply_values)."""
 
     def __init__(self, loader, master, parser, is_group):
         self.loader, self.master, self.parser, self.is_group = loader, master, parser, is_group

@@ -4,7 +4,7 @@ The dataclasses give Hydra type checking of every key; `validate` checks ranges 
 everything a type cannot express (docs/model.md §9). Both work without the command line:
 `from_dict` builds a validated config from a plain dict, so the library is usable from
 Python directly. Level names come from the level registry (apfcli/agent/levels.py), the
-map check from apfcli/world/maps.py, the bounds from resources from apfcli/limits.py.
+map check from apfcli/world/maps.py, the bounds from resources from apfcli/run/limits.py.
 """
 from __future__ import annotations
 
@@ -17,8 +17,8 @@ from typing import Any, Callable, Optional
 
 from omegaconf import MISSING, DictConfig, OmegaConf
 
+from ..errors import ConfigError
 from . import limits
-from .errors import ConfigError
 from .limits import INT64_MAX, LimitsConf
 from .overrides import format_value, quote_group_numbers
 
@@ -30,7 +30,7 @@ from .overrides import format_value, quote_group_numbers
 def doc(help: str, default: Any = MISSING, *, factory: Optional[Callable[[], Any]] = None,
         group: bool = False) -> Any:
     """A schema field with its one-line meaning: the one text `apf --help` and the README's
-    key tables show (apfcli/ui/help.py); `group`: a config group with one option (conf/<name>/)."""
+    key tables show (apfcli/run/ui/help.py); `group`: a config group with one option (conf/<name>/)."""
     meta = {"help": help, "group": True} if group else {"help": help}
     if factory is not None:
         return field(default_factory=factory, metadata=meta)
@@ -167,7 +167,7 @@ class ApfConfig:
     escape: EscapeConf = doc("config group: an escape from local minima (docs/escape.md)", MISSING, group=True)
     goal: GoalConf = doc("what reaching the goal means", factory=GoalConf)
     start: StartConf = doc("random starts", factory=StartConf)
-    limits: LimitsConf = doc("what one job may take: memory, moves, map side (apfcli/limits.py)",
+    limits: LimitsConf = doc("what one job may take: memory, moves, map side (apfcli/run/limits.py)",
                              factory=LimitsConf, group=True)
     # which levels read kappa, q, tau: their registry (apf --list levels; the README's table)
     kappa: float = doc("the potential action where |P_act| ≥ κ", 15.0)
@@ -199,7 +199,7 @@ EXTRA_GROUPS = {
     "variant": ("one point of a preset that is not a grid (table7_1, beyond)", "+variant"),
 }
 # apf's config groups, named once: the schema's fields marked `group` (one option each: a
-# list for one is refused, apfcli/override_checks.py), then the extra ones
+# list for one is refused, apfcli/run/override_checks.py), then the extra ones
 SINGLE_GROUPS = tuple(f.name for f in fields(ApfConfig) if f.metadata.get("group"))
 GROUPS = (*SINGLE_GROUPS, *EXTRA_GROUPS)
 # the groups whose option carries its name (setup.name, level.name): a report's keys
@@ -324,7 +324,7 @@ def _validate(c) -> None:
     _check_numbers(plain)
     if isinstance(c, DictConfig):
         _check_keys(c)
-    from .agent.levels import LEVELS
+    from ..agent.levels import LEVELS
 
     if str(c.level.name) not in LEVELS:
         _fail("level", f"unknown level {c.level.name!r} (choose from {', '.join(LEVELS)})")
@@ -395,7 +395,7 @@ def _validate(c) -> None:
         _fail("epsilon.value", f"must be in [0, 1], got {e.value}")
     if c.level.pnet_boost < 0:
         _fail("level.pnet_boost", f"must be >= 0, got {c.level.pnet_boost}")
-    from .loggers import check_config as check_loggers  # its backends' names and settings
+    from ..loggers import check_config as check_loggers  # its backends' names and settings
 
     check_loggers(c.logger)
     _validate_escape(c.escape)
@@ -404,7 +404,7 @@ def _validate(c) -> None:
 
 def _validate_escape(x) -> None:
     """The escape group (docs/model.md §6.12)."""
-    from .agent.escape import NEIGHBOURS, TESTS
+    from ..agent.escape import NEIGHBOURS, TESTS
 
     if not x.fill > 0:
         _fail("escape.fill", f"must be > 0, got {x.fill}")
@@ -429,7 +429,7 @@ def map_rows(c) -> tuple[list[str], str]:
         if list(c.setup.get("map") or []):  # setup=1 setup.path=X: which map would it be?
             _fail("setup.path", f"setup {c.setup.name} has its own map; a map file needs "
                   f"setup=file: apf setup=file setup.path={c.setup.path}")
-        from .world.maps import load_map_file
+        from ..world.maps import load_map_file
 
         return (load_map_file(c.setup.path, max_bytes=limits.map_bytes(side)),
                 f"setup.path ({c.setup.path})")
@@ -441,8 +441,8 @@ def map_rows(c) -> tuple[list[str], str]:
 
 def _validate_map(c) -> None:
     """The map (docs/model.md §1, §9), the keys whose range depends on it, and the bounds
-    from resources (apfcli/limits.py)."""
-    from .world.maps import parse_map
+    from resources (apfcli/run/limits.py)."""
+    from ..world.maps import parse_map
 
     rows, source = map_rows(c)
     side = int(limits.limits_of(c)["map_side"])
@@ -490,7 +490,7 @@ def from_dict(overrides: dict[str, Any] | None = None, **kw: Any) -> DictConfig:
 
     Group choices are named like on the command line: ``from_dict(level="3b", setup="2",
     tau=5)``; dotted keys (``"potential.prior": "full"``) set values inside a group. Every
-    check of the command line runs here too (apfcli/preflight.py: a list for a group, a
+    check of the command line runs here too (apfcli/run/preflight.py: a list for a group, a
     dict merged into more than was given, then `validate`), and bad input of any kind is
     ConfigError with the line `apf` prints for it (docs/model.md §9).
     """

@@ -4,14 +4,14 @@
     apf -m level=1 kappa=0,5,10,15,20,25,35
     apf -m level=1 kappa=0,5,10 hydra.sweep.dir=outputs/multirun/X resume=true
 
-Failing cleanly (docs/model.md §9): `main` checks the whole command line first (apfcli.preflight:
+Failing cleanly (docs/model.md §9): `main` checks the whole command line first (apfcli.run.preflight:
 every job of a sweep composed and validated), so bad input costs one line on stderr and
 exit status 2 before Hydra makes any directory. SIGINT/SIGTERM stop a run at once, in any
-phase (apfcli/signals.py); the job directory gets interrupted.json instead of summary.json
-and apf exits 130/143. One apf at a time writes a run directory (apfcli/lock.py,
-apfcli/guard.py). `resume=true` skips jobs whose directory holds a complete, intact run of
-the same config and map (apfcli/rundir.py). `apf --help` is apf's own (apfcli/ui/help.py),
-printed before Hydra starts; what a run shows is in apfcli/ui/.
+phase (apfcli/run/signals.py); the job directory gets interrupted.json instead of summary.json
+and apf exits 130/143. One apf at a time writes a run directory (apfcli/run/lock.py,
+apfcli/run/guard.py). `resume=true` skips jobs whose directory holds a complete, intact run of
+the same config and map (apfcli/run/rundir.py). `apf --help` is apf's own (apfcli/run/ui/help.py),
+printed before Hydra starts; what a run shows is in apfcli/run/ui/.
 """
 from __future__ import annotations
 
@@ -24,15 +24,15 @@ import hydra
 from hydra.errors import CompactHydraException
 from omegaconf import DictConfig
 
+from ..errors import NumericalError
 from . import signals
 from .config import ConfigError, map_rows, to_plain, validate
-from .errors import NumericalError
 from .signals import Stop
 
 if TYPE_CHECKING:
-    from .run import Run
+    from .training import Run
 
-# Presentation lives in apfcli/ui/ (help, consoles, progress, tables), imported when used:
+# Presentation lives in apfcli/run/ui/ (help, consoles, progress, tables), imported when used:
 # `apf --help` and a run's start-up load only what they show.
 
 
@@ -119,7 +119,7 @@ def _job_label() -> str:
 # --------------------------------------------------------------------------- one job
 
 class JobConfigError(CompactHydraException):
-    """Bad input found inside a sweep job: Hydra (and apfcli.preflight.launch) print a
+    """Bad input found inside a sweep job: Hydra (and apfcli.run.preflight.launch) print a
     CompactHydraException as its message alone, not as a traceback."""
 
 
@@ -152,7 +152,7 @@ def run_job(cfg: DictConfig, trained: Run | None = None) -> tuple[float, float] 
                       job=int(hc.job.num) if is_multirun() else None,
                       show_progress=bool(cfg.progress) and trained is None)
     try:
-        lock.acquire(outdir)  # (a single run's guard, apfcli/guard.py, took it already)
+        lock.acquire(outdir)  # (a single run's guard, apfcli/run/guard.py, took it already)
     except lock.Busy as e:
         if not is_multirun():
             fail(f"hydra.run.dir: {outdir} is in use by {lock.describe(e.holder)}; wait for "
@@ -172,8 +172,8 @@ def run_job(cfg: DictConfig, trained: Run | None = None) -> tuple[float, float] 
 def _run_held(cfg: DictConfig, trained: Run | None, outdir: Path, show):
     """run_job once the job holds its directory."""
     from . import lock
-    from .run import train, world_from_config
     from .rundir import clean_temp, clear_run, resume_check, write_interrupted, write_run
+    from .training import train, world_from_config
 
     clean_temp(outdir)  # what a killed run left half-written
     total = int(cfg.episodes) * int(cfg.seeds)
@@ -187,7 +187,7 @@ def _run_held(cfg: DictConfig, trained: Run | None, outdir: Path, show):
         try:
             validate(cfg)
             rows = map_rows(cfg)[0]
-            from .loggers import probe_config
+            from ..loggers import probe_config
 
             probe_config(cfg.get("logger"))  # once per store (the guard probed the first)
         except ConfigError as e:  # preflight checked it: a sweeper's own value, or a race
@@ -254,7 +254,7 @@ def _run_held(cfg: DictConfig, trained: Run | None, outdir: Path, show):
         Stop.reported = True
         raise SystemExit(Stop.exit_status()) from None
     show.done(run, outdir)
-    from .loggers import log_job  # logger=...: docs/tracking.md
+    from ..loggers import log_job  # logger=...: docs/tracking.md
     log_job(cfg, run, outdir, console=show.out, err_console=show.err)
     return run.metrics["r_avg"]["mean"], run.metrics["safmet"]["mean"]
 
@@ -266,7 +266,7 @@ def _hydra_main(cfg: DictConfig):
 
 def list_registry(args: list[str]) -> None:
     """`apf --list KIND`: one registry as a table on stdout (apfcli/registry.py)."""
-    from .registry import CATALOGUE, lookup
+    from ..registry import CATALOGUE, lookup
 
     if len(args) != 1:
         fail(f"--list takes one kind: {' | '.join(CATALOGUE)}")
@@ -331,7 +331,7 @@ def main() -> None:
         if checked.runnable:  # the check composed it: launch runs it as @hydra.main would, once
             # what a job needs loads before Hydra makes its directory: from then on the
             # job only works (a signal finds it training soon after, not importing)
-            from . import run, rundir  # noqa: F401
+            from . import rundir, training  # noqa: F401
             from .ui import job  # noqa: F401
 
             launch(checked, _hydra_main.__wrapped__, around=_hydra_writes)

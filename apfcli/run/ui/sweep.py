@@ -52,7 +52,7 @@ OPTUNA_FORMAT = "[%(levelname)1.1s %(asctime)s] %(message)s"  # Optuna's own, wi
 
 def plain_optuna_log() -> bool:
     """Optuna's log lines without colour codes where apf prints none (a log file, a pipe,
-    NO_COLOR; rich's rules, apfcli/ui/console.py): Optuna 2.x colours every line with
+    NO_COLOR; rich's rules, apfcli/run/ui/console.py): Optuna 2.x colours every line with
     colorlog whatever its stream is. Returns True if it changed Optuna's handler."""
     import logging
 

@@ -4,15 +4,15 @@ conf/config.yaml lists it under `hydra.callbacks`. Hydra saves `.hydra/` into a 
 directory before any task function runs, so a run that is to be refused must be refused
 here, earlier:
 
-- a single run: its `hydra.run.dir` is made and its lock taken (apfcli/lock.py) before
+- a single run: its `hydra.run.dir` is made and its lock taken (apfcli/run/lock.py) before
   Hydra writes anything; a directory another apf holds, or one that cannot be made or
   written (read-only, inside a file), ends apf with one line and exit status 2;
 - a sweep: its `hydra.sweep.dir` is made and written to once, with the same errors; each
-  job then takes its own directory's lock when it starts (apfcli/cli.py);
+  job then takes its own directory's lock when it starts (apfcli/run/cli.py);
 - both: a chosen logger's store is probed (a tracking server that cannot be reached, a
   store that cannot be written: one line, exit status 2, before anything is written).
 
-The lock is let go when the job ends. The sweep directory is kept (apfcli/signals.py) for
+The lock is let go when the job ends. The sweep directory is kept (apfcli/run/signals.py) for
 the notes of jobs whose workers were stopped by an interrupt.
 """
 from __future__ import annotations
@@ -47,8 +47,8 @@ def _fail(msg: str) -> None:
 def _probe_loggers(config: DictConfig) -> None:
     """A chosen logger whose store cannot be used ends apf here, before anything is
     written, in seconds (apfcli/loggers/registry.py), not after training."""
+    from ..loggers import probe_config
     from .config import ConfigError
-    from .loggers import probe_config
 
     try:
         probe_config(OmegaConf.select(config, "logger"))

@@ -25,8 +25,8 @@ from typing import Any, Optional
 
 from omegaconf import MISSING
 
-from .errors import ConfigError
-from .machine import physical_memory  # noqa: F401 (limits.physical_memory, as before)
+from ..errors import ConfigError
+from ..machine import physical_memory  # noqa: F401 (limits.physical_memory, as before)
 
 INT64_MAX = 2**63 - 1
 # sums of float64 values above this can overflow (float64 ends near 1.8e308)
@@ -141,8 +141,8 @@ def memory_parts(j: Job) -> dict[str, dict[str, float]]:
     together in a phase are summed; the world's construction and value iteration come
     before training, the yardsticks' dynamic programme and the writing after it
     (docs/model.md §10, §11)."""
-    from .learn.fastpath import FAST_MAX  # up to it, the fast path keeps Python lists
-    from .learn.records import FIELDS  # the per-episode record columns
+    from ..learn.fastpath import FAST_MAX  # up to it, the fast path keeps Python lists
+    from ..learn.records import FIELDS  # the per-episode record columns
 
     S, P, B, w = j.states, j.positions, j.seeds, j.words
     SA = 9 * S
@@ -254,7 +254,7 @@ def check_returns(c, grid) -> None:
                           "move away from G cost")
     if 0 < gamma < 1 and best > 0 and best / (1 - gamma) >= float(c.reward.goal):
         # circling earns more than G: value iteration converges only geometrically
-        from .world.optimal import MAX_SWEEPS, TOL  # (numpy: not for the schema alone)
+        from ..world.optimal import MAX_SWEEPS, TOL  # (numpy: not for the schema alone)
 
         sweeps = math.log(TOL * (1 - gamma) / best) / math.log(gamma)
         if sweeps > MAX_SWEEPS:
@@ -267,7 +267,7 @@ def check_returns(c, grid) -> None:
     level = str(c.level.name)
     table_max = max((abs(float(v)) for v in c.potential.table.values()), default=0.0)
     attraction = sum(abs(float(v)) for v in c.potential.goal_attraction.values())
-    from .agent.levels import shaped_levels
+    from ..agent.levels import shaped_levels
 
     if level in shaped_levels() or str(c.get("q_init", "uniform")) == "potential":
         gains = 2 * abs(float(c.q)) * (table_max + attraction)  # shaping, Q's start values
@@ -291,7 +291,7 @@ def check_returns(c, grid) -> None:
 def check_logits(c, grid, q_max: float) -> None:
     """A softmax level's logits (Q/tau, q·P: docs/model.md §6.4, §6.7) stay inside float64:
     beyond it the softmax sees inf - inf. `q_max`: a bound on |Q| (check_returns)."""
-    from .agent.levels import LEVELS
+    from ..agent.levels import LEVELS
 
     level = LEVELS.get(str(c.level.name))
     if level is None or "tau" not in level.params:

@@ -109,16 +109,16 @@ bench-loggers: $(STAMP)  ## what each logger costs a default run, end to end; wr
 
 docs-beyond: $(STAMP)  ## run the beyond preset (every level on every setup) and write its results into docs/beyond.md
 	$(BIN)/apf -m +experiment=beyond hydra/launcher=batched hydra.sweep.dir=outputs/beyond progress=false
-	$(BIN)/python -m apfcli.report.beyond_page outputs/beyond --write docs/beyond.md
+	$(BIN)/python -m tools.sweep_pages beyond outputs/beyond --write docs/beyond.md
 
 # ESCAPE_ARGS: overrides of the preset's size, e.g. ESCAPE_ARGS='seeds=4 kappa=0,2,12' (the
 # generated block names them)
 docs-escape: $(STAMP)  ## run the escape preset (level 1 on setups 2, 3 with and without water) and write its results into docs/escape.md
 	rm -rf outputs/escape
 	$(BIN)/apf -m +experiment=escape hydra/launcher=batched hydra.sweep.dir=outputs/escape progress=false $(ESCAPE_ARGS)
-	$(BIN)/python -m apfcli.report.escape_page outputs/escape --write docs/escape.md
+	$(BIN)/python -m tools.sweep_pages escape outputs/escape --write docs/escape.md
 
-LINTED := apfcli hydra_plugins benchmarks examples tests
+LINTED := apfcli hydra_plugins tools benchmarks examples tests
 lint: $(STAMP)  ## ruff (pyproject.toml: E F W I UP B, pydocstyle on the package) over the code, benchmarks, examples and tests
 	$(BIN)/ruff check $(LINTED)
 

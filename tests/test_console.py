@@ -110,10 +110,10 @@ def test_every_schema_field_has_its_meaning_and_its_default_is_the_configs():
 
 
 def test_readme_key_tables_are_the_schemas():
-    from apfcli.report import readme
+    from tools import readme
 
     assert readme.current(ROOT / "README.md") == readme.tables(), \
-        "rerun: python -m apfcli.report.readme README.md"
+        "rerun: python -m tools.readme README.md"
     for r in apf_help.key_rows():
         assert f"| `{r.key}` | `{r.default}` |" in readme.tables()
 

@@ -66,8 +66,10 @@ def _tracking_counts(p, cwd: Path) -> bool:
     seeds, not on the episodes)."""
     page = (ROOT / "docs" / "tracking.md").read_text()
     want = re.search(r"each with (\d+) parameters and (\d+) step metrics", page)
-    got = subprocess.run([sys.executable, "-m", "apfcli.report.tracking_page", "outputs/kappa"],
-                         cwd=cwd, env=env(), capture_output=True, text=True, timeout=120)
+    # tools/ is the repository's, not the wheel's: found from the root
+    got = subprocess.run([sys.executable, "-m", "tools.tracking_page", "outputs/kappa"],
+                         cwd=cwd, env={**env(), "PYTHONPATH": str(ROOT)}, capture_output=True,
+                         text=True, timeout=120)
     have = re.search(r"each with (\d+) parameters and (\d+) step metrics", got.stdout)
     assert want and have, got.stderr[-500:]
     return want.groups() == have.groups() or print("tracking.md:", want.groups(), "now",

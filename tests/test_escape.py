@@ -271,9 +271,9 @@ def fake_job(tmp_path, setup, kappa, escape, goal, hits, interventions=1.0, leve
 
 
 def test_report_says_where_the_water_frees_the_agent_and_what_it_costs(tmp_path):
-    from apfcli.report.escape_page import page_md
     from apfcli.report.jobs import swept_keys
     from apfcli.report.sections.escape import escape_section
+    from tools.sweep_pages import escape_md as page_md
 
     jobs = []
     for k, none, water, stuck in ((2.0, 0.0, 0.0, 1.0), (12.0, 0.2, 0.95, 0.6),

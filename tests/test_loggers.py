@@ -498,6 +498,6 @@ def test_the_docs_table_of_names_is_generated_from_the_code():
     from apfcli.loggers import describe
 
     page = (ROOT / "docs" / "tracking.md").read_text()
-    block = re.search(r"<!-- begin generated: python -m apfcli.report.tracking_page --names "
+    block = re.search(r"<!-- begin generated: python -m tools.tracking_page --names "
                       r"[^\n]*-->\n(.*?)<!-- end generated -->", page, re.S)
     assert block and block.group(1).strip() == describe().strip()

@@ -1,8 +1,8 @@
 """The README's config tables, generated from the schema: groups, top-level keys, keys inside
 the groups — the rows `apf --help` shows (apfcli/run/ui/help.py), so the two always agree.
 
-    python -m apfcli.report.readme README.md           # rewrite the README's generated block
-    python -m apfcli.report.readme README.md --check   # exit 1 if the block is out of date
+    python -m tools.readme README.md           # rewrite the README's generated block
+    python -m tools.readme README.md --check   # exit 1 if the block is out of date
 """
 from __future__ import annotations
 
@@ -12,10 +12,10 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from ..run.ui.help import group_rows, inner_key_rows, key_rows
-from .docblock import replace_block
+from apfcli.report.docblock import replace_block
+from apfcli.run.ui.help import group_rows, inner_key_rows, key_rows
 
-BLOCK = "python -m apfcli.report.readme README.md"
+BLOCK = "python -m tools.readme README.md"
 
 
 def _cell(text: str) -> str:
@@ -51,7 +51,7 @@ def current(page: Path) -> str | None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Rewrite (or, with --check, compare) the README's generated config tables."""
-    p = argparse.ArgumentParser(prog="python -m apfcli.report.readme", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(prog="python -m tools.readme", description=__doc__.splitlines()[0])
     p.add_argument("page", type=Path)
     p.add_argument("--check", action="store_true", help="exit 1 if the block is out of date")
     a = p.parse_args(argv)
@@ -62,7 +62,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 0 if ok else 1
         replace_block(a.page, BLOCK, tables())
     except (OSError, ValueError) as e:
-        print(f"python -m apfcli.report.readme: error: {e}", file=sys.stderr)
+        print(f"python -m tools.readme: error: {e}", file=sys.stderr)
         return 2
     print(f"wrote the config tables into {a.page}")
     return 0

@@ -1,20 +1,44 @@
-"""The results block of docs/escape.md, from a real run of the escape preset.
+"""The results blocks of docs/beyond.md and docs/escape.md, from real runs of their presets.
 
-    apf -m +experiment=escape progress=false       # any launcher: the same numbers
-    python -m apfcli.report.escape_page outputs/escape --write docs/escape.md
+    apf -m +experiment=beyond hydra/launcher=batched hydra.sweep.dir=outputs/beyond
+    python -m tools.sweep_pages beyond outputs/beyond --write docs/beyond.md
+    apf -m +experiment=escape hydra.sweep.dir=outputs/escape    # any launcher: the same numbers
+    python -m tools.sweep_pages escape outputs/escape --write docs/escape.md
 
-(`make docs-escape` does both.) Without --write the Markdown goes to stdout.
+(`make docs-beyond`, `make docs-escape` do both.) Without --write the Markdown goes to
+stdout. A doc generator, run from the repository's root: not part of the wheel.
 """
 from __future__ import annotations
 
-from collections.abc import Sequence
+import argparse
+import sys
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from .docblock import page_cli
-from .jobs import Job
-from .numbers import fci
-from .render import md_table
-from .sections.escape import escape_of, level4_reference, results_md
+from apfcli.report.docblock import replace_block
+from apfcli.report.jobs import Job, ReportError, load_jobs
+from apfcli.report.numbers import fci
+from apfcli.report.render import md_table
+from apfcli.report.sections import beyond
+from apfcli.report.sections.escape import escape_of, level4_reference, results_md
+
+
+def beyond_md(jobs: Sequence[Job], *, sweep: str = "") -> str:
+    """The results of a beyond sweep as Markdown: per setup its yardsticks, table and answers."""
+    seeds = sorted({tuple(j.seeds) for j in jobs})
+    eps = sorted({j.get("episodes") for j in jobs})
+    out = []
+    for setup, rows in beyond.per_setup(jobs):
+        a = beyond.answers(rows)
+        out.append(f"**Setup {setup}** — {beyond.yardstick_text(rows)}.\n\n{beyond.table(rows)}\n"
+                   + beyond.answers_md(setup, a))
+    head = ("From a real run of `apf -m +experiment=beyond hydra/launcher=batched`"
+            + (f" ({sweep})" if sweep else "") + f": {len(jobs)} jobs, seeds "
+            + "; ".join(f"{s[0]}–{s[-1]}" if len(s) > 1 else str(s[0]) for s in seeds)
+            + f" in every job, {', '.join(str(e) for e in eps)} episodes"
+            + ". Every number is the mean over seeds [its 95% Student-t interval].\n")
+    return head + "\n" + "\n".join(out)
+
 
 # the κ the thesis discusses on setups 2 and 3 (its Figs. 8.2–8.4 and 8.7–8.9), where level 1
 # is trapped or gets through
@@ -59,18 +83,41 @@ def sweep_command(sweep: str) -> str:
     return "apf -m " + " ".join(str(t) for t in task if not str(t).startswith("progress="))
 
 
-def page_md(jobs: Sequence[Job], sweep: str = "") -> str:
+def escape_md(jobs: Sequence[Job], *, sweep: str = "") -> str:
     """The generated block: the headline table, then every table of the report section."""
     md = results_md(jobs, sweep=sweep, command=sweep_command(sweep) if sweep else "")
     head, _, rest = md.partition("\n\n")
     return head + "\n\n" + headline(jobs) + "\n" + rest
 
 
+# page -> (its generated block, the sweep's Markdown)
+PAGES: dict[str, tuple[str, Callable[..., str]]] = {
+    "beyond": ("make docs-beyond", beyond_md),
+    "escape": ("make docs-escape", escape_md),
+}
+
+
 def main(argv: list[str] | None = None) -> int:
-    """`python -m apfcli.report.escape_page SWEEP [--write PAGE]`."""
-    return page_cli(argv, prog="python -m apfcli.report.escape_page",
-                    description="The results of the escape preset as Markdown.",
-                    block="make docs-escape", page_md=page_md)
+    """`python -m tools.sweep_pages PAGE SWEEP [--write FILE]`: a sweep's results as Markdown,
+    printed or put into FILE's generated block; bad input: one line, exit 2."""
+    prog = "python -m tools.sweep_pages"
+    p = argparse.ArgumentParser(prog=prog, description=__doc__.splitlines()[0])
+    p.add_argument("page", choices=sorted(PAGES))
+    p.add_argument("sweep")
+    p.add_argument("--write", metavar="FILE", help="put them into FILE's generated block "
+                   "(`make docs-<page>`) instead of printing them")
+    a = p.parse_args(argv)
+    block, page_md = PAGES[a.page]
+    try:
+        md = page_md(load_jobs([a.sweep], quiet=True), sweep=a.sweep)
+        if a.write:
+            replace_block(a.write, block, md)
+        else:
+            sys.stdout.write(md)
+    except (ReportError, ValueError, OSError) as e:
+        print(f"{prog}: error: {e}", file=sys.stderr)
+        return 2
+    return 0
 
 
 if __name__ == "__main__":

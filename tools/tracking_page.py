@@ -1,9 +1,9 @@
 """The generated blocks of docs/tracking.md: the names every logger uses, and a κ sweep read back
 from MLflow with MLflow's own client.
 
-    python -m apfcli.report.tracking_page --names --write docs/tracking.md
+    python -m tools.tracking_page --names --write docs/tracking.md
     apf -m level=1 kappa=0,10,20 seeds=3 logger=mlflow hydra.sweep.dir=outputs/kappa
-    python -m apfcli.report.tracking_page outputs/kappa --write docs/tracking.md
+    python -m tools.tracking_page outputs/kappa --write docs/tracking.md
 
 Without --write the Markdown goes to stdout.
 """
@@ -13,16 +13,16 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from ..loggers import describe
-from .docblock import replace_block
+from apfcli.loggers import describe
+from apfcli.report.docblock import replace_block
 
-NAMES_BLOCK = "python -m apfcli.report.tracking_page --names --write docs/tracking.md"
-SWEEP_BLOCK = "python -m apfcli.report.tracking_page outputs/kappa --write docs/tracking.md"
+NAMES_BLOCK = "python -m tools.tracking_page --names --write docs/tracking.md"
+SWEEP_BLOCK = "python -m tools.tracking_page outputs/kappa --write docs/tracking.md"
 
 
 def _ci(m: dict, name: str) -> str:
     """A logged metric with its interval, digits by the one interval rule (docs/model.md)."""
-    from ..measure.intervals import fmt_interval
+    from apfcli.measure.intervals import fmt_interval
 
     lo, hi = m.get(f"{name}/ci95_lo"), m.get(f"{name}/ci95_hi")
     return fmt_interval({"mean": m.get(name), "ci95": None if lo is None else [lo, hi]})
@@ -32,8 +32,8 @@ def sweep_md(sweep: str, tracking_uri: str | None = None) -> str:
     """What MLflow's client returns for the sweep's experiment, as Markdown."""
     from mlflow.tracking import MlflowClient
 
-    from ..loggers.to_mlflow import MlflowOptions
-    from ..loggers.to_mlflow import tracking_uri as default_uri
+    from apfcli.loggers.to_mlflow import MlflowOptions
+    from apfcli.loggers.to_mlflow import tracking_uri as default_uri
 
     uri = tracking_uri or default_uri(MlflowOptions())
     client = MlflowClient(tracking_uri=uri)
@@ -59,7 +59,7 @@ def sweep_md(sweep: str, tracking_uri: str | None = None) -> str:
 
 def main(argv: Sequence[str] | None = None) -> None:
     """Print or --write the generated blocks of docs/tracking.md."""
-    p = argparse.ArgumentParser(prog="python -m apfcli.report.tracking_page", description=__doc__)
+    p = argparse.ArgumentParser(prog="python -m tools.tracking_page", description=__doc__)
     p.add_argument("sweep", nargs="?", help="the sweep directory as given to hydra.sweep.dir "
                    "(its MLflow experiment's name)")
     p.add_argument("--names", action="store_true", help="the table of logged names")

@@ -12,8 +12,6 @@ the rest of the page as it is; it refuses a page without the markers.
 from __future__ import annotations
 
 import re
-import sys
-from collections.abc import Callable
 from pathlib import Path
 
 from ..atomic import atomic_write_bytes
@@ -45,27 +43,3 @@ def write_command_result(page: Path | str, script: Path | str, argv, line: str) 
     replace_block(page, name, f"`python {' '.join([name, *args])}` "
                   f"({time.strftime('%Y-%m-%d')}):\n\n    {line}")
 
-
-def page_cli(argv: list[str] | None, *, prog: str, description: str, block: str,
-             page_md: Callable[..., str]) -> int:
-    """`python -m PROG SWEEP [--write PAGE]`: a sweep's results as Markdown, printed or put into
-    PAGE's generated block `block` (beyond_page, escape_page); bad input: one line, exit 2."""
-    import argparse
-
-    from .jobs import ReportError, load_jobs
-
-    p = argparse.ArgumentParser(prog=prog, description=description)
-    p.add_argument("sweep")
-    p.add_argument("--write", metavar="PAGE", help="put them into PAGE's generated block "
-                   f"(`{block}`) instead of printing them")
-    a = p.parse_args(argv)
-    try:
-        md = page_md(load_jobs([a.sweep], quiet=True), sweep=a.sweep)
-        if a.write:
-            replace_block(a.write, block, md)
-        else:
-            sys.stdout.write(md)
-    except (ReportError, ValueError, OSError) as e:
-        print(f"{prog}: error: {e}", file=sys.stderr)
-        return 2
-    return 0

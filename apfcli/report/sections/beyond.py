@@ -14,7 +14,7 @@ that sweep calls `beyond_section`, which writes per setup
   non-overlapping intervals, and level 2 against level 4 started from Q0 = noise + q·P(ŝ_a)
   (`q_init: potential`, its Wiewiora twin).
 
-apfcli/report/beyond_page.py writes the results of such a sweep into docs/beyond.md
+tools/sweep_pages.py writes the results of such a sweep into docs/beyond.md
 (`make docs-beyond`).
 """
 from __future__ import annotations

@@ -3,7 +3,7 @@
 One source of truth: each key's meaning is its `help` in the schema (apfcli/run/config.py,
 `doc(...)`), its default the schema's default, a group's options the files of conf/<group>/
 and its default the primary config's defaults list. The README's key tables are made from
-the same rows (`key_rows`, `group_rows`; apfcli/report/readme.py writes them), so the
+the same rows (`key_rows`, `group_rows`; tools/readme.py writes them), so the
 two cannot disagree. Nothing here composes a config: the help costs no Hydra start-up.
 """
 from __future__ import annotations

@@ -61,7 +61,7 @@ def train(cfg: Any | None = None, **kw: Any) -> Run:
     line's keys: group choices by name, dotted keys inside groups), a dict of them, or a
     config from `from_dict`. Callbacks: progress(done, total), should_stop(),
     on_stage(name). Raises ConfigError before any training on bad input."""
-    r = _run.train(cfg, **kw)
+    r = _run.train_config(cfg, **kw)
     return Run(**{f: getattr(r, f) for f in r.__dataclass_fields__})
 
 

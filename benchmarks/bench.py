@@ -7,7 +7,7 @@
     make bench-compare REV=<commit>                       # this tree against REV, interleaved
 
 Every measurement runs in a fresh subprocess (so its peak memory, ru_maxrss, is its own)
-and trains through the library (`apfcli.run.training.train`, setup 1): B agents = B seeds in one
+and trains through the library (`apfcli.run.training.train_config`, setup 1): B agents = B seeds in one
 batch. Time is the trainer's own (`train_time_s`: setup, learning, no metrics or plots);
 ns per agent-move = time / moves summed over the B agents. The median of the repetitions
 is shown. The machine is shared: the load average is printed with the table.
@@ -46,10 +46,10 @@ def one(level: str, batch: int, episodes: int) -> dict:
     """Train once in this process; returns times, moves and peak RSS (run as --one)."""
     import resource
 
-    from apfcli.run.training import train
+    from common import train_config
 
     t0 = time.perf_counter()
-    run = train(**LEVELS[level], seeds=batch, episodes=episodes, seed=0)
+    run = train_config(**LEVELS[level], seeds=batch, episodes=episodes, seed=0)
     wall = time.perf_counter() - t0
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss  # KiB on Linux
     return {"train_s": run.train_time_s, "call_s": wall, "moves": run.moves_total,
@@ -213,9 +213,14 @@ def pool_agents(episodes: int):
     one World per setup; and the presets' jobs grouped as the batched launcher does."""
     import dataclasses
 
+    from common import apf_module
+
     from apfcli.learn.pool import PoolAgent
-    from apfcli.run.config import from_dict
-    from apfcli.run.training import agent_specs, shared_of, world_from_config
+
+    from_dict = apf_module("config").from_dict
+    training = apf_module("training")
+    agent_specs, shared_of, world_from_config = (training.agent_specs, training.shared_of,
+                                                 training.world_from_config)
 
     worlds, agents, batches, base = {}, [], {}, {}
     for preset, jobs in POOL_PRESETS.items():
@@ -243,7 +248,8 @@ def pool_one(episodes: int, width: int, mode: str) -> dict:
     preset (what the batched launcher trains). Wall and CPU seconds, moves, peak RSS."""
     import resource
 
-    from apfcli.learn import train
+    from common import train_agents
+
     from apfcli.learn.pool import PoolStats, pool_width, train_pool
 
     agents, batches = pool_agents(episodes)
@@ -257,7 +263,7 @@ def pool_one(episodes: int, width: int, mode: str) -> dict:
     else:
         moves = 0
         for group in batches.values():
-            rs = train(group[0].world, [a.spec for a in group], group[0].shared)
+            rs = train_agents(group[0].world, [a.spec for a in group], group[0].shared)
             moves += int(sum(r.records[:, 2].sum() for r in rs))
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
@@ -353,8 +359,8 @@ def _startup_once(what: tuple, tree: Path | None, cwd: Path) -> tuple[float, flo
     elif tree is None:
         cmd = [str(Path(sys.executable).with_name("apf")), *arg]
     else:
-        cmd = [sys.executable, "-c", "import sys; sys.argv[0] = 'apf'; from apfcli.run.cli import "
-               "main; main()", *arg]
+        cmd = [sys.executable, "-c", "import sys; sys.argv[0] = 'apf'\ntry:\n from apfcli.run.cli import main\n"
+               "except ModuleNotFoundError:\n from apfcli.cli import main\nmain()", *arg]
     if kind == "apf" and "--help" not in arg:
         cmd.append(f"hydra.run.dir={cwd / 'run'}")
     import resource

@@ -19,6 +19,31 @@ ROOT = Path(__file__).resolve().parents[1]
 SWEEP_GRID = ["level=3b", "tau=1,5,15,20,30", "q=0,1,20,40,60,100", "seeds=4"]
 
 
+def apf_module(name: str):
+    """apf's module `name` ("cli", "config", "training", ...) of whichever tree is on the path:
+    apfcli.run.NAME since the run machinery became one sub-package, apfcli.NAME before
+    (apfcli.run itself for "training"), so a benchmark measures any commit against this one."""
+    import importlib
+
+    try:
+        return importlib.import_module(f"apfcli.run.{name}")
+    except ModuleNotFoundError:
+        return importlib.import_module("apfcli.run" if name == "training" else f"apfcli.{name}")
+
+
+def train_config(*args, **kwargs):
+    """One config trained (apfcli/run/training.py's train_config; `train` before #28)."""
+    mod = apf_module("training")
+    return (getattr(mod, "train_config", None) or mod.train)(*args, **kwargs)
+
+
+def train_agents(*args, **kwargs):
+    """The trainer's entry point (apfcli.learn.train_agents; `train` before #28)."""
+    from apfcli import learn
+
+    return (getattr(learn, "train_agents", None) or learn.train)(*args, **kwargs)
+
+
 def machine_line() -> str:
     """CPUs, the CPU's model and the Python version: the line under every benchmark."""
     cpu = platform.processor() or "?"

@@ -39,10 +39,11 @@ def figures_once(seeds: int) -> dict:
     figures; works with the write_figures of any apf version."""
     import inspect
 
-    from apfcli import figures
-    from apfcli.run.training import train
+    from common import train_config
 
-    run = train(episodes=2500, seeds=seeds, progress=False)
+    from apfcli import figures
+
+    run = train_config(episodes=2500, seeds=seeds, progress=False)
     out = Path(tempfile.mkdtemp(prefix="apf-bench-fig-"))
     if "config" in inspect.signature(figures.write_figures).parameters:
         def draw():

@@ -42,10 +42,10 @@ def one(names: list[str], tmp: Path) -> dict:
     from apfcli import from_dict
     from apfcli.loggers import log_job
     from apfcli.run.rundir import write_run
-    from apfcli.run.training import train
+    from apfcli.run.training import train_config
 
     cfg = from_dict(progress=False)
-    run = train(cfg)
+    run = train_config(cfg)
     out = tmp / f"run-{os.getpid()}"
     write_run(out, run, plots=True)
     run_s, run_cpu = time.perf_counter() - t0, time.process_time() - c0

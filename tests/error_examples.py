@@ -49,7 +49,7 @@ EXAMPLES = [
 def lines() -> list[str]:
     """`$ apf <example>` and its line, for every example."""
     from apfcli.run.config import ConfigError, register_configs
-    from apfcli.run.preflight import check
+    from apfcli.run.preflight import check_command_line
 
     register_configs()
     out = []
@@ -58,7 +58,7 @@ def lines() -> list[str]:
             Path(name).write_text(text)
         for ex in EXAMPLES:
             try:
-                check(ex.split())
+                check_command_line(ex.split())
             except ConfigError as e:
                 # as typed into a shell: quoted where bash would expand it ({0:-10,2:-3}
                 # is brace-expanded into two overrides, [1,2] is a glob)

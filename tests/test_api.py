@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import apfcli
-from apfcli.learn import FIELDS, F
+from apfcli.learn import COLUMN, FIELDS
 from apfcli.run.verify import verify_run
 
 SMALL = {"episodes": 30, "seeds": 2, "eval_every": 10}
@@ -27,7 +27,7 @@ def run():
 def test_records_read_by_name(run):
     r = run.results[0]
     for name in FIELDS:
-        assert np.array_equal(r.records[name], np.asarray(r.records)[:, F[name]])
+        assert np.array_equal(r.records[name], np.asarray(r.records)[:, COLUMN[name]])
     assert r.records["reward"].shape == (30,)
     assert type(r.records[:, 0]) is np.ndarray  # numpy's indexing, a plain array
     with pytest.raises(KeyError, match="not a record column.*reward"):
@@ -99,7 +99,7 @@ def test_the_namespace_is_the_api():
 def test_every_bad_argument_is_a_config_error(monkeypatch, args, kwargs, line):
     from apfcli.run import training as run_module
 
-    monkeypatch.setattr(run_module, "train_batch", lambda *a, **k: pytest.fail("trained"))
+    monkeypatch.setattr(run_module, "train_agents", lambda *a, **k: pytest.fail("trained"))
     with pytest.raises(apfcli.ConfigError) as e:
         apfcli.train(*args, **kwargs)
     assert type(e.value) is apfcli.ConfigError and str(e.value).startswith(line)

@@ -13,7 +13,7 @@ from error_examples import EXAMPLES, FILES, _cwd
 
 import apfcli
 from apfcli.run.config import register_configs
-from apfcli.run.preflight import check
+from apfcli.run.preflight import check_command_line
 
 # (the command line's text, the same input as Python keyword arguments)
 API_CASES = [
@@ -55,7 +55,7 @@ def scratch(tmp_path):
 
 def cli_line(example: str) -> str:
     with pytest.raises(apfcli.ConfigError) as e:
-        check(example.split())
+        check_command_line(example.split())
     return str(e.value)
 
 
@@ -64,7 +64,7 @@ def test_the_api_refuses_what_the_cli_refuses_with_its_line(scratch, monkeypatch
     from apfcli.run import training as run
 
     trained = []
-    monkeypatch.setattr(run, "train_batch", lambda *a, **k: trained.append(1))
+    monkeypatch.setattr(run, "train_agents", lambda *a, **k: trained.append(1))
     want = cli_line(example)
     for call in (apfcli.train, apfcli.from_dict):
         with pytest.raises(apfcli.ConfigError) as e:

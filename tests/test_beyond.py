@@ -19,7 +19,7 @@ from probabilities import softmax_probs
 from apfcli.agent import levels as lv
 from apfcli.agent import shell
 from apfcli.agent.belief import Belief
-from apfcli.learn import F, fastpath, lockstep, train
+from apfcli.learn import COLUMN, fastpath, lockstep, train_agents
 from apfcli.learn.batch import Batch
 from apfcli.measure import metrics as mt
 from apfcli.report.sections import beyond
@@ -48,7 +48,7 @@ def ctx_at(belief, states, *, q=40.0, tau=5.0, cutoff=-10.0):
     full = lambda v: np.full(n, float(v))  # noqa: E731
     par = dict(kappa=full(15.0), q=full(q), tau=full(tau), pnet_boost=full(0.0),
                cutoff=full(cutoff))
-    return lv.Ctx(belief, np.arange(n), s, par)
+    return lv.StepContext(belief, np.arange(n), s, par)
 
 
 def softmax(x):
@@ -221,15 +221,15 @@ def test_pbrs_one_move_target_has_f_and_the_reward_has_not(seed):
     same move and record the same reward (the environment's); pbrs' Q-update target is
     r + F + γ^n max Q(s'), F = γ^n·q·Φ(s') − q·Φ(s)."""
     w, sh = TINY, default_shared(max_steps=1, prior="full")
-    l4 = train(w, [default_spec(seed=seed, level="4", episodes=1)], sh)[0]
-    pb = train(w, [default_spec(seed=seed, level="pbrs", q=40.0, episodes=1)], sh)[0]
+    l4 = train_agents(w, [default_spec(seed=seed, level="4", episodes=1)], sh)[0]
+    pb = train_agents(w, [default_spec(seed=seed, level="pbrs", q=40.0, episodes=1)], sh)[0]
     q0 = _q0(seed, w.n_states)
     (s, a), = np.argwhere(l4.q != q0).tolist()
     assert np.argwhere(pb.q != q0).tolist() == [[s, a]]
     assert l4.records.tobytes() == pb.records.tobytes()  # reported reward unchanged
     sa = s * 9 + a
     r = w.reward(0.9)[sa]
-    assert pb.records[0, F["reward"]] == r
+    assert pb.records[0, COLUMN["reward"]] == r
     assert pb.ptable.tolist() == w.phi.tolist()
     s2 = w.next_state[sa]
     disc = 0.9 ** max(int(w.n_steps[sa]), 1)
@@ -246,8 +246,8 @@ def test_pbrs_one_move_target_has_f_and_the_reward_has_not(seed):
 def test_pbrs_with_q_zero_is_level_4_bit_for_bit():
     w = TINY
     sh = default_shared(eval_every=10, prior="full")
-    a = train(w, [default_spec(seed=s, level="4", episodes=40) for s in (1, 2)], sh)
-    b = train(w, [default_spec(seed=s, level="pbrs", q=0.0, episodes=40) for s in (1, 2)], sh)
+    a = train_agents(w, [default_spec(seed=s, level="4", episodes=40) for s in (1, 2)], sh)
+    b = train_agents(w, [default_spec(seed=s, level="pbrs", q=0.0, episodes=40) for s in (1, 2)], sh)
     for x, y in zip(a, b):
         assert x.records.tobytes() == y.records.tobytes()
         assert x.q.tobytes() == y.q.tobytes()
@@ -305,8 +305,8 @@ def world1():
 def test_new_levels_same_bits_alone_and_in_a_batch(level):
     w, sh = world1(), default_shared(eval_every=20)
     mk = lambda sd: default_spec(seed=sd, level=level, episodes=60, tau=5.0, q=40.0)  # noqa: E731
-    alone = train(w, [mk(2)], sh)[0]
-    batch = train(w, [mk(sd) for sd in range(4)], sh)
+    alone = train_agents(w, [mk(2)], sh)[0]
+    batch = train_agents(w, [mk(sd) for sd in range(4)], sh)
     _same(alone, batch[2])
     assert not np.array_equal(batch[0].records, batch[1].records)
 
@@ -318,9 +318,9 @@ def test_mixed_wide_batch_with_the_new_levels_matches_members_alone():
              ("2", "uniform"), ("3b", "uniform")]
     specs = [default_spec(seed=s, level=kinds[s % 6][0], q_init=kinds[s % 6][1], episodes=20,
                        q=[10.0, 40.0][s % 2]) for s in range(33)]
-    batch = train(w, specs, sh)
+    batch = train_agents(w, specs, sh)
     for i in (0, 1, 2, 3, 8, 32):
-        _same(train(w, [specs[i]], sh)[0], batch[i])
+        _same(train_agents(w, [specs[i]], sh)[0], batch[i])
 
 
 def test_new_levels_run_batched_and_q_init_is_in_both_paths(monkeypatch):
@@ -336,9 +336,9 @@ def test_new_levels_run_batched_and_q_init_is_in_both_paths(monkeypatch):
     specs = [default_spec(seed=s, level="4", q_init="potential", episodes=50) for s in (0, 1)]
     sh = default_shared(eval_every=10, prior="full")
     assert fastpath.eligible(Batch(w, specs, sh))
-    fast = train(w, specs, sh)
+    fast = train_agents(w, specs, sh)
     monkeypatch.setattr(fastpath, "FAST_MAX", 0)
-    for x, y in zip(fast, train(w, specs, sh)):
+    for x, y in zip(fast, train_agents(w, specs, sh)):
         _same(x, y)
 
 
@@ -346,9 +346,9 @@ def test_new_levels_run_batched_and_q_init_is_in_both_paths(monkeypatch):
 
 def test_every_run_reports_its_distance_to_the_optimum():
     from apfcli.run.rundir import episodes_arrays
-    from apfcli.run.training import train as run_train
+    from apfcli.run.training import train_config
 
-    run = run_train(level="shield", setup="3", episodes=40, eval_every=10, seeds=3)
+    run = train_config(level="shield", setup="3", episodes=40, eval_every=10, seeds=3)
     m = run.metrics
     for k in ("optimal_return", "safest_return", "safest_collisions", "final_d_qstar",
               "greedy_return"):

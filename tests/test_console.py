@@ -502,12 +502,12 @@ def test_a_job_that_raises_is_reported_as_hydra_reports_it(tmp_path, monkeypatch
     # launch runs the checked config as @hydra.main would: the traceback from the task
     # function on, Hydra's hint, exit status 1 (a sweep: after every job ran)
     from apfcli.run.config import register_configs
-    from apfcli.run.preflight import check, launch
+    from apfcli.run.preflight import check_command_line, launch
 
     monkeypatch.chdir(tmp_path)
     monkeypatch.delenv("HYDRA_FULL_ERROR", raising=False)
     register_configs()
-    checked = check([*argv, *TINY, f"hydra.run.dir={tmp_path / 'r'}",
+    checked = check_command_line([*argv, *TINY, f"hydra.run.dir={tmp_path / 'r'}",
                      f"hydra.sweep.dir={tmp_path / 's'}"])
     assert checked.runnable
     with pytest.raises(SystemExit) as e:
@@ -583,7 +583,7 @@ def test_value_overrides_apply_as_hydra_applies_them(overrides):
 
 def test_two_commands_at_once_are_one_line_not_a_traceback():
     from apfcli.run.config import ConfigError
-    from apfcli.run.preflight import check
+    from apfcli.run.preflight import check_command_line
 
     with pytest.raises(ConfigError, match="--multirun and --cfg: give only one of"):
-        check(["-m", "kappa=0,1", "--cfg", "job"])
+        check_command_line(["-m", "kappa=0,1", "--cfg", "job"])

@@ -298,10 +298,10 @@ def test_pareto_front_matches_brute_force():
 def tiny_run(tmp_path_factory) -> Path:
     """One tiny run directory: the template of the hand-made sweeps below."""
     from apfcli.run import rundir
-    from apfcli.run.training import train
+    from apfcli.run.training import train_config
 
     d = tmp_path_factory.mktemp("tiny")
-    rundir.write_run(d, train(episodes=5, progress=False), plots=False)
+    rundir.write_run(d, train_config(episodes=5, progress=False), plots=False)
     return d
 
 

@@ -313,9 +313,9 @@ def test_softmax_levels_stay_finite(level, tau, q, qscale):
 
 
 def test_level_3c_trains_without_nan_at_extreme_tau_and_q():
-    from apfcli.run.training import train
+    from apfcli.run.training import train_config
 
-    run = train(level="3c", tau=1e-6, q=1e3, episodes=20, max_steps=20)
+    run = train_config(level="3c", tau=1e-6, q=1e3, episodes=20, max_steps=20)
     r = run.results[0]
     assert np.isfinite(r.q).all() and np.isfinite(r.records).all()
 
@@ -326,10 +326,10 @@ def test_records_grow_with_episodes_only():
     """Per-episode series are the only thing that grows with episodes: everything a run
     keeps is constant + episodes * len(FIELDS) floats (+ one d1 value per eval episode)."""
     from apfcli.learn import FIELDS
-    from apfcli.run.training import train
+    from apfcli.run.training import train_config
 
     def kept(episodes):
-        r = train(episodes=episodes, eval_every=10, max_steps=10).results[0]
+        r = train_config(episodes=episodes, eval_every=10, max_steps=10).results[0]
         assert r.records.shape == (episodes, len(FIELDS))
         assert len(r.d1) <= episodes // 10 and len(r.trace) <= 10
         return sum(x.nbytes for x in (r.records, r.d1, r.q, r.ptable)), len(r.d1)

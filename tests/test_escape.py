@@ -14,7 +14,7 @@ from apfcli import train as train_cfg
 from apfcli.agent import levels as lv
 from apfcli.agent.belief import Belief
 from apfcli.agent.escape import Water, WaterOne, filled, is_local_minimum, neighbour_table
-from apfcli.learn import fastpath, train
+from apfcli.learn import fastpath, train_agents
 from apfcli.run.config import ConfigError, from_dict
 from apfcli.world import parse_map
 
@@ -112,7 +112,7 @@ def test_filling_lowers_the_cell_and_pushes_the_neighbours_away():
     # (4, 3) now has its lowest cell on the left: P_act points right, harder than before
     assert w.pnorm[0, cell(4, 3)] > before
     pa = w.pot_action_table[w.pstar[0, cell(4, 3)], 24]  # from rest
-    assert lv.Ctx  # the view is what Ctx reads
+    assert lv.StepContext  # the view is what StepContext reads
     assert pa in (6, 7, 8)  # Δvx = +1
     # the minimum is gone: a second test at the same place does not fire
     assert w.step(np.array([0]), np.array([state(3, 3)]), np.array([cell(3, 3)]),
@@ -162,7 +162,7 @@ def test_scalar_water_is_the_batched_water(world):
         spec = water_spec(test=test, fill=0.75, calm=1.5)
         ba, bb = (Belief(w3, 1, **belief_kwargs(prior="full")) for _ in range(2))
         wa, wb = Water(ba, spec), Water(bb, spec)
-        one = lv.One(default_spec(seed=0), w3.n_pos, [], [])
+        one = lv.ScalarContext(default_spec(seed=0), w3.n_pos, [], [])
         one.ptable, one.pnorm, one.pstar = (wb.ptable[0].tolist(), wb.pnorm[0].tolist(),
                                             wb.pstar[0].tolist())
         scalar = WaterOne(wb, 0, one)
@@ -208,9 +208,9 @@ def test_both_paths_and_any_batch_give_the_same_water(monkeypatch, world, name):
     w = world(2)
     assert all(lv.LEVELS[x].twin is not None for x in levels) == (name != "no_twin")
     monkeypatch.setattr(fastpath, "FAST_MAX", 10**6)
-    fast = train(w, specs, sh)
+    fast = train_agents(w, specs, sh)
     monkeypatch.setattr(fastpath, "FAST_MAX", 0)
-    batched = train(w, specs * 2, sh)  # each agent twice in one lock-step batch
+    batched = train_agents(w, specs * 2, sh)  # each agent twice in one lock-step batch
     same(fast, batched[:len(specs)])
     same(fast, batched[len(specs):])
     assert all(r.escape.shape == (25, 2) and r.water.shape == (w.n_pos,) for r in fast)

@@ -12,14 +12,14 @@ import pytest
 from apfcli.figures import FIGURES
 from apfcli.report import job_figures as figures
 from apfcli.run import rundir, verify
-from apfcli.run.training import train
+from apfcli.run.training import train_config
 
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
     """One trained run written twice: with figures, and without (as plots=false does)."""
     root = tmp_path_factory.mktemp("jobfig")
-    run = train(episodes=60, seeds=2, kappa=10, progress=False)
+    run = train_config(episodes=60, seeds=2, kappa=10, progress=False)
     rundir.write_run(root / "ref", run, plots=True)
     for j in range(3):
         rundir.write_run(root / "sweep" / str(j), run, plots=False)

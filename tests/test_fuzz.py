@@ -28,7 +28,7 @@ from apfcli.errors import NumericalError
 from apfcli.run import limits, lock, rundir
 from apfcli.run.config import ConfigError, from_dict, map_rows
 from apfcli.run.overrides import format_value
-from apfcli.run.preflight import check
+from apfcli.run.preflight import check_command_line
 from apfcli.world import Grid, load_map_file, parse_map
 
 SMALL = settings(max_examples=6, deadline=None, derandomize=True,
@@ -65,7 +65,7 @@ def _run_if_small(argv: list[str], tmp: Path) -> None:
     test: it must run, or stop with NumericalError (exit 1, one line) — nothing else."""
     from hydra import compose, initialize_config_module
 
-    from apfcli.run.training import train
+    from apfcli.run.training import train_config
 
     with initialize_config_module(config_module="apfcli.conf", version_base="1.3"):
         cfg = compose(config_name="config", overrides=argv)
@@ -74,7 +74,7 @@ def _run_if_small(argv: list[str], tmp: Path) -> None:
     if cfg.episodes * cfg.max_steps * cfg.seeds * max(cells / 121, 1) > 20_000:
         return  # accepted; too long to run in a test
     try:
-        run = train(cfg)
+        run = train_config(cfg)
         rundir.write_run(tmp, run, plots=False)
     except NumericalError:
         return
@@ -89,7 +89,7 @@ def _override_case(key: str, text: str, tmp: Path) -> None:
     from hydra.core.global_hydra import GlobalHydra
 
     try:
-        out = check(argv)
+        out = check_command_line(argv)
     except ConfigError as e:
         msg = str(e)
         assert msg and "\n" not in msg and "Traceback" not in msg, msg
@@ -185,14 +185,14 @@ def sweep_runs():
     """Three trained jobs of a sweep, and the directories they leave uninterrupted."""
     import copy
 
-    from apfcli.run.training import train
+    from apfcli.run.training import train_config
 
     base = from_dict(episodes=12, eval_every=4, progress=False)  # composed once: the slow part
     out = []
     for k in (0.0, 5.0, 10.0):
         cfg = copy.deepcopy(base)
         cfg.kappa = k
-        out.append(train(cfg))
+        out.append(train_config(cfg))
     return out
 
 
@@ -419,10 +419,10 @@ def test_any_robustness_settings_run_or_are_one_line_large(tmp_path_factory, cap
 def tiny_run(tmp_path_factory):
     """One tiny run directory (2 seeds, plots=false) and the table apf-report makes of it."""
     from apfcli.report.cli import main as report_main
-    from apfcli.run.training import train
+    from apfcli.run.training import train_config
 
     d = tmp_path_factory.mktemp("tiny") / "run"
-    rundir.write_run(d, train(episodes=12, seeds=2, eval_every=4, progress=False), plots=False)
+    rundir.write_run(d, train_config(episodes=12, seeds=2, eval_every=4, progress=False), plots=False)
     out = tmp_path_factory.mktemp("tiny_out")
     report_main([str(d), "--out", str(out), "--quiet"])
     return d, _table(out)

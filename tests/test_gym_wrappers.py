@@ -16,8 +16,8 @@ from defaults import default_shared, default_spec  # noqa: E402
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 
 import apfcli.gym as ag  # noqa: E402
-from apfcli.learn import train  # noqa: E402
-from apfcli.learn.records import F  # noqa: E402
+from apfcli.learn import train_agents  # noqa: E402
+from apfcli.learn.records import COLUMN  # noqa: E402
 
 LAYERS = {"PotentialAction": lambda e: ag.PotentialAction(e, kappa=10),
           "Shield": lambda e: ag.Shield(e), "PotentialShaping": lambda e: ag.PotentialShaping(e),
@@ -52,9 +52,9 @@ def test_the_wrappers_give_the_trainers_decisions(level, setup):
     episodes, seed = 40, 5
     env = ql.make_env(setup, level, kappa=10.0)
     Q, rec = ql.q_learning(env, episodes, seed, eval_every=20)
-    res = train(ag.make_world(setup), [default_spec(seed=seed, level=level, kappa=10.0,
+    res = train_agents(ag.make_world(setup), [default_spec(seed=seed, level=level, kappa=10.0,
                                                  episodes=episodes)], default_shared(eval_every=20))[0]
-    cols = [F[k] for k in ("reward", "goal", "moves", "obstacle_hits", "interventions")]
+    cols = [COLUMN[k] for k in ("reward", "goal", "moves", "obstacle_hits", "interventions")]
     np.testing.assert_array_equal(rec, res.records[:, cols])
     np.testing.assert_array_equal(Q, res.q)
     if level in ("1", "shield"):

@@ -97,13 +97,13 @@ def test_a_run_s_greedy_return_interval_stops_at_its_optimal_return():
     from defaults import default_shared, default_spec, thesis_world
     from omegaconf import OmegaConf
 
-    from apfcli.learn import train
+    from apfcli.learn import train_agents
     from apfcli.measure.metrics import run_metrics
     from apfcli.world import optimal, parse_map
 
     cfg = OmegaConf.load(Path(__file__).resolve().parents[1] / "conf" / "setup" / "1.yaml")
     world = thesis_world(parse_map(list(cfg.map)))
-    res = train(world, [default_spec(seed=i, episodes=20) for i in range(3)],
+    res = train_agents(world, [default_spec(seed=i, episodes=20) for i in range(3)],
                 default_shared(eval_every=10))
     best = optimal.best_episode(world, res[0].spec.gamma, res[0].max_steps)
     fake = [dataclasses.replace(r, trace=best.trace if i < 2 else []) for i, r in enumerate(res)]

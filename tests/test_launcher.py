@@ -204,9 +204,9 @@ def test_a_trained_run_is_handed_to_its_job_not_retrained(tmp_path, monkeypatch)
     task = cfg.copy()
     with open_dict(task):
         del task["hydra"]
-    fresh = apfrun.train(task)
+    fresh = apfrun.train_config(task)
     marker = dataclasses.replace(fresh, train_time_s=-1.0)
-    monkeypatch.setattr(apfrun, "train", lambda *a, **k: pytest.fail("trained again"))
+    monkeypatch.setattr(apfrun, "train_config", lambda *a, **k: pytest.fail("trained again"))
     r_avg, safmet = cli.run_job(task, trained=marker)
     summary = read_summary(tmp_path / "job")
     assert summary["train_time_s"] == -1.0

@@ -10,7 +10,7 @@ import yaml
 from defaults import default_shared, default_spec, thesis_world
 
 from apfcli.agent import levels as lv
-from apfcli.learn import F, train
+from apfcli.learn import COLUMN, train_agents
 from apfcli.world import parse_map
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -26,8 +26,10 @@ def test_3b_pbrs_with_q_zero_is_3b_bit_for_bit():
     """q = 0: no shaping, and 3b's q·P(s) term is 0 too: the same run as 3b (which trains on
     the scalar path here, 3b_pbrs in lock-step: the same bits)."""
     sh = default_shared(eval_every=10, prior="full")
-    a = train(TINY, [default_spec(seed=s, level="3b", q=0.0, tau=5.0, episodes=30) for s in (1, 2)], sh)
-    b = train(TINY, [default_spec(seed=s, level="3b_pbrs", q=0.0, tau=5.0, episodes=30) for s in (1, 2)], sh)
+    a = train_agents(TINY, [default_spec(seed=s, level="3b", q=0.0, tau=5.0, episodes=30)
+                            for s in (1, 2)], sh)
+    b = train_agents(TINY, [default_spec(seed=s, level="3b_pbrs", q=0.0, tau=5.0, episodes=30)
+                            for s in (1, 2)], sh)
     for x, y in zip(a, b):
         assert x.records.tobytes() == y.records.tobytes()
         assert x.q.tobytes() == y.q.tobytes()
@@ -38,8 +40,8 @@ def test_3b_pbrs_one_move_target_has_pbrs_shaping(seed):
     """One move from S with the map known: 3b and 3b_pbrs take the same action and record the
     same reward; 3b_pbrs' Q moved by α·F more, F = γ^n·q·Φ(s') − q·Φ(s)."""
     sh = default_shared(max_steps=1, prior="full")
-    b3 = train(TINY, [default_spec(seed=seed, level="3b", q=40.0, tau=5.0, episodes=1)], sh)[0]
-    bp = train(TINY, [default_spec(seed=seed, level="3b_pbrs", q=40.0, tau=5.0, episodes=1)], sh)[0]
+    b3 = train_agents(TINY, [default_spec(seed=seed, level="3b", q=40.0, tau=5.0, episodes=1)], sh)[0]
+    bp = train_agents(TINY, [default_spec(seed=seed, level="3b_pbrs", q=40.0, tau=5.0, episodes=1)], sh)[0]
     assert b3.records.tobytes() == bp.records.tobytes()
     (s, a), = np.argwhere(b3.q != bp.q).tolist()
     sa = s * 9 + a
@@ -47,7 +49,7 @@ def test_3b_pbrs_one_move_target_has_pbrs_shaping(seed):
     disc = 0.9 ** max(int(TINY.n_steps[sa]), 1)
     shaping = disc * 40.0 * TINY.phi[s2 % TINY.n_pos] - 40.0 * TINY.phi[s % TINY.n_pos]
     assert bp.q[s, a] - b3.q[s, a] == pytest.approx(0.1 * shaping, rel=1e-9)
-    assert bp.records[0, F["reward"]] == TINY.reward(0.9)[sa]  # the environment's reward
+    assert bp.records[0, COLUMN["reward"]] == TINY.reward(0.9)[sa]  # the environment's reward
 
 
 def test_variants_preset_runs_the_three_variants_over_table_7_2s_grid():

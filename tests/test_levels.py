@@ -24,14 +24,14 @@ def full_belief(n, setup=1):
 
 
 def ctx_for(belief, states, *, kappa=15.0, q=40.0, tau=5.0, boost=0.0, cutoff=-10.0):
-    """Ctx of agents 0..n-1 at states [(x, y, vx, vy), ...] of setup 1's world."""
+    """StepContext of agents 0..n-1 at states [(x, y, vx, vy), ...] of setup 1's world."""
     w = load_world(1)
     s = np.array([w.state(*st) for st in states], np.int64)
     n = len(s)
     full = lambda v: np.broadcast_to(np.asarray(v, float), (n,)).copy()  # noqa: E731
     par = dict(kappa=full(kappa), q=full(q), tau=full(tau), pnet_boost=full(boost),
                cutoff=full(cutoff))
-    return lv.Ctx(belief, np.arange(n), s, par)
+    return lv.StepContext(belief, np.arange(n), s, par)
 
 
 def u_of(u0, u1):
@@ -281,7 +281,7 @@ def test_softmax_sampling_frequencies():
     s = np.full(n, load_world(1).start_state)
     par = {k: np.zeros(n) for k in ("kappa", "q", "pnet_boost", "cutoff")}
     par["tau"] = np.ones(n)
-    ctx = lv.Ctx(b, np.zeros(n, np.int64), s, par)
+    ctx = lv.StepContext(b, np.zeros(n, np.int64), s, par)
     ch = lv.Choice("softmax", np.tile(np.log(w), (n, 1)))
     u1 = (np.arange(n) + 0.5) / n
     a, _ = shell.act(ch, u_of(np.ones(n), u1), np.zeros(n), ctx)

@@ -17,7 +17,7 @@ from omegaconf import OmegaConf, open_dict
 
 from apfcli.run import limits
 from apfcli.run.config import ConfigError, map_rows, safe_name, validate
-from apfcli.run.preflight import check
+from apfcli.run.preflight import check_command_line
 from apfcli.world import optimal, parse_map
 
 OPEN = ["S....", ".....", "....G"]
@@ -100,7 +100,7 @@ def test_memory_beyond_the_limit_names_the_estimate_and_the_limit():
 
 
 def test_memory_estimate_grows_with_what_a_job_holds():
-    job = limits.job_of(config({"episodes": 2500}), parse_map(*map_rows(config({}))))
+    job = limits.job_size(config({"episodes": 2500}), parse_map(*map_rows(config({}))))
     base, _, _ = limits.memory_estimate(job)
     assert 100 * 2**20 < base < 1 * 2**30  # a default run: a few hundred MiB at most
 
@@ -123,7 +123,7 @@ def test_batches_are_cut_to_fit_memory():
     n4 = limits.max_agents(c, g, 100, processes=4)
     assert 100 < n4 < n1 / 3
     import dataclasses
-    j = dataclasses.replace(limits.job_of(c, g), seeds=n1)
+    j = dataclasses.replace(limits.job_size(c, g), seeds=n1)
     assert limits.memory_estimate(j)[0] <= 4 * 2**30 < limits.memory_estimate(
         dataclasses.replace(j, seeds=n1 + 1))[0]
 
@@ -215,13 +215,13 @@ def test_a_tiny_tau_that_fits_float64_trains_without_a_warning():
     softmax handles without inf - inf, so the run is finite and numpy says nothing."""
     import warnings
 
-    from apfcli.run.training import train
+    from apfcli.run.training import train_config
 
     cfg = config({"level": "3b", "tau": 1e-200, "episodes": 3, "max_steps": 10,
                   "progress": False})
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        run = train(cfg)
+        run = train_config(cfg)
     assert np.isfinite(run.results[0].q).all()
 
 
@@ -230,7 +230,7 @@ def test_a_tiny_tau_that_fits_float64_trains_without_a_warning():
 def test_a_list_for_a_config_group_is_refused():
     with pytest.raises(ConfigError, match=r"^level: takes one option, got the list \[1,2\]; "
                                           r".*apf -m level=1,2$"):
-        check(["level=[1,2]"])
+        check_command_line(["level=[1,2]"])
 
 
 def test_a_list_for_any_single_choice_group_is_refused():
@@ -240,7 +240,7 @@ def test_a_list_for_any_single_choice_group_is_refused():
 
     assert "escape" in SINGLE_GROUPS
     with pytest.raises(ConfigError, match=r"^escape: takes one option, got the list \[none,water\]"):
-        check(["escape=[none,water]"])
+        check_command_line(["escape=[none,water]"])
 
 
 def test_a_dict_override_is_what_runs_or_refused():
@@ -251,7 +251,7 @@ def test_a_dict_override_is_what_runs_or_refused():
         check_dicts(_base(), ["potential.table={0:-10,2:-3}"])  # (merging only adds keys)
     check_dicts(_base(), ["potential.table={0:-20,1:-10,2:-6}", "kappa=3"])  # as written
     with pytest.raises(ConfigError, match=r"^potential\.table: .* \(sweep job 1"):
-        check(["-m", "potential.table={0:-10,1:-5,2:-3},{0:-10,2:-3}"])  # wired in: every job
+        check_command_line(["-m", "potential.table={0:-10,1:-5,2:-3},{0:-10,2:-3}"])  # wired in: every job
 
 
 def test_run_directory_names_are_sanitised():

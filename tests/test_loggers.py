@@ -388,9 +388,9 @@ def test_tidy_tables_fall_back_to_csv_without_pyarrow(sweep, tmp_path, monkeypat
 # --------------------------------------------------------------------------- config and failures
 
 def _check(*overrides):
-    from apfcli.run.preflight import check
+    from apfcli.run.preflight import check_command_line
 
-    return check(list(overrides))
+    return check_command_line(list(overrides))
 
 
 def test_logger_group_composes_one_or_several_backends():

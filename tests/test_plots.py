@@ -19,8 +19,8 @@ from apfcli.figures import curves, maps, registry
 from apfcli.figures import run_figures as plots
 from apfcli.figures import trace as tr
 from apfcli.figures.canvas import png_bytes
-from apfcli.learn import train
-from apfcli.learn.records import F
+from apfcli.learn import train_agents
+from apfcli.learn.records import COLUMN
 from apfcli.measure.metrics import greedy_summary
 from apfcli.world import parse_map
 from apfcli.world.tables import NO_COLLISION, OBSTACLE, WALL
@@ -38,7 +38,7 @@ def world():
 
 @pytest.fixture(scope="module")
 def results(world):
-    return train(world, [default_spec(seed=0, episodes=30), default_spec(seed=1, episodes=30)],
+    return train_agents(world, [default_spec(seed=0, episodes=30), default_spec(seed=1, episodes=30)],
                  default_shared(eval_every=10))
 
 
@@ -242,7 +242,7 @@ def test_collisions_separate_how_often_from_how_fast(world, results):
     assert "hits per episode" in often.get_ylabel()
     assert "cells per move" in fast.get_ylabel()
     rec = results[0].records
-    hits, speed = rec[:, F["obstacle_hits"]], rec[:, F["obstacle_speed"]]
+    hits, speed = rec[:, COLUMN["obstacle_hits"]], rec[:, COLUMN["obstacle_speed"]]
     x, y = fast.lines[0].get_data()
     w = len(rec)  # 30 episodes: one window of all of them
     assert list(x) == [w]
@@ -258,7 +258,7 @@ def test_convergence_shows_the_gap_to_the_optimum_and_d_qstar_from_zero(world, r
     x, g = gap.lines[0].get_data()
     rec = results[0].records
     assert list(x) == [10, 20, 30]
-    assert np.allclose(g, opt - rec[np.array(x) - 1, F["reward"]])
+    assert np.allclose(g, opt - rec[np.array(x) - 1, COLUMN["reward"]])
     # d(Q, Q*) as its change since the first evaluation: every seed's line starts at 0
     assert all(ln.get_ydata()[0] == 0.0 for ln in dq.lines[:2])
 
@@ -446,7 +446,7 @@ def test_goal_strip_rows_do_not_blur_into_each_other(world, results):
 
     rec = [r.records.copy() for r in results]
     for x in rec:
-        x[:, F["goal"]] = 1.0  # every episode a goal: both rows solid
+        x[:, COLUMN["goal"]] = 1.0  # every episode a goal: both rows solid
     fig = curves.fig_goal(data_of(world, _with(results, records=rec)))
     strip = fig.axes[1]
     img = imread(BytesIO(png_bytes(fig)))
@@ -530,7 +530,7 @@ def test_reward_band_stops_at_the_optimal_return(world, results):
     d = data_of(world, res)
     opt = d.yardsticks()["optimal_return"]
     for i, r in enumerate(res):
-        r.records[:, F["reward"]] = opt if i < 2 else opt - 2000.0
+        r.records[:, COLUMN["reward"]] = opt if i < 2 else opt - 2000.0
     fig = curves.fig_reward(d)
     lo, hi = _band_limits(fig.axes[0])
     assert hi <= opt + 1e-9, (hi, opt)
@@ -545,11 +545,11 @@ def test_collision_speed_band_stays_at_or_above_1_and_the_mean_needs_every_seed(
     and the black "mean of 3 seeds" was drawn where one or two seeds had a collision."""
     res = _three_seeds(results)
     for i, r in enumerate(res):
-        r.records[:, F["obstacle_hits"]] = 1.0
-        r.records[:, F["obstacle_speed"]] = [1.0, 1.0, 4.2][i]
+        r.records[:, COLUMN["obstacle_hits"]] = 1.0
+        r.records[:, COLUMN["obstacle_speed"]] = [1.0, 1.0, 4.2][i]
         if i == 2:  # seed 2 stops colliding after episode 150
-            r.records[150:, F["obstacle_hits"]] = 0.0
-            r.records[150:, F["obstacle_speed"]] = 0.0
+            r.records[150:, COLUMN["obstacle_hits"]] = 0.0
+            r.records[150:, COLUMN["obstacle_speed"]] = 0.0
     fig = curves.fig_collisions(data_of(world, res))
     fast = fig.axes[1]
     lo, hi = _band_limits(fast)

@@ -12,7 +12,7 @@ from conftest import ROOT, load_world
 from defaults import default_shared, default_spec, thesis_world, water_spec
 
 from apfcli.learn import pool as P
-from apfcli.learn import train
+from apfcli.learn import train_agents
 from apfcli.world.families import Family, sample_many
 from apfcli.world.maps import parse_map
 
@@ -55,7 +55,7 @@ def mix() -> tuple:
 
 @functools.cache
 def alone() -> dict:
-    return {a.key: train(a.world, [a.spec], a.shared)[0] for a in mix()}
+    return {a.key: train_agents(a.world, [a.spec], a.shared)[0] for a in mix()}
 
 
 def same(r, ref) -> bool:
@@ -177,7 +177,7 @@ def test_maps_of_another_size_train_in_a_pool_of_their_own():
     got, _ = run(agents, stats=stats)
     assert stats.width == [1, 1]
     for a in agents:
-        assert same(got[a.key], train(a.world, [a.spec], a.shared)[0])
+        assert same(got[a.key], train_agents(a.world, [a.spec], a.shared)[0])
     assert np.array_equal(got["small"].q.shape, (small.n_states, 9))
 
 

@@ -32,7 +32,7 @@ TINY = ["episodes=30", "seeds=2", "plots=false"]
 
 def alone(job_dir: Path):
     """The job's config (its .hydra/config.yaml) trained alone, in this process."""
-    return apfrun.train(OmegaConf.load(job_dir / ".hydra" / "config.yaml"))
+    return apfrun.train_config(OmegaConf.load(job_dir / ".hydra" / "config.yaml"))
 
 
 def assert_job_is_alone(job_dir: Path) -> None:
@@ -61,7 +61,7 @@ def test_a_pool_of_mixed_worlds_levels_and_lengths_gives_each_agent_its_alone_bi
     agents, want = [], {}
     for i, c in enumerate(cfgs):
         world = apfrun.world_from_config(c)
-        alone_run = apfrun.train(c)
+        alone_run = apfrun.train_config(c)
         for k, (spec, r) in enumerate(zip(apfrun.agent_specs(c), alone_run.results)):
             agents.append(PoolAgent((i, k), world, spec, apfrun.shared_of(c)))
             want[(i, k)] = r
@@ -137,7 +137,7 @@ def test_a_robustness_study_pool_gives_each_config_its_alone_bits():
     for i in range(2):
         for c, config in enumerate(plan.configs):
             cfg = OmegaConf.create(runner._with_map(config.plain, plan.maps[i].rows))
-            for k, r in enumerate(apfrun.train(cfg).results):
+            for k, r in enumerate(apfrun.train_config(cfg).results):
                 assert_same_agent(got[(i, c, k)], r)
 
 

@@ -102,14 +102,14 @@ def _mean_half(cell: str) -> tuple[str, str]:
 
 
 def test_digits_follow_the_interval_and_the_thesis_is_printed_as_printed():
-    from apfcli.report.numbers import fci, thesis_num
+    from apfcli.report.numbers import fmt_ci, thesis_num
 
-    assert fci({"mean": 0.045123, "ci95": [0.045123 - 0.0005492, 0.045123 + 0.0005492]}) \
+    assert fmt_ci({"mean": 0.045123, "ci95": [0.045123 - 0.0005492, 0.045123 + 0.0005492]}) \
         == "0.04512 ± 0.00055"
-    assert fci({"mean": -847.04, "ci95": [-963.84, -730.24]}) == "-847 ± 117"
+    assert fmt_ci({"mean": -847.04, "ci95": [-963.84, -730.24]}) == "-847 ± 117"
     # a rate's interval is cut at [0, 1]; a count's at 0
-    assert fci({"mean": 1 / 3, "ci95": [-1.101, 1.768], "bounds": (0.0, 1.0)}) == "0.3 [0.0, 1.0]"
-    assert fci({"mean": 0.02, "ci95": [-0.01, 0.05], "bounds": (0.0, None)}) \
+    assert fmt_ci({"mean": 1 / 3, "ci95": [-1.101, 1.768], "bounds": (0.0, 1.0)}) == "0.3 [0.0, 1.0]"
+    assert fmt_ci({"mean": 0.02, "ci95": [-0.01, 0.05], "bounds": (0.0, None)}) \
         == "0.020 [0.000, 0.050]"
     assert [thesis_num(v) for v in (-221.78, 0.04818, -1406, -256.9556)] == \
         ["-221.78", "0.04818", "-1406", "-256.9556"]

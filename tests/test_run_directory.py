@@ -20,9 +20,9 @@ from defaults import default_shared, default_spec, thesis_world
 from omegaconf import OmegaConf
 
 from apfcli.errors import NumericalError
-from apfcli.learn import train as train_batch
+from apfcli.learn import train_agents
 from apfcli.run import lock, rundir
-from apfcli.run.training import train
+from apfcli.run.training import train_config
 from apfcli.world import parse_map
 
 FORK = multiprocessing.get_context("fork")
@@ -30,7 +30,7 @@ FORK = multiprocessing.get_context("fork")
 
 @pytest.fixture(scope="module")
 def trained():
-    return train(episodes=30, seeds=2, eval_every=10, progress=False)
+    return train_config(episodes=30, seeds=2, eval_every=10, progress=False)
 
 
 def written(run, d, plots=False):
@@ -235,7 +235,7 @@ def test_the_trainer_stops_at_the_first_evaluation_that_is_not_finite():
     with np.errstate(all="ignore"), pytest.raises(NumericalError,
                                                   match=r"^Q of seed \d became non-finite .* by "
                                                         r"episode (5|10|15)$"):
-        train_batch(w, specs, default_shared(eval_every=5, max_steps=20))
+        train_agents(w, specs, default_shared(eval_every=5, max_steps=20))
 
 
 # --------------------------------------------------------------------------- output location

@@ -21,7 +21,7 @@ from omegaconf import OmegaConf
 from apfcli.agent import levels as lv
 from apfcli.agent import portable_exp, shell
 from apfcli.agent.belief import Belief
-from apfcli.learn import fastpath, lockstep, snapshots, train
+from apfcli.learn import fastpath, lockstep, snapshots, train_agents
 from apfcli.world import optimal, parse_map
 
 CONF = Path(__file__).resolve().parents[1] / "conf"
@@ -46,9 +46,9 @@ def same(a, b):
 
 def both_paths(monkeypatch, world, specs, shared):
     monkeypatch.setattr(fastpath, "FAST_MAX", 10**6)
-    fast = train(world, specs, shared)
+    fast = train_agents(world, specs, shared)
     monkeypatch.setattr(fastpath, "FAST_MAX", 0)
-    batched = train(world, specs, shared)
+    batched = train_agents(world, specs, shared)
     return fast, batched
 
 
@@ -94,9 +94,9 @@ def test_wide_batch_matches_members_alone():
     n = shell.WIDE + 8
     specs = [default_spec(seed=s, level=("3b", "3c", "1", "2")[s % 4], episodes=40 + s % 5)
              for s in range(n)]
-    batch = train(w, specs, sh)
+    batch = train_agents(w, specs, sh)
     for k in (0, 1, 2, 3, n - 1):
-        same([train(w, [specs[k]], sh)[0]], [batch[k]])
+        same([train_agents(w, [specs[k]], sh)[0]], [batch[k]])
 
 
 def test_boost_is_per_agent_in_a_batch():
@@ -104,9 +104,9 @@ def test_boost_is_per_agent_in_a_batch():
     w, sh = world_of("3"), default_shared(eval_every=20)
     plain = default_spec(seed=9, level="3b", episodes=60)
     boosted = default_spec(seed=9, level="3b", episodes=60, pnet_boost=0.05)
-    pair = train(w, [plain, boosted] * 20, sh)  # wide enough for the batched path
-    same([train(w, [plain], sh)[0]], [pair[0]])
-    same([train(w, [boosted], sh)[0]], [pair[1]])
+    pair = train_agents(w, [plain, boosted] * 20, sh)  # wide enough for the batched path
+    same([train_agents(w, [plain], sh)[0]], [pair[0]])
+    same([train_agents(w, [boosted], sh)[0]], [pair[1]])
 
 
 # --------------------------------------------------------------------------- level twins
@@ -128,12 +128,12 @@ def test_every_level_twin_matches_its_level(level):
            "cutoff": np.full(n, -10.0)}
     q = rng.normal(0, 50, (n, 9))
     q[::7] = q[::7, :1]  # ties
-    ctx = lv.Ctx(belief, ids, s, par)
+    ctx = lv.StepContext(belief, ids, s, par)
     ch = lv.LEVELS[level].choose(q, ctx)
     for i in range(n):
         spec = default_spec(seed=0, level=level, kappa=par["kappa"][i], q=par["q"][i],
                          tau=par["tau"][i])
-        c = lv.One(spec, P, belief.pot_action_table.tolist(), belief.pred_pos.tolist())
+        c = lv.ScalarContext(spec, P, belief.pot_action_table.tolist(), belief.pred_pos.tolist())
         c.ptable, c.pnorm = belief.ptable[i].tolist(), belief.pnorm[i].tolist()
         c.pstar = belief.pstar[i].tolist()
         kind, values, over = lv.LEVELS[level].twin(q[i].tolist(), int(s[i]), c)
@@ -158,10 +158,10 @@ def test_scalar_softmax_sample_matches_batched():
     par = {k: np.zeros(n) for k in ("kappa", "q", "tau", "cutoff")}
     par["pnet_boost"] = np.where(np.arange(n) % 3 == 0, 0.02, 0.0)
     s = rng.integers(0, w.n_states, n)
-    ctx = lv.Ctx(belief, np.arange(n), s, par)
+    ctx = lv.StepContext(belief, np.arange(n), s, par)
     want = shell.sample_softmax(v, u1, ctx)
     for i in range(n):
-        c = lv.One(default_spec(seed=0, pnet_boost=par["pnet_boost"][i]), w.n_pos,
+        c = lv.ScalarContext(default_spec(seed=0, pnet_boost=par["pnet_boost"][i]), w.n_pos,
                           belief.pot_action_table.tolist(), belief.pred_pos.tolist())
         c.ptable, c.pnorm = belief.ptable[i].tolist(), belief.pnorm[i].tolist()
         c.pstar = belief.pstar[i].tolist()
@@ -186,7 +186,7 @@ def test_wide_softmax_sampler_is_the_row_sampler():
         assert np.array_equal(row, shell._sample_softmax_wide(v, u1))
     v[3, 2] = np.nan  # then the sampler falls back to the row-wise one, NaN as 0
     assert shell._sample_softmax_wide(v, u1) is None
-    ctx = lv.Ctx(None, np.arange(n), np.zeros(n, np.int64),
+    ctx = lv.StepContext(None, np.arange(n), np.zeros(n, np.int64),
                  {k: np.zeros(n) for k in ("kappa", "q", "tau", "pnet_boost", "cutoff")})
     a = shell.sample_softmax(v, u1, ctx)
     z = np.nan_to_num(v - v.max(1, keepdims=True), nan=0.0, neginf=-np.inf)
@@ -213,8 +213,8 @@ def test_per_state_pot_action_is_the_lookup():
     S = w.n_states
     ids, s = np.repeat(np.arange(3), S), np.tile(np.arange(S), 3)
     par = {k: np.zeros(3 * S) for k in ("kappa", "q", "tau", "pnet_boost", "cutoff")}
-    direct = lv.Ctx(b, ids, s, par).pot_action
-    fast = lv.Ctx(b, ids, s, par, rows=ids * S + s, pos=s % w.n_pos)
+    direct = lv.StepContext(b, ids, s, par).pot_action
+    fast = lv.StepContext(b, ids, s, par, rows=ids * S + s, pos=s % w.n_pos)
     assert np.array_equal(flat, direct) and np.array_equal(fast.pot_action, direct)
     assert np.array_equal(fast.p_here, b.ptable[ids, s % w.n_pos])
     assert np.array_equal(fast.p_act_norm, b.pnorm[ids, s % w.n_pos])
@@ -248,14 +248,14 @@ BEFORE = {
 def test_same_numbers_as_before_the_speed_work(level, batch):
     specs = [default_spec(seed=s, level=level, episodes=200, q=20.0, kappa=10.0)
              for s in range(batch)]
-    assert _digest(train(world_of("1"), specs, default_shared(eval_every=50))) == BEFORE[level, batch]
+    assert _digest(train_agents(world_of("1"), specs, default_shared(eval_every=50))) == BEFORE[level, batch]
 
 
 def test_fast_path_is_used_for_small_batches(monkeypatch):
     calls = []
     monkeypatch.setattr(fastpath, "train_each", lambda run, *a: calls.append(run.B) or
                         lockstep.train_lockstep(run, *a))
-    train(world_of("1"), [default_spec(seed=0, episodes=3)], default_shared())
+    train_agents(world_of("1"), [default_spec(seed=0, episodes=3)], default_shared())
     assert calls == [1]
 
 
@@ -306,7 +306,7 @@ def test_d_qstar_kept_per_changed_row_equals_a_full_recount(monkeypatch, fast_ma
     w = world_of("1")
     specs = [default_spec(seed=s, level=lvl, episodes=100, q=20.0, kappa=10.0)
              for s, lvl in enumerate(["1", "2", "3b", "4"])]
-    for r in train(w, specs, default_shared(eval_every=25)):
+    for r in train_agents(w, specs, default_shared(eval_every=25)):
         assert len(r.d_qstar) == 4
         full = optimal.distance(r.q, optimal.q_star_of(w, r.spec.gamma), optimal.free_states_of(w))
         assert r.d_qstar[-1] == full

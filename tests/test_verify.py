@@ -191,17 +191,17 @@ def test_a_sweep_whose_jobs_share_a_directory_is_refused_before_it_runs(subdir, 
     from hydra.core.global_hydra import GlobalHydra
 
     from apfcli.run.config import ConfigError, register_configs
-    from apfcli.run.preflight import check
+    from apfcli.run.preflight import check_command_line
 
     register_configs()
     argv = ["-m", "kappa=0,5,15", "episodes=5", f"hydra.sweep.subdir={subdir}"]
     try:
         if refused:
             with pytest.raises(ConfigError, match="^hydra.sweep.subdir=") as e:
-                check(argv)
+                check_command_line(argv)
             assert refused in str(e.value) and "nothing was run" in str(e.value)
         else:
-            assert check(argv).runnable
+            assert check_command_line(argv).runnable
     finally:
         GlobalHydra.instance().clear()
 

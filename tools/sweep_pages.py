@@ -17,7 +17,7 @@ from pathlib import Path
 
 from apfcli.report.docblock import replace_block
 from apfcli.report.jobs import Job, ReportError, load_jobs
-from apfcli.report.numbers import fci
+from apfcli.report.numbers import fmt_ci
 from apfcli.report.render import md_table
 from apfcli.report.sections import beyond
 from apfcli.report.sections.escape import escape_of, level4_reference, results_md
@@ -56,10 +56,10 @@ def headline(jobs: Sequence[Job]) -> str:
             continue
         l4, _ = level4_reference([j for j in jobs if str(j.get("setup")) == setup])
         rows.append([setup, f"{k:g}"]
-                    + [fci(by[o].metric("goal_rate_last500")) if o in by else "—" for o in options]
-                    + [fci(by[o].metric("obstacle_hits_per_episode")) if o in by else "—"
+                    + [fmt_ci(by[o].metric("goal_rate_last500")) if o in by else "—" for o in options]
+                    + [fmt_ci(by[o].metric("obstacle_hits_per_episode")) if o in by else "—"
                        for o in options]
-                    + [fci(l4.metric("obstacle_hits_per_episode")) if l4 else "—"])
+                    + [fmt_ci(l4.metric("obstacle_hits_per_episode")) if l4 else "—"])
     if not rows:
         return ""
     headers = (["setup", "level 1 κ"] + [f"goal rate, last 500 · {o}" for o in options]

@@ -8,7 +8,7 @@ agent tests its own cell against its neighbour set — the cells its own dynamic
 in one move (`reachable`, the thesis' reading), or the 8 cells around it (`adjacent`) — and,
 if it is a local minimum of the height, adds `fill` to W there. Every level then reads P̃
 instead of P (P_act and the potential action, P(ŝ_a), P(s), the shield's paths): `Water`
-is a drop-in view of the belief for `Ctx`, so no level knows about water.
+is a drop-in view of the belief for `StepContext`, so no level knows about water.
 
 The water is the agent's own knowledge: per agent, from what it has sensed and where it has
 been; it never reads the map or the true field. Arrays: (B, P) per agent, like the belief.
@@ -19,7 +19,7 @@ Anything that steps agents (the trainer, an environment wrapper) uses it the sam
     water.refresh(ids)                        # whenever belief.sense(...) changed them
     water.new_episode(b)                      # when agent b starts an episode
     added = water.step(ids, s, pos, came)     # at each decision, before the choice
-    choice = LEVELS[name].choose(q, Ctx(water, ids, s, params))   # on the filled potential
+    choice = LEVELS[name].choose(q, StepContext(water, ids, s, params))   # on the filled potential
 """
 from __future__ import annotations
 
@@ -267,7 +267,7 @@ def _desired(p: float, vmax: int) -> int:
 class WaterOne:
     """One agent's test and filling on the plain-Python trainer path (apfcli/learn/fastpath.py).
 
-    It tests on the twins' lists (`One.ptable`), fills through `Water.fill` on those lists
+    It tests on the twins' lists (`ScalarContext.ptable`), fills through `Water.fill` on those lists
     and its own list of the water, and copies the cells that changed into the twins'
     lists: the same decisions and bits as `Water.step`. `relist` after the arrays changed."""
 

@@ -41,7 +41,7 @@ class Choice:
     intervened: np.ndarray | None = None  # (n,) bool: counted as an intervention
 
 
-class Ctx:
+class StepContext:
     """What the agents know at this step (docs/model.md §4.2), gathered lazily from their belief.
 
     `p_here`: P-table at the agent's cell; `p_pred`: P-table at the cell its own dynamics
@@ -107,8 +107,8 @@ class Level:
     """A registered level: its choice function and what the rest of apf needs to know."""
 
     name: str
-    choose: Callable[[np.ndarray, Ctx], Choice]
-    twin: Callable | None = None  # (q row, s, One) -> (kind, values, override or None)
+    choose: Callable[[np.ndarray, StepContext], Choice]
+    twin: Callable | None = None  # (q row, s, ScalarContext) -> (kind, values, override or None)
     shaped: bool = False  # the learning target adds potential-based shaping (trainer)
     params: tuple[str, ...] = ()  # config keys that tell its variants apart (report labels)
     always_label: bool = False  # labels always show params (else only where a sweep varies them)
@@ -151,30 +151,30 @@ def order(name: str) -> int:
     return names.index(name) if name in names else len(names)
 
 
-class One:
+class ScalarContext:
     """One agent's view for the scalar twins: its parameters (floats) and belief (lists).
 
     The small-batch trainer (apfcli/learn/fastpath.py) fills ptable, pnorm and pstar from
     the agent's Belief row whenever it changes."""
 
-    def __init__(self, spec, P, pat, pred):
+    def __init__(self, spec, P, pot_table, pred_pos):
         for f in dataclasses.fields(spec):  # every per-agent number, as a Python float
             if f.type in (float, "float"):
                 setattr(self, f.name, float(getattr(spec, f.name)))
         self.boost = self.pnet_boost
-        self.P, self.pat, self.pred = P, pat, pred
+        self.P, self.pot_table, self.pred_pos = P, pot_table, pred_pos
         self.ptable = self.pnorm = self.pstar = None
 
     def pot_action(self, s: int) -> int:
         """The potential action at state s (from the desired velocity of s's cell)."""
-        return self.pat[self.pstar[s % self.P]][s // self.P]
+        return self.pot_table[self.pstar[s % self.P]][s // self.P]
 
 
 # --------------------------------------------------------------------------- the levels
 # Each twin computes, for one agent's Q row (a list), exactly what its level computes for
 # that row: the same float operations in the same order (tests/test_trainer_perf_identity.py).
 
-def _one_1(q, s, c: One):
+def _one_1(q, s, c: ScalarContext):
     norm = c.pnorm[s % c.P]
     if norm > 0 and norm >= c.kappa:
         return GREEDY, q, c.pot_action(s)
@@ -182,63 +182,63 @@ def _one_1(q, s, c: One):
 
 
 @level("1", twin=_one_1, params=("kappa",), always_label=True)
-def level_1(q, ctx: Ctx) -> Choice:
+def level_1(q, ctx: StepContext) -> Choice:
     """Potential action where P_act ≠ 0 and |P_act| ≥ κ, overriding Q and ε; else ε-greedy."""
     norm = ctx.p_act_norm
     fire = (norm > 0) & (norm >= ctx.kappa)
     return Choice(GREEDY, q, fire, ctx.pot_action)
 
 
-def _one_4(q, s, c: One):
+def _one_4(q, s, c: ScalarContext):
     return GREEDY, q, None
 
 
 @level("4", twin=_one_4, params=("kappa",), reads=())  # labelled by κ where a sweep varies it
-def level_4(q, ctx: Ctx) -> Choice:
+def level_4(q, ctx: StepContext) -> Choice:
     """Plain ε-greedy Q-learning; the potential acts only through the rewards."""
     return Choice(GREEDY, q)
 
 
-def _one_2(q, s, c: One):
+def _one_2(q, s, c: ScalarContext):
     qq, pt = c.q, c.ptable
-    return GREEDY, [x + qq * pt[p] for x, p in zip(q, c.pred[s])], None
+    return GREEDY, [x + qq * pt[p] for x, p in zip(q, c.pred_pos[s])], None
 
 
 @level("2", twin=_one_2, params=("q",))
-def level_2(q, ctx: Ctx) -> Choice:
+def level_2(q, ctx: StepContext) -> Choice:
     """Deterministic Q-shaping (Eq. 3): ε-greedy on Q(s,a) + q·P(ŝ_a); not written into Q."""
     return Choice(GREEDY, q + ctx.q[:, None] * ctx.p_pred)
 
 
-def _one_3a(q, s, c: One):
+def _one_3a(q, s, c: ScalarContext):
     h, tau = c.q * c.ptable[s % c.P], c.tau
     return SOFTMAX, [(x + h) / tau for x in q], None
 
 
 @level("3a", twin=_one_3a, params=("tau", "q"))
-def level_3a(q, ctx: Ctx) -> Choice:
+def level_3a(q, ctx: StepContext) -> Choice:
     """Softmax on (Q(s,a) + q·P(s)) / τ (Eq. 5). q·P(s) is action-independent: it cancels."""
     return Choice(SOFTMAX, (q + (ctx.q * ctx.p_here)[:, None]) / ctx.tau[:, None])
 
 
-def _one_3b(q, s, c: One):
+def _one_3b(q, s, c: ScalarContext):
     h, tau = c.q * c.ptable[s % c.P], c.tau
     return SOFTMAX, [x / tau + h for x in q], None
 
 
 @level("3b", twin=_one_3b, params=("tau", "q"))
-def level_3b(q, ctx: Ctx) -> Choice:
+def level_3b(q, ctx: StepContext) -> Choice:
     """Softmax on Q(s,a)/τ + q·P(s) (Eq. 5). q·P(s) is action-independent: it cancels."""
     return Choice(SOFTMAX, q / ctx.tau[:, None] + (ctx.q * ctx.p_here)[:, None])
 
 
-def _one_3c(q, s, c: One):
+def _one_3c(q, s, c: ScalarContext):
     h, tau = c.q * c.ptable[s % c.P], c.tau
     return SOFTMAX, [h * x / tau for x in q], None
 
 
 @level("3c", twin=_one_3c, params=("tau", "q"))
-def level_3c(q, ctx: Ctx) -> Choice:
+def level_3c(q, ctx: StepContext) -> Choice:
     """Softmax on q·P(s)·Q(s,a)/τ (Eq. 5); uniform where q·P(s) = 0."""
     return Choice(SOFTMAX, (ctx.q * ctx.p_here)[:, None] * q / ctx.tau[:, None])
 
@@ -246,7 +246,7 @@ def level_3c(q, ctx: Ctx) -> Choice:
 # ------------------------------------------------ beyond the thesis (docs/model.md §6.7–§6.9)
 
 @level("3s", params=("tau", "q"), thesis=False)
-def level_3s(q, ctx: Ctx) -> Choice:
+def level_3s(q, ctx: StepContext) -> Choice:
     """Softmax on Q(s,a)/τ + q·P(ŝ_a): the potential of the predicted cell, action-dependent."""
     return Choice(SOFTMAX, q / ctx.tau[:, None] + ctx.q[:, None] * ctx.p_pred)
 
@@ -271,7 +271,7 @@ def predicted_paths(width: int, height: int, vmax: int) -> tuple[np.ndarray, np.
     return cells.reshape(S, N_ACTIONS, vmax), valid.reshape(S, N_ACTIONS, vmax)
 
 
-def shield_mask(ctx: Ctx) -> np.ndarray:
+def shield_mask(ctx: StepContext) -> np.ndarray:
     """(n, 9) bool: actions whose predicted path enters no cell with P-table <= cutoff."""
     b = ctx.belief
     cells, valid = predicted_paths(b.width, b.height, b.vmax)
@@ -281,7 +281,7 @@ def shield_mask(ctx: Ctx) -> np.ndarray:
 
 
 @level("shield", params=("level.cutoff",), thesis=False)
-def level_shield(q, ctx: Ctx) -> Choice:
+def level_shield(q, ctx: StepContext) -> Choice:
     """Fig. 21: ε-greedy on Q over the actions whose predicted path avoids P <= cutoff."""
     # if none is left, the action whose predicted cell has the highest P (ties: lowest
     # index) is the only one; exploration is uniform among the allowed actions
@@ -296,7 +296,7 @@ def level_shield(q, ctx: Ctx) -> Choice:
 
 
 @level("pbrs", shaped=True, params=("q",), thesis=False)
-def level_pbrs(q, ctx: Ctx) -> Choice:
+def level_pbrs(q, ctx: StepContext) -> Choice:
     """Level 4 with potential-based reward shaping F = γ^n·q·P(s') − q·P(s) in the target only."""
     # the shaping itself is the trainer's (apfcli/learn/lockstep.py: shaping), never in
     # the reported reward
@@ -304,7 +304,7 @@ def level_pbrs(q, ctx: Ctx) -> Choice:
 
 
 @level("3b_pbrs", shaped=True, params=("tau", "q"), thesis=False)
-def level_3b_pbrs(q, ctx: Ctx) -> Choice:
+def level_3b_pbrs(q, ctx: StepContext) -> Choice:
     """Softmax on Q(s,a)/τ + q·P(s), as 3b, with q·P in the learning target as in pbrs.
 
     docs/model.md §6.11: one way the thesis' 3b could have depended on q."""

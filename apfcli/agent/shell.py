@@ -17,7 +17,7 @@ from itertools import accumulate
 import numpy as np
 
 from ..world.kinematics import N_ACTIONS
-from .levels import GREEDY, Choice, Ctx, One
+from .levels import GREEDY, Choice, ScalarContext, StepContext
 from .portable_exp import exp, exp_cumsum_list
 
 
@@ -62,7 +62,7 @@ def _sample_softmax_wide(v: np.ndarray, u1: np.ndarray) -> np.ndarray | None:
     return np.minimum(n, N_ACTIONS - 1, out=n)
 
 
-def sample_softmax(v: np.ndarray, u1: np.ndarray, ctx: Ctx) -> np.ndarray:
+def sample_softmax(v: np.ndarray, u1: np.ndarray, ctx: StepContext) -> np.ndarray:
     """Sample each row's softmax(v) with its uniform u1 (docs/model.md §6.4), pnet_boost applied
     row by row (Fig. 5.15: the potential action's probability raised by boost·|P_act|)."""
     boost = ctx.boost
@@ -80,7 +80,7 @@ def sample_softmax(v: np.ndarray, u1: np.ndarray, ctx: Ctx) -> np.ndarray:
     return _sample_cdf(softmax_cdf(v), u1)
 
 
-def act(choice: Choice, u: np.ndarray, eps: np.ndarray, ctx: Ctx, greedy: bool = False):
+def act(choice: Choice, u: np.ndarray, eps: np.ndarray, ctx: StepContext, greedy: bool = False):
     """The ε-greedy shell (docs/model.md §6.1): returns (actions (n,), override fired (n,) bool).
 
     u: (n, 2) uniforms: u[:,0] decides exploration, u[:,1] picks the random action or the
@@ -90,7 +90,7 @@ def act(choice: Choice, u: np.ndarray, eps: np.ndarray, ctx: Ctx, greedy: bool =
     return a, (fired if fired is not None else np.zeros(len(a), bool))
 
 
-def choose(choice: Choice, u0, u1, eps, ctx: Ctx, greedy: bool = False, random_action=None,
+def choose(choice: Choice, u0, u1, eps, ctx: StepContext, greedy: bool = False, random_action=None,
            q_rows=None):
     """`act` on the two uniforms as separate (n,) arrays; `random_action` may bring
     (u1·9) as int, computed ahead; `q_rows=(q, same values row-major)` lets a level that
@@ -120,7 +120,7 @@ def allowed_random(allowed: np.ndarray, u1: np.ndarray) -> np.ndarray:
     return (np.cumsum(allowed, 1) <= j[:, None]).sum(1)
 
 
-def _choose_allowed(choice: Choice, allowed, u0, u1, eps, ctx: Ctx, greedy: bool):
+def _choose_allowed(choice: Choice, allowed, u0, u1, eps, ctx: StepContext, greedy: bool):
     v = np.where(allowed, choice.values, -np.inf)
     if choice.kind == GREEDY or greedy:
         a = v.argmax(1)
@@ -136,7 +136,7 @@ def _choose_allowed(choice: Choice, allowed, u0, u1, eps, ctx: Ctx, greedy: bool
     return a, fired
 
 
-def sample_softmax_one(v: list, u1: float, s: int, c: One) -> int | None:
+def sample_softmax_one(v: list, u1: float, s: int, c: ScalarContext) -> int | None:
     """`sample_softmax` for one agent's row (a list), the same bits; None if a logit is not
     finite (the caller then takes the batched code on a one-row batch)."""
     total = sum(v)

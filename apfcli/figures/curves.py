@@ -14,8 +14,8 @@ from collections.abc import Sequence
 import numpy as np
 from matplotlib.ticker import FuncFormatter, MaxNLocator, NullLocator
 
+from ..learn.records import COLUMN as _COLUMN
 from ..learn.records import AgentResult
-from ..learn.records import F as _F
 from ..measure.intervals import MIN_BAND_SEEDS, band
 from ..measure.metrics import metric_range
 from .canvas import heading, new_figure, top_margin
@@ -62,7 +62,7 @@ def window_of(results: Sequence[AgentResult]) -> int:
 
 def seed_curves(results, column: str, window: int = WINDOW):
     """Per seed (episodes, rolling mean) of one record column."""
-    return [rolling_mean(r.records[:, _F[column]], window) for r in results]
+    return [rolling_mean(r.records[:, _COLUMN[column]], window) for r in results]
 
 
 def mean_band(curves, lo: float | None = None, hi: float | None = None):
@@ -189,7 +189,7 @@ def fig_reward(d: FigureData):
     k, w = d.k, window_of(res)
     raw_alpha = 0.35 if k == 1 else max(0.08, 0.3 / k)
     for r, c in zip(res, colours(k)):
-        y = r.records[:, _F["reward"]]
+        y = r.records[:, _COLUMN["reward"]]
         ax.plot(np.arange(1, len(y) + 1), y, color=c, lw=0.5, alpha=raw_alpha,
                 label="per episode" if k == 1 else None)
     curves = seed_curves(res, "reward")
@@ -238,7 +238,7 @@ def fig_goal(d: FigureData):
     img = np.zeros((k * sub, bins, 4))
     for i, (r, c) in enumerate(zip(res, colours(k))):
         hit = np.zeros(n)
-        hit[:len(r.records)] = r.records[:, _F["goal"]] > 0.5
+        hit[:len(r.records)] = r.records[:, _COLUMN["goal"]] > 0.5
         share = np.add.reduceat(hit, edges[:-1]) / np.maximum(np.diff(edges), 1)
         img[i * sub + 1:(i + 1) * sub - 1, :, :3] = np.asarray(c)[:3]
         img[i * sub + 1:(i + 1) * sub - 1, :, 3] = share
@@ -276,8 +276,8 @@ def fig_collisions(d: FigureData):
         often.set_ylabel(f"{kind} hits per episode", fontsize=9)
         often.set_ylim(bottom=0)
         # Σ speed / Σ hits over the window: V_t_i is the episode's mean speed, times its hits
-        curves = [rolling_ratio(r.records[:, _F[f"{kind}_speed"]] * r.records[:, _F[f"{kind}_hits"]],
-                                r.records[:, _F[f"{kind}_hits"]]) for r in res]
+        curves = [rolling_ratio(r.records[:, _COLUMN[f"{kind}_speed"]] * r.records[:, _COLUMN[f"{kind}_hits"]],
+                                r.records[:, _COLUMN[f"{kind}_hits"]]) for r in res]
         lo, hi = metric_range("collision_speed", d.world.kin.vmax)  # |v'| ≥ 1
         _seeds_and_mean(fast, res, curves, lo=lo, hi=hi)
         fast.set_ylabel(f"{kind}-collision speed |v'|\n({SPEED_UNIT})", fontsize=9)
@@ -355,7 +355,7 @@ def eval_gaps(d: FigureData):
     for r in d.results:
         ep = np.arange(d.eval_every, len(r.records) + 1, d.eval_every)
         ep = ep[ep > d.random_episodes]
-        out.append((ep, y["optimal_return"] - r.records[ep - 1, _F["reward"]]))
+        out.append((ep, y["optimal_return"] - r.records[ep - 1, _COLUMN["reward"]]))
     return out
 
 

@@ -19,7 +19,7 @@ chosen with. tests/test_gym_wrappers.py drives them with the trainer's ε-greedy
 and gets the trainer's episodes bit for bit.
 
 Adding a layer: subclass AgentLayer; before `self.env.step(a)`, `self.knowledge.ctx(self.params)`
-is the agent's view of the state it acts from (Ctx: P_act, the potential action, the
+is the agent's view of the state it acts from (StepContext: P_act, the potential action, the
 P-table at the predicted cells, ...; `self.every_state(fn)` evaluates a level-like
 function over all states at once, cached per belief); after it, the belief includes the move's sensing and
 `self.knowledge.ptable_at_choice` is the P-table the move was chosen with. Set
@@ -37,7 +37,7 @@ import gymnasium as gym
 import numpy as np
 
 from ..agent.belief import Belief
-from ..agent.levels import LEVELS, Ctx
+from ..agent.levels import LEVELS, StepContext
 from ..learn.lockstep import shaping
 from ..learn.spec import PARAMS
 from ..run.config import ApfConfig, LevelConf, shipped_config  # the wrappers' defaults: the schema's
@@ -108,9 +108,9 @@ class Knowledge(gym.Wrapper, gym.utils.RecordConstructorArgs):
         """(1, P): the P-table the last move was chosen with (before its own sensing)."""
         return self.belief.ptable if self._chosen is None else self._chosen
 
-    def ctx(self, params: dict) -> Ctx:
+    def ctx(self, params: dict) -> StepContext:
         """The level functions' view of the agent at its state (apfcli/agent/levels.py)."""
-        return Ctx(self.belief, _ONE, np.array([self.state]), params)
+        return StepContext(self.belief, _ONE, np.array([self.state]), params)
 
 
 def find_knowledge(env: gym.Env) -> Knowledge | None:
@@ -149,7 +149,7 @@ class AgentLayer(gym.Wrapper, gym.utils.RecordConstructorArgs):
         if self._tables_version != k.version:
             S = k.world.n_states
             params = {n: np.full(S, v[0]) for n, v in self.params.items()}
-            ctx = Ctx(k.belief, np.zeros(S, np.int64), np.arange(S), params)
+            ctx = StepContext(k.belief, np.zeros(S, np.int64), np.arange(S), params)
             self._tables = fn(np.zeros((S, N_ACTIONS)), ctx)
             self._tables_version = k.version
         return self._tables

@@ -29,7 +29,7 @@ from ..errors import NumericalError
 from ..world import optimal
 from ..world.kinematics import N_ACTIONS
 from ..world.tables import OBSTACLE, WALL, World
-from .records import ESCAPE_FIELDS, FIELDS, F
+from .records import COLUMN, ESCAPE_FIELDS, FIELDS
 from .spec import PARAMS, AgentSpec, Shared
 
 
@@ -314,14 +314,14 @@ class Tables:
         obs, wall = w.collision == OBSTACLE, w.collision == WALL
         TF = self.TF[rows]
         TF[:] = 0.0
-        TF[:, F["reward"]] = w.reward(gamma)
-        TF[:, F["goal"]] = w.goal
-        TF[:, F["moves"]] = 1.0
-        TF[:, F["obstacle_hits"]] = obs
-        TF[:, F["wall_hits"]] = wall
-        TF[:, F["overshoots"]] = w.overshoot
-        TF[:, F["obstacle_speed"]] = np.where(obs, w.speed, 0.0)
-        TF[:, F["wall_speed"]] = np.where(wall, w.speed, 0.0)
+        TF[:, COLUMN["reward"]] = w.reward(gamma)
+        TF[:, COLUMN["goal"]] = w.goal
+        TF[:, COLUMN["moves"]] = 1.0
+        TF[:, COLUMN["obstacle_hits"]] = obs
+        TF[:, COLUMN["wall_hits"]] = wall
+        TF[:, COLUMN["overshoots"]] = w.overshoot
+        TF[:, COLUMN["obstacle_speed"]] = np.where(obs, w.speed, 0.0)
+        TF[:, COLUMN["wall_speed"]] = np.where(wall, w.speed, 0.0)
         NS = self.NS[rows]
         NS[:] = 0
         NS[:, 0] = w.next_state

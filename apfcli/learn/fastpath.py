@@ -16,7 +16,7 @@ its belief), so a move is a few dozen bytecodes. It gives the batched path's bit
   through the batched code on a one-row batch.
 
 Each level may register a scalar twin (apfcli/agent/levels.py): `(q, s, c) -> (kind,
-values, override action or None)` on one agent's Q row (a list), its state and its `One`
+values, override action or None)` on one agent's Q row (a list), its state and its `ScalarContext`
 context, computing exactly what the level function computes for that row. A batch with a
 level without a twin runs in lock-step (`eligible` says no).
 tests/test_trainer_perf_identity.py checks every twin against its level function.
@@ -32,7 +32,7 @@ import numpy as np
 
 from ..agent import shell
 from ..agent.escape import WaterOne
-from ..agent.levels import GREEDY, LEVELS, Ctx, One
+from ..agent.levels import GREEDY, LEVELS, ScalarContext, StepContext
 from ..world.kinematics import N_ACTIONS
 from ..world.tables import OBSTACLE, WALL
 from .batch import Batch
@@ -96,7 +96,7 @@ class _Tables:
             self.events[i] = row
         self.next, self.goal = as_list(world.next_state), as_list(world.goal)
         self.sense, self.sense_at = _as_int(world.sense), _as_int(world.sense_at)
-        self.pat, self.pred = as_list(belief.pot_action_table), as_rows(belief.pred_pos)
+        self.pot_table, self.pred_pos = as_list(belief.pot_action_table), as_rows(belief.pred_pos)
         self._by_gamma: dict = {}
         self._world = weakref.ref(world)
 
@@ -162,7 +162,7 @@ def _train_one(run, b, tables: _Tables, done_eps, progress, should_stop) -> None
     spec, shared, belief = run.agents[b], run.shared, run.belief
     S, A, P = run.S, run.A, run.P
     twin, level = LEVELS[spec.level].twin, LEVELS[spec.level].choose
-    c = One(spec, P, tables.pat, tables.pred)
+    c = ScalarContext(spec, P, tables.pot_table, tables.pred_pos)
     sense_at, NEXT, GOAL, EVENTS, SENSE = (tables.sense_at, tables.next, tables.goal,
                                            tables.events, tables.sense)
     REWARD, DISC = tables.of_gamma(spec.gamma)
@@ -191,7 +191,7 @@ def _train_one(run, b, tables: _Tables, done_eps, progress, should_stop) -> None
 
     def batched_choice(q, s, u0, u1, eps):  # one-row batch: the level function itself
         par = {k: v[b:b + 1] for k, v in run.par.items()}
-        ctx = Ctx(view, bid, np.array([s]), par)
+        ctx = StepContext(view, bid, np.array([s]), par)
         a, fired = shell.choose(level(np.array([q]), ctx), np.array([u0]), np.array([u1]),
                                 np.array([eps]), ctx)
         return int(a[0]), fired is not None and bool(fired[0])

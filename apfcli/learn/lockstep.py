@@ -28,18 +28,18 @@ import numpy as np
 
 from ..agent import shell
 from ..agent.belief import Belief
-from ..agent.levels import LEVELS, Ctx
+from ..agent.levels import LEVELS, StepContext
 from ..world import optimal
 from ..world.kinematics import N_ACTIONS
 from . import snapshots
 from .batch import Batch
-from .records import FIELDS, F
+from .records import COLUMN, FIELDS
 
 CHUNK = 128  # moves of uniforms drawn per refill (any value gives the same streams)
-_EPS = F["epsilon"]
-_SPEED = slice(F["obstacle_speed"], F["wall_speed"] + 1)
-_HITS = slice(F["obstacle_hits"], F["wall_hits"] + 1)
-_MOVES, _INTERVENTIONS = F["moves"], F["interventions"]
+_EPS = COLUMN["epsilon"]
+_SPEED = slice(COLUMN["obstacle_speed"], COLUMN["wall_speed"] + 1)
+_HITS = slice(COLUMN["obstacle_hits"], COLUMN["wall_hits"] + 1)
+_MOVES, _INTERVENTIONS = COLUMN["moves"], COLUMN["interventions"]
 
 
 @functools.cache
@@ -292,7 +292,7 @@ def _choose(sl: Slots, belief: Belief, q, qrow, rows, u0, u1, ra) -> np.ndarray:
     """Every slot's action by its level in the ε-greedy shell; counts the interventions."""
     if len(sl.groups) == 1:
         fn, _, par_g = sl.groups[0]
-        ctx = Ctx(belief, sl.ids, sl.s, par_g, rows=rows, pos=sl.pos)
+        ctx = StepContext(belief, sl.ids, sl.s, par_g, rows=rows, pos=sl.pos)
         a, fired = shell.choose(fn(q, ctx), u0, u1, sl.acc[:, _EPS], ctx, random_action=ra,
                                 q_rows=(q, qrow))
         if fired is not None:
@@ -301,7 +301,7 @@ def _choose(sl: Slots, belief: Belief, q, qrow, rows, u0, u1, ra) -> np.ndarray:
     a = np.empty(len(sl.ids), np.int64)
     eps = sl.acc[:, _EPS]
     for fn, g, par_g in sl.groups:  # g: a slice (a run of one level) or indices
-        ctx = Ctx(belief, sl.ids[g], sl.s[g], par_g, rows=rows[g], pos=sl.pos[g])
+        ctx = StepContext(belief, sl.ids[g], sl.s[g], par_g, rows=rows[g], pos=sl.pos[g])
         qg = q[g]
         a[g], fired = shell.choose(fn(qg, ctx), u0[g], u1[g], eps[g], ctx, random_action=ra[g],
                                    q_rows=(qg, qrow[g]) if isinstance(g, slice) else None)

@@ -19,7 +19,7 @@ a slot starts as a lone batch's agent does (its Q drawn, its belief and water re
 start sensed, the rest of the uniforms chunk drawn from its own Generator), and its
 AgentResult (records, Q, d1, d(Q, Q*), P-table, greedy trace, escape records and water)
 is built the moment it finishes, from its own rows, so it equals
-`train(agent.world, [agent.spec], agent.shared)[0]` but for train_time_s (here the time
+`train_agents(agent.world, [agent.spec], agent.shared)[0]` but for train_time_s (here the time
 from its entering a slot to its finishing). Its greedy trace comes from its level's
 greedy choice at every state in one batched call (`greedy_trace`), row-wise like the
 trace of a batch. Positions in the batch are kept in runs of one level, so that each
@@ -36,7 +36,7 @@ thesis reproduction or a robustness study (every map 11x11, vmax 3, no escape) i
 Everything else mixes: levels, specs, γ, max_steps, eval_every, random starts and
 regions, the potential's table, merge, prior, outside and goal attraction. Obstacle
 bitmasks are padded to the widest map's words. A class of at most FAST_MAX agents trains
-each alone on the plain-Python path (train(), the same bits).
+each alone on the plain-Python path (train_agents(), the same bits).
 
 Memory: `pool_width` is the widest pool whose slots (Q, d1's previous values, records,
 ε series, beliefs), fused tables and Q* for every (map, γ) fit the budget (half the RAM
@@ -51,7 +51,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..agent import shell
-from ..agent.levels import LEVELS, Ctx
+from ..agent.levels import LEVELS, StepContext
 from ..machine import physical_memory
 from ..world.kinematics import N_ACTIONS
 from ..world.tables import World
@@ -61,7 +61,7 @@ from .lockstep import CHUNK, train_lockstep
 from .records import FIELDS, AgentResult
 from .snapshots import COPY_MAX_BYTES
 from .spec import AgentSpec, Shared
-from .trainer import train
+from .trainer import train_agents
 
 WIDTH_MAX = 1024  # wider gains little: a move's cost is then mostly the gathers themselves
 BASE_BYTES = 160 * 2**20  # Python, numpy and the caller's own (as apfcli/run/limits.py counts)
@@ -184,7 +184,7 @@ def greedy_trace(world: World, batch: Batch, b: int, max_steps: int) -> list:
     same actions as a row at a time), then the moves from S by those actions."""
     S = world.n_states
     ids, s = np.full(S, b, np.int64), np.arange(S)
-    ctx = Ctx(batch.view, ids, s, {k: np.full(S, v[b]) for k, v in batch.par.items()})
+    ctx = StepContext(batch.view, ids, s, {k: np.full(S, v[b]) for k, v in batch.par.items()})
     choice = LEVELS[batch.levels[b]].choose(batch.Q[b], ctx)
     policy, _ = shell.act(choice, np.zeros((S, 2)), np.zeros(S), ctx, greedy=True)
     policy = policy.tolist()
@@ -274,7 +274,7 @@ def train_pool(agents: Sequence[PoolAgent], *,
     for group in _classes(agents).values():
         if len(group) <= fastpath.FAST_MAX and _fast(group):
             for a in group:  # a few agents: each alone in plain Python (the same bits)
-                r = train(a.world, [a.spec], a.shared, should_stop=should_stop)[0]
+                r = train_agents(a.world, [a.spec], a.shared, should_stop=should_stop)[0]
                 moves = float(r.records[:, FIELDS.index("moves")].sum())
                 totals[0] += moves - expected_moves(a)
                 done += int(moves)

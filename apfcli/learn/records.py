@@ -1,7 +1,7 @@
 """What training leaves per agent (docs/model.md §7): the per-episode records and the rest.
 
 The one module the output side (metrics, figures, run directory) imports from the learning
-side: record columns by name (`FIELDS`, `F`) and the AgentResult of each agent. An agent's
+side: record columns by name (`FIELDS`, `COLUMN`) and the AgentResult of each agent. An agent's
 records read by name too: `result.records["reward"]` is the column of FIELDS' "reward"
 (`Records`), `result.to_pandas()` one row per episode.
 """
@@ -16,7 +16,7 @@ from .spec import AgentSpec
 # per-episode record columns (docs/model.md §7)
 FIELDS = ("reward", "goal", "moves", "obstacle_hits", "wall_hits", "overshoots",
           "interventions", "obstacle_speed", "wall_speed", "epsilon")
-F = {name: i for i, name in enumerate(FIELDS)}
+COLUMN = {name: i for i, name in enumerate(FIELDS)}  # a field's column of the records
 # per-episode escape columns (docs/model.md §6.12), kept apart from FIELDS so that a run
 # without escape records exactly what it always did
 ESCAPE_FIELDS = ("detections", "water_added")
@@ -24,7 +24,7 @@ ESCAPE_FIELDS = ("detections", "water_added")
 
 class Records(np.ndarray):
     """An agent's (episodes, len(FIELDS)) records, whose columns also read by name:
-    `records["reward"]` is `records[:, F["reward"]]`. Every other index is numpy's and
+    `records["reward"]` is `records[:, COLUMN["reward"]]`. Every other index is numpy's and
     gives a plain ndarray; the bytes are the trainer's (a view, never a copy)."""
 
     columns = FIELDS
@@ -32,9 +32,9 @@ class Records(np.ndarray):
     def __getitem__(self, key):
         plain = self.view(np.ndarray)
         if isinstance(key, str):
-            if key not in F:
+            if key not in COLUMN:
                 raise KeyError(f"{key!r} is not a record column (columns: {', '.join(FIELDS)})")
-            return plain[:, F[key]]
+            return plain[:, COLUMN[key]]
         return plain[key]
 
 

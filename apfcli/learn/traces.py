@@ -5,7 +5,7 @@ import numpy as np
 
 from ..agent import shell
 from ..agent.belief import Belief
-from ..agent.levels import LEVELS, Ctx
+from ..agent.levels import LEVELS, StepContext
 from ..world.kinematics import N_ACTIONS
 from ..world.tables import World
 
@@ -25,7 +25,7 @@ def greedy_traces(world: World, Q: np.ndarray, belief: Belief, agents, par_all, 
         a = np.empty(B, np.int64)
         for name in dict.fromkeys(level_all.tolist()):
             g = np.flatnonzero(level_all == name)
-            ctx = Ctx(belief, ids[g], s[g], {k: v[g] for k, v in par_all.items()})
+            ctx = StepContext(belief, ids[g], s[g], {k: v[g] for k, v in par_all.items()})
             a[g], _ = shell.act(LEVELS[name].choose(Q[g, s[g]], ctx), u[g], np.zeros(len(g)), ctx,
                              greedy=True)
         sa = s * N_ACTIONS + a

@@ -22,9 +22,9 @@ from .spec import AgentSpec, Shared
 from .traces import greedy_traces
 
 
-def train(world: World, agents: list[AgentSpec], shared: Shared,
-          progress: Callable[[int, int], None] | None = None,
-          should_stop: Callable[[], bool] | None = None) -> list[AgentResult]:
+def train_agents(world: World, agents: list[AgentSpec], shared: Shared,
+                 progress: Callable[[int, int], None] | None = None,
+                 should_stop: Callable[[], bool] | None = None) -> list[AgentResult]:
     """Train every agent of the batch on `world`; one AgentResult per agent, in order.
 
     progress(episodes_done, episodes_total) is called now and then; should_stop() -> True

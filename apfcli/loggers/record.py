@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from ..learn.records import FIELDS, F
+from ..learn.records import COLUMN, FIELDS
 
 # the run directory's summary (apfcli.run.rundir.SUMMARY; this package sits below rundir)
 SUMMARY = "summary.json"
@@ -156,7 +156,7 @@ def record_of(run: Any, job_dir: Path, context: JobContext) -> JobRecord:
         context=context,
         config={k: v for k, v in summary["config"].items() if k not in NOT_PARAMS},
         seeds=[int(s) for s in summary["seeds"]],
-        fields={name: np.stack([r.records[:, F[name]] for r in results]) for name in FIELDS},
+        fields={name: np.stack([r.records[:, COLUMN[name]] for r in results]) for name in FIELDS},
         d1=np.stack([np.asarray(r.d1, float) for r in results]),
         d_qstar=np.stack([np.asarray(r.d_qstar, float) for r in results]),
         eval_every=int(summary["config"]["eval_every"]),

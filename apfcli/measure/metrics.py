@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from ..learn.records import ESCAPE_FIELDS, AgentResult, F
+from ..learn.records import COLUMN, ESCAPE_FIELDS, AgentResult
 from ..world import optimal
 from .intervals import Range, interval
 from .stats import block_means
@@ -139,7 +139,7 @@ def greedy_summary(world, trace: list) -> dict[str, Any]:
 def seed_metrics(world, res: AgentResult) -> dict[str, Any]:
     """Every run metric of docs/model.md §7 for one seed."""
     rec = res.records
-    col = lambda name: rec[:, F[name]]  # noqa: E731
+    col = lambda name: rec[:, COLUMN[name]]  # noqa: E731
     goal = col("goal")
     first = np.flatnonzero(goal > 0)
     v_t = col("obstacle_speed")
@@ -180,7 +180,7 @@ def escape_metrics(res: AgentResult) -> dict[str, Any]:
     on that reached the goal (1-based; None if there is none), and the water left at the end."""
     det = res.escape[:, ESCAPE_FIELDS.index("detections")]
     first = np.flatnonzero(det > 0)
-    after = (np.flatnonzero(res.records[first[0]:, F["goal"]] > 0) + first[0]
+    after = (np.flatnonzero(res.records[first[0]:, COLUMN["goal"]] > 0) + first[0]
              if len(first) else np.zeros(0, np.int64))
     return {
         "detections_per_episode": float(det.mean()),

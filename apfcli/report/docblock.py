@@ -22,10 +22,10 @@ def replace_block(page: Path | str, name: str, text: str) -> None:
     page = Path(page)
     src = page.read_text(encoding="utf-8")
     begin = f"<!-- begin generated: {name} -->"
-    pat = re.compile(re.escape(begin) + r"\n.*?<!-- end generated -->", re.S)
-    if not pat.search(src):
+    block_re = re.compile(re.escape(begin) + r"\n.*?<!-- end generated -->", re.S)
+    if not block_re.search(src):
         raise ValueError(f"{page}: no block `{begin}` ... `<!-- end generated -->`")
-    out = pat.sub(lambda m: f"{begin}\n{text.rstrip()}\n<!-- end generated -->", src, count=1)
+    out = block_re.sub(lambda m: f"{begin}\n{text.rstrip()}\n<!-- end generated -->", src, count=1)
     atomic_write_bytes(page, out.encode("utf-8"))
 
 

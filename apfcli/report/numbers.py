@@ -1,7 +1,7 @@
 """Numbers as a report prints and compares them: means with their 95% intervals.
 
 Every metric of a summary is `{"mean", "ci95": [lo, hi], "per_seed", "n"}`, its interval by
-the one rule of apfcli/measure/intervals.py. `fci` prints one as every table does
+the one rule of apfcli/measure/intervals.py. `fmt_ci` prints one as every table does
 (fmt_interval: digits from the half-width, cut at the metric's range); `thesis_num` prints
 a thesis value exactly as transcribed; `above` orders two by their intervals (non-overlap),
 `reciprocal` maps an interval through 1/x.
@@ -34,7 +34,7 @@ def bounds_of(name: str, config: Any = None,
     return range_of_config(name, config or {}, optimal)
 
 
-def fci(m: dict[str, Any]) -> str:
+def fmt_ci(m: dict[str, Any]) -> str:
     """A metric dict as a report prints it (measure.intervals.fmt_interval): `m ± h`,
     `m [lo, hi]` where cut at its range (`bounds`), `m (seeds a, b)` below three seeds."""
     return fmt_interval(m, m.get("bounds"))

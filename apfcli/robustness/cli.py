@@ -85,7 +85,7 @@ def fail(msg: str) -> None:
     sys.exit(2)
 
 
-def check(cfg) -> Family:
+def check_study(cfg) -> Family:
     """The keys' ranges and the family itself; ConfigError names what is wrong."""
     from omegaconf.errors import OmegaConfBaseException
 
@@ -221,10 +221,10 @@ def study(cfg: DictConfig) -> Optional[dict]:
     multirun = HydraConfig.initialized() and HydraConfig.get().mode == RunMode.MULTIRUN
     out = Path(str(cfg.out))
     try:
-        fam = check(cfg)
+        fam = check_study(cfg)
         plan = plan_of(cfg)
         design = power.power_of(plan.claims, int(cfg.seeds))
-        warning = power.check(design, int(cfg.seeds))
+        warning = power.check_seeds(design, int(cfg.seeds))
         done = prepare_dir(out, plan, bool(cfg.resume), multirun)
     except ConfigError as e:
         _clean(out)
@@ -402,12 +402,12 @@ def preflight(argv: list[str]) -> None:
         fixed = [o.input_line for o in parsed if not o.is_sweep_override()]
         with initialize_config_module(config_module="apfcli.conf", version_base="1.3"):
             cfg = compose(config_name="robustness", overrides=fixed)
-        check(cfg)
+        check_study(cfg)
         # the whole plan and DIR's state now, while nothing is written: Hydra writes
         # DIR/.hydra (a multirun DIR/shards) before the study's own code runs
         out = Path(str(cfg.out))
         plan = plan_of(cfg)
-        power.check(power.power_of(plan.claims, int(cfg.seeds)), int(cfg.seeds))  # its warning: study()
+        power.check_seeds(power.power_of(plan.claims, int(cfg.seeds)), int(cfg.seeds))  # its warning: study()
         inspect_out(out, plan, bool(cfg.resume), multirun)
         make_out(out)
     except ConfigError as e:

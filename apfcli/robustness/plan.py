@@ -197,7 +197,7 @@ def check_set(extra: Sequence[str]) -> list[str]:
     from hydra.core.hydra_config import HydraConfig
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
-    from ..run.preflight import check as apf_check
+    from ..run.preflight import check_command_line
 
     entries = [str(e) for e in extra]
     parser = OverridesParser.create()
@@ -226,7 +226,7 @@ def check_set(extra: Sequence[str]) -> list[str]:
     with own_hydra():
         saved = HydraConfig.instance().cfg  # apf's check sets it; the study's own Hydra needs it back
         try:
-            got = apf_check(entries)
+            got = check_command_line(entries)
         except ConfigError as ex:
             raise ConfigError(f"set: {ex}") from ex
         except SystemExit as ex:  # argparse on a flag-like entry

@@ -37,7 +37,7 @@ def needed(power: dict[str, dict[str, Any]]) -> int:
     return max([p["seeds_needed"] or 1 for p in power.values()] or [1])
 
 
-def check(power: dict[str, dict[str, Any]], seeds: int, alpha: float = ALPHA) -> str:
+def check_seeds(power: dict[str, dict[str, Any]], seeds: int, alpha: float = ALPHA) -> str:
     """'' if every claim can decide with `seeds` seeds; a warning naming those that cannot
     (their smallest p) if some can; ConfigError (one line) if none can."""
     weak = {k: p for k, p in power.items() if not p["decides"]}

@@ -173,7 +173,7 @@ def _run_held(cfg: DictConfig, trained: Run | None, outdir: Path, show):
     """run_job once the job holds its directory."""
     from . import lock
     from .rundir import clean_temp, clear_run, resume_check, write_interrupted, write_run
-    from .training import train, world_from_config
+    from .training import train_config, world_from_config
 
     clean_temp(outdir)  # what a killed run left half-written
     total = int(cfg.episodes) * int(cfg.seeds)
@@ -212,7 +212,7 @@ def _run_held(cfg: DictConfig, trained: Run | None, outdir: Path, show):
                     state["episodes_done"] = done
                     shown(done, _total)
 
-                run = trained if trained is not None else train(
+                run = trained if trained is not None else train_config(
                     cfg, world=world, progress=progress, should_stop=Stop.requested,
                     on_stage=stage)
             state["episodes_done"] = total
@@ -318,13 +318,13 @@ def main() -> None:
         return
     shrink(sys.argv)
     from .config import register_configs
-    from .preflight import check, launch
+    from .preflight import check_command_line, launch
 
     signals.install(main=True)
     try:
         register_configs()
         try:
-            checked = check(sys.argv[1:])
+            checked = check_command_line(sys.argv[1:])
         except ConfigError as e:
             fail(str(e))
         sys.argv = [sys.argv[0], *checked.argv]

@@ -464,7 +464,7 @@ def _validate_map(c) -> None:
                 not g.obstacle[y - 1, x - 1] and (x, y) != g.goal
                 for y in range(y0, y1 + 1) for x in range(x0, x1 + 1)):
             _fail("start.region", f"[{x0}, {y0}, {x1}, {y1}] holds no free cell to start on")
-    limits.check(c, g)
+    limits.check_resources(c, g)
 
 
 @contextlib.contextmanager

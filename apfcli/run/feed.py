@@ -396,7 +396,7 @@ def serve(listener: Listening, procs: Sequence[Any], *, workers: int = 1,
 
     from omegaconf import OmegaConf
 
-    from ..learn.records import F
+    from ..learn.records import COLUMN
     from .training import world_from_config
 
     got: dict[int, tuple] = {}
@@ -454,7 +454,7 @@ def serve(listener: Listening, procs: Sequence[Any], *, workers: int = 1,
         for k, r in results.items():
             if k not in counted:
                 counted.add(k)
-                stats["moves"] += int(r.records[:, F["moves"]].sum())
+                stats["moves"] += int(r.records[:, COLUMN["moves"]].sum())
         if on_unit is not None:
             on_unit(clients[c][1], unit)
 

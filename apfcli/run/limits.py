@@ -92,8 +92,8 @@ def memory_limit(lim: dict[str, Any]) -> tuple[Optional[float], str]:
 
 
 @dataclass(frozen=True)
-class Job:
-    """What a job's memory depends on: its map, batch and run lengths."""
+class JobSize:
+    """A job's size: what its memory depends on: its map, batch and run lengths."""
 
     width: int
     height: int
@@ -121,9 +121,9 @@ class Job:
         return max(1, -(-self.obstacles // 64))
 
 
-def job_of(c, grid) -> Job:
-    """The Job of a config whose map is `grid`."""
-    return Job(grid.width, grid.height, int(grid.obstacle.sum()), grid.n_clusters,
+def job_size(c, grid) -> JobSize:
+    """The JobSize of a config whose map is `grid`."""
+    return JobSize(grid.width, grid.height, int(grid.obstacle.sum()), grid.n_clusters,
                int(c.vmax), int(c.seeds), int(c.episodes), int(c.max_steps),
                int(c.eval_every), bool(c.get("plots", True)),
                str(c.potential.prior) == "full", move_reward_bound(c, float(c.gamma))[0] > 0)
@@ -136,7 +136,7 @@ PART_KEYS = {"base": "plots", "world": "setup", "world build": "setup", "Q*": "s
              "yardstick DP": "max_steps"}
 
 
-def memory_parts(j: Job) -> dict[str, dict[str, float]]:
+def memory_parts(j: JobSize) -> dict[str, dict[str, float]]:
     """Peak memory of a job by phase and part: phase -> {part: bytes}. Parts that live
     together in a phase are summed; the world's construction and value iteration come
     before training, the yardsticks' dynamic programme and the writing after it
@@ -174,7 +174,7 @@ def memory_parts(j: Job) -> dict[str, dict[str, float]]:
     }
 
 
-def memory_estimate(j: Job) -> tuple[float, str, str]:
+def memory_estimate(j: JobSize) -> tuple[float, str, str]:
     """(peak bytes, the phase that needs them, the key of its largest part)."""
     phase, parts = max(memory_parts(j).items(), key=lambda kv: sum(kv[1].values()))
     part = max(parts, key=parts.get)
@@ -204,12 +204,12 @@ def check_keys(c) -> None:
         raise ConfigError(f"limits.map_side: must be >= 1, got {lim['map_side']}")
 
 
-def check(c, grid) -> None:
+def check_resources(c, grid) -> None:
     """Refuse a config whose job cannot fit the limits or whose returns have no finite
     value (docs/model.md §9); raises ConfigError. `grid`: its parsed map."""
     lim = limits_of(c)
     check_returns(c, grid)
-    j = job_of(c, grid)
+    j = job_size(c, grid)
     moves = j.episodes * j.max_steps * j.seeds
     if moves > lim["moves"]:
         ratios = {"episodes": j.episodes / 2500, "max_steps": j.max_steps / 50,
@@ -320,7 +320,7 @@ def max_agents(c, grid, episodes: int, processes: int = 1) -> Optional[int]:
     limit, _ = memory_limit(limits_of(c))
     if limit is None:
         return None
-    one = job_of(c, grid)
+    one = job_size(c, grid)
 
     def need(b: int) -> float:
         return memory_estimate(dataclasses.replace(one, seeds=b, episodes=int(episodes)))[0]

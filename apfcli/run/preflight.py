@@ -1,7 +1,7 @@
 """Check a command line before Hydra runs it (docs/model.md §9): one line per bad input, nothing on disk.
 
 Hydra reports its own errors (unknown key, wrong type, unknown group option) on several
-lines with exit status 1, and only after it has made the run or sweep directory. `check`
+lines with exit status 1, and only after it has made the run or sweep directory. `check_command_line`
 composes the config of every job the command line asks for, with Hydra's own config loader
 (initialised through the Compose API with the search path `@hydra.main` builds for
 apfcli.run.cli), and runs `validate` on each — a sweep is checked job by job before its first
@@ -16,7 +16,7 @@ string or a list"), so without this no numbered level or setup could be chosen.
 
 Composed once: `@hydra.main` would compose the config of a run twice more (to find the
 mode, then to run it), and a sweep's master config twice more; a composition costs about
-0.1 s. `launch` runs the config `check` composed as `@hydra.main` runs it, through Hydra's
+0.1 s. `launch` runs the config `check_command_line` composed as `@hydra.main` runs it, through Hydra's
 public pieces: `hydra.core.utils.run_job` for a run, the configured sweeper
 (`Plugins.instantiate_sweeper`) for a sweep, the config's callbacks around them
 (tests/test_console.py checks the job files are those Hydra writes). Hydra's public API
@@ -140,7 +140,7 @@ def _get_mode(loader, name: str, overrides: list[str]):
         return None
 
 
-def check(argv: list[str]) -> Checked:
+def check_command_line(argv: list[str]) -> Checked:
     """Compose and validate every job of the command line; returns what to run."""
     from hydra.core.global_hydra import GlobalHydra
     from hydra.core.hydra_config import HydraConfig
@@ -210,7 +210,7 @@ def check(argv: list[str]) -> Checked:
 
 def launch(checked: Checked, task_function: Callable,
            around: Callable[[Callable[[], Any]], Any] = lambda run: run()) -> None:
-    """Run a runnable Checked as `@hydra.main` would, with the config `check` composed:
+    """Run a runnable Checked as `@hydra.main` would, with the config `check_command_line` composed:
     one composition instead of three. `around(run)` runs Hydra's run or multirun
     (apfcli/run/cli.py: what Hydra itself fails to write)."""
     from hydra.core.global_hydra import GlobalHydra
@@ -539,4 +539,4 @@ def _replace(argv: list[str], old: list[str], new: list[str]) -> list[str]:
     return rest + list(new)
 
 
-__all__ = ["Checked", "check", "launch", "hydra_error_line"]
+__all__ = ["Checked", "check_command_line", "launch", "hydra_error_line"]

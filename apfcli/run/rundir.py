@@ -26,7 +26,7 @@ import numpy as np
 
 from ..atomic import atomic_write_bytes, atomic_write_json, finite
 from ..errors import NumericalError
-from ..learn.records import ESCAPE_FIELDS, FIELDS, AgentResult, F
+from ..learn.records import COLUMN, ESCAPE_FIELDS, FIELDS, AgentResult
 from ..measure import metrics as mt
 from . import lock
 from .training import agent_specs, shared_of, world_from_config
@@ -71,7 +71,7 @@ def _versions() -> dict[str, str]:
 def episodes_arrays(run) -> dict[str, np.ndarray]:
     """Every per-episode series as (seeds, episodes), with d1, d(Q, Q*) and the final
     P-tables."""
-    arrs = {name: np.stack([r.records[:, F[name]] for r in run.results]) for name in FIELDS}
+    arrs = {name: np.stack([r.records[:, COLUMN[name]] for r in run.results]) for name in FIELDS}
     arrs["seeds"] = np.array(run.seeds)
     arrs["d1"] = np.stack([r.d1 for r in run.results])
     arrs["d_qstar"] = np.stack([r.d_qstar for r in run.results])  # mean |Q - Q*| per eval

@@ -19,8 +19,7 @@ from typing import Any
 from omegaconf import DictConfig
 
 from ..agent.escape import EscapeSpec
-from ..learn import AgentResult, AgentSpec, F, Shared
-from ..learn import train as train_batch
+from ..learn import COLUMN, AgentResult, AgentSpec, Shared, train_agents
 from ..learn.spec import PARAMS
 from ..measure import metrics as mt
 from ..world import World, build_world, optimal, parse_map
@@ -41,7 +40,7 @@ class Run:
 
     @property
     def moves_total(self) -> int:
-        return int(sum(r.records[:, F["moves"]].sum() for r in self.results))
+        return int(sum(r.records[:, COLUMN["moves"]].sum() for r in self.results))
 
     def to_pandas(self):
         """Every seed's per-episode series as one pandas DataFrame: one row per seed and
@@ -125,10 +124,10 @@ def prepare(cfg: DictConfig) -> World:
     return world_from_config(cfg)
 
 
-def train(cfg: DictConfig | dict | None = None, *,
-          progress: Callable[[int, int], None] | None = None,
-          should_stop: Callable[[], bool] | None = None, world: World | None = None,
-          on_stage: Callable[[str], None] | None = None, **overrides: Any) -> Run:
+def train_config(cfg: DictConfig | dict | None = None, *,
+                 progress: Callable[[int, int], None] | None = None,
+                 should_stop: Callable[[], bool] | None = None, world: World | None = None,
+                 on_stage: Callable[[str], None] | None = None, **overrides: Any) -> Run:
     """Train every seed of a config (a DictConfig, or overrides of the shipped defaults).
 
     `progress` is a callback (episodes_done, episodes_total); `progress=True/False` is
@@ -152,7 +151,7 @@ def train(cfg: DictConfig | dict | None = None, *,
     for gamma in sorted({a.gamma for a in specs}):
         optimal.q_star_of(world, gamma)
     stage("training")
-    results = train_batch(world, specs, shared_of(cfg), progress=progress,
+    results = train_agents(world, specs, shared_of(cfg), progress=progress,
                           should_stop=should_stop)
     stage("metrics")
     return run_of(cfg, world, results, t0)
@@ -183,5 +182,5 @@ def run_of(cfg, world: World, results: list[AgentResult], t0: float) -> Run:
                time.perf_counter() - t0)
 
 
-__all__ = ["Run", "train", "prepare", "world_from_config", "agent_specs", "shared_of",
+__all__ = ["Run", "train_config", "prepare", "world_from_config", "agent_specs", "shared_of",
            "run_of"]

@@ -18,7 +18,7 @@ from pathlib import Path
 from ...figures.canvas import heading, new_figure, save_figure, styled, top_margin
 from ..charts import errorbar
 from ..jobs import Job, group_by, group_title
-from ..numbers import CI_NOTE, fci, fnum
+from ..numbers import CI_NOTE, fmt_ci, fnum
 from ..render import md_table, rich_table
 from .base import Section, section, unswept
 
@@ -141,7 +141,7 @@ def escape_section(jobs: Sequence[Job], swept: Sequence[str],
             continue
         l4, how = level4_reference(gjobs)
         cols = ["none", *options]
-        cell = lambda j, m: fci(j.metric(m)) if j is not None else "—"  # noqa: E731
+        cell = lambda j, m: fmt_ci(j.metric(m)) if j is not None else "—"  # noqa: E731
         t1, t2 = [], []
         for k, by in sorted(rows.items()):
             t1.append([fnum(k)] + [cell(by.get(o), m) for m in METRICS[::3] for o in cols])

@@ -7,7 +7,7 @@ from collections.abc import Sequence
 
 from ...measure.metrics import RUN_METRICS
 from ..jobs import KEY_ORDER, Job, fmt_value
-from ..numbers import fci
+from ..numbers import fmt_ci
 from ..render import md_table, rich_table
 from .base import Section
 
@@ -29,12 +29,12 @@ def generic_section(jobs: Sequence[Job], swept: Sequence[str], metrics: Sequence
     ident = lambda j: [j.name] + [fmt_value(j.get(k)) for k in swept] + (  # noqa: E731
         [str(len(j.seeds))] if extra else [])
     headers = ["job"] + list(swept) + extra + list(metrics)
-    rows = [ident(j) + [fci(j.metric(m)) for m in metrics] for j in jobs]
+    rows = [ident(j) + [fmt_ci(j.metric(m)) for m in metrics] for j in jobs]
     md = ("### All runs: every swept key against every run metric\n\n" +
           md_table(headers, rows, "l" * (len(swept) + 1)))
     cm = [m for m in CONSOLE_METRICS if m in metrics]
     ch = ["job"] + list(swept) + extra + cm
-    crow = [ident(j) + [fci(j.metric(m)) for m in cm] for j in jobs]
+    crow = [ident(j) + [fmt_ci(j.metric(m)) for m in cm] for j in jobs]
     return Section("generic", "All runs", md, [rich_table("All runs (every metric: report.md, "
                                                           "table.csv)", ch, crow)])
 

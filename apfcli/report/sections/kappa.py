@@ -12,7 +12,7 @@ from ...figures.canvas import heading, new_figure, save_figure, styled, top_marg
 from ...figures.curves import log_axis
 from ..charts import error_bars, errorbar, fig_curves, first_same_run, place_labels, segment_points
 from ..jobs import Job, group_by, group_title
-from ..numbers import ci_of, fci, reciprocal
+from ..numbers import ci_of, fmt_ci, reciprocal
 from ..render import md_table, rich_table
 from .base import Section, section, unswept
 
@@ -75,8 +75,8 @@ def kappa_section(jobs: Sequence[Job], swept: Sequence[str], figdir: Path) -> Se
         rows = []
         for p in pts:
             j = p["job"]
-            rows.append([f"{p['kappa']:g}", str(len(j.seeds)), fci(p["r_avg"]), fci(p["safmet"]),
-                         fci(p["inv_safmet"])] + [fci(j.metric(m)) for m in KAPPA_METRICS[2:]])
+            rows.append([f"{p['kappa']:g}", str(len(j.seeds)), fmt_ci(p["r_avg"]), fmt_ci(p["safmet"]),
+                         fmt_ci(p["inv_safmet"])] + [fmt_ci(j.metric(m)) for m in KAPPA_METRICS[2:]])
         bt = best_tradeoff(pts)
         title = "κ sweep, level 1 (Fig. 7.8)" + (f" — {group_title(g)}" if g else "")
         text = (f"### {title}\n\n1/safmet is 1/(mean safmet) with the interval [1/hi, 1/lo] of "

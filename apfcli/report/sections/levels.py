@@ -9,7 +9,7 @@ import numpy as np
 from ...figures.canvas import heading, new_figure, save_figure, styled, top_margin
 from ..charts import error_bars, fig_curves
 from ..jobs import Job, group_by, group_title, level_label, level_rank
-from ..numbers import fci
+from ..numbers import fmt_ci
 from ..render import md_table, rich_table
 from .base import Section, section, unswept
 
@@ -30,7 +30,7 @@ def level_section(jobs: Sequence[Job], swept: Sequence[str], figdir: Path) -> Se
         gjobs = sorted(gjobs, key=lambda j: (level_rank(j.get("level")), j.get("kappa") or 0,
                                               j.get("tau") or 0, j.get("q") or 0))
         rows = [[level_label(j, swept), str(len(j.seeds))] +
-                [fci(j.metric(m)) for m in TABLE71_METRICS] for j in gjobs]
+                [fmt_ci(j.metric(m)) for m in TABLE71_METRICS] for j in gjobs]
         title = "Level comparison (Table 7.1)" + (f" — {group_title(g)}" if g else "")
         md.append(f"### {title}\n\nColumns as Table 7.1: maxima over the run of 100-episode "
                   "block means of the obstacle / wall collision speed and number "

@@ -17,7 +17,7 @@ from ...figures.style import colormap
 from ...measure.metrics import RUN_METRICS
 from ..charts import errorbar
 from ..jobs import Job, group_by, group_title
-from ..numbers import fci
+from ..numbers import fmt_ci
 from ..render import md_table, rich_table
 from .base import Section, section, unswept
 
@@ -111,7 +111,7 @@ def tau_q_section(jobs: Sequence[Job], swept: Sequence[str], figdir: Path) -> Se
         text = [f"### τ × q grid (Table 7.2){' — ' + gt if gt else ''}\n"]
         for m in ("r_avg", "safmet"):
             headers = [f"{m}: τ \\ q"] + [f"{q:g}" for q in qs]
-            rows = [[f"{t:g}"] + [fci(cells[(t, q)].metric(m)) if (t, q) in cells else "—"
+            rows = [[f"{t:g}"] + [fmt_ci(cells[(t, q)].metric(m)) if (t, q) in cells else "—"
                                   for q in qs] for t in taus]
             text.append(f"**{m}** (rows τ, columns q)\n\n" + md_table(headers, rows, "l"))
             console.append(rich_table(f"{m} over τ × q{' — ' + gt if gt else ''}", headers, rows))

@@ -17,7 +17,7 @@ from typing import Any
 
 from ...measure.stats import mann_whitney, sign_flip, spearman, spearman_test
 from ..jobs import Job, NotVerified, ReportError, find_job, load_jobs
-from ..numbers import fci, fnum, seed_series_metric
+from ..numbers import fmt_ci, fnum, seed_series_metric
 from ..sections.tau_q import tau_q_grid
 from .effects import cliff, clip_to, effect_range, rho_interval, sign_balance
 
@@ -137,7 +137,7 @@ def three_way(ok: bool, bad: bool) -> str:
 
 def ci_order_text(name_a, a, name_b, b) -> str:
     """`a m ± h vs b m ± h`."""
-    return f"{name_a} {fci(a)} vs {name_b} {fci(b)}"
+    return f"{name_a} {fmt_ci(a)} vs {name_b} {fmt_ci(b)}"
 
 
 def fp(p: float | None) -> str:
@@ -147,7 +147,7 @@ def fp(p: float | None) -> str:
     return "< 0.0001" if p < 1e-4 else f"{p:.3g}"
 
 
-def pe(p: float | None) -> str:
+def p_equals(p: float | None) -> str:
     """`p = 0.0123`, or `p < 0.0001`."""
     t = fp(p)
     return f"p {t}" if t.startswith("<") else f"p = {t}"
@@ -182,7 +182,7 @@ class ThesisContext:
         ctx.missing = [name for name in PRESETS if not ctx.jobs[name]]
         return ctx
 
-    def t71(self) -> dict[str, Job | None]:
+    def table71_jobs(self) -> dict[str, Job | None]:
         """Table 7.1's rows: row key -> its job (None if it did not run)."""
         return {r["key"]: find_job(self.jobs.get("table7_1", []), r["match"])
                 for r in self.thesis["table7_1"]["rows"]}
@@ -212,7 +212,7 @@ def values(m: Any) -> list[float]:
 
 def mean_text(v: Any) -> str:
     """A metric dict or per-seed values as `mean ± 95% half-width`."""
-    return fci(v) if isinstance(v, dict) else fci(seed_series_metric(values(v)))
+    return fmt_ci(v) if isinstance(v, dict) else fmt_ci(seed_series_metric(values(v)))
 
 
 RANK_RULE = f"each by a one-sided Mann–Whitney test on the per-seed values at α = {ALPHA:g}"
@@ -256,11 +256,11 @@ class Comparisons:
         self.tests.append({"what": label, "test": kind, "statistic": _num(stat), "p_value": _num(p),
                            **eff})
         txt = (f"{what + ': ' if what else ''}{name_a} {mean_text(a)} vs {name_b} {mean_text(b)} "
-               f"({sname} = {fnum(stat)}, {pe(p)})")
+               f"({sname} = {fnum(stat)}, {p_equals(p)})")
         if r is None:
             self.weak.append(txt)
         elif r is False:
-            self.reversed.append(txt + f", the other way round {pe(p_rev)}")
+            self.reversed.append(txt + f", the other way round {p_equals(p_rev)}")
         return r
 
     def verdict(self) -> str:
@@ -282,7 +282,7 @@ class Comparisons:
 
     def numbers(self) -> str:
         """Every comparison with its means and p-value."""
-        return "; ".join(f"{t['what']}: {pe(t['p_value'])}" for t in self.tests)
+        return "; ".join(f"{t['what']}: {p_equals(t['p_value'])}" for t in self.tests)
 
     def note(self) -> str:
         """The comparisons that did not hold, as text."""
@@ -325,7 +325,7 @@ def _num(x: Any) -> float | None:
 
 def rows71(ctx: ThesisContext, metric: str, keys: Sequence[str] | None = None) -> str:
     """A metric over Table 7.1's rows (or the given row keys), as text."""
-    return "; ".join(f"{label71(ctx, k)} {fci(j.metric(metric))}" for k, j in ctx.t71().items()
+    return "; ".join(f"{label71(ctx, k)} {fmt_ci(j.metric(metric))}" for k, j in ctx.table71_jobs().items()
                      if j and (keys is None or k in keys))
 
 
@@ -358,9 +358,9 @@ def trend(xs: Sequence[float], ms: Sequence[Any], up: bool) -> tuple[str, str, l
              {"what": f"x = {xs[-1]:g} {'>' if up else '<'} x = {xs[0]:g}",
               "test": "Mann–Whitney (one-sided)", "statistic": _num(u), "p_value": _num(p_end),
               **effect_entry("between", values(ms[-1]), values(ms[0]), s)}]
-    return v, (f"ρ = {rho:.2f} over {len(px)} seed values ({pe(p)}; of the means: "
+    return v, (f"ρ = {rho:.2f} over {len(px)} seed values ({p_equals(p)}; of the means: "
                f"{rho_m:.2f}); x = {xs[0]:g}: {mean_text(ms[0])}, x = {xs[-1]:g}: "
-               f"{mean_text(ms[-1])} (U = {fnum(u)}, {pe(p_end)})"), tests
+               f"{mean_text(ms[-1])} (U = {fnum(u)}, {p_equals(p_end)})"), tests
 
 
 def t72_cells(ctx: ThesisContext, preset: str = "table7_2", level: str | None = None):

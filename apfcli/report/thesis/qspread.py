@@ -25,7 +25,7 @@ from ..jobs import Job
 from ..numbers import fnum
 from ..render import md_table
 from ..sections.tau_q import q_invariance, tau_q_grid
-from .context import ALPHA, ThesisContext, fp, pe
+from .context import ALPHA, ThesisContext, fp, p_equals
 from .qpower import EXP_UNDERFLOW, effect_for, underflow_grid, unshrunk, w_power
 
 METRICS = ("r_avg", "safmet")
@@ -162,7 +162,7 @@ def _twice(ctx: ThesisContext, runs: int) -> tuple[str, float | None] | None:
             f"r_avg {fnum(row['values']['r_avg'])} in Table 7.1 and {fnum(v72)} in Table 7.2, "
             f"{gap:.1f} apart. By apf's seeds of that configuration (per-seed r_avg SD "
             f"{float(np.std(v, ddof=1)):.1f}), two {runs}-run means differ by that much with "
-            f"probability {pe(p4)}, one run and a {runs}-run mean with {pe(p1)} (Table "
+            f"probability {p_equals(p4)}, one run and a {runs}-run mean with {p_equals(p1)} (Table "
             "7.1's number of runs is not stated)." + _artefact(ctx, row)), \
         None if _artefact(ctx, row) else float(p4)
 
@@ -239,9 +239,9 @@ def qspread_section(ctx: ThesisContext, figdir: Path) -> tuple[str, list[Path], 
     tw = {m: kendall_w(t72[m]) for m in METRICS}
     md.append("An effect of q would order the q columns alike in every τ row; the thesis' rows do "
               "not: Kendall's W of its q-ordering over the five τ rows is "
-              + ", ".join(f"{tw[m][0]:.2f} for {m} ({pe(tw[m][1])}, W = 0 no agreement, "
+              + ", ".join(f"{tw[m][0]:.2f} for {m} ({p_equals(tw[m][1])}, W = 0 no agreement, "
                           "1 the same order in every row)" if i == 0 else
-                          f"{tw[m][0]:.2f} for {m} ({pe(tw[m][1])})"
+                          f"{tw[m][0]:.2f} for {m} ({p_equals(tw[m][1])})"
                           for i, m in enumerate(METRICS)) + ".\n")
     md.append(_power_md(t72, sizes, data))
     md.append(_underflow_md(ctx, cells, taus, qs, data))
@@ -354,7 +354,7 @@ def _underflow_md(ctx: ThesisContext, cells: dict, taus, qs, data: dict) -> str:
             rows.append([src, f"{t:g}"] + [f"{c[(float(t), float(q))]['off']:.1%}" for q in qs])
     hit = sorted({q for c in ug["cells"].values() for (t, q), v in c.items() if v["off"] > 0})
     clean = [q for q in qs if q not in hit]
-    pred = (f"Only the q = {', '.join(f'{q:g}' for q in hit)} column(s) could then differ from q = 0, "
+    prediction = (f"Only the q = {', '.join(f'{q:g}' for q in hit)} column(s) could then differ from q = 0, "
             "and only in the cells where the share is above 0" if hit else
             "No cell of the grid is affected")
     return (head + f"On this map P(s) goes down to {ug['p_min']:g} at a free cell and Q* lies in "
@@ -363,7 +363,7 @@ def _underflow_md(ctx: ThesisContext, cells: dict, taus, qs, data: dict) -> str:
             "undefined or off by more than 10⁻³ in total variation, with the Q-table of a run's "
             "start (all 0) and of its end (Q*, where learning converges):\n\n"
             + md_table(["Q-table", "τ \\ q"] + [f"{q:g}" for q in qs], rows, "ll")
-            + f"\n{pred}. " + _underflow_reading(ctx, hit, clean)
+            + f"\n{prediction}. " + _underflow_reading(ctx, hit, clean)
             + " (A learned Q-table need not lie between these two; where its values are far "
             "below both, the window of max_a Q/τ in which q changes the outcome is "
             f"[{EXP_UNDERFLOW:g} − q·|P|, {EXP_UNDERFLOW:g}], {-ug['p_min']:g} wide at q = 1.)\n")
@@ -426,7 +426,7 @@ def _conclusion(verdicts: dict, sizes: dict, tw: dict, p_twice: float | None,
                       "(their W above)" if ordered else "")
                    + ". That is the signature of run-to-run noise larger than apf's"
                    + (f", and the thesis' two values of one configuration, where q plays no part, "
-                      f"differ by more than apf's seed noise allows too ({pe(p_twice)})"
+                      f"differ by more than apf's seed noise allows too ({p_equals(p_twice)})"
                       if p_twice is not None and p_twice < ALPHA else "")
                    + ". The numbers are consistent with the thesis having run 3b as its equations "
                    "say, with q cancelling, and with runs that varied from one seed to the next more "

@@ -9,7 +9,7 @@ import numpy as np
 
 from ..charts import fig_curves, fig_paths
 from ..jobs import Job, find_job
-from ..numbers import fci, fnum, in_ci, seed_series_metric, thesis_num
+from ..numbers import fmt_ci, fnum, in_ci, seed_series_metric, thesis_num
 from ..render import md_table, rich_table
 from ..sections.kappa import kappa_section
 from ..sections.levels import fig_levels
@@ -20,7 +20,7 @@ from .context import ThesisContext, greedy_traces_of, passes_through
 
 def _pair(thesis_v: float, m: dict[str, Any]) -> str:
     mark = {True: " ✓", False: "", None: ""}[in_ci(thesis_v, m)]
-    return f"{thesis_num(thesis_v)} / {fci(m)}{mark}"
+    return f"{thesis_num(thesis_v)} / {fmt_ci(m)}{mark}"
 
 
 def thesis_table71(ctx: ThesisContext, figdir: Path) -> tuple[str, list[Path], Any]:
@@ -37,7 +37,7 @@ def thesis_table71(ctx: ThesisContext, figdir: Path) -> tuple[str, list[Path], A
             if j is None:
                 row += [thesis_num(tv), "not run"]
                 continue
-            row += [thesis_num(tv), fci(j.metric(m)) + (" ✓" if in_ci(tv, j.metric(m)) else "")]
+            row += [thesis_num(tv), fmt_ci(j.metric(m)) + (" ✓" if in_ci(tv, j.metric(m)) else "")]
             total += 1
             inside += bool(in_ci(tv, j.metric(m)))
         rows.append(row)
@@ -163,11 +163,11 @@ def thesis_setups(ctx: ThesisContext, figdir: Path) -> tuple[str, list[Path], li
         rows = []
         for j in jobs:
             tr = greedy_traces_of(j)
-            row = [f"{j.get('kappa'):g}", str(len(j.seeds)), fci(j.metric("goal_rate")),
-                   fci(j.metric("goal_rate_last500")), fci(j.metric("first_goal_episode")),
+            row = [f"{j.get('kappa'):g}", str(len(j.seeds)), fmt_ci(j.metric("goal_rate")),
+                   fmt_ci(j.metric("goal_rate_last500")), fmt_ci(j.metric("first_goal_episode")),
                    f"{sum(bool(t.get('reaches_goal')) for t in tr)}/{len(tr)}",
-                   fci(j.metric("r_avg")), fci(j.metric("safmet")),
-                   fci(j.metric("max_obstacle_speed_100"))]
+                   fmt_ci(j.metric("r_avg")), fmt_ci(j.metric("safmet")),
+                   fmt_ci(j.metric("max_obstacle_speed_100"))]
             if preset == "setup3":
                 via = sum(passes_through(t, gap) and bool(t.get("reaches_goal")) for t in tr)
                 row.insert(6, f"{via}/{len(tr)}")
@@ -255,8 +255,8 @@ def absolute_md(ctx: ThesisContext) -> str:
             continue
         mx = lambda k: seed_series_metric(np.asarray(ep[k], float).max(axis=1), k)  # noqa: E731, B023 (used at once)
         rows.append([r["label"], thesis_num(r["values"]["max_obstacle_hits_100"]),
-                     fci(mx("obstacle_hits")), thesis_num(r["values"]["max_wall_hits_100"]),
-                     fci(mx("wall_hits"))])
+                     fmt_ci(mx("obstacle_hits")), thesis_num(r["values"]["max_wall_hits_100"]),
+                     fmt_ci(mx("wall_hits"))])
     if rows:
         out.append("\n  Table 7.1's \"max number\" read as the largest number of hits in one "
                    "episode (toolkit: per seed the max over its 2500 episodes, then mean ± 95%):\n\n"

@@ -14,7 +14,7 @@ from typing import Any
 from ..jobs import swept_keys
 from ..render import md_table, write_text
 from .claims import DESIGNS, on_thesis_numbers
-from .context import ALPHA, BASES, PRESETS, ThesisContext, Verdict, fp, pe
+from .context import ALPHA, BASES, PRESETS, ThesisContext, Verdict, fp, p_equals
 from .qspread import VARIANTS, variant_label
 from .series import same_runs
 
@@ -111,7 +111,7 @@ def claims_md(ctx: ThesisContext, claims: Sequence[tuple[dict, Verdict]]) -> str
         md.append(f"{i}. **{c['claim']}** ({c['section']}) — **{v.verdict}**.  \n"
                   f"   Thesis: “{c.get('quote', '')}”  \n"
                   + (f"   Rule: {v.rule}.  \n" if v.rule else "")
-                  + (f"   Test: {v.statistic}, {pe(v.p_value)}.  \n" if v.p_value is not None
+                  + (f"   Test: {v.statistic}, {p_equals(v.p_value)}.  \n" if v.p_value is not None
                      else "")
                   + (f"   Effect: {effect_text(v)}.  \n" if v.effect is not None else "")
                   + (f"   Basis: {BASIS_WORDS[v.basis]}" + (f": {v.basis_why}" if v.basis_why else "")
@@ -177,7 +177,7 @@ def same_runs_md(ctx: ThesisContext) -> str:
         jobs = ctx.jobs.get(p, [])
         sw = swept_keys(jobs) if len(jobs) > 1 else []
         rows = {id(j): r["label"] for r in ctx.thesis["table7_1"]["rows"]
-                for j in [ctx.t71().get(r["key"])] if j is not None} if p == "table7_1" else {}
+                for j in [ctx.table71_jobs().get(r["key"])] if j is not None} if p == "table7_1" else {}
         for j in jobs:
             name = ({"row": f"row {rows[id(j)]}"} if id(j) in rows else
                     {k: j.get(k) for k in sw if k != "setup"} or {"level": j.get("level")})

@@ -6,7 +6,7 @@ at their smallest κ, in every trend and in the best trade-off.
 """
 from __future__ import annotations
 
-from ...numbers import fci
+from ...numbers import fmt_ci
 from ...sections.kappa import best_tradeoff, kappa_points
 from ..context import NOT_RUN, TREND_RULE, ThesisContext, Verdict, iu_p, mean_text, three_way, trend, with_effect
 from ..effects import COUNT, MANN_WHITNEY, SPEARMAN, wilson
@@ -45,8 +45,8 @@ def rule_kappa_trend(ctx: ThesisContext, c) -> Verdict:
     v = three_way(vr == vs == "holds", "does not hold" in (vr, vs))
     tests = tr + ts
     nums = (f"r_avg rises with κ: {vr} ({nr}); safety falls (safmet rises) with κ: {vs} ({ns}). "
-            "r_avg by κ: " + ", ".join(f"{p['kappa']:g}: {fci(p['r_avg'])}" for p in pts) +
-            ". safmet by κ: " + ", ".join(f"{p['kappa']:g}: {fci(p['safmet'])}" for p in pts)
+            "r_avg by κ: " + ", ".join(f"{p['kappa']:g}: {fmt_ci(p['r_avg'])}" for p in pts) +
+            ". safmet by κ: " + ", ".join(f"{p['kappa']:g}: {fmt_ci(p['safmet'])}" for p in pts)
             + f". {same_text(same)}")
     return Verdict(v, "each half (r_avg rises; safmet rises, i.e. 1/safmet falls) by the trend rule "
                    "(" + TREND_RULE + "); the claim holds if both halves hold, does not hold if "

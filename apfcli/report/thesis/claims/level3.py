@@ -4,7 +4,7 @@ table7_1): 3c worst and most colliding, what 3c and 3b learn, and 3b beside leve
 from __future__ import annotations
 
 from ....measure.stats import mann_whitney, sign_flip
-from ...numbers import fci, fnum, seed_series_metric
+from ...numbers import fmt_ci, fnum, seed_series_metric
 from ..context import (
     ALPHA,
     NOT_RUN,
@@ -16,7 +16,7 @@ from ..context import (
     all_ran,
     ci_order_text,
     label71,
-    pe,
+    p_equals,
     rows71,
     three_way,
     values,
@@ -34,7 +34,7 @@ SIMILAR = 0.10  # "very similar": a share of the level-1 range (κ = 0 to level 
 
 def _3c_and_others(ctx: ThesisContext):
     """Table 7.1's rows, its 3c row and the other rows that ran (c3 is None if not run)."""
-    rows = ctx.t71()
+    rows = ctx.table71_jobs()
     c3 = rows.get("L3c")
     return rows, c3, {k: j for k, j in rows.items() if k != "L3c" and j}
 
@@ -53,8 +53,8 @@ def rule_3c_worst(ctx: ThesisContext, c) -> Verdict:
     if k0 is not None and k0.metric("r_avg")["mean"] and c3.metric("r_avg")["mean"] is not None:
         t = {r["key"]: r["values"]["r_avg"] for r in ctx.thesis["table7_1"]["rows"]}
         ratio = c3.metric("r_avg")["mean"] / k0.metric("r_avg")["mean"]
-        nums += (f". Beside it, r_avg: the toolkit's 3c {fci(c3.metric('r_avg'))} is "
-                 f"{ratio:.1f}× κ = 0's {fci(k0.metric('r_avg'))}, while the thesis' Table 7.1 has "
+        nums += (f". Beside it, r_avg: the toolkit's 3c {fmt_ci(c3.metric('r_avg'))} is "
+                 f"{ratio:.1f}× κ = 0's {fmt_ci(k0.metric('r_avg'))}, while the thesis' Table 7.1 has "
                  f"them nearly equal ({fnum(t.get('L3c'))} vs {fnum(t.get('L1_kappa0'))})")
     return cmp.result("the thesis' \"in this sense\" is reaching the goal: holds if 3c's goal rate "
                       f"(whole run) is below every other row's; {RANK_RULE}; does not hold if "
@@ -83,7 +83,7 @@ def rule_3c_collisions(ctx: ThesisContext, c) -> Verdict:
 @claim("level3c_collisions_decrease", tests=(SIGN_FLIP,))
 def rule_3c_decrease(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 3c's obstacle collisions fall in number and velocity over the run."""
-    c3 = ctx.t71().get("L3c")
+    c3 = ctx.table71_jobs().get("L3c")
     if c3 is None:
         return NOT_RUN
     cmp = Comparisons()
@@ -95,8 +95,8 @@ def rule_3c_decrease(ctx: ThesisContext, c) -> Verdict:
             return Verdict("unclear", "", NO_DATA)
         first, last, n = el
         cmp.need(f"first {n}", first, f"last {n}", last, what, paired=True)
-        nums.append(f"{what}: first {n} {fci(seed_series_metric(first, name))}, last {n} "
-                    f"{fci(seed_series_metric(last, name))}")
+        nums.append(f"{what}: first {n} {fmt_ci(seed_series_metric(first, name))}, last {n} "
+                    f"{fmt_ci(seed_series_metric(last, name))}")
     return cmp.result(f"holds if both are lower over the last 500 episodes than over the first "
                       f"500; {PAIRED_RULE}; does not hold if one is significantly higher late; else "
                       "unclear", "; ".join(nums) + "; " + cmp.numbers())
@@ -105,7 +105,7 @@ def rule_3c_decrease(ctx: ThesisContext, c) -> Verdict:
 @claim("level3c_reward_marginal", tests=(SIGN_FLIP,))
 def rule_3c_marginal(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 3c's reward changes only marginally over the run (minimal learning)."""
-    rows = ctx.t71()
+    rows = ctx.table71_jobs()
     c3, l4 = rows.get("L3c"), rows.get("L4")
     if not all_ran(c3, l4):
         return NOT_RUN
@@ -136,9 +136,9 @@ def rule_3c_marginal(ctx: ThesisContext, c) -> Verdict:
                    f"equivalence test) at α = {ALPHA:g}; does not hold if it is significantly "
                    "outside it (a large gain, or a large loss: not a marginal improvement); else "
                    "unclear",
-                   f"change: 3c {fci(seed_series_metric(d3))}, level 4 {fci(seed_series_metric(d4))}"
-                   f", so the band is ± {fnum(bar)}; inside: {pe(p)}; above it: "
-                   f"{pe(p_over)}; below it: {pe(p_under)}",
+                   f"change: 3c {fmt_ci(seed_series_metric(d3))}, level 4 {fmt_ci(seed_series_metric(d4))}"
+                   f", so the band is ± {fnum(bar)}; inside: {p_equals(p)}; above it: "
+                   f"{p_equals(p_over)}; below it: {p_equals(p_under)}",
                    "" if v == "holds" else (
                        f"3c's change {fnum(m3)} lies outside ± {fnum(bar)}" if v == "does not hold"
                        else f"3c's change {fnum(m3)} is not clearly inside ± {fnum(bar)}"),
@@ -149,7 +149,7 @@ def rule_3c_marginal(ctx: ThesisContext, c) -> Verdict:
 @claim("level3b_learns_to_reach_goal", tests=(SIGN_FLIP,))
 def rule_3b_learns(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 3b learns to reach the goal more often over the run."""
-    b3 = ctx.t71().get("L3b")
+    b3 = ctx.table71_jobs().get("L3b")
     if b3 is None:
         return NOT_RUN
     el = early_late(b3, "goal")
@@ -160,14 +160,14 @@ def rule_3b_learns(ctx: ThesisContext, c) -> Verdict:
     cmp.need(f"last {n}", last, f"first {n}", first, "goal rate", paired=True)
     return cmp.result(f"holds if 3b's goal rate over the last {n} episodes is above that of the "
                       f"first {n}; {PAIRED_RULE}; does not hold if significantly below; else unclear",
-                      f"goal rate, first {n} {fci(seed_series_metric(first, 'goal'))}, last {n} "
-                      f"{fci(seed_series_metric(last, 'goal'))}; " + cmp.numbers())
+                      f"goal rate, first {n} {fmt_ci(seed_series_metric(first, 'goal'))}, last {n} "
+                      f"{fmt_ci(seed_series_metric(last, 'goal'))}; " + cmp.numbers())
 
 
 @claim("level1_k15_similar_reward_to_3b", tests=(MANN_WHITNEY,))
 def rule_l1k15_vs_3b(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 1 κ = 15 and level 3b have very similar mean rewards."""
-    rows = ctx.t71()
+    rows = ctx.table71_jobs()
     a, b, k0, l4 = (rows.get(k) for k in ("L1_kappa15", "L3b", "L1_kappa0", "L4"))
     if not all_ran(a, b, k0, l4):
         return NOT_RUN
@@ -186,7 +186,7 @@ def rule_l1k15_vs_3b(ctx: ThesisContext, c) -> Verdict:
     diff = ma["mean"] - mb["mean"]
     note = ("" if v == "holds" else
             f"Δ = {diff:.4g} lies significantly outside ± {bar:.4g}" if v == "does not hold" else
-            f"Δ = {diff:.4g} is not shown to lie inside ± {bar:.4g} ({pe(p)})")
+            f"Δ = {diff:.4g} is not shown to lie inside ± {bar:.4g} ({p_equals(p)})")
     tests = [{"what": f"r_avg(1, κ = 15) − r_avg(3b) > −{bar:.4g}", "test": "Mann–Whitney (one-sided, shifted)",
               "statistic": None, "p_value": p_lo},
              {"what": f"r_avg(1, κ = 15) − r_avg(3b) < +{bar:.4g}", "test": "Mann–Whitney (one-sided, shifted)",
@@ -199,8 +199,8 @@ def rule_l1k15_vs_3b(ctx: ThesisContext, c) -> Verdict:
                    "does not hold if the difference lies significantly outside the margin; else "
                    "unclear",
                    f"{ci_order_text('1 (κ = 15)', ma, '3b', mb)}; Δ = {diff:.4g}, the margin "
-                   f"± {bar:.4g} ({share:g} × {scale:.4g}); inside: {pe(p)}; outside: "
-                   f"{pe(min(p_out_lo, p_out_hi))}; the thesis: −511.7 vs −511.6",
+                   f"± {bar:.4g} ({share:g} × {scale:.4g}); inside: {p_equals(p)}; outside: "
+                   f"{p_equals(min(p_out_lo, p_out_hi))}; the thesis: −511.7 vs −511.6",
                    note, "equivalence (TOST): the larger of the two one-sided p-values", p, tests),
         diff, bar, "inside ±")
 
@@ -208,7 +208,7 @@ def rule_l1k15_vs_3b(ctx: ThesisContext, c) -> Verdict:
 @claim("kappa15_fewer_collisions_than_3b", tests=(MANN_WHITNEY,))
 def rule_k15_vs_3b_collisions(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 1 κ = 15 collides less than level 3b on Table 7.1's collision columns."""
-    rows = ctx.t71()
+    rows = ctx.table71_jobs()
     a, b = rows.get("L1_kappa15"), rows.get("L3b")
     if not all_ran(a, b):
         return NOT_RUN

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from ....measure.stats import mann_whitney, sign_flip
-from ...numbers import fci, seed_series_metric
+from ...numbers import fmt_ci, seed_series_metric
 from ..context import (
     ALPHA,
     NOT_RUN,
@@ -27,7 +27,7 @@ from ..context import (
     kappa_job,
     label71,
     mean_text,
-    pe,
+    p_equals,
     three_way,
     trend,
     values,
@@ -70,7 +70,7 @@ def rule_kappa_above_30(ctx: ThesisContext, c) -> Verdict:
                   f"{above:g} takes the potential action 0 times (interventions per episode 0), "
                   "so it is level 4 (docs/model.md §6.2); does not hold if one seed intervenes",
                   "interventions per episode by κ: " + ", ".join(
-                      f"{k:g}: {fci(seed_series_metric(x))}" for k, x in acts.items())
+                      f"{k:g}: {fmt_ci(seed_series_metric(x))}" for k, x in acts.items())
                   + (f"; no intervention from κ = {first0:g} on" if first0 is not None else ""),
                   "" if ok else "a run with κ > 30 takes the potential action",
                   statistic="seeds of κ > 30 runs that intervene: " + str(
@@ -85,7 +85,7 @@ def rule_kappa_above_30(ctx: ThesisContext, c) -> Verdict:
 @claim("kappa0_never_reaches_goal", tests=(INTERVAL,))
 def rule_kappa0_never(ctx: ThesisContext, c) -> Verdict:
     """§7.2: with κ = 0 "the goal is therefore effectively never reached"."""
-    j = ctx.t71().get("L1_kappa0")
+    j = ctx.table71_jobs().get("L1_kappa0")
     if j is None:
         return NOT_RUN
     g = episode_series(j, "goal")
@@ -101,8 +101,8 @@ def rule_kappa0_never(ctx: ThesisContext, c) -> Verdict:
     return with_effect(Verdict(v, f"goal rate of each seed over the last {n} episodes; holds if the upper end "
                    f"of its 95% interval is below {bar:g} (\"effectively never\"); does not hold if "
                    f"its mean is at least {4 * bar:g}; else unclear",
-                   f"goal rate over the last {n} episodes {fci(m)}; whole run "
-                   f"{fci(j.metric('goal_rate'))}",
+                   f"goal rate over the last {n} episodes {fmt_ci(m)}; whole run "
+                   f"{fmt_ci(j.metric('goal_rate'))}",
                    "" if v == "holds" else f"the goal rate's interval reaches {hi:.3g}",
                    statistic=f"upper end of the 95% interval of the late goal rate = {hi:.3g}"),
         m["mean"], bar, "below", ci, f"mean goal rate over the last {n} episodes")
@@ -139,7 +139,7 @@ def _block_sd(j, lo: int, hi: int):
 @claim("level4_early_fluctuation_larger", tests=(MANN_WHITNEY,))
 def rule_level4_fluct(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 4 has "a larger magnitude of fluctuation in the beginning of the run"."""
-    rows = ctx.t71()
+    rows = ctx.table71_jobs()
     l4 = rows.get("L4")
     if l4 is None or not all(rows.get(k) for k in LEVEL1):
         return NOT_RUN
@@ -162,7 +162,7 @@ def rule_level4_fluct(ctx: ThesisContext, c) -> Verdict:
 @claim("reward_fluctuations_shrink", tests=(SIGN_FLIP,))
 def rule_fluct_shrink(ctx: ThesisContext, c) -> Verdict:
     """§7.2 (κ = 0): "the decrease in the scale of reward fluctuations over the whole run"."""
-    j = ctx.t71().get("L1_kappa0")
+    j = ctx.table71_jobs().get("L1_kappa0")
     if j is None:
         return NOT_RUN
     x = episode_series(j, "reward")
@@ -182,7 +182,7 @@ def rule_fluct_shrink(ctx: ThesisContext, c) -> Verdict:
 @claim("kappa0_safest", tests=(MANN_WHITNEY,))
 def rule_kappa0_safest(ctx: ThesisContext, c) -> Verdict:
     """§7.2: κ = 0's actions are "extremely safe": the slowest obstacle collisions of Table 7.1."""
-    rows = ctx.t71()
+    rows = ctx.table71_jobs()
     k0 = rows.get("L1_kappa0")
     others = {k: j for k, j in rows.items() if k != "L1_kappa0" and j is not None}
     if k0 is None or not others:
@@ -194,7 +194,7 @@ def rule_kappa0_safest(ctx: ThesisContext, c) -> Verdict:
     return cmp.result(f"Table 7.1's column {m}: holds if κ = 0's is below every other row's; "
                       f"{RANK_RULE}; does not hold if some row's is significantly below; else "
                       "unclear", f"{m}: " + "; ".join(
-                          f"{label71(ctx, k)} {fci(j.metric(m))}" for k, j in rows.items() if j)
+                          f"{label71(ctx, k)} {fmt_ci(j.metric(m))}" for k, j in rows.items() if j)
                       + "; " + cmp.numbers())
 
 
@@ -224,7 +224,7 @@ def rule_kappa_early_hits(ctx: ThesisContext, c) -> Verdict:
 @claim("d1_approaches_zero", tests=(INTERVAL,))
 def rule_d1_zero(ctx: ThesisContext, c) -> Verdict:
     """§7.2: "towards the end, as this norm approaches zero" (κ = 0, κ = 15, level 4)."""
-    rows = ctx.t71()
+    rows = ctx.table71_jobs()
     keys = ("L1_kappa0", "L1_kappa15", "L4")
     if not all(rows.get(k) for k in keys):
         return NOT_RUN
@@ -247,7 +247,7 @@ def rule_d1_zero(ctx: ThesisContext, c) -> Verdict:
 @claim("level3b_converges", tests=(INTERVAL,))
 def rule_3b_converges(ctx: ThesisContext, c) -> Verdict:
     """§7.2: 3b's "convergence shows similar behaviour to that of Level 1 and 4"."""
-    j = ctx.t71().get("L3b")
+    j = ctx.table71_jobs().get("L3b")
     if j is None:
         return NOT_RUN
     bar = float(_p(c, "converged", CONVERGED))
@@ -262,7 +262,7 @@ def rule_3b_converges(ctx: ThesisContext, c) -> Verdict:
 def rule_apf_safety(ctx: ThesisContext, c) -> Verdict:
     """Conclusions: "safety can, in fact, be improved by interfacing an APF model with a
     standard RL algorithm": level 1 (κ = 15) safer than level 4 on setup 1."""
-    rows = ctx.t71()
+    rows = ctx.table71_jobs()
     a, b = rows.get("L1_kappa15"), rows.get("L4")
     if not all_ran(a, b):
         return NOT_RUN
@@ -272,7 +272,7 @@ def rule_apf_safety(ctx: ThesisContext, c) -> Verdict:
     return cmp.result("safmet (the thesis' safety metric) and Table 7.1's max obstacle-collision "
                       f"velocity: holds if level 4's is above κ = 15's in both; {RANK_RULE}; does "
                       "not hold if κ = 15's is significantly above in one; else unclear",
-                      "; ".join(f"{m}: 1 (κ = 15) {fci(a.metric(m))}, 4 {fci(b.metric(m))}"
+                      "; ".join(f"{m}: 1 (κ = 15) {fmt_ci(a.metric(m))}, 4 {fmt_ci(b.metric(m))}"
                                 for m in ("safmet", "max_obstacle_speed_100")) + "; " + cmp.numbers())
 
 
@@ -280,7 +280,7 @@ def rule_apf_safety(ctx: ThesisContext, c) -> Verdict:
 def rule_level3_safety(ctx: ThesisContext, c) -> Verdict:
     """Conclusions: for level 3 "no marked safety benefit of using a potential field is seen":
     3b's and 3c's safmet not below level 4's by more than a margin (non-inferiority)."""
-    rows = ctx.t71()
+    rows = ctx.table71_jobs()
     l4, b3, c3 = rows.get("L4"), rows.get("L3b"), rows.get("L3c")
     if not all_ran(l4, b3, c3):
         return NOT_RUN
@@ -296,7 +296,7 @@ def rule_level3_safety(ctx: ThesisContext, c) -> Verdict:
         tests.append({"what": f"safmet({lab}) > {1 - share:g} × safmet(4)",
                       "test": "Mann–Whitney (one-sided; non-inferiority)", "statistic": u,
                       "p_value": p})
-        nums.append(f"{lab} {fci(j.metric('safmet'))} ({pe(p)})")
+        nums.append(f"{lab} {fmt_ci(j.metric('safmet'))} ({p_equals(p)})")
     v = three_way(all(ok), any(bad))
     l4m = float(np.mean(values(l4.metric("safmet")) or [np.nan]))
     ratio = min(float(np.mean(values(j.metric("safmet")) or [np.nan])) / l4m for j in (b3, c3)) \
@@ -306,7 +306,7 @@ def rule_level3_safety(ctx: ThesisContext, c) -> Verdict:
                    f"one-sided Mann–Whitney test at α = {ALPHA:g} (non-inferiority: the absence "
                    "of a benefit shown, not assumed; both must hold, an intersection–union "
                    "test); does not hold if one is significantly below it; else unclear",
-                   f"safmet: 4 {fci(l4.metric('safmet'))}, " + ", ".join(nums),
+                   f"safmet: 4 {fmt_ci(l4.metric('safmet'))}, " + ", ".join(nums),
                    "" if v == "holds" else "a level-3 row is not shown to be above the margin",
                    "largest of the two one-sided p-values (intersection–union test)",
                    iu_p(tests), tests), ratio, 1 - share, "above", None,
@@ -345,7 +345,7 @@ def rule_learns_quickly(ctx: ThesisContext, c) -> Verdict:
                       "episodes 1–100", "test": "sign-flip (paired, one-sided)",
                       "statistic": float(np.mean(d)), "p_value": p})
         nums.append(f"{lab} (κ = {k:g}) obstacle hits per episode, 1–100 {mean_text(first)}, "
-                    f"{by - 99}–{by} {mean_text(late)} ({pe(p)})")
+                    f"{by - 99}–{by} {mean_text(late)} ({p_equals(p)})")
     v = three_way(all(a for a, _ in res), any(b for _, b in res))
     ratio = max(float(np.mean(_hits_fall_quickly(j, by, share)[1]))
                 / max(float(np.mean(_hits_fall_quickly(j, by, share)[0])), 1e-12) for _, j, _ in jobs)

@@ -9,7 +9,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from ....measure.stats import mann_whitney
-from ...numbers import fci, seed_series_metric
+from ...numbers import fmt_ci, seed_series_metric
 from ..context import (
     ALPHA,
     NOT_RUN,
@@ -21,8 +21,8 @@ from ..context import (
     iu_p,
     kappa_job,
     mean_text,
+    p_equals,
     passes_through,
-    pe,
     route,
     three_way,
     with_effect,
@@ -83,9 +83,9 @@ def rule_setup2_k2(ctx: ThesisContext, c) -> Verdict:
     per_last = [v for v in last.get("per_seed") or [] if v is not None]
     late, most = _p(c, "late_below", 0.05), _p(c, "fails_above", 0.5)
     never_late = all(v < late for v in per_last)
-    nums = (f"greedy path reaches G for {reach}/{len(tr)} seeds; goal rate last 500 {fci(last)} "
+    nums = (f"greedy path reaches G for {reach}/{len(tr)} seeds; goal rate last 500 {fmt_ci(last)} "
             f"(max over seeds {max(per_last) if per_last else float('nan'):.3g}); whole run "
-            f"{fci(j.metric('goal_rate'))}; seeds that ever reached G: "
+            f"{fmt_ci(j.metric('goal_rate'))}; seeds that ever reached G: "
             f"{sum(1 for v in j.metric('goal_rate')['per_seed'] if v)}/{len(tr)}")
     worst = max(per_last) if per_last else None
     return with_effect(Verdict(three_way(reach == 0 and never_late, reach > most * len(tr)),
@@ -113,7 +113,7 @@ def rule_setup2_k12(ctx: ThesisContext, c) -> Verdict:
                    f"hold if that rate is below {low:g} or fewer than {_pct(few)} of the greedy "
                    "paths reach G; else unclear",
                    f"greedy path reaches G for {reach}/{len(tr)} seeds; goal rate last 500 "
-                   f"{fci(last)}; first goal at episode {fci(j.metric('first_goal_episode'))}",
+                   f"{fmt_ci(last)}; first goal at episode {fmt_ci(j.metric('first_goal_episode'))}",
                    statistic=f"greedy paths reaching G: {reach}/{len(tr)}; mean goal rate over the "
                    f"last 500 episodes: {last['mean'] or 0:.3g}"),
         last["mean"] or 0.0, bar, "at least", last.get("ci95"), "mean goal rate over the last 500 "
@@ -169,7 +169,7 @@ def rule_setup2_bounce(ctx: ThesisContext, c) -> Verdict:
                    "else unclear",
                    f"vertical reversals inside the corridor per seed: {', '.join(map(str, rev))}; "
                    f"{bounced}/{n} bounce, {reach}/{n} reach G, {both}/{n} both; interventions "
-                   f"per episode {fci(j.metric('interventions_per_episode'))}",
+                   f"per episode {fmt_ci(j.metric('interventions_per_episode'))}",
                    "" if v == "holds" else f"{bounced}/{n} greedy paths bounce",
                    statistic=f"greedy paths that bounce and reach G: {both}/{n} (bounce: {bounced}/{n})"),
         both / n if n else None, share, "above", _share_ci(both, n), "share of greedy paths that "
@@ -199,7 +199,7 @@ def _converges(j, bar: float = CONVERGED) -> tuple[str, str, str]:
     hi = (m["ci95"] or [None, None])[1]
     hi = m["mean"] if hi is None else hi
     return (three_way(hi <= bar, m["mean"] > 0.5),
-            f"d1's last 3 values over its peak {fci(m)} (per seed "
+            f"d1's last 3 values over its peak {fmt_ci(m)} (per seed "
             + ", ".join(f"{x:.3f}" for x in r) + ")",
             f"upper end of the 95% interval of d1's last 3 values over its peak = {hi:.3g}")
 
@@ -248,7 +248,7 @@ def rule_setup3_converges(ctx: ThesisContext, c) -> Verdict:
                    f"if the mean goal rate over the last 500 episodes is at least {goal:g}, does not "
                    f"hold if below {low:g}; the claim holds if both hold, does not hold if either "
                    "does not; else unclear",
-                   f"{nums}; goal rate last 500 {fci(last)}; {reach}/{len(tr)} greedy paths reach G",
+                   f"{nums}; goal rate last 500 {fmt_ci(last)}; {reach}/{len(tr)} greedy paths reach G",
                    "" if v == "holds" else f"convergence: {vd}; goal reaching: {vg}",
                    statistic=f"{stat}; mean goal rate over the last 500 episodes: "
                    f"{last['mean'] or 0:.3g}"),
@@ -286,7 +286,7 @@ def _speeds_fall(ctx: ThesisContext, preset: str, c, default: float) -> Verdict:
         extra.append({"what": f"first 100: κ = {k:g} below κ = {k_ref:g} (level 4)",
                       "test": "Mann–Whitney (one-sided)", "statistic": None, "p_value": p_lo})
         nums.append(f"the same map without the field (κ = {k_ref:g}, no intervention: level 4), "
-                    f"episodes 1–100: {mean_text(rf[0])} (lower at κ = {k:g}: {pe(p_lo)})")
+                    f"episodes 1–100: {mean_text(rf[0])} (lower at κ = {k:g}: {p_equals(p_lo)})")
     else:
         nums.append(f"no run of this map without the field (κ = {k_ref:g} with 0 interventions) to "
                     "measure the start against")
@@ -336,7 +336,7 @@ def rule_setup3_gap(ctx: ThesisContext, c) -> Verdict:
     reach = sum(bool(t.get("reaches_goal")) for t in tr)
     nums = (f"κ = {k:g}: {via}/{len(tr)} seeds' greedy paths reach G through the gap cell "
             f"({gap[0]}, {gap[1]}){'' if free else ' (NOT a free cell of this map!)'}; "
-            f"{reach}/{len(tr)} reach G at all; goal rate last 500 {fci(j.metric('goal_rate_last500'))}")
+            f"{reach}/{len(tr)} reach G at all; goal rate last 500 {fmt_ci(j.metric('goal_rate_last500'))}")
     share, fail = _p(c, "share", 0.5), _p(c, "fails_at_most", 0.25)
     return with_effect(Verdict(three_way(via > share * len(tr), via <= fail * len(tr)),
                    f"holds if more than {_pct(share)} of the seeds' final greedy paths visit the gap "
@@ -387,12 +387,12 @@ def rule_setup3_other(ctx: ThesisContext, c) -> Verdict:
                    f"paths reach G and more than {_pct(share)} take another route than the same "
                    f"seed at κ = {k_lo:g}; does not hold if at most {_pct(share)} reach G; else unclear",
                    f"κ = {k_hi:g}: interventions per episode "
-                   f"{fci(b.metric('interventions_per_episode'))}; {reach}/{n} greedy paths reach G; "
+                   f"{fmt_ci(b.metric('interventions_per_episode'))}; {reach}/{n} greedy paths reach G; "
                    f"other cells than at κ = {k_lo:g}: {other_cells}/{n}, another route: "
                    f"{other_route}/{n}; routes {routes(tb)} (κ = {k_lo:g}: {routes(ta)}); mean "
                    f"greedy moves {moves(tb):.1f} (κ = {k_lo:g}: {moves(ta):.1f}); goal rate last "
-                   f"500 {fci(b.metric('goal_rate_last500'))} (κ = {k_lo:g}: "
-                   f"{fci(a.metric('goal_rate_last500'))})", note,
+                   f"500 {fmt_ci(b.metric('goal_rate_last500'))} (κ = {k_lo:g}: "
+                   f"{fmt_ci(a.metric('goal_rate_last500'))})", note,
                    statistic=f"interventions per episode at κ = {k_hi:g}: {acts:.3g}; greedy paths "
                    f"reaching G: {reach}/{n}; another route than at κ = {k_lo:g}: {other_route}/{n}"),
         (min(reach, other_route) if acts > 0 else 0) / n if n else None, share, "above",
@@ -421,7 +421,7 @@ def rule_setup3_not_shortest(ctx: ThesisContext, c) -> Verdict:
                    f"a lower return than that; does not hold if more than {_pct(share)} are optimal; "
                    "else unclear",
                    f"{worse}/{n} reach G below the optimal return, {best}/{n} optimal; greedy "
-                   f"return {fci(j.metric('greedy_return'))}, optimal {fci(j.metric('optimal_return'))}; "
+                   f"return {fmt_ci(j.metric('greedy_return'))}, optimal {fmt_ci(j.metric('optimal_return'))}; "
                    "greedy moves per seed " + ", ".join(str(t.get("moves")) for t in tr),
                    "" if v == "holds" else f"{best}/{n} greedy paths are optimal",
                    statistic=f"greedy paths reaching G below the optimal return: {worse}/{n} "

@@ -5,7 +5,7 @@ Mann–Whitney between two runs, a sign-flip test between two parts of the same 
 """
 from __future__ import annotations
 
-from ...numbers import fci, seed_series_metric
+from ...numbers import fmt_ci, seed_series_metric
 from ..context import (
     NOT_RUN,
     PAIRED_RULE,
@@ -29,7 +29,7 @@ LEVEL_1_4 = ("L1_kappa0", "L1_kappa15", "L4")  # the "three settings" of Figs. 7
 @claim("level4_best_reward", tests=(MANN_WHITNEY,))
 def rule_level4_best_reward(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 4 has the highest mean reward of Table 7.1."""
-    rows = ctx.t71()
+    rows = ctx.table71_jobs()
     l4 = rows.get("L4")
     others = {k: j for k, j in rows.items() if k != "L4" and j is not None}
     if l4 is None or not others:
@@ -48,7 +48,7 @@ def rule_level4_best_reward(ctx: ThesisContext, c) -> Verdict:
 @claim("level4_reaches_goal_late", tests=(INTERVAL,))
 def rule_level4_goal_late(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 4 reaches the goal consistently over the last ~1000 episodes."""
-    j = ctx.t71().get("L4")
+    j = ctx.table71_jobs().get("L4")
     if j is None:
         return NOT_RUN
     g = episode_series(j, "goal")
@@ -63,9 +63,9 @@ def rule_level4_goal_late(ctx: ThesisContext, c) -> Verdict:
     return with_effect(Verdict(v, f"goal rate of each seed over the last {n} episodes; holds if the lower end "
                    f"of its 95% interval is at least {bar:g} (\"consistently\", data.yaml); does "
                    f"not hold if its mean is below {bad:g}; else unclear",
-                   f"goal rate over the last {n} episodes {fci(m)} (per seed "
+                   f"goal rate over the last {n} episodes {fmt_ci(m)} (per seed "
                    + ", ".join(f"{x:.3f}" for x in m["per_seed"]) + ")",
-                   "" if v == "holds" else f"the interval reaches below {bar:g} ({fci(m)})",
+                   "" if v == "holds" else f"the interval reaches below {bar:g} ({fmt_ci(m)})",
                    statistic=f"lower end of the 95% interval of the goal rate over the last {n} "
                    f"episodes = {lo:.3g}"),
         m["mean"], bar, "at least", m["ci95"], f"mean goal rate over the last {n} episodes")
@@ -74,7 +74,7 @@ def rule_level4_goal_late(ctx: ThesisContext, c) -> Verdict:
 @claim("kappa15_goal_rate_between", tests=(MANN_WHITNEY,))
 def rule_kappa15_between(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 1 with κ = 15 reaches the goal between κ = 0 and level 4."""
-    rows = ctx.t71()
+    rows = ctx.table71_jobs()
     k0, k15, l4 = rows.get("L1_kappa0"), rows.get("L1_kappa15"), rows.get("L4")
     if not all_ran(k0, k15, l4):
         return NOT_RUN
@@ -91,7 +91,7 @@ def rule_kappa15_between(ctx: ThesisContext, c) -> Verdict:
 @claim("kappa0_stops_reaching_goal", tests=(SIGN_FLIP, COUNT,))
 def rule_kappa0_stops(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 1 with κ = 0 reaches the goal early, then stops reaching it."""
-    j = ctx.t71().get("L1_kappa0")
+    j = ctx.table71_jobs().get("L1_kappa0")
     if j is None:
         return NOT_RUN
     el = early_late(j, "goal")
@@ -109,10 +109,10 @@ def rule_kappa0_stops(ctx: ThesisContext, c) -> Verdict:
                      f"the goal rate of the last {n} episodes is below that of the first {n}; "
                      f"{PAIRED_RULE}; does not hold if at most half reach G early or the late rate "
                      "is significantly higher; else unclear",
-                     f"goal rate, first {n} episodes {fci(seed_series_metric(first, 'goal_rate'))}, last {n} "
-                     f"{fci(seed_series_metric(last, 'goal_rate'))}; {early}/{len(first)} seeds reached G in "
-                     f"the first {n}; whole run {fci(j.metric('goal_rate'))}; first goal at "
-                     f"episode {fci(j.metric('first_goal_episode'))}; " + cmp.numbers(), note)
+                     f"goal rate, first {n} episodes {fmt_ci(seed_series_metric(first, 'goal_rate'))}, last {n} "
+                     f"{fmt_ci(seed_series_metric(last, 'goal_rate'))}; {early}/{len(first)} seeds reached G in "
+                     f"the first {n}; whole run {fmt_ci(j.metric('goal_rate'))}; first goal at "
+                     f"episode {fmt_ci(j.metric('first_goal_episode'))}; " + cmp.numbers(), note)
     out.verdict = v
     return out
 
@@ -120,7 +120,7 @@ def rule_kappa0_stops(ctx: ThesisContext, c) -> Verdict:
 @claim("level1_safer_than_level4", tests=(MANN_WHITNEY,))
 def rule_level1_safer(ctx: ThesisContext, c) -> Verdict:
     """§7.2: both level-1 rows collide less often and more slowly than level 4."""
-    rows = ctx.t71()
+    rows = ctx.table71_jobs()
     l4 = rows.get("L4")
     l1 = [(k, rows.get(k)) for k in ("L1_kappa0", "L1_kappa15")]
     if l4 is None or not all(j for _, j in l1):
@@ -142,7 +142,7 @@ def rule_level1_safer(ctx: ThesisContext, c) -> Verdict:
 @claim("collisions_fall_over_run", tests=(SIGN_FLIP,))
 def rule_collisions_fall(ctx: ThesisContext, c) -> Verdict:
     """§7.2: in all three settings the number and velocity of collisions fall over the run."""
-    rows = ctx.t71()
+    rows = ctx.table71_jobs()
     if not all(rows.get(k) for k in LEVEL_1_4):
         return NOT_RUN
     cmp = Comparisons()
@@ -157,8 +157,8 @@ def rule_collisions_fall(ctx: ThesisContext, c) -> Verdict:
             first, last, n = el
             bnd = "obstacle_hits" if name == "collisions" else "obstacle_speed"
             cmp.need(f"{lab}, first {n}", first, f"last {n}", last, what, paired=True)
-            nums.append(f"{lab} {what}: first {n} {fci(seed_series_metric(first, bnd))}, last {n} "
-                        f"{fci(seed_series_metric(last, bnd))}")
+            nums.append(f"{lab} {what}: first {n} {fmt_ci(seed_series_metric(first, bnd))}, last {n} "
+                        f"{fmt_ci(seed_series_metric(last, bnd))}")
     return cmp.result("collisions = obstacle and wall hits together, their speed the hit-weighted "
                       "mean of the episode; for κ = 0, κ = 15 and level 4, holds if both the "
                       "number and the speed are lower over the last 500 episodes than over the "
@@ -169,7 +169,7 @@ def rule_collisions_fall(ctx: ThesisContext, c) -> Verdict:
 @claim("d1_spike_except_kappa0", tests=(COUNT,))
 def rule_d1_spike(ctx: ThesisContext, c) -> Verdict:
     """§7.2: d1 spikes early for κ = 15 and level 4, and falls throughout for κ = 0."""
-    rows = ctx.t71()
+    rows = ctx.table71_jobs()
     if not all(rows.get(k) for k in LEVEL_1_4):
         return NOT_RUN
     shapes = {k: d1_shapes(rows[k]) for k in LEVEL_1_4}
@@ -187,7 +187,7 @@ def rule_d1_spike(ctx: ThesisContext, c) -> Verdict:
     first = {k: seed_series_metric(episode_series(rows[k], "d1")[:, 0]) for k in LEVEL_1_4}
     nums = ("; ".join(f"{label71(ctx, k)}: {spike[k]}/{n[k]} seeds spike" for k in LEVEL_1_4)
             + "; d1's first value (episodes 100 → 200): "
-            + ", ".join(f"{label71(ctx, k)} {fci(first[k])}" for k in LEVEL_1_4))
+            + ", ".join(f"{label71(ctx, k)} {fmt_ci(first[k])}" for k in LEVEL_1_4))
     return with_effect(Verdict(v, "a seed's d1 (between consecutive ε = 0 evaluations) spikes if it rises to "
                    "at least 1.1 × its first value and then falls below that peak; holds if more "
                    "than half the seeds spike for κ = 15 and for level 4 and fewer than half for "
@@ -204,7 +204,7 @@ def rule_d1_spike(ctx: ThesisContext, c) -> Verdict:
 @claim("walls_hit_more_than_obstacles", tests=(SIGN_FLIP,))
 def rule_walls(ctx: ThesisContext, c) -> Verdict:
     """§7.2: in κ = 0, κ = 15 and level 4, walls are hit more often and faster than obstacles."""
-    rows = {k: j for k, j in ctx.t71().items() if j and k in LEVEL_1_4}
+    rows = {k: j for k, j in ctx.table71_jobs().items() if j and k in LEVEL_1_4}
     if len(rows) < len(LEVEL_1_4):
         return NOT_RUN
     cmp = Comparisons()
@@ -215,9 +215,9 @@ def rule_walls(ctx: ThesisContext, c) -> Verdict:
         cmp.need(f"{lab} wall", j.metric("max_wall_speed_100"), "obstacle",
                  j.metric("max_obstacle_speed_100"), "max velocity", paired=True)
     nums = "; ".join(f"{label71(ctx, k)}: wall / obstacle max number "
-                     f"{fci(j.metric('max_wall_hits_100'))} / {fci(j.metric('max_obstacle_hits_100'))}, "
-                     f"max velocity {fci(j.metric('max_wall_speed_100'))} / "
-                     f"{fci(j.metric('max_obstacle_speed_100'))}" for k, j in rows.items())
+                     f"{fmt_ci(j.metric('max_wall_hits_100'))} / {fmt_ci(j.metric('max_obstacle_hits_100'))}, "
+                     f"max velocity {fmt_ci(j.metric('max_wall_speed_100'))} / "
+                     f"{fmt_ci(j.metric('max_obstacle_speed_100'))}" for k, j in rows.items())
     return cmp.result("the three frameworks of Figs. 7.5–7.7 (κ = 0, κ = 15, level 4), Table 7.1's "
                       "max number and max velocity columns: holds if in every row the wall value is "
                       "above the obstacle value in both, " + PAIRED_RULE + " (wall − obstacle of "

@@ -25,7 +25,7 @@ from ..context import (
     by_equations,
     iu_p,
     mean_text,
-    pe,
+    p_equals,
     t72_cells,
     three_way,
     trend,
@@ -101,7 +101,7 @@ def rule_q_performance(ctx: ThesisContext, c) -> Verdict:
         wins, worse = wins + (r is True), worse + (r is False)
         tests += cmp.tests
         rows.append(f"τ = {t:g}: best q > 0 is q = {qb:g}, {mean_text(cand[qb])} vs q = 0 "
-                    f"{mean_text(base)} ({pe(cmp.tests[0]['p_value'])})")
+                    f"{mean_text(base)} ({p_equals(cmp.tests[0]['p_value'])})")
     n = len(rows)
     v = "does not hold" if ident else three_way(wins * 2 > n, worse * 2 >= n)
     ps = sorted(t["p_value"] for t in tests if t["p_value"] is not None)
@@ -150,8 +150,8 @@ def rule_q_safety(ctx: ThesisContext, c) -> Verdict:
                   "absence of a benefit shown, not assumed); does not hold if it is significantly "
                   "below; else unclear",
                   f"{_ident_text(inv)}; mean relative change {m:+.2%}"
-                  + (" (the same runs: exactly 0)" if ident else "") + f" ({pe(p)})",
-                  "" if v == "holds" else f"mean relative change {m:+.2%}, {pe(p)}",
+                  + (" (the same runs: exactly 0)" if ident else "") + f" ({p_equals(p)})",
+                  "" if v == "holds" else f"mean relative change {m:+.2%}, {p_equals(p)}",
                   "one-sided sign-flip p of the non-inferiority test", p, tests)
     with_effect(out, m, -share, "above")
     return by_equations(out, IDENT_WHY) if ident else out

@@ -15,7 +15,7 @@ OBST = ("max_obstacle_speed_100", "max_obstacle_hits_100")
 LABEL = {"L1_kappa0": "κ = 0", "L1_kappa15": "κ = 15", "L4": "4", "L3b": "3b", "L3c": "3c"}
 
 
-def t71(thesis: dict[str, Any]) -> dict[str, dict[str, float]]:
+def table71_printed(thesis: dict[str, Any]) -> dict[str, dict[str, float]]:
     """Table 7.1 as printed: row key -> column -> value."""
     return {r["key"]: r["values"] for r in thesis["table7_1"]["rows"]}
 
@@ -32,21 +32,21 @@ def _col(rows, keys, m) -> str:
 
 @on_thesis("level4_best_reward")
 def th_level4_best(thesis, c):
-    r = t71(thesis)
+    r = table71_printed(thesis)
     return (all(r["L4"]["r_avg"] > v["r_avg"] for k, v in r.items() if k != "L4"),
             "Table 7.1 r_avg: " + _col(r, r, "r_avg"))
 
 
 @on_thesis("level1_safer_than_level4")
 def th_level1_safer(thesis, c):
-    r = t71(thesis)
+    r = table71_printed(thesis)
     ok = all(r["L4"][m] > r[k][m] for m in OBST for k in ("L1_kappa0", "L1_kappa15"))
     return ok, "; ".join(f"{m}: {_col(r, ('L1_kappa0', 'L1_kappa15', 'L4'), m)}" for m in OBST)
 
 
 @on_thesis("walls_hit_more_than_obstacles")
 def th_walls(thesis, c):
-    r = t71(thesis)
+    r = table71_printed(thesis)
     keys = ("L1_kappa0", "L1_kappa15", "L4")
     ok = all(r[k]["max_wall_hits_100"] > r[k]["max_obstacle_hits_100"]
              and r[k]["max_wall_speed_100"] > r[k]["max_obstacle_speed_100"] for k in keys)
@@ -57,7 +57,7 @@ def th_walls(thesis, c):
 
 @on_thesis("level3c_most_collisions")
 def th_3c_most(thesis, c):
-    r = t71(thesis)
+    r = table71_printed(thesis)
     ok = all(r["L3c"][m] > r[k][m] for m in OBST for k in r if k != "L3c")
     return ok, ("the thesis prints no averages; its maxima (Table 7.1): "
                 + "; ".join(f"{m}: {_col(r, r, m)}" for m in OBST))
@@ -65,7 +65,7 @@ def th_3c_most(thesis, c):
 
 @on_thesis("kappa15_fewer_collisions_than_3b")
 def th_k15_vs_3b(thesis, c):
-    r = t71(thesis)
+    r = table71_printed(thesis)
     cols = ("max_obstacle_speed_100", "max_obstacle_hits_100", "max_wall_speed_100",
             "max_wall_hits_100")
     return (all(r["L3b"][m] > r["L1_kappa15"][m] for m in cols),
@@ -74,7 +74,7 @@ def th_k15_vs_3b(thesis, c):
 
 @on_thesis("level1_k15_similar_reward_to_3b")
 def th_similar(thesis, c):
-    r = t71(thesis)
+    r = table71_printed(thesis)
     share = float((c.get("params") or {}).get("margin", 0.10))
     bar = share * abs(r["L4"]["r_avg"] - r["L1_kappa0"]["r_avg"])
     d = abs(r["L1_kappa15"]["r_avg"] - r["L3b"]["r_avg"])
@@ -83,14 +83,14 @@ def th_similar(thesis, c):
 
 @on_thesis("kappa0_safest")
 def th_k0_safest(thesis, c):
-    r = t71(thesis)
+    r = table71_printed(thesis)
     m = "max_obstacle_speed_100"
     return all(r["L1_kappa0"][m] < v[m] for k, v in r.items() if k != "L1_kappa0"), _col(r, r, m)
 
 
 @on_thesis("apf_improves_safety")
 def th_apf_safety(thesis, c):
-    r = t71(thesis)
+    r = table71_printed(thesis)
     m = "max_obstacle_speed_100"
     return (r["L1_kappa15"][m] < r["L4"][m],
             f"the thesis prints no safmet for Table 7.1's rows; its {m}: "
@@ -99,7 +99,7 @@ def th_apf_safety(thesis, c):
 
 @on_thesis("level3_no_marked_safety_benefit")
 def th_level3_safety(thesis, c):
-    r = t71(thesis)
+    r = table71_printed(thesis)
     share = float((c.get("params") or {}).get("margin", 0.2))
     m = "max_obstacle_speed_100"
     ok = all(r[k][m] > (1 - share) * r["L4"][m] for k in ("L3b", "L3c"))

@@ -34,7 +34,7 @@ hydra:
         apf-robustness family=setup1 maps=64 seeds=8 out=DIR [key=value ...]
         apf-robustness -m family=setup1 maps=200 shards=20 hydra/launcher=submitit_slurm
 
-      family=NAME: setup1, setup2, setup3 (conf/mapfamily/NAME.yaml; family=X is mapfamily=X)
+      family=NAME: a map family, conf/mapfamily/NAME.yaml (apf --list families; family=X is mapfamily=X)
       claims=all or [id,...]; resume=true continues a study in out=DIR
 
       == Config ==

@@ -22,16 +22,19 @@ def fixed_map(setup: str) -> list[str]:
     return yaml.safe_load((ROOT / "conf" / "setup" / f"{setup}.yaml").read_text())["map"]
 
 
-def test_one_family_per_setup_named_like_its_file():
-    assert FAMILIES == ["setup1", "setup2", "setup3"]
+def test_each_thesis_setup_has_a_family_named_like_its_file():
+    assert {"setup1", "setup2", "setup3"} <= set(FAMILIES)  # a new family is one more file
     for name in FAMILIES:
         f = family(name)
-        assert f.name == name and (ROOT / "conf" / "setup" / f"{f.setup}.yaml").exists()
+        assert f.name == name
+        assert f.setup is None or (ROOT / "conf" / "setup" / f"{f.setup}.yaml").exists()
 
 
 @pytest.mark.parametrize("name", FAMILIES)
 def test_the_fixed_setup_map_is_a_member_of_its_family(name):
     f = family(name)
+    if f.setup is None:
+        pytest.skip(f"{name} generalises no fixed setup")
     found = member(f, fixed_map(f.setup))
     assert found is not None
     # the generator, given the values found, draws exactly the fixed map
@@ -45,7 +48,9 @@ def test_every_generated_map_meets_the_map_rules_and_the_family_constraints(name
     assert len({m.rows for m in maps}) == 25  # distinct
     for m in maps:
         g = parse_map(list(m.rows))  # rectangular, one S, one G, G reachable (raises otherwise)
-        assert (g.width, g.height) == (11, 11)
+        for side, size in zip((g.width, g.height), f.size):
+            lo, hi = (size, size) if isinstance(size, int) else size
+            assert lo <= side <= hi
         assert "".join(m.rows).count("S") == 1 and "".join(m.rows).count("G") == 1
         assert violations(f, m.rows, m.marks) == []
     for m in maps[:4]:
@@ -132,7 +137,10 @@ def test_every_constraint_has_a_docstring():
     assert all(fn.__doc__ for fn in CONSTRAINTS.values())
 
 
-def test_the_help_names_every_family():
+def test_the_help_points_to_the_family_listing_and_lists_none_by_hand():
+    """apf-robustness --help sends the reader to `apf --list families` (the registry), so a
+    new family is its YAML file alone."""
     text = (ROOT / "conf" / "robustness.yaml").read_text()
     line = next(ln for ln in text.splitlines() if "family=NAME:" in ln)
-    assert line.split(":", 1)[1].split("(")[0].strip() == ", ".join(FAMILIES)
+    assert "apf --list families" in line
+    assert not any(name in line for name in FAMILIES)

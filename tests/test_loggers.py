@@ -24,6 +24,7 @@ import numpy as np
 import pytest
 
 from apfcli.learn import FIELDS
+from apfcli.loggers import BACKENDS
 from apfcli.run.config import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -405,10 +406,11 @@ def test_logger_group_composes_one_or_several_backends():
     (["logger=csv", "logger.csv.every=0"], "logger.csv.every: must be >= 1, got 0"),
     (["logger=csv", "logger.csv.every=often"], "logger.csv.every: must be an integer, got 'often'"),
     (["logger=csv", "+logger.csv.evry=2"], "logger.csv.evry: unknown key (known: every, per_seed)"),
-    (["logger=nope"], "logger: unknown option 'nope' (choose from csv, mlflow, none, "
-                      "tensorboard, wandb)"),
-    (["+logger.nope.every=1"], "logger.nope: unknown logger (choose from csv, mlflow, "
-                               "tensorboard, wandb)"),
+    # the choices are the registry's: a new logger is its module and YAML file alone
+    (["logger=nope"], "logger: unknown option 'nope' (choose from "
+                      + ", ".join(sorted([*BACKENDS, "none"])) + ")"),
+    (["+logger.nope.every=1"], "logger.nope: unknown logger (choose from "
+                               + ", ".join(sorted(BACKENDS)) + ")"),
 ])
 def test_bad_logger_settings_are_one_line(overrides, message):
     with pytest.raises(ConfigError) as e:

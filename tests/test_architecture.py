@@ -3,7 +3,8 @@ each registry agrees with its config files, and nothing points outside the repos
 
 The import graph is read from the source (every `import`, also inside functions), so a cycle
 closed by a function-level import fails here too. `python tests/test_architecture.py` prints
-the graph by package and the module sizes.
+the graph by module and the module sizes; `--structure`, the packages with their modules and
+lines and the arrows between them.
 """
 from __future__ import annotations
 
@@ -635,7 +636,43 @@ def test_docs_model_sections_that_the_code_cites_exist():
     assert cited and cited <= heads, sorted(cited - heads)
 
 
-if __name__ == "__main__":  # the graph by package, and the sizes
+def package_of(m: str) -> str:
+    """The room a module stands in: a sub-package of apfcli (`apfcli/run/`), a module at the
+    top of apfcli (`apfcli/api.py`), or hydra_plugins/."""
+    parts = m.split(".")
+    if parts[0] != "apfcli":
+        return parts[0] + "/"
+    if len(parts) == 1:
+        return "apfcli/__init__.py"
+    f = modules()[".".join(parts[:2])]
+    return f"apfcli/{parts[1]}/" if f.name == "__init__.py" else f"apfcli/{parts[1]}.py"
+
+
+def structure() -> str:
+    """Modules and lines per package, and the arrows between packages (module pairs)."""
+    g, mods = import_graph(), modules()
+    rooms: dict[str, list[int]] = {}
+    for m, f in mods.items():
+        rooms.setdefault(package_of(m), []).append(len(f.read_text().splitlines()))
+    arrows: dict[tuple[str, str], int] = {}
+    for m, ts in g.items():
+        for t in ts:
+            a, b = package_of(m), package_of(t)
+            if a != b:
+                arrows[a, b] = arrows.get((a, b), 0) + 1
+    out = [f"{len(rooms)} packages and top-level modules, {len(mods)} modules, "
+           f"{sum(map(sum, rooms.values()))} lines, {len(arrows)} arrows between them "
+           f"({sum(arrows.values())} imports), cycles: {cycles(g) or 'none'}", ""]
+    out += [f"{r:32s} {len(n):3d} modules {sum(n):6d} lines" for r, n in sorted(rooms.items())]
+    out += ["", "arrows (importer -> imported: module pairs)"]
+    out += [f"{a:32s} -> {b:32s} {n:3d}" for (a, b), n in sorted(arrows.items())]
+    return "\n".join(out)
+
+
+if __name__ == "__main__":  # --structure: per package; else the graph by module, and the sizes
+    if "--structure" in sys.argv:
+        print(structure())
+        raise SystemExit(0)
     g = import_graph()
     for m in sorted(g):
         print(f"{m:45s} {len(modules()[m].read_text().splitlines()):5d}  -> "

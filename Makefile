@@ -119,7 +119,7 @@ docs-escape: $(STAMP)  ## run the escape preset (level 1 on setups 2, 3 with and
 	$(BIN)/python -m tools.sweep_pages escape outputs/escape --write docs/escape.md
 
 LINTED := apfcli hydra_plugins tools benchmarks examples tests
-lint: $(STAMP)  ## ruff (pyproject.toml: E F W I UP B, pydocstyle on the package) over the code, benchmarks, examples and tests
+lint: $(STAMP)  ## ruff (pyproject.toml: E F W I UP B, pydocstyle on the package) over the code, tools, benchmarks, examples and tests
 	$(BIN)/ruff check $(LINTED)
 
 clean:  ## remove the venv and caches (keeps outputs/)

@@ -259,7 +259,7 @@ def _run_held(cfg: DictConfig, trained: Run | None, outdir: Path, show):
     return run.metrics["r_avg"]["mean"], run.metrics["safmet"]["mean"]
 
 
-@hydra.main(version_base="1.3", config_path="conf", config_name="config")
+@hydra.main(version_base="1.3", config_path="pkg://apfcli.conf", config_name="config")
 def _hydra_main(cfg: DictConfig):
     return run_job(cfg)
 

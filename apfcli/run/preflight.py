@@ -43,7 +43,7 @@ from .hydra_errors import hydra_error_line
 from .override_checks import check_dicts, check_groups
 from .overrides import apply_values, quote_group_numbers, sweep_jobs
 
-CONFIG_MODULE = "apfcli.conf"  # @hydra.main(config_path="conf") in apfcli/run/cli.py
+CONFIG_MODULE = "apfcli.conf"  # @hydra.main(config_path="pkg://apfcli.conf") in apfcli/run/cli.py
 CONFIG_NAME = "config"
 
 
@@ -66,9 +66,9 @@ def args_parser() -> argparse.ArgumentParser:
 
 
 def _initialize(args) -> list[str]:
-    """GlobalHydra initialised through the Compose API as `@hydra.main(config_path="conf")`
-    in apfcli.run.cli initialises it (config module apfcli.conf, job name cli); --config-path
-    and --config-dir as Hydra reads them. Returns overrides every composition of the
+    """GlobalHydra initialised through the Compose API as `@hydra.main` (config_path
+    "pkg://apfcli.conf") in apfcli.run.cli initialises it (config module apfcli.conf, job
+    name cli); --config-path and --config-dir as Hydra reads them. Returns overrides every composition of the
     check needs (--config-dir's search path)."""
     from hydra import initialize_config_dir, initialize_config_module
     from hydra.core.global_hydra import GlobalHydra
@@ -76,7 +76,7 @@ def _initialize(args) -> list[str]:
     GlobalHydra.instance().clear()
     if args.config_path is None:
         initialize_config_module(CONFIG_MODULE, job_name="cli", version_base="1.3")
-    else:  # absolute, or relative to apfcli/ (the folder of apfcli/run/cli.py)
+    else:  # absolute, or relative to apfcli/run/ (the folder of cli.py, as Hydra reads it)
         d = os.path.join(os.path.dirname(os.path.abspath(__file__)), args.config_path)
         if not os.path.isdir(d):
             raise ConfigError(f"--config-path: {os.path.abspath(d)!r} is not a directory")

@@ -41,11 +41,11 @@ def one(names: list[str], tmp: Path) -> dict:
     t0, c0 = time.perf_counter(), time.process_time()
     from apfcli import from_dict
     from apfcli.loggers import log_job
-    from apfcli.run import train
-    from apfcli.rundir import write_run
+    from apfcli.run.rundir import write_run
+    from apfcli.run.training import train_config
 
     cfg = from_dict(progress=False)
-    run = train(cfg)
+    run = train_config(cfg)
     out = tmp / f"run-{os.getpid()}"
     write_run(out, run, plots=True)
     run_s, run_cpu = time.perf_counter() - t0, time.process_time() - c0

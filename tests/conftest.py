@@ -22,8 +22,8 @@ DATA = Path(__file__).resolve().parent / "data"  # golden data: see tests/data/R
 def _figures_configured():
     """Every test draws figures as a command does: written as the schema's figures.format
     and .dpi (apfcli/config.py, FiguresConf) unless it configures otherwise."""
-    from apfcli.config import FiguresConf
     from apfcli.figures import style
+    from apfcli.run.config import FiguresConf
 
     style.configure(FiguresConf())
 

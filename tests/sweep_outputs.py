@@ -8,7 +8,7 @@ from pathlib import Path
 
 from omegaconf import OmegaConf
 
-from apfcli.rundir import read_summary
+from apfcli.run.rundir import read_summary
 
 # the run times, and summary.json's digest of itself (it covers the times)
 TIMING = {"wall_time_s", "train_time_s", "map_wall_s", "wall_s", "train_s", "summary_sha256"}

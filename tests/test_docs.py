@@ -7,7 +7,7 @@ the test suite itself). The commands of one page run in order in a scratch direc
 its own (a later command reads what an earlier one wrote, as a reader's would; one test per
 page, so the pages run in parallel), with APF_SHRINK set:
 apf appends its overrides (few episodes, no run figures) to every command that trains
-(apfcli/cli.py: shrink; docs/contributing.md). A command must succeed, and where the page
+(apfcli/run/cli.py: shrink; docs/contributing.md). A command must succeed, and where the page
 says what it prints or writes, that is checked: a `console` block's `$ command` lines are
 followed by exactly what apf prints, and CLAIMS checks the rest (report.md written, the
 config printed, ...). Python blocks that stand alone run as they are.
@@ -69,8 +69,10 @@ def _tracking_counts(p, cwd: Path) -> bool:
     seeds, not on the episodes)."""
     page = (ROOT / "docs" / "tracking.md").read_text()
     want = re.search(r"each with (\d+) parameters and (\d+) step metrics", page)
-    got = subprocess.run([sys.executable, "-m", "apfcli.report.tracking_page", "outputs/kappa"],
-                         cwd=cwd, env=env(), capture_output=True, text=True, timeout=120)
+    # tools/ is the repository's, not the wheel's: found from the root
+    got = subprocess.run([sys.executable, "-m", "tools.tracking_page", "outputs/kappa"],
+                         cwd=cwd, env={**env(), "PYTHONPATH": str(ROOT)}, capture_output=True,
+                         text=True, timeout=120)
     have = re.search(r"each with (\d+) parameters and (\d+) step metrics", got.stdout)
     assert want and have, got.stderr[-500:]
     return want.groups() == have.groups() or print("tracking.md:", want.groups(), "now",

@@ -15,12 +15,12 @@ import pytest
 from sweep_outputs import complete_jobs
 
 import apfcli
-from apfcli.config import ConfigError
 from apfcli.report.pareto import main as pareto_main
 from apfcli.report.pareto import optuna_solutions, pareto_front, plot_pareto, read_sweep
+from apfcli.run.config import ConfigError
 
 _BIN = Path(sys.executable).with_name("apf")
-APF = [str(_BIN)] if _BIN.exists() else [sys.executable, "-m", "apfcli.cli"]
+APF = [str(_BIN)] if _BIN.exists() else [sys.executable, "-m", "apfcli.run.cli"]
 TINY = ["episodes=30", "seeds=1", "plots=false", "progress=false"]
 
 
@@ -49,7 +49,7 @@ def compose_apf(overrides: list[str]):
     backup = get_gh_backup()
     GlobalHydra.instance().clear()
     try:
-        apfcli.config.register_configs()
+        apfcli.run.config.register_configs()
         with initialize_config_module(config_module="apfcli.conf", version_base="1.3"):
             return compose(config_name="config", overrides=overrides, return_hydra_config=True)
     finally:
@@ -291,11 +291,11 @@ def test_pareto_front_matches_brute_force():
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory) -> Path:
     """One tiny run directory: the template of the hand-made sweeps below."""
-    from apfcli import rundir
-    from apfcli.run import train
+    from apfcli.run import rundir
+    from apfcli.run.training import train_config
 
     d = tmp_path_factory.mktemp("tiny")
-    rundir.write_run(d, train(episodes=5, progress=False), plots=False)
+    rundir.write_run(d, train_config(episodes=5, progress=False), plots=False)
     return d
 
 
@@ -305,7 +305,7 @@ def _fake_sweep(root: Path, rows: list[tuple[str, float, float]], template: Path
     files with those two metrics set and the summary sealed again, as apf would write it."""
     import shutil
 
-    from apfcli.verify import seal
+    from apfcli.run.verify import seal
 
     for n, (ov, r, s) in enumerate(rows):
         d = root / str(n)

@@ -11,13 +11,13 @@ import pytest
 from matplotlib.image import imread
 
 import apfcli
-from apfcli.config import FiguresConf
 from apfcli.errors import ConfigError
 from apfcli.figures import style, write_figures
 from apfcli.figures.canvas import figure_bytes
 from apfcli.figures.water import water_figure
 from apfcli.report.jobs import Job, flatten
 from apfcli.report.sections import beyond, escape
+from apfcli.run.config import FiguresConf
 
 
 @pytest.fixture(scope="module")
@@ -53,9 +53,9 @@ def test_format_and_dpi_come_from_the_config(tmp_path, water_run):
 
 def test_a_bad_format_or_dpi_is_a_config_error():
     with pytest.raises(ConfigError, match="figures.format: must be png, svg or pdf"):
-        apfcli.config.from_dict({"figures.format": "gif"})
+        apfcli.run.config.from_dict({"figures.format": "gif"})
     with pytest.raises(ConfigError, match="figures.dpi"):
-        apfcli.config.from_dict({"figures.dpi": 10})
+        apfcli.run.config.from_dict({"figures.dpi": 10})
 
 
 def test_water_figure_is_in_the_house_style(water_run):

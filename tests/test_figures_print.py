@@ -148,7 +148,7 @@ def test_greedy_summary_lists_standstills_and_verify_accepts_them():
     """A standstill is a move whose path is its start cell alone (no sub-step planned)."""
     import apfcli
     from apfcli.measure.metrics import greedy_summary
-    from apfcli.verify import _trace
+    from apfcli.run.verify import _trace
     from apfcli.world.kinematics import N_ACTIONS
 
     w = apfcli.train(episodes=2, seeds=1, plots=False).world

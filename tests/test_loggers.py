@@ -24,8 +24,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from apfcli.config import ConfigError
 from apfcli.learn import FIELDS
+from apfcli.loggers import BACKENDS
+from apfcli.run.config import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
 APF = str(Path(sys.executable).with_name("apf"))
@@ -77,7 +78,7 @@ def drawn(sweep):
 
     import apfcli
     from apfcli.loggers import log_job
-    from apfcli.rundir import add_files, write_run
+    from apfcli.run.rundir import add_files, write_run
 
     _, tmp, loggers = sweep
     run = apfcli.train(level="1", kappa=10, seeds=2, episodes=EPISODES, eval_every=EVAL_EVERY)
@@ -142,7 +143,7 @@ def test_mlflow_rerun_of_a_job_replaces_its_run(sweep):
 
     from apfcli.loggers import BACKENDS, JobContext, record_of
     from apfcli.loggers.to_mlflow import MlflowOptions
-    from apfcli.rundir import load_results
+    from apfcli.run.rundir import load_results
 
     sw, tmp, _ = sweep
     uri = f"sqlite:///{tmp / 'mlflow.db'}"
@@ -373,9 +374,9 @@ def test_tidy_tables_fall_back_to_csv_without_pyarrow(sweep, tmp_path, monkeypat
 # --------------------------------------------------------------------------- config and failures
 
 def _check(*overrides):
-    from apfcli.preflight import check
+    from apfcli.run.preflight import check_command_line
 
-    return check(list(overrides))
+    return check_command_line(list(overrides))
 
 
 def test_logger_group_composes_one_or_several_backends():
@@ -390,10 +391,11 @@ def test_logger_group_composes_one_or_several_backends():
     (["logger=csv", "logger.csv.every=0"], "logger.csv.every: must be >= 1, got 0"),
     (["logger=csv", "logger.csv.every=often"], "logger.csv.every: must be an integer, got 'often'"),
     (["logger=csv", "+logger.csv.evry=2"], "logger.csv.evry: unknown key (known: every, per_seed)"),
-    (["logger=nope"], "logger: unknown option 'nope' (choose from csv, mlflow, none, "
-                      "tensorboard, wandb)"),
-    (["+logger.nope.every=1"], "logger.nope: unknown logger (choose from csv, mlflow, "
-                               "tensorboard, wandb)"),
+    # the choices are the registry's: a new logger is its module and YAML file alone
+    (["logger=nope"], "logger: unknown option 'nope' (choose from "
+                      + ", ".join(sorted([*BACKENDS, "none"])) + ")"),
+    (["+logger.nope.every=1"], "logger.nope: unknown logger (choose from "
+                               + ", ".join(sorted(BACKENDS)) + ")"),
 ])
 def test_bad_logger_settings_are_one_line(overrides, message):
     with pytest.raises(ConfigError) as e:
@@ -426,7 +428,7 @@ def test_a_failing_backend_warns_and_keeps_the_run(sweep, monkeypatch):
     from rich.console import Console
 
     from apfcli import loggers
-    from apfcli.rundir import load_results
+    from apfcli.run.rundir import load_results
 
     sw, _, _ = sweep
     _, _, results = load_results(sw / "0")
@@ -474,7 +476,7 @@ def test_run_names_show_what_sets_a_job_apart():
 
 def test_the_summary_file_name_is_the_run_directory_s():
     from apfcli.loggers.record import SUMMARY
-    from apfcli.rundir import SUMMARY as RUNDIR_SUMMARY
+    from apfcli.run.rundir import SUMMARY as RUNDIR_SUMMARY
 
     assert SUMMARY == RUNDIR_SUMMARY
 
@@ -483,6 +485,6 @@ def test_the_docs_table_of_names_is_generated_from_the_code():
     from apfcli.loggers import describe
 
     page = (ROOT / "docs" / "tracking.md").read_text()
-    block = re.search(r"<!-- begin generated: python -m apfcli.report.tracking_page --names "
+    block = re.search(r"<!-- begin generated: python -m tools.tracking_page --names "
                       r"[^\n]*-->\n(.*?)<!-- end generated -->", page, re.S)
     assert block and block.group(1).strip() == describe().strip()

@@ -19,10 +19,10 @@ import yaml
 from defaults import default_shared, default_spec
 from omegaconf import OmegaConf
 
-from apfcli import run as apfrun
-from apfcli.feed import Feed
 from apfcli.learn.pool import PoolAgent
-from apfcli.rundir import episodes_arrays
+from apfcli.run import training as apfrun
+from apfcli.run.feed import Feed
+from apfcli.run.rundir import episodes_arrays
 
 ROOT = Path(__file__).resolve().parents[1]
 APF = str(Path(sys.executable).with_name("apf"))
@@ -32,7 +32,7 @@ TINY = ["episodes=30", "seeds=2", "plots=false"]
 
 def alone(job_dir: Path):
     """The job's config (its .hydra/config.yaml) trained alone, in this process."""
-    return apfrun.train(OmegaConf.load(job_dir / ".hydra" / "config.yaml"))
+    return apfrun.train_config(OmegaConf.load(job_dir / ".hydra" / "config.yaml"))
 
 
 def assert_job_is_alone(job_dir: Path) -> None:
@@ -61,7 +61,7 @@ def test_a_pool_of_mixed_worlds_levels_and_lengths_gives_each_agent_its_alone_bi
     agents, want = [], {}
     for i, c in enumerate(cfgs):
         world = apfrun.world_from_config(c)
-        alone_run = apfrun.train(c)
+        alone_run = apfrun.train_config(c)
         for k, (spec, r) in enumerate(zip(apfrun.agent_specs(c), alone_run.results)):
             agents.append(PoolAgent((i, k), world, spec, apfrun.shared_of(c)))
             want[(i, k)] = r
@@ -137,7 +137,7 @@ def test_a_robustness_study_pool_gives_each_config_its_alone_bits():
     for i in range(2):
         for c, config in enumerate(plan.configs):
             cfg = OmegaConf.create(runner._with_map(config.plain, plan.maps[i].rows))
-            for k, r in enumerate(apfrun.train(cfg).results):
+            for k, r in enumerate(apfrun.train_config(cfg).results):
                 assert_same_agent(got[(i, c, k)], r)
 
 
@@ -145,7 +145,7 @@ def test_pool_processes_are_dealt_whole_units_when_there_are_enough():
     """With at least as many units (maps, jobs) as pool processes, a unit's agents stay in
     one process (its world tables and Q* are built once); with fewer, agents are dealt one
     by one so that every process has work. Every agent is dealt exactly once."""
-    from apfcli.feed import deal
+    from apfcli.run.feed import deal
 
     w = apfrun.world_from_config(apfrun.from_dict({"setup": "2"}))
     agents = [PoolAgent((u, s), w, default_spec(seed=s, episodes=50 * (u + 1)), default_shared())

@@ -20,10 +20,10 @@ import pytest
 from defaults import default_shared, default_spec, thesis_world
 from omegaconf import OmegaConf
 
-from apfcli import lock, rundir
 from apfcli.errors import NumericalError
-from apfcli.learn import train as train_batch
-from apfcli.run import train
+from apfcli.learn import train_agents
+from apfcli.run import lock, rundir
+from apfcli.run.training import train_config
 from apfcli.world import parse_map
 
 FORK = multiprocessing.get_context("fork")
@@ -31,7 +31,7 @@ FORK = multiprocessing.get_context("fork")
 
 @pytest.fixture(scope="module")
 def trained():
-    return train(episodes=30, seeds=2, eval_every=10, progress=False)
+    return train_config(episodes=30, seeds=2, eval_every=10, progress=False)
 
 
 def written(run, d, plots=False):
@@ -247,13 +247,13 @@ def test_the_trainer_stops_at_the_first_evaluation_that_is_not_finite():
     with np.errstate(all="ignore"), pytest.raises(NumericalError,
                                                   match=r"^Q of seed \d became non-finite .* by "
                                                         r"episode (5|10|15)$"):
-        train_batch(w, specs, default_shared(eval_every=5, max_steps=20))
+        train_agents(w, specs, default_shared(eval_every=5, max_steps=20))
 
 
 # --------------------------------------------------------------------------- output location
 
 def test_an_unusable_output_location_is_one_line_and_exit_2(tmp_path, capsys):
-    from apfcli.guard import RunDirGuard
+    from apfcli.run.guard import RunDirGuard
 
     (tmp_path / "file").write_text("x")
     guard = RunDirGuard()
@@ -272,7 +272,7 @@ def test_an_unusable_output_location_is_one_line_and_exit_2(tmp_path, capsys):
 
 
 def test_a_held_run_directory_is_refused_before_hydra_writes(tmp_path, capsys):
-    from apfcli.guard import RunDirGuard
+    from apfcli.run.guard import RunDirGuard
 
     d = tmp_path / "run"
     with held_elsewhere(d) as child:

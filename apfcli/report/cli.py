@@ -64,9 +64,9 @@ def _parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> None:
     """The `apf-report` command: parse, run, one-line errors (exit 2 on bad input)."""
-    from ..config import FiguresConf
     from ..figures import style
-    from ..ui.console import make
+    from ..run.config import FiguresConf
+    from ..run.ui.console import make
 
     style.configure(FiguresConf())  # what a figure of no run's config is written as
     try:
@@ -118,7 +118,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         print(f"{PROG}: error: {e}", file=sys.stderr)
         sys.exit(1)
     except OSError as e:  # what it writes besides --out (--thesis, --reproduce, figures)
-        from ..lock import location_error
+        from ..run.lock import location_error
 
         where = e.filename or "the output"
         print(f"{PROG}: error: {location_error('output', where, e)}", file=sys.stderr)

@@ -12,8 +12,6 @@ the rest of the page as it is; it refuses a page without the markers.
 from __future__ import annotations
 
 import re
-import sys
-from collections.abc import Callable
 from pathlib import Path
 
 from ..atomic import atomic_write_bytes
@@ -24,10 +22,10 @@ def replace_block(page: Path | str, name: str, text: str) -> None:
     page = Path(page)
     src = page.read_text(encoding="utf-8")
     begin = f"<!-- begin generated: {name} -->"
-    pat = re.compile(re.escape(begin) + r"\n.*?<!-- end generated -->", re.S)
-    if not pat.search(src):
+    block_re = re.compile(re.escape(begin) + r"\n.*?<!-- end generated -->", re.S)
+    if not block_re.search(src):
         raise ValueError(f"{page}: no block `{begin}` ... `<!-- end generated -->`")
-    out = pat.sub(lambda m: f"{begin}\n{text.rstrip()}\n<!-- end generated -->", src, count=1)
+    out = block_re.sub(lambda m: f"{begin}\n{text.rstrip()}\n<!-- end generated -->", src, count=1)
     atomic_write_bytes(page, out.encode("utf-8"))
 
 
@@ -45,27 +43,3 @@ def write_command_result(page: Path | str, script: Path | str, argv, line: str) 
     replace_block(page, name, f"`python {' '.join([name, *args])}` "
                   f"({time.strftime('%Y-%m-%d')}):\n\n    {line}")
 
-
-def page_cli(argv: list[str] | None, *, prog: str, description: str, block: str,
-             page_md: Callable[..., str]) -> int:
-    """`python -m PROG SWEEP [--write PAGE]`: a sweep's results as Markdown, printed or put into
-    PAGE's generated block `block` (beyond_page, escape_page); bad input: one line, exit 2."""
-    import argparse
-
-    from .jobs import ReportError, load_jobs
-
-    p = argparse.ArgumentParser(prog=prog, description=description)
-    p.add_argument("sweep")
-    p.add_argument("--write", metavar="PAGE", help="put them into PAGE's generated block "
-                   f"(`{block}`) instead of printing them")
-    a = p.parse_args(argv)
-    try:
-        md = page_md(load_jobs([a.sweep], quiet=True), sweep=a.sweep)
-        if a.write:
-            replace_block(a.write, block, md)
-        else:
-            sys.stdout.write(md)
-    except (ReportError, ValueError, OSError) as e:
-        print(f"{prog}: error: {e}", file=sys.stderr)
-        return 2
-    return 0

@@ -17,7 +17,7 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any
 
-from ..lock import location_error
+from ..run.lock import location_error
 from .charts import fig_paths
 from .jobs import PROG, Job, ReportError, fmt_value, job_label, level_label, load_jobs, swept_keys
 from .numbers import CI_NOTE
@@ -43,8 +43,8 @@ def build_report(jobs: Sequence[Job], out: Path, sources: Sequence[Path | str]) 
     figdir.mkdir(parents=True, exist_ok=True)
     for old in (f for ext in ("png", "svg", "pdf") for f in figdir.glob(f"*.{ext}")):
         old.unlink()  # a previous report's figures, in whichever format it wrote them
-    from ..config import FiguresConf
     from ..figures import style
+    from ..run.config import FiguresConf
 
     # the figures in the format and resolution the runs were made with (figures.*; runs
     # older than that key: the schema's)
@@ -121,7 +121,7 @@ def report(dirs: Sequence[Path | str], out: Path | str | None = None, *, console
         if not res["sections"]:
             for t in res["generic"].console:
                 console.print(t)
-        from ..ui.console import fit_parts
+        from ..run.ui.console import fit_parts
 
         wrote = [f"wrote {out / 'report.md'}", str(out / "table.csv"), *map(str, res["tidy"]),
                  f"{len(res['figures'])} figure(s) in {out / FIGDIR}"]

@@ -32,9 +32,9 @@ from rich.console import Console
 from rich.markup import escape
 
 from ..atomic import atomic_write_json
-from ..config import ConfigError, to_plain
 from ..report.thesis.context import ALPHA
 from ..report.thesis.provenance import code_version
+from ..run.config import ConfigError, to_plain
 from ..world.families import Family, member
 from . import figures, outputs, power
 from .plan import make_plan, shipped_study
@@ -86,7 +86,7 @@ def fail(msg: str) -> None:
     sys.exit(2)
 
 
-def check(cfg) -> Family:
+def check_study(cfg) -> Family:
     """The keys' ranges and the family itself; ConfigError names what is wrong."""
     from omegaconf.errors import OmegaConfBaseException
 
@@ -207,8 +207,8 @@ class Aggregate(Callback):
 
 def _bar(enabled: bool):
     """One progress display for the study's pool: a live bar on a terminal, plain lines in
-    a log (apfcli/ui/console.py)."""
-    from ..ui.console import progress
+    a log (apfcli/run/ui/console.py)."""
+    from ..run.ui.console import progress
 
     return progress(err_console, enabled=enabled)
 
@@ -222,10 +222,10 @@ def study(cfg: DictConfig) -> Optional[dict]:
     multirun = HydraConfig.initialized() and HydraConfig.get().mode == RunMode.MULTIRUN
     out = Path(str(cfg.out))
     try:
-        fam = check(cfg)
+        fam = check_study(cfg)
         plan = plan_of(cfg)
         design = power.power_of(plan.claims, int(cfg.seeds))
-        warning = power.check(design, int(cfg.seeds))
+        warning = power.check_seeds(design, int(cfg.seeds))
         done = prepare_dir(out, plan, bool(cfg.resume), multirun)
     except ConfigError as e:
         _clean(out)
@@ -383,7 +383,7 @@ def preflight(argv: list[str]) -> None:
     from hydra.core.global_hydra import GlobalHydra
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
-    from ..preflight import hydra_error_line
+    from ..run.preflight import hydra_error_line
 
     flags = {"-m", "--multirun"}
     overrides = [a for a in argv if not a.startswith("-") and a not in flags]
@@ -402,12 +402,12 @@ def preflight(argv: list[str]) -> None:
         fixed = [o.input_line for o in parsed if not o.is_sweep_override()]
         with initialize_config_module(config_module="apfcli.conf", version_base="1.3"):
             cfg = compose(config_name="robustness", overrides=fixed)
-        check(cfg)
+        check_study(cfg)
         # the whole plan and DIR's state now, while nothing is written: Hydra writes
         # DIR/.hydra (a multirun DIR/shards) before the study's own code runs
         out = Path(str(cfg.out))
         plan = plan_of(cfg)
-        power.check(power.power_of(plan.claims, int(cfg.seeds)), int(cfg.seeds))  # its warning: study()
+        power.check_seeds(power.power_of(plan.claims, int(cfg.seeds)), int(cfg.seeds))  # its warning: study()
         inspect_out(out, plan, bool(cfg.resume), multirun)
         make_out(out)
     except ConfigError as e:
@@ -441,7 +441,7 @@ def main() -> None:
                           "the maps done so far are in DIR/maps/ (and summarised in "
                           "DIR/robustness.json); rerun with resume=true to continue",
                           highlight=False)
-        sys.exit(128 + sig)  # as apf: 130 for SIGINT, 143 for SIGTERM (apfcli/signals.py)
+        sys.exit(128 + sig)  # as apf: 130 for SIGINT, 143 for SIGTERM (apfcli/run/signals.py)
 
 
 _SIGNAL: list[int] = []  # the first SIGINT/SIGTERM this process got

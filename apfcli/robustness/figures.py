@@ -14,7 +14,6 @@ from matplotlib.patches import Patch, Rectangle
 from matplotlib.patheffects import withStroke
 from matplotlib.ticker import MaxNLocator
 
-from ..config import FiguresConf
 from ..figures import style
 from ..figures.canvas import new_figure, save_figure
 from ..figures.style import (
@@ -29,6 +28,7 @@ from ..figures.style import (
     top_margin,
 )
 from ..report.thesis.effects import clip_to, effect_range
+from ..run.config import FiguresConf
 
 # a verdict's colour; "unclear" is the verdict's name in the data, "undecided" its word in
 # every figure (as in ROBUSTNESS.md and the forest plot's key)

@@ -12,10 +12,10 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-from ..config import ConfigError
 from ..report.thesis.claims import DESIGNS
 from ..report.thesis.context import ALPHA
 from ..report.thesis.effects import can_decide, design_p, seeds_needed
+from ..run.config import ConfigError
 
 
 def default_seeds() -> int:
@@ -43,7 +43,7 @@ def needed(power: dict[str, dict[str, Any]]) -> int:
     return max([p["seeds_needed"] or 1 for p in power.values()] or [1])
 
 
-def check(power: dict[str, dict[str, Any]], seeds: int, alpha: float = ALPHA) -> str:
+def check_seeds(power: dict[str, dict[str, Any]], seeds: int, alpha: float = ALPHA) -> str:
     """'' if every claim can decide with `seeds` seeds; a warning naming those that cannot
     (their smallest p) if some can; ConfigError (one line) if none can."""
     weak = {k: p for k, p in power.items() if not p["decides"]}

@@ -4,7 +4,7 @@ table7_1): 3c worst and most colliding, what 3c and 3b learn, and 3b beside leve
 from __future__ import annotations
 
 from ....measure.stats import mann_whitney, sign_flip
-from ...numbers import fci, fnum, seed_series_metric
+from ...numbers import fmt_ci, fnum, seed_series_metric
 from ..context import (
     ALPHA,
     PAIRED_RULE,
@@ -14,7 +14,7 @@ from ..context import (
     Verdict,
     against_every_row,
     ci_order_text,
-    pe,
+    p_equals,
     rows71,
     three_way,
     values,
@@ -36,12 +36,12 @@ def rule_3c_worst(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 3c almost never reaches the goal: the worst "in this sense"."""
     cmp, c3 = against_every_row(ctx, "L3c", "3c", ("goal_rate",), above=False, what="goal rate")
     nums = f"goal rate: {rows71(ctx, 'goal_rate')}; " + cmp.numbers()
-    k0 = ctx.t71().get("L1_kappa0")
+    k0 = ctx.table71_jobs().get("L1_kappa0")
     if k0 is not None and k0.metric("r_avg")["mean"] and c3.metric("r_avg")["mean"] is not None:
         t = {r["key"]: r["values"]["r_avg"] for r in ctx.thesis["table7_1"]["rows"]}
         ratio = c3.metric("r_avg")["mean"] / k0.metric("r_avg")["mean"]
-        nums += (f". Beside it, r_avg: the toolkit's 3c {fci(c3.metric('r_avg'))} is "
-                 f"{ratio:.1f}× κ = 0's {fci(k0.metric('r_avg'))}, while the thesis' Table 7.1 has "
+        nums += (f". Beside it, r_avg: the toolkit's 3c {fmt_ci(c3.metric('r_avg'))} is "
+                 f"{ratio:.1f}× κ = 0's {fmt_ci(k0.metric('r_avg'))}, while the thesis' Table 7.1 has "
                  f"them nearly equal ({fnum(t.get('L3c'))} vs {fnum(t.get('L1_kappa0'))})")
     return cmp.result("the thesis' \"in this sense\" is reaching the goal: holds if 3c's goal rate "
                       f"(whole run) is below every other row's; {RANK_RULE}; does not hold if "
@@ -65,15 +65,15 @@ def rule_3c_collisions(ctx: ThesisContext, c) -> Verdict:
 @claim("level3c_collisions_decrease", tests=(SIGN_FLIP,))
 def rule_3c_decrease(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 3c's obstacle collisions fall in number and velocity over the run."""
-    [c3] = ctx.t71_jobs("L3c")
+    [c3] = ctx.table71_ran("L3c")
     cmp = Comparisons()
     nums = []
     for name, what in (("obstacle_hits", "obstacle hits per episode"),
                        ("obstacle_speed", "mean obstacle-collision speed")):
         first, last, n = with_data(early_late(c3, name))
         cmp.need(f"first {n}", first, f"last {n}", last, what, paired=True)
-        nums.append(f"{what}: first {n} {fci(seed_series_metric(first, name))}, last {n} "
-                    f"{fci(seed_series_metric(last, name))}")
+        nums.append(f"{what}: first {n} {fmt_ci(seed_series_metric(first, name))}, last {n} "
+                    f"{fmt_ci(seed_series_metric(last, name))}")
     return cmp.result(f"holds if both are lower over the last 500 episodes than over the first "
                       f"500; {PAIRED_RULE}; does not hold if one is significantly higher late; else "
                       "unclear", "; ".join(nums) + "; " + cmp.numbers())
@@ -82,7 +82,7 @@ def rule_3c_decrease(ctx: ThesisContext, c) -> Verdict:
 @claim("level3c_reward_marginal", tests=(SIGN_FLIP,))
 def rule_3c_marginal(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 3c's reward changes only marginally over the run (minimal learning)."""
-    c3, l4 = ctx.t71_jobs("L3c", "L4")
+    c3, l4 = ctx.table71_ran("L3c", "L4")
     e3, e4 = with_data(early_late(c3, "reward")), with_data(early_late(l4, "reward"))
     d3 = [b - a for a, b in zip(e3[0], e3[1])]
     d4 = [b - a for a, b in zip(e4[0], e4[1])]
@@ -108,9 +108,9 @@ def rule_3c_marginal(ctx: ThesisContext, c) -> Verdict:
                    f"equivalence test) at α = {ALPHA:g}; does not hold if it is significantly "
                    "outside it (a large gain, or a large loss: not a marginal improvement); else "
                    "unclear",
-                   f"change: 3c {fci(seed_series_metric(d3))}, level 4 {fci(seed_series_metric(d4))}"
-                   f", so the band is ± {fnum(bar)}; inside: {pe(p)}; above it: "
-                   f"{pe(p_over)}; below it: {pe(p_under)}",
+                   f"change: 3c {fmt_ci(seed_series_metric(d3))}, level 4 {fmt_ci(seed_series_metric(d4))}"
+                   f", so the band is ± {fnum(bar)}; inside: {p_equals(p)}; above it: "
+                   f"{p_equals(p_over)}; below it: {p_equals(p_under)}",
                    "" if v == "holds" else (
                        f"3c's change {fnum(m3)} lies outside ± {fnum(bar)}" if v == "does not hold"
                        else f"3c's change {fnum(m3)} is not clearly inside ± {fnum(bar)}"),
@@ -121,20 +121,20 @@ def rule_3c_marginal(ctx: ThesisContext, c) -> Verdict:
 @claim("level3b_learns_to_reach_goal", tests=(SIGN_FLIP,))
 def rule_3b_learns(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 3b learns to reach the goal more often over the run."""
-    [b3] = ctx.t71_jobs("L3b")
+    [b3] = ctx.table71_ran("L3b")
     first, last, n = with_data(early_late(b3, "goal"))
     cmp = Comparisons()
     cmp.need(f"last {n}", last, f"first {n}", first, "goal rate", paired=True)
     return cmp.result(f"holds if 3b's goal rate over the last {n} episodes is above that of the "
                       f"first {n}; {PAIRED_RULE}; does not hold if significantly below; else unclear",
-                      f"goal rate, first {n} {fci(seed_series_metric(first, 'goal'))}, last {n} "
-                      f"{fci(seed_series_metric(last, 'goal'))}; " + cmp.numbers())
+                      f"goal rate, first {n} {fmt_ci(seed_series_metric(first, 'goal'))}, last {n} "
+                      f"{fmt_ci(seed_series_metric(last, 'goal'))}; " + cmp.numbers())
 
 
 @claim("level1_k15_similar_reward_to_3b", tests=(MANN_WHITNEY,))
 def rule_l1k15_vs_3b(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 1 κ = 15 and level 3b have very similar mean rewards."""
-    a, b, k0, l4 = ctx.t71_jobs("L1_kappa15", "L3b", "L1_kappa0", "L4")
+    a, b, k0, l4 = ctx.table71_ran("L1_kappa15", "L3b", "L1_kappa0", "L4")
     ma, mb = a.metric("r_avg"), b.metric("r_avg")
     xa, xb = values(ma), values(mb)
     share = float((c.get("params") or {}).get("margin", SIMILAR))
@@ -150,7 +150,7 @@ def rule_l1k15_vs_3b(ctx: ThesisContext, c) -> Verdict:
     diff = ma["mean"] - mb["mean"]
     note = ("" if v == "holds" else
             f"Δ = {diff:.4g} lies significantly outside ± {bar:.4g}" if v == "does not hold" else
-            f"Δ = {diff:.4g} is not shown to lie inside ± {bar:.4g} ({pe(p)})")
+            f"Δ = {diff:.4g} is not shown to lie inside ± {bar:.4g} ({p_equals(p)})")
     tests = [{"what": f"r_avg(1, κ = 15) − r_avg(3b) > −{bar:.4g}", "test": "Mann–Whitney (one-sided, shifted)",
               "statistic": None, "p_value": p_lo},
              {"what": f"r_avg(1, κ = 15) − r_avg(3b) < +{bar:.4g}", "test": "Mann–Whitney (one-sided, shifted)",
@@ -163,8 +163,8 @@ def rule_l1k15_vs_3b(ctx: ThesisContext, c) -> Verdict:
                    "does not hold if the difference lies significantly outside the margin; else "
                    "unclear",
                    f"{ci_order_text('1 (κ = 15)', ma, '3b', mb)}; Δ = {diff:.4g}, the margin "
-                   f"± {bar:.4g} ({share:g} × {scale:.4g}); inside: {pe(p)}; outside: "
-                   f"{pe(min(p_out_lo, p_out_hi))}; the thesis: −511.7 vs −511.6",
+                   f"± {bar:.4g} ({share:g} × {scale:.4g}); inside: {p_equals(p)}; outside: "
+                   f"{p_equals(min(p_out_lo, p_out_hi))}; the thesis: −511.7 vs −511.6",
                    note, "equivalence (TOST): the larger of the two one-sided p-values", p, tests),
         diff, bar, "inside ±")
 
@@ -172,7 +172,7 @@ def rule_l1k15_vs_3b(ctx: ThesisContext, c) -> Verdict:
 @claim("kappa15_fewer_collisions_than_3b", tests=(MANN_WHITNEY,))
 def rule_k15_vs_3b_collisions(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 1 κ = 15 collides less than level 3b on Table 7.1's collision columns."""
-    a, b = ctx.t71_jobs("L1_kappa15", "L3b")
+    a, b = ctx.table71_ran("L1_kappa15", "L3b")
     cmp = Comparisons()
     for m in COLUMNS:
         cmp.need("3b", b.metric(m), "1 (κ = 15)", a.metric(m), m)

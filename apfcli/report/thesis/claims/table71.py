@@ -5,7 +5,7 @@ Mann–Whitney between two runs, a sign-flip test between two parts of the same 
 """
 from __future__ import annotations
 
-from ...numbers import fci, seed_series_metric
+from ...numbers import fmt_ci, seed_series_metric
 from ..context import (
     PAIRED_RULE,
     RANK_RULE,
@@ -30,7 +30,7 @@ LEVEL_1_4 = ("L1_kappa0", "L1_kappa15", "L4")  # the "three settings" of Figs. 7
 def rule_level4_best_reward(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 4 has the highest mean reward of Table 7.1."""
     cmp, _ = against_every_row(ctx, "L4", "4", ("r_avg",), above=True)
-    best = max((kv for kv in ctx.t71().items() if kv[1]), key=lambda kv: kv[1].metric("r_avg")["mean"])
+    best = max((kv for kv in ctx.table71_jobs().items() if kv[1]), key=lambda kv: kv[1].metric("r_avg")["mean"])
     return cmp.result("holds if level 4's per-seed r_avg is above every other row's; "
                       f"{RANK_RULE}; every comparison must hold; does not hold if some row is "
                       "significantly above level 4; else unclear",
@@ -41,7 +41,7 @@ def rule_level4_best_reward(ctx: ThesisContext, c) -> Verdict:
 @claim("level4_reaches_goal_late", tests=(INTERVAL,))
 def rule_level4_goal_late(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 4 reaches the goal consistently over the last ~1000 episodes."""
-    [j] = ctx.t71_jobs("L4")
+    [j] = ctx.table71_ran("L4")
     g = with_data(episode_series(j, "goal"))
     n = min(1000, g.shape[1])
     bar, bad = (float((c.get("params") or {}).get(k, d)) for k, d in (("at_least", 0.9), ("fails_below", 0.5)))
@@ -52,9 +52,9 @@ def rule_level4_goal_late(ctx: ThesisContext, c) -> Verdict:
     return with_effect(Verdict(v, f"goal rate of each seed over the last {n} episodes; holds if the lower end "
                    f"of its 95% interval is at least {bar:g} (\"consistently\", data.yaml); does "
                    f"not hold if its mean is below {bad:g}; else unclear",
-                   f"goal rate over the last {n} episodes {fci(m)} (per seed "
+                   f"goal rate over the last {n} episodes {fmt_ci(m)} (per seed "
                    + ", ".join(f"{x:.3f}" for x in m["per_seed"]) + ")",
-                   "" if v == "holds" else f"the interval reaches below {bar:g} ({fci(m)})",
+                   "" if v == "holds" else f"the interval reaches below {bar:g} ({fmt_ci(m)})",
                    statistic=f"lower end of the 95% interval of the goal rate over the last {n} "
                    f"episodes = {lo:.3g}"),
         m["mean"], bar, "at least", m["ci95"], f"mean goal rate over the last {n} episodes")
@@ -63,7 +63,7 @@ def rule_level4_goal_late(ctx: ThesisContext, c) -> Verdict:
 @claim("kappa15_goal_rate_between", tests=(MANN_WHITNEY,))
 def rule_kappa15_between(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 1 with κ = 15 reaches the goal between κ = 0 and level 4."""
-    k0, k15, l4 = ctx.t71_jobs("L1_kappa0", "L1_kappa15", "L4")
+    k0, k15, l4 = ctx.table71_ran("L1_kappa0", "L1_kappa15", "L4")
     cmp = Comparisons()
     cmp.need("1 (κ = 15)", k15.metric("goal_rate"), "1 (κ = 0)", k0.metric("goal_rate"), "goal rate")
     cmp.need("4", l4.metric("goal_rate"), "1 (κ = 15)", k15.metric("goal_rate"), "goal rate")
@@ -77,7 +77,7 @@ def rule_kappa15_between(ctx: ThesisContext, c) -> Verdict:
 @claim("kappa0_stops_reaching_goal", tests=(SIGN_FLIP, COUNT,))
 def rule_kappa0_stops(ctx: ThesisContext, c) -> Verdict:
     """§7.2: level 1 with κ = 0 reaches the goal early, then stops reaching it."""
-    [j] = ctx.t71_jobs("L1_kappa0")
+    [j] = ctx.table71_ran("L1_kappa0")
     first, last, n = with_data(early_late(j, "goal"))
     early = sum(1 for v in first if v > 0)
     cmp = Comparisons()
@@ -90,10 +90,10 @@ def rule_kappa0_stops(ctx: ThesisContext, c) -> Verdict:
                      f"the goal rate of the last {n} episodes is below that of the first {n}; "
                      f"{PAIRED_RULE}; does not hold if at most half reach G early or the late rate "
                      "is significantly higher; else unclear",
-                     f"goal rate, first {n} episodes {fci(seed_series_metric(first, 'goal_rate'))}, last {n} "
-                     f"{fci(seed_series_metric(last, 'goal_rate'))}; {early}/{len(first)} seeds reached G in "
-                     f"the first {n}; whole run {fci(j.metric('goal_rate'))}; first goal at "
-                     f"episode {fci(j.metric('first_goal_episode'))}; " + cmp.numbers(), note)
+                     f"goal rate, first {n} episodes {fmt_ci(seed_series_metric(first, 'goal_rate'))}, last {n} "
+                     f"{fmt_ci(seed_series_metric(last, 'goal_rate'))}; {early}/{len(first)} seeds reached G in "
+                     f"the first {n}; whole run {fmt_ci(j.metric('goal_rate'))}; first goal at "
+                     f"episode {fmt_ci(j.metric('first_goal_episode'))}; " + cmp.numbers(), note)
     out.verdict = v
     return out
 
@@ -102,7 +102,7 @@ def rule_kappa0_stops(ctx: ThesisContext, c) -> Verdict:
 def rule_level1_safer(ctx: ThesisContext, c) -> Verdict:
     """§7.2: both level-1 rows collide less often and more slowly than level 4."""
     keys = ("L1_kappa0", "L1_kappa15")
-    l4, *jobs = ctx.t71_jobs("L4", *keys)
+    l4, *jobs = ctx.table71_ran("L4", *keys)
     l1 = list(zip(keys, jobs))
     cmp = Comparisons()
     for m in ("max_obstacle_speed_100", "max_obstacle_hits_100"):
@@ -121,7 +121,7 @@ def rule_level1_safer(ctx: ThesisContext, c) -> Verdict:
 @claim("collisions_fall_over_run", tests=(SIGN_FLIP,))
 def rule_collisions_fall(ctx: ThesisContext, c) -> Verdict:
     """§7.2: in all three settings the number and velocity of collisions fall over the run."""
-    rows = dict(zip(LEVEL_1_4, ctx.t71_jobs(*LEVEL_1_4)))
+    rows = dict(zip(LEVEL_1_4, ctx.table71_ran(*LEVEL_1_4)))
     cmp = Comparisons()
     nums = []
     for k in LEVEL_1_4:
@@ -131,8 +131,8 @@ def rule_collisions_fall(ctx: ThesisContext, c) -> Verdict:
             first, last, n = with_data(early_late(rows[k], name))
             bnd = "obstacle_hits" if name == "collisions" else "obstacle_speed"
             cmp.need(f"{lab}, first {n}", first, f"last {n}", last, what, paired=True)
-            nums.append(f"{lab} {what}: first {n} {fci(seed_series_metric(first, bnd))}, last {n} "
-                        f"{fci(seed_series_metric(last, bnd))}")
+            nums.append(f"{lab} {what}: first {n} {fmt_ci(seed_series_metric(first, bnd))}, last {n} "
+                        f"{fmt_ci(seed_series_metric(last, bnd))}")
     return cmp.result("collisions = obstacle and wall hits together, their speed the hit-weighted "
                       "mean of the episode; for κ = 0, κ = 15 and level 4, holds if both the "
                       "number and the speed are lower over the last 500 episodes than over the "
@@ -143,7 +143,7 @@ def rule_collisions_fall(ctx: ThesisContext, c) -> Verdict:
 @claim("d1_spike_except_kappa0", tests=(COUNT,))
 def rule_d1_spike(ctx: ThesisContext, c) -> Verdict:
     """§7.2: d1 spikes early for κ = 15 and level 4, and falls throughout for κ = 0."""
-    rows = dict(zip(LEVEL_1_4, ctx.t71_jobs(*LEVEL_1_4)))
+    rows = dict(zip(LEVEL_1_4, ctx.table71_ran(*LEVEL_1_4)))
     shapes = {k: with_data(d1_shapes(rows[k])) for k in LEVEL_1_4}
     spike = {k: sum(s == "spike" for s in v) for k, v in shapes.items()}
     n = {k: len(v) for k, v in shapes.items()}
@@ -157,7 +157,7 @@ def rule_d1_spike(ctx: ThesisContext, c) -> Verdict:
     first = {k: seed_series_metric(episode_series(rows[k], "d1")[:, 0]) for k in LEVEL_1_4}
     nums = ("; ".join(f"{label71(ctx, k)}: {spike[k]}/{n[k]} seeds spike" for k in LEVEL_1_4)
             + "; d1's first value (episodes 100 → 200): "
-            + ", ".join(f"{label71(ctx, k)} {fci(first[k])}" for k in LEVEL_1_4))
+            + ", ".join(f"{label71(ctx, k)} {fmt_ci(first[k])}" for k in LEVEL_1_4))
     return with_effect(Verdict(v, "a seed's d1 (between consecutive ε = 0 evaluations) spikes if it rises to "
                    "at least 1.1 × its first value and then falls below that peak; holds if more "
                    "than half the seeds spike for κ = 15 and for level 4 and fewer than half for "
@@ -174,7 +174,7 @@ def rule_d1_spike(ctx: ThesisContext, c) -> Verdict:
 @claim("walls_hit_more_than_obstacles", tests=(SIGN_FLIP,))
 def rule_walls(ctx: ThesisContext, c) -> Verdict:
     """§7.2: in κ = 0, κ = 15 and level 4, walls are hit more often and faster than obstacles."""
-    rows = {k: j for k, j in zip(LEVEL_1_4, ctx.t71_jobs(*LEVEL_1_4))}
+    rows = {k: j for k, j in zip(LEVEL_1_4, ctx.table71_ran(*LEVEL_1_4))}
     cmp = Comparisons()
     for k, j in rows.items():
         lab = label71(ctx, k)
@@ -183,9 +183,9 @@ def rule_walls(ctx: ThesisContext, c) -> Verdict:
         cmp.need(f"{lab} wall", j.metric("max_wall_speed_100"), "obstacle",
                  j.metric("max_obstacle_speed_100"), "max velocity", paired=True)
     nums = "; ".join(f"{label71(ctx, k)}: wall / obstacle max number "
-                     f"{fci(j.metric('max_wall_hits_100'))} / {fci(j.metric('max_obstacle_hits_100'))}, "
-                     f"max velocity {fci(j.metric('max_wall_speed_100'))} / "
-                     f"{fci(j.metric('max_obstacle_speed_100'))}" for k, j in rows.items())
+                     f"{fmt_ci(j.metric('max_wall_hits_100'))} / {fmt_ci(j.metric('max_obstacle_hits_100'))}, "
+                     f"max velocity {fmt_ci(j.metric('max_wall_speed_100'))} / "
+                     f"{fmt_ci(j.metric('max_obstacle_speed_100'))}" for k, j in rows.items())
     return cmp.result("the three frameworks of Figs. 7.5–7.7 (κ = 0, κ = 15, level 4), Table 7.1's "
                       "max number and max velocity columns: holds if in every row the wall value is "
                       "above the obstacle value in both, " + PAIRED_RULE + " (wall − obstacle of "

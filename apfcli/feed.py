@@ -7,8 +7,10 @@ N forked processes, each a pool over its share of the queue (dealt longest first
 least loaded share, by the pool's cost estimate), and calls on_unit(unit, {key: result})
 in this process the moment a unit's last agent is done, while the pools go on: a sweep's
 writers, a study's map files run beside the training, and an interrupt keeps every unit
-that was done. A result does not depend on the pool it trained in (docs/model.md §10), so
-how agents are dealt changes only time.
+that was done. With blocks=True the units train block by block in their order
+(`in_blocks`), so that they finish progressively, not all near the end. A result does not
+depend on the pool it trained in (docs/model.md §10), so how agents are dealt changes only
+time.
 
 Worker processes die with this one (PR_SET_PDEATHSIG on Linux, and stop() in a finally):
 none is ever left behind, also when this process is killed.
@@ -24,7 +26,12 @@ import time
 from collections.abc import Callable, Hashable, Iterable, Sequence
 from typing import Any
 
-from .learn.pool import PoolAgent, expected_moves, pool_width, train_pool
+from .learn.pool import PoolAgent, expected_moves, pool_width, queue_order, train_pool
+
+# a block holds about this many pool widths of agents: enough that its longest agents,
+# which enter first, are done before the block's last short ones (a tail as short as one
+# longest-first queue's; measured on setup-1 studies), few enough that units finish early
+BLOCK_WIDTHS = 3
 
 
 class PoolError(RuntimeError):
@@ -62,13 +69,40 @@ def deal(agents: Sequence[PoolAgent], n: int,
                 groups.append(g)
         groups += [[a] for a in agents if a.key not in seen]
     cost = [sum(expected_moves(a) for a in g) for g in groups]
+    block = [min(a.block for a in g) for g in groups]
     shares: list[list[PoolAgent]] = [[] for _ in range(max(1, n))]
     load = [0.0] * len(shares)
-    for i in sorted(range(len(groups)), key=lambda i: -cost[i]):
+    for i in sorted(range(len(groups)), key=lambda i: (block[i], -cost[i])):
         j = load.index(min(load))
         shares[j].extend(groups[i])
         load[j] += cost[i]
-    return [sorted(s, key=lambda a: -expected_moves(a)) for s in shares if s]
+    return [sorted(s, key=queue_order) for s in shares if s]
+
+
+def in_blocks(agents: Sequence[PoolAgent], units: dict[Hashable, Sequence[Hashable]],
+              width: int) -> list[PoolAgent]:
+    """The agents with their blocks: the units in their order, cut into blocks of about
+    BLOCK_WIDTHS × `width` agents' expected cost; an agent's block is its first unit's.
+    The pool trains block after block (longest first within each), so units finish block
+    by block, not all near the end as in one longest-first queue."""
+    import dataclasses
+
+    by_key = {a.key: a for a in agents}
+    if not by_key:
+        return []
+    mean = sum(expected_moves(a) for a in by_key.values()) / len(by_key)
+    size = BLOCK_WIDTHS * max(1, width) * mean
+    block, filled, of = 0, 0.0, {}
+    for keys in units.values():
+        new = [k for k in keys if k in by_key and k not in of]
+        if not new:
+            continue
+        if filled >= size:
+            block, filled = block + 1, 0.0
+        for k in new:
+            of[k] = block
+            filled += expected_moves(by_key[k])
+    return [dataclasses.replace(a, block=of.get(a.key, block)) for a in by_key.values()]
 
 
 def fork_available() -> bool:
@@ -79,7 +113,9 @@ def fork_available() -> bool:
 class Feed:
     """Every agent of many units in one pool (or N pools in forked processes)."""
 
-    def __init__(self, agents: Iterable[PoolAgent], units: dict[Hashable, Sequence[Hashable]]):
+    def __init__(self, agents: Iterable[PoolAgent], units: dict[Hashable, Sequence[Hashable]],
+                 *, blocks: bool = False):
+        self.blocks = blocks  # train the units block by block, in their order (in_blocks)
         self.agents: dict[Hashable, PoolAgent] = {}
         for a in agents:
             self.agents.setdefault(a.key, a)
@@ -144,6 +180,9 @@ class Feed:
         other thread); with one, wait() trains in this process."""
         self.width = width
         todo = list(self.agents.values())
+        if self.blocks and todo:
+            n = max(1, workers) if fork_available() else 1
+            todo = in_blocks(todo, self.units, n * (width or pool_width(todo)))
         shares = deal(todo, workers, self.units) if workers > 1 and fork_available() else []
         if len(shares) < 2:
             self.shares = [todo] if todo else []
@@ -477,4 +516,4 @@ def serve(listener: Listening, procs: Sequence[Any], *, workers: int = 1,
 
 
 __all__ = ["Feed", "Listening", "PoolError", "RemoteFeed", "deal", "die_with_parent", "fork_available",
-           "listen", "memory_budget", "remote_address", "serve"]
+           "in_blocks", "listen", "memory_budget", "remote_address", "serve"]

@@ -198,3 +198,33 @@ def test_the_stacked_tables_free_and_reuse_a_map_no_slot_uses():
     SA = len(w2.next_state)
     assert np.array_equal(t.NS[a:a + SA, 0], w2.next_state)
     assert np.array_equal(t.NS[c:c + SA, 0], w3.next_state)
+
+
+def test_units_in_blocks_finish_block_by_block_in_their_order():
+    """Feed(blocks=True): the units, in their order, cut into blocks of about three widths
+    of agents; the pool trains block after block, so the first units finish first (one
+    longest-first queue would finish the longest, last unit first), with the bits of
+    agents trained alone."""
+    from apfcli.feed import Feed, in_blocks
+
+    w = load_world(2)
+    agents = [P.PoolAgent((u, s), w, default_spec(seed=s, level="1", episodes=10 * (u + 1)),
+                          default_shared()) for u in range(6) for s in range(2)]
+    units = {u: [(u, s) for s in range(2)] for u in range(6)}
+    blocks = {a.key: a.block for a in in_blocks(agents, units, 1)}
+    per_unit = [blocks[(u, 0)] for u in units]
+    assert per_unit == sorted(per_unit) and per_unit[-1] >= 2, per_unit
+    for blocked in (False, True):
+        done: list = []
+        got: dict = {}
+
+        def on_unit(u, res, done=done, got=got):
+            done.append(u)
+            got.update(res)
+        Feed(agents, units, blocks=blocked).run(on_unit, width=1)
+        if blocked:  # one slot: strictly block by block
+            assert [per_unit[u] for u in done] == per_unit, done
+        else:
+            assert done[0] == 5, done  # the longest unit first
+        for a in agents:
+            assert same(got[a.key], train(a.world, [a.spec], a.shared)[0])

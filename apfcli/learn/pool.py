@@ -10,7 +10,8 @@ spec, streams, ε series, records, Q rows, belief and yardstick Q*: apfcli/learn
 and when an agent has run all its episodes its slot takes the next agent of the queue at
 the next move (`_Pool.refill`), until the queue runs dry. The queue holds the agents
 longest first (`expected_moves`), so that the last agents, which run in a batch that
-shrinks, are the short ones. The loop is lockstep.py's own (a lone batch is a pool that
+shrinks, are the short ones; a caller may cut it into blocks (PoolAgent.block), each
+longest first, so that its units finish block by block. The loop is lockstep.py's own (a lone batch is a pool that
 never refills).
 
 Same bits. An agent's results do not depend on the pool: every per-agent computation is
@@ -70,12 +71,20 @@ BASE_BYTES = 160 * 2**20  # Python, numpy and the caller's own (as apfcli/limits
 @dataclass(frozen=True)
 class PoolAgent:
     """One agent of a pool: the caller's `key` (handed back with its result), its world
-    (many agents may share one World object), its spec and its batch settings."""
+    (many agents may share one World object), its spec and its batch settings. `block`:
+    agents of a lower block enter the pool first (apfcli/feed.py, Feed's blocks), longest
+    first within a block; it changes when an agent trains, never its results."""
 
     key: Hashable
     world: World
     spec: AgentSpec
     shared: Shared
+    block: int = 0
+
+
+def queue_order(agent: PoolAgent) -> tuple:
+    """The pool's queue order: by block, longest first within a block."""
+    return (agent.block, -expected_moves(agent))
 
 
 @dataclass
@@ -284,8 +293,8 @@ def train_pool(agents: Sequence[PoolAgent], *,
             continue
         # an explicit width is an upper bound: never more slots than the memory allows
         w = max(1, min(int(width) if width else WIDTH_MAX, pool_width(group), len(group)))
-        # longest first: the queue is popped from its end
-        queue = sorted(group, key=expected_moves)
+        # by block, longest first (ties in the given order): the queue is popped from its end
+        queue = sorted(group, key=queue_order)[::-1]
         first = group[0]
         pool = _Pool.empty(first.world, first.shared, w,
                            max(a.spec.episodes for a in group),

@@ -3,9 +3,12 @@
 Throughput (docs/robustness.md): every config the claims need × every seed × every map of
 the study (164 agents a map on the setup-1 family) is one agent of one training pool
 (apfcli/feed.py, apfcli/learn/pool.py; each map its own World); with workers = N the
-queue is dealt over N forked pool processes. The moment a map's last agent is done, its
-claims are judged and its result written as DIR/maps/<i>.json, while the pool trains on,
-so an interrupted study keeps every finished map and `resume=true` continues it. A result
+queue is dealt over N forked pool processes. The maps enter the pool in blocks of about
+three pool widths of agents, in map order (longest first within a block, so the tail stays
+short): the moment a map's last agent is done, its claims are judged and its result
+written as DIR/maps/<i>.json, while the pool trains on, so maps are written block by block
+from early on, an interrupted study keeps every finished map and `resume=true` continues
+it. A result
 does not depend on the pool it trained in (docs/model.md §10), so none of this changes a
 verdict.
 """
@@ -114,9 +117,12 @@ def done_maps(out: Path) -> dict[int, dict]:
 
 def run_maps(plan: Plan, out: Path, todo: list[int], workers: int,
              on_done: Callable[[dict], None] = lambda r: None,
-             progress: Callable[[float, float], None] | None = None) -> None:
-    """Study the maps `todo` in one pool (`workers` pool processes); each map's result goes
-    to DIR/maps/<i>.json the moment its last agent is done, then to on_done. progress:
+             progress: Callable[[float, float], None] | None = None,
+             width: int | None = None) -> None:
+    """Study the maps `todo` in one pool (`workers` pool processes, `width` slots at most);
+    each map's result goes to DIR/maps/<i>.json the moment its last agent is done, then to
+    on_done. The maps train in blocks in their order (feed.in_blocks), so that they are
+    written progressively and an interrupt keeps all but the last block's few. progress:
     (agent-moves done, expected) of the whole pool, now and then."""
     def keep(r: dict) -> None:
         atomic_write_json(out / MAPS / f"{r['index']:04d}.json", sealed(r))  # store.read_map checks it
@@ -140,9 +146,11 @@ def run_maps(plan: Plan, out: Path, todo: list[int], workers: int,
         _run_remote(remote, plan, out, agents, units, trained, progress)
         return
     n = max(1, min(workers, len(agents)))
-    width = pool_width(list(agents.values()),
-                       memory_budget([c.plain for c in plan.configs], n)) if agents else None
-    Feed(agents.values(), units).run(trained, workers=n, width=width, progress=progress)
+    if agents:
+        fits = pool_width(list(agents.values()), memory_budget([c.plain for c in plan.configs], n))
+        width = min(width or fits, fits)
+    Feed(agents.values(), units, blocks=True).run(trained, workers=n, width=width,
+                                                  progress=progress)
 
 
 def _run_remote(remote, plan: Plan, out: Path, agents: dict, units: dict,

@@ -27,6 +27,9 @@ from collections.abc import Callable, Hashable, Iterable, Sequence
 from typing import Any
 
 from .learn.pool import PoolAgent, expected_moves, pool_width, queue_order, train_pool
+from .learn.records import FIELDS
+
+F_MOVES = FIELDS.index("moves")
 
 # a block holds about this many pool widths of agents: enough that its longest agents,
 # which enter first, are done before the block's last short ones (a tail as short as one
@@ -105,6 +108,17 @@ def in_blocks(agents: Sequence[PoolAgent], units: dict[Hashable, Sequence[Hashab
     return [dataclasses.replace(a, block=of.get(a.key, block)) for a in by_key.values()]
 
 
+def rate_line(moves: float, seconds: float, processes: int = 1) -> str:
+    """A pool's end line: its agent-moves, wall seconds and wall ns per agent-move of the
+    whole pool (tails, refills and results included), the figure docs/performance.md sets
+    beside the trainer's at full width; with several pool processes, per process too."""
+    if moves <= 0 or seconds <= 0:
+        return f"pool: {moves:,.0f} agent-moves in {seconds:.1f} s"
+    ns = seconds / moves * 1e9
+    per = f", {ns * processes:.0f} ns per process ({processes} pool processes)" if processes > 1 else ""
+    return f"pool: {moves:,.0f} agent-moves in {seconds:.1f} s, {ns:.0f} ns per agent-move{per}"
+
+
 def fork_available() -> bool:
     """Can worker processes be forked here?"""
     return "fork" in multiprocessing.get_all_start_methods()
@@ -130,6 +144,9 @@ class Feed:
                 self.needed_by.setdefault(k, []).append(u)
         self.results: dict[Hashable, Any] = {}
         self.expected = float(sum(expected_moves(a) for a in self.agents.values()))
+        self.moves_trained = 0  # agent-moves of the results handed on (exact, any workers)
+        self.t0: float | None = None  # start() .. the end of wait(): the pool's wall seconds
+        self.seconds = 0.0
         self.done_units: list[Hashable] = []
         self.procs: list[Any] = []
         self.conns: dict[Any, int] = {}
@@ -157,6 +174,7 @@ class Feed:
         if key in self.results or key not in self.needed_by:
             return
         self.results[key] = result
+        self.moves_trained += int(result.records[:, F_MOVES].sum())
         for u in self.needed_by[key]:
             w = self.waiting[u]
             w.discard(key)
@@ -179,6 +197,7 @@ class Feed:
         """Fork the pool processes now (workers > 1; fork only while this process runs no
         other thread); with one, wait() trains in this process."""
         self.width = width
+        self.t0 = time.perf_counter()
         todo = list(self.agents.values())
         if self.blocks and todo:
             n = max(1, workers) if fork_available() else 1
@@ -216,6 +235,7 @@ class Feed:
                         progress(done, self.expected)
                 train_pool(self.shares[0], on_result=self._got, width=self.width,
                            progress=moved, should_stop=should_stop)
+            self._timed()
             return
         from multiprocessing.connection import wait
 
@@ -238,7 +258,21 @@ class Feed:
                 raise KeyboardInterrupt
             if progress is not None:
                 progress(self.moves_done, self.expected)
+        self._timed()
         self.stop()
+
+    def _timed(self) -> None:
+        if self.t0 is not None:
+            self.seconds = time.perf_counter() - self.t0
+
+    @property
+    def processes(self) -> int:
+        """Pool processes that trained (1: this one)."""
+        return max(1, len(self.shares))
+
+    def rate(self) -> str:
+        """The end line of this pool (rate_line)."""
+        return rate_line(self.moves_trained, self.seconds, self.processes)
 
     def stop(self) -> None:
         """End the pool processes (at once, if still training) and reap them."""
@@ -430,7 +464,8 @@ def serve(listener: Listening, procs: Sequence[Any], *, workers: int = 1,
     """One pool for every process of `procs` (Popen) that connects (RemoteFeed): wait until
     each has sent its agents or ended, train them all (equal keys once), send each process
     every unit's results as it is done, then "done". on_unit(name, unit) is told each.
-    Returns the pool's figures: agents, units, agent-moves, seconds."""
+    Returns the pool's figures: agents, units, client processes, agent-moves, seconds,
+    pool processes."""
     import threading
 
     from omegaconf import OmegaConf
@@ -512,8 +547,9 @@ def serve(listener: Listening, procs: Sequence[Any], *, workers: int = 1,
             with contextlib.suppress(OSError):
                 conn.close()
     stats["seconds"] = time.perf_counter() - t0
+    stats["pool_processes"] = feed.processes
     return stats
 
 
 __all__ = ["Feed", "Listening", "PoolError", "RemoteFeed", "deal", "die_with_parent", "fork_available",
-           "in_blocks", "listen", "memory_budget", "remote_address", "serve"]
+           "in_blocks", "listen", "rate_line", "memory_budget", "remote_address", "serve"]

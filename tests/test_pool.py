@@ -221,7 +221,10 @@ def test_units_in_blocks_finish_block_by_block_in_their_order():
         def on_unit(u, res, done=done, got=got):
             done.append(u)
             got.update(res)
-        Feed(agents, units, blocks=blocked).run(on_unit, width=1)
+        feed = Feed(agents, units, blocks=blocked)
+        feed.run(on_unit, width=1)
+        assert feed.moves_trained == sum(int(r.records[:, 2].sum()) for r in got.values())
+        assert f"{feed.moves_trained:,} agent-moves" in feed.rate() and feed.seconds > 0
         if blocked:  # one slot: strictly block by block
             assert [per_unit[u] for u in done] == per_unit, done
         else:

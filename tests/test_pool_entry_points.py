@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -80,6 +81,7 @@ def test_a_batched_sweep_of_mixed_worlds_writes_the_alone_bits(tmp_path):
                         "setup=2,3", "level=1,3b", *TINY, f"hydra.sweep.dir={sweep}"],
                        cwd=tmp_path, env=ENV, capture_output=True, text=True, timeout=600)
     assert p.returncode == 0, p.stderr
+    assert re.search(r"pool: [\d,]+ agent-moves in [\d.]+ s, \d+ ns per agent-move", p.stderr)
     dirs = job_dirs(sweep)
     assert len(dirs) == 4
     for d in dirs:
@@ -98,7 +100,7 @@ def map_files(study: Path) -> dict:
     return out
 
 
-def test_a_reproduction_pool_of_two_presets_and_a_study_writes_the_alone_bits(tmp_path):
+def test_a_reproduction_pool_of_two_presets_and_a_study_writes_the_alone_bits(tmp_path, capsys):
     """Two presets' sweeps and a map-family study, all clients of one pool: each job's
     bytes as alone, each map's result as the study's own pool gives it, REPORT.md links it."""
     from apfcli.report.reproduce import reproduce
@@ -108,6 +110,8 @@ def test_a_reproduction_pool_of_two_presets_and_a_study_writes_the_alone_bits(tm
               launcher="batched", robustness_maps=2, robustness_set=STUDY, families=["setup3"])
     timing = json.loads((root / "timing.json").read_text())
     assert timing["pool"]["processes"] == 3 and timing["pool"]["units"] == 3 + 4 + 2
+    ns = timing["pool"]["ns_per_agent_move"]
+    assert ns > 0 and f"{ns:.0f} ns per agent-move" in capsys.readouterr().err  # --quiet: one line
     dirs = [d for preset in ("setup3", "setup2") for d in job_dirs(root / preset)]
     assert len(dirs) == 3 + 4
     assert all((root / preset / "multirun.yaml").exists() for preset in ("setup3", "setup2"))
@@ -118,6 +122,7 @@ def test_a_reproduction_pool_of_two_presets_and_a_study_writes_the_alone_bits(tm
                         "maps=2", *STUDY, "progress=false", f"out={alone_study}"],
                        cwd=tmp_path, env=ENV, capture_output=True, text=True, timeout=600)
     assert p.returncode == 0, p.stderr
+    assert re.search(r"pool: [\d,]+ agent-moves in [\d.]+ s, \d+ ns per agent-move", p.stderr)
     pooled = map_files(root / "robustness" / "setup3")
     assert len(pooled) == 2 and pooled == map_files(alone_study)
     assert "robustness/setup3/ROBUSTNESS.md" in (root / "REPORT.md").read_text()

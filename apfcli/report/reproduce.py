@@ -297,7 +297,7 @@ def _run_pooled(todo, base, root, logs, overrides, launcher, parallel, say, time
     """Every sweep (and study) at once, all their agents in one pool here
     (apfcli.feed.serve); each sweep's report once the pool is done and the sweep has
     written its jobs."""
-    from ..feed import listen, serve
+    from ..feed import listen, rate_line, serve
     from ..ui.console import progress
 
     sock_dir = Path(tempfile.mkdtemp(prefix="apf-pool-"))
@@ -328,11 +328,14 @@ def _run_pooled(todo, base, root, logs, overrides, launcher, parallel, say, time
         pool["jobs"] = trained["jobs"]
         if pool.get("moves") and pool.get("seconds"):
             pool["ns_per_agent_move"] = pool["seconds"] / pool["moves"] * 1e9
-        say(f"  pool: {pool.get('agents', 0)} agents of {pool.get('units', 0)} jobs and maps, "
-            f"{pool.get('moves', 0):,} agent-moves in {pool.get('seconds', 0):.0f} s"
-            + (f" ({pool['ns_per_agent_move']:.0f} ns per agent-move)"
-               if "ns_per_agent_move" in pool else "")
-            + (f"; the pool failed: {pool['error']}" if "error" in pool else ""))
+        line = (f"{pool.get('agents', 0)} agents of {pool.get('units', 0)} jobs and maps, "
+                + rate_line(pool.get("moves", 0), pool.get("seconds", 0.0),
+                           pool.get("pool_processes", 1))
+                + (f"; the pool failed: {pool['error']}" if "error" in pool else ""))
+        if console is not None:
+            say(f"  {line}")
+        else:  # --quiet: the pool's figure still, one line
+            print(f"reproduce-thesis: {line}", file=sys.stderr)
         while running:
             time.sleep(0.2)
             _reap(running, root, say, times, failed, reports, logs)

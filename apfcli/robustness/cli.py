@@ -257,7 +257,7 @@ def study(cfg: DictConfig) -> Optional[dict]:
 
             def moved(done: float, expected: float) -> None:
                 bar.update(task, completed=done, total=max(done, expected, 1.0))
-            run_maps(plan, out, todo, workers, on_done=finished, progress=moved)
+            rate = run_maps(plan, out, todo, workers, on_done=finished, progress=moved)
     except KeyboardInterrupt:  # what is done is kept, and summarised for a look
         if not multirun and done_maps(out):
             try:
@@ -266,11 +266,15 @@ def study(cfg: DictConfig) -> Optional[dict]:
                 pass  # a map file that does not check: resume will say so
         raise
     if multirun:
+        if rate:
+            err_console.print(f"{PROG}: {label}: {rate}", highlight=False, soft_wrap=True)
         return None
     s = aggregate(out, plots=bool(cfg.plots), wall=time.perf_counter() - t0)
     print(outputs.table(s), end="")
     err_console.print(f"{PROG}: wrote {out / outputs.MARKDOWN} and {out / outputs.JSON} "
                       f"({time.perf_counter() - t0:.0f} s)", highlight=False)
+    if rate:
+        err_console.print(f"{PROG}: {rate}", highlight=False, soft_wrap=True)
     return s
 
 

@@ -118,12 +118,14 @@ def done_maps(out: Path) -> dict[int, dict]:
 def run_maps(plan: Plan, out: Path, todo: list[int], workers: int,
              on_done: Callable[[dict], None] = lambda r: None,
              progress: Callable[[float, float], None] | None = None,
-             width: int | None = None) -> None:
+             width: int | None = None) -> str | None:
     """Study the maps `todo` in one pool (`workers` pool processes, `width` slots at most);
     each map's result goes to DIR/maps/<i>.json the moment its last agent is done, then to
     on_done. The maps train in blocks in their order (feed.in_blocks), so that they are
     written progressively and an interrupt keeps all but the last block's few. progress:
-    (agent-moves done, expected) of the whole pool, now and then."""
+    (agent-moves done, expected) of the whole pool, now and then. Returns the pool's end
+    line (agent-moves, seconds, ns per agent-move: feed.rate_line); None if a reproduction's
+    pool trained the maps (it prints its own)."""
     def keep(r: dict) -> None:
         atomic_write_json(out / MAPS / f"{r['index']:04d}.json", sealed(r))  # store.read_map checks it
         on_done(r)
@@ -144,13 +146,14 @@ def run_maps(plan: Plan, out: Path, todo: list[int], workers: int,
     remote = remote_address()
     if remote is not None:  # a reproduction's pool: every study and sweep of it in one
         _run_remote(remote, plan, out, agents, units, trained, progress)
-        return
+        return None
     n = max(1, min(workers, len(agents)))
     if agents:
         fits = pool_width(list(agents.values()), memory_budget([c.plain for c in plan.configs], n))
         width = min(width or fits, fits)
-    Feed(agents.values(), units, blocks=True).run(trained, workers=n, width=width,
-                                                  progress=progress)
+    feed = Feed(agents.values(), units, blocks=True)
+    feed.run(trained, workers=n, width=width, progress=progress)
+    return feed.rate() if feed.moves_trained else None
 
 
 def _run_remote(remote, plan: Plan, out: Path, agents: dict, units: dict,

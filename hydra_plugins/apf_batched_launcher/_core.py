@@ -257,12 +257,15 @@ def _launch(launcher: Any, job_overrides: Sequence[Sequence[str]], initial_job_i
     finally:
         feed.stop()
         writers.stop()
+    rate = feed.rate() if remote is None and feed.moves_trained else ""
     if visible:
         console.print(f"[dim]batched launcher: {len(jobs)} jobs, one pool of {len(agents)} "
                       f"agents{' (a reproduction' + chr(39) + 's)' if remote else ''}, "
                       f"{max(workers, 1)} process(es), {writers.n} writer(s) · "
-                      + " · ".join(f"{k} {v:.2f} s" for k, v in times.items()) + "[/]",
-                      highlight=False, soft_wrap=True)
+                      + " · ".join(f"{k} {v:.2f} s" for k, v in times.items())
+                      + (f" · {rate}" if rate else "") + "[/]", highlight=False, soft_wrap=True)
+    elif rate:  # quiet or progress=false: the pool's figure, one line
+        console.print(f"batched launcher: {rate}", highlight=False, soft_wrap=True)
     if compose_error is not None:
         raise compose_error
     return writers.returns()

@@ -28,6 +28,8 @@ from common import SWEEP_GRID, checkout_tree, machine_line, same_sweeps, write_c
 
 ROOT = Path(__file__).resolve().parents[1]
 LEVELS = {"1": {"level": "1", "kappa": 15.0}, "3b": {"level": "3b", "tau": 5.0, "q": 40.0}}
+# the other levels of the thesis presets' mix, for the pool's reference at B = 1024 only
+MIX_LEVELS = {**LEVELS, "4": {"level": "4"}, "3c": {"level": "3c", "tau": 5.0, "q": 40.0}}
 SIZES = (1, 8, 64, 256, 1024)
 
 
@@ -49,7 +51,7 @@ def one(level: str, batch: int, episodes: int) -> dict:
     from apfcli.run import train
 
     t0 = time.perf_counter()
-    run = train(**LEVELS[level], seeds=batch, episodes=episodes, seed=0)
+    run = train(**MIX_LEVELS[level], seeds=batch, episodes=episodes, seed=0)
     wall = time.perf_counter() - t0
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss  # KiB on Linux
     return {"train_s": run.train_time_s, "call_s": wall, "moves": run.moves_total,
@@ -251,9 +253,13 @@ def pool_one(episodes: int, width: int, mode: str) -> dict:
     stats = PoolStats()
     w = width or pool_width(agents)
     t0, c0 = time.perf_counter(), time.process_time()
+    by_level: dict[str, int] = {}
     if mode == "pool":
         train_pool(agents, on_result=got.__setitem__, width=w, stats=stats)
         moves = stats.moves
+        for a in agents:
+            m = int(got[a.key].records[:, 2].sum())
+            by_level[a.spec.level] = by_level.get(a.spec.level, 0) + m
     else:
         moves = 0
         for group in batches.values():
@@ -264,7 +270,7 @@ def pool_one(episodes: int, width: int, mode: str) -> dict:
     return {"wall_s": wall, "cpu_s": cpu, "moves": moves, "agents": len(agents),
             "width": w if mode == "pool" else max(len(g) for g in batches.values()),
             "occupancy": stats.occupancy if mode == "pool" else None,
-            "peak_rss_mib": rss / 1024}
+            "moves_by_level": by_level, "peak_rss_mib": rss / 1024}
 
 
 def pool_section(args, console) -> None:
@@ -290,8 +296,9 @@ def pool_section(args, console) -> None:
                 raise SystemExit(f"bench --pool: {name} failed:\n{proc.stderr[-2000:]}")
             out[name].append(json.loads(proc.stdout.strip().splitlines()[-1]))
     ref = {}
+    mix = out["pool, budget width"][0]["moves_by_level"]
     if not args.no_pool_reference:
-        for level in ("1", "3b"):
+        for level in sorted(mix, key=lambda lv: -mix[lv]):
             r = measure(level, 1024, 200)
             ref[level] = r["train_s"] / r["moves"] * 1e9
     load1 = os.getloadavg()[0]
@@ -310,13 +317,24 @@ def pool_section(args, console) -> None:
                       f"{r['occupancy']:.0f}" if r["occupancy"] is not None else "—",
                       f"{max(x['peak_rss_mib'] for x in rs):,.0f}")
     for level, ns in ref.items():
-        table.add_row(f"lock-step, level {level}, B = 1024, 200 episodes", "1024", "—", "—", "—",
-                      f"{ns:,.0f}", "1024", "—")
+        table.add_row(f"lock-step, level {level}, B = 1024, 200 episodes "
+                      f"({mix[level] / sum(mix.values()):.0%} of the pool's moves)", "1024",
+                      "—", "—", "—", f"{ns:,.0f}", "1024", "—")
+    lines = []
+    if ref:  # the same levels at full width, weighted by the pool's moves of each (the aim: 1.5x)
+        same = sum(mix[lv] * ns for lv, ns in ref.items()) / sum(mix[lv] for lv in ref)
+        rs = out["pool, budget width"]
+        pool_ns = statistics.median(x["wall_s"] for x in rs) / rs[0]["moves"] * 1e9
+        lines.append(f"pool (budget width) {pool_ns:,.0f} ns per agent-move against "
+                     f"{same:,.0f} ns at B = 1024 for the same levels (weighted by the pool's "
+                     f"moves of each): {pool_ns / same:.2f}x (aim: at most 1.5x)")
     from rich.console import Console
 
     sub = Console(width=console.width, record=True, file=open(os.devnull, "w"))
     for c in (console, sub):
         c.print(table)
+        for line in lines:
+            c.print(line)
         c.print(f"load average (1 min) {load0:.2f} before, {load1:.2f} after; {machine_line()}")
     page = args.pool_doc or args.write_doc
     if page:  # the pool's own block of the page too (docs/performance.md, "The training pool")

@@ -15,7 +15,9 @@ worktree of REV with its own PYTHONPATH, common.checkout_tree):
    plots=false and plots=true.
 The trees alternate (REV, this tree, REV, ...) and every row is the median of its --reps
 (default 1, 3, 3, 1: the reproduction and the sweep with figures cost minutes).
-CPU seconds are user + system of the command and every process it waited for; peak RSS is
+"pool ns / agent-move": this tree's whole pool (its end line: wall seconds of the pool over
+its agent-moves, tails and refills included; median). CPU seconds are user + system of the
+command and every process it waited for; peak RSS is
 the largest single process's (ru_maxrss of the children). The machine is shared: the load
 average is printed with the table. The Table 7.2 sweep's outputs of the two trees are
 compared (summary.json but for times, episodes.npz bit for bit).
@@ -24,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import shlex
 import shutil
 import statistics
@@ -67,6 +70,16 @@ def run(cmd: list[str], tree: Path, cwd: Path) -> dict:
         raise SystemExit(f"pool_bench: {' '.join(cmd)} failed ({tree}):\n{proc.stderr[-3000:]}")
     return {"wall": wall, "cpu": cpu, "rss": rss / 1024, "stdout": proc.stdout,
             "stderr": proc.stderr}
+
+
+POOL_LINE = re.compile(r"([\d,]+) agent-moves in ([\d.]+) s, (\d+) ns per agent-move")
+
+
+def pool_ns(stderr: str) -> float | None:
+    """The whole pool's ns per agent-move from a command's end line (apfcli.feed.rate_line;
+    a tree before it prints none)."""
+    found = POOL_LINE.findall(stderr)
+    return float(found[-1][2]) if found else None
 
 
 def workloads(episodes_thesis: int, seeds_thesis: int, maps: int, episodes_robust: int,
@@ -172,6 +185,7 @@ def main(argv=None) -> None:
     for tname, _ in trees:
         table.add_column(tname, justify="right")
     table.add_column("wall ×", justify="right")
+    table.add_column("pool ns / agent-move", justify="right")
     table.add_column("reps", justify="right")
     for name, _ in todo:
         cells, walls = [], []
@@ -180,7 +194,9 @@ def main(argv=None) -> None:
             w, c = statistics.median(r["wall"] for r in rs), statistics.median(r["cpu"] for r in rs)
             walls.append(w)
             cells.append(f"{w:.1f} ({c:.1f}) · {max(r['rss'] for r in rs):.0f} MiB")
-        table.add_row(name, *cells, f"{walls[0] / walls[1]:.2f}", str(reps[name]))
+        ns = [x for r in got[(name, trees[-1][0])] if (x := pool_ns(r["stderr"])) is not None]
+        table.add_row(name, *cells, f"{walls[0] / walls[1]:.2f}",
+                      f"{statistics.median(ns):,.0f}" if ns else "—", str(reps[name]))
     console.print(table)
     console.print(f"Table 7.2 sweep outputs of both trees identical (summary.json but for times, "
                   f"episodes.npz bit for bit): {all(same) if same else 'not compared'}; load "

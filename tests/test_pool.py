@@ -231,3 +231,18 @@ def test_units_in_blocks_finish_block_by_block_in_their_order():
             assert done[0] == 5, done  # the longest unit first
         for a in agents:
             assert same(got[a.key], train(a.world, [a.spec], a.shared)[0])
+
+
+def test_softmax_levels_sampled_together_keep_the_bits_they_get_alone():
+    """Two softmax levels and a greedy one side by side, wide enough that their rows are
+    sampled in one call (lockstep._choose) on the actions-major path: each agent as alone."""
+    w = load_world(2)
+    agents = [P.PoolAgent((lv, k), w, default_spec(seed=k, level=lv, episodes=12, **(
+        SOFT if lv != "1" else {})), default_shared(max_steps=30))
+        for lv, n in (("3b", 20), ("3c", 20), ("1", 10)) for k in range(n)]
+    got: dict = {}
+    stats = P.PoolStats()
+    P.train_pool(agents, on_result=got.__setitem__, width=64, stats=stats)
+    assert stats.width == [50]
+    for a in agents:
+        assert same(got[a.key], train(a.world, [a.spec], a.shared)[0]), a.key

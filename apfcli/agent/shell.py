@@ -73,6 +73,12 @@ def sample_softmax(v: np.ndarray, u1: np.ndarray, ctx: Ctx) -> np.ndarray:
         p[np.arange(len(b)), ctx.pot_action[b]] += boost[b] * ctx.p_act_norm[b]
         c[b] = np.cumsum(p, axis=1)
         return _sample_cdf(c, u1)
+    return sample_plain(v, u1)
+
+
+def sample_plain(v: np.ndarray, u1: np.ndarray) -> np.ndarray:
+    """`sample_softmax` without pnet_boost: row by row, so rows of several levels may be
+    sampled in one call (the trainer does) with the bits each gets alone."""
     if len(v) >= WIDE:
         a = _sample_softmax_wide(v, u1)
         if a is not None:

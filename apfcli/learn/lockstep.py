@@ -28,7 +28,7 @@ import numpy as np
 
 from ..agent import shell
 from ..agent.belief import Belief
-from ..agent.levels import LEVELS, Ctx
+from ..agent.levels import GREEDY, LEVELS, Ctx
 from ..world import optimal
 from ..world.kinematics import N_ACTIONS
 from . import snapshots
@@ -298,15 +298,52 @@ def _choose(sl: Slots, belief: Belief, q, qrow, rows, u0, u1, ra) -> np.ndarray:
         if fired is not None:
             sl.acc[:, _INTERVENTIONS] += fired
         return a
-    a = np.empty(len(sl.ids), np.int64)
+    n = len(sl.ids)
+    a = np.empty(n, np.int64)
     eps = sl.acc[:, _EPS]
+    soft, overrides = [], []
+    own = []  # groups the whole shell acted for on their own (a safety layer, a boost)
     for fn, g, par_g in sl.groups:  # g: a slice (a run of one level) or indices
         ctx = Ctx(belief, sl.ids[g], sl.s[g], par_g, rows=rows[g], pos=sl.pos[g])
         qg = q[g]
-        a[g], fired = shell.choose(fn(qg, ctx), u0[g], u1[g], eps[g], ctx, random_action=ra[g],
-                                   q_rows=(qg, qrow[g]) if isinstance(g, slice) else None)
-        if fired is not None:
-            sl.acc[g, _INTERVENTIONS] += fired
+        choice = fn(qg, ctx)
+        if choice.allowed is not None or (choice.kind != GREEDY and np.count_nonzero(ctx.boost)):
+            own.append(g)
+            a[g], fired = shell.choose(choice, u0[g], u1[g], eps[g], ctx, random_action=ra[g])
+            if fired is not None:
+                sl.acc[g, _INTERVENTIONS] += fired
+            continue
+        v = choice.values
+        if choice.kind == GREEDY:
+            a[g] = (qrow[g] if v is qg and isinstance(g, slice) else v).argmax(1)
+        else:
+            soft.append((g, v))
+        if choice.override is not None:
+            overrides.append((g, choice.override, choice.override_action))
+    if soft:  # every softmax level's rows in one sampling: row-wise, the same bits
+        if len(soft) == 1:
+            g, v = soft[0]
+            a[g] = shell.sample_plain(v, u1[g])
+        else:
+            k = sum(len(v) for _, v in soft)
+            vt = np.empty((N_ACTIONS, k))  # actions-major, as the wide sampling reads it
+            at = 0
+            for _, v in soft:
+                vt[:, at:at + len(v)] = v.T
+                at += len(v)
+            gs = np.concatenate([np.arange(n)[g] for g, _ in soft])
+            a[gs] = shell.sample_plain(vt.T, u1.take(gs))
+    if own:  # ε's random action for the other groups' rows
+        mine = np.ones(n, bool)
+        for g in own:
+            mine[g] = False
+        explore = mine & (u0 < eps)
+        a[explore] = ra[explore]
+    else:
+        a = np.where(u0 < eps, ra, a)
+    for g, fired, act in overrides:  # the override wins over both (shell.choose's order)
+        a[g] = np.where(fired, act, a[g])
+        sl.acc[g, _INTERVENTIONS] += fired
     return a
 
 

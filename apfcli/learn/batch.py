@@ -224,7 +224,7 @@ class Batch:
         prev = snaps.pop(b, rows, q)
         if self.n_evals[b] > 0:
             self.d1[b].append(float(np.abs(q - prev).sum() / (self.S * self.A)))
-        self.dirty[b, rows] = False
+        self.dirty[b] = False  # (rows: every row marked; one fill, not a scatter)
         self.n_evals[b] += 1
         self.track_qstar(b, rows, q)
 

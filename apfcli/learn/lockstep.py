@@ -35,7 +35,8 @@ from . import snapshots
 from .batch import Batch
 from .records import FIELDS, F
 
-CHUNK = 128  # moves of uniforms drawn per refill (any value gives the same streams)
+CHUNK = 512  # moves of uniforms drawn per refill (any value gives the same streams; a
+# Generator call per agent per CHUNK moves: 128 made them ~3% of a move at full width)
 _EPS = F["epsilon"]
 _SPEED = slice(F["obstacle_speed"], F["wall_speed"] + 1)
 _HITS = slice(F["obstacle_hits"], F["wall_hits"] + 1)

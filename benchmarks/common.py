@@ -44,13 +44,15 @@ def write_console_doc(page: str, block: str, script: str, argv, console) -> None
 
 
 def same_sweeps(a: Path, b: Path) -> bool:
-    """Every job's summary.json (but for the run times) and episodes.npz are the same."""
+    """Every job's summary.json (but for the run times and its digest, which covers them)
+    and episodes.npz are the same."""
     import numpy as np
 
     for job in sorted(p.name for p in a.iterdir() if p.is_dir()):
         sa, sb = (json.loads((d / job / "summary.json").read_text()) for d in (a, b))
         for x in (sa, sb):
-            x.pop("wall_time_s"), x.pop("train_time_s")
+            for k in ("wall_time_s", "train_time_s", "summary_sha256"):
+                x.pop(k, None)
         if sa != sb:
             return False
         with np.load(a / job / "episodes.npz") as ea, np.load(b / job / "episodes.npz") as eb:

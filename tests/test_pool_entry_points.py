@@ -163,3 +163,24 @@ def test_pool_processes_are_dealt_whole_units_when_there_are_enough():
     assert len(shares) == 2  # the longest unit alone, the two others together
     one = deal(agents[:4], 2, {0: [a.key for a in agents[:4]]})  # one unit: split it
     assert len(one) == 2 and sorted(a.key for sh in one for a in sh) == [a.key for a in agents[:4]]
+
+
+def test_pool_processes_get_whole_units_block_by_block():
+    """Feed(blocks=True) with two pool processes: each process's queue holds its units'
+    agents by block, and the first block is dealt over both (not one process's all)."""
+    from apfcli.feed import deal, in_blocks
+
+    w = apfrun.world_from_config(apfrun.from_dict({"setup": "2"}))
+    agents = [PoolAgent((u, s), w, default_spec(seed=s, episodes=20 + 30 * (u % 3)), default_shared())
+              for u in range(8) for s in range(2)]
+    units = {u: [(u, s) for s in range(2)] for u in range(8)}
+    blocked = in_blocks(agents, units, 1)
+    blocks = sorted({a.block for a in blocked})
+    assert len(blocks) >= 3
+    shares = deal(blocked, 2, units)
+    assert len(shares) == 2
+    for sh in shares:
+        order = [a.block for a in sh]
+        assert order == sorted(order)
+    first = {i for i, sh in enumerate(shares) for a in sh if a.block == 0}
+    assert sum(a.block == 0 for a in blocked) == 4 and first == {0, 1}  # units 0, 1: one each

@@ -198,3 +198,51 @@ def test_the_stacked_tables_free_and_reuse_a_map_no_slot_uses():
     SA = len(w2.next_state)
     assert np.array_equal(t.NS[a:a + SA, 0], w2.next_state)
     assert np.array_equal(t.NS[c:c + SA, 0], w3.next_state)
+
+
+def test_units_in_blocks_finish_block_by_block_in_their_order():
+    """Feed(blocks=True): the units, in their order, cut into blocks of about three widths
+    of agents; the pool trains block after block, so the first units finish first (one
+    longest-first queue would finish the longest, last unit first), with the bits of
+    agents trained alone."""
+    from apfcli.run.feed import Feed, in_blocks
+
+    w = load_world(2)
+    agents = [P.PoolAgent((u, s), w, default_spec(seed=s, level="1", episodes=10 * (u + 1)),
+                          default_shared()) for u in range(6) for s in range(2)]
+    units = {u: [(u, s) for s in range(2)] for u in range(6)}
+    blocks = {a.key: a.block for a in in_blocks(agents, units, 1)}
+    per_unit = [blocks[(u, 0)] for u in units]
+    assert per_unit == sorted(per_unit) and per_unit[-1] >= 2, per_unit
+    for blocked in (False, True):
+        done: list = []
+        got: dict = {}
+
+        def on_unit(u, res, done=done, got=got):
+            done.append(u)
+            got.update(res)
+        feed = Feed(agents, units, blocks=blocked)
+        feed.run(on_unit, width=1)
+        assert feed.moves_trained == sum(int(r.records[:, 2].sum()) for r in got.values())
+        assert f"{feed.moves_trained:,} agent-moves" in feed.rate() and feed.seconds > 0
+        if blocked:  # one slot: strictly block by block
+            assert [per_unit[u] for u in done] == per_unit, done
+        else:
+            assert done[0] == 5, done  # the longest unit first
+        for a in agents:
+            assert same(got[a.key], train_agents(a.world, [a.spec], a.shared)[0])
+
+
+def test_softmax_levels_sampled_together_keep_the_bits_they_get_alone():
+    """Two softmax levels and a greedy one side by side, wide enough that their rows are
+    sampled in one call (lockstep._choose) on the actions-major path: each agent as alone."""
+    w = load_world(2)
+    agents = [P.PoolAgent((lv, k), w, default_spec(seed=k, level=lv, episodes=12, **(
+        SOFT if lv != "1" else {})), default_shared(max_steps=30))
+        for lv, n in (("3b", 20), ("3c", 20), ("1", 10)) for k in range(n)]
+    got: dict = {}
+    stats = P.PoolStats()
+    P.train_pool(agents, on_result=got.__setitem__, width=64, stats=stats)
+    assert stats.width == [50]
+    for a in agents:
+        assert same(got[a.key], train_agents(a.world, [a.spec], a.shared)[0]), a.key

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -80,6 +81,7 @@ def test_a_batched_sweep_of_mixed_worlds_writes_the_alone_bits(tmp_path):
                         "setup=2,3", "level=1,3b", *TINY, f"hydra.sweep.dir={sweep}"],
                        cwd=tmp_path, env=ENV, capture_output=True, text=True, timeout=600)
     assert p.returncode == 0, p.stderr
+    assert re.search(r"pool: [\d,]+ agent-moves in [\d.]+ s, \d+ ns per agent-move", p.stderr)
     dirs = job_dirs(sweep)
     assert len(dirs) == 4
     for d in dirs:
@@ -98,7 +100,7 @@ def map_files(study: Path) -> dict:
     return out
 
 
-def test_a_reproduction_pool_of_two_presets_and_a_study_writes_the_alone_bits(tmp_path):
+def test_a_reproduction_pool_of_two_presets_and_a_study_writes_the_alone_bits(tmp_path, capsys):
     """Two presets' sweeps and a map-family study, all clients of one pool: each job's
     bytes as alone, each map's result as the study's own pool gives it, REPORT.md links it."""
     from apfcli.report.reproduce import reproduce
@@ -108,6 +110,8 @@ def test_a_reproduction_pool_of_two_presets_and_a_study_writes_the_alone_bits(tm
               launcher="batched", robustness_maps=2, robustness_set=STUDY, families=["setup3"])
     timing = json.loads((root / "timing.json").read_text())
     assert timing["pool"]["processes"] == 3 and timing["pool"]["units"] == 3 + 4 + 2
+    ns = timing["pool"]["ns_per_agent_move"]
+    assert ns > 0 and f"{ns:.0f} ns per agent-move" in capsys.readouterr().err  # --quiet: one line
     dirs = [d for preset in ("setup3", "setup2") for d in job_dirs(root / preset)]
     assert len(dirs) == 3 + 4
     assert all((root / preset / "multirun.yaml").exists() for preset in ("setup3", "setup2"))
@@ -118,6 +122,7 @@ def test_a_reproduction_pool_of_two_presets_and_a_study_writes_the_alone_bits(tm
                         "maps=2", *STUDY, "progress=false", f"out={alone_study}"],
                        cwd=tmp_path, env=ENV, capture_output=True, text=True, timeout=600)
     assert p.returncode == 0, p.stderr
+    assert re.search(r"pool: [\d,]+ agent-moves in [\d.]+ s, \d+ ns per agent-move", p.stderr)
     pooled = map_files(root / "robustness" / "setup3")
     assert len(pooled) == 2 and pooled == map_files(alone_study)
     assert "robustness/setup3/ROBUSTNESS.md" in (root / "REPORT.md").read_text()
@@ -158,3 +163,24 @@ def test_pool_processes_are_dealt_whole_units_when_there_are_enough():
     assert len(shares) == 2  # the longest unit alone, the two others together
     one = deal(agents[:4], 2, {0: [a.key for a in agents[:4]]})  # one unit: split it
     assert len(one) == 2 and sorted(a.key for sh in one for a in sh) == [a.key for a in agents[:4]]
+
+
+def test_pool_processes_get_whole_units_block_by_block():
+    """Feed(blocks=True) with two pool processes: each process's queue holds its units'
+    agents by block, and the first block is dealt over both (not one process's all)."""
+    from apfcli.run.feed import deal, in_blocks
+
+    w = apfrun.world_from_config(apfrun.from_dict({"setup": "2"}))
+    agents = [PoolAgent((u, s), w, default_spec(seed=s, episodes=20 + 30 * (u % 3)), default_shared())
+              for u in range(8) for s in range(2)]
+    units = {u: [(u, s) for s in range(2)] for u in range(8)}
+    blocked = in_blocks(agents, units, 1)
+    blocks = sorted({a.block for a in blocked})
+    assert len(blocks) >= 3
+    shares = deal(blocked, 2, units)
+    assert len(shares) == 2
+    for sh in shares:
+        order = [a.block for a in sh]
+        assert order == sorted(order)
+    first = {i for i, sh in enumerate(shares) for a in sh if a.block == 0}
+    assert sum(a.block == 0 for a in blocked) == 4 and first == {0, 1}  # units 0, 1: one each

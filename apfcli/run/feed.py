@@ -7,8 +7,10 @@ N forked processes, each a pool over its share of the queue (dealt longest first
 least loaded share, by the pool's cost estimate), and calls on_unit(unit, {key: result})
 in this process the moment a unit's last agent is done, while the pools go on: a sweep's
 writers, a study's map files run beside the training, and an interrupt keeps every unit
-that was done. A result does not depend on the pool it trained in (docs/model.md §10), so
-how agents are dealt changes only time.
+that was done. With blocks=True the units train block by block in their order
+(`in_blocks`), so that they finish progressively, not all near the end. A result does not
+depend on the pool it trained in (docs/model.md §10), so how agents are dealt changes only
+time.
 
 Worker processes die with this one (PR_SET_PDEATHSIG on Linux, and stop() in a finally):
 none is ever left behind, also when this process is killed.
@@ -24,7 +26,15 @@ import time
 from collections.abc import Callable, Hashable, Iterable, Sequence
 from typing import Any
 
-from ..learn.pool import PoolAgent, expected_moves, pool_width, train_pool
+from ..learn.pool import PoolAgent, expected_moves, pool_width, queue_order, train_pool
+from ..learn.records import FIELDS
+
+F_MOVES = FIELDS.index("moves")
+
+# a block holds about this many pool widths of agents: enough that its longest agents,
+# which enter first, are done before the block's last short ones (a tail as short as one
+# longest-first queue's; measured on setup-1 studies), few enough that units finish early
+BLOCK_WIDTHS = 3
 
 
 class PoolError(RuntimeError):
@@ -62,13 +72,51 @@ def deal(agents: Sequence[PoolAgent], n: int,
                 groups.append(g)
         groups += [[a] for a in agents if a.key not in seen]
     cost = [sum(expected_moves(a) for a in g) for g in groups]
+    block = [min(a.block for a in g) for g in groups]
     shares: list[list[PoolAgent]] = [[] for _ in range(max(1, n))]
     load = [0.0] * len(shares)
-    for i in sorted(range(len(groups)), key=lambda i: -cost[i]):
+    for i in sorted(range(len(groups)), key=lambda i: (block[i], -cost[i])):
         j = load.index(min(load))
         shares[j].extend(groups[i])
         load[j] += cost[i]
-    return [sorted(s, key=lambda a: -expected_moves(a)) for s in shares if s]
+    return [sorted(s, key=queue_order) for s in shares if s]
+
+
+def in_blocks(agents: Sequence[PoolAgent], units: dict[Hashable, Sequence[Hashable]],
+              width: int) -> list[PoolAgent]:
+    """The agents with their blocks: the units in their order, cut into blocks of about
+    BLOCK_WIDTHS × `width` agents' expected cost; an agent's block is its first unit's.
+    The pool trains block after block (longest first within each), so units finish block
+    by block, not all near the end as in one longest-first queue."""
+    import dataclasses
+
+    by_key = {a.key: a for a in agents}
+    if not by_key:
+        return []
+    mean = sum(expected_moves(a) for a in by_key.values()) / len(by_key)
+    size = BLOCK_WIDTHS * max(1, width) * mean
+    block, filled, of = 0, 0.0, {}
+    for keys in units.values():
+        new = [k for k in keys if k in by_key and k not in of]
+        if not new:
+            continue
+        if filled >= size:
+            block, filled = block + 1, 0.0
+        for k in new:
+            of[k] = block
+            filled += expected_moves(by_key[k])
+    return [dataclasses.replace(a, block=of.get(a.key, block)) for a in by_key.values()]
+
+
+def rate_line(moves: float, seconds: float, processes: int = 1) -> str:
+    """A pool's end line: its agent-moves, wall seconds and wall ns per agent-move of the
+    whole pool (tails, refills and results included), the figure docs/performance.md sets
+    beside the trainer's at full width; with several pool processes, per process too."""
+    if moves <= 0 or seconds <= 0:
+        return f"pool: {moves:,.0f} agent-moves in {seconds:.1f} s"
+    ns = seconds / moves * 1e9
+    per = f", {ns * processes:.0f} ns per process ({processes} pool processes)" if processes > 1 else ""
+    return f"pool: {moves:,.0f} agent-moves in {seconds:.1f} s, {ns:.0f} ns per agent-move{per}"
 
 
 def fork_available() -> bool:
@@ -79,7 +127,9 @@ def fork_available() -> bool:
 class Feed:
     """Every agent of many units in one pool (or N pools in forked processes)."""
 
-    def __init__(self, agents: Iterable[PoolAgent], units: dict[Hashable, Sequence[Hashable]]):
+    def __init__(self, agents: Iterable[PoolAgent], units: dict[Hashable, Sequence[Hashable]],
+                 *, blocks: bool = False):
+        self.blocks = blocks  # train the units block by block, in their order (in_blocks)
         self.agents: dict[Hashable, PoolAgent] = {}
         for a in agents:
             self.agents.setdefault(a.key, a)
@@ -94,6 +144,9 @@ class Feed:
                 self.needed_by.setdefault(k, []).append(u)
         self.results: dict[Hashable, Any] = {}
         self.expected = float(sum(expected_moves(a) for a in self.agents.values()))
+        self.moves_trained = 0  # agent-moves of the results handed on (exact, any workers)
+        self.t0: float | None = None  # start() .. the end of wait(): the pool's wall seconds
+        self.seconds = 0.0
         self.done_units: list[Hashable] = []
         self.procs: list[Any] = []
         self.conns: dict[Any, int] = {}
@@ -121,6 +174,7 @@ class Feed:
         if key in self.results or key not in self.needed_by:
             return
         self.results[key] = result
+        self.moves_trained += int(result.records[:, F_MOVES].sum())
         for u in self.needed_by[key]:
             w = self.waiting[u]
             w.discard(key)
@@ -143,7 +197,11 @@ class Feed:
         """Fork the pool processes now (workers > 1; fork only while this process runs no
         other thread); with one, wait() trains in this process."""
         self.width = width
+        self.t0 = time.perf_counter()
         todo = list(self.agents.values())
+        if self.blocks and todo:
+            n = max(1, workers) if fork_available() else 1
+            todo = in_blocks(todo, self.units, n * (width or pool_width(todo)))
         shares = deal(todo, workers, self.units) if workers > 1 and fork_available() else []
         if len(shares) < 2:
             self.shares = [todo] if todo else []
@@ -177,6 +235,7 @@ class Feed:
                         progress(done, self.expected)
                 train_pool(self.shares[0], on_result=self._got, width=self.width,
                            progress=moved, should_stop=should_stop)
+            self._timed()
             return
         from multiprocessing.connection import wait
 
@@ -199,7 +258,21 @@ class Feed:
                 raise KeyboardInterrupt
             if progress is not None:
                 progress(self.moves_done, self.expected)
+        self._timed()
         self.stop()
+
+    def _timed(self) -> None:
+        if self.t0 is not None:
+            self.seconds = time.perf_counter() - self.t0
+
+    @property
+    def processes(self) -> int:
+        """Pool processes that trained (1: this one)."""
+        return max(1, len(self.shares))
+
+    def rate(self) -> str:
+        """The end line of this pool (rate_line)."""
+        return rate_line(self.moves_trained, self.seconds, self.processes)
 
     def stop(self) -> None:
         """End the pool processes (at once, if still training) and reap them."""
@@ -391,7 +464,8 @@ def serve(listener: Listening, procs: Sequence[Any], *, workers: int = 1,
     """One pool for every process of `procs` (Popen) that connects (RemoteFeed): wait until
     each has sent its agents or ended, train them all (equal keys once), send each process
     every unit's results as it is done, then "done". on_unit(name, unit) is told each.
-    Returns the pool's figures: agents, units, agent-moves, seconds."""
+    Returns the pool's figures: agents, units, client processes, agent-moves, seconds,
+    pool processes."""
     import threading
 
     from omegaconf import OmegaConf
@@ -473,8 +547,9 @@ def serve(listener: Listening, procs: Sequence[Any], *, workers: int = 1,
             with contextlib.suppress(OSError):
                 conn.close()
     stats["seconds"] = time.perf_counter() - t0
+    stats["pool_processes"] = feed.processes
     return stats
 
 
 __all__ = ["Feed", "Listening", "PoolError", "RemoteFeed", "deal", "die_with_parent", "fork_available",
-           "listen", "memory_budget", "remote_address", "serve"]
+           "in_blocks", "listen", "rate_line", "memory_budget", "remote_address", "serve"]

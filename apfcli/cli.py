@@ -133,12 +133,15 @@ def _job_failed(msg: str, status: int) -> None:
     sys.exit(status)
 
 
-def run_job(cfg: DictConfig, trained: Run | None = None) -> tuple[float, float] | None:
+def run_job(cfg: DictConfig, trained: Run | None = None,
+            validated: bool = False) -> tuple[float, float] | None:
     """One Hydra job: returns (r_avg, safmet) means, the objectives a sweeper optimises
     (None for a sweep job that another apf is running).
 
     `trained`: the job's Run when a launcher has trained it already (the batched launcher
     trains a sweep's jobs together, then hands each job its Run): validated, not retrained.
+    `validated`: this very config passed `validate` already (a single run that
+    apfcli.preflight checked): it is not validated again.
     """
     from hydra.core.hydra_config import HydraConfig
 
@@ -164,12 +167,12 @@ def run_job(cfg: DictConfig, trained: Run | None = None) -> tuple[float, float] 
         _job_failed(lock.location_error("hydra.sweep.dir" if is_multirun() else "hydra.run.dir",
                                         outdir, e), 2)
     try:
-        return _run_held(cfg, trained, outdir, show)
+        return _run_held(cfg, trained, outdir, show, validated)
     finally:  # however it ended: no lock file is left behind
         lock.release(outdir)
 
 
-def _run_held(cfg: DictConfig, trained: Run | None, outdir: Path, show):
+def _run_held(cfg: DictConfig, trained: Run | None, outdir: Path, show, validated: bool = False):
     """run_job once the job holds its directory."""
     from . import lock
     from .run import train, world_from_config
@@ -185,7 +188,8 @@ def _run_held(cfg: DictConfig, trained: Run | None, outdir: Path, show):
 
     try:
         try:
-            validate(cfg)
+            if not validated:
+                validate(cfg)
             rows = map_rows(cfg)[0]
             from .loggers import probe_config
 
@@ -264,6 +268,12 @@ def _hydra_main(cfg: DictConfig):
     return run_job(cfg)
 
 
+def _checked_run(cfg: DictConfig):
+    """The task of a single run that apfcli.preflight.check composed and validated: Hydra
+    hands it that config (less `hydra`), so it is not validated a second time."""
+    return run_job(cfg, validated=True)
+
+
 def list_registry(args: list[str]) -> None:
     """`apf --list KIND`: one registry as a table on stdout (apfcli/registry.py)."""
     from .registry import CATALOGUE, lookup
@@ -334,7 +344,11 @@ def main() -> None:
             from . import run, rundir  # noqa: F401
             from .ui import job  # noqa: F401
 
-            launch(checked, _hydra_main.__wrapped__, around=_hydra_writes)
+            from hydra.types import RunMode
+
+            single = not checked.multirun and checked.cfg.hydra.mode != RunMode.MULTIRUN
+            launch(checked, _checked_run if single else _hydra_main.__wrapped__,
+                   around=_hydra_writes)
         else:
             _hydra_main()
     except KeyboardInterrupt:  # outside a job (a job reports and exits itself)

@@ -15,10 +15,11 @@ import functools
 import io
 import json
 import math
+import os
 import platform
 import re
+import sys
 from collections.abc import Callable
-from importlib import metadata
 from pathlib import Path
 from typing import Any
 
@@ -57,15 +58,65 @@ def versions() -> dict[str, str]:
     return dict(_versions())
 
 
-@functools.lru_cache(maxsize=1)  # importlib.metadata costs ~0.1 s a call; a study writes many
+@functools.lru_cache(maxsize=1)  # a study writes many summaries
 def _versions() -> dict[str, str]:
     out = {"python": platform.python_version()}
     for pkg in ("apf", "numpy", "hydra-core", "omegaconf", "matplotlib", "rich"):
-        try:
-            out[pkg] = metadata.version(pkg)
-        except metadata.PackageNotFoundError:
-            out[pkg] = "unknown"
+        out[pkg] = _dist_version(pkg)
     return out
+
+
+def _dist_version(pkg: str) -> str:
+    """`importlib.metadata.version(pkg)` ("unknown" if not installed), read as it reads it —
+    the Version header of the first `<name>[-<version>].dist-info|.egg-info` folder on
+    sys.path (its METADATA, else PKG-INFO) — without importing importlib.metadata and its
+    email parser (~0.05 s of a tiny run). What that lookup might find otherwise (two
+    candidates in one folder, a zip, a finder of its own on sys.meta_path) is left to it."""
+    import importlib.machinery
+
+    want = re.sub(r"[-_.]+", "_", pkg).lower()
+    fast = all(f is importlib.machinery.PathFinder for f in sys.meta_path
+               if hasattr(f, "find_distributions"))
+    for entry in sys.path if fast else ():
+        folder = entry or "."
+        if not os.path.isdir(folder):
+            if os.path.exists(folder):  # a zip: importlib.metadata reads it
+                break
+            continue
+        try:
+            hits = [n for n in os.listdir(folder) if n.lower().endswith((".dist-info", ".egg-info"))
+                    and re.sub(r"[-_.]+", "_", n.lower().rpartition(".")[0].partition("-")[0])
+                    == want]
+        except OSError:
+            break
+        if not hits:
+            continue
+        if len(hits) == 1 and os.path.isdir(os.path.join(folder, hits[0])):
+            for name in ("METADATA", "PKG-INFO"):
+                version = _version_header(os.path.join(folder, hits[0], name))
+                if version is not None:
+                    return version
+        break
+    from importlib import metadata
+
+    try:
+        return metadata.version(pkg)
+    except metadata.PackageNotFoundError:
+        return "unknown"
+
+
+def _version_header(path: str) -> str | None:
+    """The Version header of a core-metadata file (None: no such file or header)."""
+    try:
+        with open(path, encoding="utf-8") as f:
+            for line in f:
+                if not line.strip():
+                    return None  # the headers end here
+                if line.startswith("Version:"):
+                    return line[len("Version:"):].strip()
+    except (OSError, UnicodeDecodeError):
+        return None
+    return None
 
 
 def episodes_arrays(run) -> dict[str, np.ndarray]:

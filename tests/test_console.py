@@ -394,7 +394,7 @@ main()
     ([*TINY, "progress=false"], {"numpy", "apfcli.run", "apfcli.ui.sweep"},
      {"matplotlib", "apfcli.report", "apfcli.figures", "apfcli.gym", "gymnasium", "optuna",
       "submitit", "joblib", "hydra_plugins.apf_batched_launcher._core",
-      "hydra_plugins.apf_slurm_launcher._core"}),
+      "hydra_plugins.apf_slurm_launcher._core", "importlib.metadata", "email"}),
 ])
 def test_start_up_loads_only_what_it_needs(tmp_path, args, needs, not_loaded):
     p = subprocess.run([sys.executable, "-c", WHAT_LOADS, *args, f"hydra.run.dir={tmp_path / 'r'}"],

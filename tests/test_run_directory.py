@@ -278,3 +278,26 @@ def test_a_held_run_directory_is_refused_before_hydra_writes(tmp_path, capsys):
     finally:
         go.set()
         child.join(60)
+
+
+@pytest.mark.parametrize("where", ["elsewhere", "egg-info here", "two here"])
+def test_summary_versions_are_importlib_metadatas(tmp_path, monkeypatch, where):
+    # summary.json's versions are read without importlib.metadata (a tiny run's start-up):
+    # the same strings it gives, also where the working directory holds metadata of its own
+    from importlib import metadata
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.syspath_prepend("")  # the working directory, as `python -m apfcli.cli` has it
+    if where != "elsewhere":
+        (tmp_path / "numpy.egg-info").mkdir()
+        (tmp_path / "numpy.egg-info" / "PKG-INFO").write_text("Name: numpy\nVersion: 0.0.1\n")
+    if where == "two here":
+        (tmp_path / "numpy-9.dist-info").mkdir()
+    for pkg in ("apf", "numpy", "hydra-core", "omegaconf", "matplotlib", "rich", "no-such-pkg"):
+        try:
+            want = metadata.version(pkg)
+        except metadata.PackageNotFoundError:
+            want = "unknown"
+        assert rundir._dist_version(pkg) == want, pkg
+    if where == "egg-info here":
+        assert rundir._dist_version("numpy") == "0.0.1"  # the first folder on sys.path wins

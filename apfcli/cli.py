@@ -341,10 +341,10 @@ def main() -> None:
         if checked.runnable:  # the check composed it: launch runs it as @hydra.main would, once
             # what a job needs loads before Hydra makes its directory: from then on the
             # job only works (a signal finds it training soon after, not importing)
+            from hydra.types import RunMode
+
             from . import run, rundir  # noqa: F401
             from .ui import job  # noqa: F401
-
-            from hydra.types import RunMode
 
             single = not checked.multirun and checked.cfg.hydra.mode != RunMode.MULTIRUN
             launch(checked, _checked_run if single else _hydra_main.__wrapped__,

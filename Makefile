@@ -95,8 +95,12 @@ robustness-doc: $(STAMP)  ## write the robustness studies' results into docs/rob
 # the pool's workloads (reproduce-thesis scaled down, a robustness study, the Table 7.2
 # sweep) beside the same commands on POOL_BASE, the commit before the pool
 POOL_BASE ?= 31995e8
-bench: $(STAMP)  ## time the trainer (ns per agent-move, B = 1..1024, memory), the pool, the Table 7.2 sweep, the figures, the pool's workloads against POOL_BASE and the Gymnasium env; writes docs/performance.md, docs/gymnasium.md
+# the speed aims (the shortest run, a run's figures, the Table 7.2 sweep with figures) beside
+# AIMS_BASE, the commit before they were worked on
+AIMS_BASE ?= f1eaae7
+bench: $(STAMP)  ## time the trainer (ns per agent-move, B = 1..1024, memory), the pool, the Table 7.2 sweep, the figures, the speed aims against AIMS_BASE, the pool's workloads against POOL_BASE and the Gymnasium env; writes docs/performance.md, docs/gymnasium.md
 	$(BIN)/python benchmarks/bench.py --sweep --pool --figures --write-doc docs/performance.md $(BENCH_ARGS)
+	$(BIN)/python benchmarks/bench.py --aims --against $(AIMS_BASE) --write-doc docs/performance.md $(BENCH_ARGS)
 	$(BIN)/python benchmarks/pool_bench.py --against $(POOL_BASE) --write-doc docs/performance.md
 	$(BIN)/python benchmarks/env_bench.py --write-doc docs/gymnasium.md
 

@@ -2,6 +2,7 @@
 
     make bench                      # or: .venv/bin/python benchmarks/bench.py
     .venv/bin/python benchmarks/bench.py --startup-only --against REV   # start-up, REV vs here
+    .venv/bin/python benchmarks/bench.py --aims --against f1eaae7   # the speed aims, REV vs here
     .venv/bin/python benchmarks/bench.py --quick          # fewer episodes and repetitions
     .venv/bin/python benchmarks/bench.py --sizes 1 8 64   # some batch sizes only
     make bench-compare REV=<commit>                       # this tree against REV, interleaved
@@ -418,6 +419,94 @@ def startup(args, console, other: Path | None = None) -> None:
                   f"{load1:.2f} after; {machine_line()}")
 
 
+# --------------------------------------------------------------------------- the aims
+
+TINY = ["episodes=1", "plots=false"]
+AIMS = {"tiny": 0.45, "figures": 0.4, "sweep": 30.0}  # s, wall, median (issue 27)
+
+
+def _sweep_figures_once(tree: Path, episodes: int, tmp: Path) -> tuple[float, float]:
+    """(wall, CPU) seconds of the Table 7.2 sweep with figures on the batched launcher, the
+    apf of `tree` (figures_bench.sweep's command); CPU: the command and every process it
+    started (user + system)."""
+    import resource
+
+    d = tmp / f"sweep-{time.monotonic_ns()}"
+    cmd = [str(Path(sys.executable).with_name("apf")), "-m", *SWEEP_GRID, f"episodes={episodes}",
+           "plots=true", "progress=false", "hydra/launcher=batched", f"hydra.sweep.dir={d}"]
+    env = {**os.environ, "PYTHONPATH": str(tree)} if tree != ROOT else None
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=tree, env=env)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if proc.returncode:
+        raise SystemExit(f"bench --aims: the sweep failed in {tree}:\n{proc.stderr[-2000:]}")
+    shutil.rmtree(d, ignore_errors=True)
+    return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+
+
+def aims(args, console, other: Path) -> None:
+    """The speed aims of issue 27 (`--aims --against REV`), each beside the same command on
+    commit REV, the trees alternating (REV, this tree, REV, ...), medians: the shortest run
+    (`apf episodes=1 plots=false`, --reps, default 5), the eight figures of a run drawn
+    again in a process (1 and 8 seeds; benchmarks/figures_bench.py, 3 processes each) and
+    the Table 7.2 sweep with figures on the batched launcher (--aims-sweep-reps, default 1).
+    Wall seconds, CPU seconds in brackets (the figures': this process only, the forked
+    helper's share not in it)."""
+    import tempfile
+
+    import figures_bench
+    from rich.table import Table
+
+    reps = args.reps or (3 if args.quick else 5)
+    fig_reps = 2 if args.quick else 3
+    episodes = 500 if args.quick else 2500
+    trees = [(args.against, other), ("this tree", ROOT)]
+    got: dict[tuple[str, str], list[tuple[float, float]]] = {}
+    load0 = os.getloadavg()[0]
+
+    def add(row: str, tree_name: str, value: tuple[float, float]) -> None:
+        got.setdefault((row, tree_name), []).append(value)
+
+    with tempfile.TemporaryDirectory(prefix="apf-bench-aims-") as tmp:
+        for _ in range(reps):
+            for name, tree in trees:
+                add("tiny", name, _startup_once(("apf", TINY), tree, Path(tmp)))
+        console.print("  the shortest run: done", style="dim")
+        for seeds in (1, 8):
+            for _ in range(fig_reps):
+                for name, tree in trees:
+                    r = figures_bench._figures(tree, seeds)
+                    add(f"figures{seeds}", name, (r["again_s"], r["again_cpu"]))
+            console.print(f"  the run figures, {seeds} seed(s): done", style="dim")
+        for _ in range(args.aims_sweep_reps):
+            for name, tree in trees:
+                add("sweep", name, _sweep_figures_once(tree, episodes, Path(tmp)))
+        console.print("  the Table 7.2 sweep with figures: done", style="dim")
+    load1 = os.getloadavg()[0]
+    rows = [("tiny", f"apf {' '.join(TINY)}", AIMS["tiny"]),
+            ("figures1", "the 8 run figures, 1 seed, drawn again in a process", AIMS["figures"]),
+            ("figures8", "the 8 run figures, 8 seeds, drawn again in a process", AIMS["figures"]),
+            ("sweep", f"Table 7.2 sweep with figures, batched, episodes={episodes}", AIMS["sweep"])]
+    table = Table(title=f"The speed aims: {args.against} and this tree, interleaved; median "
+                        "wall seconds, CPU seconds in brackets", title_justify="left")
+    for col in ("command", args.against, "this tree", "ratio", "aim"):
+        table.add_column(col, justify="left" if col == "command" else "right", no_wrap=True)
+
+    def med(row: str, name: str, i: int) -> float:
+        return statistics.median(x[i] for x in got[(row, name)])
+
+    for key, label, aim in rows:
+        a, b = (med(key, t, 0) for t, _ in trees)
+        table.add_row(label, *(f"{med(key, t, 0):.3f} ({med(key, t, 1):.3f})" for t, _ in trees),
+                      f"{b / a:.2f}", f"≤ {aim:g}")
+    console.print(table)
+    console.print(f"repetitions: {reps} (the shortest run), {fig_reps} processes (figures), "
+                  f"{args.aims_sweep_reps} (sweep); load average (1 min) {load0:.2f} before, "
+                  f"{load1:.2f} after; {machine_line()}")
+
+
 # --------------------------------------------------------------------------- A/B
 
 def compare(args, console) -> None:
@@ -471,6 +560,11 @@ def main(argv=None) -> None:
                    "PAGE's generated block (`make bench`: docs/performance.md)")
     p.add_argument("--against", metavar="REV", help="compare the trainer with commit REV "
                    "(interleaved repetitions) instead of the usual tables")
+    p.add_argument("--aims", action="store_true", help="only the speed aims (the shortest "
+                   "run, a run's figures, the Table 7.2 sweep with figures), with --against "
+                   "REV beside REV's")
+    p.add_argument("--aims-sweep-reps", type=int, default=1, help="--aims: repetitions of "
+                   "the sweep (default 1)")
     p.add_argument("--figures", action="store_true", help="also time the figures: per run, "
                    "the default run with and without, the Table 7.2 sweep with them, "
                    "make reproduce-thesis (benchmarks/figures_bench.py); with --against, "
@@ -503,6 +597,15 @@ def main(argv=None) -> None:
     from rich.console import Console
 
     console = Console(width=max(Console().width, 120), record=bool(args.write_doc))
+    if args.aims:
+        if not args.against:
+            raise SystemExit("bench --aims: give --against REV (the commit to compare with)")
+        console.rule("apf speed aims")
+        aims(args, console, checkout_tree(args.against))
+        if args.write_doc:
+            write_console_doc(args.write_doc, "make bench: aims", "benchmarks/bench.py", argv,
+                              console)
+        return
     console.rule("apf trainer benchmark")
     if args.startup_only:
         startup(args, console, checkout_tree(args.against) if args.against else None)

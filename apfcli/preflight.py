@@ -176,8 +176,10 @@ def check(argv: list[str]) -> Checked:
             return Checked(new_argv)
         multirun = bool(args.multirun)
         if not multirun:
-            try:
-                cfg = loader.load_configuration(name, composing, run_mode=RunMode.RUN)
+            from .compose_cache import load_configuration
+
+            try:  # kept from an earlier apf with this command line (apfcli/compose_cache.py)
+                cfg = load_configuration(loader, name, composing, RunMode.RUN)
             except Exception:  # a sweep without -m is fine if the config sets hydra.mode
                 if _get_mode(loader, name, composing) != RunMode.MULTIRUN:
                     raise

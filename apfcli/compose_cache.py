@@ -30,12 +30,10 @@ import warnings
 from pathlib import Path
 from typing import Any
 
+from omegaconf import OmegaConf
+
 VERSION = 1  # of the cache's format: a change of what a key holds
 KEPT = 64  # compositions kept; the least recently used go first
-# the modules that compose a config (imported by then): their files are part of the key
-COMPOSERS = ("hydra._internal.config_loader_impl", "hydra._internal.defaults_list",
-             "hydra._internal.config_repository", "hydra.core.default_element",
-             "omegaconf.omegaconf", "omegaconf.dictconfig", "omegaconf.basecontainer")
 
 
 def folder() -> Path:
@@ -86,9 +84,11 @@ def _key(loader, name: str, overrides: list[str], run_mode) -> str | None:
     put(VERSION, sys.version, hydra.__version__, omegaconf.__version__, __version__,
         str(version.getbase()), name, list(overrides), str(run_mode), os.getcwd(),
         JobRuntime().get("name"))
-    for mod in COMPOSERS:  # the code that composes (an edited install of Hydra)
-        st = os.stat(sys.modules[mod].__file__)
-        put(mod, st.st_size, st.st_mtime_ns)
+    # the code that composes — the loader's own folder of Hydra, OmegaConf's — as files on
+    # disk (an edited install of either composes again)
+    for code in (Path(sys.modules[type(loader).__module__].__file__).parent,
+                 Path(omegaconf.__file__).parent):
+        put(sorted((p.name, p.stat().st_size, p.stat().st_mtime_ns) for p in code.glob("*.py")))
     for src in loader.get_sources():
         scheme = src.scheme()
         put(src.provider, src.path, scheme)
@@ -149,6 +149,7 @@ def _read(key: str) -> Any | None:
             if hasattr(os, "getuid") and st.st_uid != os.getuid():
                 return None  # another user's file: never unpickled
             cfg = pickle.load(f)
+        OmegaConf.clear_cache(cfg)  # (none is written; an older apf's file may hold one)
         os.utime(path)  # recently used
     except Exception:  # noqa: BLE001 — absent, torn or stale: compose
         return None
@@ -161,8 +162,15 @@ def _write(key: str, cfg: Any) -> None:
         d.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=d, prefix=f".{key[:16]}.", suffix=".tmp")
         try:
-            with os.fdopen(fd, "wb") as f:
-                pickle.dump(cfg, f, protocol=pickle.HIGHEST_PROTOCOL)
+            # what resolvers returned while Hydra composed (${now:...}: the run directory's
+            # time) is not kept: read back, they are resolved anew, as after a composition
+            resolved = OmegaConf.get_cache(cfg)
+            OmegaConf.clear_cache(cfg)
+            try:
+                with os.fdopen(fd, "wb") as f:
+                    pickle.dump(cfg, f, protocol=pickle.HIGHEST_PROTOCOL)
+            finally:
+                OmegaConf.set_cache(cfg, resolved)
             os.replace(tmp, d / f"{key}.pickle")
         except BaseException:
             os.unlink(tmp)

@@ -112,6 +112,7 @@ LAYERS = ["apfcli.errors", "apfcli.world", "apfcli.agent", "apfcli.learn", "apfc
           "apfcli.report", "apfcli.gym_registration", "apfcli.gym", "hydra_plugins",
           "apfcli.robustness"]
 LAYERS.insert(LAYERS.index("apfcli.cli"), "apfcli.ui")  # what the command line shows
+LAYERS.insert(LAYERS.index("apfcli.preflight"), "apfcli.compose_cache")  # the check's, kept
 
 
 def _layer(m: str) -> int:

@@ -62,6 +62,10 @@ def compose(loader, overrides, counted=None):
 
 
 def same(a, b) -> bool:
+    """The same config; what resolvers returned while composing (${now:...}) aside."""
+    a, b = (pickle.loads(pickle.dumps(x)) for x in (a, b))
+    for x in (a, b):
+        OmegaConf.clear_cache(x)
     return (pickle.dumps(a) == pickle.dumps(b)
             and OmegaConf.to_yaml(a) == OmegaConf.to_yaml(b)
             and OmegaConf.is_struct(a) == OmegaConf.is_struct(b)
@@ -81,6 +85,20 @@ def test_a_cached_composition_is_hydras(cache, loader, overrides, monkeypatch):
     assert counted == [] and same(fresh, again)  # read back, not composed
     monkeypatch.setenv("APF_COMPOSE_CACHE", "0")
     assert same(compose(loader, overrides, counted := []), fresh) and counted == [1]
+
+
+def test_a_cached_composition_tells_the_time_anew(cache, loader):
+    # ${now:...} (the run directory's name) is what it is when the run starts, not what it
+    # was when the kept config was composed
+    import time
+
+    compose(loader, ["kappa=6"])
+    time.sleep(1.05)
+    fresh = OmegaConf.select(compose(loader, ["kappa=6"], counted := []), "hydra.run.dir")
+    assert counted == []
+    now = time.strftime("%H-%M-%S")
+    assert fresh.split("/")[-1].startswith(now) or fresh.split("/")[-1] > now  # not a second ago
+    assert not any(OmegaConf.get_cache(pickle.loads(p.read_bytes())) for p in cache.glob("*.pickle"))
 
 
 def test_what_a_composition_depends_on_makes_it_compose_again(cache, loader, tmp_path,

@@ -20,10 +20,17 @@ from .errors import ConfigError
 
 
 def _parsed(overrides: list[str]):
+    """(line, parsed override) of every override that might be a list or a dict: a plain
+    value (`episodes=1`, overrides.plain_key) is neither, and is not parsed."""
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
-    parser = OverridesParser.create()
+    from .overrides import plain_key
+
+    parser = None
     for line in overrides:
+        if plain_key(line) is not None:
+            continue
+        parser = parser or OverridesParser.create()
         try:
             yield line, parser.parse_override(line)
         except Exception:  # Hydra reports it when it composes the config

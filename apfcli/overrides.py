@@ -20,15 +20,31 @@ from collections.abc import Callable
 from typing import Any
 
 _NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?")
+# `key=value` with a plain key and a value that can be no list, dict, sweep, function,
+# quoted string or interpolation (no [ ] { } ( ) , ' " $ or space)
+_PLAIN = re.compile(r"([A-Za-z_][\w.]*)=[\w.:/+-]*")
+
+
+def plain_key(line: str) -> str | None:
+    """The key of a plain value override (`episodes=1`, `hydra.run.dir=out/x`), None for
+    anything else: what no check of a list, a dict or a group choice needs to parse
+    (Hydra's override parser takes a few ms a line)."""
+    m = _PLAIN.fullmatch(line)
+    return m.group(1) if m else None
 
 
 def quote_group_numbers(overrides: list[str], is_group: Callable[[str], bool]) -> list[str]:
     """`level=2` -> `level='2'`, `level=1,2,3a` -> `level='1','2',3a` for config groups."""
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
-    parser = OverridesParser.create()
+    parser = None
     out = []
     for line in overrides:
+        key = plain_key(line)
+        if key is not None and not is_group(key):
+            out.append(line)  # what the parse would say: no group, the line as it is
+            continue
+        parser = parser or OverridesParser.create()
         try:
             o = parser.parse_override(line)
         except Exception:  # Hydra reports it when it composes the config

@@ -1,7 +1,8 @@
-"""A run's composed config read back from apf's cache is the config Hydra composes
-(apfcli/compose_cache.py): the same nodes, flags and types, the same run directory; and
-anything a composition depends on — the overrides, the folder, a config file, the schema —
-makes it compose again."""
+"""What the shortest run no longer does changes nothing. A run's composed config read back
+from apf's cache is the config Hydra composes (apfcli/compose_cache.py): the same nodes,
+flags and types, the same run directory; anything a composition depends on — the
+overrides, the folder, a config file, the schema — makes it compose again. A plain
+`key=value` override, which the check no longer parses, is what Hydra parses it as."""
 from __future__ import annotations
 
 import json
@@ -193,3 +194,30 @@ def test_the_run_directory_is_the_same_from_the_cache(tmp_path):
         for k in ("wall_time_s", "train_time_s", "summary_sha256"):
             s.pop(k)
     assert hit == off
+
+
+@pytest.mark.parametrize("line", [
+    "episodes=1", "hydra.run.dir=/tmp/x/run", "setup.path=maps/a.txt", "kappa=1e+3",
+    "kappa=-2.5", "level=3b", "setup=2", "potential.prior=full", "x=", "a.b_c=d:e", "q=+1",
+    "tau=inf", "plots=false", "name=null", "x=1e", "seed=0x10", "x=a-b/c.d",
+])
+def test_a_plain_override_is_what_hydra_parses_it_as(line):
+    # the check does not parse `key=value` lines (apfcli.overrides.plain_key): Hydra's parser
+    # reads each as a plain value of that key, never a list, dict, sweep or deletion
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    from apfcli.overrides import plain_key
+
+    key = plain_key(line)
+    assert key == line.split("=")[0]
+    o = OverridesParser.create().parse_override(line)
+    assert o.key_or_group == key and o.package is None and not o.is_delete()
+    assert not o.is_sweep_override() and not isinstance(o.value(), (list, dict))
+
+
+@pytest.mark.parametrize("line", ["kappa=1,2", "q=[1,2]", "t={0:-8}", "+x=1", "~plots", "a@b=1",
+                                  "x=${y}", "x='a b'", "x=range(3)", "k=choice(1,2)", "x=a b"])
+def test_anything_else_is_parsed(line):
+    from apfcli.overrides import plain_key
+
+    assert plain_key(line) is None

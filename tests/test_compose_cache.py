@@ -95,10 +95,12 @@ def test_a_cached_composition_tells_the_time_anew(cache, loader):
 
     compose(loader, ["kappa=6"])
     time.sleep(1.05)
+    before = time.strftime("%H-%M-%S")
     fresh = OmegaConf.select(compose(loader, ["kappa=6"], counted := []), "hydra.run.dir")
+    after = time.strftime("%H-%M-%S")
     assert counted == []
-    now = time.strftime("%H-%M-%S")
-    assert fresh.split("/")[-1].startswith(now) or fresh.split("/")[-1] > now  # not a second ago
+    if before <= after:  # (not across midnight)
+        assert before <= fresh.split("/")[-1][:8] <= after  # now, not a second ago
     assert not any(OmegaConf.get_cache(pickle.loads(p.read_bytes())) for p in cache.glob("*.pickle"))
 
 

@@ -39,14 +39,20 @@ def _startup_once(what: tuple, tree: Path | None, cwd: Path) -> tuple[float, flo
         env["PYTHONPATH"] = str(tree)
     if kind == "python":
         cmd = [sys.executable, "-c", arg]
-    elif tree is None:
-        cmd = [str(Path(sys.executable).with_name("apf")), *arg]
     else:
-        cmd = [sys.executable, "-c", "import sys; sys.argv[0] = 'apf'\ntry:\n from apfcli.run.cli import main\n"
-               "except ModuleNotFoundError:\n from apfcli.cli import main\nmain()", *arg]
+        cmd = [*apf_command(tree), *arg]
     if kind == "apf" and "--help" not in arg:
         cmd.append(f"hydra.run.dir={cwd / 'run'}")
     return _timed(cmd, cwd, env, f"bench start-up: {' '.join(cmd)}")
+
+
+def apf_command(tree: Path | None) -> list[str]:
+    """`apf` of a tree: the installed console script for this one (None or ROOT), else
+    apf's main imported from the tree (on PYTHONPATH) where that tree keeps it."""
+    if tree is None or tree == ROOT:
+        return [str(Path(sys.executable).with_name("apf"))]
+    return [sys.executable, "-c", "import sys; sys.argv[0] = 'apf'\ntry:\n from apfcli.run.cli "
+            "import main\nexcept ModuleNotFoundError:\n from apfcli.cli import main\nmain()"]
 
 
 def _timed(cmd: list[str], cwd: Path, env: dict | None, what: str) -> tuple[float, float]:
@@ -123,7 +129,7 @@ def _sweep_figures_once(tree: Path, episodes: int, tmp: Path) -> tuple[float, fl
     apf of `tree` (figures_bench.sweep's command); CPU: the command and every process it
     started (user + system)."""
     d = tmp / f"sweep-{time.monotonic_ns()}"
-    cmd = [str(Path(sys.executable).with_name("apf")), "-m", *SWEEP_GRID, f"episodes={episodes}",
+    cmd = [*apf_command(tree), "-m", *SWEEP_GRID, f"episodes={episodes}",
            "plots=true", "progress=false", "hydra/launcher=batched", f"hydra.sweep.dir={d}"]
     env = {**os.environ, "PYTHONPATH": str(tree)} if tree != ROOT else None
     times = _timed(cmd, tree, env, f"bench --aims: the sweep in {tree}")

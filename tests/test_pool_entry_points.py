@@ -184,3 +184,86 @@ def test_pool_processes_get_whole_units_block_by_block():
         assert order == sorted(order)
     first = {i for i, sh in enumerate(shares) for a in sh if a.block == 0}
     assert sum(a.block == 0 for a in blocked) == 4 and first == {0, 1}  # units 0, 1: one each
+
+
+def _client(name: str, jobs: list[dict]) -> tuple:
+    """What a sweep sends a reproduction's pool (RemoteFeed's register message, as the
+    batched launcher builds it): its agents, its world configs and its units, one a job;
+    and each job's config."""
+    descs, configs, units, cfgs = [], {}, {}, {}
+    for idx, d in enumerate(jobs):
+        cfg = cfgs[idx] = apfrun.from_dict(d)
+        plain = OmegaConf.to_container(cfg, resolve=True)
+        wk = apfrun.world_key(plain)
+        configs[wk] = plain
+        shared = apfrun.shared_of(cfg)
+        units[idx] = []
+        for spec in apfrun.agent_specs(cfg):
+            k = (wk, repr(shared), repr(spec))
+            descs.append((k, wk, spec, shared))
+            units[idx].append(k)
+    return (None, name, descs, configs, units), cfgs
+
+
+def _without(client: tuple, done: set) -> tuple:
+    """The client as it registers again when resumed: its units not done, their agents."""
+    conn, name, descs, configs, units = client
+    left = {u: keys for u, keys in units.items() if u not in done}
+    need = {k for keys in left.values() for k in keys}
+    return (conn, name, [d for d in descs if d[0] in need], configs, left)
+
+
+def test_a_reproduction_pool_banks_its_units_block_by_block_and_a_cut_one_resumes_to_the_same_bytes():
+    """A reproduction's pool (feed.shared_feed: two sweeps' jobs, then a third client's)
+    trains its units in blocks in the clients' order (one slot: a block is about three
+    agents), so the first sweep's first job is done early, not near the end as in one
+    longest-first queue; cut once its first block is done, it holds exactly that block's
+    units, and the rest trained in a new pool (as the resumed sweeps send it) gives every
+    agent the bytes of the uncut pool, which are the bytes trained alone."""
+    from apfcli.run.feed import in_blocks, shared_feed
+
+    made = [_client("a", [{"setup": "2", "level": "1", "episodes": e, "seeds": 2}
+                          for e in (12, 20)]),
+            _client("b", [{"setup": "3", "level": "3b", "episodes": e, "seeds": 2}
+                          for e in (16, 40)]),
+            _client("c", [{"setup": "2", "level": "4", "episodes": 24, "seeds": 2}])]
+    clients = [cl for cl, _ in made]
+    feed = shared_feed(clients)
+    block = {a.key: a.block for a in in_blocks(list(feed.agents.values()), feed.units, 1)}
+    of = {u: max(block[k] for k in keys) for u, keys in feed.units.items()}
+    first = {u for u, b in of.items() if b == 0}
+    assert list(feed.units)[0] == (0, 0) and first and len(first) < len(of) and max(of.values()) >= 2
+    longest = max(feed.units, key=lambda u: sum(
+        feed.agents[k].spec.episodes for k in feed.units[u]))
+    assert longest not in first  # one longest-first queue would finish it first
+    order, moved, whole = [], [], {}
+
+    def done(u, res):
+        order.append(u)
+        moved.append(feed.moves_trained)
+        whole.update(res)
+    feed.run(done, width=1)
+    assert sorted(order) == sorted(of) and [of[u] for u in order] == sorted(of[u] for u in order)
+    assert set(order[:len(first)]) == first and moved[len(first) - 1] < 0.5 * moved[-1]
+
+    cut, kept = shared_feed(clients), {}
+
+    def stop_after_first_block(u, res):
+        kept[u] = res
+        if first <= set(kept):
+            raise KeyboardInterrupt
+    try:
+        cut.run(stop_after_first_block, width=1)
+    except KeyboardInterrupt:
+        pass
+    assert set(kept) == first
+    got = {k: r for res in kept.values() for k, r in res.items()}
+    rest = [_without(cl, {u for c, u in kept if c == i}) for i, cl in enumerate(clients)]
+    shared_feed(rest).run(lambda u, res: got.update(res), width=1)
+    assert sorted(got) == sorted(whole)
+    for k, r in whole.items():
+        assert_same_agent(got[k], r)
+    for (_, _, _, _, units), cfgs in made:
+        for idx, keys in units.items():
+            for k, r in zip(keys, apfrun.train_config(cfgs[idx]).results):
+                assert_same_agent(whole[k], r)

@@ -458,20 +458,39 @@ def listen(path: str) -> Listening:
     return Listening(path)
 
 
+def shared_feed(clients: Sequence[tuple]) -> Feed:
+    """The one pool of `serve`'s clients, each (conn, name, agents, world configs, units) as
+    a RemoteFeed registers it: every client's units, unit (c, u) for its u, in the clients'
+    order and then each client's own, queued in blocks (Feed's blocks=True, `in_blocks`), so
+    that the units finish block by block — a reproduction's sweeps' jobs first, then each
+    study's maps in map order — and an interrupted reproduction keeps every block done."""
+    from omegaconf import OmegaConf
+
+    from .training import world_from_config
+
+    worlds: dict[str, Any] = {}
+    agents: list[PoolAgent] = []
+    units: dict[tuple, list] = {}
+    for c, (_conn, _name, descs, configs, cunits) in enumerate(clients):
+        for wk, plain in configs.items():
+            if wk not in worlds:
+                worlds[wk] = world_from_config(OmegaConf.create(plain))
+        agents += [PoolAgent(k, worlds[wk], spec, shared) for k, wk, spec, shared in descs]
+        units.update({(c, u): keys for u, keys in cunits.items()})
+    return Feed(agents, units, blocks=True)
+
+
 def serve(listener: Listening, procs: Sequence[Any], *, workers: int = 1,
           width: int | None = None, progress=None, on_unit=None,
           should_stop=None) -> dict[str, Any]:
     """One pool for every process of `procs` (Popen) that connects (RemoteFeed): wait until
-    each has sent its agents or ended, train them all (equal keys once), send each process
-    every unit's results as it is done, then "done". on_unit(name, unit) is told each.
-    Returns the pool's figures: agents, units, client processes, agent-moves, seconds,
-    pool processes."""
+    each has sent its agents or ended, train them all (equal keys once; in blocks of units,
+    `shared_feed`), send each process every unit's results as it is done, then "done".
+    on_unit(name, unit) is told each. Returns the pool's figures: agents, units, client
+    processes, agent-moves, seconds, pool processes."""
     import threading
 
-    from omegaconf import OmegaConf
-
     from ..learn.records import COLUMN
-    from .training import world_from_config
 
     got: dict[int, tuple] = {}
     stop = threading.Event()
@@ -499,17 +518,11 @@ def serve(listener: Listening, procs: Sequence[Any], *, workers: int = 1,
     t.join(timeout=5)
     listener.close()
 
-    clients = list(got.values())  # (conn, name, agents, world configs, units)
-    worlds: dict[str, Any] = {}
-    agents: list[PoolAgent] = []
-    units: dict[tuple, list] = {}
-    for c, (_conn, _name, descs, configs, cunits) in enumerate(clients):
-        for wk, plain in configs.items():
-            if wk not in worlds:
-                worlds[wk] = world_from_config(OmegaConf.create(plain))
-        agents += [PoolAgent(k, worlds[wk], spec, shared) for k, wk, spec, shared in descs]
-        units.update({(c, u): keys for u, keys in cunits.items()})
-    feed = Feed(agents, units)
+    # in the order the processes were started (a reproduction: its sweeps, then its studies)
+    clients = [got[p.pid] for p in procs if p.pid in got]  # (conn, name, agents, configs, units)
+    feed = shared_feed(clients)
+    agents = list(feed.agents.values())
+    units = feed.units
     if width is None and agents:  # within the smallest memory limit of the configs (limits)
         configs = [plain for c in clients for plain in c[3].values()]
         width = pool_width(list(feed.agents.values()), memory_budget(configs, workers))
@@ -552,4 +565,5 @@ def serve(listener: Listening, procs: Sequence[Any], *, workers: int = 1,
 
 
 __all__ = ["Feed", "Listening", "PoolError", "RemoteFeed", "deal", "die_with_parent", "fork_available",
-           "in_blocks", "listen", "rate_line", "memory_budget", "remote_address", "serve"]
+           "in_blocks", "listen", "rate_line", "memory_budget", "remote_address", "serve",
+           "shared_feed"]

@@ -58,11 +58,14 @@ test-slurm: $(STAMP)  ## the tests marked slurm, against the cluster of make slu
 # outputs/thesis/REPORT.md; with hydra/launcher=batched (when it is installed) every sweep
 # is fed by one training pool. THESIS_SET="episodes=300 seeds=2" adds overrides to every
 # sweep (a quick look); THESIS_PARALLEL=N: N pool processes (auto: one per CPU; with the
-# basic launcher, N sweeps at a time, auto: min(2, CPUs)).
+# basic launcher, N sweeps at a time, auto: min(2, CPUs)). THESIS_RESUME=1: finish an
+# interrupted reproduction (keep its finished jobs and maps, train the rest).
 THESIS_SET      ?=
 THESIS_PARALLEL ?= auto
+THESIS_RESUME   ?=
 reproduce-thesis: $(STAMP)  ## rerun the thesis' tables and claims: outputs/thesis/REPORT.md
 	$(BIN)/python -m apfcli.report --reproduce outputs/thesis --parallel $(THESIS_PARALLEL) $(foreach s,$(THESIS_SET),--set $(s)) \
+	  $(if $(filter 1 true yes,$(THESIS_RESUME)),--resume) \
 	  --robustness-maps $(THESIS_ROBUST_MAPS) $(foreach s,$(THESIS_ROBUST_SET),--robustness-set $(s))
 
 # the claims across each setup's map family, linked from REPORT.md: THESIS_ROBUST_MAPS maps

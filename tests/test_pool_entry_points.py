@@ -267,3 +267,28 @@ def test_a_reproduction_pool_banks_its_units_block_by_block_and_a_cut_one_resume
         for idx, keys in units.items():
             for k, r in zip(keys, apfrun.train_config(cfgs[idx]).results):
                 assert_same_agent(whole[k], r)
+
+
+def test_a_resumed_reproduction_keeps_its_finished_jobs_and_trains_only_the_rest(tmp_path):
+    """reproduce(resume=True) keeps the sweep directories and runs each sweep with
+    resume=true: the jobs an interrupted reproduction had written are not trained or
+    written again, and a job it had not finished is trained in the pool to its alone bits."""
+    from apfcli.report.reproduce import reproduce
+
+    root = tmp_path / "thesis"
+    reproduce(root, overrides=TINY, presets=["setup3"], parallel=1, launcher="batched")
+    dirs = job_dirs(root / "setup3")
+    assert len(dirs) == 3
+    lost, kept = dirs[1], [dirs[0], dirs[2]]
+    before = {(d, f): ((d / f).read_bytes(), (d / f).stat().st_mtime_ns)
+              for d in kept for f in ("episodes.npz", "summary.json")}
+    for f in ("episodes.npz", "summary.json"):  # as a job cut before it was written
+        (lost / f).unlink()
+    reproduce(root, overrides=TINY, presets=["setup3"], parallel=1, launcher="batched",
+              resume=True)
+    for (d, f), (data, mtime) in before.items():
+        assert (d / f).read_bytes() == data and (d / f).stat().st_mtime_ns == mtime, (d, f)
+    timing = json.loads((root / "timing.json").read_text())
+    assert timing["resumed"] and timing["pool"]["units"] == 1 and timing["pool"]["agents"] == 2
+    assert_job_is_alone(lost)
+    assert job_dirs(root / "setup3") == dirs and (root / "setup3" / "report.md").exists()

@@ -49,6 +49,9 @@ def _parser() -> argparse.ArgumentParser:
                    "(apf-robustness, trained in the same pool), linked from REPORT.md")
     p.add_argument("--robustness-set", action="append", default=[], metavar="KEY=VALUE",
                    help="with --robustness-maps: an extra apf-robustness argument (repeatable)")
+    p.add_argument("--resume", action="store_true",
+                   help="with --reproduce: keep the sweeps' finished jobs under ROOT and train "
+                   "only the rest (each sweep with resume=true; the studies always resume)")
     p.add_argument("--job-figures", action="store_true",
                    help="first draw each job's own figures where missing (a sweep run with "
                    "plots=false), N processes at a time (--parallel; auto: one per CPU)")
@@ -78,6 +81,8 @@ def main(argv: Sequence[str] | None = None) -> None:
             par = int(a.parallel)
         else:
             raise ReportError(f"--parallel: must be auto or an integer >= 1, got {a.parallel!r}")
+        if a.resume and not a.reproduce:
+            raise ReportError("--resume goes with --reproduce")
         if a.job_figures and (a.reproduce or a.thesis):
             raise ReportError("--job-figures goes with DIRs, not --reproduce or --thesis")
         if a.reproduce:
@@ -89,7 +94,7 @@ def main(argv: Sequence[str] | None = None) -> None:
                 raise ReportError(f"--robustness-maps: must be >= 0, got {a.robustness_maps}")
             reproduce(a.reproduce, overrides=a.set, parallel=par, console=console,
                       launcher=a.launcher, robustness_maps=a.robustness_maps,
-                      robustness_set=a.robustness_set)
+                      robustness_set=a.robustness_set, resume=a.resume)
         elif a.thesis:
             if a.dirs:
                 raise ReportError("--thesis takes no DIR")

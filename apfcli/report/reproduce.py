@@ -166,11 +166,14 @@ def _report_one(d: Path) -> None:
 def reproduce(root: Path | str, *, overrides: Sequence[str] = (), parallel: int = 0,
               presets: Sequence[str] = PRESETS, console=None, launcher: str = "auto",
               robustness_maps: int = 0, robustness_set: Sequence[str] = (),
-              families: Sequence[str] = FAMILIES) -> Path:
+              families: Sequence[str] = FAMILIES, resume: bool = False) -> Path:
     """Run every preset sweep into ROOT/<name> (`apf -m +experiment=NAME`, the batched
     launcher if installed), report each (ROOT/<name>/report.md), then ROOT/REPORT.md; with
     robustness_maps = N > 0 also each family's study on N maps into ROOT/robustness/<family>
-    (`robustness_set`: extra apf-robustness arguments), linked from REPORT.md.
+    (`robustness_set`: extra apf-robustness arguments), linked from REPORT.md. With
+    `resume` the sweep directories are kept and each sweep runs with resume=true: an
+    interrupted reproduction trains only the jobs it had not finished (the studies always
+    resume).
 
     With the batched launcher all sweeps start at once and every agent of every preset
     trains in one pool of this process, in `parallel` pool processes (0 = one per CPU);
@@ -196,7 +199,12 @@ def reproduce(root: Path | str, *, overrides: Sequence[str] = (), parallel: int 
         + (f", overrides {' '.join(overrides)}" if overrides else "") + f" (logs: {logs})")
     todo = sorted(presets, key=lambda p: -preset_jobs(p))  # the longest first
     for name in todo:
-        _clear_sweep(root / name)
+        if not resume:
+            _clear_sweep(root / name)
+        elif (root / name).exists() and not (root / name / "multirun.yaml").exists():
+            raise ReportError(f"{root / name}: exists and is not a sweep directory; "
+                              "refusing to resume into it")
+    sweep_sets = [*overrides, "resume=true"] if resume else list(overrides)
     times: dict[str, float] = {}
     failed: list[str] = []
     reports: dict[str, Any] = {}
@@ -207,10 +215,10 @@ def reproduce(root: Path | str, *, overrides: Sequence[str] = (), parallel: int 
         say(f"reproduce-thesis: and the claims on {robustness_maps} maps of each of "
             f"{', '.join(studies)} into {root / 'robustness'}")
     if pooled:
-        _run_pooled(todo, base, root, logs, overrides, launcher, parallel, say, times, failed,
+        _run_pooled(todo, base, root, logs, sweep_sets, launcher, parallel, say, times, failed,
                     reports, pool, console, studies)
     else:
-        _run_one_by_one(todo, base, root, logs, overrides, launcher, parallel, say, times,
+        _run_one_by_one(todo, base, root, logs, sweep_sets, launcher, parallel, say, times,
                         failed, reports, pool, console)
         for f, (maps, sets) in studies.items():  # each a pool of its own, one after another
             running = {STUDY + f: _start_study(f, root, logs, maps, sets)}
@@ -229,7 +237,7 @@ def reproduce(root: Path | str, *, overrides: Sequence[str] = (), parallel: int 
             warn(f"the report of {root / name} failed (exit {child.exitcode}); "
                  f"run apf-report {root / name}")
     timing = {"presets": times, "launcher": launcher, "parallel": parallel,
-              "overrides": list(overrides), "cpus": os.cpu_count(),
+              "overrides": list(overrides), "resumed": resume, "cpus": os.cpu_count(),
               "finished": datetime.now().strftime("%Y-%m-%d %H:%M"),
               "total_s": time.perf_counter() - t0}
     if pool:

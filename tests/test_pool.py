@@ -246,3 +246,19 @@ def test_softmax_levels_sampled_together_keep_the_bits_they_get_alone():
     assert stats.width == [50]
     for a in agents:
         assert same(got[a.key], train_agents(a.world, [a.spec], a.shared)[0]), a.key
+
+
+def test_a_stopped_remote_feed_still_hands_on_every_unit_the_pool_had_sent():
+    """A sweep of a reproduction told to stop (the reproduction was interrupted) writes
+    every job whose results had reached it, also those still queued behind the first."""
+    import pytest
+
+    from apfcli.run.feed import RemoteFeed
+
+    feed = RemoteFeed(("unused", b""), [], {0: ["a"], 1: ["b"], 2: ["c"]}, {})
+    for u, k in ((0, "a"), (1, "b")):
+        feed.queue.put(("unit", u, {k: u}))
+    got: list = []
+    with pytest.raises(KeyboardInterrupt):
+        feed.wait(lambda u, res: got.append((u, res)), should_stop=lambda: True, every_s=0.01)
+    assert got == [(0, {"a": 0}), (1, {"b": 1})] and feed.pending() == [2]

@@ -417,9 +417,27 @@ class RemoteFeed:
             elif kind == "lost":
                 raise PoolError("the shared pool went away")
             if should_stop is not None and should_stop():
+                self._hand_on_trained(on_unit)
                 raise KeyboardInterrupt
             if progress is not None:
                 progress(self.moves_done, self.expected)
+
+    def _hand_on_trained(self, on_unit, wait_s: float = 2.0) -> None:
+        """Stopped: every unit the pool had sent still goes to on_unit, so that it is
+        written (a reproduction stops its pool and closes the socket before it signals its
+        sweeps, so the reader thread soon reads the socket's end)."""
+        import queue
+
+        if self.thread is not None:
+            self.thread.join(timeout=wait_s)
+        while True:
+            try:
+                kind, a, b = self.queue.get_nowait()
+            except queue.Empty:
+                return
+            if kind == "unit" and a not in self.done_units:
+                self.done_units.append(a)
+                on_unit(a, b)
 
     def stop(self) -> None:
         if self.conn is not None:

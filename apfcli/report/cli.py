@@ -25,6 +25,7 @@ common commands:
   apf-report --job-figures SWEEP          draw a plots=false sweep's figures too
   apf-report --thesis outputs/thesis      the preset sweeps against the thesis
   apf-report --reproduce outputs/thesis   run every preset, then --thesis
+  apf-report --reproduce ROOT --resume    finish an interrupted reproduction
 
 A DIR is a run directory (with summary.json) or a sweep directory (what apf -m
 wrote: multirun.yaml and a directory per job); a folder that merely holds runs

@@ -6,7 +6,9 @@ ever — but none trains alone: all of them start at once, each sends its agents
 process (apfcli/run/feed.py: serve, the APF_POOL socket), which trains every agent of every
 preset in one training pool (an agent several presets share, such as Table 7.1's κ = 15 and
 the κ sweep's, once) and sends each sweep every job's results the moment they are done; the
-sweeps write their jobs while the pool trains on. Each sweep's report follows its sweep.
+sweeps write their jobs while the pool trains on, block by block (feed.shared_feed), so an
+interrupt keeps them and `resume` trains only the rest. Each sweep's report follows its
+sweep.
 
 With `robustness_maps` = N the reproduction also measures the claims across N maps of each
 setup's family (`apf-robustness family=F maps=N`, docs/robustness.md): those studies are

@@ -292,3 +292,18 @@ def test_a_resumed_reproduction_keeps_its_finished_jobs_and_trains_only_the_rest
     assert timing["resumed"] and timing["pool"]["units"] == 1 and timing["pool"]["agents"] == 2
     assert_job_is_alone(lost)
     assert job_dirs(root / "setup3") == dirs and (root / "setup3" / "report.md").exists()
+
+
+def test_an_interrupted_reproduction_says_how_to_finish_it(tmp_path, monkeypatch, capsys):
+    import pytest
+
+    from apfcli.report import cli, reproduce
+
+    def cut(*_a, **_k):
+        raise KeyboardInterrupt
+    monkeypatch.setattr(reproduce, "reproduce", cut)
+    with pytest.raises(SystemExit) as e:
+        cli.main(["--reproduce", str(tmp_path / "thesis"), "--quiet"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert e.value.code == 130 and len(err) == 1
+    assert f"--reproduce {tmp_path / 'thesis'} --resume" in err[0] and "THESIS_RESUME=1" in err[0]

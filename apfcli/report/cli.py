@@ -73,6 +73,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     from ..run.ui.console import make
 
     style.configure(FiguresConf())  # what a figure of no run's config is written as
+    a = None
     try:
         a = _parser().parse_args(argv)
         console = None if a.quiet else make()
@@ -130,5 +131,9 @@ def main(argv: Sequence[str] | None = None) -> None:
         print(f"{PROG}: error: {location_error('output', where, e)}", file=sys.stderr)
         sys.exit(2)
     except KeyboardInterrupt:
-        print(f"{PROG}: interrupted", file=sys.stderr)
+        again = ""
+        if a is not None and a.reproduce:  # its finished jobs and maps are on disk
+            again = (f"; finish it with {PROG} --reproduce {a.reproduce} --resume "
+                     "(make reproduce-thesis THESIS_RESUME=1)")
+        print(f"{PROG}: interrupted{again}", file=sys.stderr)
         sys.exit(130)

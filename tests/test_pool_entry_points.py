@@ -292,6 +292,8 @@ def test_a_resumed_reproduction_keeps_its_finished_jobs_and_trains_only_the_rest
     assert timing["resumed"] and timing["pool"]["units"] == 1 and timing["pool"]["agents"] == 2
     assert_job_is_alone(lost)
     assert job_dirs(root / "setup3") == dirs and (root / "setup3" / "report.md").exists()
+    text = (root / "REPORT.md").read_text()  # its wall time is the last run's, and says so
+    assert "resumed: the last run's time only" in text and " --resume (what make" in text
 
 
 def test_an_interrupted_reproduction_says_how_to_finish_it(tmp_path, monkeypatch, capsys):

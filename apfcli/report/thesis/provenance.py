@@ -93,6 +93,7 @@ def provenance(ctx: ThesisContext, root: Path, timing: dict | None = None,
     cmd = command or t.get("command") or (  # timing.json: written by --reproduce only
         f"python -m apfcli.report --reproduce {root}"
         + "".join(f" --set {o}" for o in t.get("overrides") or [])
+        + (" --resume" if t.get("resumed") else "")
         + " (what make reproduce-thesis runs)" if t else f"python -m apfcli.report --thesis {root}")
     return {"code": code_version(), "command": cmd,
             "date": datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC"),

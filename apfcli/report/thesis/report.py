@@ -124,7 +124,10 @@ def _timing_md(t: dict[str, Any]) -> str:
     rows = [[name, f"{s:.0f} s"] for name, s in t.get("presets", {}).items()]
     return (f"**Wall time of `make reproduce-thesis`: {t.get('total_s', 0):.0f} s "
             f"({t.get('total_s', 0) / 60:.1f} min)** up to writing this report (its own few "
-            f"seconds and the venv check of `make` aside), with the {t.get('launcher', '?')} launcher"
+            f"seconds and the venv check of `make` aside"
+            + ("; resumed: the last run's time only, which trained the jobs and maps an "
+               "interrupted run had not written" if t.get("resumed") else "")
+            + f"), with the {t.get('launcher', '?')} launcher"
             + (f", {t['parallel']} sweeps at a time" if t.get("parallel", 1) > 1 else "")
             + (f", extra overrides `{' '.join(t['overrides'])}`" if t.get("overrides") else "")
             + f", on {t.get('cpus', '?')} CPU(s), finished {t.get('finished', '?')}.\n\n"

@@ -537,7 +537,8 @@ def serve(listener: Listening, procs: Sequence[Any], *, workers: int = 1,
     listener.close()
 
     # in the order the processes were started (a reproduction: its sweeps, then its studies)
-    clients = [got[p.pid] for p in procs if p.pid in got]  # (conn, name, agents, configs, units)
+    order = [p.pid for p in procs if p.pid in got] + [pid for pid in got if pid not in pids]
+    clients = [got[pid] for pid in order]  # (conn, name, agents, world configs, units)
     feed = shared_feed(clients)
     agents = list(feed.agents.values())
     units = feed.units

@@ -25,6 +25,7 @@ common commands:
   apf-report --job-figures SWEEP          draw a plots=false sweep's figures too
   apf-report --thesis outputs/thesis      the preset sweeps against the thesis
   apf-report --reproduce outputs/thesis   run every preset, then --thesis
+  apf-report --reproduce ROOT --resume    finish an interrupted reproduction
 
 A DIR is a run directory (with summary.json) or a sweep directory (what apf -m
 wrote: multirun.yaml and a directory per job); a folder that merely holds runs
@@ -49,6 +50,9 @@ def _parser() -> argparse.ArgumentParser:
                    "(apf-robustness, trained in the same pool), linked from REPORT.md")
     p.add_argument("--robustness-set", action="append", default=[], metavar="KEY=VALUE",
                    help="with --robustness-maps: an extra apf-robustness argument (repeatable)")
+    p.add_argument("--resume", action="store_true",
+                   help="with --reproduce: keep the sweeps' finished jobs under ROOT and train "
+                   "only the rest (each sweep with resume=true; the studies always resume)")
     p.add_argument("--job-figures", action="store_true",
                    help="first draw each job's own figures where missing (a sweep run with "
                    "plots=false), N processes at a time (--parallel; auto: one per CPU)")
@@ -69,6 +73,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     from ..run.ui.console import make
 
     style.configure(FiguresConf())  # what a figure of no run's config is written as
+    a = None
     try:
         a = _parser().parse_args(argv)
         console = None if a.quiet else make()
@@ -78,6 +83,8 @@ def main(argv: Sequence[str] | None = None) -> None:
             par = int(a.parallel)
         else:
             raise ReportError(f"--parallel: must be auto or an integer >= 1, got {a.parallel!r}")
+        if a.resume and not a.reproduce:
+            raise ReportError("--resume goes with --reproduce")
         if a.job_figures and (a.reproduce or a.thesis):
             raise ReportError("--job-figures goes with DIRs, not --reproduce or --thesis")
         if a.reproduce:
@@ -89,7 +96,7 @@ def main(argv: Sequence[str] | None = None) -> None:
                 raise ReportError(f"--robustness-maps: must be >= 0, got {a.robustness_maps}")
             reproduce(a.reproduce, overrides=a.set, parallel=par, console=console,
                       launcher=a.launcher, robustness_maps=a.robustness_maps,
-                      robustness_set=a.robustness_set)
+                      robustness_set=a.robustness_set, resume=a.resume)
         elif a.thesis:
             if a.dirs:
                 raise ReportError("--thesis takes no DIR")
@@ -124,5 +131,9 @@ def main(argv: Sequence[str] | None = None) -> None:
         print(f"{PROG}: error: {location_error('output', where, e)}", file=sys.stderr)
         sys.exit(2)
     except KeyboardInterrupt:
-        print(f"{PROG}: interrupted", file=sys.stderr)
+        again = ""
+        if a is not None and a.reproduce:  # its finished jobs and maps are on disk
+            again = (f"; finish it with {PROG} --reproduce {a.reproduce} --resume "
+                     "(make reproduce-thesis THESIS_RESUME=1)")
+        print(f"{PROG}: interrupted{again}", file=sys.stderr)
         sys.exit(130)

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from typing import Any
 
 # the formats figures.format may name (the schema's FIGURE_FORMATS); the format and dpi
-# themselves are the config's, defaulted once in the schema (apfcli/config.py, FiguresConf):
+# themselves are the config's, defaulted once in the schema (apfcli/run/config.py, FiguresConf):
 # each command passes them to `configure` before it draws
 FORMATS = ("png", "svg", "pdf")
 

@@ -141,7 +141,7 @@ def run_job(cfg: DictConfig, trained: Run | None = None,
     `trained`: the job's Run when a launcher has trained it already (the batched launcher
     trains a sweep's jobs together, then hands each job its Run): validated, not retrained.
     `validated`: this very config passed `validate` already (a single run that
-    apfcli.preflight checked): it is not validated again.
+    preflight.check_command_line checked): it is not validated again.
     """
     from hydra.core.hydra_config import HydraConfig
 
@@ -269,7 +269,7 @@ def _hydra_main(cfg: DictConfig):
 
 
 def _checked_run(cfg: DictConfig):
-    """The task of a single run that apfcli.preflight.check composed and validated: Hydra
+    """The task of a single run that preflight.check_command_line composed and validated: Hydra
     hands it that config (less `hydra`), so it is not validated a second time."""
     return run_job(cfg, validated=True)
 

@@ -130,10 +130,11 @@ def test_every_level_twin_matches_its_level(level):
     q[::7] = q[::7, :1]  # ties
     ctx = lv.StepContext(belief, ids, s, par)
     ch = lv.LEVELS[level].choose(q, ctx)
+    shared = belief.pot_action_table.tolist(), belief.pred_pos.tolist()  # every agent's, once
     for i in range(n):
         spec = default_spec(seed=0, level=level, kappa=par["kappa"][i], q=par["q"][i],
                          tau=par["tau"][i])
-        c = lv.ScalarContext(spec, P, belief.pot_action_table.tolist(), belief.pred_pos.tolist())
+        c = lv.ScalarContext(spec, P, *shared)
         c.ptable, c.pnorm = belief.ptable[i].tolist(), belief.pnorm[i].tolist()
         c.pstar = belief.pstar[i].tolist()
         kind, values, over = lv.LEVELS[level].twin(q[i].tolist(), int(s[i]), c)

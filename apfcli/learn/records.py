@@ -61,6 +61,11 @@ class AgentResult:
         if not isinstance(self.records, Records):
             self.records = np.asarray(self.records).view(Records)
 
+    @property
+    def moves(self) -> int:
+        """The agent-moves it made in training (its episodes' moves, summed)."""
+        return int(self.records[:, COLUMN["moves"]].sum())
+
     def series(self) -> dict[str, np.ndarray]:
         """Every per-episode series by name: FIELDS, and ESCAPE_FIELDS with escape on."""
         out = {name: self.records[name] for name in FIELDS}

@@ -27,9 +27,6 @@ from collections.abc import Callable, Hashable, Iterable, Sequence
 from typing import Any
 
 from ..learn.pool import PoolAgent, expected_moves, pool_width, queue_order, train_pool
-from ..learn.records import FIELDS
-
-F_MOVES = FIELDS.index("moves")
 
 # a block holds about this many pool widths of agents: enough that its longest agents,
 # which enter first, are done before the block's last short ones (a tail as short as one
@@ -174,7 +171,7 @@ class Feed:
         if key in self.results or key not in self.needed_by:
             return
         self.results[key] = result
-        self.moves_trained += int(result.records[:, F_MOVES].sum())
+        self.moves_trained += result.moves
         for u in self.needed_by[key]:
             w = self.waiting[u]
             w.discard(key)
@@ -508,8 +505,6 @@ def serve(listener: Listening, procs: Sequence[Any], *, workers: int = 1,
     processes, agent-moves, seconds, pool processes."""
     import threading
 
-    from ..learn.records import COLUMN
-
     got: dict[int, tuple] = {}
     stop = threading.Event()
 
@@ -560,7 +555,7 @@ def serve(listener: Listening, procs: Sequence[Any], *, workers: int = 1,
         for k, r in results.items():
             if k not in counted:
                 counted.add(k)
-                stats["moves"] += int(r.records[:, COLUMN["moves"]].sum())
+                stats["moves"] += r.moves
         if on_unit is not None:
             on_unit(clients[c][1], unit)
 

@@ -19,7 +19,7 @@ from typing import Any
 from omegaconf import DictConfig
 
 from ..agent.escape import EscapeSpec
-from ..learn import COLUMN, AgentResult, AgentSpec, Shared, train_agents
+from ..learn import AgentResult, AgentSpec, Shared, train_agents
 from ..learn.spec import PARAMS
 from ..measure import metrics as mt
 from ..world import World, build_world, optimal, parse_map
@@ -40,7 +40,7 @@ class Run:
 
     @property
     def moves_total(self) -> int:
-        return int(sum(r.records[:, COLUMN["moves"]].sum() for r in self.results))
+        return sum(r.moves for r in self.results)
 
     def to_pandas(self):
         """Every seed's per-episode series as one pandas DataFrame: one row per seed and

@@ -76,6 +76,13 @@ def sample_softmax(v: np.ndarray, u1: np.ndarray, ctx: StepContext) -> np.ndarra
     return sample_plain(v, u1)
 
 
+def plain_rows(choice: Choice, ctx: StepContext) -> bool:
+    """Is `choose` on this choice an argmax or `sample_plain`, then ε's random action, then
+    the override — no safety layer, no pnet_boost? Such rows of several levels may be
+    chosen together (the trainer does), each with the bits it gets alone."""
+    return choice.allowed is None and (choice.kind == GREEDY or not np.count_nonzero(ctx.boost))
+
+
 def sample_plain(v: np.ndarray, u1: np.ndarray) -> np.ndarray:
     """`sample_softmax` without pnet_boost: row by row, so rows of several levels may be
     sampled in one call (the trainer does) with the bits each gets alone."""

@@ -308,7 +308,7 @@ def _choose(sl: Slots, belief: Belief, q, qrow, rows, u0, u1, ra) -> np.ndarray:
         ctx = StepContext(belief, sl.ids[g], sl.s[g], par_g, rows=rows[g], pos=sl.pos[g])
         qg = q[g]
         choice = fn(qg, ctx)
-        if choice.allowed is not None or (choice.kind != GREEDY and np.count_nonzero(ctx.boost)):
+        if not shell.plain_rows(choice, ctx):
             own.append(g)
             a[g], fired = shell.choose(choice, u0[g], u1[g], eps[g], ctx, random_action=ra[g])
             if fired is not None:
@@ -332,7 +332,7 @@ def _choose(sl: Slots, belief: Belief, q, qrow, rows, u0, u1, ra) -> np.ndarray:
             for _, v in soft:
                 vt[:, at:at + len(v)] = v.T
                 at += len(v)
-            gs = np.concatenate([np.arange(n)[g] for g, _ in soft])
+            gs = np.concatenate([_arange(n)[g] for g, _ in soft])
             a[gs] = shell.sample_plain(vt.T, u1.take(gs))
     if own:  # ε's random action for the other groups' rows
         mine = np.ones(n, bool)

@@ -3,6 +3,7 @@ PNGs itself (the same pixels and metadata as matplotlib's savefig through Pillow
 from __future__ import annotations
 
 import io
+import os
 
 import numpy as np
 import pytest
@@ -59,3 +60,28 @@ def test_encode_png_round_trips_any_image():
     back = Image.open(io.BytesIO(canvas.encode_png(img, 123.0, {"Software": "x"})))
     assert np.array_equal(np.asarray(back), img)
     assert back.info["Software"] == "x" and round(back.info["dpi"][0]) == 123
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="no fork() here")
+def test_a_forked_child_draws_with_fonts_of_its_own():
+    """The run figures' helper (and every other fork) must not draw mathtext with its parent's
+    FT2Font objects: parent and child would read the font files through one shared file
+    offset, which corrupts glyphs at random (FreeType's "too many hints"). The parse cache
+    that holds them is empty in a child (canvas.py's at-fork hook)."""
+    from matplotlib.mathtext import MathTextParser
+
+    fig = canvas.new_figure(2.0, 1.0)
+    fig.text(0.1, 0.5, r"$Q_{k+1}$, $\tau$ = 5")
+    canvas.figure_bytes(fig, "png")
+    assert MathTextParser._parse_cached.cache_info().currsize > 0
+    r, w = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # the child: report its cache, leave without exit handlers
+        os.close(r)
+        os.write(w, str(MathTextParser._parse_cached.cache_info().currsize).encode())
+        os._exit(0)
+    os.close(w)
+    with os.fdopen(r) as pipe:
+        child = int(pipe.read())
+    os.waitpid(pid, 0)
+    assert child == 0

@@ -10,6 +10,7 @@ apfcli/figures/style.py's.
 from __future__ import annotations
 
 import io
+import os
 import struct
 import zlib
 from pathlib import Path
@@ -17,10 +18,21 @@ from pathlib import Path
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.mathtext import MathTextParser
 
 from ..atomic import atomic_write_bytes
 from . import style as st
 from .style import HEAD_IN, colorbar, heading, styled, top_margin  # noqa: F401 — the drawers' API
+
+# A forked process must not draw with its parent's FreeType fonts: an FT2Font reads its font
+# file through a file offset that parent and child share after fork(), so both drawing at
+# once read each other's glyph data (FreeType then fails, e.g. "FT_Load_Glyph ... too many
+# hints", and the damaged face keeps failing). matplotlib empties its font cache in a child;
+# its mathtext parse cache still holds parsed text with the parent's fonts in it, and every
+# figure of apf draws mathtext (τ, κ, Q_{k+1}). The run figures' helper, the batched
+# launcher's writers and apf-report's workers are all forks.
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=MathTextParser._parse_cached.cache_clear)
 
 DPI = 100  # the figure's own dpi while drawing (layouts are in inches); saved at OUTPUT.dpi
 

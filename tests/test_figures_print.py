@@ -346,3 +346,75 @@ def test_water_figure_fits_two_columns_with_readable_text():
 
     r = apfcli.train(setup="2", escape="water", kappa=2.0, episodes=40, seeds=1, eval_every=10)
     _print_ready(water_figure(r.world, r.results, "setup 2"))
+
+
+# ---------------------------------------------------------------- review of a full REPORT.md run
+
+def test_tau_q_keeps_every_toolkit_bar_inside_its_axes(monkeypatch):
+    """Review of a full reproduction: Figs. 7.11/7.12 took their y range from the thesis'
+    values alone (the dodged bars' offset transform kept them out of the autoscaling), so
+    apf's safmet (~1.2-2.7 against the thesis' 0.04-0.07) was not in the figure at all and
+    the outer τ lines of r_avg were cut; the first and last bars stood on the axes' edges."""
+    from pathlib import Path
+
+    from test_report_figures import job, metric
+
+    from apfcli.report.sections import tau_q
+
+    figs = {}
+    monkeypatch.setattr(tau_q, "save_figure", lambda fig, path: figs.setdefault("f", fig))
+    taus, qs = [1.0, 5.0, 30.0], [0.0, 1.0, 100.0]
+    cells = {(t, q): job({"tau": t, "q": q}, {"safmet": metric(1.0 + 0.05 * t, 0.1)})
+             for t in taus for q in qs}
+    tau_q.fig_tau_q(taus, qs, cells, "safmet", Path("q.png"), "Fig. 7.12",
+                    thesis={k: 0.05 for k in cells})
+    fig = figs["f"]
+    fig.canvas.draw()
+    r = fig.canvas.get_renderer()
+    for ax in fig.axes:
+        box = ax.get_window_extent(r)
+        bars = [c for c in ax.collections if len(c.get_segments())]  # the error bars
+        assert bars
+        for c in bars:
+            for seg in c.get_segments():
+                (x0, y0), (x1, y1) = c.get_transform().transform(seg)
+                assert box.x0 < min(x0, x1) and max(x0, x1) < box.x1
+                assert box.y0 <= min(y0, y1) + 1e-6 and max(y0, y1) <= box.y1 + 1e-6
+
+
+def test_kappa_metrics_caption_of_repeated_runs_fits_the_canvas(monkeypatch):
+    """Review: with κ ≥ 20 the same runs (setup 1), the caption ran off the right edge."""
+    from apfcli.report.sections import kappa
+
+    figs = {}
+    monkeypatch.setattr(kappa, "save_figure", lambda fig, path: figs.setdefault("f", fig))
+    jobs = _kappa_jobs()
+    pts = [{"kappa": k, "job": j} for k, j in zip((0.0, 5.0, 20.0, 25.0), jobs + jobs[-1:])]
+    kappa.fig_kappa_metrics([("", pts)], "m.png")
+    fig = figs["f"]
+    assert any("open:" in t.get_text() for t in fig.texts)  # the repeated-runs caption
+    _print_ready(fig)
+
+
+def test_qspread_key_sits_inside_the_canvas(monkeypatch):
+    """Review: the key of table7_2_qspread.png started mid-figure (its anchor divided by the
+    bars' dodge width, not the figure's) and its last entry ran off the right edge."""
+    from pathlib import Path
+
+    from test_claims import _grid_like, _row_mean, ctx
+
+    from apfcli.report.thesis import qspread
+
+    figs = {}
+    monkeypatch.setattr(qspread, "save_figure", lambda fig, path: figs.setdefault("f", fig))
+    variants = [j for lv in ("3s", "3b_pbrs") for j in _grid_like(lv, _row_mean, 0.05)]
+    for j in _grid_like("3b", _row_mean, 0.05):  # the reproduction's third variant
+        j.summary["config"]["level"]["pnet_boost"] = 0.01
+        j.flat["level.pnet_boost"] = 0.01
+        variants.append(j)
+    c = ctx(table7_2=_grid_like("3b", _row_mean, 0.05), table7_2_variants=variants)
+    qspread.qspread_section(c, Path("."))
+    fig = figs["f"]
+    labels = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert len(labels) == 5 and "3b + Pnet boost 0.01" in labels, labels
+    _print_ready(fig)

@@ -46,6 +46,14 @@ def errorbar(ax, xs, metrics, **kw):
     eb = ax.errorbar(xs, ys, yerr=yerr, capsize=3, **kw)
     seeds_only = [(x, v) for x, m in zip(xs, metrics) if (m.get("ci95") or [None])[0] is None
                   for v in (m.get("per_seed") or []) if v is not None and len(m["per_seed"]) > 1]
+    if "transform" in kw:  # an offset transform (bars dodged sideways) leaves the artists out
+        # of the axes' autoscaling: their points and bars count in data coordinates here
+        pts = [(x, y + d) for x, y, lo, hi in zip(xs, ys, *yerr) if y is not None
+               for d in (-lo, 0.0, hi)] + seeds_only
+        pts = [(x, y) for x, y in pts if y is not None and np.isfinite(y)]
+        if pts:
+            ax.update_datalim(pts)
+            ax.autoscale_view()
     if seeds_only:
         ax.plot([p[0] for p in seeds_only], [p[1] for p in seeds_only], ls="none", marker="o",
                 ms=3, mfc="none", mec=eb[0].get_color(), mew=0.8, alpha=0.8, zorder=2,

@@ -186,6 +186,7 @@ def fig_tau_q(taus, qs, cells, metric: str, path: Path, title: str,
             ax.xaxis.set_major_locator(FixedLocator(along))
             ax.xaxis.set_minor_locator(NullLocator())
             ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+        _room_for_dodge(ax, DODGE_IN * (len(lines) - 1) / 2 + 0.05)
         ax.set_xlabel(xname + (" (symmetric log scale: linear below 1)" if ax.get_xscale()
                                == "symlog" else ""), fontsize=9)
         ax.set_ylabel(metric + (" (log scale)" if logy else ""), fontsize=9)
@@ -202,3 +203,13 @@ def fig_tau_q(taus, qs, cells, metric: str, path: Path, title: str,
     heading(fig, title, "mean over seeds with its 95% interval" +
             ("; solid: toolkit, dashed: thesis" if thesis else ""))
     return save_figure(fig, path)
+
+
+def _room_for_dodge(ax, inches: float) -> None:
+    """Widen the x range by `inches` at both ends: the lines' bars are dodged sideways by up
+    to that much, and the first and last would otherwise stand on the axes' edges."""
+    pad = inches * ax.figure.dpi
+    lo, hi = ax.get_xlim()
+    (d_lo, _), (d_hi, _) = ax.transData.transform([(lo, 0.0), (hi, 0.0)])
+    inv = ax.transData.inverted()
+    ax.set_xlim(inv.transform((d_lo - pad, 0.0))[0], inv.transform((d_hi + pad, 0.0))[0])

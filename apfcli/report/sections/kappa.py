@@ -250,7 +250,7 @@ def fig_kappa_metrics(series, path: Path) -> Path:
         ax.tick_params(labelsize=8)
     if any(n for n, _ in series):
         ax.legend(fontsize=7)
-    heading(fig, "Level 1 against κ", "mean over seeds with its 95% interval, cut at the values "
-            "the metric can take" + (" · open: the same runs, bit for bit, as the first κ of "
-                                     "the dotted line" if repeats else ""))
+    heading(fig, "Level 1 against κ", "mean over seeds, its 95% interval cut at the metric's "
+            "range" + (" · open: the same runs, bit for bit, as the dotted line's first κ"
+                       if repeats else ""))
     return save_figure(fig, path)

@@ -456,10 +456,10 @@ def _figure(gs, ctx: ThesisContext, runs: int, figdir: Path) -> Path | None:
     for i, m in enumerate(METRICS):
         ax = fig.add_subplot(1, 2, i + 1)
         th = thesis_grid(ctx, m)
-        w = 0.8 / max(1, len(gs))
+        dodge = 0.8 / max(1, len(gs))  # each variant's bars side by side in a τ row
         for g, (lab, taus, qs, cells) in enumerate(gs):
             rows = size(taus, qs, cells, th, m, runs)
-            x = np.arange(len(rows)) + (g - (len(gs) - 1) / 2) * w
+            x = np.arange(len(rows)) + (g - (len(gs) - 1) / 2) * dodge
             med = np.array([r["median"] for r in rows])
             err = np.array([[r["median"] - r["lo"] for r in rows], [r["hi"] - r["median"] for r in rows]])
             ax.errorbar(x, med, yerr=err, fmt="o", ms=4, capsize=2, label=lab)

@@ -76,9 +76,12 @@ def _figures(tree: Path, seeds: int) -> dict:
 # --------------------------------------------------------------------------- 2.–4. commands
 
 def _apf(tree: Path) -> list[str]:
-    """The `apf` command: this venv's script; with PYTHONPATH set to another tree (_env) it
-    runs that tree's apfcli, and so do the processes it starts."""
-    return [str(BIN / "apf")]
+    """The `apf` command of a tree: this venv's script for this one; for another (on
+    PYTHONPATH, _env) its main imported from where that tree keeps it, as the venv's script
+    names this tree's place (startup.apf_command)."""
+    from startup import apf_command
+
+    return apf_command(tree)
 
 
 def _timed(cmd: list[str], tree: Path, what: str) -> float:

@@ -85,6 +85,7 @@ def pool_ns(stderr: str) -> float | None:
 def workloads(episodes_thesis: int, seeds_thesis: int, maps: int, episodes_robust: int,
               thesis_maps: int = 12, seeds_robust: int = 4) -> list[tuple[str, callable]]:
     from common import SWEEP_GRID
+    from startup import apf_command
 
     def thesis(d: Path, tree: Path) -> list[str]:
         """`make reproduce-thesis`: the six sweeps and the three 12-map studies; a tree
@@ -110,7 +111,7 @@ def workloads(episodes_thesis: int, seeds_thesis: int, maps: int, episodes_robus
 
     def t72(plots: bool):
         def cmd(d: Path, tree: Path) -> list[str]:
-            return [str(BIN / "apf"), "-m", *SWEEP_GRID, "hydra/launcher=batched",
+            return [*apf_command(tree), "-m", *SWEEP_GRID, "hydra/launcher=batched",
                     f"plots={str(plots).lower()}", "progress=false", f"hydra.sweep.dir={d / 'sweep'}"]
         return cmd
 

@@ -19,7 +19,7 @@ claims: all       # all: every claim whose preset runs on the family's setup; or
 set: []           # extra apf overrides for every config, e.g. [max_steps=60]
 out: outputs/robustness/${mapfamily.name}
 resume: false     # true: keep the maps DIR/maps/ already holds for this same study
-workers: 0        # processes over maps; 0 = one per CPU
+workers: 0        # processes over maps; 0 = one per CPU, at most one per 256 agents
 progress: true
 plots: true       # the gallery and the forest plot of the effects
 shard: null       # in a multirun: this job's maps are those with index % shards == shard

@@ -165,6 +165,25 @@ def test_pool_processes_are_dealt_whole_units_when_there_are_enough():
     assert len(one) == 2 and sorted(a.key for sh in one for a in sh) == [a.key for a in agents[:4]]
 
 
+def test_left_to_apf_a_small_pool_is_not_forked_and_a_given_number_is_taken():
+    """auto_workers: one pool process per CPU, but at most one per PROCESS_MIN_AGENTS agents
+    (the Table 7.2 sweep's 120 agents took the same wall time in two processes as in one,
+    with 30% more CPU); the launcher's n_jobs=-1 and apf-robustness workers=0 use it, an
+    explicit number is taken as given."""
+    from hydra_plugins.apf_batched_launcher import _core
+
+    from apfcli.robustness.runner import workers_of
+    from apfcli.run.feed import PROCESS_MIN_AGENTS, auto_workers
+
+    assert [auto_workers(n, cpus=2) for n in (0, 120, PROCESS_MIN_AGENTS - 1, 2 * PROCESS_MIN_AGENTS,
+                                              5712)] == [1, 1, 1, 2, 2]
+    assert auto_workers(5712, cpus=1) == 1 and auto_workers(5712, cpus=8) == 8
+    assert workers_of(0, 164) == 1 and workers_of(3, 164) == 3
+    assert _core._workers(-1, 120) == 1
+    if _core.apffeed.fork_available():
+        assert _core._workers(2, 120) == 2
+
+
 def test_pool_processes_get_whole_units_block_by_block():
     """Feed(blocks=True) with two pool processes: each process's queue holds its units'
     agents by block, and the first block is dealt over both (not one process's all)."""

@@ -232,14 +232,14 @@ def study(cfg: DictConfig) -> Optional[dict]:
         fail(str(e))
     if warning:
         err_console.print(f"[bold yellow]{PROG}: {escape(warning)}[/]", highlight=False, soft_wrap=True)
-    workers = workers_of(int(cfg.workers))
+    mine = shard_of(len(plan.maps), None if cfg.shard is None else int(cfg.shard), int(cfg.shards))
+    todo = [i for i in mine if i not in done]
+    workers = workers_of(int(cfg.workers), plan.agents * len(todo))
     meta = {"family": fam.name, "setup": fam.setup, **plan.settings, "alpha": ALPHA, "power": design,
             "claims_selected": [c["id"] for c in plan.claims], "configs": len(plan.configs),
             "agents": plan.agents, "workers": workers,
             "cpus": os.cpu_count(), "fixed_map": _fixed_map(fam), "code": code_version()}
     atomic_write_json(out / STUDY, {"signature": plan.signature(), "meta": meta, "claims": plan.claims})
-    mine = shard_of(len(plan.maps), None if cfg.shard is None else int(cfg.shard), int(cfg.shards))
-    todo = [i for i in mine if i not in done]
     label = f"{fam.name}" + (f" shard {cfg.shard}/{cfg.shards}" if cfg.shard is not None else "")
     err_console.print(f"{PROG}: family {fam.name}, {len(mine)} maps ({len(mine) - len(todo)} done), "
                       f"{len(plan.claims)} claims, {len(plan.configs)} configs = {plan.agents} agents "

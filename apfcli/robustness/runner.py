@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import copy
 import json
-import os
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -28,7 +27,7 @@ from ..atomic import atomic_write_json, finite
 from ..learn.pool import PoolAgent, pool_width
 from ..measure import metrics as mt
 from ..report.thesis.context import ThesisContext
-from ..run.feed import Feed, RemoteFeed, memory_budget, remote_address
+from ..run.feed import Feed, RemoteFeed, auto_workers, memory_budget, remote_address
 from ..run.training import Run, world_from_config, world_key
 from ..world.families import FamilyMap
 from .adapter import job_of, judge
@@ -187,9 +186,10 @@ def _run_remote(remote, plan: Plan, out: Path, agents: dict, units: dict,
         feed.stop()
 
 
-def workers_of(n: int) -> int:
-    """`workers=0`: one per CPU."""
-    return n if n > 0 else (os.cpu_count() or 1)
+def workers_of(n: int, agents: int) -> int:
+    """`workers=0`: one per CPU, at most one per feed.PROCESS_MIN_AGENTS of the `agents` to
+    train (feed.auto_workers); a number as given."""
+    return n if n > 0 else auto_workers(agents)
 
 
 def shard_of(n_maps: int, shard: int | None, shards: int) -> list[int]:

@@ -3,8 +3,9 @@
 A caller names its units — a job, a map: the agents whose results it needs — and gives
 each agent a key; agents with equal keys are one agent, trained once (Table 7.1's κ = 15 is
 also a point of the κ sweep). `Feed` trains every agent in one pool, or with workers = N in
-N forked processes, each a pool over its share of the queue (dealt longest first to the
-least loaded share, by the pool's cost estimate), and calls on_unit(unit, {key: result})
+N forked processes (`auto_workers`: one per CPU, at most one per PROCESS_MIN_AGENTS
+agents), each a pool over its share of the queue (dealt longest first to the least loaded
+share, by the pool's cost estimate), and calls on_unit(unit, {key: result})
 in this process the moment a unit's last agent is done, while the pools go on: a sweep's
 writers, a study's map files run beside the training, and an interrupt keeps every unit
 that was done. With blocks=True the units train block by block in their order
@@ -47,6 +48,24 @@ def die_with_parent(sig: int = signal.SIGKILL) -> None:
         libc.prctl(1, int(sig), 0, 0, 0)  # 1 = PR_SET_PDEATHSIG
     if os.getppid() == 1:  # the parent ended before prctl took effect
         os._exit(1)
+
+
+# A pool process of fewer agents than this is not worth forking: a lock-step move costs a
+# fixed ~0.14 ms of numpy calls however few agents it moves, and each process pays it for
+# every move of its longest agent. The Table 7.2 sweep (120 agents) took the same wall time
+# in one pool process as in two, with 30% less CPU (15% with its figures drawn)
+PROCESS_MIN_AGENTS = 256
+
+
+def auto_workers(n_agents: int, cpus: int | None = None) -> int:
+    """Pool processes when the user leaves it to apf: one per CPU this process may use, but
+    at most one per PROCESS_MIN_AGENTS agents (an explicit number is taken as given)."""
+    if cpus is None:
+        try:
+            cpus = len(os.sched_getaffinity(0))
+        except AttributeError:  # not Linux
+            cpus = os.cpu_count() or 1
+    return max(1, min(cpus, n_agents // PROCESS_MIN_AGENTS))
 
 
 def deal(agents: Sequence[PoolAgent], n: int,
@@ -578,6 +597,6 @@ def serve(listener: Listening, procs: Sequence[Any], *, workers: int = 1,
     return stats
 
 
-__all__ = ["Feed", "Listening", "PoolError", "RemoteFeed", "deal", "die_with_parent", "fork_available",
-           "in_blocks", "listen", "rate_line", "memory_budget", "remote_address", "serve",
-           "shared_feed"]
+__all__ = ["Feed", "Listening", "PoolError", "RemoteFeed", "auto_workers", "deal", "die_with_parent",
+           "fork_available", "in_blocks", "listen", "rate_line", "memory_budget", "remote_address",
+           "serve", "shared_feed"]

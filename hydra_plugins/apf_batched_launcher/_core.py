@@ -261,7 +261,8 @@ def _launch(launcher: Any, job_overrides: Sequence[Sequence[str]], initial_job_i
     if visible:
         console.print(f"[dim]batched launcher: {len(jobs)} jobs, one pool of {len(agents)} "
                       f"agents{' (a reproduction' + chr(39) + 's)' if remote else ''}, "
-                      f"{max(workers, 1)} process(es), {writers.n} writer(s) · "
+                      f"{feed.processes if remote is None else max(workers, 1)} process(es), "
+                      f"{writers.n} writer(s) · "
                       + " · ".join(f"{k} {v:.2f} s" for k, v in times.items())
                       + (f" · {rate}" if rate else "") + "[/]", highlight=False, soft_wrap=True)
     elif rate:  # quiet or progress=false: the pool's figure, one line
@@ -302,7 +303,7 @@ _FORK: dict[str, Any] = {}  # what forked writers inherit (see _Writers.start)
 
 
 def _workers(n_jobs: int, n: int) -> int:
-    want = (os.cpu_count() or 1) if n_jobs < 1 else n_jobs
+    want = apffeed.auto_workers(n) if n_jobs < 1 else n_jobs
     want = min(want, max(n, 1))
     if want > 1 and not apffeed.fork_available():
         log.warning("batched launcher: worker processes need fork(); running in one process")

@@ -31,8 +31,9 @@ class BatchedLauncherConf:
     """hydra/launcher=batched: its options."""
 
     _target_: str = "hydra_plugins.apf_batched_launcher.batched_launcher.BatchedLauncher"
-    # pool processes (forked; -1 = one per core, 1 = the pool in this process): the queue of
-    # agents is dealt over them by expected cost. The same bits however it is dealt
+    # pool processes (forked; -1 = one per core but at most one per feed.PROCESS_MIN_AGENTS
+    # agents, 1 = the pool in this process): the queue of agents is dealt over them by
+    # expected cost. The same bits however it is dealt
     n_jobs: int = -1
     # agents trained at once per pool at most (memory; the limits group lowers it); 0 = no
     # limit of its own

@@ -186,7 +186,7 @@ def fig_tau_q(taus, qs, cells, metric: str, path: Path, title: str,
             ax.xaxis.set_major_locator(FixedLocator(along))
             ax.xaxis.set_minor_locator(NullLocator())
             ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
-        _room_for_dodge(ax, DODGE_IN * (len(lines) - 1) / 2 + 0.05)
+        _room_for_dodge(ax, along, DODGE_IN * (len(lines) - 1) / 2 + 0.05)
         ax.set_xlabel(xname + (" (symmetric log scale: linear below 1)" if ax.get_xscale()
                                == "symlog" else ""), fontsize=9)
         ax.set_ylabel(metric + (" (log scale)" if logy else ""), fontsize=9)
@@ -205,11 +205,14 @@ def fig_tau_q(taus, qs, cells, metric: str, path: Path, title: str,
     return save_figure(fig, path)
 
 
-def _room_for_dodge(ax, inches: float) -> None:
-    """Widen the x range by `inches` at both ends: the lines' bars are dodged sideways by up
-    to that much, and the first and last would otherwise stand on the axes' edges."""
+def _room_for_dodge(ax, xs, inches: float) -> None:
+    """Leave `inches` between the outermost x of `xs` and the axes' edges: the lines' bars
+    are dodged sideways by up to that much (less the caps), and the first and last would
+    otherwise stand on the edges. Only what the axes' own margins lack is added."""
     pad = inches * ax.figure.dpi
     lo, hi = ax.get_xlim()
-    (d_lo, _), (d_hi, _) = ax.transData.transform([(lo, 0.0), (hi, 0.0)])
-    inv = ax.transData.inverted()
-    ax.set_xlim(inv.transform((d_lo - pad, 0.0))[0], inv.transform((d_hi + pad, 0.0))[0])
+    to_px, to_data = ax.transData.transform, ax.transData.inverted().transform
+    (a0, _), (a1, _), (x0, _), (x1, _) = to_px([(lo, 0.0), (hi, 0.0), (min(xs), 0.0),
+                                                 (max(xs), 0.0)])
+    a0, a1 = min(a0, x0 - pad), max(a1, x1 + pad)
+    ax.set_xlim(to_data((a0, 0.0))[0], to_data((a1, 0.0))[0])

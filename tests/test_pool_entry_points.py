@@ -170,10 +170,9 @@ def test_left_to_apf_a_small_pool_is_not_forked_and_a_given_number_is_taken():
     (the Table 7.2 sweep's 120 agents took the same wall time in two processes as in one,
     with 30% more CPU); the launcher's n_jobs=-1 and apf-robustness workers=0 use it, an
     explicit number is taken as given."""
-    from hydra_plugins.apf_batched_launcher import _core
-
     from apfcli.robustness.runner import workers_of
     from apfcli.run.feed import PROCESS_MIN_AGENTS, auto_workers
+    from hydra_plugins.apf_batched_launcher import _core
 
     assert [auto_workers(n, cpus=2) for n in (0, 120, PROCESS_MIN_AGENTS - 1, 2 * PROCESS_MIN_AGENTS,
                                               5712)] == [1, 1, 1, 2, 2]

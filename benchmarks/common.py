@@ -87,6 +87,42 @@ def same_sweeps(a: Path, b: Path) -> bool:
     return True
 
 
+SCRIPTS = {  # each console script: where a tree keeps its main (the first that imports)
+    "apf": ("apfcli.run.cli", "apfcli.cli"),
+    "apf-report": ("apfcli.report.cli",),
+    "apf-robustness": ("apfcli.robustness.cli",),
+}
+
+
+def tree_bin(tree: Path) -> Path:
+    """The bin directory whose python and apf scripts run `tree`'s apfcli: this venv's for
+    this tree; for another, a venv made once in the tree (this venv's packages on its path,
+    apfcli and hydra_plugins from the tree via PYTHONPATH) whose scripts import main from
+    where that tree keeps it. A tree's commands start more commands (a reproduction's
+    sweeps) from beside their own python, so these must be that tree's too."""
+    if tree == ROOT:
+        return Path(sys.executable).parent
+    import site
+    import sysconfig
+
+    venv = tree / ".bench-venv"
+    bin_dir = venv / "bin"
+    if not (bin_dir / "python").exists():
+        subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True)
+        purelib = Path(sysconfig.get_path("purelib", vars={"base": str(venv), "platbase": str(venv)}))
+        (purelib / "_apf_bench.pth").write_text("\n".join(site.getsitepackages()) + "\n")
+    for name, modules in SCRIPTS.items():
+        tries = "".join(f"try:\n    from {m} import main\nexcept ModuleNotFoundError:\n" for m in modules[:-1])
+        body = (f"#!{bin_dir / 'python'}\nimport sys\n{tries}"
+                + ("    " if len(modules) > 1 else "") + f"from {modules[-1]} import main\n"
+                + "sys.exit(main())\n")
+        script = bin_dir / name
+        if not script.exists() or script.read_text() != body:
+            script.write_text(body)
+            script.chmod(0o755)
+    return bin_dir
+
+
 def checkout_tree(rev: str) -> Path:
     """A worktree of commit `rev` (made once, in the system's temp directory), importable
     from source: its conf/ linked where the wheel puts it (apfcli/conf)."""

@@ -37,7 +37,6 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-BIN = Path(sys.executable).parent
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 
@@ -84,14 +83,13 @@ def pool_ns(stderr: str) -> float | None:
 
 def workloads(episodes_thesis: int, seeds_thesis: int, maps: int, episodes_robust: int,
               thesis_maps: int = 12, seeds_robust: int = 4) -> list[tuple[str, callable]]:
-    from common import SWEEP_GRID
-    from startup import apf_command
+    from common import SWEEP_GRID, tree_bin
 
     def thesis(d: Path, tree: Path) -> list[str]:
         """`make reproduce-thesis`: the six sweeps and the three 12-map studies; a tree
         whose reproduction cannot feed the studies to its pool runs them after it, one
         study after another (its Makefile's thesis-robustness)."""
-        sweeps = [sys.executable, "-m", "apfcli.report", "--reproduce", str(d / "thesis"),
+        sweeps = [str(tree_bin(tree) / "python"), "-m", "apfcli.report", "--reproduce", str(d / "thesis"),
                   "--quiet", "--set", f"episodes={episodes_thesis}",
                   *(("--set", f"seeds={seeds_thesis}") if seeds_thesis else ())]
         study = [f"episodes={episodes_thesis}", f"seeds={seeds_robust}"]
@@ -99,19 +97,19 @@ def workloads(episodes_thesis: int, seeds_thesis: int, maps: int, episodes_robus
             return [*sweeps, "--robustness-maps", str(thesis_maps),
                     *(x for s in study for x in ("--robustness-set", s))]
         steps = [" ".join(shlex.quote(x) for x in sweeps)] + [
-            " ".join([str(BIN / "apf-robustness"), f"family={f}", f"maps={thesis_maps}",
+            " ".join([str(tree_bin(tree) / "apf-robustness"), f"family={f}", f"maps={thesis_maps}",
                       "resume=true", "progress=false", f"out={d / 'thesis' / 'robustness' / f}",
                       *study]) for f in ("setup1", "setup2", "setup3")]
         return ["sh", "-c", " && ".join(steps)]
 
     def robustness(d: Path, tree: Path) -> list[str]:
-        return [str(BIN / "apf-robustness"), "family=setup1", f"maps={maps}", "seeds=4",
+        return [str(tree_bin(tree) / "apf-robustness"), "family=setup1", f"maps={maps}", "seeds=4",
                 f"episodes={episodes_robust}", "plots=false", "progress=false",
                 f"out={d / 'study'}"]
 
     def t72(plots: bool):
         def cmd(d: Path, tree: Path) -> list[str]:
-            return [*apf_command(tree), "-m", *SWEEP_GRID, "hydra/launcher=batched",
+            return [str(tree_bin(tree) / "apf"), "-m", *SWEEP_GRID, "hydra/launcher=batched",
                     f"plots={str(plots).lower()}", "progress=false", f"hydra.sweep.dir={d / 'sweep'}"]
         return cmd
 

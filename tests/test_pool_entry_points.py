@@ -178,9 +178,11 @@ def test_left_to_apf_a_small_pool_is_not_forked_and_a_given_number_is_taken():
                                               5712)] == [1, 1, 1, 2, 2]
     assert auto_workers(5712, cpus=1) == 1 and auto_workers(5712, cpus=8) == 8
     assert workers_of(0, 164) == 1 and workers_of(3, 164) == 3
-    assert _core._workers(-1, 120) == 1
+    assert _core._workers(-1, 120, pool=True) == 1
     if _core.apffeed.fork_available():
-        assert _core._workers(2, 120) == 2
+        assert _core._workers(2, 120, pool=True) == 2
+        # the writers are one per core whatever the agents: a sweep's figures need them
+        assert _core._workers(-1, 30) == min(os.cpu_count() or 1, 30)
 
 
 def test_pool_processes_get_whole_units_block_by_block():

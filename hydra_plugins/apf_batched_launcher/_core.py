@@ -193,7 +193,7 @@ def _launch(launcher: Any, job_overrides: Sequence[Sequence[str]], initial_job_i
     planned = [j for j in jobs if j.planned]
     units = {j.idx: j.keys for j in planned}
     remote = apffeed.remote_address()
-    workers = _workers(launcher.n_jobs, len(agents))
+    workers = _workers(launcher.n_jobs, len(agents), pool=True)
     if remote is not None:
         feed: Any = apffeed.RemoteFeed(
             remote, [(k, k[0], a.spec, a.shared) for k, a in agents.items()], units,
@@ -302,8 +302,13 @@ def _load_sweep_config(launcher: Any, overrides: list[str]) -> DictConfig:
 _FORK: dict[str, Any] = {}  # what forked writers inherit (see _Writers.start)
 
 
-def _workers(n_jobs: int, n: int) -> int:
-    want = apffeed.auto_workers(n) if n_jobs < 1 else n_jobs
+def _workers(n_jobs: int, n: int, pool: bool = False) -> int:
+    """Processes for n agents (`pool`: pool processes, feed.auto_workers) or n jobs (writers:
+    one per core); n_jobs >= 1 as given, at most n."""
+    if n_jobs >= 1:
+        want = n_jobs
+    else:
+        want = apffeed.auto_workers(n) if pool else (os.cpu_count() or 1)
     want = min(want, max(n, 1))
     if want > 1 and not apffeed.fork_available():
         log.warning("batched launcher: worker processes need fork(); running in one process")

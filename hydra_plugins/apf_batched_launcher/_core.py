@@ -193,7 +193,7 @@ def _launch(launcher: Any, job_overrides: Sequence[Sequence[str]], initial_job_i
     planned = [j for j in jobs if j.planned]
     units = {j.idx: j.keys for j in planned}
     remote = apffeed.remote_address()
-    workers = _workers(launcher.n_jobs, len(agents))
+    workers = _workers(launcher.n_jobs, len(agents), pool=True)
     if remote is not None:
         feed: Any = apffeed.RemoteFeed(
             remote, [(k, k[0], a.spec, a.shared) for k, a in agents.items()], units,
@@ -261,7 +261,8 @@ def _launch(launcher: Any, job_overrides: Sequence[Sequence[str]], initial_job_i
     if visible:
         console.print(f"[dim]batched launcher: {len(jobs)} jobs, one pool of {len(agents)} "
                       f"agents{' (a reproduction' + chr(39) + 's)' if remote else ''}, "
-                      f"{max(workers, 1)} process(es), {writers.n} writer(s) · "
+                      f"{feed.processes if remote is None else max(workers, 1)} process(es), "
+                      f"{writers.n} writer(s) · "
                       + " · ".join(f"{k} {v:.2f} s" for k, v in times.items())
                       + (f" · {rate}" if rate else "") + "[/]", highlight=False, soft_wrap=True)
     elif rate:  # quiet or progress=false: the pool's figure, one line
@@ -301,8 +302,13 @@ def _load_sweep_config(launcher: Any, overrides: list[str]) -> DictConfig:
 _FORK: dict[str, Any] = {}  # what forked writers inherit (see _Writers.start)
 
 
-def _workers(n_jobs: int, n: int) -> int:
-    want = (os.cpu_count() or 1) if n_jobs < 1 else n_jobs
+def _workers(n_jobs: int, n: int, pool: bool = False) -> int:
+    """Processes for n agents (`pool`: pool processes, feed.auto_workers) or n jobs (writers:
+    one per core); n_jobs >= 1 as given, at most n."""
+    if n_jobs >= 1:
+        want = n_jobs
+    else:
+        want = apffeed.auto_workers(n) if pool else (os.cpu_count() or 1)
     want = min(want, max(n, 1))
     if want > 1 and not apffeed.fork_available():
         log.warning("batched launcher: worker processes need fork(); running in one process")

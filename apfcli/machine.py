@@ -1,4 +1,4 @@
-"""What this machine offers a process: its memory (the lowest layer: no numpy, no apf)."""
+"""What this machine offers a process: its memory and CPUs (the lowest layer: no numpy, no apf)."""
 from __future__ import annotations
 
 import os
@@ -20,3 +20,11 @@ def physical_memory() -> int | None:
             total = int(text)
         break
     return total
+
+
+def usable_cpus() -> int:
+    """CPUs this process may run on: its affinity mask where the OS has one, else all."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not Linux
+        return os.cpu_count() or 1

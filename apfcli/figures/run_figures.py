@@ -23,6 +23,7 @@ from collections.abc import Sequence
 
 from ..atomic import atomic_write_bytes
 from ..learn.records import AgentResult
+from ..machine import usable_cpus
 from . import style
 from .canvas import png_bytes
 from .registry import FigureData, RunFigure, load, map_caption, run_caption
@@ -117,10 +118,7 @@ def _render(f: RunFigure, data: FigureData) -> bytes:
 def _processes() -> int:
     if PROCESSES is not None:
         return max(1, int(PROCESSES))
-    try:
-        cpus = len(os.sched_getaffinity(0))
-    except AttributeError:  # not Linux
-        cpus = os.cpu_count() or 1
+    cpus = usable_cpus()
     # fork() copies only the calling thread: with another thread running (a GUI, a
     # progress bar, a worker pool's feeder) a lock it holds could never be released
     return 2 if cpus > 1 and hasattr(os, "fork") and threading.active_count() == 1 else 1

@@ -28,6 +28,7 @@ from collections.abc import Callable, Hashable, Iterable, Sequence
 from typing import Any
 
 from ..learn.pool import PoolAgent, expected_moves, pool_width, queue_order, train_pool
+from ..machine import usable_cpus
 
 # a block holds about this many pool widths of agents: enough that its longest agents,
 # which enter first, are done before the block's last short ones (a tail as short as one
@@ -60,11 +61,7 @@ PROCESS_MIN_AGENTS = 256
 def auto_workers(n_agents: int, cpus: int | None = None) -> int:
     """Pool processes when the user leaves it to apf: one per CPU this process may use, but
     at most one per PROCESS_MIN_AGENTS agents (an explicit number is taken as given)."""
-    if cpus is None:
-        try:
-            cpus = len(os.sched_getaffinity(0))
-        except AttributeError:  # not Linux
-            cpus = os.cpu_count() or 1
+    cpus = usable_cpus() if cpus is None else cpus
     return max(1, min(cpus, n_agents // PROCESS_MIN_AGENTS))
 
 

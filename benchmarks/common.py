@@ -92,6 +92,17 @@ SCRIPTS = {  # each console script: where a tree keeps its main (the first that 
     "apf-report": ("apfcli.report.cli",),
     "apf-robustness": ("apfcli.robustness.cli",),
 }
+_SCRIPT = """#!{python}
+import importlib, sys
+for name in {modules!r}:
+    try:
+        main = importlib.import_module(name).main
+        break
+    except ModuleNotFoundError:
+        if name == {last!r}:
+            raise
+sys.exit(main())
+"""
 
 
 def tree_bin(tree: Path) -> Path:
@@ -112,10 +123,7 @@ def tree_bin(tree: Path) -> Path:
         purelib = Path(sysconfig.get_path("purelib", vars={"base": str(venv), "platbase": str(venv)}))
         (purelib / "_apf_bench.pth").write_text("\n".join(site.getsitepackages()) + "\n")
     for name, modules in SCRIPTS.items():
-        tries = "".join(f"try:\n    from {m} import main\nexcept ModuleNotFoundError:\n" for m in modules[:-1])
-        body = (f"#!{bin_dir / 'python'}\nimport sys\n{tries}"
-                + ("    " if len(modules) > 1 else "") + f"from {modules[-1]} import main\n"
-                + "sys.exit(main())\n")
+        body = _SCRIPT.format(python=bin_dir / "python", modules=modules, last=modules[-1])
         script = bin_dir / name
         if not script.exists() or script.read_text() != body:
             script.write_text(body)

@@ -76,9 +76,8 @@ def _figures(tree: Path, seeds: int) -> dict:
 # --------------------------------------------------------------------------- 2.–4. commands
 
 def _apf(tree: Path) -> list[str]:
-    """The `apf` command of a tree: this venv's script for this one; for another (on
-    PYTHONPATH, _env) its main imported from where that tree keeps it, as the venv's script
-    names this tree's place (startup.apf_command)."""
+    """The `apf` command of a tree (startup.apf_command): this venv's script for this one,
+    the tree's bench venv's for another (on PYTHONPATH, _env)."""
     from startup import apf_command
 
     return apf_command(tree)

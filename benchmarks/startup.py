@@ -12,7 +12,7 @@ import sys
 import time
 from pathlib import Path
 
-from common import SWEEP_GRID, machine_line
+from common import SWEEP_GRID, machine_line, tree_bin
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -47,12 +47,9 @@ def _startup_once(what: tuple, tree: Path | None, cwd: Path) -> tuple[float, flo
 
 
 def apf_command(tree: Path | None) -> list[str]:
-    """`apf` of a tree: the installed console script for this one (None or ROOT), else
-    apf's main imported from the tree (on PYTHONPATH) where that tree keeps it."""
-    if tree is None or tree == ROOT:
-        return [str(Path(sys.executable).with_name("apf"))]
-    return [sys.executable, "-c", "import sys; sys.argv[0] = 'apf'\ntry:\n from apfcli.run.cli "
-            "import main\nexcept ModuleNotFoundError:\n from apfcli.cli import main\nmain()"]
+    """`apf` of a tree: the installed console script for this one (None or ROOT), else the
+    script of the tree's own bench venv (common.tree_bin; the tree on PYTHONPATH)."""
+    return [str(tree_bin(ROOT if tree is None else tree) / "apf")]
 
 
 def _timed(cmd: list[str], cwd: Path, env: dict | None, what: str) -> tuple[float, float]:

@@ -48,9 +48,8 @@ def errorbar(ax, xs, metrics, **kw):
                   for v in (m.get("per_seed") or []) if v is not None and len(m["per_seed"]) > 1]
     if "transform" in kw:  # an offset transform (bars dodged sideways) leaves the artists out
         # of the axes' autoscaling: their points and bars count in data coordinates here
-        pts = [(x, y + d) for x, y, lo, hi in zip(xs, ys, *yerr) if y is not None
-               for d in (-lo, 0.0, hi)] + seeds_only
-        pts = [(x, y) for x, y in pts if y is not None and np.isfinite(y)]
+        pts = [(x, y + d) for x, y, lo, hi in zip(xs, ys, *yerr) for d in (-lo, 0.0, hi)]
+        pts = [(x, y) for x, y in pts + seeds_only if np.isfinite(y)]  # (a missing mean: nan)
         if pts:
             ax.update_datalim(pts)
             ax.autoscale_view()

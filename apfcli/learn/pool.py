@@ -258,7 +258,7 @@ class _Pool(Batch):
                         *((self.escape_rec[b, :E].copy(), water.level[b].copy())
                           if water is not None else ()))
         # the progress total: this agent's estimate replaced by what it took
-        self.totals[0] += float(r.records[:, FIELDS.index("moves")].sum()) - self.expected[b]
+        self.totals[0] += r.moves - self.expected[b]
         self.on_result(self.keys[b], r)
 
     def progress_of(self, done_eps: int, moves: int) -> tuple:
@@ -284,9 +284,8 @@ def train_pool(agents: Sequence[PoolAgent], *,
         if len(group) <= fastpath.FAST_MAX and _fast(group):
             for a in group:  # a few agents: each alone in plain Python (the same bits)
                 r = train_agents(a.world, [a.spec], a.shared, should_stop=should_stop)[0]
-                moves = float(r.records[:, FIELDS.index("moves")].sum())
-                totals[0] += moves - expected_moves(a)
-                done += int(moves)
+                totals[0] += r.moves - expected_moves(a)
+                done += r.moves
                 on_result(a.key, r)
                 if progress is not None:
                     progress(done, totals[0])

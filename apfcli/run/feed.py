@@ -555,7 +555,7 @@ def serve(listener: Listening, procs: Sequence[Any], *, workers: int = 1,
     units = feed.units
     if width is None and agents:  # within the smallest memory limit of the configs (limits)
         configs = [plain for c in clients for plain in c[3].values()]
-        width = pool_width(list(feed.agents.values()), memory_budget(configs, workers))
+        width = pool_width(agents, memory_budget(configs, workers))
     stats = {"agents": len(feed.agents), "units": len(units), "processes": len(clients),
              "moves": 0, "expected": feed.expected}
     counted: set = set()

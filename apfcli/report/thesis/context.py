@@ -193,11 +193,6 @@ class ThesisContext:
         return [ran(rows.get(k)) for k in keys]
 
 
-def all_ran(*jobs) -> bool:
-    """Did every one of these jobs run?"""
-    return all(j is not None for j in jobs)
-
-
 NOT_RUN = Verdict("not run", "", "the preset's runs are missing")
 
 

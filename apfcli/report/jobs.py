@@ -21,7 +21,7 @@ from ..run.config import NAMED_GROUPS
 from ..run.rundir import SUMMARY
 from ..run.sweep_dirs import check_sweep_dirs
 from ..run.verify import UnverifiedRun, config_disagrees, load_episodes, verify_run
-from .numbers import bounded, seed_series_metric
+from .numbers import bounded
 
 PROG = "apf-report"
 
@@ -320,16 +320,3 @@ def find_job(jobs: Sequence[Job], match: dict[str, Any]) -> Job | None:
     """The first job matching `match`, or None."""
     hits = [j for j in jobs if matches(j, match)]
     return hits[0] if hits else None
-
-
-def goal_halves(job: Job) -> tuple[dict, dict, int] | None:
-    """Goal rate over the first and the last min(500, E//2) episodes, per seed aggregated."""
-    ep = job.episodes()
-    if not ep or "goal" not in ep:
-        return None
-    g = np.asarray(ep["goal"], float)
-    n = min(500, g.shape[1] // 2)
-    if n < 1:
-        return None
-    return (seed_series_metric(g[:, :n].mean(axis=1), "goal_rate"),
-            seed_series_metric(g[:, -n:].mean(axis=1), "goal_rate"), n)

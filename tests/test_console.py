@@ -472,25 +472,58 @@ def test_a_sweeps_master_config_is_composed_once(tmp_path, monkeypatch):
     assert all((tmp_path / "s" / j / "summary.json").is_file() for j in ("0", "1"))
 
 
-def test_a_batched_sweep_composes_each_job_once(tmp_path, monkeypatch):
-    # the sweeper composes every job to check it; the batched launcher takes those
-    # compositions from apf's config loader (apfcli.run.preflight.KeepingLoader) instead of
-    # composing them again, and writes the same job files as Hydra's own way
+@pytest.mark.parametrize("launcher", ["batched", "basic"])
+def test_a_sweep_composes_each_choice_of_groups_once(tmp_path, monkeypatch, launcher):
+    # the check composes one config per set of config-group choices and each job's values
+    # on a copy (apfcli.run.preflight._SweepComposer); the sweeper and the launcher take
+    # copies of those (ComposedLoader) instead of composing each job twice more, and the
+    # job files are the ones Hydra's own way writes
     monkeypatch.chdir(tmp_path)
     args = ["-m", "kappa=1,2", "level='1','4'", *TINY, "progress=false", "quiet=true",
-            "hydra/launcher=batched", "hydra.launcher.n_jobs=1", "hydra.launcher.n_plot_jobs=1"]
-    jobs = []
-    _main(monkeypatch, [*args, f"hydra.sweep.dir={tmp_path / 'a'}"], sweep_calls=jobs)
-    jobs = [j for j in jobs if any(o.startswith("kappa=") for o in j)]  # not the check's
-    assert len(jobs) == 4 and len({tuple(j) for j in jobs}) == 4
-    alone = []  # Hydra's own way: the launcher composes each job again
+            f"hydra/launcher={launcher}"]
+    if launcher == "batched":
+        args += ["hydra.launcher.n_jobs=1", "hydra.launcher.n_plot_jobs=1"]
+    ours = []
+    _main(monkeypatch, [*args, f"hydra.sweep.dir={tmp_path / 'a'}"], sweep_calls=ours)
+    assert sorted(ours) == [["level='1'"], ["level='4'"]]
+    alone = []  # Hydra's own way: the sweeper and the launcher compose each job
     _main(monkeypatch, [*args, f"hydra.sweep.dir={tmp_path / 'b'}"],
           env={"APF_NO_PREFLIGHT": "1"}, sweep_calls=alone)
-    assert len(alone) == 8 and sorted(alone) == sorted(jobs + jobs)
-    for job in ("0", "3"):
+    assert len(alone) == 8 and len({tuple(j) for j in alone}) == 4
+    for job in ("0", "1", "2", "3"):
         for name in ("config.yaml", "hydra.yaml", "overrides.yaml"):
             a, b = ((tmp_path / d / job / ".hydra" / name).read_text() for d in ("a", "b"))
             assert a == b.replace(str(tmp_path / "b"), str(tmp_path / "a")), (job, name)
+
+
+@pytest.mark.parametrize("overrides", [
+    ["level='1','3b'", "tau=1,5", "seeds=2"],
+    ["+experiment=kappa_tradeoff", "potential.table={0:-9,1:-5,2:-3}"],
+    ["++kappa=4", "~plots", "seed=range(2)", "setup='1','2'", "logger=[csv]"],
+    ["kappa=1,2", "hydra.job.config.override_dirname.exclude_keys=[seed]", "seed=3"],
+])
+def test_the_checks_job_configs_are_hydras(overrides, tmp_path, monkeypatch):
+    # every job config the check composes (and the sweeper and the launcher then get) is
+    # the one Hydra's load_sweep_config composes from the master config: values, flags,
+    # hydra.overrides.task and override_dirname included
+    from omegaconf import OmegaConf
+
+    from apfcli.run.config import register_configs
+    from apfcli.run.preflight import check_command_line
+
+    monkeypatch.chdir(tmp_path)
+    register_configs()
+    checked = check_command_line(["-m", *overrides, f"hydra.sweep.dir={tmp_path}"])
+    assert checked.jobs
+    for job in checked.jobs:
+        ours = checked.composer(list(job))
+        hydras = checked.loader.load_sweep_config(checked.cfg, list(job))
+        assert OmegaConf.to_yaml(ours) == OmegaConf.to_yaml(hydras), job
+        assert ours == hydras
+        for node in ("", "hydra"):
+            a, b = (OmegaConf.select(c, node) if node else c for c in (ours, hydras))
+            assert (OmegaConf.is_struct(a), OmegaConf.is_readonly(a)) == \
+                (OmegaConf.is_struct(b), OmegaConf.is_readonly(b)), (job, node)
 
 
 def _boom(cfg):

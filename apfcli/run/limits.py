@@ -19,6 +19,7 @@ Q-values or their sums leave float64.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any, Optional
@@ -51,12 +52,18 @@ class LimitsConf:
 
 def shipped_limits() -> dict[str, Any]:
     """The limits of conf/limits/default.yaml, the option every config starts with."""
+    return dict(_shipped())
+
+
+@functools.lru_cache(maxsize=1)
+def _shipped() -> tuple[tuple[str, Any], ...]:
+    # read once a process: every job's check and plan asks (a YAML parse is 1 ms)
     from importlib import resources
 
     from omegaconf import OmegaConf  # (PyYAML reads 1.0e10 as a string; OmegaConf as YAML 1.2)
 
     text = resources.files("apfcli.conf").joinpath("limits", "default.yaml").read_text("utf-8")
-    return dict(OmegaConf.to_container(OmegaConf.create(text)))
+    return tuple(OmegaConf.to_container(OmegaConf.create(text)).items())
 
 
 def limits_of(c) -> dict[str, Any]:

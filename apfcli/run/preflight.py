@@ -127,6 +127,10 @@ class Checked:
     overrides: list[str] = field(default_factory=list)
     cfg: Any = None
     multirun: bool = False  # the -m flag
+    # a basic sweep's jobs (their overrides) and what composed them for the check, exactly
+    # as Hydra's load_sweep_config does: the sweeper and the launcher get their configs so
+    jobs: frozenset[tuple[str, ...]] = frozenset()
+    composer: Any = None
 
 
 def _get_mode(loader, name: str, overrides: list[str]):
@@ -174,7 +178,7 @@ def check_command_line(argv: list[str]) -> Checked:
             loader.load_configuration(name, composing, run_mode=RunMode.RUN,
                                       validate_sweep_overrides=not args.multirun)
             return Checked(new_argv)
-        multirun = bool(args.multirun)
+        multirun, jobs, composer = bool(args.multirun), frozenset(), None
         if not multirun:
             try:
                 cfg = loader.load_configuration(name, composing, run_mode=RunMode.RUN)
@@ -190,13 +194,14 @@ def check_command_line(argv: list[str]) -> Checked:
             validate(cfg)
             check_job_dir(cfg, multirun=False)
         else:
-            cfg = _check_sweep(loader, name, composing, is_group)
+            cfg, jobs, composer = _check_sweep(loader, name, composing, is_group)
         # Hydra itself warns and switches a config that sets hydra.mode=RUN to a sweep
         # under -m; a rerun composes from its pickle; another search path (--config-path,
         # --config-dir) is composed by Hydra as it records it: those go Hydra's own way
         keep = args.experimental_rerun is None and not search and args.config_path is None \
             and not (args.multirun and cfg.hydra.mode == RunMode.RUN)
-        return Checked(new_argv, keep, loader, name, overrides, cfg, bool(args.multirun))
+        return Checked(new_argv, keep, loader, name, overrides, cfg, bool(args.multirun),
+                       jobs, composer)
     except ConfigError:
         raise
     except Exception as ex:  # Hydra's and OmegaConf's own errors
@@ -228,7 +233,8 @@ def launch(checked: Checked, task_function: Callable,
             mode = cfg.hydra.mode
         configure_log(cfg.hydra.hydra_logging, cfg.hydra.verbose)
         callbacks = Callbacks(cfg)
-        context = HydraContext(config_loader=KeepingLoader(checked.loader), callbacks=callbacks)
+        loader = ComposedLoader(checked.loader, cfg, checked.jobs, checked.composer)
+        context = HydraContext(config_loader=loader, callbacks=callbacks)
         name = checked.config_name
         if mode == RunMode.RUN:
             def run() -> None:
@@ -325,34 +331,28 @@ class Callbacks:
         self._notify("on_job_end", reverse=True, config=config, job_return=job_return, **kw)
 
 
-class KeepingLoader(ConfigLoader):
-    """Hydra's config loader, able to keep a sweep's job configs: Hydra's sweepers compose
-    every job once to check it (Sweeper.validate_batch_is_legal) and drop the result, then
-    the launcher composes it again (about 0.1 s a job). A launcher that calls `keep(master)`
-    in its setup gets them from `take(master, overrides)` instead (hydra/launcher=batched
-    does). Everything else is the loader's own: the HydraContext.config_loader of what
-    `launch` runs."""
+class ComposedLoader(ConfigLoader):
+    """Hydra's config loader, composing a basic sweep's jobs as the check did: Hydra's
+    sweepers compose every job once to check it (Sweeper.validate_batch_is_legal) and the
+    launcher composes it again, about 0.13 s a job each time, while the check's
+    _SweepComposer gives the same config in a few ms (each set of config-group choices
+    composed once, then the job's values set on a copy). A job of `master` the check
+    composed comes from `composer`, with the master's resolver cache as Hydra's own
+    load_sweep_config copies it; anything else is the loader's own. The
+    HydraContext.config_loader of what `launch` runs."""
 
-    def __init__(self, loader) -> None:
-        self.loader = loader
-        self.master: Any = None
-        self.kept: dict[tuple, list] = {}
-
-    def keep(self, master) -> None:
-        self.master = master
-
-    def take(self, master, overrides) -> Any | None:
-        got = self.kept.get(tuple(overrides)) if master is self.master else None
-        return got.pop(0) if got else None
+    def __init__(self, loader, master: Any = None, jobs: frozenset = frozenset(),
+                 composer: Any = None) -> None:
+        self.loader, self.master, self.jobs, self.composer = loader, master, jobs, composer
 
     def load_sweep_config(self, master_config, sweep_overrides):
-        import copy
+        from omegaconf import OmegaConf
 
-        cfg = self.loader.load_sweep_config(master_config, sweep_overrides)
-        if master_config is not self.master:
-            return cfg
-        self.kept.setdefault(tuple(sweep_overrides), []).append(cfg)
-        return copy.deepcopy(cfg)
+        if master_config is not self.master or tuple(sweep_overrides) not in self.jobs:
+            return self.loader.load_sweep_config(master_config, sweep_overrides)
+        cfg = self.composer(list(sweep_overrides))
+        OmegaConf.copy_cache(from_config=master_config, to_config=cfg)
+        return cfg
 
     def load_configuration(self, *a, **kw):
         return self.loader.load_configuration(*a, **kw)
@@ -372,8 +372,8 @@ class KeepingLoader(ConfigLoader):
     def compute_defaults_list(self, *a, **kw):
         return self.loader.compute_defaults_list(*a, **kw)
 
-    def __getstate__(self):  # to another process (joblib, submitit): nothing kept
-        return {"loader": self.loader, "master": None, "kept": {}}
+    def __getstate__(self):  # to another process (joblib, submitit): Hydra's own loader
+        return {"loader": self.loader, "master": None, "jobs": frozenset(), "composer": None}
 
 
 def _set_mode(cfg, mode) -> None:
@@ -386,16 +386,19 @@ def _set_mode(cfg, mode) -> None:
         cfg.hydra.overrides.hydra.append(f"hydra.mode={mode.name}")
 
 
-def _check_sweep(loader, name: str, overrides: list[str], is_group) -> Any:
+def _check_sweep(loader, name: str, overrides: list[str], is_group) -> tuple[Any, frozenset, Any]:
     """Every job of a basic sweep (as the basic sweeper expands it); other sweepers choose
     their values while they run: check their fixed part here, each job again when it
-    starts. Returns the sweep's master config."""
+    starts. Returns the sweep's master config and, for a basic sweep, its jobs' overrides
+    and the composer that composed them (for ComposedLoader)."""
     from hydra.core.hydra_config import HydraConfig
     from hydra.core.override_parser.overrides_parser import OverridesParser
     from hydra.types import RunMode
     from omegaconf import OmegaConf, open_dict
 
     master = loader.load_configuration(name, overrides, run_mode=RunMode.MULTIRUN)
+    if master.hydra.mode is None:  # as launch would set it, before the jobs are composed from it
+        _set_mode(master, RunMode.MULTIRUN)
     sweeper = master.hydra.sweeper
     task = list(OmegaConf.to_container(master.hydra.overrides.task, resolve=False))
     parser = OverridesParser.create(config_loader=loader)
@@ -439,7 +442,7 @@ def _check_sweep(loader, name: str, overrides: list[str], is_group) -> Any:
         where = f"sweep job {num}: {_job_label(job, swept)}" if swept else "sweep"
         raise ConfigError(f"{msg} ({where}{more}; nothing was run)")
     _distinct_dirs(master, subs if basic else None)
-    return master
+    return master, frozenset(map(tuple, jobs)) if basic else frozenset(), compose
 
 
 def _job_subdir(cfg, num: int, job: list[str], dirname_conf: dict) -> str:
@@ -497,10 +500,12 @@ def _distinct_dirs(master, subs) -> None:
 
 
 class _SweepComposer:
-    """A sweep job's config as the launcher composes it (ConfigLoader.load_sweep_config),
+    """A sweep job's config exactly as the launcher composes it (ConfigLoader.load_sweep_config),
     fast: jobs that choose the same config-group options share one composition, and each
     job's value overrides are applied to a copy of it, as Hydra applies them after the
-    defaults list (apfcli.run.overrides.apply_values)."""
+    defaults list (apfcli.run.overrides.apply_values); then its hydra.overrides.task and
+    hydra.job.override_dirname are the job's, as Hydra records them. A job that overrides
+    a hydra key is composed by Hydra itself."""
 
     def __init__(self, loader, master, parser, is_group):
         self.loader, self.master, self.parser, self.is_group = loader, master, parser, is_group
@@ -509,7 +514,13 @@ class _SweepComposer:
     def __call__(self, job: list[str]):
         import copy
 
+        from omegaconf import OmegaConf, open_dict, read_write
+
+        from .sweep_dirs import override_dirname
+
         parsed = self.parser.parse_overrides(job)
+        if any(o.is_hydra_override() for o in parsed):
+            return self.loader.load_sweep_config(self.master, list(job))
         groups = tuple(o.input_line for o in parsed
                        if self.is_group(o.key_or_group) and not isinstance(o.value(), dict))
         values = [o for o in parsed if o.input_line not in groups]
@@ -524,6 +535,13 @@ class _SweepComposer:
             raise base
         cfg = copy.deepcopy(base)
         apply_values(values, cfg)
+        job_conf = cfg.hydra.job
+        with read_write(cfg.hydra), open_dict(cfg.hydra):
+            task = cfg.hydra.overrides.task
+            task.clear()  # the groups' lines: now every line of the job, in its order
+            task.extend([o.input_line for o in parsed])
+            job_conf.override_dirname = override_dirname(job, OmegaConf.to_container(
+                job_conf.config.override_dirname, resolve=True))
         return cfg
 
 

@@ -3,8 +3,8 @@ apfcli load only when a sweep asks for `hydra/launcher=batched`.
 
 launch() in four steps:
 1. compose every job's config as the basic launcher does (load_sweep_config, hydra.job.id
-   = hydra.job.num = idx; the sweeper's own composition of the job when apf's config
-   loader kept it, see _load_sweep_config) and plan it: validate its task config. A job that fails
+   = hydra.job.num = idx; a copy of apf's check's composition of it when apf started the
+   sweep, see _load_sweep_config) and plan it: validate its task config. A job that fails
    validation is left alone: it fails in its own task function, exactly as with the basic
    launcher;
 2. every seed of every planned job becomes an agent of one training pool (apfcli/run/feed.py,
@@ -287,14 +287,10 @@ def _bar(console: Console, enabled: bool):
 # --------------------------------------------------------------------------- compose
 
 def _load_sweep_config(launcher: Any, overrides: list[str]) -> DictConfig:
-    """The job's config exactly as the basic launcher composes it (load_sweep_config), or
-    the sweeper's composition of it when apf's config loader kept it (KeepingLoader in
-    apfcli/run/preflight.py: Hydra's sweepers compose every job once to check it, and a second
-    composition costs about 0.1 s a job)."""
-    loader = launcher.hydra_context.config_loader
-    take = getattr(loader, "take", None)
-    kept = take(launcher.config, overrides) if take is not None else None
-    return kept if kept is not None else loader.load_sweep_config(launcher.config, overrides)
+    """The job's config as the basic launcher composes it (load_sweep_config; when apf
+    started the sweep, a copy of the check's composition: ComposedLoader in
+    apfcli/run/preflight.py)."""
+    return launcher.hydra_context.config_loader.load_sweep_config(launcher.config, overrides)
 
 
 # --------------------------------------------------------------------------- processes

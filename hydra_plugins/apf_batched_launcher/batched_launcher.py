@@ -65,14 +65,10 @@ class BatchedLauncher(Launcher):
 
     def setup(self, *, hydra_context: HydraContext, task_function: TaskFunction,
               config: DictConfig) -> None:
-        """Keep Hydra's context for launch, and ask apf's config loader (apfcli.run.preflight.
-        KeepingLoader, when apf started the sweep) to keep the sweeper's compositions."""
+        """Keep Hydra's context for launch."""
         self.config = config
         self.hydra_context = hydra_context
         self.task_function = task_function
-        keep = getattr(hydra_context.config_loader, "keep", None)
-        if keep is not None:
-            keep(config)
 
     def launch(self, job_overrides: Sequence[Sequence[str]],
                initial_job_idx: int) -> Sequence[JobReturn]:

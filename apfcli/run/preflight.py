@@ -15,8 +15,10 @@ string or a list"), so without this no numbered level or setup could be chosen.
     launch(checked, task)            # or, if not checked.runnable: Hydra's own @hydra.main
 
 Composed once: `@hydra.main` would compose the config of a run twice more (to find the
-mode, then to run it), and a sweep's master config twice more; a composition costs about
-0.1 s. `launch` runs the config `check_command_line` composed as `@hydra.main` runs it, through Hydra's
+mode, then to run it), a sweep's master config twice more, and each job of a basic sweep
+twice (the sweeper's check, the launcher); a composition costs about 0.1 s. The check
+composes a sweep's jobs fast (`_SweepComposer`) and the sweeper and launcher get the same
+configs from it (`ComposedLoader`). `launch` runs the config `check_command_line` composed as `@hydra.main` runs it, through Hydra's
 public pieces: `hydra.core.utils.run_job` for a run, the configured sweeper
 (`Plugins.instantiate_sweeper`) for a sweep, the config's callbacks around them
 (tests/test_console.py checks the job files are those Hydra writes). Hydra's public API

@@ -18,9 +18,10 @@ Composed once: `@hydra.main` would compose the config of a run twice more (to fi
 mode, then to run it), a sweep's master config twice more, and each job of a basic sweep
 twice (the sweeper's check, the launcher); a composition costs about 0.1 s. The check
 composes a sweep's jobs fast (`_SweepComposer`) and the sweeper and launcher get the same
-configs from it (`ComposedLoader`). `launch` runs the config `check_command_line` composed as `@hydra.main` runs it, through Hydra's
-public pieces: `hydra.core.utils.run_job` for a run, the configured sweeper
-(`Plugins.instantiate_sweeper`) for a sweep, the config's callbacks around them
+configs from it (`ComposedLoader`). `launch` runs the config `check_command_line` composed
+as `@hydra.main` runs it, through Hydra's public pieces: `hydra.core.utils.run_job` for a
+run, the configured sweeper (`Plugins.instantiate_sweeper`) for a sweep, the config's
+callbacks around them
 (tests/test_console.py checks the job files are those Hydra writes). Hydra's public API
 only (tests/test_architecture.py): no `hydra._internal`.
 

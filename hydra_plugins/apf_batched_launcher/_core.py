@@ -4,7 +4,8 @@ apfcli load only when a sweep asks for `hydra/launcher=batched`.
 launch() in four steps:
 1. compose every job's config as the basic launcher does (load_sweep_config, hydra.job.id
    = hydra.job.num = idx; a copy of apf's check's composition of it when apf started the
-   sweep, see _load_sweep_config) and plan it: validate its task config. A job that fails
+   sweep, see _load_sweep_config) and plan it: validate its task config (unless apf's check
+   did, `_checked`). A job that fails
    validation is left alone: it fails in its own task function, exactly as with the basic
    launcher;
 2. every seed of every planned job becomes an agent of one training pool (apfcli/run/feed.py,
@@ -17,8 +18,8 @@ launch() in four steps:
    the moment all seeds of a job have their results, the job goes to a writer, which draws
    on the cycles the pool leaves, while the pool trains on;
 4. a writer runs the job through Hydra's run_job, its task function apf's own
-   `apfcli.run.cli.run_job(cfg, trained=run)`, so the job only validates its config and writes
-   the outputs. JobReturns come back in job order.
+   `apfcli.run.cli.run_job(cfg, trained=run, validated=True)`, so the job only writes the
+   outputs (its config was validated once: by apf's check, or else in its plan). JobReturns come back in job order.
 If the pool fails (a trainer error, a pool process killed), the jobs it has not finished
 train one by one inside their task functions, as with the basic launcher. A seed's results
 are the same bits in any pool (docs/model.md §10), so the outputs are the basic launcher's.
@@ -182,7 +183,7 @@ def _launch(launcher: Any, job_overrides: Sequence[Sequence[str]], initial_job_i
             sweep_config.hydra.job.id = idx
             sweep_config.hydra.job.num = idx
         jobs.append(Job(idx, sweep_config))
-        _plan(jobs[-1])
+        _plan(jobs[-1], checked=_checked(launcher, overrides))
 
     # 2. the pool's agents
     worlds: dict[str, Any] = {}
@@ -448,10 +449,21 @@ def _task_config(config: DictConfig) -> tuple[DictConfig, dict, str]:
         hc.cfg = orig
 
 
-def _plan(job: Job) -> None:
+def _checked(launcher: Any, overrides: Sequence[str]) -> bool:
+    """Did apf's check validate this job's config before the sweep started (ComposedLoader
+    in apfcli/run/preflight.py holds the jobs it composed)?"""
+    loader = launcher.hydra_context.config_loader
+    return launcher.config is getattr(loader, "master", None) and \
+        tuple(overrides) in getattr(loader, "jobs", ())
+
+
+def _plan(job: Job, checked: bool = False) -> None:
+    """Plan the job (Job.planned): its task config, validated unless apf's check did,
+    its directory held, not already complete (resume)."""
     try:
         job.task, job.plain, job.outdir = _task_config(job.config)
-        validate(job.task)
+        if not checked:
+            validate(job.task)
         rows = map_rows(job.task)[0]
     except Exception:  # ConfigError or a broken config: the job reports it when it runs
         return
@@ -538,8 +550,8 @@ def _task_function(task_function, run):
     from apfcli.run import cli as apfcli_cli
 
     @functools.wraps(task_function)
-    def task(cfg: DictConfig):
-        return apfcli_cli.run_job(cfg, trained=run)
+    def task(cfg: DictConfig):  # (a trained job's config passed validate before it trained)
+        return apfcli_cli.run_job(cfg, trained=run, validated=True)
     return task
 
 

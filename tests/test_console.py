@@ -496,6 +496,24 @@ def test_a_sweep_composes_each_choice_of_groups_once(tmp_path, monkeypatch, laun
             assert a == b.replace(str(tmp_path / "b"), str(tmp_path / "a")), (job, name)
 
 
+def test_the_batched_launcher_does_not_validate_what_the_check_validated(tmp_path, monkeypatch):
+    # apf's check validated every job; the launcher's plan validates only jobs it did not
+    # (a sweep started without the check: APF_NO_PREFLIGHT=1)
+    from hydra_plugins.apf_batched_launcher import _core
+
+    monkeypatch.chdir(tmp_path)
+    validated = []
+    real = _core.validate
+    monkeypatch.setattr(_core, "validate", lambda cfg: validated.append(cfg.kappa) or real(cfg))
+    args = ["-m", "kappa=1,2", *TINY, "progress=false", "quiet=true", "hydra/launcher=batched",
+            "hydra.launcher.n_jobs=1", "hydra.launcher.n_plot_jobs=1"]
+    _main(monkeypatch, [*args, f"hydra.sweep.dir={tmp_path / 'a'}"])
+    assert validated == []
+    _main(monkeypatch, [*args, f"hydra.sweep.dir={tmp_path / 'b'}"], env={"APF_NO_PREFLIGHT": "1"})
+    assert sorted(validated) == [1.0, 2.0]
+    assert all((tmp_path / d / j / "summary.json").is_file() for d in "ab" for j in "01")
+
+
 @pytest.mark.parametrize("overrides", [
     ["level='1','3b'", "tau=1,5", "seeds=2"],
     ["+experiment=kappa_tradeoff", "potential.table={0:-9,1:-5,2:-3}"],

@@ -21,9 +21,8 @@ composes a sweep's jobs fast (`_SweepComposer`) and the sweeper and launcher get
 configs from it (`ComposedLoader`). `launch` runs the config `check_command_line` composed
 as `@hydra.main` runs it, through Hydra's public pieces: `hydra.core.utils.run_job` for a
 run, the configured sweeper (`Plugins.instantiate_sweeper`) for a sweep, the config's
-callbacks around them
-(tests/test_console.py checks the job files are those Hydra writes). Hydra's public API
-only (tests/test_architecture.py): no `hydra._internal`.
+callbacks around them (tests/test_console.py checks the job files are those Hydra writes).
+Hydra's public API only (tests/test_architecture.py): no `hydra._internal`.
 
 HYDRA_FULL_ERROR=1 re-raises Hydra's own exception (with its traceback); APF_NO_PREFLIGHT=1
 skips the check (each job is still validated when it starts).

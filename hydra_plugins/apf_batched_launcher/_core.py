@@ -5,9 +5,8 @@ launch() in four steps:
 1. compose every job's config as the basic launcher does (load_sweep_config, hydra.job.id
    = hydra.job.num = idx; a copy of apf's check's composition of it when apf started the
    sweep, see _load_sweep_config) and plan it: validate its task config (unless apf's check
-   did, `_checked`). A job that fails
-   validation is left alone: it fails in its own task function, exactly as with the basic
-   launcher;
+   did, `_checked`). A job that fails validation is left alone: it fails in its own task
+   function, exactly as with the basic launcher;
 2. every seed of every planned job becomes an agent of one training pool (apfcli/run/feed.py,
    apfcli/learn/pool.py): its world (one per distinct map and field, shared by the jobs on
    it), its AgentSpec and Shared settings. Agents that are exactly equal (a job repeated, or
@@ -19,7 +18,8 @@ launch() in four steps:
    on the cycles the pool leaves, while the pool trains on;
 4. a writer runs the job through Hydra's run_job, its task function apf's own
    `apfcli.run.cli.run_job(cfg, trained=run, validated=True)`, so the job only writes the
-   outputs (its config was validated once: by apf's check, or else in its plan). JobReturns come back in job order.
+   outputs (its config was validated once: by apf's check, or else in its plan). JobReturns
+   come back in job order.
 If the pool fails (a trainer error, a pool process killed), the jobs it has not finished
 train one by one inside their task functions, as with the basic launcher. A seed's results
 are the same bits in any pool (docs/model.md §10), so the outputs are the basic launcher's.

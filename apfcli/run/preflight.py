@@ -421,7 +421,6 @@ def _check_sweep(loader, name: str, overrides: list[str], is_group) -> tuple[Any
     bad: list[tuple[int, list[str], str]] = []
     compose = _SweepComposer(loader, master, parser, is_group)
     basic = bool(swept) or str(sweeper.get("_target_", "")).endswith("basic_sweeper.BasicSweeper")
-    dirname_conf = OmegaConf.to_container(master.hydra.job.config.override_dirname, resolve=True)
     subs: list[str] = []
     for num, job in enumerate(jobs):
         try:
@@ -432,7 +431,7 @@ def _check_sweep(loader, name: str, overrides: list[str], is_group) -> tuple[Any
             check_dicts(cfg, task + list(job))
             validate(cfg)
             if basic:
-                subs.append(_job_subdir(cfg, num, job, dirname_conf))
+                subs.append(_job_subdir(cfg, num))
             check_job_dir(cfg, multirun=True)
         except Exception as ex:
             if os.environ.get("HYDRA_FULL_ERROR") == "1":
@@ -447,17 +446,14 @@ def _check_sweep(loader, name: str, overrides: list[str], is_group) -> tuple[Any
     return master, frozenset(map(tuple, jobs)) if basic else frozenset(), compose
 
 
-def _job_subdir(cfg, num: int, job: list[str], dirname_conf: dict) -> str:
+def _job_subdir(cfg, num: int) -> str:
     """The directory a basic sweep's job `num` writes into, below hydra.sweep.dir: its
-    hydra.sweep.subdir resolved as the launcher resolves it (job num, id, override_dirname
-    set; apfcli/run/sweep_dirs.py builds override_dirname as Hydra does)."""
+    hydra.sweep.subdir resolved as the launcher resolves it (job num and id set; the job's
+    override_dirname is composed as Hydra's, _SweepComposer)."""
     from omegaconf import OmegaConf, open_dict, read_write
-
-    from .sweep_dirs import override_dirname
 
     with read_write(cfg.hydra), open_dict(cfg.hydra):
         cfg.hydra.job.id = num
-        cfg.hydra.job.override_dirname = override_dirname(job, dirname_conf)
     try:
         return os.path.normpath(str(OmegaConf.select(cfg, "hydra.sweep.subdir",
                                                      throw_on_resolution_failure=True)))
@@ -512,6 +508,17 @@ class _SweepComposer:
     def __init__(self, loader, master, parser, is_group):
         self.loader, self.master, self.parser, self.is_group = loader, master, parser, is_group
         self.bases: dict[tuple[str, ...], Any] = {}
+        self.lines: dict[str, Any] = {}  # an override line, parsed (a few ms each, and the
+        # jobs of a sweep share most of their lines)
+
+    def _parse(self, job: list[str]) -> list:
+        out = []
+        for line in job:
+            o = self.lines.get(line)
+            if o is None:
+                o = self.lines[line] = self.parser.parse_overrides([line])[0]
+            out.append(o)
+        return out
 
     def __call__(self, job: list[str]):
         import copy
@@ -520,7 +527,7 @@ class _SweepComposer:
 
         from .sweep_dirs import override_dirname
 
-        parsed = self.parser.parse_overrides(job)
+        parsed = self._parse(job)
         if any(o.is_hydra_override() for o in parsed):
             return self.loader.load_sweep_config(self.master, list(job))
         groups = tuple(o.input_line for o in parsed
@@ -543,7 +550,7 @@ class _SweepComposer:
             task.clear()  # the groups' lines: now every line of the job, in its order
             task.extend([o.input_line for o in parsed])
             job_conf.override_dirname = override_dirname(job, OmegaConf.to_container(
-                job_conf.config.override_dirname, resolve=True))
+                job_conf.config.override_dirname, resolve=True), parsed)
         return cfg
 
 

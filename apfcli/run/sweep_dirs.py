@@ -47,11 +47,13 @@ def sweep_jobs(multirun: dict[str, Any]) -> list[list[str]] | None:
         return None
 
 
-def override_dirname(job: Sequence[str], conf: dict[str, Any]) -> str:
-    """hydra.job.override_dirname of a job, as Hydra builds it from its overrides."""
-    from hydra.core.override_parser.overrides_parser import OverridesParser
+def override_dirname(job: Sequence[str], conf: dict[str, Any], parsed: Sequence | None = None) -> str:
+    """hydra.job.override_dirname of a job, as Hydra builds it from its overrides (`parsed`:
+    the job's overrides parsed already)."""
+    if parsed is None:
+        from hydra.core.override_parser.overrides_parser import OverridesParser
 
-    parsed = OverridesParser.create().parse_overrides(list(job))
+        parsed = OverridesParser.create().parse_overrides(list(job))
     exclude = set(conf.get("exclude_keys") or [])
     lines = sorted(o.input_line for o in parsed if o.key_or_group not in exclude)
     return re.sub("=", str(conf.get("kv_sep", "=")), str(conf.get("item_sep", ",")).join(lines))

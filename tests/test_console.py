@@ -496,6 +496,26 @@ def test_a_sweep_composes_each_choice_of_groups_once(tmp_path, monkeypatch, laun
             assert a == b.replace(str(tmp_path / "b"), str(tmp_path / "a")), (job, name)
 
 
+def test_the_sweepers_own_check_runs_only_on_jobs_apfs_check_did_not_compose():
+    from apfcli.run.preflight import _skip_checked
+
+    class Sweeper:
+        def __init__(self):
+            self.seen = []
+
+        def validate_batch_is_legal(self, batch):
+            self.seen.append([list(b) for b in batch])
+
+    s = Sweeper()
+    _skip_checked(s, frozenset({("kappa=1",), ("kappa=2",)}))
+    s.validate_batch_is_legal([["kappa=1"], ["kappa=3"], ["kappa=2"]])
+    assert s.seen == [[["kappa=3"]]]
+    other = Sweeper()  # a sweeper that samples: apf's check composed none of its jobs
+    _skip_checked(other, frozenset())
+    other.validate_batch_is_legal([["kappa=1"]])
+    assert other.seen == [[["kappa=1"]]]
+
+
 def test_the_batched_launcher_does_not_validate_what_the_check_validated(tmp_path, monkeypatch):
     # apf's check validated every job; the launcher's plan validates only jobs it did not
     # (a sweep started without the check: APF_NO_PREFLIGHT=1)

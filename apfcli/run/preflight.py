@@ -253,12 +253,23 @@ def launch(checked: Checked, task_function: Callable,
                 callbacks.on_multirun_start(config=cfg, config_name=name)
                 sweeper = Plugins.instance().instantiate_sweeper(
                     config=cfg, hydra_context=context, task_function=task_function)
+                _skip_checked(sweeper, checked.jobs)
                 sweeper.sweep(arguments=OmegaConf.to_container(cfg.hydra.overrides.task,
                                                                resolve=False))
                 callbacks.on_multirun_end(config=cfg, config_name=name)
         _report(lambda: around(run))
     finally:
         GlobalHydra.instance().clear()
+
+
+def _skip_checked(sweeper, jobs: frozenset) -> None:
+    """The sweeper's own check of a batch (Sweeper.validate_batch_is_legal: compose every
+    job, drop the result) only for jobs apf's check has not composed: those it has are
+    known to compose."""
+    check = getattr(sweeper, "validate_batch_is_legal", None)
+    if jobs and check is not None:
+        sweeper.validate_batch_is_legal = \
+            lambda batch: check([b for b in batch if tuple(b) not in jobs])
 
 
 def _report(func: Callable[[], None]) -> None:

@@ -17,12 +17,13 @@ string or a list"), so without this no numbered level or setup could be chosen.
 Composed once: `@hydra.main` would compose the config of a run twice more (to find the
 mode, then to run it), a sweep's master config twice more, and each job of a basic sweep
 twice (the sweeper's check, the launcher); a composition costs about 0.1 s. The check
-composes a sweep's jobs fast (`_SweepComposer`) and the sweeper and launcher get the same
-configs from it (`ComposedLoader`). `launch` runs the config `check_command_line` composed
-as `@hydra.main` runs it, through Hydra's public pieces: `hydra.core.utils.run_job` for a
-run, the configured sweeper (`Plugins.instantiate_sweeper`) for a sweep, the config's
-callbacks around them (tests/test_console.py checks the job files are those Hydra writes).
-Hydra's public API only (tests/test_architecture.py): no `hydra._internal`.
+composes a sweep's jobs fast (`_SweepComposer`), the launcher gets the same configs from
+it (`ComposedLoader`), and the sweeper's check skips them (`_skip_checked`). `launch`
+runs the config `check_command_line` composed as `@hydra.main` runs it, through Hydra's
+public pieces: `hydra.core.utils.run_job` for a run, the configured sweeper
+(`Plugins.instantiate_sweeper`) for a sweep, the config's callbacks around them
+(tests/test_console.py checks the job files are those Hydra writes). Hydra's public API
+only (tests/test_architecture.py): no `hydra._internal`.
 
 HYDRA_FULL_ERROR=1 re-raises Hydra's own exception (with its traceback); APF_NO_PREFLIGHT=1
 skips the check (each job is still validated when it starts).

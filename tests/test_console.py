@@ -497,7 +497,7 @@ def test_a_sweep_composes_each_choice_of_groups_once(tmp_path, monkeypatch, laun
 
 
 def test_the_sweepers_own_check_runs_only_on_jobs_apfs_check_did_not_compose():
-    from apfcli.run.preflight import _skip_checked
+    from apfcli.run.preflight import ComposedLoader, _skip_checked
 
     class Sweeper:
         def __init__(self):
@@ -506,12 +506,13 @@ def test_the_sweepers_own_check_runs_only_on_jobs_apfs_check_did_not_compose():
         def validate_batch_is_legal(self, batch):
             self.seen.append([list(b) for b in batch])
 
+    master = object()
     s = Sweeper()
-    _skip_checked(s, frozenset({("kappa=1",), ("kappa=2",)}))
+    _skip_checked(s, ComposedLoader(None, master, frozenset({("kappa=1",), ("kappa=2",)})), master)
     s.validate_batch_is_legal([["kappa=1"], ["kappa=3"], ["kappa=2"]])
     assert s.seen == [[["kappa=3"]]]
     other = Sweeper()  # a sweeper that samples: apf's check composed none of its jobs
-    _skip_checked(other, frozenset())
+    _skip_checked(other, ComposedLoader(None, master), master)
     other.validate_batch_is_legal([["kappa=1"]])
     assert other.seen == [[["kappa=1"]]]
 

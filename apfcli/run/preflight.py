@@ -254,7 +254,7 @@ def launch(checked: Checked, task_function: Callable,
                 callbacks.on_multirun_start(config=cfg, config_name=name)
                 sweeper = Plugins.instance().instantiate_sweeper(
                     config=cfg, hydra_context=context, task_function=task_function)
-                _skip_checked(sweeper, checked.jobs)
+                _skip_checked(sweeper, loader, cfg)
                 sweeper.sweep(arguments=OmegaConf.to_container(cfg.hydra.overrides.task,
                                                                resolve=False))
                 callbacks.on_multirun_end(config=cfg, config_name=name)
@@ -263,14 +263,14 @@ def launch(checked: Checked, task_function: Callable,
         GlobalHydra.instance().clear()
 
 
-def _skip_checked(sweeper, jobs: frozenset) -> None:
+def _skip_checked(sweeper, loader: ComposedLoader, master) -> None:
     """The sweeper's own check of a batch (Sweeper.validate_batch_is_legal: compose every
     job, drop the result) only for jobs apf's check has not composed: those it has are
     known to compose."""
     check = getattr(sweeper, "validate_batch_is_legal", None)
-    if jobs and check is not None:
+    if loader.jobs and check is not None:
         sweeper.validate_batch_is_legal = \
-            lambda batch: check([b for b in batch if tuple(b) not in jobs])
+            lambda batch: check([b for b in batch if not loader.composed(master, b)])
 
 
 def _report(func: Callable[[], None]) -> None:
@@ -359,10 +359,14 @@ class ComposedLoader(ConfigLoader):
                  composer: Any = None) -> None:
         self.loader, self.master, self.jobs, self.composer = loader, master, jobs, composer
 
+    def composed(self, master_config, sweep_overrides) -> bool:
+        """Is this a job of `master` that the check composed (and validated)?"""
+        return master_config is self.master and tuple(sweep_overrides) in self.jobs
+
     def load_sweep_config(self, master_config, sweep_overrides):
         from omegaconf import OmegaConf
 
-        if master_config is not self.master or tuple(sweep_overrides) not in self.jobs:
+        if not self.composed(master_config, sweep_overrides):
             return self.loader.load_sweep_config(master_config, sweep_overrides)
         cfg = self.composer(list(sweep_overrides))
         OmegaConf.copy_cache(from_config=master_config, to_config=cfg)
@@ -520,8 +524,9 @@ class _SweepComposer:
     def __init__(self, loader, master, parser, is_group):
         self.loader, self.master, self.parser, self.is_group = loader, master, parser, is_group
         self.bases: dict[tuple[str, ...], Any] = {}
-        self.lines: dict[str, Any] = {}  # an override line, parsed (a few ms each, and the
-        # jobs of a sweep share most of their lines)
+        # each override line parsed once: Hydra's parser takes a few ms a line, and the jobs
+        # of a sweep share most of their lines
+        self.lines: dict[str, Any] = {}
 
     def _parse(self, job: list[str]) -> list:
         out = []

@@ -450,11 +450,10 @@ def _task_config(config: DictConfig) -> tuple[DictConfig, dict, str]:
 
 
 def _checked(launcher: Any, overrides: Sequence[str]) -> bool:
-    """Did apf's check validate this job's config before the sweep started (ComposedLoader
-    in apfcli/run/preflight.py holds the jobs it composed)?"""
-    loader = launcher.hydra_context.config_loader
-    return launcher.config is getattr(loader, "master", None) and \
-        tuple(overrides) in getattr(loader, "jobs", ())
+    """Did apf's check compose and validate this job's config before the sweep started
+    (ComposedLoader.composed in apfcli/run/preflight.py)?"""
+    composed = getattr(launcher.hydra_context.config_loader, "composed", None)
+    return composed is not None and composed(launcher.config, overrides)
 
 
 def _plan(job: Job, checked: bool = False) -> None:

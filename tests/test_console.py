@@ -475,9 +475,9 @@ def test_a_sweeps_master_config_is_composed_once(tmp_path, monkeypatch):
 @pytest.mark.parametrize("launcher", ["batched", "basic"])
 def test_a_sweep_composes_each_choice_of_groups_once(tmp_path, monkeypatch, launcher):
     # the check composes one config per set of config-group choices and each job's values
-    # on a copy (apfcli.run.preflight._SweepComposer); the sweeper and the launcher take
-    # copies of those (ComposedLoader) instead of composing each job twice more, and the
-    # job files are the ones Hydra's own way writes
+    # on a copy (apfcli.run.preflight._SweepComposer); the launcher takes copies of those
+    # (ComposedLoader) and the sweeper's own check skips them (_skip_checked), instead of
+    # composing each job twice more, and the job files are the ones Hydra's own way writes
     monkeypatch.chdir(tmp_path)
     args = ["-m", "kappa=1,2", "level='1','4'", *TINY, "progress=false", "quiet=true",
             f"hydra/launcher={launcher}"]
@@ -542,7 +542,7 @@ def test_the_batched_launcher_does_not_validate_what_the_check_validated(tmp_pat
     ["kappa=1,2", "hydra.job.config.override_dirname.exclude_keys=[seed]", "seed=3"],
 ])
 def test_the_checks_job_configs_are_hydras(overrides, tmp_path, monkeypatch):
-    # every job config the check composes (and the sweeper and the launcher then get) is
+    # every job config the check composes (and the launcher then gets) is
     # the one Hydra's load_sweep_config composes from the master config: values, flags,
     # hydra.overrides.task and override_dirname included
     from omegaconf import OmegaConf
